@@ -1,0 +1,1 @@
+//! Track and reconstruction file formats.

@@ -1,0 +1,1 @@
+//! Reprojection figures, alignment of reconstructions to ground truth, statistical floors.

@@ -1,0 +1,1 @@
+//! Seeded synthetic scenes, one generator per experiment protocol.

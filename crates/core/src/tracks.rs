@@ -1,0 +1,157 @@
+//! Point tracks: `m` views × `n` tracks of pixel observations, with visibility.
+//!
+//! Views and tracks keep the input's 0-based numbering: view `i` and track `j` of a file are
+//! `(i, j)` here, and a track that is seen nowhere is simply empty.
+
+use crate::error::{MvgError, Result};
+use crate::geom::{Vec2, Vec3};
+
+/// Pixel observations of `n` tracks in `m` views. Missing entries are `None`.
+///
+/// Stored view-major: the observation of track `j` in view `i` is at `i * n + j`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tracks {
+    views: usize,
+    tracks: usize,
+    obs: Vec<Option<Vec2>>,
+}
+
+impl Tracks {
+    /// `views × tracks` entries, all missing.
+    pub fn new(views: usize, tracks: usize) -> Self {
+        Self { views, tracks, obs: vec![None; views * tracks] }
+    }
+
+    /// Build from a dense array of shape `(m, n, 2)` (row-major) with NaN where not seen.
+    ///
+    /// Errors when the length is not `m·n·2`, when an entry is infinite, or when exactly one of
+    /// the two coordinates of an entry is NaN.
+    pub fn from_dense(views: usize, tracks: usize, data: &[f64]) -> Result<Self> {
+        if data.len() != views * tracks * 2 {
+            return Err(MvgError::argument(
+                "x",
+                format!("expected {} values for {views} views × {tracks} tracks × 2, got {}", views * tracks * 2, data.len()),
+            ));
+        }
+        let mut t = Self::new(views, tracks);
+        for i in 0..views {
+            for j in 0..tracks {
+                let k = (i * tracks + j) * 2;
+                let (u, v) = (data[k], data[k + 1]);
+                match (u.is_nan(), v.is_nan()) {
+                    (true, true) => {}
+                    (false, false) => {
+                        if !u.is_finite() || !v.is_finite() {
+                            return Err(MvgError::argument("x", format!("view {i}, track {j}: infinite coordinate")));
+                        }
+                        t.set(i, j, Vec2::new(u, v));
+                    }
+                    _ => {
+                        return Err(MvgError::argument("x", format!("view {i}, track {j}: only one coordinate is NaN")));
+                    }
+                }
+            }
+        }
+        Ok(t)
+    }
+
+    /// Dense `(m, n, 2)` row-major array with NaN where not seen (the Python layout).
+    pub fn to_dense(&self) -> Vec<f64> {
+        let mut out = Vec::with_capacity(self.obs.len() * 2);
+        for o in &self.obs {
+            match o {
+                Some(p) => out.extend_from_slice(&[p.x, p.y]),
+                None => out.extend_from_slice(&[f64::NAN, f64::NAN]),
+            }
+        }
+        out
+    }
+
+    /// Number of views `m`.
+    pub fn views(&self) -> usize {
+        self.views
+    }
+
+    /// Number of tracks `n` (including tracks seen in no view).
+    pub fn tracks(&self) -> usize {
+        self.tracks
+    }
+
+    /// The observation of `track` in `view`, if seen.
+    #[inline]
+    pub fn get(&self, view: usize, track: usize) -> Option<Vec2> {
+        self.obs[view * self.tracks + track]
+    }
+
+    /// The homogeneous observation `(u, v, 1)` of `track` in `view`, if seen.
+    #[inline]
+    pub fn get_hom(&self, view: usize, track: usize) -> Option<Vec3> {
+        self.get(view, track).map(|p| Vec3::new(p.x, p.y, 1.0))
+    }
+
+    /// Record an observation.
+    #[inline]
+    pub fn set(&mut self, view: usize, track: usize, p: Vec2) {
+        self.obs[view * self.tracks + track] = Some(p);
+    }
+
+    /// Remove an observation.
+    #[inline]
+    pub fn clear(&mut self, view: usize, track: usize) {
+        self.obs[view * self.tracks + track] = None;
+    }
+
+    /// Total number of observations `V`.
+    pub fn observations(&self) -> usize {
+        self.obs.iter().filter(|o| o.is_some()).count()
+    }
+
+    /// Fraction of the `m × n` entries that are missing.
+    pub fn missing_fraction(&self) -> f64 {
+        if self.obs.is_empty() {
+            0.0
+        } else {
+            1.0 - self.observations() as f64 / self.obs.len() as f64
+        }
+    }
+
+    /// Number of views in which `track` is seen.
+    pub fn track_length(&self, track: usize) -> usize {
+        (0..self.views).filter(|&i| self.get(i, track).is_some()).count()
+    }
+
+    /// `hist[k]` = number of tracks seen in exactly `k` views (`k = 0..=m`).
+    pub fn length_histogram(&self) -> Vec<usize> {
+        let mut h = vec![0; self.views + 1];
+        for j in 0..self.tracks {
+            h[self.track_length(j)] += 1;
+        }
+        h
+    }
+
+    /// True when every track is seen in every view.
+    pub fn is_complete(&self) -> bool {
+        self.obs.iter().all(|o| o.is_some())
+    }
+
+    /// The observations of one view as `(track, point)` pairs, in track order.
+    pub fn view_observations(&self, view: usize) -> impl Iterator<Item = (usize, Vec2)> + '_ {
+        (0..self.tracks).filter_map(move |j| self.get(view, j).map(|p| (j, p)))
+    }
+
+    /// The observations of one track as `(view, point)` pairs, in view order.
+    pub fn track_observations(&self, track: usize) -> impl Iterator<Item = (usize, Vec2)> + '_ {
+        (0..self.views).filter_map(move |i| self.get(i, track).map(|p| (i, p)))
+    }
+
+    /// Apply `f` to every observation (for example a pixel scaling), keeping visibility.
+    pub fn map_points(&self, f: impl Fn(usize, Vec2) -> Vec2) -> Self {
+        let mut t = self.clone();
+        for (k, o) in t.obs.iter_mut().enumerate() {
+            if let Some(p) = o {
+                *p = f(k / self.tracks.max(1), *p);
+            }
+        }
+        t
+    }
+}
