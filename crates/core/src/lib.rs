@@ -14,10 +14,15 @@ pub mod camera;
 pub mod error;
 pub mod geom;
 pub mod io;
+pub mod linalg;
 pub mod metrics;
 pub mod reconstruction;
+pub mod resect;
+pub mod standardize;
 pub mod synth;
+pub mod tensor;
 pub mod tracks;
+pub mod triangulate;
 
 pub use error::{Location, MvgError, Result};
 pub use reconstruction::{Frame, Reconstruction, ViewCamera};

@@ -1,0 +1,85 @@
+//! Camera resection by the direct linear transform from ≥ 6 known world points.
+//!
+//! Both point sets are standardized (Hartley in the image, centroid 0 / mean distance √3 in the
+//! world) and each correspondence gives the two pivoted rows
+//! `x^k (P^a · X) − x^a (P^k · X) = 0`, linear in the 12 entries of `P`.
+
+use crate::error::{MvgError, Result};
+use crate::geom::{Mat34, Vec2, Vec3, Vec4};
+use crate::linalg::null_vector;
+use crate::standardize::{hartley, hartley_3d};
+use crate::tensor::pivot_index;
+use nalgebra::{DMatrix, Matrix3, Vector3};
+
+/// A resected camera.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Resection {
+    /// The camera in pixels, `λ (u, v, 1)ᵀ = P X`, unit Frobenius norm, sign chosen so that
+    /// most depths are positive.
+    pub p: Mat34,
+    /// `λ_p = x_pᵀ (P X_p) / ‖x_p‖²` for each point, `x_p = (u, v, 1)`, `X_p = (X, 1)`.
+    pub depths: Vec<f64>,
+    /// Singular values of the standardized `2n × 12` system, decreasing.
+    pub singular_values: Vec<f64>,
+}
+
+/// Resect a camera from `n ≥ 6` world points and their pixel images.
+///
+/// Errors: mismatched lengths, fewer than 6 points or non-finite values (invalid input);
+/// coplanar or collinear world points, for which the DLT has no unique solution (degenerate).
+pub fn resect_dlt(world: &[Vector3<f64>], image: &[Vec2]) -> Result<Resection> {
+    if world.len() != image.len() {
+        return Err(MvgError::argument("image", format!("{} world points but {} image points", world.len(), image.len())));
+    }
+    if world.len() < 6 {
+        return Err(MvgError::argument("world", format!("DLT resection needs at least 6 points, got {}", world.len())));
+    }
+    if !world.iter().all(|p| p.iter().all(|v| v.is_finite())) || !image.iter().all(|p| p.iter().all(|v| v.is_finite())) {
+        return Err(MvgError::argument("world", "non-finite coordinate"));
+    }
+    let tw = hartley_3d(world.iter().copied())?;
+    let ti = hartley(image.iter().copied())?;
+    let xw: Vec<Vec4> = world.iter().map(|p| tw.apply(&Vec4::new(p.x, p.y, p.z, 1.0))).collect();
+    // Coplanarity: smallest eigenvalue of the standardized scatter matrix.
+    let scatter = xw.iter().fold(Matrix3::zeros(), |m, x| {
+        let v = Vector3::new(x.x, x.y, x.z);
+        m + v * v.transpose()
+    });
+    let eig = scatter.symmetric_eigenvalues();
+    if eig.min() <= 1e-10 * eig.max() {
+        return Err(MvgError::degenerate(
+            "the world points are coplanar (or collinear), so DLT resection has no unique solution",
+            "add points off the plane, or use a planar pose method",
+        ));
+    }
+    let n = world.len();
+    let mut a = DMatrix::zeros(2 * n, 12);
+    for (p, (x, u)) in xw.iter().zip(image).enumerate() {
+        let x2 = ti.apply(&Vec3::new(u.x, u.y, 1.0));
+        let k = pivot_index(&x2);
+        let others = match k {
+            0 => [1, 2],
+            1 => [0, 2],
+            _ => [0, 1],
+        };
+        for (r, &c) in others.iter().enumerate() {
+            let row = 2 * p + r;
+            for q in 0..4 {
+                a[(row, 4 * c + q)] = x2[k] * x[q];
+                a[(row, 4 * k + q)] = -x2[c] * x[q];
+            }
+        }
+    }
+    let (v, sv) = null_vector(&a)?;
+    let p_std = Mat34::from_row_slice(v.as_slice());
+    let mut p = crate::camera::normalize_frobenius(&(ti.t_inv * p_std * tw.h));
+    let depth = |p: &Mat34, i: usize| {
+        let x = Vec3::new(image[i].x, image[i].y, 1.0);
+        x.dot(&(p * Vec4::new(world[i].x, world[i].y, world[i].z, 1.0))) / x.norm_squared()
+    };
+    if 2 * (0..n).filter(|&i| depth(&p, i) > 0.0).count() < n {
+        p = -p;
+    }
+    let depths = (0..n).map(|i| depth(&p, i)).collect();
+    Ok(Resection { p, depths, singular_values: sv })
+}

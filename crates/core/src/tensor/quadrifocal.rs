@@ -1,0 +1,64 @@
+//! The quadrifocal tensor from cameras.
+
+use super::joint_image::minor;
+use crate::geom::{Mat34, Vec3};
+
+/// Quadrifocal tensor `Q[a][b][c][d]` of four views, 81 entries in row-major order
+/// (index `27a + 9b + 3c + d`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Quadrifocal {
+    /// Entries, row-major.
+    pub q: [f64; 81],
+}
+
+impl Quadrifocal {
+    /// Entry `Q[a][b][c][d]`.
+    #[inline]
+    pub fn get(&self, a: usize, b: usize, c: usize, d: usize) -> f64 {
+        self.q[27 * a + 9 * b + 3 * c + d]
+    }
+
+    /// Frobenius norm.
+    pub fn norm(&self) -> f64 {
+        self.q.iter().map(|v| v * v).sum::<f64>().sqrt()
+    }
+
+    /// Full contraction with one covector per view: `Q(l_1, l_2, l_3, l_4) = Σ Q[a][b][c][d] l_1^a l_2^b l_3^c l_4^d`.
+    ///
+    /// Zero for any four image lines through the images of one world point (the quadrilinear
+    /// constraint).
+    pub fn contract(&self, l1: &Vec3, l2: &Vec3, l3: &Vec3, l4: &Vec3) -> f64 {
+        let mut s = 0.0;
+        for a in 0..3 {
+            for b in 0..3 {
+                let ab = l1[a] * l2[b];
+                if ab == 0.0 {
+                    continue;
+                }
+                for c in 0..3 {
+                    let abc = ab * l3[c];
+                    for d in 0..3 {
+                        s += abc * l4[d] * self.get(a, b, c, d);
+                    }
+                }
+            }
+        }
+        s
+    }
+}
+
+/// `Q[a][b][c][d] = det[row a of P_1 ; row b of P_2 ; row c of P_3 ; row d of P_4]`.
+pub fn quadrifocal_from_cameras(p1: &Mat34, p2: &Mat34, p3: &Mat34, p4: &Mat34) -> Quadrifocal {
+    let mut q = [0.0; 81];
+    for a in 0..3 {
+        for b in 0..3 {
+            for c in 0..3 {
+                for d in 0..3 {
+                    q[27 * a + 9 * b + 3 * c + d] =
+                        minor([p1.row(a).into_owned(), p2.row(b).into_owned(), p3.row(c).into_owned(), p4.row(d).into_owned()]);
+                }
+            }
+        }
+    }
+    Quadrifocal { q }
+}

@@ -1,0 +1,112 @@
+//! The trifocal tensor from cameras, contraction with points and lines, and transfer.
+
+use super::joint_image::{minor, rows_without};
+use crate::geom::{Mat3, Mat34, Vec3};
+
+/// A trifocal tensor based in view `i`: `T[a][b][c]`, stored as three 3×3 slices
+/// `slices[a][(b, c)]`. The index `a` belongs to view `i`, `b` to view `j`, `c` to view `k`.
+///
+/// Equal to Hartley–Zisserman's `T_a^{bc}`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Trifocal {
+    /// `slices[a][(b, c)] = T[a][b][c]`.
+    pub slices: [Mat3; 3],
+}
+
+impl Trifocal {
+    /// The 27 entries in row-major order `T[a][b][c]` (index `9a + 3b + c`).
+    pub fn to_array(&self) -> [f64; 27] {
+        let mut out = [0.0; 27];
+        for a in 0..3 {
+            for b in 0..3 {
+                for c in 0..3 {
+                    out[9 * a + 3 * b + c] = self.slices[a][(b, c)];
+                }
+            }
+        }
+        out
+    }
+
+    /// From 27 entries in row-major order `T[a][b][c]`.
+    pub fn from_array(v: &[f64; 27]) -> Self {
+        let mut slices = [Mat3::zeros(); 3];
+        for (a, s) in slices.iter_mut().enumerate() {
+            for b in 0..3 {
+                for c in 0..3 {
+                    s[(b, c)] = v[9 * a + 3 * b + c];
+                }
+            }
+        }
+        Self { slices }
+    }
+
+    /// Entry `T[a][b][c]`.
+    #[inline]
+    pub fn get(&self, a: usize, b: usize, c: usize) -> f64 {
+        self.slices[a][(b, c)]
+    }
+
+    /// Frobenius norm of all 27 entries.
+    pub fn norm(&self) -> f64 {
+        self.slices.iter().map(|s| s.norm_squared()).sum::<f64>().sqrt()
+    }
+
+    /// `M(x_i) = Σ_a x_i^a T[a]`: the 3×3 matrix (indices `b, c`) of a point of view `i`.
+    ///
+    /// For `y_i = λ_i x_i` exactly `M(y_i) = e_i^j y_kᵀ − y_j (e_i^k)ᵀ`.
+    pub fn contract_point(&self, x_i: &Vec3) -> Mat3 {
+        self.slices[0] * x_i[0] + self.slices[1] * x_i[1] + self.slices[2] * x_i[2]
+    }
+
+    /// Line transfer into view `i`: `l_i[a] ≃ Σ_{b,c} l_j[b] l_k[c] T[a][b][c]`.
+    pub fn transfer_line(&self, l_j: &Vec3, l_k: &Vec3) -> Vec3 {
+        Vec3::new(
+            l_j.dot(&(self.slices[0] * l_k)),
+            l_j.dot(&(self.slices[1] * l_k)),
+            l_j.dot(&(self.slices[2] * l_k)),
+        )
+    }
+
+    /// Point transfer into view `k`: `x_k ≃ Σ_{a,b} x_i^a l_b T[a][b][·]` with `l` the line
+    /// through `x_j` perpendicular to the epipolar line of `x_i` (so never the epipolar line itself).
+    ///
+    /// The epipolar line of `x_i` in view `j` is the left null vector of `M(x_i)`. Returns `None`
+    /// when `x_i` is an epipole (`M` of rank < 2) or the transfer vanishes.
+    pub fn transfer_point(&self, x_i: &Vec3, x_j: &Vec3) -> Option<Vec3> {
+        let m = self.contract_point(x_i);
+        let svd = m.svd(true, false);
+        let u = svd.u?;
+        let (imin, smin) = svd.singular_values.iter().enumerate().fold((0, f64::INFINITY), |acc, (k, &s)| if s < acc.1 { (k, s) } else { acc });
+        let smax = svd.singular_values.max();
+        let smid = svd.singular_values.iter().copied().filter(|&s| s != smin).fold(f64::INFINITY, f64::min);
+        if !(smax > 0.0) || smid.min(smax) <= 1e-12 * smax {
+            return None;
+        }
+        let le: Vec3 = u.column(imin).into_owned();
+        // The line through x_j (w ≠ 0) perpendicular to the epipolar line le.
+        let xw = *x_j / x_j.z;
+        let l = Vec3::new(le.y, -le.x, -le.y * xw.x + le.x * xw.y);
+        let xk = m.transpose() * l;
+        if xk.norm() <= 1e-300 {
+            None
+        } else {
+            Some(xk)
+        }
+    }
+}
+
+/// Trifocal tensor based in view `i`:
+/// `T[a][b][c] = (−1)^a det[P_i without row a ; row b of P_j ; row c of P_k]`.
+pub fn trifocal_from_cameras(p_i: &Mat34, p_j: &Mat34, p_k: &Mat34) -> Trifocal {
+    let mut slices = [Mat3::zeros(); 3];
+    for (a, s) in slices.iter_mut().enumerate() {
+        let ri = rows_without(p_i, a);
+        let sign = if a % 2 == 0 { 1.0 } else { -1.0 };
+        for b in 0..3 {
+            for c in 0..3 {
+                s[(b, c)] = sign * minor([ri[0], ri[1], p_j.row(b).into_owned(), p_k.row(c).into_owned()]);
+            }
+        }
+    }
+    Trifocal { slices }
+}
