@@ -1,0 +1,128 @@
+//! Conversions between numpy arrays and the core's types, and error mapping.
+//!
+//! Inputs are accepted as anything `numpy.asarray(…, dtype=float64)` accepts; shapes are
+//! checked here so that a wrong shape is a `ValueError` naming the argument.
+
+use mvg_core::geom::{Mat3, Mat34, Mat4, Vec3, Vec4};
+use mvg_core::MvgError;
+use numpy::ndarray::{ArrayD, IxDyn};
+use numpy::{AllowTypeChange, IntoPyArray, PyArrayDyn, PyArrayLikeDyn, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+
+pyo3::create_exception!(
+    mvg,
+    DegenerateError,
+    PyRuntimeError,
+    "The data are degenerate for the method, or the method failed; the message says what and what to try."
+);
+
+/// A float64 array argument of any shape.
+pub type ArrayIn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
+
+/// Map a library error to the Python exception of the contract.
+pub fn to_py(e: MvgError) -> PyErr {
+    if e.is_degenerate() {
+        DegenerateError::new_err(e.to_string())
+    } else {
+        PyValueError::new_err(e.to_string())
+    }
+}
+
+/// `Result` of the library mapped to Python exceptions.
+pub trait OrPy<T> {
+    /// Convert the error.
+    fn or_py(self) -> PyResult<T>;
+}
+
+impl<T> OrPy<T> for mvg_core::Result<T> {
+    fn or_py(self) -> PyResult<T> {
+        self.map_err(to_py)
+    }
+}
+
+/// The array's data, row-major, after checking its shape (`None` in `shape` = any size)
+/// and that every value is finite unless `allow_nan`.
+pub fn read(name: &str, a: &ArrayIn<'_>, shape: &[Option<usize>], allow_nan: bool) -> PyResult<(Vec<usize>, Vec<f64>)> {
+    let got = a.shape().to_vec();
+    let ok = got.len() == shape.len() && got.iter().zip(shape).all(|(g, s)| s.is_none_or(|s| s == *g));
+    if !ok {
+        let want: Vec<String> = shape.iter().map(|s| s.map_or("n".to_string(), |v| v.to_string())).collect();
+        return Err(PyValueError::new_err(format!("{name}: expected shape ({}), got {:?}", want.join(", "), got)));
+    }
+    let data: Vec<f64> = a.as_array().iter().copied().collect();
+    if let Some(bad) = data.iter().position(|v| if allow_nan { v.is_infinite() } else { !v.is_finite() }) {
+        return Err(PyValueError::new_err(format!(
+            "{name}: non-finite value at flat index {bad}{}",
+            if allow_nan { " (NaN marks a missing entry; infinity is not allowed)" } else { "" }
+        )));
+    }
+    Ok((got, data))
+}
+
+/// A 3×4 camera argument.
+pub fn mat34(name: &str, a: &ArrayIn<'_>) -> PyResult<Mat34> {
+    let (_, d) = read(name, a, &[Some(3), Some(4)], false)?;
+    Ok(Mat34::from_row_slice(&d))
+}
+
+/// A 3×3 matrix argument.
+pub fn mat3(name: &str, a: &ArrayIn<'_>) -> PyResult<Mat3> {
+    let (_, d) = read(name, a, &[Some(3), Some(3)], false)?;
+    Ok(Mat3::from_row_slice(&d))
+}
+
+/// A 3-vector argument.
+pub fn vec3(name: &str, a: &ArrayIn<'_>) -> PyResult<Vec3> {
+    let (_, d) = read(name, a, &[Some(3)], false)?;
+    Ok(Vec3::from_row_slice(&d))
+}
+
+/// A 4-vector argument.
+pub fn vec4(name: &str, a: &ArrayIn<'_>) -> PyResult<Vec4> {
+    let (_, d) = read(name, a, &[Some(4)], false)?;
+    Ok(Vec4::from_row_slice(&d))
+}
+
+/// A stack of cameras `(m, 3, 4)`.
+pub fn cameras(name: &str, a: &ArrayIn<'_>) -> PyResult<Vec<Mat34>> {
+    let (_, d) = read(name, a, &[None, Some(3), Some(4)], false)?;
+    Ok(d.chunks(12).map(Mat34::from_row_slice).collect())
+}
+
+/// A new numpy array of `shape` from row-major `data`.
+pub fn array<'py>(py: Python<'py>, shape: &[usize], data: Vec<f64>) -> Bound<'py, PyArrayDyn<f64>> {
+    ArrayD::from_shape_vec(IxDyn(shape), data).expect("shape matches data").into_pyarray(py)
+}
+
+/// Row-major data of a nalgebra matrix.
+pub fn rows<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::RawStorage<f64, R, C>>(m: &nalgebra::Matrix<f64, R, C, S>) -> Vec<f64> {
+    let mut v = Vec::with_capacity(m.nrows() * m.ncols());
+    for i in 0..m.nrows() {
+        for j in 0..m.ncols() {
+            v.push(m[(i, j)]);
+        }
+    }
+    v
+}
+
+/// A 3×3 matrix as a numpy array.
+pub fn out_mat3<'py>(py: Python<'py>, m: &Mat3) -> Bound<'py, PyArrayDyn<f64>> {
+    array(py, &[3, 3], rows(m))
+}
+
+/// A 4×4 matrix as a numpy array.
+pub fn out_mat4<'py>(py: Python<'py>, m: &Mat4) -> Bound<'py, PyArrayDyn<f64>> {
+    array(py, &[4, 4], rows(m))
+}
+
+/// A 3×4 matrix as a numpy array.
+pub fn out_mat34<'py>(py: Python<'py>, m: &Mat34) -> Bound<'py, PyArrayDyn<f64>> {
+    array(py, &[3, 4], rows(m))
+}
+
+/// A vector as a numpy array.
+pub fn out_vec<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArrayDyn<f64>> {
+    array(py, &[v.len()], v.to_vec())
+}
+
