@@ -95,7 +95,7 @@ impl MetricCamera {
     /// Returns `None` when the viewing direction is parallel to `up` or `c == target`.
     pub fn look_at(k: Mat3, c: Vector3<f64>, target: Vector3<f64>, up: Vector3<f64>) -> Option<Self> {
         let z = (target - c).try_normalize(1e-12)?;
-        let x = z.cross(&(-up)).try_normalize(1e-12)?;
+        let x = z.cross(&up).try_normalize(1e-12)?;
         let y = z.cross(&x);
         let r = Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]);
         Some(Self::from_center(k, r, c))

@@ -16,6 +16,7 @@ pub mod geom;
 pub mod io;
 pub mod linalg;
 pub mod metrics;
+pub mod pipeline;
 pub mod reconstruction;
 pub mod resect;
 pub mod standardize;

@@ -120,7 +120,7 @@ pub fn unit_box<I: IntoIterator<Item = Vec2>>(points: I) -> Result<ImageTransfor
         any = true;
     }
     let side = (hi - lo).max();
-    if !any || !(side > 0.0 && side.is_finite()) {
+    if !(any && side > 0.0 && side.is_finite()) {
         return Err(no_points("image points"));
     }
     Ok(ImageTransform::scale_about(2.0 / side, (lo + hi) / 2.0))

@@ -67,7 +67,7 @@ pub fn triangulate_point(cameras: &[Mat34], xs: &[Vec3]) -> Result<TriangulatedP
     let (v, sv) = null_vector(&a)?;
     let mut s = [0.0; 4];
     s.iter_mut().zip(&sv).for_each(|(d, v)| *d = *v);
-    if !(s[0] > 0.0) || s[2] <= 1e-12 * s[0] {
+    if s[0].is_nan() || s[0] <= 0.0 || s[2] <= 1e-12 * s[0] {
         return Err(MvgError::degenerate(
             "the viewing rays do not fix the point (rank < 3): the point lies on the line of the camera centres or at a centre",
             "add a view whose centre is off that line",

@@ -76,12 +76,14 @@ impl Trifocal {
         let m = self.contract_point(x_i);
         let svd = m.svd(true, false);
         let u = svd.u?;
-        let (imin, smin) = svd.singular_values.iter().enumerate().fold((0, f64::INFINITY), |acc, (k, &s)| if s < acc.1 { (k, s) } else { acc });
-        let smax = svd.singular_values.max();
-        let smid = svd.singular_values.iter().copied().filter(|&s| s != smin).fold(f64::INFINITY, f64::min);
-        if !(smax > 0.0) || smid.min(smax) <= 1e-12 * smax {
+        let sv = svd.singular_values;
+        let mut order = [0usize, 1, 2];
+        order.sort_by(|&a, &b| sv[b].total_cmp(&sv[a]));
+        // M has rank 2 for a proper point; rank < 2 means x_i is an epipole.
+        if sv[order[0]].is_nan() || sv[order[1]] <= 1e-12 * sv[order[0]] {
             return None;
         }
+        let imin = order[2];
         let le: Vec3 = u.column(imin).into_owned();
         // The line through x_j (w ≠ 0) perpendicular to the epipolar line le.
         let xw = *x_j / x_j.z;

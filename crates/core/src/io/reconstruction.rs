@@ -1,0 +1,676 @@
+//! The reconstruction file (JSON), `"format": "mvg.reconstruction"`, version 1.
+//!
+//! ```text
+//! {
+//!   "format": "mvg.reconstruction", "version": 1,
+//!   "frame": "projective" | "metric",
+//!   "views": m, "tracks": n,
+//!   "cameras": [ {"view": i, "P": [[4 numbers], [4], [4]],
+//!                 "K": [[3],[3],[3]], "R": [[3],[3],[3]], "t": [3]} ],   // K, R, t when metric
+//!   "points": [ {"track": j, "X": [x, y, z, w]} ],                      // reconstructed tracks only
+//!   "stats": { "observations": V, "normalized_cost_px": c, "rms_point_px": r, ... }
+//! }
+//! ```
+//! Matrices are lists of rows. `P` maps homogeneous world points to the input's pixel
+//! coordinates, `λ (u, v, 1)ᵀ = P X`; views and tracks keep the input's 0-based numbering, and a
+//! view or track that was not reconstructed has no entry (it is `None` in [`Reconstruction`]).
+//! `P` is stored as given: it is not recomputed from `K, R, t` on reading. Unknown top-level
+//! fields are ignored, so later versions may add some; `stats` may hold any JSON values.
+
+use super::atomic::write_atomic;
+use super::parse::read_text;
+use crate::camera::MetricCamera;
+use crate::error::{Location, MvgError, Result};
+use crate::geom::{Mat3, Mat34, Vec4};
+use crate::reconstruction::{Frame, Reconstruction, ViewCamera};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// The value of the `"format"` field.
+pub const FORMAT_NAME: &str = "mvg.reconstruction";
+
+/// The file version this module reads and writes.
+pub const FORMAT_VERSION: u64 = 1;
+
+/// The largest `views` or `tracks` count accepted when reading.
+pub const MAX_COUNT: usize = 10_000_001;
+
+/// A number as stored: `null` stands for a non-finite value (JSON has no NaN), which the reader
+/// refuses with a clear message instead of a type error.
+type Num = Option<f64>;
+
+/// Just enough of the file to check what it is before reading the rest.
+#[derive(Deserialize)]
+struct Header {
+    #[serde(default)]
+    format: Option<serde_json::Value>,
+    #[serde(default)]
+    version: Option<serde_json::Value>,
+}
+
+/// The file layout, field for field.
+#[derive(Serialize, Deserialize)]
+struct FileLayout {
+    format: String,
+    version: u64,
+    frame: String,
+    views: usize,
+    tracks: usize,
+    cameras: Vec<CameraEntry>,
+    points: Vec<PointEntry>,
+    #[serde(default)]
+    stats: BTreeMap<String, serde_json::Value>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct CameraEntry {
+    view: usize,
+    #[serde(rename = "P")]
+    p: Vec<Vec<Num>>,
+    #[serde(rename = "K", default, skip_serializing_if = "Option::is_none")]
+    k: Option<Vec<Vec<Num>>>,
+    #[serde(rename = "R", default, skip_serializing_if = "Option::is_none")]
+    r: Option<Vec<Vec<Num>>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    t: Option<Vec<Num>>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct PointEntry {
+    track: usize,
+    #[serde(rename = "X")]
+    x: Vec<Num>,
+}
+
+fn rows_of<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> Vec<Vec<Num>> {
+    (0..R)
+        .map(|r| (0..C).map(|c| Some(m[(r, c)])).collect())
+        .collect()
+}
+
+fn layout_of(rec: &Reconstruction) -> FileLayout {
+    let cameras = rec
+        .cameras
+        .iter()
+        .enumerate()
+        .filter_map(|(view, c)| c.as_ref().map(|c| (view, c)))
+        .map(|(view, c)| CameraEntry {
+            view,
+            p: rows_of(&c.p),
+            k: c.metric.as_ref().map(|m| rows_of(&m.k)),
+            r: c.metric.as_ref().map(|m| rows_of(&m.r)),
+            t: c.metric
+                .as_ref()
+                .map(|m| m.t.iter().map(|v| Some(*v)).collect()),
+        })
+        .collect();
+    let points = rec
+        .points
+        .iter()
+        .enumerate()
+        .filter_map(|(track, x)| {
+            x.as_ref().map(|x| PointEntry {
+                track,
+                x: x.iter().map(|v| Some(*v)).collect(),
+            })
+        })
+        .collect();
+    FileLayout {
+        format: FORMAT_NAME.to_string(),
+        version: FORMAT_VERSION,
+        frame: rec.frame.as_str().to_string(),
+        views: rec.views(),
+        tracks: rec.tracks(),
+        cameras,
+        points,
+        stats: rec.stats.clone(),
+    }
+}
+
+/// The reconstruction as JSON text (pretty-printed, numbers in shortest round-trip form).
+///
+/// This does not validate: a non-finite number is written as `null`, which
+/// [`reconstruction_from_json_str`] refuses; [`write_reconstruction`] checks first.
+pub fn reconstruction_to_json_string(rec: &Reconstruction) -> String {
+    let mut s = serde_json::to_string_pretty(&layout_of(rec))
+        .unwrap_or_else(|e| unreachable!("plain data serializes: {e}"));
+    s.push('\n');
+    s
+}
+
+/// Why `rec` cannot be written faithfully, if it cannot.
+fn check_writable(rec: &Reconstruction) -> std::result::Result<(), String> {
+    for (i, c) in rec.cameras.iter().enumerate() {
+        let Some(c) = c else { continue };
+        if !c.p.iter().all(|v| v.is_finite()) {
+            return Err(format!("camera of view {i}: P has a non-finite entry"));
+        }
+        match &c.metric {
+            Some(m)
+                if !m
+                    .k
+                    .iter()
+                    .chain(m.r.iter())
+                    .chain(m.t.iter())
+                    .all(|v| v.is_finite()) =>
+            {
+                return Err(format!(
+                    "camera of view {i}: K, R or t has a non-finite entry"
+                ));
+            }
+            None if rec.frame == Frame::Metric => {
+                return Err(format!(
+                    "metric frame, but the camera of view {i} has no K, R, t"
+                ));
+            }
+            _ => {}
+        }
+    }
+    for (j, x) in rec.points.iter().enumerate() {
+        if x.is_some_and(|x| !x.iter().all(|v| v.is_finite())) {
+            return Err(format!("point of track {j} has a non-finite coordinate"));
+        }
+    }
+    Ok(())
+}
+
+/// Write the reconstruction file atomically (a temporary file in the same folder, renamed over
+/// `path`), so that a failure leaves no half-written file.
+///
+/// Errors, with nothing written: a non-finite number anywhere, or a metric frame with a camera
+/// lacking `K, R, t`; an operating-system failure.
+pub fn write_reconstruction(path: &Path, rec: &Reconstruction) -> Result<()> {
+    check_writable(rec).map_err(|reason| {
+        MvgError::invalid(
+            Location::file(path.display().to_string()),
+            format!("{reason}; nothing written"),
+        )
+    })?;
+    write_atomic(path, reconstruction_to_json_string(rec).as_bytes())
+}
+
+/// Read a reconstruction file (format in the [module docs](self)).
+///
+/// Errors name the file and the reason (and the line, for JSON syntax and type errors): not
+/// JSON, another `format` or `version`, an unknown `frame`, matrices of the wrong shape (`P`
+/// 3×4, `K` and `R` 3×3, `t` 3, `X` 4), a view or track index out of range or repeated, a
+/// non-finite (`null`) number, a metric camera without `K, R, t`, or only some of them.
+pub fn read_reconstruction(path: &Path) -> Result<Reconstruction> {
+    let text = read_text(path)?;
+    reconstruction_from_json_str(&text, &path.display().to_string())
+}
+
+/// Parse reconstruction JSON already in memory; `source_name` names it in error messages.
+pub fn reconstruction_from_json_str(text: &str, source_name: &str) -> Result<Reconstruction> {
+    let fail = |reason: String| MvgError::invalid(Location::file(source_name), reason);
+    let json_err = |e: serde_json::Error| {
+        MvgError::invalid(
+            Location::line(source_name, e.line().max(1)),
+            format!("not a valid reconstruction file: {e}"),
+        )
+    };
+
+    let header: Header = serde_json::from_str(text).map_err(json_err)?;
+    match header.format {
+        Some(serde_json::Value::String(f)) if f == FORMAT_NAME => {}
+        Some(other) => {
+            return Err(fail(format!(
+                "\"format\" is {other}, expected \"{FORMAT_NAME}\""
+            )))
+        }
+        None => {
+            return Err(fail(format!(
+                "no \"format\" field: not a reconstruction file (\"format\": \"{FORMAT_NAME}\")"
+            )))
+        }
+    }
+    match header.version {
+        Some(v) if v.as_u64() == Some(FORMAT_VERSION) => {}
+        Some(v) => {
+            return Err(fail(format!(
+                "unsupported \"version\" {v}: this reader knows version {FORMAT_VERSION}"
+            )))
+        }
+        None => return Err(fail("no \"version\" field".to_string())),
+    }
+    let layout: FileLayout = serde_json::from_str(text).map_err(json_err)?;
+    from_layout(layout).map_err(fail)
+}
+
+/// A fixed-size matrix from a list of rows, checking shape and finiteness.
+fn matrix<const R: usize, const C: usize>(
+    rows: &[Vec<Num>],
+    what: &str,
+) -> std::result::Result<nalgebra::SMatrix<f64, R, C>, String> {
+    if rows.len() != R || rows.iter().any(|r| r.len() != C) {
+        let shape: Vec<String> = rows.iter().map(|r| r.len().to_string()).collect();
+        return Err(format!("{what} must be {R}×{C} (a list of {R} rows of {C} numbers), got {} rows of [{}] numbers", rows.len(), shape.join(", ")));
+    }
+    let mut m = nalgebra::SMatrix::<f64, R, C>::zeros();
+    for (r, row) in rows.iter().enumerate() {
+        for (c, v) in row.iter().enumerate() {
+            m[(r, c)] = finite(*v, what)?;
+        }
+    }
+    Ok(m)
+}
+
+fn finite(v: Num, what: &str) -> std::result::Result<f64, String> {
+    match v {
+        Some(x) if x.is_finite() => Ok(x),
+        _ => Err(format!("{what} has a non-finite number (null)")),
+    }
+}
+
+fn vector(v: &[Num], len: usize, what: &str) -> std::result::Result<Vec<f64>, String> {
+    if v.len() != len {
+        return Err(format!("{what} must have {len} numbers, got {}", v.len()));
+    }
+    v.iter().map(|x| finite(*x, what)).collect()
+}
+
+fn from_layout(l: FileLayout) -> std::result::Result<Reconstruction, String> {
+    let frame = match l.frame.as_str() {
+        "projective" => Frame::Projective,
+        "metric" => Frame::Metric,
+        other => {
+            return Err(format!(
+                "unknown \"frame\" \"{other}\": expected \"projective\" or \"metric\""
+            ))
+        }
+    };
+    if l.views > MAX_COUNT || l.tracks > MAX_COUNT {
+        return Err(format!(
+            "huge \"views\" ({}) or \"tracks\" ({}): at most {MAX_COUNT}",
+            l.views, l.tracks
+        ));
+    }
+    let mut cameras: Vec<Option<ViewCamera>> = vec![None; l.views];
+    for (k, c) in l.cameras.iter().enumerate() {
+        let what = format!("cameras[{k}] (view {})", c.view);
+        if c.view >= l.views {
+            return Err(format!(
+                "{what}: view {} out of range (\"views\" is {})",
+                c.view, l.views
+            ));
+        }
+        if cameras[c.view].is_some() {
+            return Err(format!("{what}: duplicate camera for view {}", c.view));
+        }
+        let p: Mat34 = matrix(&c.p, &format!("{what}: P"))?;
+        let metric = match (&c.k, &c.r, &c.t) {
+            (Some(k), Some(r), Some(t)) => {
+                let k: Mat3 = matrix(k, &format!("{what}: K"))?;
+                let r: Mat3 = matrix(r, &format!("{what}: R"))?;
+                let t = vector(t, 3, &format!("{what}: t"))?;
+                Some(MetricCamera {
+                    k,
+                    r,
+                    t: Vector3::new(t[0], t[1], t[2]),
+                })
+            }
+            (None, None, None) if frame == Frame::Metric => {
+                return Err(format!(
+                    "{what}: the frame is metric, but the camera has no K, R, t"
+                ));
+            }
+            (None, None, None) => None,
+            _ => {
+                return Err(format!(
+                    "{what}: K, R and t go together (only some are present)"
+                ))
+            }
+        };
+        cameras[c.view] = Some(ViewCamera { p, metric });
+    }
+    let mut points: Vec<Option<Vec4>> = vec![None; l.tracks];
+    for (k, pt) in l.points.iter().enumerate() {
+        let what = format!("points[{k}] (track {})", pt.track);
+        if pt.track >= l.tracks {
+            return Err(format!(
+                "{what}: track {} out of range (\"tracks\" is {})",
+                pt.track, l.tracks
+            ));
+        }
+        if points[pt.track].is_some() {
+            return Err(format!("{what}: duplicate point for track {}", pt.track));
+        }
+        let x = vector(&pt.x, 4, &format!("{what}: X"))?;
+        points[pt.track] = Some(Vec4::new(x[0], x[1], x[2], x[3]));
+    }
+    Ok(Reconstruction {
+        frame,
+        cameras,
+        points,
+        stats: l.stats,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::intrinsics;
+    use crate::io::test_util::{assert_err, write};
+    use serde_json::json;
+
+    fn metric_rec() -> Reconstruction {
+        let k = intrinsics(800.123456789, 790.5, 320.25, 240.0, 0.1);
+        let r = nalgebra::Rotation3::from_euler_angles(0.1, -0.2, 0.3).into_inner();
+        let c0 = MetricCamera {
+            k,
+            r,
+            t: Vector3::new(0.1, 1.0 / 3.0, -2.0),
+        };
+        let c2 = MetricCamera {
+            k,
+            r: Mat3::identity(),
+            t: Vector3::new(1e-17, 0.0, 5.0),
+        };
+        let mut stats = BTreeMap::new();
+        stats.insert("observations".to_string(), json!(5));
+        stats.insert("normalized_cost_px".to_string(), json!(0.123456789012345));
+        stats.insert("extra".to_string(), json!({"list": [1, 2, 3], "name": "x"}));
+        Reconstruction {
+            frame: Frame::Metric,
+            cameras: vec![
+                Some(ViewCamera::metric(c0)),
+                None,
+                Some(ViewCamera::metric(c2)),
+            ],
+            points: vec![
+                Some(Vec4::new(0.1, 0.2, 0.3, 1.0)),
+                None,
+                None,
+                Some(Vec4::new(-1e10, 2.5e-8, 3.0, 0.999999999)),
+            ],
+            stats,
+        }
+    }
+
+    /// serde_json reads floats exactly (to the last bit) only with its `float_roundtrip` feature;
+    /// without it a number may come back one unit in the last place off.
+    fn exact_float_parsing() -> bool {
+        let s = "0.19866933079506122";
+        serde_json::from_str::<f64>(s).unwrap() == s.parse::<f64>().unwrap()
+    }
+
+    fn close(a: &[f64], b: &[f64]) -> bool {
+        a.len() == b.len()
+            && a.iter()
+                .zip(b)
+                .all(|(x, y)| (x - y).abs() <= 4.5e-16 * x.abs().max(y.abs()))
+    }
+
+    /// Equal, or (without exact float parsing) equal up to the last bit of each number.
+    #[track_caller]
+    fn assert_same(a: &Reconstruction, b: &Reconstruction) {
+        if exact_float_parsing() {
+            assert_eq!(a, b);
+            return;
+        }
+        assert_eq!((a.frame, &a.stats), (b.frame, &b.stats));
+        assert_eq!(a.cameras.len(), b.cameras.len());
+        for (ca, cb) in a.cameras.iter().zip(&b.cameras) {
+            match (ca, cb) {
+                (None, None) => {}
+                (Some(ca), Some(cb)) => {
+                    assert!(close(ca.p.as_slice(), cb.p.as_slice()), "{ca:?} != {cb:?}");
+                    match (&ca.metric, &cb.metric) {
+                        (None, None) => {}
+                        (Some(ma), Some(mb)) => {
+                            assert!(close(ma.k.as_slice(), mb.k.as_slice()), "{ma:?} != {mb:?}");
+                            assert!(close(ma.r.as_slice(), mb.r.as_slice()), "{ma:?} != {mb:?}");
+                            assert!(close(ma.t.as_slice(), mb.t.as_slice()), "{ma:?} != {mb:?}");
+                        }
+                        _ => panic!("metric parts differ: {ca:?} != {cb:?}"),
+                    }
+                }
+                _ => panic!("cameras differ: {ca:?} != {cb:?}"),
+            }
+        }
+        assert_eq!(a.points.len(), b.points.len());
+        for (pa, pb) in a.points.iter().zip(&b.points) {
+            match (pa, pb) {
+                (None, None) => {}
+                (Some(pa), Some(pb)) => {
+                    assert!(close(pa.as_slice(), pb.as_slice()), "{pa:?} != {pb:?}")
+                }
+                _ => panic!("points differ: {pa:?} != {pb:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn round_trip_metric_and_projective() {
+        let dir = tempfile::tempdir().unwrap();
+        let rec = metric_rec();
+        let p = dir.path().join("rec.json");
+        write_reconstruction(&p, &rec).unwrap();
+        assert_same(&read_reconstruction(&p).unwrap(), &rec);
+        assert_eq!(
+            std::fs::read_dir(dir.path()).unwrap().count(),
+            1,
+            "temporary file left behind"
+        );
+
+        let mut proj = rec.clone();
+        proj.frame = Frame::Projective;
+        proj.cameras = vec![
+            Some(ViewCamera::projective(Mat34::from_fn(|r, c| {
+                (r * 4 + c) as f64 / 7.0
+            }))),
+            None,
+        ];
+        let text = reconstruction_to_json_string(&proj);
+        assert!(!text.contains("\"K\""), "{text}");
+        assert_same(&reconstruction_from_json_str(&text, "mem").unwrap(), &proj);
+
+        // The layout of the contract.
+        let v: serde_json::Value =
+            serde_json::from_str(&reconstruction_to_json_string(&rec)).unwrap();
+        assert_eq!(v["format"], json!("mvg.reconstruction"));
+        assert_eq!(v["version"], json!(1));
+        assert_eq!(v["frame"], json!("metric"));
+        assert_eq!(
+            (v["views"].clone(), v["tracks"].clone()),
+            (json!(3), json!(4))
+        );
+        assert_eq!(v["cameras"].as_array().unwrap().len(), 2);
+        assert_eq!(v["cameras"][1]["view"], json!(2));
+        assert_eq!(v["cameras"][0]["P"].as_array().unwrap().len(), 3);
+        assert_eq!(v["cameras"][0]["t"].as_array().unwrap().len(), 3);
+        assert_eq!(v["points"][1]["track"], json!(3));
+        assert_eq!(v["stats"]["observations"], json!(5));
+    }
+
+    #[test]
+    fn writer_refuses_unfaithful_data() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("bad.json");
+        let mut rec = metric_rec();
+        rec.points[1] = Some(Vec4::new(f64::NAN, 0.0, 0.0, 1.0));
+        assert_err(
+            write_reconstruction(&p, &rec),
+            &["bad.json", "track 1", "non-finite", "nothing written"],
+        );
+        let mut rec = metric_rec();
+        rec.cameras[1] = Some(ViewCamera::projective(Mat34::identity()));
+        assert_err(
+            write_reconstruction(&p, &rec),
+            &["bad.json", "view 1", "no K, R, t"],
+        );
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    fn base() -> serde_json::Value {
+        serde_json::from_str(&reconstruction_to_json_string(&metric_rec())).unwrap()
+    }
+
+    #[test]
+    fn reader_errors_name_file_and_reason() {
+        let dir = tempfile::tempdir().unwrap();
+        let case = |name: &str, v: serde_json::Value, needles: &[&str]| {
+            let p = write(dir.path(), name, &serde_json::to_string_pretty(&v).unwrap());
+            let mut all = vec![name];
+            all.extend_from_slice(needles);
+            assert_err(read_reconstruction(&p), &all);
+        };
+        let with = |f: &dyn Fn(&mut serde_json::Value)| {
+            let mut v = base();
+            f(&mut v);
+            v
+        };
+        case(
+            "fmt.json",
+            with(&|v| v["format"] = json!("other")),
+            &["\"format\" is \"other\""],
+        );
+        case(
+            "nofmt.json",
+            with(&|v| {
+                v.as_object_mut().unwrap().remove("format");
+            }),
+            &["no \"format\""],
+        );
+        case(
+            "ver.json",
+            with(&|v| v["version"] = json!(2)),
+            &["unsupported \"version\" 2"],
+        );
+        case(
+            "frame.json",
+            with(&|v| v["frame"] = json!("affine")),
+            &["unknown \"frame\" \"affine\""],
+        );
+        case(
+            "p.json",
+            with(&|v| v["cameras"][0]["P"] = json!([[1, 2, 3, 4], [1, 2, 3, 4]])),
+            &["cameras[0] (view 0): P must be 3×4"],
+        );
+        case(
+            "p4.json",
+            with(&|v| v["cameras"][0]["P"][1] = json!([1, 2, 3])),
+            &["P must be 3×4", "[4, 3, 4]"],
+        );
+        case(
+            "k.json",
+            with(&|v| v["cameras"][1]["K"] = json!([[1, 0], [0, 1], [0, 0]])),
+            &["cameras[1] (view 2): K must be 3×3"],
+        );
+        case(
+            "r.json",
+            with(&|v| v["cameras"][0]["R"] = json!([[1, 0, 0], [0, 1, 0]])),
+            &["R must be 3×3"],
+        );
+        case(
+            "t.json",
+            with(&|v| v["cameras"][0]["t"] = json!([1, 2])),
+            &["t must have 3 numbers, got 2"],
+        );
+        case(
+            "x.json",
+            with(&|v| v["points"][0]["X"] = json!([1, 2, 3])),
+            &["points[0] (track 0): X must have 4 numbers"],
+        );
+        case(
+            "nan.json",
+            with(&|v| v["points"][1]["X"][2] = json!(null)),
+            &["points[1] (track 3): X has a non-finite number"],
+        );
+        case(
+            "pnan.json",
+            with(&|v| v["cameras"][0]["P"][2][3] = json!(null)),
+            &["P has a non-finite number"],
+        );
+        case(
+            "view.json",
+            with(&|v| v["cameras"][1]["view"] = json!(3)),
+            &["view 3 out of range (\"views\" is 3)"],
+        );
+        case(
+            "track.json",
+            with(&|v| v["points"][1]["track"] = json!(4)),
+            &["track 4 out of range (\"tracks\" is 4)"],
+        );
+        case(
+            "dupv.json",
+            with(&|v| v["cameras"][1]["view"] = json!(0)),
+            &["cameras[1] (view 0): duplicate camera"],
+        );
+        case(
+            "dupt.json",
+            with(&|v| v["points"][1]["track"] = json!(0)),
+            &["duplicate point for track 0"],
+        );
+        case(
+            "neg.json",
+            with(&|v| v["points"][1]["track"] = json!(-1)),
+            &["invalid value", "line"],
+        );
+        case(
+            "huge.json",
+            with(&|v| v["tracks"] = json!(1u64 << 40)),
+            &["huge"],
+        );
+        case(
+            "nokrt.json",
+            with(&|v| {
+                v["cameras"][0].as_object_mut().unwrap().remove("K");
+            }),
+            &["K, R and t go together"],
+        );
+        let strip = |v: &mut serde_json::Value| {
+            for key in ["K", "R", "t"] {
+                v["cameras"][0].as_object_mut().unwrap().remove(key);
+            }
+        };
+        case(
+            "metric.json",
+            with(&strip),
+            &["frame is metric, but the camera has no K, R, t"],
+        );
+        // The same without K, R, t is fine in a projective frame.
+        let mut v = with(&strip);
+        v["frame"] = json!("projective");
+        v["cameras"][1].as_object_mut().unwrap().remove("K");
+        let p = write(dir.path(), "ok.json", &v.to_string());
+        assert_err(
+            read_reconstruction(&p),
+            &["ok.json", "cameras[1] (view 2): K, R and t go together"],
+        );
+        v["cameras"][1].as_object_mut().unwrap().remove("R");
+        v["cameras"][1].as_object_mut().unwrap().remove("t");
+        let p = write(dir.path(), "ok.json", &v.to_string());
+        let rec = read_reconstruction(&p).unwrap();
+        assert!(rec.cameras.iter().flatten().all(|c| c.metric.is_none()));
+
+        // Syntax and type errors carry the line.
+        let p = write(
+            dir.path(),
+            "syntax.json",
+            "{\n  \"format\": \"mvg.reconstruction\",\n  \"version\": 1,\n  oops\n}",
+        );
+        assert_err(
+            read_reconstruction(&p),
+            &["syntax.json:4", "not a valid reconstruction file"],
+        );
+        let mut text = serde_json::to_string_pretty(&base()).unwrap();
+        text = text.replacen("\"views\": 3", "\"views\": \"three\"", 1);
+        let line = text.lines().position(|l| l.contains("three")).unwrap() + 1;
+        let p = write(dir.path(), "type.json", &text);
+        assert_err(
+            read_reconstruction(&p),
+            &[&format!("type.json:{line}"), "invalid type"],
+        );
+        assert_err(
+            read_reconstruction(&dir.path().join("absent.json")),
+            &["absent.json"],
+        );
+        assert_err(
+            reconstruction_from_json_str("[]", "mem"),
+            &["mem", "no \"format\""],
+        );
+    }
+}

@@ -1,1 +1,0 @@
-//! Reprojection figures, alignment of reconstructions to ground truth, statistical floors.

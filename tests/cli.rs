@@ -1,0 +1,170 @@
+//! The `mvg` command line: commands, outputs, exit statuses and error messages.
+
+use assert_cmd::Command;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+fn mvg() -> Command {
+    Command::cargo_bin("mvg").expect("the mvg binary is built with these tests")
+}
+
+fn stdout_json(out: &std::process::Output) -> Value {
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {}", String::from_utf8_lossy(&out.stdout)))
+}
+
+fn data_dir() -> Option<PathBuf> {
+    let dir = std::env::var_os("MVG_DATA_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"));
+    if dir.join("house").is_dir() {
+        Some(dir)
+    } else if std::env::var("CI").as_deref() == Ok("true") {
+        panic!("dataset folder {} not found (CI=true: a missing dataset is a failure)", dir.display());
+    } else {
+        eprintln!("skipping: datasets not found at {} (set MVG_DATA_DIR)", dir.display());
+        None
+    }
+}
+
+#[test]
+fn help_and_version() {
+    let out = mvg().arg("--help").output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    for cmd in ["demo", "synth", "eval", "info"] {
+        assert!(text.contains(cmd), "--help lacks {cmd}: {text}");
+    }
+    let out = mvg().arg("--version").output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stdout).contains(env!("CARGO_PKG_VERSION")));
+}
+
+#[test]
+fn synth_then_eval_reports_the_noise_level() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("scene");
+    mvg()
+        .args(["synth", "circular", "--views", "8", "--points", "40", "--noise", "0.5", "--seed", "11", "--output"])
+        .arg(&out_dir)
+        .assert()
+        .success();
+    let tracks = out_dir.join("tracks.csv");
+    let truth = out_dir.join("truth.json");
+    assert!(tracks.is_file() && truth.is_file());
+    let out = mvg().arg("eval").arg(&truth).arg("--tracks").arg(&tracks).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v = stdout_json(&out);
+    assert_eq!(v["observations"], 320);
+    let cost = v["normalized_cost_px"].as_f64().unwrap();
+    assert!((cost / 0.5 - 1.0).abs() < 0.15, "normalized cost {cost} for σ = 0.5");
+    let rms = v["rms_point_px"].as_f64().unwrap();
+    assert!((rms / cost - 2f64.sqrt()).abs() < 1e-9);
+    // Against itself as truth the 3D error vanishes.
+    let out = mvg().arg("eval").arg(&truth).arg("--tracks").arg(&tracks).arg("--truth").arg(&truth).output().unwrap();
+    let v = stdout_json(&out);
+    assert!(v["truth"]["error_3d_percent"].as_f64().unwrap() < 1e-9);
+    assert_eq!(v["truth"]["aligned_by"], "similarity");
+    // Same seed, same scene; other seed, other scene.
+    let again = dir.path().join("again");
+    mvg().args(["synth", "circular", "--views", "8", "--points", "40", "--noise", "0.5", "--seed", "11", "--output"]).arg(&again).assert().success();
+    assert_eq!(std::fs::read(&tracks).unwrap(), std::fs::read(again.join("tracks.csv")).unwrap());
+}
+
+#[test]
+fn every_protocol_synthesizes() {
+    let dir = tempfile::tempdir().unwrap();
+    for p in ["lateral", "toward", "circular", "arc", "cone", "plane", "critical", "pose", "calibrated"] {
+        let d = dir.path().join(p);
+        let out = mvg().args(["synth", p, "--seed", "3", "--output"]).arg(&d).output().unwrap();
+        assert!(out.status.success(), "{p}: {}", String::from_utf8_lossy(&out.stderr));
+        let out = mvg().arg("eval").arg(d.join("truth.json")).arg("--tracks").arg(d.join("tracks.csv")).output().unwrap();
+        assert!(out.status.success(), "{p}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(stdout_json(&out)["normalized_cost_px"].as_f64().unwrap() > 0.0, "{p}");
+    }
+}
+
+#[test]
+fn demo_runs_and_writes_on_request() {
+    let out = mvg().arg("demo").output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("normalized_cost_px") && text.contains("ml_floor_px"), "{text}");
+    let dir = tempfile::tempdir().unwrap();
+    mvg().args(["demo", "--seed", "5", "--output"]).arg(dir.path()).assert().success();
+    for f in ["tracks.csv", "truth.json", "reconstruction.json"] {
+        assert!(dir.path().join(f).is_file(), "{f}");
+    }
+    // The written reconstruction scores as the demo said it would.
+    let out = mvg()
+        .arg("eval")
+        .arg(dir.path().join("reconstruction.json"))
+        .arg("--tracks")
+        .arg(dir.path().join("tracks.csv"))
+        .arg("--truth")
+        .arg(dir.path().join("truth.json"))
+        .output()
+        .unwrap();
+    let v = stdout_json(&out);
+    assert!(v["normalized_cost_px"].as_f64().unwrap() < 0.6);
+    assert!(v["truth"]["error_3d_percent"].as_f64().unwrap() < 1.0);
+}
+
+#[test]
+fn info_reads_the_real_datasets() {
+    let Some(data) = data_dir() else { return };
+    for (set, views, tracks, obs) in [("house", 10, 672, 2846), ("dinosaur/points.txt", 36, 4983, 16432), ("dinosaur_trimmed/rotdino.M_inliers.txt", 36, 319, 2651)] {
+        let out = mvg().arg("info").arg(data.join(set)).output().unwrap();
+        assert!(out.status.success(), "{set}: {}", String::from_utf8_lossy(&out.stderr));
+        let v = stdout_json(&out);
+        assert_eq!((v["views"].as_u64(), v["tracks"].as_u64(), v["observations"].as_u64()), (Some(views), Some(tracks), Some(obs)), "{set}");
+    }
+}
+
+#[test]
+fn bad_input_exits_2_naming_file_line_and_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("nothing.csv");
+    let out = mvg().arg("info").arg(&missing).arg("--format").arg("csv").output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nothing.csv"));
+
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "view,track,x,y\n0,0,1.0,2.0\n0,1,nan,2.0\n").unwrap();
+    let out = mvg().arg("info").arg(&bad).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.csv:3"), "{err}");
+
+    let out = mvg().args(["synth", "nope", "--output"]).arg(dir.path().join("o")).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown protocol"));
+
+    let out = mvg().args(["--threads", "0", "demo"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let out = mvg().args(["synth"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2), "clap usage errors exit 2");
+}
+
+#[test]
+fn failures_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().join("scene");
+    let out = mvg().args(["synth", "circular", "--views", "1", "--output"]).arg(&d).output().unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!d.join("tracks.csv").exists() && !d.join("truth.json").exists());
+}
+
+#[test]
+fn degenerate_data_exit_3() {
+    // A reconstruction with no points: nothing to score.
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("s");
+    mvg().args(["synth", "lateral", "--views", "3", "--points", "10", "--output"]).arg(&scene).assert().success();
+    let truth: Value = serde_json::from_slice(&std::fs::read(scene.join("truth.json")).unwrap()).unwrap();
+    let mut empty = truth.clone();
+    empty["points"] = Value::Array(vec![]);
+    let empty_path = dir.path().join("empty.json");
+    std::fs::write(&empty_path, serde_json::to_vec(&empty).unwrap()).unwrap();
+    let out = mvg().arg("eval").arg(&empty_path).arg("--tracks").arg(scene.join("tracks.csv")).output().unwrap();
+    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("degenerate"));
+}
