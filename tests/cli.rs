@@ -9,7 +9,12 @@ fn mvg() -> Command {
 }
 
 fn stdout_json(out: &std::process::Output) -> Value {
-    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {}", String::from_utf8_lossy(&out.stdout)))
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "stdout is not JSON ({e}): {}",
+            String::from_utf8_lossy(&out.stdout)
+        )
+    })
 }
 
 fn data_dir() -> Option<PathBuf> {
@@ -19,9 +24,15 @@ fn data_dir() -> Option<PathBuf> {
     if dir.join("house").is_dir() {
         Some(dir)
     } else if std::env::var("CI").as_deref() == Ok("true") {
-        panic!("dataset folder {} not found (CI=true: a missing dataset is a failure)", dir.display());
+        panic!(
+            "dataset folder {} not found (CI=true: a missing dataset is a failure)",
+            dir.display()
+        );
     } else {
-        eprintln!("skipping: datasets not found at {} (set MVG_DATA_DIR)", dir.display());
+        eprintln!(
+            "skipping: datasets not found at {} (set MVG_DATA_DIR)",
+            dir.display()
+        );
         None
     }
 }
@@ -43,42 +54,107 @@ fn synth_then_eval_reports_the_noise_level() {
     let dir = tempfile::tempdir().unwrap();
     let out_dir = dir.path().join("scene");
     mvg()
-        .args(["synth", "circular", "--views", "8", "--points", "40", "--noise", "0.5", "--seed", "11", "--output"])
+        .args([
+            "synth", "circular", "--views", "8", "--points", "40", "--noise", "0.5", "--seed",
+            "11", "--output",
+        ])
         .arg(&out_dir)
         .assert()
         .success();
     let tracks = out_dir.join("tracks.csv");
     let truth = out_dir.join("truth.json");
     assert!(tracks.is_file() && truth.is_file());
-    let out = mvg().arg("eval").arg(&truth).arg("--tracks").arg(&tracks).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = mvg()
+        .arg("eval")
+        .arg(&truth)
+        .arg("--tracks")
+        .arg(&tracks)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v = stdout_json(&out);
     assert_eq!(v["observations"], 320);
     let cost = v["normalized_cost_px"].as_f64().unwrap();
-    assert!((cost / 0.5 - 1.0).abs() < 0.15, "normalized cost {cost} for σ = 0.5");
+    assert!(
+        (cost / 0.5 - 1.0).abs() < 0.15,
+        "normalized cost {cost} for σ = 0.5"
+    );
     let rms = v["rms_point_px"].as_f64().unwrap();
     assert!((rms / cost - 2f64.sqrt()).abs() < 1e-9);
     // Against itself as truth the 3D error vanishes.
-    let out = mvg().arg("eval").arg(&truth).arg("--tracks").arg(&tracks).arg("--truth").arg(&truth).output().unwrap();
+    let out = mvg()
+        .arg("eval")
+        .arg(&truth)
+        .arg("--tracks")
+        .arg(&tracks)
+        .arg("--truth")
+        .arg(&truth)
+        .output()
+        .unwrap();
     let v = stdout_json(&out);
     assert!(v["truth"]["error_3d_percent"].as_f64().unwrap() < 1e-9);
     assert_eq!(v["truth"]["aligned_by"], "similarity");
     // Same seed, same scene; other seed, other scene.
     let again = dir.path().join("again");
-    mvg().args(["synth", "circular", "--views", "8", "--points", "40", "--noise", "0.5", "--seed", "11", "--output"]).arg(&again).assert().success();
-    assert_eq!(std::fs::read(&tracks).unwrap(), std::fs::read(again.join("tracks.csv")).unwrap());
+    mvg()
+        .args([
+            "synth", "circular", "--views", "8", "--points", "40", "--noise", "0.5", "--seed",
+            "11", "--output",
+        ])
+        .arg(&again)
+        .assert()
+        .success();
+    assert_eq!(
+        std::fs::read(&tracks).unwrap(),
+        std::fs::read(again.join("tracks.csv")).unwrap()
+    );
 }
 
 #[test]
 fn every_protocol_synthesizes() {
     let dir = tempfile::tempdir().unwrap();
-    for p in ["lateral", "toward", "circular", "arc", "cone", "plane", "critical", "pose", "calibrated"] {
+    for p in [
+        "lateral",
+        "toward",
+        "circular",
+        "arc",
+        "cone",
+        "plane",
+        "critical",
+        "pose",
+        "calibrated",
+    ] {
         let d = dir.path().join(p);
-        let out = mvg().args(["synth", p, "--seed", "3", "--output"]).arg(&d).output().unwrap();
-        assert!(out.status.success(), "{p}: {}", String::from_utf8_lossy(&out.stderr));
-        let out = mvg().arg("eval").arg(d.join("truth.json")).arg("--tracks").arg(d.join("tracks.csv")).output().unwrap();
-        assert!(out.status.success(), "{p}: {}", String::from_utf8_lossy(&out.stderr));
-        assert!(stdout_json(&out)["normalized_cost_px"].as_f64().unwrap() > 0.0, "{p}");
+        let out = mvg()
+            .args(["synth", p, "--seed", "3", "--output"])
+            .arg(&d)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{p}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let out = mvg()
+            .arg("eval")
+            .arg(d.join("truth.json"))
+            .arg("--tracks")
+            .arg(d.join("tracks.csv"))
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{p}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(
+            stdout_json(&out)["normalized_cost_px"].as_f64().unwrap() > 0.0,
+            "{p}"
+        );
     }
 }
 
@@ -87,9 +163,16 @@ fn demo_runs_and_writes_on_request() {
     let out = mvg().arg("demo").output().unwrap();
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("normalized_cost_px") && text.contains("ml_floor_px"), "{text}");
+    assert!(
+        text.contains("normalized_cost_px") && text.contains("ml_floor_px"),
+        "{text}"
+    );
     let dir = tempfile::tempdir().unwrap();
-    mvg().args(["demo", "--seed", "5", "--output"]).arg(dir.path()).assert().success();
+    mvg()
+        .args(["demo", "--seed", "5", "--output"])
+        .arg(dir.path())
+        .assert()
+        .success();
     for f in ["tracks.csv", "truth.json", "reconstruction.json"] {
         assert!(dir.path().join(f).is_file(), "{f}");
     }
@@ -111,11 +194,27 @@ fn demo_runs_and_writes_on_request() {
 #[test]
 fn info_reads_the_real_datasets() {
     let Some(data) = data_dir() else { return };
-    for (set, views, tracks, obs) in [("house", 10, 672, 2846), ("dinosaur/points.txt", 36, 4983, 16432), ("dinosaur_trimmed/rotdino.M_inliers.txt", 36, 319, 2651)] {
+    for (set, views, tracks, obs) in [
+        ("house", 10, 672, 2846),
+        ("dinosaur/points.txt", 36, 4983, 16432),
+        ("dinosaur_trimmed/rotdino.M_inliers.txt", 36, 319, 2651),
+    ] {
         let out = mvg().arg("info").arg(data.join(set)).output().unwrap();
-        assert!(out.status.success(), "{set}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{set}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let v = stdout_json(&out);
-        assert_eq!((v["views"].as_u64(), v["tracks"].as_u64(), v["observations"].as_u64()), (Some(views), Some(tracks), Some(obs)), "{set}");
+        assert_eq!(
+            (
+                v["views"].as_u64(),
+                v["tracks"].as_u64(),
+                v["observations"].as_u64()
+            ),
+            (Some(views), Some(tracks), Some(obs)),
+            "{set}"
+        );
     }
 }
 
@@ -123,7 +222,13 @@ fn info_reads_the_real_datasets() {
 fn bad_input_exits_2_naming_file_line_and_reason() {
     let dir = tempfile::tempdir().unwrap();
     let missing = dir.path().join("nothing.csv");
-    let out = mvg().arg("info").arg(&missing).arg("--format").arg("csv").output().unwrap();
+    let out = mvg()
+        .arg("info")
+        .arg(&missing)
+        .arg("--format")
+        .arg("csv")
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("nothing.csv"));
 
@@ -134,7 +239,11 @@ fn bad_input_exits_2_naming_file_line_and_reason() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("bad.csv:3"), "{err}");
 
-    let out = mvg().args(["synth", "nope", "--output"]).arg(dir.path().join("o")).output().unwrap();
+    let out = mvg()
+        .args(["synth", "nope", "--output"])
+        .arg(dir.path().join("o"))
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown protocol"));
 
@@ -148,8 +257,17 @@ fn bad_input_exits_2_naming_file_line_and_reason() {
 fn failures_write_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path().join("scene");
-    let out = mvg().args(["synth", "circular", "--views", "1", "--output"]).arg(&d).output().unwrap();
-    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = mvg()
+        .args(["synth", "circular", "--views", "1", "--output"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(!d.join("tracks.csv").exists() && !d.join("truth.json").exists());
 }
 
@@ -158,13 +276,31 @@ fn degenerate_data_exit_3() {
     // A reconstruction with no points: nothing to score.
     let dir = tempfile::tempdir().unwrap();
     let scene = dir.path().join("s");
-    mvg().args(["synth", "lateral", "--views", "3", "--points", "10", "--output"]).arg(&scene).assert().success();
-    let truth: Value = serde_json::from_slice(&std::fs::read(scene.join("truth.json")).unwrap()).unwrap();
+    mvg()
+        .args([
+            "synth", "lateral", "--views", "3", "--points", "10", "--output",
+        ])
+        .arg(&scene)
+        .assert()
+        .success();
+    let truth: Value =
+        serde_json::from_slice(&std::fs::read(scene.join("truth.json")).unwrap()).unwrap();
     let mut empty = truth.clone();
     empty["points"] = Value::Array(vec![]);
     let empty_path = dir.path().join("empty.json");
     std::fs::write(&empty_path, serde_json::to_vec(&empty).unwrap()).unwrap();
-    let out = mvg().arg("eval").arg(&empty_path).arg("--tracks").arg(scene.join("tracks.csv")).output().unwrap();
-    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = mvg()
+        .arg("eval")
+        .arg(&empty_path)
+        .arg("--tracks")
+        .arg(scene.join("tracks.csv"))
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(String::from_utf8_lossy(&out.stderr).contains("degenerate"));
 }

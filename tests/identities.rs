@@ -13,15 +13,23 @@ fn mat34(v: &[f64]) -> Mat34 {
 /// `m` random cameras and `n` random points, all points at depth ≥ 0.1 in every camera
 /// and every camera of rank 3 with distinct centres.
 fn scene(m: usize, n: usize) -> impl Strategy<Value = (Vec<Mat34>, Vec<Vec4>)> {
-    (prop::collection::vec(-1.0..1.0f64, 12 * m), prop::collection::vec(-1.0..1.0f64, 3 * n)).prop_filter_map(
-        "ill-conditioned draw",
-        move |(c, x)| {
-            let cams: Vec<Mat34> = c.chunks(12).map(|v| {
-                let mut p = mat34(v);
-                p[(2, 3)] += 3.0; // keep the scene in front
-                p
-            }).collect();
-            let pts: Vec<Vec4> = x.chunks(3).map(|v| Vec4::new(v[0], v[1], v[2], 1.0)).collect();
+    (
+        prop::collection::vec(-1.0..1.0f64, 12 * m),
+        prop::collection::vec(-1.0..1.0f64, 3 * n),
+    )
+        .prop_filter_map("ill-conditioned draw", move |(c, x)| {
+            let cams: Vec<Mat34> = c
+                .chunks(12)
+                .map(|v| {
+                    let mut p = mat34(v);
+                    p[(2, 3)] += 3.0; // keep the scene in front
+                    p
+                })
+                .collect();
+            let pts: Vec<Vec4> = x
+                .chunks(3)
+                .map(|v| Vec4::new(v[0], v[1], v[2], 1.0))
+                .collect();
             for p in &cams {
                 let m3: Mat3 = p.fixed_view::<3, 3>(0, 0).into();
                 if m3.determinant().abs() < 0.05 {
@@ -33,14 +41,17 @@ fn scene(m: usize, n: usize) -> impl Strategy<Value = (Vec<Mat34>, Vec<Vec4>)> {
             }
             for i in 0..m {
                 for j in 0..i {
-                    if projective_distance(camera_center(&cams[i]).as_slice(), camera_center(&cams[j]).as_slice()) < 0.05 {
+                    if projective_distance(
+                        camera_center(&cams[i]).as_slice(),
+                        camera_center(&cams[j]).as_slice(),
+                    ) < 0.05
+                    {
                         return None;
                     }
                 }
             }
             Some((cams, pts))
-        },
-    )
+        })
 }
 
 fn rel(a: f64, scale: f64) -> f64 {
@@ -230,16 +241,23 @@ proptest! {
 /// multilinear constraints up to rounding).
 fn constraint_jacobian(cams: &[Mat34], x: &Vec4) -> DMatrix<f64> {
     let m = cams.len();
-    let base: Vec<Vec3> = cams.iter().map(|p| {
-        let y = p * x;
-        y / y.z
-    }).collect();
+    let base: Vec<Vec3> = cams
+        .iter()
+        .map(|p| {
+            let y = p * x;
+            y / y.z
+        })
+        .collect();
     let eval = |pts: &[Vec3]| -> Vec<f64> {
         let mut out = Vec::new();
         for i in 0..m {
             for j in 0..m {
                 if i < j {
-                    out.push(epipolar_residual(&fundamental_from_cameras(&cams[i], &cams[j]), &pts[i], &pts[j]));
+                    out.push(epipolar_residual(
+                        &fundamental_from_cameras(&cams[i], &cams[j]),
+                        &pts[i],
+                        &pts[j],
+                    ));
                 }
                 for k in 0..m {
                     if i != j && i != k && j < k {
@@ -251,7 +269,10 @@ fn constraint_jacobian(cams: &[Mat34], x: &Vec4) -> DMatrix<f64> {
         }
         if m >= 4 {
             let q = quadrifocal_from_cameras(&cams[0], &cams[1], &cams[2], &cams[3]);
-            out.extend(quadrifocal_point_residuals(&q, [&pts[0], &pts[1], &pts[2], &pts[3]]));
+            out.extend(quadrifocal_point_residuals(
+                &q,
+                [&pts[0], &pts[1], &pts[2], &pts[3]],
+            ));
         }
         out
     };

@@ -11,18 +11,31 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// Cameras on an arc looking at the origin, points in a unit ball, pixel noise `sigma`.
-fn scene(views: usize, points: usize, sigma: f64, seed: u64) -> (Vec<Mat34>, Vec<Vector3<f64>>, Tracks) {
+fn scene(
+    views: usize,
+    points: usize,
+    sigma: f64,
+    seed: u64,
+) -> (Vec<Mat34>, Vec<Vector3<f64>>, Tracks) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let k = intrinsics(800.0, 800.0, 320.0, 240.0, 0.0);
     let cams: Vec<Mat34> = (0..views)
         .map(|i| {
             let a = -0.6 + 1.2 * i as f64 / (views.max(2) - 1) as f64;
             let c = Vector3::new(6.0 * a.sin(), 0.3 * (i as f64).sin(), -6.0 * a.cos());
-            MetricCamera::look_at(k, c, Vector3::zeros(), Vector3::new(0.0, -1.0, 0.0)).unwrap().projection()
+            MetricCamera::look_at(k, c, Vector3::zeros(), Vector3::new(0.0, -1.0, 0.0))
+                .unwrap()
+                .projection()
         })
         .collect();
     let pts: Vec<Vector3<f64>> = (0..points)
-        .map(|_| Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)))
+        .map(|_| {
+            Vector3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            )
+        })
         .collect();
     let mut tracks = Tracks::new(views, points);
     for (i, p) in cams.iter().enumerate() {
@@ -30,7 +43,14 @@ fn scene(views: usize, points: usize, sigma: f64, seed: u64) -> (Vec<Mat34>, Vec
             let y = p * Vec4::new(x.x, x.y, x.z, 1.0);
             let nx: f64 = rng.random::<f64>() - 0.5;
             let ny: f64 = rng.random::<f64>() - 0.5;
-            tracks.set(i, j, Vec2::new(y.x / y.z + sigma * nx * 12f64.sqrt(), y.y / y.z + sigma * ny * 12f64.sqrt()));
+            tracks.set(
+                i,
+                j,
+                Vec2::new(
+                    y.x / y.z + sigma * nx * 12f64.sqrt(),
+                    y.y / y.z + sigma * ny * 12f64.sqrt(),
+                ),
+            );
         }
     }
     (cams, pts, tracks)
@@ -58,7 +78,11 @@ fn triangulation_error_grows_linearly_with_noise() {
     let rms = |sigma: f64| {
         let (cams, pts, tracks) = scene(6, 200, sigma, 7);
         let out = triangulate_tracks(&cams, &tracks, &TriangulateOptions::default()).unwrap();
-        let e: f64 = out.iter().zip(&pts).map(|(t, p)| (dehom3(&t.as_ref().unwrap().x).unwrap() - p).norm_squared()).sum();
+        let e: f64 = out
+            .iter()
+            .zip(&pts)
+            .map(|(t, p)| (dehom3(&t.as_ref().unwrap().x).unwrap() - p).norm_squared())
+            .sum();
         (e / pts.len() as f64).sqrt()
     };
     let (a, b) = (rms(0.5), rms(1.0));
@@ -74,10 +98,14 @@ fn triangulation_does_not_depend_on_pixel_scale() {
         let t = Mat3::new(s, 0.0, 0.0, 0.0, s, 0.0, 0.0, 0.0, 1.0);
         let scaled_cams: Vec<Mat34> = cams.iter().map(|p| t * p).collect();
         let scaled = tracks.map_points(|_, p| p * s);
-        let out = triangulate_tracks(&scaled_cams, &scaled, &TriangulateOptions::default()).unwrap();
+        let out =
+            triangulate_tracks(&scaled_cams, &scaled, &TriangulateOptions::default()).unwrap();
         for (a, b) in base.iter().zip(&out) {
             let (a, b) = (a.as_ref().unwrap(), b.as_ref().unwrap());
-            assert!(projective_distance(a.x.as_slice(), b.x.as_slice()) < 1e-9, "scale {s}");
+            assert!(
+                projective_distance(a.x.as_slice(), b.x.as_slice()) < 1e-9,
+                "scale {s}"
+            );
         }
     }
 }
@@ -86,12 +114,28 @@ fn triangulation_does_not_depend_on_pixel_scale() {
 fn triangulation_refuses_degenerate_rays() {
     // Two views with the same centre: the rays coincide.
     let k = intrinsics(500.0, 500.0, 0.0, 0.0, 0.0);
-    let a = MetricCamera::look_at(k, Vector3::new(0.0, 0.0, -5.0), Vector3::zeros(), Vector3::new(0.0, -1.0, 0.0)).unwrap().projection();
-    let b = MetricCamera::look_at(k, Vector3::new(0.0, 0.0, -5.0), Vector3::new(0.3, 0.0, 0.0), Vector3::new(0.0, -1.0, 0.0)).unwrap().projection();
+    let a = MetricCamera::look_at(
+        k,
+        Vector3::new(0.0, 0.0, -5.0),
+        Vector3::zeros(),
+        Vector3::new(0.0, -1.0, 0.0),
+    )
+    .unwrap()
+    .projection();
+    let b = MetricCamera::look_at(
+        k,
+        Vector3::new(0.0, 0.0, -5.0),
+        Vector3::new(0.3, 0.0, 0.0),
+        Vector3::new(0.0, -1.0, 0.0),
+    )
+    .unwrap()
+    .projection();
     let x = Vec4::new(0.1, 0.2, 0.3, 1.0);
     let err = triangulate_point(&[a, b], &[a * x, b * x]).unwrap_err();
     assert!(err.is_degenerate(), "{err}");
-    assert!(!triangulate_point(&[a], &[a * x]).unwrap_err().is_degenerate());
+    assert!(!triangulate_point(&[a], &[a * x])
+        .unwrap_err()
+        .is_degenerate());
 }
 
 #[test]
@@ -116,7 +160,10 @@ fn resection_does_not_depend_on_pixel_scale_and_degrades_gracefully() {
         let scaled: Vec<Vec2> = image.iter().map(|p| p * s).collect();
         let r = resect_dlt(&pts, &scaled).unwrap();
         let t = Mat3::new(1.0 / s, 0.0, 0.0, 0.0, 1.0 / s, 0.0, 0.0, 0.0, 1.0);
-        assert!(projective_distance((t * r.p).as_slice(), base.p.as_slice()) < 1e-9, "scale {s}");
+        assert!(
+            projective_distance((t * r.p).as_slice(), base.p.as_slice()) < 1e-9,
+            "scale {s}"
+        );
     }
     // Noisy points: reprojection error of the order of the noise.
     let e: f64 = pts
@@ -137,7 +184,13 @@ fn resection_refuses_coplanar_points_and_too_few() {
     let flat: Vec<Vector3<f64>> = pts.iter().map(|p| Vector3::new(p.x, p.y, 0.5)).collect();
     let image: Vec<Vec2> = (0..10).map(|j| tracks.get(0, j).unwrap()).collect();
     let err = resect_dlt(&flat, &image).unwrap_err();
-    assert!(err.is_degenerate() && err.to_string().contains("coplanar"), "{err}");
+    assert!(
+        err.is_degenerate() && err.to_string().contains("coplanar"),
+        "{err}"
+    );
     let err = resect_dlt(&pts[..5], &image[..5]).unwrap_err();
-    assert!(!err.is_degenerate() && err.to_string().contains("at least 6"), "{err}");
+    assert!(
+        !err.is_degenerate() && err.to_string().contains("at least 6"),
+        "{err}"
+    );
 }

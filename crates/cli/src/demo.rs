@@ -19,10 +19,19 @@ pub struct Args {
 
 /// Run the embedded pipeline and print its summary.
 pub fn run(a: Args) -> Result<(), Failure> {
-    let opts = DemoOptions { seed: a.seed, ..DemoOptions::default() };
+    let opts = DemoOptions {
+        seed: a.seed,
+        ..DemoOptions::default()
+    };
     let run = demo(&opts)?;
     let t = &run.scene.tracks;
-    println!("mvg demo: protocol B circular motion, {} views, {} points, Gaussian noise {} px, seed {}", t.views(), t.tracks(), opts.sigma, opts.seed);
+    println!(
+        "mvg demo: protocol B circular motion, {} views, {} points, Gaussian noise {} px, seed {}",
+        t.views(),
+        t.tracks(),
+        opts.sigma,
+        opts.seed
+    );
     println!("stages: true-camera tensors vs tracks -> DLT resection -> linear triangulation -> RQ decomposition");
     for (name, value) in &run.figures {
         println!("  {name:<28} {value:>12.6}");
@@ -31,9 +40,18 @@ pub fn run(a: Args) -> Result<(), Failure> {
         ensure_dir(dir)?;
         let truth = run.scene.truth();
         let files = write_all(vec![
-            (dir.join("tracks.csv"), Box::new(|p: &Path| write_tracks_csv(p, t))),
-            (dir.join("truth.json"), Box::new(|p: &Path| write_reconstruction(p, &truth))),
-            (dir.join("reconstruction.json"), Box::new(|p: &Path| write_reconstruction(p, &run.reconstruction))),
+            (
+                dir.join("tracks.csv"),
+                Box::new(|p: &Path| write_tracks_csv(p, t)),
+            ),
+            (
+                dir.join("truth.json"),
+                Box::new(|p: &Path| write_reconstruction(p, &truth)),
+            ),
+            (
+                dir.join("reconstruction.json"),
+                Box::new(|p: &Path| write_reconstruction(p, &run.reconstruction)),
+            ),
         ])?;
         for f in files {
             println!("wrote {}", f.display());

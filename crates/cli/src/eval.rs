@@ -55,7 +55,12 @@ pub fn run(a: Args) -> Result<(), Failure> {
     if let Some(t) = &a.truth {
         let truth = read_reconstruction(t)?;
         if truth.tracks() != rec.tracks() {
-            return Err(Failure::usage(format!("{}: {} tracks, the reconstruction has {}", t.display(), truth.tracks(), rec.tracks())));
+            return Err(Failure::usage(format!(
+                "{}: {} tracks, the reconstruction has {}",
+                t.display(),
+                truth.tracks(),
+                rec.tracks()
+            )));
         }
         let cmp = metrics::compare_to_truth_reconstruction(&rec, &truth)?;
         out.insert(
@@ -70,6 +75,9 @@ pub fn run(a: Args) -> Result<(), Failure> {
             }),
         );
     }
-    println!("{}", serde_json::to_string_pretty(&Value::Object(out)).expect("serializable"));
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&Value::Object(out)).expect("serializable")
+    );
     Ok(())
 }

@@ -27,6 +27,9 @@ pub fn run(a: Args) -> Result<(), Failure> {
         "missing_fraction": t.missing_fraction(),
         "track_length_histogram": t.length_histogram(),
     });
-    println!("{}", serde_json::to_string_pretty(&out).expect("serializable"));
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&out).expect("serializable")
+    );
     Ok(())
 }

@@ -45,14 +45,20 @@ pub struct Failure {
 
 impl From<MvgError> for Failure {
     fn from(e: MvgError) -> Self {
-        Failure { code: if e.is_degenerate() { 3 } else { 2 }, message: e.to_string() }
+        Failure {
+            code: if e.is_degenerate() { 3 } else { 2 },
+            message: e.to_string(),
+        }
     }
 }
 
 impl Failure {
     /// Unusable arguments (exit 2).
     pub fn usage(message: impl Into<String>) -> Self {
-        Failure { code: 2, message: message.into() }
+        Failure {
+            code: 2,
+            message: message.into(),
+        }
     }
 }
 
@@ -64,7 +70,9 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
         // Only fails if a pool already exists, which cannot happen this early.
-        let _ = rayon::ThreadPoolBuilder::new().num_threads(t).build_global();
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global();
     }
     let result = match cli.command {
         Command::Demo(a) => demo::run(a),

@@ -5,7 +5,12 @@ use std::path::{Path, PathBuf};
 
 /// Create `dir` (and parents) if needed.
 pub fn ensure_dir(dir: &Path) -> Result<(), Failure> {
-    std::fs::create_dir_all(dir).map_err(|e| Failure::usage(format!("{}: cannot create the output folder: {e}", dir.display())))
+    std::fs::create_dir_all(dir).map_err(|e| {
+        Failure::usage(format!(
+            "{}: cannot create the output folder: {e}",
+            dir.display()
+        ))
+    })
 }
 
 /// A deferred write of one file to the path it is given.

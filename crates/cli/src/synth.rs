@@ -33,19 +33,37 @@ pub fn run(a: Args) -> Result<(), Failure> {
     let protocol: Protocol = a.protocol.parse()?;
     if let Some(s) = a.noise {
         if !(s >= 0.0 && s.is_finite()) {
-            return Err(Failure::usage(format!("--noise: expected a non-negative number of pixels, got {s}")));
+            return Err(Failure::usage(format!(
+                "--noise: expected a non-negative number of pixels, got {s}"
+            )));
         }
     }
-    let opts = SynthOptions { views: a.views, points: a.points, noise: a.noise.map(|s| protocol.noise_with_level(s)), seed: a.seed, ..SynthOptions::default() };
+    let opts = SynthOptions {
+        views: a.views,
+        points: a.points,
+        noise: a.noise.map(|s| protocol.noise_with_level(s)),
+        seed: a.seed,
+        ..SynthOptions::default()
+    };
     let scene = synth::generate(protocol, &opts)?;
     let mut truth = scene.truth();
-    truth.stats.insert("protocol".into(), protocol.name().into());
+    truth
+        .stats
+        .insert("protocol".into(), protocol.name().into());
     truth.stats.insert("seed".into(), a.seed.into());
-    truth.stats.insert("noise_px".into(), scene_noise(&opts, protocol).into());
+    truth
+        .stats
+        .insert("noise_px".into(), scene_noise(&opts, protocol).into());
     ensure_dir(&a.output)?;
     let files = write_all(vec![
-        (a.output.join("tracks.csv"), Box::new(|p: &std::path::Path| write_tracks_csv(p, &scene.tracks))),
-        (a.output.join("truth.json"), Box::new(|p: &std::path::Path| write_reconstruction(p, &truth))),
+        (
+            a.output.join("tracks.csv"),
+            Box::new(|p: &std::path::Path| write_tracks_csv(p, &scene.tracks)),
+        ),
+        (
+            a.output.join("truth.json"),
+            Box::new(|p: &std::path::Path| write_reconstruction(p, &truth)),
+        ),
     ])?;
     println!(
         "{}: {} views, {} tracks, {} observations -> {}",
@@ -53,11 +71,17 @@ pub fn run(a: Args) -> Result<(), Failure> {
         scene.tracks.views(),
         scene.tracks.tracks(),
         scene.tracks.observations(),
-        files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+        files
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     Ok(())
 }
 
 fn scene_noise(opts: &SynthOptions, protocol: Protocol) -> f64 {
-    opts.noise.unwrap_or_else(|| protocol.default_noise()).sigma()
+    opts.noise
+        .unwrap_or_else(|| protocol.default_noise())
+        .sigma()
 }

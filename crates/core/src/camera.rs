@@ -22,7 +22,12 @@ fn det3_cols(p: &Mat34, cols: [usize; 3]) -> f64 {
 ///
 /// `P C = 0` exactly in exact arithmetic; `C` is zero when `P` has rank < 3.
 pub fn camera_center(p: &Mat34) -> Vec4 {
-    Vec4::new(det3_cols(p, [1, 2, 3]), -det3_cols(p, [0, 2, 3]), det3_cols(p, [0, 1, 3]), -det3_cols(p, [0, 1, 2]))
+    Vec4::new(
+        det3_cols(p, [1, 2, 3]),
+        -det3_cols(p, [0, 2, 3]),
+        det3_cols(p, [0, 1, 3]),
+        -det3_cols(p, [0, 1, 2]),
+    )
 }
 
 /// `P X`: the homogeneous image of a world point (its third coordinate is the projective depth
@@ -93,7 +98,12 @@ impl MetricCamera {
     /// (`up` is the world direction that appears upwards in the image).
     ///
     /// Returns `None` when the viewing direction is parallel to `up` or `c == target`.
-    pub fn look_at(k: Mat3, c: Vector3<f64>, target: Vector3<f64>, up: Vector3<f64>) -> Option<Self> {
+    pub fn look_at(
+        k: Mat3,
+        c: Vector3<f64>,
+        target: Vector3<f64>,
+        up: Vector3<f64>,
+    ) -> Option<Self> {
         let z = (target - c).try_normalize(1e-12)?;
         let x = z.cross(&up).try_normalize(1e-12)?;
         let y = z.cross(&x);
@@ -158,7 +168,9 @@ pub fn decompose(p: &Mat34) -> Result<(MetricCamera, f64)> {
     let (k_raw, r) = rq3(&(m * sign));
     let s = k_raw[(2, 2)];
     let p4: Vector3<f64> = p.column(3).into_owned() * sign;
-    let k_inv = k_raw.try_inverse().ok_or_else(|| MvgError::degenerate("singular intrinsics", "check the camera"))?;
+    let k_inv = k_raw
+        .try_inverse()
+        .ok_or_else(|| MvgError::degenerate("singular intrinsics", "check the camera"))?;
     let t = k_inv * p4;
     Ok((MetricCamera { k: k_raw / s, r, t }, s * sign))
 }

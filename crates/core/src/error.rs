@@ -19,12 +19,18 @@ pub struct Location {
 impl Location {
     /// A location in `file`, on no particular line.
     pub fn file(file: impl Into<String>) -> Self {
-        Self { file: file.into(), line: None }
+        Self {
+            file: file.into(),
+            line: None,
+        }
     }
 
     /// A location on a 1-based `line` of `file`.
     pub fn line(file: impl Into<String>, line: usize) -> Self {
-        Self { file: file.into(), line: Some(line) }
+        Self {
+            file: file.into(),
+            line: Some(line),
+        }
     }
 }
 
@@ -77,23 +83,35 @@ pub enum MvgError {
 impl MvgError {
     /// An [`MvgError::InvalidInput`] at `location`.
     pub fn invalid(location: Location, reason: impl Into<String>) -> Self {
-        MvgError::InvalidInput { location, reason: reason.into() }
+        MvgError::InvalidInput {
+            location,
+            reason: reason.into(),
+        }
     }
 
     /// An [`MvgError::InvalidInput`] about a named argument (no file involved).
     pub fn argument(name: &str, reason: impl Into<String>) -> Self {
-        MvgError::InvalidInput { location: Location::file(format!("argument `{name}`")), reason: reason.into() }
+        MvgError::InvalidInput {
+            location: Location::file(format!("argument `{name}`")),
+            reason: reason.into(),
+        }
     }
 
     /// An [`MvgError::Degenerate`] saying what is degenerate and what would fix it.
     pub fn degenerate(what: impl Into<String>, fix: impl Into<String>) -> Self {
-        MvgError::Degenerate { what: what.into(), fix: fix.into() }
+        MvgError::Degenerate {
+            what: what.into(),
+            fix: fix.into(),
+        }
     }
 
     /// True for the errors that mean "the data are degenerate or the method failed"
     /// (exit status 3 / `mvg.DegenerateError`), false for unusable input (exit 2 / `ValueError`).
     pub fn is_degenerate(&self) -> bool {
-        matches!(self, MvgError::Degenerate { .. } | MvgError::NotConverged { .. })
+        matches!(
+            self,
+            MvgError::Degenerate { .. } | MvgError::NotConverged { .. }
+        )
     }
 }
 

@@ -24,7 +24,10 @@ pub fn from_faer(a: faer::MatRef<'_, f64>) -> DMatrix<f64> {
 pub fn null_vector(a: &DMatrix<f64>) -> Result<(DVector<f64>, Vec<f64>)> {
     let (rows, cols) = a.shape();
     if rows == 0 || cols == 0 || !a.iter().all(|v| v.is_finite()) {
-        return Err(MvgError::degenerate("empty or non-finite linear system", "check the input for NaN or infinite values"));
+        return Err(MvgError::degenerate(
+            "empty or non-finite linear system",
+            "check the input for NaN or infinite values",
+        ));
     }
     if rows <= 64 {
         // Pad to square so that the full right singular basis exists when rows < cols.
@@ -36,7 +39,9 @@ pub fn null_vector(a: &DMatrix<f64>) -> Result<(DVector<f64>, Vec<f64>)> {
             a
         };
         let svd = a.clone().svd(false, true);
-        let vt = svd.v_t.ok_or_else(|| MvgError::degenerate("SVD failed", "check the input"))?;
+        let vt = svd
+            .v_t
+            .ok_or_else(|| MvgError::degenerate("SVD failed", "check the input"))?;
         let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
         order.sort_by(|&i, &j| svd.singular_values[j].total_cmp(&svd.singular_values[i]));
         let sv: Vec<f64> = order.iter().map(|&i| svd.singular_values[i]).collect();
@@ -44,14 +49,19 @@ pub fn null_vector(a: &DMatrix<f64>) -> Result<(DVector<f64>, Vec<f64>)> {
         Ok((vt.row(last).transpose(), sv))
     } else {
         let fa = to_faer(a);
-        let svd = fa.thin_svd().map_err(|_| MvgError::degenerate("SVD did not converge", "check the input"))?;
+        let svd = fa
+            .thin_svd()
+            .map_err(|_| MvgError::degenerate("SVD did not converge", "check the input"))?;
         let s = svd.S().column_vector();
         let k = s.nrows();
         let sv: Vec<f64> = (0..k).map(|i| s[i]).collect();
         let v = svd.V();
         if k < cols {
             // Thin SVD of a wide matrix: cannot happen here (rows > 64 ≥ cols in practice).
-            return Err(MvgError::degenerate("system has more unknowns than equations", "add equations"));
+            return Err(MvgError::degenerate(
+                "system has more unknowns than equations",
+                "add equations",
+            ));
         }
         Ok((DVector::from_fn(cols, |i, _| v[(i, k - 1)]), sv))
     }

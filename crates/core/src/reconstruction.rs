@@ -45,7 +45,10 @@ impl ViewCamera {
 
     /// A metric camera, `P = K [R | t]`.
     pub fn metric(m: MetricCamera) -> Self {
-        Self { p: m.projection(), metric: Some(m) }
+        Self {
+            p: m.projection(),
+            metric: Some(m),
+        }
     }
 }
 

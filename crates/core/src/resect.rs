@@ -29,17 +29,32 @@ pub struct Resection {
 /// coplanar or collinear world points, for which the DLT has no unique solution (degenerate).
 pub fn resect_dlt(world: &[Vector3<f64>], image: &[Vec2]) -> Result<Resection> {
     if world.len() != image.len() {
-        return Err(MvgError::argument("image", format!("{} world points but {} image points", world.len(), image.len())));
+        return Err(MvgError::argument(
+            "image",
+            format!(
+                "{} world points but {} image points",
+                world.len(),
+                image.len()
+            ),
+        ));
     }
     if world.len() < 6 {
-        return Err(MvgError::argument("world", format!("DLT resection needs at least 6 points, got {}", world.len())));
+        return Err(MvgError::argument(
+            "world",
+            format!("DLT resection needs at least 6 points, got {}", world.len()),
+        ));
     }
-    if !world.iter().all(|p| p.iter().all(|v| v.is_finite())) || !image.iter().all(|p| p.iter().all(|v| v.is_finite())) {
+    if !world.iter().all(|p| p.iter().all(|v| v.is_finite()))
+        || !image.iter().all(|p| p.iter().all(|v| v.is_finite()))
+    {
         return Err(MvgError::argument("world", "non-finite coordinate"));
     }
     let tw = hartley_3d(world.iter().copied())?;
     let ti = hartley(image.iter().copied())?;
-    let xw: Vec<Vec4> = world.iter().map(|p| tw.apply(&Vec4::new(p.x, p.y, p.z, 1.0))).collect();
+    let xw: Vec<Vec4> = world
+        .iter()
+        .map(|p| tw.apply(&Vec4::new(p.x, p.y, p.z, 1.0)))
+        .collect();
     // Coplanarity: smallest eigenvalue of the standardized scatter matrix.
     let scatter = xw.iter().fold(Matrix3::zeros(), |m, x| {
         let v = Vector3::new(x.x, x.y, x.z);
@@ -81,5 +96,9 @@ pub fn resect_dlt(world: &[Vector3<f64>], image: &[Vec2]) -> Result<Resection> {
         p = -p;
     }
     let depths = (0..n).map(|i| depth(&p, i)).collect();
-    Ok(Resection { p, depths, singular_values: sv })
+    Ok(Resection {
+        p,
+        depths,
+        singular_values: sv,
+    })
 }

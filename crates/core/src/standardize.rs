@@ -40,7 +40,10 @@ pub struct ImageTransform {
 impl ImageTransform {
     /// The identity transform.
     pub fn identity() -> Self {
-        Self { t: Mat3::identity(), t_inv: Mat3::identity() }
+        Self {
+            t: Mat3::identity(),
+            t_inv: Mat3::identity(),
+        }
     }
 
     /// `x' = s (x − c)`: scale `s > 0` about centre `c`.
@@ -105,7 +108,10 @@ pub fn hartley<I: IntoIterator<Item = Vec2>>(points: I) -> Result<ImageTransform
     if !(mean > 0.0 && mean.is_finite()) {
         return Err(no_points("image points"));
     }
-    Ok(ImageTransform::scale_about(std::f64::consts::SQRT_2 / mean, c))
+    Ok(ImageTransform::scale_about(
+        std::f64::consts::SQRT_2 / mean,
+        c,
+    ))
 }
 
 /// Triggs standardization: the bounding box of the points, scaled isotropically into `[−1, 1]²`
@@ -130,9 +136,15 @@ pub fn unit_box<I: IntoIterator<Item = Vec2>>(points: I) -> Result<ImageTransfor
 pub fn unit_box_for_size(width: f64, height: f64) -> Result<ImageTransform> {
     let side = width.max(height);
     if !(side > 0.0 && side.is_finite()) {
-        return Err(MvgError::argument("image size", "width and height must be positive and finite"));
+        return Err(MvgError::argument(
+            "image size",
+            "width and height must be positive and finite",
+        ));
     }
-    Ok(ImageTransform::scale_about(2.0 / side, Vec2::new(width / 2.0, height / 2.0)))
+    Ok(ImageTransform::scale_about(
+        2.0 / side,
+        Vec2::new(width / 2.0, height / 2.0),
+    ))
 }
 
 /// Scale a homogeneous 3-vector to unit length (the last step of Triggs' scheme).
@@ -147,7 +159,10 @@ pub fn unit_norm(x: &Vec3) -> Vec3 {
 }
 
 /// The standardizing transform of one set of points under `scheme`.
-pub fn transform_for<I: IntoIterator<Item = Vec2>>(scheme: Standardization, points: I) -> Result<ImageTransform> {
+pub fn transform_for<I: IntoIterator<Item = Vec2>>(
+    scheme: Standardization,
+    points: I,
+) -> Result<ImageTransform> {
     match scheme {
         Standardization::None => Ok(ImageTransform::identity()),
         Standardization::Hartley => hartley(points),
@@ -181,7 +196,10 @@ pub struct WorldTransform {
 impl WorldTransform {
     /// The identity.
     pub fn identity() -> Self {
-        Self { h: Mat4::identity(), h_inv: Mat4::identity() }
+        Self {
+            h: Mat4::identity(),
+            h_inv: Mat4::identity(),
+        }
     }
 
     /// `X' = s (X − c)`.
@@ -231,7 +249,11 @@ mod tests {
 
     #[test]
     fn hartley_centres_and_scales() {
-        let pts = [Vec2::new(100.0, 50.0), Vec2::new(300.0, 80.0), Vec2::new(120.0, 400.0)];
+        let pts = [
+            Vec2::new(100.0, 50.0),
+            Vec2::new(300.0, 80.0),
+            Vec2::new(120.0, 400.0),
+        ];
         let t = hartley(pts).unwrap();
         let q: Vec<Vec2> = pts.iter().map(|p| t.apply_point(p)).collect();
         let c = q.iter().fold(Vec2::zeros(), |a, p| a + p) / 3.0;
@@ -243,7 +265,11 @@ mod tests {
 
     #[test]
     fn unit_box_fits_square() {
-        let pts = [Vec2::new(0.0, 0.0), Vec2::new(640.0, 480.0), Vec2::new(10.0, 5.0)];
+        let pts = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(640.0, 480.0),
+            Vec2::new(10.0, 5.0),
+        ];
         let t = unit_box(pts).unwrap();
         for p in pts {
             let q = t.apply_point(&p);
@@ -254,7 +280,9 @@ mod tests {
 
     #[test]
     fn coincident_points_are_degenerate() {
-        assert!(hartley([Vec2::new(1.0, 1.0), Vec2::new(1.0, 1.0)]).unwrap_err().is_degenerate());
+        assert!(hartley([Vec2::new(1.0, 1.0), Vec2::new(1.0, 1.0)])
+            .unwrap_err()
+            .is_degenerate());
         assert!(unit_box(std::iter::empty()).is_err());
         assert!(hartley_3d([Vector3::new(1.0, 2.0, 3.0)]).is_err());
     }

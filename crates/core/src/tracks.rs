@@ -19,7 +19,11 @@ pub struct Tracks {
 impl Tracks {
     /// `views × tracks` entries, all missing.
     pub fn new(views: usize, tracks: usize) -> Self {
-        Self { views, tracks, obs: vec![None; views * tracks] }
+        Self {
+            views,
+            tracks,
+            obs: vec![None; views * tracks],
+        }
     }
 
     /// Build from a dense array of shape `(m, n, 2)` (row-major) with NaN where not seen.
@@ -30,7 +34,11 @@ impl Tracks {
         if data.len() != views * tracks * 2 {
             return Err(MvgError::argument(
                 "x",
-                format!("expected {} values for {views} views × {tracks} tracks × 2, got {}", views * tracks * 2, data.len()),
+                format!(
+                    "expected {} values for {views} views × {tracks} tracks × 2, got {}",
+                    views * tracks * 2,
+                    data.len()
+                ),
             ));
         }
         let mut t = Self::new(views, tracks);
@@ -42,12 +50,18 @@ impl Tracks {
                     (true, true) => {}
                     (false, false) => {
                         if !u.is_finite() || !v.is_finite() {
-                            return Err(MvgError::argument("x", format!("view {i}, track {j}: infinite coordinate")));
+                            return Err(MvgError::argument(
+                                "x",
+                                format!("view {i}, track {j}: infinite coordinate"),
+                            ));
                         }
                         t.set(i, j, Vec2::new(u, v));
                     }
                     _ => {
-                        return Err(MvgError::argument("x", format!("view {i}, track {j}: only one coordinate is NaN")));
+                        return Err(MvgError::argument(
+                            "x",
+                            format!("view {i}, track {j}: only one coordinate is NaN"),
+                        ));
                     }
                 }
             }
@@ -117,7 +131,9 @@ impl Tracks {
 
     /// Number of views in which `track` is seen.
     pub fn track_length(&self, track: usize) -> usize {
-        (0..self.views).filter(|&i| self.get(i, track).is_some()).count()
+        (0..self.views)
+            .filter(|&i| self.get(i, track).is_some())
+            .count()
     }
 
     /// `hist[k]` = number of tracks seen in exactly `k` views (`k = 0..=m`).

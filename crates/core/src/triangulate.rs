@@ -38,7 +38,10 @@ pub struct TriangulateOptions {
 
 impl Default for TriangulateOptions {
     fn default() -> Self {
-        Self { standardization: Standardization::Hartley, min_views: 2 }
+        Self {
+            standardization: Standardization::Hartley,
+            min_views: 2,
+        }
     }
 }
 
@@ -50,10 +53,16 @@ impl Default for TriangulateOptions {
 /// on one line with the point on it or a point at a camera centre (degenerate).
 pub fn triangulate_point(cameras: &[Mat34], xs: &[Vec3]) -> Result<TriangulatedPoint> {
     if cameras.len() != xs.len() {
-        return Err(MvgError::argument("xs", format!("{} cameras but {} points", cameras.len(), xs.len())));
+        return Err(MvgError::argument(
+            "xs",
+            format!("{} cameras but {} points", cameras.len(), xs.len()),
+        ));
     }
     if cameras.len() < 2 {
-        return Err(MvgError::argument("xs", "triangulation needs at least two views"));
+        return Err(MvgError::argument(
+            "xs",
+            "triangulation needs at least two views",
+        ));
     }
     let mut a = DMatrix::zeros(2 * cameras.len(), 4);
     for (i, (p, x)) in cameras.iter().zip(xs).enumerate() {
@@ -80,7 +89,11 @@ pub fn triangulate_point(cameras: &[Mat34], xs: &[Vec3]) -> Result<TriangulatedP
         x = -x;
     }
     let depths = (0..cameras.len()).map(|i| (i, depth(&x, i))).collect();
-    Ok(TriangulatedPoint { x, depths, singular_values: s })
+    Ok(TriangulatedPoint {
+        x,
+        depths,
+        singular_values: s,
+    })
 }
 
 /// Triangulate every track seen in at least `opts.min_views` views, in parallel.
@@ -90,18 +103,31 @@ pub fn triangulate_point(cameras: &[Mat34], xs: &[Vec3]) -> Result<TriangulatedP
 /// before the final solve. Points come back in the cameras' world frame; depths refer to the
 /// cameras as given and the pixel points `(u, v, 1)`. Entry `j` is `None` for a track seen too
 /// rarely or whose rays are degenerate.
-pub fn triangulate_tracks(cameras: &[Mat34], tracks: &Tracks, opts: &TriangulateOptions) -> Result<Vec<Option<TriangulatedPoint>>> {
+pub fn triangulate_tracks(
+    cameras: &[Mat34],
+    tracks: &Tracks,
+    opts: &TriangulateOptions,
+) -> Result<Vec<Option<TriangulatedPoint>>> {
     if cameras.len() != tracks.views() {
-        return Err(MvgError::argument("cameras", format!("{} cameras for {} views", cameras.len(), tracks.views())));
+        return Err(MvgError::argument(
+            "cameras",
+            format!("{} cameras for {} views", cameras.len(), tracks.views()),
+        ));
     }
     let transforms = standardize::per_view(tracks, opts.standardization)?;
-    let std_cams: Vec<Mat34> = cameras.iter().zip(&transforms).map(|(p, t)| crate::camera::normalize_frobenius(&t.standardize_camera(p))).collect();
+    let std_cams: Vec<Mat34> = cameras
+        .iter()
+        .zip(&transforms)
+        .map(|(p, t)| crate::camera::normalize_frobenius(&t.standardize_camera(p)))
+        .collect();
     let solve = |cams: &[Mat34]| -> Vec<Option<TriangulatedPoint>> {
         (0..tracks.tracks())
             .into_par_iter()
             .map(|j| {
-                let (views, xs): (Vec<usize>, Vec<Vec3>) =
-                    tracks.track_observations(j).map(|(i, p)| (i, transforms[i].apply(&Vec3::new(p.x, p.y, 1.0)))).unzip();
+                let (views, xs): (Vec<usize>, Vec<Vec3>) = tracks
+                    .track_observations(j)
+                    .map(|(i, p)| (i, transforms[i].apply(&Vec3::new(p.x, p.y, 1.0))))
+                    .unzip();
                 if views.len() < opts.min_views.max(2) {
                     return None;
                 }
@@ -111,9 +137,16 @@ pub fn triangulate_tracks(cameras: &[Mat34], tracks: &Tracks, opts: &Triangulate
             .collect()
     };
     let first = solve(&std_cams);
-    let finite: Vec<_> = first.iter().flatten().filter_map(|t| crate::geom::dehom3(&t.x)).collect();
+    let finite: Vec<_> = first
+        .iter()
+        .flatten()
+        .filter_map(|t| crate::geom::dehom3(&t.x))
+        .collect();
     let world = standardize::hartley_3d(finite).unwrap_or_else(|_| WorldTransform::identity());
-    let world_cams: Vec<Mat34> = std_cams.iter().map(|p| crate::camera::normalize_frobenius(&world.standardize_camera(p))).collect();
+    let world_cams: Vec<Mat34> = std_cams
+        .iter()
+        .map(|p| crate::camera::normalize_frobenius(&world.standardize_camera(p)))
+        .collect();
     let second = solve(&world_cams);
     Ok(second
         .into_iter()

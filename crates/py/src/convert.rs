@@ -43,18 +43,44 @@ impl<T> OrPy<T> for mvg_core::Result<T> {
 
 /// The array's data, row-major, after checking its shape (`None` in `shape` = any size)
 /// and that every value is finite unless `allow_nan`.
-pub fn read(name: &str, a: &ArrayIn<'_>, shape: &[Option<usize>], allow_nan: bool) -> PyResult<(Vec<usize>, Vec<f64>)> {
+pub fn read(
+    name: &str,
+    a: &ArrayIn<'_>,
+    shape: &[Option<usize>],
+    allow_nan: bool,
+) -> PyResult<(Vec<usize>, Vec<f64>)> {
     let got = a.shape().to_vec();
-    let ok = got.len() == shape.len() && got.iter().zip(shape).all(|(g, s)| s.is_none_or(|s| s == *g));
+    let ok = got.len() == shape.len()
+        && got
+            .iter()
+            .zip(shape)
+            .all(|(g, s)| s.is_none_or(|s| s == *g));
     if !ok {
-        let want: Vec<String> = shape.iter().map(|s| s.map_or("n".to_string(), |v| v.to_string())).collect();
-        return Err(PyValueError::new_err(format!("{name}: expected shape ({}), got {:?}", want.join(", "), got)));
+        let want: Vec<String> = shape
+            .iter()
+            .map(|s| s.map_or("n".to_string(), |v| v.to_string()))
+            .collect();
+        return Err(PyValueError::new_err(format!(
+            "{name}: expected shape ({}), got {:?}",
+            want.join(", "),
+            got
+        )));
     }
     let data: Vec<f64> = a.as_array().iter().copied().collect();
-    if let Some(bad) = data.iter().position(|v| if allow_nan { v.is_infinite() } else { !v.is_finite() }) {
+    if let Some(bad) = data.iter().position(|v| {
+        if allow_nan {
+            v.is_infinite()
+        } else {
+            !v.is_finite()
+        }
+    }) {
         return Err(PyValueError::new_err(format!(
             "{name}: non-finite value at flat index {bad}{}",
-            if allow_nan { " (NaN marks a missing entry; infinity is not allowed)" } else { "" }
+            if allow_nan {
+                " (NaN marks a missing entry; infinity is not allowed)"
+            } else {
+                ""
+            }
         )));
     }
     Ok((got, data))
@@ -92,11 +118,15 @@ pub fn cameras(name: &str, a: &ArrayIn<'_>) -> PyResult<Vec<Mat34>> {
 
 /// A new numpy array of `shape` from row-major `data`.
 pub fn array<'py>(py: Python<'py>, shape: &[usize], data: Vec<f64>) -> Bound<'py, PyArrayDyn<f64>> {
-    ArrayD::from_shape_vec(IxDyn(shape), data).expect("shape matches data").into_pyarray(py)
+    ArrayD::from_shape_vec(IxDyn(shape), data)
+        .expect("shape matches data")
+        .into_pyarray(py)
 }
 
 /// Row-major data of a nalgebra matrix.
-pub fn rows<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::RawStorage<f64, R, C>>(m: &nalgebra::Matrix<f64, R, C, S>) -> Vec<f64> {
+pub fn rows<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::RawStorage<f64, R, C>>(
+    m: &nalgebra::Matrix<f64, R, C, S>,
+) -> Vec<f64> {
     let mut v = Vec::with_capacity(m.nrows() * m.ncols());
     for i in 0..m.nrows() {
         for j in 0..m.ncols() {
@@ -125,4 +155,3 @@ pub fn out_mat34<'py>(py: Python<'py>, m: &Mat34) -> Bound<'py, PyArrayDyn<f64>>
 pub fn out_vec<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArrayDyn<f64>> {
     array(py, &[v.len()], v.to_vec())
 }
-

@@ -5,6 +5,10 @@
 
 mod cameras;
 mod convert;
+mod io;
+mod metrics;
+mod recon;
+mod synth;
 mod tensors;
 
 use pyo3::prelude::*;
@@ -13,7 +17,13 @@ use pyo3::prelude::*;
 #[pymodule]
 fn mvg(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    m.add("DegenerateError", m.py().get_type::<convert::DegenerateError>())?;
+    m.add(
+        "DegenerateError",
+        m.py().get_type::<convert::DegenerateError>(),
+    )?;
+    m.add_class::<recon::PyReconstruction>()?;
+    m.add_function(wrap_pyfunction!(io::load_tracks, m)?)?;
+    m.add_function(wrap_pyfunction!(io::save_tracks, m)?)?;
     m.add_function(wrap_pyfunction!(tensors::fundamental_from_cameras, m)?)?;
     m.add_function(wrap_pyfunction!(tensors::trifocal_from_cameras, m)?)?;
     m.add_function(wrap_pyfunction!(tensors::quadrifocal_from_cameras, m)?)?;
@@ -26,5 +36,14 @@ fn mvg(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(cameras::standardizing_transform, m)?)?;
     m.add_function(wrap_pyfunction!(cameras::triangulate, m)?)?;
     m.add_function(wrap_pyfunction!(cameras::resect, m)?)?;
+    m.add_function(wrap_pyfunction!(metrics::reprojection_stats, m)?)?;
+    m.add_function(wrap_pyfunction!(metrics::normalized_cost, m)?)?;
+    m.add_function(wrap_pyfunction!(metrics::rms_point, m)?)?;
+    m.add_function(wrap_pyfunction!(metrics::align_similarity, m)?)?;
+    m.add_function(wrap_pyfunction!(metrics::align_projective, m)?)?;
+    m.add_function(wrap_pyfunction!(metrics::compare_to_truth, m)?)?;
+    m.add_function(wrap_pyfunction!(metrics::ml_residual_floor, m)?)?;
+    m.add_function(wrap_pyfunction!(metrics::projective_dof, m)?)?;
+    m.add_function(wrap_pyfunction!(synth::synth, m)?)?;
     Ok(())
 }

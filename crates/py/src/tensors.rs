@@ -11,15 +11,28 @@ use pyo3::prelude::*;
 /// `[e_i^j]× P_j P_i⁺` with the scale included.
 #[pyfunction]
 #[pyo3(name = "fundamental_from_cameras")]
-pub fn fundamental_from_cameras<'py>(py: Python<'py>, pi: ArrayIn<'py>, pj: ArrayIn<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-    Ok(out_mat3(py, &tensor::fundamental_from_cameras(&mat34("Pi", &pi)?, &mat34("Pj", &pj)?)))
+pub fn fundamental_from_cameras<'py>(
+    py: Python<'py>,
+    pi: ArrayIn<'py>,
+    pj: ArrayIn<'py>,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    Ok(out_mat3(
+        py,
+        &tensor::fundamental_from_cameras(&mat34("Pi", &pi)?, &mat34("Pj", &pj)?),
+    ))
 }
 
 /// Trifocal tensor `T[a][b][c] = (−1)^a det[P_i without row a; row b of P_j; row c of P_k]`,
 /// shape (3, 3, 3), based in view i.
 #[pyfunction]
-pub fn trifocal_from_cameras<'py>(py: Python<'py>, pi: ArrayIn<'py>, pj: ArrayIn<'py>, pk: ArrayIn<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-    let t = tensor::trifocal_from_cameras(&mat34("Pi", &pi)?, &mat34("Pj", &pj)?, &mat34("Pk", &pk)?);
+pub fn trifocal_from_cameras<'py>(
+    py: Python<'py>,
+    pi: ArrayIn<'py>,
+    pj: ArrayIn<'py>,
+    pk: ArrayIn<'py>,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let t =
+        tensor::trifocal_from_cameras(&mat34("Pi", &pi)?, &mat34("Pj", &pj)?, &mat34("Pk", &pk)?);
     Ok(array(py, &[3, 3, 3], t.to_array().to_vec()))
 }
 
@@ -33,26 +46,55 @@ pub fn quadrifocal_from_cameras<'py>(
     p3: ArrayIn<'py>,
     p4: ArrayIn<'py>,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-    let q = tensor::quadrifocal_from_cameras(&mat34("P1", &p1)?, &mat34("P2", &p2)?, &mat34("P3", &p3)?, &mat34("P4", &p4)?);
+    let q = tensor::quadrifocal_from_cameras(
+        &mat34("P1", &p1)?,
+        &mat34("P2", &p2)?,
+        &mat34("P3", &p3)?,
+        &mat34("P4", &p4)?,
+    );
     Ok(array(py, &[3, 3, 3, 3], q.q.to_vec()))
 }
 
 /// Epipole `e_i^j = P_j C_i`: the image of the centre of camera i in camera j.
 #[pyfunction]
-pub fn epipole<'py>(py: Python<'py>, pi: ArrayIn<'py>, pj: ArrayIn<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-    Ok(out_vec(py, tensor::epipole(&mat34("Pi", &pi)?, &mat34("Pj", &pj)?).as_slice()))
+pub fn epipole<'py>(
+    py: Python<'py>,
+    pi: ArrayIn<'py>,
+    pj: ArrayIn<'py>,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    Ok(out_vec(
+        py,
+        tensor::epipole(&mat34("Pi", &pi)?, &mat34("Pj", &pj)?).as_slice(),
+    ))
 }
 
 /// Homography `x_j ≃ H x_i` induced by the world plane `plane · X = 0`.
 #[pyfunction]
-pub fn homography_from_cameras<'py>(py: Python<'py>, pi: ArrayIn<'py>, pj: ArrayIn<'py>, plane: ArrayIn<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-    Ok(out_mat3(py, &tensor::homography_from_cameras(&mat34("Pi", &pi)?, &mat34("Pj", &pj)?, &vec4("plane", &plane)?)))
+pub fn homography_from_cameras<'py>(
+    py: Python<'py>,
+    pi: ArrayIn<'py>,
+    pj: ArrayIn<'py>,
+    plane: ArrayIn<'py>,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    Ok(out_mat3(
+        py,
+        &tensor::homography_from_cameras(
+            &mat34("Pi", &pi)?,
+            &mat34("Pj", &pj)?,
+            &vec4("plane", &plane)?,
+        ),
+    ))
 }
 
 /// Transfer a point pair `(x_i, x_j)` (homogeneous 3-vectors) into view k through a trifocal
 /// tensor based in view i. Returns the homogeneous point in view k.
 #[pyfunction]
-pub fn transfer_point<'py>(py: Python<'py>, t: ArrayIn<'py>, xi: ArrayIn<'py>, xj: ArrayIn<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+pub fn transfer_point<'py>(
+    py: Python<'py>,
+    t: ArrayIn<'py>,
+    xi: ArrayIn<'py>,
+    xj: ArrayIn<'py>,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
     let (_, d) = crate::convert::read("T", &t, &[Some(3), Some(3), Some(3)], false)?;
     let arr: [f64; 27] = d.try_into().expect("27 entries");
     let tt = tensor::Trifocal::from_array(&arr);

@@ -32,7 +32,12 @@ pub struct DemoOptions {
 
 impl Default for DemoOptions {
     fn default() -> Self {
-        Self { seed: 11, views: 8, points: 40, sigma: 0.5 }
+        Self {
+            seed: 11,
+            views: 8,
+            points: 40,
+            sigma: 0.5,
+        }
     }
 }
 
@@ -69,30 +74,46 @@ pub fn demo(opts: &DemoOptions) -> Result<DemoRun> {
         let f = fundamental_from_cameras(&truth_cams[i], &truth_cams[i + 1]);
         for j in 0..n {
             if let (Some(a), Some(b)) = (tracks.get(i, j), tracks.get(i + 1, j)) {
-                e2 += point_line_distance(&(f * hom(&a)), &b).powi(2) + point_line_distance(&(f.transpose() * hom(&b)), &a).powi(2);
+                e2 += point_line_distance(&(f * hom(&a)), &b).powi(2)
+                    + point_line_distance(&(f.transpose() * hom(&b)), &a).powi(2);
                 count += 2;
             }
         }
     }
-    figures.push(("epipolar_distance_rms_px".into(), (e2 / count.max(1) as f64).sqrt()));
+    figures.push((
+        "epipolar_distance_rms_px".into(),
+        (e2 / count.max(1) as f64).sqrt(),
+    ));
     let (mut t2, mut tcount) = (0.0, 0usize);
     for i in 0..m.saturating_sub(2) {
         let t = trifocal_from_cameras(&truth_cams[i], &truth_cams[i + 1], &truth_cams[i + 2]);
         for j in 0..n {
-            if let (Some(a), Some(b), Some(c)) = (tracks.get(i, j), tracks.get(i + 1, j), tracks.get(i + 2, j)) {
-                if let Some(x) = t.transfer_point(&hom(&a), &hom(&b)).as_ref().and_then(dehom) {
+            if let (Some(a), Some(b), Some(c)) =
+                (tracks.get(i, j), tracks.get(i + 1, j), tracks.get(i + 2, j))
+            {
+                if let Some(x) = t
+                    .transfer_point(&hom(&a), &hom(&b))
+                    .as_ref()
+                    .and_then(dehom)
+                {
                     t2 += (x - c).norm_squared();
                     tcount += 1;
                 }
             }
         }
     }
-    figures.push(("trifocal_transfer_rms_px".into(), (t2 / tcount.max(1) as f64).sqrt()));
+    figures.push((
+        "trifocal_transfer_rms_px".into(),
+        (t2 / tcount.max(1) as f64).sqrt(),
+    ));
 
     // Resection from the true points, then triangulation from the resected cameras.
     let mut cameras = Vec::with_capacity(m);
     for i in 0..m {
-        let (world, image): (Vec<_>, Vec<_>) = tracks.view_observations(i).map(|(j, p)| (scene.points[j], p)).unzip();
+        let (world, image): (Vec<_>, Vec<_>) = tracks
+            .view_observations(i)
+            .map(|(j, p)| (scene.points[j], p))
+            .unzip();
         let r = resect_dlt(&world, &image)?;
         let (metric, _) = decompose(&r.p)?;
         cameras.push(metric);
@@ -101,24 +122,39 @@ pub fn demo(opts: &DemoOptions) -> Result<DemoRun> {
     let points = triangulate_tracks(&projections, tracks, &TriangulateOptions::default())?;
     let mut rec = Reconstruction {
         frame: Frame::Metric,
-        cameras: cameras.iter().map(|c| Some(ViewCamera::metric(*c))).collect(),
+        cameras: cameras
+            .iter()
+            .map(|c| Some(ViewCamera::metric(*c)))
+            .collect(),
         points: points.iter().map(|p| p.as_ref().map(|t| t.x)).collect(),
         stats: BTreeMap::new(),
     };
     let stats = metrics::reprojection_stats(&rec, tracks)?;
     rec.stats = stats.to_stats();
     let d = metrics::projective_dof(m, n);
-    let floor = metrics::ml_residual_floor(opts.sigma, d, metrics::projective_measurements(stats.observations));
+    let floor = metrics::ml_residual_floor(
+        opts.sigma,
+        d,
+        metrics::projective_measurements(stats.observations),
+    );
     let truth: Vec<_> = scene.points.iter().map(|p| Some(*p)).collect();
     let cmp = metrics::compare_points(&rec.points, &truth, Alignment::Similarity)?;
-    let focal_err = cameras.iter().map(|c| (c.k[(0, 0)] / scene.cameras[0].k[(0, 0)] - 1.0).abs()).fold(0.0, f64::max);
+    let focal_err = cameras
+        .iter()
+        .map(|c| (c.k[(0, 0)] / scene.cameras[0].k[(0, 0)] - 1.0).abs())
+        .fold(0.0, f64::max);
     figures.push(("normalized_cost_px".into(), stats.normalized_cost_px));
     figures.push(("ml_floor_px".into(), floor));
     figures.push(("error_3d_percent".into(), cmp.error_3d_percent));
     figures.push(("max_focal_error_percent".into(), 100.0 * focal_err));
     rec.stats.insert("ml_floor_px".into(), floor.into());
-    rec.stats.insert("error_3d_percent".into(), cmp.error_3d_percent.into());
-    Ok(DemoRun { scene, reconstruction: rec, figures })
+    rec.stats
+        .insert("error_3d_percent".into(), cmp.error_3d_percent.into());
+    Ok(DemoRun {
+        scene,
+        reconstruction: rec,
+        figures,
+    })
 }
 
 #[cfg(test)]

@@ -56,8 +56,12 @@ pub fn quadrifocal_point_residuals(q: &Quadrifocal, x: [&Vec3; 4]) -> [f64; 81] 
         for b in 0..3 {
             for c in 0..3 {
                 for d in 0..3 {
-                    let (l1, l2, l3, l4) =
-                        (s[0].column(a).into_owned(), s[1].column(b).into_owned(), s[2].column(c).into_owned(), s[3].column(d).into_owned());
+                    let (l1, l2, l3, l4) = (
+                        s[0].column(a).into_owned(),
+                        s[1].column(b).into_owned(),
+                        s[2].column(c).into_owned(),
+                        s[3].column(d).into_owned(),
+                    );
                     out[27 * a + 9 * b + 3 * c + d] = q.contract(&l1, &l2, &l3, &l4);
                 }
             }

@@ -76,6 +76,11 @@ impl<'a> JointImage<'a> {
 
     /// Quadrifocal tensor of views `a, b, c, d`.
     pub fn quadrifocal(&self, a: usize, b: usize, c: usize, d: usize) -> Quadrifocal {
-        super::quadrifocal_from_cameras(&self.cameras[a], &self.cameras[b], &self.cameras[c], &self.cameras[d])
+        super::quadrifocal_from_cameras(
+            &self.cameras[a],
+            &self.cameras[b],
+            &self.cameras[c],
+            &self.cameras[d],
+        )
     }
 }

@@ -54,8 +54,12 @@ pub fn quadrifocal_from_cameras(p1: &Mat34, p2: &Mat34, p3: &Mat34, p4: &Mat34) 
         for b in 0..3 {
             for c in 0..3 {
                 for d in 0..3 {
-                    q[27 * a + 9 * b + 3 * c + d] =
-                        minor([p1.row(a).into_owned(), p2.row(b).into_owned(), p3.row(c).into_owned(), p4.row(d).into_owned()]);
+                    q[27 * a + 9 * b + 3 * c + d] = minor([
+                        p1.row(a).into_owned(),
+                        p2.row(b).into_owned(),
+                        p3.row(c).into_owned(),
+                        p4.row(d).into_owned(),
+                    ]);
                 }
             }
         }

@@ -48,7 +48,11 @@ impl Trifocal {
 
     /// Frobenius norm of all 27 entries.
     pub fn norm(&self) -> f64 {
-        self.slices.iter().map(|s| s.norm_squared()).sum::<f64>().sqrt()
+        self.slices
+            .iter()
+            .map(|s| s.norm_squared())
+            .sum::<f64>()
+            .sqrt()
     }
 
     /// `M(x_i) = Σ_a x_i^a T[a]`: the 3×3 matrix (indices `b, c`) of a point of view `i`.
@@ -106,7 +110,13 @@ pub fn trifocal_from_cameras(p_i: &Mat34, p_j: &Mat34, p_k: &Mat34) -> Trifocal 
         let sign = if a % 2 == 0 { 1.0 } else { -1.0 };
         for b in 0..3 {
             for c in 0..3 {
-                s[(b, c)] = sign * minor([ri[0], ri[1], p_j.row(b).into_owned(), p_k.row(c).into_owned()]);
+                s[(b, c)] = sign
+                    * minor([
+                        ri[0],
+                        ri[1],
+                        p_j.row(b).into_owned(),
+                        p_k.row(c).into_owned(),
+                    ]);
             }
         }
     }

@@ -1,0 +1,32 @@
+//! Track files.
+
+use crate::cameras::tracks_from;
+use crate::convert::{array, ArrayIn, OrPy};
+use mvg_core::io::{read_tracks, write_tracks_csv, TrackFormat};
+use numpy::PyArrayDyn;
+use pyo3::prelude::*;
+use std::path::PathBuf;
+
+/// Read a track file: `format` is "auto" (default), "vgg", "viff", "matrix" or "csv".
+///
+/// Returns an array `(m, n, 2)` of pixel coordinates with NaN where a track is not seen.
+/// Views and tracks keep the file's 0-based numbering.
+#[pyfunction]
+#[pyo3(signature = (path, format="auto"))]
+pub fn load_tracks<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    format: &str,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let fmt: TrackFormat = format.parse().or_py()?;
+    let (t, _) = py.detach(|| read_tracks(&path, fmt)).or_py()?;
+    Ok(array(py, &[t.views(), t.tracks(), 2], t.to_dense()))
+}
+
+/// Write tracks `(m, n, 2)` (NaN = not seen) as the csv interchange format
+/// (`view,track,x,y`, 0-based ids). The file appears complete or not at all.
+#[pyfunction]
+pub fn save_tracks(path: PathBuf, x: ArrayIn<'_>) -> PyResult<()> {
+    let t = tracks_from("x", &x)?;
+    write_tracks_csv(&path, &t).or_py()
+}
