@@ -2,7 +2,6 @@
 
 use assert_cmd::Command;
 use serde_json::Value;
-use std::path::{Path, PathBuf};
 
 fn mvg() -> Command {
     Command::cargo_bin("mvg").expect("the mvg binary is built with these tests")
@@ -15,26 +14,6 @@ fn stdout_json(out: &std::process::Output) -> Value {
             String::from_utf8_lossy(&out.stdout)
         )
     })
-}
-
-fn data_dir() -> Option<PathBuf> {
-    let dir = std::env::var_os("MVG_DATA_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"));
-    if dir.join("house").is_dir() {
-        Some(dir)
-    } else if std::env::var("CI").as_deref() == Ok("true") {
-        panic!(
-            "dataset folder {} not found (CI=true: a missing dataset is a failure)",
-            dir.display()
-        );
-    } else {
-        eprintln!(
-            "skipping: datasets not found at {} (set MVG_DATA_DIR)",
-            dir.display()
-        );
-        None
-    }
 }
 
 #[test]
@@ -193,13 +172,15 @@ fn demo_runs_and_writes_on_request() {
 
 #[test]
 fn info_reads_the_real_datasets() {
-    let Some(data) = data_dir() else { return };
     for (set, views, tracks, obs) in [
         ("house", 10, 672, 2846),
         ("dinosaur/points.txt", 36, 4983, 16432),
         ("dinosaur_trimmed/rotdino.M_inliers.txt", 36, 319, 2651),
     ] {
-        let out = mvg().arg("info").arg(data.join(set)).output().unwrap();
+        let Some(path) = mvg_suite::dataset(set) else {
+            return;
+        };
+        let out = mvg().arg("info").arg(path).output().unwrap();
         assert!(
             out.status.success(),
             "{set}: {}",

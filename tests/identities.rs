@@ -324,3 +324,54 @@ fn degenerate_camera_is_reported() {
     assert!(err.is_degenerate(), "{err}");
     let _ = Vector3::<f64>::zeros();
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 32, .. ProptestConfig::default() })]
+
+    /// F, T and Q are arrangements of the joint image's Grassmann coordinates, with the signs
+    /// of the conventions.
+    #[test]
+    fn tensors_are_views_of_the_joint_image((cams, _) in scene(4, 1)) {
+        let j = JointImage::new(&cams);
+        let without = |a: usize| -> [usize; 2] { match a { 0 => [1, 2], 1 => [0, 2], _ => [0, 1] } };
+        let f = j.fundamental(0, 1);
+        let t = j.trifocal(0, 1, 2);
+        let q = j.quadrifocal(0, 1, 2, 3);
+        for a in 0..3 {
+            let [a1, a2] = without(a);
+            for b in 0..3 {
+                let [b1, b2] = without(b);
+                let sign = if (a + b) % 2 == 0 { 1.0 } else { -1.0 };
+                let g = sign * j.coordinate([(0, a1), (0, a2), (1, b1), (1, b2)]);
+                prop_assert!((f[(b, a)] - g).abs() <= 1e-12 * f.norm());
+                for c in 0..3 {
+                    let sa = if a % 2 == 0 { 1.0 } else { -1.0 };
+                    let g = sa * j.coordinate([(0, a1), (0, a2), (1, b), (2, c)]);
+                    prop_assert!((t.get(a, b, c) - g).abs() <= 1e-12 * t.norm());
+                    for d in 0..3 {
+                        let g = j.coordinate([(0, a), (1, b), (2, c), (3, d)]);
+                        prop_assert!((q.get(a, b, c, d) - g).abs() <= 1e-12 * q.norm());
+                    }
+                }
+            }
+        }
+        prop_assert!((j.epipole(0, 1) - epipole(&cams[0], &cams[1])).norm() == 0.0);
+    }
+
+    /// World and image changes of coordinates act on cameras as `T P H⁻¹`.
+    #[test]
+    fn camera_transforms_preserve_projections((cams, pts) in scene(1, 3), h in prop::collection::vec(-0.5..0.5f64, 16), s in 0.01..100.0f64) {
+        let hm = Mat4::from_row_slice(&h) + Mat4::identity();
+        prop_assume!(hm.determinant().abs() > 0.1);
+        let t = Mat3::new(s, 0.0, 3.0, 0.0, s, -7.0, 0.0, 0.0, 1.0);
+        let moved = mvg::camera::transform_image(&t, &mvg::camera::transform_world(&cams[0], &hm).unwrap());
+        for x in &pts {
+            let a = moved * (hm * x);
+            let b = t * (cams[0] * x);
+            prop_assert!((a - b).norm() <= 1e-9 * b.norm());
+        }
+        prop_assert!(projective_distance(
+            mvg::camera::normalize_frobenius(&cams[0]).as_slice(),
+            cams[0].as_slice()) < 1e-12);
+    }
+}

@@ -174,3 +174,37 @@ pub fn decompose(p: &Mat34) -> Result<(MetricCamera, f64)> {
     let t = k_inv * p4;
     Ok((MetricCamera { k: k_raw / s, r, t }, s * sign))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn look_at_puts_up_at_the_top_of_the_image() {
+        let k = intrinsics(100.0, 100.0, 50.0, 50.0, 0.0);
+        let up = Vector3::new(0.0, 0.0, 1.0);
+        let cam =
+            MetricCamera::look_at(k, Vector3::new(-5.0, 0.0, 0.0), Vector3::zeros(), up).unwrap();
+        assert!((cam.r.determinant() - 1.0).abs() < 1e-12);
+        let project = |x: Vector3<f64>| {
+            let y = cam.projection() * Vec4::new(x.x, x.y, x.z, 1.0);
+            (y.x / y.z, y.y / y.z)
+        };
+        let (_, v_top) = project(up);
+        let (u0, v0) = project(Vector3::zeros());
+        assert!((u0 - 50.0).abs() < 1e-9 && (v0 - 50.0).abs() < 1e-9);
+        assert!(v_top < v0, "image y points down, so `up` has a smaller v");
+        assert!(cam.depth(&Vector3::zeros()) > 0.0);
+        assert!(MetricCamera::look_at(k, Vector3::zeros(), up, up).is_none());
+    }
+
+    #[test]
+    fn rq_factors_are_triangular_and_orthogonal() {
+        let m = Mat3::new(2.0, 1.0, 3.0, -1.0, 4.0, 0.5, 0.3, 0.2, 1.0);
+        let (k, r) = rq3(&m);
+        assert!((k * r - m).norm() < 1e-12);
+        assert!((r * r.transpose() - Mat3::identity()).norm() < 1e-12);
+        assert!(k[(1, 0)].abs() < 1e-15 && k[(2, 0)].abs() < 1e-15 && k[(2, 1)].abs() < 1e-15);
+        assert!((0..3).all(|i| k[(i, i)] > 0.0));
+    }
+}

@@ -101,7 +101,9 @@ pub fn transfer_point<'py>(
     let xi = crate::convert::vec3("xi", &xi)?;
     let xj = crate::convert::vec3("xj", &xj)?;
     let x = tt.transfer_point(&xi, &xj).ok_or_else(|| {
-        crate::convert::DegenerateError::new_err("transfer undefined: x_i is an epipole or the points do not match; move the point off the epipole")
+        crate::convert::DegenerateError::new_err(
+            "transfer undefined: x_i is an epipole or the points do not match; move the point off the epipole",
+        )
     })?;
     Ok(out_vec(py, &rows(&x)))
 }

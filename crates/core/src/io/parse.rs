@@ -74,7 +74,9 @@ impl<'a> Source<'a> {
                 continue;
             }
             if let Some(b) = blank {
-                return Err(self.error(b, "blank line inside the file (rows are identified by their position, so every later row would shift)"));
+                return Err(
+                    self.error(b, "blank line inside the file (rows are identified by their position, so every later row would shift)")
+                );
             }
             out.push(Row {
                 line: k + 1,

@@ -246,7 +246,11 @@ fn matrix<const R: usize, const C: usize>(
 ) -> std::result::Result<nalgebra::SMatrix<f64, R, C>, String> {
     if rows.len() != R || rows.iter().any(|r| r.len() != C) {
         let shape: Vec<String> = rows.iter().map(|r| r.len().to_string()).collect();
-        return Err(format!("{what} must be {R}×{C} (a list of {R} rows of {C} numbers), got {} rows of [{}] numbers", rows.len(), shape.join(", ")));
+        return Err(format!(
+            "{what} must be {R}×{C} (a list of {R} rows of {C} numbers), got {} rows of [{}] numbers",
+            rows.len(),
+            shape.join(", ")
+        ));
     }
     let mut m = nalgebra::SMatrix::<f64, R, C>::zeros();
     for (r, row) in rows.iter().enumerate() {

@@ -47,7 +47,10 @@ pub fn parse_viff(text: &str, source_name: &str) -> Result<Tracks> {
         } else if toks.len() != cols {
             return Err(src.error(
                 row.line,
-                format!("ragged row: {} columns, but line {first_line} has {cols} (every track row holds one x y pair per view)", toks.len()),
+                format!(
+                    "ragged row: {} columns, but line {first_line} has {cols} (every track row holds one x y pair per view)",
+                    toks.len()
+                ),
             ));
         }
         let mut vals = Vec::with_capacity(cols);
