@@ -285,3 +285,63 @@ fn degenerate_data_exit_3() {
     );
     assert!(String::from_utf8_lossy(&out.stderr).contains("degenerate"));
 }
+
+#[test]
+fn synth_with_outliers_and_missing_data() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().join("s");
+    mvg()
+        .args([
+            "synth",
+            "arc",
+            "--views",
+            "10",
+            "--points",
+            "50",
+            "--outliers",
+            "0.1",
+            "--track-length",
+            "4",
+            "--output",
+        ])
+        .arg(&d)
+        .assert()
+        .success();
+    let out = mvg()
+        .arg("info")
+        .arg(d.join("tracks.csv"))
+        .output()
+        .unwrap();
+    let v = stdout_json(&out);
+    let hist: Vec<u64> = v["track_length_histogram"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_u64().unwrap())
+        .collect();
+    assert_eq!(
+        hist[0] + hist[1],
+        0,
+        "every track in at least 2 views: {hist:?}"
+    );
+    assert!(v["missing_fraction"].as_f64().unwrap() > 0.3);
+    let truth: Value =
+        serde_json::from_slice(&std::fs::read(d.join("truth.json")).unwrap()).unwrap();
+    let obs = v["observations"].as_u64().unwrap() as f64;
+    let n_out = truth["stats"]["outliers"].as_array().unwrap().len() as f64;
+    assert!((n_out - (0.1 * obs).round()).abs() < 0.5);
+    let out = mvg()
+        .args([
+            "synth",
+            "arc",
+            "--missing",
+            "0.2",
+            "--track-length",
+            "3",
+            "--output",
+        ])
+        .arg(dir.path().join("x"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}

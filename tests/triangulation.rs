@@ -194,3 +194,29 @@ fn resection_refuses_coplanar_points_and_too_few() {
         "{err}"
     );
 }
+
+#[test]
+fn sparse_views_and_short_tracks_are_handled() {
+    let (cams, pts, mut tracks) = scene(4, 10, 0.0, 8);
+    // View 3 keeps a single observation; track 0 is then seen in views 0 and 3 only.
+    for j in 1..10 {
+        tracks.clear(3, j);
+    }
+    tracks.clear(1, 0);
+    tracks.clear(2, 0);
+    // Track 1 is seen in one view: not triangulated.
+    tracks.clear(1, 1);
+    tracks.clear(2, 1);
+    let out = triangulate_tracks(&cams, &tracks, &TriangulateOptions::default()).unwrap();
+    assert!(out[1].is_none());
+    for j in [0, 2, 5, 9] {
+        let x = dehom3(&out[j].as_ref().unwrap().x).unwrap();
+        assert!((x - pts[j]).norm() < 1e-8, "track {j}");
+    }
+    let strict = TriangulateOptions {
+        min_views: 3,
+        ..TriangulateOptions::default()
+    };
+    let out = triangulate_tracks(&cams, &tracks, &strict).unwrap();
+    assert!(out[0].is_none() && out[2].is_some());
+}

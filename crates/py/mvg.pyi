@@ -133,6 +133,10 @@ def synth(
     points: Optional[int] = None,
     noise: Optional[float] = None,
     seed: int = 0,
+    outliers: float = 0.0,
+    outlier_px: float = 50.0,
+    missing: Optional[float] = None,
+    track_length: Optional[float] = None,
 ) -> dict[str, Any]:
     """A seeded scene: ``x``, ``x_clean`` (m, n, 2), ``P`` (m, 3, 4), ``K``, ``R`` (m, 3, 3), ``t`` (m, 3),
     ``X`` (n, 3), ``image_size``, ``plane``, ``outliers``."""

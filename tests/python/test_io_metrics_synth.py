@@ -118,3 +118,20 @@ def test_synth_is_seeded_and_validated():
         mvg.synth("circular", views=1)
     with pytest.raises(ValueError):
         mvg.synth("circular", noise=-1)
+
+
+def test_synth_outliers_and_missing():
+    s = mvg.synth("arc", views=10, points=50, seed=4, outliers=0.1, missing=0.3)
+    seen = np.isfinite(s["x"][..., 0])
+    assert abs(1 - seen.mean() - 0.3) < 0.01
+    assert np.all(seen.sum(axis=0) >= 2)
+    assert len(s["outliers"]) == round(0.1 * seen.sum())
+    i, j = s["outliers"][0]
+    assert np.linalg.norm(s["x"][i, j] - s["x_clean"][i, j]) >= 25
+    t = mvg.synth("arc", views=10, points=50, seed=4, track_length=4)
+    runs = np.isfinite(t["x"][..., 0]).T
+    for r in runs:  # each track is seen in one run of consecutive views
+        idx = np.flatnonzero(r)
+        assert len(idx) >= 2 and np.all(np.diff(idx) == 1)
+    with pytest.raises(ValueError):
+        mvg.synth("arc", missing=0.2, track_length=3)

@@ -3,7 +3,7 @@
 use crate::output::{ensure_dir, write_all};
 use crate::Failure;
 use mvg::io::{write_reconstruction, write_tracks_csv};
-use mvg::synth::{self, Protocol, SynthOptions};
+use mvg::synth::{self, Missing, Outliers, Protocol, SynthOptions};
 use std::path::PathBuf;
 
 /// Arguments of `mvg synth`.
@@ -20,6 +20,18 @@ pub struct Args {
     /// Noise level in px: σ for the Gaussian protocols, the half-width for the uniform ones (default: the protocol's).
     #[arg(long)]
     noise: Option<f64>,
+    /// Fraction of the observations replaced by gross outliers (listed in truth.json's stats).
+    #[arg(long, default_value_t = 0.0)]
+    outliers: f64,
+    /// Largest outlier displacement in px (each outlier is off by at least half of it).
+    #[arg(long, default_value_t = 50.0)]
+    outlier_px: f64,
+    /// Fraction of the view × track entries removed at random (every track stays in ≥ 2 views).
+    #[arg(long, conflicts_with = "track_length")]
+    missing: Option<f64>,
+    /// Track-like missing data: tracks appear, persist this many views on average, and vanish.
+    #[arg(long)]
+    track_length: Option<f64>,
     /// Seed of the random streams.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -38,12 +50,21 @@ pub fn run(a: Args) -> Result<(), Failure> {
             )));
         }
     }
+    let missing = match (a.missing, a.track_length) {
+        (Some(fraction), _) => Missing::Random { fraction },
+        (None, Some(mean_length)) => Missing::TrackLike { mean_length },
+        (None, None) => Missing::None,
+    };
     let opts = SynthOptions {
         views: a.views,
         points: a.points,
         noise: a.noise.map(|s| protocol.noise_with_level(s)),
+        outliers: Outliers {
+            fraction: a.outliers,
+            magnitude_px: a.outlier_px,
+        },
+        missing,
         seed: a.seed,
-        ..SynthOptions::default()
     };
     let scene = synth::generate(protocol, &opts)?;
     let mut truth = scene.truth();
@@ -53,7 +74,12 @@ pub fn run(a: Args) -> Result<(), Failure> {
     truth.stats.insert("seed".into(), a.seed.into());
     truth
         .stats
-        .insert("noise_px".into(), scene_noise(&opts, protocol).into());
+        .insert("noise_sigma_px".into(), scene_noise(&opts, protocol).into());
+    let outliers: Vec<[usize; 2]> = scene.outliers.iter().map(|&(i, j)| [i, j]).collect();
+    truth.stats.insert(
+        "outliers".into(),
+        serde_json::to_value(outliers).expect("serializable"),
+    );
     ensure_dir(&a.output)?;
     let files = write_all(vec![
         (
@@ -80,6 +106,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
     Ok(())
 }
 
+/// Per-coordinate standard deviation of the added noise (px).
 fn scene_noise(opts: &SynthOptions, protocol: Protocol) -> f64 {
     opts.noise
         .unwrap_or_else(|| protocol.default_noise())

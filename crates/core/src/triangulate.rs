@@ -8,7 +8,7 @@
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat34, Vec3, Vec4};
 use crate::linalg::null_vector;
-use crate::standardize::{self, Standardization, WorldTransform};
+use crate::standardize::{self, ImageTransform, Standardization, WorldTransform};
 use crate::tensor::reduced_rows;
 use crate::tracks::Tracks;
 use nalgebra::DMatrix;
@@ -98,7 +98,8 @@ pub fn triangulate_point(cameras: &[Mat34], xs: &[Vec3]) -> Result<TriangulatedP
 
 /// Triangulate every track seen in at least `opts.min_views` views, in parallel.
 ///
-/// Each image is standardized ([`standardize::per_view`]), cameras are scaled to unit norm,
+/// Each image is standardized from its own observations ([`standardize::transform_for`]; a
+/// view with fewer than two distinct observations keeps pixel coordinates), cameras are scaled to unit norm,
 /// and the world frame is standardized from a first pass (centroid 0, mean distance √3)
 /// before the final solve. Points come back in the cameras' world frame; depths refer to the
 /// cameras as given and the pixel points `(u, v, 1)`. Entry `j` is `None` for a track seen too
@@ -114,7 +115,15 @@ pub fn triangulate_tracks(
             format!("{} cameras for {} views", cameras.len(), tracks.views()),
         ));
     }
-    let transforms = standardize::per_view(tracks, opts.standardization)?;
+    let transforms: Vec<ImageTransform> = (0..tracks.views())
+        .map(|i| {
+            standardize::transform_for(
+                opts.standardization,
+                tracks.view_observations(i).map(|(_, p)| p),
+            )
+            .unwrap_or_else(|_| ImageTransform::identity())
+        })
+        .collect();
     let std_cams: Vec<Mat34> = cameras
         .iter()
         .zip(&transforms)

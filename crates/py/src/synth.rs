@@ -1,7 +1,7 @@
 //! Seeded synthetic scenes.
 
 use crate::convert::{array, rows, OrPy};
-use mvg_core::synth::{generate, Protocol, SynthOptions};
+use mvg_core::synth::{generate, Missing, Outliers, Protocol, SynthOptions};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -10,12 +10,16 @@ use pyo3::types::PyDict;
 /// "arc", "cone", "plane", "critical", "pose", "calibrated").
 ///
 /// `noise` is σ (Gaussian protocols) or the half-width (uniform ones), in px; `None` keeps the
-/// protocol's default, as do `views` and `points`. Returns a dict: `x (m, n, 2)` measured
+/// protocol's default, as do `views` and `points`. `outliers` is the fraction of observations
+/// displaced by up to `outlier_px` (at least half of it); `missing` removes a random fraction of
+/// the entries, `track_length` makes tracks appear, persist that many views on average, and
+/// vanish (every track stays in ≥ 2 views). Returns a dict: `x (m, n, 2)` measured
 /// tracks, `x_clean` noise-free ones, `P (m, 3, 4)`, `K`, `R (m, 3, 3)`, `t (m, 3)`,
 /// `X (n, 3)` true points, `image_size (w, h)`, `plane` (4,) or None, `outliers` list of
 /// `(view, track)`.
 #[pyfunction]
-#[pyo3(signature = (protocol, views=None, points=None, noise=None, seed=0))]
+#[pyo3(signature = (protocol, views=None, points=None, noise=None, seed=0, outliers=0.0, outlier_px=50.0, missing=None, track_length=None))]
+#[allow(clippy::too_many_arguments)]
 pub fn synth<'py>(
     py: Python<'py>,
     protocol: &str,
@@ -23,6 +27,10 @@ pub fn synth<'py>(
     points: Option<usize>,
     noise: Option<f64>,
     seed: u64,
+    outliers: f64,
+    outlier_px: f64,
+    missing: Option<f64>,
+    track_length: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p: Protocol = protocol.parse().or_py()?;
     if let Some(s) = noise {
@@ -32,12 +40,26 @@ pub fn synth<'py>(
             )));
         }
     }
+    let missing = match (missing, track_length) {
+        (Some(_), Some(_)) => {
+            return Err(PyValueError::new_err(
+                "pass either missing (random) or track_length (track-like), not both",
+            ))
+        }
+        (Some(fraction), None) => Missing::Random { fraction },
+        (None, Some(mean_length)) => Missing::TrackLike { mean_length },
+        (None, None) => Missing::None,
+    };
     let opts = SynthOptions {
         views,
         points,
         noise: noise.map(|s| p.noise_with_level(s)),
+        outliers: Outliers {
+            fraction: outliers,
+            magnitude_px: outlier_px,
+        },
+        missing,
         seed,
-        ..SynthOptions::default()
     };
     let scene = generate(p, &opts).or_py()?;
     let (m, n) = (scene.tracks.views(), scene.tracks.tracks());
