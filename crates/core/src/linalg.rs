@@ -19,8 +19,11 @@ pub fn from_faer(a: faer::MatRef<'_, f64>) -> DMatrix<f64> {
 /// The least-squares null vector of `A`: the unit right singular vector of the smallest
 /// singular value, with all singular values in decreasing order.
 ///
-/// Uses nalgebra for small systems and faer's thin SVD for large ones (more than 64 rows).
-/// Errors with [`MvgError::Degenerate`] if the SVD fails (non-finite input).
+/// A tall system (more rows than columns, the usual case: 2m × 4 triangulation, 2n × 12
+/// resection) is first reduced to its `cols × cols` triangular factor by Householder QR —
+/// faer's for large systems, nalgebra's for small ones — which has the same singular values
+/// and right singular vectors; only that small factor goes through an SVD.
+/// Errors with [`MvgError::Degenerate`] if the input is empty or not finite.
 pub fn null_vector(a: &DMatrix<f64>) -> Result<(DVector<f64>, Vec<f64>)> {
     let (rows, cols) = a.shape();
     if rows == 0 || cols == 0 || !a.iter().all(|v| v.is_finite()) {
@@ -29,40 +32,56 @@ pub fn null_vector(a: &DMatrix<f64>) -> Result<(DVector<f64>, Vec<f64>)> {
             "check the input for NaN or infinite values",
         ));
     }
-    if rows <= 64 {
-        // Pad to square so that the full right singular basis exists when rows < cols.
-        let padded;
-        let a = if rows < cols {
-            padded = a.clone().resize_vertically(cols, 0.0);
-            &padded
+    let square = if rows > cols {
+        if rows > 64 {
+            let qr = to_faer(a).qr();
+            from_faer(qr.thin_R())
         } else {
-            a
-        };
-        let svd = a.clone().svd(false, true);
-        let vt = svd
-            .v_t
-            .ok_or_else(|| MvgError::degenerate("SVD failed", "check the input"))?;
-        let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
-        order.sort_by(|&i, &j| svd.singular_values[j].total_cmp(&svd.singular_values[i]));
-        let sv: Vec<f64> = order.iter().map(|&i| svd.singular_values[i]).collect();
-        let last = *order.last().expect("non-empty");
-        Ok((vt.row(last).transpose(), sv))
-    } else {
-        let fa = to_faer(a);
-        let svd = fa
-            .thin_svd()
-            .map_err(|_| MvgError::degenerate("SVD did not converge", "check the input"))?;
-        let s = svd.S().column_vector();
-        let k = s.nrows();
-        let sv: Vec<f64> = (0..k).map(|i| s[i]).collect();
-        let v = svd.V();
-        if k < cols {
-            // Thin SVD of a wide matrix: cannot happen here (rows > 64 ≥ cols in practice).
-            return Err(MvgError::degenerate(
-                "system has more unknowns than equations",
-                "add equations",
-            ));
+            let r = a.clone().qr().r();
+            r.rows(0, cols).into_owned()
         }
-        Ok((DVector::from_fn(cols, |i, _| v[(i, k - 1)]), sv))
+    } else {
+        // Pad to square so that the full right singular basis exists when rows < cols.
+        a.clone().resize_vertically(cols, 0.0)
+    };
+    let svd = square.svd(false, true);
+    let vt = svd
+        .v_t
+        .ok_or_else(|| MvgError::degenerate("SVD failed", "check the input"))?;
+    let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
+    order.sort_by(|&i, &j| svd.singular_values[j].total_cmp(&svd.singular_values[i]));
+    let sv: Vec<f64> = order.iter().map(|&i| svd.singular_values[i]).collect();
+    let last = *order.last().expect("non-empty");
+    Ok((vt.row(last).transpose(), sv))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn qr_reduction_keeps_singular_values_and_null_vector() {
+        for rows in [3usize, 4, 10, 200] {
+            let a = DMatrix::from_fn(rows, 4, |i, j| {
+                ((i * 7 + j * 3) % 11) as f64 - 5.0 + (i as f64).sin()
+            });
+            let (v, sv) = null_vector(&a).unwrap();
+            let mut direct: Vec<f64> = a
+                .clone()
+                .resize_vertically(rows.max(4), 0.0)
+                .singular_values()
+                .iter()
+                .copied()
+                .collect();
+            direct.sort_by(|x, y| y.total_cmp(x));
+            for (x, y) in sv.iter().zip(&direct) {
+                assert!(
+                    (x - y).abs() <= 1e-10 * direct[0],
+                    "rows {rows}: {sv:?} vs {direct:?}"
+                );
+            }
+            assert!(((&a * &v).norm() - sv[3]).abs() <= 1e-10 * direct[0]);
+            assert!((v.norm() - 1.0).abs() < 1e-12);
+        }
     }
 }

@@ -1,6 +1,6 @@
 //! Fundamental matrices and epipoles from cameras.
 
-use super::joint_image::{minor, rows_without};
+use super::joint_image::{complementary_pairs, meet};
 use crate::camera::camera_center;
 use crate::geom::{Mat3, Mat34, Vec3};
 
@@ -11,16 +11,12 @@ use crate::geom::{Mat3, Mat34, Vec3};
 /// Scale included, it equals `[e_i^j]× P_j P_i⁺`; its null vectors are `F_ji (P_i C_j) = 0`
 /// and `(e_i^j)ᵀ F_ji = 0`.
 pub fn fundamental_from_cameras(p_i: &Mat34, p_j: &Mat34) -> Mat3 {
-    let mut f = Mat3::zeros();
-    for a in 0..3 {
-        let ri = rows_without(p_i, a);
-        for b in 0..3 {
-            let rj = rows_without(p_j, b);
-            let s = if (a + b) % 2 == 0 { 1.0 } else { -1.0 };
-            f[(b, a)] = s * minor([ri[0], ri[1], rj[0], rj[1]]);
-        }
-    }
-    f
+    // Each entry pairs two rows of P_i with two rows of P_j: expand along the first pair.
+    let (si, sj) = (complementary_pairs(p_i), complementary_pairs(p_j));
+    Mat3::from_fn(|b, a| {
+        let s = if (a + b) % 2 == 0 { 1.0 } else { -1.0 };
+        s * meet(&si[a], &sj[b])
+    })
 }
 
 /// Epipole `e_i^j = P_j C_i`: the image in view `j` of the centre of view `i`

@@ -12,15 +12,11 @@ use nalgebra::RowVector4;
 /// Degenerate (zero) when the plane passes through the centre of view `i`.
 pub fn homography_from_cameras(p_i: &Mat34, p_j: &Mat34, plane: &Vec4) -> Mat3 {
     let pr = RowVector4::new(plane[0], plane[1], plane[2], plane[3]);
-    let mut h = Mat3::zeros();
-    for a in 0..3 {
-        let ri = rows_without(p_i, a);
+    Mat3::from_fn(|c, a| {
         let sign = if a % 2 == 0 { 1.0 } else { -1.0 };
-        for c in 0..3 {
-            h[(c, a)] = sign * minor([pr, ri[0], ri[1], p_j.row(c).into_owned()]);
-        }
-    }
-    h
+        let ri = rows_without(p_i, a);
+        sign * minor([pr, ri[0], ri[1], p_j.row(c).into_owned()])
+    })
 }
 
 /// The same homography by back-projection: `H = P_j (I − C_i p / (p · C_i)) P_i⁺`.

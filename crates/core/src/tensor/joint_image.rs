@@ -2,14 +2,44 @@
 
 use crate::camera::camera_center;
 use crate::geom::{Mat3, Mat34, Vec3, Vec4};
-use nalgebra::{Matrix4, RowVector4};
+use nalgebra::RowVector4;
 
 use super::{Quadrifocal, Trifocal};
 
-/// `det` of the 4×4 matrix whose rows are `rows` (in order).
+/// The six 2×2 minors of a pair of 4-vector rows, `p_jk = r0[j] r1[k] − r0[k] r1[j]` in the
+/// order `(01, 02, 03, 12, 13, 23)`: the Plücker coordinates of the line the two rows span.
+#[inline]
+pub fn pair_minors(r0: &RowVector4<f64>, r1: &RowVector4<f64>) -> [f64; 6] {
+    let m = |j: usize, k: usize| r0[j] * r1[k] - r0[k] * r1[j];
+    [m(0, 1), m(0, 2), m(0, 3), m(1, 2), m(1, 3), m(2, 3)]
+}
+
+/// `det[a; b]` of the 4×4 matrix whose first two rows have pair minors `top` and last two
+/// rows `bottom` (Laplace expansion along the first two rows).
+#[inline]
+pub fn meet(top: &[f64; 6], bottom: &[f64; 6]) -> f64 {
+    top[0] * bottom[5] - top[1] * bottom[4] + top[2] * bottom[3] + top[3] * bottom[2]
+        - top[4] * bottom[1]
+        + top[5] * bottom[0]
+}
+
+/// `det` of the 4×4 matrix whose rows are `rows` (in order), by Laplace expansion along the
+/// first two rows ([`pair_minors`], [`meet`]).
 #[inline]
 pub fn minor(rows: [RowVector4<f64>; 4]) -> f64 {
-    Matrix4::from_rows(&rows).determinant()
+    meet(
+        &pair_minors(&rows[0], &rows[1]),
+        &pair_minors(&rows[2], &rows[3]),
+    )
+}
+
+/// Pair minors of the two rows of `p` other than `a`, for `a = 0, 1, 2`.
+#[inline]
+pub(crate) fn complementary_pairs(p: &Mat34) -> [[f64; 6]; 3] {
+    [0, 1, 2].map(|a| {
+        let [r0, r1] = rows_without(p, a);
+        pair_minors(&r0, &r1)
+    })
 }
 
 /// The rows of `p` other than `a`, in increasing order.

@@ -19,6 +19,6 @@ pub use constraints::*;
 pub use equations::{basic_system, pivot_index, reduced_rows, reduced_system};
 pub use fundamental::{epipole, fundamental_from_cameras};
 pub use homography::{homography_from_cameras, homography_through_plane};
-pub use joint_image::{minor, JointImage};
+pub use joint_image::{meet, minor, pair_minors, JointImage};
 pub use quadrifocal::{quadrifocal_from_cameras, Quadrifocal};
 pub use trifocal::{trifocal_from_cameras, Trifocal};

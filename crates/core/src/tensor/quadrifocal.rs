@@ -1,6 +1,6 @@
 //! The quadrifocal tensor from cameras.
 
-use super::joint_image::minor;
+use super::joint_image::{meet, pair_minors};
 use crate::geom::{Mat34, Vec3};
 
 /// Quadrifocal tensor `Q[a][b][c][d]` of four views, 81 entries in row-major order
@@ -49,19 +49,14 @@ impl Quadrifocal {
 
 /// `Q[a][b][c][d] = det[row a of P_1 ; row b of P_2 ; row c of P_3 ; row d of P_4]`.
 pub fn quadrifocal_from_cameras(p1: &Mat34, p2: &Mat34, p3: &Mat34, p4: &Mat34) -> Quadrifocal {
+    let pairs = |p: &Mat34, q: &Mat34| -> [[f64; 6]; 9] {
+        std::array::from_fn(|k| pair_minors(&p.row(k / 3).into_owned(), &q.row(k % 3).into_owned()))
+    };
+    let (top, bottom) = (pairs(p1, p2), pairs(p3, p4));
     let mut q = [0.0; 81];
-    for a in 0..3 {
-        for b in 0..3 {
-            for c in 0..3 {
-                for d in 0..3 {
-                    q[27 * a + 9 * b + 3 * c + d] = minor([
-                        p1.row(a).into_owned(),
-                        p2.row(b).into_owned(),
-                        p3.row(c).into_owned(),
-                        p4.row(d).into_owned(),
-                    ]);
-                }
-            }
+    for (ab, t) in top.iter().enumerate() {
+        for (cd, b) in bottom.iter().enumerate() {
+            q[9 * ab + cd] = meet(t, b);
         }
     }
     Quadrifocal { q }

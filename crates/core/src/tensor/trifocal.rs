@@ -1,6 +1,6 @@
 //! The trifocal tensor from cameras, contraction with points and lines, and transfer.
 
-use super::joint_image::{minor, rows_without};
+use super::joint_image::{complementary_pairs, meet, pair_minors};
 use crate::geom::{Mat3, Mat34, Vec3};
 
 /// A trifocal tensor based in view `i`: `T[a][b][c]`, stored as three 3×3 slices
@@ -104,19 +104,14 @@ impl Trifocal {
 /// Trifocal tensor based in view `i`:
 /// `T[a][b][c] = (−1)^a det[P_i without row a ; row b of P_j ; row c of P_k]`.
 pub fn trifocal_from_cameras(p_i: &Mat34, p_j: &Mat34, p_k: &Mat34) -> Trifocal {
+    let si = complementary_pairs(p_i);
     let mut slices = [Mat3::zeros(); 3];
-    for (a, s) in slices.iter_mut().enumerate() {
-        let ri = rows_without(p_i, a);
-        let sign = if a % 2 == 0 { 1.0 } else { -1.0 };
-        for b in 0..3 {
-            for c in 0..3 {
-                s[(b, c)] = sign
-                    * minor([
-                        ri[0],
-                        ri[1],
-                        p_j.row(b).into_owned(),
-                        p_k.row(c).into_owned(),
-                    ]);
+    for b in 0..3 {
+        for c in 0..3 {
+            let jk = pair_minors(&p_j.row(b).into_owned(), &p_k.row(c).into_owned());
+            for (a, s) in slices.iter_mut().enumerate() {
+                let sign = if a % 2 == 0 { 1.0 } else { -1.0 };
+                s[(b, c)] = sign * meet(&si[a], &jk);
             }
         }
     }
