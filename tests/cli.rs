@@ -130,10 +130,28 @@ fn every_protocol_synthesizes() {
             "{p}: {}",
             String::from_utf8_lossy(&out.stderr)
         );
+        // The truth scores at the noise level the scene was drawn with, and eval agrees with
+        // the figures synth stored.
+        let v = stdout_json(&out);
+        let truth: Value =
+            serde_json::from_slice(&std::fs::read(d.join("truth.json")).unwrap()).unwrap();
+        let cost = v["normalized_cost_px"].as_f64().unwrap();
         assert!(
-            stdout_json(&out)["normalized_cost_px"].as_f64().unwrap() > 0.0,
+            (cost - truth["stats"]["normalized_cost_px"].as_f64().unwrap()).abs() < 1e-9,
             "{p}"
         );
+        let sigma = truth["stats"]["noise_sigma_px"].as_f64().unwrap();
+        if v["observations"].as_u64().unwrap() >= 200 {
+            assert!(
+                (cost / sigma - 1.0).abs() < 0.2,
+                "{p}: cost {cost}, σ {sigma}"
+            );
+        } else {
+            assert!(
+                cost > 0.0 && cost < 3.0 * sigma,
+                "{p}: cost {cost}, σ {sigma}"
+            );
+        }
     }
 }
 
@@ -249,7 +267,28 @@ fn failures_write_nothing() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(!d.join("tracks.csv").exists() && !d.join("truth.json").exists());
+    assert!(!d.exists(), "a failed run leaves no folder behind");
+
+    // The second file cannot be written (a folder is in the way): the first must not be
+    // replaced either, and no staging file may remain.
+    let d = dir.path().join("busy");
+    std::fs::create_dir_all(d.join("truth.json").join("x")).unwrap();
+    std::fs::write(d.join("tracks.csv"), "old").unwrap();
+    let out = mvg()
+        .args(["synth", "circular", "--output"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert_ne!(out.status.code(), Some(0));
+    assert_eq!(
+        std::fs::read_to_string(d.join("tracks.csv")).unwrap(),
+        "old"
+    );
+    let names: Vec<_> = std::fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names.len(), 2, "only the old entries remain: {names:?}");
 }
 
 #[test]

@@ -9,9 +9,11 @@ use mvg::geom::{Mat34, Vec2, Vec4};
 use mvg::io::{
     read_dino_cameras, read_points3d, read_tracks, read_vgg_cameras, write_tracks_csv, TrackFormat,
 };
+use mvg::metrics::reprojection_stats_of;
+use mvg::triangulate::{triangulate_tracks, TriangulateOptions};
 use mvg::Tracks;
 use mvg_suite::dataset;
-use nalgebra::{DMatrix, Vector3};
+use nalgebra::Vector3;
 use std::path::{Path, PathBuf};
 
 /// Figures of one data set, copied from its `SOURCE.txt` ("Verified statistics").
@@ -242,13 +244,16 @@ fn dinosaur_viff() {
 
     let ps = read_dino_cameras(&dir.join("dino_Ps.txt")).unwrap();
     assert_eq!(ps.len(), 36);
-    // SOURCE.txt: tracks triangulated by linear DLT from these cameras reproject with a mean of
-    // 0.468 px and a median of 0.213 px over all observations (with ~1.3 % gross mismatches).
-    let (mean, median) = triangulated_reprojection(&t, &ps);
-    println!("dinosaur: DLT reprojection mean {mean:.4} px, median {median:.4} px");
+    // SOURCE.txt: tracks seen in >= 2 frames triangulated by linear DLT from these cameras
+    // reproject with a mean of 0.468 px and a median of 0.213 px over all 16432 observations
+    // (with ~1.3 % gross mismatches); every track is seen at least twice.
+    // The library (standardized, reweighted) must do at least as well as that plain DLT, to
+    // the rounding of the published figures.
+    let (mean, median, rms) = triangulated_reprojection(&t, &ps, 16432);
+    println!("dinosaur: library mean {mean:.4} px, median {median:.4} px, RMS {rms:.4} px");
     assert!(
-        (mean - 0.468).abs() < 0.01 && (median - 0.213).abs() < 0.01,
-        "dinosaur: mean {mean:.3} px, median {median:.3} px"
+        mean <= 0.468 + 5e-4 && median <= 0.213 + 5e-4 && rms <= 1.76 + 5e-3,
+        "dinosaur: library {mean:.4} / {median:.4} / {rms:.4} px; SOURCE.txt DLT 0.468 / 0.213 / 1.76"
     );
 }
 
@@ -267,16 +272,16 @@ fn dinosaur_trimmed_matrix() {
     assert_eq!(t.get(0, 0).map(|p| p.x), Some(401.65));
 
     // The same tracks are rows of the full dinosaur file, so its cameras apply (SOURCE.txt:
-    // mean 0.530 px, median 0.332 px by linear triangulation).
+    // mean 0.530 px, median 0.332 px by linear triangulation, over all 2651 observations).
     let Some(dino) = dataset("dinosaur") else {
         return;
     };
     let ps = read_dino_cameras(&dino.join("dino_Ps.txt")).unwrap();
-    let (mean, median) = triangulated_reprojection(&t, &ps);
-    println!("dinosaur_trimmed: DLT reprojection mean {mean:.4} px, median {median:.4} px");
+    let (mean, median, rms) = triangulated_reprojection(&t, &ps, 2651);
+    println!("dinosaur_trimmed: library mean {mean:.4} px, median {median:.4} px, RMS {rms:.4} px");
     assert!(
-        (mean - 0.530).abs() < 0.01 && (median - 0.332).abs() < 0.01,
-        "dinosaur_trimmed: mean {mean:.3} px, median {median:.3} px"
+        mean <= 0.530 + 5e-4 && median <= 0.332 + 5e-4 && rms <= 1.69 + 5e-3,
+        "dinosaur_trimmed: library {mean:.4} / {median:.4} / {rms:.4} px; SOURCE.txt DLT 0.530 / 0.332 / 1.69"
     );
 }
 
@@ -310,34 +315,43 @@ fn reprojection_errors(
     out
 }
 
-/// Linear (DLT) triangulation of every track seen at least twice, then the mean and median
-/// reprojection error over all of their observations.
-fn triangulated_reprojection(t: &Tracks, ps: &[Mat34]) -> (f64, f64) {
-    let mut errors = Vec::new();
-    for j in 0..t.tracks() {
-        let obs: Vec<(usize, Vec2)> = t.track_observations(j).collect();
-        if obs.len() < 2 {
-            continue;
-        }
-        let mut a = DMatrix::<f64>::zeros(2 * obs.len(), 4);
-        for (k, (i, p)) in obs.iter().enumerate() {
-            let (r0, r1, r2) = (ps[*i].row(0), ps[*i].row(1), ps[*i].row(2));
-            let row_x = r2 * p.x - r0;
-            let row_y = r2 * p.y - r1;
-            a.row_mut(2 * k).copy_from(&(row_x / row_x.norm()));
-            a.row_mut(2 * k + 1).copy_from(&(row_y / row_y.norm()));
-        }
-        let svd = a.svd(false, true);
-        let v_t = svd.v_t.expect("V requested");
-        let k_min = svd.singular_values.imin();
-        let x = v_t.row(k_min);
-        let xh = Vec4::new(x[0], x[1], x[2], x[3]);
-        for (i, p) in &obs {
-            let u = ps[*i] * xh;
-            errors.push((Vec2::new(u.x / u.z, u.y / u.z) - p).norm());
-        }
+/// The library's linear triangulation ([`triangulate_tracks`], default options: every track
+/// seen in at least two views), then the mean and median Euclidean reprojection error
+/// ([`reprojection_stats_of`]) over all observations of those tracks, which must number
+/// `observations` (the set the `SOURCE.txt` figures were computed on): no track seen twice may
+/// fail to triangulate, and no observation may be skipped as projecting to infinity.
+fn triangulated_reprojection(t: &Tracks, ps: &[Mat34], observations: usize) -> (f64, f64, f64) {
+    let opts = TriangulateOptions::default();
+    assert_eq!(
+        opts.min_views, 2,
+        "SOURCE.txt triangulates tracks seen >= 2 times"
+    );
+    let triangulated = triangulate_tracks(ps, t, &opts).unwrap();
+    let seen_twice: Vec<usize> = (0..t.tracks())
+        .filter(|&j| t.track_length(j) >= 2)
+        .collect();
+    let expected_obs: usize = seen_twice.iter().map(|&j| t.track_length(j)).sum();
+    assert_eq!(
+        expected_obs, observations,
+        "observations of tracks seen >= 2 times"
+    );
+    for &j in &seen_twice {
+        assert!(triangulated[j].is_some(), "track {j} was not triangulated");
     }
-    errors.sort_by(|a, b| a.total_cmp(b));
-    let mean = errors.iter().sum::<f64>() / errors.len() as f64;
-    (mean, errors[errors.len() / 2])
+    let points: Vec<Option<Vec4>> = triangulated
+        .iter()
+        .map(|p| p.as_ref().map(|p| p.x))
+        .collect();
+    let cams: Vec<Option<Mat34>> = ps.iter().copied().map(Some).collect();
+    let stats = reprojection_stats_of(&cams, &points, t).unwrap();
+    assert_eq!(
+        (stats.observations, stats.at_infinity),
+        (observations, 0),
+        "observations counted"
+    );
+    (
+        stats.mean_error_px,
+        stats.median_error_px,
+        stats.rms_point_px,
+    )
 }

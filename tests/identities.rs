@@ -3,7 +3,7 @@
 use mvg::camera::{camera_center, decompose, pseudo_inverse};
 use mvg::geom::{projective_distance, skew, Mat3, Mat34, Mat4, Vec3, Vec4};
 use mvg::tensor::*;
-use nalgebra::{DMatrix, Vector3};
+use nalgebra::DMatrix;
 use proptest::prelude::*;
 
 fn mat34(v: &[f64]) -> Mat34 {
@@ -322,7 +322,12 @@ fn degenerate_camera_is_reported() {
     let p = Mat34::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0);
     let err = decompose(&p).unwrap_err();
     assert!(err.is_degenerate(), "{err}");
-    let _ = Vector3::<f64>::zeros();
+}
+
+/// The determinant of the rows `(view, row)` of the stacked cameras by nalgebra's LU
+/// factorization: independent of the Laplace expansion the library uses.
+fn lu_det(cams: &[Mat34], rows: [(usize, usize); 4]) -> f64 {
+    nalgebra::Matrix4::from_rows(&rows.map(|(v, r)| cams[v].row(r).into_owned())).determinant()
 }
 
 proptest! {
@@ -342,20 +347,23 @@ proptest! {
             for b in 0..3 {
                 let [b1, b2] = without(b);
                 let sign = if (a + b) % 2 == 0 { 1.0 } else { -1.0 };
-                let g = sign * j.coordinate([(0, a1), (0, a2), (1, b1), (1, b2)]);
+                let g = sign * lu_det(&cams, [(0, a1), (0, a2), (1, b1), (1, b2)]);
                 prop_assert!((f[(b, a)] - g).abs() <= 1e-12 * f.norm());
                 for c in 0..3 {
                     let sa = if a % 2 == 0 { 1.0 } else { -1.0 };
-                    let g = sa * j.coordinate([(0, a1), (0, a2), (1, b), (2, c)]);
+                    let g = sa * lu_det(&cams, [(0, a1), (0, a2), (1, b), (2, c)]);
                     prop_assert!((t.get(a, b, c) - g).abs() <= 1e-12 * t.norm());
                     for d in 0..3 {
-                        let g = j.coordinate([(0, a), (1, b), (2, c), (3, d)]);
+                        let g = lu_det(&cams, [(0, a), (1, b), (2, c), (3, d)]);
                         prop_assert!((q.get(a, b, c, d) - g).abs() <= 1e-12 * q.norm());
                     }
                 }
             }
         }
         prop_assert!((j.epipole(0, 1) - epipole(&cams[0], &cams[1])).norm() == 0.0);
+        // The coordinate accessor agrees with the independent determinant as well.
+        let rows = [(0, 2), (1, 0), (2, 1), (3, 2)];
+        prop_assert!((j.coordinate(rows) - lu_det(&cams, rows)).abs() <= 1e-12 * q.norm());
     }
 
     /// World and image changes of coordinates act on cameras as `T P H⁻¹`.
@@ -370,8 +378,8 @@ proptest! {
             let b = t * (cams[0] * x);
             prop_assert!((a - b).norm() <= 1e-9 * b.norm());
         }
-        prop_assert!(projective_distance(
-            mvg::camera::normalize_frobenius(&cams[0]).as_slice(),
-            cams[0].as_slice()) < 1e-12);
+        let unit = mvg::camera::normalize_frobenius(&cams[0]);
+        prop_assert!((unit.norm() - 1.0).abs() < 1e-12);
+        prop_assert!(projective_distance(unit.as_slice(), cams[0].as_slice()) < 1e-12);
     }
 }

@@ -95,9 +95,11 @@ fn triangulation_does_not_depend_on_pixel_scale() {
     let (cams, _, tracks) = scene(4, 20, 1.0, 3);
     let base = triangulate_tracks(&cams, &tracks, &TriangulateOptions::default()).unwrap();
     for s in [1e-3, 1e-1, 10.0, 1e3] {
-        let t = Mat3::new(s, 0.0, 0.0, 0.0, s, 0.0, 0.0, 0.0, 1.0);
+        // Scale about the origin and shift: x' = s x + (5000 s, −300 s).
+        let (dx, dy) = (5000.0 * s, -300.0 * s);
+        let t = Mat3::new(s, 0.0, dx, 0.0, s, dy, 0.0, 0.0, 1.0);
         let scaled_cams: Vec<Mat34> = cams.iter().map(|p| t * p).collect();
-        let scaled = tracks.map_points(|_, p| p * s);
+        let scaled = tracks.map_points(|_, p| p * s + Vec2::new(dx, dy));
         let out =
             triangulate_tracks(&scaled_cams, &scaled, &TriangulateOptions::default()).unwrap();
         for (a, b) in base.iter().zip(&out) {
@@ -212,6 +214,17 @@ fn sparse_views_and_short_tracks_are_handled() {
     for j in [0, 2, 5, 9] {
         let x = dehom3(&out[j].as_ref().unwrap().x).unwrap();
         assert!((x - pts[j]).norm() < 1e-8, "track {j}");
+    }
+    // The view with a single observation borrows the global transform: still scale-free.
+    let s = 1e3;
+    let t = Mat3::new(s, 0.0, 7.0, 0.0, s, 3.0, 0.0, 0.0, 1.0);
+    let scaled_cams: Vec<Mat34> = cams.iter().map(|p| t * p).collect();
+    let scaled = tracks.map_points(|_, p| p * s + Vec2::new(7.0, 3.0));
+    let again = triangulate_tracks(&scaled_cams, &scaled, &TriangulateOptions::default()).unwrap();
+    for (a, b) in out.iter().zip(&again) {
+        if let (Some(a), Some(b)) = (a, b) {
+            assert!(projective_distance(a.x.as_slice(), b.x.as_slice()) < 1e-9);
+        }
     }
     let strict = TriangulateOptions {
         min_views: 3,

@@ -135,3 +135,28 @@ def test_synth_outliers_and_missing():
         assert len(idx) >= 2 and np.all(np.diff(idx) == 1)
     with pytest.raises(ValueError):
         mvg.synth("arc", missing=0.2, track_length=3)
+
+
+def test_missing_views_round_trip_through_reconstruction_and_metrics(tmp_path):
+    s = mvg.synth("cone", seed=5)
+    X = np.c_[s["X"], np.ones(len(s["X"]))]
+    P, K, R, t = s["P"].copy(), s["K"].copy(), s["R"].copy(), s["t"].copy()
+    P[2], K[2], R[2], t[2] = np.nan, np.nan, np.nan, np.nan
+    rec = mvg.Reconstruction(P, X, K=K, R=R, t=t)
+    again = mvg.Reconstruction(rec.P, rec.X, K=rec.K, R=rec.R, t=rec.t)
+    assert np.all(np.isnan(again.P[2])) and np.allclose(again.K[0], s["K"][0])
+    full = mvg.reprojection_stats(s["P"], X, s["x"])
+    part = mvg.reprojection_stats(rec.P, rec.X, s["x"])
+    assert part["observations"] == full["observations"] - s["x"].shape[1]
+    P[1, 0, 0] = np.nan
+    with pytest.raises(ValueError, match="partly NaN"):
+        mvg.reprojection_stats(P, X, s["x"])
+    K[0, 0, 0] = np.nan
+    with pytest.raises(ValueError, match="NaN intrinsics"):
+        mvg.Reconstruction(s["P"], X, K=K, R=s["R"], t=s["t"])
+
+
+def test_truth_stats_carry_the_noise_level():
+    s = mvg.synth("circular", views=10, points=100, noise=1.0, seed=2)
+    X = np.c_[s["X"], np.ones(len(s["X"]))]
+    assert abs(mvg.normalized_cost(s["P"], X, s["x"]) - 1.0) < 0.1

@@ -1,6 +1,6 @@
 //! `mvg demo [--seed S] [--output DIR]`.
 
-use crate::output::{ensure_dir, write_all};
+use crate::output::write_all;
 use crate::Failure;
 use mvg::io::{write_reconstruction, write_tracks_csv};
 use mvg::pipeline::{demo, DemoOptions};
@@ -37,22 +37,21 @@ pub fn run(a: Args) -> Result<(), Failure> {
         println!("  {name:<28} {value:>12.6}");
     }
     if let Some(dir) = &a.output {
-        ensure_dir(dir)?;
         let truth = run.scene.truth();
-        let files = write_all(vec![
-            (
-                dir.join("tracks.csv"),
-                Box::new(|p: &Path| write_tracks_csv(p, t)),
-            ),
-            (
-                dir.join("truth.json"),
-                Box::new(|p: &Path| write_reconstruction(p, &truth)),
-            ),
-            (
-                dir.join("reconstruction.json"),
-                Box::new(|p: &Path| write_reconstruction(p, &run.reconstruction)),
-            ),
-        ])?;
+        let files = write_all(
+            dir,
+            vec![
+                ("tracks.csv", Box::new(|p: &Path| write_tracks_csv(p, t))),
+                (
+                    "truth.json",
+                    Box::new(|p: &Path| write_reconstruction(p, &truth)),
+                ),
+                (
+                    "reconstruction.json",
+                    Box::new(|p: &Path| write_reconstruction(p, &run.reconstruction)),
+                ),
+            ],
+        )?;
         for f in files {
             println!("wrote {}", f.display());
         }

@@ -1,10 +1,10 @@
 //! `mvg synth PROTOCOL … --output DIR`.
 
-use crate::output::{ensure_dir, write_all};
+use crate::output::write_all;
 use crate::Failure;
 use mvg::io::{write_reconstruction, write_tracks_csv};
 use mvg::synth::{self, Missing, Outliers, Protocol, SynthOptions};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Arguments of `mvg synth`.
 #[derive(clap::Args)]
@@ -43,18 +43,6 @@ pub struct Args {
 /// Generate and write the scene.
 pub fn run(a: Args) -> Result<(), Failure> {
     let protocol: Protocol = a.protocol.parse()?;
-    if let Some(s) = a.noise {
-        if !(s >= 0.0 && s.is_finite()) {
-            return Err(Failure::usage(format!(
-                "--noise: expected a non-negative number of pixels, got {s}"
-            )));
-        }
-    }
-    let missing = match (a.missing, a.track_length) {
-        (Some(fraction), _) => Missing::Random { fraction },
-        (None, Some(mean_length)) => Missing::TrackLike { mean_length },
-        (None, None) => Missing::None,
-    };
     let opts = SynthOptions {
         views: a.views,
         points: a.points,
@@ -63,7 +51,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
             fraction: a.outliers,
             magnitude_px: a.outlier_px,
         },
-        missing,
+        missing: Missing::from_options(a.missing, a.track_length)?,
         seed: a.seed,
     };
     let scene = synth::generate(protocol, &opts)?;
@@ -71,26 +59,24 @@ pub fn run(a: Args) -> Result<(), Failure> {
     truth
         .stats
         .insert("protocol".into(), protocol.name().into());
-    truth.stats.insert("seed".into(), a.seed.into());
-    truth
-        .stats
-        .insert("noise_sigma_px".into(), scene_noise(&opts, protocol).into());
     let outliers: Vec<[usize; 2]> = scene.outliers.iter().map(|&(i, j)| [i, j]).collect();
     truth.stats.insert(
         "outliers".into(),
         serde_json::to_value(outliers).expect("serializable"),
     );
-    ensure_dir(&a.output)?;
-    let files = write_all(vec![
-        (
-            a.output.join("tracks.csv"),
-            Box::new(|p: &std::path::Path| write_tracks_csv(p, &scene.tracks)),
-        ),
-        (
-            a.output.join("truth.json"),
-            Box::new(|p: &std::path::Path| write_reconstruction(p, &truth)),
-        ),
-    ])?;
+    let files = write_all(
+        &a.output,
+        vec![
+            (
+                "tracks.csv",
+                Box::new(|p: &Path| write_tracks_csv(p, &scene.tracks)),
+            ),
+            (
+                "truth.json",
+                Box::new(|p: &Path| write_reconstruction(p, &truth)),
+            ),
+        ],
+    )?;
     println!(
         "{}: {} views, {} tracks, {} observations -> {}",
         protocol,
@@ -104,11 +90,4 @@ pub fn run(a: Args) -> Result<(), Failure> {
             .join(", ")
     );
     Ok(())
-}
-
-/// Per-coordinate standard deviation of the added noise (px).
-fn scene_noise(opts: &SynthOptions, protocol: Protocol) -> f64 {
-    opts.noise
-        .unwrap_or_else(|| protocol.default_noise())
-        .sigma()
 }

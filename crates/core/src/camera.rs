@@ -9,7 +9,7 @@
 //! with positive diagonal and `K[2][2] = 1`, `det R = +1` (the OpenCV / COLMAP convention).
 
 use crate::error::{MvgError, Result};
-use crate::geom::{Mat3, Mat34, Mat4, Vec3, Vec4};
+use crate::geom::{Mat3, Mat34, Mat4, Vec4};
 use nalgebra::{Matrix3, Vector3};
 
 /// Determinant of the 3×3 matrix made of columns `cols` of `p`.
@@ -28,13 +28,6 @@ pub fn camera_center(p: &Mat34) -> Vec4 {
         det3_cols(p, [0, 1, 3]),
         -det3_cols(p, [0, 1, 2]),
     )
-}
-
-/// `P X`: the homogeneous image of a world point (its third coordinate is the projective depth
-/// when the image point is normalized to `w = 1`).
-#[inline]
-pub fn project(p: &Mat34, x: &Vec4) -> Vec3 {
-    p * x
 }
 
 /// Scale `P` to unit Frobenius norm (the gauge used before autocalibration and in tensor tests).

@@ -23,22 +23,43 @@ pub fn hom(p: &Vec2) -> Vec3 {
     Vec3::new(p.x, p.y, 1.0)
 }
 
-/// Dehomogenize an image point; `None` when it is at infinity (|w| ≤ 1e-300).
+/// Dehomogenize an image point; `None` when it is at infinity (`|w| ≤ 1e-14 ‖x‖`).
 pub fn dehom(x: &Vec3) -> Option<Vec2> {
-    if x.z.abs() <= 1e-300 || !x.iter().all(|v| v.is_finite()) {
+    if x.z.abs() <= 1e-14 * x.norm() || !x.iter().all(|v| v.is_finite()) {
         None
     } else {
         Some(Vec2::new(x.x / x.z, x.y / x.z))
     }
 }
 
-/// Dehomogenize a world point; `None` when it is at infinity.
+/// Dehomogenize a world point; `None` when it is at infinity (`|w| ≤ 1e-14 ‖X‖`).
 pub fn dehom3(x: &Vec4) -> Option<nalgebra::Vector3<f64>> {
-    if x.w.abs() <= 1e-300 || !x.iter().all(|v| v.is_finite()) {
+    if x.w.abs() <= 1e-14 * x.norm() || !x.iter().all(|v| v.is_finite()) {
         None
     } else {
         Some(nalgebra::Vector3::new(x.x / x.w, x.y / x.w, x.z / x.w))
     }
+}
+
+/// The two indices of `0..3` other than `k`, in increasing order.
+#[inline]
+pub fn other_two(k: usize) -> [usize; 2] {
+    match k {
+        0 => [1, 2],
+        1 => [0, 2],
+        _ => [0, 1],
+    }
+}
+
+/// `true` when fewer than half of `values` are positive: the sign of a homogeneous solution
+/// (point or camera) should then be flipped so that most depths are positive.
+pub fn mostly_negative(values: impl IntoIterator<Item = f64>) -> bool {
+    let (mut pos, mut all) = (0usize, 0usize);
+    for v in values {
+        all += 1;
+        pos += usize::from(v > 0.0);
+    }
+    2 * pos < all
 }
 
 /// Relative distance between two arrays up to one common scale (sign included):

@@ -5,7 +5,7 @@
 //! `x^k (P^a · X) − x^a (P^k · X) = 0`, linear in the 12 entries of `P`.
 
 use crate::error::{MvgError, Result};
-use crate::geom::{Mat34, Vec2, Vec3, Vec4};
+use crate::geom::{mostly_negative, other_two, Mat34, Vec2, Vec3, Vec4};
 use crate::linalg::null_vector;
 use crate::standardize::{hartley, hartley_3d};
 use crate::tensor::pivot_index;
@@ -44,10 +44,17 @@ pub fn resect_dlt(world: &[Vector3<f64>], image: &[Vec2]) -> Result<Resection> {
             format!("DLT resection needs at least 6 points, got {}", world.len()),
         ));
     }
-    if !world.iter().all(|p| p.iter().all(|v| v.is_finite()))
-        || !image.iter().all(|p| p.iter().all(|v| v.is_finite()))
-    {
-        return Err(MvgError::argument("world", "non-finite coordinate"));
+    if let Some(k) = world.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
+        return Err(MvgError::argument(
+            "world",
+            format!("point {k} has a non-finite coordinate"),
+        ));
+    }
+    if let Some(k) = image.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
+        return Err(MvgError::argument(
+            "image",
+            format!("point {k} has a non-finite coordinate"),
+        ));
     }
     let tw = hartley_3d(world.iter().copied())?;
     let ti = hartley(image.iter().copied())?;
@@ -72,12 +79,7 @@ pub fn resect_dlt(world: &[Vector3<f64>], image: &[Vec2]) -> Result<Resection> {
     for (p, (x, u)) in xw.iter().zip(image).enumerate() {
         let x2 = ti.apply(&Vec3::new(u.x, u.y, 1.0));
         let k = pivot_index(&x2);
-        let others = match k {
-            0 => [1, 2],
-            1 => [0, 2],
-            _ => [0, 1],
-        };
-        for (r, &c) in others.iter().enumerate() {
+        for (r, &c) in other_two(k).iter().enumerate() {
             let row = 2 * p + r;
             for q in 0..4 {
                 a[(row, 4 * c + q)] = x2[k] * x[q];
@@ -92,7 +94,7 @@ pub fn resect_dlt(world: &[Vector3<f64>], image: &[Vec2]) -> Result<Resection> {
         let x = Vec3::new(image[i].x, image[i].y, 1.0);
         x.dot(&(p * Vec4::new(world[i].x, world[i].y, world[i].z, 1.0))) / x.norm_squared()
     };
-    if 2 * (0..n).filter(|&i| depth(&p, i) > 0.0).count() < n {
+    if mostly_negative((0..n).map(|i| depth(&p, i))) {
         p = -p;
     }
     let depths = (0..n).map(|i| depth(&p, i)).collect();

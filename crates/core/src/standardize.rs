@@ -12,7 +12,6 @@
 
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat3, Mat34, Mat4, Vec2, Vec3, Vec4};
-use crate::tracks::Tracks;
 use nalgebra::Vector3;
 
 /// Which standardization an estimator applies to each image.
@@ -168,20 +167,6 @@ pub fn transform_for<I: IntoIterator<Item = Vec2>>(
         Standardization::Hartley => hartley(points),
         Standardization::TriggsUnitBox => unit_box(points),
     }
-}
-
-/// One standardizing transform per view, from that view's observations.
-pub fn per_view(tracks: &Tracks, scheme: Standardization) -> Result<Vec<ImageTransform>> {
-    (0..tracks.views())
-        .map(|i| {
-            transform_for(scheme, tracks.view_observations(i).map(|(_, p)| p)).map_err(|_| {
-                MvgError::degenerate(
-                    format!("view {i} has fewer than two distinct observations"),
-                    "drop the view or add observations to it",
-                )
-            })
-        })
-        .collect()
 }
 
 /// A world similarity `X' = H X` with its inverse.

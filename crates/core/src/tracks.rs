@@ -31,7 +31,7 @@ impl Tracks {
     /// Errors when the length is not `m·n·2`, when an entry is infinite, or when exactly one of
     /// the two coordinates of an entry is NaN.
     pub fn from_dense(views: usize, tracks: usize, data: &[f64]) -> Result<Self> {
-        if data.len() != views * tracks * 2 {
+        if views.checked_mul(tracks).and_then(|e| e.checked_mul(2)) != Some(data.len()) {
             return Err(MvgError::argument(
                 "x",
                 format!(

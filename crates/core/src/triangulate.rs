@@ -6,10 +6,10 @@
 //! on the pixel scale, and returns the projective depths `λ_i = x_iᵀ (P_i X) / ‖x_i‖²`.
 
 use crate::error::{MvgError, Result};
-use crate::geom::{Mat34, Vec3, Vec4};
+use crate::geom::{mostly_negative, Mat34, Vec3, Vec4};
 use crate::linalg::null_vector;
-use crate::standardize::{self, ImageTransform, Standardization, WorldTransform};
-use crate::tensor::reduced_rows;
+use crate::standardize::{self, ImageTransform, Standardization};
+use crate::tensor::{pivot_index, reduced_rows};
 use crate::tracks::Tracks;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
@@ -22,8 +22,8 @@ pub struct TriangulatedPoint {
     /// `(view, λ)` for each view used: `λ = x_iᵀ (P_i X) / ‖x_i‖²` with the cameras and
     /// homogeneous points as passed in.
     pub depths: Vec<(usize, f64)>,
-    /// Singular values of the row-normalized reduced system, decreasing; `σ₄/σ₃` measures the
-    /// fit and `σ₃/σ₁` the conditioning.
+    /// Singular values of the (last) weighted reduced system, decreasing; `σ₄/σ₃` measures
+    /// the fit and `σ₃/σ₁` the conditioning.
     pub singular_values: [f64; 4],
 }
 
@@ -34,6 +34,9 @@ pub struct TriangulateOptions {
     pub standardization: Standardization,
     /// Tracks seen in fewer views are left out (default 2, the minimum).
     pub min_views: usize,
+    /// Reweighted solves after the first ([`triangulate_point_reweighted`]; default 2, which
+    /// brings the reprojection error to within a few per cent of the geometric optimum).
+    pub reweight_iterations: usize,
 }
 
 impl Default for TriangulateOptions {
@@ -41,6 +44,7 @@ impl Default for TriangulateOptions {
         Self {
             standardization: Standardization::Hartley,
             min_views: 2,
+            reweight_iterations: 2,
         }
     }
 }
@@ -49,9 +53,22 @@ impl Default for TriangulateOptions {
 /// standardization: pass standardized cameras and points, or use [`triangulate_tracks`]).
 ///
 /// Each pair of reduced rows is scaled to unit norm so that every view has comparable weight.
-/// Errors: fewer than two views (invalid input); a rank-deficient system, such as all centres
-/// on one line with the point on it or a point at a camera centre (degenerate).
+/// Errors: fewer than two views, a zero or non-finite point or camera (invalid input); a
+/// rank-deficient system, such as all centres on one line with the point on it or a point at a
+/// camera centre (degenerate).
 pub fn triangulate_point(cameras: &[Mat34], xs: &[Vec3]) -> Result<TriangulatedPoint> {
+    triangulate_point_reweighted(cameras, xs, 0)
+}
+
+/// [`triangulate_point`] followed by `iterations` reweighted solves (iterative linear
+/// triangulation): each view's reduced rows, `λ (x̂^a − x^a)` with the `w` pivot, are divided
+/// by the depth `|(P_i X)_k|` of the previous estimate, so the algebraic residual becomes the
+/// image error and the solution approaches the geometric (maximum-likelihood) one.
+pub fn triangulate_point_reweighted(
+    cameras: &[Mat34],
+    xs: &[Vec3],
+    iterations: usize,
+) -> Result<TriangulatedPoint> {
     if cameras.len() != xs.len() {
         return Err(MvgError::argument(
             "xs",
@@ -64,28 +81,71 @@ pub fn triangulate_point(cameras: &[Mat34], xs: &[Vec3]) -> Result<TriangulatedP
             "triangulation needs at least two views",
         ));
     }
-    let mut a = DMatrix::zeros(2 * cameras.len(), 4);
-    for (i, (p, x)) in cameras.iter().zip(xs).enumerate() {
-        let rows = reduced_rows(p, x);
-        for (r, row) in rows.iter().enumerate() {
-            let n = row.norm();
-            let row = if n > 0.0 { row / n } else { *row };
-            a.row_mut(2 * i + r).copy_from(&row);
-        }
-    }
-    let (v, sv) = null_vector(&a)?;
-    let mut s = [0.0; 4];
-    s.iter_mut().zip(&sv).for_each(|(d, v)| *d = *v);
-    if s[0].is_nan() || s[0] <= 0.0 || s[2] <= 1e-12 * s[0] {
-        return Err(MvgError::degenerate(
-            "the viewing rays do not fix the point (rank < 3): the point lies on the line of the camera centres or at a centre",
-            "add a view whose centre is off that line",
+    if let Some(i) = xs
+        .iter()
+        .position(|x| !x.iter().all(|v| v.is_finite()) || x.norm() == 0.0)
+    {
+        return Err(MvgError::argument(
+            "xs",
+            format!("image point {i} is zero or not finite"),
         ));
     }
-    let mut x = Vec4::new(v[0], v[1], v[2], v[3]);
+    if let Some(i) = cameras
+        .iter()
+        .position(|p| !p.iter().all(|v| v.is_finite()))
+    {
+        return Err(MvgError::argument(
+            "cameras",
+            format!("camera {i} is not finite"),
+        ));
+    }
+    let rows: Vec<[nalgebra::RowVector4<f64>; 2]> = cameras
+        .iter()
+        .zip(xs)
+        .map(|(p, x)| reduced_rows(p, x))
+        .collect();
+    let pivots: Vec<usize> = xs.iter().map(pivot_index).collect();
+    // First pass: unit rows. Later passes: rows divided by the previous depths.
+    let mut weights: Vec<[f64; 2]> = rows
+        .iter()
+        .map(|r| {
+            r.map(|row| row.norm())
+                .map(|n| if n > 0.0 { 1.0 / n } else { 1.0 })
+        })
+        .collect();
+    let mut solution = None;
+    for pass in 0..=iterations {
+        let mut a = DMatrix::zeros(2 * cameras.len(), 4);
+        for (i, (r, w)) in rows.iter().zip(&weights).enumerate() {
+            a.row_mut(2 * i).copy_from(&(r[0] * w[0]));
+            a.row_mut(2 * i + 1).copy_from(&(r[1] * w[1]));
+        }
+        let (v, sv) = null_vector(&a)?;
+        let mut s = [0.0; 4];
+        s.iter_mut().zip(&sv).for_each(|(d, v)| *d = *v);
+        if s[0].is_nan() || s[0] <= 0.0 || s[2] <= 1e-12 * s[0] {
+            if pass > 0 {
+                break; // keep the previous, well-posed estimate
+            }
+            return Err(MvgError::degenerate(
+                "the viewing rays do not fix the point (rank < 3): the point lies on the line of the camera centres or at a centre",
+                "add a view whose centre is off that line",
+            ));
+        }
+        let x = Vec4::new(v[0], v[1], v[2], v[3]);
+        solution = Some((x, s));
+        if pass < iterations {
+            for (i, w) in weights.iter_mut().enumerate() {
+                let depth = (cameras[i] * x)[pivots[i]].abs();
+                if depth > 1e-12 * (cameras[i].norm() * x.norm()) {
+                    *w = [1.0 / depth; 2];
+                }
+            }
+        }
+    }
+    let (mut x, s) = solution.expect("the first pass either succeeds or returns");
     let depth = |x: &Vec4, i: usize| xs[i].dot(&(cameras[i] * x)) / xs[i].norm_squared();
-    let positive = (0..cameras.len()).filter(|&i| depth(&x, i) > 0.0).count();
-    if 2 * positive < cameras.len() {
+    if mostly_negative((0..cameras.len()).map(|i| depth(&x, i))) {
         x = -x;
     }
     let depths = (0..cameras.len()).map(|i| (i, depth(&x, i))).collect();
@@ -98,10 +158,9 @@ pub fn triangulate_point(cameras: &[Mat34], xs: &[Vec3]) -> Result<TriangulatedP
 
 /// Triangulate every track seen in at least `opts.min_views` views, in parallel.
 ///
-/// Each image is standardized from its own observations ([`standardize::transform_for`]; a
-/// view with fewer than two distinct observations keeps pixel coordinates), cameras are scaled to unit norm,
-/// and the world frame is standardized from a first pass (centroid 0, mean distance √3)
-/// before the final solve. Points come back in the cameras' world frame; depths refer to the
+/// The images are standardized by one transform computed from all observations
+/// ([`standardize::transform_for`]; one for all views keeps pixel errors comparable across
+/// views) and cameras are scaled to unit norm. Points come back in the cameras' world frame; depths refer to the
 /// cameras as given and the pixel points `(u, v, 1)`. Entry `j` is `None` for a track seen too
 /// rarely or whose rays are degenerate.
 pub fn triangulate_tracks(
@@ -115,15 +174,12 @@ pub fn triangulate_tracks(
             format!("{} cameras for {} views", cameras.len(), tracks.views()),
         ));
     }
-    let transforms: Vec<ImageTransform> = (0..tracks.views())
-        .map(|i| {
-            standardize::transform_for(
-                opts.standardization,
-                tracks.view_observations(i).map(|(_, p)| p),
-            )
-            .unwrap_or_else(|_| ImageTransform::identity())
-        })
-        .collect();
+    // One transform for every image: the weighted rows are then the same multiple of the
+    // pixel error in every view, so reweighting converges to the pixel-space optimum.
+    let all = || (0..tracks.views()).flat_map(|i| tracks.view_observations(i).map(|(_, p)| p));
+    let common = standardize::transform_for(opts.standardization, all())
+        .unwrap_or_else(|_| ImageTransform::identity());
+    let transforms = vec![common; tracks.views()];
     let std_cams: Vec<Mat34> = cameras
         .iter()
         .zip(&transforms)
@@ -141,37 +197,27 @@ pub fn triangulate_tracks(
                     return None;
                 }
                 let cs: Vec<Mat34> = views.iter().map(|&i| cams[i]).collect();
-                triangulate_point(&cs, &xs).ok()
+                triangulate_point_reweighted(&cs, &xs, opts.reweight_iterations).ok()
             })
             .collect()
     };
-    let first = solve(&std_cams);
-    let finite: Vec<_> = first
-        .iter()
-        .flatten()
-        .filter_map(|t| crate::geom::dehom3(&t.x))
-        .collect();
-    let world = standardize::hartley_3d(finite).unwrap_or_else(|_| WorldTransform::identity());
-    let world_cams: Vec<Mat34> = std_cams
-        .iter()
-        .map(|p| crate::camera::normalize_frobenius(&world.standardize_camera(p)))
-        .collect();
-    let second = solve(&world_cams);
+    // No world standardization: with the images standardized and the cameras normalized the
+    // systems are well conditioned, and on real data with gross mismatches a data-driven
+    // world frame moved the linear solutions of the bad tracks away from the pixel optimum.
+    let second = solve(&std_cams);
     Ok(second
         .into_iter()
         .enumerate()
         .map(|(j, t)| {
             let mut t = t?;
-            let x = world.h_inv * t.x;
-            let mut x = x / x.norm();
+            let mut x = t.x / t.x.norm();
             // Depths in the caller's frame: cameras as given, pixel points (u, v, 1).
             let depth = |x: &Vec4, i: usize, p: &nalgebra::Vector2<f64>| {
                 let xh = Vec3::new(p.x, p.y, 1.0);
                 xh.dot(&(cameras[i] * x)) / xh.norm_squared()
             };
             let obs: Vec<_> = tracks.track_observations(j).collect();
-            let positive = obs.iter().filter(|(i, p)| depth(&x, *i, p) > 0.0).count();
-            if 2 * positive < obs.len() {
+            if mostly_negative(obs.iter().map(|(i, p)| depth(&x, *i, p))) {
                 x = -x;
             }
             t.depths = obs.iter().map(|(i, p)| (*i, depth(&x, *i, p))).collect();

@@ -116,6 +116,23 @@ pub fn cameras(name: &str, a: &ArrayIn<'_>) -> PyResult<Vec<Mat34>> {
     Ok(d.chunks(12).map(Mat34::from_row_slice).collect())
 }
 
+/// A stack of cameras `(m, 3, 4)` in which an all-NaN block marks an unreconstructed view.
+pub fn optional_cameras(name: &str, a: &ArrayIn<'_>) -> PyResult<Vec<Option<Mat34>>> {
+    let (_, d) = read(name, a, &[None, Some(3), Some(4)], true)?;
+    d.chunks(12)
+        .enumerate()
+        .map(
+            |(i, c)| match (c.iter().all(|v| v.is_nan()), c.iter().any(|v| v.is_nan())) {
+                (true, _) => Ok(None),
+                (false, false) => Ok(Some(Mat34::from_row_slice(c))),
+                _ => Err(PyValueError::new_err(format!(
+                "{name}: camera {i} is partly NaN (an all-NaN block marks an unreconstructed view)"
+            ))),
+            },
+        )
+        .collect()
+}
+
 /// A new numpy array of `shape` from row-major `data`.
 pub fn array<'py>(py: Python<'py>, shape: &[usize], data: Vec<f64>) -> Bound<'py, PyArrayDyn<f64>> {
     ArrayD::from_shape_vec(IxDyn(shape), data)

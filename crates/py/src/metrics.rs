@@ -1,7 +1,7 @@
 //! Reprojection figures, alignment to ground truth, statistical floors.
 
 use crate::cameras::tracks_from;
-use crate::convert::{cameras, out_mat3, out_mat4, out_vec, read, ArrayIn, OrPy};
+use crate::convert::{optional_cameras, out_mat3, out_mat4, out_vec, read, ArrayIn, OrPy};
 use mvg_core::geom::Vec4;
 use mvg_core::metrics::{self, Alignment};
 use nalgebra::Vector3;
@@ -48,41 +48,42 @@ fn stats_dict<'py>(
     Ok(d)
 }
 
-/// Reprojection figures of cameras `P (m, 3, 4)` and points `X (n, 4)` (NaN rows = not
-/// reconstructed) against tracks `x (m, n, 2)`: a dict with `observations`,
-/// `normalized_cost_px = sqrt(E / 2V)`, `rms_point_px = sqrt(E / V)`, `mean_error_px`,
-/// `median_error_px`, `max_error_px`, `sum_squared_px2`, `at_infinity`.
+/// The figures of cameras `P`, points `X` and tracks `x` (see [`reprojection_stats`]).
+fn figures(
+    p: &ArrayIn<'_>,
+    x3d: &ArrayIn<'_>,
+    x: &ArrayIn<'_>,
+) -> PyResult<metrics::ReprojectionStats> {
+    let cams = optional_cameras("P", p)?;
+    let pts = points4("X", x3d)?;
+    let tracks = tracks_from("x", x)?;
+    metrics::reprojection_stats_of(&cams, &pts, &tracks).or_py()
+}
+
+/// Reprojection figures of cameras `P (m, 3, 4)` (NaN blocks = not reconstructed) and points
+/// `X (n, 4)` (NaN rows = not reconstructed) against tracks `x (m, n, 2)`: a dict with
+/// `observations`, `normalized_cost_px = sqrt(E / 2V)`, `rms_point_px = sqrt(E / V)`,
+/// `mean_error_px`, `median_error_px`, `max_error_px`, `sum_squared_px2`, `at_infinity`.
 #[pyfunction]
-#[pyo3(name = "reprojection_stats")]
 pub fn reprojection_stats<'py>(
     py: Python<'py>,
     p: ArrayIn<'py>,
     x3d: ArrayIn<'py>,
     x: ArrayIn<'py>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let cams: Vec<_> = cameras("P", &p)?.into_iter().map(Some).collect();
-    let pts = points4("X", &x3d)?;
-    let tracks = tracks_from("x", &x)?;
-    let s = metrics::reprojection_stats_of(&cams, &pts, &tracks).or_py()?;
-    stats_dict(py, &s)
+    stats_dict(py, &figures(&p, &x3d, &x)?)
 }
 
 /// `sqrt(E / 2V)`: the per-coordinate RMS reprojection error in px (CONVENTIONS.md).
 #[pyfunction]
 pub fn normalized_cost(p: ArrayIn<'_>, x3d: ArrayIn<'_>, x: ArrayIn<'_>) -> PyResult<f64> {
-    let cams: Vec<_> = cameras("P", &p)?.into_iter().map(Some).collect();
-    let s = metrics::reprojection_stats_of(&cams, &points4("X", &x3d)?, &tracks_from("x", &x)?)
-        .or_py()?;
-    Ok(s.normalized_cost_px)
+    Ok(figures(&p, &x3d, &x)?.normalized_cost_px)
 }
 
 /// `sqrt(E / V)`: the per-point Euclidean RMS reprojection error in px (√2 × normalized_cost).
 #[pyfunction]
 pub fn rms_point(p: ArrayIn<'_>, x3d: ArrayIn<'_>, x: ArrayIn<'_>) -> PyResult<f64> {
-    let cams: Vec<_> = cameras("P", &p)?.into_iter().map(Some).collect();
-    let s = metrics::reprojection_stats_of(&cams, &points4("X", &x3d)?, &tracks_from("x", &x)?)
-        .or_py()?;
-    Ok(s.rms_point_px)
+    Ok(figures(&p, &x3d, &x)?.rms_point_px)
 }
 
 /// Least-squares similarity `dst ≈ s R src + t` (Umeyama), `det R = +1`. Returns `(s, R, t)`.

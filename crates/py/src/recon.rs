@@ -64,9 +64,10 @@ impl PyReconstruction {
         let metric = match (K, R, t) {
             (None, None, None) => None,
             (Some(k), Some(r), Some(t)) => {
-                let (_, kd) = read("K", &k, &[Some(m), Some(3), Some(3)], false)?;
-                let (_, rd) = read("R", &r, &[Some(m), Some(3), Some(3)], false)?;
-                let (_, td) = read("t", &t, &[Some(m), Some(3)], false)?;
+                // NaN is allowed only where the camera itself is missing (checked below).
+                let (_, kd) = read("K", &k, &[Some(m), Some(3), Some(3)], true)?;
+                let (_, rd) = read("R", &r, &[Some(m), Some(3), Some(3)], true)?;
+                let (_, td) = read("t", &t, &[Some(m), Some(3)], true)?;
                 Some((kd, rd, td))
             }
             _ => {
@@ -88,11 +89,26 @@ impl PyReconstruction {
                 )));
             }
             let p = Mat34::from_row_slice(block);
-            let metric = metric.as_ref().map(|(kd, rd, td)| MetricCamera {
-                k: Mat3::from_row_slice(&kd[9 * i..9 * i + 9]),
-                r: Mat3::from_row_slice(&rd[9 * i..9 * i + 9]),
-                t: Vector3::new(td[3 * i], td[3 * i + 1], td[3 * i + 2]),
-            });
+            let metric = match metric.as_ref() {
+                None => None,
+                Some((kd, rd, td)) => {
+                    let (k, r, t) = (
+                        &kd[9 * i..9 * i + 9],
+                        &rd[9 * i..9 * i + 9],
+                        &td[3 * i..3 * i + 3],
+                    );
+                    if k.iter().chain(r).chain(t).any(|v| v.is_nan()) {
+                        return Err(PyValueError::new_err(format!(
+                            "K, R, t: view {i} has a camera P but NaN intrinsics or pose"
+                        )));
+                    }
+                    Some(MetricCamera {
+                        k: Mat3::from_row_slice(k),
+                        r: Mat3::from_row_slice(r),
+                        t: Vector3::new(t[0], t[1], t[2]),
+                    })
+                }
+            };
             cameras.push(Some(ViewCamera { p, metric }));
         }
         let points = xd

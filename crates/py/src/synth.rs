@@ -2,7 +2,6 @@
 
 use crate::convert::{array, rows, OrPy};
 use mvg_core::synth::{generate, Missing, Outliers, Protocol, SynthOptions};
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -33,23 +32,6 @@ pub fn synth<'py>(
     track_length: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p: Protocol = protocol.parse().or_py()?;
-    if let Some(s) = noise {
-        if !(s >= 0.0 && s.is_finite()) {
-            return Err(PyValueError::new_err(format!(
-                "noise: expected a non-negative number of pixels, got {s}"
-            )));
-        }
-    }
-    let missing = match (missing, track_length) {
-        (Some(_), Some(_)) => {
-            return Err(PyValueError::new_err(
-                "pass either missing (random) or track_length (track-like), not both",
-            ))
-        }
-        (Some(fraction), None) => Missing::Random { fraction },
-        (None, Some(mean_length)) => Missing::TrackLike { mean_length },
-        (None, None) => Missing::None,
-    };
     let opts = SynthOptions {
         views,
         points,
@@ -58,7 +40,7 @@ pub fn synth<'py>(
             fraction: outliers,
             magnitude_px: outlier_px,
         },
-        missing,
+        missing: Missing::from_options(missing, track_length).or_py()?,
         seed,
     };
     let scene = generate(p, &opts).or_py()?;

@@ -3,7 +3,8 @@
 //! A reader of the target sees either the old contents or the complete new ones, and a failed
 //! write leaves nothing behind.
 
-use crate::error::{Location, MvgError, Result};
+use super::parse::{folder_of, io_error};
+use crate::error::Result;
 use std::fs::OpenOptions;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -11,19 +12,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 static COUNTER: AtomicUsize = AtomicUsize::new(0);
 
-fn io_error(path: &Path, source: std::io::Error) -> MvgError {
-    MvgError::Io {
-        location: Location::file(path.display().to_string()),
-        source,
-    }
-}
-
 /// A fresh temporary path in the folder of `path` (same file system, so `rename` is atomic).
 fn temp_path(path: &Path) -> PathBuf {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
+    let dir = folder_of(path);
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())

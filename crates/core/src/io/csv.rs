@@ -9,7 +9,8 @@
 //! observation: 0-based integer view and track ids and the pixel coordinates. Rows may come in
 //! any order; a `(view, track)` pair appears at most once. The tracks are dense: the file
 //! describes `max view + 1` views and `max track + 1` tracks, and every pair not listed is
-//! not seen. Spaces around fields are allowed; a UTF-8 byte-order mark is ignored.
+//! not seen. Spaces around fields are allowed; a UTF-8 byte-order mark at the start of the file is
+//! ignored (the file readers drop it before parsing).
 
 use super::atomic::write_atomic;
 use super::parse::{read_text, rows, Source};
@@ -44,7 +45,6 @@ pub fn read_tracks_csv(path: &Path) -> Result<Tracks> {
 /// Parse CSV track text already in memory; `source_name` names it in error messages.
 pub fn parse_tracks_csv(text: &str, source_name: &str) -> Result<Tracks> {
     let src = Source::new(source_name);
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut lines = rows(text);
     let header = lines
         .next()
@@ -148,11 +148,13 @@ mod tests {
 
     #[test]
     fn dense_size_from_max_ids_and_any_order() {
-        let t = parse_tracks_csv(
-            "\u{feff}view, track, x, y\r\n2,5,1,2\r\n\r\n0,0,3,4\r\n",
-            "t.csv",
-        )
-        .unwrap();
+        let body = "view, track, x, y\r\n2,5,1,2\r\n\r\n0,0,3,4\r\n";
+        let dir = tempfile::tempdir().unwrap();
+        // The byte-order mark of a file is dropped by the reader.
+        let from_file =
+            read_tracks_csv(&write(dir.path(), "t.csv", &format!("\u{feff}{body}"))).unwrap();
+        let t = parse_tracks_csv(body, "t.csv").unwrap();
+        assert_eq!(from_file, t);
         assert_eq!((t.views(), t.tracks(), t.observations()), (3, 6, 2));
         assert_eq!(t.get(2, 5), Some(Vec2::new(1.0, 2.0)));
         let t = parse_tracks_csv("view,track,x,y\n", "t.csv").unwrap();

@@ -1,11 +1,13 @@
 //! The measurement-matrix track table (the trimmed dinosaur `rotdino.M_inliers.txt`).
 //!
 //! `2m` rows × `n` columns of whitespace-separated numbers (any float syntax, such as
-//! `4.0165000e+002`): rows `2i` and `2i + 1` (0-based, counting non-blank lines) are the `x`
-//! and `y` coordinates of every track in view `i`; column `j` is track `j`. An entry whose `x`
-//! and `y` are both `0` is not seen. Every row has the same number of columns.
+//! `4.0165000e+002`): rows `2i` and `2i + 1` (0-based) are the `x` and `y` coordinates of every
+//! track in view `i`; column `j` is track `j`. An entry whose `x` and `y` are both `0` is not
+//! seen. Every row has the same number of columns. Views are numbered by their rows, so a blank
+//! line inside the file is refused (it would shift every later row); trailing blank lines are
+//! fine.
 
-use super::parse::{read_text, rows, Source};
+use super::parse::{read_text, Source};
 use crate::error::Result;
 use crate::geom::Vec2;
 use crate::tracks::Tracks;
@@ -15,7 +17,7 @@ use std::path::Path;
 ///
 /// Errors (naming the file, the 1-based line and the reason): a row whose column count differs
 /// from the first row's (ragged), an odd number of rows, a token that is not a number, NaN or
-/// infinite values, an empty file.
+/// infinite values, a blank line followed by more rows, an empty file.
 pub fn read_matrix(path: &Path) -> Result<Tracks> {
     let text = read_text(path)?;
     parse_matrix(&text, &path.display().to_string())
@@ -26,7 +28,7 @@ pub fn parse_matrix(text: &str, source_name: &str) -> Result<Tracks> {
     let src = Source::new(source_name);
     let mut table: Vec<Vec<f64>> = Vec::new();
     let (mut cols, mut first_line, mut last_line) = (0usize, 0usize, 0usize);
-    for row in rows(text) {
+    for row in src.positional_rows(text)? {
         let toks = row.tokens();
         if table.is_empty() {
             cols = toks.len();
@@ -82,7 +84,7 @@ mod tests {
 
     #[test]
     fn reads_rows_per_view() {
-        let text = "4.0165000e+002 0 3\n2.5e1 0 0\n1 2 3\n4 5 6\n";
+        let text = "4.0165000e+002 0 3\n2.5e1 0 0\n1 2 3\n4 5 6\n\n";
         let t = parse_matrix(text, "m.txt").unwrap();
         assert_eq!((t.views(), t.tracks(), t.observations()), (2, 3, 5));
         assert_eq!(t.get(0, 0), Some(Vec2::new(401.65, 25.0)));
@@ -103,6 +105,8 @@ mod tests {
         assert_err(read_matrix(&p), &["nan.txt:2", "NaN", "y of view 0"]);
         let p = write(dir.path(), "inf.txt", "1 2\n3 4\n-inf 1\n2 2\n");
         assert_err(read_matrix(&p), &["inf.txt:3", "non-finite", "x of view 1"]);
+        let p = write(dir.path(), "blank.txt", "1 2\n3 4\n\n5 6\n7 8\n");
+        assert_err(read_matrix(&p), &["blank.txt:3", "blank line"]);
         let p = write(dir.path(), "empty.txt", "");
         assert_err(read_matrix(&p), &["empty.txt", "empty"]);
         assert_err(

@@ -175,7 +175,6 @@ fn detect_from_text(path: &Path, text: &str) -> Result<TrackFormat> {
             ),
         )
     };
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let Some(first) = rows(text).next() else {
         return Err(undecided("the file is empty".into()));
     };
@@ -345,6 +344,32 @@ mod tests {
         assert_eq!(
             (f, t.get(0, 0)),
             (TrackFormat::Vgg, Some(Vec2::new(7.0, 8.0)))
+        );
+    }
+
+    #[test]
+    fn byte_order_mark_is_ignored_by_every_format() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let bom = "\u{feff}";
+        for (name, body, format) in [
+            ("v.txt", "1 2 -1 -1\n", TrackFormat::Viff),
+            ("m.txt", "1 0 3\n4 0 6\n", TrackFormat::Matrix),
+            ("c.txt", "view,track,x,y\n0,0,1,2\n", TrackFormat::Csv),
+        ] {
+            let plain = write(d, name, body);
+            let (expected, _) = read_tracks(&plain, format).unwrap();
+            let p = write(d, &format!("bom-{name}"), &format!("{bom}{body}"));
+            for f in [format, TrackFormat::Auto] {
+                let (t, used) = read_tracks(&p, f).unwrap_or_else(|e| panic!("{name}: {e}"));
+                assert_eq!((used, &t), (format, &expected), "{name} read as {f}");
+            }
+        }
+        write(d, "y.000.corners", &format!("{bom}7 8\n"));
+        let p = write(d, "y.nview-corners", &format!("{bom}0\n"));
+        assert_eq!(
+            read_tracks(&p, TrackFormat::Vgg).unwrap().0.get(0, 0),
+            Some(Vec2::new(7.0, 8.0))
         );
     }
 }

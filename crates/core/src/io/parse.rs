@@ -4,12 +4,35 @@
 use crate::error::{Location, MvgError, Result};
 use std::path::Path;
 
-/// Read a whole text file; an operating-system failure becomes [`MvgError::Io`] naming it.
-pub(crate) fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|source| MvgError::Io {
+/// The UTF-8 byte-order mark some editors put at the start of text files.
+const BOM: char = '\u{feff}';
+
+/// An operating-system failure on `path`, as an [`MvgError::Io`] naming it.
+pub(crate) fn io_error(path: &Path, source: std::io::Error) -> MvgError {
+    MvgError::Io {
         location: Location::file(path.display().to_string()),
         source,
-    })
+    }
+}
+
+/// The folder holding the file at `path`: its parent, or `.` for a bare file name (whose
+/// parent is the empty path).
+pub(crate) fn folder_of(path: &Path) -> &Path {
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    }
+}
+
+/// Read a whole text file without its UTF-8 byte-order mark, if any (this is the only place
+/// that strips it, so every parser sees clean text); an operating-system failure becomes
+/// [`MvgError::Io`] naming the file.
+pub(crate) fn read_text(path: &Path) -> Result<String> {
+    let mut text = std::fs::read_to_string(path).map_err(|e| io_error(path, e))?;
+    if text.starts_with(BOM) {
+        text.drain(..BOM.len_utf8());
+    }
+    Ok(text)
 }
 
 /// One non-blank line of a text file.
@@ -184,5 +207,26 @@ mod tests {
         assert!(e.contains("g.txt:2") && e.contains("blank line"), "{e}");
         let r: Vec<_> = rows("\n a \r\n\nb").map(|r| r.line).collect();
         assert_eq!(r, vec![2, 4]);
+    }
+
+    #[test]
+    fn folder_of_a_bare_name_is_the_current_folder() {
+        assert_eq!(folder_of(Path::new("points.txt")), Path::new("."));
+        assert_eq!(folder_of(Path::new("a/b/p3d")), Path::new("a/b"));
+        assert_eq!(folder_of(Path::new("/p3d")), Path::new("/"));
+        assert_eq!(folder_of(Path::new("")), Path::new("."));
+    }
+
+    #[test]
+    fn read_text_strips_the_byte_order_mark_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("bom.txt");
+        std::fs::write(&p, "\u{feff}1 2\n").unwrap();
+        assert_eq!(read_text(&p).unwrap(), "1 2\n");
+        // Only a leading mark is removed, and only one.
+        std::fs::write(&p, "\u{feff}\u{feff}x\u{feff}").unwrap();
+        assert_eq!(read_text(&p).unwrap(), "\u{feff}x\u{feff}");
+        let e = read_text(&dir.path().join("absent.txt")).unwrap_err();
+        assert!(e.to_string().contains("absent.txt"), "{e}");
     }
 }

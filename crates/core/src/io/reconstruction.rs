@@ -14,14 +14,19 @@
 //! Matrices are lists of rows. `P` maps homogeneous world points to the input's pixel
 //! coordinates, `λ (u, v, 1)ᵀ = P X`; views and tracks keep the input's 0-based numbering, and a
 //! view or track that was not reconstructed has no entry (it is `None` in [`Reconstruction`]).
-//! `P` is stored as given: it is not recomputed from `K, R, t` on reading. Unknown top-level
-//! fields are ignored, so later versions may add some; `stats` may hold any JSON values.
+//! `P` is stored as given: it is not recomputed from `K, R, t` on reading, but when `K, R, t`
+//! are present they must describe it: `R` a rotation (orthonormal within
+//! [`ROTATION_TOLERANCE`], `det R = +1`), `K` upper triangular with a positive diagonal and
+//! `K[2][2] = 1` (within [`INTRINSICS_TOLERANCE`]), and `P ≃ K [R | t]` up to scale (relative
+//! [`projective_distance`] below [`PROJECTION_TOLERANCE`]). Unknown top-level fields are
+//! ignored, so later versions may add some; `stats` may hold any JSON values.
 
 use super::atomic::write_atomic;
+use super::csv::MAX_ENTRIES;
 use super::parse::read_text;
 use crate::camera::MetricCamera;
 use crate::error::{Location, MvgError, Result};
-use crate::geom::{Mat3, Mat34, Vec4};
+use crate::geom::{projective_distance, Mat3, Mat34, Vec4};
 use crate::reconstruction::{Frame, Reconstruction, ViewCamera};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -34,8 +39,20 @@ pub const FORMAT_NAME: &str = "mvg.reconstruction";
 /// The file version this module reads and writes.
 pub const FORMAT_VERSION: u64 = 1;
 
-/// The largest `views` or `tracks` count accepted when reading.
+/// The largest `views` or `tracks` count accepted when reading (and `views × tracks` may not
+/// exceed [`MAX_ENTRIES`](super::csv::MAX_ENTRIES)).
 pub const MAX_COUNT: usize = 10_000_001;
+
+/// How far `RᵀR` of a metric camera may be from the identity (largest entry of `RᵀR − I`), and
+/// `det R` from `+1`.
+pub const ROTATION_TOLERANCE: f64 = 1e-6;
+
+/// How far `K[2][2]` may be from 1, and the entries below the diagonal of `K` from 0 (relative
+/// to the largest entry of `K`).
+pub const INTRINSICS_TOLERANCE: f64 = 1e-9;
+
+/// The largest relative [`projective_distance`] between `P` and `K [R | t]`.
+pub const PROJECTION_TOLERANCE: f64 = 1e-6;
 
 /// A number as stored: `null` stands for a non-finite value (JSON has no NaN), which the reader
 /// refuses with a clear message instead of a type error.
@@ -140,6 +157,57 @@ pub fn reconstruction_to_json_string(rec: &Reconstruction) -> String {
     s
 }
 
+/// `x > tol`, or `x` is NaN (huge entries can overflow the products of a check).
+fn exceeds(x: f64, tol: f64) -> bool {
+    x.is_nan() || x > tol
+}
+
+/// Why `m` is not a valid metric decomposition of `p`, if it is not (entries already finite).
+fn check_metric(p: &Mat34, m: &MetricCamera) -> std::result::Result<(), String> {
+    let ortho = (m.r.transpose() * m.r - Mat3::identity()).amax();
+    if exceeds(ortho, ROTATION_TOLERANCE) {
+        return Err(format!(
+            "R is not orthonormal (largest entry of RᵀR − I is {ortho:.3e}, at most {ROTATION_TOLERANCE:e})"
+        ));
+    }
+    let det = m.r.determinant();
+    if exceeds((det - 1.0).abs(), ROTATION_TOLERANCE) {
+        return Err(format!(
+            "det R is {det}, expected +1 (R must be a rotation, not a reflection)"
+        ));
+    }
+    let k = &m.k;
+    let below = k[(1, 0)].abs().max(k[(2, 0)].abs()).max(k[(2, 1)].abs());
+    if exceeds(below, INTRINSICS_TOLERANCE * k.amax()) {
+        return Err(format!(
+            "K is not upper triangular (K[1][0], K[2][0], K[2][1] = {}, {}, {})",
+            k[(1, 0)],
+            k[(2, 0)],
+            k[(2, 1)]
+        ));
+    }
+    if exceeds((k[(2, 2)] - 1.0).abs(), INTRINSICS_TOLERANCE) {
+        return Err(format!(
+            "K[2][2] is {}, expected 1 (K is normalized so that K[2][2] = 1)",
+            k[(2, 2)]
+        ));
+    }
+    if !(k[(0, 0)] > 0.0 && k[(1, 1)] > 0.0) {
+        return Err(format!(
+            "K must have a positive diagonal, got K[0][0] = {}, K[1][1] = {}",
+            k[(0, 0)],
+            k[(1, 1)]
+        ));
+    }
+    let d = projective_distance(p.as_slice(), m.projection().as_slice());
+    if d.is_nan() || d >= PROJECTION_TOLERANCE {
+        return Err(format!(
+            "P is not proportional to K [R | t] (relative distance {d:.3e}, at most {PROJECTION_TOLERANCE:e})"
+        ));
+    }
+    Ok(())
+}
+
 /// Why `rec` cannot be written faithfully, if it cannot.
 fn check_writable(rec: &Reconstruction) -> std::result::Result<(), String> {
     for (i, c) in rec.cameras.iter().enumerate() {
@@ -160,6 +228,7 @@ fn check_writable(rec: &Reconstruction) -> std::result::Result<(), String> {
                     "camera of view {i}: K, R or t has a non-finite entry"
                 ));
             }
+            Some(m) => check_metric(&c.p, m).map_err(|r| format!("camera of view {i}: {r}"))?,
             None if rec.frame == Frame::Metric => {
                 return Err(format!(
                     "metric frame, but the camera of view {i} has no K, R, t"
@@ -179,8 +248,9 @@ fn check_writable(rec: &Reconstruction) -> std::result::Result<(), String> {
 /// Write the reconstruction file atomically (a temporary file in the same folder, renamed over
 /// `path`), so that a failure leaves no half-written file.
 ///
-/// Errors, with nothing written: a non-finite number anywhere, or a metric frame with a camera
-/// lacking `K, R, t`; an operating-system failure.
+/// Errors, with nothing written: a non-finite number anywhere, a metric frame with a camera
+/// lacking `K, R, t`, a camera whose `K, R, t` are not a valid decomposition of its `P` (see
+/// the [module docs](self)); an operating-system failure.
 pub fn write_reconstruction(path: &Path, rec: &Reconstruction) -> Result<()> {
     check_writable(rec).map_err(|reason| {
         MvgError::invalid(
@@ -196,7 +266,9 @@ pub fn write_reconstruction(path: &Path, rec: &Reconstruction) -> Result<()> {
 /// Errors name the file and the reason (and the line, for JSON syntax and type errors): not
 /// JSON, another `format` or `version`, an unknown `frame`, matrices of the wrong shape (`P`
 /// 3×4, `K` and `R` 3×3, `t` 3, `X` 4), a view or track index out of range or repeated, a
-/// non-finite (`null`) number, a metric camera without `K, R, t`, or only some of them.
+/// non-finite (`null`) number, a metric camera without `K, R, t`, or only some of them, `K, R,
+/// t` that are not a valid decomposition of `P` (see the [module docs](self)), `views × tracks`
+/// above [`MAX_ENTRIES`](super::csv::MAX_ENTRIES).
 pub fn read_reconstruction(path: &Path) -> Result<Reconstruction> {
     let text = read_text(path)?;
     reconstruction_from_json_str(&text, &path.display().to_string())
@@ -291,6 +363,17 @@ fn from_layout(l: FileLayout) -> std::result::Result<Reconstruction, String> {
             l.views, l.tracks
         ));
     }
+    if l.views
+        .checked_mul(l.tracks)
+        .is_none_or(|entries| entries > MAX_ENTRIES)
+    {
+        return Err(format!(
+            "too large: \"views\" ({}) × \"tracks\" ({}) is more than {MAX_ENTRIES} entries \
+             (the limit of track files); the tracks of a reconstruction are held densely, one \
+             entry per view and track, so such a file would need huge memory",
+            l.views, l.tracks
+        ));
+    }
     let mut cameras: Vec<Option<ViewCamera>> = vec![None; l.views];
     for (k, c) in l.cameras.iter().enumerate() {
         let what = format!("cameras[{k}] (view {})", c.view);
@@ -309,11 +392,13 @@ fn from_layout(l: FileLayout) -> std::result::Result<Reconstruction, String> {
                 let k: Mat3 = matrix(k, &format!("{what}: K"))?;
                 let r: Mat3 = matrix(r, &format!("{what}: R"))?;
                 let t = vector(t, 3, &format!("{what}: t"))?;
-                Some(MetricCamera {
+                let m = MetricCamera {
                     k,
                     r,
                     t: Vector3::new(t[0], t[1], t[2]),
-                })
+                };
+                check_metric(&p, &m).map_err(|r| format!("{what}: {r}"))?;
+                Some(m)
             }
             (None, None, None) if frame == Frame::Metric => {
                 return Err(format!(
@@ -513,6 +598,141 @@ mod tests {
     }
 
     #[test]
+    fn views_times_tracks_at_the_limit_is_accepted() {
+        let mut v = base();
+        v["views"] = json!(5_000);
+        v["tracks"] = json!(10_000);
+        let rec = reconstruction_from_json_str(&v.to_string(), "mem").unwrap();
+        assert_eq!((rec.views(), rec.tracks()), (5_000, 10_000));
+        assert_eq!(rec.views() * rec.tracks(), MAX_ENTRIES);
+    }
+
+    /// `base()` with entry `k` of camera 0 changed by `f` (`key` is "P", "K" or "R").
+    fn with_entry(key: &str, r: usize, c: usize, f: impl Fn(f64) -> f64) -> serde_json::Value {
+        let mut v = base();
+        let x = v["cameras"][0][key][r][c].as_f64().unwrap();
+        v["cameras"][0][key][r][c] = json!(f(x));
+        v
+    }
+
+    #[test]
+    fn reader_validates_metric_cameras() {
+        let dir = tempfile::tempdir().unwrap();
+        let case = |name: &str, v: serde_json::Value, needles: &[&str]| {
+            let p = write(dir.path(), name, &v.to_string());
+            let mut all = vec![name, "cameras[0] (view 0)"];
+            all.extend_from_slice(needles);
+            assert_err(read_reconstruction(&p), &all);
+        };
+        case(
+            "ortho.json",
+            with_entry("R", 0, 0, |x| x * (1.0 + 1e-5)),
+            &["R is not orthonormal"],
+        );
+        let mut v = base();
+        for r in 0..3 {
+            for c in 0..3 {
+                let x = v["cameras"][0]["R"][r][c].as_f64().unwrap();
+                v["cameras"][0]["R"][r][c] = json!(-x);
+            }
+        }
+        case("det.json", v, &["det R is -1", "reflection"]);
+        case(
+            "tri.json",
+            with_entry("K", 2, 0, |_| 1e-3),
+            &["K is not upper triangular"],
+        );
+        case(
+            "k22.json",
+            with_entry("K", 2, 2, |_| 1.0 + 1e-8),
+            &["K[2][2] is 1.00000001", "expected 1"],
+        );
+        case(
+            "diag.json",
+            with_entry("K", 1, 1, |x| -x),
+            &["positive diagonal", "K[1][1] = -790.5"],
+        );
+        case(
+            "p.json",
+            with_entry("P", 0, 3, |x| x + 1e-3 * (1.0 + x.abs())),
+            &["P is not proportional to K [R | t]"],
+        );
+        // P may carry any non-zero scale, negative included.
+        let mut v = base();
+        for r in 0..3 {
+            for c in 0..4 {
+                let x = v["cameras"][0]["P"][r][c].as_f64().unwrap();
+                v["cameras"][0]["P"][r][c] = json!(-2.5 * x);
+            }
+        }
+        let rec = reconstruction_from_json_str(&v.to_string(), "mem").unwrap();
+        let c = rec.cameras[0].as_ref().unwrap();
+        assert_eq!(c.p, -2.5 * metric_rec().cameras[0].as_ref().unwrap().p);
+        // Tiny rounding in R, K and P is within the tolerances.
+        let mut v = with_entry("R", 1, 2, |x| x * (1.0 + 1e-9));
+        v["cameras"][0]["K"][2][2] = json!(1.0 + 1e-12);
+        v["cameras"][0]["P"][1][1] =
+            json!(v["cameras"][0]["P"][1][1].as_f64().unwrap() * (1.0 + 1e-9));
+        assert!(reconstruction_from_json_str(&v.to_string(), "mem").is_ok());
+        // The checks apply to K, R, t wherever they are present, in a projective frame too.
+        let mut v = with_entry("R", 0, 0, |x| x * 1.1);
+        v["frame"] = json!("projective");
+        assert_err(
+            reconstruction_from_json_str(&v.to_string(), "mem"),
+            &["mem", "cameras[0] (view 0): R is not orthonormal"],
+        );
+    }
+
+    #[test]
+    fn writer_refuses_invalid_metric_cameras() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("bad.json");
+        let edit = |f: &dyn Fn(&mut ViewCamera)| {
+            let mut rec = metric_rec();
+            f(rec.cameras[2].as_mut().unwrap());
+            write_reconstruction(&p, &rec)
+        };
+        assert_err(
+            edit(&|c| c.metric.as_mut().unwrap().r[(0, 1)] = 0.01),
+            &[
+                "bad.json",
+                "camera of view 2",
+                "R is not orthonormal",
+                "nothing written",
+            ],
+        );
+        assert_err(
+            edit(&|c| c.metric.as_mut().unwrap().r = -Mat3::identity()),
+            &["bad.json", "camera of view 2", "det R is -1"],
+        );
+        assert_err(
+            edit(&|c| c.metric.as_mut().unwrap().k[(1, 0)] = 0.5),
+            &["bad.json", "camera of view 2", "K is not upper triangular"],
+        );
+        assert_err(
+            edit(&|c| c.metric.as_mut().unwrap().k *= 2.0),
+            &["bad.json", "camera of view 2", "K[2][2] is 2"],
+        );
+        assert_err(
+            edit(&|c| {
+                let mut m = c.metric.unwrap();
+                m.k[(0, 0)] = -m.k[(0, 0)];
+                *c = ViewCamera::metric(m);
+            }),
+            &["bad.json", "camera of view 2", "positive diagonal"],
+        );
+        assert_err(
+            edit(&|c| c.p[(2, 3)] += 1.0),
+            &["bad.json", "camera of view 2", "P is not proportional"],
+        );
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+        // A consistent camera with a scaled P is written and read back.
+        edit(&|c| c.p *= -3.0).unwrap();
+        let back = read_reconstruction(&p).unwrap();
+        assert!(back.cameras[2].as_ref().unwrap().metric.is_some());
+    }
+
+    #[test]
     fn reader_errors_name_file_and_reason() {
         let dir = tempfile::tempdir().unwrap();
         let case = |name: &str, v: serde_json::Value, needles: &[&str]| {
@@ -617,6 +837,27 @@ mod tests {
             "huge.json",
             with(&|v| v["tracks"] = json!(1u64 << 40)),
             &["huge"],
+        );
+        // Each count is allowed, their product is not (and is refused before any allocation).
+        case(
+            "product.json",
+            with(&|v| {
+                v["views"] = json!(MAX_COUNT);
+                v["tracks"] = json!(MAX_COUNT);
+            }),
+            &[
+                "too large",
+                "\"views\" (10000001) × \"tracks\" (10000001)",
+                "50000000",
+            ],
+        );
+        case(
+            "product2.json",
+            with(&|v| {
+                v["views"] = json!(10_000);
+                v["tracks"] = json!(5_001);
+            }),
+            &["too large", "more than 50000000 entries", "huge memory"],
         );
         case(
             "nokrt.json",

@@ -1,7 +1,7 @@
 //! Ground-truth files shipped with the public data sets: VGG `*.P` cameras and `p3d` points,
 //! and the dinosaur `dino_Ps.txt` cameras. They are what the tests of later stages compare to.
 
-use super::parse::{read_text, rows, Row, Source};
+use super::parse::{folder_of, read_text, rows, Row, Source};
 use super::vgg::{numbered_files, nview_files, nview_prefix};
 use crate::error::{Location, MvgError, Result};
 use crate::geom::Mat34;
@@ -37,7 +37,7 @@ fn parse_camera(src: &Source<'_>, data: &[Row<'_>]) -> Result<Mat34> {
 /// not 3 rows of 4 finite numbers (naming it, the line and the reason).
 pub fn read_vgg_cameras(folder: &Path) -> Result<Vec<Mat34>> {
     let folder = if folder.is_file() {
-        folder.parent().unwrap_or(Path::new("."))
+        folder_of(folder)
     } else {
         folder
     };

@@ -13,7 +13,7 @@
 //! Ground truth of the same folders (`*.P` cameras, `p3d` points) is read by
 //! [`read_vgg_cameras`](super::read_vgg_cameras) and [`read_points3d`](super::read_points3d).
 
-use super::parse::{read_text, Source};
+use super::parse::{folder_of, io_error, read_text, Source};
 use crate::error::{Location, MvgError, Result};
 use crate::geom::Vec2;
 use crate::tracks::Tracks;
@@ -36,13 +36,6 @@ pub(crate) struct NumberedFile {
     pub prefix: String,
     /// The full path.
     pub path: PathBuf,
-}
-
-fn io_error(path: &Path, source: std::io::Error) -> MvgError {
-    MvgError::Io {
-        location: Location::file(path.display().to_string()),
-        source,
-    }
 }
 
 /// The regular files of `folder` as `(name, path)`, sorted by name.
@@ -165,11 +158,11 @@ fn locate(path: &Path) -> Result<(PathBuf, PathBuf, String)> {
             }
         };
     }
-    let folder = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    Ok((folder, path.to_path_buf(), nview_prefix(path)))
+    Ok((
+        folder_of(path).to_path_buf(),
+        path.to_path_buf(),
+        nview_prefix(path),
+    ))
 }
 
 /// Read one corners file: corner `c` is the `c`-th line, `x y`.

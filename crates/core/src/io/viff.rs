@@ -1,11 +1,13 @@
 //! The VIFF track table (the VGG dinosaur `viff.xy`, shipped as `points.txt`).
 //!
 //! One row per track, `2m` whitespace-separated numbers `x1 y1 x2 y2 … xm ym`: the pixel position
-//! of the track in each of the `m` views, `-1 -1` where it is not seen. Row `j` (counting the
-//! non-blank lines from 0) is track `j`, column pair `i` is view `i`. Every row has the same
-//! number of columns. A pair is missing only when both numbers are `-1`.
+//! of the track in each of the `m` views, `-1 -1` where it is not seen. Row `j` (0-based) is
+//! track `j`, column pair `i` is view `i`. Every row has the same number of columns. A pair is
+//! missing only when both numbers are `-1`. Tracks are numbered by their row, so a blank line
+//! inside the file is refused (it would renumber every later track); trailing blank lines are
+//! fine.
 
-use super::parse::{read_text, rows, Source};
+use super::parse::{read_text, Source};
 use crate::error::Result;
 use crate::geom::Vec2;
 use crate::tracks::Tracks;
@@ -18,7 +20,7 @@ const MISSING: f64 = -1.0;
 ///
 /// Errors (naming the file, the 1-based line and the reason): a row whose column count differs
 /// from the first row's (ragged), an odd column count, a token that is not a number, NaN or
-/// infinite values, an empty file.
+/// infinite values, a blank line followed by more rows, an empty file.
 pub fn read_viff(path: &Path) -> Result<Tracks> {
     let text = read_text(path)?;
     parse_viff(&text, &path.display().to_string())
@@ -30,7 +32,7 @@ pub fn parse_viff(text: &str, source_name: &str) -> Result<Tracks> {
     let mut table: Vec<Vec<f64>> = Vec::new();
     let mut cols = 0usize;
     let mut first_line = 0usize;
-    for row in rows(text) {
+    for row in src.positional_rows(text)? {
         let toks = row.tokens();
         if table.is_empty() {
             if !toks.len().is_multiple_of(2) {
@@ -87,7 +89,7 @@ mod tests {
 
     #[test]
     fn reads_pairs_with_missing_marker() {
-        let t = parse_viff("1 2 -1 -1 5 6\n\n-1 -1 3.5 4 -1 7\n", "p.txt").unwrap();
+        let t = parse_viff("1 2 -1 -1 5 6\n-1 -1 3.5 4 -1 7\n\n\n", "p.txt").unwrap();
         assert_eq!((t.views(), t.tracks(), t.observations()), (3, 2, 4));
         assert_eq!(t.get(0, 0), Some(Vec2::new(1.0, 2.0)));
         assert_eq!(t.get(1, 0), None);
@@ -105,8 +107,11 @@ mod tests {
         assert_err(read_viff(&p), &["odd.txt:1", "odd number of columns"]);
         let p = write(dir.path(), "nan.txt", "1 2 3 4\n5 6 NaN 8\n");
         assert_err(read_viff(&p), &["nan.txt:2", "NaN", "x of view 1"]);
-        let p = write(dir.path(), "inf.txt", "1 2 3 4\n\n5 6 7 inf\n");
-        assert_err(read_viff(&p), &["inf.txt:3", "non-finite", "y of view 1"]);
+        let p = write(dir.path(), "inf.txt", "1 2 3 4\n5 6 7 inf\n");
+        assert_err(read_viff(&p), &["inf.txt:2", "non-finite", "y of view 1"]);
+        // A blank line inside the file would renumber every later track.
+        let p = write(dir.path(), "blank.txt", "1 2 3 4\n\n \n5 6 7 8\n");
+        assert_err(read_viff(&p), &["blank.txt:2", "blank line"]);
         let p = write(dir.path(), "word.txt", "1 2 3 x\n");
         assert_err(read_viff(&p), &["word.txt:1", "not a number"]);
         let p = write(dir.path(), "empty.txt", "\n\n");

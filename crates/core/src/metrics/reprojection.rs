@@ -115,7 +115,13 @@ impl ReprojectionStats {
             ));
         }
         let mut norms: Vec<f64> = residuals.residuals.iter().map(|r| r.r.norm()).collect();
-        let e: f64 = residuals.residuals.iter().map(|r| r.r.norm_squared()).sum();
+        let e = residuals.sum_squared();
+        if !e.is_finite() {
+            return Err(MvgError::degenerate(
+                "the reprojection error overflows: some points project (nearly) to infinity",
+                "check the reconstruction for points at or near the plane at infinity of a camera",
+            ));
+        }
         let mean = norms.iter().sum::<f64>() / v as f64;
         norms.sort_by(f64::total_cmp);
         let median = if v % 2 == 1 {

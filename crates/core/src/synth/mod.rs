@@ -367,7 +367,7 @@ mod tests {
         assert_eq!(s.outliers.len(), 38); // round(37.5)
         for &(i, j) in &s.outliers {
             let d = (s.tracks.get(i, j).unwrap() - s.clean.get(i, j).unwrap()).norm();
-            assert!(d >= 20.0 - 5.0, "outlier {i},{j} off by only {d}");
+            assert!(d >= 20.0 - 1e-9, "outlier {i},{j} off by only {d}");
         }
     }
 

@@ -141,6 +141,20 @@ pub enum Missing {
 }
 
 impl Missing {
+    /// The pattern the front ends ask for: a random `fraction` of entries, or track-like
+    /// visibility with `mean_length` views per track, or none. Both at once is an error.
+    pub fn from_options(fraction: Option<f64>, mean_length: Option<f64>) -> Result<Self> {
+        match (fraction, mean_length) {
+            (Some(_), Some(_)) => Err(MvgError::argument(
+                "missing",
+                "ask for random missing entries or track-like visibility, not both",
+            )),
+            (Some(fraction), None) => Ok(Missing::Random { fraction }),
+            (None, Some(mean_length)) => Ok(Missing::TrackLike { mean_length }),
+            (None, None) => Ok(Missing::None),
+        }
+    }
+
     pub(crate) fn validate(&self, views: usize) -> Result<()> {
         match *self {
             Missing::None => Ok(()),
@@ -183,6 +197,9 @@ impl Missing {
         }
     }
 }
+
+/// Largest `views × points` a generator accepts (the size of a real data set is far below).
+pub const MAX_SCENE_ENTRIES: usize = 50_000_000;
 
 /// Options common to all generators.
 ///
@@ -267,6 +284,14 @@ impl SynthOptions {
                 format!(
                     "this protocol needs at least {} points, got {n}",
                     points.min
+                ),
+            ));
+        }
+        if m.checked_mul(n).is_none_or(|e| e > MAX_SCENE_ENTRIES) {
+            return Err(MvgError::argument(
+                "points",
+                format!(
+                    "{m} views × {n} points exceeds the limit of {MAX_SCENE_ENTRIES} observations"
                 ),
             ));
         }

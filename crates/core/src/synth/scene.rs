@@ -52,7 +52,10 @@ impl Scene {
     }
 
     /// The ground truth as a metric reconstruction: every camera `K [R | t]`, every point
-    /// `(X, Y, Z, 1)`; the stats hold `"views"` and `"tracks"`.
+    /// `(X, Y, Z, 1)`. The stats hold `"views"`, `"tracks"`, `"seed"`, `"noise_sigma_px"`
+    /// (per-coordinate standard deviation of the added noise) and the reprojection figures of
+    /// the truth against the measured tracks (`observations`, `normalized_cost_px`,
+    /// `rms_point_px`, …).
     pub fn truth(&self) -> Reconstruction {
         let mut stats = BTreeMap::new();
         stats.insert("views".to_string(), serde_json::Value::from(self.views()));
@@ -60,7 +63,12 @@ impl Scene {
             "tracks".to_string(),
             serde_json::Value::from(self.points.len()),
         );
-        Reconstruction {
+        stats.insert("seed".to_string(), serde_json::Value::from(self.seed));
+        stats.insert(
+            "noise_sigma_px".to_string(),
+            serde_json::Value::from(self.noise.sigma()),
+        );
+        let mut rec = Reconstruction {
             frame: Frame::Metric,
             cameras: self
                 .cameras
@@ -73,7 +81,11 @@ impl Scene {
                 .map(|p| Some(Vec4::new(p.x, p.y, p.z, 1.0)))
                 .collect(),
             stats,
+        };
+        if let Ok(figures) = crate::metrics::reprojection_stats(&rec, &self.tracks) {
+            rec.stats.extend(figures.to_stats());
         }
+        rec
     }
 
     /// The true cameras as 3×4 matrices `P_i = K_i [R_i | t_i]`.

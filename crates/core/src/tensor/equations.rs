@@ -3,14 +3,22 @@
 //! The basic system stacks `P_i X − λ_i x_i = 0` for all views (unknowns `X` and the depths
 //! `λ_i`); eliminating each depth leaves the reduced `2m × 4` system whose null vector is `X`.
 
-use crate::geom::{Mat34, Vec3};
+use crate::geom::{other_two, Mat34, Vec3};
 use nalgebra::{DMatrix, RowVector4};
 
-/// The coordinate of largest magnitude of `x`: the pivot used to eliminate its depth.
+/// The pivot used to eliminate the depth of `x`: the homogeneous coordinate `w` for a finite
+/// point (`|w| ≥ 0.1 max(|x|, |y|)`, always true for standardized pixels), else the coordinate
+/// of largest magnitude.
+///
+/// Pivoting on `w` makes each reduced row the depth times an image error,
+/// `(w P^a − x^a P^w) X = λ (x̂^a − x^a)`, the weighting closest to the geometric error; the
+/// fallback keeps the rows well conditioned for points near infinity.
 #[inline]
 pub fn pivot_index(x: &Vec3) -> usize {
     let a = x.map(f64::abs);
-    if a.x >= a.y && a.x >= a.z {
+    if a.z >= 0.1 * a.x.max(a.y) {
+        2
+    } else if a.x >= a.y && a.x >= a.z {
         0
     } else if a.y >= a.z {
         1
@@ -22,16 +30,10 @@ pub fn pivot_index(x: &Vec3) -> usize {
 /// The two reduced rows of one view with pivoting on `k` = [`pivot_index`]`(x)`:
 /// `x^k P^a − x^a P^k` for the two `a ≠ k` (`P^a` = row `a` of `P`).
 ///
-/// Pivoting on the largest coordinate keeps the rows well conditioned for any `x`, including
-/// points near infinity.
 #[inline]
 pub fn reduced_rows(p: &Mat34, x: &Vec3) -> [RowVector4<f64>; 2] {
     let k = pivot_index(x);
-    let others = match k {
-        0 => [1, 2],
-        1 => [0, 2],
-        _ => [0, 1],
-    };
+    let others = other_two(k);
     let pk = p.row(k).into_owned();
     others.map(|a| p.row(a) * x[k] - pk * x[a])
 }

@@ -1,7 +1,7 @@
 //! The joint-image Grassmannian: 4×4 minors of the stacked cameras, evaluated on demand.
 
 use crate::camera::camera_center;
-use crate::geom::{Mat3, Mat34, Vec3, Vec4};
+use crate::geom::{other_two, Mat3, Mat34, Vec3, Vec4};
 use nalgebra::RowVector4;
 
 use super::{Quadrifocal, Trifocal};
@@ -45,12 +45,7 @@ pub(crate) fn complementary_pairs(p: &Mat34) -> [[f64; 6]; 3] {
 /// The rows of `p` other than `a`, in increasing order.
 #[inline]
 pub(crate) fn rows_without(p: &Mat34, a: usize) -> [RowVector4<f64>; 2] {
-    let (r0, r1) = match a {
-        0 => (1, 2),
-        1 => (0, 2),
-        _ => (0, 1),
-    };
-    [p.row(r0).into_owned(), p.row(r1).into_owned()]
+    other_two(a).map(|r| p.row(r).into_owned())
 }
 
 /// The stacked cameras `P_1 … P_m` viewed as the joint image's Grassmann coordinates.

@@ -89,15 +89,11 @@ impl Trifocal {
         }
         let imin = order[2];
         let le: Vec3 = u.column(imin).into_owned();
-        // The line through x_j (w ≠ 0) perpendicular to the epipolar line le.
-        let xw = *x_j / x_j.z;
-        let l = Vec3::new(le.y, -le.x, -le.y * xw.x + le.x * xw.y);
+        // The line through x_j perpendicular to the epipolar line le, written without dividing
+        // by x_j's last coordinate so that points at infinity are handled too.
+        let l = Vec3::new(le.y * x_j.z, -le.x * x_j.z, le.x * x_j.y - le.y * x_j.x);
         let xk = m.transpose() * l;
-        if xk.norm() <= 1e-300 {
-            None
-        } else {
-            Some(xk)
-        }
+        (xk.iter().all(|v| v.is_finite()) && xk.norm() > 0.0).then_some(xk)
     }
 }
 
