@@ -40,7 +40,7 @@ pub const FORMAT_NAME: &str = "mvg.reconstruction";
 pub const FORMAT_VERSION: u64 = 1;
 
 /// The largest `views` or `tracks` count accepted when reading (and `views × tracks` may not
-/// exceed [`MAX_ENTRIES`](super::csv::MAX_ENTRIES)).
+/// exceed [`super::csv::MAX_ENTRIES`]).
 pub const MAX_COUNT: usize = 10_000_001;
 
 /// How far `RᵀR` of a metric camera may be from the identity (largest entry of `RᵀR − I`), and
@@ -268,7 +268,7 @@ pub fn write_reconstruction(path: &Path, rec: &Reconstruction) -> Result<()> {
 /// 3×4, `K` and `R` 3×3, `t` 3, `X` 4), a view or track index out of range or repeated, a
 /// non-finite (`null`) number, a metric camera without `K, R, t`, or only some of them, `K, R,
 /// t` that are not a valid decomposition of `P` (see the [module docs](self)), `views × tracks`
-/// above [`MAX_ENTRIES`](super::csv::MAX_ENTRIES).
+/// above [`super::csv::MAX_ENTRIES`].
 pub fn read_reconstruction(path: &Path) -> Result<Reconstruction> {
     let text = read_text(path)?;
     reconstruction_from_json_str(&text, &path.display().to_string())
