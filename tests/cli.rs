@@ -384,3 +384,17 @@ fn synth_with_outliers_and_missing_data() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let one = mvg()
+        .args(["--threads", "1", "demo", "--seed", "7"])
+        .output()
+        .unwrap();
+    let two = mvg()
+        .args(["--threads", "2", "demo", "--seed", "7"])
+        .output()
+        .unwrap();
+    assert!(one.status.success() && two.status.success());
+    assert_eq!(one.stdout, two.stdout);
+}

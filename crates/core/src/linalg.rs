@@ -55,6 +55,74 @@ pub fn null_vector(a: &DMatrix<f64>) -> Result<(DVector<f64>, Vec<f64>)> {
     Ok((vt.row(last).transpose(), sv))
 }
 
+/// Streaming least squares for a fixed number of unknowns `N`: rows are folded one at a time
+/// into an `N × N` upper-triangular factor `R` by Givens rotations (`AᵀA = RᵀR` without ever
+/// forming `AᵀA`), so a tall system costs `O(rows · N²)` and no allocation.
+#[derive(Debug, Clone, Copy)]
+pub struct TriangularAccumulator<const N: usize> {
+    r: nalgebra::SMatrix<f64, N, N>,
+}
+
+impl<const N: usize> Default for TriangularAccumulator<N> {
+    fn default() -> Self {
+        Self {
+            r: nalgebra::SMatrix::zeros(),
+        }
+    }
+}
+
+impl<const N: usize> TriangularAccumulator<N> {
+    /// An empty accumulator.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Fold in one row of the system.
+    pub fn push(&mut self, row: &nalgebra::SMatrix<f64, 1, N>) {
+        let mut v = *row;
+        for k in 0..N {
+            let b = v[k];
+            if b == 0.0 {
+                continue;
+            }
+            let a = self.r[(k, k)];
+            let h = a.hypot(b);
+            let (c, s) = (a / h, b / h);
+            for j in k..N {
+                let (rk, vj) = (self.r[(k, j)], v[j]);
+                self.r[(k, j)] = c * rk + s * vj;
+                v[j] = c * vj - s * rk;
+            }
+        }
+    }
+
+    /// The triangular factor `R`.
+    pub fn factor(&self) -> &nalgebra::SMatrix<f64, N, N> {
+        &self.r
+    }
+}
+
+impl TriangularAccumulator<4> {
+    /// The least-squares null vector of the accumulated system (unit norm) and its singular
+    /// values in decreasing order, from the SVD of `R`.
+    pub fn null_vector(&self) -> Result<(nalgebra::Vector4<f64>, [f64; 4])> {
+        if !self.r.iter().all(|v| v.is_finite()) {
+            return Err(MvgError::degenerate(
+                "non-finite linear system",
+                "check the input for NaN or infinite values",
+            ));
+        }
+        let svd = self.r.svd(false, true);
+        let vt = svd
+            .v_t
+            .ok_or_else(|| MvgError::degenerate("SVD failed", "check the input"))?;
+        let mut order = [0usize, 1, 2, 3];
+        order.sort_by(|&i, &j| svd.singular_values[j].total_cmp(&svd.singular_values[i]));
+        let sv = order.map(|i| svd.singular_values[i]);
+        Ok((vt.row(order[3]).transpose(), sv))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -82,6 +150,21 @@ mod tests {
             }
             assert!(((&a * &v).norm() - sv[3]).abs() <= 1e-10 * direct[0]);
             assert!((v.norm() - 1.0).abs() < 1e-12);
+            // The streaming factor gives the same singular values and null vector.
+            let mut acc = TriangularAccumulator::<4>::new();
+            for i in 0..rows {
+                acc.push(&a.fixed_view::<1, 4>(i, 0).into_owned());
+            }
+            let (w, sw) = acc.null_vector().unwrap();
+            for (x, y) in sw.iter().zip(&direct) {
+                assert!((x - y).abs() <= 1e-10 * direct[0], "streaming, rows {rows}");
+            }
+            if sv[3] < 0.5 * sv[2] {
+                let d = (w - nalgebra::Vector4::from_column_slice(v.as_slice()))
+                    .norm()
+                    .min((w + nalgebra::Vector4::from_column_slice(v.as_slice())).norm());
+                assert!(d < 1e-8, "rows {rows}: null vectors differ by {d}");
+            }
         }
     }
 }

@@ -7,11 +7,10 @@
 
 use crate::error::{MvgError, Result};
 use crate::geom::{mostly_negative, Mat34, Vec3, Vec4};
-use crate::linalg::null_vector;
+use crate::linalg::TriangularAccumulator;
 use crate::standardize::{self, ImageTransform, Standardization};
 use crate::tensor::{pivot_index, reduced_rows};
 use crate::tracks::Tracks;
-use nalgebra::DMatrix;
 use rayon::prelude::*;
 
 /// A triangulated point.
@@ -115,14 +114,13 @@ pub fn triangulate_point_reweighted(
         .collect();
     let mut solution = None;
     for pass in 0..=iterations {
-        let mut a = DMatrix::zeros(2 * cameras.len(), 4);
-        for (i, (r, w)) in rows.iter().zip(&weights).enumerate() {
-            a.row_mut(2 * i).copy_from(&(r[0] * w[0]));
-            a.row_mut(2 * i + 1).copy_from(&(r[1] * w[1]));
+        let mut acc = TriangularAccumulator::<4>::new();
+        for (r, w) in rows.iter().zip(&weights) {
+            acc.push(&(r[0] * w[0]));
+            acc.push(&(r[1] * w[1]));
         }
-        let (v, sv) = null_vector(&a)?;
-        let mut s = [0.0; 4];
-        s.iter_mut().zip(&sv).for_each(|(d, v)| *d = *v);
+        let (v, sv) = acc.null_vector()?;
+        let s = sv;
         if s[0].is_nan() || s[0] <= 0.0 || s[2] <= 1e-12 * s[0] {
             if pass > 0 {
                 break; // keep the previous, well-posed estimate
