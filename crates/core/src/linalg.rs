@@ -86,7 +86,12 @@ impl<const N: usize> TriangularAccumulator<N> {
                 continue;
             }
             let a = self.r[(k, k)];
-            let h = a.hypot(b);
+            // sqrt(a² + b²) is exact enough and much cheaper than hypot; fall back to hypot
+            // only if the squares overflow.
+            let h = match (a * a + b * b).sqrt() {
+                h if h.is_finite() => h,
+                _ => a.hypot(b),
+            };
             let (c, s) = (a / h, b / h);
             for j in k..N {
                 let (rk, vj) = (self.r[(k, j)], v[j]);

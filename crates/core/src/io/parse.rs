@@ -111,16 +111,28 @@ impl<'a> Source<'a> {
 
     /// Parse a finite floating-point number; `what` says what the number is (for the message).
     pub fn number(&self, line: usize, token: &str, what: &str) -> Result<f64> {
-        let v: f64 = token
-            .parse()
-            .map_err(|_| self.error(line, format!("`{token}` is not a number ({what})")))?;
+        self.number_with(line, token, || what.to_string())
+    }
+
+    /// [`Source::number`] with the description built only when there is an error (the hot
+    /// path of large files must not format a string per number).
+    pub fn number_with(&self, line: usize, token: &str, what: impl Fn() -> String) -> Result<f64> {
+        let v: f64 = match token.parse() {
+            Ok(v) => v,
+            Err(_) => {
+                return Err(self.error(line, format!("`{token}` is not a number ({})", what())))
+            }
+        };
         if v.is_nan() {
-            return Err(self.error(line, format!("NaN is not allowed ({what})")));
+            return Err(self.error(line, format!("NaN is not allowed ({})", what())));
         }
         if !v.is_finite() {
             return Err(self.error(
                 line,
-                format!("non-finite number `{token}` (inf) is not allowed ({what})"),
+                format!(
+                    "non-finite number `{token}` (inf) is not allowed ({})",
+                    what()
+                ),
             ));
         }
         Ok(v)

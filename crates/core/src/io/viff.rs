@@ -57,12 +57,14 @@ pub fn parse_viff(text: &str, source_name: &str) -> Result<Tracks> {
         }
         let mut vals = Vec::with_capacity(cols);
         for (k, t) in toks.iter().enumerate() {
-            let what = format!(
-                "{} of view {}",
-                if k.is_multiple_of(2) { "x" } else { "y" },
-                k / 2
-            );
-            vals.push(src.number(row.line, t, &what)?);
+            let what = || {
+                format!(
+                    "{} of view {}",
+                    if k.is_multiple_of(2) { "x" } else { "y" },
+                    k / 2
+                )
+            };
+            vals.push(src.number_with(row.line, t, what)?);
         }
         table.push(vals);
     }
