@@ -60,21 +60,15 @@ struct Standardized {
     td: Mat4,
 }
 
-/// `[[s I, −s c], [0, 1]]` with the centroid `c` and `s = √3 / mean ‖p − c‖`.
+/// The Hartley 3D standardization `[[s I, −s c], [0, 1]]` (centroid 0, mean distance √3) of
+/// `points` ([`crate::standardize::hartley_3d`]); the identity for no points.
 fn standardizing(points: &[Vector3<f64>]) -> Option<Mat4> {
     if points.is_empty() {
         return Some(Mat4::identity());
     }
-    let c = points.iter().sum::<Vector3<f64>>() / points.len() as f64;
-    let mean = points.iter().map(|p| (p - c).norm()).sum::<f64>() / points.len() as f64;
-    if mean.is_nan() || mean <= 0.0 {
-        return None;
-    }
-    let s = 3f64.sqrt() / mean;
-    let mut t = Mat4::identity() * s;
-    t[(3, 3)] = 1.0;
-    t.fixed_view_mut::<3, 1>(0, 3).copy_from(&(-c * s));
-    Some(t)
+    crate::standardize::hartley_3d(points.iter().copied())
+        .ok()
+        .map(|w| w.h)
 }
 
 impl Standardized {
