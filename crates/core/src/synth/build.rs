@@ -23,6 +23,19 @@ pub(crate) struct Geometry {
     pub plane: Option<Vec4>,
 }
 
+impl Geometry {
+    /// Cameras and points seen on a `side × side` image in the usual pixel frame, no plane.
+    pub fn square(cameras: Vec<MetricCamera>, points: Vec<Vector3<f64>>, side: f64) -> Self {
+        Self {
+            cameras,
+            points,
+            image_size: (side, side),
+            image_origin: (0.0, 0.0),
+            plane: None,
+        }
+    }
+}
+
 /// The pixel projection of `x` by `camera`.
 pub(crate) fn project(camera: &MetricCamera, x: &Vector3<f64>) -> Vec2 {
     let y = camera.k * (camera.r * x + camera.t);

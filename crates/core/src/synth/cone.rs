@@ -110,17 +110,7 @@ pub fn cone(params: &ConeParams, opts: &SynthOptions) -> Result<Scene> {
             look_at(k, dir * d, Vector3::zeros(), up, torsion)
         })
         .collect::<Result<Vec<_>>>()?;
-    let side = (CONE_IMAGE_SIDE, CONE_IMAGE_SIDE);
-    finish(
-        Geometry {
-            cameras,
-            points,
-            image_size: side,
-            image_origin: (0.0, 0.0),
-            plane: None,
-        },
-        &r,
-    )
+    finish(Geometry::square(cameras, points, CONE_IMAGE_SIDE), &r)
 }
 
 #[cfg(test)]

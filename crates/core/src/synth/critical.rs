@@ -109,17 +109,7 @@ pub fn critical(params: &CriticalParams, opts: &SynthOptions) -> Result<Scene> {
             ]
         }
     };
-    let side = (CRITICAL_IMAGE_SIDE, CRITICAL_IMAGE_SIDE);
-    finish(
-        Geometry {
-            cameras,
-            points,
-            image_size: side,
-            image_origin: (0.0, 0.0),
-            plane: None,
-        },
-        &r,
-    )
+    finish(Geometry::square(cameras, points, CRITICAL_IMAGE_SIDE), &r)
 }
 
 #[cfg(test)]

@@ -365,69 +365,36 @@ mod tests {
             .unwrap();
         assert_eq!((r.views, r.points, r.seed), (10, 50, 3));
         assert_eq!(r.noise, Noise::Gaussian { sigma: 1.0 });
-        assert!(o
-            .with_views(0)
-            .resolve(
+        let accepts = |opts: SynthOptions| {
+            opts.resolve(
                 Limits::at_least(10, 2),
                 Limits::at_least(50, 6),
-                Noise::None
+                Noise::None,
             )
-            .is_err());
-        assert!(o
-            .with_points(5)
-            .resolve(
-                Limits::at_least(10, 2),
-                Limits::at_least(50, 6),
-                Noise::None
-            )
-            .is_err());
+            .is_ok()
+        };
+        assert!(!accepts(o.with_views(0)));
+        assert!(!accepts(o.with_points(5)));
         assert!(o
             .with_views(3)
             .resolve(Limits::exactly(2), Limits::at_least(50, 6), Noise::None)
             .is_err());
-        let bad = o.with_noise(Noise::Gaussian { sigma: -1.0 });
-        assert!(bad
-            .resolve(
-                Limits::at_least(10, 2),
-                Limits::at_least(50, 6),
-                Noise::None
-            )
-            .is_err());
-        let bad = o.with_missing(Missing::Random { fraction: 0.9 });
-        assert!(bad
-            .resolve(
-                Limits::at_least(10, 2),
-                Limits::at_least(50, 6),
-                Noise::None
-            )
-            .is_err());
-        let ok = o.with_missing(Missing::Random { fraction: 0.8 });
-        assert!(ok
-            .resolve(
-                Limits::at_least(10, 2),
-                Limits::at_least(50, 6),
-                Noise::None
-            )
-            .is_ok());
-        let bad = o.with_missing(Missing::TrackLike { mean_length: 1.5 });
-        assert!(bad
-            .resolve(
-                Limits::at_least(10, 2),
-                Limits::at_least(50, 6),
-                Noise::None
-            )
-            .is_err());
-        let bad = o.with_outliers(Outliers {
+        assert!(!accepts(o.with_noise(Noise::Gaussian { sigma: -1.0 })));
+        assert!(!accepts(o.with_missing(Missing::Random { fraction: 0.9 })));
+        assert!(accepts(o.with_missing(Missing::Random { fraction: 0.8 })));
+        assert!(!accepts(
+            o.with_missing(Missing::TrackLike { mean_length: 1.5 })
+        ));
+        assert!(!accepts(o.with_outliers(Outliers {
             fraction: 1.5,
-            magnitude_px: 10.0,
-        });
-        assert!(bad
-            .resolve(
-                Limits::at_least(10, 2),
-                Limits::at_least(50, 6),
-                Noise::None
-            )
-            .is_err());
+            magnitude_px: 10.0
+        })));
+        assert!(
+            !accepts(o.with_views(100_000).with_points(100_000)),
+            "too large a scene"
+        );
+        assert!(Missing::from_options(Some(0.1), Some(3.0)).is_err());
+        assert_eq!(Missing::from_options(None, None).unwrap(), Missing::None);
     }
 
     #[test]

@@ -119,17 +119,7 @@ pub fn pose(params: &PoseParams, opts: &SynthOptions) -> Result<Scene> {
             look_at(k, c, Vector3::zeros(), up, roll)
         })
         .collect::<Result<Vec<_>>>()?;
-    let side = (POSE_IMAGE_SIDE, POSE_IMAGE_SIDE);
-    finish(
-        Geometry {
-            cameras,
-            points,
-            image_size: side,
-            image_origin: (0.0, 0.0),
-            plane: None,
-        },
-        &r,
-    )
+    finish(Geometry::square(cameras, points, POSE_IMAGE_SIDE), &r)
 }
 
 #[cfg(test)]
