@@ -61,6 +61,9 @@ class Reconstruction:
 def load_tracks(path: _Path, format: Literal["auto", "vgg", "viff", "matrix", "csv"] = "auto") -> _F:
     """Read a track file into an array ``(m, n, 2)``, NaN where a track is not seen."""
 
+def detect_track_format(path: _Path) -> Literal["vgg", "viff", "matrix", "csv"]:
+    """The format ``load_tracks(path)`` chooses with ``format="auto"``."""
+
 def save_tracks(path: _Path, x: ArrayLike) -> None:
     """Write tracks ``(m, n, 2)`` as csv (``view,track,x,y``, 0-based ids)."""
 

@@ -20,8 +20,12 @@ COUNTS = {
 }
 
 
+FORMATS = {"dinosaur/points.txt": "viff", "dinosaur_trimmed/rotdino.M_inliers.txt": "matrix"}
+
+
 @pytest.mark.parametrize("name", sorted(COUNTS))
 def test_load_every_dataset(data_dir, name):
+    assert mvg.detect_track_format(data_dir / name) == FORMATS.get(name, "vgg")
     x = mvg.load_tracks(data_dir / name)
     m, n, v = COUNTS[name]
     assert x.shape == (m, n, 2)

@@ -23,6 +23,12 @@ pub fn load_tracks<'py>(
     Ok(array(py, &[t.views(), t.tracks(), 2], t.to_dense()))
 }
 
+/// The format `load_tracks(path, format="auto")` would choose: "vgg", "viff", "matrix" or "csv".
+#[pyfunction]
+pub fn detect_track_format(path: PathBuf) -> PyResult<&'static str> {
+    Ok(mvg_core::io::detect_format(&path).or_py()?.as_str())
+}
+
 /// Write tracks `(m, n, 2)` (NaN = not seen) as the csv interchange format
 /// (`view,track,x,y`, 0-based ids). The file appears complete or not at all.
 #[pyfunction]
