@@ -92,7 +92,8 @@ pub fn tracks_from(name: &str, x: &ArrayIn<'_>) -> PyResult<Tracks> {
 }
 
 /// Linear triangulation of every track from cameras `P (m, 3, 4)` and observations
-/// `x (m, n, 2)` (NaN = not seen), standardized per image.
+/// `x (m, n, 2)` (NaN = not seen), in coordinates standardized by one transform of all the
+/// images, with two depth-reweighted passes.
 ///
 /// Returns `(X, depths)`: `X (n, 4)` homogeneous unit-norm points with NaN rows for tracks seen
 /// in fewer than two views, `depths (m, n)` with `λ x = P X` for `x = (u, v, 1)` (NaN where not

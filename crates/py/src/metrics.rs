@@ -36,15 +36,14 @@ fn stats_dict<'py>(
     py: Python<'py>,
     s: &metrics::ReprojectionStats,
 ) -> PyResult<Bound<'py, PyDict>> {
+    // The same names as the reconstruction file's stats (`ReprojectionStats::to_stats`).
     let d = PyDict::new(py);
-    d.set_item("observations", s.observations)?;
-    d.set_item("at_infinity", s.at_infinity)?;
-    d.set_item("sum_squared_px2", s.sum_squared)?;
-    d.set_item("normalized_cost_px", s.normalized_cost_px)?;
-    d.set_item("rms_point_px", s.rms_point_px)?;
-    d.set_item("mean_error_px", s.mean_error_px)?;
-    d.set_item("median_error_px", s.median_error_px)?;
-    d.set_item("max_error_px", s.max_error_px)?;
+    for (k, v) in s.to_stats() {
+        match v.as_u64() {
+            Some(n) => d.set_item(k, n)?,
+            None => d.set_item(k, v.as_f64())?,
+        }
+    }
     Ok(d)
 }
 
