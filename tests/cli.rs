@@ -398,3 +398,407 @@ fn results_do_not_depend_on_the_thread_count() {
     assert!(one.status.success() && two.status.success());
     assert_eq!(one.stdout, two.stdout);
 }
+
+// ---------------------------------------------------------------------------------------------
+// Estimation of matching tensors: `mvg fundamental | homography | essential | trifocal`.
+
+/// A seeded synthetic scene written by `mvg synth` into `dir/name`.
+fn synth_scene(dir: &std::path::Path, name: &str, args: &[&str]) -> std::path::PathBuf {
+    let d = dir.join(name);
+    let out = mvg()
+        .arg("synth")
+        .args(args)
+        .arg("--output")
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    d
+}
+
+/// The true cameras of a scene's truth.json.
+fn truth_cameras(scene: &std::path::Path) -> Vec<mvg::geom::Mat34> {
+    let truth: Value =
+        serde_json::from_slice(&std::fs::read(scene.join("truth.json")).unwrap()).unwrap();
+    truth["cameras"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| {
+            let rows: Vec<f64> = c["P"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .flat_map(|r| r.as_array().unwrap().iter().map(|v| v.as_f64().unwrap()))
+                .collect();
+            mvg::geom::Mat34::from_row_slice(&rows)
+        })
+        .collect()
+}
+
+/// The numbers of a JSON value of nested lists, flattened in order, with its shape.
+fn nested(v: &Value) -> (Vec<usize>, Vec<f64>) {
+    match v {
+        Value::Array(items) => {
+            let parts: Vec<_> = items.iter().map(nested).collect();
+            let mut shape = vec![items.len()];
+            if let Some((s, _)) = parts.first() {
+                assert!(parts.iter().all(|(t, _)| t == s), "ragged array");
+                shape.extend(s);
+            }
+            (shape, parts.into_iter().flat_map(|(_, d)| d).collect())
+        }
+        v => (vec![], vec![v.as_f64().expect("a number")]),
+    }
+}
+
+/// Sign- and scale-free distance between two tensors given as flat entries.
+fn projective_distance(a: &[f64], b: &[f64]) -> f64 {
+    let na = a.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let nb = b.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let d = |s: f64| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x / na - s * y / nb).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    d(1.0).min(d(-1.0))
+}
+
+fn run_json(args: &[&std::ffi::OsStr]) -> Value {
+    let out = mvg().args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{:?}: {}",
+        args,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout_json(&out)
+}
+
+#[test]
+fn fundamental_and_trifocal_recover_the_true_tensors() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = synth_scene(
+        dir.path(),
+        "s",
+        &[
+            "circular", "--views", "4", "--points", "40", "--noise", "0", "--seed", "5",
+        ],
+    );
+    let tracks = s.join("tracks.csv");
+    let cams = truth_cameras(&s);
+    for method in ["8point", "optimal", "robust"] {
+        let v = run_json(&[
+            "fundamental".as_ref(),
+            tracks.as_os_str(),
+            "--views".as_ref(),
+            "1,3".as_ref(),
+            "--method".as_ref(),
+            method.as_ref(),
+        ]);
+        assert_eq!(v["model"], "fundamental");
+        assert_eq!(v["views"], serde_json::json!([1, 3]));
+        assert_eq!(v["tracks"].as_array().unwrap().len(), 40);
+        assert_eq!(v["info"]["method"], method);
+        let (shape, f) = nested(&v["F"]);
+        assert_eq!(shape, [3, 3]);
+        let truth = mvg::tensor::fundamental_from_cameras(&cams[1], &cams[3]);
+        let t: Vec<f64> = (0..9).map(|k| truth[(k / 3, k % 3)]).collect();
+        assert!(projective_distance(&f, &t) < 1e-7, "{method}");
+        if method == "robust" {
+            assert_eq!(v["info"]["inliers"].as_array().unwrap().len(), 40);
+            assert_eq!(v["info"]["inlier_count"], 40);
+        }
+        if method != "8point" {
+            assert_eq!(nested(&v["info"]["covariance"]).0, [9, 9]);
+        }
+    }
+    let v = run_json(&[
+        "fundamental".as_ref(),
+        tracks.as_os_str(),
+        "--views".as_ref(),
+        "0,1".as_ref(),
+        "--method".as_ref(),
+        "7point".as_ref(),
+    ]);
+    assert_eq!(v["tracks"], serde_json::json!([0, 1, 2, 3, 4, 5, 6]));
+    let roots = v["info"]["roots"].as_array().unwrap();
+    assert!(roots.len() == 1 || roots.len() == 3);
+    assert!(v["info"]["warnings"][0]
+        .as_str()
+        .unwrap()
+        .contains("first 7"));
+    for method in ["linear", "algebraic", "optimal"] {
+        let v = run_json(&[
+            "trifocal".as_ref(),
+            tracks.as_os_str(),
+            "--views".as_ref(),
+            "2,0,3".as_ref(),
+            "--method".as_ref(),
+            method.as_ref(),
+        ]);
+        assert_eq!(v["model"], "trifocal");
+        let (shape, t) = nested(&v["T"]);
+        assert_eq!(shape, [3, 3, 3]);
+        let truth = mvg::tensor::trifocal_from_cameras(&cams[2], &cams[0], &cams[3]).to_array();
+        assert!(projective_distance(&t, &truth) < 1e-7, "{method}");
+        assert_eq!(nested(&v["info"]["cameras"]).0, [3, 3, 4]);
+    }
+}
+
+#[test]
+fn homography_and_essential_recover_plane_and_pose() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = synth_scene(dir.path(), "p", &["plane", "--noise", "0", "--seed", "2"]);
+    let (tracks, _) =
+        mvg::io::read_tracks(&p.join("tracks.csv"), mvg::io::TrackFormat::Csv).unwrap();
+    for method in ["dlt", "optimal", "robust"] {
+        let csv = p.join("tracks.csv");
+        let v = run_json(&[
+            "homography".as_ref(),
+            csv.as_os_str(),
+            "--views".as_ref(),
+            "0,2".as_ref(),
+            "--method".as_ref(),
+            method.as_ref(),
+        ]);
+        assert_eq!(v["model"], "homography");
+        let (shape, h) = nested(&v["H"]);
+        assert_eq!(shape, [3, 3]);
+        let h = mvg::geom::Mat3::from_row_slice(&h);
+        // On the plane, H carries every point of view 0 onto its match in view 2.
+        for (j, id) in v["tracks"].as_array().unwrap().iter().enumerate() {
+            let id = id.as_u64().unwrap() as usize;
+            assert_eq!(id, j);
+            let (a, b) = (tracks.get(0, id).unwrap(), tracks.get(2, id).unwrap());
+            let y = h * nalgebra::Vector3::new(a.x, a.y, 1.0);
+            assert!(
+                ((y.x / y.z - b.x).powi(2) + (y.y / y.z - b.y).powi(2)).sqrt() < 1e-6,
+                "{method}"
+            );
+        }
+    }
+    let c = synth_scene(
+        dir.path(),
+        "c",
+        &["circular", "--views", "3", "--noise", "0", "--seed", "4"],
+    );
+    let truth: Value =
+        serde_json::from_slice(&std::fs::read(c.join("truth.json")).unwrap()).unwrap();
+    let m3 = |v: &Value| mvg::geom::Mat3::from_row_slice(&nested(v).1);
+    let k = m3(&truth["cameras"][0]["K"]);
+    assert_eq!(k, m3(&truth["cameras"][1]["K"]), "shared intrinsics");
+    let intrinsics = format!("{},{},{},{}", k[(0, 0)], k[(1, 1)], k[(0, 2)], k[(1, 2)]);
+    let r_true = m3(&truth["cameras"][1]["R"]) * m3(&truth["cameras"][0]["R"]).transpose();
+    let csv = c.join("tracks.csv");
+    for method in ["8point", "optimal", "robust", "5point"] {
+        let v = run_json(&[
+            "essential".as_ref(),
+            csv.as_os_str(),
+            "--views".as_ref(),
+            "0,1".as_ref(),
+            "--intrinsics".as_ref(),
+            intrinsics.as_ref(),
+            "--method".as_ref(),
+            method.as_ref(),
+        ]);
+        assert_eq!(v["model"], "essential");
+        assert_eq!(nested(&v["E"]).0, [3, 3]);
+        if method != "5point" {
+            let r = m3(&v["info"]["R"]);
+            assert!(
+                (r - r_true).norm() < 1e-6,
+                "{method}: R off by {}",
+                (r - r_true).norm()
+            );
+            assert_eq!(nested(&v["info"]["t"]).0, [3]);
+        } else {
+            assert_eq!(v["tracks"].as_array().unwrap().len(), 5);
+        }
+    }
+}
+
+#[test]
+fn estimation_output_file_equals_stdout_and_failures_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = synth_scene(
+        dir.path(),
+        "s",
+        &["lateral", "--views", "3", "--points", "30", "--seed", "8"],
+    );
+    let out_file = dir.path().join("new").join("f.json");
+    let out = mvg()
+        .arg("fundamental")
+        .arg(s.join("tracks.csv"))
+        .args([
+            "--views", "0,2", "--method", "robust", "--sigma", "0.5", "--seed", "3", "--output",
+        ])
+        .arg(&out_file)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let written: Value = serde_json::from_slice(&std::fs::read(&out_file).unwrap()).unwrap();
+    assert_eq!(written, stdout_json(&out));
+    assert_eq!(std::fs::read(&out_file).unwrap(), out.stdout);
+    // Planar data are degenerate for F: exit 3, and no file appears.
+    let p = synth_scene(dir.path(), "p", &["plane", "--noise", "0", "--seed", "1"]);
+    let failed = dir.path().join("failed.json");
+    let out = mvg()
+        .arg("fundamental")
+        .arg(p.join("tracks.csv"))
+        .args(["--views", "0,1", "--output"])
+        .arg(&failed)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("degenerate") && err.contains("plane"), "{err}");
+    assert!(out.stdout.is_empty() && !failed.exists());
+}
+
+#[test]
+fn estimation_argument_errors_exit_2_and_too_few_tracks_exit_3() {
+    let help = mvg().arg("--help").output().unwrap();
+    let text = String::from_utf8_lossy(&help.stdout);
+    for cmd in ["fundamental", "homography", "essential", "trifocal"] {
+        assert!(text.contains(cmd), "--help lacks {cmd}: {text}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let s = synth_scene(
+        dir.path(),
+        "s",
+        &["circular", "--views", "3", "--points", "20", "--seed", "1"],
+    );
+    let tracks = s.join("tracks.csv");
+    for (cmd, views, extra, needle) in [
+        ("fundamental", "0,3", vec![], "view 3 is out of range"),
+        ("fundamental", "0;1", vec![], "--views"),
+        ("fundamental", "0,1,2", vec![], "--views"),
+        ("homography", "1,1", vec![], "twice"),
+        ("trifocal", "0,1", vec![], "--views"),
+        (
+            "essential",
+            "0,1",
+            vec!["--intrinsics", "800,800,320"],
+            "--intrinsics",
+        ),
+        (
+            "essential",
+            "0,1",
+            vec!["--intrinsics", "-1,800,320,240"],
+            "--intrinsics",
+        ),
+        ("fundamental", "0,1", vec!["--sigma", "0"], "--sigma"),
+        ("fundamental", "0,1", vec!["--method", "9point"], "9point"),
+    ] {
+        let out = mvg()
+            .arg(cmd)
+            .arg(&tracks)
+            .args(["--views", views])
+            .args(&extra)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{cmd} {views} {extra:?}: {err}");
+        assert!(err.contains(needle), "{cmd} {views} {extra:?}: {err}");
+        assert!(out.stdout.is_empty());
+    }
+    // Views 0 and 1 share only 6 tracks: too few for the 8-point method, enough for a
+    // homography.
+    let few = dir.path().join("few.csv");
+    let mut text = String::from("view,track,x,y\n");
+    for j in 0..10 {
+        text += &format!("0,{j},{},{}\n", 10.0 * j as f64, (j * j) as f64);
+        if j % 10 < 6 {
+            text += &format!("1,{j},{},{}\n", 10.0 * j as f64 + 3.0, (j * j) as f64 + 1.0);
+        }
+    }
+    std::fs::write(&few, text).unwrap();
+    let out = mvg()
+        .arg("fundamental")
+        .arg(&few)
+        .args(["--views", "0,1"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("only 6 tracks") && err.contains("at least 8") && err.contains("choose views"),
+        "{err}"
+    );
+    let out = mvg()
+        .arg("fundamental")
+        .arg(&few)
+        .args(["--views", "0,1", "--method", "7point"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    let out = mvg()
+        .arg("homography")
+        .arg(&few)
+        .args(["--views", "0,1"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(stdout_json(&out)["tracks"].as_array().unwrap().len(), 6);
+}
+
+#[test]
+fn fundamental_tracking_follows_the_sequence() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = synth_scene(
+        dir.path(),
+        "s",
+        &["circular", "--views", "36", "--points", "60", "--noise", "0.3", "--seed", "9"],
+    );
+    let tracks = s.join("tracks.csv");
+    let fit = |views: &str, extra: &[&str]| {
+        let mut args: Vec<&std::ffi::OsStr> = vec![
+            "fundamental".as_ref(),
+            tracks.as_os_str(),
+            "--views".as_ref(),
+            views.as_ref(),
+            "--method".as_ref(),
+            "optimal".as_ref(),
+            "--sigma".as_ref(),
+            "0.3".as_ref(),
+        ];
+        args.extend(extra.iter().map(|a| std::ffi::OsStr::new(*a)));
+        run_json(&args)
+    };
+    let v = fit("0,1", &["--track", "2,3,4"]);
+    let tracked = v["tracked"].as_array().unwrap();
+    assert_eq!(tracked.len(), 3);
+    for (k, view) in [2usize, 3, 4].iter().enumerate() {
+        assert_eq!(tracked[k]["views"], serde_json::json!([0, view]));
+        let optimal = fit(&format!("0,{view}"), &[]);
+        let best = optimal["info"]["cost"].as_f64().unwrap();
+        let got = tracked[k]["sampson_cost"].as_f64().unwrap();
+        assert!(got <= 1.5 * best + 5.0, "view {view}: tracked χ² {got} vs optimal {best}");
+        assert!(tracked[k]["det_residual"].as_f64().unwrap() < 1e-3);
+    }
+    let out = mvg()
+        .args(["fundamental".as_ref(), tracks.as_os_str(), "--views".as_ref(), "0,1".as_ref(), "--track".as_ref(), "0".as_ref()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}

@@ -86,6 +86,22 @@ def homography_from_cameras(Pi: ArrayLike, Pj: ArrayLike, plane: ArrayLike) -> _
 def transfer_point(T: ArrayLike, xi: ArrayLike, xj: ArrayLike) -> _F:
     """Transfer homogeneous points ``xi, xj`` into view k through a trifocal tensor based in view i."""
 
+def transfer_line(T: ArrayLike, lj: ArrayLike, lk: ArrayLike) -> _F:
+    """Line transfer ``l_i ≃ T(·, l_j, l_k)`` (3,) through a trifocal tensor based in view i."""
+
+def cameras_from_trifocal(T: ArrayLike) -> _F:
+    """Cameras (3, 3, 4), ``P_i = [I | 0]``, whose trifocal tensor equals ``T`` (consistent T)."""
+
+def cameras_from_quadrifocal(Q: ArrayLike) -> _F:
+    """Four cameras (4, 3, 4) consistent with the quadrifocal tensor ``Q`` (up to a world homography)."""
+
+def decompose_essential(E: ArrayLike) -> list[Tuple[_F, _F]]:
+    """The four ``(R, t)`` with ``[t]× R ∝ E`` (``X_j = R X_i + t``, ``‖t‖ = 1``); pick by cheirality."""
+
+def update_fundamental(F: ArrayLike, xi: ArrayLike, xj: ArrayLike, *, sigma: float = 1.0) -> Tuple[_F, dict[str, float]]:
+    """One differential (tracking) update of ``F`` from correspondences of the new pair: one SQP
+    step of the optimal estimator. ``info``: ``det_residual``, ``sampson_cost``."""
+
 def camera_center(P: ArrayLike) -> _F:
     """Centre (4,) by cofactors, ``P C = 0``; ``[I | 0]`` gives ``(0, 0, 0, -1)``."""
 
@@ -143,3 +159,187 @@ def synth(
 ) -> dict[str, Any]:
     """A seeded scene: ``x``, ``x_clean`` (m, n, 2), ``P`` (m, 3, 4), ``K``, ``R`` (m, 3, 3), ``t`` (m, 3),
     ``X`` (n, 3), ``image_size``, ``plane``, ``outliers``."""
+
+# --- Estimation of matching tensors from correspondences ---------------------------------------
+#
+# Every estimator takes pixel points ``(n, 2)`` (any array-like of float64), standardizes
+# internally and returns ``(model, info)``: the model in pixels scaled to unit Frobenius norm,
+# and a dict with ``method``, ``correspondences``, ``cost`` (Σ d²/σ² over the inliers, or all
+# correspondences), ``rms_px`` (√mean d², px), ``iterations``, ``warnings`` (list of str) and,
+# when the method produces them: ``inliers`` (bool (n,)) and ``inlier_count`` (robust),
+# ``roots`` (list of (3, 3): every 7-point / 5-point root), ``covariance`` (first-order, of the
+# model entries row-major in the returned gauge; the 5 pose parameters for E), ``summary``
+# (dict of the refinement: iterations, accepted_steps, rejected_steps, initial_cost,
+# final_cost, termination, converged, groups, model_dof), ``search`` (dict of the robust
+# search), ``degeneracy`` (dict: H-versus-F model selection of robust F), ``corrected``
+# (tuple of two (n, 2) arrays: exactly consistent pairs of direct fits), ``R``, ``t`` (essential)
+# and ``cameras`` (trifocal (3, 3, 4), quadrifocal (4, 3, 4)).
+#
+# Shared keyword options: ``sigma`` image noise σ in px (scales costs, covariances and the
+# robust threshold); ``optimal`` "direct" (gold standard) or "reduced" (Sampson); ``loss`` of
+# the optimal methods, "squared", "huber", "cauchy" (scale ``loss_scale`` σ-units) or "total"
+# (total distribution, β = ``loss_scale``); ``max_iterations`` of the refinement; robust search:
+# ``seed``, ``confidence``, ``max_trials`` (hypotheses), ``threshold_quantile`` (inlier
+# threshold t² = χ²_r(q)), ``scores`` (n,) PROSAC quality, higher = better, ``refine`` (run
+# the total-distribution M-estimator after the search), ``sprt``, ``local_optimization``.
+# Bad input raises ``ValueError`` naming the argument; degenerate data ``DegenerateError``.
+
+_Loss = Literal["squared", "huber", "cauchy", "total"]
+_Optimal = Literal["direct", "reduced"]
+
+def estimate_fundamental(
+    xi: ArrayLike,
+    xj: ArrayLike,
+    method: Literal["8point", "7point", "optimal", "robust"] = "8point",
+    *,
+    sigma: float = 1.0,
+    optimal: _Optimal = "direct",
+    loss: _Loss = "squared",
+    loss_scale: float = 1.0,
+    max_iterations: int = 100,
+    seed: int = 0,
+    confidence: float = 0.999,
+    max_trials: int = 10000,
+    threshold_quantile: float = 0.99,
+    scores: Optional[ArrayLike] = None,
+    refine: bool = True,
+    sprt: bool = True,
+    local_optimization: bool = True,
+) -> Tuple[_F, dict[str, Any]]:
+    """Fundamental matrix ``F`` (3, 3), ``x_jᵀ F x_i = 0``, unit Frobenius norm, largest entry positive.
+
+    "7point": exactly 7 pairs, ``F`` = first root, ``info["roots"]`` all (1 or 3); "8point":
+    normalized, rank 2; "optimal": gold standard / Sampson with ``info["covariance"]`` the 9×9
+    covariance of ``F.ravel()`` (rank 7); "robust": LO-MSAC + DEGENSAC + GRIC, then the
+    total-distribution M-estimator (``info["inliers"]``, ``"search"``, ``"degeneracy"``)."""
+
+def estimate_homography(
+    xi: ArrayLike,
+    xj: ArrayLike,
+    method: Literal["dlt", "optimal", "robust"] = "dlt",
+    *,
+    sigma: float = 1.0,
+    optimal: _Optimal = "direct",
+    loss: _Loss = "squared",
+    loss_scale: float = 1.0,
+    max_iterations: int = 100,
+    seed: int = 0,
+    confidence: float = 0.999,
+    max_trials: int = 10000,
+    threshold_quantile: float = 0.99,
+    scores: Optional[ArrayLike] = None,
+    refine: bool = True,
+    sprt: bool = True,
+    local_optimization: bool = True,
+) -> Tuple[_F, dict[str, Any]]:
+    """Plane homography ``H`` (3, 3), ``x_j ≃ H x_i``, unit Frobenius norm, ``H[2, 2] > 0``;
+    "optimal" gives the 9×9 covariance of ``H.ravel()`` (rank 8)."""
+
+def estimate_essential(
+    xi: ArrayLike,
+    xj: ArrayLike,
+    K: ArrayLike,
+    method: Literal["5point", "8point", "optimal", "robust"] = "8point",
+    *,
+    K2: Optional[ArrayLike] = None,
+    sigma: float = 1.0,
+    optimal: _Optimal = "direct",
+    loss: _Loss = "squared",
+    loss_scale: float = 1.0,
+    max_iterations: int = 100,
+    seed: int = 0,
+    confidence: float = 0.999,
+    max_trials: int = 10000,
+    threshold_quantile: float = 0.99,
+    scores: Optional[ArrayLike] = None,
+    refine: bool = True,
+    sprt: bool = True,
+    local_optimization: bool = True,
+) -> Tuple[_F, dict[str, Any]]:
+    """Essential matrix ``E = [t]× R`` (3, 3, unit norm) with ``x̂_jᵀ E x̂_i = 0``, ``x̂ = K⁻¹ x``
+    (``K2`` for view j, default ``K``); ``info["R"]``, ``info["t"]``: ``X_j = R X_i + t`` chosen by
+    cheirality. "5point" needs exactly 5 pairs (all roots in ``info["roots"]``, calibrated)."""
+
+def estimate_trifocal(
+    xi: ArrayLike,
+    xj: ArrayLike,
+    xk: ArrayLike,
+    method: Literal["linear", "algebraic", "optimal", "robust"] = "linear",
+    *,
+    sigma: float = 1.0,
+    optimal: _Optimal = "direct",
+    loss: _Loss = "squared",
+    loss_scale: float = 1.0,
+    max_iterations: int = 100,
+    seed: int = 0,
+    confidence: float = 0.999,
+    max_trials: int = 10000,
+    threshold_quantile: float = 0.99,
+    scores: Optional[ArrayLike] = None,
+    refine: bool = True,
+    sprt: bool = True,
+    local_optimization: bool = True,
+) -> Tuple[_F, dict[str, Any]]:
+    """Trifocal tensor ``T`` (3, 3, 3) based in view i, unit norm, from ≥ 7 point triples;
+    ``info["cameras"]`` (3, 3, 4) reproduce it by ``trifocal_from_cameras``. "linear" enforces no
+    internal constraint; "algebraic" and "optimal" give a consistent tensor."""
+
+def estimate_quadrifocal(
+    x1: ArrayLike,
+    x2: ArrayLike,
+    x3: ArrayLike,
+    x4: ArrayLike,
+    method: Literal["linear"] = "linear",
+    *,
+    sigma: float = 1.0,
+) -> Tuple[_F, dict[str, Any]]:
+    """Quadrifocal tensor ``Q`` (3, 3, 3, 3), unit norm, linear from ≥ 6 point quadruples;
+    ``info["cameras"]`` (4, 3, 4) when cameras can be recovered (else a warning)."""
+
+def estimate_fundamental_batch(
+    xis: ArrayLike,
+    xjs: ArrayLike,
+    method: Literal["8point", "7point", "optimal", "robust"] = "8point",
+    *,
+    sigma: float = 1.0,
+    optimal: _Optimal = "direct",
+    loss: _Loss = "squared",
+    loss_scale: float = 1.0,
+    max_iterations: int = 100,
+    seed: int = 0,
+    confidence: float = 0.999,
+    max_trials: int = 10000,
+    threshold_quantile: float = 0.99,
+    scores: Optional[ArrayLike] = None,
+    refine: bool = True,
+    sprt: bool = True,
+    local_optimization: bool = True,
+) -> Tuple[_F, dict[str, Any]]:
+    """``estimate_fundamental`` on each of B pairs ``xis``, ``xjs`` (B, n, 2), in parallel with the
+    GIL released; ``Fs`` (B, 3, 3) equal to the single calls (same options, same seed).
+
+    ``info``: ``method``, ``cost``, ``rms_px`` (B,), ``iterations`` (B,) int, ``ok`` (B,) bool,
+    ``errors`` (list of str or None); "robust" adds ``inliers`` (B, n) bool, ``inlier_count`` (B,).
+    A failing pair gives a NaN matrix and its message, and does not fail the batch."""
+
+def estimate_homography_batch(
+    xis: ArrayLike,
+    xjs: ArrayLike,
+    method: Literal["dlt", "optimal", "robust"] = "dlt",
+    *,
+    sigma: float = 1.0,
+    optimal: _Optimal = "direct",
+    loss: _Loss = "squared",
+    loss_scale: float = 1.0,
+    max_iterations: int = 100,
+    seed: int = 0,
+    confidence: float = 0.999,
+    max_trials: int = 10000,
+    threshold_quantile: float = 0.99,
+    scores: Optional[ArrayLike] = None,
+    refine: bool = True,
+    sprt: bool = True,
+    local_optimization: bool = True,
+) -> Tuple[_F, dict[str, Any]]:
+    """``estimate_homography`` on each of B pairs (B, n, 2), in parallel; ``info`` as for
+    ``estimate_fundamental_batch``."""

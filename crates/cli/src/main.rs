@@ -5,6 +5,7 @@
 //! to try). Nothing is written on failure.
 
 mod demo;
+mod estimate;
 mod eval;
 mod info;
 mod output;
@@ -35,6 +36,14 @@ enum Command {
     Eval(eval::Args),
     /// Read a track file and print its views, tracks, observations and track lengths.
     Info(info::Args),
+    /// Estimate the fundamental matrix of two views from their common tracks (JSON).
+    Fundamental(estimate::FundamentalArgs),
+    /// Estimate the plane homography between two views from their common tracks (JSON).
+    Homography(estimate::HomographyArgs),
+    /// Estimate the essential matrix of two calibrated views from their common tracks (JSON).
+    Essential(estimate::EssentialArgs),
+    /// Estimate the trifocal tensor of three views from their common tracks (JSON).
+    Trifocal(estimate::TrifocalArgs),
 }
 
 /// What a command failed with: an exit status and a message.
@@ -79,6 +88,10 @@ fn main() -> ExitCode {
         Command::Synth(a) => synth::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Info(a) => info::run(a),
+        Command::Fundamental(a) => estimate::fundamental(a),
+        Command::Homography(a) => estimate::homography(a),
+        Command::Essential(a) => estimate::essential(a),
+        Command::Trifocal(a) => estimate::trifocal(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

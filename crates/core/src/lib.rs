@@ -12,6 +12,7 @@
 
 pub mod camera;
 pub mod error;
+pub mod estimate;
 pub mod geom;
 pub mod io;
 pub mod linalg;

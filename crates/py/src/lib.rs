@@ -5,10 +5,12 @@
 
 mod cameras;
 mod convert;
+mod estimate;
 mod io;
 mod metrics;
 mod recon;
 mod synth;
+mod tensor_tools;
 mod tensors;
 
 use pyo3::prelude::*;
@@ -31,6 +33,11 @@ fn mvg(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(tensors::epipole, m)?)?;
     m.add_function(wrap_pyfunction!(tensors::homography_from_cameras, m)?)?;
     m.add_function(wrap_pyfunction!(tensors::transfer_point, m)?)?;
+    m.add_function(wrap_pyfunction!(tensor_tools::py_cameras_from_trifocal, m)?)?;
+    m.add_function(wrap_pyfunction!(tensor_tools::py_cameras_from_quadrifocal, m)?)?;
+    m.add_function(wrap_pyfunction!(tensor_tools::transfer_line, m)?)?;
+    m.add_function(wrap_pyfunction!(tensor_tools::py_decompose_essential, m)?)?;
+    m.add_function(wrap_pyfunction!(tensor_tools::update_fundamental, m)?)?;
     m.add_function(wrap_pyfunction!(cameras::camera_center, m)?)?;
     m.add_function(wrap_pyfunction!(cameras::decompose_camera, m)?)?;
     m.add_function(wrap_pyfunction!(cameras::compose_camera, m)?)?;
@@ -46,5 +53,12 @@ fn mvg(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(metrics::ml_residual_floor, m)?)?;
     m.add_function(wrap_pyfunction!(metrics::projective_dof, m)?)?;
     m.add_function(wrap_pyfunction!(synth::synth, m)?)?;
+    m.add_function(wrap_pyfunction!(estimate::estimate_fundamental, m)?)?;
+    m.add_function(wrap_pyfunction!(estimate::estimate_homography, m)?)?;
+    m.add_function(wrap_pyfunction!(estimate::estimate_essential, m)?)?;
+    m.add_function(wrap_pyfunction!(estimate::estimate_trifocal, m)?)?;
+    m.add_function(wrap_pyfunction!(estimate::estimate_quadrifocal, m)?)?;
+    m.add_function(wrap_pyfunction!(estimate::estimate_fundamental_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(estimate::estimate_homography_batch, m)?)?;
     Ok(())
 }

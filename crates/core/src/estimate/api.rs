@@ -1,0 +1,660 @@
+//! One entry point per tensor with a method switch — the surface the command line and the
+//! Python module use: [`estimate_fundamental`], [`estimate_homography`],
+//! [`estimate_essential`], [`estimate_trifocal`], [`estimate_quadrifocal`].
+//!
+//! Every entry point takes pixel coordinates, standardizes internally, and returns the model in
+//! pixels with an [`EstimateInfo`]: inliers, costs, iterations, every minimal-solver root, the
+//! covariance (optimal methods), the search summary and any degeneracy warning.
+//!
+//! The robust methods run LO-MSAC (with SPRT and, given scores, PROSAC) and then refine the
+//! consensus model by the optimal estimator under the total-distribution cost
+//! `ρ(z) = −2 ln((e^{−z/2} + β)/(1 + β))` over **all** correspondences (seed l.1172–1190), with
+//! `β = e^{−t²/2}` so that the cost saturates at the inlier threshold `t² = χ²_r(q)`; the
+//! returned inlier mask is that of the refined model.
+
+use super::essential::{
+    calibrated_points, essential_5point, essential_8point, essential_optimal, pose_from_essential,
+    ransac_essential, EssentialOptions, RelativePose,
+};
+use super::framework::{Loss, SolverOptions, Summary};
+use super::fundamental::{
+    fundamental_7point, fundamental_8point, fundamental_optimal, OptimalMethod, OptimalOptions,
+};
+use super::homography::{homography_dlt, homography_optimal, HomographyOptions};
+use super::quadrifocal::quadrifocal_linear;
+use super::residuals::{sampson_fundamental_sq, sampson_homography_sq};
+use super::robust::{
+    chi2_quantile, ransac_fundamental, ransac_homography, ransac_trifocal, RobustOptions,
+    RobustOutcome, TwoViewDegeneracy,
+};
+use super::trifocal::{
+    trifocal_algebraic, trifocal_linear, trifocal_optimal, triple_distance_sq, TrifocalFeatures,
+    TrifocalOptions,
+};
+use crate::error::{MvgError, Result};
+use crate::geom::{Mat3, Mat34, Vec2};
+use crate::tensor::{Quadrifocal, Trifocal};
+use nalgebra::DMatrix;
+use serde_json::{json, Value};
+
+/// Options shared by every entry point. Each method reads the fields it needs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EstimateOptions {
+    /// Image noise σ (px per coordinate): scales χ² costs, covariances and the robust
+    /// threshold. Default 1.
+    pub sigma_px: f64,
+    /// Reduced (Sampson) or direct (gold standard, default) for the optimal methods and the
+    /// robust refinement.
+    pub optimal: OptimalMethod,
+    /// Robust kernel of the optimal methods (default squared; the robust methods use the
+    /// total-distribution kernel).
+    pub loss: Loss,
+    /// Iteration limit of the optimal refinement. Default 100.
+    pub max_iterations: usize,
+    /// Options of the robust search (seed, confidence, threshold quantile, PROSAC scores…).
+    pub robust: RobustOptions,
+    /// Refine the robust consensus by the M-estimator (default true).
+    pub refine: bool,
+}
+
+impl Default for EstimateOptions {
+    fn default() -> Self {
+        Self {
+            sigma_px: 1.0,
+            optimal: OptimalMethod::Direct,
+            loss: Loss::Squared,
+            max_iterations: 100,
+            robust: RobustOptions::default(),
+            refine: true,
+        }
+    }
+}
+
+impl EstimateOptions {
+    fn solver(&self, loss: Loss) -> SolverOptions {
+        SolverOptions {
+            max_iterations: self.max_iterations,
+            loss,
+            ..SolverOptions::default()
+        }
+    }
+
+    fn robust_options(&self) -> RobustOptions {
+        RobustOptions {
+            sigma_px: self.sigma_px,
+            ..self.robust.clone()
+        }
+    }
+
+    /// The total-distribution kernel of a Gaussian inlier peak on a uniform outlier
+    /// background: for `r`-dimensional σ-normalized residuals, an outlier fraction `ε` and
+    /// outliers spread over an extent `W` px, `β = (2π)^{r/2} ε σʳ / ((1 − ε) Wʳ)` (the outlier
+    /// density over the inlier peak density), limited to `e^{−t²/2}` (`t²` the χ²_r threshold)
+    /// so that it never weighs inliers less than a hard threshold would.
+    fn total_distribution(&self, dof: usize, inlier_fraction: f64, extent_px: f64) -> Loss {
+        let t2 = chi2_quantile(dof, self.robust.threshold_quantile);
+        let eps = (1.0 - inlier_fraction).clamp(1e-3, 0.99);
+        let r = dof as f64;
+        let ratio = (self.sigma_px / extent_px.max(self.sigma_px)).powf(r);
+        let beta = (2.0 * std::f64::consts::PI).powf(0.5 * r) * eps / (1.0 - eps) * ratio;
+        Loss::TotalDistribution {
+            beta: beta.clamp(1e-12, (-0.5 * t2).exp()),
+        }
+    }
+}
+
+/// The larger side of the bounding box of some image points (px).
+fn extent(points: &[&[Vec2]]) -> f64 {
+    let mut lo = Vec2::repeat(f64::INFINITY);
+    let mut hi = Vec2::repeat(f64::NEG_INFINITY);
+    for p in points.iter().flat_map(|s| s.iter()) {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    (hi - lo).max()
+}
+
+fn fraction(mask: &[bool]) -> f64 {
+    mask.iter().filter(|b| **b).count() as f64 / mask.len().max(1) as f64
+}
+
+/// What an estimation did and found, beside the model.
+#[derive(Debug, Clone, Default)]
+pub struct EstimateInfo {
+    /// The method that ran (`"8point"`, `"optimal"`, …).
+    pub method: String,
+    /// Number of correspondences given.
+    pub correspondences: usize,
+    /// Inlier mask (robust methods).
+    pub inliers: Option<Vec<bool>>,
+    /// `Σ d_k²/σ²` over the inliers (all correspondences for non-robust methods), with `d_k`
+    /// the method's error: Sampson for F, E and H from linear or reduced fits, the exact
+    /// geometric error for direct fits, the optimal reprojection error for trifocal tensors.
+    pub cost: f64,
+    /// `√(mean d_k²)` over the same correspondences, in pixels.
+    pub rms_px: f64,
+    /// Iterations of the refinement (0 for closed-form methods).
+    pub iterations: usize,
+    /// Every real root of the minimal solver (7-point F, 5-point E), in pixels / calibrated
+    /// coordinates respectively.
+    pub roots: Vec<Mat3>,
+    /// First-order covariance of the model entries (row-major) in the returned gauge.
+    pub covariance: Option<DMatrix<f64>>,
+    /// Report of the optimal refinement.
+    pub summary: Option<Summary>,
+    /// Report of the robust search.
+    pub search: Option<RobustOutcome<()>>,
+    /// H-versus-F model selection (robust F).
+    pub degeneracy: Option<TwoViewDegeneracy>,
+    /// Corrected, exactly consistent correspondences (direct fits of two-view relations).
+    pub corrected: Option<(Vec<Vec2>, Vec<Vec2>)>,
+    /// The relative pose (essential matrix).
+    pub pose: Option<RelativePose>,
+    /// Cameras implied by the tensor (trifocal: 3, quadrifocal: 4), in pixels.
+    pub cameras: Vec<Mat34>,
+    /// Plain-language warnings (dominant plane, poor conditioning, no convergence).
+    pub warnings: Vec<String>,
+}
+
+fn mat_json(m: &Mat3) -> Value {
+    json!([[m[(0, 0)], m[(0, 1)], m[(0, 2)]], [m[(1, 0)], m[(1, 1)], m[(1, 2)]], [m[(2, 0)], m[(2, 1)], m[(2, 2)]]])
+}
+
+impl EstimateInfo {
+    /// The info as one JSON object (arrays as nested lists; the inlier mask as a list of
+    /// booleans).
+    pub fn to_json(&self) -> Value {
+        let mut v = json!({
+            "method": self.method,
+            "correspondences": self.correspondences,
+            "cost": self.cost,
+            "rms_px": self.rms_px,
+            "iterations": self.iterations,
+            "warnings": self.warnings,
+        });
+        let o = v.as_object_mut().expect("object");
+        if let Some(inl) = &self.inliers {
+            o.insert("inliers".into(), json!(inl));
+            o.insert("inlier_count".into(), json!(inl.iter().filter(|b| **b).count()));
+        }
+        if !self.roots.is_empty() {
+            o.insert("roots".into(), Value::Array(self.roots.iter().map(mat_json).collect()));
+        }
+        if let Some(c) = &self.covariance {
+            let rows: Vec<Vec<f64>> = (0..c.nrows()).map(|r| c.row(r).iter().copied().collect()).collect();
+            o.insert("covariance".into(), json!(rows));
+        }
+        if let Some(s) = &self.summary {
+            o.insert("summary".into(), serde_json::to_value(s).unwrap_or(Value::Null));
+        }
+        if let Some(s) = &self.search {
+            o.insert(
+                "search".into(),
+                json!({
+                    "iterations": s.iterations,
+                    "models_evaluated": s.models_evaluated,
+                    "residual_evaluations": s.residual_evaluations,
+                    "degenerate_samples": s.degenerate_samples,
+                    "local_optimizations": s.local_optimizations,
+                    "sprt_rejections": s.sprt_rejections,
+                    "consensus_inliers": s.inlier_count,
+                    "termination": s.termination,
+                }),
+            );
+        }
+        if let Some(d) = &self.degeneracy {
+            o.insert(
+                "degeneracy".into(),
+                json!({
+                    "gric_f": finite_or_null(d.gric_f),
+                    "gric_h": finite_or_null(d.gric_h),
+                    "homography_inliers": d.homography_inliers,
+                    "dominant_plane": d.dominant_plane,
+                    "parallax_inliers": d.parallax_inliers,
+                    "plane_and_parallax_used": d.plane_and_parallax_used,
+                    "note": d.note,
+                }),
+            );
+        }
+        if let Some(p) = &self.pose {
+            o.insert("R".into(), mat_json(&p.r));
+            o.insert("t".into(), json!([p.t.x, p.t.y, p.t.z]));
+        }
+        if !self.cameras.is_empty() {
+            let cams: Vec<Value> = self
+                .cameras
+                .iter()
+                .map(|p| json!((0..3).map(|r| (0..4).map(|c| p[(r, c)]).collect::<Vec<f64>>()).collect::<Vec<_>>()))
+                .collect();
+            o.insert("cameras".into(), Value::Array(cams));
+        }
+        v
+    }
+}
+
+fn finite_or_null(x: f64) -> Value {
+    if x.is_finite() {
+        json!(x)
+    } else {
+        Value::Null
+    }
+}
+
+/// A model with its [`EstimateInfo`].
+#[derive(Debug, Clone)]
+pub struct Estimate<M> {
+    /// The estimated model, in pixels.
+    pub model: M,
+    /// What was done and found.
+    pub info: EstimateInfo,
+}
+
+/// Parses a method name, listing the accepted ones in the error.
+fn parse_method<'a>(name: &str, accepted: &[&'a str]) -> Result<&'a str> {
+    accepted
+        .iter()
+        .find(|m| m.eq_ignore_ascii_case(name))
+        .copied()
+        .ok_or_else(|| {
+            MvgError::argument(
+                "method",
+                format!("unknown method {name:?}; use one of {}", accepted.join(", ")),
+            )
+        })
+}
+
+fn sum_over(res: &[f64], mask: Option<&[bool]>) -> (f64, usize) {
+    let mut s = 0.0;
+    let mut n = 0;
+    for (k, r) in res.iter().enumerate() {
+        if mask.is_none_or(|m| m[k]) {
+            s += r;
+            n += 1;
+        }
+    }
+    (s, n)
+}
+
+fn fill_costs(info: &mut EstimateInfo, res_sq: &[f64], sigma: f64) {
+    let (s, n) = sum_over(res_sq, info.inliers.as_deref());
+    info.cost = s;
+    info.rms_px = if n > 0 { sigma * (s / n as f64).sqrt() } else { f64::NAN };
+}
+
+fn inlier_mask(res_sq: &[f64], dof: usize, quantile: f64) -> Vec<bool> {
+    let t2 = chi2_quantile(dof, quantile);
+    res_sq.iter().map(|r| *r <= t2).collect()
+}
+
+fn not_converged_warning(summary: &Summary) -> Option<String> {
+    (!summary.termination.converged()).then(|| {
+        format!(
+            "the refinement stopped without converging ({}) after {} iterations",
+            summary.termination.as_str(),
+            summary.iterations
+        )
+    })
+}
+
+/// Fundamental matrix `x_jᵀ F x_i = 0` by `method`: `"7point"` (exactly 7 pairs; the model is
+/// the first root, `info.roots` has all), `"8point"` (normalized, rank 2), `"optimal"`
+/// (`options.optimal`: direct gold standard or reduced Sampson, with covariance), or `"robust"`
+/// (LO-MSAC + DEGENSAC + GRIC, then the total-distribution M-estimator).
+///
+/// F is scaled to unit Frobenius norm with its largest-magnitude entry positive.
+pub fn estimate_fundamental(
+    xi: &[Vec2],
+    xj: &[Vec2],
+    method: &str,
+    options: &EstimateOptions,
+) -> Result<Estimate<Mat3>> {
+    let method = parse_method(method, &["7point", "8point", "optimal", "robust"])?;
+    let sigma = options.sigma_px;
+    let mut info = EstimateInfo {
+        method: method.to_string(),
+        correspondences: xi.len(),
+        ..Default::default()
+    };
+    let sampson = |f: &Mat3| -> Vec<f64> {
+        xi.iter().zip(xj).map(|(a, b)| sampson_fundamental_sq(f, a, b) / (sigma * sigma)).collect()
+    };
+    let f = match method {
+        "7point" => {
+            let roots = fundamental_7point(xi, xj)?;
+            let f = roots[0];
+            info.roots = roots;
+            fill_costs(&mut info, &sampson(&f), sigma);
+            f
+        }
+        "8point" => {
+            let f = fundamental_8point(xi, xj)?;
+            fill_costs(&mut info, &sampson(&f), sigma);
+            f
+        }
+        "optimal" => {
+            let opt = fundamental_optimal(xi, xj, &OptimalOptions {
+                method: options.optimal,
+                sigma_px: sigma,
+                solver: options.solver(options.loss),
+                initial: None,
+            })?;
+            info.iterations = opt.summary.iterations;
+            info.warnings.extend(not_converged_warning(&opt.summary));
+            info.covariance = Some(DMatrix::from_fn(9, 9, |r, c| opt.covariance[(r, c)]));
+            info.corrected = opt.corrected;
+            fill_costs(&mut info, &opt.residuals_sq, sigma);
+            info.summary = Some(opt.summary);
+            opt.f
+        }
+        _ => {
+            let robust = ransac_fundamental(xi, xj, &options.robust_options())?;
+            let mut f = robust.f;
+            let mut mask = robust.outcome.inliers.clone();
+            if robust.degeneracy.dominant_plane {
+                info.warnings.push(robust.degeneracy.note.clone());
+            }
+            if options.refine {
+                let opt = fundamental_optimal(xi, xj, &OptimalOptions {
+                    method: options.optimal,
+                    sigma_px: sigma,
+                    solver: options.solver(options.total_distribution(1, fraction(&robust.outcome.inliers), extent(&[xi, xj]))),
+                    initial: Some(robust.f),
+                })?;
+                mask = inlier_mask(&opt.residuals_sq, 1, options.robust.threshold_quantile);
+                info.iterations = opt.summary.iterations;
+                info.warnings.extend(not_converged_warning(&opt.summary));
+                info.covariance = Some(DMatrix::from_fn(9, 9, |r, c| opt.covariance[(r, c)]));
+                info.inliers = Some(mask.clone());
+                fill_costs(&mut info, &opt.residuals_sq, sigma);
+                info.summary = Some(opt.summary);
+                f = opt.f;
+            } else {
+                info.inliers = Some(mask.clone());
+                fill_costs(&mut info, &sampson(&f), sigma);
+            }
+            info.degeneracy = Some(robust.degeneracy);
+            info.search = Some(robust.outcome.map_model(|_| ()));
+            f
+        }
+    };
+    Ok(Estimate { model: f, info })
+}
+
+/// Plane homography `x_j ≃ H x_i` by `method`: `"dlt"` (normalized), `"optimal"` (direct gold
+/// standard or reduced Sampson, with covariance) or `"robust"` (LO-MSAC, then the
+/// total-distribution M-estimator). Unit Frobenius norm, `H[2][2] > 0`.
+pub fn estimate_homography(
+    xi: &[Vec2],
+    xj: &[Vec2],
+    method: &str,
+    options: &EstimateOptions,
+) -> Result<Estimate<Mat3>> {
+    let method = parse_method(method, &["dlt", "optimal", "robust"])?;
+    let sigma = options.sigma_px;
+    let mut info = EstimateInfo {
+        method: method.to_string(),
+        correspondences: xi.len(),
+        ..Default::default()
+    };
+    let sampson = |h: &Mat3| -> Vec<f64> {
+        xi.iter().zip(xj).map(|(a, b)| sampson_homography_sq(h, a, b) / (sigma * sigma)).collect()
+    };
+    let run_optimal = |initial: Option<Mat3>, loss: Loss, info: &mut EstimateInfo| -> Result<(Mat3, Vec<f64>)> {
+        let opt = homography_optimal(xi, xj, &HomographyOptions {
+            method: options.optimal,
+            sigma_px: sigma,
+            solver: options.solver(loss),
+            initial,
+        })?;
+        info.iterations = opt.summary.iterations;
+        info.warnings.extend(not_converged_warning(&opt.summary));
+        info.covariance = Some(DMatrix::from_fn(9, 9, |r, c| opt.covariance[(r, c)]));
+        info.corrected = opt.corrected;
+        info.summary = Some(opt.summary);
+        Ok((opt.h, opt.residuals_sq))
+    };
+    let h = match method {
+        "dlt" => {
+            let h = homography_dlt(xi, xj)?;
+            fill_costs(&mut info, &sampson(&h), sigma);
+            h
+        }
+        "optimal" => {
+            let (h, res) = run_optimal(None, options.loss, &mut info)?;
+            fill_costs(&mut info, &res, sigma);
+            h
+        }
+        _ => {
+            let robust = ransac_homography(xi, xj, &options.robust_options())?;
+            let (h, res) = if options.refine {
+                let loss = options.total_distribution(2, fraction(&robust.outcome.inliers), extent(&[xi, xj]));
+                let (h, res) = run_optimal(Some(robust.h), loss, &mut info)?;
+                info.inliers = Some(inlier_mask(&res, 2, options.robust.threshold_quantile));
+                (h, res)
+            } else {
+                info.inliers = Some(robust.outcome.inliers.clone());
+                (robust.h, sampson(&robust.h))
+            };
+            fill_costs(&mut info, &res, sigma);
+            info.search = Some(robust.outcome.map_model(|_| ()));
+            h
+        }
+    };
+    Ok(Estimate { model: h, info })
+}
+
+/// Essential matrix of cameras with intrinsics `k_i`, `k_j` from pixel pairs, by `method`:
+/// `"5point"` (exactly 5 pairs; every root in `info.roots`, the model the first one),
+/// `"8point"` (singular-value projection), `"optimal"` (refinement on the essential manifold from
+/// the 8-point solution — or 5-point LO-MSAC when fewer than 8 — with covariance of the 5 pose
+/// parameters) or `"robust"` (5-point LO-MSAC, then the total-distribution M-estimator on the
+/// manifold). `E = [t]× R` with `X_j = R X_i + t`, `x̂_jᵀ E x̂_i = 0` (`x̂ = K⁻¹ x`); the pose
+/// (chosen by cheirality) is in `info.pose`.
+pub fn estimate_essential(
+    xi: &[Vec2],
+    xj: &[Vec2],
+    k_i: &Mat3,
+    k_j: &Mat3,
+    method: &str,
+    options: &EstimateOptions,
+) -> Result<Estimate<Mat3>> {
+    let method = parse_method(method, &["5point", "8point", "optimal", "robust"])?;
+    let sigma = options.sigma_px;
+    let mut info = EstimateInfo {
+        method: method.to_string(),
+        correspondences: xi.len(),
+        ..Default::default()
+    };
+    let ci = calibrated_points(k_i, xi)?;
+    let cj = calibrated_points(k_j, xj)?;
+    let (ki_inv, kj_inv) = (
+        k_i.try_inverse().unwrap_or_else(Mat3::identity),
+        k_j.try_inverse().unwrap_or_else(Mat3::identity),
+    );
+    let sampson = |e: &Mat3| -> Vec<f64> {
+        let f = kj_inv.transpose() * e * ki_inv;
+        xi.iter().zip(xj).map(|(a, b)| sampson_fundamental_sq(&f, a, b) / (sigma * sigma)).collect()
+    };
+    let refine = |pose: &RelativePose, loss: Loss, info: &mut EstimateInfo| -> Result<(RelativePose, Vec<f64>)> {
+        let opt = essential_optimal(xi, xj, k_i, k_j, pose, &EssentialOptions {
+            method: options.optimal,
+            sigma_px: sigma,
+            solver: options.solver(loss),
+        })?;
+        info.iterations = opt.summary.iterations;
+        info.warnings.extend(not_converged_warning(&opt.summary));
+        info.covariance = Some(DMatrix::from_fn(5, 5, |r, c| opt.covariance[(r, c)]));
+        info.corrected = opt.corrected;
+        info.summary = Some(opt.summary);
+        Ok((opt.pose, opt.residuals_sq))
+    };
+    let (e, pose) = match method {
+        "5point" => {
+            let roots = essential_5point(&ci, &cj)?;
+            let e = *roots.first().ok_or_else(|| {
+                MvgError::degenerate(
+                    "the five correspondences admit no essential matrix",
+                    "check the correspondences and intrinsics, or use more points",
+                )
+            })?;
+            info.roots = roots;
+            let pose = pose_from_essential(&e, &ci, &cj).ok().map(|p| p.0);
+            fill_costs(&mut info, &sampson(&e), sigma);
+            (e, pose)
+        }
+        "8point" => {
+            let e = essential_8point(&ci, &cj)?;
+            let pose = pose_from_essential(&e, &ci, &cj)?.0;
+            fill_costs(&mut info, &sampson(&e), sigma);
+            (e, Some(pose))
+        }
+        "optimal" => {
+            let start = if ci.len() >= 8 {
+                let e = essential_8point(&ci, &cj)?;
+                pose_from_essential(&e, &ci, &cj)?.0
+            } else {
+                ransac_essential(xi, xj, k_i, k_j, &options.robust_options())?.pose
+            };
+            let (pose, res) = refine(&start, options.loss, &mut info)?;
+            fill_costs(&mut info, &res, sigma);
+            (pose.essential() / pose.essential().norm(), Some(pose))
+        }
+        _ => {
+            let robust = ransac_essential(xi, xj, k_i, k_j, &options.robust_options())?;
+            let (pose, res) = if options.refine {
+                let loss = options.total_distribution(1, fraction(&robust.outcome.inliers), extent(&[xi, xj]));
+                let (pose, res) = refine(&robust.pose, loss, &mut info)?;
+                info.inliers = Some(inlier_mask(&res, 1, options.robust.threshold_quantile));
+                (pose, res)
+            } else {
+                info.inliers = Some(robust.outcome.inliers.clone());
+                (robust.pose, sampson(&robust.e))
+            };
+            fill_costs(&mut info, &res, sigma);
+            info.search = Some(robust.outcome.map_model(|_| ()));
+            (pose.essential() / pose.essential().norm(), Some(pose))
+        }
+    };
+    info.pose = pose;
+    Ok(Estimate { model: e, info })
+}
+
+/// Trifocal tensor (based in view `i`) from point triples, by `method`: `"linear"`
+/// (normalized, 26+ equations, no constraints enforced), `"algebraic"` (consistent, algebraic
+/// error with the linear epipoles), `"optimal"` (consistent gold standard over cameras and
+/// points) or `"robust"` (LO-MSAC over 7-triple linear samples, then the optimal estimator on
+/// the inliers). Unit Frobenius norm. `info.cameras` holds cameras reproducing the tensor.
+pub fn estimate_trifocal(
+    xi: &[Vec2],
+    xj: &[Vec2],
+    xk: &[Vec2],
+    method: &str,
+    options: &EstimateOptions,
+) -> Result<Estimate<Trifocal>> {
+    let method = parse_method(method, &["linear", "algebraic", "optimal", "robust"])?;
+    let sigma = options.sigma_px;
+    let mut info = EstimateInfo {
+        method: method.to_string(),
+        correspondences: xi.len(),
+        ..Default::default()
+    };
+    if xj.len() != xi.len() || xk.len() != xi.len() {
+        return Err(MvgError::argument(
+            "xj, xk",
+            format!("point lists differ in length: {}, {}, {}", xi.len(), xj.len(), xk.len()),
+        ));
+    }
+    let features = || TrifocalFeatures {
+        points: (0..xi.len()).map(|n| [xi[n], xj[n], xk[n]]).collect(),
+        ..Default::default()
+    };
+    let distances = |cams: &[Mat34; 3], idx: &mut dyn Iterator<Item = usize>| -> Vec<f64> {
+        idx.map(|k| triple_distance_sq(cams, &[xi[k], xj[k], xk[k]], sigma)).collect()
+    };
+    let optimal = |xs: [&[Vec2]; 3], info: &mut EstimateInfo| -> Result<super::trifocal::OptimalTrifocal> {
+        let opt = trifocal_optimal(xs[0], xs[1], xs[2], &TrifocalOptions {
+            sigma_px: sigma,
+            solver: options.solver(options.loss),
+        })?;
+        info.iterations = opt.summary.iterations;
+        info.warnings.extend(not_converged_warning(&opt.summary));
+        info.summary = Some(opt.summary.clone());
+        Ok(opt)
+    };
+    let t = match method {
+        "linear" | "algebraic" => {
+            let t = if method == "linear" {
+                trifocal_linear(&features())?
+            } else {
+                trifocal_algebraic(&features())?
+            };
+            let cams = super::trifocal::cameras_from_trifocal(&t)?;
+            let res = distances(&cams, &mut (0..xi.len()));
+            fill_costs(&mut info, &res, sigma);
+            info.cameras = cams.to_vec();
+            t
+        }
+        "optimal" => {
+            let opt = optimal([xi, xj, xk], &mut info)?;
+            fill_costs(&mut info, &opt.residuals_sq, sigma);
+            info.cameras = opt.cameras.to_vec();
+            opt.t
+        }
+        _ => {
+            let robust = ransac_trifocal(xi, xj, xk, &options.robust_options())?;
+            let mut mask = robust.outcome.inliers.clone();
+            let t = if options.refine {
+                let idx: Vec<usize> = (0..xi.len()).filter(|&k| mask[k]).collect();
+                let pick = |x: &[Vec2]| idx.iter().map(|&k| x[k]).collect::<Vec<_>>();
+                let (a, b, c) = (pick(xi), pick(xj), pick(xk));
+                let opt = optimal([&a, &b, &c], &mut info)?;
+                let res = distances(&opt.cameras, &mut (0..xi.len()));
+                mask = inlier_mask(&res, 3, options.robust.threshold_quantile);
+                info.inliers = Some(mask.clone());
+                fill_costs(&mut info, &res, sigma);
+                info.cameras = opt.cameras.to_vec();
+                opt.t
+            } else {
+                let cams = super::trifocal::cameras_from_trifocal(&robust.t)?;
+                let res = distances(&cams, &mut (0..xi.len()));
+                info.inliers = Some(mask.clone());
+                fill_costs(&mut info, &res, sigma);
+                info.cameras = cams.to_vec();
+                robust.t
+            };
+            info.search = Some(robust.outcome.map_model(|_| ()));
+            t
+        }
+    };
+    Ok(Estimate { model: t, info })
+}
+
+/// Quadrifocal tensor from ≥ 6 point quadruples (method `"linear"`, the only one): normalized
+/// linear estimate, no internal constraints enforced; `info.cameras` holds four cameras
+/// recovered from it. See [`super::quadrifocal`] for its conditioning.
+pub fn estimate_quadrifocal(x: [&[Vec2]; 4], method: &str, options: &EstimateOptions) -> Result<Estimate<Quadrifocal>> {
+    let method = parse_method(method, &["linear"])?;
+    let q = quadrifocal_linear(x)?;
+    let mut info = EstimateInfo {
+        method: method.to_string(),
+        correspondences: x[0].len(),
+        ..Default::default()
+    };
+    if let Ok(cams) = super::quadrifocal::cameras_from_quadrifocal(&q) {
+        let res: Vec<f64> = (0..x[0].len())
+            .map(|k| {
+                let obs = [x[0][k], x[1][k], x[2][k], x[3][k]];
+                let xs: Vec<crate::geom::Vec3> = obs.iter().map(|p| crate::geom::Vec3::new(p.x, p.y, 1.0)).collect();
+                match crate::triangulate::triangulate_point_reweighted(&cams, &xs, 2) {
+                    Ok(t) => super::trifocal::refine_point_public(&cams, &obs, &[options.sigma_px; 4], &t.x),
+                    Err(_) => f64::INFINITY,
+                }
+            })
+            .collect();
+        fill_costs(&mut info, &res, options.sigma_px);
+        info.cameras = cams.to_vec();
+    } else {
+        info.warnings.push("no cameras could be recovered from the tensor".into());
+    }
+    Ok(Estimate { model: q, info })
+}

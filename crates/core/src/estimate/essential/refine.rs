@@ -1,0 +1,232 @@
+//! Optimal refinement of the essential matrix on its manifold: `E = [t]× R` with the minimal
+//! local parametrization `R ← exp([ω]×) R`, `t ← (t + τ₁b₁ + τ₂b₂)/‖·‖` (`b₁, b₂ ⊥ t`), five
+//! parameters for the five degrees of freedom — no constraints, no gauge.
+//!
+//! Residuals are those of the implicit-feature framework (reduced Sampson or direct
+//! gold-standard) in Hartley-standardized pixel coordinates, with the intrinsics carried into
+//! those coordinates (`K′ = T K`), so the noise model is σ pixels per coordinate in the images
+//! as measured.
+
+use super::decompose::RelativePose;
+use crate::error::{MvgError, Result};
+use crate::estimate::framework::{
+    self, DirectProblem, ImplicitModel, Problem, ReducedProblem, SolverOptions, Summary,
+};
+use crate::estimate::fundamental::OptimalMethod;
+use crate::estimate::pairs::StandardizedPairs;
+use crate::geom::{skew, Mat3, Vec2, Vec3};
+use nalgebra::{Matrix1x4, Rotation3, SMatrix, Vector1, Vector4};
+
+/// Options of [`essential_optimal`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EssentialOptions {
+    /// Reduced (Sampson) or direct (gold standard, the default).
+    pub method: OptimalMethod,
+    /// Image noise σ (px per coordinate). Default 1.
+    pub sigma_px: f64,
+    /// Search control and robust kernel.
+    pub solver: SolverOptions,
+}
+
+impl Default for EssentialOptions {
+    fn default() -> Self {
+        Self {
+            method: OptimalMethod::Direct,
+            sigma_px: 1.0,
+            solver: SolverOptions::default(),
+        }
+    }
+}
+
+/// The result of [`essential_optimal`].
+#[derive(Debug, Clone)]
+pub struct OptimalEssential {
+    /// The refined relative pose (`‖t‖ = 1`, `det R = +1`).
+    pub pose: RelativePose,
+    /// `E = [t]× R` (Frobenius norm √2).
+    pub e: Mat3,
+    /// First-order covariance of the 5 local parameters `(ω, τ)` at the solution.
+    pub covariance: SMatrix<f64, 5, 5>,
+    /// Squared normalized error of each pair (χ² units).
+    pub residuals_sq: Vec<f64>,
+    /// Corrected pixel pairs, consistent with the pose (direct method only).
+    pub corrected: Option<(Vec<Vec2>, Vec<Vec2>)>,
+    /// The search report.
+    pub summary: Summary,
+}
+
+/// Two unit vectors completing `t` (unit) to an orthonormal basis, chosen continuously from
+/// the axis least aligned with `t`.
+pub(crate) fn tangent_basis(t: &Vec3) -> (Vec3, Vec3) {
+    let a = t.map(f64::abs);
+    let axis = if a.x <= a.y && a.x <= a.z {
+        Vec3::x()
+    } else if a.y <= a.z {
+        Vec3::y()
+    } else {
+        Vec3::z()
+    };
+    let b1 = t.cross(&axis).normalize();
+    let b2 = t.cross(&b1);
+    (b1, b2)
+}
+
+/// The epipolar constraint of calibrated cameras over standardized pixel features.
+struct EssentialModel {
+    /// `(T_i K_i)⁻¹`, `(T_j K_j)⁻¹`.
+    ki_inv: Mat3,
+    kj_inv: Mat3,
+}
+
+impl ImplicitModel<4, 1, 5> for EssentialModel {
+    type Model = RelativePose;
+
+    fn constraint(
+        &self,
+        pose: &RelativePose,
+        x: &Vector4<f64>,
+    ) -> (Vector1<f64>, Matrix1x4<f64>, SMatrix<f64, 1, 5>) {
+        let ni = self.ki_inv * Vec3::new(x[0], x[1], 1.0);
+        let nj = self.kj_inv * Vec3::new(x[2], x[3], 1.0);
+        let e = skew(&pose.t) * pose.r;
+        let c = nj.dot(&(e * ni));
+        let gi = self.ki_inv.transpose() * (e.transpose() * nj);
+        let gj = self.kj_inv.transpose() * (e * ni);
+        let a = Matrix1x4::new(gi.x, gi.y, gj.x, gj.y);
+        // x̂_jᵀ [t]× v = (x̂_j × t)·v: rotation part y × (x̂_j × t), translation (x̂_j × b)·y.
+        let y = pose.r * ni;
+        let jt = nj.cross(&pose.t);
+        let dw = y.cross(&jt);
+        let (b1, b2) = tangent_basis(&pose.t);
+        let b = SMatrix::<f64, 1, 5>::from_row_slice(&[
+            dw.x,
+            dw.y,
+            dw.z,
+            nj.cross(&b1).dot(&y),
+            nj.cross(&b2).dot(&y),
+        ]);
+        (Vector1::new(c), a, b)
+    }
+
+    fn retract(&self, pose: &RelativePose, delta: &[f64]) -> RelativePose {
+        let w = Vec3::new(delta[0], delta[1], delta[2]);
+        let r = Rotation3::new(w).matrix() * pose.r;
+        let (b1, b2) = tangent_basis(&pose.t);
+        let t = (pose.t + b1 * delta[3] + b2 * delta[4]).normalize();
+        RelativePose { r, t }
+    }
+}
+
+/// Statistically optimal relative pose from `n ≥ 6` pixel correspondences of two cameras with
+/// known intrinsics `k_i`, `k_j`, started from `initial` (e.g. the 5-point solution chosen by
+/// cheirality): minimizes `Σ ρ(d_i²/σ²)` over the 5-dimensional essential manifold, with `d_i`
+/// the Sampson (reduced) or exact (direct) distance of each pixel pair from the epipolar
+/// geometry `F = K_j⁻ᵀ [t]× R K_i⁻¹`. Its ground-truth feature residual follows `χ²_5`.
+///
+/// Errors: bad shapes, non-finite input, non-invertible intrinsics → invalid input.
+pub fn essential_optimal(
+    xi: &[Vec2],
+    xj: &[Vec2],
+    k_i: &Mat3,
+    k_j: &Mat3,
+    initial: &RelativePose,
+    options: &EssentialOptions,
+) -> Result<OptimalEssential> {
+    options.solver.loss.validate()?;
+    let data = StandardizedPairs::new(xi, xj, options.sigma_px, 6)?;
+    let inv = |name: &str, k: &Mat3| {
+        k.try_inverse()
+            .filter(|m| m.iter().all(|v| v.is_finite()))
+            .ok_or_else(|| MvgError::argument(name, "the intrinsics matrix must be invertible"))
+    };
+    let model = EssentialModel {
+        ki_inv: inv("k_i", &(data.ti.t * k_i))?,
+        kj_inv: inv("k_j", &(data.tj.t * k_j))?,
+    };
+    let start = RelativePose {
+        r: initial.r,
+        t: initial.t.try_normalize(1e-300).ok_or_else(|| {
+            MvgError::argument("initial", "the initial translation must be non-zero")
+        })?,
+    };
+    let obs = data.observations();
+    let solver = &options.solver;
+    let (pose, summary, residuals_sq, corrected, cov) = match options.method {
+        OptimalMethod::Reduced => {
+            let problem = ReducedProblem { model: &model, obs: &obs };
+            let (p, summary) = framework::solve(&problem, start, solver);
+            let res = (0..problem.groups()).map(|i| problem.group_cost(&p, i)).collect();
+            let cov = framework::covariance(&problem, &p, solver);
+            (p, summary, res, None, cov)
+        }
+        OptimalMethod::Direct => {
+            let problem = DirectProblem { model: &model, obs: &obs };
+            let (s, summary) = framework::solve(&problem, problem.start(start), solver);
+            let res = (0..problem.groups()).map(|i| problem.group_cost(&s, i)).collect();
+            let cov = framework::covariance(&problem, &s, solver);
+            (s.model, summary, res, Some(data.corrected_to_pixels(&s.corrected)), cov)
+        }
+    };
+    Ok(OptimalEssential {
+        e: pose.essential(),
+        pose,
+        covariance: SMatrix::<f64, 5, 5>::from_fn(|r, c| cov[(r, c)]),
+        residuals_sq,
+        corrected,
+        summary,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimate::essential::{calibrated_points, essential_8point, pose_from_essential};
+    use crate::estimate::gfr::{gfr_fundamental, trial, Geometry, Motion};
+
+    fn pixel_f(pose: &RelativePose, k: &Mat3) -> Mat3 {
+        let ki = k.try_inverse().unwrap();
+        ki.transpose() * pose.essential() * ki
+    }
+
+    fn start(t: &crate::estimate::gfr::GfrTrial) -> RelativePose {
+        let k = t.cameras[0].k;
+        let ci = calibrated_points(&k, &t.noisy[0]).unwrap();
+        let cj = calibrated_points(&k, &t.noisy[1]).unwrap();
+        let e = essential_8point(&ci, &cj).unwrap();
+        pose_from_essential(&e, &ci, &cj).unwrap().0
+    }
+
+    #[test]
+    fn recovers_the_true_pose_from_noise_free_data() {
+        let t = trial(2, Geometry::Strong, Motion::Forward, 30, 0.0, 6).unwrap();
+        let k = t.cameras[0].k;
+        let truth_r = t.cameras[1].r;
+        let truth_t = t.cameras[1].t.normalize();
+        let mut init = RelativePose { r: truth_r, t: truth_t };
+        init.r = Rotation3::new(Vec3::new(0.01, -0.02, 0.005)).matrix() * init.r;
+        init.t = (init.t + Vec3::new(0.05, 0.0, -0.03)).normalize();
+        let est = essential_optimal(&t.clean[0], &t.clean[1], &k, &k, &init, &EssentialOptions::default()).unwrap();
+        assert!((est.pose.r - truth_r).amax() < 1e-9, "{:?}", est.summary);
+        assert!((est.pose.t - truth_t).amax() < 1e-9);
+    }
+
+    #[test]
+    fn optimal_essential_reaches_the_chi2_floor() {
+        let trials = 60;
+        let mut sums = [0.0; 2];
+        for seed in 0..trials {
+            let t = trial(2, Geometry::Strong, Motion::Forward, 100, 1.0, 300 + seed).unwrap();
+            let k = t.cameras[0].k;
+            let init = start(&t);
+            for (m, method) in [OptimalMethod::Reduced, OptimalMethod::Direct].iter().enumerate() {
+                let opts = EssentialOptions { method: *method, ..Default::default() };
+                let est = essential_optimal(&t.noisy[0], &t.noisy[1], &k, &k, &init, &opts).unwrap();
+                sums[m] += gfr_fundamental(&pixel_f(&est.pose, &k), &t.clean[0], &t.clean[1], 1.0);
+            }
+        }
+        for (m, s) in sums.iter().enumerate() {
+            let mean = s / (5.0 * trials as f64);
+            assert!(mean > 0.8 && mean < 1.25, "method {m}: GFR/5 = {mean}");
+        }
+    }
+}

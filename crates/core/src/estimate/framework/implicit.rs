@@ -1,0 +1,289 @@
+//! Implicit feature groups: features `x_i` tied to the model by constraints `c(x_i, u) = 0`
+//! (seed l.1086–1170), and the two numerical methods built on them.
+//!
+//! A model type says how its constraint and the Jacobians `A = dc/dx` (`K × D`) and
+//! `B = dc/dδ` (`K × P`) look ([`ImplicitModel`]); the generic problems below then provide
+//! - [`ReducedProblem`]: the features are eliminated to first order at the observations,
+//!   `e_i = −L_i⁻¹ c(x̲_i, u)` with `L_i L_iᵀ = A_i Σ_i A_iᵀ` — the Sampson / gradient-weighted
+//!   error, a `K`-vector whose squared norm is the first-order Mahalanobis distance of the
+//!   observation from the constraint surface;
+//! - [`DirectProblem`]: the state carries corrected features; each feature system is eliminated
+//!   to first order around the current corrected feature (the constraint Jacobian projects the
+//!   whitened feature error `r` onto the constraint normals), leaving the reduced residual
+//!   `L⁻¹(Â r − c − B δ)` for the model step; after each step the corrected features are
+//!   projected exactly onto the new constraint surface, so the cost is the exact geometric
+//!   error and the corrected features are consistent.
+
+use super::problem::Problem;
+use nalgebra::{DMatrix, SMatrix, SVector};
+
+/// A model defining `K` implicit constraints on `D`-dimensional features, with a `P`-dimensional
+/// local step.
+pub trait ImplicitModel<const D: usize, const K: usize, const P: usize>: Sync {
+    /// The model (a point of the model variety).
+    type Model: Clone + Send + Sync;
+
+    /// `(c, A, B)`: the constraint value at feature `x`, `A = dc/dx`, `B = dc/dδ`.
+    fn constraint(
+        &self,
+        model: &Self::Model,
+        x: &SVector<f64, D>,
+    ) -> (SVector<f64, K>, SMatrix<f64, K, D>, SMatrix<f64, K, P>);
+
+    /// Internal constraints of the model and their Jacobian (`c × P`). Default none.
+    fn model_constraints(&self, _model: &Self::Model) -> (Vec<f64>, DMatrix<f64>) {
+        (Vec::new(), DMatrix::zeros(0, P))
+    }
+
+    /// Gauge directions (`P × g`). Default none.
+    fn gauge(&self, _model: &Self::Model) -> DMatrix<f64> {
+        DMatrix::zeros(P, 0)
+    }
+
+    /// The model reached by the step `δ`, back on the model variety.
+    fn retract(&self, model: &Self::Model, delta: &[f64]) -> Self::Model;
+
+    /// The reduced residual and its exact Jacobian, when the model provides them in closed
+    /// form; `None` (the default) makes [`ReducedProblem`] differentiate numerically.
+    fn reduced_residual(
+        &self,
+        _model: &Self::Model,
+        _observed: &SVector<f64, D>,
+        _sigma: &SVector<f64, D>,
+        _jac: Option<&mut SMatrix<f64, K, P>>,
+    ) -> Option<SVector<f64, K>> {
+        None
+    }
+}
+
+/// Observed features and their per-coordinate standard deviations (independent noise).
+#[derive(Debug, Clone)]
+pub struct Observations<const D: usize> {
+    /// The observed features `x̲_i`.
+    pub observed: Vec<SVector<f64, D>>,
+    /// Per-coordinate standard deviation, shared by all features.
+    pub sigma: SVector<f64, D>,
+}
+
+/// Whitened system of one feature at `x`: the whitened error `r = Σ^{-½}(x − x̲)`, the
+/// constraint `c`, `Â = A Σ^{½}`, `B`.
+struct FeatureSystem<const D: usize, const K: usize, const P: usize> {
+    r: SVector<f64, D>,
+    c: SVector<f64, K>,
+    a: SMatrix<f64, K, D>,
+    b: SMatrix<f64, K, P>,
+}
+
+fn feature_system<M, const D: usize, const K: usize, const P: usize>(
+    model: &M,
+    u: &M::Model,
+    obs: &Observations<D>,
+    i: usize,
+    x: &SVector<f64, D>,
+) -> FeatureSystem<D, K, P>
+where
+    M: ImplicitModel<D, K, P>,
+{
+    let (c, a, b) = model.constraint(u, x);
+    let r = (x - obs.observed[i]).component_div(&obs.sigma);
+    let mut aw = a;
+    for col in 0..D {
+        for row in 0..K {
+            aw[(row, col)] *= obs.sigma[col];
+        }
+    }
+    FeatureSystem { r, c, a: aw, b }
+}
+
+/// `L⁻¹` applied to a vector, with `L Lᵀ = Â Âᵀ`; `None` when the constraint normals are
+/// (numerically) dependent at this feature.
+fn whitening<const K: usize, const D: usize>(
+    a: &SMatrix<f64, K, D>,
+) -> Option<nalgebra::Cholesky<f64, nalgebra::Const<K>>> {
+    (a * a.transpose()).cholesky()
+}
+
+/// The reduced (Sampson) problem of an implicit model.
+pub struct ReducedProblem<'a, M, const D: usize, const K: usize, const P: usize> {
+    /// The model type.
+    pub model: &'a M,
+    /// The observations.
+    pub obs: &'a Observations<D>,
+}
+
+impl<M, const D: usize, const K: usize, const P: usize> ReducedProblem<'_, M, D, K, P>
+where
+    M: ImplicitModel<D, K, P>,
+{
+    fn residual(&self, u: &M::Model, i: usize) -> SVector<f64, K> {
+        let x = &self.obs.observed[i];
+        if let Some(e) = self.model.reduced_residual(u, x, &self.obs.sigma, None) {
+            return e;
+        }
+        let s = feature_system(self.model, u, self.obs, i, x);
+        match whitening(&s.a) {
+            Some(ch) => -(ch.l().solve_lower_triangular(&s.c).unwrap_or_else(SVector::zeros)),
+            None => SVector::zeros(),
+        }
+    }
+}
+
+impl<M, const D: usize, const K: usize, const P: usize> Problem for ReducedProblem<'_, M, D, K, P>
+where
+    M: ImplicitModel<D, K, P>,
+{
+    type State = M::Model;
+    fn dim(&self) -> usize {
+        P
+    }
+    fn groups(&self) -> usize {
+        self.obs.observed.len()
+    }
+    fn group_dim(&self) -> usize {
+        K
+    }
+    fn linearize_group(&self, u: &M::Model, i: usize, e: &mut [f64], jac: &mut [f64]) {
+        let x = &self.obs.observed[i];
+        let mut jm = SMatrix::<f64, K, P>::zeros();
+        let ev = match self.model.reduced_residual(u, x, &self.obs.sigma, Some(&mut jm)) {
+            Some(ev) => ev,
+            None => {
+                // Central differences through the retraction: exact to first order along
+                // every admissible (tangent, non-gauge) direction.
+                let h = 1e-6;
+                let mut delta = [0.0; P];
+                for k in 0..P {
+                    delta[k] = h;
+                    let plus = self.residual(&self.model.retract(u, &delta), i);
+                    delta[k] = -h;
+                    let minus = self.residual(&self.model.retract(u, &delta), i);
+                    delta[k] = 0.0;
+                    jm.set_column(k, &((plus - minus) / (2.0 * h)));
+                }
+                self.residual(u, i)
+            }
+        };
+        e.copy_from_slice(ev.as_slice());
+        for r in 0..K {
+            for c in 0..P {
+                jac[r * P + c] = jm[(r, c)];
+            }
+        }
+    }
+    fn group_cost(&self, u: &M::Model, i: usize) -> f64 {
+        self.residual(u, i).norm_squared()
+    }
+    fn constraints(&self, u: &M::Model) -> (Vec<f64>, DMatrix<f64>) {
+        self.model.model_constraints(u)
+    }
+    fn gauge(&self, u: &M::Model) -> DMatrix<f64> {
+        self.model.gauge(u)
+    }
+    fn retract(&self, u: &M::Model, delta: &[f64]) -> M::Model {
+        self.model.retract(u, delta)
+    }
+}
+
+/// State of the direct method: the model and the corrected features.
+#[derive(Debug, Clone)]
+pub struct DirectState<T, const D: usize> {
+    /// The model.
+    pub model: T,
+    /// Corrected features, consistent with the model.
+    pub corrected: Vec<SVector<f64, D>>,
+}
+
+/// The direct (gold-standard) problem of an implicit model, with per-feature elimination.
+pub struct DirectProblem<'a, M, const D: usize, const K: usize, const P: usize> {
+    /// The model type.
+    pub model: &'a M,
+    /// The observations.
+    pub obs: &'a Observations<D>,
+}
+
+impl<M, const D: usize, const K: usize, const P: usize> DirectProblem<'_, M, D, K, P>
+where
+    M: ImplicitModel<D, K, P>,
+{
+    /// The starting state: the model, with every observation projected onto it.
+    pub fn start(&self, model: M::Model) -> DirectState<M::Model, D> {
+        let corrected = (0..self.obs.observed.len())
+            .map(|i| self.project(&model, i, &self.obs.observed[i]))
+            .collect();
+        DirectState { model, corrected }
+    }
+
+    /// The Mahalanobis-closest feature to observation `i` on the constraint surface of `u`,
+    /// by iterated first-order projection from `start`.
+    pub fn project(&self, u: &M::Model, i: usize, start: &SVector<f64, D>) -> SVector<f64, D> {
+        let mut x = *start;
+        for _ in 0..8 {
+            let s: FeatureSystem<D, K, P> = feature_system(self.model, u, self.obs, i, &x);
+            let Some(ch) = whitening(&s.a) else { break };
+            // y = Âᵀ (ÂÂᵀ)⁻¹ (Â r − c): the whitened correction from the observation.
+            let rhs = s.a * s.r - s.c;
+            let y = s.a.transpose() * ch.solve(&rhs);
+            let next = self.obs.observed[i] + y.component_mul(&self.obs.sigma);
+            let moved = (next - x).component_div(&self.obs.sigma).amax();
+            x = next;
+            if moved < 1e-12 {
+                break;
+            }
+        }
+        x
+    }
+}
+
+impl<M, const D: usize, const K: usize, const P: usize> Problem for DirectProblem<'_, M, D, K, P>
+where
+    M: ImplicitModel<D, K, P>,
+{
+    type State = DirectState<M::Model, D>;
+    fn dim(&self) -> usize {
+        P
+    }
+    fn groups(&self) -> usize {
+        self.obs.observed.len()
+    }
+    fn group_dim(&self) -> usize {
+        K
+    }
+    fn linearize_group(&self, s: &Self::State, i: usize, e: &mut [f64], jac: &mut [f64]) {
+        let f: FeatureSystem<D, K, P> = feature_system(self.model, &s.model, self.obs, i, &s.corrected[i]);
+        match whitening(&f.a) {
+            Some(ch) => {
+                let l = ch.l();
+                let ev = l.solve_lower_triangular(&(f.a * f.r - f.c)).unwrap_or_else(SVector::zeros);
+                let jm = -l.solve_lower_triangular(&f.b).unwrap_or_else(SMatrix::zeros);
+                e.copy_from_slice(ev.as_slice());
+                for r in 0..K {
+                    for c in 0..P {
+                        jac[r * P + c] = jm[(r, c)];
+                    }
+                }
+            }
+            None => {
+                e.iter_mut().for_each(|v| *v = 0.0);
+                jac.iter_mut().for_each(|v| *v = 0.0);
+            }
+        }
+    }
+    fn group_cost(&self, s: &Self::State, i: usize) -> f64 {
+        (s.corrected[i] - self.obs.observed[i])
+            .component_div(&self.obs.sigma)
+            .norm_squared()
+    }
+    fn constraints(&self, s: &Self::State) -> (Vec<f64>, DMatrix<f64>) {
+        self.model.model_constraints(&s.model)
+    }
+    fn gauge(&self, s: &Self::State) -> DMatrix<f64> {
+        self.model.gauge(&s.model)
+    }
+    fn retract(&self, s: &Self::State, delta: &[f64]) -> Self::State {
+        let model = self.model.retract(&s.model, delta);
+        let corrected = (0..s.corrected.len())
+            .map(|i| self.project(&model, i, &s.corrected[i]))
+            .collect();
+        DirectState { model, corrected }
+    }
+}

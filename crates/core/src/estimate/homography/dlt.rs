@@ -1,0 +1,366 @@
+//! Linear and minimal homography estimation, `x_j ≃ H x_i`.
+//!
+//! Each correspondence `x_i = (u, v, 1) ↔ x_j = (u', v', 1)` gives two independent rows of
+//! `x_j × H x_i = 0`, linear in the row-major entries `h = vec_r(H)`:
+//! `[0ᵀ, −x_iᵀ, v' x_iᵀ] h = 0` and `[x_iᵀ, 0ᵀ, −u' x_iᵀ] h = 0`.
+//! The third row is a combination of these two whenever `x_j` is finite, which it always is
+//! here, so nothing is lost by dropping it.
+
+use crate::error::{MvgError, Result};
+use crate::estimate::fundamental::{
+    check_correspondences, from_row_major, standardize_pairs, unique_null_vector, Row9, RANK_TOL,
+};
+use crate::geom::{hom, Mat3, Vec2, Vec3};
+use crate::linalg::TriangularAccumulator;
+
+/// The two DLT rows of one correspondence (see the module documentation).
+#[inline]
+fn dlt_rows(xi: &Vec2, xj: &Vec2) -> [Row9; 2] {
+    let (u, v) = (xi.x, xi.y);
+    let (up, vp) = (xj.x, xj.y);
+    [
+        Row9::from_row_slice(&[0.0, 0.0, 0.0, -u, -v, -1.0, vp * u, vp * v, vp]),
+        Row9::from_row_slice(&[u, v, 1.0, 0.0, 0.0, 0.0, -up * u, -up * v, -up]),
+    ]
+}
+
+/// The sign and scale convention of every estimated homography: unit Frobenius norm and
+/// `H[2][2] > 0`; when `|H[2][2]| ≤ 1e-12 ‖H‖` (the origin of image `i` maps to, or near, the
+/// line at infinity, so that sign is meaningless), the entry of largest magnitude is made
+/// positive instead. The zero matrix is returned unchanged.
+pub fn normalize_homography(h: &Mat3) -> Mat3 {
+    let n = h.norm();
+    if !(n > 0.0 && n.is_finite()) {
+        return *h;
+    }
+    let pivot = if h[(2, 2)].abs() > 1e-12 * n {
+        h[(2, 2)]
+    } else {
+        h.iter()
+            .copied()
+            .fold(0.0f64, |m, v| if v.abs() > m.abs() { v } else { m })
+    };
+    if pivot < 0.0 {
+        -h / n
+    } else {
+        h / n
+    }
+}
+
+/// Linear DLT homography in the coordinates given (no standardization), `x_j ≃ H x_i`.
+///
+/// `H` is the unit null vector of the `2n × 9` system of the module documentation (both rows
+/// of point `k` multiplied by `weights[k]` when given), reshaped row-major, normalized by
+/// [`normalize_homography`]. The rows are folded into a 9×9 triangular factor by Givens
+/// rotations (QR without storing the system or forming its normal matrix) and only that
+/// factor goes through an SVD.
+///
+/// Returns `None` with fewer than 4 points, mismatched lengths (points or weights), a
+/// non-finite value, or a rank-deficient system: `σ_8 ≤ 1e-10 σ_1`, as for three collinear
+/// points out of four or all points on one line. Use standardized coordinates (as
+/// [`homography_dlt`] does) for that test and the fit to be meaningful.
+pub fn homography_dlt_raw(xi: &[Vec2], xj: &[Vec2], weights: Option<&[f64]>) -> Option<Mat3> {
+    if xi.len() != xj.len() || xi.len() < 4 || weights.is_some_and(|w| w.len() != xi.len()) {
+        return None;
+    }
+    let mut acc = TriangularAccumulator::<9>::new();
+    for (k, (pi, pj)) in xi.iter().zip(xj).enumerate() {
+        let w = weights.map_or(1.0, |w| w[k]);
+        for row in dlt_rows(pi, pj) {
+            acc.push(&(row * w));
+        }
+    }
+    let h = unique_null_vector(&acc)?;
+    Some(normalize_homography(&from_row_major(&h)))
+}
+
+/// Relative collinearity threshold of [`homography_4point_raw`]: a triangle whose doubled
+/// area is at most this fraction of the square of its longest side (its height at most this
+/// fraction of that side) counts as collinear.
+const COLLINEAR_TOL: f64 = 1e-10;
+
+/// `det[a, b, c]` of three homogenized points (twice the signed triangle area), or `None`
+/// when the triangle is numerically flat (see [`COLLINEAR_TOL`]).
+#[inline]
+fn triangle_det(a: &Vec3, b: &Vec3, c: &Vec3) -> Option<f64> {
+    let d = a.dot(&b.cross(c));
+    let longest = (a - b)
+        .norm_squared()
+        .max((b - c).norm_squared())
+        .max((c - a).norm_squared());
+    (d.abs() > COLLINEAR_TOL * longest).then_some(d)
+}
+
+/// The matrix `B` with `B e_1 ≃ p_1, B e_2 ≃ p_2, B e_3 ≃ p_3, B (1,1,1)ᵀ ≃ p_4`: the projective
+/// frame of four points, `None` when three of them are collinear.
+///
+/// With `D = det[p_1 p_2 p_3]`, Cramer's rule gives `p_4 = Σ_k (D_k / D) p_k` where `D_k`
+/// replaces `p_k` by `p_4`; then `B = [D_1 p_1, D_2 p_2, D_3 p_3]` (the common factor `1/D` is
+/// dropped). The four determinants are the four triangles of the points, so all of them
+/// being non-zero is exactly the general-position condition.
+fn projective_frame(p: &[Vec2]) -> Option<Mat3> {
+    let [a, b, c, d] = [hom(&p[0]), hom(&p[1]), hom(&p[2]), hom(&p[3])];
+    triangle_det(&a, &b, &c)?;
+    let d1 = triangle_det(&d, &b, &c)?;
+    let d2 = triangle_det(&a, &d, &c)?;
+    let d3 = triangle_det(&a, &b, &d)?;
+    Some(Mat3::from_columns(&[a * d1, b * d2, c * d3]))
+}
+
+/// Minimal homography from exactly four correspondences in the coordinates given,
+/// `x_j ≃ H x_i`.
+///
+/// Each four-point set is mapped to the canonical projective basis
+/// (`e_1, e_2, e_3, (1, 1, 1)`) by its frame matrix `B` and the two frames are composed:
+/// `H = B_j adj(B_i)` (the adjugate is `B_i⁻¹` up to scale, so no division occurs). The
+/// result is normalized by [`normalize_homography`]; it equals [`homography_dlt_raw`] on the
+/// same four points.
+///
+/// Returns `None` when there are not exactly 4 pairs, a value is not finite, or three of the
+/// four points in either image are numerically collinear (a triangle's height below 1e-10
+/// of its longest side; the test is invariant to the scale and position of the coordinates).
+pub fn homography_4point_raw(xi: &[Vec2], xj: &[Vec2]) -> Option<Mat3> {
+    if xi.len() != 4 || xj.len() != 4 {
+        return None;
+    }
+    if !xi.iter().chain(xj).all(|p| p.iter().all(|v| v.is_finite())) {
+        return None;
+    }
+    let bi = projective_frame(xi)?;
+    let bj = projective_frame(xj)?;
+    let adj = crate::estimate::residuals::cofactor(&bi).transpose();
+    Some(normalize_homography(&(bj * adj)))
+}
+
+/// True when the (standardized, so centred) points lie on one line: the smaller eigenvalue of
+/// their scatter matrix is at most `1e-20` times the larger (a spread across the line below
+/// `1e-10` of the spread along it). A collinear image leaves the DLT either rank deficient or
+/// fitting a singular `H`, so it is refused explicitly.
+fn all_collinear(points: &[Vec2]) -> bool {
+    let s = points
+        .iter()
+        .fold(nalgebra::Matrix2::zeros(), |m, p| m + p * p.transpose());
+    let e = s.symmetric_eigenvalues();
+    e.min() <= 1e-20 * e.max()
+}
+
+/// Normalized DLT homography from `n ≥ 4` pixel correspondences, `x_j ≃ H x_i`.
+///
+/// Both images are Hartley-standardized (`x' = T x`), [`homography_dlt_raw`] runs there and
+/// the result is returned to pixels as `H = T_j⁻¹ H' T_i`, with unit Frobenius norm and
+/// `H[2][2] > 0` ([`normalize_homography`]). The estimate is equivariant under similarities of
+/// either image. It minimizes an algebraic error; with noise, refine it with a geometric
+/// cost such as [`crate::estimate::residuals::sampson_homography_sq`].
+///
+/// Errors:
+/// - [`MvgError::InvalidInput`]: the lengths differ, fewer than 4 pairs, non-finite values;
+/// - [`MvgError::Degenerate`]: all points of one image coincide or are collinear, the system
+///   is rank deficient (for example all but one point on a line, in both images), so the
+///   homography is not determined, or the fitted `H` is singular (`σ_3 ≤ 1e-10 σ_1` in
+///   standardized coordinates: for example three of four points collinear in one image only).
+pub fn homography_dlt(xi: &[Vec2], xj: &[Vec2]) -> Result<Mat3> {
+    check_correspondences(xi, xj, 4, false, "the homography DLT")?;
+    let (ti, tj, si, sj) = standardize_pairs(xi, xj)?;
+    if all_collinear(&si) || all_collinear(&sj) {
+        return Err(MvgError::degenerate(
+            "all points of one image are collinear, so no invertible homography maps one \
+             image onto the other",
+            "add correspondences of points off that line",
+        ));
+    }
+    let h = homography_dlt_raw(&si, &sj, None).ok_or_else(|| {
+        MvgError::degenerate(
+            "the homography DLT system is rank deficient: the points are collinear (or all \
+             but one lie on a line) in at least one image, so the homography is not determined",
+            "add correspondences with at least four points in general position, no three \
+             collinear",
+        )
+    })?;
+    // The algebraic fit can be exact yet singular (three of four points collinear in one
+    // image only: H = x_4 lᵀ kills the line l); no invertible H fits such data.
+    let sv = h.singular_values();
+    if sv.min() <= RANK_TOL * sv.max() {
+        return Err(MvgError::degenerate(
+            "the best-fitting homography is singular: points collinear in one image (for \
+             example three of four) are not collinear in the other, so no invertible \
+             homography maps them",
+            "check the correspondences, or add points in general position, no three collinear",
+        ));
+    }
+    Ok(normalize_homography(&(tj.t_inv * h * ti.t)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimate::residuals::{symmetric_transfer_sq, transfer_sq};
+    use crate::geom::{dehom, projective_distance};
+    use crate::synth::{self, Noise, Protocol, SynthOptions};
+    use crate::tensor::homography_from_cameras;
+
+    /// The two views of a seeded planar scene (protocol F) and the true plane homography.
+    fn planar_views(seed: u64, sigma: f64) -> (Vec<Vec2>, Vec<Vec2>, Mat3) {
+        let noise = if sigma > 0.0 {
+            Noise::Gaussian { sigma }
+        } else {
+            Noise::None
+        };
+        let opts = SynthOptions::seeded(seed).with_views(2).with_noise(noise);
+        let s = synth::generate(Protocol::Plane, &opts).unwrap();
+        let n = s.points.len();
+        let xi = (0..n).map(|t| s.tracks.get(0, t).unwrap()).collect();
+        let xj = (0..n).map(|t| s.tracks.get(1, t).unwrap()).collect();
+        let p = s.projective_cameras();
+        let h = homography_from_cameras(&p[0], &p[1], &s.plane.unwrap());
+        (xi, xj, normalize_homography(&h))
+    }
+
+    fn dist(a: &Mat3, b: &Mat3) -> f64 {
+        projective_distance(a.as_slice(), b.as_slice())
+    }
+
+    #[test]
+    fn noise_free_planar_scene_gives_the_plane_homography() {
+        for seed in 0..20 {
+            let (xi, xj, truth) = planar_views(seed, 0.0);
+            // The ground truth itself maps the points (guards the orientation of the test).
+            for (a, b) in xi.iter().zip(&xj) {
+                assert!(transfer_sq(&truth, a, b) < 1e-16);
+            }
+            let h = homography_dlt(&xi, &xj).unwrap();
+            assert!(dist(&h, &truth) < 1e-9, "seed {seed}: {}", dist(&h, &truth));
+            assert!((h - truth).norm() < 1e-9, "seed {seed}: sign convention");
+            assert!(h[(2, 2)] > 0.0 && (h.norm() - 1.0).abs() < 1e-14);
+            let h4 = homography_dlt(&xi[..4], &xj[..4]).unwrap();
+            assert!(dist(&h4, &truth) < 1e-9, "seed {seed}, 4 points");
+        }
+    }
+
+    #[test]
+    fn four_point_solver_equals_the_dlt_on_four_points() {
+        for seed in 0..20 {
+            let (xi, xj, truth) = planar_views(50 + seed, 0.5);
+            // Noisy points: the 4-point solution interpolates them exactly, as does the DLT.
+            let h4 = homography_4point_raw(&xi[..4], &xj[..4]).unwrap();
+            let hd = homography_dlt(&xi[..4], &xj[..4]).unwrap();
+            assert!((h4 - hd).norm() < 1e-9, "seed {seed}: {}", (h4 - hd).norm());
+            for (a, b) in xi[..4].iter().zip(&xj[..4]) {
+                assert!(symmetric_transfer_sq(&h4, a, b) < 1e-14);
+            }
+            // And noise-free points give the truth.
+            let (yi, yj, _) = planar_views(50 + seed, 0.0);
+            let h = homography_4point_raw(&yi[4..8], &yj[4..8]).unwrap();
+            assert!(dist(&h, &truth) < 1e-9, "seed {seed}");
+        }
+    }
+
+    #[test]
+    fn equivariant_under_pixel_similarities() {
+        let (xi, xj, _) = planar_views(3, 1.0);
+        let h = homography_dlt(&xi, &xj).unwrap();
+        let (si, di, sj, dj) = (1000.0, Vec2::new(2e5, -6e5), 0.05, Vec2::new(-9.0, 4.0));
+        let yi: Vec<Vec2> = xi.iter().map(|p| p * si + di).collect();
+        let yj: Vec<Vec2> = xj.iter().map(|p| p * sj + dj).collect();
+        let g = homography_dlt(&yi, &yj).unwrap();
+        let ai = Mat3::new(si, 0.0, di.x, 0.0, si, di.y, 0.0, 0.0, 1.0);
+        let aj = Mat3::new(sj, 0.0, dj.x, 0.0, sj, dj.y, 0.0, 0.0, 1.0);
+        let expected = aj * h * ai.try_inverse().unwrap();
+        assert!(dist(&g, &expected) < 1e-8, "{}", dist(&g, &expected));
+        let g4 = homography_4point_raw(&yi[..4], &yj[..4]).unwrap();
+        let h4 = homography_4point_raw(&xi[..4], &xj[..4]).unwrap();
+        let e4 = aj * h4 * ai.try_inverse().unwrap();
+        assert!(dist(&g4, &e4) < 1e-8, "{}", dist(&g4, &e4));
+    }
+
+    #[test]
+    fn noisy_fit_is_close_to_the_truth() {
+        // σ = 0.5 px on 40 plane points: the DLT's transfer errors at the true points stay
+        // within a few σ (the estimation RMS of an 8-parameter fit is σ √(8 / 80) ≈ 0.16 px).
+        let (xi, xj, truth) = planar_views(11, 0.5);
+        let (yi, _, _) = planar_views(11, 0.0);
+        let h = homography_dlt(&xi, &xj).unwrap();
+        let worst = yi
+            .iter()
+            .map(|p| {
+                let a = dehom(&(h * hom(p))).unwrap();
+                let b = dehom(&(truth * hom(p))).unwrap();
+                (a - b).norm()
+            })
+            .fold(0.0, f64::max);
+        assert!(worst < 1.0, "largest transfer deviation {worst} px");
+    }
+
+    #[test]
+    fn collinear_points_are_degenerate() {
+        let line: Vec<Vec2> = (0..6)
+            .map(|k| Vec2::new(10.0 * k as f64, 3.0 + 5.0 * k as f64))
+            .collect();
+        let off: Vec<Vec2> = vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(100.0, 5.0),
+            Vec2::new(30.0, 90.0),
+            Vec2::new(120.0, 110.0),
+            Vec2::new(60.0, 40.0),
+            Vec2::new(10.0, 70.0),
+        ];
+        let e = homography_dlt(&line, &off).unwrap_err();
+        assert!(matches!(e, MvgError::Degenerate { .. }), "{e}");
+        assert!(homography_dlt(&off, &line).unwrap_err().is_degenerate());
+        // Three of four collinear, in either image.
+        let three = [line[0], line[2], line[5], Vec2::new(-20.0, 50.0)];
+        assert!(homography_4point_raw(&three, &off[..4]).is_none());
+        assert!(homography_4point_raw(&off[..4], &three).is_none());
+        assert!(homography_dlt(&three, &off[..4])
+            .unwrap_err()
+            .is_degenerate());
+        // Three collinear in both images (consistent data, x_j = H x_i): the 7 independent
+        // equations leave a pencil of solutions.
+        let hh = Mat3::new(0.9, 0.1, 12.0, -0.05, 1.1, -8.0, 1e-4, 2e-4, 1.0);
+        let mapped: Vec<Vec2> = three
+            .iter()
+            .map(|p| dehom(&(hh * hom(p))).unwrap())
+            .collect();
+        assert!(homography_4point_raw(&three, &mapped).is_none());
+        let (_, _, si, sj) = standardize_pairs(&three, &mapped).unwrap();
+        assert!(homography_dlt_raw(&si, &sj, None).is_none());
+        assert!(homography_dlt(&three, &mapped).unwrap_err().is_degenerate());
+        // Collinearity is judged relative to the point spread, not in absolute pixels.
+        let tiny: Vec<Vec2> = off[..4].iter().map(|p| p * 1e-6).collect();
+        assert!(homography_4point_raw(&tiny, &off[..4]).is_some());
+    }
+
+    #[test]
+    fn bad_input_is_invalid() {
+        let (xi, xj, _) = planar_views(1, 0.0);
+        let invalid = |r: Result<Mat3>| matches!(r, Err(MvgError::InvalidInput { .. }));
+        assert!(invalid(homography_dlt(&xi[..5], &xj[..6])));
+        assert!(invalid(homography_dlt(&xi[..3], &xj[..3])));
+        let mut bad = xi.clone();
+        bad[0].x = f64::NEG_INFINITY;
+        assert!(invalid(homography_dlt(&bad, &xj)));
+        assert!(homography_4point_raw(&bad[..4], &xj[..4]).is_none());
+        assert!(homography_4point_raw(&xi[..5], &xj[..5]).is_none());
+        assert!(homography_dlt_raw(&xi[..3], &xj[..3], None).is_none());
+        assert!(homography_dlt_raw(&xi, &xj, Some(&[1.0; 3])).is_none());
+    }
+
+    #[test]
+    fn weights_can_remove_points() {
+        let (xi, xj, _) = planar_views(5, 0.0);
+        let (_, _, si, sj) = standardize_pairs(&xi, &xj).unwrap();
+        let mut w = vec![1.0; xi.len()];
+        assert!(homography_dlt_raw(&si, &sj, Some(&w)).is_some());
+        // Corrupt one point and give it zero weight: the fit is exact again.
+        let mut sj2 = sj.clone();
+        sj2[0] += Vec2::new(0.3, -0.2);
+        w[0] = 0.0;
+        let h = homography_dlt_raw(&si, &sj2, Some(&w)).unwrap();
+        let hs = homography_dlt_raw(&si, &sj, None).unwrap();
+        assert!(dist(&h, &hs) < 1e-12);
+        // Only three points with non-zero weight: not determined.
+        let w3: Vec<f64> = (0..xi.len())
+            .map(|k| if k < 3 { 1.0 } else { 0.0 })
+            .collect();
+        assert!(homography_dlt_raw(&si, &sj, Some(&w3)).is_none());
+    }
+}

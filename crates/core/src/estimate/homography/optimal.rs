@@ -1,0 +1,232 @@
+//! Statistically optimal plane homographies `x_j ≃ H x_i`: the reduced (Sampson) estimator and
+//! the direct (gold-standard) one over corrected point pairs, both through the implicit-feature
+//! framework with the two constraints `c_r = (H x̃_i)_r − x_j^r (H x̃_i)_2`, `r = 0, 1`.
+//!
+//! The model is the 9 entries (row-major) with the scale gauge; the retraction renormalizes.
+//! Residuals are σ-normalized in Hartley-standardized coordinates, so the cost is a χ² value
+//! with `2n − 8` degrees of freedom at the optimum.
+
+use super::dlt::{homography_dlt_raw, normalize_homography};
+use crate::error::{MvgError, Result};
+use crate::estimate::framework::{
+    self, DirectProblem, ImplicitModel, Problem, ReducedProblem, SolverOptions, Summary,
+};
+use crate::estimate::fundamental::manifold::{scale_gauge, vec9};
+use crate::estimate::fundamental::OptimalMethod;
+use crate::estimate::pairs::StandardizedPairs;
+use crate::geom::{Mat3, Vec2, Vec3};
+use nalgebra::{DMatrix, Matrix2x4, SMatrix, Vector2, Vector4};
+
+/// Options of [`homography_optimal`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HomographyOptions {
+    /// Reduced (Sampson) or direct (gold standard, the default).
+    pub method: OptimalMethod,
+    /// Image noise σ (px per coordinate). Default 1.
+    pub sigma_px: f64,
+    /// Search control and robust kernel.
+    pub solver: SolverOptions,
+    /// Starting point (pixels); default the normalized DLT.
+    pub initial: Option<Mat3>,
+}
+
+impl Default for HomographyOptions {
+    fn default() -> Self {
+        Self {
+            method: OptimalMethod::Direct,
+            sigma_px: 1.0,
+            solver: SolverOptions::default(),
+            initial: None,
+        }
+    }
+}
+
+/// The result of [`homography_optimal`].
+#[derive(Debug, Clone)]
+pub struct OptimalHomography {
+    /// H in pixels, unit Frobenius norm, `H[2][2] ≥ 0`.
+    pub h: Mat3,
+    /// First-order covariance of H as a row-major 9-vector in that gauge (rank 8), for σ.
+    pub covariance: SMatrix<f64, 9, 9>,
+    /// Squared normalized error of each pair at the solution (χ² units).
+    pub residuals_sq: Vec<f64>,
+    /// Corrected pairs `(x̂_i, x̂_j)` with `x̂_j ≃ H x̂_i` exactly (direct method only).
+    pub corrected: Option<(Vec<Vec2>, Vec<Vec2>)>,
+    /// The search report.
+    pub summary: Summary,
+}
+
+/// The homography constraint as an implicit model over standardized `(x_i, y_i, x_j, y_j)`.
+pub(crate) struct HomographyModel;
+
+impl ImplicitModel<4, 2, 9> for HomographyModel {
+    type Model = Mat3;
+
+    fn constraint(
+        &self,
+        h: &Mat3,
+        x: &Vector4<f64>,
+    ) -> (Vector2<f64>, Matrix2x4<f64>, SMatrix<f64, 2, 9>) {
+        let pi = Vec3::new(x[0], x[1], 1.0);
+        let hx = h * pi;
+        let xj = [x[2], x[3]];
+        let c = Vector2::new(hx.x - xj[0] * hx.z, hx.y - xj[1] * hx.z);
+        let mut a = Matrix2x4::zeros();
+        let mut b = SMatrix::<f64, 2, 9>::zeros();
+        for r in 0..2 {
+            for k in 0..2 {
+                a[(r, k)] = h[(r, k)] - xj[r] * h[(2, k)];
+            }
+            a[(r, 2 + r)] = -hx.z;
+            for q in 0..3 {
+                b[(r, 3 * r + q)] = pi[q];
+                b[(r, 6 + q)] = -xj[r] * pi[q];
+            }
+        }
+        (c, a, b)
+    }
+
+    fn gauge(&self, h: &Mat3) -> DMatrix<f64> {
+        scale_gauge(h)
+    }
+
+    fn retract(&self, h: &Mat3, delta: &[f64]) -> Mat3 {
+        let mut g = *h;
+        for (k, d) in delta.iter().enumerate() {
+            g[(k / 3, k % 3)] += d;
+        }
+        g / g.norm()
+    }
+}
+
+/// Statistically optimal homography from `n ≥ 4` pairs `x_j ≃ H x_i` (pixels).
+///
+/// Minimizes `Σ ρ(d_i²/σ²)` with `d_i` the Sampson distance (reduced) or the exact distance of
+/// the observed pair from the nearest pair related by H (direct, gold standard), by
+/// Levenberg–Marquardt from the normalized DLT (or `options.initial`). Under Gaussian noise its
+/// ground-truth feature residual follows `χ²_8` whatever `n`.
+///
+/// Errors: bad shapes or non-finite input → invalid input; collinear points → degenerate.
+pub fn homography_optimal(
+    xi: &[Vec2],
+    xj: &[Vec2],
+    options: &HomographyOptions,
+) -> Result<OptimalHomography> {
+    options.solver.loss.validate()?;
+    let data = StandardizedPairs::new(xi, xj, options.sigma_px, 4)?;
+    let start = match &options.initial {
+        Some(h) => {
+            if h.iter().any(|v| !v.is_finite()) || h.norm() == 0.0 {
+                return Err(MvgError::argument("initial", "the initial H must be finite and non-zero"));
+            }
+            let g = data.tj.t * h * data.ti.t_inv;
+            g / g.norm()
+        }
+        None => {
+            let ui: Vec<Vec2> = data.ui.iter().map(|u| u.xy()).collect();
+            let uj: Vec<Vec2> = data.uj.iter().map(|u| u.xy()).collect();
+            homography_dlt_raw(&ui, &uj, None).ok_or_else(|| {
+                MvgError::degenerate(
+                    "the correspondences do not determine a homography (three or more of any four are collinear)",
+                    "add correspondences spread over the plane",
+                )
+            })?
+        }
+    };
+    let obs = data.observations();
+    let solver = &options.solver;
+    let (h_std, summary, residuals_sq, corrected, cov) = match options.method {
+        OptimalMethod::Reduced => {
+            let problem = ReducedProblem { model: &HomographyModel, obs: &obs };
+            let (h, summary) = framework::solve(&problem, start, solver);
+            let res = (0..problem.groups()).map(|i| problem.group_cost(&h, i)).collect();
+            let cov = framework::covariance(&problem, &h, solver);
+            (h, summary, res, None, cov)
+        }
+        OptimalMethod::Direct => {
+            let problem = DirectProblem { model: &HomographyModel, obs: &obs };
+            let (s, summary) = framework::solve(&problem, problem.start(start), solver);
+            let res = (0..problem.groups()).map(|i| problem.group_cost(&s, i)).collect();
+            let cov = framework::covariance(&problem, &s, solver);
+            (s.model, summary, res, Some(data.corrected_to_pixels(&s.corrected)), cov)
+        }
+    };
+    // H = T_j⁻¹ H' T_i, normalized; the covariance follows by the chain rule.
+    let raw = data.tj.t_inv * h_std * data.ti.t;
+    let h = normalize_homography(&raw);
+    let (a, b) = (&data.tj.t_inv, &data.ti.t);
+    let m = SMatrix::<f64, 9, 9>::from_fn(|r, s| a[(r / 3, s / 3)] * b[(s % 3, r % 3)]);
+    let norm = raw.norm();
+    let hhat = SMatrix::<f64, 9, 1>::from_column_slice(&vec9(&(raw / norm)));
+    let j = (SMatrix::<f64, 9, 9>::identity() - hhat * hhat.transpose()) / norm * m;
+    let c = SMatrix::<f64, 9, 9>::from_fn(|r, s| cov[(r, s)]);
+    let covariance = j * c * j.transpose();
+    Ok(OptimalHomography {
+        h,
+        covariance: (covariance + covariance.transpose()) * 0.5,
+        residuals_sq,
+        corrected,
+        summary,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimate::gfr::{gfr_homography, trial, Geometry, Motion};
+    use crate::geom::projective_distance;
+
+    fn true_h(t: &crate::estimate::gfr::GfrTrial) -> Mat3 {
+        // Fit exactly to the noise-free planar pairs.
+        homography_optimal(&t.clean[0], &t.clean[1], &HomographyOptions::default())
+            .unwrap()
+            .h
+    }
+
+    #[test]
+    fn noise_free_planar_pairs_are_fitted_exactly() {
+        let t = trial(2, Geometry::Planar, Motion::Forward, 20, 0.0, 2).unwrap();
+        let h = true_h(&t);
+        for (a, b) in t.clean[0].iter().zip(&t.clean[1]) {
+            let p = h * Vec3::new(a.x, a.y, 1.0);
+            assert!((Vec2::new(p.x / p.z, p.y / p.z) - b).norm() < 1e-8);
+        }
+        let red = homography_optimal(
+            &t.clean[0],
+            &t.clean[1],
+            &HomographyOptions { method: OptimalMethod::Reduced, ..Default::default() },
+        )
+        .unwrap();
+        assert!(projective_distance(red.h.as_slice(), h.as_slice()) < 1e-9);
+    }
+
+    #[test]
+    fn optimal_homography_reaches_the_chi2_floor() {
+        let trials = 60;
+        let mut sums = [0.0; 2];
+        for seed in 0..trials {
+            let t = trial(2, Geometry::Planar, Motion::Lateral, 100, 1.0, 500 + seed).unwrap();
+            for (k, m) in [OptimalMethod::Reduced, OptimalMethod::Direct].iter().enumerate() {
+                let opts = HomographyOptions { method: *m, ..Default::default() };
+                let est = homography_optimal(&t.noisy[0], &t.noisy[1], &opts).unwrap();
+                sums[k] += gfr_homography(&est.h, &t.clean[0], &t.clean[1], 1.0);
+                if *m == OptimalMethod::Direct {
+                    let (ci, cj) = est.corrected.as_ref().unwrap();
+                    let p = est.h * Vec3::new(ci[0].x, ci[0].y, 1.0);
+                    assert!((Vec2::new(p.x / p.z, p.y / p.z) - cj[0]).norm() < 1e-7);
+                }
+            }
+        }
+        for (k, s) in sums.iter().enumerate() {
+            let mean = s / (8.0 * trials as f64);
+            assert!(mean > 0.8 && mean < 1.25, "method {k}: GFR/8 = {mean}");
+        }
+    }
+
+    #[test]
+    fn collinear_points_are_degenerate() {
+        let xi: Vec<Vec2> = (0..6).map(|k| Vec2::new(k as f64, 2.0 * k as f64)).collect();
+        let err = homography_optimal(&xi, &xi, &HomographyOptions::default()).unwrap_err();
+        assert!(err.is_degenerate() || matches!(err, MvgError::InvalidInput { .. }));
+    }
+}

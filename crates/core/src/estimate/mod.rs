@@ -1,0 +1,37 @@
+//! Estimation of matching tensors from image correspondences: minimal, linear, statistically
+//! optimal and robust estimators of the fundamental matrix, plane homographies, the essential
+//! matrix, and the trifocal and quadrifocal tensors.
+//!
+//! The structure follows the library architecture of Triggs, *Optimal estimation of matching
+//! constraints* (seed l.1205–1232): four separable parts, so that a new model or error model is
+//! one new type rather than a new optimizer.
+//! 1. the **model and its parametrization** — internal constraints (`det F = 0`), gauge
+//!    freedoms (scale, choice of plane) and the retraction after a step;
+//! 2. the **feature groups and error model** — normalized residuals, robust kernels with Triggs'
+//!    second-order correction;
+//! 3. the **numerical method** — reduced (Sampson / gradient-weighted) or direct with
+//!    per-feature elimination, constrained steps by local elimination;
+//! 4. the **search control** — Levenberg–Marquardt damping and convergence tests, reporting a
+//!    [`framework::Summary`].
+//!
+//! [`framework`] holds parts 2–4; each model module holds its parametrization and estimators.
+//! All estimators standardize the image coordinates first (Hartley), work in double precision,
+//! and return models in the input's pixel frame, in the orientation of CONVENTIONS.md:
+//! `x_jᵀ F x_i = 0`, `x_j ≃ H x_i`, `x_jᵀ E x_i = 0`, trifocal based in view `i`.
+
+mod api;
+pub mod essential;
+pub mod framework;
+pub mod fundamental;
+pub mod gfr;
+pub mod homography;
+mod pairs;
+pub mod quadrifocal;
+pub mod residuals;
+pub mod robust;
+pub mod trifocal;
+
+pub use api::{
+    estimate_essential, estimate_fundamental, estimate_homography, estimate_quadrifocal,
+    estimate_trifocal, Estimate, EstimateInfo, EstimateOptions,
+};

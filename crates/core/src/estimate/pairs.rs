@@ -1,0 +1,99 @@
+//! Standardized two-view correspondences shared by the two-view estimators.
+
+use crate::error::{MvgError, Result};
+use crate::estimate::framework::Observations;
+use crate::geom::{Vec2, Vec3};
+use crate::standardize::{hartley, ImageTransform};
+use nalgebra::Vector4;
+
+/// Hartley-standardized correspondences with each image's noise variance in those units.
+pub(crate) struct StandardizedPairs {
+    pub ui: Vec<Vec3>,
+    pub uj: Vec<Vec3>,
+    pub ti: ImageTransform,
+    pub tj: ImageTransform,
+    pub var_i: f64,
+    pub var_j: f64,
+}
+
+impl StandardizedPairs {
+    /// Checks the pairs (at least `min`), standardizes each image and carries σ into its units.
+    pub fn new(xi: &[Vec2], xj: &[Vec2], sigma_px: f64, min: usize) -> Result<Self> {
+        check_pairs(xi, xj, min)?;
+        if !(sigma_px.is_finite() && sigma_px > 0.0) {
+            return Err(MvgError::argument(
+                "sigma",
+                format!("the noise level must be finite and > 0, got {sigma_px}"),
+            ));
+        }
+        let ti = hartley(xi.iter().copied())?;
+        let tj = hartley(xj.iter().copied())?;
+        let ui = xi.iter().map(|p| ti.apply(&Vec3::new(p.x, p.y, 1.0))).collect();
+        let uj = xj.iter().map(|p| tj.apply(&Vec3::new(p.x, p.y, 1.0))).collect();
+        let (si, sj) = (sigma_px * ti.scale(), sigma_px * tj.scale());
+        Ok(Self {
+            ui,
+            uj,
+            ti,
+            tj,
+            var_i: si * si,
+            var_j: sj * sj,
+        })
+    }
+
+    /// The standardized observations `(x_i, y_i, x_j, y_j)` with their σ in those units.
+    pub fn observations(&self) -> Observations<4> {
+        let (si, sj) = (self.var_i.sqrt(), self.var_j.sqrt());
+        Observations {
+            observed: self
+                .ui
+                .iter()
+                .zip(&self.uj)
+                .map(|(u, v)| Vector4::new(u.x, u.y, v.x, v.y))
+                .collect(),
+            sigma: Vector4::new(si, si, sj, sj),
+        }
+    }
+
+    /// Corrected standardized features back to pixel pairs.
+    pub fn corrected_to_pixels(&self, corrected: &[Vector4<f64>]) -> (Vec<Vec2>, Vec<Vec2>) {
+        let back = |t: &ImageTransform, x: f64, y: f64| {
+            let p = t.t_inv * Vec3::new(x, y, 1.0);
+            Vec2::new(p.x / p.z, p.y / p.z)
+        };
+        corrected
+            .iter()
+            .map(|c| (back(&self.ti, c[0], c[1]), back(&self.tj, c[2], c[3])))
+            .unzip()
+    }
+}
+
+/// Checks two correspondence lists: equal length, at least `min` pairs, finite.
+pub(crate) fn check_pairs(xi: &[Vec2], xj: &[Vec2], min: usize) -> Result<()> {
+    if xi.len() != xj.len() {
+        return Err(MvgError::argument(
+            "xj",
+            format!(
+                "xi and xj must have the same number of points, got {} and {}",
+                xi.len(),
+                xj.len()
+            ),
+        ));
+    }
+    if xi.len() < min {
+        return Err(MvgError::argument(
+            "xi",
+            format!("at least {min} correspondences are needed, got {}", xi.len()),
+        ));
+    }
+    for (name, pts) in [("xi", xi), ("xj", xj)] {
+        if let Some(k) = pts.iter().position(|p| !(p.x.is_finite() && p.y.is_finite())) {
+            return Err(MvgError::argument(
+                name,
+                format!("point {k} is not finite ({}, {})", pts[k].x, pts[k].y),
+            ));
+        }
+    }
+    Ok(())
+}
+

@@ -1,0 +1,569 @@
+//! Cameras from a quadrifocal tensor: through an epipole, a contraction to the trifocal tensor
+//! of views 1–3, the cameras of that tensor, the fourth camera by linear least squares, and
+//! alternating least squares on all four.
+//!
+//! Derivations, in the convention `Q[a][b][c][d] = det[P_1^a; P_2^b; P_3^c; P_4^d]` (`P_v^r`
+//! row `r` of `P_v`):
+//! - **Epipole `e_1^4`.** Flatten `Q` to the 9×9 matrix with rows `(a, d)` and columns
+//!   `(b, c)`. Column `(b, c)` is `P_1 Ω P_4ᵀ` for the antisymmetric form
+//!   `Ω(u, v) = det[u; P_2^b; P_3^c; v]`, so the column space is `{P_1 Ω P_4ᵀ : Ω ∈ so(4)}`
+//!   (dimension 6). It contains `(P_1 u)(P_4 C_1)ᵀ` for every `u` (take `Ω = u ∧ C_1`), so every
+//!   `N` in its 3-dimensional orthogonal complement has `N e_1^4 = 0`: `e_1^4` is the common
+//!   right null vector of the three smallest left singular vectors, read as 3×3 matrices.
+//! - **Trifocal tensor of views 1, 2, 3 (based in 1).** For a line `l` of view 4 through
+//!   `e_1^4` the plane `lᵀ P_4` contains `C_1`, so `lᵀ P_4 = μᵀ P_1` for a line `μ` of view 1 (the
+//!   corresponding epipolar line), and
+//!   `Σ_d l_d Q[a][b][c][d] = Σ_p μ_p det[P_1^a; P_1^p; P_2^b; P_3^c] = Σ_r [μ]×[a][r] T[r][b][c]`,
+//!   with `T` the trifocal tensor of CONVENTIONS.md. `μ` is the left null vector of that
+//!   contraction in its first index; two lines `l, l'` through `e_1^4` give `[μ]× T = s Q(l)` and
+//!   `[μ']× T = s' Q(l')`, a homogeneous linear system for `(T, s, s')` whose solution is unique
+//!   when `μ ≠ μ'`.
+//! - **Cameras.** [`cameras_from_trifocal`] gives `P_1 = [I | 0]`, `P_2`, `P_3` reproducing `T`.
+//!   `Q` is linear in each camera, `Q[a][b][c][d] = X_abc · P_4^d` with `X_abc` the cofactor
+//!   vector of the three planes `P_1^a, P_2^b, P_3^c`, so `P_4` follows by least squares
+//!   (exactly, scale included, for a consistent `Q`). Alternating least squares over the four
+//!   cameras then decreases `‖Q − Q(P_1, …, P_4)‖` (Frobenius, in the given coordinates), which
+//!   leaves a consistent `Q` unchanged and pulls a noisy one's cameras towards its best fit.
+//!
+//! As for [`cameras_from_trifocal`], the fit is done in the coordinates `Q` is given in, so for
+//! a `Q` estimated from noisy data pass it in standardized coordinates
+//! (`transform_quadrifocal(q, [H_1, …, H_4])`, then `P_v ← H_v⁻¹ P_v`): the Frobenius norm of
+//! a pixel tensor weighs its entries very unevenly.
+
+use super::linear::transform_quadrifocal;
+use crate::error::{MvgError, Result};
+use crate::estimate::trifocal::cameras_from_trifocal;
+use crate::geom::{skew, Mat3, Mat34, Vec3, Vec4};
+use crate::linalg::null_vector;
+use crate::standardize::ImageTransform;
+use crate::tensor::{minor, quadrifocal_from_cameras, Quadrifocal, Trifocal};
+use nalgebra::{DMatrix, Matrix4x3, RowVector4};
+
+/// Refuse a tensor with a non-finite entry or all entries zero.
+fn check_tensor(q: &Quadrifocal) -> Result<()> {
+    if !q.q.iter().all(|v| v.is_finite()) {
+        return Err(MvgError::argument(
+            "q",
+            "the quadrifocal tensor has a non-finite entry",
+        ));
+    }
+    if q.norm() == 0.0 {
+        return Err(MvgError::argument("q", "the quadrifocal tensor is zero"));
+    }
+    Ok(())
+}
+
+fn not_quadrifocal(what: &str) -> MvgError {
+    MvgError::degenerate(
+        format!("cameras cannot be recovered from the quadrifocal tensor: {what}"),
+        "estimate the tensor from four views with distinct centres and points in general position",
+    )
+}
+
+/// Epipole `e_1^4` (unit, sign arbitrary) from the `(a, d) | (b, c)` flattening.
+fn epipole_14(q: &Quadrifocal) -> Result<Vec3> {
+    let m = DMatrix::from_fn(9, 9, |r, c| q.get(r / 3, c / 3, c % 3, r % 3));
+    let svd = m.svd(true, false);
+    let u = svd.u.ok_or_else(|| not_quadrifocal("SVD failed"))?;
+    let sv = &svd.singular_values;
+    let mut order: Vec<usize> = (0..9).collect();
+    order.sort_by(|&i, &j| sv[j].total_cmp(&sv[i]));
+    if !(sv[order[5]] > 1e-10 * sv[order[0]]) {
+        return Err(not_quadrifocal(
+            "the (1,4)|(2,3) flattening has rank below 6",
+        ));
+    }
+    // Rows (k, a) of the stacked complement matrices N_k[a][d] = u[3a + d, k].
+    let n = DMatrix::from_fn(9, 3, |r, d| u[(3 * (r % 3) + d, order[6 + r / 3])]);
+    let (e, s) = null_vector(&n)?;
+    if !(s[1] > 1e-8 * s[0]) {
+        return Err(not_quadrifocal(
+            "the epipole of view 1 in view 4 is not unique",
+        ));
+    }
+    Ok(Vec3::new(e[0], e[1], e[2]))
+}
+
+/// An orthonormal pair spanning the lines through the point `e` (unit): `l · e = 0`.
+fn lines_through(e: &Vec3) -> [Vec3; 2] {
+    let helper = if e.x.abs() < 0.6 {
+        Vec3::x()
+    } else {
+        Vec3::y()
+    };
+    let u = e.cross(&helper).normalize();
+    [u, e.cross(&u)]
+}
+
+/// `Q(·, ·, ·, l)`: the 27 entries `[a][b][c]` (row-major).
+fn contract_last(q: &Quadrifocal, l: &Vec3) -> [f64; 27] {
+    std::array::from_fn(|i| (0..3).map(|d| l[d] * q.q[3 * i + d]).sum())
+}
+
+/// Left null vector in the first index of a 3×3×3 array: the `μ` with `Σ_a μ_a X[a][·][·] = 0`.
+fn first_index_null(x: &[f64; 27]) -> Result<Vec3> {
+    let xt = DMatrix::from_fn(9, 3, |r, a| x[9 * a + r]);
+    let (v, s) = null_vector(&xt)?;
+    if !(s[1] > 1e-8 * s[0]) {
+        return Err(not_quadrifocal(
+            "a contraction with a line through the epipole has rank < 2",
+        ));
+    }
+    Ok(Vec3::new(v[0], v[1], v[2]))
+}
+
+/// The trifocal tensor of views 1, 2, 3 (based in view 1), up to scale.
+fn trifocal_123(q: &Quadrifocal) -> Result<Trifocal> {
+    let e = epipole_14(q)?;
+    let ls = lines_through(&e);
+    // Unit contractions, so that the columns of s, s' are commensurate with those of T.
+    let contractions = ls.map(|l| {
+        let x = contract_last(q, &l);
+        let n = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+        x.map(|v| v / n)
+    });
+    let mus = [
+        first_index_null(&contractions[0])?,
+        first_index_null(&contractions[1])?,
+    ];
+    // Unknowns: T (27, index 9a + 3b + c), then s, s'. Rows: ([μ]× T)[r][b][c] − s Q(l)[r][b][c].
+    let mut m = DMatrix::zeros(54, 29);
+    for (k, (mu, x)) in mus.iter().zip(&contractions).enumerate() {
+        let s = skew(mu);
+        for r in 0..3 {
+            for bc in 0..9 {
+                let row = 27 * k + 9 * r + bc;
+                for a in 0..3 {
+                    m[(row, 9 * a + bc)] = s[(r, a)];
+                }
+                m[(row, 27 + k)] = -x[9 * r + bc];
+            }
+        }
+    }
+    let (v, sv) = null_vector(&m)?;
+    if !(sv[27] > 1e-10 * sv[0]) {
+        return Err(not_quadrifocal(
+            "the trifocal tensor of views 1-3 is not determined",
+        ));
+    }
+    let mut t = [0.0; 27];
+    t.copy_from_slice(&v.as_slice()[..27]);
+    Ok(Trifocal::from_array(&t))
+}
+
+/// The cofactor vector `X` with `det[R with row `slot` replaced by Y] = X · Y`, for the
+/// other three rows given in order.
+fn cofactor(rows: &[RowVector4<f64>; 3], slot: usize) -> Vec4 {
+    Vec4::from_fn(|k, _| {
+        let mut e = RowVector4::zeros();
+        e[k] = 1.0;
+        let mut full = [RowVector4::zeros(); 4];
+        let mut others = rows.iter();
+        for (pos, f) in full.iter_mut().enumerate() {
+            *f = if pos == slot {
+                e
+            } else {
+                *others.next().expect("three other rows")
+            };
+        }
+        minor(full)
+    })
+}
+
+/// Index of `Q` for the row `r` of view `slot` and the rows `o` of the other views in order.
+fn tensor_index(slot: usize, r: usize, o: [usize; 3]) -> usize {
+    let mut idx = [0usize; 4];
+    let mut others = o.iter();
+    for (pos, i) in idx.iter_mut().enumerate() {
+        *i = if pos == slot {
+            r
+        } else {
+            *others.next().expect("three other rows")
+        };
+    }
+    27 * idx[0] + 9 * idx[1] + 3 * idx[2] + idx[3]
+}
+
+/// Least-squares camera `slot` given the others: `Q[…r…] = X(others) · P_slot^r`, one 27×4
+/// system shared by the three rows. `None` when the system is rank deficient.
+fn best_camera(q: &Quadrifocal, cams: &[Mat34; 4], slot: usize) -> Option<Mat34> {
+    let others: Vec<usize> = (0..4).filter(|&v| v != slot).collect();
+    let mut m = DMatrix::zeros(27, 4);
+    let mut rhs = DMatrix::zeros(27, 3);
+    for o in 0..27 {
+        let rows_idx = [o / 9, (o / 3) % 3, o % 3];
+        let rows = [0, 1, 2].map(|k| cams[others[k]].row(rows_idx[k]).into_owned());
+        let x = cofactor(&rows, slot);
+        for k in 0..4 {
+            m[(o, k)] = x[k];
+        }
+        for r in 0..3 {
+            rhs[(o, r)] = q.q[tensor_index(slot, r, rows_idx)];
+        }
+    }
+    let svd = m.svd(true, true);
+    let sv = &svd.singular_values;
+    if !(sv.min() > 1e-12 * sv.max()) {
+        return None;
+    }
+    let sol = svd.solve(&rhs, 0.0).ok()?;
+    let pt: Matrix4x3<f64> = Matrix4x3::from_fn(|r, c| sol[(r, c)]);
+    Some(pt.transpose())
+}
+
+/// Squared Frobenius distance between `q` and the tensor of `cams`.
+fn misfit(q: &Quadrifocal, cams: &[Mat34; 4]) -> f64 {
+    let r = quadrifocal_from_cameras(&cams[0], &cams[1], &cams[2], &cams[3]);
+    q.q.iter().zip(&r.q).map(|(a, b)| (a - b).powi(2)).sum()
+}
+
+/// Alternating least-squares sweeps over the four cameras (each update is the exact
+/// least-squares camera given the others, so the misfit never increases).
+const ALS_SWEEPS: usize = 50;
+
+fn alternate(q: &Quadrifocal, cams: &mut [Mat34; 4]) {
+    let mut cost = misfit(q, cams);
+    for _ in 0..ALS_SWEEPS {
+        let before = cost;
+        for slot in 0..4 {
+            if let Some(p) = best_camera(q, cams, slot) {
+                let old = cams[slot];
+                cams[slot] = p;
+                let c = misfit(q, cams);
+                if c <= cost {
+                    cost = c;
+                } else {
+                    cams[slot] = old;
+                }
+            }
+        }
+        if before - cost <= 1e-12 * before {
+            break;
+        }
+    }
+}
+
+/// Re-gauge so that `P_1 = [I | 0]` (world homography `[[M⁻¹, −M⁻¹ m], [0, 1]]` for
+/// `P_1 = [M | m]`), `P_2`, `P_3` of unit Frobenius norm, and `P_4` scaled so the tensor of the
+/// cameras matches `q` in least squares.
+fn regauge(q: &Quadrifocal, cams: &mut [Mat34; 4]) -> Result<()> {
+    let m: Mat3 = cams[0].fixed_view::<3, 3>(0, 0).into_owned();
+    if let Some(mi) = m.try_inverse().filter(|mi| (mi.norm() * m.norm()) < 1e12) {
+        let mut h = nalgebra::Matrix4::identity();
+        h.fixed_view_mut::<3, 3>(0, 0).copy_from(&mi);
+        h.fixed_view_mut::<3, 1>(0, 3)
+            .copy_from(&(-(mi * cams[0].column(3))));
+        for c in cams.iter_mut() {
+            *c *= h;
+        }
+        cams[0].set_column(3, &Vec3::zeros());
+        cams[0]
+            .fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&Mat3::identity());
+    }
+    for c in cams[1..3].iter_mut() {
+        *c /= c.norm();
+    }
+    let r = quadrifocal_from_cameras(&cams[0], &cams[1], &cams[2], &cams[3]);
+    let rr: f64 = r.q.iter().map(|v| v * v).sum();
+    let s = r.q.iter().zip(&q.q).map(|(a, b)| a * b).sum::<f64>() / rr;
+    if !(s.is_finite() && s != 0.0) {
+        return Err(not_quadrifocal(
+            "the recovered cameras do not reproduce the tensor",
+        ));
+    }
+    cams[3] *= s;
+    Ok(())
+}
+
+/// Four cameras consistent with `q` (up to a world homography): `P_1 = [I | 0]` (unless the
+/// first centre is at infinity in the recovered frame), `P_2`, `P_3` of unit Frobenius norm,
+/// and `P_4` scaled so that `quadrifocal_from_cameras(P_1, …, P_4)` matches `q` in scale.
+///
+/// Method (module documentation): the epipole `e_1^4` from a flattening of `q`, the trifocal
+/// tensor of views 1–3 from two contractions with lines through it, its cameras
+/// ([`cameras_from_trifocal`]), `P_4` by linear least squares, then alternating least squares
+/// over all four cameras on `‖q − Q(P)‖`. For a consistent tensor the result reproduces `q`
+/// exactly; for a noisy one the cameras fit `q` in the Frobenius norm of the coordinates given
+/// (pass a tensor estimated from data in standardized coordinates).
+///
+/// Errors: [`MvgError::InvalidInput`] for a non-finite or zero tensor;
+/// [`MvgError::Degenerate`] when a step finds no unique solution (a flattening of rank < 6, no
+/// unique epipole, coincident centres, or a tensor far from any quadrifocal tensor).
+pub fn cameras_from_quadrifocal(q: &Quadrifocal) -> Result<[Mat34; 4]> {
+    check_tensor(q)?;
+    let t = trifocal_123(q)?;
+    let [p1, p2, p3] = cameras_from_trifocal(&t)?;
+    let mut cams = [p1, p2, p3, Mat34::zeros()];
+    cams[3] = best_camera(q, &cams, 3)
+        .ok_or_else(|| not_quadrifocal("the fourth camera is not determined"))?;
+    alternate(q, &mut cams);
+    regauge(q, &mut cams)?;
+    Ok(cams)
+}
+
+/// [`cameras_from_quadrifocal`] done in standardized coordinates: the recipe for a tensor
+/// estimated from noisy data (such as [`super::quadrifocal_linear`]'s).
+///
+/// `frames` are standardizing transforms `x' = H_v x` of the four views (for example
+/// [`crate::standardize::hartley`] of each view's points, as [`super::quadrifocal_linear`]
+/// uses). `q` is moved there ([`transform_quadrifocal`]), its cameras extracted (with the
+/// alternating least-squares fit done where the entries are commensurate), brought back by
+/// `P_v = H_v⁻¹ P_v'` and re-gauged as [`cameras_from_quadrifocal`] does. The module
+/// documentation of [`super::quadrifocal_linear`] gives the accuracy measured this way.
+///
+/// Errors: those of [`cameras_from_quadrifocal`]; [`MvgError::InvalidInput`] for a singular
+/// or non-finite frame.
+pub fn cameras_from_quadrifocal_in_frames(
+    q: &Quadrifocal,
+    frames: &[ImageTransform; 4],
+) -> Result<[Mat34; 4]> {
+    check_tensor(q)?;
+    if frames
+        .iter()
+        .any(|f| !f.t.iter().all(|v| v.is_finite()) || f.t.determinant() == 0.0)
+    {
+        return Err(MvgError::argument(
+            "frames",
+            "every frame must be finite and invertible",
+        ));
+    }
+    let qs = transform_quadrifocal(q, [&frames[0].t, &frames[1].t, &frames[2].t, &frames[3].t]);
+    let c = cameras_from_quadrifocal(&qs)?;
+    let mut cams = [0, 1, 2, 3].map(|v| frames[v].unstandardize_camera(&c[v]));
+    regauge(q, &mut cams)?;
+    Ok(cams)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::linear::quadrifocal_linear;
+    use super::*;
+    use crate::estimate::trifocal::test_scene::{scene, TestScene};
+    use crate::estimate::trifocal::{
+        cameras_from_trifocal, cameras_from_trifocal_in_frames, trifocal_algebraic,
+        trifocal_linear, TrifocalFeatures,
+    };
+    use crate::geom::{projective_distance, Vec2};
+    use crate::standardize::hartley;
+    use crate::tensor::trifocal_from_cameras;
+    use crate::tracks::Tracks;
+    use crate::triangulate::{triangulate_tracks, TriangulateOptions};
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn truth(s: &TestScene) -> Quadrifocal {
+        let p = &s.cameras;
+        quadrifocal_from_cameras(&p[0], &p[1], &p[2], &p[3])
+    }
+
+    fn rel(a: &Quadrifocal, b: &Quadrifocal) -> f64 {
+        a.q.iter()
+            .zip(&b.q)
+            .map(|(x, y)| (x - y).powi(2))
+            .sum::<f64>()
+            .sqrt()
+            / b.norm()
+    }
+
+    /// Per-point reprojection RMS `sqrt(E / V)` (px) of the points triangulated from `cams`
+    /// (views `0..cams.len()`) from the measurements `x`: against `x` itself (the residual)
+    /// and against `clean` (the error).
+    fn reprojection_rms(cams: &[Mat34], x: &[Vec<Vec2>], clean: &[Vec<Vec2>]) -> (f64, f64) {
+        let n = x[0].len();
+        let mut tracks = Tracks::new(cams.len(), n);
+        for (v, xv) in x.iter().enumerate().take(cams.len()) {
+            for (p, pt) in xv.iter().enumerate() {
+                tracks.set(v, p, *pt);
+            }
+        }
+        let pts = triangulate_tracks(cams, &tracks, &TriangulateOptions::default()).unwrap();
+        let (mut e, mut f, mut obs) = (0.0, 0.0, 0usize);
+        for (p, tp) in pts.iter().enumerate() {
+            let tp = tp.as_ref().expect("every track triangulates");
+            for (v, cam) in cams.iter().enumerate() {
+                let y = cam * tp.x;
+                let r = Vec2::new(y.x / y.z, y.y / y.z);
+                e += (r - x[v][p]).norm_squared();
+                f += (r - clean[v][p]).norm_squared();
+                obs += 1;
+            }
+        }
+        ((e / obs as f64).sqrt(), (f / obs as f64).sqrt())
+    }
+
+    #[test]
+    fn noise_free_cameras_reproduce_the_tensor() {
+        for seed in 0..10 {
+            let s = scene(3000 + seed, 4, 10, 0);
+            let x: Vec<Vec<Vec2>> = (0..4)
+                .map(|v| (0..10).map(|p| s.project(v, p)).collect())
+                .collect();
+            let q = quadrifocal_linear([&x[0], &x[1], &x[2], &x[3]]).unwrap();
+            let c = cameras_from_quadrifocal(&q).unwrap();
+            assert_eq!(c[0].fixed_view::<3, 3>(0, 0).into_owned(), Mat3::identity());
+            let back = quadrifocal_from_cameras(&c[0], &c[1], &c[2], &c[3]);
+            assert!(rel(&back, &q) < 1e-9, "seed {seed}: {}", rel(&back, &q));
+            // The recovered cameras reconstruct the scene: zero reprojection error.
+            let (r, _) = reprojection_rms(&c, &x, &x);
+            assert!(r < 1e-6, "seed {seed}: reprojection {r} px");
+            // And the true tensor (a different scale) is reproduced as well.
+            let t = truth(&s);
+            let c = cameras_from_quadrifocal(&t).unwrap();
+            assert!(rel(&quadrifocal_from_cameras(&c[0], &c[1], &c[2], &c[3]), &t) < 1e-9);
+        }
+    }
+
+    #[test]
+    fn the_contraction_gives_the_trifocal_tensor_of_views_one_to_three() {
+        let s = scene(3100, 4, 0, 0);
+        let t = trifocal_123(&truth(&s)).unwrap();
+        let expected = trifocal_from_cameras(&s.cameras[0], &s.cameras[1], &s.cameras[2]);
+        assert!(projective_distance(&t.to_array(), &expected.to_array()) < 1e-9);
+        let e = epipole_14(&truth(&s)).unwrap();
+        let expected = crate::tensor::epipole(&s.cameras[0], &s.cameras[3]);
+        assert!(projective_distance(e.as_slice(), expected.as_slice()) < 1e-9);
+    }
+
+    #[test]
+    fn bad_and_degenerate_tensors_are_refused() {
+        let s = scene(3200, 4, 0, 0);
+        let mut q = truth(&s);
+        q.q[40] = f64::NAN;
+        assert!(matches!(
+            cameras_from_quadrifocal(&q).unwrap_err(),
+            MvgError::InvalidInput { .. }
+        ));
+        let zero = Quadrifocal { q: [0.0; 81] };
+        assert!(matches!(
+            cameras_from_quadrifocal(&zero).unwrap_err(),
+            MvgError::InvalidInput { .. }
+        ));
+        // A rank-one tensor (an outer product) has no epipole structure.
+        let v = [0.3, -1.0, 0.7];
+        let outer = Quadrifocal {
+            q: std::array::from_fn(|i| v[i / 27] * v[(i / 9) % 3] * v[(i / 3) % 3] * v[i % 3]),
+        };
+        assert!(cameras_from_quadrifocal(&outer)
+            .unwrap_err()
+            .is_degenerate());
+        // Two coincident centres (views 1 and 4).
+        let mut p4 = s.cameras[0];
+        p4.swap_rows(0, 1);
+        let p = &s.cameras;
+        let q = quadrifocal_from_cameras(&p[0], &p[1], &p[2], &p4);
+        let e = cameras_from_quadrifocal(&q).unwrap_err();
+        assert!(e.is_degenerate(), "{e}");
+    }
+
+    /// Median of a list.
+    fn median(mut v: Vec<f64>) -> f64 {
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            0.5 * (v[n / 2 - 1] + v[n / 2])
+        }
+    }
+
+    /// Reprojection RMS (per point, px) at σ = 1 px of the points triangulated with: the true
+    /// cameras; the cameras of the linear quadrifocal tensor (standardized extraction, and
+    /// directly from the pixel tensor); the cameras of the linear trifocal tensor of views 1–3
+    /// (standardized extraction) and of the algebraic one. Medians over `trials` scenes for
+    /// each point count, as residual (against the measurements) / error (against the
+    /// noise-free projections), printed and checked against the estimation floor.
+    fn accuracy_table(counts: &[usize], trials: u64) {
+        for &n in counts {
+            let mut figures: [Vec<(f64, f64)>; 7] = Default::default();
+            for seed in 0..trials {
+                let s = scene(3300 + seed, 4, n, 0);
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                let x: Vec<Vec<Vec2>> = (0..4).map(|v| s.noisy_view(v, 1.0, &mut rng)).collect();
+                let clean: Vec<Vec<Vec2>> = (0..4)
+                    .map(|v| (0..n).map(|p| s.project(v, p)).collect())
+                    .collect();
+                let h: Vec<ImageTransform> = x
+                    .iter()
+                    .map(|v| hartley(v.iter().copied()).unwrap())
+                    .collect();
+                figures[0].push(reprojection_rms(&s.cameras, &x, &clean));
+                let q = quadrifocal_linear([&x[0], &x[1], &x[2], &x[3]]).unwrap();
+                let c = cameras_from_quadrifocal_in_frames(&q, &[h[0], h[1], h[2], h[3]]).unwrap();
+                figures[1].push(reprojection_rms(&c, &x, &clean));
+                figures[6].push(reprojection_rms(&c[..3], &x[..3], &clean[..3]));
+                let c = cameras_from_quadrifocal(&q).unwrap();
+                figures[2].push(reprojection_rms(&c, &x, &clean));
+                figures[3].push(reprojection_rms(&s.cameras[..3], &x[..3], &clean[..3]));
+                if n >= 7 {
+                    let f = TrifocalFeatures {
+                        points: (0..n).map(|p| [x[0][p], x[1][p], x[2][p]]).collect(),
+                        ..Default::default()
+                    };
+                    let t = trifocal_linear(&f).unwrap();
+                    let c = cameras_from_trifocal_in_frames(&t, &[h[0], h[1], h[2]]).unwrap();
+                    figures[4].push(reprojection_rms(&c, &x[..3], &clean[..3]));
+                    let c = cameras_from_trifocal(&trifocal_algebraic(&f).unwrap()).unwrap();
+                    figures[5].push(reprojection_rms(&c, &x[..3], &clean[..3]));
+                }
+            }
+            let med = |f: &Vec<(f64, f64)>| -> (f64, f64) {
+                if f.is_empty() {
+                    (f64::NAN, f64::NAN)
+                } else {
+                    (
+                        median(f.iter().map(|p| p.0).collect()),
+                        median(f.iter().map(|p| p.1).collect()),
+                    )
+                }
+            };
+            let m: Vec<(f64, f64)> = figures.iter().map(med).collect();
+            let show = |k: usize| format!("{:.2}/{:.2}", m[k].0, m[k].1);
+            // Estimation floor of a maximum-likelihood projective reconstruction, per point:
+            // √2 σ √(d/N), d = 11m + 3n − 15, N = 2mn (CONVENTIONS.md).
+            let floor = |views: usize| {
+                let d = (11 * views + 3 * n) as f64 - 15.0;
+                (2.0 * d / (2 * views * n) as f64).sqrt()
+            };
+            eprintln!(
+                "n = {n}: 4 views (floor {:.2}): truth {}, Q linear std {}, Q linear pixel {} | \
+                 3 views (floor {:.2}): truth {}, Q linear std {}, T linear std {}, T algebraic {}",
+                floor(4),
+                show(0),
+                show(1),
+                show(2),
+                floor(3),
+                show(3),
+                show(6),
+                show(4),
+                show(5)
+            );
+            // The standardized recipe approaches the floor with enough points and stays
+            // within a small factor of it from 6; the pixel tensor is far worse.
+            let bound = if n >= 20 { 1.2 } else { 3.0 };
+            assert!(m[1].1 < bound * floor(4), "n = {n}: {}", show(1));
+            assert!(m[2].1 > 5.0 * m[1].1, "n = {n}: pixel {}", show(2));
+            if n >= 10 {
+                assert!(
+                    m[5].1 <= m[4].1,
+                    "n = {n}: algebraic {} vs linear {}",
+                    show(5),
+                    show(4)
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn quadrifocal_accuracy_against_trifocal_at_one_pixel() {
+        accuracy_table(&[6, 20], 8);
+    }
+
+    /// The full table of the documentation of `estimate::quadrifocal::linear` (20 scenes,
+    /// 6–50 points): `cargo test --release -p mvg --lib accuracy_table_full -- --ignored --nocapture`.
+    #[test]
+    #[ignore = "measurement table (a minute in debug builds); run in release"]
+    fn accuracy_table_full() {
+        accuracy_table(&[6, 7, 10, 20, 50], 20);
+    }
+}

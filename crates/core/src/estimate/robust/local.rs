@@ -1,0 +1,171 @@
+//! Scoring and local optimization (LO-RANSAC, after Chum, Matas & Kittler, DAGM 2003, and
+//! Lebeda, Matas & Chum, *Fixing the locally optimized RANSAC*, BMVC 2012).
+//!
+//! Local optimization runs on every new best model: iteratively reweighted least squares on
+//! the data with a threshold shrinking from `m_θ t` to `t`, both from the model itself and
+//! from the best of `inner_iterations` random non-minimal subsets of its inliers (the
+//! "inner RANSAC").
+//! A minimal sample carries its noise into the model; least squares on many inliers averages
+//! it out, so the inlier set and hence the stopping estimate `ε` become accurate much earlier.
+
+use super::engine::RobustProblem;
+use super::sampling::draw_uniform;
+use rand_chacha::ChaCha8Rng;
+
+/// Threshold multiplier at the first reweighting step: the threshold shrinks from `3 t` to `t`.
+const THRESHOLD_MULTIPLIER: f64 = 3.0;
+
+/// A model with its MSAC cost `Σ min(r_i, t²)` and inlier count (`r_i < t²`).
+#[derive(Debug, Clone)]
+pub(crate) struct Scored<M> {
+    pub model: M,
+    pub cost: f64,
+    pub inliers: usize,
+}
+
+/// Full MSAC evaluation of `model` on every datum; adds `N` to `evaluations`.
+pub(crate) fn score<P: RobustProblem>(
+    problem: &P,
+    model: P::Model,
+    t2: f64,
+    evaluations: &mut usize,
+) -> Scored<P::Model> {
+    let n = problem.len();
+    let (mut cost, mut inliers) = (0.0, 0usize);
+    for i in 0..n {
+        let r = problem.residual_sq(&model, i);
+        if r < t2 {
+            cost += r;
+            inliers += 1;
+        } else {
+            // NaN residuals land here too: they count as outliers at the full truncated cost.
+            cost += t2;
+        }
+    }
+    *evaluations += n;
+    Scored {
+        model,
+        cost,
+        inliers,
+    }
+}
+
+/// Inlier mask `r_i < t²` of `model`.
+pub(crate) fn inlier_mask<P: RobustProblem>(problem: &P, model: &P::Model, t2: f64) -> Vec<bool> {
+    (0..problem.len())
+        .map(|i| problem.residual_sq(model, i) < t2)
+        .collect()
+}
+
+/// Settings of one local optimization.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LoSettings {
+    /// Inlier threshold `t²` (σ-normalized).
+    pub t2: f64,
+    /// Random non-minimal subsets drawn from the inliers.
+    pub inner_iterations: usize,
+    /// Reweighting steps with shrinking threshold.
+    pub irls_steps: usize,
+}
+
+/// Iteratively reweighted least squares from `start`: at step `k` the threshold is
+/// `θ_k = t (m_θ − (m_θ − 1) k/(K−1))`, the data with `r < θ_k²` are refitted with Tukey
+/// weights `w = (1 − r/θ_k²)²` (which fade out points near the threshold, the likeliest
+/// outliers), and every refit is scored at the final threshold. Returns the best scored model
+/// found, or `None` when no refit succeeded or improved on `start_cost`.
+fn reweighted_least_squares<P: RobustProblem>(
+    problem: &P,
+    start: &P::Model,
+    start_cost: f64,
+    settings: &LoSettings,
+    evaluations: &mut usize,
+) -> Option<Scored<P::Model>> {
+    let mut current = start.clone();
+    let mut best: Option<Scored<P::Model>> = None;
+    let steps = settings.irls_steps.max(1);
+    let (mut idx, mut weights) = (Vec::new(), Vec::new());
+    for k in 0..steps {
+        let multiplier = if steps > 1 {
+            THRESHOLD_MULTIPLIER - (THRESHOLD_MULTIPLIER - 1.0) * k as f64 / (steps - 1) as f64
+        } else {
+            1.0
+        };
+        let theta2 = settings.t2 * multiplier * multiplier;
+        idx.clear();
+        weights.clear();
+        for i in 0..problem.len() {
+            let r = problem.residual_sq(&current, i);
+            if r < theta2 {
+                idx.push(i);
+                let u = 1.0 - r / theta2;
+                weights.push(u * u);
+            }
+        }
+        *evaluations += problem.len();
+        if idx.len() <= problem.sample_size() {
+            break;
+        }
+        let Some(refit) = problem.fit_inliers(&idx, Some(&weights)) else {
+            break;
+        };
+        let scored = score(problem, refit, settings.t2, evaluations);
+        current = scored.model.clone();
+        let bar = best.as_ref().map_or(start_cost, |b| b.cost);
+        if scored.cost < bar {
+            best = Some(scored);
+        }
+    }
+    best
+}
+
+/// Local optimization of `start` (already scored): IRLS from it; then the inner RANSAC —
+/// random subsets of its inliers of size `clamp(|I|/2, s+1, 4s)`, each fitted by least
+/// squares and scored — and IRLS from the best inner model. Returns the best of all (at worst
+/// `start` itself). Only the winner of the inner RANSAC is reweighted: refining every inner
+/// model would cost ~10× more residual evaluations for a marginal gain.
+pub(crate) fn local_optimize<P: RobustProblem>(
+    problem: &P,
+    start: Scored<P::Model>,
+    settings: &LoSettings,
+    rng: &mut ChaCha8Rng,
+    evaluations: &mut usize,
+) -> Scored<P::Model> {
+    let mut best = start;
+    if let Some(better) =
+        reweighted_least_squares(problem, &best.model, best.cost, settings, evaluations)
+    {
+        best = better;
+    }
+    let mask = inlier_mask(problem, &best.model, settings.t2);
+    *evaluations += problem.len();
+    let inliers: Vec<usize> = (0..mask.len()).filter(|&i| mask[i]).collect();
+    let s = problem.sample_size();
+    let size = (inliers.len() / 2).clamp(s + 1, 4 * s);
+    if inliers.len() < 2 * (s + 1) {
+        return best;
+    }
+    let (mut pick, mut subset) = (Vec::new(), Vec::new());
+    let mut inner_best: Option<Scored<P::Model>> = None;
+    for _ in 0..settings.inner_iterations {
+        draw_uniform(rng, inliers.len(), size, &mut pick);
+        subset.clear();
+        subset.extend(pick.iter().map(|&k| inliers[k]));
+        subset.sort_unstable();
+        let Some(model) = problem.fit_inliers(&subset, None) else {
+            continue;
+        };
+        let scored = score(problem, model, settings.t2, evaluations);
+        if inner_best.as_ref().is_none_or(|b| scored.cost < b.cost) {
+            inner_best = Some(scored);
+        }
+    }
+    if let Some(inner) = inner_best {
+        let refined =
+            reweighted_least_squares(problem, &inner.model, inner.cost, settings, evaluations);
+        let candidate = refined.unwrap_or(inner);
+        if candidate.cost < best.cost {
+            best = candidate;
+        }
+    }
+    best
+}

@@ -1,0 +1,37 @@
+//! Robust estimation: LO-MSAC with SPRT verification and PROSAC sampling, deterministic for
+//! any thread count, and its two-view and three-view adapters with degeneracy tests.
+//!
+//! - [`lo_msac`] is the generic engine over any [`RobustProblem`] (minimal solver,
+//!   least-squares solver, σ-normalized squared residual), configured by [`RobustOptions`]
+//!   and reporting a [`RobustOutcome`] (model, inlier mask, MSAC cost, counters, why it
+//!   stopped).
+//! - [`ransac_fundamental`] (7-point samples, Sampson error, χ²₁ threshold, DEGENSAC
+//!   plane-and-parallax repair, GRIC model selection against a homography, reported in
+//!   [`TwoViewDegeneracy`]), [`ransac_homography`] (4-point samples, homography Sampson
+//!   error, χ²₂) and [`ransac_trifocal`] (7-triple linear samples, first-order error, χ²₃).
+//!   They standardize each image (Hartley) once, search in standardized coordinates with
+//!   residuals measured in pixels, and return models in pixels in the orientation of
+//!   CONVENTIONS.md (`x_jᵀ F x_i = 0`, `x_j ≃ H x_i`, trifocal based in view `i`).
+//! - [`gric`] is Torr's criterion; [`chi2_quantile`] and [`chi2_cdf`] give the thresholds.
+//!
+//! A search is reproducible: the same data, options and seed give a bit-identical outcome
+//! whatever the number of rayon threads.
+
+mod chi2;
+mod degensac;
+mod engine;
+mod gric;
+mod local;
+mod prosac;
+mod sampling;
+mod sprt;
+mod trifocal;
+mod two_view;
+
+pub use chi2::{chi2_cdf, chi2_quantile, ln_gamma, regularized_gamma_p};
+pub use engine::{lo_msac, RobustOptions, RobustOutcome, RobustProblem};
+pub use gric::gric;
+pub use trifocal::{ransac_trifocal, RobustTrifocal};
+pub use two_view::{
+    ransac_fundamental, ransac_homography, RobustFundamental, RobustHomography, TwoViewDegeneracy,
+};

@@ -1,0 +1,1162 @@
+//! Robust two-view estimation: the fundamental matrix (7-point samples, DEGENSAC repair,
+//! GRIC model selection against a homography) and plane homographies (4-point samples).
+//!
+//! Coordinates: each image is Hartley-standardized once (`x' = T x`), every solver runs on the
+//! standardized points, and the residuals are the Sampson errors **measured in pixels**: with
+//! `s_i`, `s_j` the two standardizing scales the pixel Jacobian is the standardized one times
+//! `diag(s_i, s_i, s_j, s_j)`, which gives exactly the pixel Sampson error of the pixel model
+//! (the algebraic residuals of the two frames differ by a constant factor, to which Sampson's
+//! `cᵀ (J Jᵀ)⁻¹ c` is invariant). Thresholds therefore stay in pixels (`σ √χ²_r(q)`) whatever
+//! the two scales. Models are returned to pixels as `F = T_jᵀ F' T_i`, `H = T_j⁻¹ H' T_i`,
+//! with the scale and sign conventions of [`normalize_fundamental`] and
+//! [`normalize_homography`].
+
+use super::chi2::chi2_quantile;
+use super::degensac::{
+    compatible_homography, epipole_from_parallax, fundamental_from_plane_and_epipole, left_epipole,
+    TRIPLETS,
+};
+use super::engine::{lo_msac, RobustOptions, RobustOutcome, RobustProblem};
+use super::gric::gric;
+use super::prosac::binomial_upper_quantile;
+use crate::error::{MvgError, Result};
+use crate::estimate::fundamental::{
+    fundamental_7point_raw, fundamental_linear_raw, normalize_fundamental,
+};
+use crate::estimate::homography::{
+    homography_4point_raw, homography_dlt_raw, normalize_homography,
+};
+use crate::geom::{hom, Mat3, Vec2, Vec3};
+use crate::standardize::{hartley, ImageTransform};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Two images' correspondences in standardized coordinates, with what is needed to measure
+/// residuals in pixels.
+pub(crate) struct TwoViewData {
+    /// Standardized points of view `i`.
+    pub xi: Vec<Vec2>,
+    /// Standardized points of view `j`.
+    pub xj: Vec<Vec2>,
+    /// `x'_i = T_i x_i`.
+    pub ti: ImageTransform,
+    /// `x'_j = T_j x_j`.
+    pub tj: ImageTransform,
+    /// Squared standardizing scales `s_i²`, `s_j²` (standardized units per pixel).
+    si2: f64,
+    sj2: f64,
+    /// `1/σ²` in px⁻².
+    inv_sigma2: f64,
+}
+
+impl TwoViewData {
+    /// Validate and standardize pixel correspondences.
+    ///
+    /// Errors: [`MvgError::InvalidInput`] when the lengths differ, a coordinate is not finite
+    /// or `sigma_px` is not positive; [`MvgError::Degenerate`] when all points of an image
+    /// coincide.
+    pub(crate) fn new(xi: &[Vec2], xj: &[Vec2], sigma_px: f64) -> Result<Self> {
+        if xi.len() != xj.len() {
+            return Err(MvgError::argument(
+                "xi, xj",
+                format!("{} points in view i but {} in view j", xi.len(), xj.len()),
+            ));
+        }
+        if let Some(k) =
+            (0..xi.len()).find(|&k| !(xi[k].iter().chain(xj[k].iter())).all(|v| v.is_finite()))
+        {
+            return Err(MvgError::argument(
+                "xi, xj",
+                format!("correspondence {k} has a non-finite coordinate"),
+            ));
+        }
+        if !(sigma_px.is_finite() && sigma_px > 0.0) {
+            return Err(MvgError::argument(
+                "sigma_px",
+                format!("must be finite and > 0, got {sigma_px}"),
+            ));
+        }
+        if xi.is_empty() {
+            return Err(MvgError::degenerate(
+                "no correspondences",
+                "provide correspondences between the two images",
+            ));
+        }
+        let ti = hartley(xi.iter().copied())?;
+        let tj = hartley(xj.iter().copied())?;
+        Ok(Self {
+            xi: xi.iter().map(|p| ti.apply_point(p)).collect(),
+            xj: xj.iter().map(|p| tj.apply_point(p)).collect(),
+            si2: ti.scale() * ti.scale(),
+            sj2: tj.scale() * tj.scale(),
+            ti,
+            tj,
+            inv_sigma2: 1.0 / (sigma_px * sigma_px),
+        })
+    }
+
+    /// Number of correspondences.
+    pub(crate) fn len(&self) -> usize {
+        self.xi.len()
+    }
+
+    /// Sampson error of correspondence `k` under a standardized `F'`, in px², over `σ²`:
+    /// `(x'_jᵀ F' x'_i)² / (s_j² ‖(F' x'_i)₀₁‖² + s_i² ‖(F'ᵀ x'_j)₀₁‖²)` (the pixel `F`'s
+    /// epipolar lines have their first two components scaled by `s_j`, `s_i`).
+    pub(crate) fn sampson_f(&self, f: &Mat3, k: usize) -> f64 {
+        let (a, b) = (hom(&self.xi[k]), hom(&self.xj[k]));
+        let lj = f * a;
+        let li = f.transpose() * b;
+        let r = b.dot(&lj);
+        let d = self.sj2 * (lj.x * lj.x + lj.y * lj.y) + self.si2 * (li.x * li.x + li.y * li.y);
+        sampson_ratio(r * r, d) * self.inv_sigma2
+    }
+
+    /// Sampson error of correspondence `k` under a standardized `H'`, in px², over `σ²`:
+    /// `cᵀ (J D² Jᵀ)⁻¹ c` with `c` the first two components of `x'_j × H' x'_i`, `J` their
+    /// Jacobian in `(u_i, v_i, u_j, v_j)` and `D = diag(s_i, s_i, s_j, s_j)`.
+    pub(crate) fn sampson_h(&self, h: &Mat3, k: usize) -> f64 {
+        let x = hom(&self.xi[k]);
+        let hx = h * x;
+        let (up, vp) = (self.xj[k].x, self.xj[k].y);
+        let c0 = vp * hx.z - hx.y;
+        let c1 = hx.x - up * hx.z;
+        let (j00, j01) = (vp * h[(2, 0)] - h[(1, 0)], vp * h[(2, 1)] - h[(1, 1)]);
+        let (j10, j11) = (h[(0, 0)] - up * h[(2, 0)], h[(0, 1)] - up * h[(2, 1)]);
+        let w = hx.z * hx.z * self.sj2;
+        // J D² Jᵀ, with rows j0 = (j00, j01, 0, hz), j1 = (j10, j11, −hz, 0).
+        let a = self.si2 * (j00 * j00 + j01 * j01) + w;
+        let b = self.si2 * (j00 * j10 + j01 * j11);
+        let d = self.si2 * (j10 * j10 + j11 * j11) + w;
+        let num = d * c0 * c0 - 2.0 * b * c0 * c1 + a * c1 * c1;
+        sampson_ratio(num, a * d - b * b) * self.inv_sigma2
+    }
+
+    /// A standardized `F'` in pixels: `normalize_fundamental(T_jᵀ F' T_i)`.
+    pub(crate) fn fundamental_to_pixels(&self, f: &Mat3) -> Mat3 {
+        normalize_fundamental(&(self.tj.t.transpose() * f * self.ti.t))
+    }
+
+    /// A standardized `H'` in pixels: `normalize_homography(T_j⁻¹ H' T_i)`.
+    pub(crate) fn homography_to_pixels(&self, h: &Mat3) -> Mat3 {
+        normalize_homography(&(self.tj.t_inv * h * self.ti.t))
+    }
+
+    /// The standardized points of the correspondences `idx`.
+    fn gather(&self, idx: &[usize]) -> (Vec<Vec2>, Vec<Vec2>) {
+        (
+            idx.iter().map(|&k| self.xi[k]).collect(),
+            idx.iter().map(|&k| self.xj[k]).collect(),
+        )
+    }
+
+    /// True when two correspondences of `sample` share a point in either image.
+    fn has_repeated_point(&self, sample: &[usize]) -> bool {
+        let same = |a: &Vec2, b: &Vec2| (a - b).norm_squared() < 1e-24;
+        sample.iter().enumerate().any(|(n, &a)| {
+            sample[n + 1..]
+                .iter()
+                .any(|&b| same(&self.xi[a], &self.xi[b]) || same(&self.xj[a], &self.xj[b]))
+        })
+    }
+}
+
+/// `r²/d`, with `0` for an exact correspondence and `+∞` when only the normalizer vanishes.
+fn sampson_ratio(r2: f64, d: f64) -> f64 {
+    if r2 == 0.0 {
+        0.0
+    } else if d > 0.0 {
+        r2 / d
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// All 4-element subsets of `0..n` in lexicographic order.
+fn four_subsets(n: usize) -> impl Iterator<Item = [usize; 4]> {
+    (0..n).flat_map(move |a| {
+        ((a + 1)..n).flat_map(move |b| {
+            ((b + 1)..n).flat_map(move |c| ((c + 1)..n).map(move |d| [a, b, c, d]))
+        })
+    })
+}
+
+/// Square roots of the engine's weights: the engine minimizes `Σ w e²`, the linear solvers
+/// multiply each row by their weight.
+fn row_weights(weights: Option<&[f64]>) -> Option<Vec<f64>> {
+    weights.map(|w| w.iter().map(|v| v.max(0.0).sqrt()).collect())
+}
+
+/// The fundamental matrix as a [`RobustProblem`] in standardized coordinates.
+pub(crate) struct FundamentalProblem<'a> {
+    data: &'a TwoViewData,
+    /// Threshold on the σ-normalized homography Sampson error (χ²₂ quantile) for DEGENSAC.
+    h_threshold_sq: f64,
+    confidence: f64,
+}
+
+impl FundamentalProblem<'_> {
+    /// A homography on which ≥ 5 of the 7 sample correspondences lie, if any: first the
+    /// homographies compatible with `f` through the five DEGENSAC triplets, then those of the
+    /// 35 four-point subsets. Consistency is tested at 4× the homography threshold (2σ·√χ²₂):
+    /// a 7-point `F` of a nearly planar noisy sample is badly conditioned and so are the
+    /// homographies derived from it, and a false alarm only costs a repair attempt that the
+    /// engine discards if it does not score better.
+    fn sample_plane(&self, sample: &[usize], f: &Mat3) -> Option<Mat3> {
+        let loose = 4.0 * self.h_threshold_sq;
+        let supported = |h: &Mat3| {
+            sample
+                .iter()
+                .filter(|&&k| self.data.sampson_h(h, k) < loose)
+                .count()
+                >= 5
+        };
+        let pts: Vec<(Vec3, Vec3)> = sample
+            .iter()
+            .map(|&k| (hom(&self.data.xi[k]), hom(&self.data.xj[k])))
+            .collect();
+        if let Some(e) = left_epipole(f) {
+            let compatible = TRIPLETS.iter().find_map(|t| {
+                let h = compatible_homography(f, &e, &t.map(|n| pts[n].0), &t.map(|n| pts[n].1))?;
+                supported(&h).then_some(h)
+            });
+            if compatible.is_some() {
+                return compatible;
+            }
+        }
+        four_subsets(sample.len()).find_map(|q| {
+            let idx = q.map(|n| sample[n]);
+            let (a, b) = self.data.gather(&idx);
+            let h = homography_4point_raw(&a, &b)?;
+            supported(&h).then_some(h)
+        })
+    }
+
+    /// Refit `h` by DLT to its support at thresholds shrinking from 4× to 1× the homography
+    /// threshold (the sample's `h` may be rough, see [`Self::sample_plane`]); stops early when
+    /// the support is too small for a fit.
+    fn refine_plane(&self, mut h: Mat3) -> Mat3 {
+        for factor in [4.0, 2.0, 1.0, 1.0] {
+            let threshold = factor * self.h_threshold_sq;
+            let support: Vec<usize> = (0..self.data.len())
+                .filter(|&k| self.data.sampson_h(&h, k) < threshold)
+                .collect();
+            let (a, b) = self.data.gather(&support);
+            match homography_dlt_raw(&a, &b, None) {
+                Some(refit) => h = refit,
+                None => break,
+            }
+        }
+        h
+    }
+
+    /// Plane and parallax: `F = [e]× H` with `e` from pairs of correspondences off the plane,
+    /// chosen by an inner RANSAC scored (MSAC) on the off-plane correspondences — the plane's
+    /// correspondences satisfy every such `F` and cannot discriminate. Adaptive stop with the
+    /// off-plane inlier ratio, at most 500 pairs.
+    fn plane_and_parallax(&self, h: &Mat3, threshold_sq: f64, seed: u64) -> Option<Mat3> {
+        let off: Vec<usize> = (0..self.data.len())
+            .filter(|&k| self.data.sampson_h(h, k) >= self.h_threshold_sq)
+            .collect();
+        if off.len() < 2 {
+            return None;
+        }
+        let pts: Vec<(Vec3, Vec3)> = off
+            .iter()
+            .map(|&k| (hom(&self.data.xi[k]), hom(&self.data.xj[k])))
+            .collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let pairs = off.len() * (off.len() - 1) / 2;
+        let mut budget = pairs.min(500);
+        let mut best: Option<(f64, Mat3)> = None;
+        let mut drawn = 0;
+        while drawn < budget {
+            drawn += 1;
+            let a = rng.random_range(0..off.len());
+            let mut b = rng.random_range(0..off.len() - 1);
+            if b >= a {
+                b += 1;
+            }
+            let Some(e) = epipole_from_parallax(h, (&pts[a].0, &pts[a].1), (&pts[b].0, &pts[b].1))
+            else {
+                continue;
+            };
+            let Some(f) = fundamental_from_plane_and_epipole(h, &e) else {
+                continue;
+            };
+            let (mut cost, mut inliers) = (0.0, 0usize);
+            for &k in &off {
+                let r = self.data.sampson_f(&f, k);
+                if r < threshold_sq {
+                    cost += r;
+                    inliers += 1;
+                } else {
+                    cost += threshold_sq;
+                }
+            }
+            if best.as_ref().is_none_or(|(c, _)| cost < *c) {
+                best = Some((cost, f));
+                let eps = inliers as f64 / off.len() as f64;
+                let p_good = eps * eps;
+                if p_good >= 1.0 {
+                    break;
+                }
+                if p_good > 0.0 {
+                    let needed = ((1.0 - self.confidence).ln() / (-p_good).ln_1p()).ceil();
+                    budget = budget.min(needed.max(1.0) as usize);
+                }
+            }
+        }
+        best.map(|(_, f)| f)
+    }
+}
+
+impl RobustProblem for FundamentalProblem<'_> {
+    type Model = Mat3;
+
+    fn len(&self) -> usize {
+        self.data.len()
+    }
+
+    fn sample_size(&self) -> usize {
+        7
+    }
+
+    fn fit_sample(&self, sample: &[usize], out: &mut Vec<Mat3>) {
+        let (a, b) = self.data.gather(sample);
+        fundamental_7point_raw(&a, &b, out);
+    }
+
+    fn fit_inliers(&self, inliers: &[usize], weights: Option<&[f64]>) -> Option<Mat3> {
+        let (a, b) = self.data.gather(inliers);
+        fundamental_linear_raw(&a, &b, row_weights(weights).as_deref())
+    }
+
+    fn residual_sq(&self, f: &Mat3, index: usize) -> f64 {
+        self.data.sampson_f(f, index)
+    }
+
+    fn residual_dof(&self) -> usize {
+        1
+    }
+
+    fn sample_is_degenerate(&self, sample: &[usize]) -> bool {
+        self.data.has_repeated_point(sample)
+    }
+
+    /// DEGENSAC: if ≥ 5 of the sample's 7 correspondences lie on one homography compatible
+    /// with `f`, the sample is dominated by a plane and `f` is fixed only by its two other
+    /// correspondences; offer the plane-and-parallax `F` instead.
+    fn repair_degenerate_sample(
+        &self,
+        sample: &[usize],
+        f: &Mat3,
+        threshold_sq: f64,
+        seed: u64,
+    ) -> Option<Vec<Mat3>> {
+        let h = self.sample_plane(sample, f)?;
+        let h = self.refine_plane(h);
+        Some(
+            self.plane_and_parallax(&h, threshold_sq, seed)
+                .into_iter()
+                .collect(),
+        )
+    }
+
+    fn sample_cost(&self) -> f64 {
+        200.0
+    }
+
+    fn model_name(&self) -> &str {
+        "fundamental matrix"
+    }
+
+    fn data_name(&self) -> &str {
+        "correspondences"
+    }
+}
+
+/// A plane homography as a [`RobustProblem`] over a subset of the correspondences.
+pub(crate) struct HomographyProblem<'a> {
+    data: &'a TwoViewData,
+    /// The correspondences searched (datum `n` of the problem is `indices[n]`).
+    indices: Vec<usize>,
+}
+
+impl RobustProblem for HomographyProblem<'_> {
+    type Model = Mat3;
+
+    fn len(&self) -> usize {
+        self.indices.len()
+    }
+
+    fn sample_size(&self) -> usize {
+        4
+    }
+
+    fn fit_sample(&self, sample: &[usize], out: &mut Vec<Mat3>) {
+        let idx: Vec<usize> = sample.iter().map(|&n| self.indices[n]).collect();
+        let (a, b) = self.data.gather(&idx);
+        out.extend(homography_4point_raw(&a, &b));
+    }
+
+    fn fit_inliers(&self, inliers: &[usize], weights: Option<&[f64]>) -> Option<Mat3> {
+        let idx: Vec<usize> = inliers.iter().map(|&n| self.indices[n]).collect();
+        let (a, b) = self.data.gather(&idx);
+        homography_dlt_raw(&a, &b, row_weights(weights).as_deref())
+    }
+
+    fn residual_sq(&self, h: &Mat3, index: usize) -> f64 {
+        self.data.sampson_h(h, self.indices[index])
+    }
+
+    fn residual_dof(&self) -> usize {
+        2
+    }
+
+    /// Repeated points, and samples whose four triangles change orientation inconsistently
+    /// between the images: a plane seen by two cameras with the points in front of both maps
+    /// every triangle with one common orientation sign (`det H` for the plane), so mixed
+    /// signs mean the sample contains an outlier (or a fold no camera pair can produce).
+    fn sample_is_degenerate(&self, sample: &[usize]) -> bool {
+        let idx: Vec<usize> = sample.iter().map(|&n| self.indices[n]).collect();
+        if self.data.has_repeated_point(&idx) {
+            return true;
+        }
+        let signs = [[0, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]].map(|[a, b, c]| {
+            let tri = |p: &[Vec2]| {
+                let (pa, pb, pc) = (p[idx[a]], p[idx[b]], p[idx[c]]);
+                (pb - pa).perp(&(pc - pa))
+            };
+            tri(&self.data.xi) * tri(&self.data.xj)
+        });
+        !(signs.iter().all(|&s| s > 0.0) || signs.iter().all(|&s| s < 0.0))
+    }
+
+    fn sample_cost(&self) -> f64 {
+        60.0
+    }
+
+    fn model_name(&self) -> &str {
+        "homography"
+    }
+
+    fn data_name(&self) -> &str {
+        "correspondences"
+    }
+}
+
+/// How well a homography explains the data a fundamental matrix was fitted to.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TwoViewDegeneracy {
+    /// GRIC of `F` (`d = 3`, `k = 7`, `r = 4`) on the `F` inliers, σ-normalized Sampson errors.
+    pub gric_f: f64,
+    /// GRIC of the best homography (`d = 2`, `k = 8`) on the same data (`+∞` when no
+    /// homography is supported by at least 7 of them).
+    pub gric_h: f64,
+    /// Correspondences (of all) whose homography Sampson error is below `σ √χ²₂(q)`.
+    pub homography_inliers: usize,
+    /// The best homography in pixels (`x_j ≃ H x_i`, [`normalize_homography`]), if one was found.
+    pub homography: Option<Mat3>,
+    /// `gric_h < gric_f`, or the homography explains ≥ 90 % of the `F` inliers.
+    pub dominant_plane: bool,
+    /// `F` inliers with clear parallax off the homography (homography Sampson error above 4×
+    /// its threshold, i.e. more than `2σ √χ²₂(q)` off): the correspondences that fix the
+    /// epipole when a plane dominates.
+    pub parallax_inliers: usize,
+    /// The most such inliers an `F = [e]× H` with a random epipole would collect by chance
+    /// (binomial 0.999-quantile, with the consistency rate measured over random epipoles
+    /// from pairs of the parallax correspondences). `parallax_inliers` at or below it means
+    /// that `F` is not determined by the data beyond the homography.
+    pub parallax_chance_limit: usize,
+    /// The returned `F` came from DEGENSAC's plane and parallax (`F = [e]× H`, then local
+    /// optimization): a sample was dominated by one plane and `F` was rebuilt from it.
+    pub plane_and_parallax_used: bool,
+    /// A plain-language summary for the caller.
+    pub note: String,
+}
+
+/// A robustly estimated fundamental matrix.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobustFundamental {
+    /// `F` in pixels, `x_jᵀ F x_i = 0`, unit Frobenius norm, largest entry positive.
+    pub f: Mat3,
+    /// The search, with its model in pixels too.
+    pub outcome: RobustOutcome<Mat3>,
+    /// Model selection against a homography.
+    pub degeneracy: TwoViewDegeneracy,
+}
+
+/// A robustly estimated plane homography.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobustHomography {
+    /// `H` in pixels, `x_j ≃ H x_i`, unit Frobenius norm, `H[2][2] > 0`.
+    pub h: Mat3,
+    /// The search, with its model in pixels too.
+    pub outcome: RobustOutcome<Mat3>,
+}
+
+/// Ratio of H to F inliers from which a plane counts as dominant even if GRIC prefers F.
+const DOMINANT_RATIO: f64 = 0.9;
+
+/// Smallest share of the F inliers a plane must carry for the model-selection search to be
+/// sure (at the requested confidence) of finding it.
+const MIN_PLANE_SHARE: f64 = 0.3;
+
+/// Robust fundamental matrix `x_jᵀ F x_i = 0` from pixel correspondences `xi[k] ↔ xj[k]`.
+///
+/// LO-MSAC ([`lo_msac`]) over 7-point samples in standardized coordinates, residual the
+/// Sampson error in pixels over `σ` (threshold `σ √χ²₁(q)`), least squares by the weighted
+/// linear 8-point fit, DEGENSAC plane-and-parallax repair of plane-dominated samples. Then
+/// model selection: the best homography among the `F` inliers (LO-MSAC over 4-point samples,
+/// capped at the hypotheses needed to find a plane carrying 30 % of them) and GRIC of both on
+/// those inliers. A dominant plane is **flagged**, not refused: `F` is
+/// then determined only by the correspondences off the plane (if any), which the note says.
+///
+/// Errors: [`MvgError::InvalidInput`] for mismatched lengths, non-finite coordinates or bad
+/// options; [`MvgError::Degenerate`] when all points of an image coincide, there are fewer
+/// than 7 correspondences, or no `F` is supported by at least `min_inliers` (default 10).
+pub fn ransac_fundamental(
+    xi: &[Vec2],
+    xj: &[Vec2],
+    options: &RobustOptions,
+) -> Result<RobustFundamental> {
+    let data = TwoViewData::new(xi, xj, options.sigma_px)?;
+    let h_threshold_sq = chi2_quantile(2, options.threshold_quantile);
+    let problem = FundamentalProblem {
+        data: &data,
+        h_threshold_sq,
+        confidence: options.confidence,
+    };
+    let outcome = lo_msac(&problem, options)?;
+    let degeneracy = assess_degeneracy(&data, &outcome, options, h_threshold_sq)?;
+    let outcome = outcome.map_model(|f| data.fundamental_to_pixels(&f));
+    Ok(RobustFundamental {
+        f: outcome.model,
+        outcome,
+        degeneracy,
+    })
+}
+
+/// GRIC and inlier ratios of `F` against the best homography among its inliers.
+fn assess_degeneracy(
+    data: &TwoViewData,
+    outcome: &RobustOutcome<Mat3>,
+    options: &RobustOptions,
+    h_threshold_sq: f64,
+) -> Result<TwoViewDegeneracy> {
+    let f_inliers = outcome.inlier_indices();
+    let h_problem = HomographyProblem {
+        data,
+        indices: f_inliers.clone(),
+    };
+    // Only a plane carrying a large share of the F inliers matters here, so the search is
+    // capped at the hypotheses that find one carrying 30 % of them with the requested
+    // confidence; without the cap a scene with no plane would run to `max_iterations`.
+    let plane_search_cap =
+        ((1.0 - options.confidence).ln() / (-MIN_PLANE_SHARE.powi(4)).ln_1p()).ceil() as usize;
+    let h_options = RobustOptions {
+        max_iterations: options.max_iterations.min(plane_search_cap.max(1)),
+        seed: options.seed ^ 0x484f_4d4f_4752_4150,
+        scores: options
+            .scores
+            .as_ref()
+            .map(|s| f_inliers.iter().map(|&k| s[k]).collect()),
+        ..options.clone()
+    };
+    let h = match lo_msac(&h_problem, &h_options) {
+        Ok(found) => Some(found.model),
+        Err(e) if e.is_degenerate() => None,
+        Err(e) => return Err(e),
+    };
+    let f = &outcome.model;
+    let r_f: Vec<f64> = f_inliers.iter().map(|&k| data.sampson_f(f, k)).collect();
+    let gric_f = gric(&r_f, 3, 7, 4);
+    let (gric_h, homography_inliers, on_plane) = match &h {
+        Some(h) => {
+            let r_h: Vec<f64> = f_inliers.iter().map(|&k| data.sampson_h(h, k)).collect();
+            let on_plane = r_h.iter().filter(|&&r| r < h_threshold_sq).count();
+            let all = (0..data.len())
+                .filter(|&k| data.sampson_h(h, k) < h_threshold_sq)
+                .count();
+            (gric(&r_h, 2, 8, 4), all, on_plane)
+        }
+        None => (f64::INFINITY, 0, 0),
+    };
+    let ratio = on_plane as f64 / f_inliers.len().max(1) as f64;
+    let dominant_plane = gric_h < gric_f || ratio >= DOMINANT_RATIO;
+    let plane_and_parallax_used = outcome.model_from_repair;
+    let parallax = match &h {
+        Some(h) => parallax_support(
+            data,
+            f,
+            h,
+            h_threshold_sq,
+            outcome.threshold_sq,
+            options.seed,
+        ),
+        None => ParallaxSupport::default(),
+    };
+    let determined = parallax.inliers > parallax.chance_limit;
+    let how = if plane_and_parallax_used {
+        "F was rebuilt by plane and parallax and"
+    } else {
+        "F"
+    };
+    let note = if dominant_plane && determined {
+        format!(
+            "{on_plane} of the {} F inliers ({:.0} %) lie on one homography (GRIC: H {gric_h:.1}, \
+             F {gric_f:.1}); {how} rests on the {} inliers with parallax off that plane (chance \
+             would give at most {}) — check them, or use the homography, or add \
+             correspondences off the dominant plane",
+            f_inliers.len(),
+            100.0 * ratio,
+            parallax.inliers,
+            parallax.chance_limit
+        )
+    } else if dominant_plane {
+        format!(
+            "{on_plane} of the {} F inliers ({:.0} %) lie on one homography (GRIC: H {gric_h:.1}, \
+             F {gric_f:.1}): the data are explained by a homography; F is not determined by \
+             them — use the homography, or add correspondences off the dominant plane",
+            f_inliers.len(),
+            100.0 * ratio
+        )
+    } else {
+        format!(
+            "no dominant plane: GRIC prefers F ({gric_f:.1} < H {gric_h:.1}); {on_plane} of the \
+             {} F inliers lie on the best homography",
+            f_inliers.len()
+        )
+    };
+    Ok(TwoViewDegeneracy {
+        gric_f,
+        gric_h,
+        homography_inliers,
+        homography: h.map(|h| data.homography_to_pixels(&h)),
+        dominant_plane,
+        parallax_inliers: parallax.inliers,
+        parallax_chance_limit: parallax.chance_limit,
+        plane_and_parallax_used,
+        note,
+    })
+}
+
+/// The `F` inliers with clear parallax off a homography, and the chance level of that count.
+#[derive(Debug, Default)]
+struct ParallaxSupport {
+    inliers: usize,
+    chance_limit: usize,
+}
+
+/// Random epipoles drawn to measure how often a parallax correspondence fits an
+/// `F = [e]× H` by chance.
+const CHANCE_EPIPOLES: usize = 100;
+
+/// Count the `F` inliers among the correspondences with clear parallax off `h` (homography
+/// error above 4× its threshold — the tail of the plane's own noise has parallax of the order
+/// of the noise and fits almost any epipole), and compare with chance: the median, over
+/// random epipoles from pairs of those correspondences, of the fraction of the others
+/// consistent with `[e]× H` gives `δ`, and the limit is `2 + ` the 0.999-quantile of
+/// `Bin(m − 2, δ)`.
+fn parallax_support(
+    data: &TwoViewData,
+    f: &Mat3,
+    h: &Mat3,
+    h_threshold_sq: f64,
+    f_threshold_sq: f64,
+    seed: u64,
+) -> ParallaxSupport {
+    let off: Vec<usize> = (0..data.len())
+        .filter(|&k| data.sampson_h(h, k) > 4.0 * h_threshold_sq)
+        .collect();
+    let inliers = off
+        .iter()
+        .filter(|&&k| data.sampson_f(f, k) < f_threshold_sq)
+        .count();
+    let m = off.len();
+    if m < 3 {
+        return ParallaxSupport {
+            inliers,
+            chance_limit: m,
+        };
+    }
+    let pts: Vec<(Vec3, Vec3)> = off
+        .iter()
+        .map(|&k| (hom(&data.xi[k]), hom(&data.xj[k])))
+        .collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5041_5241_4c4c_4158);
+    let mut fractions = Vec::with_capacity(CHANCE_EPIPOLES);
+    for _ in 0..CHANCE_EPIPOLES {
+        let a = rng.random_range(0..m);
+        let b = (a + 1 + rng.random_range(0..m - 1)) % m;
+        let Some(e) = epipole_from_parallax(h, (&pts[a].0, &pts[a].1), (&pts[b].0, &pts[b].1))
+        else {
+            continue;
+        };
+        let Some(fe) = fundamental_from_plane_and_epipole(h, &e) else {
+            continue;
+        };
+        let hits = (0..m)
+            .filter(|&n| n != a && n != b && data.sampson_f(&fe, off[n]) < f_threshold_sq)
+            .count();
+        fractions.push(hits as f64 / (m - 2) as f64);
+    }
+    if fractions.is_empty() {
+        return ParallaxSupport {
+            inliers,
+            chance_limit: m,
+        };
+    }
+    fractions.sort_by(f64::total_cmp);
+    let delta = fractions[fractions.len() / 2].max(1.0 / m as f64);
+    ParallaxSupport {
+        inliers,
+        chance_limit: 2 + binomial_upper_quantile(m - 2, delta, 1e-3, 3.090_232_306_167_813_5),
+    }
+}
+
+/// Robust plane homography `x_j ≃ H x_i` from pixel correspondences `xi[k] ↔ xj[k]`.
+///
+/// LO-MSAC over 4-point samples in standardized coordinates (samples with repeated points or
+/// inconsistent triangle orientations are skipped), residual the homography Sampson error in
+/// pixels over `σ` (threshold `σ √χ²₂(q)`), least squares by the weighted DLT.
+///
+/// Errors: [`MvgError::InvalidInput`] for mismatched lengths, non-finite coordinates or bad
+/// options; [`MvgError::Degenerate`] when all points of an image coincide, there are fewer
+/// than 4 correspondences, or no homography is supported by at least `min_inliers` (default 7).
+pub fn ransac_homography(
+    xi: &[Vec2],
+    xj: &[Vec2],
+    options: &RobustOptions,
+) -> Result<RobustHomography> {
+    let data = TwoViewData::new(xi, xj, options.sigma_px)?;
+    let problem = HomographyProblem {
+        data: &data,
+        indices: (0..data.len()).collect(),
+    };
+    let outcome = lo_msac(&problem, options)?.map_model(|h| data.homography_to_pixels(&h));
+    Ok(RobustHomography {
+        h: outcome.model,
+        outcome,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimate::fundamental::fundamental_8point;
+    use crate::estimate::residuals::{
+        sampson_fundamental_sq, sampson_homography_sq, symmetric_transfer_sq,
+    };
+    use crate::geom::{Mat34, Vec4};
+    use crate::tensor::{fundamental_from_cameras, homography_from_cameras};
+    use nalgebra::{Rotation3, Vector3};
+
+    /// Two 640×480 cameras, `P_i = K [I | 0]`, `P_j = K [R | t]` with a 1-unit baseline.
+    fn cameras() -> (Mat34, Mat34) {
+        let k = Mat3::new(800.0, 0.0, 320.0, 0.0, 800.0, 240.0, 0.0, 0.0, 1.0);
+        let pi = k * Mat34::identity();
+        let r = Rotation3::from_euler_angles(0.04, -0.12, 0.02).into_inner();
+        let t = Vector3::new(-1.0, 0.1, 0.15);
+        let mut rt = Mat34::zeros();
+        rt.fixed_view_mut::<3, 3>(0, 0).copy_from(&r);
+        rt.set_column(3, &t);
+        (pi, k * rt)
+    }
+
+    /// The plane `z = 7 + 0.2 x − 0.1 y`, as `p · X = 0`.
+    const PLANE: [f64; 4] = [-0.2, 0.1, 1.0, -7.0];
+
+    struct Scene {
+        xi: Vec<Vec2>,
+        xj: Vec<Vec2>,
+        /// True for the correspondences that are not gross outliers.
+        inlier: Vec<bool>,
+        /// True for the inliers on the plane.
+        on_plane: Vec<bool>,
+        f: Mat3,
+        h: Mat3,
+        pi: Mat34,
+        pj: Mat34,
+    }
+
+    fn project(p: &Mat34, x: &Vec4) -> Vec2 {
+        let y = p * x;
+        Vec2::new(y.x / y.z, y.y / y.z)
+    }
+
+    /// The world point seen at pixel `u` of view `i` at depth `z`.
+    fn back_project(u: &Vec2, z: f64) -> Vec4 {
+        Vec4::new((u.x - 320.0) / 800.0 * z, (u.y - 240.0) / 800.0 * z, z, 1.0)
+    }
+
+    /// `n` correspondences, a fraction `outliers` of them gross outliers (both points uniform
+    /// in the image, redrawn until their Sampson error under the true F exceeds 8σ), a
+    /// fraction `plane` of the rest on [`PLANE`], the others at depths uniform in [4, 12] at
+    /// least 1.5 units off the plane; Gaussian noise σ = 1 px on every inlier coordinate.
+    fn scene(n: usize, outliers: f64, plane: f64, seed: u64) -> Scene {
+        let (pi, pj) = cameras();
+        let f = fundamental_from_cameras(&pi, &pj);
+        let h = homography_from_cameras(&pi, &pj, &Vec4::from(PLANE));
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let normal = rand_distr::Normal::new(0.0, 1.0).unwrap();
+        let n_out = (outliers * n as f64).round() as usize;
+        let n_plane = (plane * (n - n_out) as f64).round() as usize;
+        let mut sc = Scene {
+            xi: vec![],
+            xj: vec![],
+            inlier: vec![],
+            on_plane: vec![],
+            f,
+            h,
+            pi,
+            pj,
+        };
+        let pixel = |rng: &mut ChaCha8Rng| {
+            Vec2::new(rng.random_range(0.0..640.0), rng.random_range(0.0..480.0))
+        };
+        for k in 0..n {
+            let u = pixel(&mut rng);
+            if k < n - n_out {
+                let ray_z = |z: f64| back_project(&u, z);
+                // Depth of the plane along the ray: p · X(z) = 0 is linear in z.
+                let (p0, p1) = (
+                    Vec4::from(PLANE).dot(&ray_z(0.0)),
+                    Vec4::from(PLANE).dot(&ray_z(1.0)),
+                );
+                let z_plane = -p0 / (p1 - p0);
+                let on = k < n_plane;
+                let z = if on {
+                    z_plane
+                } else {
+                    loop {
+                        let z = rng.random_range(4.0..12.0);
+                        if (z - z_plane).abs() > 1.5 {
+                            break z;
+                        }
+                    }
+                };
+                let x = ray_z(z);
+                let noise =
+                    |rng: &mut ChaCha8Rng| Vec2::new(rng.sample(normal), rng.sample(normal));
+                sc.xi.push(project(&pi, &x) + noise(&mut rng));
+                sc.xj.push(project(&pj, &x) + noise(&mut rng));
+                sc.inlier.push(true);
+                sc.on_plane.push(on);
+            } else {
+                loop {
+                    let (a, b) = (u, pixel(&mut rng));
+                    let gross = sampson_fundamental_sq(&f, &a, &b) > 64.0;
+                    if gross {
+                        sc.xi.push(a);
+                        sc.xj.push(b);
+                        break;
+                    }
+                }
+                sc.inlier.push(false);
+                sc.on_plane.push(false);
+            }
+        }
+        // Shuffle so that the kinds are interleaved.
+        let mut perm: Vec<usize> = (0..n).collect();
+        for i in (1..n).rev() {
+            perm.swap(i, rng.random_range(0..=i));
+        }
+        sc.xi = perm.iter().map(|&i| sc.xi[i]).collect();
+        sc.xj = perm.iter().map(|&i| sc.xj[i]).collect();
+        sc.inlier = perm.iter().map(|&i| sc.inlier[i]).collect();
+        sc.on_plane = perm.iter().map(|&i| sc.on_plane[i]).collect();
+        sc
+    }
+
+    fn precision_recall(mask: &[bool], labels: &[bool]) -> (f64, f64) {
+        let tp = mask.iter().zip(labels).filter(|(m, l)| **m && **l).count() as f64;
+        let found = mask.iter().filter(|m| **m).count() as f64;
+        let truth = labels.iter().filter(|l| **l).count() as f64;
+        (tp / found, tp / truth)
+    }
+
+    /// RMS of the Sampson distance (px) of the correspondences selected by `which`.
+    fn sampson_rms(f: &Mat3, sc: &Scene, which: &[bool]) -> f64 {
+        let chosen: Vec<f64> = (0..sc.xi.len())
+            .filter(|&k| which[k])
+            .map(|k| sampson_fundamental_sq(f, &sc.xi[k], &sc.xj[k]))
+            .collect();
+        (chosen.iter().sum::<f64>() / chosen.len() as f64).sqrt()
+    }
+
+    /// RMS Sampson distance (px) of noise-free correspondences of fresh points in general
+    /// position: how well `f` represents the true epipolar geometry away from the data.
+    fn generalization_rms(f: &Mat3, sc: &Scene) -> f64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(999);
+        let mut s = 0.0;
+        for _ in 0..200 {
+            let u = Vec2::new(rng.random_range(0.0..640.0), rng.random_range(0.0..480.0));
+            let x = back_project(&u, rng.random_range(4.0..12.0));
+            s += sampson_fundamental_sq(f, &project(&sc.pi, &x), &project(&sc.pj, &x));
+        }
+        (s / 200.0).sqrt()
+    }
+
+    #[test]
+    fn pixel_metric_residuals_match_the_pixel_sampson_errors() {
+        let sc = scene(50, 0.2, 0.3, 1);
+        let data = TwoViewData::new(&sc.xi, &sc.xj, 2.0).unwrap();
+        // Standardized models of the true F and H.
+        let f_std = data.tj.t_inv.transpose() * sc.f * data.ti.t_inv;
+        let h_std = data.tj.t * sc.h * data.ti.t_inv;
+        assert!(
+            crate::geom::projective_distance(
+                data.fundamental_to_pixels(&f_std).as_slice(),
+                normalize_fundamental(&sc.f).as_slice()
+            ) < 1e-12
+        );
+        for k in 0..sc.xi.len() {
+            let f_px = sampson_fundamental_sq(&sc.f, &sc.xi[k], &sc.xj[k]) / 4.0;
+            let h_px = sampson_homography_sq(&sc.h, &sc.xi[k], &sc.xj[k]) / 4.0;
+            assert!(
+                (data.sampson_f(&f_std, k) - f_px).abs() <= 1e-9 * f_px.max(1.0),
+                "F {k}"
+            );
+            assert!(
+                (data.sampson_h(&h_std, k) - h_px).abs() <= 1e-9 * h_px.max(1.0),
+                "H {k}"
+            );
+        }
+    }
+
+    #[test]
+    fn fundamental_with_30_and_50_percent_outliers() {
+        // About 1000 true inliers each: with the χ²₁(0.99) threshold ~1 % of them are missed,
+        // so recall ≥ 0.98 leaves a margin of ~3 standard deviations of the miss count.
+        for (outliers, n, seed) in [(0.3, 1400, 2u64), (0.5, 2000, 3)] {
+            let sc = scene(n, outliers, 0.0, seed);
+            let out = ransac_fundamental(&sc.xi, &sc.xj, &RobustOptions::default()).unwrap();
+            let (precision, recall) = precision_recall(&out.outcome.inliers, &sc.inlier);
+            assert!(
+                precision >= 0.98 && recall >= 0.98,
+                "{outliers}: p {precision} r {recall}"
+            );
+            // Compared with the outlier-free normalized 8-point fit on the true inliers.
+            let (ai, aj): (Vec<Vec2>, Vec<Vec2>) = (0..sc.xi.len())
+                .filter(|&k| sc.inlier[k])
+                .map(|k| (sc.xi[k], sc.xj[k]))
+                .unzip();
+            let reference = fundamental_8point(&ai, &aj).unwrap();
+            let rms = sampson_rms(&out.f, &sc, &sc.inlier);
+            let rms_ref = sampson_rms(&reference, &sc, &sc.inlier);
+            assert!(
+                rms <= 1.03 * rms_ref,
+                "{outliers}: RMS {rms} vs 8-point {rms_ref}"
+            );
+            // σ = 1 px per coordinate: the Sampson distance of an inlier has RMS ≈ 1.
+            assert!((0.85..1.15).contains(&rms), "{rms}");
+            assert!(generalization_rms(&out.f, &sc) < 0.5);
+            assert_eq!(out.f, out.outcome.model);
+            assert!(!out.degeneracy.dominant_plane, "{}", out.degeneracy.note);
+            assert!(out.degeneracy.gric_f < out.degeneracy.gric_h);
+            assert!(out.f.determinant().abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn fundamental_does_not_depend_on_the_pixel_frame() {
+        let sc = scene(300, 0.3, 0.0, 4);
+        let base = ransac_fundamental(&sc.xi, &sc.xj, &RobustOptions::default()).unwrap();
+        // Scale both images by 3 and shift them; σ scales with the pixels.
+        let (s, di, dj) = (3.0, Vec2::new(-500.0, 70.0), Vec2::new(1000.0, -20.0));
+        let xi: Vec<Vec2> = sc.xi.iter().map(|p| p * s + di).collect();
+        let xj: Vec<Vec2> = sc.xj.iter().map(|p| p * s + dj).collect();
+        let opts = RobustOptions {
+            sigma_px: 3.0,
+            ..RobustOptions::default()
+        };
+        let moved = ransac_fundamental(&xi, &xj, &opts).unwrap();
+        assert_eq!(base.outcome.inliers, moved.outcome.inliers);
+        let ti = crate::standardize::ImageTransform::scale_about(s, -di / s);
+        let tj = crate::standardize::ImageTransform::scale_about(s, -dj / s);
+        let back = tj.t.transpose() * moved.f * ti.t;
+        assert!(crate::geom::projective_distance(back.as_slice(), base.f.as_slice()) < 1e-6);
+    }
+
+    #[test]
+    fn dominant_plane_is_flagged_and_parallax_fixes_f() {
+        let sc = scene(600, 0.2, 0.95, 5);
+        let out = ransac_fundamental(&sc.xi, &sc.xj, &RobustOptions::default()).unwrap();
+        let d = &out.degeneracy;
+        assert!(d.dominant_plane, "{}", d.note);
+        assert!(d.note.contains("off"), "{}", d.note);
+        let (precision, recall) = precision_recall(&out.outcome.inliers, &sc.inlier);
+        assert!(
+            precision >= 0.98 && recall >= 0.98,
+            "p {precision} r {recall}"
+        );
+        // The off-plane inliers are found, and F holds for points off the plane.
+        let off: Vec<bool> = (0..sc.xi.len())
+            .map(|k| sc.inlier[k] && !sc.on_plane[k])
+            .collect();
+        let found_off = (0..off.len())
+            .filter(|&k| off[k] && out.outcome.inliers[k])
+            .count();
+        assert!(found_off + 1 >= off.iter().filter(|o| **o).count());
+        let g = generalization_rms(&out.f, &sc);
+        assert!(g < 2.0, "F off the plane: {g} px ({})", d.note);
+        assert!(d.plane_and_parallax_used && out.outcome.repaired_samples >= 1);
+        assert!(d.parallax_inliers > d.parallax_chance_limit, "{}", d.note);
+        let h = d.homography.unwrap();
+        assert!(
+            crate::geom::projective_distance(h.as_slice(), normalize_homography(&sc.h).as_slice())
+                < 1e-2
+        );
+    }
+
+    #[test]
+    fn pure_plane_is_flagged() {
+        let sc = scene(300, 0.2, 1.0, 6);
+        let out = ransac_fundamental(&sc.xi, &sc.xj, &RobustOptions::default()).unwrap();
+        let d = &out.degeneracy;
+        assert!(d.dominant_plane && d.gric_h < d.gric_f, "{}", d.note);
+        assert!(d.note.contains("F is not determined"), "{}", d.note);
+        assert!(d.parallax_inliers <= d.parallax_chance_limit, "{}", d.note);
+        assert!(d.homography_inliers >= 230, "{}", d.homography_inliers);
+    }
+
+    #[test]
+    fn homography_with_outliers() {
+        let sc = scene(400, 0.4, 1.0, 7);
+        let out = ransac_homography(&sc.xi, &sc.xj, &RobustOptions::default()).unwrap();
+        let (precision, recall) = precision_recall(&out.outcome.inliers, &sc.inlier);
+        assert!(
+            precision >= 0.98 && recall >= 0.98,
+            "p {precision} r {recall}"
+        );
+        // Noise-free plane points transfer to within a fraction of a pixel.
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut s = 0.0;
+        for _ in 0..100 {
+            let u = Vec2::new(rng.random_range(0.0..640.0), rng.random_range(0.0..480.0));
+            let y = sc.h * hom(&u);
+            s += symmetric_transfer_sq(&out.h, &u, &Vec2::new(y.x / y.z, y.y / y.z));
+        }
+        let rms = (s / 100.0).sqrt();
+        // ~240 inliers at σ = 1 px: the estimation error of an 8-parameter fit is about
+        // σ √(8 / 480) ≈ 0.13 px per coordinate, summed over both transfer directions and
+        // larger towards the image corners.
+        assert!(rms < 0.8, "transfer RMS {rms}");
+        assert!(out.h[(2, 2)] > 0.0 && (out.h.norm() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_input_is_refused() {
+        let sc = scene(20, 0.0, 0.0, 8);
+        let opts = RobustOptions::default();
+        assert!(!ransac_fundamental(&sc.xi, &sc.xj[..19], &opts)
+            .unwrap_err()
+            .is_degenerate());
+        let mut bad = sc.xi.clone();
+        bad[3].x = f64::NAN;
+        assert!(!ransac_homography(&bad, &sc.xj, &opts)
+            .unwrap_err()
+            .is_degenerate());
+        let err = ransac_fundamental(&sc.xi[..6], &sc.xj[..6], &opts).unwrap_err();
+        assert!(
+            err.is_degenerate() && err.to_string().contains("fewer than the 7"),
+            "{err}"
+        );
+        let same = vec![Vec2::new(3.0, 4.0); 20];
+        assert!(ransac_fundamental(&same, &sc.xj, &opts)
+            .unwrap_err()
+            .is_degenerate());
+        // Unrelated random points: no F has support beyond chance at a tight threshold.
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let rand_pts = |rng: &mut ChaCha8Rng| -> Vec<Vec2> {
+            (0..40)
+                .map(|_| Vec2::new(rng.random_range(0.0..640.0), rng.random_range(0.0..480.0)))
+                .collect()
+        };
+        let (a, b) = (rand_pts(&mut rng), rand_pts(&mut rng));
+        let tight = RobustOptions {
+            sigma_px: 0.01,
+            ..RobustOptions::default()
+        };
+        let err = ransac_fundamental(&a, &b, &tight).unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("no fundamental matrix is supported by more than"),
+            "{err}"
+        );
+        assert!(err.to_string().contains("of 40 correspondences"), "{err}");
+    }
+
+    #[test]
+    fn fundamental_is_reproducible_and_thread_count_independent() {
+        let sc = scene(400, 0.4, 0.0, 11);
+        let opts = RobustOptions {
+            seed: 5,
+            ..RobustOptions::default()
+        };
+        let run = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| ransac_fundamental(&sc.xi, &sc.xj, &opts).unwrap())
+        };
+        let one = run(1);
+        assert!(one.outcome.iterations > 64, "want several batches");
+        assert_eq!(one, run(2));
+        assert_eq!(one, run(3));
+        let again = ransac_fundamental(&sc.xi, &sc.xj, &opts).unwrap();
+        assert_eq!(one, again);
+    }
+
+    /// Timings of `ransac_fundamental` (run with `--release -- --ignored --nocapture`).
+    #[test]
+    #[ignore = "timing report, not a check"]
+    fn timing_ransac_fundamental() {
+        for n in [100usize, 1000] {
+            let sc = scene(n, 0.3, 0.0, 10);
+            let runs = if n == 100 { 50 } else { 10 };
+            let start = std::time::Instant::now();
+            let mut last = None;
+            for seed in 0..runs {
+                let opts = RobustOptions {
+                    seed,
+                    ..RobustOptions::default()
+                };
+                last = Some(ransac_fundamental(&sc.xi, &sc.xj, &opts).unwrap());
+            }
+            let per_run = start.elapsed().as_secs_f64() / runs as f64;
+            // The search alone, without the model selection against a homography.
+            let data = TwoViewData::new(&sc.xi, &sc.xj, 1.0).unwrap();
+            let problem = FundamentalProblem {
+                data: &data,
+                h_threshold_sq: chi2_quantile(2, 0.99),
+                confidence: 0.999,
+            };
+            let start = std::time::Instant::now();
+            for seed in 0..runs {
+                let opts = RobustOptions {
+                    seed,
+                    ..RobustOptions::default()
+                };
+                lo_msac(&problem, &opts).unwrap();
+            }
+            let search = start.elapsed().as_secs_f64() / runs as f64;
+            let out = last.unwrap();
+            let (p, r) = precision_recall(&out.outcome.inliers, &sc.inlier);
+            eprintln!(
+                "n = {n}: {:.2} ms per call ({:.2} ms search); {} hypotheses, {} models, {} SPRT rejections, {} LO, \
+                 {} residual evaluations; precision {p:.3} recall {r:.3}",
+                per_run * 1e3,
+                search * 1e3,
+                out.outcome.iterations,
+                out.outcome.models_evaluated,
+                out.outcome.sprt_rejections,
+                out.outcome.local_optimizations,
+                out.outcome.residual_evaluations
+            );
+        }
+    }
+}

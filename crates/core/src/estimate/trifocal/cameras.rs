@@ -1,0 +1,803 @@
+//! Epipoles, fundamental matrices and cameras from a trifocal tensor, and Hartley's algebraic
+//! estimate of a consistent tensor, all in the convention of CONVENTIONS.md.
+//!
+//! With `P_i = [I | 0]` (centre `C_i = (0, 0, 0, −1)`), `P_j = [A | a]`, `P_k = [B | b]`, the
+//! definition `T[a][b][c] = (−1)^a det[P_i without row a; row b of P_j; row c of P_k]` expands
+//! (Laplace along the two unit rows of `P_i`) to
+//!
+//! `T[a] = A_a bᵀ − a (B_a)ᵀ`   (`A_a`, `B_a` the columns `a` of `A`, `B`),
+//!
+//! and the epipoles are `e_i^j = P_j C_i = −a`, `e_i^k = −b`. Hence:
+//! - every slice `T[a]` has `e_i^j` in its column space and `e_i^k` in its row space, so
+//!   `e_i^j` is perpendicular to the left null vectors of the three slices and `e_i^k` to their
+//!   right null vectors (the common perpendicular of three vectors: an SVD);
+//! - for fixed epipoles `T` is *linear* in the 18 entries of `A`, `B`; that map has rank 15
+//!   (`A → A + a vᵀ`, `B → B + b vᵀ` leaves `T` unchanged: the choice of the plane at
+//!   infinity), and any unit scaling of the epipole columns is absorbed by scaling `A`, `B`, so
+//!   a consistent tensor is reproduced exactly, scale included;
+//! - `F_ji = [e_i^j]× P_j P_i⁺ = −[a]× A` and `[a]× T[a] b = ‖b‖² [a]× A_a`, so the columns of
+//!   `F_ji` are `−[e_i^j]× T[a] e_i^k`; likewise the columns of `F_ki = −[b]× B` are
+//!   `[e_i^k]× T[a]ᵀ e_i^j` (both up to positive factors).
+//!
+//! Extraction works in the coordinates the tensor is given in. For a consistent tensor
+//! (from cameras, from exact data, or from [`trifocal_algebraic`]) that is exact in any frame
+//! (in pixel coordinates the epipoles are polished by a bounded Levenberg–Marquardt step to
+//! remove the rounding errors of the badly scaled slices). For an inconsistent one (a linear
+//! estimate from noisy data) the projection onto consistent tensors is a least-squares fit
+//! in the given coordinates, and pixel coordinates weigh the entries very unevenly. Measured
+//! at σ = 1 px (30 point triples, cameras 4 units from a unit ball, f ≈ 800 px; 100 held-out
+//! points transferred from noise-free `x_i`, `x_j` into view `k`; mean over 20 scenes): the
+//! linear tensor transfers with 1.37 px, the cameras extracted from it in Hartley coordinates
+//! ([`cameras_from_trifocal_in_frames`]) with 1.77 px, extracted from the pixel tensor with
+//! 53 px. No frame computed from the tensor alone helped (isotropic balancing about the
+//! origin: 30–55 px; whitening its flattenings: thousands of px). For noisy data use
+//! [`trifocal_algebraic`] (consistent; 1.29 px on the same scenes) or
+//! [`cameras_from_trifocal_in_frames`].
+
+use super::linear::{
+    design_matrix, feature_frames, normalized, solve_design, standardize_features,
+    transform_trifocal, unit_with_sign, validate_features, Deficiency, TrifocalFeatures,
+};
+use crate::error::{MvgError, Result};
+use crate::geom::{skew, Mat3, Mat34, Vec3};
+use crate::linalg::null_vector;
+use crate::standardize::ImageTransform;
+use crate::tensor::{trifocal_from_cameras, Trifocal};
+use nalgebra::{DMatrix, DVector};
+
+/// Refuse a tensor with a non-finite entry or all entries zero.
+fn check_tensor(t: &Trifocal) -> Result<()> {
+    let a = t.to_array();
+    if !a.iter().all(|v| v.is_finite()) {
+        return Err(MvgError::argument(
+            "t",
+            "the trifocal tensor has a non-finite entry",
+        ));
+    }
+    if t.norm() == 0.0 {
+        return Err(MvgError::argument("t", "the trifocal tensor is zero"));
+    }
+    Ok(())
+}
+
+/// The unit vector most nearly perpendicular to all of `vs` (least-squares null vector of the
+/// matrix with rows `vs`); `None` when that direction is not unique (the `vs` are parallel).
+fn common_perpendicular(vs: &[Vec3]) -> Option<Vec3> {
+    let n = DMatrix::from_fn(vs.len().max(3), 3, |r, c| vs.get(r).map_or(0.0, |v| v[c]));
+    let (e, sv) = null_vector(&n).ok()?;
+    (sv[1] > 1e-8 * sv[0]).then(|| Vec3::new(e[0], e[1], e[2]))
+}
+
+/// A slice whose second singular value is below this fraction of its first has rank < 2: its
+/// null vectors are ambiguous and it is left out of the epipole estimate.
+const SLICE_RANK_TOLERANCE: f64 = 1e-10;
+
+/// Epipoles `(e_i^j, e_i^k)` of a (well-scaled) tensor, unit norm, signs arbitrary: the common
+/// perpendiculars of the slices' left and right null vectors.
+fn epipoles_raw(t: &Trifocal) -> Result<(Vec3, Vec3)> {
+    let scale = t.norm();
+    let (mut left, mut right) = (Vec::new(), Vec::new());
+    for s in &t.slices {
+        let svd = s.svd(true, true);
+        let (u, vt) = match (svd.u, svd.v_t) {
+            (Some(u), Some(vt)) => (u, vt),
+            _ => continue,
+        };
+        let sv = svd.singular_values;
+        let mut order = [0usize, 1, 2];
+        order.sort_by(|&p, &q| sv[q].total_cmp(&sv[p]));
+        if !(sv[order[0]] > 1e-12 * scale) || sv[order[1]] <= SLICE_RANK_TOLERANCE * sv[order[0]] {
+            continue;
+        }
+        left.push(u.column(order[2]).into_owned());
+        right.push(vt.row(order[2]).transpose());
+    }
+    let none = || {
+        MvgError::degenerate(
+            "the epipoles cannot be found from the trifocal tensor: its slices are not of rank 2 \
+             with a common column and row space (coincident camera centres, or not a trifocal tensor)",
+            "estimate the tensor from views with distinct centres and features in general position",
+        )
+    };
+    if left.len() < 2 {
+        return Err(none());
+    }
+    let e_j = common_perpendicular(&left).ok_or_else(none)?;
+    let e_k = common_perpendicular(&right).ok_or_else(none)?;
+    Ok((e_j, e_k))
+}
+
+/// A unit vector with the sign convention of the epipoles: largest-magnitude component positive.
+fn signed_unit(v: &Vec3) -> Vec3 {
+    let mut a = [v.x, v.y, v.z];
+    unit_with_sign(&mut a);
+    Vec3::from(a)
+}
+
+/// Epipoles `e_i^j` and `e_i^k` (images of centre `i` in views `j` and `k`) from `t`, in the
+/// coordinates of `t`.
+///
+/// `e_i^j` lies in the column space of every slice `T[a] = A_a bᵀ − a B_aᵀ` (module
+/// documentation), so it is the common perpendicular of the slices' left null vectors;
+/// `e_i^k` likewise of their right null vectors. When `t` is consistent to within `10⁻⁶`
+/// (relative misfit of its projection onto the tensors with these epipoles), the pair is then
+/// polished by Levenberg–Marquardt on that misfit, moving each by at most `10⁻⁶` rad, which
+/// removes the rounding errors of badly scaled (pixel) slices. Unit norm; sign:
+/// largest-magnitude component positive (a tensor fixes no sign of its epipoles: either can be
+/// flipped by re-signing the cameras without changing `T`). [`cameras_from_trifocal`] returns
+/// cameras whose epipoles `P_j C_i`, `P_k C_i` are exactly these.
+///
+/// Errors: [`MvgError::InvalidInput`] for a non-finite or zero tensor; [`MvgError::Degenerate`]
+/// when fewer than two slices have rank 2 or their null vectors do not fix a unique
+/// perpendicular (coincident centres; not a trifocal tensor).
+pub fn trifocal_epipoles(t: &Trifocal) -> Result<(Vec3, Vec3)> {
+    check_tensor(t)?;
+    let (ej, ek) = epipoles_raw(t)?;
+    let tv = DVector::from_column_slice(&t.to_array());
+    let misfit = |ej: &Vec3, ek: &Vec3| -> Result<(DVector<f64>, DVector<f64>)> {
+        let range = camera_map_range(&-ej, &-ek)?;
+        Ok((&tv - &range.u * (range.u.transpose() * &tv), tv.clone()))
+    };
+    // Only a nearly consistent tensor is worth polishing: the bounded move cannot matter for
+    // an inconsistent one.
+    let (r0, _) = misfit(&ej, &ek)?;
+    let (ej, ek) = if r0.norm() <= POLISH_MISFIT * tv.norm() {
+        refine_epipoles(ej, ek, &misfit, EPIPOLE_POLISH, (1e-13 * tv.norm()).powi(2))?
+    } else {
+        (ej, ek)
+    };
+    Ok((signed_unit(&ej), signed_unit(&ek)))
+}
+
+/// The two fundamental matrices `F_ji` and `F_ki` implied by `t` (`x_jᵀ F_ji x_i = 0`,
+/// `x_kᵀ F_ki x_i = 0`), unit Frobenius norm.
+///
+/// Column `a` of `F_ji` is `−[e_i^j]× T[a] e_i^k`, of `F_ki` is `[e_i^k]× T[a]ᵀ e_i^j`, with the
+/// epipoles of [`trifocal_epipoles`]; for a consistent tensor these are positive multiples of
+/// [`crate::tensor::fundamental_from_cameras`] of the cameras of [`cameras_from_trifocal`]
+/// (module documentation). Both have rank 2 by construction.
+///
+/// Errors: those of [`trifocal_epipoles`], and [`MvgError::Degenerate`] when a matrix vanishes.
+pub fn fundamentals_from_trifocal(t: &Trifocal) -> Result<(Mat3, Mat3)> {
+    let (ej, ek) = trifocal_epipoles(t)?;
+    let (sj, sk) = (skew(&ej), skew(&ek));
+    let fji = Mat3::from_columns(&[0, 1, 2].map(|a| -(sj * t.slices[a] * ek)));
+    let fki = Mat3::from_columns(&[0, 1, 2].map(|a| sk * t.slices[a].transpose() * ej));
+    let unit_f = |f: Mat3| -> Result<Mat3> {
+        let n = f.norm();
+        if n > 1e-14 * t.norm() * ej.norm() * ek.norm() && n.is_finite() {
+            Ok(f / n)
+        } else {
+            Err(MvgError::degenerate(
+                "the fundamental matrix implied by the trifocal tensor vanishes",
+                "check that the tensor comes from three views with distinct centres",
+            ))
+        }
+    };
+    Ok((unit_f(fji)?, unit_f(fki)?))
+}
+
+/// The linear map `(A, B) ↦ T` for fixed fourth columns `a`, `b` of `P_j = [A | a]`,
+/// `P_k = [B | b]` (with `P_i = [I | 0]`): `T[a][b][c] = A[b][a] b[c] − a[b] B[c][a]`.
+/// Unknowns: `A` row-major in `0..9`, `B` row-major in `9..18`.
+fn camera_map(a4: &Vec3, b4: &Vec3) -> DMatrix<f64> {
+    let mut e = DMatrix::zeros(27, 18);
+    for a in 0..3 {
+        for b in 0..3 {
+            for c in 0..3 {
+                let r = 9 * a + 3 * b + c;
+                e[(r, 3 * b + a)] += b4[c];
+                e[(r, 9 + 3 * c + a)] -= a4[b];
+            }
+        }
+    }
+    e
+}
+
+/// Rank of [`camera_map`] for non-zero epipoles.
+const CAMERA_MAP_RANK: usize = 15;
+
+/// The range of [`camera_map`]: `(U_r, σ_r, V_r)` for its 15 non-zero singular values.
+struct CameraMapRange {
+    u: DMatrix<f64>,
+    sigma: DVector<f64>,
+    v: DMatrix<f64>,
+}
+
+fn camera_map_range(a4: &Vec3, b4: &Vec3) -> Result<CameraMapRange> {
+    let svd = camera_map(a4, b4).svd(true, true);
+    let (u, vt) = match (svd.u, svd.v_t) {
+        (Some(u), Some(vt)) => (u, vt),
+        _ => return Err(MvgError::degenerate("SVD failed", "check the tensor")),
+    };
+    let sv = &svd.singular_values;
+    let max = sv.max();
+    let keep: Vec<usize> = (0..sv.len()).filter(|&i| sv[i] > 1e-10 * max).collect();
+    if keep.len() != CAMERA_MAP_RANK {
+        return Err(MvgError::degenerate(
+            "the epipoles do not give a proper camera parametrization of the trifocal tensor",
+            "use views with distinct centres",
+        ));
+    }
+    Ok(CameraMapRange {
+        u: DMatrix::from_fn(27, keep.len(), |r, c| u[(r, keep[c])]),
+        sigma: DVector::from_fn(keep.len(), |i, _| sv[keep[i]]),
+        v: DMatrix::from_fn(18, keep.len(), |r, c| vt[(keep[c], r)]),
+    })
+}
+
+impl CameraMapRange {
+    /// The camera entries `(A, B)` (minimum norm) whose tensor is `U_r y`.
+    fn entries(&self, y: &DVector<f64>) -> DVector<f64> {
+        &self.v * y.component_div(&self.sigma)
+    }
+}
+
+/// `[I | 0]`, `[A | a4]`, `[B | b4]` from the 18 entries of `A`, `B`.
+fn assemble(p: &DVector<f64>, a4: &Vec3, b4: &Vec3) -> [Mat34; 3] {
+    let mut pi = Mat34::zeros();
+    pi.fixed_view_mut::<3, 3>(0, 0).copy_from(&Mat3::identity());
+    let cam = |off: usize, col: &Vec3| {
+        let mut m = Mat34::zeros();
+        for r in 0..3 {
+            for c in 0..3 {
+                m[(r, c)] = p[off + 3 * r + c];
+            }
+        }
+        m.set_column(3, col);
+        m
+    };
+    [pi, cam(0, a4), cam(9, b4)]
+}
+
+/// Cameras `P_i = [I | 0]`, `P_j`, `P_k` with `trifocal_from_cameras(P_i, P_j, P_k) = t`.
+///
+/// Method (module documentation): take the epipoles of [`trifocal_epipoles`], fix the fourth
+/// columns `−e_i^j`, `−e_i^k`, and solve the linear system `t = f(A, B)` (27 equations,
+/// rank 15) in least squares with the minimum-norm `A`, `B`. The result:
+/// `P_j = [A | −e_i^j]`, `P_k = [B | −e_i^k]` with unit epipoles, so `P_j C_i = e_i^j` and
+/// `P_k C_i = e_i^k` exactly (`C_i = (0, 0, 0, −1)`).
+///
+/// For a consistent tensor the cameras reproduce `t` exactly, scale included (any scaling of
+/// the epipole columns is absorbed by `A`, `B`). For an inconsistent one they give the
+/// orthogonal projection of `t`, in the given coordinates, onto the consistent tensors with
+/// `t`'s epipoles — frame-dependent, see the module documentation for how much, and prefer
+/// [`trifocal_algebraic`] or [`cameras_from_trifocal_in_frames`] for noisy data.
+///
+/// Errors: [`MvgError::InvalidInput`] for a non-finite or zero tensor; [`MvgError::Degenerate`]
+/// when the epipoles cannot be found.
+pub fn cameras_from_trifocal(t: &Trifocal) -> Result<[Mat34; 3]> {
+    let (ej, ek) = trifocal_epipoles(t)?;
+    let (a4, b4) = (-ej, -ek);
+    let range = camera_map_range(&a4, &b4)?;
+    let y = range.u.transpose() * DVector::from_column_slice(&t.to_array());
+    if !(y.norm() > 1e-12 * t.norm()) {
+        return Err(MvgError::degenerate(
+            "the trifocal tensor has no component of the form given by its epipoles",
+            "check that the tensor is (close to) a trifocal tensor",
+        ));
+    }
+    Ok(assemble(&range.entries(&y), &a4, &b4))
+}
+
+/// [`cameras_from_trifocal`] done in standardized coordinates: the recipe for a tensor
+/// estimated from noisy data.
+///
+/// `frames` are standardizing transforms `x' = H_v x` of views `i`, `j`, `k` (for example
+/// [`crate::standardize::hartley`] of each view's points, as [`super::trifocal_linear`] uses).
+/// The tensor is moved there ([`transform_trifocal`]), its cameras extracted, and brought back
+/// (`P_v = H_v⁻¹ P_v'`, then the world homography `diag(H_i, 1)` so that `P_i = [I | 0]`), and
+/// `P_k` is scaled so that the tensor of the cameras matches `t` in least squares. For a
+/// consistent tensor the result equals [`cameras_from_trifocal`]'s up to the choice of world
+/// frame; for an inconsistent one the fit is done where the entries are commensurate (see
+/// the module documentation for the difference this makes).
+///
+/// Errors: those of [`cameras_from_trifocal`]; [`MvgError::InvalidInput`] for a singular or
+/// non-finite frame.
+pub fn cameras_from_trifocal_in_frames(
+    t: &Trifocal,
+    frames: &[ImageTransform; 3],
+) -> Result<[Mat34; 3]> {
+    check_tensor(t)?;
+    if frames
+        .iter()
+        .any(|f| !f.t.iter().all(|v| v.is_finite()) || f.t.determinant() == 0.0)
+    {
+        return Err(MvgError::argument(
+            "frames",
+            "every frame must be finite and invertible",
+        ));
+    }
+    let ts = transform_trifocal(t, &frames[0].t, &frames[1].t, &frames[2].t);
+    let c = cameras_from_trifocal(&ts)?;
+    let mut h = nalgebra::Matrix4::identity();
+    h.fixed_view_mut::<3, 3>(0, 0).copy_from(&frames[0].t);
+    let mut cams = [0, 1, 2].map(|v| frames[v].unstandardize_camera(&c[v]) * h);
+    cams[0] = assemble(&DVector::zeros(18), &Vec3::zeros(), &Vec3::zeros())[0];
+    let rec = trifocal_from_cameras(&cams[0], &cams[1], &cams[2]).to_array();
+    let given = t.to_array();
+    let rr: f64 = rec.iter().map(|v| v * v).sum();
+    let s = rec.iter().zip(&given).map(|(x, y)| x * y).sum::<f64>() / rr;
+    if !(s.is_finite() && s != 0.0) {
+        return Err(MvgError::degenerate(
+            "the cameras recovered from the trifocal tensor do not reproduce it",
+            "check that the tensor is (close to) a trifocal tensor",
+        ));
+    }
+    cams[2] *= s;
+    Ok(cams)
+}
+
+/// The algebraic fit for fixed epipoles (standardized coordinates): the cameras, the unit
+/// consistent tensor `t = U_r y` and the residual `D t`.
+struct AlgebraicFit {
+    cams: [Mat34; 3],
+    t: DVector<f64>,
+    residual: DVector<f64>,
+}
+
+/// Minimize `‖D t‖` over unit `t = E p` for the fourth columns `−e_j`, `−e_k`.
+fn algebraic_fit(d: &DMatrix<f64>, ej: &Vec3, ek: &Vec3) -> Result<AlgebraicFit> {
+    let (a4, b4) = (-ej, -ek);
+    let range = camera_map_range(&a4, &b4)?;
+    let (y, _) = null_vector(&(d * &range.u))?;
+    let t = &range.u * &y;
+    Ok(AlgebraicFit {
+        cams: assemble(&range.entries(&y), &a4, &b4),
+        residual: d * &t,
+        t,
+    })
+}
+
+/// An orthonormal pair spanning the plane perpendicular to the unit vector `e`.
+fn tangent_basis(e: &Vec3) -> [Vec3; 2] {
+    let helper = if e.x.abs() < 0.6 {
+        Vec3::x()
+    } else {
+        Vec3::y()
+    };
+    let u = e.cross(&helper).normalize();
+    [u, e.cross(&u)]
+}
+
+/// Epipoles moved by `δ` in their tangent planes (4 parameters), back on the unit sphere.
+fn moved_epipoles(ej: &Vec3, ek: &Vec3, delta: &[f64; 4]) -> (Vec3, Vec3) {
+    let (bj, bk) = (tangent_basis(ej), tangent_basis(ek));
+    (
+        (ej + bj[0] * delta[0] + bj[1] * delta[1]).normalize(),
+        (ek + bk[0] * delta[2] + bk[1] * delta[3]).normalize(),
+    )
+}
+
+/// Levenberg–Marquardt iterations of an epipole refinement.
+const EPIPOLE_ITERATIONS: usize = 30;
+
+/// Largest move of the polish of [`trifocal_epipoles`] (radians): enough to remove the
+/// rounding errors of the null vectors of a consistent tensor's badly scaled pixel slices
+/// (about `10⁻¹⁰` rad), far too little to let an inconsistent tensor's entries pull the
+/// epipoles away (minimizing the misfit in pixel coordinates can move them arbitrarily).
+const EPIPOLE_POLISH: f64 = 1e-6;
+
+/// Relative misfit `‖t − projection‖ / ‖t‖` of the raw epipoles above which no polish is tried.
+const POLISH_MISFIT: f64 = 1e-6;
+
+/// A residual of the two epipoles for [`refine_epipoles`]: the residual vector, and a vector
+/// whose sign fixes the residual's (the residual is negated when that vector's direction
+/// flips between evaluations, as the unit null vector of an SVD may).
+type EpipoleResidual<'a> = dyn Fn(&Vec3, &Vec3) -> Result<(DVector<f64>, DVector<f64>)> + 'a;
+
+/// Minimize `‖r(e_j, e_k)‖²` over the two unit epipoles (4 tangent parameters) by
+/// Levenberg–Marquardt with central-difference derivatives, each epipole staying within the
+/// angle `max_move` (radians, as `|sin|`) of its start. Never increases the cost of the
+/// starting epipoles; stops after [`EPIPOLE_ITERATIONS`], when the cost is at most
+/// `good_enough`, or when the relative decrease falls below `10⁻¹²`.
+fn refine_epipoles(
+    ej: Vec3,
+    ek: Vec3,
+    residual: &EpipoleResidual,
+    max_move: f64,
+    good_enough: f64,
+) -> Result<(Vec3, Vec3)> {
+    let (start_j, start_k) = (ej, ek);
+    let moved_too_far = |nj: &Vec3, nk: &Vec3| {
+        nj.cross(&start_j).norm() > max_move || nk.cross(&start_k).norm() > max_move
+    };
+    let (mut ej, mut ek) = (ej, ek);
+    let (mut r, reference) = residual(&ej, &ek)?;
+    let aligned =
+        |(r, t): (DVector<f64>, DVector<f64>)| if t.dot(&reference) < 0.0 { -r } else { r };
+    let mut lambda = 1e-3;
+    for _ in 0..EPIPOLE_ITERATIONS {
+        let cost = r.norm_squared();
+        if cost <= good_enough {
+            break;
+        }
+        let h = 1e-6;
+        let mut jac = DMatrix::zeros(r.len(), 4);
+        for p in 0..4 {
+            let mut delta = [0.0; 4];
+            delta[p] = h;
+            let (pj, pk) = moved_epipoles(&ej, &ek, &delta);
+            let plus = aligned(residual(&pj, &pk)?);
+            delta[p] = -h;
+            let (mj, mk) = moved_epipoles(&ej, &ek, &delta);
+            let minus = aligned(residual(&mj, &mk)?);
+            jac.set_column(p, &((plus - minus) / (2.0 * h)));
+        }
+        let jtj = jac.transpose() * &jac;
+        let g = jac.transpose() * &r;
+        let floor = 1e-12 * jtj.trace().max(f64::MIN_POSITIVE);
+        let mut improved = None;
+        while lambda < 1e10 {
+            let mut m = jtj.clone();
+            for k in 0..4 {
+                m[(k, k)] += lambda * (jtj[(k, k)] + floor);
+            }
+            let Some(c) = m.cholesky() else {
+                lambda *= 10.0;
+                continue;
+            };
+            let step = c.solve(&(-&g));
+            let (nj, nk) = moved_epipoles(&ej, &ek, &[step[0], step[1], step[2], step[3]]);
+            match residual(&nj, &nk).map(aligned) {
+                Ok(nr) if nr.norm_squared() < cost && !moved_too_far(&nj, &nk) => {
+                    improved = Some((nj, nk, nr));
+                    lambda = (lambda / 10.0).max(1e-12);
+                    break;
+                }
+                _ => lambda *= 10.0,
+            }
+        }
+        let Some((nj, nk, nr)) = improved else { break };
+        let decrease = cost - nr.norm_squared();
+        (ej, ek, r) = (nj, nk, nr);
+        if decrease <= 1e-12 * cost {
+            break;
+        }
+    }
+    Ok((ej, ek))
+}
+
+/// Closest consistent tensor by Hartley's algebraic method, in this project's convention.
+///
+/// 1. Standardize the features as [`super::trifocal_linear`] does and take the linear
+///    estimate `t₀` there (design `D`, rows of [`super::trifocal_linear_raw`]).
+/// 2. Fix the epipoles `e_i^j`, `e_i^k` of `t₀`. Then every consistent tensor with these
+///    epipoles is `t = E p`, `E` the 27×18 map of the camera entries `p = (A, B)` of
+///    `P_j = [A | −e_i^j]`, `P_k = [B | −e_i^k]` (`P_i = [I | 0]`), of rank 15.
+/// 3. Minimize the algebraic error `‖D t‖` subject to `‖t‖ = 1`, `t ∈ range(E)`: with
+///    `E = U Σ Vᵀ` (15 non-zero singular values), `t = U_r y` for the unit null vector `y`
+///    of `D U_r`, and `p = V_r Σ_r⁻¹ y`.
+/// 4. Hartley's outer iteration: refine the two epipoles (4 parameters) by
+///    Levenberg–Marquardt on the algebraic error of step 3 (numerical derivatives; at most
+///    30 iterations, never worse than the epipoles of `t₀`).
+/// 5. Return the tensor of the cameras so found, after undoing the standardization on the
+///    cameras (`P ← H⁻¹ P`): it is consistent by construction (it comes from cameras).
+///
+/// Unit Frobenius norm, entry of largest magnitude positive. Measured at σ = 1 px (30 point
+/// triples, 100 held-out points transferred from noise-free `x_i`, `x_j` into view `k`, mean
+/// over 20 scenes): 1.29 px against 1.37 px for [`super::trifocal_linear`]; with the epipoles
+/// of `t₀` kept (no step 4) 1.38 px, which is why the outer iteration is done. About 4–10 ms.
+///
+/// Errors: [`MvgError::InvalidInput`] for non-finite coordinates or zero lines;
+/// [`MvgError::Degenerate`] as for [`super::trifocal_linear`], or when the linear estimate has
+/// no proper epipoles.
+pub fn trifocal_algebraic(features: &TrifocalFeatures) -> Result<Trifocal> {
+    validate_features(features)?;
+    let frames = feature_frames(features);
+    let standardized = standardize_features(features, &frames);
+    let design = design_matrix(&standardized, None).expect("no weights to check");
+    let t0 = Trifocal::from_array(&solve_design(&design).map_err(Deficiency::to_error)?);
+    // ‖D t‖ = ‖R t‖ for the triangular factor of D: the iterations then cost the same for
+    // any number of features.
+    let d = if design.nrows() > 27 {
+        design.qr().r()
+    } else {
+        design
+    };
+    let (ej, ek) = epipoles_raw(&t0)?;
+    let algebraic = |ej: &Vec3, ek: &Vec3| algebraic_fit(&d, ej, ek).map(|f| (f.residual, f.t));
+    let (ej, ek) = refine_epipoles(ej, ek, &algebraic, f64::INFINITY, 0.0)?;
+    let fit = algebraic_fit(&d, &ej, &ek)?;
+    let [pi, pj, pk] = [0, 1, 2].map(|v| frames[v].unstandardize_camera(&fit.cams[v]));
+    Ok(normalized(&trifocal_from_cameras(&pi, &pj, &pk)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::linear::test_scene::{scene, TestScene};
+    use super::super::linear::{transform_trifocal, trifocal_linear};
+    use super::*;
+    use crate::camera::camera_center;
+    use crate::geom::{hom, projective_distance, Vec2};
+    use crate::tensor::{epipole, fundamental_from_cameras};
+    use crate::triangulate::triangulate_point;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn truth(s: &TestScene) -> Trifocal {
+        trifocal_from_cameras(&s.cameras[0], &s.cameras[1], &s.cameras[2])
+    }
+
+    fn vdist(a: &Vec3, b: &Vec3) -> f64 {
+        projective_distance(a.as_slice(), b.as_slice())
+    }
+
+    fn mdist(a: &Mat3, b: &Mat3) -> f64 {
+        projective_distance(a.as_slice(), b.as_slice())
+    }
+
+    fn rel(a: &Trifocal, b: &Trifocal) -> f64 {
+        let (x, y) = (a.to_array(), b.to_array());
+        x.iter()
+            .zip(&y)
+            .map(|(p, q)| (p - q).powi(2))
+            .sum::<f64>()
+            .sqrt()
+            / b.norm()
+    }
+
+    #[test]
+    fn epipoles_and_fundamentals_match_the_cameras() {
+        for seed in 0..10 {
+            let s = scene(1000 + seed, 3, 1, 0);
+            let p = &s.cameras;
+            let t = truth(&s);
+            let (ej, ek) = trifocal_epipoles(&t).unwrap();
+            assert!((ej.norm() - 1.0).abs() < 1e-12 && (ek.norm() - 1.0).abs() < 1e-12);
+            assert!(vdist(&ej, &epipole(&p[0], &p[1])) < 1e-9, "seed {seed}");
+            assert!(vdist(&ek, &epipole(&p[0], &p[2])) < 1e-9, "seed {seed}");
+            assert!(ej[ej.iamax()] > 0.0 && ek[ek.iamax()] > 0.0);
+            let (fji, fki) = fundamentals_from_trifocal(&t).unwrap();
+            assert!((fji.norm() - 1.0).abs() < 1e-12);
+            assert!(mdist(&fji, &fundamental_from_cameras(&p[0], &p[1])) < 1e-9);
+            assert!(mdist(&fki, &fundamental_from_cameras(&p[0], &p[2])) < 1e-9);
+            // Same sign as the fundamental matrices of the recovered cameras.
+            let c = cameras_from_trifocal(&t).unwrap();
+            let fc = fundamental_from_cameras(&c[0], &c[1]);
+            assert!(fc.dot(&fji) > 0.0 && mdist(&fc, &fji) < 1e-9);
+            let fc = fundamental_from_cameras(&c[0], &c[2]);
+            assert!(fc.dot(&fki) > 0.0 && mdist(&fc, &fki) < 1e-9);
+            // Epipolar constraint on the true projections.
+            let x = s.points[0];
+            let (xi, xj, xk) = (p[0] * x, p[1] * x, p[2] * x);
+            assert!(xj.dot(&(fji * xi)).abs() < 1e-10 * xi.norm() * xj.norm());
+            assert!(xk.dot(&(fki * xi)).abs() < 1e-10 * xi.norm() * xk.norm());
+        }
+    }
+
+    #[test]
+    fn cameras_reproduce_the_tensor_with_its_scale() {
+        for seed in 0..10 {
+            let s = scene(1100 + seed, 3, 20, 0);
+            // Any scale, including one far from 1.
+            let t0 = truth(&s);
+            let t = Trifocal {
+                slices: t0.slices.map(|m| m * -3.7e-4),
+            };
+            let c = cameras_from_trifocal(&t).unwrap();
+            assert_eq!(c[0].fixed_view::<3, 3>(0, 0).into_owned(), Mat3::identity());
+            assert_eq!(c[0].column(3).norm(), 0.0);
+            let back = trifocal_from_cameras(&c[0], &c[1], &c[2]);
+            assert!(rel(&back, &t) < 1e-9, "seed {seed}: {}", rel(&back, &t));
+            // The cameras' epipoles are exactly those of trifocal_epipoles.
+            let (ej, ek) = trifocal_epipoles(&t).unwrap();
+            let ci = camera_center(&c[0]);
+            assert!((c[1] * ci - ej).norm() < 1e-12 && (c[2] * ci - ek).norm() < 1e-12);
+            // Transfer through the recovered (projective) cameras: triangulate from views
+            // i and j, reproject into k.
+            for p in 0..s.points.len() {
+                let x = [0, 1, 2].map(|v| hom(&s.project(v, p)));
+                let tp = triangulate_point(&c[..2], &x[..2]).unwrap();
+                let y = c[2] * tp.x;
+                let err = (Vec2::new(y.x / y.z, y.y / y.z) - s.project(2, p)).norm();
+                assert!(err < 1e-6, "seed {seed} point {p}: transfer error {err} px");
+            }
+        }
+    }
+
+    #[test]
+    fn extraction_is_covariant_with_image_coordinates() {
+        let s = scene(1200, 3, 0, 0);
+        let t = truth(&s);
+        let h = crate::standardize::ImageTransform::scale_about(1000.0, Vec2::new(30.0, -5.0));
+        let ts = transform_trifocal(&t, &h.t, &h.t, &h.t);
+        let (ej, ek) = trifocal_epipoles(&t).unwrap();
+        let (ejs, eks) = trifocal_epipoles(&ts).unwrap();
+        assert!(vdist(&ejs, &(h.t * ej)) < 1e-9 && vdist(&eks, &(h.t * ek)) < 1e-9);
+        let c = cameras_from_trifocal(&ts).unwrap();
+        assert!(rel(&trifocal_from_cameras(&c[0], &c[1], &c[2]), &ts) < 1e-9);
+    }
+
+    /// Points `0..FRESH` are held out; `FRESH..` are measured with noise and fitted.
+    const FRESH: usize = 100;
+
+    /// Mean transfer error (px) of `t` on the held-out points: noise-free `x_i`, `x_j`
+    /// transferred into view `k` against the true `x_k` — the accuracy of the tensor itself.
+    pub(crate) fn transfer_error(t: &Trifocal, s: &TestScene) -> f64 {
+        let total: f64 = (0..FRESH)
+            .map(|p| {
+                let y = t
+                    .transfer_point(&hom(&s.project(0, p)), &hom(&s.project(1, p)))
+                    .unwrap();
+                (Vec2::new(y.x / y.z, y.y / y.z) - s.project(2, p)).norm()
+            })
+            .sum();
+        total / FRESH as f64
+    }
+
+    /// 30 point triples with Gaussian noise σ = 1 px (plus the held-out points).
+    fn noisy_features(seed: u64) -> (TestScene, TrifocalFeatures) {
+        let s = scene(1300 + seed, 3, FRESH + 30, 0);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let xs = [0, 1, 2].map(|v| s.noisy_view(v, 1.0, &mut rng));
+        let f = TrifocalFeatures {
+            points: (FRESH..FRESH + 30)
+                .map(|p| [xs[0][p], xs[1][p], xs[2][p]])
+                .collect(),
+            ..Default::default()
+        };
+        (s, f)
+    }
+
+    #[test]
+    fn algebraic_estimate_is_consistent_and_no_worse_than_linear() {
+        let (mut lin_sum, mut alg_sum) = (0.0, 0.0);
+        let trials = 20;
+        for seed in 0..trials {
+            let (s, f) = noisy_features(seed);
+            let lin = trifocal_linear(&f).unwrap();
+            let alg = trifocal_algebraic(&f).unwrap();
+            assert!((alg.norm() - 1.0).abs() < 1e-12);
+            // Consistent: the cameras extracted from it reproduce it; the linear one does not.
+            let c = cameras_from_trifocal(&alg).unwrap();
+            let back = trifocal_from_cameras(&c[0], &c[1], &c[2]);
+            assert!(rel(&back, &alg) < 1e-9, "seed {seed}: {}", rel(&back, &alg));
+            // The linear one is not: in standardized coordinates (where its entries are
+            // commensurate) its extracted cameras leave a visible misfit.
+            let h = feature_frames(&f);
+            let lin_std = transform_trifocal(&lin, &h[0].t, &h[1].t, &h[2].t);
+            let c = cameras_from_trifocal(&lin_std).unwrap();
+            let back = trifocal_from_cameras(&c[0], &c[1], &c[2]);
+            assert!(
+                rel(&back, &lin_std) > 1e-3,
+                "seed {seed}: the linear estimate should be inconsistent"
+            );
+            let (el, ea) = (transfer_error(&lin, &s), transfer_error(&alg, &s));
+            // σ = 1 px on 30 triples: both within a few px of the truth (the worst of the
+            // 20 scenes, reaches about 5.5 px).
+            eprintln!("seed {seed}: linear {el:.3} px, algebraic {ea:.3} px");
+            assert!(
+                el < 10.0 && ea < 10.0,
+                "seed {seed}: linear {el}, algebraic {ea}"
+            );
+            lin_sum += el;
+            alg_sum += ea;
+        }
+        let (lin_mean, alg_mean) = (lin_sum / trials as f64, alg_sum / trials as f64);
+        eprintln!(
+            "mean transfer error at 1 px: linear {lin_mean:.3} px, algebraic {alg_mean:.3} px"
+        );
+        assert!(
+            alg_mean <= lin_mean,
+            "algebraic {alg_mean} vs linear {lin_mean}"
+        );
+    }
+
+    #[test]
+    fn cameras_from_a_standardized_noisy_tensor_degrade_gracefully() {
+        let trials = 20;
+        let (mut sum_std, mut sum_lin, mut sum_pix) = (0.0, 0.0, 0.0);
+        for seed in 0..trials {
+            let (s, f) = noisy_features(seed);
+            let lin = trifocal_linear(&f).unwrap();
+            let c = cameras_from_trifocal_in_frames(&lin, &feature_frames(&f)).unwrap();
+            assert_eq!(c[0], Mat34::identity());
+            let back = trifocal_from_cameras(&c[0], &c[1], &c[2]);
+            let e = transfer_error(&back, &s);
+            assert!(e < 12.0, "seed {seed}: {e} px");
+            sum_std += e;
+            sum_lin += transfer_error(&lin, &s);
+            let c = cameras_from_trifocal(&lin).unwrap();
+            sum_pix += transfer_error(&trifocal_from_cameras(&c[0], &c[1], &c[2]), &s);
+        }
+        let n = trials as f64;
+        let (std, pix, lin) = (sum_std / n, sum_pix / n, sum_lin / n);
+        eprintln!(
+            "mean transfer error: cameras of the linear tensor extracted in standardized \
+             coordinates {std:.3} px, in pixels {pix:.3} px (linear tensor {lin:.3} px)"
+        );
+        assert!(std < 2.0 * lin && std < pix);
+    }
+
+    #[test]
+    fn cameras_in_frames_reproduce_a_consistent_tensor() {
+        let s = scene(1250, 3, 20, 0);
+        let t = truth(&s);
+        let frames = [0, 1, 2]
+            .map(|v| crate::standardize::hartley((0..20).map(|p| s.project(v, p))).unwrap());
+        let c = cameras_from_trifocal_in_frames(&t, &frames).unwrap();
+        assert_eq!(c[0], Mat34::identity());
+        assert!(rel(&trifocal_from_cameras(&c[0], &c[1], &c[2]), &t) < 1e-9);
+        let bad = [ImageTransform {
+            t: Mat3::zeros(),
+            t_inv: Mat3::zeros(),
+        }; 3];
+        assert!(matches!(
+            cameras_from_trifocal_in_frames(&t, &bad).unwrap_err(),
+            MvgError::InvalidInput { .. }
+        ));
+    }
+
+    #[test]
+    fn noise_free_algebraic_estimate_is_exact() {
+        let s = scene(1400, 3, 7, 13);
+        let f = TrifocalFeatures {
+            points: (0..7).map(|p| [0, 1, 2].map(|v| s.project(v, p))).collect(),
+            lines: (0..13)
+                .map(|l| [0, 1, 2].map(|v| s.line_image(v, l)))
+                .collect(),
+            ..Default::default()
+        };
+        let t = trifocal_algebraic(&f).unwrap();
+        assert!(projective_distance(&t.to_array(), &truth(&s).to_array()) < 1e-9);
+    }
+
+    #[test]
+    fn bad_and_degenerate_tensors_are_refused() {
+        let s = scene(1500, 3, 0, 0);
+        let mut t = truth(&s);
+        t.slices[1][(2, 0)] = f64::INFINITY;
+        for r in [
+            trifocal_epipoles(&t).map(|_| ()),
+            cameras_from_trifocal(&t).map(|_| ()),
+            fundamentals_from_trifocal(&t).map(|_| ()),
+        ] {
+            assert!(matches!(r.unwrap_err(), MvgError::InvalidInput { .. }));
+        }
+        let zero = Trifocal {
+            slices: [Mat3::zeros(); 3],
+        };
+        assert!(matches!(
+            cameras_from_trifocal(&zero).unwrap_err(),
+            MvgError::InvalidInput { .. }
+        ));
+        // Centres i and j coincide: every slice has rank 1 and there is no epipole.
+        let pi = s.cameras[0];
+        let c = camera_center(&pi);
+        let (cx, cy, cz) = (c.x / c.w, c.y / c.w, c.z / c.w);
+        let rot = Mat3::new(0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0);
+        let mut pj = Mat34::zeros();
+        pj.fixed_view_mut::<3, 3>(0, 0).copy_from(&(rot * 800.0));
+        pj.set_column(3, &(-(rot * 800.0) * Vec3::new(cx, cy, cz)));
+        let t = trifocal_from_cameras(&pi, &pj, &s.cameras[2]);
+        for r in [
+            trifocal_epipoles(&t).map(|_| ()),
+            cameras_from_trifocal(&t).map(|_| ()),
+            fundamentals_from_trifocal(&t).map(|_| ()),
+        ] {
+            let e = r.unwrap_err();
+            assert!(e.is_degenerate(), "{e}");
+        }
+        // All slices equal: the left null vectors coincide and fix no epipole.
+        let m = truth(&s).slices[0];
+        let t = Trifocal { slices: [m, m, m] };
+        assert!(cameras_from_trifocal(&t).unwrap_err().is_degenerate());
+    }
+
+    #[test]
+    fn algebraic_refuses_bad_and_too_few_features() {
+        let s = scene(1600, 3, 8, 0);
+        let mut f = TrifocalFeatures {
+            points: (0..6).map(|p| [0, 1, 2].map(|v| s.project(v, p))).collect(),
+            ..Default::default()
+        };
+        assert!(trifocal_algebraic(&f).unwrap_err().is_degenerate());
+        f.points.push([0, 1, 2].map(|v| s.project(v, 7)));
+        f.points[2][0].y = f64::NAN;
+        assert!(matches!(
+            trifocal_algebraic(&f).unwrap_err(),
+            MvgError::InvalidInput { .. }
+        ));
+    }
+}

@@ -1,0 +1,446 @@
+//! The consistent, statistically optimal trifocal tensor: the gold-standard estimate over the
+//! projection-matrix parametrization `P_i = [I | 0]`, `P_j`, `P_k` (24 entries, 6 gauge
+//! freedoms: the choice of plane `(3)`, the shared fourth-column scale `(1)` and the scales of
+//! `P_j`, `P_k` `(2)`; 18 degrees of freedom), minimizing the reprojection error of the point
+//! triples over the cameras and the world points.
+//!
+//! Each world point is a feature with its own parameters (a unit homogeneous 4-vector with a
+//! 3-dimensional tangent step). Its system is eliminated per feature: with the whitened
+//! reprojection residual `e` (6 rows), `E = de/dX` (6 × 3) and `J = de/dP` (6 × 24), the
+//! model step sees `Q₂ᵀ(e + J δ)` with `Q₂` the orthogonal complement of `E`'s range — the
+//! part of the error the point cannot absorb. After each step every point is re-triangulated
+//! optimally for the new cameras (Gauss–Newton), so the cost is the exact reprojection error
+//! and the tensor `T = trifocal_from_cameras(P_i, P_j, P_k)` is consistent by construction.
+
+use super::cameras::cameras_from_trifocal;
+use super::linear::{normalized, trifocal_linear_raw, TrifocalFeatures};
+use crate::error::{MvgError, Result};
+use crate::estimate::framework::{self, Problem, SolverOptions, Summary};
+use crate::geom::{Mat34, Vec2, Vec3, Vec4};
+use crate::standardize::{hartley, ImageTransform};
+use crate::tensor::{trifocal_from_cameras, Trifocal};
+use crate::triangulate::triangulate_point_reweighted;
+use nalgebra::{DMatrix, Matrix4x3, SMatrix, Vector6};
+
+/// Options of [`trifocal_optimal`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrifocalOptions {
+    /// Image noise σ (px per coordinate). Default 1.
+    pub sigma_px: f64,
+    /// Search control and robust kernel.
+    pub solver: SolverOptions,
+}
+
+impl Default for TrifocalOptions {
+    fn default() -> Self {
+        Self {
+            sigma_px: 1.0,
+            solver: SolverOptions::default(),
+        }
+    }
+}
+
+/// The result of [`trifocal_optimal`].
+#[derive(Debug, Clone)]
+pub struct OptimalTrifocal {
+    /// The consistent tensor in pixels (unit Frobenius norm, sign as [`super::trifocal_linear`]).
+    pub t: Trifocal,
+    /// Cameras in pixels with `trifocal_from_cameras(P_i, P_j, P_k) ∝ t`, `P_i ≃ T_i⁻¹ [I | 0]`.
+    pub cameras: [Mat34; 3],
+    /// The optimal world points (unit homogeneous 4-vectors, in the cameras' frame).
+    pub points: Vec<Vec4>,
+    /// Squared normalized reprojection error of each triple (χ², σ units).
+    pub residuals_sq: Vec<f64>,
+    /// The search report.
+    pub summary: Summary,
+}
+
+/// An orthonormal basis (4 × 3) of the tangent space of the unit sphere at `x`.
+fn sphere_tangent(x: &Vec4) -> Matrix4x3<f64> {
+    // Householder reflection mapping x to ±e₄; its first three columns span x⊥.
+    let s = if x.w >= 0.0 { 1.0 } else { -1.0 };
+    let mut v = *x;
+    v.w += s;
+    let vv = v.norm_squared();
+    let h = nalgebra::Matrix4::identity() - v * v.transpose() * (2.0 / vv);
+    h.fixed_columns::<3>(0).into_owned()
+}
+
+/// Whitened residual `(π(P X) − x)/σ` of one view and its Jacobians in `X` (2 × 4) and in the
+/// 12 entries of `P` (2 × 12, row-major). `None` when the point projects to infinity.
+fn view_system(
+    p: &Mat34,
+    x: &Vec4,
+    obs: &Vec2,
+    sigma: f64,
+) -> Option<([f64; 2], SMatrix<f64, 2, 4>, SMatrix<f64, 2, 12>)> {
+    let q = p * x;
+    if q.z.abs() < 1e-300 {
+        return None;
+    }
+    let iz = 1.0 / q.z;
+    let (u, v) = (q.x * iz, q.y * iz);
+    let d = SMatrix::<f64, 2, 3>::new(iz, 0.0, -u * iz, 0.0, iz, -v * iz) / sigma;
+    let jx = d * p;
+    let mut jp = SMatrix::<f64, 2, 12>::zeros();
+    for r in 0..3 {
+        for c in 0..4 {
+            for k in 0..2 {
+                jp[(k, 4 * r + c)] = d[(k, r)] * x[c];
+            }
+        }
+    }
+    Some(([(u - obs.x) / sigma, (v - obs.y) / sigma], jx, jp))
+}
+
+/// The optimal (maximum-likelihood) point for fixed cameras: Gauss–Newton on the whitened
+/// reprojection error from `start`, on the unit sphere. Returns the point and its cost.
+pub(crate) fn refine_point(
+    cameras: &[Mat34],
+    obs: &[Vec2],
+    sigma: &[f64],
+    start: &Vec4,
+) -> (Vec4, f64) {
+    let cost_of = |x: &Vec4| -> f64 {
+        cameras
+            .iter()
+            .zip(obs)
+            .zip(sigma)
+            .map(|((p, o), s)| match view_system(p, x, o, *s) {
+                Some((e, _, _)) => e[0] * e[0] + e[1] * e[1],
+                None => f64::INFINITY,
+            })
+            .sum()
+    };
+    let mut x = start.normalize();
+    let mut cost = cost_of(&x);
+    for _ in 0..10 {
+        let b = sphere_tangent(&x);
+        let mut h = nalgebra::Matrix3::zeros();
+        let mut g = Vec3::zeros();
+        for ((p, o), s) in cameras.iter().zip(obs).zip(sigma) {
+            let Some((e, jx, _)) = view_system(p, &x, o, *s) else {
+                return (x, cost);
+            };
+            let j = jx * b;
+            h += j.transpose() * j;
+            g += j.transpose() * nalgebra::Vector2::new(e[0], e[1]);
+        }
+        let Some(step) = h.try_inverse().map(|hi| -(hi * g)) else {
+            break;
+        };
+        let trial = (x + b * step).normalize();
+        let trial_cost = cost_of(&trial);
+        if trial_cost.is_nan() || trial_cost >= cost {
+            break;
+        }
+        let gain = cost - trial_cost;
+        x = trial;
+        cost = trial_cost;
+        if gain <= 1e-14 * (1.0 + cost) {
+            break;
+        }
+    }
+    (x, cost)
+}
+
+#[derive(Debug, Clone)]
+struct BundleState {
+    /// `P_j`, `P_k` (standardized coordinates); `P_i = [I | 0]`.
+    pj: Mat34,
+    pk: Mat34,
+    points: Vec<Vec4>,
+}
+
+impl BundleState {
+    fn cameras(&self) -> [Mat34; 3] {
+        [Mat34::identity(), self.pj, self.pk]
+    }
+}
+
+struct BundleProblem<'a> {
+    obs: &'a [[Vec2; 3]],
+    sigma: [f64; 3],
+}
+
+impl BundleProblem<'_> {
+    fn point_system(
+        &self,
+        s: &BundleState,
+        i: usize,
+    ) -> Option<(Vector6<f64>, SMatrix<f64, 6, 3>, SMatrix<f64, 6, 24>)> {
+        let cams = s.cameras();
+        let x = s.points[i];
+        let b = sphere_tangent(&x);
+        let mut e = Vector6::zeros();
+        let mut ex = SMatrix::<f64, 6, 3>::zeros();
+        let mut jp = SMatrix::<f64, 6, 24>::zeros();
+        for v in 0..3 {
+            let (ev, jx, jpv) = view_system(&cams[v], &x, &self.obs[i][v], self.sigma[v])?;
+            e[2 * v] = ev[0];
+            e[2 * v + 1] = ev[1];
+            ex.fixed_view_mut::<2, 3>(2 * v, 0).copy_from(&(jx * b));
+            if v > 0 {
+                jp.fixed_view_mut::<2, 12>(2 * v, 12 * (v - 1))
+                    .copy_from(&jpv);
+            }
+        }
+        Some((e, ex, jp))
+    }
+}
+
+impl Problem for BundleProblem<'_> {
+    type State = BundleState;
+    fn dim(&self) -> usize {
+        24
+    }
+    fn groups(&self) -> usize {
+        self.obs.len()
+    }
+    fn group_dim(&self) -> usize {
+        3
+    }
+    fn linearize_group(&self, s: &BundleState, i: usize, e: &mut [f64], jac: &mut [f64]) {
+        let Some((ev, ex, jp)) = self.point_system(s, i) else {
+            e.iter_mut().for_each(|v| *v = 0.0);
+            jac.iter_mut().for_each(|v| *v = 0.0);
+            return;
+        };
+        // Q₂: the last three columns of the full QR of E.
+        let q = ex.insert_columns(3, 3, 0.0).qr().q();
+        let q2 = q.fixed_columns::<3>(3).into_owned();
+        let qe = q2.transpose() * ev;
+        let qj = q2.transpose() * jp;
+        e.copy_from_slice(qe.as_slice());
+        for r in 0..3 {
+            for c in 0..24 {
+                jac[r * 24 + c] = qj[(r, c)];
+            }
+        }
+    }
+    fn group_cost(&self, s: &BundleState, i: usize) -> f64 {
+        self.point_system(s, i)
+            .map_or(f64::INFINITY, |(e, _, _)| e.norm_squared())
+    }
+    fn gauge(&self, s: &BundleState) -> DMatrix<f64> {
+        let mut g = DMatrix::zeros(24, 6);
+        for (v, p) in [s.pj, s.pk].iter().enumerate() {
+            for r in 0..3 {
+                for c in 0..4 {
+                    g[(12 * v + 4 * r + c, v)] = p[(r, c)];
+                    // dP = a eₖᵀ (a = fourth column): the plane and fourth-column freedoms.
+                    g[(12 * v + 4 * r + c, 2 + c)] = p[(r, 3)];
+                }
+            }
+        }
+        g
+    }
+    fn retract(&self, s: &BundleState, delta: &[f64]) -> BundleState {
+        let mut pj = s.pj;
+        let mut pk = s.pk;
+        for r in 0..3 {
+            for c in 0..4 {
+                pj[(r, c)] += delta[4 * r + c];
+                pk[(r, c)] += delta[12 + 4 * r + c];
+            }
+        }
+        let (pj, pk) = (pj / pj.norm(), pk / pk.norm());
+        let cams = [Mat34::identity(), pj, pk];
+        let points = s
+            .points
+            .iter()
+            .zip(self.obs)
+            .map(|(x, o)| refine_point(&cams, o, &self.sigma, x).0)
+            .collect();
+        BundleState { pj, pk, points }
+    }
+    fn parameter_scale(&self, _s: &BundleState) -> f64 {
+        1.0
+    }
+}
+
+/// Brings cameras with a general first camera to the form `P_i = [I | 0]` by a world
+/// homography (requires the left 3×3 block of `P_i` to be invertible).
+fn canonical_frame(cams: &[Mat34; 3]) -> Option<[Mat34; 2]> {
+    let p = cams[0];
+    let m = p.fixed_view::<3, 3>(0, 0).into_owned();
+    let mi = m.try_inverse()?;
+    let c = crate::camera::camera_center(&p);
+    if c.w.abs() < 1e-300 {
+        return None;
+    }
+    // H = [M⁻¹ | C/C_w ; 0 | 1]-type: P_i H = [I | 0].
+    let mut h = nalgebra::Matrix4::zeros();
+    h.fixed_view_mut::<3, 3>(0, 0).copy_from(&mi);
+    h.set_column(3, &(c / c.w));
+    let out = [cams[1] * h, cams[2] * h];
+    Some(out.map(|q| q / q.norm()))
+}
+
+/// The statistically optimal consistent trifocal tensor from `n ≥ 7` point triples
+/// (pixels; the triple `k` is `(xi[k], xj[k], xk[k])`), starting from the normalized linear
+/// estimate, by Levenberg–Marquardt over cameras and points with per-point elimination.
+/// Its ground-truth feature residual follows `χ²_18` whatever `n`.
+///
+/// Errors: shapes / non-finite → invalid input; a configuration that does not determine the
+/// tensor (fewer than 7 triples, coplanar points) → degenerate.
+pub fn trifocal_optimal(
+    xi: &[Vec2],
+    xj: &[Vec2],
+    xk: &[Vec2],
+    options: &TrifocalOptions,
+) -> Result<OptimalTrifocal> {
+    options.solver.loss.validate()?;
+    let n = xi.len();
+    if xj.len() != n || xk.len() != n {
+        return Err(MvgError::argument(
+            "xj, xk",
+            format!(
+                "point lists differ in length: {}, {}, {}",
+                n,
+                xj.len(),
+                xk.len()
+            ),
+        ));
+    }
+    if !(options.sigma_px.is_finite() && options.sigma_px > 0.0) {
+        return Err(MvgError::argument(
+            "sigma",
+            "the noise level must be finite and > 0",
+        ));
+    }
+    if n < 7 {
+        return Err(MvgError::degenerate(
+            format!("{n} point triples do not determine a trifocal tensor"),
+            "give at least 7 point triples",
+        ));
+    }
+    let views = [xi, xj, xk];
+    for (v, pts) in views.iter().enumerate() {
+        if let Some(k) = pts
+            .iter()
+            .position(|p| !(p.x.is_finite() && p.y.is_finite()))
+        {
+            return Err(MvgError::argument(
+                ["xi", "xj", "xk"][v],
+                format!("point {k} is not finite"),
+            ));
+        }
+    }
+    let frames: Vec<ImageTransform> = views
+        .iter()
+        .map(|pts| hartley(pts.iter().copied()))
+        .collect::<Result<_>>()?;
+    let obs: Vec<[Vec2; 3]> = (0..n)
+        .map(|k| [0, 1, 2].map(|v| frames[v].apply_point(&views[v][k])))
+        .collect();
+    let features = TrifocalFeatures {
+        points: obs.clone(),
+        ..Default::default()
+    };
+    let degenerate = || {
+        MvgError::degenerate(
+            "the point triples do not determine a trifocal tensor (rank-deficient linear system)",
+            "add triples off any dominant plane",
+        )
+    };
+    let t0 = trifocal_linear_raw(&features, None).ok_or_else(degenerate)?;
+    let cams0 = cameras_from_trifocal(&t0)?;
+    let [pj, pk] = canonical_frame(&cams0).ok_or_else(degenerate)?;
+    let sigma = [0, 1, 2].map(|v| options.sigma_px * frames[v].scale());
+    let cams = [Mat34::identity(), pj, pk];
+    let points = obs
+        .iter()
+        .map(|o| {
+            let xs: Vec<Vec3> = o.iter().map(|p| Vec3::new(p.x, p.y, 1.0)).collect();
+            let start = triangulate_point_reweighted(&cams, &xs, 2)
+                .map(|t| t.x)
+                .unwrap_or(Vec4::w());
+            refine_point(&cams, o, &sigma, &start).0
+        })
+        .collect();
+    let problem = BundleProblem { obs: &obs, sigma };
+    let start = BundleState { pj, pk, points };
+    let (s, summary) = framework::solve(&problem, start, &options.solver);
+    let residuals_sq = (0..n).map(|i| problem.group_cost(&s, i)).collect();
+    let cameras = s.cameras();
+    let px: [Mat34; 3] = [0, 1, 2].map(|v| {
+        let p = frames[v].t_inv * cameras[v];
+        p / p.norm()
+    });
+    let t = normalized(&trifocal_from_cameras(&px[0], &px[1], &px[2]));
+    Ok(OptimalTrifocal {
+        t,
+        cameras: px,
+        points: s.points,
+        residuals_sq,
+        summary,
+    })
+}
+
+/// The optimal reprojection cost (σ units) of observations `obs` (one per camera, any number
+/// of views) over world points, started from `start`: Gauss–Newton on the unit sphere.
+pub fn refine_point_public(cameras: &[Mat34], obs: &[Vec2], sigma: &[f64], start: &Vec4) -> f64 {
+    refine_point(cameras, obs, sigma, start).1
+}
+
+/// The squared Mahalanobis distance (σ units) of a point triple from the trifocal geometry of
+/// `cameras`: the optimal 3-view reprojection error of its best world point.
+pub fn triple_distance_sq(cameras: &[Mat34; 3], triple: &[Vec2; 3], sigma: f64) -> f64 {
+    let xs: Vec<Vec3> = triple.iter().map(|p| Vec3::new(p.x, p.y, 1.0)).collect();
+    let Ok(start) = triangulate_point_reweighted(cameras, &xs, 2) else {
+        return f64::INFINITY;
+    };
+    refine_point(cameras, triple, &[sigma; 3], &start.x).1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimate::gfr::{trial, Geometry, Motion};
+    use crate::geom::projective_distance;
+
+    #[test]
+    fn noise_free_triples_give_the_true_tensor() {
+        let t = trial(3, Geometry::Strong, Motion::Lateral, 20, 0.0, 1).unwrap();
+        let p: Vec<Mat34> = t.cameras.iter().map(|c| c.projection()).collect();
+        let truth = trifocal_from_cameras(&p[0], &p[1], &p[2]);
+        let est = trifocal_optimal(
+            &t.clean[0],
+            &t.clean[1],
+            &t.clean[2],
+            &TrifocalOptions::default(),
+        )
+        .unwrap();
+        let d = projective_distance(&est.t.to_array(), &truth.to_array());
+        assert!(d < 1e-8, "{d}");
+    }
+
+    #[test]
+    fn optimal_trifocal_reaches_the_chi2_floor() {
+        let trials = 40;
+        let mut sum = 0.0;
+        for seed in 0..trials {
+            let t = trial(3, Geometry::Strong, Motion::Forward, 60, 1.0, 700 + seed).unwrap();
+            let est = trifocal_optimal(
+                &t.noisy[0],
+                &t.noisy[1],
+                &t.noisy[2],
+                &TrifocalOptions::default(),
+            )
+            .unwrap();
+            assert_eq!(est.summary.model_dof, 18);
+            sum += (0..60)
+                .map(|k| {
+                    triple_distance_sq(
+                        &est.cameras,
+                        &[t.clean[0][k], t.clean[1][k], t.clean[2][k]],
+                        1.0,
+                    )
+                })
+                .sum::<f64>();
+        }
+        let mean = sum / (18.0 * trials as f64);
+        assert!(mean > 0.75 && mean < 1.3, "GFR/18 = {mean}");
+    }
+}

@@ -1,0 +1,195 @@
+//! Matching-tensor estimation end to end: robust estimators against gross outliers (protocol J
+//! with outliers), degeneracy flags, thread-count independence, and the real Oxford data
+//! (house, Merton College I) against the ground-truth cameras.
+
+use mvg::estimate::gfr::{gfr_fundamental, trial, Geometry, Motion, GfrTrial, IMAGE_PX};
+use mvg::estimate::trifocal::triple_distance_sq;
+use mvg::estimate::{estimate_fundamental, estimate_homography, estimate_trifocal, EstimateOptions};
+use mvg::geom::{Mat34, Vec2, Vec4};
+use mvg::io::{read_points3d, read_tracks, read_vgg_cameras, TrackFormat};
+use mvg::tensor::fundamental_from_cameras;
+use mvg_suite::dataset;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Replaces `fraction` of the correspondences' last-view points by uniform points in the image;
+/// returns the outlier mask.
+fn corrupt(t: &mut GfrTrial, fraction: f64, seed: u64) -> Vec<bool> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let n = t.noisy[0].len();
+    let mut idx: Vec<usize> = (0..n).collect();
+    for k in (1..n).rev() {
+        idx.swap(k, rng.random_range(0..=k));
+    }
+    let mut outlier = vec![false; n];
+    let last = t.noisy.len() - 1;
+    for &k in &idx[..(fraction * n as f64).round() as usize] {
+        outlier[k] = true;
+        t.noisy[last][k] = Vec2::new(IMAGE_PX * rng.random::<f64>(), IMAGE_PX * rng.random::<f64>());
+    }
+    outlier
+}
+
+fn keep<T: Copy>(v: &[T], mask: &[bool]) -> Vec<T> {
+    v.iter().zip(mask).filter(|(_, m)| !**m).map(|(x, _)| *x).collect()
+}
+
+#[test]
+fn robust_fundamental_reaches_the_outlier_free_optimum() {
+    let trials = 25;
+    let n = 200;
+    let opts = EstimateOptions::default();
+    let mut clean_gfr = 0.0;
+    let mut gfr = [0.0; 2];
+    for seed in 0..trials {
+        let base = trial(2, Geometry::Strong, Motion::Forward, n, 1.0, 40 + seed).unwrap();
+        let opt = estimate_fundamental(&base.noisy[0], &base.noisy[1], "optimal", &opts).unwrap();
+        clean_gfr += gfr_fundamental(&opt.model, &base.clean[0], &base.clean[1], 1.0) / 7.0;
+        for (k, fraction) in [0.3, 0.5].iter().enumerate() {
+            let mut t = base.clone();
+            let outlier = corrupt(&mut t, *fraction, seed);
+            let est = estimate_fundamental(&t.noisy[0], &t.noisy[1], "robust", &opts).unwrap();
+            let inl = est.info.inliers.as_ref().unwrap();
+            let found_out = (0..n).filter(|&i| outlier[i] && !inl[i]).count();
+            let true_out = outlier.iter().filter(|b| **b).count();
+            let wrong_in = (0..n).filter(|&i| outlier[i] && inl[i]).count();
+            // An outlier moved along its epipolar line is undetectable; a few may remain.
+            assert!(found_out as f64 >= 0.9 * true_out as f64, "seed {seed}: {found_out}/{true_out}");
+            assert!(wrong_in as f64 <= 0.1 * true_out as f64);
+            let ci = keep(&t.clean[0], &outlier);
+            let cj = keep(&t.clean[1], &outlier);
+            gfr[k] += gfr_fundamental(&est.model, &ci, &cj, 1.0) / 7.0;
+        }
+    }
+    let clean = clean_gfr / trials as f64;
+    for (k, g) in gfr.iter().enumerate() {
+        let mean = g / trials as f64;
+        println!("robust F, {} % outliers: GFR/7 = {mean:.3} (outlier-free optimum {clean:.3})", [30, 50][k]);
+        assert!(mean <= clean + 1.5, "{mean} vs {clean}");
+    }
+}
+
+#[test]
+fn robust_trifocal_reaches_the_outlier_free_optimum() {
+    let trials = 8;
+    let n = 120;
+    let opts = EstimateOptions::default();
+    let gfr_of = |cams: &[Mat34], t: &GfrTrial, mask: &[bool]| -> f64 {
+        let cams: [Mat34; 3] = [cams[0], cams[1], cams[2]];
+        (0..t.clean[0].len())
+            .filter(|&k| !mask[k])
+            .map(|k| triple_distance_sq(&cams, &[t.clean[0][k], t.clean[1][k], t.clean[2][k]], 1.0))
+            .sum::<f64>()
+            / 18.0
+    };
+    let (mut clean, mut dirty) = (0.0, 0.0);
+    for seed in 0..trials {
+        let base = trial(3, Geometry::Strong, Motion::Forward, n, 1.0, 90 + seed).unwrap();
+        let opt = estimate_trifocal(&base.noisy[0], &base.noisy[1], &base.noisy[2], "optimal", &opts).unwrap();
+        clean += gfr_of(&opt.info.cameras, &base, &vec![false; n]);
+        let mut t = base.clone();
+        let outlier = corrupt(&mut t, 0.3, seed);
+        let est = estimate_trifocal(&t.noisy[0], &t.noisy[1], &t.noisy[2], "robust", &opts).unwrap();
+        dirty += gfr_of(&est.info.cameras, &t, &outlier);
+    }
+    let (clean, dirty) = (clean / trials as f64, dirty / trials as f64);
+    println!("robust T, 30 % outliers: GFR/18 = {dirty:.3} (outlier-free optimum {clean:.3})");
+    assert!(dirty <= clean + 1.5, "{dirty} vs {clean}");
+}
+
+#[test]
+fn a_dominant_plane_is_flagged() {
+    let t = trial(2, Geometry::Planar, Motion::Forward, 150, 1.0, 3).unwrap();
+    let est = estimate_fundamental(&t.noisy[0], &t.noisy[1], "robust", &EstimateOptions::default());
+    match est {
+        Ok(e) => {
+            let d = e.info.degeneracy.as_ref().unwrap();
+            assert!(d.dominant_plane, "{d:?}");
+            assert!(!e.info.warnings.is_empty());
+        }
+        Err(err) => assert!(err.is_degenerate(), "{err}"),
+    }
+    // The homography itself is fine.
+    let h = estimate_homography(&t.noisy[0], &t.noisy[1], "robust", &EstimateOptions::default()).unwrap();
+    assert!(h.info.inliers.unwrap().iter().filter(|b| **b).count() >= 140);
+}
+
+#[test]
+fn robust_results_do_not_depend_on_the_thread_count() {
+    let mut t = trial(2, Geometry::Strong, Motion::Lateral, 300, 1.0, 12).unwrap();
+    corrupt(&mut t, 0.4, 1);
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| estimate_fundamental(&t.noisy[0], &t.noisy[1], "robust", &EstimateOptions::default()).unwrap())
+    };
+    let (a, b) = (run(1), run(2));
+    assert_eq!(a.model, b.model);
+    assert_eq!(a.info.inliers, b.info.inliers);
+}
+
+/// The pairs of `views` seen in both, with the ground-truth projections of their 3D points.
+struct RealPair {
+    xi: Vec<Vec2>,
+    xj: Vec<Vec2>,
+    clean_i: Vec<Vec2>,
+    clean_j: Vec<Vec2>,
+    cameras: Vec<Mat34>,
+}
+
+fn real_pair(name: &str, i: usize, j: usize) -> Option<RealPair> {
+    let dir = dataset(name)?;
+    let (tracks, _) = read_tracks(&dir, TrackFormat::Vgg).unwrap();
+    let cameras = read_vgg_cameras(&dir).unwrap();
+    let p3d = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .find(|p| p.file_name().is_some_and(|x| x.to_string_lossy().ends_with("p3d")))
+        .unwrap();
+    let points = read_points3d(&p3d).unwrap();
+    let project = |v: usize, k: usize| {
+        let x = points[k];
+        let u = cameras[v] * Vec4::new(x.x, x.y, x.z, 1.0);
+        Vec2::new(u.x / u.z, u.y / u.z)
+    };
+    let mut out = RealPair { xi: vec![], xj: vec![], clean_i: vec![], clean_j: vec![], cameras: cameras.clone() };
+    for k in 0..tracks.tracks() {
+        if let (Some(a), Some(b)) = (tracks.get(i, k), tracks.get(j, k)) {
+            out.xi.push(a);
+            out.xj.push(b);
+            out.clean_i.push(project(i, k));
+            out.clean_j.push(project(j, k));
+        }
+    }
+    Some(out)
+}
+
+/// Real data: every F estimator fits the corners at about the ground truth's accuracy, and the
+/// optimal and robust ones agree with the ground-truth geometry on its own 3D points to well
+/// under a pixel.
+#[test]
+fn real_pairs_agree_with_the_ground_truth() {
+    for (name, i, j) in [("house", 0, 1), ("house", 2, 4), ("merton1", 0, 1)] {
+        let Some(p) = real_pair(name, i, j) else { continue };
+        let f_true = fundamental_from_cameras(&p.cameras[i], &p.cameras[j]);
+        let n = p.xi.len() as f64;
+        let true_rms = (gfr_fundamental(&f_true, &p.xi, &p.xj, 1.0) / n).sqrt();
+        for method in ["8point", "optimal", "robust"] {
+            let est = estimate_fundamental(&p.xi, &p.xj, method, &EstimateOptions::default()).unwrap();
+            let truth_fit = (gfr_fundamental(&est.model, &p.clean_i, &p.clean_j, 1.0) / n).sqrt();
+            println!(
+                "{name} {i}-{j} {method}: {} pairs, Sampson RMS {:.4} px (ground-truth F {true_rms:.4}), \
+                 ground-truth points off the estimate by {truth_fit:.4} px RMS",
+                p.xi.len(),
+                est.info.rms_px
+            );
+            assert!(est.info.rms_px <= true_rms * 1.02 + 1e-9, "{name} {method}");
+            if method != "8point" {
+                assert!(truth_fit < 0.5, "{name} {method}: {truth_fit}");
+            }
+        }
+    }
+}
+
