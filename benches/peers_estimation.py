@@ -233,6 +233,7 @@ def make_methods(args):
         ("mvg robust, no refinement", mvg_f("robust", refine=False)),
         (f"cv2 FM_RANSAC ({px(line_max)})", cv_f(cv2.FM_RANSAC, line_max, conf)),
         (f"cv2 USAC_MAGSAC ({px(sampson)})", cv_f(cv2.USAC_MAGSAC, sampson, conf)),
+        (f"cv2 USAC_ACCURATE ({px(sampson)})", cv_f(cv2.USAC_ACCURATE, sampson, conf)),
         (f"poselib ({px(sampson)})",
          lambda s, seed: poselib.estimate_fundamental(s["x1"], s["x2"], pl_opt(seed, sampson), {})[0]),
         ("mvg optimal on the true inliers", inliers_only(mvg_f("optimal"))),
@@ -246,6 +247,7 @@ def make_methods(args):
         ("mvg robust", mvg_h("robust")),
         (f"cv2 RANSAC ({px(transfer)})", cv_h(cv2.RANSAC, transfer, None, 2000, conf)),
         (f"cv2 USAC_MAGSAC ({px(transfer)})", cv_h(cv2.USAC_MAGSAC, transfer, None, 2000, conf)),
+        (f"cv2 USAC_ACCURATE ({px(transfer)})", cv_h(cv2.USAC_ACCURATE, transfer, None, 2000, conf)),
         (f"poselib ({px(transfer)})",
          lambda s, seed: poselib.estimate_homography(s["x1"], s["x2"], pl_opt(seed, transfer), {})[0]),
         ("mvg optimal on the true inliers", inliers_only(mvg_h("optimal"))),
@@ -273,17 +275,22 @@ NU = {"F": 7, "H": 8, "E": 5}
 
 
 def check_orientation(kind, methods, kw):
-    """Every method must reproduce noise-free data (catches a transposed convention)."""
+    """On noise-free data every method should be exact, and its model should not fit better
+    once transposed (F, E) or inverted (H) — that would be a convention mismatch."""
     s = scene(seed=12345, **{k: v for k, v in kw.items() if k != "outliers"})
     s["x1"], s["x2"] = s["c1"], s["c2"]
     for name, fn in methods:
         try:
-            g = gfr(kind, fn(s, 0), s)
+            m = fn(s, 0)
+            g = gfr(kind, m, s)
+            swapped = gfr(kind, np.linalg.inv(m) if kind == "H" else m.T, s)
         except Exception as e:  # noqa: BLE001 - report, do not stop the run
-            print(f"  warning: {name} failed on noise-free data: {e}")
+            print(f"  note: {name} failed on noise-free data: {e}")
             continue
-        if not g < 1e-3:
-            print(f"  warning: {name} gives GFR {g:.3g} on noise-free data (orientation?)")
+        if swapped < g:
+            print(f"  warning: {name} fits noise-free data better swapped ({swapped:.3g} < {g:.3g}): orientation?")
+        elif not g < 1e-3:
+            print(f"  note: {name} is not exact on noise-free data (GFR {g:.3g}): presumably an unrefined minimal-sample model")
 
 
 def run_job(title, kind, kw, methods, args, rows):

@@ -29,7 +29,7 @@
 //! - H: *strong* = a slanted plane filling the image, *weak* = the same plane seen through a
 //!   narrow window — only points whose noise-free image in view i lies in the central 20 % ×
 //!   20 % of the image (200 × 200 px) are kept, so the perspective part of H is weakly
-//!   determined and the problem is far more nonlinear at the same σ.
+//!   determined (the fit is close to affine-degenerate).
 //!
 //! GFR of each method:
 //! - F, H: first-order (Sampson) distances of the noise-free pairs from the estimate;
@@ -40,11 +40,12 @@
 //!   the pixel tensor, as `estimate_trifocal(.., "linear", ..)` does), so the "linear" column
 //!   measures the linear tensor projected onto consistent ones that way.
 //!
-//! Per method the columns are: mean GFR/ν, the KS statistic `D` and its p-value, `>10ν` (trials
-//! with GFR > 10 ν — far in the χ² tail: a wrong local minimum or a breakdown, which dominates
-//! the mean), `warn` (trials whose estimator returned a warning, e.g. the refinement stopped
-//! without converging) and `fail` (an error or a non-finite GFR; left out of the mean and
-//! the KS test).
+//! Per method the columns are: mean GFR/ν; `bulk`, the mean GFR/ν of the trials with
+//! GFR ≤ 10 ν; the KS statistic `D` and its p-value; `>10ν` (trials with GFR > 10 ν — far in the
+//! χ² tail, where χ²_ν has probability < 1e-8 for these ν: a wrong local minimum or a
+//! breakdown, which dominates the mean); `warn` (trials whose estimator returned a warning,
+//! e.g. the refinement stopped without converging) and `fail` (an error or a non-finite GFR;
+//! left out of the mean and the KS test).
 //!
 //! The last table runs the robust F (n = 100 and 1000) and T (n = 100) estimators with 0 %,
 //! 30 % and 50 % gross outliers (an outlier replaces the point of one randomly chosen view of a
@@ -176,6 +177,9 @@ fn parse_args() -> std::result::Result<Config, String> {
 struct Stats {
     /// Mean GFR / ν over the successful trials.
     mean_over_nu: f64,
+    /// Mean GFR / ν over the successful trials with GFR ≤ 10 ν (≈ 1 for χ²_ν, whose tail
+    /// beyond 10 ν is negligible): the bulk of the distribution without the breakdowns.
+    bulk_mean_over_nu: f64,
     /// KS statistic `D = sup |F_n(x) − F_χ²ν(x)|`.
     ks_d: f64,
     /// Asymptotic p-value of `D`.
@@ -240,14 +244,25 @@ fn stats(values: &[Outcome], nu: usize) -> Stats {
     let failures = values.len() - ok.len();
     let gross = ok.iter().filter(|v| **v > 10.0 * nu as f64).count();
     let warned = values.iter().filter(|o| o.warned).count();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / (v.len() as f64 * nu as f64);
+    let bulk: Vec<f64> = ok
+        .iter()
+        .copied()
+        .filter(|v| *v <= 10.0 * nu as f64)
+        .collect();
     let (mean_over_nu, ks_d, ks_p) = if ok.is_empty() {
         (f64::NAN, f64::NAN, f64::NAN)
     } else {
         let (d, p) = ks_chi2(&ok, nu);
-        (ok.iter().sum::<f64>() / (ok.len() as f64 * nu as f64), d, p)
+        (mean(&ok), d, p)
     };
     Stats {
         mean_over_nu,
+        bulk_mean_over_nu: if bulk.is_empty() {
+            f64::NAN
+        } else {
+            mean(&bulk)
+        },
         ks_d,
         ks_p,
         gross,
@@ -491,8 +506,11 @@ fn run_rows(table: &TensorTable, cfg: &Config, trials_for: impl Fn(usize) -> usi
     let mut header = String::from("| geometry | n | trials |");
     let mut rule = String::from("|---|---:|---:|");
     for m in table.methods {
-        header += &format!(" {m} GFR/{} | D | p | >10ν | warn | fail |", table.nu);
-        rule += "---:|---:|---:|---:|---:|---:|";
+        header += &format!(
+            " {m} GFR/{} | bulk | D | p | >10ν | warn | fail |",
+            table.nu
+        );
+        rule += "---:|---:|---:|---:|---:|---:|---:|";
     }
     println!("{header} time (s) |\n{rule}---:|");
     for variant in table.variants {
@@ -646,8 +664,9 @@ fn mean_of(v: impl Iterator<Item = Option<f64>>) -> f64 {
 
 fn stats_cells(s: &Stats) -> String {
     format!(
-        "{} | {:.3} | {} | {} | {} | {}",
+        "{} | {} | {:.3} | {} | {} | {} | {}",
         fmt_mean(s.mean_over_nu),
+        fmt_mean(s.bulk_mean_over_nu),
         s.ks_d,
         fmt_p(s.ks_p),
         s.gross,
@@ -665,11 +684,11 @@ fn run_robust(cfg: &Config) {
         cfg.robust_trials, cfg.robust_trifocal_trials
     );
     println!(
-        "| tensor | n | outliers | robust GFR/ν | D | p | >10ν | warn | fail | optimum on true inliers GFR/ν \
-         | D | p | >10ν | warn | fail | robust − optimum | robust / optimum | inlier recall \
-         | outliers accepted | time (s) |"
+        "| tensor | n | outliers | robust GFR/ν | bulk | D | p | >10ν | warn | fail \
+         | optimum on true inliers GFR/ν | bulk | D | p | >10ν | warn | fail \
+         | robust − optimum | robust / optimum | inlier recall | outliers accepted | time (s) |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---|{}", "---:|".repeat(21));
     type TrialFn = fn(Motion, usize, f64, u64) -> RobustTrial;
     let jobs: [(&str, usize, TrialFn, usize, usize); 3] = [
         (
@@ -742,8 +761,10 @@ fn main() {
         rayon::current_num_threads()
     );
     println!(
-        "D, p: Kolmogorov–Smirnov statistic against χ²_ν and its asymptotic p-value; fail: trials \
-         whose estimate failed (left out). H weak = the plane seen through a 200 × 200 px window."
+        "bulk: mean GFR/ν of the trials with GFR ≤ 10ν; D, p: Kolmogorov–Smirnov statistic \
+         against χ²_ν and its asymptotic p-value; >10ν: trials with GFR > 10ν (breakdowns); warn: \
+         trials whose estimator warned (e.g. no convergence); fail: trials whose estimate failed \
+         (left out). H weak = the plane seen through a 200 × 200 px window."
     );
     let want = |t: &str| cfg.tables.iter().any(|x| x == t);
     let all = |_: usize| cfg.trials;

@@ -768,7 +768,9 @@ fn fundamental_tracking_follows_the_sequence() {
     let s = synth_scene(
         dir.path(),
         "s",
-        &["circular", "--views", "36", "--points", "60", "--noise", "0.3", "--seed", "9"],
+        &[
+            "circular", "--views", "36", "--points", "60", "--noise", "0.3", "--seed", "9",
+        ],
     );
     let tracks = s.join("tracks.csv");
     let fit = |views: &str, extra: &[&str]| {
@@ -793,11 +795,21 @@ fn fundamental_tracking_follows_the_sequence() {
         let optimal = fit(&format!("0,{view}"), &[]);
         let best = optimal["info"]["cost"].as_f64().unwrap();
         let got = tracked[k]["sampson_cost"].as_f64().unwrap();
-        assert!(got <= 1.5 * best + 5.0, "view {view}: tracked χ² {got} vs optimal {best}");
+        assert!(
+            got <= 1.5 * best + 5.0,
+            "view {view}: tracked χ² {got} vs optimal {best}"
+        );
         assert!(tracked[k]["det_residual"].as_f64().unwrap() < 1e-3);
     }
     let out = mvg()
-        .args(["fundamental".as_ref(), tracks.as_os_str(), "--views".as_ref(), "0,1".as_ref(), "--track".as_ref(), "0".as_ref()])
+        .args([
+            "fundamental".as_ref(),
+            tracks.as_os_str(),
+            "--views".as_ref(),
+            "0,1".as_ref(),
+            "--track".as_ref(),
+            "0".as_ref(),
+        ])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));

@@ -2,9 +2,11 @@
 //! with outliers), degeneracy flags, thread-count independence, and the real Oxford data
 //! (house, Merton College I) against the ground-truth cameras.
 
-use mvg::estimate::gfr::{gfr_fundamental, trial, Geometry, Motion, GfrTrial, IMAGE_PX};
+use mvg::estimate::gfr::{gfr_fundamental, trial, Geometry, GfrTrial, Motion, IMAGE_PX};
 use mvg::estimate::trifocal::triple_distance_sq;
-use mvg::estimate::{estimate_fundamental, estimate_homography, estimate_trifocal, EstimateOptions};
+use mvg::estimate::{
+    estimate_fundamental, estimate_homography, estimate_trifocal, EstimateOptions,
+};
 use mvg::geom::{Mat34, Vec2, Vec4};
 use mvg::io::{read_points3d, read_tracks, read_vgg_cameras, TrackFormat};
 use mvg::tensor::fundamental_from_cameras;
@@ -25,13 +27,20 @@ fn corrupt(t: &mut GfrTrial, fraction: f64, seed: u64) -> Vec<bool> {
     let last = t.noisy.len() - 1;
     for &k in &idx[..(fraction * n as f64).round() as usize] {
         outlier[k] = true;
-        t.noisy[last][k] = Vec2::new(IMAGE_PX * rng.random::<f64>(), IMAGE_PX * rng.random::<f64>());
+        t.noisy[last][k] = Vec2::new(
+            IMAGE_PX * rng.random::<f64>(),
+            IMAGE_PX * rng.random::<f64>(),
+        );
     }
     outlier
 }
 
 fn keep<T: Copy>(v: &[T], mask: &[bool]) -> Vec<T> {
-    v.iter().zip(mask).filter(|(_, m)| !**m).map(|(x, _)| *x).collect()
+    v.iter()
+        .zip(mask)
+        .filter(|(_, m)| !**m)
+        .map(|(x, _)| *x)
+        .collect()
 }
 
 #[test]
@@ -54,7 +63,10 @@ fn robust_fundamental_reaches_the_outlier_free_optimum() {
             let true_out = outlier.iter().filter(|b| **b).count();
             let wrong_in = (0..n).filter(|&i| outlier[i] && inl[i]).count();
             // An outlier moved along its epipolar line is undetectable; a few may remain.
-            assert!(found_out as f64 >= 0.9 * true_out as f64, "seed {seed}: {found_out}/{true_out}");
+            assert!(
+                found_out as f64 >= 0.9 * true_out as f64,
+                "seed {seed}: {found_out}/{true_out}"
+            );
             assert!(wrong_in as f64 <= 0.1 * true_out as f64);
             let ci = keep(&t.clean[0], &outlier);
             let cj = keep(&t.clean[1], &outlier);
@@ -64,7 +76,10 @@ fn robust_fundamental_reaches_the_outlier_free_optimum() {
     let clean = clean_gfr / trials as f64;
     for (k, g) in gfr.iter().enumerate() {
         let mean = g / trials as f64;
-        println!("robust F, {} % outliers: GFR/7 = {mean:.3} (outlier-free optimum {clean:.3})", [30, 50][k]);
+        println!(
+            "robust F, {} % outliers: GFR/7 = {mean:.3} (outlier-free optimum {clean:.3})",
+            [30, 50][k]
+        );
         assert!(mean <= clean + 1.5, "{mean} vs {clean}");
     }
 }
@@ -82,25 +97,46 @@ fn robust_trifocal_reaches_the_outlier_free_optimum() {
             .sum::<f64>()
             / 18.0
     };
-    let (mut clean, mut dirty) = (0.0, 0.0);
+    let (mut clean, mut dirty) = (0.0, [0.0; 2]);
     for seed in 0..trials {
         let base = trial(3, Geometry::Strong, Motion::Forward, n, 1.0, 90 + seed).unwrap();
-        let opt = estimate_trifocal(&base.noisy[0], &base.noisy[1], &base.noisy[2], "optimal", &opts).unwrap();
+        let opt = estimate_trifocal(
+            &base.noisy[0],
+            &base.noisy[1],
+            &base.noisy[2],
+            "optimal",
+            &opts,
+        )
+        .unwrap();
         clean += gfr_of(&opt.info.cameras, &base, &vec![false; n]);
-        let mut t = base.clone();
-        let outlier = corrupt(&mut t, 0.3, seed);
-        let est = estimate_trifocal(&t.noisy[0], &t.noisy[1], &t.noisy[2], "robust", &opts).unwrap();
-        dirty += gfr_of(&est.info.cameras, &t, &outlier);
+        for (k, fraction) in [0.3, 0.5].iter().enumerate() {
+            let mut t = base.clone();
+            let outlier = corrupt(&mut t, *fraction, seed);
+            let est =
+                estimate_trifocal(&t.noisy[0], &t.noisy[1], &t.noisy[2], "robust", &opts).unwrap();
+            dirty[k] += gfr_of(&est.info.cameras, &t, &outlier);
+        }
     }
-    let (clean, dirty) = (clean / trials as f64, dirty / trials as f64);
-    println!("robust T, 30 % outliers: GFR/18 = {dirty:.3} (outlier-free optimum {clean:.3})");
-    assert!(dirty <= clean + 1.5, "{dirty} vs {clean}");
+    let clean = clean / trials as f64;
+    for (k, d) in dirty.iter().enumerate() {
+        let d = d / trials as f64;
+        println!(
+            "robust T, {} % outliers: GFR/18 = {d:.3} (outlier-free optimum {clean:.3})",
+            [30, 50][k]
+        );
+        assert!(d <= clean + 1.5, "{d} vs {clean}");
+    }
 }
 
 #[test]
 fn a_dominant_plane_is_flagged() {
     let t = trial(2, Geometry::Planar, Motion::Forward, 150, 1.0, 3).unwrap();
-    let est = estimate_fundamental(&t.noisy[0], &t.noisy[1], "robust", &EstimateOptions::default());
+    let est = estimate_fundamental(
+        &t.noisy[0],
+        &t.noisy[1],
+        "robust",
+        &EstimateOptions::default(),
+    );
     match est {
         Ok(e) => {
             let d = e.info.degeneracy.as_ref().unwrap();
@@ -110,7 +146,13 @@ fn a_dominant_plane_is_flagged() {
         Err(err) => assert!(err.is_degenerate(), "{err}"),
     }
     // The homography itself is fine.
-    let h = estimate_homography(&t.noisy[0], &t.noisy[1], "robust", &EstimateOptions::default()).unwrap();
+    let h = estimate_homography(
+        &t.noisy[0],
+        &t.noisy[1],
+        "robust",
+        &EstimateOptions::default(),
+    )
+    .unwrap();
     assert!(h.info.inliers.unwrap().iter().filter(|b| **b).count() >= 140);
 }
 
@@ -123,7 +165,15 @@ fn robust_results_do_not_depend_on_the_thread_count() {
             .num_threads(threads)
             .build()
             .unwrap()
-            .install(|| estimate_fundamental(&t.noisy[0], &t.noisy[1], "robust", &EstimateOptions::default()).unwrap())
+            .install(|| {
+                estimate_fundamental(
+                    &t.noisy[0],
+                    &t.noisy[1],
+                    "robust",
+                    &EstimateOptions::default(),
+                )
+                .unwrap()
+            })
     };
     let (a, b) = (run(1), run(2));
     assert_eq!(a.model, b.model);
@@ -146,7 +196,10 @@ fn real_pair(name: &str, i: usize, j: usize) -> Option<RealPair> {
     let p3d = std::fs::read_dir(&dir)
         .unwrap()
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .find(|p| p.file_name().is_some_and(|x| x.to_string_lossy().ends_with("p3d")))
+        .find(|p| {
+            p.file_name()
+                .is_some_and(|x| x.to_string_lossy().ends_with("p3d"))
+        })
         .unwrap();
     let points = read_points3d(&p3d).unwrap();
     let project = |v: usize, k: usize| {
@@ -154,7 +207,13 @@ fn real_pair(name: &str, i: usize, j: usize) -> Option<RealPair> {
         let u = cameras[v] * Vec4::new(x.x, x.y, x.z, 1.0);
         Vec2::new(u.x / u.z, u.y / u.z)
     };
-    let mut out = RealPair { xi: vec![], xj: vec![], clean_i: vec![], clean_j: vec![], cameras: cameras.clone() };
+    let mut out = RealPair {
+        xi: vec![],
+        xj: vec![],
+        clean_i: vec![],
+        clean_j: vec![],
+        cameras: cameras.clone(),
+    };
     for k in 0..tracks.tracks() {
         if let (Some(a), Some(b)) = (tracks.get(i, k), tracks.get(j, k)) {
             out.xi.push(a);
@@ -172,12 +231,15 @@ fn real_pair(name: &str, i: usize, j: usize) -> Option<RealPair> {
 #[test]
 fn real_pairs_agree_with_the_ground_truth() {
     for (name, i, j) in [("house", 0, 1), ("house", 2, 4), ("merton1", 0, 1)] {
-        let Some(p) = real_pair(name, i, j) else { continue };
+        let Some(p) = real_pair(name, i, j) else {
+            continue;
+        };
         let f_true = fundamental_from_cameras(&p.cameras[i], &p.cameras[j]);
         let n = p.xi.len() as f64;
         let true_rms = (gfr_fundamental(&f_true, &p.xi, &p.xj, 1.0) / n).sqrt();
         for method in ["8point", "optimal", "robust"] {
-            let est = estimate_fundamental(&p.xi, &p.xj, method, &EstimateOptions::default()).unwrap();
+            let est =
+                estimate_fundamental(&p.xi, &p.xj, method, &EstimateOptions::default()).unwrap();
             let truth_fit = (gfr_fundamental(&est.model, &p.clean_i, &p.clean_j, 1.0) / n).sqrt();
             println!(
                 "{name} {i}-{j} {method}: {} pairs, Sampson RMS {:.4} px (ground-truth F {true_rms:.4}), \
@@ -192,4 +254,3 @@ fn real_pairs_agree_with_the_ground_truth() {
         }
     }
 }
-

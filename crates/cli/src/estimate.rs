@@ -225,9 +225,7 @@ fn trifocal_json(t: &Trifocal) -> Value {
 fn emit(
     common: &Common,
     c: &Correspondences,
-    model: &str,
-    key: &str,
-    tensor: Value,
+    (model, key, tensor): (&str, &str, Value),
     mut info: EstimateInfo,
     note: Option<String>,
     extra: Option<(&str, Value)>,
@@ -288,15 +286,16 @@ pub fn fundamental(a: FundamentalArgs) -> Result<(), Failure> {
     let opts = options(&a.common)?;
     let e = est::estimate_fundamental(&c.points[0], &c.points[1], &a.method, &opts)?;
     let tracked = match &a.track {
-        Some(list) => Some(("tracked", track_fundamental(&a.common, list, c.views[0], &e.model, opts.sigma_px)?)),
+        Some(list) => Some((
+            "tracked",
+            track_fundamental(&a.common, list, c.views[0], &e.model, opts.sigma_px)?,
+        )),
         None => None,
     };
     emit(
         &a.common,
         &c,
-        "fundamental",
-        "F",
-        mat3_json(&e.model),
+        ("fundamental", "F", mat3_json(&e.model)),
         e.info,
         note,
         tracked,
@@ -304,12 +303,22 @@ pub fn fundamental(a: FundamentalArgs) -> Result<(), Failure> {
 }
 
 /// Differential tracking of `F_{base,v}` along the views of `list` (`--track`).
-fn track_fundamental(common: &Common, list: &str, base: usize, start: &Mat3, sigma: f64) -> Result<Value, Failure> {
+fn track_fundamental(
+    common: &Common,
+    list: &str,
+    base: usize,
+    start: &Mat3,
+    sigma: f64,
+) -> Result<Value, Failure> {
     let views: Vec<usize> = list
         .split(',')
         .map(|s| s.trim().parse::<usize>())
         .collect::<Result<_, _>>()
-        .map_err(|_| Failure::usage(format!("--track: expected comma-separated 0-based view numbers, got {list:?}")))?;
+        .map_err(|_| {
+            Failure::usage(format!(
+                "--track: expected comma-separated 0-based view numbers, got {list:?}"
+            ))
+        })?;
     let format: TrackFormat = common.format.parse()?;
     let (tracks, format) = read_tracks(&common.tracks, format)?;
     let mut f = *start;
@@ -323,7 +332,8 @@ fn track_fundamental(common: &Common, list: &str, base: usize, start: &Mat3, sig
         }
         let mut c = common_tracks(&tracks, vec![base, v], format);
         c.fit_to("differential update", 7, false)?;
-        let up = mvg::estimate::fundamental::fundamental_update(&f, &c.points[0], &c.points[1], sigma)?;
+        let up =
+            mvg::estimate::fundamental::fundamental_update(&f, &c.points[0], &c.points[1], sigma)?;
         f = up.f;
         out.push(json!({
             "views": [base, v],
@@ -344,9 +354,7 @@ pub fn homography(a: HomographyArgs) -> Result<(), Failure> {
     emit(
         &a.common,
         &c,
-        "homography",
-        "H",
-        mat3_json(&e.model),
+        ("homography", "H", mat3_json(&e.model)),
         e.info,
         note,
         None,
@@ -367,9 +375,7 @@ pub fn trifocal(a: TrifocalArgs) -> Result<(), Failure> {
     emit(
         &a.common,
         &c,
-        "trifocal",
-        "T",
-        trifocal_json(&e.model),
+        ("trifocal", "T", trifocal_json(&e.model)),
         e.info,
         note,
         None,
@@ -419,9 +425,7 @@ pub fn essential(a: EssentialArgs) -> Result<(), Failure> {
     emit(
         &a.common,
         &c,
-        "essential",
-        "E",
-        mat3_json(&e.model),
+        ("essential", "E", mat3_json(&e.model)),
         e.info,
         note,
         None,

@@ -34,7 +34,10 @@ fn mvg(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(tensors::homography_from_cameras, m)?)?;
     m.add_function(wrap_pyfunction!(tensors::transfer_point, m)?)?;
     m.add_function(wrap_pyfunction!(tensor_tools::py_cameras_from_trifocal, m)?)?;
-    m.add_function(wrap_pyfunction!(tensor_tools::py_cameras_from_quadrifocal, m)?)?;
+    m.add_function(wrap_pyfunction!(
+        tensor_tools::py_cameras_from_quadrifocal,
+        m
+    )?)?;
     m.add_function(wrap_pyfunction!(tensor_tools::transfer_line, m)?)?;
     m.add_function(wrap_pyfunction!(tensor_tools::py_decompose_essential, m)?)?;
     m.add_function(wrap_pyfunction!(tensor_tools::update_fundamental, m)?)?;

@@ -71,7 +71,10 @@ pub fn transfer_line<'py>(
 /// (`mvg.estimate_essential` does).
 #[pyfunction]
 #[pyo3(name = "decompose_essential")]
-pub fn py_decompose_essential<'py>(py: Python<'py>, e: ArrayIn<'py>) -> PyResult<Bound<'py, PyList>> {
+pub fn py_decompose_essential<'py>(
+    py: Python<'py>,
+    e: ArrayIn<'py>,
+) -> PyResult<Bound<'py, PyList>> {
     let e = mat3("E", &e)?;
     let sv = e.singular_values();
     let poses = decompose_essential(&e);
@@ -87,7 +90,15 @@ pub fn py_decompose_essential<'py>(py: Python<'py>, e: ArrayIn<'py>) -> PyResult
     }
     let items: Vec<Bound<'py, PyTuple>> = poses
         .iter()
-        .map(|p| PyTuple::new(py, [out_mat3(py, &p.r).into_any(), out_vec(py, p.t.as_slice()).into_any()]))
+        .map(|p| {
+            PyTuple::new(
+                py,
+                [
+                    out_mat3(py, &p.r).into_any(),
+                    out_vec(py, p.t.as_slice()).into_any(),
+                ],
+            )
+        })
         .collect::<PyResult<_>>()?;
     PyList::new(py, items)
 }

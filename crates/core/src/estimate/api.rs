@@ -33,6 +33,7 @@ use super::trifocal::{
 };
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat3, Mat34, Vec2};
+use crate::standardize::hartley;
 use crate::tensor::{Quadrifocal, Trifocal};
 use nalgebra::DMatrix;
 use serde_json::{json, Value};
@@ -157,7 +158,11 @@ pub struct EstimateInfo {
 }
 
 fn mat_json(m: &Mat3) -> Value {
-    json!([[m[(0, 0)], m[(0, 1)], m[(0, 2)]], [m[(1, 0)], m[(1, 1)], m[(1, 2)]], [m[(2, 0)], m[(2, 1)], m[(2, 2)]]])
+    json!([
+        [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
+        [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
+        [m[(2, 0)], m[(2, 1)], m[(2, 2)]]
+    ])
 }
 
 impl EstimateInfo {
@@ -175,17 +180,28 @@ impl EstimateInfo {
         let o = v.as_object_mut().expect("object");
         if let Some(inl) = &self.inliers {
             o.insert("inliers".into(), json!(inl));
-            o.insert("inlier_count".into(), json!(inl.iter().filter(|b| **b).count()));
+            o.insert(
+                "inlier_count".into(),
+                json!(inl.iter().filter(|b| **b).count()),
+            );
         }
         if !self.roots.is_empty() {
-            o.insert("roots".into(), Value::Array(self.roots.iter().map(mat_json).collect()));
+            o.insert(
+                "roots".into(),
+                Value::Array(self.roots.iter().map(mat_json).collect()),
+            );
         }
         if let Some(c) = &self.covariance {
-            let rows: Vec<Vec<f64>> = (0..c.nrows()).map(|r| c.row(r).iter().copied().collect()).collect();
+            let rows: Vec<Vec<f64>> = (0..c.nrows())
+                .map(|r| c.row(r).iter().copied().collect())
+                .collect();
             o.insert("covariance".into(), json!(rows));
         }
         if let Some(s) = &self.summary {
-            o.insert("summary".into(), serde_json::to_value(s).unwrap_or(Value::Null));
+            o.insert(
+                "summary".into(),
+                serde_json::to_value(s).unwrap_or(Value::Null),
+            );
         }
         if let Some(s) = &self.search {
             o.insert(
@@ -224,7 +240,11 @@ impl EstimateInfo {
             let cams: Vec<Value> = self
                 .cameras
                 .iter()
-                .map(|p| json!((0..3).map(|r| (0..4).map(|c| p[(r, c)]).collect::<Vec<f64>>()).collect::<Vec<_>>()))
+                .map(|p| {
+                    json!((0..3)
+                        .map(|r| (0..4).map(|c| p[(r, c)]).collect::<Vec<f64>>())
+                        .collect::<Vec<_>>())
+                })
                 .collect();
             o.insert("cameras".into(), Value::Array(cams));
         }
@@ -258,7 +278,10 @@ fn parse_method<'a>(name: &str, accepted: &[&'a str]) -> Result<&'a str> {
         .ok_or_else(|| {
             MvgError::argument(
                 "method",
-                format!("unknown method {name:?}; use one of {}", accepted.join(", ")),
+                format!(
+                    "unknown method {name:?}; use one of {}",
+                    accepted.join(", ")
+                ),
             )
         })
 }
@@ -278,7 +301,11 @@ fn sum_over(res: &[f64], mask: Option<&[bool]>) -> (f64, usize) {
 fn fill_costs(info: &mut EstimateInfo, res_sq: &[f64], sigma: f64) {
     let (s, n) = sum_over(res_sq, info.inliers.as_deref());
     info.cost = s;
-    info.rms_px = if n > 0 { sigma * (s / n as f64).sqrt() } else { f64::NAN };
+    info.rms_px = if n > 0 {
+        sigma * (s / n as f64).sqrt()
+    } else {
+        f64::NAN
+    };
 }
 
 fn inlier_mask(res_sq: &[f64], dof: usize, quantile: f64) -> Vec<bool> {
@@ -316,7 +343,10 @@ pub fn estimate_fundamental(
         ..Default::default()
     };
     let sampson = |f: &Mat3| -> Vec<f64> {
-        xi.iter().zip(xj).map(|(a, b)| sampson_fundamental_sq(f, a, b) / (sigma * sigma)).collect()
+        xi.iter()
+            .zip(xj)
+            .map(|(a, b)| sampson_fundamental_sq(f, a, b) / (sigma * sigma))
+            .collect()
     };
     let f = match method {
         "7point" => {
@@ -332,12 +362,16 @@ pub fn estimate_fundamental(
             f
         }
         "optimal" => {
-            let opt = fundamental_optimal(xi, xj, &OptimalOptions {
-                method: options.optimal,
-                sigma_px: sigma,
-                solver: options.solver(options.loss),
-                initial: None,
-            })?;
+            let opt = fundamental_optimal(
+                xi,
+                xj,
+                &OptimalOptions {
+                    method: options.optimal,
+                    sigma_px: sigma,
+                    solver: options.solver(options.loss),
+                    initial: None,
+                },
+            )?;
             info.iterations = opt.summary.iterations;
             info.warnings.extend(not_converged_warning(&opt.summary));
             info.covariance = Some(DMatrix::from_fn(9, 9, |r, c| opt.covariance[(r, c)]));
@@ -354,12 +388,20 @@ pub fn estimate_fundamental(
                 info.warnings.push(robust.degeneracy.note.clone());
             }
             if options.refine {
-                let opt = fundamental_optimal(xi, xj, &OptimalOptions {
-                    method: options.optimal,
-                    sigma_px: sigma,
-                    solver: options.solver(options.total_distribution(1, fraction(&robust.outcome.inliers), extent(&[xi, xj]))),
-                    initial: Some(robust.f),
-                })?;
+                let opt = fundamental_optimal(
+                    xi,
+                    xj,
+                    &OptimalOptions {
+                        method: options.optimal,
+                        sigma_px: sigma,
+                        solver: options.solver(options.total_distribution(
+                            1,
+                            fraction(&robust.outcome.inliers),
+                            extent(&[xi, xj]),
+                        )),
+                        initial: Some(robust.f),
+                    },
+                )?;
                 mask = inlier_mask(&opt.residuals_sq, 1, options.robust.threshold_quantile);
                 info.iterations = opt.summary.iterations;
                 info.warnings.extend(not_converged_warning(&opt.summary));
@@ -397,22 +439,30 @@ pub fn estimate_homography(
         ..Default::default()
     };
     let sampson = |h: &Mat3| -> Vec<f64> {
-        xi.iter().zip(xj).map(|(a, b)| sampson_homography_sq(h, a, b) / (sigma * sigma)).collect()
+        xi.iter()
+            .zip(xj)
+            .map(|(a, b)| sampson_homography_sq(h, a, b) / (sigma * sigma))
+            .collect()
     };
-    let run_optimal = |initial: Option<Mat3>, loss: Loss, info: &mut EstimateInfo| -> Result<(Mat3, Vec<f64>)> {
-        let opt = homography_optimal(xi, xj, &HomographyOptions {
-            method: options.optimal,
-            sigma_px: sigma,
-            solver: options.solver(loss),
-            initial,
-        })?;
-        info.iterations = opt.summary.iterations;
-        info.warnings.extend(not_converged_warning(&opt.summary));
-        info.covariance = Some(DMatrix::from_fn(9, 9, |r, c| opt.covariance[(r, c)]));
-        info.corrected = opt.corrected;
-        info.summary = Some(opt.summary);
-        Ok((opt.h, opt.residuals_sq))
-    };
+    let run_optimal =
+        |initial: Option<Mat3>, loss: Loss, info: &mut EstimateInfo| -> Result<(Mat3, Vec<f64>)> {
+            let opt = homography_optimal(
+                xi,
+                xj,
+                &HomographyOptions {
+                    method: options.optimal,
+                    sigma_px: sigma,
+                    solver: options.solver(loss),
+                    initial,
+                },
+            )?;
+            info.iterations = opt.summary.iterations;
+            info.warnings.extend(not_converged_warning(&opt.summary));
+            info.covariance = Some(DMatrix::from_fn(9, 9, |r, c| opt.covariance[(r, c)]));
+            info.corrected = opt.corrected;
+            info.summary = Some(opt.summary);
+            Ok((opt.h, opt.residuals_sq))
+        };
     let h = match method {
         "dlt" => {
             let h = homography_dlt(xi, xj)?;
@@ -427,7 +477,11 @@ pub fn estimate_homography(
         _ => {
             let robust = ransac_homography(xi, xj, &options.robust_options())?;
             let (h, res) = if options.refine {
-                let loss = options.total_distribution(2, fraction(&robust.outcome.inliers), extent(&[xi, xj]));
+                let loss = options.total_distribution(
+                    2,
+                    fraction(&robust.outcome.inliers),
+                    extent(&[xi, xj]),
+                );
                 let (h, res) = run_optimal(Some(robust.h), loss, &mut info)?;
                 info.inliers = Some(inlier_mask(&res, 2, options.robust.threshold_quantile));
                 (h, res)
@@ -473,14 +527,27 @@ pub fn estimate_essential(
     );
     let sampson = |e: &Mat3| -> Vec<f64> {
         let f = kj_inv.transpose() * e * ki_inv;
-        xi.iter().zip(xj).map(|(a, b)| sampson_fundamental_sq(&f, a, b) / (sigma * sigma)).collect()
+        xi.iter()
+            .zip(xj)
+            .map(|(a, b)| sampson_fundamental_sq(&f, a, b) / (sigma * sigma))
+            .collect()
     };
-    let refine = |pose: &RelativePose, loss: Loss, info: &mut EstimateInfo| -> Result<(RelativePose, Vec<f64>)> {
-        let opt = essential_optimal(xi, xj, k_i, k_j, pose, &EssentialOptions {
-            method: options.optimal,
-            sigma_px: sigma,
-            solver: options.solver(loss),
-        })?;
+    let refine = |pose: &RelativePose,
+                  loss: Loss,
+                  info: &mut EstimateInfo|
+     -> Result<(RelativePose, Vec<f64>)> {
+        let opt = essential_optimal(
+            xi,
+            xj,
+            k_i,
+            k_j,
+            pose,
+            &EssentialOptions {
+                method: options.optimal,
+                sigma_px: sigma,
+                solver: options.solver(loss),
+            },
+        )?;
         info.iterations = opt.summary.iterations;
         info.warnings.extend(not_converged_warning(&opt.summary));
         info.covariance = Some(DMatrix::from_fn(5, 5, |r, c| opt.covariance[(r, c)]));
@@ -522,7 +589,11 @@ pub fn estimate_essential(
         _ => {
             let robust = ransac_essential(xi, xj, k_i, k_j, &options.robust_options())?;
             let (pose, res) = if options.refine {
-                let loss = options.total_distribution(1, fraction(&robust.outcome.inliers), extent(&[xi, xj]));
+                let loss = options.total_distribution(
+                    1,
+                    fraction(&robust.outcome.inliers),
+                    extent(&[xi, xj]),
+                );
                 let (pose, res) = refine(&robust.pose, loss, &mut info)?;
                 info.inliers = Some(inlier_mask(&res, 1, options.robust.threshold_quantile));
                 (pose, res)
@@ -561,26 +632,76 @@ pub fn estimate_trifocal(
     if xj.len() != xi.len() || xk.len() != xi.len() {
         return Err(MvgError::argument(
             "xj, xk",
-            format!("point lists differ in length: {}, {}, {}", xi.len(), xj.len(), xk.len()),
+            format!(
+                "point lists differ in length: {}, {}, {}",
+                xi.len(),
+                xj.len(),
+                xk.len()
+            ),
         ));
     }
     let features = || TrifocalFeatures {
         points: (0..xi.len()).map(|n| [xi[n], xj[n], xk[n]]).collect(),
         ..Default::default()
     };
+    // Cameras are extracted from a tensor in standardized coordinates, where its entries are
+    // commensurate: in pixels a noisy tensor gives cameras tens of pixels off.
+    let frames3 = || -> Result<[crate::standardize::ImageTransform; 3]> {
+        Ok([
+            hartley(xi.iter().copied())?,
+            hartley(xj.iter().copied())?,
+            hartley(xk.iter().copied())?,
+        ])
+    };
     let distances = |cams: &[Mat34; 3], idx: &mut dyn Iterator<Item = usize>| -> Vec<f64> {
-        idx.map(|k| triple_distance_sq(cams, &[xi[k], xj[k], xk[k]], sigma)).collect()
+        idx.map(|k| triple_distance_sq(cams, &[xi[k], xj[k], xk[k]], sigma))
+            .collect()
     };
-    let optimal = |xs: [&[Vec2]; 3], info: &mut EstimateInfo| -> Result<super::trifocal::OptimalTrifocal> {
-        let opt = trifocal_optimal(xs[0], xs[1], xs[2], &TrifocalOptions {
-            sigma_px: sigma,
-            solver: options.solver(options.loss),
-        })?;
-        info.iterations = opt.summary.iterations;
-        info.warnings.extend(not_converged_warning(&opt.summary));
-        info.summary = Some(opt.summary.clone());
-        Ok(opt)
+    // The cameras of a (possibly inconsistent) tensor that reproject the triples best: those
+    // extracted in standardized coordinates, or in pixels when the tensor is consistent enough
+    // for the exact extraction to win.
+    let best_cameras = |t: &Trifocal| -> Result<([Mat34; 3], Vec<f64>)> {
+        let mut best: Option<([Mat34; 3], Vec<f64>, f64)> = None;
+        let candidates = [
+            super::trifocal::cameras_from_trifocal_in_frames(t, &frames3()?),
+            super::trifocal::cameras_from_trifocal(t),
+        ];
+        let mut first_error = None;
+        for c in candidates {
+            match c {
+                Ok(cams) => {
+                    let res = distances(&cams, &mut (0..xi.len()));
+                    let total: f64 = res.iter().map(|r| r.min(1e300)).sum();
+                    if best.as_ref().is_none_or(|b| total < b.2) {
+                        best = Some((cams, res, total));
+                    }
+                }
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                }
+            }
+        }
+        match best {
+            Some((cams, res, _)) => Ok((cams, res)),
+            None => Err(first_error.expect("an error when no candidate")),
+        }
     };
+    let optimal =
+        |xs: [&[Vec2]; 3], info: &mut EstimateInfo| -> Result<super::trifocal::OptimalTrifocal> {
+            let opt = trifocal_optimal(
+                xs[0],
+                xs[1],
+                xs[2],
+                &TrifocalOptions {
+                    sigma_px: sigma,
+                    solver: options.solver(options.loss),
+                },
+            )?;
+            info.iterations = opt.summary.iterations;
+            info.warnings.extend(not_converged_warning(&opt.summary));
+            info.summary = Some(opt.summary.clone());
+            Ok(opt)
+        };
     let t = match method {
         "linear" | "algebraic" => {
             let t = if method == "linear" {
@@ -588,8 +709,7 @@ pub fn estimate_trifocal(
             } else {
                 trifocal_algebraic(&features())?
             };
-            let cams = super::trifocal::cameras_from_trifocal(&t)?;
-            let res = distances(&cams, &mut (0..xi.len()));
+            let (cams, res) = best_cameras(&t)?;
             fill_costs(&mut info, &res, sigma);
             info.cameras = cams.to_vec();
             t
@@ -615,8 +735,7 @@ pub fn estimate_trifocal(
                 info.cameras = opt.cameras.to_vec();
                 opt.t
             } else {
-                let cams = super::trifocal::cameras_from_trifocal(&robust.t)?;
-                let res = distances(&cams, &mut (0..xi.len()));
+                let (cams, res) = best_cameras(&robust.t)?;
                 info.inliers = Some(mask.clone());
                 fill_costs(&mut info, &res, sigma);
                 info.cameras = cams.to_vec();
@@ -632,7 +751,11 @@ pub fn estimate_trifocal(
 /// Quadrifocal tensor from ≥ 6 point quadruples (method `"linear"`, the only one): normalized
 /// linear estimate, no internal constraints enforced; `info.cameras` holds four cameras
 /// recovered from it. See [`super::quadrifocal`] for its conditioning.
-pub fn estimate_quadrifocal(x: [&[Vec2]; 4], method: &str, options: &EstimateOptions) -> Result<Estimate<Quadrifocal>> {
+pub fn estimate_quadrifocal(
+    x: [&[Vec2]; 4],
+    method: &str,
+    options: &EstimateOptions,
+) -> Result<Estimate<Quadrifocal>> {
     let method = parse_method(method, &["linear"])?;
     let q = quadrifocal_linear(x)?;
     let mut info = EstimateInfo {
@@ -640,13 +763,27 @@ pub fn estimate_quadrifocal(x: [&[Vec2]; 4], method: &str, options: &EstimateOpt
         correspondences: x[0].len(),
         ..Default::default()
     };
-    if let Ok(cams) = super::quadrifocal::cameras_from_quadrifocal(&q) {
+    let frames = [
+        hartley(x[0].iter().copied())?,
+        hartley(x[1].iter().copied())?,
+        hartley(x[2].iter().copied())?,
+        hartley(x[3].iter().copied())?,
+    ];
+    if let Ok(cams) = super::quadrifocal::cameras_from_quadrifocal_in_frames(&q, &frames) {
         let res: Vec<f64> = (0..x[0].len())
             .map(|k| {
                 let obs = [x[0][k], x[1][k], x[2][k], x[3][k]];
-                let xs: Vec<crate::geom::Vec3> = obs.iter().map(|p| crate::geom::Vec3::new(p.x, p.y, 1.0)).collect();
+                let xs: Vec<crate::geom::Vec3> = obs
+                    .iter()
+                    .map(|p| crate::geom::Vec3::new(p.x, p.y, 1.0))
+                    .collect();
                 match crate::triangulate::triangulate_point_reweighted(&cams, &xs, 2) {
-                    Ok(t) => super::trifocal::refine_point_public(&cams, &obs, &[options.sigma_px; 4], &t.x),
+                    Ok(t) => super::trifocal::refine_point_public(
+                        &cams,
+                        &obs,
+                        &[options.sigma_px; 4],
+                        &t.x,
+                    ),
                     Err(_) => f64::INFINITY,
                 }
             })
@@ -654,7 +791,8 @@ pub fn estimate_quadrifocal(x: [&[Vec2]; 4], method: &str, options: &EstimateOpt
         fill_costs(&mut info, &res, options.sigma_px);
         info.cameras = cams.to_vec();
     } else {
-        info.warnings.push("no cameras could be recovered from the tensor".into());
+        info.warnings
+            .push("no cameras could be recovered from the tensor".into());
     }
     Ok(Estimate { model: q, info })
 }

@@ -74,7 +74,10 @@ pub fn trial(
         return Err(MvgError::argument("views", "protocol J uses 2 to 4 views"));
     }
     if !(sigma.is_finite() && sigma >= 0.0) {
-        return Err(MvgError::argument("sigma", "the noise level must be finite and ≥ 0"));
+        return Err(MvgError::argument(
+            "sigma",
+            "the noise level must be finite and ≥ 0",
+        ));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let k = intrinsics(FOCAL_PX, FOCAL_PX, IMAGE_PX / 2.0, IMAGE_PX / 2.0, 0.0);
@@ -91,10 +94,17 @@ pub fn trial(
             0.1 * rng.random::<f64>() - 0.05,
         );
         let (c, target) = match motion {
-            Motion::Forward => (Vector3::new(0.0, 0.0, step) + jitter, Vector3::new(0.0, 0.0, 10.0)),
-            Motion::Lateral => (Vector3::new(step, 0.0, 0.0) + jitter, Vector3::new(step * 0.5, 0.0, 10.0)),
+            Motion::Forward => (
+                Vector3::new(0.0, 0.0, step) + jitter,
+                Vector3::new(0.0, 0.0, 10.0),
+            ),
+            Motion::Lateral => (
+                Vector3::new(step, 0.0, 0.0) + jitter,
+                Vector3::new(step * 0.5, 0.0, 10.0),
+            ),
         };
-        let roll = Rotation3::from_axis_angle(&Vector3::z_axis(), 0.05 * (rng.random::<f64>() - 0.5));
+        let roll =
+            Rotation3::from_axis_angle(&Vector3::z_axis(), 0.05 * (rng.random::<f64>() - 0.5));
         let cam = MetricCamera::look_at(k, c, target, -Vector3::y())
             .ok_or_else(|| MvgError::argument("motion", "degenerate camera placement"))?;
         cameras.push(MetricCamera {
@@ -139,7 +149,10 @@ pub fn trial(
             })
             .collect();
         if let Some(px) = projected {
-            if px.iter().all(|p| p.x >= 0.0 && p.y >= 0.0 && p.x <= IMAGE_PX && p.y <= IMAGE_PX) {
+            if px
+                .iter()
+                .all(|p| p.x >= 0.0 && p.y >= 0.0 && p.x <= IMAGE_PX && p.y <= IMAGE_PX)
+            {
                 for (view, p) in px.into_iter().enumerate() {
                     clean[view].push(p);
                 }

@@ -28,8 +28,14 @@ impl StandardizedPairs {
         }
         let ti = hartley(xi.iter().copied())?;
         let tj = hartley(xj.iter().copied())?;
-        let ui = xi.iter().map(|p| ti.apply(&Vec3::new(p.x, p.y, 1.0))).collect();
-        let uj = xj.iter().map(|p| tj.apply(&Vec3::new(p.x, p.y, 1.0))).collect();
+        let ui = xi
+            .iter()
+            .map(|p| ti.apply(&Vec3::new(p.x, p.y, 1.0)))
+            .collect();
+        let uj = xj
+            .iter()
+            .map(|p| tj.apply(&Vec3::new(p.x, p.y, 1.0)))
+            .collect();
         let (si, sj) = (sigma_px * ti.scale(), sigma_px * tj.scale());
         Ok(Self {
             ui,
@@ -83,11 +89,17 @@ pub(crate) fn check_pairs(xi: &[Vec2], xj: &[Vec2], min: usize) -> Result<()> {
     if xi.len() < min {
         return Err(MvgError::argument(
             "xi",
-            format!("at least {min} correspondences are needed, got {}", xi.len()),
+            format!(
+                "at least {min} correspondences are needed, got {}",
+                xi.len()
+            ),
         ));
     }
     for (name, pts) in [("xi", xi), ("xj", xj)] {
-        if let Some(k) = pts.iter().position(|p| !(p.x.is_finite() && p.y.is_finite())) {
+        if let Some(k) = pts
+            .iter()
+            .position(|p| !(p.x.is_finite() && p.y.is_finite()))
+        {
             return Err(MvgError::argument(
                 name,
                 format!("point {k} is not finite ({}, {})", pts[k].x, pts[k].y),
@@ -96,4 +108,3 @@ pub(crate) fn check_pairs(xi: &[Vec2], xj: &[Vec2], min: usize) -> Result<()> {
     }
     Ok(())
 }
-

@@ -687,10 +687,67 @@ pub fn essential_5point_raw(xi: &[Vec2], xj: &[Vec2], out: &mut Vec<Mat3>) -> us
     if xi.len() != 5 || xj.len() != 5 {
         return 0;
     }
-    if solve(xi, xj, out).is_err() {
+    if solve_any_frame(xi, xj, out).is_err() {
         out.clear();
     }
     out.len()
+}
+
+/// [`solve`], retried in rotated calibrated frames when the elimination template is singular.
+///
+/// Special motions (a pure translation along an image axis with `R = I`, for example) give
+/// null-space bases whose zero pattern makes the 10×20 template singular although the system
+/// has finitely many solutions. Rotating both calibrated frames (`x̂′ = Q x̂`, so
+/// `E′ = Q_j E Q_iᵀ`) removes the accidental structure; a genuinely positive-dimensional
+/// solution set (pure rotation) stays singular in every frame.
+fn solve_any_frame(
+    xi: &[Vec2],
+    xj: &[Vec2],
+    out: &mut Vec<Mat3>,
+) -> std::result::Result<(), Failure> {
+    match solve(xi, xj, out) {
+        Err(Failure::SingularTemplate) => {}
+        other => return other,
+    }
+    let frames = [
+        (
+            Vector3::new(0.31, -0.17, 0.23),
+            Vector3::new(-0.19, 0.27, 0.11),
+        ),
+        (
+            Vector3::new(-0.41, 0.13, 0.37),
+            Vector3::new(0.29, 0.33, -0.21),
+        ),
+    ];
+    let mut last = Failure::SingularTemplate;
+    for (wi, wj) in frames {
+        let qi = *nalgebra::Rotation3::new(wi).matrix();
+        let qj = *nalgebra::Rotation3::new(wj).matrix();
+        let rotate = |q: &Mat3, p: &Vec2| -> Option<Vec2> {
+            let v = q * Vector3::new(p.x, p.y, 1.0);
+            (v.z.abs() > 1e-12).then(|| Vec2::new(v.x / v.z, v.y / v.z))
+        };
+        let ri: Option<Vec<Vec2>> = xi.iter().map(|p| rotate(&qi, p)).collect();
+        let rj: Option<Vec<Vec2>> = xj.iter().map(|p| rotate(&qj, p)).collect();
+        let (Some(ri), Some(rj)) = (ri, rj) else {
+            continue;
+        };
+        let first = out.len();
+        match solve(&ri, &rj, out) {
+            Ok(()) => {
+                for e in &mut out[first..] {
+                    let back = qj.transpose() * *e * qi;
+                    *e = unit_essential(&back).unwrap_or(back);
+                }
+                return Ok(());
+            }
+            Err(f) => {
+                out.truncate(first);
+                last = f;
+            }
+        }
+    }
+    Err(last)
 }
 
 /// Checked [`essential_5point_raw`]: every real essential matrix through exactly five
@@ -716,7 +773,7 @@ pub fn essential_5point(xi: &[Vec2], xj: &[Vec2]) -> Result<Vec<Mat3>> {
         return Err(MvgError::argument("xi, xj", "non-finite coordinate"));
     }
     let mut out = Vec::with_capacity(N_SOL);
-    match solve(xi, xj, &mut out) {
+    match solve_any_frame(xi, xj, &mut out) {
         Ok(()) => Ok(out),
         Err(Failure::RankDeficientDesign) => Err(MvgError::degenerate(
             "the five epipolar equations are linearly dependent (repeated or coincident points)",
@@ -738,6 +795,44 @@ pub fn essential_5point(xi: &[Vec2], xj: &[Vec2]) -> Result<Vec<Mat3>> {
 mod tests {
     use super::super::decompose::tests::{random_problem, rng, Motion, Structure, MOTIONS};
     use super::*;
+
+    /// A pure translation along an image axis with `R = I` makes the elimination template
+    /// singular in the given frame; the solver must still find `E = [t]×`.
+    #[test]
+    fn pure_axis_translation_is_solved() {
+        for t in [
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(0.0, 1.0, 0.0),
+            Vector3::new(0.0, 0.0, 1.0),
+        ] {
+            let pts = [
+                Vector3::new(-0.85, -0.04, 3.25),
+                Vector3::new(-0.33, 0.53, 2.35),
+                Vector3::new(-0.81, 0.46, 2.84),
+                Vector3::new(-0.04, -0.97, 3.02),
+                Vector3::new(0.28, -0.56, 3.32),
+            ];
+            let xi: Vec<Vec2> = pts
+                .iter()
+                .map(|x| Vec2::new(x.x / x.z, x.y / x.z))
+                .collect();
+            let xj: Vec<Vec2> = pts
+                .iter()
+                .map(|x| {
+                    let y = x + t;
+                    Vec2::new(y.x / y.z, y.y / y.z)
+                })
+                .collect();
+            let sols = essential_5point(&xi, &xj).unwrap();
+            let truth = crate::geom::skew(&t);
+            assert!(
+                sols.iter()
+                    .any(|e| projective_distance(e.as_slice(), truth.as_slice()) < 1e-8),
+                "t = {t:?}: {} solutions",
+                sols.len()
+            );
+        }
+    }
     use crate::geom::hom;
     use rand::RngExt;
 

@@ -153,18 +153,34 @@ pub fn essential_optimal(
     let solver = &options.solver;
     let (pose, summary, residuals_sq, corrected, cov) = match options.method {
         OptimalMethod::Reduced => {
-            let problem = ReducedProblem { model: &model, obs: &obs };
+            let problem = ReducedProblem {
+                model: &model,
+                obs: &obs,
+            };
             let (p, summary) = framework::solve(&problem, start, solver);
-            let res = (0..problem.groups()).map(|i| problem.group_cost(&p, i)).collect();
+            let res = (0..problem.groups())
+                .map(|i| problem.group_cost(&p, i))
+                .collect();
             let cov = framework::covariance(&problem, &p, solver);
             (p, summary, res, None, cov)
         }
         OptimalMethod::Direct => {
-            let problem = DirectProblem { model: &model, obs: &obs };
+            let problem = DirectProblem {
+                model: &model,
+                obs: &obs,
+            };
             let (s, summary) = framework::solve(&problem, problem.start(start), solver);
-            let res = (0..problem.groups()).map(|i| problem.group_cost(&s, i)).collect();
+            let res = (0..problem.groups())
+                .map(|i| problem.group_cost(&s, i))
+                .collect();
             let cov = framework::covariance(&problem, &s, solver);
-            (s.model, summary, res, Some(data.corrected_to_pixels(&s.corrected)), cov)
+            (
+                s.model,
+                summary,
+                res,
+                Some(data.corrected_to_pixels(&s.corrected)),
+                cov,
+            )
         }
     };
     Ok(OptimalEssential {
@@ -202,10 +218,21 @@ mod tests {
         let k = t.cameras[0].k;
         let truth_r = t.cameras[1].r;
         let truth_t = t.cameras[1].t.normalize();
-        let mut init = RelativePose { r: truth_r, t: truth_t };
+        let mut init = RelativePose {
+            r: truth_r,
+            t: truth_t,
+        };
         init.r = Rotation3::new(Vec3::new(0.01, -0.02, 0.005)).matrix() * init.r;
         init.t = (init.t + Vec3::new(0.05, 0.0, -0.03)).normalize();
-        let est = essential_optimal(&t.clean[0], &t.clean[1], &k, &k, &init, &EssentialOptions::default()).unwrap();
+        let est = essential_optimal(
+            &t.clean[0],
+            &t.clean[1],
+            &k,
+            &k,
+            &init,
+            &EssentialOptions::default(),
+        )
+        .unwrap();
         assert!((est.pose.r - truth_r).amax() < 1e-9, "{:?}", est.summary);
         assert!((est.pose.t - truth_t).amax() < 1e-9);
     }
@@ -218,9 +245,16 @@ mod tests {
             let t = trial(2, Geometry::Strong, Motion::Forward, 100, 1.0, 300 + seed).unwrap();
             let k = t.cameras[0].k;
             let init = start(&t);
-            for (m, method) in [OptimalMethod::Reduced, OptimalMethod::Direct].iter().enumerate() {
-                let opts = EssentialOptions { method: *method, ..Default::default() };
-                let est = essential_optimal(&t.noisy[0], &t.noisy[1], &k, &k, &init, &opts).unwrap();
+            for (m, method) in [OptimalMethod::Reduced, OptimalMethod::Direct]
+                .iter()
+                .enumerate()
+            {
+                let opts = EssentialOptions {
+                    method: *method,
+                    ..Default::default()
+                };
+                let est =
+                    essential_optimal(&t.noisy[0], &t.noisy[1], &k, &k, &init, &opts).unwrap();
                 sums[m] += gfr_fundamental(&pixel_f(&est.pose, &k), &t.clean[0], &t.clean[1], 1.0);
             }
         }

@@ -122,7 +122,11 @@ where
         }
         let s = feature_system(self.model, u, self.obs, i, x);
         match whitening(&s.a) {
-            Some(ch) => -(ch.l().solve_lower_triangular(&s.c).unwrap_or_else(SVector::zeros)),
+            Some(ch) => {
+                -(ch.l()
+                    .solve_lower_triangular(&s.c)
+                    .unwrap_or_else(SVector::zeros))
+            }
             None => SVector::zeros(),
         }
     }
@@ -145,7 +149,10 @@ where
     fn linearize_group(&self, u: &M::Model, i: usize, e: &mut [f64], jac: &mut [f64]) {
         let x = &self.obs.observed[i];
         let mut jm = SMatrix::<f64, K, P>::zeros();
-        let ev = match self.model.reduced_residual(u, x, &self.obs.sigma, Some(&mut jm)) {
+        let ev = match self
+            .model
+            .reduced_residual(u, x, &self.obs.sigma, Some(&mut jm))
+        {
             Some(ev) => ev,
             None => {
                 // Central differences through the retraction: exact to first order along
@@ -249,12 +256,17 @@ where
         K
     }
     fn linearize_group(&self, s: &Self::State, i: usize, e: &mut [f64], jac: &mut [f64]) {
-        let f: FeatureSystem<D, K, P> = feature_system(self.model, &s.model, self.obs, i, &s.corrected[i]);
+        let f: FeatureSystem<D, K, P> =
+            feature_system(self.model, &s.model, self.obs, i, &s.corrected[i]);
         match whitening(&f.a) {
             Some(ch) => {
                 let l = ch.l();
-                let ev = l.solve_lower_triangular(&(f.a * f.r - f.c)).unwrap_or_else(SVector::zeros);
-                let jm = -l.solve_lower_triangular(&f.b).unwrap_or_else(SMatrix::zeros);
+                let ev = l
+                    .solve_lower_triangular(&(f.a * f.r - f.c))
+                    .unwrap_or_else(SVector::zeros);
+                let jm = -l
+                    .solve_lower_triangular(&f.b)
+                    .unwrap_or_else(SMatrix::zeros);
                 e.copy_from_slice(ev.as_slice());
                 for r in 0..K {
                     for c in 0..P {

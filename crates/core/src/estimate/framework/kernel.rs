@@ -244,7 +244,10 @@ mod tests {
                 let c_m = (model(at(h)) - 2.0 * model(at(0.0)) + model(at(-h))) / (h * h);
                 let c_t = (truth(at(h)) - 2.0 * truth(at(0.0)) + truth(at(-h))) / (h * h);
                 assert!((g_m - g_t).abs() < 1e-6, "{loss:?} gradient {g_m} vs {g_t}");
-                assert!((c_m - c_t).abs() < 1e-4, "{loss:?} curvature {c_m} vs {c_t}");
+                assert!(
+                    (c_m - c_t).abs() < 1e-4,
+                    "{loss:?} curvature {c_m} vs {c_t}"
+                );
             }
         }
     }

@@ -15,5 +15,7 @@ mod summary;
 pub use implicit::{DirectProblem, DirectState, ImplicitModel, Observations, ReducedProblem};
 pub use kernel::{apply_robust, Loss, RobustCorrection};
 pub use problem::Problem;
-pub use solver::{covariance, gauss_newton_step, robust_cost, solve, GivensTriangle, SolverOptions};
+pub use solver::{
+    covariance, gauss_newton_step, robust_cost, solve, GivensTriangle, SolverOptions,
+};
 pub use summary::{Summary, Termination};

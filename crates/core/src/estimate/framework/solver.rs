@@ -380,7 +380,11 @@ pub fn solve<P: Problem>(
 /// One undamped Gauss–Newton step at `state` on the admissible space: the minimizer of the
 /// linearized cost `‖J̃ δ + ẽ‖²` subject to `K δ = −k` and `Gᵀ δ = 0` (minimum-norm within any
 /// remaining rank deficiency). This is one SQP step of the constrained problem.
-pub fn gauss_newton_step<P: Problem>(problem: &P, state: &P::State, opts: &SolverOptions) -> Vec<f64> {
+pub fn gauss_newton_step<P: Problem>(
+    problem: &P,
+    state: &P::State,
+    opts: &SolverOptions,
+) -> Vec<f64> {
     let lin = linearize(problem, state, opts);
     let space = step_space(problem, state);
     let a = &lin.r * &space.basis;
@@ -458,7 +462,10 @@ mod tests {
         }
         fn constraints(&self, s: &[f64; 3]) -> (Vec<f64>, DMatrix<f64>) {
             if self.tie_centre {
-                (vec![s[0] - s[1]], DMatrix::from_row_slice(1, 3, &[1.0, -1.0, 0.0]))
+                (
+                    vec![s[0] - s[1]],
+                    DMatrix::from_row_slice(1, 3, &[1.0, -1.0, 0.0]),
+                )
             } else {
                 (Vec::new(), DMatrix::zeros(0, 3))
             }
@@ -473,7 +480,10 @@ mod tests {
             .map(|i| {
                 let a = i as f64 * 0.1;
                 let wobble = 0.01 * ((i * 7919) % 13) as f64 / 13.0 - 0.005;
-                (2.0 + (3.0 + wobble) * a.cos(), 2.0 + (3.0 + wobble) * a.sin())
+                (
+                    2.0 + (3.0 + wobble) * a.cos(),
+                    2.0 + (3.0 + wobble) * a.sin(),
+                )
             })
             .collect();
         for k in 0..outliers {
@@ -535,12 +545,20 @@ mod tests {
                 "{correction:?}: {s:?} {summary:?}"
             );
         }
-        assert!((plain[0] - 2.0).abs() > 0.05, "outliers should bias least squares");
+        assert!(
+            (plain[0] - 2.0).abs() > 0.05,
+            "outliers should bias least squares"
+        );
     }
 
     #[test]
     fn givens_factor_reproduces_normal_equations() {
-        let rows = [[1.0, 2.0, 0.5], [0.3, -1.0, 2.0], [4.0, 0.1, -0.2], [0.0, 1.0, 1.0]];
+        let rows = [
+            [1.0, 2.0, 0.5],
+            [0.3, -1.0, 2.0],
+            [4.0, 0.1, -0.2],
+            [0.0, 1.0, 1.0],
+        ];
         let mut tri = GivensTriangle::new(3);
         for r in rows {
             let mut r = r;

@@ -40,7 +40,10 @@ pub fn fundamental_update(
     sigma_px: f64,
 ) -> Result<FundamentalUpdate> {
     if previous.iter().any(|v| !v.is_finite()) || previous.norm() == 0.0 {
-        return Err(MvgError::argument("previous", "the previous F must be finite and non-zero"));
+        return Err(MvgError::argument(
+            "previous",
+            "the previous F must be finite and non-zero",
+        ));
     }
     let data = StandardizedPairs::new(xi, xj, sigma_px, 7)?;
     let obs = data.observations();
@@ -58,7 +61,9 @@ pub fn fundamental_update(
         g[(k / 3, k % 3)] += d;
     }
     let f_std = g / g.norm();
-    let sampson_cost = (0..problem.groups()).map(|i| problem.group_cost(&f_std, i)).sum();
+    let sampson_cost = (0..problem.groups())
+        .map(|i| problem.group_cost(&f_std, i))
+        .sum();
     let f = super::normalize_fundamental(&(data.tj.t.transpose() * f_std * data.ti.t));
     Ok(FundamentalUpdate {
         f,
@@ -76,9 +81,12 @@ mod tests {
     #[test]
     fn repeated_updates_converge_to_consistency_and_optimality() {
         let t = trial(2, Geometry::Strong, Motion::Forward, 60, 1.0, 21).unwrap();
-        let opt = fundamental_optimal(&t.noisy[0], &t.noisy[1], &OptimalOptions::default()).unwrap();
+        let opt =
+            fundamental_optimal(&t.noisy[0], &t.noisy[1], &OptimalOptions::default()).unwrap();
         // Start from a perturbed, inconsistent F.
-        let mut f = opt.f.component_mul(&Mat3::from_fn(|a, b| 1.0 + 1e-3 * ((a * 3 + b) as f64 - 4.0)));
+        let mut f = opt.f.component_mul(&Mat3::from_fn(|a, b| {
+            1.0 + 1e-3 * ((a * 3 + b) as f64 - 4.0)
+        }));
         let mut dets = Vec::new();
         for _ in 0..4 {
             let up = fundamental_update(&f, &t.noisy[0], &t.noisy[1], 1.0).unwrap();
@@ -89,7 +97,10 @@ mod tests {
         assert!(dets[1] < 1e-2 * dets[0] || dets[0] < 1e-12, "{dets:?}");
         let g_opt = gfr_fundamental(&opt.f, &t.clean[0], &t.clean[1], 1.0);
         let g_up = gfr_fundamental(&f, &t.clean[0], &t.clean[1], 1.0);
-        assert!((g_up - g_opt).abs() < 0.05 * g_opt.max(1.0), "{g_up} vs {g_opt}");
+        assert!(
+            (g_up - g_opt).abs() < 0.05 * g_opt.max(1.0),
+            "{g_up} vs {g_opt}"
+        );
     }
 
     /// Tracking F along a sequence of small motions with one update per frame stays near the
@@ -98,23 +109,53 @@ mod tests {
     fn tracks_f_along_a_sequence() {
         let base = trial(2, Geometry::Strong, Motion::Lateral, 80, 0.5, 4).unwrap();
         let cam0 = base.cameras[0];
-        let mut f = fundamental_optimal(&base.noisy[0], &base.noisy[1], &OptimalOptions { sigma_px: 0.5, ..Default::default() })
-            .unwrap()
-            .f;
+        let mut f = fundamental_optimal(
+            &base.noisy[0],
+            &base.noisy[1],
+            &OptimalOptions {
+                sigma_px: 0.5,
+                ..Default::default()
+            },
+        )
+        .unwrap()
+        .f;
         let pts = base.points.clone();
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(9);
         for frame in 1..=10 {
             let mut cam = base.cameras[1];
             cam.t += nalgebra::Vector3::new(0.02 * frame as f64, 0.01, 0.0);
-            let xi: Vec<Vec2> = pts.iter().map(|x| project(&cam0, x, &mut rng, 0.5)).collect();
-            let xj: Vec<Vec2> = pts.iter().map(|x| project(&cam, x, &mut rng, 0.5)).collect();
-            let clean_i: Vec<Vec2> = pts.iter().map(|x| project(&cam0, x, &mut rng, 0.0)).collect();
-            let clean_j: Vec<Vec2> = pts.iter().map(|x| project(&cam, x, &mut rng, 0.0)).collect();
+            let xi: Vec<Vec2> = pts
+                .iter()
+                .map(|x| project(&cam0, x, &mut rng, 0.5))
+                .collect();
+            let xj: Vec<Vec2> = pts
+                .iter()
+                .map(|x| project(&cam, x, &mut rng, 0.5))
+                .collect();
+            let clean_i: Vec<Vec2> = pts
+                .iter()
+                .map(|x| project(&cam0, x, &mut rng, 0.0))
+                .collect();
+            let clean_j: Vec<Vec2> = pts
+                .iter()
+                .map(|x| project(&cam, x, &mut rng, 0.0))
+                .collect();
             f = fundamental_update(&f, &xi, &xj, 0.5).unwrap().f;
-            let opt = fundamental_optimal(&xi, &xj, &OptimalOptions { sigma_px: 0.5, ..Default::default() }).unwrap();
+            let opt = fundamental_optimal(
+                &xi,
+                &xj,
+                &OptimalOptions {
+                    sigma_px: 0.5,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
             let g_up = gfr_fundamental(&f, &clean_i, &clean_j, 0.5);
             let g_opt = gfr_fundamental(&opt.f, &clean_i, &clean_j, 0.5);
-            assert!(g_up < 2.0 * g_opt + 10.0, "frame {frame}: {g_up} vs {g_opt}");
+            assert!(
+                g_up < 2.0 * g_opt + 10.0,
+                "frame {frame}: {g_up} vs {g_opt}"
+            );
         }
     }
 

@@ -15,10 +15,10 @@
 use super::eight_point::{fundamental_linear_raw, normalize_fundamental};
 use super::manifold::{det_constraint, retract, scale_gauge, vec9};
 use crate::error::{MvgError, Result};
-use crate::estimate::pairs::StandardizedPairs;
 use crate::estimate::framework::{
     self, DirectProblem, ImplicitModel, Problem, ReducedProblem, SolverOptions, Summary,
 };
+use crate::estimate::pairs::StandardizedPairs;
 use crate::geom::{Mat3, Vec2, Vec3};
 use nalgebra::{DMatrix, Matrix1x4, SMatrix, Vector1, Vector4};
 
@@ -125,7 +125,11 @@ pub(crate) struct EpipolarModel;
 impl ImplicitModel<4, 1, 9> for EpipolarModel {
     type Model = Mat3;
 
-    fn constraint(&self, f: &Mat3, x: &Vector4<f64>) -> (Vector1<f64>, Matrix1x4<f64>, SMatrix<f64, 1, 9>) {
+    fn constraint(
+        &self,
+        f: &Mat3,
+        x: &Vector4<f64>,
+    ) -> (Vector1<f64>, Matrix1x4<f64>, SMatrix<f64, 1, 9>) {
         let pi = Vec3::new(x[0], x[1], 1.0);
         let pj = Vec3::new(x[2], x[3], 1.0);
         let fx = f * pi;
@@ -209,7 +213,10 @@ pub fn fundamental_optimal(
     let start = match &options.initial {
         Some(f) => {
             if f.iter().any(|v| !v.is_finite()) || f.norm() == 0.0 {
-                return Err(MvgError::argument("initial", "the initial F must be finite and non-zero"));
+                return Err(MvgError::argument(
+                    "initial",
+                    "the initial F must be finite and non-zero",
+                ));
             }
             data.to_standardized(f)
         }
@@ -219,16 +226,26 @@ pub fn fundamental_optimal(
     let obs = data.observations();
     let (f_std, summary, residuals_sq, corrected, cov) = match options.method {
         OptimalMethod::Reduced => {
-            let problem = ReducedProblem { model: &EpipolarModel, obs: &obs };
+            let problem = ReducedProblem {
+                model: &EpipolarModel,
+                obs: &obs,
+            };
             let (f, summary) = framework::solve(&problem, start, solver);
-            let res = (0..problem.groups()).map(|i| problem.group_cost(&f, i)).collect();
+            let res = (0..problem.groups())
+                .map(|i| problem.group_cost(&f, i))
+                .collect();
             let cov = framework::covariance(&problem, &f, solver);
             (f, summary, res, None, cov)
         }
         OptimalMethod::Direct => {
-            let problem = DirectProblem { model: &EpipolarModel, obs: &obs };
+            let problem = DirectProblem {
+                model: &EpipolarModel,
+                obs: &obs,
+            };
             let (s, summary) = framework::solve(&problem, problem.start(start), solver);
-            let res = (0..problem.groups()).map(|i| problem.group_cost(&s, i)).collect();
+            let res = (0..problem.groups())
+                .map(|i| problem.group_cost(&s, i))
+                .collect();
             let cov = framework::covariance(&problem, &s, solver);
             let (ci, cj) = data.corrected_to_pixels(&s.corrected);
             (s.model, summary, res, Some((ci, cj)), cov)
@@ -265,7 +282,8 @@ mod tests {
     #[test]
     fn noise_free_data_give_the_true_f_and_exact_corrections() {
         let t = trial(2, Geometry::Strong, Motion::Lateral, 30, 0.0, 3).unwrap();
-        let truth = fundamental_from_cameras(&t.cameras[0].projection(), &t.cameras[1].projection());
+        let truth =
+            fundamental_from_cameras(&t.cameras[0].projection(), &t.cameras[1].projection());
         for method in [OptimalMethod::Reduced, OptimalMethod::Direct] {
             let est = fundamental_optimal(&t.clean[0], &t.clean[1], &options(method)).unwrap();
             let d = projective_distance(est.f.as_slice(), truth.as_slice());
@@ -277,13 +295,15 @@ mod tests {
     #[test]
     fn direct_method_returns_consistent_corrected_matches() {
         let t = trial(2, Geometry::Strong, Motion::Forward, 50, 1.0, 5).unwrap();
-        let est = fundamental_optimal(&t.noisy[0], &t.noisy[1], &options(OptimalMethod::Direct)).unwrap();
+        let est =
+            fundamental_optimal(&t.noisy[0], &t.noisy[1], &options(OptimalMethod::Direct)).unwrap();
         let (ci, cj) = est.corrected.as_ref().unwrap();
         let scale = est.f.norm();
         for k in 0..ci.len() {
             let c = crate::geom::hom(&cj[k]).dot(&(est.f * crate::geom::hom(&ci[k])));
             assert!(c.abs() < 1e-9 * scale * 1e6, "pair {k}: {c}");
-            let moved = (ci[k] - t.noisy[0][k]).norm_squared() + (cj[k] - t.noisy[1][k]).norm_squared();
+            let moved =
+                (ci[k] - t.noisy[0][k]).norm_squared() + (cj[k] - t.noisy[1][k]).norm_squared();
             assert!((moved - est.residuals_sq[k]).abs() < 1e-6 * (1.0 + moved));
         }
         assert!(est.summary.termination.converged(), "{:?}", est.summary);
@@ -293,14 +313,20 @@ mod tests {
     #[test]
     fn covariance_has_rank_seven_and_matches_the_gauge() {
         let t = trial(2, Geometry::Strong, Motion::Lateral, 60, 1.0, 8).unwrap();
-        let est = fundamental_optimal(&t.noisy[0], &t.noisy[1], &options(OptimalMethod::Reduced)).unwrap();
+        let est = fundamental_optimal(&t.noisy[0], &t.noisy[1], &options(OptimalMethod::Reduced))
+            .unwrap();
         let cov = est.covariance;
         // Null directions: F itself (scale gauge) and cof(F) (the linearized det F = 0).
         let f = SMatrix::<f64, 9, 1>::from_column_slice(&vec9(&est.f));
-        let cof = SMatrix::<f64, 9, 1>::from_column_slice(&vec9(&super::super::manifold::cofactor(&est.f)));
+        let cof = SMatrix::<f64, 9, 1>::from_column_slice(&vec9(
+            &super::super::manifold::cofactor(&est.f),
+        ));
         let cof = cof / cof.norm();
         assert!((cov * f).norm() < 1e-9 * cov.norm(), "gauge direction");
-        assert!((cov * cof).norm() < 1e-9 * cov.norm(), "constraint direction");
+        assert!(
+            (cov * cof).norm() < 1e-9 * cov.norm(),
+            "constraint direction"
+        );
         // Positive definite on the 7-dimensional complement.
         let mut basis = nalgebra::SMatrix::<f64, 9, 9>::identity();
         basis.set_column(0, &f);
@@ -321,26 +347,49 @@ mod tests {
             let t = trial(2, Geometry::Strong, Motion::Forward, 100, 1.0, 1000 + seed).unwrap();
             let lin = fundamental_8point(&t.noisy[0], &t.noisy[1]).unwrap();
             sums[0] += gfr_fundamental(&lin, &t.clean[0], &t.clean[1], 1.0);
-            for (k, m) in [OptimalMethod::Reduced, OptimalMethod::Direct].iter().enumerate() {
+            for (k, m) in [OptimalMethod::Reduced, OptimalMethod::Direct]
+                .iter()
+                .enumerate()
+            {
                 let est = fundamental_optimal(&t.noisy[0], &t.noisy[1], &options(*m)).unwrap();
                 sums[k + 1] += gfr_fundamental(&est.f, &t.clean[0], &t.clean[1], 1.0);
             }
         }
         let means = sums.map(|s| s / (7.0 * trials as f64));
-        assert!(means[1] > 0.8 && means[1] < 1.25, "reduced GFR/7 = {}", means[1]);
-        assert!(means[2] > 0.8 && means[2] < 1.25, "direct GFR/7 = {}", means[2]);
-        assert!(means[0] > 1.2 * means[2], "8-point {} vs direct {}", means[0], means[2]);
+        assert!(
+            means[1] > 0.8 && means[1] < 1.25,
+            "reduced GFR/7 = {}",
+            means[1]
+        );
+        assert!(
+            means[2] > 0.8 && means[2] < 1.25,
+            "direct GFR/7 = {}",
+            means[2]
+        );
+        assert!(
+            means[0] > 1.2 * means[2],
+            "8-point {} vs direct {}",
+            means[0],
+            means[2]
+        );
     }
 
     #[test]
     fn invalid_inputs_are_refused() {
         let p = vec![Vec2::new(1.0, 2.0); 9];
         let q = vec![Vec2::new(1.0, 2.0); 8];
-        assert!(!fundamental_optimal(&p, &q, &OptimalOptions::default()).unwrap_err().is_degenerate());
+        assert!(!fundamental_optimal(&p, &q, &OptimalOptions::default())
+            .unwrap_err()
+            .is_degenerate());
         let mut r = p.clone();
         r[3].x = f64::NAN;
-        assert!(!fundamental_optimal(&p, &r, &OptimalOptions::default()).unwrap_err().is_degenerate());
-        let bad = OptimalOptions { sigma_px: 0.0, ..Default::default() };
+        assert!(!fundamental_optimal(&p, &r, &OptimalOptions::default())
+            .unwrap_err()
+            .is_degenerate());
+        let bad = OptimalOptions {
+            sigma_px: 0.0,
+            ..Default::default()
+        };
         assert!(fundamental_optimal(&p, &p, &bad).is_err());
     }
 }

@@ -117,7 +117,10 @@ pub fn homography_optimal(
     let start = match &options.initial {
         Some(h) => {
             if h.iter().any(|v| !v.is_finite()) || h.norm() == 0.0 {
-                return Err(MvgError::argument("initial", "the initial H must be finite and non-zero"));
+                return Err(MvgError::argument(
+                    "initial",
+                    "the initial H must be finite and non-zero",
+                ));
             }
             let g = data.tj.t * h * data.ti.t_inv;
             g / g.norm()
@@ -137,18 +140,34 @@ pub fn homography_optimal(
     let solver = &options.solver;
     let (h_std, summary, residuals_sq, corrected, cov) = match options.method {
         OptimalMethod::Reduced => {
-            let problem = ReducedProblem { model: &HomographyModel, obs: &obs };
+            let problem = ReducedProblem {
+                model: &HomographyModel,
+                obs: &obs,
+            };
             let (h, summary) = framework::solve(&problem, start, solver);
-            let res = (0..problem.groups()).map(|i| problem.group_cost(&h, i)).collect();
+            let res = (0..problem.groups())
+                .map(|i| problem.group_cost(&h, i))
+                .collect();
             let cov = framework::covariance(&problem, &h, solver);
             (h, summary, res, None, cov)
         }
         OptimalMethod::Direct => {
-            let problem = DirectProblem { model: &HomographyModel, obs: &obs };
+            let problem = DirectProblem {
+                model: &HomographyModel,
+                obs: &obs,
+            };
             let (s, summary) = framework::solve(&problem, problem.start(start), solver);
-            let res = (0..problem.groups()).map(|i| problem.group_cost(&s, i)).collect();
+            let res = (0..problem.groups())
+                .map(|i| problem.group_cost(&s, i))
+                .collect();
             let cov = framework::covariance(&problem, &s, solver);
-            (s.model, summary, res, Some(data.corrected_to_pixels(&s.corrected)), cov)
+            (
+                s.model,
+                summary,
+                res,
+                Some(data.corrected_to_pixels(&s.corrected)),
+                cov,
+            )
         }
     };
     // H = T_j⁻¹ H' T_i, normalized; the covariance follows by the chain rule.
@@ -194,7 +213,10 @@ mod tests {
         let red = homography_optimal(
             &t.clean[0],
             &t.clean[1],
-            &HomographyOptions { method: OptimalMethod::Reduced, ..Default::default() },
+            &HomographyOptions {
+                method: OptimalMethod::Reduced,
+                ..Default::default()
+            },
         )
         .unwrap();
         assert!(projective_distance(red.h.as_slice(), h.as_slice()) < 1e-9);
@@ -206,8 +228,14 @@ mod tests {
         let mut sums = [0.0; 2];
         for seed in 0..trials {
             let t = trial(2, Geometry::Planar, Motion::Lateral, 100, 1.0, 500 + seed).unwrap();
-            for (k, m) in [OptimalMethod::Reduced, OptimalMethod::Direct].iter().enumerate() {
-                let opts = HomographyOptions { method: *m, ..Default::default() };
+            for (k, m) in [OptimalMethod::Reduced, OptimalMethod::Direct]
+                .iter()
+                .enumerate()
+            {
+                let opts = HomographyOptions {
+                    method: *m,
+                    ..Default::default()
+                };
                 let est = homography_optimal(&t.noisy[0], &t.noisy[1], &opts).unwrap();
                 sums[k] += gfr_homography(&est.h, &t.clean[0], &t.clean[1], 1.0);
                 if *m == OptimalMethod::Direct {
@@ -225,7 +253,9 @@ mod tests {
 
     #[test]
     fn collinear_points_are_degenerate() {
-        let xi: Vec<Vec2> = (0..6).map(|k| Vec2::new(k as f64, 2.0 * k as f64)).collect();
+        let xi: Vec<Vec2> = (0..6)
+            .map(|k| Vec2::new(k as f64, 2.0 * k as f64))
+            .collect();
         let err = homography_optimal(&xi, &xi, &HomographyOptions::default()).unwrap_err();
         assert!(err.is_degenerate() || matches!(err, MvgError::InvalidInput { .. }));
     }

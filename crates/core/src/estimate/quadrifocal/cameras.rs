@@ -26,9 +26,9 @@
 //!   leaves a consistent `Q` unchanged and pulls a noisy one's cameras towards its best fit.
 //!
 //! As for [`cameras_from_trifocal`], the fit is done in the coordinates `Q` is given in, so for
-//! a `Q` estimated from noisy data pass it in standardized coordinates
-//! (`transform_quadrifocal(q, [H_1, …, H_4])`, then `P_v ← H_v⁻¹ P_v`): the Frobenius norm of
-//! a pixel tensor weighs its entries very unevenly.
+//! a `Q` estimated from noisy data extract in standardized coordinates
+//! ([`cameras_from_quadrifocal_in_frames`]): the Frobenius norm of a pixel tensor weighs its
+//! entries very unevenly.
 
 use super::linear::transform_quadrifocal;
 use crate::error::{MvgError, Result};
@@ -68,7 +68,7 @@ fn epipole_14(q: &Quadrifocal) -> Result<Vec3> {
     let sv = &svd.singular_values;
     let mut order: Vec<usize> = (0..9).collect();
     order.sort_by(|&i, &j| sv[j].total_cmp(&sv[i]));
-    if !(sv[order[5]] > 1e-10 * sv[order[0]]) {
+    if sv[order[5]].is_nan() || sv[order[5]] <= 1e-10 * sv[order[0]] {
         return Err(not_quadrifocal(
             "the (1,4)|(2,3) flattening has rank below 6",
         ));
@@ -76,7 +76,7 @@ fn epipole_14(q: &Quadrifocal) -> Result<Vec3> {
     // Rows (k, a) of the stacked complement matrices N_k[a][d] = u[3a + d, k].
     let n = DMatrix::from_fn(9, 3, |r, d| u[(3 * (r % 3) + d, order[6 + r / 3])]);
     let (e, s) = null_vector(&n)?;
-    if !(s[1] > 1e-8 * s[0]) {
+    if s[1].is_nan() || s[1] <= 1e-8 * s[0] {
         return Err(not_quadrifocal(
             "the epipole of view 1 in view 4 is not unique",
         ));
@@ -104,7 +104,7 @@ fn contract_last(q: &Quadrifocal, l: &Vec3) -> [f64; 27] {
 fn first_index_null(x: &[f64; 27]) -> Result<Vec3> {
     let xt = DMatrix::from_fn(9, 3, |r, a| x[9 * a + r]);
     let (v, s) = null_vector(&xt)?;
-    if !(s[1] > 1e-8 * s[0]) {
+    if s[1].is_nan() || s[1] <= 1e-8 * s[0] {
         return Err(not_quadrifocal(
             "a contraction with a line through the epipole has rank < 2",
         ));
@@ -141,7 +141,7 @@ fn trifocal_123(q: &Quadrifocal) -> Result<Trifocal> {
         }
     }
     let (v, sv) = null_vector(&m)?;
-    if !(sv[27] > 1e-10 * sv[0]) {
+    if sv[27].is_nan() || sv[27] <= 1e-10 * sv[0] {
         return Err(not_quadrifocal(
             "the trifocal tensor of views 1-3 is not determined",
         ));
@@ -203,7 +203,7 @@ fn best_camera(q: &Quadrifocal, cams: &[Mat34; 4], slot: usize) -> Option<Mat34>
     }
     let svd = m.svd(true, true);
     let sv = &svd.singular_values;
-    if !(sv.min() > 1e-12 * sv.max()) {
+    if sv.min().is_nan() || sv.min() <= 1e-12 * sv.max() {
         return None;
     }
     let sol = svd.solve(&rhs, 0.0).ok()?;
@@ -284,8 +284,11 @@ fn regauge(q: &Quadrifocal, cams: &mut [Mat34; 4]) -> Result<()> {
 /// tensor of views 1–3 from two contractions with lines through it, its cameras
 /// ([`cameras_from_trifocal`]), `P_4` by linear least squares, then alternating least squares
 /// over all four cameras on `‖q − Q(P)‖`. For a consistent tensor the result reproduces `q`
-/// exactly; for a noisy one the cameras fit `q` in the Frobenius norm of the coordinates given
-/// (pass a tensor estimated from data in standardized coordinates).
+/// exactly (tested to 10⁻⁹); for a noisy one the cameras fit `q` in the Frobenius norm of the
+/// coordinates given, which in pixel coordinates is a poor criterion (30–400 px reprojection
+/// error at σ = 1 px, against about 1 px in standardized coordinates: see the measurements in
+/// [`super::quadrifocal_linear`]'s module) — for a tensor estimated from data use
+/// [`cameras_from_quadrifocal_in_frames`]. About 3–10 ms.
 ///
 /// Errors: [`MvgError::InvalidInput`] for a non-finite or zero tensor;
 /// [`MvgError::Degenerate`] when a step finds no unique solution (a flattening of rank < 6, no

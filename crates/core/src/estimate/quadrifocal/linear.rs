@@ -22,26 +22,30 @@
 //! measurements) / *error* (against the noise-free projections), median over 20 scenes.
 //! "Floor" is the error of a maximum-likelihood projective reconstruction, `√2 σ √(d/N)`,
 //! `d = 11m + 3n − 15`, `N = 2mn`. The quadrifocal cameras come from
-//! [`super::cameras_from_quadrifocal_in_frames`] (Hartley frames; its alternating least
-//! squares included — without it the errors are 3.47, 1.94, 1.31, 1.13, 0.99), the trifocal
-//! ones from [`crate::estimate::trifocal::cameras_from_trifocal_in_frames`] applied to
-//! [`crate::estimate::trifocal::trifocal_linear`] on views 1–3.
+//! [`super::cameras_from_quadrifocal_in_frames`] (Hartley frames, its alternating least
+//! squares included), the trifocal ones from
+//! [`crate::estimate::trifocal::cameras_from_trifocal_in_frames`] applied to
+//! [`crate::estimate::trifocal::trifocal_linear`] on views 1–3, and from
+//! [`crate::estimate::trifocal::trifocal_algebraic`].
 //!
 //! | points | 4 views: floor | true cameras | Q linear | Q linear, pixel extraction | 3 views: floor | Q cameras 1–3 | T linear | T algebraic |
 //! |---|---|---|---|---|---|---|---|---|
 //! | 6  | 1.40 | 1.11/0.81 | 2.41/2.92 | 271 | 1.41 | 1.68/2.07 | — | — |
-//! | 7  | 1.34 | 1.06/0.83 | 1.16/1.61 | 279 | 1.36 | 1.03/1.49 | 2.61/2.88 | 0.31/1.27 |
+//! | 7  | 1.34 | 1.06/0.83 | 1.16/1.61 | 279 | 1.36 | 1.03/1.49 | 2.61/2.88 | 0.33/1.33 |
 //! | 10 | 1.21 | 1.08/0.80 | 0.82/1.30 | 132 | 1.26 | 0.76/1.30 | 0.97/1.48 | 0.65/1.27 |
 //! | 20 | 1.05 | 1.09/0.87 | 0.99/1.08 | 72  | 1.14 | 0.87/1.15 | 1.02/1.29 | 0.84/1.13 |
 //! | 50 | 0.95 | 1.11/0.84 | 1.06/0.95 | 32  | 1.06 | 0.96/1.04 | 1.00/1.08 | 0.96/1.06 |
 //!
-//! So: from the minimal 6 points the quadrifocal route is about twice the floor (2.9 px
-//! against 1.4 px); from 7 points it is already better than the 7-point linear trifocal
-//! estimate (1.5 px against 2.9 px on views 1–3 — it also sees a fourth view), and from 20
-//! points it sits at the floor, on par with the algebraic trifocal estimate. Extracting the
-//! cameras from the tensor in pixel coordinates instead is useless (30–280 px): the pixel
-//! tensor's Frobenius norm weighs its entries very unevenly, so always extract in
-//! standardized coordinates.
+//! Without the alternating least squares (cameras chained from the tensor alone: epipole,
+//! trifocal contraction, fourth camera) the errors are 3.82, 2.34, 1.43, 1.17, 1.00 px on
+//! 4 views and 3.85, 2.48, 1.50, 1.29, 1.11 px on views 1–3 — the unconstrained linear
+//! quadrifocal estimate is then as accurate as the unconstrained linear trifocal one (from 10
+//! points on; better at 7), and about 2.7 times the floor at the minimal 6 points. With it,
+//! i.e. once four cameras are fitted to the tensor, the quadrifocal route reaches the floor
+//! from 20 points, on par with the algebraic trifocal estimate. Extracting the cameras from
+//! the tensor in pixel coordinates instead is useless (30–400 px): the pixel tensor's
+//! Frobenius norm weighs its entries very unevenly, so always extract in standardized
+//! coordinates ([`super::cameras_from_quadrifocal_in_frames`]).
 
 use crate::error::{MvgError, Result};
 use crate::estimate::trifocal::unit_with_sign;
@@ -138,15 +142,13 @@ pub fn quadrifocal_linear(x: [&[Vec2]; 4]) -> Result<Quadrifocal> {
         .iter()
         .map(|v| hartley(v.iter().copied()))
         .collect::<Result<_>>()?;
-    let mut rows = Vec::with_capacity(16 * n);
-    for p in 0..n {
-        let xs = [0, 1, 2, 3].map(|v| hom(&frames[v].apply_point(&x[v][p])));
-        rows.extend(point_rows(xs));
-    }
+    let rows: Vec<[f64; 81]> = (0..n)
+        .flat_map(|p| point_rows([0, 1, 2, 3].map(|v| hom(&frames[v].apply_point(&x[v][p])))))
+        .collect();
     let d = DMatrix::from_fn(rows.len(), 81, |r, c| rows[r][c]);
     let (v, sv) = null_vector(&d)?;
     let ratio = sv[FULL_RANK - 1] / sv[0];
-    if !(ratio > RANK_TOLERANCE) {
+    if ratio.is_nan() || ratio <= RANK_TOLERANCE {
         return Err(MvgError::degenerate(
             format!(
                 "the point quadruples do not determine the quadrifocal tensor (design rank < 80, \

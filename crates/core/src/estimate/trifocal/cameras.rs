@@ -86,7 +86,10 @@ fn epipoles_raw(t: &Trifocal) -> Result<(Vec3, Vec3)> {
         let sv = svd.singular_values;
         let mut order = [0usize, 1, 2];
         order.sort_by(|&p, &q| sv[q].total_cmp(&sv[p]));
-        if !(sv[order[0]] > 1e-12 * scale) || sv[order[1]] <= SLICE_RANK_TOLERANCE * sv[order[0]] {
+        if sv[order[0]].is_nan()
+            || sv[order[0]] <= 1e-12 * scale
+            || sv[order[1]] <= SLICE_RANK_TOLERANCE * sv[order[0]]
+        {
             continue;
         }
         left.push(u.column(order[2]).into_owned());
@@ -271,7 +274,7 @@ pub fn cameras_from_trifocal(t: &Trifocal) -> Result<[Mat34; 3]> {
     let (a4, b4) = (-ej, -ek);
     let range = camera_map_range(&a4, &b4)?;
     let y = range.u.transpose() * DVector::from_column_slice(&t.to_array());
-    if !(y.norm() > 1e-12 * t.norm()) {
+    if y.norm().is_nan() || y.norm() <= 1e-12 * t.norm() {
         return Err(MvgError::degenerate(
             "the trifocal tensor has no component of the form given by its epipoles",
             "check that the tensor is (close to) a trifocal tensor",
@@ -727,6 +730,25 @@ mod tests {
             cameras_from_trifocal_in_frames(&t, &bad).unwrap_err(),
             MvgError::InvalidInput { .. }
         ));
+    }
+
+    #[test]
+    fn algebraic_estimate_does_not_depend_on_pixel_scale() {
+        let (_, f) = noisy_features(3);
+        let h = crate::standardize::ImageTransform::scale_about(1000.0, Vec2::new(30.0, -5.0));
+        let scaled = TrifocalFeatures {
+            points: f
+                .points
+                .iter()
+                .map(|t| t.map(|x| h.apply_point(&x)))
+                .collect(),
+            ..Default::default()
+        };
+        let t = trifocal_algebraic(&f).unwrap();
+        let ts = trifocal_algebraic(&scaled).unwrap();
+        let expected = transform_trifocal(&t, &h.t, &h.t, &h.t);
+        let d = projective_distance(&ts.to_array(), &expected.to_array());
+        assert!(d < 1e-8, "{d}");
     }
 
     #[test]

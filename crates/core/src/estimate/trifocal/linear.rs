@@ -207,7 +207,7 @@ pub(crate) fn solve_design(d: &DMatrix<f64>) -> std::result::Result<[f64; 27], D
     }
     let (v, sv) = null_vector(d).map_err(|_| Deficiency::RankDeficient(f64::NAN))?;
     let ratio = sv[MIN_EQUATIONS - 1] / sv[0];
-    if !(ratio > RANK_TOLERANCE) {
+    if ratio.is_nan() || ratio <= RANK_TOLERANCE {
         return Err(Deficiency::RankDeficient(ratio));
     }
     let mut t = [0.0; 27];
