@@ -20,7 +20,7 @@ use super::framework::{Loss, SolverOptions, Summary};
 use super::fundamental::{
     fundamental_7point, fundamental_8point, fundamental_optimal, OptimalMethod, OptimalOptions,
 };
-use super::homography::{homography_dlt, homography_optimal, HomographyOptions};
+use super::homography::{homography_dlt, homography_optimal};
 use super::quadrifocal::quadrifocal_linear;
 use super::residuals::{sampson_fundamental_sq, sampson_homography_sq};
 use super::robust::{
@@ -449,7 +449,7 @@ pub fn estimate_homography(
             let opt = homography_optimal(
                 xi,
                 xj,
-                &HomographyOptions {
+                &OptimalOptions {
                     method: options.optimal,
                     sigma_px: sigma,
                     solver: options.solver(loss),

@@ -9,9 +9,7 @@
 
 use super::decompose::RelativePose;
 use crate::error::{MvgError, Result};
-use crate::estimate::framework::{
-    self, DirectProblem, ImplicitModel, Problem, ReducedProblem, SolverOptions, Summary,
-};
+use crate::estimate::framework::{fit_implicit, ImplicitModel, SolverOptions, Summary};
 use crate::estimate::fundamental::OptimalMethod;
 use crate::estimate::pairs::StandardizedPairs;
 use crate::geom::{skew, Mat3, Vec2, Vec3};
@@ -149,40 +147,16 @@ pub fn essential_optimal(
             MvgError::argument("initial", "the initial translation must be non-zero")
         })?,
     };
-    let obs = data.observations();
-    let solver = &options.solver;
-    let (pose, summary, residuals_sq, corrected, cov) = match options.method {
-        OptimalMethod::Reduced => {
-            let problem = ReducedProblem {
-                model: &model,
-                obs: &obs,
-            };
-            let (p, summary) = framework::solve(&problem, start, solver);
-            let res = (0..problem.groups())
-                .map(|i| problem.group_cost(&p, i))
-                .collect();
-            let cov = framework::covariance(&problem, &p, solver);
-            (p, summary, res, None, cov)
-        }
-        OptimalMethod::Direct => {
-            let problem = DirectProblem {
-                model: &model,
-                obs: &obs,
-            };
-            let (s, summary) = framework::solve(&problem, problem.start(start), solver);
-            let res = (0..problem.groups())
-                .map(|i| problem.group_cost(&s, i))
-                .collect();
-            let cov = framework::covariance(&problem, &s, solver);
-            (
-                s.model,
-                summary,
-                res,
-                Some(data.corrected_to_pixels(&s.corrected)),
-                cov,
-            )
-        }
-    };
+    let fit = fit_implicit(
+        &model,
+        &data.observations(),
+        start,
+        options.method,
+        &options.solver,
+    );
+    let corrected = fit.corrected.as_ref().map(|c| data.corrected_to_pixels(c));
+    let (pose, summary, residuals_sq, cov) =
+        (fit.model, fit.summary, fit.residuals_sq, fit.covariance);
     Ok(OptimalEssential {
         e: pose.essential(),
         pose,

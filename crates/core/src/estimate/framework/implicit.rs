@@ -15,6 +15,8 @@
 //!   error and the corrected features are consistent.
 
 use super::problem::Problem;
+use super::solver::{covariance, solve, SolverOptions};
+use super::summary::Summary;
 use nalgebra::{DMatrix, SMatrix, SVector};
 
 /// A model defining `K` implicit constraints on `D`-dimensional features, with a `P`-dimensional
@@ -297,5 +299,73 @@ where
             .map(|i| self.project(&model, i, &s.corrected[i]))
             .collect();
         DirectState { model, corrected }
+    }
+}
+
+/// Which numerical method fits an implicit model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum OptimalMethod {
+    /// Minimize the first-order (Sampson, gradient-weighted) error over the model alone.
+    Reduced,
+    /// Minimize the exact geometric error over the model and corrected features (gold
+    /// standard), with per-feature elimination. The default.
+    #[default]
+    Direct,
+}
+
+/// The result of [`fit_implicit`].
+#[derive(Debug, Clone)]
+pub struct ImplicitFit<T, const D: usize> {
+    /// The fitted model.
+    pub model: T,
+    /// The search report.
+    pub summary: Summary,
+    /// Squared normalized error of each feature at the solution (χ² units).
+    pub residuals_sq: Vec<f64>,
+    /// Corrected, exactly consistent features (direct method only).
+    pub corrected: Option<Vec<SVector<f64, D>>>,
+    /// First-order covariance of the local step parameters (`P × P`).
+    pub covariance: DMatrix<f64>,
+}
+
+/// Fits an implicit model to observations by the reduced or the direct method from `start`,
+/// and evaluates the residuals and the covariance at the solution.
+pub fn fit_implicit<M, const D: usize, const K: usize, const P: usize>(
+    model: &M,
+    obs: &Observations<D>,
+    start: M::Model,
+    method: OptimalMethod,
+    solver: &SolverOptions,
+) -> ImplicitFit<M::Model, D>
+where
+    M: ImplicitModel<D, K, P>,
+{
+    match method {
+        OptimalMethod::Reduced => {
+            let problem = ReducedProblem { model, obs };
+            let (m, summary) = solve(&problem, start, solver);
+            ImplicitFit {
+                residuals_sq: (0..problem.groups())
+                    .map(|i| problem.group_cost(&m, i))
+                    .collect(),
+                covariance: covariance(&problem, &m, solver),
+                corrected: None,
+                model: m,
+                summary,
+            }
+        }
+        OptimalMethod::Direct => {
+            let problem = DirectProblem { model, obs };
+            let (s, summary) = solve(&problem, problem.start(start), solver);
+            ImplicitFit {
+                residuals_sq: (0..problem.groups())
+                    .map(|i| problem.group_cost(&s, i))
+                    .collect(),
+                covariance: covariance(&problem, &s, solver),
+                corrected: Some(s.corrected),
+                model: s.model,
+                summary,
+            }
+        }
     }
 }

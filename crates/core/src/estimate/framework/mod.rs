@@ -12,7 +12,10 @@ mod problem;
 mod solver;
 mod summary;
 
-pub use implicit::{DirectProblem, DirectState, ImplicitModel, Observations, ReducedProblem};
+pub use implicit::{
+    fit_implicit, DirectProblem, DirectState, ImplicitFit, ImplicitModel, Observations,
+    OptimalMethod, ReducedProblem,
+};
 pub use kernel::{apply_robust, Loss, RobustCorrection};
 pub use problem::Problem;
 pub use solver::{

@@ -15,25 +15,15 @@
 use super::eight_point::{fundamental_linear_raw, normalize_fundamental};
 use super::manifold::{det_constraint, retract, scale_gauge, vec9};
 use crate::error::{MvgError, Result};
-use crate::estimate::framework::{
-    self, DirectProblem, ImplicitModel, Problem, ReducedProblem, SolverOptions, Summary,
-};
+use crate::estimate::framework::{fit_implicit, ImplicitModel, SolverOptions, Summary};
 use crate::estimate::pairs::StandardizedPairs;
 use crate::geom::{Mat3, Vec2, Vec3};
 use nalgebra::{DMatrix, Matrix1x4, SMatrix, Vector1, Vector4};
 
-/// Which optimal estimator to run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum OptimalMethod {
-    /// Minimize the Sampson (gradient-weighted, first-order Mahalanobis) error over F alone.
-    Reduced,
-    /// Minimize the exact geometric error over F and corrected points (gold standard), with
-    /// per-feature elimination. The default.
-    #[default]
-    Direct,
-}
+pub use crate::estimate::framework::OptimalMethod;
 
-/// Options of [`fundamental_optimal`].
+/// Options of the optimal two-view estimators ([`fundamental_optimal`],
+/// [`crate::estimate::homography::homography_optimal`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OptimalOptions {
     /// Reduced or direct. Default direct.
@@ -43,7 +33,8 @@ pub struct OptimalOptions {
     pub sigma_px: f64,
     /// Search control and robust kernel.
     pub solver: SolverOptions,
-    /// Starting point (pixels); default: the normalized 8-point estimate.
+    /// Starting point (pixels); default: the normalized linear estimate (8-point for F, DLT
+    /// for H).
     pub initial: Option<Mat3>,
 }
 
@@ -222,35 +213,16 @@ pub fn fundamental_optimal(
         }
         None => data.linear_start()?,
     };
-    let solver = &options.solver;
-    let obs = data.observations();
-    let (f_std, summary, residuals_sq, corrected, cov) = match options.method {
-        OptimalMethod::Reduced => {
-            let problem = ReducedProblem {
-                model: &EpipolarModel,
-                obs: &obs,
-            };
-            let (f, summary) = framework::solve(&problem, start, solver);
-            let res = (0..problem.groups())
-                .map(|i| problem.group_cost(&f, i))
-                .collect();
-            let cov = framework::covariance(&problem, &f, solver);
-            (f, summary, res, None, cov)
-        }
-        OptimalMethod::Direct => {
-            let problem = DirectProblem {
-                model: &EpipolarModel,
-                obs: &obs,
-            };
-            let (s, summary) = framework::solve(&problem, problem.start(start), solver);
-            let res = (0..problem.groups())
-                .map(|i| problem.group_cost(&s, i))
-                .collect();
-            let cov = framework::covariance(&problem, &s, solver);
-            let (ci, cj) = data.corrected_to_pixels(&s.corrected);
-            (s.model, summary, res, Some((ci, cj)), cov)
-        }
-    };
+    let fit = fit_implicit(
+        &EpipolarModel,
+        &data.observations(),
+        start,
+        options.method,
+        &options.solver,
+    );
+    let corrected = fit.corrected.as_ref().map(|c| data.corrected_to_pixels(c));
+    let (f_std, summary, residuals_sq, cov) =
+        (fit.model, fit.summary, fit.residuals_sq, fit.covariance);
     let f = data.to_pixels(&f_std);
     let mut covariance = data.covariance_to_pixels(&f_std, &cov);
     // The pixel F may have been sign-flipped by the normalization; the covariance is even in F.

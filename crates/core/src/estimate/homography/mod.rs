@@ -5,4 +5,4 @@ mod dlt;
 mod optimal;
 
 pub use dlt::*;
-pub use optimal::{homography_optimal, HomographyOptions, OptimalHomography};
+pub use optimal::{homography_optimal, OptimalHomography};

@@ -8,38 +8,12 @@
 
 use super::dlt::{homography_dlt_raw, normalize_homography};
 use crate::error::{MvgError, Result};
-use crate::estimate::framework::{
-    self, DirectProblem, ImplicitModel, Problem, ReducedProblem, SolverOptions, Summary,
-};
+use crate::estimate::framework::{fit_implicit, ImplicitModel, Summary};
 use crate::estimate::fundamental::manifold::{scale_gauge, vec9};
-use crate::estimate::fundamental::OptimalMethod;
+use crate::estimate::fundamental::OptimalOptions;
 use crate::estimate::pairs::StandardizedPairs;
 use crate::geom::{Mat3, Vec2, Vec3};
 use nalgebra::{DMatrix, Matrix2x4, SMatrix, Vector2, Vector4};
-
-/// Options of [`homography_optimal`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct HomographyOptions {
-    /// Reduced (Sampson) or direct (gold standard, the default).
-    pub method: OptimalMethod,
-    /// Image noise σ (px per coordinate). Default 1.
-    pub sigma_px: f64,
-    /// Search control and robust kernel.
-    pub solver: SolverOptions,
-    /// Starting point (pixels); default the normalized DLT.
-    pub initial: Option<Mat3>,
-}
-
-impl Default for HomographyOptions {
-    fn default() -> Self {
-        Self {
-            method: OptimalMethod::Direct,
-            sigma_px: 1.0,
-            solver: SolverOptions::default(),
-            initial: None,
-        }
-    }
-}
 
 /// The result of [`homography_optimal`].
 #[derive(Debug, Clone)]
@@ -110,7 +84,7 @@ impl ImplicitModel<4, 2, 9> for HomographyModel {
 pub fn homography_optimal(
     xi: &[Vec2],
     xj: &[Vec2],
-    options: &HomographyOptions,
+    options: &OptimalOptions,
 ) -> Result<OptimalHomography> {
     options.solver.loss.validate()?;
     let data = StandardizedPairs::new(xi, xj, options.sigma_px, 4)?;
@@ -136,40 +110,16 @@ pub fn homography_optimal(
             })?
         }
     };
-    let obs = data.observations();
-    let solver = &options.solver;
-    let (h_std, summary, residuals_sq, corrected, cov) = match options.method {
-        OptimalMethod::Reduced => {
-            let problem = ReducedProblem {
-                model: &HomographyModel,
-                obs: &obs,
-            };
-            let (h, summary) = framework::solve(&problem, start, solver);
-            let res = (0..problem.groups())
-                .map(|i| problem.group_cost(&h, i))
-                .collect();
-            let cov = framework::covariance(&problem, &h, solver);
-            (h, summary, res, None, cov)
-        }
-        OptimalMethod::Direct => {
-            let problem = DirectProblem {
-                model: &HomographyModel,
-                obs: &obs,
-            };
-            let (s, summary) = framework::solve(&problem, problem.start(start), solver);
-            let res = (0..problem.groups())
-                .map(|i| problem.group_cost(&s, i))
-                .collect();
-            let cov = framework::covariance(&problem, &s, solver);
-            (
-                s.model,
-                summary,
-                res,
-                Some(data.corrected_to_pixels(&s.corrected)),
-                cov,
-            )
-        }
-    };
+    let fit = fit_implicit(
+        &HomographyModel,
+        &data.observations(),
+        start,
+        options.method,
+        &options.solver,
+    );
+    let corrected = fit.corrected.as_ref().map(|c| data.corrected_to_pixels(c));
+    let (h_std, summary, residuals_sq, cov) =
+        (fit.model, fit.summary, fit.residuals_sq, fit.covariance);
     // H = T_j⁻¹ H' T_i, normalized; the covariance follows by the chain rule.
     let raw = data.tj.t_inv * h_std * data.ti.t;
     let h = normalize_homography(&raw);
@@ -192,12 +142,13 @@ pub fn homography_optimal(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::estimate::framework::OptimalMethod;
     use crate::estimate::gfr::{gfr_homography, trial, Geometry, Motion};
     use crate::geom::projective_distance;
 
     fn true_h(t: &crate::estimate::gfr::GfrTrial) -> Mat3 {
         // Fit exactly to the noise-free planar pairs.
-        homography_optimal(&t.clean[0], &t.clean[1], &HomographyOptions::default())
+        homography_optimal(&t.clean[0], &t.clean[1], &OptimalOptions::default())
             .unwrap()
             .h
     }
@@ -213,7 +164,7 @@ mod tests {
         let red = homography_optimal(
             &t.clean[0],
             &t.clean[1],
-            &HomographyOptions {
+            &OptimalOptions {
                 method: OptimalMethod::Reduced,
                 ..Default::default()
             },
@@ -232,7 +183,7 @@ mod tests {
                 .iter()
                 .enumerate()
             {
-                let opts = HomographyOptions {
+                let opts = OptimalOptions {
                     method: *m,
                     ..Default::default()
                 };
@@ -256,7 +207,7 @@ mod tests {
         let xi: Vec<Vec2> = (0..6)
             .map(|k| Vec2::new(k as f64, 2.0 * k as f64))
             .collect();
-        let err = homography_optimal(&xi, &xi, &HomographyOptions::default()).unwrap_err();
+        let err = homography_optimal(&xi, &xi, &OptimalOptions::default()).unwrap_err();
         assert!(err.is_degenerate() || matches!(err, MvgError::InvalidInput { .. }));
     }
 }
