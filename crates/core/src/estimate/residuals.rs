@@ -139,27 +139,11 @@ pub fn sampson_homography_sq(h: &Mat3, xi: &Vec2, xj: &Vec2) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::estimate::fundamental::normalize_fundamental;
-    use crate::synth::{self, Noise, Protocol, SynthOptions};
-    use crate::tensor::fundamental_from_cameras;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    /// Noise-free correspondences of a seeded cone scene and its true `F_10` (normalized).
     fn scene(seed: u64, n: usize) -> (Vec<Vec2>, Vec<Vec2>, Mat3) {
-        let opts = SynthOptions::seeded(seed)
-            .with_views(2)
-            .with_points(n)
-            .with_noise(Noise::None);
-        let s = synth::generate(Protocol::Cone, &opts).unwrap();
-        let xi = (0..n).map(|t| s.tracks.get(0, t).unwrap()).collect();
-        let xj = (0..n).map(|t| s.tracks.get(1, t).unwrap()).collect();
-        let p = s.projective_cameras();
-        (
-            xi,
-            xj,
-            normalize_fundamental(&fundamental_from_cameras(&p[0], &p[1])),
-        )
+        crate::estimate::fundamental::eight_point::tests::two_views(seed, n, 0.0)
     }
 
     /// Unit normal of the line `l` in the image.

@@ -241,15 +241,16 @@ pub fn fundamental_8point(xi: &[Vec2], xj: &[Vec2]) -> Result<Mat3> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::estimate::residuals::sampson_fundamental_sq;
     use crate::geom::projective_distance;
     use crate::synth::{self, Noise, Protocol, Scene, SynthOptions};
     use crate::tensor::fundamental_from_cameras;
 
-    /// The two views of a seeded cone scene (protocol E) with `n` points and the true `F_10`.
-    fn two_views(seed: u64, n: usize, sigma: f64) -> (Vec<Vec2>, Vec<Vec2>, Mat3) {
+    /// The two views of a seeded cone scene (protocol E) with `n` points and the true `F_10`
+    /// (normalized); shared by the two-view estimator tests.
+    pub(crate) fn two_views(seed: u64, n: usize, sigma: f64) -> (Vec<Vec2>, Vec<Vec2>, Mat3) {
         let noise = if sigma > 0.0 {
             Noise::Gaussian { sigma }
         } else {

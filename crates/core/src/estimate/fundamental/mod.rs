@@ -2,7 +2,7 @@
 //! freedom): 7-point, normalized 8-point, statistically optimal, robust.
 
 mod differential;
-mod eight_point;
+pub(crate) mod eight_point;
 pub(crate) mod manifold;
 mod optimal;
 mod seven_point;

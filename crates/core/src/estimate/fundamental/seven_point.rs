@@ -312,25 +312,11 @@ mod tests {
     use crate::estimate::residuals::epipolar_algebraic;
     use crate::geom::{hom, projective_distance};
     use crate::synth::{self, Noise, Protocol, SynthOptions};
-    use crate::tensor::fundamental_from_cameras;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    /// The two views of a seeded cone scene (protocol E) and the true `F_10`, normalized.
     fn two_views(seed: u64, n: usize) -> (Vec<Vec2>, Vec<Vec2>, Mat3) {
-        let opts = SynthOptions::seeded(seed)
-            .with_views(2)
-            .with_points(n)
-            .with_noise(Noise::None);
-        let s = synth::generate(Protocol::Cone, &opts).unwrap();
-        let xi = (0..n).map(|t| s.tracks.get(0, t).unwrap()).collect();
-        let xj = (0..n).map(|t| s.tracks.get(1, t).unwrap()).collect();
-        let p = s.projective_cameras();
-        (
-            xi,
-            xj,
-            normalize_fundamental(&fundamental_from_cameras(&p[0], &p[1])),
-        )
+        super::super::eight_point::tests::two_views(seed, n, 0.0)
     }
 
     fn dist(a: &Mat3, b: &Mat3) -> f64 {
