@@ -10,8 +10,8 @@
 //! The trifocal estimators are far slower than the two-view ones (camera extraction, the
 //! algebraic fit and the optimal fit take milliseconds to a second per trial), so the trifocal
 //! rows default to fewer trials — 400, and 100 at n = 1000 — and so do the robust trifocal
-//! rows (300); the output says so. With those defaults the whole run takes about 10 minutes
-//! on 2 cores.
+//! rows (300); the output says so. With those defaults the whole run took 8 minutes on 2
+//! (shared) cores.
 //!
 //! GFR is the squared Mahalanobis distance (σ units) of the *noise-free* features from the
 //! *estimated* relation, summed over the features used. For a statistically optimal estimator
@@ -36,8 +36,8 @@
 //! - E: the same for the pixel fundamental matrix `K⁻ᵀ E K⁻¹`;
 //! - T: optimal 3-view reprojection error of each noise-free triple for the cameras of the
 //!   estimate — those `estimate_trifocal` returns in `info.cameras`. The linear tensor is not
-//!   consistent; its cameras are the library's extraction from it (`cameras_from_trifocal` on
-//!   the pixel tensor, as `estimate_trifocal(.., "linear", ..)` does), so the "linear" column
+//!   consistent; its cameras are the library's extraction from it (in standardized or pixel
+//!   coordinates, whichever reprojects the noisy triples better), so the "linear" column
 //!   measures the linear tensor projected onto consistent ones that way.
 //!
 //! Per method the columns are: mean GFR/ν; `bulk`, the mean GFR/ν of the trials with
@@ -58,10 +58,7 @@ use mvg::estimate::gfr::{
     gfr_fundamental, gfr_homography, trial, Geometry, GfrTrial, Motion, IMAGE_PX,
 };
 use mvg::estimate::robust::chi2_cdf;
-use mvg::estimate::trifocal::{
-    cameras_from_trifocal, trifocal_algebraic, trifocal_linear, triple_distance_sq,
-    TrifocalFeatures,
-};
+use mvg::estimate::trifocal::triple_distance_sq;
 use mvg::estimate::{
     estimate_essential, estimate_fundamental, estimate_homography, estimate_trifocal, Estimate,
     EstimateOptions,
@@ -274,6 +271,8 @@ fn stats(values: &[Outcome], nu: usize) -> Stats {
 fn fmt_p(p: f64) -> String {
     if !p.is_finite() {
         "–".into()
+    } else if p < 1e-300 {
+        "<1e-300".into()
     } else if p < 1e-3 {
         format!("{p:.0e}")
     } else {
@@ -456,32 +455,12 @@ fn three_cameras(cams: &[Mat34]) -> Option<[Mat34; 3]> {
 
 fn trifocal_gfrs(t: &GfrTrial) -> Vec<Outcome> {
     let x = [t.noisy[0].as_slice(), &t.noisy[1], &t.noisy[2]];
-    let gfr =
-        |cams: &[Mat34]| three_cameras(cams).and_then(|c| trifocal_gfr(&c, t, 0..t.clean[0].len()));
-    // The linear and algebraic entry points also score every noisy triple; calling the
-    // estimator and the extraction directly gives the same cameras at a third of the cost.
-    let features = TrifocalFeatures {
-        points: (0..x[0].len())
-            .map(|k| [x[0][k], x[1][k], x[2][k]])
-            .collect(),
-        ..Default::default()
+    let opts = options(OptimalMethod::Direct);
+    let gfr = |e: &Estimate<Trifocal>| {
+        three_cameras(&e.info.cameras).and_then(|c| trifocal_gfr(&c, t, 0..t.clean[0].len()))
     };
-    let consistent = |tensor: Result<Trifocal>| Outcome {
-        gfr: tensor
-            .and_then(|t| cameras_from_trifocal(&t))
-            .ok()
-            .and_then(|c| gfr(&c)),
-        warned: false,
-    };
-    let optimal = outcome(
-        estimate_trifocal(x[0], x[1], x[2], "optimal", &options(OptimalMethod::Direct)),
-        |e| gfr(&e.info.cameras),
-    );
-    vec![
-        consistent(trifocal_linear(&features)),
-        consistent(trifocal_algebraic(&features)),
-        optimal,
-    ]
+    let run = |method: &str| outcome(estimate_trifocal(x[0], x[1], x[2], method, &opts), gfr);
+    vec![run("linear"), run("algebraic"), run("optimal")]
 }
 
 // ---------------------------------------------------------------------------------------------

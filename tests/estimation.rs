@@ -254,3 +254,30 @@ fn real_pairs_agree_with_the_ground_truth() {
         }
     }
 }
+
+/// Near-planar scenes (1 % relief): the optimal essential matrix starts from the better of the
+/// 8-point and 5-point solutions, so it does not inherit the 8-point's ill-conditioning there.
+#[test]
+fn optimal_essential_handles_near_planar_scenes() {
+    let trials = 40;
+    let mut sum = 0.0;
+    for seed in 0..trials {
+        let t = trial(2, Geometry::Weak, Motion::Forward, 100, 1.0, 600 + seed).unwrap();
+        let k = t.cameras[0].k;
+        let est = mvg::estimate::estimate_essential(
+            &t.noisy[0],
+            &t.noisy[1],
+            &k,
+            &k,
+            "optimal",
+            &EstimateOptions::default(),
+        )
+        .unwrap();
+        let ki = k.try_inverse().unwrap();
+        let f = ki.transpose() * est.model * ki;
+        sum += gfr_fundamental(&f, &t.clean[0], &t.clean[1], 1.0) / 5.0;
+    }
+    let mean = sum / trials as f64;
+    println!("optimal E, near-planar, n = 100: GFR/5 = {mean:.3}");
+    assert!(mean < 2.5, "GFR/5 = {mean}");
+}

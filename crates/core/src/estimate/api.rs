@@ -576,11 +576,25 @@ pub fn estimate_essential(
             (e, Some(pose))
         }
         "optimal" => {
-            let start = if ci.len() >= 8 {
-                let e = essential_8point(&ci, &cj)?;
-                pose_from_essential(&e, &ci, &cj)?.0
-            } else {
-                ransac_essential(xi, xj, k_i, k_j, &options.robust_options())?.pose
+            // Two starts: the 8-point solution is ill-conditioned for near-planar scenes,
+            // where the 5-point search (exact for planes) is not; keep the one that fits better.
+            let linear = (ci.len() >= 8)
+                .then(|| essential_8point(&ci, &cj).and_then(|e| pose_from_essential(&e, &ci, &cj)))
+                .map(|r| r.map(|(p, _)| p));
+            let minimal =
+                ransac_essential(xi, xj, k_i, k_j, &options.robust_options()).map(|r| r.pose);
+            let cost = |p: &RelativePose| sampson(&p.essential()).iter().sum::<f64>();
+            let start = match (linear, minimal) {
+                (Some(Ok(a)), Ok(b)) => {
+                    if cost(&b) < cost(&a) {
+                        b
+                    } else {
+                        a
+                    }
+                }
+                (Some(Ok(a)), Err(_)) => a,
+                (_, Ok(b)) => b,
+                (Some(Err(e)), Err(_)) | (None, Err(e)) => return Err(e),
             };
             let (pose, res) = refine(&start, options.loss, &mut info)?;
             fill_costs(&mut info, &res, sigma);
