@@ -10,8 +10,8 @@
 //! The trifocal estimators are far slower than the two-view ones (camera extraction, the
 //! algebraic fit and the optimal fit take milliseconds to a second per trial), so the trifocal
 //! rows default to fewer trials — 400, and 100 at n = 1000 — and so do the robust trifocal
-//! rows (300); the output says so. With those defaults the whole run took 8 minutes on 2
-//! (shared) cores.
+//! rows (300); the output says so. With those defaults the whole run takes about 9 CPU
+//! minutes (8–11 minutes of wall time measured on 2 cores shared with other builds).
 //!
 //! GFR is the squared Mahalanobis distance (σ units) of the *noise-free* features from the
 //! *estimated* relation, summed over the features used. For a statistically optimal estimator

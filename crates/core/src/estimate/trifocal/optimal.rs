@@ -345,23 +345,42 @@ pub fn trifocal_optimal(
         )
     };
     let t0 = trifocal_linear_raw(&features, None).ok_or_else(degenerate)?;
-    let cams0 = cameras_from_trifocal(&t0)?;
-    let [pj, pk] = canonical_frame(&cams0).ok_or_else(degenerate)?;
     let sigma = [0, 1, 2].map(|v| options.sigma_px * frames[v].scale());
-    let cams = [Mat34::identity(), pj, pk];
-    let points = obs
-        .iter()
-        .map(|o| {
-            let xs: Vec<Vec3> = o.iter().map(|p| Vec3::new(p.x, p.y, 1.0)).collect();
-            let start = triangulate_point_reweighted(&cams, &xs, 2)
-                .map(|t| t.x)
-                .unwrap_or(Vec4::w());
-            refine_point(&cams, o, &sigma, &start).0
-        })
-        .collect();
     let problem = BundleProblem { obs: &obs, sigma };
-    let start = BundleState { pj, pk, points };
-    let (s, summary) = framework::solve(&problem, start, &options.solver);
+    // The bundle from the cameras of a starting tensor (standardized coordinates).
+    let run = |t: &Trifocal| -> Result<(BundleState, Summary)> {
+        let [pj, pk] = canonical_frame(&cameras_from_trifocal(t)?).ok_or_else(degenerate)?;
+        let cams = [Mat34::identity(), pj, pk];
+        let points = obs
+            .iter()
+            .map(|o| {
+                let xs: Vec<Vec3> = o.iter().map(|p| Vec3::new(p.x, p.y, 1.0)).collect();
+                let start = triangulate_point_reweighted(&cams, &xs, 2)
+                    .map(|t| t.x)
+                    .unwrap_or(Vec4::w());
+                refine_point(&cams, o, &sigma, &start).0
+            })
+            .collect();
+        Ok(framework::solve(
+            &problem,
+            BundleState { pj, pk, points },
+            &options.solver,
+        ))
+    };
+    let (mut s, mut summary) = run(&t0)?;
+    // A cost far above its χ² expectation (3n − 18 degrees of freedom) means the linear start
+    // led to a poor local minimum (it happens for few, noisy triples): try again from the
+    // consistent algebraic estimate and keep the better solution.
+    let expected = (3 * n).saturating_sub(18).max(1) as f64;
+    if summary.final_cost > 4.0 * expected + 50.0 {
+        if let Ok(t1) = super::cameras::trifocal_algebraic(&features) {
+            if let Ok((s1, summary1)) = run(&t1) {
+                if summary1.final_cost < summary.final_cost {
+                    (s, summary) = (s1, summary1);
+                }
+            }
+        }
+    }
     let residuals_sq = (0..n).map(|i| problem.group_cost(&s, i)).collect();
     let cameras = s.cameras();
     let px: [Mat34; 3] = [0, 1, 2].map(|v| {
@@ -442,5 +461,38 @@ mod tests {
         }
         let mean = sum / (18.0 * trials as f64);
         assert!(mean > 0.75 && mean < 1.3, "GFR/18 = {mean}");
+    }
+
+    /// Few noisy triples: the linear start sometimes leads to a poor local minimum; the
+    /// algebraic restart keeps breakdowns (GFR > 10 ν) rare.
+    #[test]
+    fn few_triples_rarely_break_down() {
+        let trials = 60;
+        let mut breakdowns = 0;
+        for seed in 0..trials {
+            let t = trial(3, Geometry::Strong, Motion::Forward, 12, 1.0, 4000 + seed).unwrap();
+            let Ok(est) = trifocal_optimal(
+                &t.noisy[0],
+                &t.noisy[1],
+                &t.noisy[2],
+                &TrifocalOptions::default(),
+            ) else {
+                continue;
+            };
+            let gfr: f64 = (0..12)
+                .map(|k| {
+                    triple_distance_sq(
+                        &est.cameras,
+                        &[t.clean[0][k], t.clean[1][k], t.clean[2][k]],
+                        1.0,
+                    )
+                })
+                .sum();
+            if gfr > 180.0 {
+                breakdowns += 1;
+            }
+        }
+        println!("breakdowns: {breakdowns} of {trials}");
+        assert!(breakdowns <= 2, "{breakdowns} of {trials}");
     }
 }
