@@ -500,8 +500,8 @@ pub fn estimate_homography(
 /// Essential matrix of cameras with intrinsics `k_i`, `k_j` from pixel pairs, by `method`:
 /// `"5point"` (exactly 5 pairs; every root in `info.roots`, the model the first one),
 /// `"8point"` (singular-value projection), `"optimal"` (refinement on the essential manifold from
-/// the 8-point solution — or 5-point LO-MSAC when fewer than 8 — with covariance of the 5 pose
-/// parameters) or `"robust"` (5-point LO-MSAC, then the total-distribution M-estimator on the
+/// the better-fitting of the 8-point solution and the 5-point LO-MSAC solution, with covariance
+/// of the 5 pose parameters) or `"robust"` (5-point LO-MSAC, then the total-distribution M-estimator on the
 /// manifold). `E = [t]× R` with `X_j = R X_i + t`, `x̂_jᵀ E x̂_i = 0` (`x̂ = K⁻¹ x`); the pose
 /// (chosen by cheirality) is in `info.pose`.
 pub fn estimate_essential(
