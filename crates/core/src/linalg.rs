@@ -128,6 +128,146 @@ impl TriangularAccumulator<4> {
     }
 }
 
+/// Largest angle error (radians) that [`homogeneous_null_vector9`] accepts from its
+/// normal-matrix tier. The bound is a posteriori: `‖M v − θ v‖ / (λ_8 − θ)` for the
+/// inverse-iteration vector (with `λ_8` bounded below by a Cholesky test), `ε λ_1 / (λ_8 − λ_9)`
+/// for the eigen-solver's. Either way the normal-matrix answer is used only when it is this
+/// accurate; otherwise the Givens-QR tier, accurate to about `ε σ_1 / σ_8`, decides.
+pub const NULL_VECTOR_ANGLE_TOL: f64 = 1e-11;
+
+/// The unit least-squares null vector of a homogeneous system `A v = 0` with `N = 9` unknowns
+/// (the entries of a 3×3 matrix: F, H, E),
+/// or `None` when its null space is numerically more than one-dimensional
+/// (`σ_{N−1} ≤ rank_tol · σ_1`), it carries no information, or a value is not finite.
+///
+/// `rows` visits the rows of `A`: it is called with a sink and must pass every row to it,
+/// once per call. It is called once in the common case and a second time in the fallback.
+///
+/// Numerics, in two tiers:
+/// 1. the normal matrix `M = AᵀA` is accumulated (`N(N+1)/2` products per row) and its
+///    smallest eigenvector taken by Cholesky inverse iteration (a symmetric eigen-solve when
+///    that converges slowly). Forming `M` squares the condition number, so the answer is
+///    used only when its error bound is below [`NULL_VECTOR_ANGLE_TOL`] — the rule for
+///    standardized data, where this tier is several times faster than QR;
+/// 2. otherwise the rows are folded again into a triangular factor by Givens rotations
+///    ([`TriangularAccumulator`], QR without `AᵀA`) and only that `N × N` factor goes
+///    through an SVD, which resolves singular values down to `ε σ_1` and makes the rank test.
+///
+/// Both tiers give the same vector up to sign and rounding; the sign is whatever the solver
+/// gives.
+pub fn homogeneous_null_vector9(
+    rows: impl Fn(&mut dyn FnMut(&[f64; 9])),
+    rank_tol: f64,
+) -> Option<nalgebra::SVector<f64, 9>> {
+    let mut upper = [[0.0f64; 9]; 9];
+    rows(&mut |r: &[f64; 9]| {
+        for i in 0..9 {
+            let ri = r[i];
+            for j in i..9 {
+                upper[i][j] += ri * r[j];
+            }
+        }
+    });
+    let normal = nalgebra::SMatrix::<f64, 9, 9>::from_fn(|i, j| upper[i.min(j)][i.max(j)]);
+    homogeneous_null_vector9_with_normal(&normal, rows, rank_tol)
+}
+
+/// [`homogeneous_null_vector9`] when the caller has already formed the normal matrix
+/// `normal = AᵀA` of the rows (for instance from low-order moments of structured rows, which
+/// is cheaper than summing outer products); `rows` is only visited if the QR tier is needed.
+pub fn homogeneous_null_vector9_with_normal(
+    normal: &nalgebra::SMatrix<f64, 9, 9>,
+    rows: impl Fn(&mut dyn FnMut(&[f64; 9])),
+    rank_tol: f64,
+) -> Option<nalgebra::SVector<f64, 9>> {
+    const N: usize = 9;
+    if !normal.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    if let Some(v) = well_separated_smallest_eigenvector(normal) {
+        return Some(v);
+    }
+    let mut acc = TriangularAccumulator::<N>::new();
+    rows(&mut |r: &[f64; N]| acc.push(&nalgebra::SMatrix::<f64, 1, N>::from_row_slice(r)));
+    let svd = acc.factor().svd(false, true);
+    let vt = svd.v_t?;
+    let s = svd.singular_values;
+    let mut order: [usize; N] = std::array::from_fn(|i| i);
+    order.sort_by(|&a, &b| s[b].total_cmp(&s[a]));
+    if s[order[0]] <= 0.0 || s[order[N - 2]] <= rank_tol * s[order[0]] {
+        return None;
+    }
+    Some(vt.row(order[N - 1]).transpose())
+}
+
+/// Iterations of the inverse iteration in [`well_separated_smallest_eigenvector`]: each one
+/// shrinks the error by `λ_9 / λ_8`, so 60 reach rounding for ratios up to ≈ 0.55; slower
+/// cases go to the full eigen-solve.
+const INVERSE_ITERATIONS: usize = 60;
+
+/// The unit eigenvector of the smallest eigenvalue of a symmetric positive semi-definite `m`
+/// when it can be shown accurate to [`NULL_VECTOR_ANGLE_TOL`], else `None`.
+///
+/// First by inverse iteration with the Cholesky factor of `m + δI` (`δ = 10⁻¹³ tr m`, so that
+/// an exactly singular `m` factors; the shift does not move eigenvectors). For the final `v`
+/// with Rayleigh quotient `θ` and residual `r = m v − θ v`, the angle to the true eigenvector
+/// is at most `‖r‖ / (λ_8 − θ)`. The required separation `τ = θ + ‖r‖ / tol` is then
+/// *proved* by a second Cholesky factorization: `m + (tr m) v vᵀ − τ I` is positive definite
+/// only if `λ_8(m) > τ` (a rank-one positive term lifts at most one eigenvalue past `λ_8`, by
+/// interlacing). When the iteration converges too slowly (`λ_9 / λ_8` near 1) or the test
+/// fails, the symmetric eigen-solver is tried with the bound `ε λ_1 / (λ_8 − λ_9)`.
+fn well_separated_smallest_eigenvector(
+    m: &nalgebra::SMatrix<f64, 9, 9>,
+) -> Option<nalgebra::SVector<f64, 9>> {
+    const N: usize = 9;
+    let trace = m.trace();
+    if !(trace > 0.0 && trace.is_finite()) {
+        return None;
+    }
+    let identity = nalgebra::SMatrix::<f64, N, N>::identity();
+    if let Some(chol) = (m + identity * (1e-13 * trace)).cholesky() {
+        let mut v = chol.solve(&nalgebra::SVector::<f64, N>::repeat(1.0));
+        v /= v.norm();
+        for _ in 0..INVERSE_ITERATIONS {
+            let mut w = chol.solve(&v);
+            w /= w.norm();
+            if w.dot(&v) < 0.0 {
+                w = -w;
+            }
+            let step = (w - v).norm();
+            v = w;
+            if step <= 4.0 * f64::EPSILON {
+                break;
+            }
+        }
+        if v.iter().all(|x| x.is_finite()) {
+            let mv = m * v;
+            let theta = v.dot(&mv);
+            let residual = (mv - v * theta).norm();
+            let tau = theta + residual / NULL_VECTOR_ANGLE_TOL;
+            let lifted = m + v * v.transpose() * trace - identity * tau;
+            if tau < trace && lifted.cholesky().is_some() {
+                return Some(v);
+            }
+        }
+    }
+    let eig = nalgebra::SymmetricEigen::try_new(*m, f64::EPSILON, 100 * N)?;
+    let l = &eig.eigenvalues;
+    let mut order: [usize; N] = std::array::from_fn(|i| i);
+    order.sort_by(|&a, &b| l[b].total_cmp(&l[a]));
+    let (largest, second_smallest) = (l[order[0]], l[order[N - 2]]);
+    let smallest = l[order[N - 1]];
+    let separation = second_smallest - smallest;
+    if !(largest > 0.0 && separation > 0.0)
+        || f64::EPSILON * largest > NULL_VECTOR_ANGLE_TOL * separation
+    {
+        return None;
+    }
+    let v = eig.eigenvectors.column(order[N - 1]).into_owned();
+    let n = v.norm();
+    (n > 0.0).then(|| v / n)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -171,5 +311,79 @@ mod tests {
                 assert!(d < 1e-8, "rows {rows}: null vectors differ by {d}");
             }
         }
+    }
+
+    /// Rows orthogonal to a known unit vector `v`, with columns scaled by `scale`: the exact
+    /// null vector of the scaled system is `v ./ scale` (normalized).
+    fn system_with_null_vector(
+        rows: usize,
+        rank: usize,
+        scale: &[f64; 9],
+    ) -> (Vec<[f64; 9]>, nalgebra::SVector<f64, 9>) {
+        let v =
+            nalgebra::SVector::<f64, 9>::from_fn(|i, _| (i as f64 * 0.7).cos() + 0.3).normalize();
+        // An orthonormal basis of v⊥: columns 1..9 of the Householder reflection taking e₀
+        // to v; the system uses `rank` of them, and every row mixes those.
+        let mut h = v;
+        h[0] -= 1.0;
+        let h = h.normalize();
+        let reflect = nalgebra::SMatrix::<f64, 9, 9>::identity() - h * h.transpose() * 2.0;
+        let basis: Vec<nalgebra::SVector<f64, 9>> =
+            (1..=rank).map(|k| reflect.column(k).into_owned()).collect();
+        // Mixing coefficients from a fixed linear congruential sequence, uniform in [−1, 1).
+        let mut state: u64 = 0x2545_f491_4f6c_dd1d;
+        let mut coefficient = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        };
+        let a: Vec<[f64; 9]> = (0..rows)
+            .map(|_| {
+                let mut row = nalgebra::SVector::<f64, 9>::zeros();
+                for b in &basis {
+                    row += b * coefficient();
+                }
+                std::array::from_fn(|i| row[i] / scale[i])
+            })
+            .collect();
+        let w = nalgebra::SVector::<f64, 9>::from_fn(|i, _| v[i] * scale[i]).normalize();
+        (a, w)
+    }
+
+    fn solve(a: &[[f64; 9]]) -> Option<nalgebra::SVector<f64, 9>> {
+        homogeneous_null_vector9(
+            |sink| {
+                for r in a {
+                    sink(r);
+                }
+            },
+            1e-10,
+        )
+    }
+
+    #[test]
+    fn homogeneous_null_vector_is_accurate_in_both_tiers() {
+        // Unit column scales: the normal-matrix tier; pixel-like scales (columns differing
+        // by 10⁶, as x_j ⊗ x_i in raw pixels): the normal matrix is too ill-conditioned to
+        // trust and the QR tier answers.
+        let pixel = [1e-6, 1e-6, 1e-3, 1e-6, 1e-6, 1e-3, 1e-3, 1e-3, 1.0];
+        for (scale, tol) in [([1.0; 9], 1e-12), (pixel, 1e-9)] {
+            let (a, w) = system_with_null_vector(100, 8, &scale);
+            let v = solve(&a).expect("unique null vector");
+            let d = (v - w).norm().min((v + w).norm());
+            assert!(d < tol, "scale {scale:?}: error {d:e}");
+        }
+    }
+
+    #[test]
+    fn homogeneous_null_vector_rejects_a_two_dimensional_null_space() {
+        let (a, _) = system_with_null_vector(100, 7, &[1.0; 9]);
+        assert!(solve(&a).is_none());
+        let (a, _) = system_with_null_vector(5, 8, &[1.0; 9]);
+        assert!(solve(&a).is_none(), "5 rows cannot fix 8 directions");
+        let mut bad = system_with_null_vector(20, 8, &[1.0; 9]).0;
+        bad[3][4] = f64::NAN;
+        assert!(solve(&bad).is_none());
     }
 }

@@ -99,6 +99,11 @@ fn no_points(what: &str) -> MvgError {
 /// Errors with [`MvgError::Degenerate`] when there are no points or they all coincide.
 pub fn hartley<I: IntoIterator<Item = Vec2>>(points: I) -> Result<ImageTransform> {
     let pts: Vec<Vec2> = points.into_iter().collect();
+    hartley_of(&pts)
+}
+
+/// [`hartley`] of a slice of points, without copying them.
+pub fn hartley_of(pts: &[Vec2]) -> Result<ImageTransform> {
     if pts.is_empty() {
         return Err(no_points("image points"));
     }

@@ -6,9 +6,9 @@
 
 use crate::error::{MvgError, Result};
 use crate::geom::{hom, Mat3, Vec2};
-use crate::linalg::TriangularAccumulator;
+use crate::linalg::homogeneous_null_vector9;
 use crate::standardize::hartley;
-use nalgebra::{SMatrix, SVD};
+use nalgebra::SVD;
 
 /// Iteration cap for the small SVDs: they converge in a handful of sweeps, and the cap turns a
 /// pathological input into `None` instead of an endless loop.
@@ -85,23 +85,16 @@ pub(super) fn epipolar_row(xi: &Vec2, xj: &Vec2) -> [f64; 9] {
 /// the unit `vec(E)` minimizing `Σ_k (w_k x̂_jᵀ E x̂_i)²`, or `None` if the system is
 /// rank deficient (null space of dimension ≥ 2) or not finite.
 fn linear_epipolar_fit(xi: &[Vec2], xj: &[Vec2], weights: Option<&[f64]>) -> Option<Mat3> {
-    let mut acc = TriangularAccumulator::<9>::new();
-    for (k, (a, b)) in xi.iter().zip(xj).enumerate() {
-        let w = weights.map_or(1.0, |w| w[k]);
-        let row = epipolar_row(a, b).map(|v| w * v);
-        acc.push(&SMatrix::<f64, 1, 9>::from_row_slice(&row));
-    }
-    let r = acc.factor();
-    if !r.iter().all(|v| v.is_finite()) {
-        return None;
-    }
-    let svd = SVD::try_new(*r, false, true, f64::EPSILON, SVD_MAX_ITERATIONS)?;
-    let s = &svd.singular_values;
-    if s[0] <= 0.0 || s[7] <= RANK_TOLERANCE * s[0] {
-        return None;
-    }
-    let vt = svd.v_t?;
-    Some(Mat3::from_row_slice(vt.row(8).transpose().as_slice()))
+    let e = homogeneous_null_vector9(
+        |sink| {
+            for (k, (a, b)) in xi.iter().zip(xj).enumerate() {
+                let w = weights.map_or(1.0, |w| w[k]);
+                sink(&epipolar_row(a, b).map(|v| w * v));
+            }
+        },
+        RANK_TOLERANCE,
+    )?;
+    Some(Mat3::from_row_slice(e.as_slice()))
 }
 
 /// Linear essential matrix from `n ≥ 8` calibrated correspondences (`x̂ = K⁻¹ x`), without

@@ -8,12 +8,9 @@
 
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat3, Vec2};
-use crate::linalg::TriangularAccumulator;
-use crate::standardize::{hartley, ImageTransform};
+use crate::linalg::homogeneous_null_vector9_with_normal;
+use crate::standardize::{hartley_of, ImageTransform};
 use nalgebra::{SMatrix, SVector};
-
-/// A row of a linear system in the nine entries of a 3×3 matrix (row-major).
-pub(crate) type Row9 = SMatrix<f64, 1, 9>;
 
 /// Relative rank threshold of the linear two-view solvers: a design matrix whose second
 /// smallest singular value (8-point, DLT) or last pivot (7-point) is at most `RANK_TOL` times
@@ -65,6 +62,13 @@ pub(crate) fn check_correspondences(
         ));
     }
     for (name, pts) in [("xi", xi), ("xj", xj)] {
+        // One multiply-add per point: `0·x` is 0 for every finite x and NaN for ±∞ or NaN,
+        // so the sum is non-zero exactly when some coordinate is not finite; only then is
+        // the offending point searched for.
+        let probe: f64 = pts.iter().map(|p| 0.0 * p.x + 0.0 * p.y).sum();
+        if probe == 0.0 {
+            continue;
+        }
         if let Some(k) = pts.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
             return Err(MvgError::argument(
                 name,
@@ -83,8 +87,8 @@ pub(crate) fn standardize_pairs(
     xi: &[Vec2],
     xj: &[Vec2],
 ) -> Result<(ImageTransform, ImageTransform, Vec<Vec2>, Vec<Vec2>)> {
-    let ti = hartley(xi.iter().copied())?;
-    let tj = hartley(xj.iter().copied())?;
+    let ti = hartley_of(xi)?;
+    let tj = hartley_of(xj)?;
     let si = xi.iter().map(|p| ti.apply_point(p)).collect();
     let sj = xj.iter().map(|p| tj.apply_point(p)).collect();
     Ok((ti, tj, si, sj))
@@ -93,8 +97,8 @@ pub(crate) fn standardize_pairs(
 /// The epipolar design row `x_j ⊗ x_i` (with `x = (u, v, 1)`): its dot product with the
 /// row-major entries of `F` is `x_jᵀ F x_i`.
 #[inline]
-pub(crate) fn epipolar_row(xi: &Vec2, xj: &Vec2) -> Row9 {
-    Row9::from_row_slice(&[
+pub(crate) fn epipolar_row(xi: &Vec2, xj: &Vec2) -> [f64; 9] {
+    [
         xj.x * xi.x,
         xj.x * xi.y,
         xj.x,
@@ -104,32 +108,13 @@ pub(crate) fn epipolar_row(xi: &Vec2, xj: &Vec2) -> Row9 {
         xi.x,
         xi.y,
         1.0,
-    ])
+    ]
 }
 
 /// The 3×3 matrix whose row-major entries are `f` (`M[b][a] = f[3b + a]`).
 #[inline]
 pub(crate) fn from_row_major(f: &SVector<f64, 9>) -> Mat3 {
     Mat3::new(f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8])
-}
-
-/// The unit null vector of an accumulated 9-column system, or `None` when its null space is
-/// (numerically) more than one-dimensional: `σ_8 ≤ RANK_TOL · σ_1`, or no information at all.
-///
-/// The SVD is of the 9×9 triangular factor `R` (`AᵀA = RᵀR`), which has the singular values
-/// and right singular vectors of `A` itself.
-pub(crate) fn unique_null_vector(acc: &TriangularAccumulator<9>) -> Option<SVector<f64, 9>> {
-    let r = acc.factor();
-    if !r.iter().all(|v| v.is_finite()) {
-        return None;
-    }
-    let svd = r.svd(false, true);
-    let vt = svd.v_t?;
-    let s = svd.singular_values;
-    if s[0] <= 0.0 || s[7] <= RANK_TOL * s[0] {
-        return None;
-    }
-    Some(vt.row(8).transpose())
 }
 
 /// Closest rank-2 matrix to `f` in Frobenius norm (Eckart–Young: SVD with the smallest singular
@@ -187,10 +172,12 @@ pub fn normalize_fundamental(f: &Mat3) -> Mat3 {
 /// (`x = (u, v, 1)`; row `k` multiplied by `weights[k]` when given), reshaped row-major, then
 /// projected to rank 2 by [`enforce_rank2`] and normalized by [`normalize_fundamental`].
 ///
-/// Numerics: the rows are folded one at a time into a 9×9 triangular factor by Givens
-/// rotations ([`TriangularAccumulator`]), which is QR of the design without storing it and
-/// without forming the normal matrix `AᵀA` (that would square the condition number, which in
-/// raw pixel coordinates is already large); only the 9×9 factor goes through an SVD.
+/// Numerics ([`crate::linalg::homogeneous_null_vector9`]): the 9×9 normal matrix of the design and its
+/// smallest eigenvector when the spectrum separates the null direction clearly (standardized
+/// data); otherwise — near-degenerate data, or raw pixel coordinates, where forming `AᵀA`
+/// would square an already large condition number — the rows are folded into a 9×9
+/// triangular factor by Givens rotations (QR without storing the design) and only that
+/// factor goes through an SVD, which makes the rank test.
 ///
 /// Returns `None` when there are fewer than 8 correspondences, the lengths (or the weights'
 /// length) differ, a value is not finite, or the null space is more than one-dimensional,
@@ -200,13 +187,76 @@ pub fn fundamental_linear_raw(xi: &[Vec2], xj: &[Vec2], weights: Option<&[f64]>)
     if xi.len() != xj.len() || xi.len() < 8 || weights.is_some_and(|w| w.len() != xi.len()) {
         return None;
     }
-    let mut acc = TriangularAccumulator::<9>::new();
+    linear_fit_in_frames(
+        xi,
+        xj,
+        weights,
+        &ImageTransform::identity(),
+        &ImageTransform::identity(),
+    )
+}
+
+/// [`fundamental_linear_raw`] of the points mapped by `ti`, `tj` (`T_i x_i ↔ T_j x_j`), with
+/// the mapping done on the fly so that no standardized copy of the data is made.
+fn linear_fit_in_frames(
+    xi: &[Vec2],
+    xj: &[Vec2],
+    weights: Option<&[f64]>,
+    ti: &ImageTransform,
+    tj: &ImageTransform,
+) -> Option<Mat3> {
+    let f = homogeneous_null_vector9_with_normal(
+        &epipolar_normal_matrix(xi, xj, weights, ti, tj),
+        |sink| {
+            for (k, (pi, pj)) in xi.iter().zip(xj).enumerate() {
+                let w = weights.map_or(1.0, |w| w[k]);
+                let row = epipolar_row(&ti.apply_point(pi), &tj.apply_point(pj));
+                sink(&row.map(|v| v * w));
+            }
+        },
+        RANK_TOL,
+    )?;
+    Some(normalize_fundamental(&enforce_rank2(&from_row_major(&f))))
+}
+
+/// Index of the product `a_p a_r` (`p, r ∈ {0, 1, 2}`) among the six distinct quadratic
+/// monomials `[a₀², a₀a₁, a₀a₂, a₁², a₁a₂, a₂²]` of a 3-vector.
+const QUADRATIC_MONOMIAL: [[usize; 3]; 3] = [[0, 1, 2], [1, 3, 4], [2, 4, 5]];
+
+/// The six quadratic monomials of `(u, v, 1)`, in the order of [`QUADRATIC_MONOMIAL`].
+#[inline]
+fn quadratic_monomials(p: &Vec2) -> [f64; 6] {
+    [p.x * p.x, p.x * p.y, p.x, p.y * p.y, p.y, 1.0]
+}
+
+/// The normal matrix `Σ_k w_k² r_k r_kᵀ` of the epipolar rows `r_k = a_k ⊗ b_k`
+/// (`a = T_j x_j`, `b = T_i x_i`, homogeneous), from moments instead of outer products.
+///
+/// Because `r rᵀ = (a aᵀ) ⊗ (b bᵀ)`, entry `(3p+q, 3r+s)` is `Σ w² a_p a_r b_q b_s`: a sum of
+/// products of one quadratic monomial of `a` and one of `b`. Only the 6 × 6 table of those
+/// sums is accumulated (36 products per correspondence rather than 45 for the upper
+/// triangle of `r rᵀ`, with no row to build), and the 81 entries are read from it.
+pub(crate) fn epipolar_normal_matrix(
+    xi: &[Vec2],
+    xj: &[Vec2],
+    weights: Option<&[f64]>,
+    ti: &ImageTransform,
+    tj: &ImageTransform,
+) -> SMatrix<f64, 9, 9> {
+    let mut moments = [[0.0f64; 6]; 6];
     for (k, (pi, pj)) in xi.iter().zip(xj).enumerate() {
         let w = weights.map_or(1.0, |w| w[k]);
-        acc.push(&(epipolar_row(pi, pj) * w));
+        let a = quadratic_monomials(&tj.apply_point(pj)).map(|v| v * (w * w));
+        let b = quadratic_monomials(&ti.apply_point(pi));
+        for (row, ap) in moments.iter_mut().zip(a) {
+            for (m, bq) in row.iter_mut().zip(b) {
+                *m += ap * bq;
+            }
+        }
     }
-    let f = unique_null_vector(&acc)?;
-    Some(normalize_fundamental(&enforce_rank2(&from_row_major(&f))))
+    SMatrix::from_fn(|r, c| {
+        moments[QUADRATIC_MONOMIAL[r / 3][c / 3]][QUADRATIC_MONOMIAL[r % 3][c % 3]]
+    })
 }
 
 /// The normalized 8-point algorithm: `F` from `n ≥ 8` pixel correspondences, `x_jᵀ F x_i = 0`.
@@ -228,8 +278,8 @@ pub fn fundamental_linear_raw(xi: &[Vec2], xj: &[Vec2], weights: Option<&[f64]>)
 ///   matrix.
 pub fn fundamental_8point(xi: &[Vec2], xj: &[Vec2]) -> Result<Mat3> {
     check_correspondences(xi, xj, 8, false, "the 8-point algorithm")?;
-    let (ti, tj, si, sj) = standardize_pairs(xi, xj)?;
-    let f = fundamental_linear_raw(&si, &sj, None).ok_or_else(|| {
+    let (ti, tj) = (hartley_of(xi)?, hartley_of(xj)?);
+    let f = linear_fit_in_frames(xi, xj, None, &ti, &tj).ok_or_else(|| {
         MvgError::degenerate(
             "the epipolar design matrix has a null space of dimension > 1, so the \
              correspondences do not determine a unique fundamental matrix (points on one \

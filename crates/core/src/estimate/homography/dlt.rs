@@ -8,19 +8,19 @@
 
 use crate::error::{MvgError, Result};
 use crate::estimate::fundamental::{
-    check_correspondences, from_row_major, standardize_pairs, unique_null_vector, Row9, RANK_TOL,
+    check_correspondences, from_row_major, standardize_pairs, RANK_TOL,
 };
 use crate::geom::{hom, Mat3, Vec2, Vec3};
-use crate::linalg::TriangularAccumulator;
+use crate::linalg::homogeneous_null_vector9;
 
 /// The two DLT rows of one correspondence (see the module documentation).
 #[inline]
-fn dlt_rows(xi: &Vec2, xj: &Vec2) -> [Row9; 2] {
+fn dlt_rows(xi: &Vec2, xj: &Vec2) -> [[f64; 9]; 2] {
     let (u, v) = (xi.x, xi.y);
     let (up, vp) = (xj.x, xj.y);
     [
-        Row9::from_row_slice(&[0.0, 0.0, 0.0, -u, -v, -1.0, vp * u, vp * v, vp]),
-        Row9::from_row_slice(&[u, v, 1.0, 0.0, 0.0, 0.0, -up * u, -up * v, -up]),
+        [0.0, 0.0, 0.0, -u, -v, -1.0, vp * u, vp * v, vp],
+        [u, v, 1.0, 0.0, 0.0, 0.0, -up * u, -up * v, -up],
     ]
 }
 
@@ -51,9 +51,9 @@ pub fn normalize_homography(h: &Mat3) -> Mat3 {
 ///
 /// `H` is the unit null vector of the `2n × 9` system of the module documentation (both rows
 /// of point `k` multiplied by `weights[k]` when given), reshaped row-major, normalized by
-/// [`normalize_homography`]. The rows are folded into a 9×9 triangular factor by Givens
-/// rotations (QR without storing the system or forming its normal matrix) and only that
-/// factor goes through an SVD.
+/// [`normalize_homography`]. The null vector comes from [`homogeneous_null_vector9`]: the
+/// normal matrix's smallest eigenvector when the spectrum is well separated (standardized
+/// data), else Givens QR of the rows and an SVD of the 9×9 factor.
 ///
 /// Returns `None` with fewer than 4 points, mismatched lengths (points or weights), a
 /// non-finite value, or a rank-deficient system: `σ_8 ≤ 1e-10 σ_1`, as for three collinear
@@ -63,14 +63,17 @@ pub fn homography_dlt_raw(xi: &[Vec2], xj: &[Vec2], weights: Option<&[f64]>) -> 
     if xi.len() != xj.len() || xi.len() < 4 || weights.is_some_and(|w| w.len() != xi.len()) {
         return None;
     }
-    let mut acc = TriangularAccumulator::<9>::new();
-    for (k, (pi, pj)) in xi.iter().zip(xj).enumerate() {
-        let w = weights.map_or(1.0, |w| w[k]);
-        for row in dlt_rows(pi, pj) {
-            acc.push(&(row * w));
-        }
-    }
-    let h = unique_null_vector(&acc)?;
+    let h = homogeneous_null_vector9(
+        |sink| {
+            for (k, (pi, pj)) in xi.iter().zip(xj).enumerate() {
+                let w = weights.map_or(1.0, |w| w[k]);
+                for row in dlt_rows(pi, pj) {
+                    sink(&row.map(|v| v * w));
+                }
+            }
+        },
+        RANK_TOL,
+    )?;
     Some(normalize_homography(&from_row_major(&h)))
 }
 
