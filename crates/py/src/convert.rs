@@ -66,7 +66,17 @@ pub fn read(
             got
         )));
     }
-    let data: Vec<f64> = a.as_array().iter().copied().collect();
+    // A C-contiguous array (the usual case) is copied in one go; others element by element.
+    let data: Vec<f64> = match a.as_slice() {
+        Ok(flat) => flat.to_vec(),
+        Err(_) => a.as_array().iter().copied().collect(),
+    };
+    // `0·v` is 0 for finite v and NaN for NaN or ±∞, so one cheap pass shows whether any
+    // value is not finite; only then is each value examined (NaN may be allowed).
+    let probe: f64 = data.iter().map(|v| 0.0 * v).sum();
+    if probe == 0.0 {
+        return Ok((got, data));
+    }
     if let Some(bad) = data.iter().position(|v| {
         if allow_nan {
             v.is_infinite()
