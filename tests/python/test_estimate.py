@@ -92,6 +92,23 @@ def test_fundamental_accepts_lists_and_is_case_insensitive():
     assert np.array_equal(F1, F2)
 
 
+def test_any_memory_layout_gives_the_same_result():
+    # Fortran-ordered and strided inputs are read in logical order, like C-ordered ones.
+    s = scene(8, 2, 30)
+    xi, xj = s["x"][0], s["x"][1]
+    F, _ = mvg.estimate_fundamental(np.ascontiguousarray(xi), np.ascontiguousarray(xj))
+    Ff, _ = mvg.estimate_fundamental(np.asfortranarray(xi), np.asfortranarray(xj))
+    wide_i = np.zeros((30, 4))
+    wide_j = np.zeros((30, 4))
+    wide_i[:, ::2], wide_j[:, ::2] = xi, xj
+    Fs, _ = mvg.estimate_fundamental(wide_i[:, ::2], wide_j[:, ::2])
+    assert np.array_equal(F, Ff) and np.array_equal(F, Fs)
+    stacks = np.stack([xi, xi + 1.0]), np.stack([xj, xj + 1.0])
+    Fb, _ = mvg.estimate_fundamental_batch(*stacks)
+    Fbf, _ = mvg.estimate_fundamental_batch(*(np.asfortranarray(a) for a in stacks))
+    assert np.array_equal(Fb, Fbf)
+
+
 def test_fundamental_7point_returns_every_root():
     hits = 0
     for seed in range(6):

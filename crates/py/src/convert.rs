@@ -66,10 +66,17 @@ pub fn read(
             got
         )));
     }
-    // A C-contiguous array (the usual case) is copied in one go; others element by element.
-    let data: Vec<f64> = match a.as_slice() {
-        Ok(flat) => flat.to_vec(),
-        Err(_) => a.as_array().iter().copied().collect(),
+    // A C-contiguous array (the usual case) is copied in one go; any other layout —
+    // Fortran order, whose flat slice is column-major, or strided views — element by
+    // element in logical (row-major) order.
+    let flat = if a.is_c_contiguous() {
+        a.as_slice().ok()
+    } else {
+        None
+    };
+    let data: Vec<f64> = match flat {
+        Some(flat) => flat.to_vec(),
+        None => a.as_array().iter().copied().collect(),
     };
     // `0·v` is 0 for finite v and NaN for NaN or ±∞, so one cheap pass shows whether any
     // value is not finite; only then is each value examined (NaN may be allowed).
