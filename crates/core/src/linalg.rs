@@ -184,7 +184,7 @@ pub fn homogeneous_null_vector9_with_normal(
     if !normal.iter().all(|v| v.is_finite()) {
         return None;
     }
-    if let Some(v) = well_separated_smallest_eigenvector(normal) {
+    if let Some(v) = certified_smallest_eigenvector(normal) {
         return Some(v);
     }
     let mut acc = TriangularAccumulator::<N>::new();
@@ -200,7 +200,7 @@ pub fn homogeneous_null_vector9_with_normal(
     Some(vt.row(order[N - 1]).transpose())
 }
 
-/// Iterations of the inverse iteration in [`well_separated_smallest_eigenvector`]: each one
+/// Iterations of the inverse iteration in [`certified_smallest_eigenvector`]: each one
 /// shrinks the error by `λ_9 / λ_8`, so 60 reach rounding for ratios up to ≈ 0.55; slower
 /// cases go to the full eigen-solve.
 const INVERSE_ITERATIONS: usize = 60;
@@ -216,7 +216,7 @@ const INVERSE_ITERATIONS: usize = 60;
 /// only if `λ_8(m) > τ` (a rank-one positive term lifts at most one eigenvalue past `λ_8`, by
 /// interlacing). When the iteration converges too slowly (`λ_9 / λ_8` near 1) or the test
 /// fails, the symmetric eigen-solver is tried with the bound `ε λ_1 / (λ_8 − λ_9)`.
-fn well_separated_smallest_eigenvector(
+fn certified_smallest_eigenvector(
     m: &nalgebra::SMatrix<f64, 9, 9>,
 ) -> Option<nalgebra::SVector<f64, 9>> {
     const N: usize = 9;

@@ -5,9 +5,11 @@
 //! `F_ji`: `x̂_jᵀ E x̂_i = 0` with `E = [t]× R`, `X_j = R X_i + t` (see [`super::RelativePose`]).
 
 use crate::error::{MvgError, Result};
-use crate::geom::{hom, Mat3, Vec2};
-use crate::linalg::homogeneous_null_vector9;
+use crate::estimate::fundamental::eight_point::{epipolar_normal_matrix, epipolar_row};
+use crate::geom::{Mat3, Vec2};
+use crate::linalg::homogeneous_null_vector9_with_normal;
 use crate::standardize::hartley;
+use crate::standardize::ImageTransform;
 use nalgebra::SVD;
 
 /// Iteration cap for the small SVDs: they converge in a handful of sweeps, and the cap turns a
@@ -68,24 +70,15 @@ pub(super) fn try_project_to_essential(e: &Mat3) -> Option<Mat3> {
     unit_essential(&projected)
 }
 
-/// One row of the linear epipolar system: `x̂_jᵀ E x̂_i = a · vec(E)` with `vec(E)` row-major,
-/// `a[3p + q] = x̂_j[p] x̂_i[q]`.
-pub(super) fn epipolar_row(xi: &Vec2, xj: &Vec2) -> [f64; 9] {
-    let (a, b) = (hom(xj), hom(xi));
-    let mut row = [0.0; 9];
-    for p in 0..3 {
-        for q in 0..3 {
-            row[3 * p + q] = a[p] * b[q];
-        }
-    }
-    row
-}
-
 /// The least-squares solution of the linear epipolar system, before any projection:
 /// the unit `vec(E)` minimizing `Σ_k (w_k x̂_jᵀ E x̂_i)²`, or `None` if the system is
 /// rank deficient (null space of dimension ≥ 2) or not finite.
 fn linear_epipolar_fit(xi: &[Vec2], xj: &[Vec2], weights: Option<&[f64]>) -> Option<Mat3> {
-    let e = homogeneous_null_vector9(
+    // The same rows `x̂_j ⊗ x̂_i` as the fundamental matrix's, so its moment-based normal
+    // matrix and row visitor serve here with identity frames.
+    let frame = ImageTransform::identity();
+    let e = homogeneous_null_vector9_with_normal(
+        &epipolar_normal_matrix(xi, xj, weights, &frame, &frame),
         |sink| {
             for (k, (a, b)) in xi.iter().zip(xj).enumerate() {
                 let w = weights.map_or(1.0, |w| w[k]);
@@ -207,6 +200,7 @@ mod tests {
     use super::super::decompose::tests::{random_problem, rng, Motion, Structure, MOTIONS};
     use super::*;
     use crate::camera::intrinsics;
+    use crate::geom::hom;
     use crate::geom::projective_distance;
     use rand::RngExt;
 

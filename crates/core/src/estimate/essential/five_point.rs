@@ -18,8 +18,9 @@
 //!
 //! Everything is on the stack: the only allocation is the caller's output vector.
 
-use super::eight_point::{epipolar_row, unit_essential};
+use super::eight_point::unit_essential;
 use crate::error::{MvgError, Result};
+use crate::estimate::fundamental::eight_point::epipolar_row;
 use crate::geom::{projective_distance, Mat3, Vec2};
 use nalgebra::{Matrix3, Vector3};
 use std::ops::Range;

@@ -172,9 +172,9 @@ pub fn normalize_fundamental(f: &Mat3) -> Mat3 {
 /// (`x = (u, v, 1)`; row `k` multiplied by `weights[k]` when given), reshaped row-major, then
 /// projected to rank 2 by [`enforce_rank2`] and normalized by [`normalize_fundamental`].
 ///
-/// Numerics ([`crate::linalg::homogeneous_null_vector9`]): the 9×9 normal matrix of the design and its
-/// smallest eigenvector when the spectrum separates the null direction clearly (standardized
-/// data); otherwise — near-degenerate data, or raw pixel coordinates, where forming `AᵀA`
+/// Numerics ([`crate::linalg::homogeneous_null_vector9`]): the 9×9 normal matrix of the
+/// design and its smallest eigenvector when that is provably accurate to 1e-11 rad
+/// (standardized data); otherwise — near-degenerate data, or raw pixel coordinates, where forming `AᵀA`
 /// would square an already large condition number — the rows are folded into a 9×9
 /// triangular factor by Givens rotations (QR without storing the design) and only that
 /// factor goes through an SVD, which makes the rank test.
