@@ -381,35 +381,26 @@ pub fn estimate_fundamental(
             opt.f
         }
         _ => {
-            let robust = ransac_fundamental(xi, xj, &options.robust_options())?;
+            let mut robust = ransac_fundamental(xi, xj, &options.robust_options())?;
             let mut f = robust.f;
             let mut mask = robust.outcome.inliers.clone();
             if robust.degeneracy.dominant_plane {
                 info.warnings.push(robust.degeneracy.note.clone());
             }
             if options.refine {
-                let opt = fundamental_optimal(
-                    xi,
-                    xj,
-                    &OptimalOptions {
-                        method: options.optimal,
-                        sigma_px: sigma,
-                        solver: options.solver(options.total_distribution(
-                            1,
-                            fraction(&robust.outcome.inliers),
-                            extent(&[xi, xj]),
-                        )),
-                        initial: Some(robust.f),
-                    },
-                )?;
-                mask = inlier_mask(&opt.residuals_sq, 1, options.robust.threshold_quantile);
-                info.iterations = opt.summary.iterations;
+                let refit = refit_fundamental_gated(xi, xj, &robust, options)?;
+                mask = refit.inliers;
+                info.iterations = refit.iterations;
+                let opt = refit.fit;
                 info.warnings.extend(not_converged_warning(&opt.summary));
                 info.covariance = Some(DMatrix::from_fn(9, 9, |r, c| opt.covariance[(r, c)]));
                 info.inliers = Some(mask.clone());
-                fill_costs(&mut info, &opt.residuals_sq, sigma);
+                fill_costs(&mut info, &refit.residuals_sq, sigma);
                 info.summary = Some(opt.summary);
                 f = opt.f;
+                if refit.gate.count > robust.parallax.count {
+                    robust.degeneracy.record_parallax_gate(&refit.gate);
+                }
             } else {
                 info.inliers = Some(mask.clone());
                 fill_costs(&mut info, &sampson(&f), sigma);
@@ -809,4 +800,85 @@ pub fn estimate_quadrifocal(
             .push("no cameras could be recovered from the tensor".into());
     }
     Ok(Estimate { model: q, info })
+}
+
+/// The total-distribution refit of a robust F, see [`refit_fundamental_gated`].
+struct GatedRefit {
+    /// The last refit (over the correspondences not gated).
+    fit: super::fundamental::OptimalFundamental,
+    /// `e²/σ²` of every correspondence under the refit F: the refit's error for those it
+    /// used, the Sampson error for the gated ones.
+    residuals_sq: Vec<f64>,
+    /// Below the χ²₁ threshold and not gated.
+    inliers: Vec<bool>,
+    /// The gate of the search followed by those of the refits.
+    gate: super::robust::ParallaxGate,
+    /// Refinement iterations over all refits.
+    iterations: usize,
+}
+
+/// Refit a robust F by the optimal estimator under the total-distribution cost over every
+/// correspondence the parallax gate kept (those it rejected carry no information on F beyond
+/// an epipole they would pull), then gate the refit's inliers again and refit while that
+/// rejects more, for at most [`super::robust::GATE_ROUNDS`] further refits.
+fn refit_fundamental_gated(
+    xi: &[Vec2],
+    xj: &[Vec2],
+    robust: &super::robust::RobustFundamental,
+    options: &EstimateOptions,
+) -> Result<GatedRefit> {
+    let sigma = options.sigma_px;
+    let n = xi.len();
+    let mut gate = robust.parallax.clone();
+    let mut initial = robust.f;
+    let mut iterations = 0;
+    let mut round = 0;
+    loop {
+        let keep: Vec<usize> = (0..n).filter(|&k| !gate.is_gated(k)).collect();
+        let pick = |x: &[Vec2]| keep.iter().map(|&k| x[k]).collect::<Vec<_>>();
+        let (ki, kj) = (pick(xi), pick(xj));
+        let kept_inliers = keep.iter().filter(|&&k| robust.outcome.inliers[k]).count();
+        let fit = fundamental_optimal(
+            &ki,
+            &kj,
+            &OptimalOptions {
+                method: options.optimal,
+                sigma_px: sigma,
+                solver: options.solver(options.total_distribution(
+                    1,
+                    kept_inliers as f64 / keep.len().max(1) as f64,
+                    extent(&[xi, xj]),
+                )),
+                initial: Some(initial),
+            },
+        )?;
+        iterations += fit.summary.iterations;
+        let mut residuals_sq: Vec<f64> = (0..n)
+            .map(|k| sampson_fundamental_sq(&fit.f, &xi[k], &xj[k]) / (sigma * sigma))
+            .collect();
+        for (r, &k) in fit.residuals_sq.iter().zip(&keep) {
+            residuals_sq[k] = *r;
+        }
+        let mut inliers = inlier_mask(&residuals_sq, 1, options.robust.threshold_quantile);
+        for (k, m) in inliers.iter_mut().enumerate() {
+            *m &= !gate.is_gated(k);
+        }
+        let again = if gate.applied && round < super::robust::GATE_ROUNDS {
+            super::robust::parallax_gate(xi, xj, &fit.f, &inliers, sigma)?
+        } else {
+            super::robust::ParallaxGate::not_applied("")
+        };
+        if !again.applied || again.count == 0 {
+            return Ok(GatedRefit {
+                fit,
+                residuals_sq,
+                inliers,
+                gate,
+                iterations,
+            });
+        }
+        gate = gate.then(&again);
+        initial = fit.f;
+        round += 1;
+    }
 }

@@ -133,6 +133,10 @@ pub struct RobustOptions {
     pub lo_irls_steps: usize,
     /// PROSAC's `T_N`: draws after which sampling is uniform over all data (default 200 000).
     pub prosac_growth_draws: usize,
+    /// Robust fundamental matrix only: reject the consensus matches whose relative depth
+    /// `Z_i/Z_j` or orientation is physically implausible — those consistent with `F` only
+    /// near an epipole (the parallax gate, see `ransac_fundamental`; default on).
+    pub parallax_gate: bool,
 }
 
 impl Default for RobustOptions {
@@ -152,6 +156,7 @@ impl Default for RobustOptions {
             lo_inner_iterations: 10,
             lo_irls_steps: 4,
             prosac_growth_draws: 200_000,
+            parallax_gate: true,
         }
     }
 }

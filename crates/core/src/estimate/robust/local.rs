@@ -73,7 +73,7 @@ pub(crate) struct LoSettings {
 /// weights `w = (1 − r/θ_k²)²` (which fade out points near the threshold, the likeliest
 /// outliers), and every refit is scored at the final threshold. Returns the best scored model
 /// found, or `None` when no refit succeeded or improved on `start_cost`.
-fn reweighted_least_squares<P: RobustProblem>(
+pub(crate) fn reweighted_least_squares<P: RobustProblem>(
     problem: &P,
     start: &P::Model,
     start_cost: f64,

@@ -7,7 +7,10 @@
 //!   stopped).
 //! - [`ransac_fundamental`] (7-point samples, Sampson error, χ²₁ threshold, DEGENSAC
 //!   plane-and-parallax repair, GRIC model selection against a homography, reported in
-//!   [`TwoViewDegeneracy`]), [`ransac_homography`] (4-point samples, homography Sampson
+//!   [`TwoViewDegeneracy`], then the parallax gate: consensus matches with a physically
+//!   implausible relative depth `Z_i/Z_j` or orientation — typically one point near an
+//!   epipole, where every partner is epipolar-consistent — are removed and `F` refitted,
+//!   reported in [`ParallaxGate`]; [`parallax_gate`] runs it on any `F`), [`ransac_homography`] (4-point samples, homography Sampson
 //!   error, χ²₂) and [`ransac_trifocal`] (7-triple linear samples, first-order error, χ²₃).
 //!   They standardize each image (Hartley) once, search in standardized coordinates with
 //!   residuals measured in pixels, and return models in pixels in the orientation of
@@ -22,6 +25,7 @@ mod degensac;
 mod engine;
 mod gric;
 mod local;
+pub mod parallax;
 mod prosac;
 mod sampling;
 mod sprt;
@@ -31,7 +35,9 @@ mod two_view;
 pub use chi2::{chi2_cdf, chi2_quantile, ln_gamma, regularized_gamma_p};
 pub use engine::{lo_msac, RobustOptions, RobustOutcome, RobustProblem};
 pub use gric::gric;
+pub use parallax::{parallax_gate, ParallaxGate, GATE_SIGMAS, MIN_SUPPORT};
 pub use trifocal::{ransac_trifocal, RobustTrifocal};
 pub use two_view::{
     ransac_fundamental, ransac_homography, RobustFundamental, RobustHomography, TwoViewDegeneracy,
+    GATE_REACH, GATE_ROUNDS,
 };

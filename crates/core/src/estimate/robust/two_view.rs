@@ -18,6 +18,8 @@ use super::degensac::{
 };
 use super::engine::{lo_msac, RobustOptions, RobustOutcome, RobustProblem};
 use super::gric::gric;
+use super::local::{inlier_mask, reweighted_least_squares, score, LoSettings};
+use super::parallax::{gate_standardized, ParallaxGate};
 use super::prosac::binomial_upper_quantile;
 use crate::error::{MvgError, Result};
 use crate::estimate::fundamental::{
@@ -43,10 +45,11 @@ pub(crate) struct TwoViewData {
     /// `x'_j = T_j x_j`.
     pub tj: ImageTransform,
     /// Squared standardizing scales `s_i²`, `s_j²` (standardized units per pixel).
-    si2: f64,
-    sj2: f64,
+    pub si2: f64,
+    /// See `si2`.
+    pub sj2: f64,
     /// `1/σ²` in px⁻².
-    inv_sigma2: f64,
+    pub inv_sigma2: f64,
 }
 
 impl TwoViewData {
@@ -472,8 +475,31 @@ pub struct TwoViewDegeneracy {
     /// The returned `F` came from DEGENSAC's plane and parallax (`F = [e]× H`, then local
     /// optimization): a sample was dominated by one plane and `F` was rebuilt from it.
     pub plane_and_parallax_used: bool,
-    /// A plain-language summary for the caller.
+    /// Correspondences consistent with `F` only through a singular branch of the epipolar
+    /// variety or with an implausible orientation, removed from the inliers by the parallax
+    /// gate ([`ParallaxGate`]); 0 when the gate did not run.
+    pub parallax_gated: usize,
+    /// A plain-language summary for the caller (ending with the parallax gate's summary when
+    /// it rejected correspondences).
     pub note: String,
+}
+
+/// Separates the parallax gate's summary from the rest of [`TwoViewDegeneracy::note`].
+const GATE_NOTE_SEPARATOR: &str = "; parallax gate";
+
+impl TwoViewDegeneracy {
+    /// Record the outcome of a parallax gate: `parallax_gated` becomes its count and, when it
+    /// rejected correspondences, its summary replaces any earlier gate summary at the end of
+    /// `note`.
+    pub fn record_parallax_gate(&mut self, gate: &ParallaxGate) {
+        self.parallax_gated = gate.count;
+        if let Some(at) = self.note.find(GATE_NOTE_SEPARATOR) {
+            self.note.truncate(at);
+        }
+        if gate.count > 0 {
+            self.note = format!("{}; {}", self.note, gate.note);
+        }
+    }
 }
 
 /// A robustly estimated fundamental matrix.
@@ -485,6 +511,10 @@ pub struct RobustFundamental {
     pub outcome: RobustOutcome<Mat3>,
     /// Model selection against a homography.
     pub degeneracy: TwoViewDegeneracy,
+    /// The parallax gate: the consensus matches rejected for an implausible relative depth or
+    /// orientation (already removed from `outcome.inliers`, and `F` re-optimized without
+    /// them).
+    pub parallax: ParallaxGate,
 }
 
 /// A robustly estimated plane homography.
@@ -513,6 +543,17 @@ const MIN_PLANE_SHARE: f64 = 0.3;
 /// those inliers. A dominant plane is **flagged**, not refused: `F` is
 /// then determined only by the correspondences off the plane (if any), which the note says.
 ///
+/// Then (unless a plane dominates, or `options.parallax_gate` is off) the parallax gate
+/// ([`super::parallax`]): consensus matches whose relative depth `Z_i/Z_j` — from
+/// `e_j × x̃_j = det(K_j) (Z_i/Z_j) F x̃_i` — lies far outside the scene's range, or whose
+/// orientation puts the point behind a camera, are removed from the inliers and `F` is
+/// refitted without them by the reweighted least squares of local optimization (up to
+/// [`GATE_ROUNDS`] rounds, each re-gating the new inliers). The matches tested are the inliers
+/// and those within [`GATE_REACH`] of the threshold, which a later refit could admit.
+/// Such matches typically have one point near an epipole, where every partner is
+/// epipolar-consistent; they are reported in `parallax` and counted in
+/// `degeneracy.parallax_gated`.
+///
 /// Errors: [`MvgError::InvalidInput`] for mismatched lengths, non-finite coordinates or bad
 /// options; [`MvgError::Degenerate`] when all points of an image coincide, there are fewer
 /// than 7 correspondences, or no `F` is supported by at least `min_inliers` (default 10).
@@ -529,13 +570,157 @@ pub fn ransac_fundamental(
         confidence: options.confidence,
     };
     let outcome = lo_msac(&problem, options)?;
-    let degeneracy = assess_degeneracy(&data, &outcome, options, h_threshold_sq)?;
+    let mut degeneracy = assess_degeneracy(&data, &outcome, options, h_threshold_sq)?;
+    let (outcome, parallax) = if !options.parallax_gate {
+        (
+            outcome,
+            ParallaxGate::not_applied("disabled by the options"),
+        )
+    } else if degeneracy.dominant_plane {
+        (
+            outcome,
+            ParallaxGate::not_applied("a plane dominates the inliers"),
+        )
+    } else {
+        apply_parallax_gate(&problem, outcome, options)
+    };
+    degeneracy.record_parallax_gate(&parallax);
     let outcome = outcome.map_model(|f| data.fundamental_to_pixels(&f));
     Ok(RobustFundamental {
         f: outcome.model,
         outcome,
         degeneracy,
+        parallax,
     })
+}
+
+/// The parallax gate after the search tests the matches whose σ-normalized squared Sampson
+/// error is below `GATE_REACH · t²` (within 3× the inlier threshold): besides the inliers,
+/// those that the refits could turn into inliers.
+pub const GATE_REACH: f64 = 9.0;
+
+/// Rounds of parallax gating and local optimization after the search; matches the last
+/// gate still rejects are removed from the inliers without a further optimization.
+pub const GATE_ROUNDS: usize = 3;
+
+/// A problem with some data excluded: their residual is `+∞`, so they count as outliers at
+/// the full truncated cost and never enter a fit.
+struct Excluding<'a, P> {
+    inner: &'a P,
+    excluded: &'a [bool],
+}
+
+impl<P: RobustProblem> RobustProblem for Excluding<'_, P> {
+    type Model = P::Model;
+
+    fn len(&self) -> usize {
+        self.inner.len()
+    }
+
+    fn sample_size(&self) -> usize {
+        self.inner.sample_size()
+    }
+
+    fn fit_sample(&self, sample: &[usize], out: &mut Vec<P::Model>) {
+        self.inner.fit_sample(sample, out)
+    }
+
+    fn fit_inliers(&self, inliers: &[usize], weights: Option<&[f64]>) -> Option<P::Model> {
+        self.inner.fit_inliers(inliers, weights)
+    }
+
+    fn residual_sq(&self, model: &P::Model, index: usize) -> f64 {
+        if self.excluded[index] {
+            f64::INFINITY
+        } else {
+            self.inner.residual_sq(model, index)
+        }
+    }
+
+    fn residual_dof(&self) -> usize {
+        self.inner.residual_dof()
+    }
+}
+
+/// The parallax gate on the search outcome (standardized `F`): gate the inliers and the
+/// matches within reach of them ([`GATE_REACH`]), refit without the gated ones by the
+/// reweighted least squares of local optimization, re-gate, for at most [`GATE_ROUNDS`]
+/// refits. The outcome's model, inliers, inlier count and score are those without the
+/// gated matches (scored as outliers); its counters include the extra work.
+fn apply_parallax_gate(
+    problem: &FundamentalProblem,
+    mut outcome: RobustOutcome<Mat3>,
+    options: &RobustOptions,
+) -> (RobustOutcome<Mat3>, ParallaxGate) {
+    let data = problem.data;
+    let n = data.len();
+    let t2 = outcome.threshold_sq;
+    let settings = LoSettings {
+        t2,
+        inner_iterations: options.lo_inner_iterations,
+        irls_steps: options.lo_irls_steps,
+    };
+    // Tested: the matches within √GATE_REACH times the inlier threshold and not yet gated —
+    // those a refit (here or the total-distribution one of the caller) could make inliers.
+    let reach = |model: &Mat3, excluded: &[bool]| -> Vec<bool> {
+        (0..n)
+            .map(|k| !excluded[k] && problem.residual_sq(model, k) < GATE_REACH * t2)
+            .collect()
+    };
+    let none = vec![false; n];
+    let mut total = gate_standardized(
+        data,
+        &outcome.model,
+        &outcome.inliers,
+        &reach(&outcome.model, &none),
+    );
+    if !total.applied || total.count == 0 {
+        return (outcome, total);
+    }
+    let mut excluded = total.gated.clone();
+    for round in 0..=GATE_ROUNDS {
+        let masked = Excluding {
+            inner: problem,
+            excluded: &excluded,
+        };
+        let mut evaluations = 0;
+        let start = score(&masked, outcome.model, t2, &mut evaluations);
+        if round == GATE_ROUNDS {
+            // Out of rounds: the last rejections leave the inliers without a new fit.
+            outcome.inliers = inlier_mask(&masked, &outcome.model, t2);
+            outcome.inlier_count = start.inliers;
+            outcome.score = start.cost;
+            outcome.residual_evaluations += evaluations + n;
+            break;
+        }
+        let best = reweighted_least_squares(
+            &masked,
+            &start.model,
+            start.cost,
+            &settings,
+            &mut evaluations,
+        )
+        .unwrap_or(start);
+        outcome.inliers = inlier_mask(&masked, &best.model, t2);
+        evaluations += n;
+        outcome.model = best.model;
+        outcome.inlier_count = best.inliers;
+        outcome.score = best.cost;
+        outcome.residual_evaluations += evaluations;
+        outcome.local_optimizations += 1;
+        let again = gate_standardized(
+            data,
+            &outcome.model,
+            &outcome.inliers,
+            &reach(&outcome.model, &excluded),
+        );
+        if !again.applied || again.count == 0 {
+            break;
+        }
+        total = total.then(&again);
+        excluded.clone_from(&total.gated);
+    }
+    (outcome, total)
 }
 
 /// GRIC and inlier ratios of `F` against the best homography among its inliers.
@@ -638,6 +823,7 @@ fn assess_degeneracy(
         parallax_inliers: parallax.inliers,
         parallax_chance_limit: parallax.chance_limit,
         plane_and_parallax_used,
+        parallax_gated: 0,
         note,
     })
 }

@@ -1,0 +1,670 @@
+//! The parallax gate: rejecting matches that satisfy the epipolar constraint only through the
+//! singular branches of the epipolar variety.
+//!
+//! **The branches.** The epipolar variety `x_jᵀ F x_i = 0` contains the two planes
+//! `{(e_i, x_j)}` and `{(x_i, e_j)}` (`F e_i = 0`, `Fᵀ e_j = 0`): a match whose view-`i`
+//! point lies within the noise of `e_i` has a small Sampson — and exact geometric — error
+//! whatever its view-`j` point. No residual threshold rejects such a match, yet it pulls the
+//! epipole strongly: its epipolar constraint changes by a full pixel per pixel of epipole
+//! motion, while a true match changes by only the fraction `|1 − Z_j/Z_i|` of it (pure
+//! translation), small when the camera moves towards the scene. A few gross outliers near
+//! an epipole (forward motion, epipole inside the image) thus bias `F` markedly.
+//!
+//! **Relative depth.** For cameras `P_i = K_i [I | 0]`, `P_j = K_j [R | t]`, with
+//! `F = K_j⁻ᵀ [t]× R K_i⁻¹` and `e_j = K_j t`, a world point `X` of depths `Z_i`, `Z_j` has
+//! images `x̃_i = K_i X / Z_i`, `x̃_j = K_j (R X + t) / Z_j` (last coordinate 1), and since
+//! `(K a) × (K b) = det(K) K⁻ᵀ (a × b)`,
+//!
+//! ```text
+//!     e_j × x̃_j = det(K_j) · (Z_i / Z_j) · F x̃_i .
+//! ```
+//!
+//! The two lines through `e_j` coincide, and the ratio of their magnitudes is the depth ratio
+//! `λ = Z_i / Z_j` up to one constant common to all matches (the scales of `F` and `e_j`) —
+//! the projective depth ratio of Sturm & Triggs, exact for any rotation and intrinsics. Its
+//! sign is the oriented epipolar constraint (Chum, Werner & Matas 2004): the same for every
+//! point in front of both cameras. The branches are its extremes: `x_i → e_i` with
+//! `x_j ≠ e_j` gives `λ → ∞` (`Z_j = 0`: a world point at camera centre `j`, the only point
+//! of the baseline seen away from `e_j`), `x_j → e_j` with `x_i ≠ e_i` gives `λ → 0`
+//! (`Z_i = 0`). `μ = 1/λ = Z_j/Z_i = r₃ᵀ K_i⁻¹ x̃_i + t_z / Z_i` is affine in the inverse
+//! depth, so over a scene of bounded depth the inliers' `μ` fill a bounded band.
+//!
+//! **The test.** On the consensus inliers, with `N = ‖e_j × x̃_j‖`, `D = ‖F x̃_i‖` and
+//! `s = sign((e_j × x̃_j)·(F x̃_i))` (standardized coordinates, `‖F‖ = ‖e_j‖ = 1`):
+//! 1. uncertainties `σ_N`, `σ_D` to first order from the image noise (`σ` per coordinate)
+//!    and from the covariance of `F` and of its epipole (the Gauss–Newton covariance of the
+//!    σ-normalized Sampson residuals of the inliers on the manifold `‖F‖ = 1`, `det F = 0`,
+//!    propagated by `δe_j = −(Fᵀ)⁺ δFᵀ e_j`);
+//! 2. the band: over the well-conditioned inliers (relative uncertainty of `μ` at most 2 %,
+//!    sign determined), the reference sign `s₀` is the majority sign and
+//!    `[μ_lo, μ_hi] = [q₀.₀₂ − W, q₀.₉₈ + W]` with `q` the quantiles of `μ` of those with sign
+//!    `s₀` and `W = q₀.₉₈ − q₀.₀₂`: the scene's relative-depth range widened on each side by
+//!    its own width;
+//! 3. a match is gated when, allowing `κ = 4` standard deviations on `N` and `D`, either its
+//!    sign is determined (`N > κσ_N`, `D > κσ_D`) and differs from `s₀` (a point behind a
+//!    camera), or no `μ` of the band is consistent with it: `N − κσ_N > D⁺ / μ_lo` or
+//!    `N + κσ_N < D⁻ / μ_hi` with `D^± = D ± κσ_D` (`D⁻ ≥ 0`). Matches near **both**
+//!    epipoles (points near the baseline) are consistent with every band and never gated.
+//!
+//! **Where it fires.** Lateral motion (epipoles far outside the images) makes `μ ≈ 1` for
+//! every match, inlier or not, so the gate is inert; it fires in forward motion on matches
+//! near an epipole whose partner is far from the other epipole, and on matches whose position
+//! along the epipolar line implies a depth far outside the scene's. A true inlier is gated
+//! only if its depth ratio lies a full band width beyond the 2–98 % range of the others by
+//! more than `κ` standard deviations. The gate is not run on plane-dominated data, where `F`
+//! rests on a few parallax matches whose depths differ from the plane's by construction, nor
+//! with fewer than [`MIN_SUPPORT`] well-conditioned inliers.
+
+use super::two_view::TwoViewData;
+use crate::error::Result;
+use crate::estimate::fundamental::normalize_fundamental;
+use crate::geom::{hom, Mat3, Vec2, Vec3};
+use nalgebra::{SMatrix, SVector};
+
+/// Standard deviations allowed on `N = ‖e_j × x̃_j‖` and `D = ‖F x̃_i‖` before a match is
+/// declared inconsistent with the band (one-sided tail below `4·10⁻⁵` per quantity).
+pub const GATE_SIGMAS: f64 = 4.0;
+
+/// Fewest well-conditioned inliers from which the relative-depth band is estimated.
+pub const MIN_SUPPORT: usize = 20;
+
+/// Largest relative uncertainty of `μ = D/N` for an inlier to enter the band estimate.
+const MAX_RELATIVE_SD: f64 = 0.02;
+
+/// Lower and upper quantile of the band.
+const BAND_QUANTILES: (f64, f64) = (0.02, 0.98);
+
+/// Margin on each side of the band, in units of its quantile range.
+const BAND_MARGIN: f64 = 1.0;
+
+/// Largest fraction of well-conditioned inliers with the minority orientation for which the
+/// orientation test is used (beyond it the signs are not those of a physical camera pair).
+const MAX_MINORITY: f64 = 0.1;
+
+type Mat9 = SMatrix<f64, 9, 9>;
+type Vec9 = SVector<f64, 9>;
+
+/// The outcome of the parallax gate on one fundamental matrix and its inliers.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ParallaxGate {
+    /// The gate ran (false on plane-dominated data, with too few well-conditioned inliers, or
+    /// when `F` or its covariance is degenerate); `note` says why not.
+    pub applied: bool,
+    /// `gated[k]`: correspondence `k` was among the candidates and is rejected (an empty
+    /// vector when the gate did not run).
+    pub gated: Vec<bool>,
+    /// `behind[k]`: correspondence `k` is gated for its orientation — its oriented epipolar
+    /// constraint puts the point behind a camera (a subset of `gated`).
+    pub behind: Vec<bool>,
+    /// Number of gated correspondences.
+    pub count: usize,
+    /// Of those, the ones gated for their orientation.
+    pub orientation: usize,
+    /// The band `[μ_lo, μ_hi]` of `μ = ‖F x̃_i‖ / ‖e_j × x̃_j‖ ∝ Z_j / Z_i` in standardized
+    /// coordinates (`‖F‖ = ‖e_j‖ = 1`, sign of the majority); `(NaN, NaN)` when not applied.
+    pub band: (f64, f64),
+    /// Inliers the band was estimated from.
+    pub support: usize,
+    /// A plain-language summary.
+    pub note: String,
+}
+
+impl ParallaxGate {
+    /// A gate that did not run, with the reason.
+    pub fn not_applied(reason: &str) -> Self {
+        Self {
+            applied: false,
+            band: (f64::NAN, f64::NAN),
+            note: format!("parallax gate not applied: {reason}"),
+            ..Self::default()
+        }
+    }
+
+    /// `gated[k]`, false when the gate did not run.
+    pub fn is_gated(&self, k: usize) -> bool {
+        self.gated.get(k).copied().unwrap_or(false)
+    }
+
+    /// A gate from its flags, with the counts and the note.
+    fn from_flags(gated: Vec<bool>, behind: Vec<bool>, band: (f64, f64), support: usize) -> Self {
+        let count = gated.iter().filter(|g| **g).count();
+        let orientation = behind.iter().filter(|g| **g).count();
+        let note = if count == 0 {
+            format!(
+                "parallax gate: no inlier rejected (relative-depth band from {support} inliers)"
+            )
+        } else {
+            format!(
+                "parallax gate: {count} epipolar-consistent correspondences rejected as \
+                 physically implausible ({orientation} would put the point behind a camera, {} \
+                 imply a depth ratio Z_i/Z_j outside the scene's range, such as a match at one \
+                 epipole but far from the other)",
+                count - orientation
+            )
+        };
+        Self {
+            applied: true,
+            gated,
+            behind,
+            count,
+            orientation,
+            band,
+            support,
+            note,
+        }
+    }
+
+    /// This gate followed by `later` (a gate run on a refit without this one's rejections):
+    /// the union of the rejections, with the band of `later`. A gate that did not run adds
+    /// nothing.
+    pub fn then(&self, later: &ParallaxGate) -> ParallaxGate {
+        if !later.applied {
+            return self.clone();
+        }
+        if !self.applied {
+            return later.clone();
+        }
+        let n = self.gated.len().max(later.gated.len());
+        let flag = |v: &[bool], k: usize| v.get(k).copied().unwrap_or(false);
+        let gated = (0..n)
+            .map(|k| flag(&self.gated, k) || flag(&later.gated, k))
+            .collect();
+        let behind = (0..n)
+            .map(|k| flag(&self.behind, k) || (!flag(&self.gated, k) && flag(&later.behind, k)))
+            .collect();
+        Self::from_flags(gated, behind, later.band, later.support)
+    }
+}
+
+/// Per-match quantities of the test.
+struct Match {
+    n: f64,
+    d: f64,
+    sd_n: f64,
+    sd_d: f64,
+    sign: f64,
+}
+
+/// The epipolar geometry of a standardized `F` with the first-order covariances the test
+/// needs.
+struct Geometry {
+    /// `F / ‖F‖`.
+    f: Mat3,
+    /// Unit left epipole, `Fᵀ e_j = 0`.
+    e_j: Vec3,
+    /// Covariance of `vec(F)` (row-major) on the tangent space of `‖F‖ = 1`, `det F = 0`.
+    cov_f: Mat9,
+    /// Covariance of `e_j` (unit-norm gauge).
+    cov_e: Mat3,
+}
+
+impl Geometry {
+    /// The geometry of `f`, with covariances from the σ-normalized Sampson residuals of the
+    /// `candidates` (Gauss–Newton information `Σ J Jᵀ`, `J = vec(x̃_j x̃_iᵀ) / (σ √d)` with `d`
+    /// the Sampson normalizer in px²). `None` when `f` is not of rank 2 or the information
+    /// is singular on the tangent space.
+    fn new(data: &TwoViewData, f: &Mat3, candidates: &[bool]) -> Option<Self> {
+        let norm = f.norm();
+        if !(norm.is_finite() && norm > 0.0) {
+            return None;
+        }
+        let f = f / norm;
+        let svd = f.svd(true, true);
+        let (u, v_t) = (svd.u?, svd.v_t?);
+        let s = svd.singular_values;
+        let k0 = (0..3).min_by(|&a, &b| s[a].total_cmp(&s[b]))?;
+        let others: Vec<usize> = (0..3).filter(|&k| k != k0).collect();
+        if s[others[0]].min(s[others[1]]) <= 1e-9 {
+            return None;
+        }
+        let e_i: Vec3 = v_t.row(k0).transpose();
+        let e_j: Vec3 = u.column(k0).into_owned();
+        // Pseudo-inverse of the rank-2 part: Σ v_k u_kᵀ / s_k.
+        let mut pinv = Mat3::zeros();
+        for &k in &others {
+            pinv += v_t.row(k).transpose() * u.column(k).transpose() / s[k];
+        }
+        let sigma2 = 1.0 / data.inv_sigma2;
+        let mut info = Mat9::zeros();
+        let mut used = 0usize;
+        for k in (0..data.len()).filter(|&k| candidates[k]) {
+            let (a, b) = (hom(&data.xi[k]), hom(&data.xj[k]));
+            let lj = f * a;
+            let li = f.transpose() * b;
+            let d = data.sj2 * (lj.x * lj.x + lj.y * lj.y) + data.si2 * (li.x * li.x + li.y * li.y);
+            if !(d > 0.0 && d.is_finite()) {
+                continue;
+            }
+            let jac = Vec9::from_fn(|r, _| b[r / 3] * a[r % 3]) / (d * sigma2).sqrt();
+            info += jac * jac.transpose();
+            used += 1;
+        }
+        if used < 8 {
+            return None;
+        }
+        // Constraint directions: the scale (vec F) and the gradient of det F, which for a
+        // rank-2 F is the cofactor matrix ∝ e_j e_iᵀ; both unit and mutually orthogonal.
+        let g1 = Vec9::from_fn(|r, _| f[(r / 3, r % 3)]);
+        let g2 = Vec9::from_fn(|r, _| e_j[r / 3] * e_i[r % 3]);
+        let p = Mat9::identity() - g1 * g1.transpose() - g2 * g2.transpose();
+        // (P I P + c G)⁻¹ = (P I P)⁺ + G/c on the split tangent ⊕ constraint space; P removes G.
+        let c = info.trace() / 9.0;
+        if !(c > 0.0 && c.is_finite()) {
+            return None;
+        }
+        let filled = p * info * p + (g1 * g1.transpose() + g2 * g2.transpose()) * c;
+        let inv = filled.cholesky()?.inverse();
+        let cov_f = p * inv * p;
+        // δe_j = −(Fᵀ)⁺ δFᵀ e_j: δe_j[r] = −Σ_{a,b} F⁺[a][r] e_j[b] δF[b][a].
+        let jac_e = SMatrix::<f64, 3, 9>::from_fn(|r, idx| {
+            let (b, a) = (idx / 3, idx % 3);
+            -pinv[(a, r)] * e_j[b]
+        });
+        let cov_e = jac_e * cov_f * jac_e.transpose();
+        Some(Self {
+            f,
+            e_j,
+            cov_f,
+            cov_e,
+        })
+    }
+
+    /// `N`, `D`, their standard deviations and the orientation sign of match `k`.
+    fn measure(&self, data: &TwoViewData, k: usize) -> Match {
+        let sigma2 = 1.0 / data.inv_sigma2;
+        let (a, b) = (hom(&data.xi[k]), hom(&data.xj[k]));
+        let l = self.f * a;
+        let d = l.norm();
+        let m = if d > 0.0 { l / d } else { Vec3::zeros() };
+        // D: image-i noise moves l by F δx̃_i; F's own uncertainty by δF x̃_i.
+        let ftm = self.f.transpose() * m;
+        let g = Vec9::from_fn(|r, _| m[r / 3] * a[r % 3]);
+        let var_d = sigma2 * data.si2 * (ftm.x * ftm.x + ftm.y * ftm.y)
+            + (g.transpose() * self.cov_f * g)[(0, 0)];
+        let c = self.e_j.cross(&b);
+        let n = c.norm();
+        let nu = if n > 0.0 { c / n } else { Vec3::zeros() };
+        // N: n·(e_j × δx̃_j) = δx̃_j·(n × e_j); n·(δe_j × x̃_j) = δe_j·(x̃_j × n).
+        let ne = nu.cross(&self.e_j);
+        let w = b.cross(&nu);
+        let var_n = sigma2 * data.sj2 * (ne.x * ne.x + ne.y * ne.y)
+            + (w.transpose() * self.cov_e * w)[(0, 0)];
+        Match {
+            n,
+            d,
+            sd_n: var_n.max(0.0).sqrt(),
+            sd_d: var_d.max(0.0).sqrt(),
+            sign: c.dot(&l).signum(),
+        }
+    }
+}
+
+/// The `p`-quantile (nearest rank) of sorted values.
+fn quantile(sorted: &[f64], p: f64) -> f64 {
+    let idx = (p * (sorted.len() - 1) as f64).round() as usize;
+    sorted[idx.min(sorted.len() - 1)]
+}
+
+/// The parallax gate (see the module documentation) of a **standardized** `F'`: the
+/// covariance of `F` and the band come from the correspondences marked in `inliers`, and
+/// those marked in `tested` (normally a superset) are tested.
+pub(crate) fn gate_standardized(
+    data: &TwoViewData,
+    f: &Mat3,
+    inliers: &[bool],
+    tested: &[bool],
+) -> ParallaxGate {
+    let Some(geo) = Geometry::new(data, f, inliers) else {
+        return ParallaxGate::not_applied("F is not of rank 2 or its covariance is singular");
+    };
+    let measured: Vec<Option<Match>> = (0..data.len())
+        .map(|k| (tested[k] || inliers[k]).then(|| geo.measure(data, k)))
+        .collect();
+    let kappa = GATE_SIGMAS;
+    let determined = |m: &Match| m.n > kappa * m.sd_n && m.d > kappa * m.sd_d;
+    let conditioned: Vec<&Match> = measured
+        .iter()
+        .zip(inliers)
+        .filter_map(|(m, &inlier)| m.as_ref().filter(|_| inlier))
+        .filter(|m| {
+            determined(m) && {
+                let rel = (m.sd_n / m.n).hypot(m.sd_d / m.d);
+                rel <= MAX_RELATIVE_SD
+            }
+        })
+        .collect();
+    if conditioned.len() < MIN_SUPPORT {
+        return ParallaxGate::not_applied(&format!(
+            "{} well-conditioned inliers, fewer than {MIN_SUPPORT}",
+            conditioned.len()
+        ));
+    }
+    let positive = conditioned.iter().filter(|m| m.sign > 0.0).count();
+    let reference = if 2 * positive >= conditioned.len() {
+        1.0
+    } else {
+        -1.0
+    };
+    let minority = conditioned.len() - positive.max(conditioned.len() - positive);
+    let orient = (minority as f64) <= MAX_MINORITY * conditioned.len() as f64;
+    let mut mu: Vec<f64> = conditioned
+        .iter()
+        .filter(|m| !orient || m.sign == reference)
+        .map(|m| m.d / m.n)
+        .collect();
+    mu.sort_by(f64::total_cmp);
+    let (q_lo, q_hi) = (
+        quantile(&mu, BAND_QUANTILES.0),
+        quantile(&mu, BAND_QUANTILES.1),
+    );
+    let margin = BAND_MARGIN * (q_hi - q_lo);
+    let (mu_lo, mu_hi) = (q_lo - margin, q_hi + margin);
+    let mut gated = vec![false; data.len()];
+    let mut behind = vec![false; data.len()];
+    for (k, m) in measured.iter().enumerate() {
+        let Some(m) = m.as_ref().filter(|_| tested[k]) else {
+            continue;
+        };
+        let d_lo = (m.d - kappa * m.sd_d).max(0.0);
+        let d_hi = m.d + kappa * m.sd_d;
+        let n_lo = (m.n - kappa * m.sd_n).max(0.0);
+        let n_hi = m.n + kappa * m.sd_n;
+        let flipped = orient && determined(m) && m.sign != reference;
+        // μ = D/N in [μ_lo, μ_hi] for some N ∈ [n_lo, n_hi], D ∈ [d_lo, d_hi] ⇔
+        // [μ_lo n_lo, μ_hi n_hi] meets [d_lo, d_hi] (μ_lo ≤ 0: no upper bound on N).
+        let too_far = mu_lo > 0.0 && n_lo * mu_lo > d_hi;
+        let too_near = n_hi * mu_hi < d_lo;
+        gated[k] = flipped || too_far || too_near;
+        behind[k] = flipped;
+    }
+    ParallaxGate::from_flags(gated, behind, (mu_lo, mu_hi), mu.len())
+}
+
+/// The parallax gate of a pixel fundamental matrix `f` (`x_jᵀ F x_i = 0`) on the
+/// correspondences `xi[k] ↔ xj[k]` marked in `candidates` (normally its inliers), with image
+/// noise `sigma_px`: the candidates whose relative depth `Z_i/Z_j` (from
+/// `e_j × x̃_j ∝ (Z_i/Z_j) F x̃_i`) or orientation is physically implausible given the others
+/// (see the module documentation). Measured in Hartley-standardized coordinates.
+///
+/// Errors: [`crate::MvgError::InvalidInput`] for mismatched lengths (points or `candidates`),
+/// non-finite coordinates or a bad `sigma_px`; [`crate::MvgError::Degenerate`] when all
+/// points of an image coincide.
+pub fn parallax_gate(
+    xi: &[Vec2],
+    xj: &[Vec2],
+    f: &Mat3,
+    candidates: &[bool],
+    sigma_px: f64,
+) -> Result<ParallaxGate> {
+    let data = TwoViewData::new(xi, xj, sigma_px)?;
+    if candidates.len() != data.len() {
+        return Err(crate::error::MvgError::argument(
+            "candidates",
+            format!(
+                "{} flags for {} correspondences",
+                candidates.len(),
+                data.len()
+            ),
+        ));
+    }
+    let f_std = normalize_fundamental(&(data.tj.t_inv.transpose() * f * data.ti.t_inv));
+    Ok(gate_standardized(&data, &f_std, candidates, candidates))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimate::gfr::{gfr_fundamental, trial, Geometry, Motion, IMAGE_PX};
+    use crate::estimate::robust::{ransac_fundamental, RobustOptions};
+    use crate::estimate::{estimate_fundamental, EstimateOptions};
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// A protocol-J scene (strong geometry, σ = 1 px) of `n` correspondences, a fraction
+    /// `outliers` of which have the point of one random view replaced by a point uniform in
+    /// the image. Returns the noisy points, the noise-free ones and the true-inlier mask.
+    #[allow(clippy::type_complexity)]
+    fn scene(
+        motion: Motion,
+        n: usize,
+        outliers: f64,
+        seed: u64,
+    ) -> (Vec<Vec2>, Vec<Vec2>, Vec<Vec2>, Vec<Vec2>, Vec<bool>) {
+        let t = trial(2, Geometry::Strong, motion, n, 1.0, seed).unwrap();
+        let (mut xi, mut xj) = (t.noisy[0].clone(), t.noisy[1].clone());
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x6f75_746c);
+        let m = (outliers * n as f64).round() as usize;
+        let mut inlier = vec![true; n];
+        let mut order: Vec<usize> = (0..n).collect();
+        for k in 0..m {
+            let r = rng.random_range(k..n);
+            order.swap(k, r);
+        }
+        for &k in &order[..m] {
+            inlier[k] = false;
+            let p = Vec2::new(
+                IMAGE_PX * rng.random::<f64>(),
+                IMAGE_PX * rng.random::<f64>(),
+            );
+            if rng.random::<bool>() {
+                xi[k] = p;
+            } else {
+                xj[k] = p;
+            }
+        }
+        (xi, xj, t.clean[0].clone(), t.clean[1].clone(), inlier)
+    }
+
+    fn gfr_over_inliers(f: &Mat3, ci: &[Vec2], cj: &[Vec2], inlier: &[bool]) -> f64 {
+        let pick = |v: &[Vec2]| -> Vec<Vec2> {
+            (0..v.len()).filter(|&k| inlier[k]).map(|k| v[k]).collect()
+        };
+        gfr_fundamental(f, &pick(ci), &pick(cj), 1.0) / 7.0
+    }
+
+    fn gated_true_inliers(gate: &ParallaxGate, inlier: &[bool]) -> usize {
+        (0..inlier.len())
+            .filter(|&k| gate.is_gated(k) && inlier[k])
+            .count()
+    }
+
+    #[test]
+    fn forward_motion_outliers_are_gated_and_f_reaches_the_optimum() {
+        // n = 1000, 30 % outliers, epipoles inside the image. Without the gate a few outliers
+        // consistent with F near an epipole (or on the wrong side of one) bias the epipole:
+        // GFR/7 ≈ 8 on seeds 0 and 1; with it the robust F is as good as the optimum on the
+        // true inliers alone (GFR/7 ~ χ²₇/7, mean 1, sd 0.53 per trial).
+        let (mut with_gate, mut without) = (0.0, 0.0);
+        let seeds = 0..4u64;
+        for seed in seeds.clone() {
+            let (xi, xj, ci, cj, inlier) = scene(Motion::Forward, 1000, 0.3, seed);
+            let robust = RobustOptions {
+                seed,
+                ..RobustOptions::default()
+            };
+            let search = ransac_fundamental(&xi, &xj, &robust).unwrap();
+            let gate = &search.parallax;
+            assert!(gate.applied, "{}", gate.note);
+            assert!(gate.count >= 5, "seed {seed}: {}", gate.note);
+            assert_eq!(gated_true_inliers(gate, &inlier), 0, "seed {seed}");
+            assert!((0..xi.len()).all(|k| !(gate.is_gated(k) && search.outcome.inliers[k])));
+            assert_eq!(
+                search.outcome.inlier_count,
+                search.outcome.inliers.iter().filter(|b| **b).count()
+            );
+            assert_eq!(search.degeneracy.parallax_gated, gate.count);
+            assert!(search.degeneracy.note.contains("parallax gate: "));
+
+            let mut opts = EstimateOptions {
+                robust,
+                ..EstimateOptions::default()
+            };
+            let est = estimate_fundamental(&xi, &xj, "robust", &opts).unwrap();
+            let mask = est.info.inliers.as_ref().unwrap();
+            let d = est.info.degeneracy.as_ref().unwrap();
+            assert!(d.parallax_gated >= gate.count);
+            // Every gated match is out of the returned inliers.
+            assert!((0..xi.len()).all(|k| !(gate.is_gated(k) && mask[k])));
+            let accepted = (0..xi.len()).filter(|&k| mask[k] && !inlier[k]).count();
+            assert!(accepted <= 3, "seed {seed}: {accepted} outliers accepted");
+            with_gate += gfr_over_inliers(&est.model, &ci, &cj, &inlier);
+            opts.robust.parallax_gate = false;
+            let plain = estimate_fundamental(&xi, &xj, "robust", &opts).unwrap();
+            assert_eq!(plain.info.degeneracy.unwrap().parallax_gated, 0);
+            without += gfr_over_inliers(&plain.model, &ci, &cj, &inlier);
+        }
+        let trials = seeds.count() as f64;
+        let (with_gate, without) = (with_gate / trials, without / trials);
+        assert!(with_gate < 1.6, "mean GFR/7 with the gate {with_gate}");
+        assert!(without > 2.0 * with_gate, "{without} vs {with_gate}");
+    }
+
+    #[test]
+    fn no_true_inlier_is_gated_in_lateral_or_outlier_free_scenes() {
+        for (motion, outliers) in [
+            (Motion::Lateral, 0.0),
+            (Motion::Lateral, 0.3),
+            (Motion::Lateral, 0.5),
+            (Motion::Forward, 0.0),
+        ] {
+            for seed in 10..13u64 {
+                let (xi, xj, _, _, inlier) = scene(motion, 1000, outliers, seed);
+                let robust = RobustOptions {
+                    seed,
+                    ..RobustOptions::default()
+                };
+                let search = ransac_fundamental(&xi, &xj, &robust).unwrap();
+                let gate = &search.parallax;
+                assert!(gate.applied, "{motion:?}: {}", gate.note);
+                assert_eq!(gated_true_inliers(gate, &inlier), 0, "{motion:?} {seed}");
+                if motion == Motion::Lateral || outliers == 0.0 {
+                    // Far epipoles make every depth ratio alike: the gate is inert there.
+                    assert_eq!(gate.count, 0, "{motion:?} {outliers} {seed}: {}", gate.note);
+                }
+                let opts = EstimateOptions {
+                    robust,
+                    ..EstimateOptions::default()
+                };
+                let est = estimate_fundamental(&xi, &xj, "robust", &opts).unwrap();
+                let d = est.info.degeneracy.unwrap();
+                if outliers == 0.0 {
+                    assert_eq!(d.parallax_gated, 0, "{motion:?} {seed}: {}", d.note);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn matches_on_an_epipolar_branch_or_behind_a_camera_are_gated() {
+        // Clean forward scene; then three epipolar-consistent impostors under the true F:
+        // a view-i point 2 px from e_i with a view-j point 300 px from e_j, the mirror case
+        // in view j, and an inlier's view-j point reflected through e_j along its epipolar
+        // line (a point behind camera j).
+        let t = trial(2, Geometry::Strong, Motion::Forward, 300, 1.0, 21).unwrap();
+        let f = crate::tensor::fundamental_from_cameras(
+            &t.cameras[0].projection(),
+            &t.cameras[1].projection(),
+        );
+        let null = |m: &Mat3| {
+            let svd = m.svd(true, true);
+            let k = (0..3)
+                .min_by(|&a, &b| svd.singular_values[a].total_cmp(&svd.singular_values[b]))
+                .unwrap();
+            let v: Vec3 = svd.v_t.unwrap().row(k).transpose();
+            Vec2::new(v.x / v.z, v.y / v.z)
+        };
+        let (e_i, e_j) = (null(&f), null(&f.transpose()));
+        for e in [e_i, e_j] {
+            assert!(
+                e.x > 100.0 && e.x < 900.0 && e.y > 100.0 && e.y < 900.0,
+                "{e}"
+            );
+        }
+        // The point of the epipolar line `l` at distance `r` from the epipole `e` on it.
+        let along = |l: Vec3, e: Vec2, r: f64| {
+            let dir = Vec2::new(-l.y, l.x).normalize();
+            e + dir * r
+        };
+        let (mut xi, mut xj) = (t.noisy[0].clone(), t.noisy[1].clone());
+        let near_i = e_i + Vec2::new(2.0, 0.0);
+        xi.push(near_i);
+        xj.push(along(f * hom(&near_i), e_j, 300.0));
+        let near_j = e_j + Vec2::new(0.0, -2.0);
+        xj.push(near_j);
+        xi.push(along(f.transpose() * hom(&near_j), e_i, 300.0));
+        let far = (0..t.clean[0].len())
+            .max_by(|&a, &b| {
+                (t.clean[1][a] - e_j)
+                    .norm()
+                    .total_cmp(&(t.clean[1][b] - e_j).norm())
+            })
+            .unwrap();
+        xi.push(t.clean[0][far]);
+        xj.push(e_j * 2.0 - t.clean[1][far]);
+        for k in xi.len() - 3..xi.len() {
+            let r = crate::estimate::residuals::sampson_fundamental_sq(&f, &xi[k], &xj[k]);
+            assert!(r < 1e-12, "impostor {k} is epipolar-consistent: {r}");
+        }
+        let candidates = vec![true; xi.len()];
+        let gate = parallax_gate(&xi, &xj, &f, &candidates, 1.0).unwrap();
+        assert!(gate.applied, "{}", gate.note);
+        let n = t.noisy[0].len();
+        assert_eq!(gate.gated[n..], [true, true, true], "{}", gate.note);
+        assert_eq!(gate.behind[n..], [false, false, true], "{}", gate.note);
+        assert_eq!(gate.count, 3, "{}", gate.note);
+        assert_eq!(gate.orientation, 1);
+        assert!(gate.band.0 > 0.0 && gate.band.0 < gate.band.1);
+        // Only candidates are gated; mismatched flags are refused.
+        let none = parallax_gate(&xi, &xj, &f, &vec![false; xi.len()], 1.0).unwrap();
+        assert!(!none.applied && none.count == 0 && !none.is_gated(n));
+        assert!(parallax_gate(&xi, &xj, &f, &candidates[1..], 1.0).is_err());
+    }
+
+    #[test]
+    fn gated_search_is_thread_count_independent() {
+        let (xi, xj, _, _, _) = scene(Motion::Forward, 600, 0.4, 31);
+        let opts = RobustOptions {
+            seed: 3,
+            ..RobustOptions::default()
+        };
+        let run = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| ransac_fundamental(&xi, &xj, &opts).unwrap())
+        };
+        let one = run(1);
+        assert!(one.parallax.count > 0, "{}", one.parallax.note);
+        assert_eq!(one, run(2));
+        assert_eq!(one, run(3));
+    }
+
+    /// Cost of the gate in `estimate_fundamental` (robust), forward motion, 30 % outliers
+    /// (run with `--release -- --ignored --nocapture`): the same calls with the gate on and off,
+    /// interleaved.
+    #[test]
+    #[ignore = "timing report, not a check"]
+    fn timing_parallax_gate() {
+        for (n, runs) in [(100usize, 40u64), (1000, 12)] {
+            let mut time = [0.0f64; 2];
+            for seed in 0..runs {
+                let (xi, xj, _, _, _) = scene(Motion::Forward, n, 0.3, seed);
+                for (slot, on) in [(0, true), (1, false)] {
+                    let mut opts = EstimateOptions::default();
+                    opts.robust.seed = seed;
+                    opts.robust.parallax_gate = on;
+                    let start = std::time::Instant::now();
+                    estimate_fundamental(&xi, &xj, "robust", &opts).unwrap();
+                    time[slot] += start.elapsed().as_secs_f64();
+                }
+            }
+            let per = |t: f64| 1e3 * t / runs as f64;
+            eprintln!(
+                "n = {n}: {:.2} ms per call with the gate, {:.2} ms without",
+                per(time[0]),
+                per(time[1])
+            );
+        }
+    }
+}
