@@ -514,6 +514,18 @@ fn fundamental_and_trifocal_recover_the_true_tensors() {
         if method == "robust" {
             assert_eq!(v["info"]["inliers"].as_array().unwrap().len(), 40);
             assert_eq!(v["info"]["inlier_count"], 40);
+            // Outlier-free data: nothing is gated, and the gate can be switched off.
+            assert_eq!(v["info"]["degeneracy"]["parallax_gated"], 0);
+            let off = run_json(&[
+                "fundamental".as_ref(),
+                tracks.as_os_str(),
+                "--views".as_ref(),
+                "1,3".as_ref(),
+                "--method".as_ref(),
+                "robust".as_ref(),
+                "--no-parallax-gate".as_ref(),
+            ]);
+            assert_eq!(off["info"]["degeneracy"]["parallax_gated"], 0);
         }
         if method != "8point" {
             assert_eq!(nested(&v["info"]["covariance"]).0, [9, 9]);

@@ -181,7 +181,8 @@ def synth(
 # (total distribution, β = ``loss_scale``); ``max_iterations`` of the refinement; robust search:
 # ``seed``, ``confidence``, ``max_trials`` (hypotheses), ``threshold_quantile`` (inlier
 # threshold t² = χ²_r(q)), ``scores`` (n,) PROSAC quality, higher = better, ``refine`` (run
-# the total-distribution M-estimator after the search), ``sprt``, ``local_optimization``.
+# the total-distribution M-estimator after the search), ``sprt``, ``local_optimization``, ``parallax_gate``
+# (robust F: drop matches implying a point behind a camera or at a camera centre).
 # Bad input raises ``ValueError`` naming the argument; degenerate data ``DegenerateError``.
 
 _Loss = Literal["squared", "huber", "cauchy", "total"]
@@ -205,6 +206,7 @@ def estimate_fundamental(
     refine: bool = True,
     sprt: bool = True,
     local_optimization: bool = True,
+    parallax_gate: bool = True,
 ) -> Tuple[_F, dict[str, Any]]:
     """Fundamental matrix ``F`` (3, 3), ``x_jᵀ F x_i = 0``, unit Frobenius norm, largest entry positive.
 
@@ -231,6 +233,7 @@ def estimate_homography(
     refine: bool = True,
     sprt: bool = True,
     local_optimization: bool = True,
+    parallax_gate: bool = True,
 ) -> Tuple[_F, dict[str, Any]]:
     """Plane homography ``H`` (3, 3), ``x_j ≃ H x_i``, unit Frobenius norm, ``H[2, 2] > 0``;
     "optimal" gives the 9×9 covariance of ``H.ravel()`` (rank 8)."""
@@ -255,6 +258,7 @@ def estimate_essential(
     refine: bool = True,
     sprt: bool = True,
     local_optimization: bool = True,
+    parallax_gate: bool = True,
 ) -> Tuple[_F, dict[str, Any]]:
     """Essential matrix ``E = [t]× R`` (3, 3, unit norm) with ``x̂_jᵀ E x̂_i = 0``, ``x̂ = K⁻¹ x``
     (``K2`` for view j, default ``K``); ``info["R"]``, ``info["t"]``: ``X_j = R X_i + t`` chosen by
@@ -279,6 +283,7 @@ def estimate_trifocal(
     refine: bool = True,
     sprt: bool = True,
     local_optimization: bool = True,
+    parallax_gate: bool = True,
 ) -> Tuple[_F, dict[str, Any]]:
     """Trifocal tensor ``T`` (3, 3, 3) based in view i, unit norm, from ≥ 7 point triples;
     ``info["cameras"]`` (3, 3, 4) reproduce it by ``trifocal_from_cameras``. "linear" enforces no
@@ -314,6 +319,7 @@ def estimate_fundamental_batch(
     refine: bool = True,
     sprt: bool = True,
     local_optimization: bool = True,
+    parallax_gate: bool = True,
 ) -> Tuple[_F, dict[str, Any]]:
     """``estimate_fundamental`` on each of B pairs ``xis``, ``xjs`` (B, n, 2), in parallel with the
     GIL released; ``Fs`` (B, 3, 3) equal to the single calls (same options, same seed).
@@ -340,6 +346,7 @@ def estimate_homography_batch(
     refine: bool = True,
     sprt: bool = True,
     local_optimization: bool = True,
+    parallax_gate: bool = True,
 ) -> Tuple[_F, dict[str, Any]]:
     """``estimate_homography`` on each of B pairs (B, n, 2), in parallel; ``info`` as for
     ``estimate_fundamental_batch``."""

@@ -250,6 +250,52 @@ def test_fundamental_robust_finds_the_outliers(seed):
     assert "summary" not in raw and raw["inliers"].sum() >= 0.9 * mask.sum()
 
 
+def forward_scene(seed, points, outliers):
+    """Camera j one unit ahead of camera i (epipoles near the image centre), σ = 1 px, a
+    fraction `outliers` of the matches with one point replaced by a point uniform in the image."""
+    rng = np.random.default_rng(seed)
+    X = np.c_[rng.uniform(-3, 3, (points, 2)), rng.uniform(4, 9, points)]
+    R = rotation(rng.normal(0, 0.02, 3))
+    Ps = [K @ np.c_[np.eye(3), np.zeros(3)], K @ np.c_[R, -R @ np.array([0.05, -0.03, 1.0])]]
+    xs = []
+    for P in Ps:
+        y = (P @ np.c_[X, np.ones(points)].T).T
+        xs.append(y[:, :2] / y[:, 2:] + rng.normal(0, 1.0, (points, 2)))
+    truth = np.ones(points, bool)
+    bad = rng.choice(points, int(outliers * points), replace=False)
+    truth[bad] = False
+    for k in bad:
+        xs[rng.integers(2)][k] = rng.uniform(0, [640, 480])
+    return Ps, xs[0], xs[1], truth
+
+
+def test_fundamental_robust_parallax_gate_on_forward_motion():
+    # Outliers near an epipole fit every F through it; the gate removes those whose depth ratio
+    # puts the point behind a camera or at a camera centre, so fewer outliers are accepted and
+    # the epipole is closer to the truth than with the gate switched off.
+    gated, accepted_on, accepted_off, err_on, err_off = 0, 0, 0, 0.0, 0.0
+    for seed in range(3):
+        Ps, xi, xj, truth = forward_scene(40 + seed, 1000, 0.3)
+        e_true = unit(mvg.epipole(Ps[1], Ps[0]))
+        for gate in (True, False):
+            F, info = mvg.estimate_fundamental(xi, xj, method="robust", seed=seed, parallax_gate=gate)
+            mask, g = info["inliers"], info["degeneracy"]["parallax_gated"]
+            assert isinstance(g, int) and (gate or g == 0), (gate, g)
+            _, recall = precision_recall(mask, truth)
+            assert recall >= 0.97, (seed, gate, recall)
+            e = unit(np.linalg.svd(F)[2][-1])
+            err = min(np.linalg.norm(e - e_true), np.linalg.norm(e + e_true))
+            if gate:
+                gated += g
+                accepted_on += np.sum(mask & ~truth)
+                err_on += err
+            else:
+                accepted_off += np.sum(mask & ~truth)
+                err_off += err
+    assert gated >= 3 and accepted_on < accepted_off, (gated, accepted_on, accepted_off)
+    assert err_on < err_off, (err_on, err_off)
+
+
 def test_robust_options_are_validated():
     s = scene(2, 2, 40)
     x0, x1 = s["x"][0], s["x"][1]

@@ -57,6 +57,10 @@ pub struct FundamentalArgs {
     /// one differential update of the previous one from the tracks seen in I and v.
     #[arg(long)]
     track: Option<String>,
+    /// Robust method: keep matches whose projective depth ratio puts the world point behind a
+    /// camera or at a camera centre (by default they are dropped before the final refit).
+    #[arg(long)]
+    no_parallax_gate: bool,
 }
 
 /// Arguments of `mvg homography`.
@@ -283,7 +287,8 @@ pub fn fundamental(a: FundamentalArgs) -> Result<(), Failure> {
         _ => (8, false),
     };
     let note = c.fit_to(&a.method, min, exact)?;
-    let opts = options(&a.common)?;
+    let mut opts = options(&a.common)?;
+    opts.robust.parallax_gate = !a.no_parallax_gate;
     let e = est::estimate_fundamental(&c.points[0], &c.points[1], &a.method, &opts)?;
     let tracked = match &a.track {
         Some(list) => Some((

@@ -42,6 +42,7 @@ struct PyOptions<'py> {
     refine: bool,
     sprt: bool,
     local_optimization: bool,
+    parallax_gate: bool,
 }
 
 /// Parse a robust kernel name; `scale` is Huber's / Cauchy's `s` or the total-distribution `β`.
@@ -122,6 +123,7 @@ impl PyOptions<'_> {
             seed: self.seed,
             local_optimization: self.local_optimization,
             sprt: self.sprt,
+            parallax_gate: self.parallax_gate,
             scores,
             threshold_quantile: self.threshold_quantile,
             ..RobustOptions::default()
@@ -236,6 +238,7 @@ fn degeneracy_dict<'py>(py: Python<'py>, g: &TwoViewDegeneracy) -> PyResult<Boun
     d.set_item("parallax_inliers", g.parallax_inliers)?;
     d.set_item("parallax_chance_limit", g.parallax_chance_limit)?;
     d.set_item("plane_and_parallax_used", g.plane_and_parallax_used)?;
+    d.set_item("parallax_gated", g.parallax_gated)?;
     d.set_item("note", g.note.as_str())?;
     Ok(d)
 }
@@ -309,9 +312,11 @@ fn matrix_result<'py>(
 /// or 3), `"8point"` (normalized, rank 2), `"optimal"` (gold standard or Sampson per
 /// `optimal`, with the 9×9 covariance of `F.ravel()`, rank 7), `"robust"` (LO-MSAC with
 /// DEGENSAC and GRIC, then the total-distribution M-estimator; `info["inliers"]`).
+/// `parallax_gate` (robust only) drops matches whose projective depth ratio puts the world
+/// point behind a camera or at a camera centre, counted in `info["degeneracy"]["parallax_gated"]`.
 /// `F` has unit Frobenius norm and its largest-magnitude entry positive.
 #[pyfunction]
-#[pyo3(signature = (xi, xj, method="8point", *, sigma=1.0, optimal="direct", loss="squared", loss_scale=1.0, max_iterations=100, seed=0, confidence=0.999, max_trials=10000, threshold_quantile=0.99, scores=None, refine=true, sprt=true, local_optimization=true))]
+#[pyo3(signature = (xi, xj, method="8point", *, sigma=1.0, optimal="direct", loss="squared", loss_scale=1.0, max_iterations=100, seed=0, confidence=0.999, max_trials=10000, threshold_quantile=0.99, scores=None, refine=true, sprt=true, local_optimization=true, parallax_gate=true))]
 #[allow(clippy::too_many_arguments)]
 pub fn estimate_fundamental<'py>(
     py: Python<'py>,
@@ -331,6 +336,7 @@ pub fn estimate_fundamental<'py>(
     refine: bool,
     sprt: bool,
     local_optimization: bool,
+    parallax_gate: bool,
 ) -> PyResult<(Arr<'py>, Bound<'py, PyDict>)> {
     let method = check_method(method, FUNDAMENTAL_METHODS)?;
     let xs = point_lists(&[("xi", &xi), ("xj", &xj)])?;
@@ -348,6 +354,7 @@ pub fn estimate_fundamental<'py>(
         refine,
         sprt,
         local_optimization,
+        parallax_gate,
     }
     .to_core(xs[0].len())?;
     let e = py
@@ -362,7 +369,7 @@ pub fn estimate_fundamental<'py>(
 /// covariance), `"robust"` (LO-MSAC, then the total-distribution M-estimator). Unit Frobenius
 /// norm, `H[2, 2] > 0`. Collinear points raise `DegenerateError`.
 #[pyfunction]
-#[pyo3(signature = (xi, xj, method="dlt", *, sigma=1.0, optimal="direct", loss="squared", loss_scale=1.0, max_iterations=100, seed=0, confidence=0.999, max_trials=10000, threshold_quantile=0.99, scores=None, refine=true, sprt=true, local_optimization=true))]
+#[pyo3(signature = (xi, xj, method="dlt", *, sigma=1.0, optimal="direct", loss="squared", loss_scale=1.0, max_iterations=100, seed=0, confidence=0.999, max_trials=10000, threshold_quantile=0.99, scores=None, refine=true, sprt=true, local_optimization=true, parallax_gate=true))]
 #[allow(clippy::too_many_arguments)]
 pub fn estimate_homography<'py>(
     py: Python<'py>,
@@ -382,6 +389,7 @@ pub fn estimate_homography<'py>(
     refine: bool,
     sprt: bool,
     local_optimization: bool,
+    parallax_gate: bool,
 ) -> PyResult<(Arr<'py>, Bound<'py, PyDict>)> {
     let method = check_method(method, HOMOGRAPHY_METHODS)?;
     let xs = point_lists(&[("xi", &xi), ("xj", &xj)])?;
@@ -399,6 +407,7 @@ pub fn estimate_homography<'py>(
         refine,
         sprt,
         local_optimization,
+        parallax_gate,
     }
     .to_core(xs[0].len())?;
     let e = py
@@ -414,7 +423,7 @@ pub fn estimate_homography<'py>(
 /// Methods: `"5point"` (exactly 5 pairs; all roots in `info["roots"]`), `"8point"`,
 /// `"optimal"` (on the essential manifold; 5×5 pose covariance), `"robust"`.
 #[pyfunction]
-#[pyo3(signature = (xi, xj, K, method="8point", *, K2=None, sigma=1.0, optimal="direct", loss="squared", loss_scale=1.0, max_iterations=100, seed=0, confidence=0.999, max_trials=10000, threshold_quantile=0.99, scores=None, refine=true, sprt=true, local_optimization=true))]
+#[pyo3(signature = (xi, xj, K, method="8point", *, K2=None, sigma=1.0, optimal="direct", loss="squared", loss_scale=1.0, max_iterations=100, seed=0, confidence=0.999, max_trials=10000, threshold_quantile=0.99, scores=None, refine=true, sprt=true, local_optimization=true, parallax_gate=true))]
 #[allow(clippy::too_many_arguments, non_snake_case)]
 pub fn estimate_essential<'py>(
     py: Python<'py>,
@@ -436,6 +445,7 @@ pub fn estimate_essential<'py>(
     refine: bool,
     sprt: bool,
     local_optimization: bool,
+    parallax_gate: bool,
 ) -> PyResult<(Arr<'py>, Bound<'py, PyDict>)> {
     let method = check_method(method, &["5point", "8point", "optimal", "robust"])?;
     let xs = point_lists(&[("xi", &xi), ("xj", &xj)])?;
@@ -458,6 +468,7 @@ pub fn estimate_essential<'py>(
         refine,
         sprt,
         local_optimization,
+        parallax_gate,
     }
     .to_core(xs[0].len())?;
     let e = py
@@ -473,7 +484,7 @@ pub fn estimate_essential<'py>(
 /// Methods: `"linear"` (normalized, ≥ 7 triples, constraints not enforced), `"algebraic"`
 /// (consistent, algebraic error), `"optimal"` (consistent gold standard), `"robust"`.
 #[pyfunction]
-#[pyo3(signature = (xi, xj, xk, method="linear", *, sigma=1.0, optimal="direct", loss="squared", loss_scale=1.0, max_iterations=100, seed=0, confidence=0.999, max_trials=10000, threshold_quantile=0.99, scores=None, refine=true, sprt=true, local_optimization=true))]
+#[pyo3(signature = (xi, xj, xk, method="linear", *, sigma=1.0, optimal="direct", loss="squared", loss_scale=1.0, max_iterations=100, seed=0, confidence=0.999, max_trials=10000, threshold_quantile=0.99, scores=None, refine=true, sprt=true, local_optimization=true, parallax_gate=true))]
 #[allow(clippy::too_many_arguments)]
 pub fn estimate_trifocal<'py>(
     py: Python<'py>,
@@ -494,6 +505,7 @@ pub fn estimate_trifocal<'py>(
     refine: bool,
     sprt: bool,
     local_optimization: bool,
+    parallax_gate: bool,
 ) -> PyResult<(Arr<'py>, Bound<'py, PyDict>)> {
     let method = check_method(method, &["linear", "algebraic", "optimal", "robust"])?;
     let xs = point_lists(&[("xi", &xi), ("xj", &xj), ("xk", &xk)])?;
@@ -511,6 +523,7 @@ pub fn estimate_trifocal<'py>(
         refine,
         sprt,
         local_optimization,
+        parallax_gate,
     }
     .to_core(xs[0].len())?;
     let e = py
@@ -673,7 +686,7 @@ fn run_batch<'py>(
 /// (list of str or None); for `"robust"` also `inliers` (B, n) bool and `inlier_count` (B,).
 /// A failing pair does not fail the batch: its `F` is NaN. Bad arguments raise `ValueError`.
 #[pyfunction]
-#[pyo3(signature = (xis, xjs, method="8point", *, sigma=1.0, optimal="direct", loss="squared", loss_scale=1.0, max_iterations=100, seed=0, confidence=0.999, max_trials=10000, threshold_quantile=0.99, scores=None, refine=true, sprt=true, local_optimization=true))]
+#[pyo3(signature = (xis, xjs, method="8point", *, sigma=1.0, optimal="direct", loss="squared", loss_scale=1.0, max_iterations=100, seed=0, confidence=0.999, max_trials=10000, threshold_quantile=0.99, scores=None, refine=true, sprt=true, local_optimization=true, parallax_gate=true))]
 #[allow(clippy::too_many_arguments)]
 pub fn estimate_fundamental_batch<'py>(
     py: Python<'py>,
@@ -693,6 +706,7 @@ pub fn estimate_fundamental_batch<'py>(
     refine: bool,
     sprt: bool,
     local_optimization: bool,
+    parallax_gate: bool,
 ) -> PyResult<(Arr<'py>, Bound<'py, PyDict>)> {
     let method = check_method(method, FUNDAMENTAL_METHODS)?;
     let options = PyOptions {
@@ -709,6 +723,7 @@ pub fn estimate_fundamental_batch<'py>(
         refine,
         sprt,
         local_optimization,
+        parallax_gate,
     };
     run_batch(py, est::estimate_fundamental, &xis, &xjs, &method, options)
 }
@@ -717,7 +732,7 @@ pub fn estimate_fundamental_batch<'py>(
 /// released; each equals `estimate_homography(xis[b], xjs[b], …)`. `info` as for
 /// [`estimate_fundamental_batch`].
 #[pyfunction]
-#[pyo3(signature = (xis, xjs, method="dlt", *, sigma=1.0, optimal="direct", loss="squared", loss_scale=1.0, max_iterations=100, seed=0, confidence=0.999, max_trials=10000, threshold_quantile=0.99, scores=None, refine=true, sprt=true, local_optimization=true))]
+#[pyo3(signature = (xis, xjs, method="dlt", *, sigma=1.0, optimal="direct", loss="squared", loss_scale=1.0, max_iterations=100, seed=0, confidence=0.999, max_trials=10000, threshold_quantile=0.99, scores=None, refine=true, sprt=true, local_optimization=true, parallax_gate=true))]
 #[allow(clippy::too_many_arguments)]
 pub fn estimate_homography_batch<'py>(
     py: Python<'py>,
@@ -737,6 +752,7 @@ pub fn estimate_homography_batch<'py>(
     refine: bool,
     sprt: bool,
     local_optimization: bool,
+    parallax_gate: bool,
 ) -> PyResult<(Arr<'py>, Bound<'py, PyDict>)> {
     let method = check_method(method, HOMOGRAPHY_METHODS)?;
     let options = PyOptions {
@@ -753,6 +769,7 @@ pub fn estimate_homography_batch<'py>(
         refine,
         sprt,
         local_optimization,
+        parallax_gate,
     };
     run_batch(py, est::estimate_homography, &xis, &xjs, &method, options)
 }
