@@ -5,9 +5,11 @@ mod differential;
 pub(crate) mod eight_point;
 pub(crate) mod manifold;
 mod optimal;
+mod plane_parallax;
 mod seven_point;
 
 pub use differential::{fundamental_update, FundamentalUpdate};
 pub use eight_point::*;
 pub use optimal::{fundamental_optimal, OptimalFundamental, OptimalMethod, OptimalOptions};
+pub use plane_parallax::fundamental_plane_parallax;
 pub use seven_point::*;

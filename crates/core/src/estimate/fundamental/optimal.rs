@@ -14,6 +14,7 @@
 
 use super::eight_point::{fundamental_linear_raw, normalize_fundamental};
 use super::manifold::{det_constraint, retract, scale_gauge, vec9};
+use super::plane_parallax::{dominant_plane, plane_parallax_raw};
 use crate::error::{MvgError, Result};
 use crate::estimate::framework::{fit_implicit, ImplicitModel, SolverOptions, Summary};
 use crate::estimate::pairs::StandardizedPairs;
@@ -184,13 +185,74 @@ impl ImplicitModel<4, 1, 9> for EpipolarModel {
     }
 }
 
+/// Largest mean excess `(χ²_H − χ²_F)/n` of the dominant-plane homography over the fitted F
+/// at which [`fundamental_optimal`] also searches from the plane-plus-parallax start.
+///
+/// For exactly planar data the excess is about 1 per pair (`χ²_H` has `2n − 8` degrees of
+/// freedom, `χ²_F` has `n − 7`); it grows with the parallax, roughly as `1 + ‖parallax‖²/2σ²`
+/// on average. Measured on the protocol-J scenes (σ = 1 px unless noted, 10–20 trials per
+/// setting): weak geometry (1 % relief) gives 0.9–2.2, and at forward motion the fit from the
+/// 8-point start ends above the fit from the true F in 5 of 20 trials at n = 50 and 18 of 20
+/// at n = 1000; the same scene at σ = 0.2 px (excess 2.3–6) still failed in 3 of 20 (n = 50)
+/// and 1 of 20 (n = 1000), at σ = 0.1 px (excess 9–21) never. Strong geometry gives at least
+/// 17 from n = 50 on (forward motion: the parallax is weakest near the epipole) and 100–160
+/// sideways; with 9 or 20 pairs the statistic scatters and the test fires on 7 % resp. 1 % of
+/// the strong forward scenes (200 trials), where the second search can only lower the cost.
+pub(crate) const NEAR_PLANAR_EXCESS: f64 = 10.0;
+
+/// Largest angle (degrees, between standardized epipoles) at which the plane-plus-parallax
+/// start counts as lying in the basin of the fit already made, so that a second search would
+/// only return to it. Measured on the protocol-J weak scenes (30 trials each, forward and
+/// lateral motion, n = 20, 100, 1000): whenever the second search did not lower the cost the
+/// start was within 1.1° of the fitted epipole (bar one trial at 11.5°); whenever it did, the
+/// start was at least 7.6° away.
+pub(crate) const SAME_BASIN_DEG: f64 = 3.0;
+
+/// The epipole `e_j` of a rank-2 F (`Fᵀ e_j = 0`), unit norm, from its SVD.
+fn left_epipole(f: &Mat3) -> Option<Vec3> {
+    let svd = f.svd(true, false);
+    let u = svd.u?;
+    Some(u.column(svd.singular_values.imin()).into_owned())
+}
+
+/// The plane-plus-parallax start (standardized F) when the data are near-planar — the
+/// dominant-plane homography explains them almost as well as the fitted F, by the mean χ²
+/// excess of [`NEAR_PLANAR_EXCESS`] — and the start's epipole is more than
+/// [`SAME_BASIN_DEG`] from that of `fitted`; otherwise `None`. `fitted` and `residuals_sq`
+/// are the fit from the 8-point start (standardized) and its squared normalized errors.
+fn near_planar_start(
+    data: &StandardizedPairs,
+    fitted: &Mat3,
+    residuals_sq: &[f64],
+) -> Option<Mat3> {
+    let plane = dominant_plane(&data.ui, &data.uj, data.var_i, data.var_j)?;
+    let chi2_f: f64 = residuals_sq.iter().sum();
+    let excess = (plane.cost - chi2_f) / data.ui.len() as f64;
+    if excess.is_nan() || excess > NEAR_PLANAR_EXCESS {
+        return None;
+    }
+    let start = plane_parallax_raw(&plane, &data.ui, &data.uj, data.var_i, data.var_j)?;
+    let (e0, e1) = (left_epipole(fitted)?, left_epipole(&start)?);
+    let cos = e0.dot(&e1).abs() / (e0.norm() * e1.norm());
+    (cos < SAME_BASIN_DEG.to_radians().cos()).then_some(start)
+}
+
 /// Statistically optimal F from `n ≥ 8` correspondences `x_jᵀ F x_i = 0` (pixels).
 ///
 /// Minimizes `Σ ρ(d_i²/σ²)` subject to `det F = 0`, with `d_i` the Sampson distance (reduced
 /// method) or the exact distance of the observed pair from the nearest consistent pair
-/// (direct method), by constrained Levenberg–Marquardt from the normalized 8-point estimate
-/// (or `options.initial`). Under Gaussian noise and the squared loss this is the maximum
-/// likelihood estimate; its ground-truth feature residual follows `χ²_7` whatever `n`.
+/// (direct method), by constrained Levenberg–Marquardt. Under Gaussian noise and the squared
+/// loss this is the maximum likelihood estimate; in the linear regime its ground-truth feature
+/// residual follows `χ²_7` whatever `n`.
+///
+/// Starting points: `options.initial` when given (the only start). Otherwise the normalized
+/// 8-point estimate, and — when the data are near-planar (the dominant-plane homography's χ²
+/// exceeds that of the fit by at most 10 per pair, `NEAR_PLANAR_EXCESS`) — also the
+/// plane-plus-parallax estimate ([`super::fundamental_plane_parallax`], a global search over
+/// the epipole), whose fit is kept when its final cost is lower; that second search is skipped
+/// when the start's epipole is within 3° of the first fit's (the same basin). On near-planar data the
+/// epipole's cost profile has several basins and the 8-point start often lies in a wrong one.
+/// The returned summary is that of the kept fit.
 ///
 /// Errors: bad shapes or non-finite input → invalid input; a rank-deficient configuration
 /// (e.g. all points on a plane) → degenerate.
@@ -213,13 +275,28 @@ pub fn fundamental_optimal(
         }
         None => data.linear_start()?,
     };
-    let fit = fit_implicit(
+    let observations = data.observations();
+    let mut fit = fit_implicit(
         &EpipolarModel,
-        &data.observations(),
+        &observations,
         start,
         options.method,
         &options.solver,
     );
+    if options.initial.is_none() {
+        if let Some(f0) = near_planar_start(&data, &fit.model, &fit.residuals_sq) {
+            let second = fit_implicit(
+                &EpipolarModel,
+                &observations,
+                f0,
+                options.method,
+                &options.solver,
+            );
+            if second.summary.final_cost < fit.summary.final_cost {
+                fit = second;
+            }
+        }
+    }
     let corrected = fit.corrected.as_ref().map(|c| data.corrected_to_pixels(c));
     let (f_std, summary, residuals_sq, cov) =
         (fit.model, fit.summary, fit.residuals_sq, fit.covariance);
@@ -344,6 +421,85 @@ mod tests {
             means[0],
             means[2]
         );
+    }
+
+    /// Protocol J on weak geometry (1 % relief, forward motion, n = 1000): scenes where the
+    /// LM fit from the 8-point start alone ends in a wrong basin of the epipole (GFR/7 of 12–14,
+    /// its cost 24–83 above the fit from the true F); with the plane-plus-parallax start the
+    /// estimate reaches the fit from the true F (measured GFR/7 0.90–1.87, the same costs).
+    #[test]
+    fn weak_geometry_reaches_the_fit_from_the_true_f() {
+        for seed in [5, 6, 7, 8, 9] {
+            let t = trial(2, Geometry::Weak, Motion::Forward, 1000, 1.0, seed).unwrap();
+            let truth =
+                fundamental_from_cameras(&t.cameras[0].projection(), &t.cameras[1].projection());
+            let opts = options(OptimalMethod::Direct);
+            let est = fundamental_optimal(&t.noisy[0], &t.noisy[1], &opts).unwrap();
+            let from_truth = fundamental_optimal(
+                &t.noisy[0],
+                &t.noisy[1],
+                &OptimalOptions {
+                    initial: Some(truth),
+                    ..opts
+                },
+            )
+            .unwrap();
+            let eight = fundamental_8point(&t.noisy[0], &t.noisy[1]).unwrap();
+            let single = fundamental_optimal(
+                &t.noisy[0],
+                &t.noisy[1],
+                &OptimalOptions {
+                    initial: Some(eight),
+                    ..opts
+                },
+            )
+            .unwrap();
+            let gfr = |f: &Mat3| gfr_fundamental(f, &t.clean[0], &t.clean[1], 1.0) / 7.0;
+            let cost = est.summary.final_cost;
+            assert!(
+                cost <= from_truth.summary.final_cost * (1.0 + 1e-9),
+                "seed {seed}: cost {cost} vs {} from the true F",
+                from_truth.summary.final_cost
+            );
+            assert!(gfr(&est.f) < 3.0, "seed {seed}: GFR/7 {}", gfr(&est.f));
+            assert!(
+                gfr(&single.f) > 8.0 && single.summary.final_cost > cost + 10.0,
+                "seed {seed}: the 8-point start alone should fail here ({}, {})",
+                gfr(&single.f),
+                single.summary.final_cost
+            );
+        }
+    }
+
+    /// On strong geometry the near-planarity test does not fire (the excess is far above the
+    /// threshold): the estimate is the fit from the 8-point start.
+    #[test]
+    fn strong_geometry_keeps_the_single_start() {
+        for (motion, n, seed) in [(Motion::Forward, 50, 3), (Motion::Lateral, 200, 4)] {
+            let t = trial(2, Geometry::Strong, motion, n, 1.0, seed).unwrap();
+            let data = StandardizedPairs::new(&t.noisy[0], &t.noisy[1], 1.0, 8).unwrap();
+            let est =
+                fundamental_optimal(&t.noisy[0], &t.noisy[1], &options(OptimalMethod::Direct))
+                    .unwrap();
+            let plane = dominant_plane(&data.ui, &data.uj, data.var_i, data.var_j).unwrap();
+            let excess = (plane.cost - est.residuals_sq.iter().sum::<f64>()) / n as f64;
+            assert!(
+                excess > 2.0 * NEAR_PLANAR_EXCESS,
+                "{motion:?}: excess {excess}"
+            );
+            let start = data.to_pixels(&data.linear_start().unwrap());
+            let single = fundamental_optimal(
+                &t.noisy[0],
+                &t.noisy[1],
+                &OptimalOptions {
+                    initial: Some(start),
+                    ..options(OptimalMethod::Direct)
+                },
+            )
+            .unwrap();
+            let d = projective_distance(est.f.as_slice(), single.f.as_slice());
+            assert!(d < 1e-10, "{motion:?}: {d}");
+        }
     }
 
     #[test]

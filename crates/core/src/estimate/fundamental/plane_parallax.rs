@@ -1,0 +1,554 @@
+//! Plane-plus-parallax estimate of F for near-planar scenes: a start for the optimal
+//! estimator that does not depend on the conditioning of the 8-point system.
+//!
+//! When the scene is close to a plane, `x_j ≃ H x_i + ρ e_j` with `H` the homography of the
+//! dominant plane, `e_j` the epipole and `ρ` a small per-point parallax. Every rank-2 F can be
+//! written `F = [e_j]× M` (`M` any homography compatible with F), and
+//! `x_jᵀ [e_j]× H x_i = e_j · (H x_i × x_j)`: once `H` is known, the epipolar constraint is
+//! linear in the epipole. On near-planar data the epipole is the weakly determined part of F —
+//! the parallax is of the order of the noise — and its cost profile has several basins; the
+//! normalized 8-point estimate fixes it by the rank-2 projection of an unconstrained algebraic
+//! fit and regularly lands in the wrong basin (at 1 % relief, 1 px noise and forward motion,
+//! 60–90° away from the truth on the sphere of standardized epipoles), from which
+//! Levenberg–Marquardt converges to a local minimum well above the global one. So the
+//! epipole is searched globally here, on a profile that is cheap to evaluate:
+//!
+//! 1. `H` by the linear DLT over all pairs;
+//! 2. for an epipole `e` (unit 3-vector, `e ~ −e`), the profile
+//!    `P(e) = min_{eᵀF = 0, ‖F‖ = 1} Σ_k w_k(e) (x_jᵀ F x_i)²`, with `w_k(e)` the Sampson
+//!    weight `1/(σ_j²‖(F₀x_i)₁₂‖² + σ_i²‖(F₀ᵀx_j)₁₂‖²)` of `F₀ = [e]× H / ‖[e]× H‖` — the
+//!    first-order χ² of the best F with that epipole, the weights taken at the plane's F.
+//!    The admissible F are `F = U Y` (`U = (u₁ u₂)` an orthonormal basis of `e⊥`, `Y` 2 × 3,
+//!    `‖F‖ = ‖Y‖`), so `P(e)` is the smallest eigenvalue of a 6 × 6 weighted normal matrix
+//!    with rows `(u₁·x_j) x_iᵀ, (u₂·x_j) x_iᵀ`; the weight's denominator is a quadratic form
+//!    `eᵀA_k e` (both `F₀x_i = e × H x_i` and `F₀ᵀx_j = Hᵀ[x_j]× e` are linear in `e`),
+//!    precomputed per pair;
+//! 3. `P` on [`GRID`] directions of the hemisphere (spacing ≈ 8°, wide enough for the
+//!    basins, whose minima lie up to ≈ 25° from the truth at 1 % relief); the best
+//!    [`CANDIDATES`] directions at least [`SEPARATION`] apart are refined by Gauss–Newton on
+//!    the residuals `√w_k(e) x_jᵀF(e)x_i` over a 2-parameter chart of the sphere (the
+//!    Jacobian by forward differences, each evaluation an accurate QR/SVD solve), and the
+//!    lowest refined `P` gives the estimate.
+//!
+//! `P` is zero at the true epipole on noise-free data whatever the weights, so the estimate is
+//! exact there (with any relief that makes the epipole unique). The cost is `O(n · GRID)`
+//! multiply-adds plus a few dozen `O(n)` refinement passes, independent of the noise.
+
+use crate::error::{MvgError, Result};
+use crate::estimate::homography::homography_dlt_raw;
+use crate::estimate::pairs::StandardizedPairs;
+use crate::geom::{skew, Mat3, Vec2, Vec3};
+use crate::linalg::TriangularAccumulator;
+use nalgebra::{Matrix2, Matrix6, SMatrix, Vector2, Vector6};
+
+/// Directions of the epipole grid on the hemisphere.
+const GRID: usize = 300;
+/// Grid minima refined locally; the best refined one is returned.
+const CANDIDATES: usize = 2;
+/// Smallest angle (radians, ≈ 17°) between two refined grid directions.
+const SEPARATION: f64 = 0.3;
+/// Inverse-iteration steps of [`smallest_eigenvalue`].
+const INVERSE_ITERATIONS: usize = 8;
+/// Largest homography χ² per pair of data without parallax — every pair on the homography up
+/// to rounding (about 1e-27 per pair at 1 px noise in standardized units), so that every
+/// epipole fits.
+const NO_PARALLAX: f64 = 1e-20;
+/// The refinement stops when an iteration lowers `P` by less than this fraction: on noisy data
+/// the start need only lie in the right basin (1e-4 of a χ² near `n` is far below one unit),
+/// while on noise-free data `P` falls to rounding level within a few Gauss–Newton steps.
+const REFINE_TOLERANCE: f64 = 1e-4;
+
+/// The dominant-plane homography and how well it explains the data.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct DominantPlane {
+    /// `x_j ≃ H x_i` by the linear DLT in the coordinates given, unit Frobenius norm.
+    pub h: Mat3,
+    /// `Σ_k d_k²`: the first-order (Sampson) χ² of the pairs under `H`, two degrees of
+    /// freedom per pair, in σ units.
+    pub cost: f64,
+}
+
+/// Squared Sampson distance of one pair from the homography `h` with per-image variances:
+/// `cᵀ (J Σ Jᵀ)⁻¹ c`, `c = (v'(Hx)₃ − (Hx)₂, (Hx)₁ − u'(Hx)₃)`, `J = ∂c/∂(u, v, u', v')`.
+fn homography_sampson_sq(h: &Mat3, pi: &Vec3, pj: &Vec3, var_i: f64, var_j: f64) -> f64 {
+    let hx = h * pi;
+    let (up, vp) = (pj.x, pj.y);
+    let c = Vector2::new(vp * hx.z - hx.y, hx.x - up * hx.z);
+    let ji0 = Vector2::new(vp * h[(2, 0)] - h[(1, 0)], vp * h[(2, 1)] - h[(1, 1)]);
+    let ji1 = Vector2::new(h[(0, 0)] - up * h[(2, 0)], h[(0, 1)] - up * h[(2, 1)]);
+    // The x_j part of J is [[0, hx.z], [−hx.z, 0]], so J_j J_jᵀ = hx.z² I.
+    let zz = hx.z * hx.z * var_j;
+    let m = Matrix2::new(
+        var_i * ji0.dot(&ji0) + zz,
+        var_i * ji0.dot(&ji1),
+        var_i * ji0.dot(&ji1),
+        var_i * ji1.dot(&ji1) + zz,
+    );
+    match m.try_inverse() {
+        Some(inv) if m.determinant() > 0.0 => c.dot(&(inv * c)),
+        _ if c == Vector2::zeros() => 0.0,
+        _ => f64::INFINITY,
+    }
+}
+
+/// The DLT homography of all pairs (coordinates given, homogeneous with third coordinate 1)
+/// and its Sampson χ²; `None` when the DLT is rank deficient.
+pub(crate) fn dominant_plane(
+    ui: &[Vec3],
+    uj: &[Vec3],
+    var_i: f64,
+    var_j: f64,
+) -> Option<DominantPlane> {
+    let pi: Vec<Vec2> = ui.iter().map(|u| u.xy()).collect();
+    let pj: Vec<Vec2> = uj.iter().map(|u| u.xy()).collect();
+    let h = homography_dlt_raw(&pi, &pj, None)?;
+    let cost = ui
+        .iter()
+        .zip(uj)
+        .map(|(a, b)| homography_sampson_sq(&h, a, b, var_i, var_j))
+        .sum();
+    Some(DominantPlane { h, cost })
+}
+
+/// Smallest eigenvalue of a symmetric positive semi-definite 6 × 6 matrix, as the Rayleigh
+/// quotient after [`INVERSE_ITERATIONS`] steps of inverse iteration (Cholesky of `S` shifted
+/// by `1e-14 tr S`). The quotient's error is `(λ₂ − λ₁) sin²θ` with `sin θ` shrinking by
+/// `λ₁/λ₂` per step, so it is accurate both for a clear gap and for near-equal eigenvalues —
+/// a fraction of the cost of a full eigen-decomposition, which dominates the grid for small
+/// `n`. 0 when the shifted matrix is not positive definite (λ₁ at rounding level).
+fn smallest_eigenvalue(s: &Matrix6<f64>) -> f64 {
+    let shift = 1e-14 * s.trace();
+    let Some(ch) = (s + Matrix6::identity() * shift).cholesky() else {
+        return 0.0;
+    };
+    let mut v = Vector6::repeat(1.0 / 6f64.sqrt());
+    for _ in 0..INVERSE_ITERATIONS {
+        let w = ch.solve(&v);
+        let norm = w.norm();
+        if !(norm > 0.0 && norm.is_finite()) {
+            return 0.0;
+        }
+        v = w / norm;
+    }
+    v.dot(&(s * v))
+}
+
+/// An orthonormal basis `(u₁, u₂)` of the plane orthogonal to the unit vector `e`.
+fn orthonormal_complement(e: &Vec3) -> (Vec3, Vec3) {
+    let pick = if e.x.abs() <= e.y.abs() && e.x.abs() <= e.z.abs() {
+        Vec3::x()
+    } else if e.y.abs() <= e.z.abs() {
+        Vec3::y()
+    } else {
+        Vec3::z()
+    };
+    let u1 = e.cross(&pick).normalize();
+    let u2 = e.cross(&u1);
+    (u1, u2)
+}
+
+/// `m` nearly uniform directions on the upper hemisphere (a Fibonacci spiral); with `e ~ −e`
+/// they cover every epipole, at infinity included.
+fn hemisphere(m: usize) -> Vec<Vec3> {
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    (0..m)
+        .map(|k| {
+            let z = 1.0 - (k as f64 + 0.5) / m as f64;
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            let th = golden * k as f64;
+            Vec3::new(r * th.cos(), r * th.sin(), z)
+        })
+        .collect()
+}
+
+/// The epipole profile `P(e)` of the module documentation, with its per-pair data.
+struct Profile<'a> {
+    ui: &'a [Vec3],
+    uj: &'a [Vec3],
+    /// `A_k`, the Sampson denominator of `[e]× H` as the quadratic form `eᵀA_k e`.
+    forms: Vec<Mat3>,
+    /// Per pair for [`Self::fast`]: the quadratic form's coefficients on
+    /// `(e₀², e₁², e₂², 2e₀e₁, 2e₀e₂, 2e₁e₂)`, the products `(xx, xy, xz, yy, yz, zz)` of `x_i`,
+    /// and `x_j`.
+    packed: Vec<[f64; 15]>,
+    h: Mat3,
+}
+
+impl<'a> Profile<'a> {
+    fn new(h: &Mat3, ui: &'a [Vec3], uj: &'a [Vec3], var_i: f64, var_j: f64) -> Self {
+        let forms: Vec<Mat3> = ui
+            .iter()
+            .zip(uj)
+            .map(|(pi, pj)| {
+                let p = h * pi;
+                // (e × p)₁ = (0, p_z, −p_y)·e, (e × p)₂ = (−p_z, 0, p_x)·e.
+                let a1 = Vec3::new(0.0, p.z, -p.y);
+                let a2 = Vec3::new(-p.z, 0.0, p.x);
+                // Fᵀx_j = Hᵀ[x_j]× e: its first two rows.
+                let m = h.transpose() * skew(pj);
+                let b1: Vec3 = m.row(0).transpose();
+                let b2: Vec3 = m.row(1).transpose();
+                (a1 * a1.transpose() + a2 * a2.transpose()) * var_j
+                    + (b1 * b1.transpose() + b2 * b2.transpose()) * var_i
+            })
+            .collect();
+        let packed = forms
+            .iter()
+            .zip(ui.iter().zip(uj))
+            .map(|(a, (pi, pj))| {
+                [
+                    a[(0, 0)],
+                    a[(1, 1)],
+                    a[(2, 2)],
+                    a[(0, 1)],
+                    a[(0, 2)],
+                    a[(1, 2)],
+                    pi.x * pi.x,
+                    pi.x * pi.y,
+                    pi.x * pi.z,
+                    pi.y * pi.y,
+                    pi.y * pi.z,
+                    pi.z * pi.z,
+                    pj.x,
+                    pj.y,
+                    pj.z,
+                ]
+            })
+            .collect();
+        Self {
+            ui,
+            uj,
+            forms,
+            packed,
+            h: *h,
+        }
+    }
+
+    /// `‖[e]× H‖²` for a unit `e`: `‖H‖² − ‖Hᵀe‖²`.
+    fn plane_norm_sq(&self, e: &Vec3) -> f64 {
+        self.h.norm_squared() - (self.h.transpose() * e).norm_squared()
+    }
+
+    /// Squared Sampson weight of pair `k` for the unit-norm `[e]× H` (0 when undefined).
+    #[inline]
+    fn weight(&self, k: usize, e: &Vec3, norm_sq: f64) -> f64 {
+        let q = e.dot(&(self.forms[k] * e));
+        if q > 0.0 && q.is_finite() {
+            norm_sq / q
+        } else {
+            0.0
+        }
+    }
+
+    /// The 6-vector row `((u₁·x_j) x_iᵀ, (u₂·x_j) x_iᵀ)` of pair `k`.
+    #[inline]
+    fn row(&self, k: usize, u1: &Vec3, u2: &Vec3) -> Vector6<f64> {
+        let (pi, pj) = (&self.ui[k], &self.uj[k]);
+        let (s1, s2) = (u1.dot(pj), u2.dot(pj));
+        Vector6::new(
+            s1 * pi.x,
+            s1 * pi.y,
+            s1 * pi.z,
+            s2 * pi.x,
+            s2 * pi.y,
+            s2 * pi.z,
+        )
+    }
+
+    /// `P(e)` from the normal matrix (fast; for ranking the grid). The normal matrix is
+    /// `Σ_k w_k (s_k s_kᵀ) ⊗ (x_i x_iᵀ)` with `s_k = (u₁·x_j, u₂·x_j)`, accumulated as three
+    /// symmetric 3 × 3 blocks from the precomputed products of [`Self::packed`].
+    fn fast(&self, e: &Vec3) -> f64 {
+        let (u1, u2) = orthonormal_complement(e);
+        let norm_sq = self.plane_norm_sq(e);
+        let (e0, e1, e2) = (e.x, e.y, e.z);
+        let quad = [
+            e0 * e0,
+            e1 * e1,
+            e2 * e2,
+            2.0 * e0 * e1,
+            2.0 * e0 * e2,
+            2.0 * e1 * e2,
+        ];
+        // Blocks (1,1), (1,2), (2,2), each the 6 products (xx, xy, xz, yy, yz, zz).
+        let mut acc = [[0.0f64; 6]; 3];
+        for d in &self.packed {
+            let q: f64 = (0..6).map(|c| quad[c] * d[c]).sum();
+            if !(q > 0.0 && q.is_finite()) {
+                continue;
+            }
+            let w = norm_sq / q;
+            let s1 = u1.x * d[12] + u1.y * d[13] + u1.z * d[14];
+            let s2 = u2.x * d[12] + u2.y * d[13] + u2.z * d[14];
+            let coef = [w * s1 * s1, w * s1 * s2, w * s2 * s2];
+            for (block, c) in acc.iter_mut().zip(coef) {
+                for (a, x) in block.iter_mut().zip(&d[6..12]) {
+                    *a += c * x;
+                }
+            }
+        }
+        let sym = |b: &[f64; 6]| Mat3::new(b[0], b[1], b[2], b[1], b[3], b[4], b[2], b[4], b[5]);
+        let (b11, b12, b22) = (sym(&acc[0]), sym(&acc[1]), sym(&acc[2]));
+        let mut s = Matrix6::<f64>::zeros();
+        s.fixed_view_mut::<3, 3>(0, 0).copy_from(&b11);
+        s.fixed_view_mut::<3, 3>(0, 3).copy_from(&b12);
+        s.fixed_view_mut::<3, 3>(3, 0).copy_from(&b12);
+        s.fixed_view_mut::<3, 3>(3, 3).copy_from(&b22);
+        smallest_eigenvalue(&s)
+    }
+
+    /// The minimizing F for epipole `e` (unit norm, `eᵀF = 0`) from the QR factor of the
+    /// weighted rows and its SVD, and the residuals `√w_k x_jᵀ F x_i`; the sign of F is
+    /// chosen to agree with `reference` when given.
+    fn fit(&self, e: &Vec3, reference: Option<&Mat3>) -> Option<(Mat3, Vec<f64>)> {
+        let (u1, u2) = orthonormal_complement(e);
+        let norm_sq = self.plane_norm_sq(e);
+        let weights: Vec<f64> = (0..self.ui.len())
+            .map(|k| self.weight(k, e, norm_sq).sqrt())
+            .collect();
+        let mut acc = TriangularAccumulator::<6>::new();
+        for (k, w) in weights.iter().enumerate() {
+            if *w > 0.0 {
+                acc.push(&(self.row(k, &u1, &u2).transpose() * *w));
+            }
+        }
+        let r: &SMatrix<f64, 6, 6> = acc.factor();
+        if !r.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let svd = r.svd(false, true);
+        let vt = svd.v_t?;
+        let y = vt.row(svd.singular_values.imin());
+        let mut f = Mat3::zeros();
+        for q in 0..3 {
+            for a in 0..3 {
+                f[(a, q)] = u1[a] * y[q] + u2[a] * y[3 + q];
+            }
+        }
+        if reference.is_some_and(|g| g.dot(&f) < 0.0) {
+            f = -f;
+        }
+        let res = weights
+            .iter()
+            .enumerate()
+            .map(|(k, w)| w * self.uj[k].dot(&(f * self.ui[k])))
+            .collect();
+        Some((f, res))
+    }
+
+    /// Gauss–Newton (Levenberg–Marquardt damped) refinement of `P` from `e0` in the chart
+    /// `a ↦ normalize(e + t₁a₁ + t₂a₂)`; returns `(P, F)` at the end.
+    fn refine(&self, e0: &Vec3) -> Option<(f64, Mat3)> {
+        let mut e = e0.normalize();
+        let (mut f, mut res) = self.fit(&e, None)?;
+        let mut cost: f64 = res.iter().map(|r| r * r).sum();
+        let mut mu = -1.0f64;
+        let step = 1e-7;
+        for _ in 0..20 {
+            if cost <= 0.0 {
+                break;
+            }
+            let (t1, t2) = orthonormal_complement(&e);
+            let mut jac = [vec![0.0; res.len()], vec![0.0; res.len()]];
+            for (c, t) in [t1, t2].iter().enumerate() {
+                let (_, rp) = self.fit(&(e + t * step).normalize(), Some(&f))?;
+                for k in 0..res.len() {
+                    jac[c][k] = (rp[k] - res[k]) / step;
+                }
+            }
+            let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+            let jtj = Matrix2::new(
+                dot(&jac[0], &jac[0]),
+                dot(&jac[0], &jac[1]),
+                dot(&jac[0], &jac[1]),
+                dot(&jac[1], &jac[1]),
+            );
+            let jtr = Vector2::new(dot(&jac[0], &res), dot(&jac[1], &res));
+            if mu < 0.0 {
+                mu = 1e-8 * jtj.trace();
+            }
+            let mut progress = None;
+            for _ in 0..20 {
+                let Some(inv) = (jtj + Matrix2::identity() * mu).try_inverse() else {
+                    mu = (mu * 10.0).max(f64::MIN_POSITIVE);
+                    continue;
+                };
+                let a = -(inv * jtr);
+                let et = (e + t1 * a.x + t2 * a.y).normalize();
+                if let Some((ft, rt)) = self.fit(&et, Some(&f)) {
+                    let ct: f64 = rt.iter().map(|r| r * r).sum();
+                    if ct <= cost {
+                        progress = Some((cost - ct, a.norm()));
+                        (e, f, res, cost) = (et, ft, rt, ct);
+                        mu *= 0.1;
+                        break;
+                    }
+                }
+                mu = (mu * 10.0).max(f64::MIN_POSITIVE);
+            }
+            match progress {
+                Some((gain, len)) if gain > REFINE_TOLERANCE * cost && len > 1e-14 => {}
+                _ => break,
+            }
+        }
+        Some((cost, f))
+    }
+}
+
+/// The plane-plus-parallax F (module documentation) for pairs in the coordinates given
+/// (standardized, homogeneous with third coordinate 1) with the per-image noise variances in
+/// those units, from their dominant plane: rank 2, unit Frobenius norm. `None` when there is
+/// no parallax (the homography's χ² is at rounding level) or no epipole could be fitted.
+pub(crate) fn plane_parallax_raw(
+    plane: &DominantPlane,
+    ui: &[Vec3],
+    uj: &[Vec3],
+    var_i: f64,
+    var_j: f64,
+) -> Option<Mat3> {
+    if plane.cost.is_nan() || plane.cost <= NO_PARALLAX * ui.len() as f64 {
+        return None;
+    }
+    let profile = Profile::new(&plane.h, ui, uj, var_i, var_j);
+    let mut scored: Vec<(f64, Vec3)> = hemisphere(GRID)
+        .into_iter()
+        .map(|e| (profile.fast(&e), e))
+        .filter(|(p, _)| p.is_finite())
+        .collect();
+    scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let cos_sep = SEPARATION.cos();
+    let mut picked: Vec<Vec3> = Vec::with_capacity(CANDIDATES);
+    for (_, e) in &scored {
+        if picked.len() == CANDIDATES {
+            break;
+        }
+        if picked.iter().all(|p| p.dot(e).abs() < cos_sep) {
+            picked.push(*e);
+        }
+    }
+    let (_, f) = picked
+        .iter()
+        .filter_map(|e| profile.refine(e))
+        .min_by(|a, b| a.0.total_cmp(&b.0))?;
+    let norm = f.norm();
+    (norm > 0.0 && norm.is_finite()).then(|| f / norm)
+}
+
+/// Plane-plus-parallax fundamental matrix from `n ≥ 8` pixel correspondences,
+/// `x_jᵀ F x_i = 0`, for near-planar scenes: the dominant-plane homography `H` (normalized
+/// DLT), then a global search over the epipole of the first-order χ² of the best F with that
+/// epipole, Sampson-weighted at `[e]× H` (see the module documentation; Hartley-standardized
+/// coordinates, equal noise in both images). Exact on noise-free data that determine F; with
+/// noise, a starting point for [`super::fundamental_optimal`], which uses it internally.
+/// Unit Frobenius norm, largest-magnitude entry positive, `det F = 0`.
+///
+/// Errors: bad shapes or non-finite input → invalid input; collinear points, or no epipole
+/// fitted → degenerate.
+pub fn fundamental_plane_parallax(xi: &[Vec2], xj: &[Vec2]) -> Result<Mat3> {
+    let data = StandardizedPairs::new(xi, xj, 1.0, 8)?;
+    let degenerate = || {
+        MvgError::degenerate(
+            "the correspondences do not determine a plane-plus-parallax fundamental matrix \
+             (no homography, or no epipole)",
+            "add correspondences spread over the image and off the dominant plane",
+        )
+    };
+    let plane =
+        dominant_plane(&data.ui, &data.uj, data.var_i, data.var_j).ok_or_else(degenerate)?;
+    let f = plane_parallax_raw(&plane, &data.ui, &data.uj, data.var_i, data.var_j)
+        .ok_or_else(degenerate)?;
+    Ok(data.to_pixels(&f))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimate::gfr::{trial, Geometry, Motion};
+    use crate::estimate::residuals::sampson_homography_sq;
+    use crate::geom::projective_distance;
+    use crate::tensor::fundamental_from_cameras;
+
+    fn truth(t: &crate::estimate::gfr::GfrTrial) -> Mat3 {
+        fundamental_from_cameras(&t.cameras[0].projection(), &t.cameras[1].projection())
+    }
+
+    /// Noise-free scenes with relief — the 1 % weak one and the depth volume, both motions:
+    /// the estimate is the true F, although the DLT homography of such a scene is not
+    /// compatible with it.
+    #[test]
+    fn noise_free_data_with_relief_give_the_true_f() {
+        for geometry in [Geometry::Weak, Geometry::Strong] {
+            for motion in [Motion::Forward, Motion::Lateral] {
+                let t = trial(2, geometry, motion, 60, 0.0, 11).unwrap();
+                let f = fundamental_plane_parallax(&t.clean[0], &t.clean[1]).unwrap();
+                let d = projective_distance(f.as_slice(), truth(&t).as_slice());
+                assert!(d < 1e-11, "{geometry:?} {motion:?}: {d}");
+                assert!(f.determinant().abs() < 1e-12);
+            }
+        }
+    }
+
+    /// The fast profile (normal matrix, Kronecker blocks) equals the accurate one (QR, SVD,
+    /// explicit residuals) on noisy data, for epipoles all over the sphere.
+    #[test]
+    fn fast_profile_matches_the_accurate_fit() {
+        let t = trial(2, Geometry::Weak, Motion::Forward, 80, 1.0, 4).unwrap();
+        let data = StandardizedPairs::new(&t.noisy[0], &t.noisy[1], 1.0, 8).unwrap();
+        let plane = dominant_plane(&data.ui, &data.uj, data.var_i, data.var_j).unwrap();
+        let profile = Profile::new(&plane.h, &data.ui, &data.uj, data.var_i, data.var_j);
+        for e in hemisphere(25) {
+            let fast = profile.fast(&e);
+            let (f, res) = profile.fit(&e, None).unwrap();
+            let accurate: f64 = res.iter().map(|r| r * r).sum();
+            assert!(
+                (fast - accurate).abs() <= 1e-8 * accurate,
+                "{e:?}: {fast} vs {accurate}"
+            );
+            assert!((f.transpose() * e).norm() < 1e-12, "eᵀF = 0");
+            assert!((f.norm() - 1.0).abs() < 1e-12);
+        }
+    }
+
+    /// With equal variances the homography χ² is the pixel Sampson error over σ², and it is
+    /// invariant to the standardization.
+    #[test]
+    fn homography_cost_matches_the_pixel_sampson_error() {
+        let t = trial(2, Geometry::Weak, Motion::Lateral, 40, 1.0, 2).unwrap();
+        let sigma = 0.7;
+        let data = StandardizedPairs::new(&t.noisy[0], &t.noisy[1], sigma, 8).unwrap();
+        let plane = dominant_plane(&data.ui, &data.uj, data.var_i, data.var_j).unwrap();
+        let h_px = data.tj.t_inv * plane.h * data.ti.t;
+        let pixel: f64 = t.noisy[0]
+            .iter()
+            .zip(&t.noisy[1])
+            .map(|(a, b)| sampson_homography_sq(&h_px, a, b))
+            .sum::<f64>()
+            / (sigma * sigma);
+        assert!(
+            (plane.cost - pixel).abs() < 1e-9 * pixel,
+            "{} vs {pixel}",
+            plane.cost
+        );
+        // On the plane's own noise-free image pairs the cost vanishes.
+        let pj: Vec<Vec3> = data
+            .ui
+            .iter()
+            .map(|u| plane.h * u)
+            .map(|v| v / v.z)
+            .collect();
+        let exact = dominant_plane(&data.ui, &pj, data.var_i, data.var_j).unwrap();
+        assert!(exact.cost < 1e-20, "{}", exact.cost);
+    }
+
+    /// Exactly planar noise-free pairs leave the epipole free: refused as degenerate.
+    #[test]
+    fn exactly_planar_noise_free_data_are_degenerate() {
+        let t = trial(2, Geometry::Planar, Motion::Forward, 40, 0.0, 6).unwrap();
+        let err = fundamental_plane_parallax(&t.clean[0], &t.clean[1]).unwrap_err();
+        assert!(err.is_degenerate(), "{err:?}");
+        let q = vec![Vec2::new(1.0, 2.0); 7];
+        assert!(!fundamental_plane_parallax(&q, &q)
+            .unwrap_err()
+            .is_degenerate());
+    }
+}
