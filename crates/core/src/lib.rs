@@ -13,6 +13,7 @@
 pub mod camera;
 pub mod error;
 pub mod estimate;
+pub mod factorize;
 pub mod geom;
 pub mod io;
 pub mod linalg;

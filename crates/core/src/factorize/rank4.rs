@@ -1,0 +1,643 @@
+//! Rank-4 factorization `W ≈ P X` of a rescaled measurement matrix.
+//!
+//! For `W` (`3m × n`) with singular value decomposition `W = Σ_i σ_i u_i v_iᵀ`
+//! (`σ1 ≥ σ2 ≥ … ≥ 0`), the best rank-4 approximation in the Frobenius norm is
+//! `W_4 = U_4 Σ_4 V_4ᵀ` (Eckart–Young), with residual `‖W − W_4‖_F = (Σ_{i>4} σ_i²)^{1/2}`.
+//! The singular values are split evenly between the factors,
+//!
+//! ```text
+//!   P = U_4 Σ_4^{1/2}   (3m × 4),      X = Σ_4^{1/2} V_4ᵀ   (4 × n),
+//! ```
+//!
+//! so that `PᵀP = X Xᵀ = Σ_4`: neither the cameras nor the points are favoured, which is the
+//! neutral starting point for the later balancing and depth iterations. The sign of each
+//! singular pair is fixed so that the entry of largest magnitude of `u_i` (the first one on
+//! ties) is positive; the factorization is otherwise unique up to rotations within repeated
+//! singular values.
+//!
+//! Two methods compute it:
+//!
+//! - [`Rank4Method::Svd`]: faer's thin SVD of `W`, `O(m n min(3m, n))`, exact to rounding.
+//! - [`Rank4Method::Subspace`]: a randomized subspace (block power) iteration in the spirit of
+//!   the fixed-rank method of Triggs (CVPR'96): with `k = 4 + oversampling` columns and a
+//!   fixed, seeded Gaussian start block `Ω` (`n × k`),
+//!
+//!   ```text
+//!     Q ← orth(W Ω);   repeat q times:  Q ← orth(W orth(Wᵀ Q));
+//!     Bᵀ = Wᵀ Q  (n × k),   Bᵀ = Ũ S Ṽᵀ  (thin SVD, O(n k²)),
+//!     W ≈ Q B = (Q Ṽ) S Ũᵀ,
+//!   ```
+//!
+//!   which costs `(2q + 2)` products with `W` or `Wᵀ` against `k` columns, `O(m n k)` in all.
+//!   The `k` values in `S` are Ritz values: by interlacing `s_i ≤ σ_i`, and they converge to
+//!   `σ_i` at the rate `(σ_{k+1}/σ_i)^{2q+1}`. The fifth one is the estimate of `σ5`.
+//!
+//! Accuracy of the subspace method. `P X = U_4 U_4ᵀ W` is an orthogonal projection of `W`,
+//! so its residual is `‖W − P X‖_F² = ‖W‖_F² − Σ_{i≤4} s_i²` and exceeds the optimum by
+//! `Σ_{i≤4} (σ_i² − s_i²)`, which decays like `(σ_{k+1}/σ_4)^{4q+2}`. For a measurement
+//! matrix close to rank 4 (`σ4/σ5` in the tens or more, which is what the factorization
+//! method needs anyway) this is far below rounding after the default two power iterations:
+//! on a 30×200 random rank-4 matrix with `10⁻³` Gaussian noise (`σ4/σ5 ≈ 1.1·10³`,
+//! `σ1/σ4 ≈ 1.5`) the subspace residual equals the SVD optimum to `−1.6·10⁻¹⁵` relative
+//! (rounding), `σ1/σ4` agrees to the last bit, and `P X` agrees with the SVD's to
+//! `10⁻¹²·‖W − W_4‖_F`; the tests assert `10⁻¹²`. The Ritz estimate of `σ5` is less
+//! accurate: the noise tail is flat, so the `k` start directions capture only part of it and
+//! `s_5` underestimates `σ5` (by 3.5% on that matrix with the default oversampling; the
+//! tests allow 15%); `σ4/σ5` from the subspace method is therefore a slight upper estimate.
+//!
+//! Determinism: the start block comes from a fixed-seed ChaCha generator; the products with
+//! `W` are cut into fixed blocks of [`COLUMN_BLOCK`] columns, computed in parallel with
+//! sequential faer kernels, and their partial sums added in block order; the small SVDs and
+//! the Gram–Schmidt orthonormalization are sequential. The result is therefore bit-identical
+//! for any number of threads.
+
+use crate::error::{MvgError, Result};
+use crate::linalg::from_faer;
+use faer::diag::Diag;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::matmul::matmul;
+use faer::linalg::svd::{self, ComputeSvdVectors};
+use faer::{Accum, Mat, MatRef, Par};
+use nalgebra::DMatrix;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+use rayon::prelude::*;
+
+/// The target rank of projective factorization.
+pub const RANK: usize = 4;
+
+/// Power iterations of the subspace method chosen by [`Rank4Method::Auto`].
+pub const DEFAULT_POWER_ITERATIONS: usize = 2;
+
+/// Extra columns beyond the rank of the subspace method chosen by [`Rank4Method::Auto`].
+pub const DEFAULT_OVERSAMPLING: usize = 4;
+
+/// [`Rank4Method::Auto`] uses the SVD when `min(3m, n)` is at most this, the subspace method
+/// above it.
+///
+/// The SVD costs about `c_svd · 3m · n · min(3m, n)` and the subspace method about
+/// `c_mul · (2q + 2) · 3m · n · k` (`k = 8`, `q = 2` by default): the subspace method wins
+/// once `min(3m, n)` exceeds a small multiple of `(2q + 2) k`. Measured with
+/// `benches/factorize.rs` (medians on a loaded 2-core machine): at `min(3m, n) = 30` the two
+/// tie (30×1000: 10.5 ms each) or the SVD is at most 2× slower; at 100–300 the subspace
+/// method is 5–11× faster (120×1000: 55 vs 12.7 ms; 300×1000: 278 vs 25.6 ms). Near the
+/// crossover the exact, optimal SVD is preferred.
+pub const AUTO_SVD_MAX_MIN_DIM: usize = 48;
+
+/// Seed of the subspace method's Gaussian start block (fixed, so results are reproducible).
+pub const START_SEED: u64 = 0x5354_5249_4747_5331;
+
+/// Columns of `W` per block in the products with `W` and `Wᵀ`: the unit of parallel work,
+/// fixed so that the summation order does not depend on the number of threads.
+pub const COLUMN_BLOCK: usize = 256;
+
+/// How to compute the rank-4 factorization.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Rank4Method {
+    /// [`Rank4Method::Svd`] when `min(3m, n) ≤ AUTO_SVD_MAX_MIN_DIM`, otherwise
+    /// [`Rank4Method::Subspace`] with [`DEFAULT_POWER_ITERATIONS`] and
+    /// [`DEFAULT_OVERSAMPLING`].
+    #[default]
+    Auto,
+    /// Exact thin SVD of `W` (faer), `O(m n min(3m, n))`.
+    Svd,
+    /// Randomized subspace iteration with `k = 4 + oversampling` columns (`k` is capped at
+    /// `min(3m, n)`; `oversampling` is raised to at least 1 so that `σ5` is estimated) and
+    /// `power_iterations` passes of `Wᵀ` then `W`; `O(m n k (2 q + 2))`.
+    Subspace {
+        /// Number `q` of power iterations (each one product with `Wᵀ` and one with `W`).
+        power_iterations: usize,
+        /// Number `k − 4` of extra columns carried beyond the rank.
+        oversampling: usize,
+    },
+}
+
+impl Rank4Method {
+    /// The subspace method with the default parameters.
+    pub const fn subspace_default() -> Self {
+        Rank4Method::Subspace {
+            power_iterations: DEFAULT_POWER_ITERATIONS,
+            oversampling: DEFAULT_OVERSAMPLING,
+        }
+    }
+
+    /// The concrete method [`Rank4Method::Auto`] resolves to for a `rows × cols` matrix (other
+    /// methods are returned unchanged).
+    pub fn resolve(self, rows: usize, cols: usize) -> Self {
+        match self {
+            Rank4Method::Auto if rows.min(cols) <= AUTO_SVD_MAX_MIN_DIM => Rank4Method::Svd,
+            Rank4Method::Auto => Self::subspace_default(),
+            other => other,
+        }
+    }
+}
+
+/// A rank-4 factorization `W ≈ P X`, with `P = U_4 Σ_4^{1/2}` and `X = Σ_4^{1/2} V_4ᵀ`.
+#[derive(Debug, Clone)]
+pub struct Rank4 {
+    /// Stacked cameras `P` (`3m × 4`): rows `3i..3i+3` are view `i`'s 3×4 projection.
+    pub p: DMatrix<f64>,
+    /// Points `X` (`4 × n`): column `p` is point `p`'s homogeneous 4-vector.
+    pub x: DMatrix<f64>,
+    /// Singular values in decreasing order: all `min(3m, n)` of them for the SVD, the `k`
+    /// Ritz values (lower bounds, `s_i ≤ σ_i`) for the subspace method. At least 5 whenever
+    /// `min(3m, n) ≥ 5`.
+    pub singular_values: Vec<f64>,
+    /// The method actually used (never [`Rank4Method::Auto`]; oversampling as applied).
+    pub method_used: Rank4Method,
+    /// Residual `‖W − P X‖_F`, computed entry by entry (no cancellation). For the SVD it is
+    /// the optimum `(Σ_{i>4} σ_i²)^{1/2}`; for the subspace method it exceeds it by the amount
+    /// described in the module documentation.
+    pub residual_fro: f64,
+    /// `‖W‖_F`, to put [`Rank4::residual_fro`] on a relative scale.
+    pub w_fro: f64,
+}
+
+impl Rank4 {
+    /// `σ1/σ4`: how well conditioned the recovered projective frame is (small is good; the
+    /// Sturm–Triggs experiments see values below 2 on well-balanced data).
+    pub fn conditioning(&self) -> f64 {
+        self.singular_values[0] / self.singular_values[RANK - 1]
+    }
+
+    /// `σ4/σ5`: how close `W` is to rank 4 (large is good; it should be large compared with
+    /// [`Rank4::conditioning`]). `+∞` when `σ5` is zero or not available (`min(3m, n) = 4`).
+    /// From the subspace method `σ5` is a Ritz lower bound, so this is an upper estimate.
+    pub fn rank_gap(&self) -> f64 {
+        match self.singular_values.get(RANK) {
+            Some(&s5) if s5 > 0.0 => self.singular_values[RANK - 1] / s5,
+            _ => f64::INFINITY,
+        }
+    }
+
+    /// `‖W − P X‖_F / ‖W‖_F`.
+    pub fn relative_residual(&self) -> f64 {
+        self.residual_fro / self.w_fro
+    }
+}
+
+/// Factorize the rescaled measurement matrix `W` (`3m × n`, `m ≥ 2`, `n ≥ 4`) as `W ≈ P X`
+/// with `P` `3m × 4` and `X` `4 × n`, the best rank-4 approximation (exactly for
+/// [`Rank4Method::Svd`], to the accuracy stated in the module documentation for
+/// [`Rank4Method::Subspace`]).
+///
+/// Errors: [`MvgError::InvalidInput`] when the row count is not a positive multiple of 3,
+/// `3m < 4`, `n < 4`, or an entry is not finite; [`MvgError::Degenerate`] when `W` has
+/// numerical rank below 4, `σ4 ≤ max(3m, n) · ε · σ1` (including `W = 0`), or the SVD fails
+/// to converge.
+pub fn rank4_factorize(w: &DMatrix<f64>, method: Rank4Method) -> Result<Rank4> {
+    let (rows, cols) = w.shape();
+    if rows == 0 || rows % 3 != 0 {
+        return Err(MvgError::argument(
+            "w",
+            format!("expected 3m rows (m views), got {rows}"),
+        ));
+    }
+    if rows < RANK || cols < RANK {
+        return Err(MvgError::argument(
+            "w",
+            format!("a rank-4 factorization needs at least 2 views and 4 points, got a {rows}×{cols} matrix"),
+        ));
+    }
+    if let Some(k) = w.iter().position(|v| !v.is_finite()) {
+        return Err(MvgError::argument(
+            "w",
+            format!("entry ({}, {}) is not finite", k % rows, k / rows),
+        ));
+    }
+    // Zero-copy view of nalgebra's column-major storage.
+    let wf = MatRef::from_column_major_slice(w.as_slice(), rows, cols);
+    let method_used = match method.resolve(rows, cols) {
+        Rank4Method::Subspace {
+            power_iterations,
+            oversampling,
+        } => Rank4Method::Subspace {
+            power_iterations,
+            oversampling: oversampling.max(1),
+        },
+        other => other,
+    };
+    let (u, s, v) = match method_used {
+        Rank4Method::Subspace {
+            power_iterations,
+            oversampling,
+        } => subspace_svd(wf, RANK + oversampling, power_iterations)?,
+        _ => seq_thin_svd(wf)?,
+    };
+    let tol = rows.max(cols) as f64 * f64::EPSILON;
+    if s[0] <= 0.0 || s[RANK - 1] <= tol * s[0] {
+        return Err(MvgError::degenerate(
+            format!(
+                "the measurement matrix has numerical rank below 4 (σ4/σ1 = {:.1e})",
+                if s[0] > 0.0 { s[RANK - 1] / s[0] } else { 0.0 }
+            ),
+            "use at least 2 views of 5 or more points not all on one plane, with nonzero projective depths",
+        ));
+    }
+    let (p, x) = split(u.as_ref(), &s, v.as_ref(), RANK);
+    let residual_fro = residual(wf, p.as_ref(), x.as_ref());
+    let w_fro = frobenius(wf);
+    Ok(Rank4 {
+        p: from_faer(p.as_ref()),
+        x: from_faer(x.as_ref()),
+        singular_values: s,
+        method_used,
+        residual_fro,
+        w_fro,
+    })
+}
+
+/// Thin SVD `A = U diag(s) Vᵀ` with sequential kernels (so independent of the thread count),
+/// singular values in decreasing order.
+fn seq_thin_svd(a: MatRef<'_, f64>) -> Result<(Mat<f64>, Vec<f64>, Mat<f64>)> {
+    let (m, n) = a.shape();
+    let size = m.min(n);
+    let mut u = Mat::<f64>::zeros(m, size);
+    let mut v = Mat::<f64>::zeros(n, size);
+    let mut s = Diag::<f64>::zeros(size);
+    let par = Par::Seq;
+    let mut buf = MemBuffer::new(svd::svd_scratch::<f64>(
+        m,
+        n,
+        ComputeSvdVectors::Thin,
+        ComputeSvdVectors::Thin,
+        par,
+        Default::default(),
+    ));
+    svd::svd(
+        a,
+        s.as_mut(),
+        Some(u.as_mut()),
+        Some(v.as_mut()),
+        par,
+        MemStack::new(&mut buf),
+        Default::default(),
+    )
+    .map_err(|_| {
+        MvgError::degenerate(
+            "the SVD of the measurement matrix did not converge",
+            "check the matrix for extreme values and rescale it",
+        )
+    })?;
+    let sv: Vec<f64> = (0..size).map(|i| s.column_vector()[i]).collect();
+    Ok((u, sv, v))
+}
+
+/// Block boundaries `[start, end)` of the columns of `W`, fixed by [`COLUMN_BLOCK`].
+fn blocks(cols: usize) -> Vec<(usize, usize)> {
+    (0..cols.div_ceil(COLUMN_BLOCK))
+        .map(|b| (b * COLUMN_BLOCK, ((b + 1) * COLUMN_BLOCK).min(cols)))
+        .collect()
+}
+
+/// `W B` (`rows × k`) for `B` `cols × k`: partial products per column block, summed in block
+/// order.
+fn mul_w(w: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+    let parts: Vec<Mat<f64>> = blocks(w.ncols())
+        .into_par_iter()
+        .map(|(s, e)| {
+            let mut out = Mat::<f64>::zeros(w.nrows(), b.ncols());
+            matmul(
+                out.as_mut(),
+                Accum::Replace,
+                w.subcols(s, e - s),
+                b.subrows(s, e - s),
+                1.0,
+                Par::Seq,
+            );
+            out
+        })
+        .collect();
+    let mut parts = parts.into_iter();
+    let mut acc = parts.next().expect("at least one column block");
+    for part in parts {
+        acc += part;
+    }
+    acc
+}
+
+/// `Wᵀ Q` (`cols × k`) for `Q` `rows × k`: each column block gives its own rows of the result.
+fn mul_wt(w: MatRef<'_, f64>, q: MatRef<'_, f64>) -> Mat<f64> {
+    let bl = blocks(w.ncols());
+    let parts: Vec<Mat<f64>> = bl
+        .par_iter()
+        .map(|&(s, e)| {
+            let mut out = Mat::<f64>::zeros(e - s, q.ncols());
+            matmul(
+                out.as_mut(),
+                Accum::Replace,
+                w.subcols(s, e - s).transpose(),
+                q,
+                1.0,
+                Par::Seq,
+            );
+            out
+        })
+        .collect();
+    let mut out = Mat::<f64>::zeros(w.ncols(), q.ncols());
+    for (&(s, e), part) in bl.iter().zip(&parts) {
+        out.as_mut().subrows_mut(s, e - s).copy_from(part);
+    }
+    out
+}
+
+/// Orthonormalize the columns of `a` in place by classical Gram–Schmidt with
+/// reorthogonalization (two passes). A column whose remaining norm is lost in rounding
+/// (below `k ε` times its original norm) is set to zero; the nonzero columns stay orthonormal,
+/// so `Q Qᵀ` is still an orthogonal projector.
+fn orthonormalize(a: &mut Mat<f64>) {
+    let k = a.ncols();
+    let rows = a.nrows();
+    for j in 0..k {
+        let original = a.col(j).norm_l2();
+        for _pass in 0..2 {
+            for i in 0..j {
+                let mut c = 0.0;
+                for r in 0..rows {
+                    c += a[(r, i)] * a[(r, j)];
+                }
+                for r in 0..rows {
+                    let qi = a[(r, i)];
+                    a[(r, j)] -= c * qi;
+                }
+            }
+        }
+        let norm = a.col(j).norm_l2();
+        let scale = if norm > k as f64 * f64::EPSILON * original && norm > 0.0 {
+            1.0 / norm
+        } else {
+            0.0
+        };
+        for r in 0..rows {
+            a[(r, j)] *= scale;
+        }
+    }
+}
+
+/// Randomized subspace iteration for the top `k` singular triplets of `W` (see the module
+/// documentation). Returns `(U, s, V)` with `U` `rows × k`, `V` `cols × k`, `s` decreasing.
+fn subspace_svd(
+    w: MatRef<'_, f64>,
+    k: usize,
+    power_iterations: usize,
+) -> Result<(Mat<f64>, Vec<f64>, Mat<f64>)> {
+    let (rows, cols) = w.shape();
+    let k = k.min(rows.min(cols));
+    let mut rng = ChaCha8Rng::seed_from_u64(START_SEED);
+    // Column-major fill order, so the block depends only on (n, k).
+    let mut omega = Mat::<f64>::zeros(cols, k);
+    for j in 0..k {
+        for i in 0..cols {
+            omega[(i, j)] = rng.sample(StandardNormal);
+        }
+    }
+    let mut q = mul_w(w, omega.as_ref());
+    orthonormalize(&mut q);
+    for _ in 0..power_iterations {
+        let mut z = mul_wt(w, q.as_ref());
+        orthonormalize(&mut z);
+        q = mul_w(w, z.as_ref());
+        orthonormalize(&mut q);
+    }
+    // W ≈ Q B with Bᵀ = Wᵀ Q = Ũ S Ṽᵀ, so W ≈ (Q Ṽ) S Ũᵀ.
+    let bt = mul_wt(w, q.as_ref());
+    let (ub, s, vb) = seq_thin_svd(bt.as_ref())?;
+    let mut u = Mat::<f64>::zeros(rows, k);
+    matmul(
+        u.as_mut(),
+        Accum::Replace,
+        q.as_ref(),
+        vb.as_ref(),
+        1.0,
+        Par::Seq,
+    );
+    Ok((u, s, ub))
+}
+
+/// `P = U_r Σ_r^{1/2}`, `X = Σ_r^{1/2} V_rᵀ`, after fixing the sign of each pair so that the
+/// largest-magnitude entry of `u_i` is positive.
+fn split(u: MatRef<'_, f64>, s: &[f64], v: MatRef<'_, f64>, r: usize) -> (Mat<f64>, Mat<f64>) {
+    let mut p = Mat::<f64>::zeros(u.nrows(), r);
+    let mut x = Mat::<f64>::zeros(r, v.nrows());
+    for i in 0..r {
+        let mut best = 0;
+        for j in 1..u.nrows() {
+            if u[(j, i)].abs() > u[(best, i)].abs() {
+                best = j;
+            }
+        }
+        let root = s[i].sqrt();
+        let f = if u[(best, i)] < 0.0 { -root } else { root };
+        for j in 0..u.nrows() {
+            p[(j, i)] = f * u[(j, i)];
+        }
+        for j in 0..v.nrows() {
+            x[(i, j)] = f * v[(j, i)];
+        }
+    }
+    (p, x)
+}
+
+/// `‖W − P X‖_F`, by column blocks (per-block sums of squares added in block order).
+fn residual(w: MatRef<'_, f64>, p: MatRef<'_, f64>, x: MatRef<'_, f64>) -> f64 {
+    let parts: Vec<f64> = blocks(w.ncols())
+        .into_par_iter()
+        .map(|(s, e)| {
+            let mut d = w.subcols(s, e - s).to_owned();
+            matmul(
+                d.as_mut(),
+                Accum::Add,
+                p,
+                x.subcols(s, e - s),
+                -1.0,
+                Par::Seq,
+            );
+            let n = d.norm_l2();
+            n * n
+        })
+        .collect();
+    parts.iter().sum::<f64>().sqrt()
+}
+
+/// `‖W‖_F`, by column blocks as in [`residual`].
+fn frobenius(w: MatRef<'_, f64>) -> f64 {
+    let parts: Vec<f64> = blocks(w.ncols())
+        .into_par_iter()
+        .map(|(s, e)| {
+            let n = w.subcols(s, e - s).norm_l2();
+            n * n
+        })
+        .collect();
+    parts.iter().sum::<f64>().sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn random(rng: &mut ChaCha8Rng, r: usize, c: usize) -> DMatrix<f64> {
+        DMatrix::from_fn(r, c, |_, _| rng.random_range(-1.0..1.0))
+    }
+
+    /// A random `rows × cols` matrix of exact rank `rank` (up to rounding).
+    fn low_rank(seed: u64, rows: usize, cols: usize, rank: usize) -> DMatrix<f64> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        random(&mut rng, rows, rank) * random(&mut rng, rank, cols)
+    }
+
+    fn noisy(seed: u64, rows: usize, cols: usize, sigma: f64) -> DMatrix<f64> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed + 1000);
+        let noise = DMatrix::from_fn(rows, cols, |_, _| {
+            sigma * rng.sample::<f64, _>(StandardNormal)
+        });
+        low_rank(seed, rows, cols, 4) + noise
+    }
+
+    const METHODS: [Rank4Method; 2] = [Rank4Method::Svd, Rank4Method::subspace_default()];
+
+    #[test]
+    fn exact_rank4_is_recovered_by_both_methods() {
+        let w = low_rank(1, 30, 200, 4);
+        for method in METHODS {
+            let f = rank4_factorize(&w, method).unwrap();
+            assert_eq!(f.p.shape(), (30, 4));
+            assert_eq!(f.x.shape(), (4, 200));
+            let err = (&w - &f.p * &f.x).norm() / w.norm();
+            assert!(err < 1e-12, "{method:?}: ‖W − PX‖/‖W‖ = {err:e}");
+            assert!(f.relative_residual() < 1e-12, "{method:?}");
+            assert!(f.singular_values.len() >= 5);
+            assert!(f.rank_gap() > 1e10, "{method:?}: σ4/σ5 = {}", f.rank_gap());
+            // The singular values are split evenly: PᵀP = X Xᵀ = diag(σ1..σ4).
+            let ptp = f.p.transpose() * &f.p;
+            let xxt = &f.x * f.x.transpose();
+            for i in 0..4 {
+                for j in 0..4 {
+                    let want = if i == j { f.singular_values[i] } else { 0.0 };
+                    let scale = f.singular_values[0];
+                    assert!((ptp[(i, j)] - want).abs() < 1e-10 * scale);
+                    assert!((xxt[(i, j)] - want).abs() < 1e-10 * scale);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn wide_and_tall_exact_inputs() {
+        // Several column blocks (cols > COLUMN_BLOCK) and more rows than columns.
+        for (rows, cols) in [(9, 1000), (300, 40), (6, 4)] {
+            let w = low_rank(2, rows, cols, 4);
+            for method in METHODS {
+                let f = rank4_factorize(&w, method).unwrap();
+                let err = (&w - &f.p * &f.x).norm() / w.norm();
+                assert!(err < 1e-11, "{rows}×{cols} {method:?}: {err:e}");
+            }
+        }
+    }
+
+    #[test]
+    fn noisy_rank4_subspace_matches_svd_optimum() {
+        let w = noisy(3, 30, 200, 1e-3);
+        let exact = rank4_factorize(&w, Rank4Method::Svd).unwrap();
+        let fast = rank4_factorize(&w, Rank4Method::subspace_default()).unwrap();
+        // The SVD residual is the Eckart–Young optimum.
+        let tail: f64 = exact.singular_values[4..]
+            .iter()
+            .map(|s| s * s)
+            .sum::<f64>()
+            .sqrt();
+        assert!((exact.residual_fro - tail).abs() < 1e-9 * tail);
+        // The projection P X of the subspace method is as good, to rounding.
+        let excess = fast.residual_fro / exact.residual_fro - 1.0;
+        assert!(excess.abs() < 1e-12, "excess {excess:e}");
+        assert!(((&fast.p * &fast.x) - (&exact.p * &exact.x)).norm() < 1e-6 * exact.residual_fro);
+        // Conditioning agrees closely; the rank gap in order of magnitude (Ritz σ5 ≤ σ5).
+        let c = fast.conditioning() / exact.conditioning() - 1.0;
+        assert!(c.abs() < 1e-12, "σ1/σ4 relative difference {c:e}");
+        assert!(exact.rank_gap() > 100.0);
+        let g = fast.rank_gap() / exact.rank_gap();
+        assert!((1.0..1.15).contains(&g), "σ4/σ5 ratio subspace/SVD = {g}");
+        // Ritz values are lower bounds of the singular values.
+        for (s, t) in fast.singular_values.iter().zip(&exact.singular_values) {
+            assert!(*s <= t * (1.0 + 1e-12));
+        }
+        // The factors themselves agree (distinct singular values, fixed signs).
+        assert!((&fast.p - &exact.p).norm() < 1e-6 * exact.p.norm());
+    }
+
+    #[test]
+    fn auto_chooses_by_size() {
+        assert_eq!(Rank4Method::Auto.resolve(30, 200), Rank4Method::Svd);
+        assert_eq!(
+            Rank4Method::Auto.resolve(300, 1000),
+            Rank4Method::subspace_default()
+        );
+        let w = noisy(4, 90, 300, 1e-3);
+        let f = rank4_factorize(&w, Rank4Method::Auto).unwrap();
+        assert_eq!(f.method_used, Rank4Method::subspace_default());
+        let sub = rank4_factorize(
+            &w,
+            Rank4Method::Subspace {
+                power_iterations: 1,
+                oversampling: 0,
+            },
+        )
+        .unwrap();
+        assert_eq!(
+            sub.method_used,
+            Rank4Method::Subspace {
+                power_iterations: 1,
+                oversampling: 1
+            }
+        );
+        assert_eq!(sub.singular_values.len(), 5);
+    }
+
+    #[test]
+    fn rank3_input_is_degenerate() {
+        let w = low_rank(5, 30, 200, 3);
+        for method in METHODS {
+            let e = rank4_factorize(&w, method).unwrap_err();
+            assert!(e.is_degenerate(), "{method:?}: {e}");
+        }
+        let e = rank4_factorize(&DMatrix::zeros(9, 10), Rank4Method::Svd).unwrap_err();
+        assert!(e.is_degenerate());
+    }
+
+    #[test]
+    fn bad_input_is_an_argument_error() {
+        let mut w = low_rank(6, 30, 200, 4);
+        w[(7, 11)] = f64::NAN;
+        for method in METHODS {
+            let e = rank4_factorize(&w, method).unwrap_err();
+            assert!(matches!(e, MvgError::InvalidInput { .. }), "{e}");
+            assert!(e.to_string().contains("(7, 11)"), "{e}");
+        }
+        for (r, c) in [(31, 200), (3, 200), (30, 3), (0, 5)] {
+            let e =
+                rank4_factorize(&DMatrix::from_element(r, c, 1.0), Rank4Method::Auto).unwrap_err();
+            assert!(matches!(e, MvgError::InvalidInput { .. }), "{r}×{c}: {e}");
+        }
+    }
+
+    #[test]
+    fn results_do_not_depend_on_thread_count() {
+        // 1200 columns: five column blocks, so the parallel reduction is exercised.
+        let w = noisy(7, 60, 1200, 1e-3);
+        let run = |threads: usize, method: Rank4Method| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| rank4_factorize(&w, method).unwrap())
+        };
+        for method in METHODS {
+            let a = run(1, method);
+            let b = run(2, method);
+            assert_eq!(a.p, b.p, "{method:?}");
+            assert_eq!(a.x, b.x, "{method:?}");
+            assert_eq!(a.singular_values, b.singular_values, "{method:?}");
+            assert_eq!(a.residual_fro.to_bits(), b.residual_fro.to_bits());
+        }
+    }
+}
