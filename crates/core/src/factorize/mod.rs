@@ -15,6 +15,10 @@
 //!
 //! This module holds the stages of that method. Present now:
 //!
+//! - [`depths`]: projective depths chained through a tree of view pairs from
+//!   `F_ji y_i = e_i^j × y_j`.
+//! - [`balance`]: rescaling of `W` (columns and row triplets) or of the depth matrix (rows and
+//!   columns) so that no image or point dominates the factorization.
 //! - [`rank4`]: the rank-4 factorization itself, by exact thin SVD or by an output-sensitive
 //!   `O(m n r)` subspace iteration, with the diagnostics `σ1/σ4` (conditioning of the
 //!   reconstruction) and `σ4/σ5` (closeness of `W` to rank 4) used to judge the depths.
@@ -27,6 +31,10 @@
 //! pairs of via-points transferred into every image (lines); and measurement matrices with
 //! missing entries (missing data).
 
+pub mod balance;
+pub mod depths;
 pub mod rank4;
 
+pub use balance::{balance_depths, balance_measurement, BalanceOptions, BalanceReport, Balancing};
+pub use depths::{chain_depths, chain_links, ChainPolicy, DepthChain, DepthLink};
 pub use rank4::{rank4_factorize, Rank4, Rank4Method};

@@ -1,0 +1,317 @@
+//! Projective depths from fundamental matrices and epipoles chained through the views.
+//!
+//! For cameras `P_i`, `P_j` and `y_i = λ_i x_i = P_i X`, the fundamental matrix of
+//! CONVENTIONS.md (`x_jᵀ F_ji x_i = 0`) and the epipole `e_i^j = P_j C_i` satisfy exactly
+//!
+//! ```text
+//!   F_ji y_i = e_i^j × y_j            (ratio +1, scales included)
+//! ```
+//!
+//! so, in least squares over the three components,
+//! `λ_j = ((e_i^j × x_j) · (F_ji x_i)) / ‖e_i^j × x_j‖² · λ_i` (Sturm–Triggs eq. (3), seed
+//! l.1706, in this project's index order). With estimated tensors the scales of `F_ji` and
+//! `e_i^j` are unknown; along a tree of links (each view reached once) that only rescales the
+//! image's rows of `W` and is harmless. The depths of a point are then found by chaining the
+//! ratios from a root view with `λ_root = 1`.
+//!
+//! The ratio is ill-conditioned when `x_j` lies near the epipole `e_i^j` (the point is near
+//! the baseline, as for forward motion): there `e_i^j × x_j → 0`. Such transfers are counted
+//! in [`DepthChain::ill_conditioned`] and given the ratio of the norms with the sign of the
+//! dot product (the least-squares ratio is unreliable, the magnitude still informative).
+
+use crate::error::{MvgError, Result};
+use crate::geom::{Mat3, Vec3};
+use nalgebra::DMatrix;
+
+/// Relative size of `‖e × x_j‖ / (‖e‖ ‖x_j‖)` (the sine of the angle between the point and
+/// the epipole as homogeneous 3-vectors) below which a depth transfer counts as
+/// ill-conditioned.
+pub const EPIPOLE_SINE_LIMIT: f64 = 1e-6;
+
+/// One link of a depth chain: the depths of view `child` from those of view `parent`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DepthLink {
+    /// The view whose depths are known.
+    pub parent: usize,
+    /// The view whose depths this link gives.
+    pub child: usize,
+    /// `F_{child,parent}`: `x_childᵀ F x_parent = 0`.
+    pub f: Mat3,
+    /// `e_parent^child`, the image of the parent's centre in the child view: `eᵀ F = 0`.
+    pub epipole: Vec3,
+}
+
+impl DepthLink {
+    /// A link with the epipole taken as the left null vector of `f` (unit norm, sign free).
+    pub fn from_fundamental(parent: usize, child: usize, f: Mat3) -> Result<Self> {
+        let epipole = left_null_vector(&f)?;
+        Ok(DepthLink {
+            parent,
+            child,
+            f,
+            epipole,
+        })
+    }
+
+    /// The ratio `λ_child / λ_parent` for one point seen at `x_parent` and `x_child`, and
+    /// whether the transfer was ill-conditioned (point at the child's epipole).
+    pub fn ratio(&self, x_parent: &Vec3, x_child: &Vec3) -> (f64, bool) {
+        let a = self.epipole.cross(x_child);
+        let b = self.f * x_parent;
+        let aa = a.norm_squared();
+        let scale = self.epipole.norm() * x_child.norm();
+        if aa.sqrt() <= EPIPOLE_SINE_LIMIT * scale {
+            let sign = if a.dot(&b) < 0.0 { -1.0 } else { 1.0 };
+            let mag = if aa > 0.0 { b.norm() / aa.sqrt() } else { 1.0 };
+            return (sign * mag, true);
+        }
+        (a.dot(&b) / aa, false)
+    }
+}
+
+/// The unit left null vector `e` of a (rank-2) 3×3 matrix, `eᵀ F = 0`, from its SVD.
+pub fn left_null_vector(f: &Mat3) -> Result<Vec3> {
+    if f.iter().any(|v| !v.is_finite()) || f.norm() == 0.0 {
+        return Err(MvgError::degenerate(
+            "a fundamental matrix of the depth chain is zero or not finite",
+            "estimate it from more, better-spread correspondences",
+        ));
+    }
+    let svd = f.svd(true, false);
+    let u = svd.u.ok_or_else(|| {
+        MvgError::degenerate(
+            "the SVD of a fundamental matrix failed",
+            "check the correspondences of that view pair",
+        )
+    })?;
+    Ok(u.column(svd.singular_values.imin()).into_owned())
+}
+
+/// How the views are linked for depth recovery.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ChainPolicy {
+    /// `0 → 1 → 2 → … → m−1`: each view from its predecessor (ECCV'96).
+    #[default]
+    Serial,
+    /// `key → every other view` (CVPR'96's parallel chain): the shortest chains.
+    Parallel {
+        /// The key view.
+        key: usize,
+    },
+    /// A maximum-quality spanning tree over the view pairs (see the pair-quality measure).
+    SpanningTree,
+}
+
+impl ChainPolicy {
+    /// The lower-case name (`serial`, `parallel`, `tree`).
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            ChainPolicy::Serial => "serial",
+            ChainPolicy::Parallel { .. } => "parallel",
+            ChainPolicy::SpanningTree => "tree",
+        }
+    }
+}
+
+/// The (parent, child) links of a serial or parallel chain over `views` views, in an order in
+/// which every parent precedes its children; the root is view 0 (serial) or the key view.
+///
+/// Errors: fewer than 2 views, a key out of range, or [`ChainPolicy::SpanningTree`] (which
+/// needs pair qualities; build it with the spanning-tree builder).
+pub fn chain_links(views: usize, policy: ChainPolicy) -> Result<Vec<(usize, usize)>> {
+    if views < 2 {
+        return Err(MvgError::argument(
+            "views",
+            format!("depth recovery needs at least 2 views, got {views}"),
+        ));
+    }
+    match policy {
+        ChainPolicy::Serial => Ok((1..views).map(|j| (j - 1, j)).collect()),
+        ChainPolicy::Parallel { key } => {
+            if key >= views {
+                return Err(MvgError::argument(
+                    "key",
+                    format!("the key view {key} is out of range for {views} views"),
+                ));
+            }
+            Ok((0..views).filter(|&j| j != key).map(|j| (key, j)).collect())
+        }
+        ChainPolicy::SpanningTree => Err(MvgError::argument(
+            "policy",
+            "a spanning tree needs the pair qualities; use the spanning-tree builder",
+        )),
+    }
+}
+
+/// Depths of every point in every view from a tree of links.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DepthChain {
+    /// `λ_ip` (`m × n`), `λ_root,p = 1` before any balancing.
+    pub depths: DMatrix<f64>,
+    /// The root view.
+    pub root: usize,
+    /// Transfers with the point at the child's epipole (see the module documentation).
+    pub ill_conditioned: usize,
+}
+
+/// Chain the depths of `n` points through `links` from `root`.
+///
+/// `x[i][p]` is the (standardized, homogeneous) image point of point `p` in view `i`; `links`
+/// must form a tree over all views rooted at `root`, listed so that each link's parent is the
+/// root or the child of an earlier link (as [`chain_links`] returns them).
+///
+/// Errors: ragged or non-finite points, or links that do not form such a tree (invalid
+/// input).
+pub fn chain_depths(x: &[Vec<Vec3>], root: usize, links: &[DepthLink]) -> Result<DepthChain> {
+    let m = x.len();
+    let n = x.first().map_or(0, |v| v.len());
+    if m < 2 || n == 0 || x.iter().any(|v| v.len() != n) {
+        return Err(MvgError::argument(
+            "x",
+            "expected at least 2 views with the same number (≥ 1) of points",
+        ));
+    }
+    if root >= m {
+        return Err(MvgError::argument(
+            "root",
+            format!("root view {root} out of range"),
+        ));
+    }
+    let mut known = vec![false; m];
+    known[root] = true;
+    let mut depths = DMatrix::<f64>::zeros(m, n);
+    depths.row_mut(root).fill(1.0);
+    let mut ill = 0;
+    for (k, link) in links.iter().enumerate() {
+        let (i, j) = (link.parent, link.child);
+        if i >= m || j >= m || !known[i] || known[j] {
+            return Err(MvgError::argument(
+                "links",
+                format!(
+                    "link {k} ({i} → {j}) does not extend a tree from view {root}: its parent must be reached and its child new"
+                ),
+            ));
+        }
+        for p in 0..n {
+            let (r, bad) = link.ratio(&x[i][p], &x[j][p]);
+            ill += bad as usize;
+            depths[(j, p)] = r * depths[(i, p)];
+        }
+        known[j] = true;
+    }
+    if let Some(v) = known.iter().position(|k| !k) {
+        return Err(MvgError::argument(
+            "links",
+            format!("view {v} is not reached by the links"),
+        ));
+    }
+    if let Some(k) = depths.iter().position(|v| !v.is_finite()) {
+        return Err(MvgError::degenerate(
+            format!(
+                "the depth of point {} in view {} is not finite",
+                k / m,
+                k % m
+            ),
+            "check the fundamental matrices of the chain (a zero or non-finite one)",
+        ));
+    }
+    Ok(DepthChain {
+        depths,
+        root,
+        ill_conditioned: ill,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::{Mat34, Vec4};
+    use crate::tensor::{epipole, fundamental_from_cameras};
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn random_cameras_and_points(m: usize, n: usize, seed: u64) -> (Vec<Mat34>, Vec<Vec4>) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let cams = (0..m)
+            .map(|_| Mat34::from_fn(|_, _| rng.random_range(-1.0..1.0)))
+            .collect();
+        let pts = (0..n)
+            .map(|_| Vec4::from_fn(|_, _| rng.random_range(-1.0..1.0)))
+            .collect();
+        (cams, pts)
+    }
+
+    #[test]
+    fn true_tensors_give_the_true_depth_ratios_on_every_chain() {
+        let (cams, pts) = random_cameras_and_points(6, 25, 4);
+        // Observed points with arbitrary scales: x = (P X) / s.
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let mut x = vec![vec![Vec3::zeros(); pts.len()]; cams.len()];
+        let mut truth = DMatrix::<f64>::zeros(cams.len(), pts.len());
+        for (i, p) in cams.iter().enumerate() {
+            for (k, xw) in pts.iter().enumerate() {
+                let s: f64 = rng.random_range(0.5..2.0);
+                x[i][k] = p * xw / s;
+                truth[(i, k)] = s;
+            }
+        }
+        for policy in [ChainPolicy::Serial, ChainPolicy::Parallel { key: 3 }] {
+            let pairs = chain_links(cams.len(), policy).unwrap();
+            let root = pairs[0].0;
+            // Exact scales: F from the cameras and e = P_child C_parent.
+            let links: Vec<DepthLink> = pairs
+                .iter()
+                .map(|&(i, j)| DepthLink {
+                    parent: i,
+                    child: j,
+                    f: fundamental_from_cameras(&cams[i], &cams[j]),
+                    epipole: epipole(&cams[i], &cams[j]),
+                })
+                .collect();
+            let chain = chain_depths(&x, root, &links).unwrap();
+            assert_eq!(chain.ill_conditioned, 0);
+            for i in 0..cams.len() {
+                for k in 0..pts.len() {
+                    let want = truth[(i, k)] / truth[(root, k)];
+                    let got = chain.depths[(i, k)];
+                    assert!(
+                        (got - want).abs() < 1e-9 * want.abs(),
+                        "{policy:?} view {i} point {k}: {got} vs {want}"
+                    );
+                }
+            }
+            // Estimated scales (unit-norm F, unit epipole): each view's depths are off by one
+            // common factor, so λ_ip / truth_ip is constant along each row.
+            let scaled: Vec<DepthLink> = pairs
+                .iter()
+                .map(|&(i, j)| {
+                    let f = fundamental_from_cameras(&cams[i], &cams[j]);
+                    DepthLink::from_fundamental(i, j, f / f.norm()).unwrap()
+                })
+                .collect();
+            let chain = chain_depths(&x, root, &scaled).unwrap();
+            for i in 0..cams.len() {
+                let r0 = chain.depths[(i, 0)] * truth[(root, 0)] / truth[(i, 0)];
+                for k in 1..pts.len() {
+                    let r = chain.depths[(i, k)] * truth[(root, k)] / truth[(i, k)];
+                    assert!((r - r0).abs() < 1e-9 * r0.abs(), "{policy:?} row {i}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn bad_links_are_refused() {
+        assert!(chain_links(1, ChainPolicy::Serial).is_err());
+        assert!(chain_links(3, ChainPolicy::Parallel { key: 3 }).is_err());
+        assert!(chain_links(3, ChainPolicy::SpanningTree).is_err());
+        let x = vec![vec![Vec3::new(0.1, 0.2, 1.0); 5]; 3];
+        let f = Mat3::new(0.0, -1.0, 0.3, 1.0, 0.0, -0.2, -0.3, 0.2, 0.0);
+        let l = |i, j| DepthLink::from_fundamental(i, j, f).unwrap();
+        // Child already known, parent unknown, a view not reached.
+        assert!(chain_depths(&x, 0, &[l(0, 1), l(1, 0)]).is_err());
+        assert!(chain_depths(&x, 0, &[l(2, 1)]).is_err());
+        assert!(chain_depths(&x, 0, &[l(0, 1)]).is_err());
+        assert!(DepthLink::from_fundamental(0, 1, Mat3::zeros()).is_err());
+    }
+}
