@@ -145,7 +145,7 @@ fn alternate(
             let sq: f64 = (c0..c0 + col_block)
                 .map(|c| a.column(c).norm_squared())
                 .sum();
-            if !(sq > 0.0) {
+            if sq <= 0.0 {
                 return Err(MvgError::degenerate(
                     format!("{what}: column block {b} is zero (a point with all depths zero)"),
                     "remove the point or re-estimate its depths from better-conditioned view pairs",
@@ -158,7 +158,7 @@ fn alternate(
         for b in 0..rows / row_block {
             let r0 = b * row_block;
             let sq: f64 = (r0..r0 + row_block).map(|r| a.row(r).norm_squared()).sum();
-            if !(sq > 0.0) {
+            if sq <= 0.0 {
                 return Err(MvgError::degenerate(
                     format!("{what}: row block {b} is zero (an image with all depths zero)"),
                     "check that the image's fundamental matrix and epipole are not degenerate",
