@@ -826,3 +826,107 @@ fn fundamental_tracking_follows_the_sequence() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn reconstruct_projective_factorizes_complete_tracks_and_eval_scores_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = synth_scene(
+        dir.path(),
+        "s",
+        &[
+            "circular", "--views", "6", "--points", "40", "--noise", "0.5", "--seed", "2",
+        ],
+    );
+    let tracks = s.join("tracks.csv");
+    let rec = dir.path().join("rec.json");
+    let out = mvg()
+        .arg("reconstruct")
+        .arg(&tracks)
+        .args(["--frame", "projective", "--iterations", "5", "--output"])
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("projective factorization"), "{text}");
+    let v = run_json(&[
+        "eval".as_ref(),
+        rec.as_os_str(),
+        "--tracks".as_ref(),
+        tracks.as_os_str(),
+        "--truth".as_ref(),
+        s.join("truth.json").as_os_str(),
+    ]);
+    assert_eq!(v["frame"], "projective");
+    assert_eq!(v["observations"], 240);
+    // 0.5 px noise: the fit's per-coordinate residual sits below the noise.
+    let cost = v["normalized_cost_px"].as_f64().unwrap();
+    assert!(cost > 0.2 && cost < 0.6, "{cost}");
+    assert!(
+        v["truth"]["error_3d_percent"].as_f64().unwrap() < 1.0,
+        "{v}"
+    );
+}
+
+#[test]
+fn reconstruct_refuses_incomplete_tracks_and_unavailable_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = synth_scene(
+        dir.path(),
+        "s",
+        &[
+            "circular", "--views", "5", "--points", "30", "--noise", "0.5", "--seed", "4",
+        ],
+    );
+    // Drop two observations: tracks 3 and 7 become incomplete.
+    let csv = std::fs::read_to_string(s.join("tracks.csv")).unwrap();
+    let kept: Vec<&str> = csv
+        .lines()
+        .filter(|l| *l != csv.lines().nth(1 + 3).unwrap() && !l.starts_with("2,7,"))
+        .collect();
+    let partial = dir.path().join("partial.csv");
+    std::fs::write(&partial, kept.join("\n") + "\n").unwrap();
+    let rec = dir.path().join("rec.json");
+    let out = mvg()
+        .arg("reconstruct")
+        .arg(&partial)
+        .args(["--frame", "projective", "--output"])
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--complete-only") && err.contains("2 of 30"),
+        "{err}"
+    );
+    assert!(!rec.exists(), "nothing is written on failure");
+    let out = mvg()
+        .arg("reconstruct")
+        .arg(&partial)
+        .args(["--frame", "projective", "--complete-only", "--output"])
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&std::fs::read(&rec).unwrap()).unwrap();
+    let tracks: Vec<u64> = v["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["track"].as_u64().unwrap())
+        .collect();
+    assert_eq!(tracks.len(), 28);
+    assert!(!tracks.contains(&3) && !tracks.contains(&7));
+    let out = mvg().arg("reconstruct").arg(&partial).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--frame projective"));
+}

@@ -350,3 +350,27 @@ def estimate_homography_batch(
 ) -> Tuple[_F, dict[str, Any]]:
     """``estimate_homography`` on each of B pairs (B, n, 2), in parallel; ``info`` as for
     ``estimate_fundamental_batch``."""
+
+def factorize(
+    x: ArrayLike,
+    *,
+    standardization: Literal["hartley", "unit_box", "none"] = "hartley",
+    chain: Literal["serial", "parallel", "tree"] = "serial",
+    key: int = 0,
+    pair_method: Literal["8point", "optimal", "robust"] = "8point",
+    sigma: float = 1.0,
+    seed: int = 0,
+    start: Literal["chain", "affine"] = "chain",
+    balancing: Literal["measurement", "depths", "none"] = "measurement",
+    rank4: Literal["auto", "svd", "subspace"] = "auto",
+    iterations: int = 0,
+    tolerance: float = 1e-6,
+) -> Tuple[_F, _F, dict[str, Any]]:
+    """Projective factorization (Sturm–Triggs) of complete tracks ``x (m, n, 2)`` in pixels.
+
+    Returns ``(P (m, 3, 4), X (n, 4), info)`` with ``λ (u, v, 1)ᵀ = P_i X_p`` up to a 4×4
+    homography: depths chained through the views from F and epipoles (or ``start="affine"``),
+    balancing, rank-4 factorization, optional ``iterations`` of depth re-estimation, then
+    un-standardized. ``info``: ``depths``, ``singular_values``, ``conditioning`` (σ1/σ4),
+    ``rank_gap`` (σ4/σ5), ``mean_error_px``, ``normalized_cost_px``, ``history_px``,
+    ``links``, ``warnings``, … A track missing in some view raises ``ValueError``."""

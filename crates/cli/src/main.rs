@@ -9,6 +9,7 @@ mod estimate;
 mod eval;
 mod info;
 mod output;
+mod reconstruct;
 mod synth;
 
 use clap::{Parser, Subcommand};
@@ -30,6 +31,8 @@ struct Cli {
 enum Command {
     /// Run the whole pipeline on an embedded, seeded synthetic scene and print a summary.
     Demo(demo::Args),
+    /// Reconstruct cameras and points from tracks (projective factorization of complete tracks).
+    Reconstruct(reconstruct::Args),
     /// Write a seeded synthetic scene of one experiment protocol: DIR/tracks.csv and DIR/truth.json.
     Synth(synth::Args),
     /// Score a reconstruction file against tracks (and, with --truth, against ground truth).
@@ -48,8 +51,10 @@ enum Command {
 
 /// What a command failed with: an exit status and a message.
 pub struct Failure {
-    code: u8,
-    message: String,
+    /// The exit status (2 unusable input, 3 degenerate data or failed method).
+    pub code: u8,
+    /// What went wrong and what to try.
+    pub message: String,
 }
 
 impl From<MvgError> for Failure {
@@ -85,6 +90,7 @@ fn main() -> ExitCode {
     }
     let result = match cli.command {
         Command::Demo(a) => demo::run(a),
+        Command::Reconstruct(a) => reconstruct::run(a),
         Command::Synth(a) => synth::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Info(a) => info::run(a),

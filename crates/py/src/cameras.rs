@@ -9,11 +9,10 @@ use mvg_core::standardize;
 use mvg_core::triangulate::{triangulate_tracks, TriangulateOptions};
 use mvg_core::Tracks;
 use nalgebra::Vector3;
-use numpy::PyArrayDyn;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-type Arr<'py> = Bound<'py, PyArrayDyn<f64>>;
+use crate::convert::Arr;
 
 /// Centre of a camera by cofactors, `C[k] = (−1)^k det(P without column k)`, so `P C = 0`.
 #[pyfunction]

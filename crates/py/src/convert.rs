@@ -17,6 +17,9 @@ pyo3::create_exception!(
     "The data are degenerate for the method, or the method failed; the message says what and what to try."
 );
 
+/// A float64 array result of any shape.
+pub type Arr<'py> = Bound<'py, PyArrayDyn<f64>>;
+
 /// A float64 array argument of any shape.
 pub type ArrayIn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
 

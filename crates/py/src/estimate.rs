@@ -21,7 +21,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
 
-type Arr<'py> = Bound<'py, PyArrayDyn<f64>>;
+use crate::convert::Arr;
 
 const FUNDAMENTAL_METHODS: &[&str] = &["7point", "8point", "optimal", "robust"];
 const HOMOGRAPHY_METHODS: &[&str] = &["dlt", "optimal", "robust"];

@@ -6,6 +6,7 @@
 mod cameras;
 mod convert;
 mod estimate;
+mod factorize;
 mod io;
 mod metrics;
 mod recon;
@@ -63,5 +64,6 @@ fn mvg(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(estimate::estimate_quadrifocal, m)?)?;
     m.add_function(wrap_pyfunction!(estimate::estimate_fundamental_batch, m)?)?;
     m.add_function(wrap_pyfunction!(estimate::estimate_homography_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(factorize::factorize, m)?)?;
     Ok(())
 }

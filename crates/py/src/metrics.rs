@@ -5,12 +5,11 @@ use crate::convert::{optional_cameras, out_mat3, out_mat4, out_vec, read, ArrayI
 use mvg_core::geom::Vec4;
 use mvg_core::metrics::{self, Alignment};
 use nalgebra::Vector3;
-use numpy::PyArrayDyn;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-type Arr<'py> = Bound<'py, PyArrayDyn<f64>>;
+use crate::convert::Arr;
 
 /// Homogeneous points `(n, 4)`; a row of NaN is an unreconstructed track.
 fn points4(name: &str, x: &ArrayIn<'_>) -> PyResult<Vec<Option<Vec4>>> {

@@ -9,14 +9,13 @@ use mvg_core::io::{
 };
 use mvg_core::{Frame, Reconstruction, ViewCamera};
 use nalgebra::Vector3;
-use numpy::PyArrayDyn;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-type Arr<'py> = Bound<'py, PyArrayDyn<f64>>;
+use crate::convert::Arr;
 
 /// A reconstruction: `P (m, 3, 4)` mapping homogeneous world points to pixels (NaN blocks for
 /// unreconstructed views), `X (n, 4)` homogeneous points (NaN rows for unreconstructed

@@ -9,11 +9,10 @@ use mvg_core::estimate::quadrifocal::cameras_from_quadrifocal;
 use mvg_core::estimate::trifocal::cameras_from_trifocal;
 use mvg_core::geom::Mat34;
 use mvg_core::tensor::{Quadrifocal, Trifocal};
-use numpy::PyArrayDyn;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
-type Arr<'py> = Bound<'py, PyArrayDyn<f64>>;
+use crate::convert::Arr;
 
 fn trifocal_arg(t: &ArrayIn<'_>) -> PyResult<Trifocal> {
     let (_, d) = read("T", t, &[Some(3), Some(3), Some(3)], false)?;

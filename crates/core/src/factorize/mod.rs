@@ -33,8 +33,13 @@
 
 pub mod balance;
 pub mod depths;
+pub mod projective;
 pub mod rank4;
 
 pub use balance::{balance_depths, balance_measurement, BalanceOptions, BalanceReport, Balancing};
 pub use depths::{chain_depths, chain_links, ChainPolicy, DepthChain, DepthLink};
+pub use projective::{
+    factorize, factorize_tracks, DepthStart, Factorization, FactorizeInfo, FactorizeNames,
+    FactorizeOptions,
+};
 pub use rank4::{rank4_factorize, Rank4, Rank4Method};

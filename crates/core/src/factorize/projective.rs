@@ -1,0 +1,800 @@
+//! Projective factorization of complete point tracks, end to end (Sturm–Triggs, ECCV'96 §3.3).
+//!
+//! 1. Standardize each image (`x' = T_i x`; Hartley by default, Triggs' unit box as an option).
+//! 2. Estimate the fundamental matrices of the chained view pairs (normalized 8-point with
+//!    rank-2 projection by default) and their epipoles.
+//! 3. Chain the projective depths `λ_ip` through the views ([`super::depths`]); or start from
+//!    the affine depths `λ = 1` without any fundamental matrix.
+//! 4. Build `W = [λ_ip x'_ip]`, balance it ([`super::balance`]).
+//! 5. Factorize `W ≈ P X` at rank 4 ([`super::rank4`]).
+//! 6. Optionally iterate: re-read the depths from the factorization, `λ_ip = x'ᵀ(P_i X_p)/‖x'‖²`
+//!    (the component of the reprojection along the measured ray), rebalance, refactorize,
+//!    keeping the iterate with the smallest image reprojection error.
+//! 7. Un-standardize, `P_i ← T_i⁻¹ P_i`, and orient the result (below).
+//!
+//! The result is a projective reconstruction in the input's pixel frame: `λ (u, v, 1)ᵀ = P_i X_p`
+//! up to a common 4×4 homography. Each `P_i` has unit Frobenius norm and each `X_p` unit norm;
+//! signs are chosen so that the projective depths `(P_i X_p)_3` are positive for most
+//! observations (first each point against the cameras, then each camera against the points).
+
+use super::balance::{
+    balance_depths, balance_measurement, BalanceOptions, BalanceReport, Balancing,
+};
+use super::depths::{chain_depths, chain_links, ChainPolicy, DepthLink};
+use super::rank4::{rank4_factorize, Rank4, Rank4Method};
+use crate::error::{MvgError, Result};
+use crate::estimate::{estimate_fundamental, EstimateOptions};
+use crate::geom::{Mat34, Vec2, Vec3, Vec4};
+use crate::reconstruction::{Frame, Reconstruction, ViewCamera};
+use crate::standardize::{transform_for, unit_norm, ImageTransform, Standardization};
+use crate::tracks::Tracks;
+use nalgebra::DMatrix;
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+
+/// Where the projective depths start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DepthStart {
+    /// Chained from fundamental matrices and epipoles (the papers' method).
+    #[default]
+    Chain,
+    /// `λ_ip = 1` (the affine depths), with no fundamental matrix; needs iterations.
+    Affine,
+}
+
+impl DepthStart {
+    /// `"chain"` or `"affine"`.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            DepthStart::Chain => "chain",
+            DepthStart::Affine => "affine",
+        }
+    }
+}
+
+/// Options of [`factorize`]. The defaults are the ECCV'96 algorithm: Hartley standardization,
+/// serial chain of 8-point fundamental matrices, balancing of `W`, one factorization.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FactorizeOptions {
+    /// Per-image standardization (default Hartley; `None` for the papers' ablation).
+    pub standardization: Standardization,
+    /// How the views are chained for depth recovery (default serial).
+    pub chain: ChainPolicy,
+    /// Estimator of each chained fundamental matrix: `"8point"` (default), `"optimal"` or
+    /// `"robust"`, as in [`crate::estimate::estimate_fundamental`].
+    pub pair_method: String,
+    /// Image noise σ in px, for the optimal and robust pair estimators.
+    pub sigma_px: f64,
+    /// Seed of the robust pair estimator.
+    pub seed: u64,
+    /// Where the depths start (default [`DepthStart::Chain`]).
+    pub start: DepthStart,
+    /// Balancing of `W` before each factorization (default [`Balancing::Measurement`]).
+    pub balancing: Balancing,
+    /// Stopping rule of the balancing.
+    pub balance: BalanceOptions,
+    /// The rank-4 method (default automatic by size).
+    pub rank4: Rank4Method,
+    /// Refinement iterations after the first factorization (0 = one-shot, the default).
+    pub iterations: usize,
+    /// Stop iterating when the mean reprojection error changes by less than this fraction.
+    pub tolerance: f64,
+}
+
+impl Default for FactorizeOptions {
+    fn default() -> Self {
+        FactorizeOptions {
+            standardization: Standardization::Hartley,
+            chain: ChainPolicy::Serial,
+            pair_method: "8point".into(),
+            sigma_px: 1.0,
+            seed: 0,
+            start: DepthStart::Chain,
+            balancing: Balancing::Measurement,
+            balance: BalanceOptions::default(),
+            rank4: Rank4Method::Auto,
+            iterations: 0,
+            tolerance: 1e-6,
+        }
+    }
+}
+
+/// Option values given by name, as the CLI and Python take them; [`FactorizeNames::resolve`]
+/// turns them into [`FactorizeOptions`] with one error per bad name.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FactorizeNames<'a> {
+    /// `hartley`, `unit_box` or `none`.
+    pub standardization: &'a str,
+    /// `serial`, `parallel` or `tree`.
+    pub chain: &'a str,
+    /// The key view of the parallel chain.
+    pub key: usize,
+    /// `chain` or `affine`.
+    pub start: &'a str,
+    /// `measurement`, `depths` or `none`.
+    pub balancing: &'a str,
+    /// `auto`, `svd` or `subspace`.
+    pub rank4: &'a str,
+}
+
+impl Default for FactorizeNames<'_> {
+    fn default() -> Self {
+        FactorizeNames {
+            standardization: "hartley",
+            chain: "serial",
+            key: 0,
+            start: "chain",
+            balancing: "measurement",
+            rank4: "auto",
+        }
+    }
+}
+
+impl FactorizeNames<'_> {
+    /// Set the named fields of `opts`; an unknown name is an invalid-input error naming the
+    /// option and the accepted values.
+    pub fn resolve(&self, opts: &mut FactorizeOptions) -> Result<()> {
+        let bad = |what: &str, got: &str, accepted: &str| {
+            MvgError::argument(
+                what,
+                format!("unknown value {got:?}; use one of {accepted}"),
+            )
+        };
+        opts.standardization = match self.standardization.to_ascii_lowercase().as_str() {
+            "hartley" => Standardization::Hartley,
+            "unit_box" => Standardization::TriggsUnitBox,
+            "none" => Standardization::None,
+            other => return Err(bad("standardization", other, "hartley, unit_box, none")),
+        };
+        opts.chain = match self.chain.to_ascii_lowercase().as_str() {
+            "serial" => ChainPolicy::Serial,
+            "parallel" => ChainPolicy::Parallel { key: self.key },
+            "tree" => ChainPolicy::SpanningTree,
+            other => return Err(bad("chain", other, "serial, parallel, tree")),
+        };
+        opts.start = match self.start.to_ascii_lowercase().as_str() {
+            "chain" => DepthStart::Chain,
+            "affine" => DepthStart::Affine,
+            other => return Err(bad("start", other, "chain, affine")),
+        };
+        opts.balancing = Balancing::parse(self.balancing)
+            .ok_or_else(|| bad("balancing", self.balancing, "measurement, depths, none"))?;
+        opts.rank4 = match self.rank4.to_ascii_lowercase().as_str() {
+            "auto" => Rank4Method::Auto,
+            "svd" => Rank4Method::Svd,
+            "subspace" => Rank4Method::subspace_default(),
+            other => return Err(bad("rank4", other, "auto, svd, subspace")),
+        };
+        Ok(())
+    }
+}
+
+/// σ4/σ5 below which `W` is reported as far from rank 4 (inconsistent depths).
+pub const RANK_GAP_WARNING: f64 = 10.0;
+
+/// Diagnostics of one factorization.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct FactorizeInfo {
+    /// Number of views `m`.
+    pub views: usize,
+    /// Number of points `n`.
+    pub points: usize,
+    /// The standardization applied.
+    pub standardization: &'static str,
+    /// The depth start (`chain` or `affine`).
+    pub start: &'static str,
+    /// The chain policy (`serial`, `parallel`, `tree`), when the depths were chained.
+    pub chain: Option<&'static str>,
+    /// The chained view pairs `(parent, child)`.
+    pub links: Vec<(usize, usize)>,
+    /// Depth transfers with the point at the child's epipole.
+    pub ill_conditioned_transfers: usize,
+    /// The balancing scheme.
+    pub balancing: &'static str,
+    /// The last balancing's report.
+    pub balance: BalanceReport,
+    /// `svd` or `subspace`.
+    pub rank4_method: &'static str,
+    /// The leading singular values of the final balanced `W` (up to 6).
+    pub singular_values: Vec<f64>,
+    /// `σ1/σ4` of the final `W`.
+    pub conditioning: f64,
+    /// `σ4/σ5` of the final `W` (`+∞` serialized as `null`).
+    pub rank_gap: f64,
+    /// `‖W − P X‖_F / ‖W‖_F` of the final balanced `W`.
+    pub relative_residual: f64,
+    /// Factorizations run (1 + refinement iterations).
+    pub factorizations: usize,
+    /// Mean image reprojection error after each factorization (px).
+    pub history_px: Vec<f64>,
+    /// Mean Euclidean distance between each measured point and its reprojection (px): the
+    /// Sturm–Triggs "2D error".
+    pub mean_error_px: f64,
+    /// `sqrt(E / 2V)` (px), E the sum of squared residuals, V the observations.
+    pub normalized_cost_px: f64,
+    /// `sqrt(E / V)` (px).
+    pub rms_point_px: f64,
+    /// Observations with a negative projective depth after orientation.
+    pub negative_depths: usize,
+    /// What to be wary of (far from rank 4, ill-conditioned transfers, …).
+    pub warnings: Vec<String>,
+}
+
+/// A projective reconstruction from factorization.
+#[derive(Debug, Clone)]
+pub struct Factorization {
+    /// Cameras `P_i` (pixels), unit Frobenius norm.
+    pub cameras: Vec<Mat34>,
+    /// Points `X_p`, unit norm.
+    pub points: Vec<Vec4>,
+    /// The projective depths `λ_ip = (P_i X_p)_3` of the returned cameras and points.
+    pub depths: DMatrix<f64>,
+    /// Diagnostics.
+    pub info: FactorizeInfo,
+}
+
+impl Factorization {
+    /// As a [`Reconstruction`] in the projective frame, with the reprojection figures in its
+    /// stats.
+    pub fn to_reconstruction(&self) -> Reconstruction {
+        let mut stats = BTreeMap::new();
+        let obs = self.info.views * self.info.points;
+        stats.insert("observations".into(), serde_json::json!(obs));
+        stats.insert(
+            "normalized_cost_px".into(),
+            serde_json::json!(self.info.normalized_cost_px),
+        );
+        stats.insert(
+            "rms_point_px".into(),
+            serde_json::json!(self.info.rms_point_px),
+        );
+        stats.insert(
+            "mean_error_px".into(),
+            serde_json::json!(self.info.mean_error_px),
+        );
+        stats.insert("method".into(), serde_json::json!("factorization"));
+        Reconstruction {
+            frame: Frame::Projective,
+            cameras: self
+                .cameras
+                .iter()
+                .map(|p| Some(ViewCamera::projective(*p)))
+                .collect(),
+            points: self.points.iter().map(|x| Some(*x)).collect(),
+            stats,
+        }
+    }
+}
+
+/// Projective factorization of complete tracks: `tracks` must be seen in every view.
+///
+/// Errors: a missing observation (invalid input naming the view and track; incomplete tracks
+/// need the missing-data factorization) and the errors of [`factorize`].
+pub fn factorize_tracks(tracks: &Tracks, opts: &FactorizeOptions) -> Result<Factorization> {
+    let (m, n) = (tracks.views(), tracks.tracks());
+    let mut x = vec![Vec::with_capacity(n); m];
+    for (i, xi) in x.iter_mut().enumerate() {
+        for p in 0..n {
+            match tracks.get(i, p) {
+                Some(v) => xi.push(v),
+                None => {
+                    return Err(MvgError::argument(
+                        "tracks",
+                        format!(
+                            "track {p} is not seen in view {i}: factorization needs complete tracks (drop incomplete tracks or use a missing-data method)"
+                        ),
+                    ))
+                }
+            }
+        }
+    }
+    factorize(&x, opts)
+}
+
+/// Projective factorization of `x[i][p]`, the pixel observation of point `p` in view `i`
+/// (`m ≥ 2` views, the same `n` points in each), as described in the module documentation.
+///
+/// Errors: fewer than 2 views, ragged or non-finite points, fewer than 8 points for the chain
+/// start (4 for the affine start), a bad option (invalid input); degenerate images (all
+/// points coincide), a failed pair estimate, or a measurement matrix of rank below 4
+/// (degenerate). Weak results (σ4/σ5 below [`RANK_GAP_WARNING`], transfers at an epipole,
+/// negative depths) are flagged in `info.warnings`.
+pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorization> {
+    let m = x.len();
+    let n = x.first().map_or(0, |v| v.len());
+    check_input(x, opts)?;
+    let transforms: Vec<ImageTransform> = x
+        .iter()
+        .map(|xi| transform_for(opts.standardization, xi.iter().copied()))
+        .collect::<Result<_>>()?;
+    let unit = opts.standardization == Standardization::TriggsUnitBox;
+    let xs: Vec<Vec<Vec3>> = x
+        .iter()
+        .zip(&transforms)
+        .map(|(xi, t)| {
+            xi.iter()
+                .map(|p| {
+                    let h = t.apply(&Vec3::new(p.x, p.y, 1.0));
+                    if unit {
+                        unit_norm(&h)
+                    } else {
+                        h
+                    }
+                })
+                .collect()
+        })
+        .collect();
+
+    let mut warnings = Vec::new();
+    let (mut depths, links, ill) = match opts.start {
+        DepthStart::Affine => (DMatrix::from_element(m, n, 1.0), Vec::new(), 0),
+        DepthStart::Chain => {
+            let pairs = chain_links(m, opts.chain)?;
+            let root = pairs[0].0;
+            let links = estimate_links(x, &transforms, &pairs, opts)?;
+            let chain = chain_depths(&xs, root, &links)?;
+            (chain.depths, pairs, chain.ill_conditioned)
+        }
+    };
+    if ill > 0 {
+        warnings.push(format!(
+            "{ill} depth transfers had the point at an epipole (points near the baseline): their depths are unreliable"
+        ));
+    }
+
+    let mut best: Option<(f64, Step)> = None;
+    let mut history = Vec::new();
+    let mut factorizations = 0;
+    loop {
+        let step = factorize_once(&xs, &depths, opts)?;
+        factorizations += 1;
+        let (cams, pts) = unstandardize(&step.rank4, &transforms);
+        let err = mean_error(x, &cams, &pts);
+        history.push(err);
+        let improved = best.as_ref().is_none_or(|(e, _)| err < *e);
+        let previous = best.as_ref().map(|(e, _)| *e);
+        let next = reprojected_depths(&xs, &step.rank4);
+        if improved {
+            best = Some((err, step));
+        }
+        if factorizations > opts.iterations {
+            break;
+        }
+        if let Some(prev) = previous {
+            if (prev - err).abs() <= opts.tolerance * prev.max(f64::MIN_POSITIVE) {
+                break;
+            }
+        }
+        depths = next;
+    }
+    let (_, step) = best.expect("at least one factorization ran");
+    let (cams, pts) = unstandardize(&step.rank4, &transforms);
+    let (cameras, points, depths) = orient(cams, pts);
+    let negative = depths.iter().filter(|d| **d < 0.0).count();
+    let stats = reprojection(x, &cameras, &points);
+    let r4 = &step.rank4;
+    let rank_gap = r4.rank_gap();
+    if rank_gap < RANK_GAP_WARNING {
+        warnings.push(format!(
+            "the measurement matrix is far from rank 4 (σ4/σ5 = {rank_gap:.3}): the projective depths are inconsistent — typical of forward motion or points near the baseline; try another chain, iterations, or bundle adjustment"
+        ));
+    }
+    if negative > 0 {
+        warnings.push(format!(
+            "{negative} of {} observations have a negative projective depth",
+            m * n
+        ));
+    }
+    let info = FactorizeInfo {
+        views: m,
+        points: n,
+        standardization: match opts.standardization {
+            Standardization::None => "none",
+            Standardization::Hartley => "hartley",
+            Standardization::TriggsUnitBox => "unit_box",
+        },
+        start: opts.start.as_str(),
+        chain: (opts.start == DepthStart::Chain).then(|| opts.chain.as_str()),
+        links,
+        ill_conditioned_transfers: ill,
+        balancing: opts.balancing.as_str(),
+        balance: step.balance,
+        rank4_method: match r4.method_used {
+            Rank4Method::Subspace { .. } => "subspace",
+            _ => "svd",
+        },
+        singular_values: r4.singular_values.iter().take(6).copied().collect(),
+        conditioning: r4.conditioning(),
+        rank_gap,
+        relative_residual: r4.relative_residual(),
+        factorizations,
+        history_px: history,
+        mean_error_px: stats.0,
+        normalized_cost_px: stats.1,
+        rms_point_px: stats.2,
+        negative_depths: negative,
+        warnings,
+    };
+    Ok(Factorization {
+        cameras,
+        points,
+        depths,
+        info,
+    })
+}
+
+fn check_input(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<()> {
+    let m = x.len();
+    if m < 2 {
+        return Err(MvgError::argument(
+            "x",
+            format!("factorization needs at least 2 views, got {m}"),
+        ));
+    }
+    let n = x[0].len();
+    if let Some(i) = x.iter().position(|v| v.len() != n) {
+        return Err(MvgError::argument(
+            "x",
+            format!(
+                "view {i} has {} points but view 0 has {n}: tracks must be complete",
+                x[i].len()
+            ),
+        ));
+    }
+    let min = if opts.start == DepthStart::Chain {
+        8
+    } else {
+        4
+    };
+    if n < min {
+        return Err(MvgError::argument(
+            "x",
+            format!(
+                "the {} start needs at least {min} points, got {n}",
+                opts.start.as_str()
+            ),
+        ));
+    }
+    for (i, v) in x.iter().enumerate() {
+        if let Some(p) = v.iter().position(|p| !(p.x.is_finite() && p.y.is_finite())) {
+            return Err(MvgError::argument(
+                "x",
+                format!("point {p} of view {i} is not finite"),
+            ));
+        }
+    }
+    if !(opts.tolerance.is_finite() && opts.tolerance >= 0.0) {
+        return Err(MvgError::argument(
+            "tolerance",
+            format!("must be finite and ≥ 0, got {}", opts.tolerance),
+        ));
+    }
+    if !(opts.sigma_px.is_finite() && opts.sigma_px > 0.0) {
+        return Err(MvgError::argument(
+            "sigma",
+            format!("must be finite and > 0, got {}", opts.sigma_px),
+        ));
+    }
+    Ok(())
+}
+
+/// `F_{child,parent}` of each chained pair, estimated in pixels and expressed in the
+/// standardized frames, `F' = T_childᵀ⁻¹ F T_parent⁻¹`; pairs run in parallel, in order.
+fn estimate_links(
+    x: &[Vec<Vec2>],
+    transforms: &[ImageTransform],
+    pairs: &[(usize, usize)],
+    opts: &FactorizeOptions,
+) -> Result<Vec<DepthLink>> {
+    let mut est = EstimateOptions {
+        sigma_px: opts.sigma_px,
+        ..EstimateOptions::default()
+    };
+    est.robust.seed = opts.seed;
+    pairs
+        .par_iter()
+        .map(|&(i, j)| {
+            let f = estimate_fundamental(&x[i], &x[j], &opts.pair_method, &est)
+                .map_err(|e| match e {
+                    MvgError::Degenerate { what, fix } => MvgError::degenerate(
+                        format!("fundamental matrix of views {i} → {j}: {what}"),
+                        fix,
+                    ),
+                    other => other,
+                })?
+                .model;
+            let f_std = transforms[j].t_inv.transpose() * f * transforms[i].t_inv;
+            DepthLink::from_fundamental(i, j, f_std / f_std.norm())
+        })
+        .collect()
+}
+
+/// One balanced factorization.
+struct Step {
+    rank4: Rank4,
+    balance: BalanceReport,
+}
+
+fn factorize_once(
+    xs: &[Vec<Vec3>],
+    depths: &DMatrix<f64>,
+    opts: &FactorizeOptions,
+) -> Result<Step> {
+    let (m, n) = depths.shape();
+    let mut lambda = depths.clone();
+    let mut report = BalanceReport::none();
+    if opts.balancing == Balancing::Depths {
+        report = balance_depths(&mut lambda, &opts.balance)?;
+    }
+    let mut w = DMatrix::<f64>::zeros(3 * m, n);
+    for i in 0..m {
+        for p in 0..n {
+            let y = xs[i][p] * lambda[(i, p)];
+            for r in 0..3 {
+                w[(3 * i + r, p)] = y[r];
+            }
+        }
+    }
+    if opts.balancing == Balancing::Measurement {
+        report = balance_measurement(&mut w, 1, &opts.balance)?;
+    }
+    Ok(Step {
+        rank4: rank4_factorize(&w, opts.rank4)?,
+        balance: report,
+    })
+}
+
+/// The depths read from a factorization: the component of `P_i X_p` along `x'_ip`.
+fn reprojected_depths(xs: &[Vec<Vec3>], r4: &Rank4) -> DMatrix<f64> {
+    let m = xs.len();
+    let n = xs[0].len();
+    DMatrix::from_fn(m, n, |i, p| {
+        let y = r4.p.fixed_view::<3, 4>(3 * i, 0) * r4.x.fixed_view::<4, 1>(0, p);
+        xs[i][p].dot(&y) / xs[i][p].norm_squared()
+    })
+}
+
+fn unstandardize(r4: &Rank4, transforms: &[ImageTransform]) -> (Vec<Mat34>, Vec<Vec4>) {
+    let cams = transforms
+        .iter()
+        .enumerate()
+        .map(|(i, t)| t.unstandardize_camera(&r4.p.fixed_view::<3, 4>(3 * i, 0).into_owned()))
+        .collect();
+    let pts = (0..r4.x.ncols())
+        .map(|p| r4.x.fixed_view::<4, 1>(0, p).into_owned())
+        .collect();
+    (cams, pts)
+}
+
+/// Unit norms and the sign convention of the module documentation; returns the depths.
+fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>, DMatrix<f64>) {
+    for p in cams.iter_mut() {
+        *p /= p.norm();
+    }
+    for x in pts.iter_mut() {
+        *x /= x.norm();
+    }
+    let depth = |p: &Mat34, x: &Vec4| (p.row(2) * x)[0];
+    for x in pts.iter_mut() {
+        let positive = cams.iter().filter(|p| depth(p, x) > 0.0).count();
+        if 2 * positive < cams.len() {
+            *x = -*x;
+        }
+    }
+    for p in cams.iter_mut() {
+        let positive = pts.iter().filter(|x| depth(p, x) > 0.0).count();
+        if 2 * positive < pts.len() {
+            *p = -*p;
+        }
+    }
+    let d = DMatrix::from_fn(cams.len(), pts.len(), |i, k| depth(&cams[i], &pts[k]));
+    (cams, pts, d)
+}
+
+fn project(p: &Mat34, x: &Vec4) -> Vec2 {
+    let y = p * x;
+    Vec2::new(y.x / y.z, y.y / y.z)
+}
+
+fn mean_error(x: &[Vec<Vec2>], cams: &[Mat34], pts: &[Vec4]) -> f64 {
+    reprojection(x, cams, pts).0
+}
+
+/// (mean Euclidean error, `sqrt(E/2V)`, `sqrt(E/V)`) in px; a reprojection at infinity counts
+/// as an infinite error.
+fn reprojection(x: &[Vec<Vec2>], cams: &[Mat34], pts: &[Vec4]) -> (f64, f64, f64) {
+    let (mut sum, mut sq, mut v) = (0.0, 0.0, 0usize);
+    for (i, p) in cams.iter().enumerate() {
+        for (k, xw) in pts.iter().enumerate() {
+            let d = (project(p, xw) - x[i][k]).norm();
+            let d = if d.is_finite() { d } else { f64::INFINITY };
+            sum += d;
+            sq += d * d;
+            v += 1;
+        }
+    }
+    let v = v as f64;
+    (sum / v, (sq / (2.0 * v)).sqrt(), (sq / v).sqrt())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics::{align_projective, transform_point};
+    use crate::synth::{sturm_triggs, Motion, Noise, SynthOptions};
+
+    fn scene(motion: Motion, views: usize, sigma: f64, seed: u64) -> crate::synth::Scene {
+        let noise = if sigma > 0.0 {
+            Noise::Gaussian { sigma }
+        } else {
+            Noise::None
+        };
+        sturm_triggs(
+            motion,
+            &SynthOptions::seeded(seed)
+                .with_views(views)
+                .with_noise(noise),
+        )
+        .unwrap()
+    }
+
+    fn observations(s: &crate::synth::Scene) -> Vec<Vec<Vec2>> {
+        let t = &s.tracks;
+        (0..t.views())
+            .map(|i| (0..t.tracks()).map(|p| t.get(i, p).unwrap()).collect())
+            .collect()
+    }
+
+    /// 3D error in % of the sphere diameter after a projective alignment to the truth.
+    fn error_3d(f: &Factorization, s: &crate::synth::Scene) -> f64 {
+        let truth: Vec<_> = s.points.clone();
+        let h = align_projective(&f.points, &truth).unwrap();
+        let rms = (f
+            .points
+            .iter()
+            .zip(&truth)
+            .map(|(x, t)| (transform_point(&h, x).unwrap() - t).norm_squared())
+            .sum::<f64>()
+            / truth.len() as f64)
+            .sqrt();
+        100.0 * rms / (2.0 * crate::synth::protocol_b::SPHERE_RADIUS)
+    }
+
+    #[test]
+    fn noise_free_scenes_are_reconstructed_exactly() {
+        for motion in [Motion::Lateral, Motion::Circular, Motion::Toward] {
+            for chain in [ChainPolicy::Serial, ChainPolicy::Parallel { key: 4 }] {
+                let s = scene(motion, 10, 0.0, 3);
+                let opts = FactorizeOptions {
+                    chain,
+                    ..FactorizeOptions::default()
+                };
+                let f = factorize_tracks(&s.tracks, &opts).unwrap();
+                assert!(
+                    f.info.mean_error_px < 1e-6,
+                    "{motion:?} {chain:?}: {}",
+                    f.info.mean_error_px
+                );
+                assert!(f.info.rank_gap > 1e6, "{motion:?}: {}", f.info.rank_gap);
+                assert_eq!(f.info.negative_depths, 0, "{motion:?}");
+                assert!(error_3d(&f, &s) < 1e-6, "{motion:?}: {}", error_3d(&f, &s));
+                for p in &f.cameras {
+                    assert!((p.norm() - 1.0).abs() < 1e-12);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn noisy_lateral_and_circular_motion_reach_noise_level_and_toward_is_flagged_worse() {
+        let mut err = BTreeMap::new();
+        for motion in [Motion::Lateral, Motion::Circular, Motion::Toward] {
+            let (mut e2, mut e3) = (0.0, 0.0);
+            for seed in 0..5 {
+                let s = scene(motion, 10, 1.0, seed);
+                let f = factorize_tracks(&s.tracks, &FactorizeOptions::default()).unwrap();
+                e2 += f.info.mean_error_px / 5.0;
+                e3 += error_3d(&f, &s) / 5.0;
+                if motion != Motion::Toward {
+                    // ECCV'96: σ1/σ4 < 2 and σ4/σ5 > 100 for lateral motion.
+                    assert!(f.info.rank_gap > 50.0, "{motion:?} {seed}: {:?}", f.info);
+                }
+            }
+            err.insert(format!("{motion:?}"), (e2, e3));
+        }
+        for m in ["Lateral", "Circular"] {
+            let (e2, e3) = err[m];
+            // 2D error of the order of the noise (1 px Gaussian: mean distance ≈ 1.25 px for
+            // pure noise; the fit absorbs part of it).
+            assert!(e2 > 0.3 && e2 < 2.0, "{m}: 2D {e2}");
+            assert!(e3 < 2.0, "{m}: 3D {e3} %");
+        }
+        assert!(err["Toward"].1 > 3.0 * err["Lateral"].1, "{err:?}");
+    }
+
+    #[test]
+    fn iterations_from_affine_depths_converge_and_improve_on_one_shot() {
+        let s = scene(Motion::Circular, 10, 0.0, 7);
+        let opts = FactorizeOptions {
+            start: DepthStart::Affine,
+            iterations: 300,
+            tolerance: 0.0,
+            ..FactorizeOptions::default()
+        };
+        let f = factorize_tracks(&s.tracks, &opts).unwrap();
+        assert!(f.info.mean_error_px < 1e-3, "{:?}", f.info.history_px);
+        let h = &f.info.history_px;
+        assert!(h[h.len() - 1] < 1e-2 * h[0], "{h:?}");
+        let s = scene(Motion::Lateral, 10, 1.0, 2);
+        let one = factorize_tracks(&s.tracks, &FactorizeOptions::default()).unwrap();
+        let it = factorize_tracks(
+            &s.tracks,
+            &FactorizeOptions {
+                iterations: 20,
+                ..FactorizeOptions::default()
+            },
+        )
+        .unwrap();
+        assert!(it.info.mean_error_px <= one.info.mean_error_px);
+        assert!(it.info.factorizations > 1);
+    }
+
+    #[test]
+    fn standardization_matters_and_bad_input_is_refused() {
+        let s = scene(Motion::Lateral, 10, 0.5, 1);
+        let good = factorize_tracks(&s.tracks, &FactorizeOptions::default()).unwrap();
+        let raw = factorize_tracks(
+            &s.tracks,
+            &FactorizeOptions {
+                standardization: Standardization::None,
+                ..FactorizeOptions::default()
+            },
+        );
+        if let Ok(raw) = raw {
+            assert!(
+                raw.info.mean_error_px > 3.0 * good.info.mean_error_px,
+                "{} vs {}",
+                raw.info.mean_error_px,
+                good.info.mean_error_px
+            );
+        }
+        let unit = factorize_tracks(
+            &s.tracks,
+            &FactorizeOptions {
+                standardization: Standardization::TriggsUnitBox,
+                ..FactorizeOptions::default()
+            },
+        )
+        .unwrap();
+        assert!(unit.info.mean_error_px < 2.0 * good.info.mean_error_px);
+        let x = observations(&s);
+        assert!(factorize(&x[..1], &FactorizeOptions::default()).is_err());
+        let short: Vec<Vec<Vec2>> = x.iter().map(|v| v[..7].to_vec()).collect();
+        assert!(factorize(&short, &FactorizeOptions::default()).is_err());
+        let mut ragged = x.clone();
+        ragged[3].pop();
+        assert!(factorize(&ragged, &FactorizeOptions::default()).is_err());
+        let mut bad = x.clone();
+        bad[2][5].x = f64::NAN;
+        assert!(factorize(&bad, &FactorizeOptions::default()).is_err());
+        let mut t = s.tracks.clone();
+        t.clear(4, 9);
+        let e = factorize_tracks(&t, &FactorizeOptions::default()).unwrap_err();
+        assert!(e.to_string().contains("track 9"), "{e}");
+    }
+
+    #[test]
+    fn result_is_thread_count_independent() {
+        let s = scene(Motion::Circular, 12, 1.0, 5);
+        let run = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| factorize_tracks(&s.tracks, &FactorizeOptions::default()).unwrap())
+        };
+        let (a, b) = (run(1), run(2));
+        assert_eq!(a.cameras, b.cameras);
+        assert_eq!(a.points, b.points);
+    }
+}
