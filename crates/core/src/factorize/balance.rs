@@ -96,20 +96,34 @@ impl BalanceReport {
     }
 }
 
-/// Alternately scale row blocks and column blocks of `a` so that each row block has squared
-/// norm `row_target` and each column block `col_target` (the two totals must agree for a fixed
-/// point to exist); `row_block`, `col_block` are the block sizes. Columns first, as in the
-/// papers.
-fn alternate(
-    a: &mut DMatrix<f64>,
-    row_block: usize,
-    col_block: usize,
+/// Scale factors that balance a matrix whose blocks have the squared norms `norms`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BalanceScales {
+    /// One factor per row block (image).
+    pub rows: Vec<f64>,
+    /// One factor per column block (point, or line).
+    pub cols: Vec<f64>,
+    /// What the iteration did.
+    pub report: BalanceReport,
+}
+
+/// Balancing factors from the block squared norms alone: `norms[(i, b)]` is the squared norm
+/// of block `(i, b)` of the matrix to balance, which after scaling becomes
+/// `rows[i]² cols[b]² norms[(i, b)]`. Alternately (columns first, as in the papers) each column
+/// block is brought to squared norm `col_target` and each row block to `row_target` (the two
+/// totals must agree for a fixed point to exist), until every factor of a sweep is within
+/// `opts.tolerance` of 1.
+///
+/// A sweep costs `O(rows · cols)` of the (small) norm matrix and never touches the matrix
+/// itself: balancing `W` (`3m × n`) works on its `m × n` matrix of triplet norms.
+pub fn balance_scales(
+    norms: &DMatrix<f64>,
     row_target: f64,
     col_target: f64,
     opts: &BalanceOptions,
     what: &str,
-) -> Result<BalanceReport> {
-    let (rows, cols) = a.shape();
+) -> Result<BalanceScales> {
+    let (rows, cols) = norms.shape();
     if !(opts.tolerance.is_finite() && opts.tolerance > 0.0) || opts.max_sweeps == 0 {
         return Err(MvgError::argument(
             "balance options",
@@ -119,6 +133,87 @@ fn alternate(
             ),
         ));
     }
+    if rows == 0 || cols == 0 {
+        return Err(MvgError::argument(what, "nothing to balance"));
+    }
+    if let Some(k) = norms.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+        return Err(MvgError::argument(
+            what,
+            format!("block ({}, {}) is not finite", k % rows, k / rows),
+        ));
+    }
+    // Work on the squared factors: the block norms scale with r_i² c_b².
+    let mut r2 = vec![1.0; rows];
+    let mut c2 = vec![1.0; cols];
+    let mut row_sums = vec![0.0; rows];
+    let mut report = BalanceReport {
+        sweeps: 0,
+        last_change: f64::INFINITY,
+        converged: false,
+    };
+    while report.sweeps < opts.max_sweeps {
+        let mut change: f64 = 0.0;
+        for (b, c) in c2.iter_mut().enumerate() {
+            let sq = *c
+                * norms
+                    .column(b)
+                    .iter()
+                    .zip(&r2)
+                    .map(|(n, r)| n * r)
+                    .sum::<f64>();
+            if sq <= 0.0 {
+                return Err(MvgError::degenerate(
+                    format!("{what}: column block {b} is zero (a point with all depths zero)"),
+                    "remove the point or re-estimate its depths from better-conditioned view pairs",
+                ));
+            }
+            let f2 = col_target / sq;
+            change = change.max((f2.sqrt() - 1.0).abs());
+            *c *= f2;
+        }
+        // Row sums by a pass over the columns (the norm matrix is column-major).
+        row_sums.iter_mut().for_each(|v| *v = 0.0);
+        for (col, c) in norms.column_iter().zip(&c2) {
+            for (acc, n) in row_sums.iter_mut().zip(col.iter()) {
+                *acc += n * c;
+            }
+        }
+        for (i, (r, sum)) in r2.iter_mut().zip(&row_sums).enumerate() {
+            let sq = *r * sum;
+            if sq <= 0.0 {
+                return Err(MvgError::degenerate(
+                    format!("{what}: row block {i} is zero (an image with all depths zero)"),
+                    "check that the image's fundamental matrix and epipole are not degenerate",
+                ));
+            }
+            let f2 = row_target / sq;
+            change = change.max((f2.sqrt() - 1.0).abs());
+            *r *= f2;
+        }
+        report.sweeps += 1;
+        report.last_change = change;
+        if change <= opts.tolerance {
+            report.converged = true;
+            break;
+        }
+    }
+    Ok(BalanceScales {
+        rows: r2.iter().map(|v| v.sqrt()).collect(),
+        cols: c2.iter().map(|v| v.sqrt()).collect(),
+        report,
+    })
+}
+
+/// Balance `a` in place by blocks of `row_block × col_block` entries (see [`balance_scales`]).
+fn balance_blocks(
+    a: &mut DMatrix<f64>,
+    row_block: usize,
+    col_block: usize,
+    targets: (f64, f64),
+    opts: &BalanceOptions,
+    what: &str,
+) -> Result<BalanceReport> {
+    let (rows, cols) = a.shape();
     if rows == 0 || cols == 0 || rows % row_block != 0 || cols % col_block != 0 {
         return Err(MvgError::argument(
             what,
@@ -133,49 +228,23 @@ fn alternate(
             format!("entry ({}, {}) is not finite", k % rows, k / rows),
         ));
     }
-    let mut report = BalanceReport {
-        sweeps: 0,
-        last_change: f64::INFINITY,
-        converged: false,
-    };
-    while report.sweeps < opts.max_sweeps {
-        let mut change: f64 = 0.0;
-        for b in 0..cols / col_block {
-            let c0 = b * col_block;
-            let sq: f64 = (c0..c0 + col_block)
-                .map(|c| a.column(c).norm_squared())
-                .sum();
-            if sq <= 0.0 {
-                return Err(MvgError::degenerate(
-                    format!("{what}: column block {b} is zero (a point with all depths zero)"),
-                    "remove the point or re-estimate its depths from better-conditioned view pairs",
-                ));
-            }
-            let f = (col_target / sq).sqrt();
-            change = change.max((f - 1.0).abs());
-            a.columns_mut(c0, col_block).scale_mut(f);
-        }
-        for b in 0..rows / row_block {
-            let r0 = b * row_block;
-            let sq: f64 = (r0..r0 + row_block).map(|r| a.row(r).norm_squared()).sum();
-            if sq <= 0.0 {
-                return Err(MvgError::degenerate(
-                    format!("{what}: row block {b} is zero (an image with all depths zero)"),
-                    "check that the image's fundamental matrix and epipole are not degenerate",
-                ));
-            }
-            let f = (row_target / sq).sqrt();
-            change = change.max((f - 1.0).abs());
-            a.rows_mut(r0, row_block).scale_mut(f);
-        }
-        report.sweeps += 1;
-        report.last_change = change;
-        if change <= opts.tolerance {
-            report.converged = true;
-            break;
+    let (mb, nb) = (rows / row_block, cols / col_block);
+    let mut norms = DMatrix::<f64>::zeros(mb, nb);
+    for c in 0..cols {
+        let col = a.column(c);
+        for i in 0..mb {
+            norms[(i, c / col_block)] += col.rows(i * row_block, row_block).norm_squared();
         }
     }
-    Ok(report)
+    let s = balance_scales(&norms, targets.0, targets.1, opts, what)?;
+    for c in 0..cols {
+        let fc = s.cols[c / col_block];
+        let mut col = a.column_mut(c);
+        for (k, v) in col.iter_mut().enumerate() {
+            *v *= fc * s.rows[k / row_block];
+        }
+    }
+    Ok(s.report)
 }
 
 /// Balance the rescaled measurement matrix `W` (`3m × k`) in place: each group of
@@ -199,25 +268,24 @@ pub fn balance_measurement(
     }
     let (rows, cols) = w.shape();
     let row_target = (cols / column_group.max(1)) as f64 / (rows / 3).max(1) as f64;
-    alternate(
+    balance_blocks(
         w,
         3,
         column_group,
-        row_target,
-        1.0,
+        (row_target, 1.0),
         opts,
         "measurement matrix",
     )
 }
 
 /// Balance the depth matrix `Λ` (`m × n`, `λ_ip` of point `p` in image `i`) in place: each
-/// row to length `√n`, then each column to length `√m`, repeated until every factor of a sweep
+/// column to length `√m`, then each row to length `√n`, repeated until every factor of a sweep
 /// is within `opts.tolerance` of 1; all depths are then of order 1.
 ///
 /// Errors as [`balance_measurement`].
 pub fn balance_depths(lambda: &mut DMatrix<f64>, opts: &BalanceOptions) -> Result<BalanceReport> {
     let (m, n) = lambda.shape();
-    alternate(lambda, 1, 1, n as f64, m as f64, opts, "depth matrix")
+    balance_blocks(lambda, 1, 1, (n as f64, m as f64), opts, "depth matrix")
 }
 
 #[cfg(test)]

@@ -36,7 +36,10 @@ pub mod depths;
 pub mod projective;
 pub mod rank4;
 
-pub use balance::{balance_depths, balance_measurement, BalanceOptions, BalanceReport, Balancing};
+pub use balance::{
+    balance_depths, balance_measurement, balance_scales, BalanceOptions, BalanceReport,
+    BalanceScales, Balancing,
+};
 pub use depths::{chain_depths, chain_links, ChainPolicy, DepthChain, DepthLink};
 pub use projective::{
     factorize, factorize_tracks, DepthStart, Factorization, FactorizeInfo, FactorizeNames,

@@ -17,9 +17,7 @@
 //! signs are chosen so that the projective depths `(P_i X_p)_3` are positive for most
 //! observations (first each point against the cameras, then each camera against the points).
 
-use super::balance::{
-    balance_depths, balance_measurement, BalanceOptions, BalanceReport, Balancing,
-};
+use super::balance::{balance_depths, balance_scales, BalanceOptions, BalanceReport, Balancing};
 use super::depths::{chain_depths, chain_links, ChainPolicy, DepthLink};
 use super::rank4::{rank4_factorize, Rank4, Rank4Method};
 use crate::error::{MvgError, Result};
@@ -342,18 +340,19 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
         ));
     }
 
+    let unit = UnitDepths::new(&xs);
     let mut best: Option<(f64, Step)> = None;
     let mut history = Vec::new();
     let mut factorizations = 0;
     loop {
-        let step = factorize_once(&xs, &depths, opts)?;
+        let step = factorize_once(&unit, &depths, opts)?;
         factorizations += 1;
         let (cams, pts) = unstandardize(&step.rank4, &transforms);
         let err = mean_error(x, &cams, &pts);
         history.push(err);
         let improved = best.as_ref().is_none_or(|(e, _)| err < *e);
         let previous = best.as_ref().map(|(e, _)| *e);
-        let next = reprojected_depths(&xs, &step.rank4);
+        let next = reprojected_depths(&unit, &step.rank4);
         if improved {
             best = Some((err, step));
         }
@@ -516,27 +515,40 @@ struct Step {
 }
 
 fn factorize_once(
-    xs: &[Vec<Vec3>],
+    unit: &UnitDepths,
     depths: &DMatrix<f64>,
     opts: &FactorizeOptions,
 ) -> Result<Step> {
     let (m, n) = depths.shape();
     let mut lambda = depths.clone();
     let mut report = BalanceReport::none();
-    if opts.balancing == Balancing::Depths {
-        report = balance_depths(&mut lambda, &opts.balance)?;
-    }
-    let mut w = DMatrix::<f64>::zeros(3 * m, n);
-    for i in 0..m {
-        for p in 0..n {
-            let y = xs[i][p] * lambda[(i, p)];
-            for r in 0..3 {
-                w[(3 * i + r, p)] = y[r];
+    match opts.balancing {
+        Balancing::Depths => report = balance_depths(&mut lambda, &opts.balance)?,
+        Balancing::Measurement => {
+            // Balancing W needs only its m × n matrix of triplet norms λ² ‖x‖²: the factors
+            // are found on it and folded into the depths before W is built once.
+            let norms = lambda.zip_map(&unit.sq, |l, q| l * l * q);
+            let s = balance_scales(
+                &norms,
+                n as f64 / m as f64,
+                1.0,
+                &opts.balance,
+                "measurement matrix",
+            )?;
+            for (p, mut col) in lambda.column_iter_mut().enumerate() {
+                for (i, l) in col.iter_mut().enumerate() {
+                    *l *= s.rows[i] * s.cols[p];
+                }
             }
+            report = s.report;
         }
+        Balancing::None => {}
     }
-    if opts.balancing == Balancing::Measurement {
-        report = balance_measurement(&mut w, 1, &opts.balance)?;
+    let mut w = unit.w.clone();
+    for (mut col, lam) in w.column_iter_mut().zip(lambda.column_iter()) {
+        for (k, v) in col.iter_mut().enumerate() {
+            *v *= lam[k / 3];
+        }
     }
     Ok(Step {
         rank4: rank4_factorize(&w, opts.rank4)?,
@@ -544,14 +556,36 @@ fn factorize_once(
     })
 }
 
+/// The standardized points as the unit-depth measurement matrix `[x'_ip]` (`3m × n`) and their
+/// squared norms (`m × n`).
+struct UnitDepths {
+    w: DMatrix<f64>,
+    sq: DMatrix<f64>,
+}
+
+impl UnitDepths {
+    fn new(xs: &[Vec<Vec3>]) -> Self {
+        let (m, n) = (xs.len(), xs[0].len());
+        let w = DMatrix::from_fn(3 * m, n, |r, p| xs[r / 3][p][r % 3]);
+        let sq = DMatrix::from_fn(m, n, |i, p| xs[i][p].norm_squared());
+        UnitDepths { w, sq }
+    }
+}
+
 /// The depths read from a factorization: the component of `P_i X_p` along `x'_ip`.
-fn reprojected_depths(xs: &[Vec<Vec3>], r4: &Rank4) -> DMatrix<f64> {
-    let m = xs.len();
-    let n = xs[0].len();
-    DMatrix::from_fn(m, n, |i, p| {
-        let y = r4.p.fixed_view::<3, 4>(3 * i, 0) * r4.x.fixed_view::<4, 1>(0, p);
-        xs[i][p].dot(&y) / xs[i][p].norm_squared()
-    })
+fn reprojected_depths(unit: &UnitDepths, r4: &Rank4) -> DMatrix<f64> {
+    let (m, n) = unit.sq.shape();
+    let mut d = DMatrix::<f64>::zeros(m, n);
+    for p in 0..n {
+        let x = r4.x.fixed_view::<4, 1>(0, p);
+        let col = unit.w.column(p);
+        for i in 0..m {
+            let y = r4.p.fixed_view::<3, 4>(3 * i, 0) * x;
+            let dot = col[3 * i] * y.x + col[3 * i + 1] * y.y + col[3 * i + 2] * y.z;
+            d[(i, p)] = dot / unit.sq[(i, p)];
+        }
+    }
+    d
 }
 
 fn unstandardize(r4: &Rank4, transforms: &[ImageTransform]) -> (Vec<Mat34>, Vec<Vec4>) {
@@ -796,5 +830,82 @@ mod tests {
         let (a, b) = (run(1), run(2));
         assert_eq!(a.cameras, b.cameras);
         assert_eq!(a.points, b.points);
+    }
+}
+
+#[cfg(test)]
+mod stage_timing {
+    use super::*;
+    use crate::synth::{arc, ArcParams, Noise, SynthOptions};
+    use std::time::Instant;
+
+    /// Where the time of one 50 × 2000 factorization goes (run with `--ignored --nocapture`).
+    #[test]
+    #[ignore = "timing report, not a check"]
+    fn stage_times() {
+        let s = arc(
+            &ArcParams {
+                lines: 0,
+                ..ArcParams::default()
+            },
+            &SynthOptions::seeded(1)
+                .with_views(50)
+                .with_points(2000)
+                .with_noise(Noise::Uniform { half_width: 1.0 }),
+        )
+        .unwrap();
+        let x: Vec<Vec<Vec2>> = (0..50)
+            .map(|i| (0..2000).map(|p| s.tracks.get(i, p).unwrap()).collect())
+            .collect();
+        let opts = FactorizeOptions::default();
+        for _ in 0..3 {
+            let t0 = Instant::now();
+            let transforms: Vec<ImageTransform> = x
+                .iter()
+                .map(|xi| transform_for(opts.standardization, xi.iter().copied()).unwrap())
+                .collect();
+            let xs: Vec<Vec<Vec3>> = x
+                .iter()
+                .zip(&transforms)
+                .map(|(xi, t)| {
+                    xi.iter()
+                        .map(|p| t.apply(&Vec3::new(p.x, p.y, 1.0)))
+                        .collect()
+                })
+                .collect();
+            let t1 = Instant::now();
+            let pairs = chain_links(50, opts.chain).unwrap();
+            let links = estimate_links(&x, &transforms, &pairs, &opts).unwrap();
+            let t2 = Instant::now();
+            let chain = chain_depths(&xs, 0, &links).unwrap();
+            let t3 = Instant::now();
+            let unit = UnitDepths::new(&xs);
+            let step = factorize_once(&unit, &chain.depths, &opts).unwrap();
+            let t4 = Instant::now();
+            let (c, p) = unstandardize(&step.rank4, &transforms);
+            let e = mean_error(&x, &c, &p);
+            let t5 = Instant::now();
+            let full = factorize(&x, &opts).unwrap();
+            let t6 = Instant::now();
+            println!(
+                "standardize {:.2} ms, F pairs {:.2}, chain {:.2}, balance+W+rank4 {:.2}, reproject {:.2}; whole {:.2} ms (err {e:.3}, {:.3})",
+                (t1 - t0).as_secs_f64() * 1e3,
+                (t2 - t1).as_secs_f64() * 1e3,
+                (t3 - t2).as_secs_f64() * 1e3,
+                (t4 - t3).as_secs_f64() * 1e3,
+                (t5 - t4).as_secs_f64() * 1e3,
+                (t6 - t5).as_secs_f64() * 1e3,
+                full.info.mean_error_px
+            );
+        }
+        let w = DMatrix::<f64>::from_fn(150, 2000, |i, j| {
+            ((i * 7 + j * 13) % 17) as f64 + 0.1 * (i as f64).sin()
+        });
+        let t = Instant::now();
+        let _ = rank4_factorize(&w, Rank4Method::subspace_default());
+        println!(
+            "rank4 subspace alone {:.2} ms",
+            t.elapsed().as_secs_f64() * 1e3
+        );
     }
 }
