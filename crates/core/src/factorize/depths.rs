@@ -67,6 +67,35 @@ impl DepthLink {
         }
         (a.dot(&b) / aa, false)
     }
+
+    /// The same view pair the other way round: `parent ↔ child`, `F_{parent,child} =
+    /// F_{child,parent}ᵀ` (exactly, scale included, for tensors from cameras: CONVENTIONS.md's
+    /// minors are unchanged when the two row pairs are swapped), and the epipole
+    /// `e_child^parent` taken as the unit right null vector of `f` (`F e = 0`, sign free).
+    ///
+    /// The new epipole has unit norm rather than the scale of `P_parent C_child`, so a reversed
+    /// link gives depths off by one factor per view, which a tree of links absorbs.
+    pub fn reversed(&self) -> Result<Self> {
+        let f = self.f.transpose();
+        let epipole = left_null_vector(&f)?;
+        Ok(DepthLink {
+            parent: self.child,
+            child: self.parent,
+            f,
+            epipole,
+        })
+    }
+}
+
+/// `‖a × b‖ / (‖a‖ ‖b‖)`, the sine of the angle between two homogeneous 3-vectors (0 when
+/// either is zero).
+pub fn homogeneous_sine(a: &Vec3, b: &Vec3) -> f64 {
+    let d = a.norm() * b.norm();
+    if d > 0.0 {
+        (a.cross(b).norm() / d).min(1.0)
+    } else {
+        0.0
+    }
 }
 
 /// The unit left null vector `e` of a (rank-2) 3×3 matrix, `eᵀ F = 0`, from its SVD.
@@ -87,6 +116,12 @@ pub fn left_null_vector(f: &Mat3) -> Result<Vec3> {
     Ok(u.column(svd.singular_values.imin()).into_owned())
 }
 
+/// The unit right null vector `e` of a (rank-2) 3×3 matrix, `F e = 0` (for `F_{ji}`, the
+/// epipole `e_j^i` up to scale).
+pub fn right_null_vector(f: &Mat3) -> Result<Vec3> {
+    left_null_vector(&f.transpose())
+}
+
 /// How the views are linked for depth recovery.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ChainPolicy {
@@ -98,7 +133,8 @@ pub enum ChainPolicy {
         /// The key view.
         key: usize,
     },
-    /// A maximum-quality spanning tree over the view pairs (see the pair-quality measure).
+    /// A maximum-quality spanning tree over the view pairs, rooted at its centre
+    /// ([`crate::factorize::tree`]).
     SpanningTree,
 }
 
@@ -117,7 +153,7 @@ impl ChainPolicy {
 /// which every parent precedes its children; the root is view 0 (serial) or the key view.
 ///
 /// Errors: fewer than 2 views, a key out of range, or [`ChainPolicy::SpanningTree`] (which
-/// needs pair qualities; build it with the spanning-tree builder).
+/// needs pair qualities; build it with [`crate::factorize::tree::plan_links`]).
 pub fn chain_links(views: usize, policy: ChainPolicy) -> Result<Vec<(usize, usize)>> {
     if views < 2 {
         return Err(MvgError::argument(

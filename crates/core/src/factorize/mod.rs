@@ -17,6 +17,12 @@
 //!
 //! - [`depths`]: projective depths chained through a tree of view pairs from
 //!   `F_ji y_i = e_i^j × y_j`.
+//! - [`pairs`]: the pairwise fundamental matrices and epipoles of the chain, estimated in
+//!   pixels by a pluggable estimator and moved to the standardized frames.
+//! - [`tree`]: a quality measure of each pair's depth transfer and the maximum-quality
+//!   spanning tree of the views, rooted at its centre.
+//! - [`joint`]: redundant depth equations made scale-consistent and solved jointly per point,
+//!   and [`recover_depths`], from pixels to depths in one call.
 //! - [`balance`]: rescaling of `W` (columns and row triplets) or of the depth matrix (rows and
 //!   columns) so that no image or point dominates the factorization.
 //! - [`rank4`]: the rank-4 factorization itself, by exact thin SVD or by an output-sensitive
@@ -33,8 +39,17 @@
 
 pub mod balance;
 pub mod depths;
+pub mod joint;
+pub mod pairs;
 pub mod rank4;
+pub mod tree;
 
 pub use balance::{balance_depths, balance_measurement, BalanceOptions, BalanceReport, Balancing};
 pub use depths::{chain_depths, chain_links, ChainPolicy, DepthChain, DepthLink};
+pub use joint::{joint_depths, recover_depths, DepthOptions, DepthRecovery, LinkScales};
+pub use pairs::{
+    estimate_links, standardized_points, EstimatedLink, PairEstimation, PairEstimator, PairFit,
+    PairFundamental,
+};
 pub use rank4::{rank4_factorize, Rank4, Rank4Method};
+pub use tree::{max_spanning_tree, plan_links, LinkPlan, PairQuality, SpanningTree, TreeOptions};

@@ -1,0 +1,659 @@
+//! Pairwise fundamental matrices and epipoles for the depth chain.
+//!
+//! For each view pair `(parent i, child j)` the fundamental matrix `F_ji` (`x_jᵀ F_ji x_i = 0`,
+//! CONVENTIONS.md) is estimated from the pixel correspondences by a pluggable
+//! [`PairFundamental`] — by default the normalized 8-point algorithm, as in the papers — and
+//! then expressed in the factorization's standardized frames `x' = T x` (one similarity `T_i`
+//! per image, [`ImageTransform`]):
+//!
+//! ```text
+//!   x'_jᵀ F' x'_i = x_jᵀ F x_i   for   F' = T_j⁻ᵀ F T_i⁻¹,      e' = T_j e,
+//! ```
+//!
+//! so `F'` maps standardized points to standardized lines exactly as `F` maps pixel points to
+//! pixel lines (`F' x'_i = T_j⁻ᵀ (F x_i)`, the line rule of [`ImageTransform::apply_line`]).
+//! `F'` is scaled to unit Frobenius norm and its epipole `e_i^j` is taken as its unit left null
+//! vector (`e'ᵀ F' = eᵀ F T_i⁻¹ = 0`); both scales are arbitrary, which a tree of links
+//! absorbs (see [`super::depths`]) and a redundant set must make consistent first (see
+//! [`super::joint`]).
+//!
+//! The pairs are estimated in parallel; the results are collected in the order of the pairs
+//! and do not depend on the number of threads (the robust estimator uses the same seed for
+//! every pair and is itself deterministic).
+
+use super::depths::{left_null_vector, DepthLink};
+use crate::error::{MvgError, Result};
+use crate::estimate::residuals::sampson_fundamental_sq;
+use crate::estimate::{estimate_fundamental, EstimateOptions};
+use crate::geom::{Mat3, Vec2, Vec3};
+use crate::standardize::ImageTransform;
+use rayon::prelude::*;
+
+/// Fewest correspondences a pair needs (the 8-point algorithm).
+pub const MIN_PAIR_POINTS: usize = 8;
+
+/// The built-in estimators of a pair's fundamental matrix (all through
+/// [`crate::estimate::estimate_fundamental`], in pixels).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PairEstimator {
+    /// The normalized linear 8-point algorithm with rank-2 projection (the papers' choice).
+    #[default]
+    EightPoint,
+    /// The statistically optimal (gold-standard or Sampson) fit, started from the 8-point one.
+    Optimal,
+    /// LO-MSAC with degeneracy tests, then the robust M-estimator: for data with outliers.
+    Robust,
+}
+
+impl PairEstimator {
+    /// The method name of [`crate::estimate::estimate_fundamental`]: `"8point"`, `"optimal"`,
+    /// `"robust"`.
+    pub fn method(&self) -> &'static str {
+        match self {
+            PairEstimator::EightPoint => "8point",
+            PairEstimator::Optimal => "optimal",
+            PairEstimator::Robust => "robust",
+        }
+    }
+
+    /// The estimator named by [`PairEstimator::method`]'s names (`None` for others).
+    pub fn parse(name: &str) -> Option<Self> {
+        match name {
+            "8point" => Some(PairEstimator::EightPoint),
+            "optimal" => Some(PairEstimator::Optimal),
+            "robust" => Some(PairEstimator::Robust),
+            _ => None,
+        }
+    }
+}
+
+/// A fundamental matrix fitted to one pair's correspondences, in pixels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PairFit {
+    /// `F_ji` in pixels: `x_jᵀ F x_i = 0` (any scale).
+    pub f: Mat3,
+    /// Which correspondences the fit kept (robust estimators); `None` means all.
+    pub inliers: Option<Vec<bool>>,
+    /// `√(mean d²)` of the Sampson distances `d` (px) over the kept correspondences.
+    pub rms_px: f64,
+}
+
+impl PairFit {
+    /// A fit that keeps every correspondence, with its Sampson RMS (px) computed here.
+    pub fn from_fundamental(f: Mat3, xi: &[Vec2], xj: &[Vec2]) -> Self {
+        let sum: f64 = xi
+            .iter()
+            .zip(xj)
+            .map(|(a, b)| sampson_fundamental_sq(&f, a, b))
+            .sum();
+        let rms_px = (sum / xi.len().max(1) as f64).sqrt();
+        PairFit {
+            f,
+            inliers: None,
+            rms_px,
+        }
+    }
+
+    /// The number of kept correspondences out of `n`.
+    pub fn inlier_count(&self, n: usize) -> usize {
+        self.inliers
+            .as_ref()
+            .map_or(n, |m| m.iter().filter(|b| **b).count())
+    }
+}
+
+/// A way of estimating a pair's fundamental matrix `F_ji` (`x_jᵀ F x_i = 0`) from pixel
+/// correspondences `xi[p] ↔ xj[p]`.
+///
+/// Implement [`PairFundamental::fundamental`]; override [`PairFundamental::fit`] to report an
+/// inlier mask or a residual of one's own. Closures
+/// `Fn(&[Vec2], &[Vec2]) -> Result<Mat3> + Sync` implement it, as do [`PairEstimator`]
+/// (default options) and [`PairEstimation`] (given options). `Sync`, because the pairs are
+/// estimated in parallel.
+pub trait PairFundamental: Sync {
+    /// `F_ji` in pixels, any scale.
+    fn fundamental(&self, xi: &[Vec2], xj: &[Vec2]) -> Result<Mat3>;
+
+    /// `F_ji` with the correspondences it kept and its residual; by default all of them and
+    /// the Sampson RMS of [`PairFundamental::fundamental`]'s matrix.
+    fn fit(&self, xi: &[Vec2], xj: &[Vec2]) -> Result<PairFit> {
+        let f = self.fundamental(xi, xj)?;
+        Ok(PairFit::from_fundamental(f, xi, xj))
+    }
+}
+
+impl<F> PairFundamental for F
+where
+    F: Fn(&[Vec2], &[Vec2]) -> Result<Mat3> + Sync,
+{
+    fn fundamental(&self, xi: &[Vec2], xj: &[Vec2]) -> Result<Mat3> {
+        self(xi, xj)
+    }
+}
+
+/// A built-in estimator with its options: the noise σ (px, which sets the robust threshold
+/// and the optimal fit's weights) and the robust seed live in `options`
+/// (`options.sigma_px`, `options.robust.seed`).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PairEstimation {
+    /// Which estimator.
+    pub estimator: PairEstimator,
+    /// Its options (defaults: σ = 1 px, seed 0).
+    pub options: EstimateOptions,
+}
+
+impl PairEstimation {
+    /// `estimator` with noise `sigma_px` and robust seed `seed`, other options at their
+    /// defaults.
+    pub fn new(estimator: PairEstimator, sigma_px: f64, seed: u64) -> Self {
+        let mut options = EstimateOptions {
+            sigma_px,
+            ..EstimateOptions::default()
+        };
+        options.robust.seed = seed;
+        PairEstimation { estimator, options }
+    }
+}
+
+impl PairFundamental for PairEstimation {
+    fn fundamental(&self, xi: &[Vec2], xj: &[Vec2]) -> Result<Mat3> {
+        Ok(self.fit(xi, xj)?.f)
+    }
+
+    fn fit(&self, xi: &[Vec2], xj: &[Vec2]) -> Result<PairFit> {
+        let est = estimate_fundamental(xi, xj, self.estimator.method(), &self.options)?;
+        Ok(PairFit {
+            f: est.model,
+            inliers: est.info.inliers,
+            rms_px: est.info.rms_px,
+        })
+    }
+}
+
+impl PairFundamental for PairEstimator {
+    fn fundamental(&self, xi: &[Vec2], xj: &[Vec2]) -> Result<Mat3> {
+        Ok(self.fit(xi, xj)?.f)
+    }
+
+    fn fit(&self, xi: &[Vec2], xj: &[Vec2]) -> Result<PairFit> {
+        PairEstimation {
+            estimator: *self,
+            options: EstimateOptions::default(),
+        }
+        .fit(xi, xj)
+    }
+}
+
+/// One estimated link: the standardized [`DepthLink`] and the pixel fit it came from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EstimatedLink {
+    /// `F' = T_child⁻ᵀ F T_parent⁻¹` (unit Frobenius norm) and its unit left null vector.
+    pub link: DepthLink,
+    /// The fit in pixels.
+    pub fit: PairFit,
+}
+
+/// `F' = T_child⁻ᵀ F T_parent⁻¹`: a pixel fundamental matrix `F_{child,parent}` in the
+/// standardized frames `x' = T x`, so that `x'_childᵀ F' x'_parent = x_childᵀ F x_parent`
+/// (no rescaling).
+pub fn fundamental_to_standardized(
+    f: &Mat3,
+    parent: &ImageTransform,
+    child: &ImageTransform,
+) -> Mat3 {
+    child.t_inv.transpose() * f * parent.t_inv
+}
+
+/// The standardized homogeneous points `x'_ip = T_i (u, v, 1)ᵀ` of every view (third
+/// coordinate 1, since each `T_i` is a similarity): the points the depths of this module
+/// refer to, `λ_ip x'_ip = T_i P_i X_p`.
+pub fn standardized_points(pixels: &[Vec<Vec2>], transforms: &[ImageTransform]) -> Vec<Vec<Vec3>> {
+    pixels
+        .iter()
+        .zip(transforms)
+        .map(|(view, t)| {
+            view.iter()
+                .map(|p| t.apply(&Vec3::new(p.x, p.y, 1.0)))
+                .collect()
+        })
+        .collect()
+}
+
+/// Checks the views (at least 2, the same number `n ≥ 8` of finite points each) and their
+/// transforms (one each, finite and invertible); returns `(m, n)`.
+pub(crate) fn check_views(
+    pixels: &[Vec<Vec2>],
+    transforms: &[ImageTransform],
+) -> Result<(usize, usize)> {
+    let m = pixels.len();
+    if m < 2 {
+        return Err(MvgError::argument(
+            "pixels",
+            format!("depth recovery needs at least 2 views, got {m}"),
+        ));
+    }
+    let n = pixels[0].len();
+    if let Some(i) = pixels.iter().position(|v| v.len() != n) {
+        return Err(MvgError::argument(
+            "pixels",
+            format!(
+                "every view needs the same points (complete tracks): view 0 has {n}, view {i} has {}",
+                pixels[i].len()
+            ),
+        ));
+    }
+    if n < MIN_PAIR_POINTS {
+        return Err(MvgError::argument(
+            "pixels",
+            format!("a fundamental matrix needs at least {MIN_PAIR_POINTS} points, got {n}"),
+        ));
+    }
+    for (i, view) in pixels.iter().enumerate() {
+        if let Some(p) = view
+            .iter()
+            .position(|q| !(q.x.is_finite() && q.y.is_finite()))
+        {
+            return Err(MvgError::argument(
+                "pixels",
+                format!("point {p} of view {i} is not finite"),
+            ));
+        }
+    }
+    if transforms.len() != m {
+        return Err(MvgError::argument(
+            "transforms",
+            format!("expected one per view ({m}), got {}", transforms.len()),
+        ));
+    }
+    for (i, t) in transforms.iter().enumerate() {
+        let finite = t.t.iter().chain(t.t_inv.iter()).all(|v| v.is_finite());
+        if !finite || (t.t * t.t_inv - Mat3::identity()).norm() > 1e-8 {
+            return Err(MvgError::argument(
+                "transforms",
+                format!("the transform of view {i} is not finite or its inverse is wrong"),
+            ));
+        }
+    }
+    Ok((m, n))
+}
+
+/// Checks `(parent, child)` pairs against `m` views.
+pub(crate) fn check_pairs(pairs: &[(usize, usize)], m: usize) -> Result<()> {
+    for (k, &(i, j)) in pairs.iter().enumerate() {
+        if i >= m || j >= m || i == j {
+            return Err(MvgError::argument(
+                "pairs",
+                format!("pair {k} ({i}, {j}) needs two different views below {m}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// `err` with the view pair it concerns named in its message.
+pub(crate) fn in_pair(err: MvgError, parent: usize, child: usize) -> MvgError {
+    let tag = format!("view pair ({parent} → {child})");
+    match err {
+        MvgError::InvalidInput { location, reason } => MvgError::InvalidInput {
+            location,
+            reason: format!("{tag}: {reason}"),
+        },
+        MvgError::Degenerate { what, fix } => MvgError::Degenerate {
+            what: format!("{tag}: {what}"),
+            fix,
+        },
+        MvgError::NotConverged { iterations, reason } => MvgError::NotConverged {
+            iterations,
+            reason: format!("{tag}: {reason}"),
+        },
+        other => other,
+    }
+}
+
+/// One pair: fit in pixels, move to the standardized frames, take the epipole.
+fn estimate_one(
+    pixels: &[Vec<Vec2>],
+    transforms: &[ImageTransform],
+    (i, j): (usize, usize),
+    estimator: &dyn PairFundamental,
+) -> Result<EstimatedLink> {
+    let fit = estimator.fit(&pixels[i], &pixels[j])?;
+    if let Some(mask) = &fit.inliers {
+        if mask.len() != pixels[i].len() {
+            return Err(MvgError::argument(
+                "estimator",
+                format!(
+                    "its inlier mask has {} entries for {} points",
+                    mask.len(),
+                    pixels[i].len()
+                ),
+            ));
+        }
+    }
+    let fs = fundamental_to_standardized(&fit.f, &transforms[i], &transforms[j]);
+    let norm = fs.norm();
+    if !(norm.is_finite() && norm > 0.0) {
+        return Err(MvgError::degenerate(
+            "the estimated fundamental matrix is zero or not finite",
+            "add correspondences spread over both images",
+        ));
+    }
+    let f = fs / norm;
+    let epipole = left_null_vector(&f)?;
+    Ok(EstimatedLink {
+        link: DepthLink {
+            parent: i,
+            child: j,
+            f,
+            epipole,
+        },
+        fit,
+    })
+}
+
+/// Every pair's link or its own error (naming the pair), in the order of `pairs`.
+///
+/// `pixels[i][p]` is point `p` in view `i` (pixels, complete tracks), `transforms[i]` the
+/// standardization `T_i` of view `i`, and each `(parent, child)` of `pairs` gives
+/// `F_{child,parent}` (estimated from `pixels[parent] ↔ pixels[child]`) in the standardized
+/// frames with its epipole `e_parent^child`. The outer error is for unusable input (ragged or
+/// non-finite points, fewer than 8 points, a transform per view missing, a pair out of range
+/// or of a view with itself).
+pub fn try_estimate_links(
+    pixels: &[Vec<Vec2>],
+    transforms: &[ImageTransform],
+    pairs: &[(usize, usize)],
+    estimator: &dyn PairFundamental,
+) -> Result<Vec<Result<EstimatedLink>>> {
+    let (m, _) = check_views(pixels, transforms)?;
+    check_pairs(pairs, m)?;
+    Ok(pairs
+        .par_iter()
+        .map(|&(i, j)| {
+            estimate_one(pixels, transforms, (i, j), estimator).map_err(|e| in_pair(e, i, j))
+        })
+        .collect())
+}
+
+/// [`try_estimate_links`], failing with the error of the first pair (in the order of `pairs`)
+/// that could not be estimated.
+pub fn estimate_links(
+    pixels: &[Vec<Vec2>],
+    transforms: &[ImageTransform],
+    pairs: &[(usize, usize)],
+    estimator: &dyn PairFundamental,
+) -> Result<Vec<EstimatedLink>> {
+    try_estimate_links(pixels, transforms, pairs, estimator)?
+        .into_iter()
+        .collect()
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::factorize::depths::right_null_vector;
+    use crate::geom::{Mat34, Vec4};
+    use crate::standardize::hartley_of;
+    use crate::tensor::{epipole, fundamental_from_cameras};
+    use nalgebra::DMatrix;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// A scene for the depth tests: true cameras and points, pixels `[view][point]`.
+    pub(crate) struct TestScene {
+        pub cams: Vec<Mat34>,
+        pub points: Vec<Vec4>,
+        pub pixels: Vec<Vec<Vec2>>,
+    }
+
+    impl TestScene {
+        /// Hartley transforms of every view.
+        pub fn transforms(&self) -> Vec<ImageTransform> {
+            hartley_all(&self.pixels)
+        }
+
+        /// True depths of the standardized points `T (u, v, 1)`: `(P_i X_p)_3`.
+        pub fn true_depths(&self) -> DMatrix<f64> {
+            DMatrix::from_fn(self.cams.len(), self.points.len(), |i, p| {
+                (self.cams[i] * self.points[p]).z
+            })
+        }
+    }
+
+    /// Cameras at distance 5 from the origin in random directions looking at it, points in
+    /// the unit cube, exact pixels.
+    pub(crate) fn random_scene(m: usize, n: usize, seed: u64) -> TestScene {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let k = Mat3::new(500.0, 0.0, 320.0, 0.0, 500.0, 240.0, 0.0, 0.0, 1.0);
+        let cams: Vec<Mat34> = (0..m)
+            .map(|_| {
+                let c = nalgebra::Vector3::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                )
+                .normalize()
+                    * 5.0;
+                let up = nalgebra::Vector3::new(0.3, 0.1, 1.0);
+                crate::camera::MetricCamera::look_at(k, c, nalgebra::Vector3::zeros(), up)
+                    .unwrap()
+                    .projection()
+            })
+            .collect();
+        let points: Vec<Vec4> = (0..n)
+            .map(|_| {
+                Vec4::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    1.0,
+                )
+            })
+            .collect();
+        let pixels = project(&cams, &points);
+        TestScene {
+            cams,
+            points,
+            pixels,
+        }
+    }
+
+    /// Pixels of every point in every camera.
+    pub(crate) fn project(cams: &[Mat34], points: &[Vec4]) -> Vec<Vec<Vec2>> {
+        cams.iter()
+            .map(|p| {
+                points
+                    .iter()
+                    .map(|x| {
+                        let y = p * x;
+                        Vec2::new(y.x / y.z, y.y / y.z)
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// A synthetic protocol scene as a [`TestScene`] with its measured pixels (complete
+    /// tracks).
+    pub(crate) fn from_synth(s: &crate::synth::Scene) -> TestScene {
+        let cams = s.projective_cameras();
+        let points = s.homogeneous_points();
+        let pixels = (0..cams.len())
+            .map(|i| {
+                (0..points.len())
+                    .map(|p| s.tracks.get(i, p).unwrap())
+                    .collect()
+            })
+            .collect();
+        TestScene {
+            cams,
+            points,
+            pixels,
+        }
+    }
+
+    pub(crate) fn hartley_all(px: &[Vec<Vec2>]) -> Vec<ImageTransform> {
+        px.iter().map(|v| hartley_of(v).unwrap()).collect()
+    }
+
+    /// Largest `|r_ip r_00 / (r_i0 r_0p) − 1|` for `r = est / truth`: zero exactly when the
+    /// two agree up to one factor per row and one per column.
+    pub(crate) fn scale_mismatch(est: &DMatrix<f64>, truth: &DMatrix<f64>) -> f64 {
+        let r = est.component_div(truth);
+        let mut worst: f64 = 0.0;
+        for i in 0..r.nrows() {
+            for p in 0..r.ncols() {
+                let q = r[(i, p)] * r[(0, 0)] / (r[(i, 0)] * r[(0, p)]);
+                worst = worst.max((q - 1.0).abs());
+            }
+        }
+        if worst.is_finite() {
+            worst
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// RMS of `log|est/truth|` after removing the best row and column offsets (the two-way
+    /// least-squares fit of a complete table), and the number of entries whose sign
+    /// disagrees with the row/column sign pattern of the majority.
+    pub(crate) fn log_depth_error(est: &DMatrix<f64>, truth: &DMatrix<f64>) -> (f64, usize) {
+        let (m, n) = est.shape();
+        let r = est.component_div(truth);
+        // Signs: a row sign times a column sign explains a consistent sign pattern.
+        let row_sign: Vec<f64> = (0..m).map(|i| r[(i, 0)].signum()).collect();
+        let col_sign: Vec<f64> = (0..n).map(|p| r[(0, p)].signum() * row_sign[0]).collect();
+        let flips = (0..m)
+            .flat_map(|i| (0..n).map(move |p| (i, p)))
+            .filter(|&(i, p)| r[(i, p)].signum() != row_sign[i] * col_sign[p])
+            .count();
+        let l = r.map(|v| v.abs().ln());
+        let row_mean: Vec<f64> = (0..m).map(|i| l.row(i).mean()).collect();
+        let col_mean: Vec<f64> = (0..n).map(|p| l.column(p).mean()).collect();
+        let all = l.mean();
+        let mut ss = 0.0;
+        for i in 0..m {
+            for p in 0..n {
+                let e = l[(i, p)] - row_mean[i] - col_mean[p] + all;
+                ss += e * e;
+            }
+        }
+        ((ss / (m * n) as f64).sqrt(), flips)
+    }
+
+    fn scene(m: usize, n: usize, seed: u64) -> (Vec<Mat34>, Vec<Vec<Vec2>>) {
+        let s = random_scene(m, n, seed);
+        (s.cams, s.pixels)
+    }
+
+    fn parallel(a: &Mat3, b: &Mat3) -> f64 {
+        let (a, b) = (a / a.norm(), b / b.norm());
+        (a - b).norm().min((a + b).norm())
+    }
+
+    #[test]
+    fn standardized_fundamental_is_the_one_of_the_standardized_cameras() {
+        let (cams, px) = scene(4, 20, 1);
+        let ts = hartley_all(&px);
+        let pairs = [(0, 1), (2, 1), (3, 0)];
+        let links = estimate_links(&px, &ts, &pairs, &PairEstimator::EightPoint).unwrap();
+        let x = standardized_points(&px, &ts);
+        for (l, &(i, j)) in links.iter().zip(&pairs) {
+            assert_eq!((l.link.parent, l.link.child), (i, j));
+            let (pi, pj) = (ts[i].t * cams[i], ts[j].t * cams[j]);
+            let want = fundamental_from_cameras(&pi, &pj);
+            assert!(parallel(&l.link.f, &want) < 1e-9, "pair {i} {j}");
+            assert!((l.link.f.norm() - 1.0).abs() < 1e-12);
+            // Epipole: the standardized image of the parent's centre, as a direction.
+            let e = epipole(&pi, &pj);
+            assert!(l.link.epipole.cross(&(e / e.norm())).norm() < 1e-9);
+            assert!((l.link.epipole.transpose() * l.link.f).norm() < 1e-12);
+            // The standardized points satisfy the standardized constraint.
+            for (a, b) in x[i].iter().zip(&x[j]) {
+                assert!((b.transpose() * l.link.f * a)[0].abs() < 1e-9);
+            }
+            assert!(l.fit.rms_px < 1e-6);
+            // Reversal: the right null vector is the other epipole.
+            let r = l.link.reversed().unwrap();
+            let e2 = epipole(&pj, &pi);
+            assert!(r.epipole.cross(&(e2 / e2.norm())).norm() < 1e-9);
+            assert!(
+                right_null_vector(&l.link.f)
+                    .unwrap()
+                    .cross(&r.epipole)
+                    .norm()
+                    < 1e-12
+            );
+        }
+        // The transform rule itself, for a random F.
+        let f = Mat3::from_fn(|r, c| (r * 3 + c) as f64 - 3.7);
+        let fs = fundamental_to_standardized(&f, &ts[0], &ts[1]);
+        let (a, b) = (Vec3::new(10.0, 20.0, 1.0), Vec3::new(-5.0, 7.0, 1.0));
+        let lhs = (ts[1].apply(&b).transpose() * fs * ts[0].apply(&a))[0];
+        assert!((lhs - (b.transpose() * f * a)[0]).abs() < 1e-9 * f.norm() * 500.0);
+    }
+
+    #[test]
+    fn every_estimator_and_a_closure_fit_exact_data() {
+        let (_, px) = scene(3, 30, 2);
+        let ts = hartley_all(&px);
+        let pairs = [(0, 1), (1, 2)];
+        let base = estimate_links(&px, &ts, &pairs, &PairEstimator::EightPoint).unwrap();
+        let closure =
+            |a: &[Vec2], b: &[Vec2]| crate::estimate::fundamental::fundamental_8point(a, b);
+        for est in [
+            &PairEstimator::Optimal as &dyn PairFundamental,
+            &PairEstimation::new(PairEstimator::Robust, 0.5, 3),
+            &closure,
+        ] {
+            let links = estimate_links(&px, &ts, &pairs, est).unwrap();
+            for (a, b) in links.iter().zip(&base) {
+                assert!(parallel(&a.link.f, &b.link.f) < 1e-7);
+            }
+        }
+        assert_eq!(PairEstimator::parse("robust"), Some(PairEstimator::Robust));
+        assert_eq!(
+            PairEstimator::parse(PairEstimator::default().method()),
+            Some(PairEstimator::EightPoint)
+        );
+        assert_eq!(PairEstimator::parse("7point"), None);
+    }
+
+    #[test]
+    fn bad_input_is_refused_and_failures_name_the_pair() {
+        let (_, px) = scene(3, 12, 3);
+        let ts = hartley_all(&px);
+        let e = &PairEstimator::EightPoint;
+        assert!(estimate_links(&px[..1], &ts[..1], &[], e).is_err());
+        assert!(estimate_links(&px, &ts[..2], &[(0, 1)], e).is_err());
+        assert!(estimate_links(&px, &ts, &[(0, 3)], e).is_err());
+        assert!(estimate_links(&px, &ts, &[(1, 1)], e).is_err());
+        let mut ragged = px.clone();
+        ragged[2].pop();
+        assert!(estimate_links(&ragged, &ts, &[(0, 1)], e).is_err());
+        let mut nan = px.clone();
+        nan[1][4].x = f64::NAN;
+        assert!(estimate_links(&nan, &ts, &[(0, 1)], e).is_err());
+        let short: Vec<Vec<Vec2>> = px.iter().map(|v| v[..7].to_vec()).collect();
+        assert!(estimate_links(&short, &ts, &[(0, 1)], e).is_err());
+        // View 2's points all on a line: F between 1 and 2 is not determined.
+        let mut flat = px.clone();
+        for (k, p) in flat[2].iter_mut().enumerate() {
+            *p = Vec2::new(k as f64, 2.0 * k as f64);
+        }
+        let ts2 = hartley_all(&flat);
+        let all = try_estimate_links(&flat, &ts2, &[(0, 1), (1, 2)], e).unwrap();
+        assert!(all[0].is_ok());
+        let err = all[1].as_ref().unwrap_err().to_string();
+        assert!(err.contains("view pair (1 → 2)"), "{err}");
+        let first = estimate_links(&flat, &ts2, &[(0, 1), (1, 2)], e).unwrap_err();
+        assert_eq!(first.to_string(), err);
+        // A user estimator returning a zero matrix.
+        let zero = |_: &[Vec2], _: &[Vec2]| Ok(Mat3::zeros());
+        let err = estimate_links(&px, &ts, &[(2, 0)], &zero).unwrap_err();
+        assert!(
+            err.is_degenerate() && err.to_string().contains("(2 → 0)"),
+            "{err}"
+        );
+    }
+}
