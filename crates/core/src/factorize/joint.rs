@@ -895,12 +895,23 @@ mod tests {
     }
 
     /// Depth and 2D errors of serial, parallel, tree and joint recovery on 40- and 100-view
-    /// arcs (protocol C geometry, ±1 px uniform noise, 50 points). Run with
+    /// arcs (protocol C geometry, 50 points; ±1 px uniform noise as in the protocol, then
+    /// Gaussian σ = 1 px), 10 trials each. Run with
     /// `cargo test --release -p mvg --lib factorize::joint::tests::measure_policies_on_long_arcs -- --ignored --nocapture`.
     #[test]
     #[ignore]
     fn measure_policies_on_long_arcs() {
         let trials = 10;
+        for noise in [
+            Noise::Uniform { half_width: 1.0 },
+            Noise::Gaussian { sigma: 1.0 },
+        ] {
+            println!("{noise:?}");
+            measure_table(noise, trials);
+        }
+    }
+
+    fn measure_table(noise: Noise, trials: u64) {
         println!(
             "views policy    depth_log_rms  2D_vs_measured_px  2D_vs_true_px  height  flips  time_ms"
         );
@@ -911,7 +922,13 @@ mod tests {
                     lines: 0,
                     ..ArcParams::default()
                 };
-                let sc = arc(&params, &SynthOptions::seeded(100 + t).with_views(m)).unwrap();
+                let sc = arc(
+                    &params,
+                    &SynthOptions::seeded(100 + t)
+                        .with_views(m)
+                        .with_noise(noise),
+                )
+                .unwrap();
                 let s = from_synth(&sc);
                 let ts = s.transforms();
                 let truth = s.true_depths();

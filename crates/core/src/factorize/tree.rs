@@ -67,9 +67,10 @@ use rayon::prelude::*;
 use std::collections::{BTreeMap, VecDeque};
 
 /// Default of [`TreeOptions::window`]. On 100-view arcs (protocol C geometry, ±1 px) the
-/// tree's depth error falls by 2.5× from a window of 2 to one of 6 and by another few percent
-/// up to 10 (`measure_policies_on_long_arcs` in [`super::joint`]'s tests); the estimation cost
-/// grows linearly with it.
+/// tree's depth error falls by 2.4× from a window of 2 to one of 6 and by another 5% up to
+/// 10, where it is within 3% of the parallel chain's, which uses baselines up to 45° there
+/// (`measure_policies_on_long_arcs` in [`super::joint`]'s tests). The estimation cost grows
+/// linearly with the window.
 pub const DEFAULT_WINDOW: usize = 10;
 
 /// Default of [`TreeOptions::all_pairs_max_views`].
