@@ -46,7 +46,9 @@ pub mod tree;
 
 pub use balance::{balance_depths, balance_measurement, BalanceOptions, BalanceReport, Balancing};
 pub use depths::{chain_depths, chain_links, ChainPolicy, DepthChain, DepthLink};
-pub use joint::{joint_depths, recover_depths, DepthOptions, DepthRecovery, LinkScales};
+pub use joint::{
+    joint_depths, recover_depths, DepthOptions, DepthRecovery, JointEquations, LinkScales,
+};
 pub use pairs::{
     estimate_links, standardized_points, EstimatedLink, PairEstimation, PairEstimator, PairFit,
     PairFundamental,
