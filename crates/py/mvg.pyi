@@ -358,6 +358,7 @@ def factorize(
     chain: Literal["serial", "parallel", "tree"] = "serial",
     key: int = 0,
     pair_method: Literal["8point", "optimal", "robust"] = "8point",
+    joint: bool = False,
     sigma: float = 1.0,
     seed: int = 0,
     start: Literal["chain", "affine"] = "chain",

@@ -43,6 +43,9 @@ pub struct Args {
     /// The key view of the parallel chain.
     #[arg(long, default_value_t = 0)]
     key: usize,
+    /// Re-solve the depths jointly from all candidate view pairs (scale-consistent links).
+    #[arg(long)]
+    joint: bool,
     /// Estimator of each chained fundamental matrix.
     #[arg(long, default_value = "8point", value_parser = ["8point", "optimal", "robust"])]
     pair_method: String,
@@ -108,7 +111,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
         });
     }
     let mut opts = FactorizeOptions {
-        pair_method: a.pair_method.clone(),
+        joint: a.joint,
         sigma_px: a.sigma,
         seed: a.seed,
         iterations: a.iterations,
@@ -121,6 +124,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
         start: &a.start,
         balancing: &a.balancing,
         rank4: &a.rank4,
+        pair: &a.pair_method,
     }
     .resolve(&mut opts)?;
     let f = factorize_tracks(&work, &opts)?;

@@ -19,6 +19,8 @@ fn info_dict<'py>(py: Python<'py>, i: &FactorizeInfo) -> PyResult<Bound<'py, PyD
     d.set_item("start", i.start)?;
     d.set_item("chain", i.chain)?;
     d.set_item("links", PyList::new(py, &i.links)?)?;
+    d.set_item("tree_height", i.tree_height)?;
+    d.set_item("joint_links", i.joint_links)?;
     d.set_item("ill_conditioned_transfers", i.ill_conditioned_transfers)?;
     d.set_item("balancing", i.balancing)?;
     let b = PyDict::new(py);
@@ -56,14 +58,16 @@ fn info_dict<'py>(py: Python<'py>, i: &FactorizeInfo) -> PyResult<Bound<'py, PyD
 /// `mean_error_px`, `normalized_cost_px`, `history_px`, `warnings`, …).
 ///
 /// Options: `standardization` ("hartley", "unit_box", "none"), `chain` ("serial",
-/// "parallel" from view `key`, "tree"), `pair_method` of each chained F ("8point", "optimal",
-/// "robust"; `sigma`, `seed` for the latter two), `start` ("chain" or "affine": λ = 1, no F),
+/// "parallel" from view `key`, "tree": a maximum-quality spanning tree of the view pairs),
+/// `pair_method` of each chained F ("8point", "optimal", "robust"; `sigma`, `seed` for the
+/// latter two), `joint` (re-solve the depths from all candidate pairs with scale-consistent
+/// links), `start` ("chain" or "affine": λ = 1, no F),
 /// `balancing` ("measurement" of W, "depths", "none"), `rank4` ("auto", "svd", "subspace"),
 /// `iterations` of depth re-estimation after the first factorization and their relative
 /// `tolerance`. A track missing in some view raises `ValueError`; degenerate data (W of rank
 /// below 4, a failed pair) raise `mvg.DegenerateError`.
 #[pyfunction]
-#[pyo3(signature = (x, *, standardization="hartley", chain="serial", key=0, pair_method="8point", sigma=1.0, seed=0, start="chain", balancing="measurement", rank4="auto", iterations=0, tolerance=1e-6))]
+#[pyo3(signature = (x, *, standardization="hartley", chain="serial", key=0, pair_method="8point", joint=false, sigma=1.0, seed=0, start="chain", balancing="measurement", rank4="auto", iterations=0, tolerance=1e-6))]
 #[allow(clippy::too_many_arguments)]
 pub fn factorize<'py>(
     py: Python<'py>,
@@ -72,6 +76,7 @@ pub fn factorize<'py>(
     chain: &str,
     key: usize,
     pair_method: &str,
+    joint: bool,
     sigma: f64,
     seed: u64,
     start: &str,
@@ -82,7 +87,7 @@ pub fn factorize<'py>(
 ) -> PyResult<(Arr<'py>, Arr<'py>, Bound<'py, PyDict>)> {
     let tracks = tracks_from("x", &x)?;
     let mut opts = FactorizeOptions {
-        pair_method: pair_method.to_ascii_lowercase(),
+        joint,
         sigma_px: sigma,
         seed,
         iterations,
@@ -96,6 +101,7 @@ pub fn factorize<'py>(
         start,
         balancing,
         rank4,
+        pair: pair_method,
     }
     .resolve(&mut opts)
     .or_py()?;

@@ -17,32 +17,44 @@
 //!
 //! - [`depths`]: projective depths chained through a tree of view pairs from
 //!   `F_ji y_i = e_i^j × y_j`.
+//! - [`pairs`]: the pairwise fundamental matrices and epipoles of the chain, estimated in
+//!   pixels by a pluggable estimator and moved to the standardized frames.
+//! - [`tree`]: a quality measure of each pair's depth transfer and the maximum-quality
+//!   spanning tree of the views, rooted at its centre.
+//! - [`joint`]: redundant depth equations made scale-consistent and solved jointly per point,
+//!   and [`recover_depths`], from pixels to depths in one call.
 //! - [`balance`]: rescaling of `W` (columns and row triplets) or of the depth matrix (rows and
 //!   columns) so that no image or point dominates the factorization.
 //! - [`rank4`]: the rank-4 factorization itself, by exact thin SVD or by an output-sensitive
 //!   `O(m n r)` subspace iteration, with the diagnostics `σ1/σ4` (conditioning of the
 //!   reconstruction) and `σ4/σ5` (closeness of `W` to rank 4) used to judge the depths.
+//! - [`projective`]: the whole method from pixels to cameras and points ([`factorize`]).
 //!
-//! Stages to come, built on it: the recovery of the projective depths `λ_ip` from
-//! fundamental matrices and epipoles chained through the views (depths); the rebalancing of
-//! `W` by alternating row-triplet and column rescalings so that the factorization is not
-//! dominated by a few images or points (balancing); the iteration that re-reads depths from
-//! the factorization, `λ_ip ∝ (P_i X_p)₃`, and refactorizes (iteration); lines, entered as
-//! pairs of via-points transferred into every image (lines); and measurement matrices with
-//! missing entries (missing data).
+//! Still to come: measurement matrices with missing entries (missing data).
 
 pub mod balance;
 pub mod depths;
+pub mod joint;
+pub mod pairs;
 pub mod projective;
 pub mod rank4;
+pub mod tree;
 
 pub use balance::{
     balance_depths, balance_measurement, balance_scales, BalanceOptions, BalanceReport,
     BalanceScales, Balancing,
 };
 pub use depths::{chain_depths, chain_links, ChainPolicy, DepthChain, DepthLink};
+pub use joint::{
+    joint_depths, recover_depths, DepthOptions, DepthRecovery, JointEquations, LinkScales,
+};
+pub use pairs::{
+    estimate_links, standardized_points, EstimatedLink, PairEstimation, PairEstimator, PairFit,
+    PairFundamental,
+};
 pub use projective::{
     factorize, factorize_tracks, DepthStart, Factorization, FactorizeInfo, FactorizeNames,
     FactorizeOptions,
 };
 pub use rank4::{rank4_factorize, Rank4, Rank4Method};
+pub use tree::{max_spanning_tree, plan_links, LinkPlan, PairQuality, SpanningTree, TreeOptions};

@@ -18,16 +18,17 @@
 //! observations (first each point against the cameras, then each camera against the points).
 
 use super::balance::{balance_depths, balance_scales, BalanceOptions, BalanceReport, Balancing};
-use super::depths::{chain_depths, chain_links, ChainPolicy, DepthLink};
+use super::depths::ChainPolicy;
+use super::joint::{recover_depths, DepthOptions};
+use super::pairs::{PairEstimation, PairEstimator};
 use super::rank4::{rank4_factorize, Rank4, Rank4Method};
+use super::tree::TreeOptions;
 use crate::error::{MvgError, Result};
-use crate::estimate::{estimate_fundamental, EstimateOptions};
 use crate::geom::{Mat34, Vec2, Vec3, Vec4};
 use crate::reconstruction::{Frame, Reconstruction, ViewCamera};
 use crate::standardize::{transform_for, unit_norm, ImageTransform, Standardization};
 use crate::tracks::Tracks;
 use nalgebra::DMatrix;
-use rayon::prelude::*;
 use std::collections::BTreeMap;
 
 /// Where the projective depths start.
@@ -58,9 +59,14 @@ pub struct FactorizeOptions {
     pub standardization: Standardization,
     /// How the views are chained for depth recovery (default serial).
     pub chain: ChainPolicy,
-    /// Estimator of each chained fundamental matrix: `"8point"` (default), `"optimal"` or
-    /// `"robust"`, as in [`crate::estimate::estimate_fundamental`].
-    pub pair_method: String,
+    /// Estimator of each chained fundamental matrix (default the normalized 8-point, as in
+    /// the papers).
+    pub pair: PairEstimator,
+    /// Candidate pairs of the spanning tree and of the joint solve.
+    pub tree: TreeOptions,
+    /// Re-solve the depths jointly from all candidate pairs, with scale-consistent links
+    /// ([`super::joint`]); default off.
+    pub joint: bool,
     /// Image noise σ in px, for the optimal and robust pair estimators.
     pub sigma_px: f64,
     /// Seed of the robust pair estimator.
@@ -84,7 +90,9 @@ impl Default for FactorizeOptions {
         FactorizeOptions {
             standardization: Standardization::Hartley,
             chain: ChainPolicy::Serial,
-            pair_method: "8point".into(),
+            pair: PairEstimator::EightPoint,
+            tree: TreeOptions::default(),
+            joint: false,
             sigma_px: 1.0,
             seed: 0,
             start: DepthStart::Chain,
@@ -113,6 +121,8 @@ pub struct FactorizeNames<'a> {
     pub balancing: &'a str,
     /// `auto`, `svd` or `subspace`.
     pub rank4: &'a str,
+    /// `8point`, `optimal` or `robust`.
+    pub pair: &'a str,
 }
 
 impl Default for FactorizeNames<'_> {
@@ -124,6 +134,7 @@ impl Default for FactorizeNames<'_> {
             start: "chain",
             balancing: "measurement",
             rank4: "auto",
+            pair: "8point",
         }
     }
 }
@@ -157,6 +168,8 @@ impl FactorizeNames<'_> {
         };
         opts.balancing = Balancing::parse(self.balancing)
             .ok_or_else(|| bad("balancing", self.balancing, "measurement, depths, none"))?;
+        opts.pair = PairEstimator::parse(&self.pair.to_ascii_lowercase())
+            .ok_or_else(|| bad("pair_method", self.pair, "8point, optimal, robust"))?;
         opts.rank4 = match self.rank4.to_ascii_lowercase().as_str() {
             "auto" => Rank4Method::Auto,
             "svd" => Rank4Method::Svd,
@@ -185,6 +198,10 @@ pub struct FactorizeInfo {
     pub chain: Option<&'static str>,
     /// The chained view pairs `(parent, child)`.
     pub links: Vec<(usize, usize)>,
+    /// Height of the link tree (1 for a parallel chain, `m − 1` for a serial one).
+    pub tree_height: Option<usize>,
+    /// Links used by the joint depth solve (0 without it).
+    pub joint_links: usize,
     /// Depth transfers with the point at the child's epipole.
     pub ill_conditioned_transfers: usize,
     /// The balancing scheme.
@@ -324,14 +341,31 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
         .collect();
 
     let mut warnings = Vec::new();
+    let (mut tree_height, mut joint_links) = (None, 0);
     let (mut depths, links, ill) = match opts.start {
         DepthStart::Affine => (DMatrix::from_element(m, n, 1.0), Vec::new(), 0),
         DepthStart::Chain => {
-            let pairs = chain_links(m, opts.chain)?;
-            let root = pairs[0].0;
-            let links = estimate_links(x, &transforms, &pairs, opts)?;
-            let chain = chain_depths(&xs, root, &links)?;
-            (chain.depths, pairs, chain.ill_conditioned)
+            let est = PairEstimation::new(opts.pair, opts.sigma_px, opts.seed);
+            let depth_opts = DepthOptions {
+                policy: opts.chain,
+                tree: opts.tree,
+                joint: opts.joint,
+                ..DepthOptions::default()
+            };
+            let rec = recover_depths(x, &transforms, &depth_opts, &est)?;
+            let mut d = rec.chain.depths;
+            if unit {
+                // The depths refer to T x; the working points are T x / ‖T x‖.
+                for (i, (xi, t)) in x.iter().zip(&transforms).enumerate() {
+                    for (p, v) in xi.iter().enumerate() {
+                        d[(i, p)] *= t.apply(&Vec3::new(v.x, v.y, 1.0)).norm();
+                    }
+                }
+            }
+            tree_height = Some(rec.plan.height);
+            joint_links = rec.joint_links;
+            let links = rec.plan.links.iter().map(|l| (l.parent, l.child)).collect();
+            (d, links, rec.chain.ill_conditioned)
         }
     };
     if ill > 0 {
@@ -395,6 +429,8 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
         start: opts.start.as_str(),
         chain: (opts.start == DepthStart::Chain).then(|| opts.chain.as_str()),
         links,
+        tree_height,
+        joint_links,
         ill_conditioned_transfers: ill,
         balancing: opts.balancing.as_str(),
         balance: step.balance,
@@ -475,37 +511,6 @@ fn check_input(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<()> {
         ));
     }
     Ok(())
-}
-
-/// `F_{child,parent}` of each chained pair, estimated in pixels and expressed in the
-/// standardized frames, `F' = T_childᵀ⁻¹ F T_parent⁻¹`; pairs run in parallel, in order.
-fn estimate_links(
-    x: &[Vec<Vec2>],
-    transforms: &[ImageTransform],
-    pairs: &[(usize, usize)],
-    opts: &FactorizeOptions,
-) -> Result<Vec<DepthLink>> {
-    let mut est = EstimateOptions {
-        sigma_px: opts.sigma_px,
-        ..EstimateOptions::default()
-    };
-    est.robust.seed = opts.seed;
-    pairs
-        .par_iter()
-        .map(|&(i, j)| {
-            let f = estimate_fundamental(&x[i], &x[j], &opts.pair_method, &est)
-                .map_err(|e| match e {
-                    MvgError::Degenerate { what, fix } => MvgError::degenerate(
-                        format!("fundamental matrix of views {i} → {j}: {what}"),
-                        fix,
-                    ),
-                    other => other,
-                })?
-                .model;
-            let f_std = transforms[j].t_inv.transpose() * f * transforms[i].t_inv;
-            DepthLink::from_fundamental(i, j, f_std / f_std.norm())
-        })
-        .collect()
 }
 
 /// One balanced factorization.
@@ -874,10 +879,10 @@ mod stage_timing {
                 })
                 .collect();
             let t1 = Instant::now();
-            let pairs = chain_links(50, opts.chain).unwrap();
-            let links = estimate_links(&x, &transforms, &pairs, &opts).unwrap();
+            let est = PairEstimation::new(opts.pair, opts.sigma_px, opts.seed);
+            let rec = recover_depths(&x, &transforms, &DepthOptions::default(), &est).unwrap();
+            let chain = rec.chain;
             let t2 = Instant::now();
-            let chain = chain_depths(&xs, 0, &links).unwrap();
             let t3 = Instant::now();
             let unit = UnitDepths::new(&xs);
             let step = factorize_once(&unit, &chain.depths, &opts).unwrap();
@@ -888,7 +893,7 @@ mod stage_timing {
             let full = factorize(&x, &opts).unwrap();
             let t6 = Instant::now();
             println!(
-                "standardize {:.2} ms, F pairs {:.2}, chain {:.2}, balance+W+rank4 {:.2}, reproject {:.2}; whole {:.2} ms (err {e:.3}, {:.3})",
+                "standardize {:.2} ms, F pairs and chain {:.2}, (none) {:.2}, balance+W+rank4 {:.2}, reproject {:.2}; whole {:.2} ms (err {e:.3}, {:.3})",
                 (t1 - t0).as_secs_f64() * 1e3,
                 (t2 - t1).as_secs_f64() * 1e3,
                 (t3 - t2).as_secs_f64() * 1e3,
