@@ -31,10 +31,18 @@
 //! pairs of via-points transferred into every image (lines); and measurement matrices with
 //! missing entries (missing data).
 
+pub mod affine;
 pub mod balance;
 pub mod depths;
+pub mod iterate;
 pub mod rank4;
 
+pub use affine::{affine_factorize, standardize_views, AffineFactorization, StandardizedViews};
 pub use balance::{balance_depths, balance_measurement, BalanceOptions, BalanceReport, Balancing};
 pub use depths::{chain_depths, chain_links, ChainPolicy, DepthChain, DepthLink};
+pub use iterate::{
+    affine_depths, iterate_factorization, measurement_matrix, reproject_depths, reprojection_error,
+    CostFrame, DegeneracyGuard, IterateOptions, Iterated, IterationCost, ReprojectionError,
+    StopReason,
+};
 pub use rank4::{rank4_factorize, Rank4, Rank4Method};

@@ -1,0 +1,1325 @@
+//! Iterative projective factorization: re-read the depths from the factorization and
+//! refactorize (Triggs, CVPR'96 §4.1 "Iterative Factorization", seed l.2051–2053; the
+//! one-shot method it extends is Sturm–Triggs, ECCV'96 §3.3, seed l.1776–1788).
+//!
+//! One iteration, from depths `λ_ip` and standardized homogeneous image points `x_ip`:
+//!
+//! ```text
+//!   W = [λ_ip x_ip]  (3m × n);   balance W (or Λ);   W ≈ P X  (rank 4);
+//!   λ'_ip = x_ipᵀ (P_i X_p) / ‖x_ip‖²                      (the component of the
+//!                                                          reprojection along x_ip);
+//!   costs: ‖W − P X‖_F / ‖W‖_F (balanced W) and ‖dehom(x_ip) − dehom(P_i X_p)‖.
+//! ```
+//!
+//! The reprojected `λ'` are the least-squares depths `min_λ ‖λ x_ip − P_i X_p‖`, so with
+//! exact depths the iteration is a fixed point, and it may be started from any depths — the
+//! affine ones `λ_ip = 1` included (no fundamental matrix at all), though it is slow when
+//! started far from the solution. Iteration count 1 is the one-shot factorization.
+//!
+//! What is minimized is the algebraic residual of the balanced `W`, not the image error, so
+//! the image error is measured separately (see [`ReprojectionError`]) and the iterate with
+//! the smallest one is returned, not the last.
+//!
+//! # False solutions
+//!
+//! Minimizing `‖W − P X‖` over the depths admits trivial and degenerate minima (Oliensis &
+//! Hartley, "Iterative extensions of the Sturm/Triggs algorithm: convergence and
+//! nonconvergence", PAMI 2007): the residual falls to zero if all depths vanish, if only one
+//! view keeps non-zero depths (rank ≤ 3) or only four points do (rank ≤ 4), without the
+//! factorization explaining the images. `λ'` is a projection of `W` onto its rank-4 part, so
+//! `‖Λ' ∘ x‖ ≤ ‖W‖`: without balancing the views and points that the rank-4 model fits worst
+//! lose weight at every step, which is the drift towards those minima. Balancing resets the
+//! row and column weights, but a view or point that the rank-4 part no longer contains still
+//! reprojects to near-zero depths. Three concrete signs are watched ([`DegeneracyGuard`]),
+//! all on the reprojected depths `λ'` of each iterate, in the scale of the `W` that was
+//! factorized:
+//!
+//! 1. *Collapse*: a view's share `‖λ'_i·‖ / mean_j ‖λ'_j·‖` or a point's share
+//!    `‖λ'_·p‖ / mean_q ‖λ'_·q‖` below [`DegeneracyGuard::min_share`] (the view or point has
+//!    left the factorization). Example: unbalanced iteration from affine depths with all but
+//!    four points scaled by `10⁻²` on the circular scene — those four columns span the rank-4
+//!    part, the other points' shares decay geometrically (`0.10 → 4.8·10⁻³` in 50
+//!    iterations, `10⁻¹¹` in 400) while the algebraic residual falls and the image error
+//!    stays at 53 px.
+//! 2. *Sign changes*: more than [`DegeneracyGuard::max_sign_change_fraction`] of the depths
+//!    with `sign λ'_ip ≠ sign λ_ip` (zero counts as a change) in one iteration after the
+//!    first — depths passing through zero, which a consistent reconstruction does not do.
+//!    (The first factorization may correct the signs of a poor start; that is only reported.)
+//! 3. *Divergence*: the image error rising (by more than the tolerance) while the algebraic
+//!    residual falls, for [`DegeneracyGuard::max_divergent_iterations`] iterations in a row,
+//!    to more than [`DegeneracyGuard::divergence_margin`] above the best. Example: affine
+//!    depths on the forward-motion scene (protocol B `toward`, noise-free): 5.09 → 5.51 px in
+//!    four iterations. A smaller rise is the normal end with noisy data
+//!    ([`StopReason::PastMinimum`]): the fixed point of the algebraic cost is not the image
+//!    optimum.
+//!
+//! An iterate showing 1 or 2 (or a reprojection at infinity) is not acceptable: the iteration
+//! stops and the best acceptable earlier iterate is returned with a warning, or, when there
+//! is none, a [`MvgError::Degenerate`] error. Initial depths that are collapsed already (a
+//! share below the threshold in the balanced start) are refused with their own diagnosis.
+//! On 3 the iteration stops with a warning; the rising iterates are never the best.
+//!
+//! Units of the image error: the standardized frame of `x`, or pixels when the image
+//! transforms `x = T_i x_px` are passed (`d = ‖dehom(T_i⁻¹ x_ip) − dehom(T_i⁻¹ P_i X_p)‖`);
+//! the cameras are always returned in the standardized frame
+//! ([`Iterated::cameras_in_pixels`] gives `T_i⁻¹ P_i`).
+//!
+//! Determinism: everything outside [`rank4_factorize`] is sequential, and that is
+//! independent of the thread count, so the result is too.
+
+use super::balance::{balance_depths, balance_measurement, BalanceOptions, Balancing};
+use super::rank4::{rank4_factorize, Rank4, Rank4Method};
+use crate::error::{MvgError, Result};
+use crate::geom::{dehom, Mat34, Vec3, Vec4};
+use crate::standardize::ImageTransform;
+use nalgebra::DMatrix;
+
+/// Thresholds of the false-solution guard (module documentation, "False solutions").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DegeneracyGuard {
+    /// An iterate whose smallest view or point share of the reprojected depths (norm of the
+    /// row or column over the mean of those norms) is below this is degenerate. Default
+    /// `1e-3`: with balancing the shares of healthy iterates stay within a few times the
+    /// spread of `‖x_ip‖` (above 0.3 on the protocol B scenes).
+    pub min_share: f64,
+    /// An iterate in which more than this fraction of the depths changes sign is degenerate.
+    /// Default `0.05`.
+    pub max_sign_change_fraction: f64,
+    /// Stop after this many consecutive iterations with the image error rising while the
+    /// algebraic residual falls. Default 3; 0 disables the test (the iteration then runs to
+    /// its tolerance or `max_iterations`).
+    pub max_divergent_iterations: usize,
+    /// When the iteration stops on such a rise, it is a divergence (a warning) if the image
+    /// RMS has risen more than this fraction above the smallest one seen, and the normal end
+    /// of the iteration ([`StopReason::PastMinimum`]) otherwise. Default `0.05`: with noise
+    /// the fixed point of the algebraic cost reprojects 0.5–2 % worse than the best iterate
+    /// on the protocol B scenes, while the drift of an affine start on forward motion rises
+    /// by 8 % within four iterations.
+    pub divergence_margin: f64,
+}
+
+impl Default for DegeneracyGuard {
+    fn default() -> Self {
+        DegeneracyGuard {
+            min_share: 1e-3,
+            max_sign_change_fraction: 0.05,
+            max_divergent_iterations: 3,
+            divergence_margin: 0.05,
+        }
+    }
+}
+
+/// Options of [`iterate_factorization`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IterateOptions {
+    /// Balancing before each factorization (default [`Balancing::Measurement`]).
+    pub balancing: Balancing,
+    /// Stopping rule of that balancing.
+    pub balance: BalanceOptions,
+    /// How each rank-4 factorization is computed (default [`Rank4Method::Auto`]).
+    pub rank4: Rank4Method,
+    /// At most this many factorizations (default 500; 1 is the one-shot method).
+    pub max_iterations: usize,
+    /// Converged when the relative change `δ_k = |c_k − c_{k−1}| / c_{k−1}` of the image RMS
+    /// and the change still ahead under linear convergence, `δ_k r / (1 − r)` with
+    /// `r = δ_k / δ_{k−1} < 1`, are both at most `tolerance` (default `1e-6`). The
+    /// extrapolation keeps a slow crawl (`r` near 1, as from affine depths on forward motion)
+    /// from passing for convergence.
+    pub tolerance: f64,
+    /// Converged when the image RMS is at most this (absolute, in the units of the cost;
+    /// default `1e-12`): noise-free data converge linearly towards zero error, where the
+    /// relative change never becomes small.
+    pub cost_floor: f64,
+    /// The false-solution guard.
+    pub guard: DegeneracyGuard,
+}
+
+impl Default for IterateOptions {
+    fn default() -> Self {
+        IterateOptions {
+            balancing: Balancing::Measurement,
+            balance: BalanceOptions::default(),
+            rank4: Rank4Method::Auto,
+            max_iterations: 500,
+            tolerance: 1e-6,
+            cost_floor: 1e-12,
+            guard: DegeneracyGuard::default(),
+        }
+    }
+}
+
+impl IterateOptions {
+    /// These options with at most one factorization: the one-shot method.
+    pub fn one_shot(self) -> Self {
+        IterateOptions {
+            max_iterations: 1,
+            ..self
+        }
+    }
+}
+
+/// The frame the image errors are measured in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum CostFrame {
+    /// The standardized coordinates of `x` as given.
+    Standardized,
+    /// Pixels, through the image transforms passed.
+    Pixels,
+}
+
+/// Image error of a reconstruction: the distances `d_ip = ‖dehom(x_ip) − dehom(P_i X_p)‖`
+/// over all `V = m n` observations, the sign of `P_i X_p` ignored.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ReprojectionError {
+    /// `Σ d_ip / V`.
+    pub mean: f64,
+    /// `(Σ d_ip² / V)^{1/2}`: the per-point Euclidean RMS (CONVENTIONS.md `rms_point`; the
+    /// per-coordinate `normalized_cost` is this over `√2`).
+    pub rms: f64,
+    /// `max d_ip`.
+    pub max: f64,
+    /// Observations whose reprojection `P_i X_p` is at infinity (then every figure is `+∞`).
+    pub at_infinity: usize,
+}
+
+/// The costs and guard measures of one iteration.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct IterationCost {
+    /// 1-based iteration (factorization) number.
+    pub iteration: usize,
+    /// `‖W − P X‖_F / ‖W‖_F` of the balanced `W`.
+    pub algebraic: f64,
+    /// Image error of this iterate's `P`, `X`.
+    pub reprojection: ReprojectionError,
+    /// `σ1/σ4` of the balanced `W` ([`Rank4::conditioning`]).
+    pub conditioning: f64,
+    /// `σ4/σ5` of the balanced `W` ([`Rank4::rank_gap`]).
+    pub rank_gap: f64,
+    /// Depths whose sign the reprojection changed (`sign λ'_ip ≠ sign λ_ip`).
+    pub sign_changes: usize,
+    /// Smallest view share of the reprojected depths, `min_i ‖λ'_i·‖ / mean_j ‖λ'_j·‖`.
+    pub min_view_share: f64,
+    /// Smallest point share, `min_p ‖λ'_·p‖ / mean_q ‖λ'_·q‖`.
+    pub min_point_share: f64,
+}
+
+/// Why the iteration stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum StopReason {
+    /// The image error met the tolerance or the floor.
+    Converged,
+    /// [`IterateOptions::max_iterations`] factorizations were run.
+    MaxIterations,
+    /// An iterate was degenerate (collapse or sign changes), or a balancing or factorization
+    /// failed on the reprojected depths.
+    Degenerate,
+    /// The image error rose, while the algebraic residual fell, for
+    /// [`DegeneracyGuard::max_divergent_iterations`] iterations and by less than
+    /// [`DegeneracyGuard::divergence_margin`]: it has passed its minimum along the iteration
+    /// and the later iterates approach the fixed point of the algebraic cost, which reprojects
+    /// slightly worse. A normal end with noisy data (counts as converged).
+    PastMinimum,
+    /// The image error rose, while the algebraic residual fell, by more than the margin: the
+    /// iteration is moving away from the images (a warning).
+    Diverging,
+}
+
+/// The result of [`iterate_factorization`]: the best iterate and the record of the run.
+#[derive(Debug, Clone)]
+pub struct Iterated {
+    /// Cameras `P_i` of the best iterate, in the standardized frame of `x`.
+    pub p: Vec<Mat34>,
+    /// Points `X_p` of the best iterate.
+    pub x: Vec<Vec4>,
+    /// The reprojected depths `λ'_ip = x_ipᵀ P_i X_p / ‖x_ip‖²` of the best iterate (`m × n`,
+    /// consistent with `p` and `x`; the start for continuing the iteration).
+    pub depths: DMatrix<f64>,
+    /// Factorizations run.
+    pub iterations: usize,
+    /// The iteration the result comes from (1-based).
+    pub best_iteration: usize,
+    /// Image error of the best iterate.
+    pub reprojection: ReprojectionError,
+    /// Frame of every image error reported.
+    pub frame: CostFrame,
+    /// `σ1/σ4` of the balanced `W` of the best iterate.
+    pub conditioning: f64,
+    /// `σ4/σ5` of the balanced `W` of the best iterate.
+    pub rank_gap: f64,
+    /// Costs of every iteration run, in order.
+    pub history: Vec<IterationCost>,
+    /// Why the iteration stopped.
+    pub stop: StopReason,
+    /// `stop` is [`StopReason::Converged`] or [`StopReason::PastMinimum`].
+    pub converged: bool,
+    /// What the guard or the balancing reported.
+    pub warnings: Vec<String>,
+}
+
+impl Iterated {
+    /// The cameras in pixels, `T_i⁻¹ P_i`, for the transforms with `x = T_i x_px`.
+    pub fn cameras_in_pixels(&self, transforms: &[ImageTransform]) -> Result<Vec<Mat34>> {
+        if transforms.len() != self.p.len() {
+            return Err(MvgError::argument(
+                "transforms",
+                format!(
+                    "expected one per view ({}), got {}",
+                    self.p.len(),
+                    transforms.len()
+                ),
+            ));
+        }
+        Ok(self
+            .p
+            .iter()
+            .zip(transforms)
+            .map(|(p, t)| t.unstandardize_camera(p))
+            .collect())
+    }
+}
+
+/// The affine depths `λ_ip = 1` (`views × points`), the start that needs no fundamental
+/// matrix.
+pub fn affine_depths(views: usize, points: usize) -> DMatrix<f64> {
+    DMatrix::from_element(views, points, 1.0)
+}
+
+/// Iterative projective factorization from initial depths (module documentation).
+///
+/// `x[i][p]`: the standardized homogeneous image point of point `p` in view `i` (complete
+/// tracks, `m ≥ 2` views, `n ≥ 6` points, finite and not at infinity); `depths`: the initial
+/// `λ_ip` (`m × n`), e.g. [`super::chain_depths`] or [`affine_depths`]; `transforms`: when
+/// given (one per view, `x = T_i x_px`), every image error is in pixels, otherwise in the
+/// standardized frame.
+///
+/// Returns the iterate of smallest image RMS among the acceptable ones. Errors:
+/// [`MvgError::InvalidInput`] for bad shapes, non-finite values, points at infinity, all-zero
+/// depths or bad options; [`MvgError::Degenerate`] when the first factorization fails or no
+/// iterate passes the guard.
+pub fn iterate_factorization(
+    x: &[Vec<Vec3>],
+    depths: &DMatrix<f64>,
+    transforms: Option<&[ImageTransform]>,
+    opts: &IterateOptions,
+) -> Result<Iterated> {
+    let (m, n) = validate(x, depths, transforms, opts)?;
+    let frame = match transforms {
+        Some(_) => CostFrame::Pixels,
+        None => CostFrame::Standardized,
+    };
+    let g = &opts.guard;
+    let mut lambda = depths.clone();
+    let mut history: Vec<IterationCost> = Vec::new();
+    let mut warnings: Vec<String> = Vec::new();
+    let mut best: Option<Iterate> = None;
+    let mut rising = 0usize;
+    let mut last_change: Option<f64> = None;
+    let mut balance_warned = false;
+    let mut stop = StopReason::MaxIterations;
+    for k in 1..=opts.max_iterations {
+        let step = factorize_once(x, &lambda, opts, &mut balance_warned, &mut warnings);
+        let (w_depths, rank4) = match step {
+            Ok(s) => s,
+            Err(e) if k == 1 => return Err(e),
+            Err(e) => {
+                warnings.push(format!(
+                    "stopped at iteration {k}: the reprojected depths could not be factorized ({e})"
+                ));
+                stop = StopReason::Degenerate;
+                break;
+            }
+        };
+        if k == 1 {
+            // A start that is already collapsed is not a drift of the iteration: refuse it
+            // with its own diagnosis.
+            let (vs, va) = min_share(&w_depths, true);
+            let (ps, pa) = min_share(&w_depths, false);
+            for (share, at, what) in [(vs, va, "view"), (ps, pa, "point")] {
+                if share < g.min_share {
+                    return Err(MvgError::degenerate(
+                        format!(
+                            "the initial depths of {what} {at} hold {share:.1e} of the mean depth (threshold {:.0e}), so it takes no part in the factorization",
+                            g.min_share
+                        ),
+                        "balance the measurement matrix or the depths (Balancing::Measurement or Balancing::Depths), or rescale the initial depths",
+                    ));
+                }
+            }
+        }
+        let (cams, pts) = split_factors(&rank4, m, n);
+        let reprojected = reproject_depths(x, &cams, &pts);
+        let reprojection = reprojection_error(x, &cams, &pts, transforms)?;
+        let sign_changes = reprojected
+            .iter()
+            .zip(w_depths.iter())
+            .filter(|(a, b)| !(a.signum() == b.signum() && **a != 0.0 && **b != 0.0))
+            .count();
+        let (view_share, worst_view) = min_share(&reprojected, true);
+        let (point_share, worst_point) = min_share(&reprojected, false);
+        let cost = IterationCost {
+            iteration: k,
+            algebraic: rank4.relative_residual(),
+            reprojection,
+            conditioning: rank4.conditioning(),
+            rank_gap: rank4.rank_gap(),
+            sign_changes,
+            min_view_share: view_share,
+            min_point_share: point_share,
+        };
+        let previous = history.last().copied();
+        history.push(cost);
+
+        let changed = sign_changes as f64 / (m * n) as f64;
+        if k == 1 && changed > g.max_sign_change_fraction {
+            // The first factorization corrects the signs of the start (e.g. chained depths
+            // of points near an epipole); only later changes are a drift.
+            warnings.push(format!(
+                "the first factorization changed the sign of {sign_changes} of the {} initial depths",
+                m * n
+            ));
+        }
+        let flags = guard_flags(&cost, (worst_view, worst_point), m * n, g);
+        if !flags.is_empty() {
+            warnings.push(format!(
+                "stopped at iteration {k}: {} — the depths are drifting to a false solution that makes W low-rank without explaining the images",
+                flags.join("; ")
+            ));
+            stop = StopReason::Degenerate;
+            break;
+        }
+
+        let rms = reprojection.rms;
+        if best.as_ref().is_none_or(|b| rms < b.cost.reprojection.rms) {
+            best = Some(Iterate {
+                cost,
+                p: cams,
+                x: pts,
+                depths: reprojected.clone(),
+            });
+        }
+        if rms <= opts.cost_floor {
+            stop = StopReason::Converged;
+            break;
+        }
+        if let Some(prev) = previous {
+            let before = prev.reprojection.rms;
+            let change = (rms - before).abs() / before;
+            // Linear convergence c_k → c* with ratio r leaves about δ_k r / (1 − r) to go;
+            // a small step alone does not mean the iteration has stopped moving.
+            let ahead = match last_change {
+                Some(d) if d > 0.0 && change < d => change * (change / d) / (1.0 - change / d),
+                _ => 0.0,
+            };
+            last_change = Some(change);
+            if change.max(ahead) <= opts.tolerance {
+                stop = StopReason::Converged;
+                break;
+            }
+            if rms > before * (1.0 + opts.tolerance) && cost.algebraic < prev.algebraic {
+                rising += 1;
+            } else {
+                rising = 0;
+            }
+            if g.max_divergent_iterations > 0 && rising >= g.max_divergent_iterations {
+                let low = best.as_ref().map_or(rms, |b| b.cost.reprojection.rms);
+                if rms > low * (1.0 + g.divergence_margin) {
+                    warnings.push(format!(
+                        "stopped at iteration {k}: the image error rose for {rising} iterations while the algebraic residual fell, to {:.1}% above its minimum ({low:.3e} → {rms:.3e})",
+                        100.0 * (rms / low - 1.0)
+                    ));
+                    stop = StopReason::Diverging;
+                } else {
+                    stop = StopReason::PastMinimum;
+                }
+                break;
+            }
+        }
+        lambda = reprojected;
+    }
+    let iterations = history.len();
+    let best = best.ok_or_else(|| {
+        MvgError::degenerate(
+            format!(
+                "no acceptable iterate of the projective factorization: {}",
+                warnings.last().map_or("", String::as_str)
+            ),
+            "start from depths chained through fundamental matrices, balance W, or remove outlying tracks",
+        )
+    })?;
+    let converged = matches!(stop, StopReason::Converged | StopReason::PastMinimum);
+    if !converged && best.cost.iteration != iterations {
+        warnings.push(format!(
+            "returning iteration {} of {iterations} (smallest image RMS {:.3e})",
+            best.cost.iteration, best.cost.reprojection.rms
+        ));
+    }
+    Ok(Iterated {
+        p: best.p,
+        x: best.x,
+        depths: best.depths,
+        iterations,
+        best_iteration: best.cost.iteration,
+        reprojection: best.cost.reprojection,
+        frame,
+        conditioning: best.cost.conditioning,
+        rank_gap: best.cost.rank_gap,
+        history,
+        stop,
+        converged,
+        warnings,
+    })
+}
+
+/// The reasons an iterate is not acceptable (module documentation, signs 1 and 2, and
+/// reprojections at infinity); `worst` holds the view and the point of smallest share. Sign
+/// changes count from the second iteration on.
+fn guard_flags(
+    cost: &IterationCost,
+    worst: (usize, usize),
+    depths: usize,
+    g: &DegeneracyGuard,
+) -> Vec<String> {
+    let mut flags = Vec::new();
+    if cost.min_view_share < g.min_share {
+        flags.push(format!(
+            "view {} holds {:.1e} of the mean depth (threshold {:.0e})",
+            worst.0, cost.min_view_share, g.min_share
+        ));
+    }
+    if cost.min_point_share < g.min_share {
+        flags.push(format!(
+            "point {} holds {:.1e} of the mean depth (threshold {:.0e})",
+            worst.1, cost.min_point_share, g.min_share
+        ));
+    }
+    let changed = cost.sign_changes as f64 / depths.max(1) as f64;
+    if cost.iteration > 1 && changed > g.max_sign_change_fraction {
+        flags.push(format!(
+            "{} of {depths} depths changed sign (threshold {:.0}%)",
+            cost.sign_changes,
+            100.0 * g.max_sign_change_fraction
+        ));
+    }
+    if cost.reprojection.at_infinity > 0 {
+        flags.push(format!(
+            "{} reprojections are at infinity",
+            cost.reprojection.at_infinity
+        ));
+    }
+    flags
+}
+
+/// One kept iterate.
+struct Iterate {
+    cost: IterationCost,
+    p: Vec<Mat34>,
+    x: Vec<Vec4>,
+    depths: DMatrix<f64>,
+}
+
+/// Image error of cameras and homogeneous points against standardized homogeneous image
+/// points `x[i][p]` ([`ReprojectionError`]); in pixels when `transforms` (`x = T_i x_px`) are
+/// given, in the frame of `x` otherwise.
+///
+/// Errors: shapes that do not agree, or an image point at infinity (invalid input).
+pub fn reprojection_error(
+    x: &[Vec<Vec3>],
+    cameras: &[Mat34],
+    points: &[Vec4],
+    transforms: Option<&[ImageTransform]>,
+) -> Result<ReprojectionError> {
+    let m = x.len();
+    let n = points.len();
+    if cameras.len() != m || x.iter().any(|v| v.len() != n) {
+        return Err(MvgError::argument(
+            "x",
+            format!(
+                "{} cameras and {n} points do not match the image points ({m} views)",
+                cameras.len()
+            ),
+        ));
+    }
+    if let Some(t) = transforms {
+        if t.len() != m {
+            return Err(MvgError::argument(
+                "transforms",
+                format!("expected one per view ({m}), got {}", t.len()),
+            ));
+        }
+    }
+    let to_frame = |i: usize, y: &Vec3| match transforms {
+        Some(t) => t[i].t_inv * y,
+        None => *y,
+    };
+    let (mut sum, mut sum_sq, mut max, mut at_infinity) = (0.0, 0.0, 0.0f64, 0usize);
+    for (i, (row, cam)) in x.iter().zip(cameras).enumerate() {
+        for (xp, pt) in row.iter().zip(points) {
+            let seen = dehom(&to_frame(i, xp)).ok_or_else(|| {
+                MvgError::argument("x", format!("an image point of view {i} is at infinity"))
+            })?;
+            match dehom(&to_frame(i, &(cam * pt))) {
+                Some(q) => {
+                    let d = (q - seen).norm();
+                    sum += d;
+                    sum_sq += d * d;
+                    max = max.max(d);
+                }
+                None => at_infinity += 1,
+            }
+        }
+    }
+    let v = (m * n).max(1) as f64;
+    if at_infinity > 0 {
+        return Ok(ReprojectionError {
+            mean: f64::INFINITY,
+            rms: f64::INFINITY,
+            max: f64::INFINITY,
+            at_infinity,
+        });
+    }
+    Ok(ReprojectionError {
+        mean: sum / v,
+        rms: (sum_sq / v).sqrt(),
+        max,
+        at_infinity,
+    })
+}
+
+/// The reprojected depths `λ'_ip = x_ipᵀ (P_i X_p) / ‖x_ip‖²`.
+pub fn reproject_depths(x: &[Vec<Vec3>], cameras: &[Mat34], points: &[Vec4]) -> DMatrix<f64> {
+    DMatrix::from_fn(x.len(), points.len(), |i, p| {
+        let xp = &x[i][p];
+        xp.dot(&(cameras[i] * points[p])) / xp.norm_squared()
+    })
+}
+
+/// `W = [λ_ip x_ip]` (`3m × n`).
+pub fn measurement_matrix(x: &[Vec<Vec3>], depths: &DMatrix<f64>) -> DMatrix<f64> {
+    DMatrix::from_fn(3 * depths.nrows(), depths.ncols(), |r, p| {
+        depths[(r / 3, p)] * x[r / 3][p][r % 3]
+    })
+}
+
+/// Balance and factorize once; returns the depths of the balanced `W` (`λ_ip` times the
+/// positive balancing factors) and its factorization.
+fn factorize_once(
+    x: &[Vec<Vec3>],
+    lambda: &DMatrix<f64>,
+    opts: &IterateOptions,
+    balance_warned: &mut bool,
+    warnings: &mut Vec<String>,
+) -> Result<(DMatrix<f64>, Rank4)> {
+    let (w_depths, w, report) = match opts.balancing {
+        Balancing::None => (lambda.clone(), measurement_matrix(x, lambda), None),
+        Balancing::Depths => {
+            let mut l = lambda.clone();
+            let report = balance_depths(&mut l, &opts.balance)?;
+            let w = measurement_matrix(x, &l);
+            (l, w, Some(report))
+        }
+        Balancing::Measurement => {
+            let mut w = measurement_matrix(x, lambda);
+            let report = balance_measurement(&mut w, 1, &opts.balance)?;
+            // W_ip = λ_ip x_ip exactly, so its depth is read back along x_ip.
+            let l = DMatrix::from_fn(lambda.nrows(), lambda.ncols(), |i, p| {
+                let xp = &x[i][p];
+                let col = w.fixed_view::<3, 1>(3 * i, p);
+                xp.dot(&col) / xp.norm_squared()
+            });
+            (l, w, Some(report))
+        }
+    };
+    if let Some(r) = report {
+        if !r.converged && !*balance_warned {
+            *balance_warned = true;
+            warnings.push(format!(
+                "the balancing did not reach its tolerance in {} sweeps (last change {:.1e})",
+                r.sweeps, r.last_change
+            ));
+        }
+    }
+    let rank4 = rank4_factorize(&w, opts.rank4)?;
+    Ok((w_depths, rank4))
+}
+
+/// The cameras and points of a rank-4 factorization of an `3m × n` matrix.
+fn split_factors(r: &Rank4, m: usize, n: usize) -> (Vec<Mat34>, Vec<Vec4>) {
+    let cams = (0..m)
+        .map(|i| Mat34::from_fn(|a, b| r.p[(3 * i + a, b)]))
+        .collect();
+    let pts = (0..n).map(|p| Vec4::from_fn(|a, _| r.x[(a, p)])).collect();
+    (cams, pts)
+}
+
+/// The smallest row (`rows = true`) or column norm of `l` over the mean of those norms, and
+/// where it is.
+fn min_share(l: &DMatrix<f64>, rows: bool) -> (f64, usize) {
+    let norms: Vec<f64> = if rows {
+        l.row_iter().map(|r| r.norm()).collect()
+    } else {
+        l.column_iter().map(|c| c.norm()).collect()
+    };
+    let mean = norms.iter().sum::<f64>() / norms.len() as f64;
+    let (at, low) =
+        norms.iter().enumerate().fold(
+            (0, f64::INFINITY),
+            |(k, v), (j, &s)| {
+                if s < v {
+                    (j, s)
+                } else {
+                    (k, v)
+                }
+            },
+        );
+    if mean > 0.0 {
+        (low / mean, at)
+    } else {
+        (0.0, at)
+    }
+}
+
+fn validate(
+    x: &[Vec<Vec3>],
+    depths: &DMatrix<f64>,
+    transforms: Option<&[ImageTransform]>,
+    opts: &IterateOptions,
+) -> Result<(usize, usize)> {
+    let m = x.len();
+    let n = x.first().map_or(0, Vec::len);
+    if m < 2 || n < 6 || x.iter().any(|v| v.len() != n) {
+        return Err(MvgError::argument(
+            "x",
+            format!(
+                "expected complete tracks in at least 2 views of the same 6 or more points, got {m} views of {:?} points",
+                x.iter().map(Vec::len).collect::<Vec<_>>()
+            ),
+        ));
+    }
+    for (i, row) in x.iter().enumerate() {
+        if let Some(p) = row.iter().position(|v| dehom(v).is_none()) {
+            return Err(MvgError::argument(
+                "x",
+                format!("image point {p} of view {i} is not finite or at infinity"),
+            ));
+        }
+    }
+    if depths.shape() != (m, n) {
+        return Err(MvgError::argument(
+            "depths",
+            format!(
+                "expected {m}×{n} (views × points), got {}×{}",
+                depths.nrows(),
+                depths.ncols()
+            ),
+        ));
+    }
+    if depths.iter().any(|v| !v.is_finite()) || depths.iter().all(|v| *v == 0.0) {
+        return Err(MvgError::argument(
+            "depths",
+            "the initial depths must be finite and not all zero",
+        ));
+    }
+    if let Some(t) = transforms {
+        if t.len() != m {
+            return Err(MvgError::argument(
+                "transforms",
+                format!("expected one per view ({m}), got {}", t.len()),
+            ));
+        }
+    }
+    let g = &opts.guard;
+    let ok = opts.max_iterations >= 1
+        && opts.tolerance.is_finite()
+        && opts.tolerance >= 0.0
+        && opts.cost_floor.is_finite()
+        && opts.cost_floor >= 0.0
+        && g.min_share.is_finite()
+        && g.min_share >= 0.0
+        && (0.0..=1.0).contains(&g.max_sign_change_fraction)
+        && g.divergence_margin.is_finite()
+        && g.divergence_margin >= 0.0;
+    if !ok {
+        return Err(MvgError::argument(
+            "iterate options",
+            "need max_iterations ≥ 1, finite tolerance, cost_floor, min_share and divergence_margin ≥ 0, and max_sign_change_fraction in [0, 1]",
+        ));
+    }
+    Ok((m, n))
+}
+
+#[cfg(test)]
+pub(crate) mod tests_support {
+    use super::*;
+    use crate::estimate::{estimate_fundamental, EstimateOptions};
+    use crate::factorize::affine::{standardize_views, StandardizedViews};
+    use crate::factorize::depths::{chain_depths, chain_links, ChainPolicy, DepthLink};
+    use crate::geom::Vec2;
+    use crate::standardize::Standardization;
+    use crate::synth::{sturm_triggs, Motion, Noise, Scene, SynthOptions};
+    use crate::tracks::Tracks;
+
+    pub(crate) fn scene(motion: Motion, sigma: f64, seed: u64) -> Scene {
+        let noise = if sigma > 0.0 {
+            Noise::Gaussian { sigma }
+        } else {
+            Noise::None
+        };
+        sturm_triggs(motion, &SynthOptions::seeded(seed).with_noise(noise)).unwrap()
+    }
+
+    pub(crate) fn pixels(t: &Tracks) -> Vec<Vec<Vec2>> {
+        (0..t.views())
+            .map(|i| (0..t.tracks()).map(|p| t.get(i, p).unwrap()).collect())
+            .collect()
+    }
+
+    pub(crate) fn standardized(s: &Scene) -> StandardizedViews {
+        standardize_views(&pixels(&s.tracks), Standardization::Hartley).unwrap()
+    }
+
+    pub(crate) fn true_depths(s: &Scene, v: &StandardizedViews) -> DMatrix<f64> {
+        let cams: Vec<Mat34> = s
+            .projective_cameras()
+            .iter()
+            .zip(&v.transforms)
+            .map(|(p, t)| t.standardize_camera(p))
+            .collect();
+        reproject_depths(&v.x, &cams, &s.homogeneous_points())
+    }
+
+    /// Depths chained serially through 8-point fundamental matrices (pixels → standardized).
+    pub(crate) fn chain_start(s: &Scene, v: &StandardizedViews) -> DMatrix<f64> {
+        let px = pixels(&s.tracks);
+        let m = px.len();
+        let links: Vec<DepthLink> = chain_links(m, ChainPolicy::Serial)
+            .unwrap()
+            .into_iter()
+            .map(|(i, j)| {
+                let f = estimate_fundamental(&px[i], &px[j], "8point", &EstimateOptions::default())
+                    .unwrap()
+                    .model;
+                let f_std = v.transforms[j].t_inv.transpose() * f * v.transforms[i].t_inv;
+                DepthLink::from_fundamental(i, j, f_std).unwrap()
+            })
+            .collect();
+        chain_depths(&v.x, 0, &links).unwrap().depths
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tests_support::*;
+    use super::*;
+    use crate::factorize::affine::affine_factorize;
+    use crate::geom::hom;
+    use crate::standardize::Standardization;
+    use crate::synth::Motion;
+
+    const BALANCINGS: [Balancing; 3] = [Balancing::Measurement, Balancing::Depths, Balancing::None];
+
+    fn run(
+        s: &crate::synth::Scene,
+        depths: &DMatrix<f64>,
+        opts: &IterateOptions,
+    ) -> Result<Iterated> {
+        let v = standardized(s);
+        iterate_factorization(&v.x, depths, Some(&v.transforms), opts)
+    }
+
+    #[test]
+    fn true_depths_are_a_fixed_point() {
+        for motion in [Motion::Lateral, Motion::Circular] {
+            let s = scene(motion, 0.0, 3);
+            let v = standardized(&s);
+            let d = true_depths(&s, &v);
+            for balancing in BALANCINGS {
+                let opts = IterateOptions {
+                    balancing,
+                    ..Default::default()
+                };
+                let r = iterate_factorization(&v.x, &d, Some(&v.transforms), &opts).unwrap();
+                assert_eq!(r.frame, CostFrame::Pixels);
+                assert!(
+                    r.converged && r.iterations == 1,
+                    "{motion:?} {balancing:?}: {r:?}"
+                );
+                assert!(
+                    r.reprojection.rms < 1e-9,
+                    "{motion:?}: {:?}",
+                    r.reprojection
+                );
+                assert!(r.warnings.is_empty(), "{:?}", r.warnings);
+                // The pixel cameras reproject the pixel tracks.
+                let cams = r.cameras_in_pixels(&v.transforms).unwrap();
+                let px: Vec<Vec<Vec3>> = pixels(&s.tracks)
+                    .iter()
+                    .map(|row| row.iter().map(hom).collect())
+                    .collect();
+                let e = reprojection_error(&px, &cams, &r.x, None).unwrap();
+                assert!(e.max < 1e-9, "{e:?}");
+                // Continuing from the returned depths stays put.
+                let again =
+                    iterate_factorization(&v.x, &r.depths, Some(&v.transforms), &opts).unwrap();
+                assert!(again.iterations == 1 && again.reprojection.rms < 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn affine_start_converges_to_zero_error_without_any_fundamental_matrix() {
+        // Lateral motion with parallel optical axes: λ_ip = Z_p + 200 in every view, so the
+        // affine depths are exact up to column scalings and one factorization suffices.
+        let s = scene(Motion::Lateral, 0.0, 3);
+        let r = run(&s, &affine_depths(10, 50), &IterateOptions::default()).unwrap();
+        assert!(
+            r.converged && r.iterations == 1 && r.reprojection.rms < 1e-9,
+            "{r:?}"
+        );
+        // Circular motion: the affine start is 27 px off; linear convergence to the floor
+        // (measured: 267 iterations with measurement balancing, 283 with depth balancing,
+        // 292 without).
+        let s = scene(Motion::Circular, 0.0, 3);
+        for balancing in BALANCINGS {
+            let opts = IterateOptions {
+                balancing,
+                ..Default::default()
+            };
+            let r = run(&s, &affine_depths(10, 50), &opts).unwrap();
+            assert!(r.converged, "{balancing:?}: {:?} {:?}", r.stop, r.warnings);
+            assert!(
+                r.reprojection.rms < 1e-9,
+                "{balancing:?}: {:?}",
+                r.reprojection
+            );
+            assert!(r.history[0].reprojection.rms > 10.0);
+            assert!(
+                (150..400).contains(&r.iterations),
+                "{balancing:?}: {}",
+                r.iterations
+            );
+            // The image error decreases monotonically on the way.
+            assert!(r
+                .history
+                .windows(2)
+                .all(|w| w[1].reprojection.rms <= w[0].reprojection.rms * (1.0 + 1e-9)));
+        }
+    }
+
+    #[test]
+    fn with_noise_iteration_is_no_worse_than_one_shot_and_beats_affine_depths() {
+        let opts = IterateOptions::default();
+        for motion in [Motion::Lateral, Motion::Circular] {
+            for seed in 1..=4 {
+                let s = scene(motion, 1.0, seed);
+                let v = standardized(&s);
+                for (name, d) in [
+                    ("chain", chain_start(&s, &v)),
+                    ("affine", affine_depths(10, 50)),
+                ] {
+                    let once = run(&s, &d, &opts.one_shot()).unwrap();
+                    assert_eq!(once.iterations, 1);
+                    let it = run(&s, &d, &opts).unwrap();
+                    assert!(it.converged, "{motion:?} {seed} {name}: {:?}", it.warnings);
+                    assert!(
+                        it.reprojection.mean <= once.reprojection.mean * (1.0 + 1e-12)
+                            && it.reprojection.rms <= once.reprojection.rms,
+                        "{motion:?} seed {seed} {name}: {:?} vs {:?}",
+                        it.reprojection,
+                        once.reprojection
+                    );
+                    // Close to the noise: per-point RMS ≈ √2 σ √(1 − d/N) ≈ 1.29 px.
+                    assert!(
+                        it.reprojection.rms < 1.5,
+                        "{motion:?} {name}: {:?}",
+                        it.reprojection
+                    );
+                    if motion == Motion::Circular && name == "affine" {
+                        assert!(once.reprojection.rms > 10.0 * it.reprojection.rms);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn affine_start_on_forward_motion_is_stopped_as_diverging() {
+        // Noise-free forward motion: from λ = 1 the image error first rises (5.09 → 5.51 px in
+        // four iterations) while the algebraic residual falls.
+        let s = scene(Motion::Toward, 0.0, 1);
+        let r = run(&s, &affine_depths(10, 50), &IterateOptions::default()).unwrap();
+        assert_eq!(r.stop, StopReason::Diverging, "{r:?}");
+        assert!(!r.converged && r.best_iteration == 1 && r.iterations == 4);
+        assert!(
+            r.warnings.iter().any(|w| w.contains("rose")),
+            "{:?}",
+            r.warnings
+        );
+        let h = &r.history;
+        assert!(h[3].reprojection.rms > 1.05 * h[0].reprojection.rms);
+        assert!(h[3].algebraic < h[0].algebraic);
+        assert_eq!(r.reprojection, h[0].reprojection);
+        // From chained depths the same scene converges to zero error.
+        let v = standardized(&s);
+        let c = iterate_factorization(
+            &v.x,
+            &chain_start(&s, &v),
+            Some(&v.transforms),
+            &IterateOptions::default(),
+        )
+        .unwrap();
+        assert!(c.converged && c.reprojection.rms < 1e-9, "{c:?}");
+    }
+
+    #[test]
+    fn depths_concentrating_on_four_points_are_stopped_as_collapse() {
+        // Unbalanced iteration with all but four points' depths scaled by 10⁻²: the four
+        // columns span the rank-4 part and the others' depths decay geometrically.
+        let s = scene(Motion::Circular, 0.0, 1);
+        let mut d = affine_depths(10, 50);
+        for p in 4..50 {
+            d.column_mut(p).scale_mut(1e-2);
+        }
+        let opts = IterateOptions {
+            balancing: Balancing::None,
+            guard: DegeneracyGuard {
+                max_divergent_iterations: 0,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let r = run(&s, &d, &opts).unwrap();
+        assert_eq!(r.stop, StopReason::Degenerate, "{:?}", r.warnings);
+        let last = r.history.last().unwrap();
+        assert!(last.min_point_share < 1e-3 && r.iterations > 20, "{last:?}");
+        assert!(r.history[0].min_point_share > 0.05);
+        assert!(last.algebraic < r.history[0].algebraic);
+        assert!(r.warnings.iter().any(|w| w.contains("false solution")));
+        assert!(
+            r.best_iteration < r.iterations
+                && r.history[r.best_iteration - 1].min_point_share >= 1e-3
+        );
+        // With balancing the same start is only a rescaling (a gauge change) and converges.
+        let b = run(&s, &d, &IterateOptions::default()).unwrap();
+        assert!(b.converged && b.reprojection.rms < 1e-9, "{:?}", b.stop);
+    }
+
+    #[test]
+    fn depths_concentrated_in_one_view_without_balancing_are_refused() {
+        let s = scene(Motion::Circular, 0.0, 2);
+        let mut d = affine_depths(10, 50);
+        for i in 1..10 {
+            d.row_mut(i).scale_mut(1e-6);
+        }
+        let opts = IterateOptions {
+            balancing: Balancing::None,
+            ..Default::default()
+        };
+        let e = run(&s, &d, &opts).unwrap_err();
+        assert!(e.is_degenerate() && e.to_string().contains("view"), "{e}");
+        // Balanced, the same depths are harmless.
+        let r = run(&s, &d, &IterateOptions::default()).unwrap();
+        assert!(r.converged && r.reprojection.rms < 1e-9);
+    }
+
+    #[test]
+    fn guard_flags_sign_changes_after_the_first_iteration() {
+        let g = DegeneracyGuard::default();
+        let cost = |iteration, sign_changes| IterationCost {
+            iteration,
+            algebraic: 1e-3,
+            reprojection: ReprojectionError {
+                mean: 1.0,
+                rms: 1.0,
+                max: 2.0,
+                at_infinity: 0,
+            },
+            conditioning: 2.0,
+            rank_gap: 100.0,
+            sign_changes,
+            min_view_share: 0.9,
+            min_point_share: 0.5,
+        };
+        assert!(guard_flags(&cost(2, 25), (0, 0), 500, &g).is_empty());
+        let f = guard_flags(&cost(2, 26), (0, 0), 500, &g);
+        assert!(f.len() == 1 && f[0].contains("26 of 500"), "{f:?}");
+        assert!(guard_flags(&cost(1, 400), (0, 0), 500, &g).is_empty());
+        let mut c = cost(3, 0);
+        c.min_view_share = 1e-4;
+        c.reprojection.at_infinity = 2;
+        let f = guard_flags(&c, (7, 0), 500, &g);
+        assert!(f.len() == 2 && f[0].contains("view 7"), "{f:?}");
+    }
+
+    #[test]
+    fn bad_input_is_refused() {
+        let s = scene(Motion::Lateral, 0.0, 1);
+        let v = standardized(&s);
+        let d = affine_depths(10, 50);
+        let o = IterateOptions::default();
+        let arg = |r: Result<Iterated>| {
+            let e = r.unwrap_err();
+            assert!(matches!(e, MvgError::InvalidInput { .. }), "{e}");
+        };
+        arg(iterate_factorization(
+            &v.x[..1],
+            &d.rows(0, 1).into_owned(),
+            None,
+            &o,
+        ));
+        let few: Vec<Vec<Vec3>> = v.x.iter().map(|r| r[..5].to_vec()).collect();
+        arg(iterate_factorization(
+            &few,
+            &d.columns(0, 5).into_owned(),
+            None,
+            &o,
+        ));
+        let mut ragged = v.x.clone();
+        ragged[3].pop();
+        arg(iterate_factorization(&ragged, &d, None, &o));
+        let mut inf = v.x.clone();
+        inf[2][7] = Vec3::new(1.0, 0.0, 0.0);
+        arg(iterate_factorization(&inf, &d, None, &o));
+        arg(iterate_factorization(
+            &v.x,
+            &d.columns(0, 49).into_owned(),
+            None,
+            &o,
+        ));
+        let mut nan = d.clone();
+        nan[(4, 4)] = f64::NAN;
+        arg(iterate_factorization(&v.x, &nan, None, &o));
+        arg(iterate_factorization(&v.x, &(d.clone() * 0.0), None, &o));
+        arg(iterate_factorization(
+            &v.x,
+            &d,
+            Some(&v.transforms[..9]),
+            &o,
+        ));
+        for bad in [
+            IterateOptions {
+                max_iterations: 0,
+                ..o
+            },
+            IterateOptions {
+                tolerance: f64::NAN,
+                ..o
+            },
+            IterateOptions {
+                cost_floor: -1.0,
+                ..o
+            },
+            IterateOptions {
+                guard: DegeneracyGuard {
+                    max_sign_change_fraction: 2.0,
+                    ..o.guard
+                },
+                ..o
+            },
+        ] {
+            arg(iterate_factorization(&v.x, &d, None, &bad));
+        }
+        // A zero point column cannot be balanced: degenerate, not a panic.
+        let mut zero = d.clone();
+        zero.column_mut(3).fill(0.0);
+        assert!(iterate_factorization(&v.x, &zero, None, &o)
+            .unwrap_err()
+            .is_degenerate());
+        // Mismatched shapes in the error function.
+        assert!(reprojection_error(&v.x, &[], &[], None).is_err());
+    }
+
+    #[test]
+    fn standardized_frame_costs_scale_with_the_transforms() {
+        let s = scene(Motion::Circular, 1.0, 5);
+        let v = standardized(&s);
+        let d = affine_depths(10, 50);
+        let o = IterateOptions::default().one_shot();
+        let px = iterate_factorization(&v.x, &d, Some(&v.transforms), &o).unwrap();
+        let st = iterate_factorization(&v.x, &d, None, &o).unwrap();
+        assert_eq!(st.frame, CostFrame::Standardized);
+        assert_eq!(px.p, st.p);
+        // Hartley scales are per image, so the pixel and standardized RMS differ by a mean
+        // scale, and each view's errors by exactly its own scale.
+        let cams = px.cameras_in_pixels(&v.transforms).unwrap();
+        for i in 0..10 {
+            let one = |t: Option<&[ImageTransform]>| {
+                reprojection_error(&v.x[i..=i], &px.p[i..=i], &px.x, t)
+                    .unwrap()
+                    .rms
+            };
+            let ratio = one(Some(&v.transforms[i..=i])) / one(None);
+            assert!((ratio * v.transforms[i].scale() - 1.0).abs() < 1e-12);
+            let row: Vec<Vec3> = pixels(&s.tracks)[i].iter().map(hom).collect();
+            let direct = reprojection_error(&[row], &cams[i..=i], &px.x, None)
+                .unwrap()
+                .rms;
+            assert!((direct - one(Some(&v.transforms[i..=i]))).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn results_do_not_depend_on_thread_count() {
+        let s = scene(Motion::Circular, 1.0, 6);
+        let v = standardized(&s);
+        let d = chain_start(&s, &v);
+        for method in [Rank4Method::Svd, Rank4Method::subspace_default()] {
+            let opts = IterateOptions {
+                rank4: method,
+                ..Default::default()
+            };
+            let go = |threads: usize| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap()
+                    .install(|| iterate_factorization(&v.x, &d, None, &opts).unwrap())
+            };
+            let (a, b) = (go(1), go(2));
+            assert_eq!(a.p, b.p, "{method:?}");
+            assert_eq!(a.x, b.x);
+            assert_eq!(a.depths, b.depths);
+            assert_eq!(a.iterations, b.iterations);
+            assert_eq!(a.reprojection.rms.to_bits(), b.reprojection.rms.to_bits());
+        }
+    }
+
+    #[test]
+    fn affine_factorization_is_biased_on_perspective_data() {
+        // Noise-free circular motion: the affine model leaves tens of pixels, the projective
+        // iteration none.
+        let s = scene(Motion::Circular, 0.0, 4);
+        let a = affine_factorize(&pixels(&s.tracks), Standardization::Hartley).unwrap();
+        assert!(a.reprojection.mean > 10.0, "{:?}", a.reprojection);
+        let r = run(&s, &affine_depths(10, 50), &IterateOptions::default()).unwrap();
+        assert!(r.reprojection.mean < 1e-9);
+    }
+}
+
+#[cfg(test)]
+mod measurements {
+    use super::tests_support::*;
+    use super::*;
+    use crate::factorize::affine::affine_factorize;
+    use crate::metrics::{compare_points, Alignment};
+    use crate::standardize::Standardization;
+    use crate::synth::Motion;
+    use std::collections::BTreeMap;
+    use std::time::Instant;
+
+    fn median(v: &mut [f64]) -> f64 {
+        v.sort_by(f64::total_cmp);
+        let k = v.len();
+        if k % 2 == 1 {
+            v[k / 2]
+        } else {
+            0.5 * (v[k / 2 - 1] + v[k / 2])
+        }
+    }
+
+    /// One method's result on one scene.
+    #[derive(Clone, Default)]
+    struct Run {
+        mean_px: f64,
+        rms_px: f64,
+        err_3d: f64,
+        iterations: f64,
+        ms: f64,
+        stop: String,
+    }
+
+    /// Protocol B table (prints Markdown): `cargo test --release -p mvg --lib
+    /// factorize::iterate::measurements -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn protocol_b_affine_one_shot_and_iterated() {
+        const SEEDS: u64 = 20;
+        let names = [
+            "affine factorization",
+            "iterated from λ = 1",
+            "one-shot from F chain",
+            "iterated from F chain",
+            "(8-point F chain alone)",
+        ];
+        println!("| motion | σ px | method | mean 2D px | RMS 2D px | 3D % | iterations median [min–max] | stops | ms/call median |");
+        println!("|---|---|---|---|---|---|---|---|---|");
+        for motion in [Motion::Lateral, Motion::Circular] {
+            for sigma in [0.5, 1.0, 2.0] {
+                let mut rows: Vec<Vec<Run>> = vec![Vec::new(); names.len()];
+                for seed in 1..=SEEDS {
+                    let s = scene(motion, sigma, seed);
+                    let truth: Vec<Option<nalgebra::Vector3<f64>>> =
+                        s.points.iter().map(|p| Some(*p)).collect();
+                    let err3d = |pts: &[Vec4]| {
+                        let o: Vec<Option<Vec4>> = pts.iter().map(|p| Some(*p)).collect();
+                        compare_points(&o, &truth, Alignment::Projective)
+                            .map_or(f64::NAN, |c| c.error_3d_percent)
+                    };
+                    let t0 = Instant::now();
+                    let a = affine_factorize(&pixels(&s.tracks), Standardization::Hartley).unwrap();
+                    rows[0].push(Run {
+                        mean_px: a.reprojection.mean,
+                        rms_px: a.reprojection.rms,
+                        err_3d: err3d(&a.points),
+                        ms: t0.elapsed().as_secs_f64() * 1e3,
+                        ..Default::default()
+                    });
+                    let v = standardized(&s);
+                    let opts = IterateOptions::default();
+                    let go = |d: &DMatrix<f64>, o: &IterateOptions| {
+                        let t0 = Instant::now();
+                        let r = iterate_factorization(&v.x, d, Some(&v.transforms), o).unwrap();
+                        Run {
+                            mean_px: r.reprojection.mean,
+                            rms_px: r.reprojection.rms,
+                            err_3d: err3d(&r.x),
+                            iterations: r.iterations as f64,
+                            ms: t0.elapsed().as_secs_f64() * 1e3,
+                            stop: format!("{:?}", r.stop),
+                        }
+                    };
+                    rows[1].push(go(&affine_depths(10, 50), &opts));
+                    let t0 = Instant::now();
+                    let chain = chain_start(&s, &v);
+                    let chain_ms = t0.elapsed().as_secs_f64() * 1e3;
+                    rows[2].push(go(&chain, &opts.one_shot()));
+                    rows[3].push(go(&chain, &opts));
+                    rows[4].push(Run {
+                        mean_px: f64::NAN,
+                        rms_px: f64::NAN,
+                        err_3d: f64::NAN,
+                        ms: chain_ms,
+                        ..Default::default()
+                    });
+                }
+                for (name, r) in names.iter().zip(&rows) {
+                    let n = r.len() as f64;
+                    let mean = |f: fn(&Run) -> f64| r.iter().map(f).sum::<f64>() / n;
+                    let mut its: Vec<f64> = r.iter().map(|x| x.iterations).collect();
+                    let (lo, hi) = its
+                        .iter()
+                        .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+                    let iters = if hi > 0.0 {
+                        format!("{} [{lo}–{hi}]", median(&mut its))
+                    } else {
+                        "—".to_string()
+                    };
+                    let mut stops: BTreeMap<&str, usize> = BTreeMap::new();
+                    for x in r.iter().filter(|x| !x.stop.is_empty()) {
+                        *stops.entry(x.stop.as_str()).or_default() += 1;
+                    }
+                    let stops: Vec<String> =
+                        stops.iter().map(|(k, v)| format!("{k} {v}")).collect();
+                    let mut ms: Vec<f64> = r.iter().map(|x| x.ms).collect();
+                    println!(
+                        "| {motion:?} | {sigma} | {name} | {:.3} | {:.3} | {:.3} | {iters} | {} | {:.3} |",
+                        mean(|x| x.mean_px),
+                        mean(|x| x.rms_px),
+                        mean(|x| x.err_3d),
+                        stops.join(", "),
+                        median(&mut ms)
+                    );
+                }
+            }
+        }
+    }
+}
