@@ -371,12 +371,12 @@ mod tests {
         let (_, _, px) = affine_scene(3, 12, 4);
         let h = standardize_views(&px, Standardization::Hartley).unwrap();
         let u = standardize_views(&px, Standardization::TriggsUnitBox).unwrap();
-        for i in 0..3 {
-            for p in 0..12 {
+        for (i, view) in px.iter().enumerate() {
+            for (p, q) in view.iter().enumerate() {
                 assert!((h.x[i][p].z - 1.0).abs() < 1e-15);
                 assert!((u.x[i][p].norm() - 1.0).abs() < 1e-12);
                 let back = dehom(&(h.transforms[i].t_inv * h.x[i][p])).unwrap();
-                assert!((back - px[i][p]).norm() < 1e-9);
+                assert!((back - q).norm() < 1e-9);
             }
         }
         let mut nan = px.clone();
