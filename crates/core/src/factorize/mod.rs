@@ -32,19 +32,27 @@
 //!
 //! Still to come: measurement matrices with missing entries (missing data).
 
+pub mod affine;
 pub mod balance;
 pub mod depths;
+pub mod iterate;
 pub mod joint;
 pub mod pairs;
 pub mod projective;
 pub mod rank4;
 pub mod tree;
 
+pub use affine::{affine_factorize, standardize_views, AffineFactorization, StandardizedViews};
 pub use balance::{
     balance_depths, balance_measurement, balance_scales, BalanceOptions, BalanceReport,
     BalanceScales, Balancing,
 };
 pub use depths::{chain_depths, chain_links, ChainPolicy, DepthChain, DepthLink};
+pub use iterate::{
+    affine_depths, iterate_factorization, measurement_matrix, reproject_depths, reprojection_error,
+    CostFrame, DegeneracyGuard, IterateOptions, Iterated, IterationCost, ReprojectionError,
+    StopReason,
+};
 pub use joint::{
     joint_depths, recover_depths, DepthOptions, DepthRecovery, JointEquations, LinkScales,
 };

@@ -17,11 +17,12 @@
 //! signs are chosen so that the projective depths `(P_i X_p)_3` are positive for most
 //! observations (first each point against the cameras, then each camera against the points).
 
-use super::balance::{balance_depths, balance_scales, BalanceOptions, BalanceReport, Balancing};
+use super::balance::{BalanceOptions, Balancing};
 use super::depths::ChainPolicy;
+use super::iterate::{iterate_factorization, IterateOptions, StopReason};
 use super::joint::{recover_depths, DepthOptions};
 use super::pairs::{PairEstimation, PairEstimator};
-use super::rank4::{rank4_factorize, Rank4, Rank4Method};
+use super::rank4::Rank4Method;
 use super::tree::TreeOptions;
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat34, Vec2, Vec3, Vec4};
@@ -206,20 +207,20 @@ pub struct FactorizeInfo {
     pub ill_conditioned_transfers: usize,
     /// The balancing scheme.
     pub balancing: &'static str,
-    /// The last balancing's report.
-    pub balance: BalanceReport,
     /// `svd` or `subspace`.
     pub rank4_method: &'static str,
-    /// The leading singular values of the final balanced `W` (up to 6).
-    pub singular_values: Vec<f64>,
     /// `σ1/σ4` of the final `W`.
     pub conditioning: f64,
     /// `σ4/σ5` of the final `W` (`+∞` serialized as `null`).
     pub rank_gap: f64,
     /// `‖W − P X‖_F / ‖W‖_F` of the final balanced `W`.
     pub relative_residual: f64,
-    /// Factorizations run (1 + refinement iterations).
+    /// Factorizations run (at most 1 + the refinement iterations).
     pub factorizations: usize,
+    /// The factorization kept (1-based): the one with the smallest image RMS error.
+    pub best_factorization: usize,
+    /// Why the iteration stopped (`MaxIterations` for a one-shot factorization).
+    pub stop: StopReason,
     /// Mean image reprojection error after each factorization (px).
     pub history_px: Vec<f64>,
     /// Mean Euclidean distance between each measured point and its reprojection (px): the
@@ -342,7 +343,7 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
 
     let mut warnings = Vec::new();
     let (mut tree_height, mut joint_links) = (None, 0);
-    let (mut depths, links, ill) = match opts.start {
+    let (depths, links, ill) = match opts.start {
         DepthStart::Affine => (DMatrix::from_element(m, n, 1.0), Vec::new(), 0),
         DepthStart::Chain => {
             let est = PairEstimation::new(opts.pair, opts.sigma_px, opts.seed);
@@ -374,39 +375,31 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
         ));
     }
 
-    let unit = UnitDepths::new(&xs);
-    let mut best: Option<(f64, Step)> = None;
-    let mut history = Vec::new();
-    let mut factorizations = 0;
-    loop {
-        let step = factorize_once(&unit, &depths, opts)?;
-        factorizations += 1;
-        let (cams, pts) = unstandardize(&step.rank4, &transforms);
-        let err = mean_error(x, &cams, &pts);
-        history.push(err);
-        let improved = best.as_ref().is_none_or(|(e, _)| err < *e);
-        let previous = best.as_ref().map(|(e, _)| *e);
-        let next = reprojected_depths(&unit, &step.rank4);
-        if improved {
-            best = Some((err, step));
-        }
-        if factorizations > opts.iterations {
-            break;
-        }
-        if let Some(prev) = previous {
-            if (prev - err).abs() <= opts.tolerance * prev.max(f64::MIN_POSITIVE) {
-                break;
-            }
-        }
-        depths = next;
-    }
-    let (_, step) = best.expect("at least one factorization ran");
-    let (cams, pts) = unstandardize(&step.rank4, &transforms);
+    // One factorization is the first iterate; more re-read the depths from it. The iteration
+    // keeps the iterate with the smallest image error (in pixels) and guards against the
+    // collapsing false solutions of the Sturm–Triggs iteration.
+    let iter_opts = IterateOptions {
+        balancing: opts.balancing,
+        balance: opts.balance,
+        rank4: opts.rank4,
+        max_iterations: 1 + opts.iterations,
+        tolerance: opts.tolerance,
+        ..IterateOptions::default()
+    };
+    let it = iterate_factorization(&xs, &depths, Some(&transforms), &iter_opts)?;
+    warnings.extend(it.warnings.iter().cloned());
+    let best = it
+        .history
+        .iter()
+        .find(|c| c.iteration == it.best_iteration)
+        .or(it.history.last())
+        .ok_or_else(|| MvgError::degenerate("no factorization was run", "check the input"))?;
+    let cams = it.cameras_in_pixels(&transforms)?;
+    let pts = it.x.clone();
     let (cameras, points, depths) = orient(cams, pts);
     let negative = depths.iter().filter(|d| **d < 0.0).count();
     let stats = reprojection(x, &cameras, &points);
-    let r4 = &step.rank4;
-    let rank_gap = r4.rank_gap();
+    let rank_gap = it.rank_gap;
     if rank_gap < RANK_GAP_WARNING {
         warnings.push(format!(
             "the measurement matrix is far from rank 4 (σ4/σ5 = {rank_gap:.3}): the projective depths are inconsistent — typical of forward motion or points near the baseline; try another chain, iterations, or bundle adjustment"
@@ -433,17 +426,17 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
         joint_links,
         ill_conditioned_transfers: ill,
         balancing: opts.balancing.as_str(),
-        balance: step.balance,
-        rank4_method: match r4.method_used {
+        rank4_method: match opts.rank4.resolve(3 * m, n) {
             Rank4Method::Subspace { .. } => "subspace",
             _ => "svd",
         },
-        singular_values: r4.singular_values.iter().take(6).copied().collect(),
-        conditioning: r4.conditioning(),
+        conditioning: it.conditioning,
         rank_gap,
-        relative_residual: r4.relative_residual(),
-        factorizations,
-        history_px: history,
+        relative_residual: best.algebraic,
+        factorizations: it.iterations,
+        best_factorization: it.best_iteration,
+        stop: it.stop,
+        history_px: it.history.iter().map(|c| c.reprojection.mean).collect(),
         mean_error_px: stats.0,
         normalized_cost_px: stats.1,
         rms_point_px: stats.2,
@@ -513,98 +506,6 @@ fn check_input(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<()> {
     Ok(())
 }
 
-/// One balanced factorization.
-struct Step {
-    rank4: Rank4,
-    balance: BalanceReport,
-}
-
-fn factorize_once(
-    unit: &UnitDepths,
-    depths: &DMatrix<f64>,
-    opts: &FactorizeOptions,
-) -> Result<Step> {
-    let (m, n) = depths.shape();
-    let mut lambda = depths.clone();
-    let mut report = BalanceReport::none();
-    match opts.balancing {
-        Balancing::Depths => report = balance_depths(&mut lambda, &opts.balance)?,
-        Balancing::Measurement => {
-            // Balancing W needs only its m × n matrix of triplet norms λ² ‖x‖²: the factors
-            // are found on it and folded into the depths before W is built once.
-            let norms = lambda.zip_map(&unit.sq, |l, q| l * l * q);
-            let s = balance_scales(
-                &norms,
-                n as f64 / m as f64,
-                1.0,
-                &opts.balance,
-                "measurement matrix",
-            )?;
-            for (p, mut col) in lambda.column_iter_mut().enumerate() {
-                for (i, l) in col.iter_mut().enumerate() {
-                    *l *= s.rows[i] * s.cols[p];
-                }
-            }
-            report = s.report;
-        }
-        Balancing::None => {}
-    }
-    let mut w = unit.w.clone();
-    for (mut col, lam) in w.column_iter_mut().zip(lambda.column_iter()) {
-        for (k, v) in col.iter_mut().enumerate() {
-            *v *= lam[k / 3];
-        }
-    }
-    Ok(Step {
-        rank4: rank4_factorize(&w, opts.rank4)?,
-        balance: report,
-    })
-}
-
-/// The standardized points as the unit-depth measurement matrix `[x'_ip]` (`3m × n`) and their
-/// squared norms (`m × n`).
-struct UnitDepths {
-    w: DMatrix<f64>,
-    sq: DMatrix<f64>,
-}
-
-impl UnitDepths {
-    fn new(xs: &[Vec<Vec3>]) -> Self {
-        let (m, n) = (xs.len(), xs[0].len());
-        let w = DMatrix::from_fn(3 * m, n, |r, p| xs[r / 3][p][r % 3]);
-        let sq = DMatrix::from_fn(m, n, |i, p| xs[i][p].norm_squared());
-        UnitDepths { w, sq }
-    }
-}
-
-/// The depths read from a factorization: the component of `P_i X_p` along `x'_ip`.
-fn reprojected_depths(unit: &UnitDepths, r4: &Rank4) -> DMatrix<f64> {
-    let (m, n) = unit.sq.shape();
-    let mut d = DMatrix::<f64>::zeros(m, n);
-    for p in 0..n {
-        let x = r4.x.fixed_view::<4, 1>(0, p);
-        let col = unit.w.column(p);
-        for i in 0..m {
-            let y = r4.p.fixed_view::<3, 4>(3 * i, 0) * x;
-            let dot = col[3 * i] * y.x + col[3 * i + 1] * y.y + col[3 * i + 2] * y.z;
-            d[(i, p)] = dot / unit.sq[(i, p)];
-        }
-    }
-    d
-}
-
-fn unstandardize(r4: &Rank4, transforms: &[ImageTransform]) -> (Vec<Mat34>, Vec<Vec4>) {
-    let cams = transforms
-        .iter()
-        .enumerate()
-        .map(|(i, t)| t.unstandardize_camera(&r4.p.fixed_view::<3, 4>(3 * i, 0).into_owned()))
-        .collect();
-    let pts = (0..r4.x.ncols())
-        .map(|p| r4.x.fixed_view::<4, 1>(0, p).into_owned())
-        .collect();
-    (cams, pts)
-}
-
 /// Unit norms and the sign convention of the module documentation; returns the depths.
 fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>, DMatrix<f64>) {
     for p in cams.iter_mut() {
@@ -633,10 +534,6 @@ fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>, D
 fn project(p: &Mat34, x: &Vec4) -> Vec2 {
     let y = p * x;
     Vec2::new(y.x / y.z, y.y / y.z)
-}
-
-fn mean_error(x: &[Vec<Vec2>], cams: &[Mat34], pts: &[Vec4]) -> f64 {
-    reprojection(x, cams, pts).0
 }
 
 /// (mean Euclidean error, `sqrt(E/2V)`, `sqrt(E/V)`) in px; a reprojection at infinity counts
@@ -835,82 +732,5 @@ mod tests {
         let (a, b) = (run(1), run(2));
         assert_eq!(a.cameras, b.cameras);
         assert_eq!(a.points, b.points);
-    }
-}
-
-#[cfg(test)]
-mod stage_timing {
-    use super::*;
-    use crate::synth::{arc, ArcParams, Noise, SynthOptions};
-    use std::time::Instant;
-
-    /// Where the time of one 50 × 2000 factorization goes (run with `--ignored --nocapture`).
-    #[test]
-    #[ignore = "timing report, not a check"]
-    fn stage_times() {
-        let s = arc(
-            &ArcParams {
-                lines: 0,
-                ..ArcParams::default()
-            },
-            &SynthOptions::seeded(1)
-                .with_views(50)
-                .with_points(2000)
-                .with_noise(Noise::Uniform { half_width: 1.0 }),
-        )
-        .unwrap();
-        let x: Vec<Vec<Vec2>> = (0..50)
-            .map(|i| (0..2000).map(|p| s.tracks.get(i, p).unwrap()).collect())
-            .collect();
-        let opts = FactorizeOptions::default();
-        for _ in 0..3 {
-            let t0 = Instant::now();
-            let transforms: Vec<ImageTransform> = x
-                .iter()
-                .map(|xi| transform_for(opts.standardization, xi.iter().copied()).unwrap())
-                .collect();
-            let xs: Vec<Vec<Vec3>> = x
-                .iter()
-                .zip(&transforms)
-                .map(|(xi, t)| {
-                    xi.iter()
-                        .map(|p| t.apply(&Vec3::new(p.x, p.y, 1.0)))
-                        .collect()
-                })
-                .collect();
-            let t1 = Instant::now();
-            let est = PairEstimation::new(opts.pair, opts.sigma_px, opts.seed);
-            let rec = recover_depths(&x, &transforms, &DepthOptions::default(), &est).unwrap();
-            let chain = rec.chain;
-            let t2 = Instant::now();
-            let t3 = Instant::now();
-            let unit = UnitDepths::new(&xs);
-            let step = factorize_once(&unit, &chain.depths, &opts).unwrap();
-            let t4 = Instant::now();
-            let (c, p) = unstandardize(&step.rank4, &transforms);
-            let e = mean_error(&x, &c, &p);
-            let t5 = Instant::now();
-            let full = factorize(&x, &opts).unwrap();
-            let t6 = Instant::now();
-            println!(
-                "standardize {:.2} ms, F pairs and chain {:.2}, (none) {:.2}, balance+W+rank4 {:.2}, reproject {:.2}; whole {:.2} ms (err {e:.3}, {:.3})",
-                (t1 - t0).as_secs_f64() * 1e3,
-                (t2 - t1).as_secs_f64() * 1e3,
-                (t3 - t2).as_secs_f64() * 1e3,
-                (t4 - t3).as_secs_f64() * 1e3,
-                (t5 - t4).as_secs_f64() * 1e3,
-                (t6 - t5).as_secs_f64() * 1e3,
-                full.info.mean_error_px
-            );
-        }
-        let w = DMatrix::<f64>::from_fn(150, 2000, |i, j| {
-            ((i * 7 + j * 13) % 17) as f64 + 0.1 * (i as f64).sin()
-        });
-        let t = Instant::now();
-        let _ = rank4_factorize(&w, Rank4Method::subspace_default());
-        println!(
-            "rank4 subspace alone {:.2} ms",
-            t.elapsed().as_secs_f64() * 1e3
-        );
     }
 }
