@@ -33,8 +33,12 @@
 
 pub mod balance;
 pub mod depths;
+pub mod lines;
 pub mod rank4;
 
 pub use balance::{balance_depths, balance_measurement, BalanceOptions, BalanceReport, Balancing};
 pub use depths::{chain_depths, chain_links, ChainPolicy, DepthChain, DepthLink};
+pub use lines::{
+    join_points_and_lines, transfer_lines, transfer_lines_trifocal, LineTransfer, TrifocalLink,
+};
 pub use rank4::{rank4_factorize, Rank4, Rank4Method};

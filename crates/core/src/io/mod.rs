@@ -20,6 +20,7 @@
 
 mod atomic;
 pub mod csv;
+pub mod lines;
 pub mod matrix;
 mod parse;
 pub mod reconstruction;
@@ -30,6 +31,7 @@ pub mod vgg;
 pub mod viff;
 
 pub use csv::{parse_tracks_csv, read_tracks_csv, write_tracks_csv};
+pub use lines::{read_lines3d, read_vgg_lines, CompleteBlock, LineTracks};
 pub use matrix::{parse_matrix, read_matrix};
 pub use reconstruction::{
     read_reconstruction, reconstruction_from_json_str, reconstruction_to_json_string,

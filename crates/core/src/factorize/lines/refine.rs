@@ -1,0 +1,168 @@
+//! Iterative refinement of line via-points (Triggs CVPR'96 §4.1, seed l.2077–2080): "the
+//! reprojected via-point is perturbed orthogonally to lie on the measured image line".
+//!
+//! After a factorization `W ≈ P X`, the reprojection `ŷ_i = P_i Y` of a via-point is close to,
+//! but not on, the measured image line `l_i`. The corrected via-point replaces it in the next
+//! via-point matrix, keeping the depth information of `ŷ_i` and the measurement `l_i`:
+//!
+//! ```text
+//!   Homogeneous:  y' = ŷ − ((l · ŷ) / ‖l‖²) l              (default)
+//!   ImagePlane:   y' = ŷ − ((l · ŷ) / (l₁² + l₂²)) (l₁, l₂, 0)
+//! ```
+//!
+//! Both satisfy `l · y' = 0` exactly. [`LineCorrection::Homogeneous`] is the orthogonal
+//! projection of the 3-vector `ŷ` onto the plane `l · y = 0` of `ℝ³`: the nearest point of the
+//! line in the very norm the factorization minimizes (`‖W − P X‖_F` over the entries of the
+//! standardized homogeneous vectors), so alternating it with the rank-4 factorization is an
+//! alternating least-squares descent on that norm (up to the rebalancing). In standardized
+//! coordinates (`|x|, |y| ≲ 1`) it also moves the image point nearly perpendicularly to the
+//! line. [`LineCorrection::ImagePlane`] moves the image point `ŷ / ŷ₃` exactly along the image
+//! normal of the line, to the foot of the perpendicular, and keeps the third coordinate (the
+//! projective depth) unchanged; it needs a line that is not the line at infinity.
+
+use crate::error::{MvgError, Result};
+use crate::geom::Vec3;
+use nalgebra::DMatrix;
+
+/// How a reprojected via-point is moved onto its measured image line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LineCorrection {
+    /// `y' = ŷ − ((l·ŷ)/‖l‖²) l`: orthogonal projection in homogeneous coordinates.
+    #[default]
+    Homogeneous,
+    /// `y' = ŷ − ((l·ŷ)/(l₁²+l₂²)) (l₁, l₂, 0)`: the foot of the perpendicular in the image,
+    /// same projective depth.
+    ImagePlane,
+}
+
+/// Move `y` onto the line `l` (`l · y' = 0`) as `how` says (module documentation). For
+/// [`LineCorrection::ImagePlane`] and the line at infinity (`l₁ = l₂ = 0`), `y` is returned
+/// unchanged.
+pub fn correct_onto_line(y: &Vec3, l: &Vec3, how: LineCorrection) -> Vec3 {
+    let d = l.dot(y);
+    match how {
+        LineCorrection::Homogeneous => {
+            let n = l.norm_squared();
+            if n > 0.0 {
+                y - l * (d / n)
+            } else {
+                *y
+            }
+        }
+        LineCorrection::ImagePlane => {
+            let n = l.x * l.x + l.y * l.y;
+            if n > 0.0 {
+                y - Vec3::new(l.x, l.y, 0.0) * (d / n)
+            } else {
+                *y
+            }
+        }
+    }
+}
+
+/// The corrected via-point matrix for the next factorization: for every view `i` and line
+/// `l`, the reprojections `P_i Y_l`, `P_i Z_l` moved onto the measured line `lines[i][l]`
+/// ([`correct_onto_line`]).
+///
+/// `p`: stacked cameras (`3m × 4`, `Rank4::p`); `via`: the via-points (`4 × 2L`, the line
+/// columns of `Rank4::x`, two per line); `lines[i][l]`: the measured standardized image lines,
+/// as given to the transfer. Returns `3m × 2L`, to be balanced and orthonormalized again
+/// (with the points' block when factorizing jointly) before refactorizing.
+///
+/// Errors: shapes that do not match (invalid input).
+pub fn corrected_via_points(
+    p: &DMatrix<f64>,
+    via: &DMatrix<f64>,
+    lines: &[Vec<Vec3>],
+    how: LineCorrection,
+) -> Result<DMatrix<f64>> {
+    let m = lines.len();
+    let n = lines.first().map_or(0, |v| v.len());
+    if p.shape() != (3 * m, 4)
+        || via.shape() != (4, 2 * n)
+        || m == 0
+        || lines.iter().any(|v| v.len() != n)
+    {
+        return Err(MvgError::argument(
+            "via",
+            format!(
+                "expected 3m × 4 cameras, 4 × 2L via-points and m views of L lines; got {}×{} cameras, {}×{} via-points, {m} views",
+                p.nrows(),
+                p.ncols(),
+                via.nrows(),
+                via.ncols()
+            ),
+        ));
+    }
+    let reproj = p * via;
+    let mut out = DMatrix::<f64>::zeros(3 * m, 2 * n);
+    for (i, view) in lines.iter().enumerate() {
+        for (l, line) in view.iter().enumerate() {
+            for c in 0..2 {
+                let y: Vec3 = reproj.fixed_view::<3, 1>(3 * i, 2 * l + c).into();
+                out.fixed_view_mut::<3, 1>(3 * i, 2 * l + c)
+                    .copy_from(&correct_onto_line(&y, line, how));
+            }
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn corrections_put_the_point_on_the_line() {
+        let l = Vec3::new(0.3, -0.8, 0.2);
+        let y = Vec3::new(0.5, 0.1, 0.9);
+        let h = correct_onto_line(&y, &l, LineCorrection::Homogeneous);
+        assert!(l.dot(&h).abs() < 1e-15);
+        // Orthogonal in ℝ³: the move is along l.
+        assert!((h - y).cross(&l).norm() < 1e-15);
+        let g = correct_onto_line(&y, &l, LineCorrection::ImagePlane);
+        assert!(l.dot(&g).abs() < 1e-15);
+        assert_eq!(g.z, y.z);
+        // The foot of the perpendicular in the image: the image move is along (l1, l2).
+        let (a, b) = (y.xy() / y.z, g.xy() / g.z);
+        let d = b - a;
+        assert!((d.x * l.y - d.y * l.x).abs() < 1e-15);
+        // Points already on the line do not move; the line is scale-free.
+        assert!(
+            (correct_onto_line(&h, &(l * -3.0), LineCorrection::Homogeneous) - h).norm() < 1e-15
+        );
+        let inf = Vec3::new(0.0, 0.0, 1.0);
+        assert_eq!(correct_onto_line(&y, &inf, LineCorrection::ImagePlane), y);
+    }
+
+    #[test]
+    fn corrected_matrix_shapes() {
+        let p = DMatrix::from_fn(6, 4, |r, c| (r * 4 + c) as f64 + 1.0);
+        let via = DMatrix::from_fn(4, 2, |r, c| (r + c) as f64 * 0.1 + 1.0);
+        let lines = vec![
+            vec![Vec3::new(1.0, 2.0, 3.0)],
+            vec![Vec3::new(-1.0, 0.5, 2.0)],
+        ];
+        let w = corrected_via_points(&p, &via, &lines, LineCorrection::Homogeneous).unwrap();
+        for (i, view) in lines.iter().enumerate() {
+            for c in 0..2 {
+                let y: Vec3 = w.fixed_view::<3, 1>(3 * i, c).into();
+                assert!(view[0].dot(&y).abs() < 1e-12 * y.norm());
+            }
+        }
+        assert!(corrected_via_points(
+            &p,
+            &via.columns(0, 1).into_owned(),
+            &lines,
+            LineCorrection::Homogeneous
+        )
+        .is_err());
+        assert!(corrected_via_points(
+            &p.rows(0, 3).into_owned(),
+            &via,
+            &lines,
+            LineCorrection::Homogeneous
+        )
+        .is_err());
+    }
+}

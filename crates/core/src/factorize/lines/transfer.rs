@@ -1,0 +1,584 @@
+//! One-step via-point transfer and rescaling along a tree of fundamental-matrix links.
+//!
+//! For a 3D point `Y` on a 3D line `L` with images `y_i = P_i Y` (rescaled: no free scale) and
+//! `l_j` the image of `L` in view `j` (so `l_j · y_j = 0`), the exact depth relation
+//! `F_ji y_i = e_i^j × y_j` crossed with `l_j` gives, with `a × (b × c) = b (a·c) − c (a·b)`,
+//!
+//! ```text
+//!   l_j × (F_ji y_i) = e_i^j (l_j · y_j) − y_j (l_j · e_i^j) = −(l_j · e_i^j) y_j,
+//!   y_j = −(l_j × (F_ji y_i)) / (l_j · e_i^j)
+//! ```
+//!
+//! (Triggs CVPR'96 eq. (2), seed l.2039–2045, in this project's index order and signs; the
+//! sign is checked against true cameras in the tests). The intersection of `l_j` with the
+//! epipolar line of `y_i` is thereby found *with* its projective depth. The formula is
+//! homogeneous of degree 0 in `l_j`, so the line's scale does not matter; estimated `F` and
+//! `e` with arbitrary scales multiply all the via-points of view `j` by one common factor,
+//! which only rescales the image's rows of the via-point matrix (as for points).
+//!
+//! Ill-conditioning: the transfer divides by `l_j · e_i^j`, which vanishes when the line's
+//! image passes through the epipole, i.e. when the 3D line lies in an epipolar plane of the
+//! two views (it is coplanar with the baseline): then every epipolar line of view `i` meets
+//! `l_j` at the epipole and the via-point is undetermined. The conditioning of a transfer is
+//! measured by the sine `|l_j · e_i^j| / (‖l_j‖ ‖e_i^j‖)` (the cosine of the angle between the
+//! two homogeneous 3-vectors; zero exactly when the epipole is on the line); lines whose
+//! smallest sine along the chain is below [`LineTransferOptions::sine_limit`] are flagged.
+
+use super::super::depths::DepthLink;
+use crate::error::{MvgError, Result};
+use crate::geom::Vec3;
+use nalgebra::DMatrix;
+
+/// Default [`LineTransferOptions::sine_limit`]: a transfer with
+/// `|l · e| / (‖l‖ ‖e‖) < 0.01` flags the line.
+///
+/// Why this value: the relative error of a transferred via-point grows like `δ / sine`, with
+/// `δ` the relative error of the image line's direction. Measured on protocol C (±1 px, 10
+/// views, 50 lines, 50 trials, parallel F chain, no iteration; the `protocol_c_table`
+/// experiment of this module's tests), the median 3D line error by the worst sine of the
+/// line's chain is 0.43 (sine < 10⁻³), 0.19 (10⁻³ to 10⁻²), 0.031 (10⁻² to 10⁻¹) and 0.0081
+/// (≥ 10⁻¹) in world units, the cube being `[−1, 1]³`: below `10⁻²` the transfer is useless
+/// (errors a tenth of the scene), above it merely degraded. About 2.4 lines in 50 are
+/// flagged there. Noise-free data transfer exactly for any nonzero sine, so the flag is
+/// advice, not a failure.
+pub const EPIPOLAR_PLANE_SINE_LIMIT: f64 = 1e-2;
+
+/// Options of the via-point transfer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LineTransferOptions {
+    /// Flag a line when some transfer along its chain has `|l · e| / (‖l‖ ‖e‖)` below this
+    /// (default [`EPIPOLAR_PLANE_SINE_LIMIT`]); `0` flags only exact zeros.
+    pub sine_limit: f64,
+}
+
+impl Default for LineTransferOptions {
+    fn default() -> Self {
+        LineTransferOptions {
+            sine_limit: EPIPOLAR_PLANE_SINE_LIMIT,
+        }
+    }
+}
+
+/// How well conditioned the transfers of one line were: the worst link of its chain.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LineConditioning {
+    /// The smallest `|l · e| / (‖l‖ ‖e‖)` over the links (`1` when there are none).
+    pub sine: f64,
+    /// Index (into the links) of the link where it occurred.
+    pub link: usize,
+    /// The view whose epipole `e` it is (the link's parent).
+    pub epipole_of: usize,
+    /// The view whose image line `l` passes near that epipole (the child for fundamental
+    /// links, the third view for trifocal links).
+    pub line_view: usize,
+    /// `sine < sine_limit`, or a transfer was not finite: the line lies in (or near) an
+    /// epipolar plane of views `epipole_of` and `line_view` and its via-points are unreliable.
+    pub near_epipolar_plane: bool,
+}
+
+impl LineConditioning {
+    /// Why the line is flagged, or `None`.
+    pub fn reason(&self) -> Option<String> {
+        self.near_epipolar_plane.then(|| {
+            format!(
+                "its image in view {} passes {} the epipole of view {} (|l·e|/(‖l‖‖e‖) = {:.1e}): the 3D line lies near an epipolar plane of the two views, so the via-point transfer is ill-conditioned",
+                self.line_view,
+                if self.sine == 0.0 { "through" } else { "near" },
+                self.epipole_of,
+                self.sine
+            )
+        })
+    }
+}
+
+/// The via-points of every line in every view, transferred from the root.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LineTransfer {
+    /// The `3m × 2L` via-point matrix: columns `2l`, `2l + 1` are line `l`'s two via-points,
+    /// rows `3i..3i+3` their rescaled images in view `i` (the root rows are the given
+    /// via-points). Entries of a transfer that was not finite are zero.
+    pub via_points: DMatrix<f64>,
+    /// The root view.
+    pub root: usize,
+    /// Per line, the worst transfer of its chain.
+    pub conditioning: Vec<LineConditioning>,
+}
+
+impl LineTransfer {
+    /// Number of lines `L`.
+    pub fn lines(&self) -> usize {
+        self.conditioning.len()
+    }
+
+    /// The lines flagged as near an epipolar plane, in increasing order.
+    pub fn flagged(&self) -> Vec<usize> {
+        (0..self.lines())
+            .filter(|&l| self.conditioning[l].near_epipolar_plane)
+            .collect()
+    }
+
+    /// The lines not flagged, in increasing order.
+    pub fn kept(&self) -> Vec<usize> {
+        (0..self.lines())
+            .filter(|&l| !self.conditioning[l].near_epipolar_plane)
+            .collect()
+    }
+
+    /// The `3m × 2k` via-point columns of `lines` (in the given order).
+    ///
+    /// Errors: a line index out of range.
+    pub fn select(&self, lines: &[usize]) -> Result<DMatrix<f64>> {
+        if let Some(l) = lines.iter().find(|&&l| l >= self.lines()) {
+            return Err(MvgError::argument(
+                "lines",
+                format!("line {l} out of range for {} lines", self.lines()),
+            ));
+        }
+        let cols: Vec<usize> = lines.iter().flat_map(|&l| [2 * l, 2 * l + 1]).collect();
+        Ok(self.via_points.select_columns(&cols))
+    }
+
+    /// `Ok` when no line is flagged; otherwise [`MvgError::Degenerate`] naming the flagged
+    /// lines and why (for callers that refuse rather than drop them).
+    pub fn refuse_flagged(&self) -> Result<()> {
+        let flagged = self.flagged();
+        if flagged.is_empty() {
+            return Ok(());
+        }
+        let detail: Vec<String> = flagged
+            .iter()
+            .take(5)
+            .map(|&l| {
+                format!(
+                    "line {l}: {}",
+                    self.conditioning[l].reason().unwrap_or_default()
+                )
+            })
+            .collect();
+        Err(MvgError::degenerate(
+            format!(
+                "{} of {} lines cannot be transferred reliably ({}{})",
+                flagged.len(),
+                self.lines(),
+                detail.join("; "),
+                if flagged.len() > 5 { "; …" } else { "" }
+            ),
+            "drop the flagged lines (LineTransfer::kept), or chain the views differently so that no link has the line in an epipolar plane",
+        ))
+    }
+}
+
+/// The conditioning sine `|l · e| / (‖l‖ ‖e‖)` of a transfer through line `l` and epipole `e`
+/// (`0` when either is zero).
+pub fn epipolar_plane_sine(l: &Vec3, e: &Vec3) -> f64 {
+    let s = l.norm() * e.norm();
+    if s > 0.0 {
+        (l.dot(e) / s).abs()
+    } else {
+        0.0
+    }
+}
+
+/// One fundamental-matrix transfer: the rescaled via-point `y_child = −(l × (F y_parent)) /
+/// (l · e)` on the child's image line `l`, with `F = link.f = F_{child,parent}` and
+/// `e = link.epipole = e_parent^child`, and the conditioning sine of the transfer
+/// ([`epipolar_plane_sine`]). Exact (`y_child = P_child Y`) for `y_parent = P_parent Y` with
+/// `F` and `e` of true cameras; not finite when `l · e = 0`.
+pub fn transfer_via_point(link: &DepthLink, y_parent: &Vec3, l_child: &Vec3) -> (Vec3, f64) {
+    let y = -l_child.cross(&(link.f * y_parent)) / l_child.dot(&link.epipole);
+    (y, epipolar_plane_sine(l_child, &link.epipole))
+}
+
+/// Check the image lines and root via-points and return `(m, L)`.
+pub(super) fn check_inputs(
+    lines: &[Vec<Vec3>],
+    root_via: &[[Vec3; 2]],
+    root: usize,
+) -> Result<(usize, usize)> {
+    let m = lines.len();
+    let n = root_via.len();
+    if m < 2 || n == 0 || lines.iter().any(|v| v.len() != n) {
+        return Err(MvgError::argument(
+            "lines",
+            format!(
+                "expected at least 2 views, each with the image of every one of the {n} (≥ 1) lines"
+            ),
+        ));
+    }
+    if root >= m {
+        return Err(MvgError::argument(
+            "root",
+            format!("root view {root} out of range for {m} views"),
+        ));
+    }
+    for (i, view) in lines.iter().enumerate() {
+        for (l, v) in view.iter().enumerate() {
+            if v.iter().any(|c| !c.is_finite()) || v.norm() == 0.0 {
+                return Err(MvgError::argument(
+                    "lines",
+                    format!("the image of line {l} in view {i} is zero or not finite"),
+                ));
+            }
+        }
+    }
+    for (l, pair) in root_via.iter().enumerate() {
+        if pair.iter().flatten().any(|c| !c.is_finite()) {
+            return Err(MvgError::argument(
+                "root_via",
+                format!("a via-point of line {l} is not finite"),
+            ));
+        }
+        let scale = pair[0].norm() * pair[1].norm();
+        if pair[0].cross(&pair[1]).norm() <= 1e-12 * scale || scale == 0.0 {
+            return Err(MvgError::argument(
+                "root_via",
+                format!(
+                    "the two via-points of line {l} coincide or one is zero: choose two distinct, widely spaced points on the line"
+                ),
+            ));
+        }
+    }
+    Ok((m, n))
+}
+
+/// Check that `(parent, child)` pairs, in order, extend a tree from `root` over all `m` views.
+pub(super) fn check_tree(
+    pairs: impl Iterator<Item = (usize, usize)>,
+    root: usize,
+    m: usize,
+) -> Result<()> {
+    let mut known = vec![false; m];
+    known[root] = true;
+    for (k, (i, j)) in pairs.enumerate() {
+        if i >= m || j >= m || !known[i] || known[j] {
+            return Err(MvgError::argument(
+                "links",
+                format!(
+                    "link {k} ({i} → {j}) does not extend a tree from view {root}: its parent must be reached and its child new"
+                ),
+            ));
+        }
+        known[j] = true;
+    }
+    if let Some(v) = known.iter().position(|k| !k) {
+        return Err(MvgError::argument(
+            "links",
+            format!("view {v} is not reached by the links"),
+        ));
+    }
+    Ok(())
+}
+
+/// Run a transfer along already checked links: `step(k, line, y_parent)` returns the child's
+/// via-point, the sine and the view whose line was used; fills the matrix and conditioning.
+pub(super) fn run_chain(
+    m: usize,
+    root_via: &[[Vec3; 2]],
+    root: usize,
+    links: &[(usize, usize)],
+    opts: &LineTransferOptions,
+    step: impl Fn(usize, usize, &Vec3) -> (Vec3, f64, usize),
+) -> Result<LineTransfer> {
+    if !(opts.sine_limit.is_finite() && opts.sine_limit >= 0.0) {
+        return Err(MvgError::argument(
+            "sine_limit",
+            format!("must be finite and ≥ 0, got {}", opts.sine_limit),
+        ));
+    }
+    let n = root_via.len();
+    let mut w = DMatrix::<f64>::zeros(3 * m, 2 * n);
+    let mut conditioning = vec![
+        LineConditioning {
+            sine: 1.0,
+            link: 0,
+            epipole_of: root,
+            line_view: root,
+            near_epipolar_plane: false,
+        };
+        n
+    ];
+    for (l, pair) in root_via.iter().enumerate() {
+        for (c, y) in pair.iter().enumerate() {
+            w.fixed_view_mut::<3, 1>(3 * root, 2 * l + c).copy_from(y);
+        }
+    }
+    for (k, &(parent, child)) in links.iter().enumerate() {
+        for (l, cond) in conditioning.iter_mut().enumerate() {
+            let mut finite = true;
+            let mut worst: Option<(f64, usize)> = None;
+            for c in 0..2 {
+                let y_parent: Vec3 = w.fixed_view::<3, 1>(3 * parent, 2 * l + c).into_owned();
+                let (y, sine, line_view) = step(k, l, &y_parent);
+                if worst.is_none_or(|(s, _)| sine < s) {
+                    worst = Some((sine, line_view));
+                }
+                let y = if y.iter().all(|v| v.is_finite()) {
+                    y
+                } else {
+                    finite = false;
+                    Vec3::zeros()
+                };
+                w.fixed_view_mut::<3, 1>(3 * child, 2 * l + c).copy_from(&y);
+            }
+            let (sine, line_view) = worst.unwrap_or((1.0, child));
+            if sine < cond.sine || !finite {
+                *cond = LineConditioning {
+                    sine: if finite { sine } else { sine.min(cond.sine) },
+                    link: k,
+                    epipole_of: parent,
+                    line_view,
+                    near_epipolar_plane: cond.near_epipolar_plane,
+                };
+            }
+            cond.near_epipolar_plane |= !finite || sine < opts.sine_limit;
+        }
+    }
+    Ok(LineTransfer {
+        via_points: w,
+        root,
+        conditioning,
+    })
+}
+
+/// Transfer two via-points of each line from the root view to every view along a tree of
+/// fundamental-matrix links, rescaling them in the same step ([`transfer_via_point`]).
+///
+/// `lines[i][l]` is the (standardized, homogeneous) image of line `l` in view `i`, every line
+/// seen in every view; `root_via[l]` are two distinct points on `lines[root][l]`, widely
+/// spaced (for instance the segment ends, [`super::via_points_on_line`]). `links` must form a
+/// tree over all views rooted at `root`, each link's parent the root or the child of an
+/// earlier link, as [`super::super::chain_links`] lists them (`Serial` or `Parallel`).
+///
+/// With the same links and the same `F`, `e` scales, the via-points and the point depths of
+/// [`super::super::chain_depths`] carry the same per-view factors, so the two blocks can be
+/// joined ([`super::join_points_and_lines`]).
+///
+/// Errors: ragged, zero or non-finite input, coinciding root via-points, or links that do not
+/// form such a tree (invalid input). Ill-conditioned lines are not an error: they are flagged
+/// in [`LineTransfer::conditioning`] (see [`LineTransfer::refuse_flagged`],
+/// [`LineTransfer::kept`]).
+pub fn transfer_lines(
+    lines: &[Vec<Vec3>],
+    root_via: &[[Vec3; 2]],
+    root: usize,
+    links: &[DepthLink],
+    opts: &LineTransferOptions,
+) -> Result<LineTransfer> {
+    let (m, _) = check_inputs(lines, root_via, root)?;
+    let pairs: Vec<(usize, usize)> = links.iter().map(|k| (k.parent, k.child)).collect();
+    check_tree(pairs.iter().copied(), root, m)?;
+    run_chain(m, root_via, root, &pairs, opts, |k, l, y| {
+        let link = &links[k];
+        let (y, sine) = transfer_via_point(link, y, &lines[link.child][l]);
+        (y, sine, link.child)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_scene::{random_scene, LineScene};
+    use super::*;
+    use crate::factorize::depths::{chain_links, ChainPolicy};
+    use crate::geom::{Mat34, Vec4};
+    use crate::tensor::{epipole, fundamental_from_cameras};
+
+    pub(crate) fn true_links(cams: &[Mat34], pairs: &[(usize, usize)]) -> Vec<DepthLink> {
+        pairs
+            .iter()
+            .map(|&(i, j)| DepthLink {
+                parent: i,
+                child: j,
+                f: fundamental_from_cameras(&cams[i], &cams[j]),
+                epipole: epipole(&cams[i], &cams[j]),
+            })
+            .collect()
+    }
+
+    /// `‖got − want‖ ≤ tol ‖want‖` for every via-point, `want = P_i Y / s` with the root scale.
+    fn assert_exact(s: &LineScene, t: &LineTransfer, tol: f64) {
+        for (i, p) in s.cameras.iter().enumerate() {
+            for (l, pair) in s.via.iter().enumerate() {
+                for (c, via) in pair.iter().enumerate() {
+                    let want = p * via / s.root_scale[l][c];
+                    let got: Vec3 = t.via_points.fixed_view::<3, 1>(3 * i, 2 * l + c).into();
+                    assert!(
+                        (got - want).norm() <= tol * want.norm(),
+                        "view {i} line {l} via {c}: {got:?} vs {want:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn true_tensors_transfer_exactly_on_serial_and_parallel_chains() {
+        for seed in [1, 2, 3] {
+            let s = random_scene(7, 12, seed);
+            for policy in [
+                ChainPolicy::Serial,
+                ChainPolicy::Parallel { key: 2 },
+                ChainPolicy::Parallel { key: 0 },
+            ] {
+                let pairs = chain_links(7, policy).unwrap();
+                let root = pairs[0].0;
+                let links = true_links(&s.cameras, &pairs);
+                let root_via = s.root_via(root);
+                let t = transfer_lines(
+                    &s.lines,
+                    &root_via,
+                    root,
+                    &links,
+                    &LineTransferOptions::default(),
+                )
+                .unwrap();
+                assert_eq!(t.root, root);
+                assert_exact(&s, &t, 1e-9);
+                // Every transferred via-point is on its image line.
+                for i in 0..7 {
+                    for l in 0..12 {
+                        for c in 0..2 {
+                            let y: Vec3 = t.via_points.fixed_view::<3, 1>(3 * i, 2 * l + c).into();
+                            let li = s.lines[i][l];
+                            let r = li.dot(&y).abs() / (li.norm() * y.norm());
+                            assert!(r < 1e-10, "view {i} line {l}: {r:e}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn sign_of_the_transfer_matches_the_true_projection() {
+        // The minus sign: without it every transferred via-point would be −P Y.
+        let s = random_scene(2, 1, 5);
+        let link = &true_links(&s.cameras, &[(0, 1)])[0];
+        let y0 = s.cameras[0] * s.via[0][0];
+        let (y1, sine) = transfer_via_point(link, &y0, &s.lines[1][0]);
+        let want = s.cameras[1] * s.via[0][0];
+        assert!(
+            (y1 - want).norm() < 1e-12 * want.norm(),
+            "{y1:?} vs {want:?}"
+        );
+        assert!(sine > 0.0 && sine <= 1.0);
+    }
+
+    #[test]
+    fn estimated_scales_change_each_view_by_one_factor() {
+        let s = random_scene(5, 8, 7);
+        let pairs = chain_links(5, ChainPolicy::Serial).unwrap();
+        let links: Vec<DepthLink> = true_links(&s.cameras, &pairs)
+            .into_iter()
+            .map(|k| DepthLink::from_fundamental(k.parent, k.child, k.f / k.f.norm()).unwrap())
+            .collect();
+        let t = transfer_lines(
+            &s.lines,
+            &s.root_via(0),
+            0,
+            &links,
+            &LineTransferOptions::default(),
+        )
+        .unwrap();
+        for (i, p) in s.cameras.iter().enumerate() {
+            let ratio = |l: usize, c: usize| {
+                let want = p * s.via[l][c] / s.root_scale[l][c];
+                let got: Vec3 = t.via_points.fixed_view::<3, 1>(3 * i, 2 * l + c).into();
+                assert!(got.cross(&want).norm() < 1e-9 * got.norm() * want.norm());
+                got.dot(&want) / want.norm_squared()
+            };
+            let r0 = ratio(0, 0);
+            for l in 0..8 {
+                for c in 0..2 {
+                    assert!((ratio(l, c) - r0).abs() < 1e-9 * r0.abs(), "view {i}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn lines_in_an_epipolar_plane_are_flagged() {
+        let mut s = random_scene(4, 6, 11);
+        // Line 2 in the plane of the centres of views 0 and 1 and a scene point q (but through
+        // neither centre): its image in view 1 passes through the epipole of view 0. Line 4
+        // is nudged slightly off such a plane.
+        let unit = |x: Vec4| x / x[3];
+        let c0 = unit(crate::camera::camera_center(&s.cameras[0]));
+        let c1 = unit(crate::camera::camera_center(&s.cameras[1]));
+        let q = unit(s.via[2][0]);
+        s.set_line(2, [(c0 + q) * 0.5, (c1 + q) * 0.5]);
+        let q = unit(s.via[4][0]);
+        let nudge = Vec4::new(1e-3, -2e-3, 1e-3, 0.0);
+        s.set_line(4, [(c0 + q) * 0.5 + nudge, (c1 + q) * 0.5]);
+        let pairs = chain_links(4, ChainPolicy::Parallel { key: 0 }).unwrap();
+        let links = true_links(&s.cameras, &pairs);
+        let t = transfer_lines(
+            &s.lines,
+            &s.root_via(0),
+            0,
+            &links,
+            &LineTransferOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(t.flagged(), vec![2, 4]);
+        assert_eq!(t.kept(), vec![0, 1, 3, 5]);
+        let c = t.conditioning[2];
+        assert!(c.sine < 1e-9 && c.epipole_of == 0, "{c:?}");
+        let c = t.conditioning[4];
+        assert!(c.sine < 1e-2 && c.sine > 1e-7, "{c:?}");
+        assert_eq!((c.epipole_of, c.line_view), (0, 1));
+        assert!(c
+            .reason()
+            .unwrap()
+            .contains("epipolar plane of the two views"));
+        assert!(t.conditioning[0].reason().is_none());
+        let e = t.refuse_flagged().unwrap_err().to_string();
+        assert!(
+            e.contains("2 of 6 lines") && e.contains("line 2") && e.contains("line 4"),
+            "{e}"
+        );
+        // The kept lines are exact, and selecting them gives their columns.
+        let kept = t.select(&t.kept()).unwrap();
+        assert_eq!(kept.ncols(), 8);
+        assert_eq!(kept.column(2), t.via_points.column(2));
+        assert!(t.select(&[6]).is_err());
+        // With the limit at zero only the exact zero (or non-finite) transfer stays flagged.
+        let t0 = transfer_lines(
+            &s.lines,
+            &s.root_via(0),
+            0,
+            &links,
+            &LineTransferOptions { sine_limit: 0.0 },
+        )
+        .unwrap();
+        assert!(!t0.conditioning[4].near_epipolar_plane);
+        assert!(t0.conditioning[2].sine < 1e-9);
+    }
+
+    #[test]
+    fn bad_input_is_refused() {
+        let s = random_scene(3, 2, 1);
+        let pairs = chain_links(3, ChainPolicy::Serial).unwrap();
+        let links = true_links(&s.cameras, &pairs);
+        let via = s.root_via(0);
+        let opts = LineTransferOptions::default();
+        assert!(transfer_lines(&s.lines, &via, 3, &links, &opts).is_err());
+        assert!(transfer_lines(&s.lines[..1], &via, 0, &links[..0], &opts).is_err());
+        assert!(transfer_lines(&s.lines, &via[..1], 0, &links, &opts).is_err());
+        assert!(transfer_lines(&s.lines, &via, 0, &links[..1], &opts).is_err());
+        assert!(transfer_lines(&s.lines, &via, 1, &links, &opts).is_err());
+        let mut bad = via.clone();
+        bad[1][1] = bad[1][0] * 2.0;
+        let e = transfer_lines(&s.lines, &bad, 0, &links, &opts).unwrap_err();
+        assert!(
+            e.to_string().contains("via-points of line 1 coincide"),
+            "{e}"
+        );
+        let mut bad = s.lines.clone();
+        bad[2][0] = Vec3::zeros();
+        assert!(transfer_lines(&bad, &via, 0, &links, &opts).is_err());
+        let nan = LineTransferOptions {
+            sine_limit: f64::NAN,
+        };
+        assert!(transfer_lines(&s.lines, &via, 0, &links, &nan).is_err());
+    }
+}

@@ -1,0 +1,431 @@
+//! Via-point transfer and point depths by the trifocal tensor.
+//!
+//! With the trifocal tensor `T` based in view `i` (CONVENTIONS.md: `T[a][b][c] =
+//! (−1)^a det[P_i without row a; row b of P_j; row c of P_k]`) and `M(y) = Σ_a y^a T[a]`
+//! (indices `b` of view `j`, `c` of view `k`), the exact depth relation for `y_v = P_v Y` is
+//!
+//! ```text
+//!   M(y_i) = e_i^j y_kᵀ − y_j (e_i^k)ᵀ.
+//! ```
+//!
+//! Contracting its `c` index with a line `v` of view `k` through `y_k` (`v · y_k = 0`) removes
+//! the first term:
+//!
+//! ```text
+//!   M(y_i) v = e_i^j (y_k · v) − y_j (e_i^k · v) = −(v · e_i^k) y_j,
+//!   y_j = −M(y_i) v / (v · e_i^k)                                (exact, scales included).
+//! ```
+//!
+//! For a via-point of a 3D line, `v` is the line's image `l_k` in the third view (Triggs
+//! CVPR'96 §3 writes the same transfer in tensor notation, seed l.2049). Unlike the
+//! fundamental-matrix transfer, the result does not use the child's own image line, so with
+//! noise it lies only near it. For a point, `v` is the line through `x_k` perpendicular to its
+//! epipolar line `e_i^k × x_k`, which gives the depth ratio `λ_j / λ_i` (the least-squares
+//! ratio of `y_j` to `x_j`), so points and lines transferred through the same links carry the
+//! same per-view scale factors and can be factorized together.
+//!
+//! The transfer divides by `v · e_i^k`: for lines it vanishes when `l_k` passes through the
+//! epipole `e_i^k` (the 3D line lies in an epipolar plane of views `i` and `k`); the
+//! conditioning sine `|l_k · e_i^k| / (‖l_k‖ ‖e_i^k‖)` flags such lines as for the
+//! fundamental links.
+
+use super::super::depths::{ChainPolicy, DepthChain, EPIPOLE_SINE_LIMIT};
+use super::transfer::{
+    check_inputs, check_tree, epipolar_plane_sine, run_chain, LineTransfer, LineTransferOptions,
+};
+use crate::error::{MvgError, Result};
+use crate::estimate::trifocal::trifocal_epipoles;
+use crate::geom::Vec3;
+use crate::tensor::Trifocal;
+use nalgebra::DMatrix;
+
+/// One trifocal link: via-points (or depths) of view `child` from those of view `parent`,
+/// using the image line (or point) in a third view `other`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrifocalLink {
+    /// The view whose via-points are known.
+    pub parent: usize,
+    /// The view whose via-points this link gives.
+    pub child: usize,
+    /// The third view, whose image line is contracted with the tensor.
+    pub other: usize,
+    /// The trifocal tensor based in `parent`, with index `b` in `child` and `c` in `other`:
+    /// `trifocal_from_cameras(P_parent, P_child, P_other)` up to scale.
+    pub t: Trifocal,
+    /// `e_parent^other`, the image of the parent's centre in the third view, at the scale
+    /// that matches `t` (exact for tensors and epipoles from the same cameras).
+    pub epipole: Vec3,
+}
+
+impl TrifocalLink {
+    /// A link with the epipole `e_parent^other` taken from the tensor itself
+    /// ([`trifocal_epipoles`]: unit norm, sign free; a wrong sign or scale only multiplies
+    /// the child's via-points by one common factor).
+    ///
+    /// Errors: repeated views, or those of [`trifocal_epipoles`] (a zero, non-finite or
+    /// degenerate tensor).
+    pub fn from_tensor(parent: usize, child: usize, other: usize, t: Trifocal) -> Result<Self> {
+        if parent == child || parent == other || child == other {
+            return Err(MvgError::argument(
+                "views",
+                format!(
+                    "a trifocal link needs three different views, got {parent}, {child}, {other}"
+                ),
+            ));
+        }
+        let (_, epipole) = trifocal_epipoles(&t)?;
+        Ok(TrifocalLink {
+            parent,
+            child,
+            other,
+            t,
+            epipole,
+        })
+    }
+
+    /// The rescaled via-point `y_child = −M(y_parent) l_other / (l_other · e)` and the
+    /// conditioning sine `|l_other · e| / (‖l_other‖ ‖e‖)` (module documentation); not finite
+    /// when `l_other · e = 0`.
+    pub fn transfer(&self, y_parent: &Vec3, l_other: &Vec3) -> (Vec3, f64) {
+        let y = -(self.t.contract_point(y_parent) * l_other) / l_other.dot(&self.epipole);
+        (y, epipolar_plane_sine(l_other, &self.epipole))
+    }
+
+    /// The depth ratio `λ_child / λ_parent` of a point seen at `x_parent`, `x_child`,
+    /// `x_other`, and whether it was ill-conditioned.
+    ///
+    /// The contraction line is the line through `x_other` perpendicular to the epipolar line
+    /// `g = e × x_other`; the transferred `ỹ = −M(x_parent) v / (v · e)` is then `λ_child /
+    /// λ_parent · x_child` exactly and the ratio is `(x_child · ỹ) / ‖x_child‖²`.
+    /// Ill-conditioned (ratio `1` if not finite) when `x_other` is at the epipole, i.e.
+    /// `‖g‖ ≤ EPIPOLE_SINE_LIMIT ‖e‖ ‖x_other‖`.
+    pub fn point_ratio(&self, x_parent: &Vec3, x_child: &Vec3, x_other: &Vec3) -> (f64, bool) {
+        let g = self.epipole.cross(x_other);
+        let ill = g.norm() <= EPIPOLE_SINE_LIMIT * self.epipole.norm() * x_other.norm();
+        let v = Vec3::new(
+            g.y * x_other.z,
+            -g.x * x_other.z,
+            g.x * x_other.y - g.y * x_other.x,
+        );
+        let (y, _) = self.transfer(x_parent, &v);
+        let r = x_child.dot(&y) / x_child.norm_squared();
+        if r.is_finite() {
+            (r, ill)
+        } else {
+            (1.0, true)
+        }
+    }
+}
+
+/// The `(parent, child, other)` views of a serial or parallel trifocal chain over `views`
+/// views, parents before children; the root is view 0 (serial) or the key view.
+///
+/// - `Serial`: `(j − 1, j, j + 1)`, and `(m − 2, m − 1, m − 3)` for the last view.
+/// - `Parallel { key }`: `(key, j, o)` for every `j ≠ key`, with `o` the view farthest from
+///   the key in view order (the later one on ties), or the next farthest when `j` is that
+///   view. The transfer intersects the ray of the key's via-point with the plane of the line
+///   in view `o`, which is best conditioned for a wide key–`o` baseline; in an image sequence
+///   the view distance stands in for it. (On protocol C the third view next to the child,
+///   as in the serial chain, gave a median 3D line error 3.5× larger.)
+///
+/// Errors: fewer than 3 views, a key out of range, or [`ChainPolicy::SpanningTree`].
+pub fn trifocal_chain_links(
+    views: usize,
+    policy: ChainPolicy,
+) -> Result<Vec<(usize, usize, usize)>> {
+    if views < 3 {
+        return Err(MvgError::argument(
+            "views",
+            format!("trifocal transfer needs at least 3 views, got {views}"),
+        ));
+    }
+    match policy {
+        ChainPolicy::Serial => Ok((1..views)
+            .map(|j| (j - 1, j, if j + 1 < views { j + 1 } else { j - 2 }))
+            .collect()),
+        ChainPolicy::Parallel { key } => {
+            if key >= views {
+                return Err(MvgError::argument(
+                    "key",
+                    format!("the key view {key} is out of range for {views} views"),
+                ));
+            }
+            // The third view farthest from the key (in view order, a proxy for the baseline;
+            // ties to the later view), or the next farthest for that view itself.
+            let mut by_distance: Vec<usize> = (0..views).filter(|&v| v != key).collect();
+            by_distance.sort_by_key(|&v| std::cmp::Reverse((v.abs_diff(key), v)));
+            Ok((0..views)
+                .filter(|&j| j != key)
+                .map(|j| {
+                    let o = if by_distance[0] != j {
+                        by_distance[0]
+                    } else {
+                        by_distance[1]
+                    };
+                    (key, j, o)
+                })
+                .collect())
+        }
+        ChainPolicy::SpanningTree => Err(MvgError::argument(
+            "policy",
+            "trifocal chains are serial or parallel; a spanning tree needs pair qualities",
+        )),
+    }
+}
+
+fn check_links(links: &[TrifocalLink], root: usize, m: usize) -> Result<()> {
+    if let Some((k, l)) = links
+        .iter()
+        .enumerate()
+        .find(|(_, l)| l.other >= m || l.other == l.parent || l.other == l.child)
+    {
+        return Err(MvgError::argument(
+            "links",
+            format!(
+                "link {k} ({} → {} via {}): the third view must be another view in range",
+                l.parent, l.child, l.other
+            ),
+        ));
+    }
+    check_tree(links.iter().map(|l| (l.parent, l.child)), root, m)
+}
+
+/// Transfer two via-points of each line from the root to every view along a tree of trifocal
+/// links ([`TrifocalLink::transfer`]), with the image line of each link's third view.
+///
+/// Arguments and errors as [`super::transfer_lines`]; the links must also name a third view
+/// different from parent and child. Lines are flagged where `l_other` passes near the
+/// epipole `e_parent^other`.
+pub fn transfer_lines_trifocal(
+    lines: &[Vec<Vec3>],
+    root_via: &[[Vec3; 2]],
+    root: usize,
+    links: &[TrifocalLink],
+    opts: &LineTransferOptions,
+) -> Result<LineTransfer> {
+    let (m, _) = check_inputs(lines, root_via, root)?;
+    check_links(links, root, m)?;
+    let pairs: Vec<(usize, usize)> = links.iter().map(|k| (k.parent, k.child)).collect();
+    run_chain(m, root_via, root, &pairs, opts, |k, l, y| {
+        let link = &links[k];
+        let (y, sine) = link.transfer(y, &lines[link.other][l]);
+        (y, sine, link.other)
+    })
+}
+
+/// Depths of every point in every view chained through trifocal links from `root`
+/// ([`TrifocalLink::point_ratio`]), the counterpart of
+/// [`chain_depths`](super::super::chain_depths) whose per-view factors match those of
+/// [`transfer_lines_trifocal`] with the same links.
+///
+/// `x[i][p]`: standardized homogeneous image point of point `p` in view `i`. Errors as
+/// [`chain_depths`](super::super::chain_depths), plus links with a bad third view.
+pub fn chain_depths_trifocal(
+    x: &[Vec<Vec3>],
+    root: usize,
+    links: &[TrifocalLink],
+) -> Result<DepthChain> {
+    let m = x.len();
+    let n = x.first().map_or(0, |v| v.len());
+    if m < 3 || n == 0 || x.iter().any(|v| v.len() != n) {
+        return Err(MvgError::argument(
+            "x",
+            "expected at least 3 views with the same number (≥ 1) of points",
+        ));
+    }
+    if root >= m {
+        return Err(MvgError::argument(
+            "root",
+            format!("root view {root} out of range"),
+        ));
+    }
+    check_links(links, root, m)?;
+    let mut depths = DMatrix::<f64>::zeros(m, n);
+    depths.row_mut(root).fill(1.0);
+    let mut ill = 0;
+    for link in links {
+        for p in 0..n {
+            let (r, bad) =
+                link.point_ratio(&x[link.parent][p], &x[link.child][p], &x[link.other][p]);
+            ill += bad as usize;
+            depths[(link.child, p)] = r * depths[(link.parent, p)];
+        }
+    }
+    if let Some(k) = depths.iter().position(|v| !v.is_finite()) {
+        return Err(MvgError::degenerate(
+            format!(
+                "the depth of point {} in view {} is not finite",
+                k / m,
+                k % m
+            ),
+            "check the trifocal tensors of the chain (a zero or non-finite one)",
+        ));
+    }
+    Ok(DepthChain {
+        depths,
+        root,
+        ill_conditioned: ill,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_scene::random_scene;
+    use super::*;
+    use crate::geom::Mat34;
+    use crate::tensor::{epipole, trifocal_from_cameras};
+
+    fn true_links(cams: &[Mat34], triples: &[(usize, usize, usize)]) -> Vec<TrifocalLink> {
+        triples
+            .iter()
+            .map(|&(i, j, k)| TrifocalLink {
+                parent: i,
+                child: j,
+                other: k,
+                t: trifocal_from_cameras(&cams[i], &cams[j], &cams[k]),
+                epipole: epipole(&cams[i], &cams[k]),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn chain_shapes() {
+        assert_eq!(
+            trifocal_chain_links(4, ChainPolicy::Serial).unwrap(),
+            vec![(0, 1, 2), (1, 2, 3), (2, 3, 1)]
+        );
+        assert_eq!(
+            trifocal_chain_links(4, ChainPolicy::Parallel { key: 2 }).unwrap(),
+            vec![(2, 0, 3), (2, 1, 0), (2, 3, 0)]
+        );
+        assert_eq!(
+            trifocal_chain_links(3, ChainPolicy::Parallel { key: 0 }).unwrap(),
+            vec![(0, 1, 2), (0, 2, 1)]
+        );
+        assert!(trifocal_chain_links(2, ChainPolicy::Serial).is_err());
+        assert!(trifocal_chain_links(3, ChainPolicy::Parallel { key: 3 }).is_err());
+        assert!(trifocal_chain_links(3, ChainPolicy::SpanningTree).is_err());
+    }
+
+    #[test]
+    fn true_tensors_transfer_via_points_exactly() {
+        for seed in [3, 4] {
+            let s = random_scene(6, 10, seed);
+            for policy in [ChainPolicy::Serial, ChainPolicy::Parallel { key: 1 }] {
+                let triples = trifocal_chain_links(6, policy).unwrap();
+                let root = triples[0].0;
+                let links = true_links(&s.cameras, &triples);
+                let t = transfer_lines_trifocal(
+                    &s.lines,
+                    &s.root_via(root),
+                    root,
+                    &links,
+                    &LineTransferOptions::default(),
+                )
+                .unwrap();
+                // Random lines may pass near an epipole (flagged), yet transfer exactly.
+                for (i, p) in s.cameras.iter().enumerate() {
+                    for l in 0..10 {
+                        for c in 0..2 {
+                            let want = p * s.via[l][c] / s.root_scale[l][c];
+                            let got: Vec3 =
+                                t.via_points.fixed_view::<3, 1>(3 * i, 2 * l + c).into();
+                            assert!(
+                                (got - want).norm() <= 1e-9 * want.norm(),
+                                "{policy:?} view {i} line {l}: {got:?} vs {want:?}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn depth_relation_and_sign() {
+        // M(y_i) = e_i^j y_kᵀ − y_j (e_i^k)ᵀ, and the transfer's minus sign.
+        let s = random_scene(3, 1, 8);
+        let [pi, pj, pk] = [s.cameras[0], s.cameras[1], s.cameras[2]];
+        let t = trifocal_from_cameras(&pi, &pj, &pk);
+        let y = s.via[0][0];
+        let (yi, yj, yk) = (pi * y, pj * y, pk * y);
+        let m = t.contract_point(&yi);
+        let want = epipole(&pi, &pj) * yk.transpose() - yj * epipole(&pi, &pk).transpose();
+        assert!((m - want).norm() < 1e-12 * want.norm());
+        let link = &true_links(&s.cameras, &[(0, 1, 2)])[0];
+        let (got, sine) = link.transfer(&yi, &s.lines[2][0]);
+        assert!((got - yj).norm() < 1e-12 * yj.norm() && sine > 0.0);
+    }
+
+    #[test]
+    fn estimated_tensor_scales_give_one_factor_per_view_for_points_and_lines() {
+        let s = random_scene(5, 6, 9);
+        let triples = trifocal_chain_links(5, ChainPolicy::Parallel { key: 0 }).unwrap();
+        // Tensors at unit norm with the epipoles from the tensors (sign free).
+        let links: Vec<TrifocalLink> = true_links(&s.cameras, &triples)
+            .into_iter()
+            .map(|k| {
+                let t = Trifocal {
+                    slices: k.t.slices.map(|m| m / k.t.norm()),
+                };
+                TrifocalLink::from_tensor(k.parent, k.child, k.other, t).unwrap()
+            })
+            .collect();
+        let t = transfer_lines_trifocal(
+            &s.lines,
+            &s.root_via(0),
+            0,
+            &links,
+            &LineTransferOptions::default(),
+        )
+        .unwrap();
+        // Points: the second via-point of each line, seen with arbitrary scales.
+        let x: Vec<Vec<Vec3>> = s
+            .cameras
+            .iter()
+            .map(|p| s.via.iter().map(|v| p * v[1] * 0.7).collect())
+            .collect();
+        let chain = chain_depths_trifocal(&x, 0, &links).unwrap();
+        assert_eq!(chain.ill_conditioned, 0);
+        for (i, p) in s.cameras.iter().enumerate() {
+            let factor = |l: usize, c: usize| {
+                let want = p * s.via[l][c] / s.root_scale[l][c];
+                let got: Vec3 = t.via_points.fixed_view::<3, 1>(3 * i, 2 * l + c).into();
+                assert!(got.cross(&want).norm() < 1e-9 * got.norm() * want.norm());
+                got.dot(&want) / want.norm_squared()
+            };
+            let f0 = factor(0, 0);
+            for (l, xl) in x[i].iter().enumerate() {
+                for c in 0..2 {
+                    assert!((factor(l, c) - f0).abs() < 1e-9 * f0.abs(), "view {i}");
+                }
+                // Point depths carry the same factor: λ_i x_i = f_i P_i Y (λ_root = 1).
+                let y = xl * chain.depths[(i, l)];
+                let want = p * s.via[l][1] * 0.7 * f0;
+                assert!((y - want).norm() < 1e-9 * want.norm(), "point {l} view {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn bad_links_are_refused() {
+        let s = random_scene(3, 2, 1);
+        let good = true_links(&s.cameras, &[(0, 1, 2), (0, 2, 1)]);
+        let via = s.root_via(0);
+        let opts = LineTransferOptions::default();
+        assert!(transfer_lines_trifocal(&s.lines, &via, 0, &good, &opts).is_ok());
+        let mut bad = good.clone();
+        bad[1].other = 2;
+        assert!(transfer_lines_trifocal(&s.lines, &via, 0, &bad, &opts).is_err());
+        bad[1].other = 3;
+        assert!(transfer_lines_trifocal(&s.lines, &via, 0, &bad, &opts).is_err());
+        assert!(transfer_lines_trifocal(&s.lines, &via, 1, &good, &opts).is_err());
+        assert!(TrifocalLink::from_tensor(0, 1, 1, good[0].t).is_err());
+        let zero = Trifocal {
+            slices: [crate::geom::Mat3::zeros(); 3],
+        };
+        assert!(TrifocalLink::from_tensor(0, 1, 2, zero).is_err());
+        let x = vec![vec![Vec3::new(0.1, 0.2, 1.0); 4]; 2];
+        assert!(chain_depths_trifocal(&x, 0, &good).is_err());
+    }
+}
