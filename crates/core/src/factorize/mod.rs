@@ -28,6 +28,10 @@
 //! - [`rank4`]: the rank-4 factorization itself, by exact thin SVD or by an output-sensitive
 //!   `O(m n r)` subspace iteration, with the diagnostics `σ1/σ4` (conditioning of the
 //!   reconstruction) and `σ4/σ5` (closeness of `W` to rank 4) used to judge the depths.
+//! - [`iterate`]: the iteration that re-reads the depths from the factorization, with a guard
+//!   against the collapsing false solutions; [`affine`]: the Tomasi–Kanade baseline.
+//! - [`lines`]: lines as pairs of via-points transferred into every image by fundamental
+//!   matrices or trifocal tensors, balanced and factorized with the points.
 //! - [`projective`]: the whole method from pixels to cameras and points ([`factorize`]).
 //!
 //! Still to come: measurement matrices with missing entries (missing data).
@@ -37,6 +41,7 @@ pub mod balance;
 pub mod depths;
 pub mod iterate;
 pub mod joint;
+pub mod lines;
 pub mod pairs;
 pub mod projective;
 pub mod rank4;
@@ -55,6 +60,9 @@ pub use iterate::{
 };
 pub use joint::{
     joint_depths, recover_depths, DepthOptions, DepthRecovery, JointEquations, LinkScales,
+};
+pub use lines::{
+    join_points_and_lines, transfer_lines, transfer_lines_trifocal, LineTransfer, TrifocalLink,
 };
 pub use pairs::{
     estimate_links, standardized_points, EstimatedLink, PairEstimation, PairEstimator, PairFit,
