@@ -372,6 +372,26 @@ def factorize(
     Returns ``(P (m, 3, 4), X (n, 4), info)`` with ``λ (u, v, 1)ᵀ = P_i X_p`` up to a 4×4
     homography: depths chained through the views from F and epipoles (or ``start="affine"``),
     balancing, rank-4 factorization, optional ``iterations`` of depth re-estimation, then
-    un-standardized. ``info``: ``depths``, ``singular_values``, ``conditioning`` (σ1/σ4),
+    un-standardized. ``info``: ``depths``, ``conditioning`` (σ1/σ4),
     ``rank_gap`` (σ4/σ5), ``mean_error_px``, ``normalized_cost_px``, ``history_px``,
     ``links``, ``warnings``, … A track missing in some view raises ``ValueError``."""
+
+def factorize_lines(
+    x: ArrayLike,
+    segments: ArrayLike,
+    *,
+    standardization: Literal["hartley", "none"] = "hartley",
+    chain: Literal["serial", "parallel", "tree"] = "serial",
+    key: int = 0,
+    pair_method: Literal["8point", "optimal", "robust"] = "8point",
+    sigma: float = 1.0,
+    seed: int = 0,
+    rank4: Literal["auto", "svd", "subspace"] = "auto",
+    iterations: int = 0,
+) -> Tuple[_F, _F, _F, dict[str, Any]]:
+    """Points ``x (m, n, 2)`` and line segments ``segments (m, L, 4)`` (x0, y0, x1, y1) factorized
+    together (CVPR'96): via-points transferred along the F chain, joint balancing, rank 4.
+
+    Returns ``(P (m, 3, 4), X (n, 4), L (L, 2, 4), info)``, each line as two homogeneous points;
+    ``info``: ``point_error_px``, ``line_error_px``, ``flagged`` (near-epipolar-plane lines with
+    the reason), ``links``, ``factorizations``."""

@@ -79,3 +79,41 @@ def test_bad_input_and_options_are_refused():
     same = np.repeat(s["x"][:1], 3, axis=0)
     with pytest.raises(mvg.DegenerateError):
         mvg.factorize(same)
+
+
+def project(P, X):
+    y = np.einsum("mij,nj->mni", P, np.c_[X, np.ones(len(X))])
+    return y[..., :2] / y[..., 2:]
+
+
+def test_points_and_lines_are_factorized_together():
+    s = mvg.synth("arc", views=8, points=40, noise=0.0, seed=6)
+    rng = np.random.default_rng(1)
+    A, B = rng.uniform(-1, 1, (20, 3)), rng.uniform(-1, 1, (20, 3))
+    a, b = project(s["P"], A), project(s["P"], B)
+    segments = np.concatenate([a, b], axis=-1)
+    P, X, L, info = mvg.factorize_lines(s["x"], segments)
+    assert P.shape == (8, 3, 4) and X.shape == (40, 4) and L.shape == (20, 2, 4)
+    assert info["point_error_px"] < 1e-6 and info["line_error_px"] < 1e-6
+    # Each reconstructed line projects through its image segment's ends.
+    for i in range(8):
+        for k in range(20):
+            l = np.cross(P[i] @ L[k, 0], P[i] @ L[k, 1])
+            l /= np.linalg.norm(l[:2])
+            for e in (a[i, k], b[i, k]):
+                assert abs(l @ np.r_[e, 1.0]) < 1e-6
+    noisy = segments + rng.uniform(-1, 1, segments.shape)
+    x = s["x"] + rng.uniform(-1, 1, s["x"].shape)
+    _, _, _, one = mvg.factorize_lines(x, noisy)
+    _, _, _, it = mvg.factorize_lines(x, noisy, chain="parallel", iterations=2)
+    # One-shot serial transfer: ~1.7 px here (line 17 passes near an epipolar plane and is
+    # flagged); the refined parallel transfer puts the via-points back on their lines.
+    assert one["line_error_px"] < 3.0 and it["line_error_px"] < one["line_error_px"], (one, it)
+    assert all(isinstance(k, int) and isinstance(why, str) for k, why in one["flagged"])
+    assert it["factorizations"] == 3 and all(i == 0 for i, _ in it["links"])
+    with pytest.raises(ValueError, match="segments"):
+        mvg.factorize_lines(x, noisy[:, :, :3])
+    bad = noisy.copy()
+    bad[1, 3] = [5.0, 5.0, 5.0, 5.0]
+    with pytest.raises(ValueError, match="line 3 in view 1"):
+        mvg.factorize_lines(x, bad)

@@ -1,8 +1,12 @@
 //! `mvg.factorize`: projective factorization of complete tracks.
 
 use crate::cameras::tracks_from;
-use crate::convert::{array, rows, Arr, ArrayIn, OrPy};
-use mvg_core::factorize::{factorize_tracks, FactorizeInfo, FactorizeNames, FactorizeOptions};
+use crate::convert::{array, read, rows, Arr, ArrayIn, OrPy};
+use mvg_core::factorize::{
+    factorize_tracks, factorize_with_lines, FactorizeInfo, FactorizeNames, FactorizeOptions,
+};
+use mvg_core::geom::Vec2;
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -23,20 +27,13 @@ fn info_dict<'py>(py: Python<'py>, i: &FactorizeInfo) -> PyResult<Bound<'py, PyD
     d.set_item("joint_links", i.joint_links)?;
     d.set_item("ill_conditioned_transfers", i.ill_conditioned_transfers)?;
     d.set_item("balancing", i.balancing)?;
-    let b = PyDict::new(py);
-    b.set_item("sweeps", i.balance.sweeps)?;
-    b.set_item("last_change", i.balance.last_change)?;
-    b.set_item("converged", i.balance.converged)?;
-    d.set_item("balance", b)?;
     d.set_item("rank4_method", i.rank4_method)?;
-    d.set_item(
-        "singular_values",
-        array(py, &[i.singular_values.len()], i.singular_values.clone()),
-    )?;
     d.set_item("conditioning", finite(i.conditioning))?;
     d.set_item("rank_gap", finite(i.rank_gap))?;
     d.set_item("relative_residual", i.relative_residual)?;
     d.set_item("factorizations", i.factorizations)?;
+    d.set_item("best_factorization", i.best_factorization)?;
+    d.set_item("stop", format!("{:?}", i.stop))?;
     d.set_item(
         "history_px",
         array(py, &[i.history_px.len()], i.history_px.clone()),
@@ -54,7 +51,7 @@ fn info_dict<'py>(py: Python<'py>, i: &FactorizeInfo) -> PyResult<Bound<'py, PyD
 /// Returns `(P, X, info)`: cameras `P (m, 3, 4)` (unit Frobenius norm) and points `X (n, 4)`
 /// (unit norm) with `λ (u, v, 1)ᵀ = P_i X_p` in the input's pixel frame, up to a 4×4
 /// homography, oriented so that most projective depths are positive; `info` holds the
-/// diagnostics (`depths (m, n)`, `singular_values`, `conditioning` σ1/σ4, `rank_gap` σ4/σ5,
+/// diagnostics (`depths (m, n)`, `conditioning` σ1/σ4, `rank_gap` σ4/σ5,
 /// `mean_error_px`, `normalized_cost_px`, `history_px`, `warnings`, …).
 ///
 /// Options: `standardization` ("hartley", "unit_box", "none"), `chain` ("serial",
@@ -112,4 +109,93 @@ pub fn factorize<'py>(
     let info = info_dict(py, &f.info)?;
     info.set_item("depths", array(py, &[m, n], rows(&f.depths)))?;
     Ok((array(py, &[m, 3, 4], p), array(py, &[n, 4], xs), info))
+}
+
+/// Joint projective factorization of complete point tracks `x (m, n, 2)` and complete line
+/// tracks `segments (m, L, 4)` (each row `x0, y0, x1, y1`: two pixel points of the line's
+/// image segment), Triggs CVPR'96.
+///
+/// Returns `(P (m, 3, 4), X (n, 4), L (L, 2, 4), info)`: each 3D line as two homogeneous
+/// points spanning it; `info`: `point_error_px`, `line_error_px` (mean distance of the segment
+/// ends from the reprojected lines), `flagged` (list of `(line, reason)` for lines transferred
+/// through a near-epipolar plane), `links`, `factorizations`. Options as [`factorize`] (the
+/// chain start only; balancing is the joint one).
+#[pyfunction]
+#[pyo3(signature = (x, segments, *, standardization="hartley", chain="serial", key=0, pair_method="8point", sigma=1.0, seed=0, rank4="auto", iterations=0))]
+#[allow(clippy::too_many_arguments)]
+pub fn factorize_lines<'py>(
+    py: Python<'py>,
+    x: ArrayIn<'py>,
+    segments: ArrayIn<'py>,
+    standardization: &str,
+    chain: &str,
+    key: usize,
+    pair_method: &str,
+    sigma: f64,
+    seed: u64,
+    rank4: &str,
+    iterations: usize,
+) -> PyResult<(Arr<'py>, Arr<'py>, Arr<'py>, Bound<'py, PyDict>)> {
+    let tracks = tracks_from("x", &x)?;
+    let (m, n) = (tracks.views(), tracks.tracks());
+    let (shape, seg) = read("segments", &segments, &[Some(m), None, Some(4)], false)?;
+    let nl = shape[1];
+    let mut pts = vec![Vec::with_capacity(n); m];
+    for (i, v) in pts.iter_mut().enumerate() {
+        for p in 0..n {
+            v.push(tracks.get(i, p).ok_or_else(|| {
+                PyValueError::new_err(format!(
+                    "x: track {p} is not seen in view {i}: factorization needs complete tracks"
+                ))
+            })?);
+        }
+    }
+    let segs: Vec<Vec<[Vec2; 2]>> = (0..m)
+        .map(|i| {
+            (0..nl)
+                .map(|l| {
+                    let s = &seg[(i * nl + l) * 4..(i * nl + l) * 4 + 4];
+                    [Vec2::new(s[0], s[1]), Vec2::new(s[2], s[3])]
+                })
+                .collect()
+        })
+        .collect();
+    let mut opts = FactorizeOptions {
+        sigma_px: sigma,
+        seed,
+        iterations,
+        ..FactorizeOptions::default()
+    };
+    FactorizeNames {
+        standardization,
+        chain,
+        key,
+        rank4,
+        pair: pair_method,
+        ..FactorizeNames::default()
+    }
+    .resolve(&mut opts)
+    .or_py()?;
+    let f = py
+        .detach(|| factorize_with_lines(&pts, &segs, &opts))
+        .or_py()?;
+    let p: Vec<f64> = f.cameras.iter().flat_map(rows).collect();
+    let xs: Vec<f64> = f.points.iter().flat_map(|v| v.iter().copied()).collect();
+    let ls: Vec<f64> = f
+        .lines
+        .iter()
+        .flat_map(|l| l.iter().flat_map(|v| v.iter().copied()).collect::<Vec<_>>())
+        .collect();
+    let d = PyDict::new(py);
+    d.set_item("point_error_px", f.point_error_px)?;
+    d.set_item("line_error_px", f.line_error_px)?;
+    d.set_item("flagged", PyList::new(py, &f.flagged)?)?;
+    d.set_item("links", PyList::new(py, &f.links)?)?;
+    d.set_item("factorizations", f.factorizations)?;
+    Ok((
+        array(py, &[m, 3, 4], p),
+        array(py, &[n, 4], xs),
+        array(py, &[nl, 2, 4], ls),
+        d,
+    ))
 }

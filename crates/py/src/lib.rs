@@ -65,5 +65,6 @@ fn mvg(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(estimate::estimate_fundamental_batch, m)?)?;
     m.add_function(wrap_pyfunction!(estimate::estimate_homography_batch, m)?)?;
     m.add_function(wrap_pyfunction!(factorize::factorize, m)?)?;
+    m.add_function(wrap_pyfunction!(factorize::factorize_lines, m)?)?;
     Ok(())
 }

@@ -32,7 +32,8 @@
 //!   against the collapsing false solutions; [`affine`]: the Tomasi–Kanade baseline.
 //! - [`lines`]: lines as pairs of via-points transferred into every image by fundamental
 //!   matrices or trifocal tensors, balanced and factorized with the points.
-//! - [`projective`]: the whole method from pixels to cameras and points ([`factorize`]).
+//! - [`projective`]: the whole method from pixels to cameras and points ([`factorize`]);
+//!   [`with_lines`]: points and lines together ([`factorize_with_lines`]).
 //!
 //! Still to come: measurement matrices with missing entries (missing data).
 
@@ -46,6 +47,7 @@ pub mod pairs;
 pub mod projective;
 pub mod rank4;
 pub mod tree;
+pub mod with_lines;
 
 pub use affine::{affine_factorize, standardize_views, AffineFactorization, StandardizedViews};
 pub use balance::{
@@ -74,3 +76,4 @@ pub use projective::{
 };
 pub use rank4::{rank4_factorize, Rank4, Rank4Method};
 pub use tree::{max_spanning_tree, plan_links, LinkPlan, PairQuality, SpanningTree, TreeOptions};
+pub use with_lines::{factorize_with_lines, LineFactorization};

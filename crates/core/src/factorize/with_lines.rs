@@ -1,0 +1,308 @@
+//! Joint projective factorization of complete point tracks and complete line tracks
+//! (Triggs, CVPR'96 §3–4).
+//!
+//! Points: depths chained through the views from fundamental matrices and epipoles, exactly as
+//! in [`super::factorize`]. Lines: each image segment gives its line `l_ip`; two via-points
+//! are taken on the root image's line (the feet of the segment ends), transferred along the
+//! same links with consistent scales (`y_j = −(l_j × F y_i) / (l_j · e)`,
+//! [`super::lines::transfer_lines`]), so the via-point columns join the point columns in one
+//! `3m × (n + 2L)` matrix, which is balanced (points and line pairs alike), each line's two
+//! columns orthonormalized, and factorized at rank 4. Iterations re-read the point depths
+//! from the factorization and move each reprojected via-point onto its measured line.
+//!
+//! Lines nearly in an epipolar plane of a link (`|l · e|` small) cannot be transferred
+//! reliably; they are kept but reported in [`LineFactorization::flagged`], with the reason.
+
+use super::depths::DepthLink;
+use super::iterate::measurement_matrix;
+use super::joint::{recover_depths, DepthOptions};
+use super::lines::{
+    cameras_from_stack, corrected_via_points, join_points_and_lines, lines_from_structure,
+    project_line, transfer_lines, via_points_on_line, LineCorrection, LineTransferOptions,
+};
+use super::pairs::{standardized_points, PairEstimation};
+use super::projective::{DepthStart, FactorizeOptions};
+use super::rank4::rank4_factorize;
+use crate::error::{MvgError, Result};
+use crate::geom::{Mat34, Vec2, Vec3, Vec4};
+use crate::io::lines::line_through;
+use crate::standardize::{transform_for, ImageTransform, Standardization};
+use nalgebra::DMatrix;
+
+/// A joint point and line reconstruction (pixels, projective frame).
+#[derive(Debug, Clone)]
+pub struct LineFactorization {
+    /// Cameras `P_i` (pixels), unit Frobenius norm.
+    pub cameras: Vec<Mat34>,
+    /// Points `X_p`, unit norm.
+    pub points: Vec<Vec4>,
+    /// Lines, each as two homogeneous points spanning it.
+    pub lines: Vec<[Vec4; 2]>,
+    /// `(line, reason)` for the lines transferred through a near-epipolar plane.
+    pub flagged: Vec<(usize, String)>,
+    /// Mean distance between each measured point and its reprojection (px).
+    pub point_error_px: f64,
+    /// Mean distance of the measured segment ends from the reprojected lines (px).
+    pub line_error_px: f64,
+    /// The view pairs `(parent, child)` of the chain.
+    pub links: Vec<(usize, usize)>,
+    /// Factorizations run (1 + iterations).
+    pub factorizations: usize,
+}
+
+/// Factorize complete point tracks `points[i][p]` and complete line tracks
+/// `segments[i][l]` (two pixel end points of line `l` in view `i`) jointly.
+///
+/// Uses from `opts`: the standardization (Hartley or none; the unit box is applied as Hartley
+/// here), the chain policy, the pair estimator, the rank-4 method and the iterations; the
+/// depth start must be the chain and the balancing is always the joint one.
+///
+/// Errors: shapes that do not match, fewer than 8 points, a segment with coinciding ends or
+/// non-finite values (invalid input); the errors of the depth recovery and of the
+/// factorization (degenerate).
+pub fn factorize_with_lines(
+    points: &[Vec<Vec2>],
+    segments: &[Vec<[Vec2; 2]>],
+    opts: &FactorizeOptions,
+) -> Result<LineFactorization> {
+    let m = points.len();
+    if m < 2 || segments.len() != m {
+        return Err(MvgError::argument(
+            "segments",
+            format!(
+                "expected one list of segments per view ({m} views), got {}",
+                segments.len()
+            ),
+        ));
+    }
+    let n = points[0].len();
+    let nl = segments[0].len();
+    if points.iter().any(|v| v.len() != n) || segments.iter().any(|v| v.len() != nl) {
+        return Err(MvgError::argument(
+            "points",
+            "every view must hold the same points and the same lines (complete tracks)",
+        ));
+    }
+    if n < 8 {
+        return Err(MvgError::argument(
+            "points",
+            format!("the fundamental matrices need at least 8 points, got {n}"),
+        ));
+    }
+    if opts.start != DepthStart::Chain {
+        return Err(MvgError::argument(
+            "start",
+            "lines are transferred along the F chain: use the chain start",
+        ));
+    }
+    let scheme = match opts.standardization {
+        Standardization::None => Standardization::None,
+        _ => Standardization::Hartley,
+    };
+    let transforms: Vec<ImageTransform> = points
+        .iter()
+        .map(|v| transform_for(scheme, v.iter().copied()))
+        .collect::<Result<_>>()?;
+    let xs = standardized_points(points, &transforms);
+    // Standardized image lines and the ends of each segment.
+    let mut image_lines = vec![Vec::with_capacity(nl); m];
+    let mut ends = vec![Vec::with_capacity(nl); m];
+    for (i, view) in segments.iter().enumerate() {
+        for (l, seg) in view.iter().enumerate() {
+            let finite = seg.iter().all(|p| p.x.is_finite() && p.y.is_finite());
+            let line = line_through(seg).filter(|_| finite).ok_or_else(|| {
+                MvgError::argument(
+                    "segments",
+                    format!("segment of line {l} in view {i} has coinciding or non-finite ends"),
+                )
+            })?;
+            image_lines[i].push(transforms[i].apply_line(&line));
+            let t = &transforms[i];
+            ends[i].push([
+                t.apply(&Vec3::new(seg[0].x, seg[0].y, 1.0)),
+                t.apply(&Vec3::new(seg[1].x, seg[1].y, 1.0)),
+            ]);
+        }
+    }
+    let est = PairEstimation::new(opts.pair, opts.sigma_px, opts.seed);
+    let depth_opts = DepthOptions {
+        policy: opts.chain,
+        tree: opts.tree,
+        joint: opts.joint,
+        ..DepthOptions::default()
+    };
+    let rec = recover_depths(points, &transforms, &depth_opts, &est)?;
+    let root = rec.plan.root;
+    let links: &[DepthLink] = &rec.plan.links;
+    let via: Vec<[Vec3; 2]> = (0..nl)
+        .map(|l| via_points_on_line(&image_lines[root][l], &ends[root][l][0], &ends[root][l][1]))
+        .collect();
+    let transfer = transfer_lines(
+        &image_lines,
+        &via,
+        root,
+        links,
+        &LineTransferOptions::default(),
+    )?;
+    let flagged = transfer
+        .flagged()
+        .into_iter()
+        .map(|l| {
+            let why = transfer.conditioning[l]
+                .reason()
+                .unwrap_or_else(|| "near an epipolar plane".into());
+            (l, why)
+        })
+        .collect();
+    let mut wp = measurement_matrix(&xs, &rec.chain.depths);
+    let mut wl = transfer.via_points.clone();
+    let mut factorizations = 0;
+    let f = loop {
+        let joint = join_points_and_lines(&wp, &wl, Some(&opts.balance))?;
+        let f = rank4_factorize(&joint.w, opts.rank4)?;
+        factorizations += 1;
+        if factorizations > opts.iterations {
+            break f;
+        }
+        let reproj = &f.p * f.x.columns(0, n);
+        wp = DMatrix::from_fn(3 * m, n, |r, p| {
+            let (i, c) = (r / 3, r % 3);
+            let x = xs[i][p];
+            let y: Vec3 = reproj.fixed_view::<3, 1>(3 * i, p).into();
+            x.dot(&y) / x.norm_squared() * x[c]
+        });
+        let via_cols = f.x.columns(n, 2 * nl).into_owned();
+        wl = corrected_via_points(&f.p, &via_cols, &image_lines, LineCorrection::Homogeneous)?;
+    };
+    let cams_std = cameras_from_stack(&f.p)?;
+    let cameras: Vec<Mat34> = cams_std
+        .iter()
+        .zip(&transforms)
+        .map(|(p, t)| {
+            let q = t.unstandardize_camera(p);
+            q / q.norm()
+        })
+        .collect();
+    let pts: Vec<Vec4> = (0..n)
+        .map(|p| {
+            let v = f.x.fixed_view::<4, 1>(0, p).into_owned();
+            v / v.norm()
+        })
+        .collect();
+    let lines = lines_from_structure(&f.x, n, nl)?;
+    let (mut perr, mut lerr) = (0.0, 0.0);
+    for (i, p) in cameras.iter().enumerate() {
+        for (k, x) in pts.iter().enumerate() {
+            let y = p * x;
+            perr += (Vec2::new(y.x / y.z, y.y / y.z) - points[i][k]).norm();
+        }
+        for (l, line) in lines.iter().enumerate() {
+            let img = project_line(p, line);
+            let s = (img.x * img.x + img.y * img.y).sqrt();
+            for e in &segments[i][l] {
+                lerr += (img.x * e.x + img.y * e.y + img.z).abs() / s;
+            }
+        }
+    }
+    Ok(LineFactorization {
+        cameras,
+        points: pts,
+        lines,
+        flagged,
+        point_error_px: perr / (m * n) as f64,
+        line_error_px: if nl > 0 {
+            lerr / (2 * m * nl) as f64
+        } else {
+            0.0
+        },
+        links: links.iter().map(|l| (l.parent, l.child)).collect(),
+        factorizations,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::{arc, line_tracks, ArcParams, Noise, SynthOptions};
+
+    fn scene(noise: f64, seed: u64) -> (Vec<Vec<Vec2>>, Vec<Vec<[Vec2; 2]>>) {
+        let s = arc(
+            &ArcParams::default(),
+            &SynthOptions::seeded(seed).with_noise(if noise > 0.0 {
+                Noise::Uniform { half_width: noise }
+            } else {
+                Noise::None
+            }),
+        )
+        .unwrap();
+        let lt = line_tracks(&s);
+        let m = s.views();
+        let pts = (0..m)
+            .map(|i| {
+                (0..s.tracks.tracks())
+                    .map(|p| s.tracks.get(i, p).unwrap())
+                    .collect()
+            })
+            .collect();
+        let segs = (0..m)
+            .map(|i| (0..lt.lines()).map(|l| lt.segment(i, l).unwrap()).collect())
+            .collect();
+        (pts, segs)
+    }
+
+    #[test]
+    fn noise_free_points_and_lines_are_reconstructed_exactly() {
+        let (pts, segs) = scene(0.0, 3);
+        for chain in [
+            super::super::ChainPolicy::Serial,
+            super::super::ChainPolicy::Parallel { key: 0 },
+        ] {
+            let f = factorize_with_lines(
+                &pts,
+                &segs,
+                &FactorizeOptions {
+                    chain,
+                    ..FactorizeOptions::default()
+                },
+            )
+            .unwrap();
+            assert_eq!(f.lines.len(), segs[0].len());
+            assert!(f.point_error_px < 1e-6, "{chain:?}: {}", f.point_error_px);
+            assert!(f.line_error_px < 1e-6, "{chain:?}: {}", f.line_error_px);
+        }
+    }
+
+    #[test]
+    fn noisy_lines_reproject_near_the_noise_and_iterations_help() {
+        let (pts, segs) = scene(1.0, 5);
+        let one = factorize_with_lines(&pts, &segs, &FactorizeOptions::default()).unwrap();
+        let it = factorize_with_lines(
+            &pts,
+            &segs,
+            &FactorizeOptions {
+                iterations: 1,
+                ..FactorizeOptions::default()
+            },
+        )
+        .unwrap();
+        // ±1 px uniform noise on the segment ends (σ ≈ 0.58 px per coordinate).
+        assert!(one.line_error_px < 2.0, "{}", one.line_error_px);
+        assert!(
+            it.line_error_px <= one.line_error_px,
+            "{} vs {}",
+            it.line_error_px,
+            one.line_error_px
+        );
+        assert!(it.point_error_px < 1.5, "{}", it.point_error_px);
+        assert_eq!(it.factorizations, 2);
+    }
+
+    #[test]
+    fn bad_segments_are_refused() {
+        let (pts, mut segs) = scene(0.5, 1);
+        assert!(factorize_with_lines(&pts, &segs[..3], &FactorizeOptions::default()).is_err());
+        segs[2][4] = [Vec2::new(1.0, 1.0), Vec2::new(1.0, 1.0)];
+        let e = factorize_with_lines(&pts, &segs, &FactorizeOptions::default()).unwrap_err();
+        assert!(e.to_string().contains("line 4 in view 2"), "{e}");
+    }
+}
