@@ -22,7 +22,8 @@
 
 use mvg::factorize::rank4::Rank4Method;
 use mvg::factorize::{
-    factorize_tracks, Balancing, ChainPolicy, DepthStart, Factorization, FactorizeOptions,
+    affine_factorize, factorize_tracks, Balancing, ChainPolicy, DepthStart, Factorization,
+    FactorizeOptions,
 };
 use mvg::metrics::{align_projective, transform_point};
 use mvg::standardize::Standardization;
@@ -333,23 +334,26 @@ fn tables_c(trials: usize, max_views: usize) {
     println!("\n### C2. Depth chains over many views, ±1 px: 2D error (px) / 3D error (%)\n");
     println!("Paper: serial chains become ill-conditioned past 30–40 images; parallel chains (or a spanning tree) stay robust.\n");
     let chains = [
-        ("serial", ChainPolicy::Serial),
-        ("parallel (key 0)", ChainPolicy::Parallel { key: 0 }),
+        ("serial", ChainPolicy::Serial, false),
+        ("parallel (key 0)", ChainPolicy::Parallel { key: 0 }, false),
+        ("spanning tree", ChainPolicy::SpanningTree, false),
+        ("tree + joint solve", ChainPolicy::SpanningTree, true),
     ];
     println!(
         "| views | {} |",
         chains.iter().map(|c| c.0).collect::<Vec<_>>().join(" | ")
     );
-    println!("|---|---|---|");
+    println!("|---|---|---|---|---|");
     for views in [10, 20, 40, 70, 100]
         .into_iter()
         .filter(|v| *v <= max_views)
     {
         let cells: Vec<String> = chains
             .iter()
-            .map(|(_, c)| {
+            .map(|(_, c, joint)| {
                 let o = FactorizeOptions {
                     chain: *c,
+                    joint: *joint,
                     ..base.clone()
                 };
                 cell(&run(trials, CUBE, &o, protocol_c(views, 1.0)))
@@ -411,6 +415,87 @@ fn tables_c(trials: usize, max_views: usize) {
     }
 }
 
+/// Protocol C geometry at a larger arc radius (the focal length scaled so the image size stays).
+fn protocol_c_at(radius: f64, half_width: f64) -> impl Fn(u64) -> Scene + Sync {
+    move |seed| {
+        let params = ArcParams {
+            lines: 0,
+            radius,
+            focal: ArcParams::default().focal * radius / 2.0,
+            ..ArcParams::default()
+        };
+        arc(
+            &params,
+            &SynthOptions::seeded(seed)
+                .with_views(10)
+                .with_points(50)
+                .with_noise(Noise::Uniform { half_width }),
+        )
+        .expect("protocol C scene")
+    }
+}
+
+/// Mean 2D (px) and 3D (% of the cube side, after projective alignment) errors of the affine
+/// factorization over the trials.
+fn run_affine<F: Fn(u64) -> Scene + Sync>(trials: usize, make: F) -> Row {
+    let out: Vec<Option<(f64, f64)>> = (0..trials as u64)
+        .into_par_iter()
+        .map(|seed| {
+            let s = make(seed);
+            let x: Vec<Vec<mvg::geom::Vec2>> = (0..s.views())
+                .map(|i| {
+                    (0..s.tracks.tracks())
+                        .map(|p| s.tracks.get(i, p).unwrap())
+                        .collect()
+                })
+                .collect();
+            let a = affine_factorize(&x, Standardization::Hartley).ok()?;
+            let h = align_projective(&a.points, &s.points).ok()?;
+            let sq: f64 = a
+                .points
+                .iter()
+                .zip(&s.points)
+                .map(|(p, t)| {
+                    transform_point(&h, p).map_or(f64::INFINITY, |y| (y - t).norm_squared())
+                })
+                .sum();
+            Some((
+                a.reprojection.mean,
+                100.0 * (sq / s.points.len() as f64).sqrt() / CUBE,
+            ))
+        })
+        .collect();
+    let mut r = Row::default();
+    for (a, b) in out.into_iter().flatten() {
+        r.e2 += a;
+        r.e3 += b;
+        r.ok += 1;
+    }
+    r.fail = trials - r.ok;
+    let k = r.ok.max(1) as f64;
+    r.e2 /= k;
+    r.e3 /= k;
+    r
+}
+
+fn table_affine(trials: usize) {
+    println!("\n### C5. Affine vs projective factorization as the scene recedes, 10 views, ±1 px: 2D error (px) / 3D error (%)\n");
+    println!("Paper: affine factorization is biased even for distant scenes (its 3D error stays well above the projective one).\n");
+    println!("| arc radius (cube side 2) | affine (Tomasi–Kanade) | projective (one-shot) | projective, 10 iterations |");
+    println!("|---|---|---|---|");
+    let base = FactorizeOptions::default();
+    let iterated = FactorizeOptions {
+        iterations: 10,
+        ..base.clone()
+    };
+    for radius in [2.0, 5.0, 10.0, 20.0] {
+        let a = run_affine(trials, protocol_c_at(radius, 1.0));
+        let p = run(trials, CUBE, &base, protocol_c_at(radius, 1.0));
+        let q = run(trials, CUBE, &iterated, protocol_c_at(radius, 1.0));
+        println!("| {radius} | {} | {} | {} |", cell(&a), cell(&p), cell(&q));
+    }
+}
+
 fn main() {
     let a = parse_args();
     if a.tables.iter().any(|t| t == "b") {
@@ -418,5 +503,6 @@ fn main() {
     }
     if a.tables.iter().any(|t| t == "c") {
         tables_c(a.trials, a.max_views);
+        table_affine(a.trials);
     }
 }

@@ -157,6 +157,23 @@ pub struct PairQuality {
 }
 
 impl PairQuality {
+    /// A pair estimated but not assessed (serial and parallel chains do not need the quality
+    /// measures): `quality` and its factors are NaN, `rms_px` is the fit's.
+    fn unassessed(parent: usize, child: usize, rms_px: f64) -> Self {
+        PairQuality {
+            parent,
+            child,
+            quality: f64::NAN,
+            epipole_sine: f64::NAN,
+            agreement: f64::NAN,
+            baseline: f64::NAN,
+            inlier_fraction: f64::NAN,
+            rms_px,
+            in_tree: false,
+            failure: None,
+        }
+    }
+
     fn failed(parent: usize, child: usize, why: String) -> Self {
         PairQuality {
             parent,
@@ -616,7 +633,26 @@ pub fn plan_links(
 ) -> Result<LinkPlan> {
     let (m, _) = check_views(pixels, transforms)?;
     let pairs = pairs_for_policy(m, policy, opts)?;
-    let assessed = assess_pairs(pixels, transforms, &pairs, estimator)?;
+    let assessed = if policy == ChainPolicy::SpanningTree {
+        assess_pairs(pixels, transforms, &pairs, estimator)?
+    } else {
+        // A fixed chain needs no quality: estimate only (the quality measures sort the
+        // points of each pair and fit a homography, several times the cost of the F).
+        try_estimate_links(pixels, transforms, &pairs, estimator)?
+            .into_iter()
+            .zip(&pairs)
+            .map(|(r, &(i, j))| match r {
+                Ok(est) => AssessedPair {
+                    quality: PairQuality::unassessed(i, j, est.fit.rms_px),
+                    link: Some(est.link),
+                },
+                Err(e) => AssessedPair {
+                    link: None,
+                    quality: PairQuality::failed(i, j, e.to_string()),
+                },
+            })
+            .collect()
+    };
     plan_from_pairs(m, policy, assessed)
 }
 
@@ -719,6 +755,11 @@ mod tests {
             assert!(err < 1e-9, "{policy:?}: {err}");
             for q in plan.report() {
                 assert!(q.failure.is_none());
+                if policy != ChainPolicy::SpanningTree {
+                    // Fixed chains skip the quality measures.
+                    assert!(q.quality.is_nan() && q.rms_px < 1e-9, "{q:?}");
+                    continue;
+                }
                 assert!(q.quality > 0.0 && q.quality <= 1.0, "{q:?}");
                 assert!((q.agreement - 1.0).abs() < 1e-9 && (q.baseline - 1.0).abs() < 1e-6);
             }
