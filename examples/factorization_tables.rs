@@ -363,7 +363,7 @@ fn tables_c(trials: usize, max_views: usize) {
     }
 
     println!("\n### C3. Standardization, 10 views, ±1 px: 2D error (px) / 3D error (%)\n");
-    println!("Paper: pixel-scale coordinates give errors hundreds of times worse.\n");
+    println!("Paper: pixel-scale coordinates give errors hundreds of times worse. Here the pair F's are still estimated with their own internal standardization, so the ablation isolates the factorization step (B3 above shows the same ablation on protocol B's centred ±2000 px images, where it is off the scale).\n");
     println!("| Hartley | unit box (Triggs) | none (pixels) |");
     println!("|---|---|---|");
     let cells: Vec<String> = [
@@ -382,7 +382,7 @@ fn tables_c(trials: usize, max_views: usize) {
     .collect();
     println!("| {} |", cells.join(" | "));
 
-    println!("\n### C4. Time per call (median of 15, one thread of this process; m views × n points, protocol C geometry)\n");
+    println!("\n### C4. Time per call (median of 15 calls, all worker threads; m views × n points, protocol C geometry)\n");
     println!("| m × n | SVD (ms) | fast rank 4 (ms) | ratio |");
     println!("|---|---|---|---|");
     for (m, n) in [(10, 100), (40, 1000), (100, 1000)] {

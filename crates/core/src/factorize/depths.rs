@@ -20,7 +20,8 @@
 //! dot product (the least-squares ratio is unreliable, the magnitude still informative).
 
 use crate::error::{MvgError, Result};
-use crate::geom::{Mat3, Vec3};
+use crate::geom::{Mat3, Mat34, Vec3};
+use crate::tensor::{epipole, fundamental_from_cameras};
 use nalgebra::DMatrix;
 
 /// Relative size of `‖e × x_j‖ / (‖e‖ ‖x_j‖)` (the sine of the angle between the point and
@@ -51,6 +52,18 @@ impl DepthLink {
             f,
             epipole,
         })
+    }
+
+    /// The exact link of two known cameras: `F_{child,parent}` and `e_parent^child = P_child
+    /// C_parent` with the scales of CONVENTIONS.md, for which the chained depths are the true
+    /// `λ` (`λ x = P X`) up to one factor per point.
+    pub fn from_cameras(parent: usize, child: usize, cameras: &[Mat34]) -> Self {
+        DepthLink {
+            parent,
+            child,
+            f: fundamental_from_cameras(&cameras[parent], &cameras[child]),
+            epipole: epipole(&cameras[parent], &cameras[child]),
+        }
     }
 
     /// The ratio `λ_child / λ_parent` for one point seen at `x_parent` and `x_child`, and
@@ -261,8 +274,7 @@ pub fn chain_depths(x: &[Vec<Vec3>], root: usize, links: &[DepthLink]) -> Result
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geom::{Mat34, Vec4};
-    use crate::tensor::{epipole, fundamental_from_cameras};
+    use crate::geom::Vec4;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -297,12 +309,7 @@ mod tests {
             // Exact scales: F from the cameras and e = P_child C_parent.
             let links: Vec<DepthLink> = pairs
                 .iter()
-                .map(|&(i, j)| DepthLink {
-                    parent: i,
-                    child: j,
-                    f: fundamental_from_cameras(&cams[i], &cams[j]),
-                    epipole: epipole(&cams[i], &cams[j]),
-                })
+                .map(|&(i, j)| DepthLink::from_cameras(i, j, &cams))
                 .collect();
             let chain = chain_depths(&x, root, &links).unwrap();
             assert_eq!(chain.ill_conditioned, 0);

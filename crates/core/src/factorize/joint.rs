@@ -470,7 +470,6 @@ mod tests {
     use crate::factorize::rank4::{rank4_factorize, Rank4Method};
     use crate::geom::Mat34;
     use crate::synth::{arc, sturm_triggs, ArcParams, Motion, Noise, Outliers, SynthOptions};
-    use crate::tensor::{epipole, fundamental_from_cameras};
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -494,12 +493,7 @@ mod tests {
         let pairs = all_pairs(8);
         let exact: Vec<DepthLink> = pairs
             .iter()
-            .map(|&(i, j)| DepthLink {
-                parent: i,
-                child: j,
-                f: fundamental_from_cameras(&cams[i], &cams[j]),
-                epipole: epipole(&cams[i], &cams[j]),
-            })
+            .map(|&(i, j)| DepthLink::from_cameras(i, j, &cams))
             .collect();
         let ones = vec![1.0; exact.len()];
         for eq in [JointEquations::Projected, JointEquations::Full] {
@@ -806,12 +800,7 @@ mod tests {
         let ts = s.transforms();
         let x = standardized_points(&s.pixels, &ts);
         let cams = standardized_cameras(&s, &ts);
-        let link = |i: usize, j: usize| DepthLink {
-            parent: i,
-            child: j,
-            f: fundamental_from_cameras(&cams[i], &cams[j]),
-            epipole: epipole(&cams[i], &cams[j]),
-        };
+        let link = |i: usize, j: usize| DepthLink::from_cameras(i, j, &cams);
         let links = vec![link(0, 1), link(1, 2), link(2, 3)];
         let w = [1.0, 1.0, 1.0];
         let given = LinkScales::AsGiven;
