@@ -311,7 +311,7 @@ pub fn factorize_tracks(tracks: &Tracks, opts: &FactorizeOptions) -> Result<Fact
 /// (`m ≥ 2` views, the same `n` points in each), as described in the module documentation.
 ///
 /// Errors: fewer than 2 views, ragged or non-finite points, fewer than 8 points for the chain
-/// start (4 for the affine start), a bad option (invalid input); degenerate images (all
+/// start (6 for the affine start), a bad option (invalid input); degenerate images (all
 /// points coincide), a failed pair estimate, or a measurement matrix of rank below 4
 /// (degenerate). Weak results (σ4/σ5 below [`RANK_GAP_WARNING`], transfers at an epipole,
 /// negative depths) are flagged in `info.warnings`.
