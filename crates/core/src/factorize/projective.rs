@@ -469,10 +469,11 @@ fn check_input(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<()> {
             ),
         ));
     }
+    // The chain needs the 8-point F's; the iteration itself needs at least 6 points.
     let min = if opts.start == DepthStart::Chain {
         8
     } else {
-        4
+        6
     };
     if n < min {
         return Err(MvgError::argument(
