@@ -212,6 +212,28 @@ pub struct DepthChain {
 /// Errors: ragged or non-finite points, or links that do not form such a tree (invalid
 /// input).
 pub fn chain_depths(x: &[Vec<Vec3>], root: usize, links: &[DepthLink]) -> Result<DepthChain> {
+    let edges: Vec<(usize, usize)> = links.iter().map(|l| (l.parent, l.child)).collect();
+    chain_ratios(
+        x,
+        root,
+        &edges,
+        |k, p| links[k].ratio(&x[links[k].parent][p], &x[links[k].child][p]),
+        "fundamental matrices",
+    )
+}
+
+/// The tree walk behind every depth chain: `λ_child,p = ratio(k, p) · λ_parent,p` along the
+/// `edges[k] = (parent, child)`, from `λ_root = 1`; `ratio` also says whether the transfer
+/// was ill-conditioned. `tensors` names what the ratios come from, for the error message.
+///
+/// Errors as [`chain_depths`].
+pub(crate) fn chain_ratios(
+    x: &[Vec<Vec3>],
+    root: usize,
+    edges: &[(usize, usize)],
+    ratio: impl Fn(usize, usize) -> (f64, bool),
+    tensors: &str,
+) -> Result<DepthChain> {
     let m = x.len();
     let n = x.first().map_or(0, |v| v.len());
     if m < 2 || n == 0 || x.iter().any(|v| v.len() != n) {
@@ -231,8 +253,7 @@ pub fn chain_depths(x: &[Vec<Vec3>], root: usize, links: &[DepthLink]) -> Result
     let mut depths = DMatrix::<f64>::zeros(m, n);
     depths.row_mut(root).fill(1.0);
     let mut ill = 0;
-    for (k, link) in links.iter().enumerate() {
-        let (i, j) = (link.parent, link.child);
+    for (k, &(i, j)) in edges.iter().enumerate() {
         if i >= m || j >= m || !known[i] || known[j] {
             return Err(MvgError::argument(
                 "links",
@@ -242,7 +263,7 @@ pub fn chain_depths(x: &[Vec<Vec3>], root: usize, links: &[DepthLink]) -> Result
             ));
         }
         for p in 0..n {
-            let (r, bad) = link.ratio(&x[i][p], &x[j][p]);
+            let (r, bad) = ratio(k, p);
             ill += bad as usize;
             depths[(j, p)] = r * depths[(i, p)];
         }
@@ -261,7 +282,7 @@ pub fn chain_depths(x: &[Vec<Vec3>], root: usize, links: &[DepthLink]) -> Result
                 k / m,
                 k % m
             ),
-            "check the fundamental matrices of the chain (a zero or non-finite one)",
+            format!("check the {tensors} of the chain (a zero or non-finite one)"),
         ));
     }
     Ok(DepthChain {

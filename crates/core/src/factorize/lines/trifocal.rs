@@ -29,7 +29,7 @@
 //! conditioning sine `|l_k · e_i^k| / (‖l_k‖ ‖e_i^k‖)` flags such lines as for the
 //! fundamental links.
 
-use super::super::depths::{ChainPolicy, DepthChain, EPIPOLE_SINE_LIMIT};
+use super::super::depths::{chain_ratios, ChainPolicy, DepthChain, EPIPOLE_SINE_LIMIT};
 use super::transfer::{
     check_inputs, check_tree, epipolar_plane_sine, run_chain, LineTransfer, LineTransferOptions,
 };
@@ -37,7 +37,6 @@ use crate::error::{MvgError, Result};
 use crate::estimate::trifocal::trifocal_epipoles;
 use crate::geom::Vec3;
 use crate::tensor::Trifocal;
-use nalgebra::DMatrix;
 
 /// One trifocal link: via-points (or depths) of view `child` from those of view `parent`,
 /// using the image line (or point) in a third view `other`.
@@ -240,32 +239,17 @@ pub fn chain_depths_trifocal(
         ));
     }
     check_links(links, root, m)?;
-    let mut depths = DMatrix::<f64>::zeros(m, n);
-    depths.row_mut(root).fill(1.0);
-    let mut ill = 0;
-    for link in links {
-        for p in 0..n {
-            let (r, bad) =
-                link.point_ratio(&x[link.parent][p], &x[link.child][p], &x[link.other][p]);
-            ill += bad as usize;
-            depths[(link.child, p)] = r * depths[(link.parent, p)];
-        }
-    }
-    if let Some(k) = depths.iter().position(|v| !v.is_finite()) {
-        return Err(MvgError::degenerate(
-            format!(
-                "the depth of point {} in view {} is not finite",
-                k / m,
-                k % m
-            ),
-            "check the trifocal tensors of the chain (a zero or non-finite one)",
-        ));
-    }
-    Ok(DepthChain {
-        depths,
+    let edges: Vec<(usize, usize)> = links.iter().map(|l| (l.parent, l.child)).collect();
+    chain_ratios(
+        x,
         root,
-        ill_conditioned: ill,
-    })
+        &edges,
+        |k, p| {
+            let l = &links[k];
+            l.point_ratio(&x[l.parent][p], &x[l.child][p], &x[l.other][p])
+        },
+        "trifocal tensors",
+    )
 }
 
 #[cfg(test)]
