@@ -21,7 +21,7 @@ use super::balance::{BalanceOptions, Balancing};
 use super::depths::ChainPolicy;
 use super::iterate::{iterate_factorization, IterateOptions, StopReason};
 use super::joint::{recover_depths, DepthOptions};
-use super::pairs::{PairEstimation, PairEstimator};
+use super::pairs::{standardized_points, PairEstimation, PairEstimator};
 use super::rank4::Rank4Method;
 use super::tree::TreeOptions;
 use crate::error::{MvgError, Result};
@@ -324,22 +324,16 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
         .map(|xi| transform_for(opts.standardization, xi.iter().copied()))
         .collect::<Result<_>>()?;
     let unit = opts.standardization == Standardization::TriggsUnitBox;
-    let xs: Vec<Vec<Vec3>> = x
-        .iter()
-        .zip(&transforms)
-        .map(|(xi, t)| {
-            xi.iter()
-                .map(|p| {
-                    let h = t.apply(&Vec3::new(p.x, p.y, 1.0));
-                    if unit {
-                        unit_norm(&h)
-                    } else {
-                        h
-                    }
-                })
-                .collect()
-        })
-        .collect();
+    // T x, as the depth chain uses them; Triggs' scheme then works with T x / ‖T x‖.
+    let plain = standardized_points(x, &transforms);
+    let xs: Vec<Vec<Vec3>> = if unit {
+        plain
+            .iter()
+            .map(|v| v.iter().map(unit_norm).collect())
+            .collect()
+    } else {
+        plain.clone()
+    };
 
     let mut warnings = Vec::new();
     let (mut tree_height, mut joint_links) = (None, 0);
@@ -356,10 +350,10 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
             let rec = recover_depths(x, &transforms, &depth_opts, &est)?;
             let mut d = rec.chain.depths;
             if unit {
-                // The depths refer to T x; the working points are T x / ‖T x‖.
-                for (i, (xi, t)) in x.iter().zip(&transforms).enumerate() {
-                    for (p, v) in xi.iter().enumerate() {
-                        d[(i, p)] *= t.apply(&Vec3::new(v.x, v.y, 1.0)).norm();
+                // λ T x = (λ ‖T x‖) (T x / ‖T x‖).
+                for (i, view) in plain.iter().enumerate() {
+                    for (p, v) in view.iter().enumerate() {
+                        d[(i, p)] *= v.norm();
                     }
                 }
             }
