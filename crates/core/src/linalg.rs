@@ -268,6 +268,44 @@ fn certified_smallest_eigenvector(
     (n > 0.0).then(|| v / n)
 }
 
+/// Run `f` compiled for the best instruction set this processor has (AVX2 with FMA where
+/// available, detected at run time; the baseline otherwise), so that the plain loops of the
+/// hot passes over `W` and the observations are vectorized without a build for one machine.
+///
+/// Only code inlined into `f` benefits: the helpers it calls are `#[inline(always)]`. Rust
+/// does not contract `a * b + c` into a fused multiply-add on its own, and every reduction
+/// here has a fixed order, so the results are the same on every instruction set.
+#[inline(always)]
+pub(crate) fn vectorized<R>(f: impl FnOnce() -> R) -> R {
+    pulp::Arch::new().dispatch(f)
+}
+
+/// `Σ a_i b_i` with four partial sums in a fixed order (so that the loop vectorizes and the
+/// result does not depend on anything but the inputs).
+#[inline(always)]
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// `Σ a_i²` ([`dot`] of `a` with itself).
+#[inline(always)]
+pub(crate) fn sum_sq(a: &[f64]) -> f64 {
+    dot(a, a)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

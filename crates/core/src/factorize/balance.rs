@@ -21,6 +21,7 @@
 //! zero rows or columns.
 
 use crate::error::{MvgError, Result};
+use crate::linalg::{dot, vectorized};
 use nalgebra::DMatrix;
 
 /// Which balancing to apply before factorizing.
@@ -136,7 +137,8 @@ pub fn balance_scales(
     if rows == 0 || cols == 0 {
         return Err(MvgError::argument(what, "nothing to balance"));
     }
-    if let Some(k) = norms.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+    let ns = norms.as_slice();
+    if let Some(k) = ns.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
         return Err(MvgError::argument(
             what,
             format!("block ({}, {}) is not finite", k % rows, k / rows),
@@ -145,22 +147,45 @@ pub fn balance_scales(
     // Work on the squared factors: the block norms scale with r_i² c_b².
     let mut r2 = vec![1.0; rows];
     let mut c2 = vec![1.0; cols];
-    let mut row_sums = vec![0.0; rows];
     let mut report = BalanceReport {
         sweeps: 0,
         last_change: f64::INFINITY,
         converged: false,
     };
+    vectorized(|| {
+        sweeps(
+            ns,
+            (&mut r2, &mut c2),
+            (row_target, col_target),
+            opts,
+            what,
+            &mut report,
+        )
+    })?;
+    Ok(BalanceScales {
+        rows: r2.iter().map(|v| v.sqrt()).collect(),
+        cols: c2.iter().map(|v| v.sqrt()).collect(),
+        report,
+    })
+}
+
+/// The sweeps of [`balance_scales`] on the squared factors `(r², c²)`, in place.
+#[inline(always)]
+fn sweeps(
+    ns: &[f64],
+    (r2, c2): (&mut [f64], &mut [f64]),
+    (row_target, col_target): (f64, f64),
+    opts: &BalanceOptions,
+    what: &str,
+    report: &mut BalanceReport,
+) -> Result<()> {
+    let rows = r2.len();
+    let mut row_sums = vec![0.0; rows];
     while report.sweeps < opts.max_sweeps {
         let mut change: f64 = 0.0;
-        for (b, c) in c2.iter_mut().enumerate() {
-            let sq = *c
-                * norms
-                    .column(b)
-                    .iter()
-                    .zip(&r2)
-                    .map(|(n, r)| n * r)
-                    .sum::<f64>();
+        // The norm matrix is column-major: each column block is one contiguous slice.
+        for (b, (c, col)) in c2.iter_mut().zip(ns.chunks_exact(rows)).enumerate() {
+            let sq = *c * dot(col, r2);
             if sq <= 0.0 {
                 return Err(MvgError::degenerate(
                     format!("{what}: column block {b} is zero (a point with all depths zero)"),
@@ -171,12 +196,13 @@ pub fn balance_scales(
             change = change.max((f2.sqrt() - 1.0).abs());
             *c *= f2;
         }
-        // Row sums by a pass over the columns (the norm matrix is column-major).
+        // Row sums by a pass over the columns.
         row_sums.iter_mut().for_each(|v| *v = 0.0);
-        for (col, c) in norms.column_iter().zip(&c2) {
-            for (acc, n) in row_sums.iter_mut().zip(col.iter()) {
-                *acc += n * c;
-            }
+        for (col, c) in ns.chunks_exact(rows).zip(c2.iter()) {
+            row_sums
+                .iter_mut()
+                .zip(col)
+                .for_each(|(acc, n)| *acc += n * c);
         }
         for (i, (r, sum)) in r2.iter_mut().zip(&row_sums).enumerate() {
             let sq = *r * sum;
@@ -197,11 +223,7 @@ pub fn balance_scales(
             break;
         }
     }
-    Ok(BalanceScales {
-        rows: r2.iter().map(|v| v.sqrt()).collect(),
-        cols: c2.iter().map(|v| v.sqrt()).collect(),
-        report,
-    })
+    Ok(())
 }
 
 /// Balance `a` in place by blocks of `row_block × col_block` entries (see [`balance_scales`]).
@@ -222,7 +244,8 @@ fn balance_blocks(
             ),
         ));
     }
-    if let Some(k) = a.iter().position(|v| !v.is_finite()) {
+    let data = a.as_mut_slice();
+    if let Some(k) = data.iter().position(|v| !v.is_finite()) {
         return Err(MvgError::argument(
             what,
             format!("entry ({}, {}) is not finite", k % rows, k / rows),
@@ -230,20 +253,25 @@ fn balance_blocks(
     }
     let (mb, nb) = (rows / row_block, cols / col_block);
     let mut norms = DMatrix::<f64>::zeros(mb, nb);
-    for c in 0..cols {
-        let col = a.column(c);
-        for i in 0..mb {
-            norms[(i, c / col_block)] += col.rows(i * row_block, row_block).norm_squared();
+    let ns = norms.as_mut_slice();
+    vectorized(|| {
+        for (c, col) in data.chunks_exact(rows).enumerate() {
+            let out = &mut ns[(c / col_block) * mb..(c / col_block + 1) * mb];
+            for (acc, block) in out.iter_mut().zip(col.chunks_exact(row_block)) {
+                *acc += block.iter().map(|v| v * v).sum::<f64>();
+            }
         }
-    }
+    });
     let s = balance_scales(&norms, targets.0, targets.1, opts, what)?;
-    for c in 0..cols {
-        let fc = s.cols[c / col_block];
-        let mut col = a.column_mut(c);
-        for (k, v) in col.iter_mut().enumerate() {
-            *v *= fc * s.rows[k / row_block];
+    let row_factors: Vec<f64> = (0..rows).map(|k| s.rows[k / row_block]).collect();
+    vectorized(|| {
+        for (c, col) in data.chunks_exact_mut(rows).enumerate() {
+            let fc = s.cols[c / col_block];
+            col.iter_mut()
+                .zip(&row_factors)
+                .for_each(|(v, fr)| *v *= fc * fr);
         }
-    }
+    });
     Ok(s.report)
 }
 

@@ -68,6 +68,7 @@
 //! independent of the thread count, so the result is too.
 
 use super::balance::{balance_depths, balance_measurement, BalanceOptions, Balancing};
+use super::observations::{min_share, Observations, Reprojected};
 use super::rank4::{rank4_factorize, Rank4, Rank4Method};
 use crate::error::{MvgError, Result};
 use crate::geom::{dehom, Mat34, Vec3, Vec4};
@@ -303,6 +304,7 @@ pub fn iterate_factorization(
     opts: &IterateOptions,
 ) -> Result<Iterated> {
     let (m, n) = validate(x, depths, transforms, opts)?;
+    let obs = Observations::new(x, transforms)?;
     let frame = match transforms {
         Some(_) => CostFrame::Pixels,
         None => CostFrame::Standardized,
@@ -317,7 +319,7 @@ pub fn iterate_factorization(
     let mut balance_warned = false;
     let mut stop = StopReason::MaxIterations;
     for k in 1..=opts.max_iterations {
-        let step = factorize_once(x, &lambda, opts, &mut balance_warned, &mut warnings);
+        let step = factorize_once(&obs, &lambda, opts, &mut balance_warned, &mut warnings);
         let (w_depths, rank4) = match step {
             Ok(s) => s,
             Err(e) if k == 1 => return Err(e),
@@ -347,13 +349,11 @@ pub fn iterate_factorization(
             }
         }
         let (cams, pts) = split_factors(&rank4, m, n);
-        let reprojected = reproject_depths(x, &cams, &pts);
-        let reprojection = reprojection_error(x, &cams, &pts, transforms)?;
-        let sign_changes = reprojected
-            .iter()
-            .zip(w_depths.iter())
-            .filter(|(a, b)| !(a.signum() == b.signum() && **a != 0.0 && **b != 0.0))
-            .count();
+        let Reprojected {
+            depths: reprojected,
+            sign_changes,
+            error: reprojection,
+        } = obs.reproject(&cams, &pts, Some(&w_depths))?;
         let (view_share, worst_view) = min_share(&reprojected, true);
         let (point_share, worst_point) = min_share(&reprojected, false);
         let cost = IterationCost {
@@ -528,61 +528,9 @@ pub fn reprojection_error(
     points: &[Vec4],
     transforms: Option<&[ImageTransform]>,
 ) -> Result<ReprojectionError> {
-    let m = x.len();
-    let n = points.len();
-    if cameras.len() != m || x.iter().any(|v| v.len() != n) {
-        return Err(MvgError::argument(
-            "x",
-            format!(
-                "{} cameras and {n} points do not match the image points ({m} views)",
-                cameras.len()
-            ),
-        ));
-    }
-    if let Some(t) = transforms {
-        if t.len() != m {
-            return Err(MvgError::argument(
-                "transforms",
-                format!("expected one per view ({m}), got {}", t.len()),
-            ));
-        }
-    }
-    let to_frame = |i: usize, y: &Vec3| match transforms {
-        Some(t) => t[i].t_inv * y,
-        None => *y,
-    };
-    let (mut sum, mut sum_sq, mut max, mut at_infinity) = (0.0, 0.0, 0.0f64, 0usize);
-    for (i, (row, cam)) in x.iter().zip(cameras).enumerate() {
-        for (xp, pt) in row.iter().zip(points) {
-            let seen = dehom(&to_frame(i, xp)).ok_or_else(|| {
-                MvgError::argument("x", format!("an image point of view {i} is at infinity"))
-            })?;
-            match dehom(&to_frame(i, &(cam * pt))) {
-                Some(q) => {
-                    let d = (q - seen).norm();
-                    sum += d;
-                    sum_sq += d * d;
-                    max = max.max(d);
-                }
-                None => at_infinity += 1,
-            }
-        }
-    }
-    let v = (m * n).max(1) as f64;
-    if at_infinity > 0 {
-        return Ok(ReprojectionError {
-            mean: f64::INFINITY,
-            rms: f64::INFINITY,
-            max: f64::INFINITY,
-            at_infinity,
-        });
-    }
-    Ok(ReprojectionError {
-        mean: sum / v,
-        rms: (sum_sq / v).sqrt(),
-        max,
-        at_infinity,
-    })
+    Ok(Observations::new(x, transforms)?
+        .reproject(cameras, points, None)?
+        .error)
 }
 
 /// The reprojected depths `λ'_ip = x_ipᵀ (P_i X_p) / ‖x_ip‖²`.
@@ -595,37 +543,42 @@ pub fn reproject_depths(x: &[Vec<Vec3>], cameras: &[Mat34], points: &[Vec4]) -> 
 
 /// `W = [λ_ip x_ip]` (`3m × n`).
 pub fn measurement_matrix(x: &[Vec<Vec3>], depths: &DMatrix<f64>) -> DMatrix<f64> {
-    DMatrix::from_fn(3 * depths.nrows(), depths.ncols(), |r, p| {
-        depths[(r / 3, p)] * x[r / 3][p][r % 3]
-    })
+    let (m, n) = depths.shape();
+    let mut w = DMatrix::<f64>::zeros(3 * m, n);
+    for (p, col) in w.as_mut_slice().chunks_exact_mut(3 * m).enumerate() {
+        for (i, triple) in col.chunks_exact_mut(3).enumerate() {
+            let l = depths[(i, p)];
+            triple
+                .iter_mut()
+                .zip(x[i][p].iter())
+                .for_each(|(v, c)| *v = l * c);
+        }
+    }
+    w
 }
 
 /// Balance and factorize once; returns the depths of the balanced `W` (`λ_ip` times the
 /// positive balancing factors) and its factorization.
 fn factorize_once(
-    x: &[Vec<Vec3>],
+    obs: &Observations,
     lambda: &DMatrix<f64>,
     opts: &IterateOptions,
     balance_warned: &mut bool,
     warnings: &mut Vec<String>,
 ) -> Result<(DMatrix<f64>, Rank4)> {
     let (w_depths, w, report) = match opts.balancing {
-        Balancing::None => (lambda.clone(), measurement_matrix(x, lambda), None),
+        Balancing::None => (lambda.clone(), obs.measurement(lambda), None),
         Balancing::Depths => {
             let mut l = lambda.clone();
             let report = balance_depths(&mut l, &opts.balance)?;
-            let w = measurement_matrix(x, &l);
+            let w = obs.measurement(&l);
             (l, w, Some(report))
         }
         Balancing::Measurement => {
-            let mut w = measurement_matrix(x, lambda);
+            let mut w = obs.measurement(lambda);
             let report = balance_measurement(&mut w, 1, &opts.balance)?;
             // W_ip = λ_ip x_ip exactly, so its depth is read back along x_ip.
-            let l = DMatrix::from_fn(lambda.nrows(), lambda.ncols(), |i, p| {
-                let xp = &x[i][p];
-                let col = w.fixed_view::<3, 1>(3 * i, p);
-                xp.dot(&col) / xp.norm_squared()
-            });
+            let l = obs.depths_of(&w);
             (l, w, Some(report))
         }
     };
@@ -649,33 +602,6 @@ fn split_factors(r: &Rank4, m: usize, n: usize) -> (Vec<Mat34>, Vec<Vec4>) {
         .collect();
     let pts = (0..n).map(|p| Vec4::from_fn(|a, _| r.x[(a, p)])).collect();
     (cams, pts)
-}
-
-/// The smallest row (`rows = true`) or column norm of `l` over the mean of those norms, and
-/// where it is.
-fn min_share(l: &DMatrix<f64>, rows: bool) -> (f64, usize) {
-    let norms: Vec<f64> = if rows {
-        l.row_iter().map(|r| r.norm()).collect()
-    } else {
-        l.column_iter().map(|c| c.norm()).collect()
-    };
-    let mean = norms.iter().sum::<f64>() / norms.len() as f64;
-    let (at, low) =
-        norms.iter().enumerate().fold(
-            (0, f64::INFINITY),
-            |(k, v), (j, &s)| {
-                if s < v {
-                    (j, s)
-                } else {
-                    (k, v)
-                }
-            },
-        );
-    if mean > 0.0 {
-        (low / mean, at)
-    } else {
-        (0.0, at)
-    }
 }
 
 fn validate(

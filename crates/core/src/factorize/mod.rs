@@ -43,6 +43,7 @@ pub mod depths;
 pub mod iterate;
 pub mod joint;
 pub mod lines;
+mod observations;
 pub mod pairs;
 pub mod projective;
 pub mod rank4;

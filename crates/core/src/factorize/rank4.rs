@@ -46,13 +46,13 @@
 //! tests allow 15%); `σ4/σ5` from the subspace method is therefore a slight upper estimate.
 //!
 //! Determinism: the start block comes from a fixed-seed ChaCha generator; the products with
-//! `W` are cut into fixed blocks of [`COLUMN_BLOCK`] columns, computed in parallel with
-//! sequential faer kernels, and their partial sums added in block order; the small SVDs and
-//! the Gram–Schmidt orthonormalization are sequential. The result is therefore bit-identical
-//! for any number of threads.
+//! `W` are cut into a number of column parts that depends only on `n` (at most 8, each of at
+//! least [`COLUMN_BLOCK`] columns), computed in parallel with sequential faer kernels, and their
+//! partial sums added in part order; the small SVDs and the Gram–Schmidt orthonormalization are
+//! sequential. The result is therefore bit-identical for any number of threads.
 
 use crate::error::{MvgError, Result};
-use crate::linalg::from_faer;
+use crate::linalg::{dot, from_faer, sum_sq, vectorized};
 use faer::diag::Diag;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::matmul::matmul;
@@ -88,9 +88,13 @@ pub const AUTO_SVD_MAX_MIN_DIM: usize = 48;
 /// Seed of the subspace method's Gaussian start block (fixed, so results are reproducible).
 pub const START_SEED: u64 = 0x5354_5249_4747_5331;
 
-/// Columns of `W` per block in the products with `W` and `Wᵀ`: the unit of parallel work,
-/// fixed so that the summation order does not depend on the number of threads.
-pub const COLUMN_BLOCK: usize = 256;
+/// Fewest columns of `W` per part in the products with `W` and `Wᵀ`: the parts are the unit
+/// of parallel work, their number (a power of two, at most 8) fixed by `n` alone so that the
+/// summation order does not depend on the number of threads.
+pub const COLUMN_BLOCK: usize = 512;
+
+/// Most column parts of the products with `W`.
+const MAX_PARTS: usize = 8;
 
 /// How to compute the rank-4 factorization.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -200,7 +204,7 @@ pub fn rank4_factorize(w: &DMatrix<f64>, method: Rank4Method) -> Result<Rank4> {
             format!("a rank-4 factorization needs at least 2 views and 4 points, got a {rows}×{cols} matrix"),
         ));
     }
-    if let Some(k) = w.iter().position(|v| !v.is_finite()) {
+    if let Some(k) = w.as_slice().iter().position(|v| !v.is_finite()) {
         return Err(MvgError::argument(
             "w",
             format!("entry ({}, {}) is not finite", k % rows, k / rows),
@@ -237,7 +241,7 @@ pub fn rank4_factorize(w: &DMatrix<f64>, method: Rank4Method) -> Result<Rank4> {
     }
     let (p, x) = split(u.as_ref(), &s, v.as_ref(), RANK);
     let residual_fro = residual(wf, p.as_ref(), x.as_ref());
-    let w_fro = frobenius(wf);
+    let w_fro = wf.squared_norm_l2().sqrt();
     Ok(Rank4 {
         p: from_faer(p.as_ref()),
         x: from_faer(x.as_ref()),
@@ -284,95 +288,131 @@ fn seq_thin_svd(a: MatRef<'_, f64>) -> Result<(Mat<f64>, Vec<f64>, Mat<f64>)> {
     Ok((u, sv, v))
 }
 
-/// Block boundaries `[start, end)` of the columns of `W`, fixed by [`COLUMN_BLOCK`].
-fn blocks(cols: usize) -> Vec<(usize, usize)> {
-    (0..cols.div_ceil(COLUMN_BLOCK))
-        .map(|b| (b * COLUMN_BLOCK, ((b + 1) * COLUMN_BLOCK).min(cols)))
+/// Part boundaries `[start, end)` of the columns of `W`: the largest power of two up to
+/// [`MAX_PARTS`] parts of at least [`COLUMN_BLOCK`] columns, fixed by `cols` alone.
+fn parts(cols: usize) -> Vec<(usize, usize)> {
+    let mut count = 1;
+    while count < MAX_PARTS && 2 * count * COLUMN_BLOCK <= cols {
+        count *= 2;
+    }
+    (0..count)
+        .map(|b| (b * cols / count, (b + 1) * cols / count))
         .collect()
 }
 
-/// `W B` (`rows × k`) for `B` `cols × k`: partial products per column block, summed in block
-/// order.
-fn mul_w(w: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
-    let parts: Vec<Mat<f64>> = blocks(w.ncols())
-        .into_par_iter()
-        .map(|(s, e)| {
-            let mut out = Mat::<f64>::zeros(w.nrows(), b.ncols());
-            matmul(
-                out.as_mut(),
-                Accum::Replace,
-                w.subcols(s, e - s),
-                b.subrows(s, e - s),
-                1.0,
-                Par::Seq,
-            );
-            out
-        })
-        .collect();
-    let mut parts = parts.into_iter();
-    let mut acc = parts.next().expect("at least one column block");
-    for part in parts {
-        acc += part;
-    }
-    acc
+/// A packed column-major `len × k` panel: each of its `k` columns is one contiguous slice, so
+/// that the Gram–Schmidt passes run down plain slices.
+#[derive(Debug, Clone)]
+struct Panel {
+    len: usize,
+    k: usize,
+    data: Vec<f64>,
 }
 
-/// `Wᵀ Q` (`cols × k`) for `Q` `rows × k`: each column block gives its own rows of the result.
-fn mul_wt(w: MatRef<'_, f64>, q: MatRef<'_, f64>) -> Mat<f64> {
-    let bl = blocks(w.ncols());
-    let parts: Vec<Mat<f64>> = bl
-        .par_iter()
-        .map(|&(s, e)| {
-            let mut out = Mat::<f64>::zeros(e - s, q.ncols());
-            matmul(
-                out.as_mut(),
-                Accum::Replace,
-                w.subcols(s, e - s).transpose(),
-                q,
-                1.0,
-                Par::Seq,
-            );
-            out
-        })
+impl Panel {
+    fn zeros(len: usize, k: usize) -> Self {
+        Panel {
+            len,
+            k,
+            data: vec![0.0; len * k],
+        }
+    }
+
+    fn as_mat(&self) -> MatRef<'_, f64> {
+        MatRef::from_column_major_slice(&self.data, self.len, self.k)
+    }
+
+    fn from_mat(a: MatRef<'_, f64>) -> Self {
+        let (len, k) = a.shape();
+        let mut p = Panel::zeros(len, k);
+        for (j, col) in p.data.chunks_exact_mut(len).enumerate() {
+            col.iter_mut().enumerate().for_each(|(i, v)| *v = a[(i, j)]);
+        }
+        p
+    }
+}
+
+/// `A B` with faer's sequential kernel: one product, so the result does not depend on the
+/// number of threads. For the thin panels met here (`k ≤ 8` columns) one product reads `W`
+/// once; cutting it into blocks would repeat faer's packing per block.
+fn product(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+    let mut out = Mat::<f64>::zeros(a.nrows(), b.ncols());
+    matmul(out.as_mut(), Accum::Replace, a, b, 1.0, Par::Seq);
+    out
+}
+
+/// `W Z` (`rows × k`) for `Z` `cols × k`: one partial product per column part, summed in part
+/// order.
+fn mul_w(w: MatRef<'_, f64>, z: &Panel) -> Panel {
+    let zm = z.as_mat();
+    let partial: Vec<Mat<f64>> = parts(w.ncols())
+        .into_par_iter()
+        .map(|(s, e)| product(w.subcols(s, e - s), zm.subrows(s, e - s)))
         .collect();
-    let mut out = Mat::<f64>::zeros(w.ncols(), q.ncols());
-    for (&(s, e), part) in bl.iter().zip(&parts) {
-        out.as_mut().subrows_mut(s, e - s).copy_from(part);
+    let mut partial = partial.into_iter();
+    let mut acc = partial.next().expect("at least one column part");
+    for part in partial {
+        acc += part;
+    }
+    Panel::from_mat(acc.as_ref())
+}
+
+/// `Wᵀ Q` (`cols × k`) for `Q` `rows × k`, computed as `(Qᵀ W)ᵀ` so that faer reads `W` down
+/// its contiguous columns; each column part gives its own rows of the result.
+fn mul_wt(w: MatRef<'_, f64>, q: &Panel) -> Panel {
+    let qt = q.as_mat().transpose();
+    let bounds = parts(w.ncols());
+    let partial: Vec<Mat<f64>> = bounds
+        .par_iter()
+        .map(|&(s, e)| product(qt, w.subcols(s, e - s)))
+        .collect();
+    let mut out = Panel::zeros(w.ncols(), q.k);
+    for (&(s, e), part) in bounds.iter().zip(&partial) {
+        for (j, col) in out.data.chunks_exact_mut(w.ncols()).enumerate() {
+            col[s..e]
+                .iter_mut()
+                .enumerate()
+                .for_each(|(c, v)| *v = part[(j, c)]);
+        }
     }
     out
 }
 
-/// Orthonormalize the columns of `a` in place by classical Gram–Schmidt with
-/// reorthogonalization (two passes). A column whose remaining norm is lost in rounding
-/// (below `k ε` times its original norm) is set to zero; the nonzero columns stay orthonormal,
-/// so `Q Qᵀ` is still an orthogonal projector.
-fn orthonormalize(a: &mut Mat<f64>) {
-    let k = a.ncols();
-    let rows = a.nrows();
+/// Thin QR `A = Q R` of a panel by classical Gram–Schmidt with reorthogonalization (two
+/// passes, the coefficients of both accumulated into `R`, `k × k` upper triangular). A column
+/// whose remaining norm is lost in rounding (below `k ε` times its original norm) leaves a zero
+/// column in `Q` and its remaining norm on the diagonal of `R`, so that `Q R` reproduces `A` to
+/// rounding and the nonzero columns of `Q` stay orthonormal (`Q Qᵀ` is an orthogonal
+/// projector).
+fn gram_schmidt_qr(a: &mut Panel) -> DMatrix<f64> {
+    vectorized(|| gram_schmidt_qr_kernel(a))
+}
+
+#[inline(always)]
+fn gram_schmidt_qr_kernel(a: &mut Panel) -> DMatrix<f64> {
+    let (rows, k) = (a.len, a.k);
+    let mut r = DMatrix::<f64>::zeros(k, k);
     for j in 0..k {
-        let original = a.col(j).norm_l2();
+        let (done, rest) = a.data.split_at_mut(j * rows);
+        let col = &mut rest[..rows];
+        let original = sum_sq(col).sqrt();
         for _pass in 0..2 {
-            for i in 0..j {
-                let mut c = 0.0;
-                for r in 0..rows {
-                    c += a[(r, i)] * a[(r, j)];
-                }
-                for r in 0..rows {
-                    let qi = a[(r, i)];
-                    a[(r, j)] -= c * qi;
-                }
+            for (i, qi) in done.chunks_exact(rows).enumerate() {
+                let c = dot(qi, col);
+                r[(i, j)] += c;
+                col.iter_mut().zip(qi).for_each(|(v, q)| *v -= c * q);
             }
         }
-        let norm = a.col(j).norm_l2();
+        let norm = sum_sq(col).sqrt();
+        r[(j, j)] = norm;
         let scale = if norm > k as f64 * f64::EPSILON * original && norm > 0.0 {
             1.0 / norm
         } else {
             0.0
         };
-        for r in 0..rows {
-            a[(r, j)] *= scale;
-        }
+        col.iter_mut().for_each(|v| *v *= scale);
     }
+    r
 }
 
 /// Randomized subspace iteration for the top `k` singular triplets of `W` (see the module
@@ -386,33 +426,27 @@ fn subspace_svd(
     let k = k.min(rows.min(cols));
     let mut rng = ChaCha8Rng::seed_from_u64(START_SEED);
     // Column-major fill order, so the block depends only on (n, k).
-    let mut omega = Mat::<f64>::zeros(cols, k);
-    for j in 0..k {
-        for i in 0..cols {
-            omega[(i, j)] = rng.sample(StandardNormal);
-        }
-    }
-    let mut q = mul_w(w, omega.as_ref());
-    orthonormalize(&mut q);
+    let mut omega = Panel::zeros(cols, k);
+    omega
+        .data
+        .iter_mut()
+        .for_each(|v| *v = rng.sample(StandardNormal));
+    let mut q = mul_w(w, &omega);
+    gram_schmidt_qr(&mut q);
     for _ in 0..power_iterations {
-        let mut z = mul_wt(w, q.as_ref());
-        orthonormalize(&mut z);
-        q = mul_w(w, z.as_ref());
-        orthonormalize(&mut q);
+        let mut z = mul_wt(w, &q);
+        gram_schmidt_qr(&mut z);
+        q = mul_w(w, &z);
+        gram_schmidt_qr(&mut q);
     }
-    // W ≈ Q B with Bᵀ = Wᵀ Q = Ũ S Ṽᵀ, so W ≈ (Q Ṽ) S Ũᵀ.
-    let bt = mul_wt(w, q.as_ref());
-    let (ub, s, vb) = seq_thin_svd(bt.as_ref())?;
-    let mut u = Mat::<f64>::zeros(rows, k);
-    matmul(
-        u.as_mut(),
-        Accum::Replace,
-        q.as_ref(),
-        vb.as_ref(),
-        1.0,
-        Par::Seq,
-    );
-    Ok((u, s, ub))
+    // W ≈ Q B with Bᵀ = Wᵀ Q = Q_b R and R = U_r S V_rᵀ (k × k), so W ≈ (Q V_r) S (Q_b U_r)ᵀ:
+    // the SVD of the thin Bᵀ without squaring its singular values.
+    let mut qb = mul_wt(w, &q);
+    let r = gram_schmidt_qr(&mut qb);
+    let (ur, s, vr) = seq_thin_svd(MatRef::from_column_major_slice(r.as_slice(), k, k))?;
+    let v = product(qb.as_mat(), ur.as_ref());
+    let u = product(q.as_mat(), vr.as_ref());
+    Ok((u, s, v))
 }
 
 /// `P = U_r Σ_r^{1/2}`, `X = Σ_r^{1/2} V_rᵀ`, after fixing the sign of each pair so that the
@@ -439,37 +473,12 @@ fn split(u: MatRef<'_, f64>, s: &[f64], v: MatRef<'_, f64>, r: usize) -> (Mat<f6
     (p, x)
 }
 
-/// `‖W − P X‖_F`, by column blocks (per-block sums of squares added in block order).
+/// `‖W − P X‖_F`, entry by entry (`W − P X` formed, then its squared entries summed) so that
+/// a residual far below `‖W‖_F` keeps its relative accuracy.
 fn residual(w: MatRef<'_, f64>, p: MatRef<'_, f64>, x: MatRef<'_, f64>) -> f64 {
-    let parts: Vec<f64> = blocks(w.ncols())
-        .into_par_iter()
-        .map(|(s, e)| {
-            let mut d = w.subcols(s, e - s).to_owned();
-            matmul(
-                d.as_mut(),
-                Accum::Add,
-                p,
-                x.subcols(s, e - s),
-                -1.0,
-                Par::Seq,
-            );
-            let n = d.norm_l2();
-            n * n
-        })
-        .collect();
-    parts.iter().sum::<f64>().sqrt()
-}
-
-/// `‖W‖_F`, by column blocks as in [`residual`].
-fn frobenius(w: MatRef<'_, f64>) -> f64 {
-    let parts: Vec<f64> = blocks(w.ncols())
-        .into_par_iter()
-        .map(|(s, e)| {
-            let n = w.subcols(s, e - s).norm_l2();
-            n * n
-        })
-        .collect();
-    parts.iter().sum::<f64>().sqrt()
+    let mut d = w.to_owned();
+    matmul(d.as_mut(), Accum::Add, p, x, -1.0, Par::Seq);
+    d.squared_norm_l2().sqrt()
 }
 
 #[cfg(test)]
