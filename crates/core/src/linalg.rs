@@ -268,18 +268,6 @@ fn certified_smallest_eigenvector(
     (n > 0.0).then(|| v / n)
 }
 
-/// Run `f` compiled for the best instruction set this processor has (AVX2 with FMA where
-/// available, detected at run time; the baseline otherwise), so that the plain loops of the
-/// hot passes over `W` and the observations are vectorized without a build for one machine.
-///
-/// Only code inlined into `f` benefits: the helpers it calls are `#[inline(always)]`. Rust
-/// does not contract `a * b + c` into a fused multiply-add on its own, and every reduction
-/// here has a fixed order, so the results are the same on every instruction set.
-#[inline(always)]
-pub(crate) fn vectorized<R>(f: impl FnOnce() -> R) -> R {
-    pulp::Arch::new().dispatch(f)
-}
-
 /// `Σ a_i b_i` with four partial sums in a fixed order (so that the loop vectorizes and the
 /// result does not depend on anything but the inputs).
 #[inline(always)]

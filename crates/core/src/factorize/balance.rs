@@ -21,7 +21,8 @@
 //! zero rows or columns.
 
 use crate::error::{MvgError, Result};
-use crate::linalg::{dot, vectorized};
+use crate::linalg::dot;
+use multiversion::multiversion;
 use nalgebra::DMatrix;
 
 /// Which balancing to apply before factorizing.
@@ -152,16 +153,14 @@ pub fn balance_scales(
         last_change: f64::INFINITY,
         converged: false,
     };
-    vectorized(|| {
-        sweeps(
-            ns,
-            (&mut r2, &mut c2),
-            (row_target, col_target),
-            opts,
-            what,
-            &mut report,
-        )
-    })?;
+    sweeps(
+        ns,
+        (&mut r2, &mut c2),
+        (row_target, col_target),
+        opts,
+        what,
+        &mut report,
+    )?;
     Ok(BalanceScales {
         rows: r2.iter().map(|v| v.sqrt()).collect(),
         cols: c2.iter().map(|v| v.sqrt()).collect(),
@@ -169,8 +168,10 @@ pub fn balance_scales(
     })
 }
 
-/// The sweeps of [`balance_scales`] on the squared factors `(r², c²)`, in place.
-#[inline(always)]
+/// The sweeps of [`balance_scales`] on the squared factors `(r², c²)`, in place (compiled
+/// for AVX2 too, chosen at run time; every sum has a fixed order, so the result does not
+/// depend on the instruction set).
+#[multiversion(targets("x86_64+avx2+fma"))]
 fn sweeps(
     ns: &[f64],
     (r2, c2): (&mut [f64], &mut [f64]),
@@ -182,8 +183,11 @@ fn sweeps(
     let rows = r2.len();
     let mut row_sums = vec![0.0; rows];
     while report.sweeps < opts.max_sweeps {
-        let mut change: f64 = 0.0;
-        // The norm matrix is column-major: each column block is one contiguous slice.
+        // |√f − 1| is largest at the extreme factors, so only those are kept.
+        let (mut low, mut high) = (f64::INFINITY, 0.0f64);
+        // The norm matrix is column-major: each column block is one contiguous slice, read
+        // once per sweep for its own factor and for the row sums under the new factors.
+        row_sums.iter_mut().for_each(|v| *v = 0.0);
         for (b, (c, col)) in c2.iter_mut().zip(ns.chunks_exact(rows)).enumerate() {
             let sq = *c * dot(col, r2);
             if sq <= 0.0 {
@@ -193,12 +197,9 @@ fn sweeps(
                 ));
             }
             let f2 = col_target / sq;
-            change = change.max((f2.sqrt() - 1.0).abs());
+            (low, high) = (low.min(f2), high.max(f2));
             *c *= f2;
-        }
-        // Row sums by a pass over the columns.
-        row_sums.iter_mut().for_each(|v| *v = 0.0);
-        for (col, c) in ns.chunks_exact(rows).zip(c2.iter()) {
+            let c = *c;
             row_sums
                 .iter_mut()
                 .zip(col)
@@ -213,9 +214,10 @@ fn sweeps(
                 ));
             }
             let f2 = row_target / sq;
-            change = change.max((f2.sqrt() - 1.0).abs());
+            (low, high) = (low.min(f2), high.max(f2));
             *r *= f2;
         }
+        let change = (low.sqrt() - 1.0).abs().max((high.sqrt() - 1.0).abs());
         report.sweeps += 1;
         report.last_change = change;
         if change <= opts.tolerance {
@@ -254,25 +256,40 @@ fn balance_blocks(
     let (mb, nb) = (rows / row_block, cols / col_block);
     let mut norms = DMatrix::<f64>::zeros(mb, nb);
     let ns = norms.as_mut_slice();
-    vectorized(|| {
-        for (c, col) in data.chunks_exact(rows).enumerate() {
-            let out = &mut ns[(c / col_block) * mb..(c / col_block + 1) * mb];
-            for (acc, block) in out.iter_mut().zip(col.chunks_exact(row_block)) {
-                *acc += block.iter().map(|v| v * v).sum::<f64>();
-            }
-        }
-    });
+    block_norms(data, rows, (row_block, col_block), ns);
     let s = balance_scales(&norms, targets.0, targets.1, opts, what)?;
     let row_factors: Vec<f64> = (0..rows).map(|k| s.rows[k / row_block]).collect();
-    vectorized(|| {
-        for (c, col) in data.chunks_exact_mut(rows).enumerate() {
-            let fc = s.cols[c / col_block];
-            col.iter_mut()
-                .zip(&row_factors)
-                .for_each(|(v, fr)| *v *= fc * fr);
-        }
-    });
+    scale_blocks(data, &row_factors, &s.cols, col_block);
     Ok(s.report)
+}
+
+/// `norms[(i, b)] += ‖block (i, b)‖²` for a column-major `rows`-row matrix `data` cut into
+/// `row_block × col_block` blocks (`norms` column-major, zero on entry).
+#[multiversion(targets("x86_64+avx2+fma"))]
+fn block_norms(
+    data: &[f64],
+    rows: usize,
+    (row_block, col_block): (usize, usize),
+    norms: &mut [f64],
+) {
+    let mb = rows / row_block;
+    for (c, col) in data.chunks_exact(rows).enumerate() {
+        let out = &mut norms[(c / col_block) * mb..(c / col_block + 1) * mb];
+        for (acc, block) in out.iter_mut().zip(col.chunks_exact(row_block)) {
+            *acc += block.iter().map(|v| v * v).sum::<f64>();
+        }
+    }
+}
+
+/// `a_rc ← a_rc · row_factors[r] · col_factors[c / col_block]` for a column-major `a`.
+#[multiversion(targets("x86_64+avx2+fma"))]
+fn scale_blocks(data: &mut [f64], row_factors: &[f64], col_factors: &[f64], col_block: usize) {
+    for (c, col) in data.chunks_exact_mut(row_factors.len()).enumerate() {
+        let fc = col_factors[c / col_block];
+        col.iter_mut()
+            .zip(row_factors)
+            .for_each(|(v, fr)| *v *= fc * fr);
+    }
 }
 
 /// Balance the rescaled measurement matrix `W` (`3m × k`) in place: each group of

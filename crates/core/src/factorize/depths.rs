@@ -23,6 +23,7 @@ use crate::error::{MvgError, Result};
 use crate::geom::{Mat3, Mat34, Vec3};
 use crate::tensor::{epipole, fundamental_from_cameras};
 use nalgebra::DMatrix;
+use rayon::prelude::*;
 
 /// Relative size of `‖e × x_j‖ / (‖e‖ ‖x_j‖)` (the sine of the angle between the point and
 /// the epipole as homogeneous 3-vectors) below which a depth transfer counts as
@@ -72,8 +73,9 @@ impl DepthLink {
         let a = self.epipole.cross(x_child);
         let b = self.f * x_parent;
         let aa = a.norm_squared();
-        let scale = self.epipole.norm() * x_child.norm();
-        if aa.sqrt() <= EPIPOLE_SINE_LIMIT * scale {
+        // ‖e × x‖ ≤ L ‖e‖ ‖x‖, compared in squares.
+        let scale_sq = self.epipole.norm_squared() * x_child.norm_squared();
+        if aa <= EPIPOLE_SINE_LIMIT * EPIPOLE_SINE_LIMIT * scale_sq {
             let sign = if a.dot(&b) < 0.0 { -1.0 } else { 1.0 };
             let mag = if aa > 0.0 { b.norm() / aa.sqrt() } else { 1.0 };
             return (sign * mag, true);
@@ -222,6 +224,10 @@ pub fn chain_depths(x: &[Vec<Vec3>], root: usize, links: &[DepthLink]) -> Result
     )
 }
 
+/// Points per block of the parallel depth chain (fixed, so that the count of ill-conditioned
+/// transfers is summed in a fixed order; the depths themselves are per point).
+const CHAIN_BLOCK: usize = 256;
+
 /// The tree walk behind every depth chain: `λ_child,p = ratio(k, p) · λ_parent,p` along the
 /// `edges[k] = (parent, child)`, from `λ_root = 1`; `ratio` also says whether the transfer
 /// was ill-conditioned. `tensors` names what the ratios come from, for the error message.
@@ -231,7 +237,7 @@ pub(crate) fn chain_ratios(
     x: &[Vec<Vec3>],
     root: usize,
     edges: &[(usize, usize)],
-    ratio: impl Fn(usize, usize) -> (f64, bool),
+    ratio: impl Fn(usize, usize) -> (f64, bool) + Sync,
     tensors: &str,
 ) -> Result<DepthChain> {
     let m = x.len();
@@ -250,9 +256,6 @@ pub(crate) fn chain_ratios(
     }
     let mut known = vec![false; m];
     known[root] = true;
-    let mut depths = DMatrix::<f64>::zeros(m, n);
-    depths.row_mut(root).fill(1.0);
-    let mut ill = 0;
     for (k, &(i, j)) in edges.iter().enumerate() {
         if i >= m || j >= m || !known[i] || known[j] {
             return Err(MvgError::argument(
@@ -262,11 +265,6 @@ pub(crate) fn chain_ratios(
                 ),
             ));
         }
-        for p in 0..n {
-            let (r, bad) = ratio(k, p);
-            ill += bad as usize;
-            depths[(j, p)] = r * depths[(i, p)];
-        }
         known[j] = true;
     }
     if let Some(v) = known.iter().position(|k| !k) {
@@ -275,6 +273,29 @@ pub(crate) fn chain_ratios(
             format!("view {v} is not reached by the links"),
         ));
     }
+    // Each point's depths follow the tree on their own: blocks of points run in parallel
+    // (columns of the column-major depth matrix), and within a block link by link, so that the
+    // transfers of one link over consecutive points are independent and read each view's
+    // points in order.
+    let mut data = vec![0.0; m * n];
+    let ill: usize = data
+        .par_chunks_mut(m * CHAIN_BLOCK)
+        .enumerate()
+        .map(|(b, block)| {
+            let p0 = b * CHAIN_BLOCK;
+            let mut ill = 0;
+            block.chunks_exact_mut(m).for_each(|col| col[root] = 1.0);
+            for (k, &(i, j)) in edges.iter().enumerate() {
+                for (q, col) in block.chunks_exact_mut(m).enumerate() {
+                    let (r, bad) = ratio(k, p0 + q);
+                    ill += bad as usize;
+                    col[j] = r * col[i];
+                }
+            }
+            ill
+        })
+        .sum();
+    let depths = DMatrix::from_vec(m, n, data);
     if let Some(k) = depths.iter().position(|v| !v.is_finite()) {
         return Err(MvgError::degenerate(
             format!(

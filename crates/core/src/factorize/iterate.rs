@@ -71,7 +71,7 @@ use super::balance::{balance_depths, balance_measurement, BalanceOptions, Balanc
 use super::observations::{min_share, Observations, Reprojected};
 use super::rank4::{rank4_factorize, Rank4, Rank4Method};
 use crate::error::{MvgError, Result};
-use crate::geom::{dehom, Mat34, Vec3, Vec4};
+use crate::geom::{Mat34, Vec3, Vec4};
 use crate::standardize::ImageTransform;
 use nalgebra::DMatrix;
 
@@ -621,14 +621,7 @@ fn validate(
             ),
         ));
     }
-    for (i, row) in x.iter().enumerate() {
-        if let Some(p) = row.iter().position(|v| dehom(v).is_none()) {
-            return Err(MvgError::argument(
-                "x",
-                format!("image point {p} of view {i} is not finite or at infinity"),
-            ));
-        }
-    }
+    // Points at infinity (in the frame of the image error) are refused by `Observations::new`.
     if depths.shape() != (m, n) {
         return Err(MvgError::argument(
             "depths",
@@ -639,7 +632,8 @@ fn validate(
             ),
         ));
     }
-    if depths.iter().any(|v| !v.is_finite()) || depths.iter().all(|v| *v == 0.0) {
+    let d = depths.as_slice();
+    if d.iter().any(|v| !v.is_finite()) || d.iter().all(|v| *v == 0.0) {
         return Err(MvgError::argument(
             "depths",
             "the initial depths must be finite and not all zero",

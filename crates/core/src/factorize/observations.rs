@@ -13,7 +13,6 @@
 use super::iterate::ReprojectionError;
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat3, Mat34, Vec3, Vec4};
-use crate::linalg::vectorized;
 use crate::standardize::ImageTransform;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
@@ -29,7 +28,8 @@ fn dehom(y: &Vec3) -> Option<[f64; 2]> {
     if !sq.is_finite() || y.z * y.z <= 1e-28 * sq {
         None
     } else {
-        Some([y.x / y.z, y.y / y.z])
+        let r = 1.0 / y.z;
+        Some([y.x * r, y.y * r])
     }
 }
 
@@ -99,25 +99,42 @@ impl Observations {
         let mut stacked = vec![0.0; 3 * m * n];
         let mut inv_sq = vec![0.0; m * n];
         let mut seen = vec![[0.0; 2]; m * n];
-        let mut bad = None;
-        vectorized(|| {
-            // Point-major writes; the reads gather across the views.
-            for p in 0..n {
+        // Point-major writes, in parallel over blocks of points; the reads gather across the
+        // views. The first observation at infinity (in point-major order) is reported.
+        let bad = stacked
+            .par_chunks_mut(3 * m * POINT_BLOCK)
+            .zip(inv_sq.par_chunks_mut(m * POINT_BLOCK))
+            .zip(seen.par_chunks_mut(m * POINT_BLOCK))
+            .enumerate()
+            .map(|(b, ((st, inv), se))| {
+                let (p0, len) = (b * POINT_BLOCK, inv.len() / m.max(1));
+                let mut bad: Option<(usize, usize)> = None;
+                // View by view, reading each view's points in order.
                 for (i, view) in x.iter().enumerate() {
-                    let (at, xp) = (p * m + i, &view[p]);
-                    stacked[3 * at..3 * at + 3].copy_from_slice(xp.as_slice());
-                    inv_sq[at] = 1.0 / xp.norm_squared();
-                    let framed = match &to_frame {
-                        Some(t) => t[i] * xp,
-                        None => *xp,
-                    };
-                    match dehom(&framed) {
-                        Some(q) => seen[at] = q,
-                        None => bad = bad.or(Some((i, p))),
+                    for (q, xp) in view[p0..p0 + len].iter().enumerate() {
+                        let at = q * m + i;
+                        st[3 * at..3 * at + 3].copy_from_slice(xp.as_slice());
+                        inv[at] = 1.0 / xp.norm_squared();
+                        let framed = match &to_frame {
+                            Some(t) => t[i] * xp,
+                            None => *xp,
+                        };
+                        match dehom(&framed) {
+                            Some(v) => se[at] = v,
+                            None => {
+                                if bad.is_none_or(|(bi, bp)| (p0 + q, i) < (bp, bi)) {
+                                    bad = Some((i, p0 + q));
+                                }
+                            }
+                        }
                     }
                 }
-            }
-        });
+                bad
+            })
+            .collect::<Vec<_>>()
+            .into_iter()
+            .flatten()
+            .next();
         if let Some((i, p)) = bad {
             return Err(MvgError::argument(
                 "x",
@@ -137,11 +154,9 @@ impl Observations {
     /// `W = [λ_ip x_ip]` (`3m × n`) for depths `λ` (`m × n`).
     pub fn measurement(&self, depths: &DMatrix<f64>) -> DMatrix<f64> {
         let mut w = self.stacked.clone();
-        vectorized(|| {
-            for (triple, l) in w.chunks_exact_mut(3).zip(depths.as_slice()) {
-                triple.iter_mut().for_each(|v| *v *= l);
-            }
-        });
+        for (triple, l) in w.chunks_exact_mut(3).zip(depths.as_slice()) {
+            triple.iter_mut().for_each(|v| *v *= l);
+        }
         DMatrix::from_vec(3 * self.m, self.n, w)
     }
 
@@ -149,14 +164,13 @@ impl Observations {
     /// `λ_ip = x_ipᵀ W_ip / ‖x_ip‖²` (exact when `W_ip` is a multiple of `x_ip`, as after
     /// balancing).
     pub fn depths_of(&self, w: &DMatrix<f64>) -> DMatrix<f64> {
-        let data: Vec<f64> = vectorized(|| {
-            w.as_slice()
-                .chunks_exact(3)
-                .zip(self.stacked.chunks_exact(3))
-                .zip(&self.inv_sq)
-                .map(|((a, b), s)| (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) * s)
-                .collect()
-        });
+        let data: Vec<f64> = w
+            .as_slice()
+            .chunks_exact(3)
+            .zip(self.stacked.chunks_exact(3))
+            .zip(&self.inv_sq)
+            .map(|((a, b), s)| (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) * s)
+            .collect();
         DMatrix::from_vec(self.m, self.n, data)
     }
 
@@ -197,48 +211,52 @@ impl Observations {
             .par_chunks_mut(m * POINT_BLOCK)
             .enumerate()
             .map(|(b, out)| {
-                vectorized(|| {
-                    let mut s = BlockSums {
-                        sign_changes: 0,
-                        sum: 0.0,
-                        sum_sq: 0.0,
-                        max: 0.0,
-                        at_infinity: 0,
-                    };
-                    for (k, col) in out.chunks_exact_mut(m).enumerate() {
-                        let p = b * POINT_BLOCK + k;
-                        let xw = &points[p];
-                        for (i, d) in col.iter_mut().enumerate() {
-                            let at = p * m + i;
-                            let y = cameras[i] * xw;
-                            let xs = &self.stacked[3 * at..3 * at + 3];
+                let mut s = BlockSums {
+                    sign_changes: 0,
+                    sum: 0.0,
+                    sum_sq: 0.0,
+                    max: 0.0,
+                    at_infinity: 0,
+                };
+                let p0 = b * POINT_BLOCK;
+                // Point by point: the observations are stored point-major.
+                for (q, col) in out.chunks_exact_mut(m).enumerate() {
+                    let xw = &points[p0 + q];
+                    for (i, (d, (cam, cam_f))) in
+                        col.iter_mut().zip(cameras.iter().zip(&framed)).enumerate()
+                    {
+                        let at = (p0 + q) * m + i;
+                        let y = cam * xw;
+                        let xs = &self.stacked[3 * at..3 * at + 3];
+                        let d = {
                             *d = (xs[0] * y.x + xs[1] * y.y + xs[2] * y.z) * self.inv_sq[at];
-                            if let Some(r) = reference {
-                                let was = r.as_slice()[at];
-                                if !(d.signum() == was.signum() && *d != 0.0 && was != 0.0) {
-                                    s.sign_changes += 1;
-                                }
-                            }
-                            let yf = if self.to_frame.is_some() {
-                                framed[i] * xw
-                            } else {
-                                y
-                            };
-                            match dehom(&yf) {
-                                Some(q) => {
-                                    let seen = self.seen[at];
-                                    let e = ((q[0] - seen[0]).powi(2) + (q[1] - seen[1]).powi(2))
-                                        .sqrt();
-                                    s.sum += e;
-                                    s.sum_sq += e * e;
-                                    s.max = s.max.max(e);
-                                }
-                                None => s.at_infinity += 1,
+                            *d
+                        };
+                        if let Some(r) = reference {
+                            let was = r.as_slice()[at];
+                            if !(d.signum() == was.signum() && d != 0.0 && was != 0.0) {
+                                s.sign_changes += 1;
                             }
                         }
+                        let yf = if self.to_frame.is_some() {
+                            cam_f * xw
+                        } else {
+                            y
+                        };
+                        match dehom(&yf) {
+                            Some(v) => {
+                                let seen = self.seen[at];
+                                let e =
+                                    ((v[0] - seen[0]).powi(2) + (v[1] - seen[1]).powi(2)).sqrt();
+                                s.sum += e;
+                                s.sum_sq += e * e;
+                                s.max = s.max.max(e);
+                            }
+                            None => s.at_infinity += 1,
+                        }
                     }
-                    s
-                })
+                }
+                s
             })
             .collect();
         let (mut sign_changes, mut sum, mut sum_sq, mut max, mut at_infinity) =

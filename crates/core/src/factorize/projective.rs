@@ -30,6 +30,7 @@ use crate::reconstruction::{Frame, Reconstruction, ViewCamera};
 use crate::standardize::{transform_for, unit_norm, ImageTransform, Standardization};
 use crate::tracks::Tracks;
 use nalgebra::DMatrix;
+use rayon::prelude::*;
 use std::collections::BTreeMap;
 
 /// Where the projective depths start.
@@ -332,8 +333,9 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
             .map(|v| v.iter().map(unit_norm).collect())
             .collect()
     } else {
-        plain.clone()
+        Vec::new()
     };
+    let xs = if unit { &xs } else { &plain };
 
     let mut warnings = Vec::new();
     let (mut tree_height, mut joint_links) = (None, 0);
@@ -380,7 +382,7 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
         tolerance: opts.tolerance,
         ..IterateOptions::default()
     };
-    let it = iterate_factorization(&xs, &depths, Some(&transforms), &iter_opts)?;
+    let it = iterate_factorization(xs, &depths, Some(&transforms), &iter_opts)?;
     warnings.extend(it.warnings.iter().cloned());
     let best = it
         .history
@@ -389,10 +391,15 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
         .or(it.history.last())
         .ok_or_else(|| MvgError::degenerate("no factorization was run", "check the input"))?;
     let cams = it.cameras_in_pixels(&transforms)?;
-    let pts = it.x.clone();
-    let (cameras, points, depths) = orient(cams, pts);
+    let (cameras, points) = orient(cams, it.x.clone());
+    let depths = depths_of(&cameras, &points);
+    // Normalizing and orienting cameras and points leaves their projections as they were.
+    let stats = (
+        it.reprojection.mean,
+        it.reprojection.rms / std::f64::consts::SQRT_2,
+        it.reprojection.rms,
+    );
     let negative = depths.iter().filter(|d| **d < 0.0).count();
-    let stats = reprojection(x, &cameras, &points);
     let rank_gap = it.rank_gap;
     if rank_gap < RANK_GAP_WARNING {
         warnings.push(format!(
@@ -501,51 +508,59 @@ fn check_input(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<()> {
     Ok(())
 }
 
-/// Unit norms and the sign convention of the module documentation; returns the depths.
-fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>, DMatrix<f64>) {
+/// Unit norms and the sign convention of the module documentation: each point, then each
+/// camera, takes the sign that gives most of its depths `(P_i)_3 · X_p` positive.
+fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>) {
     for p in cams.iter_mut() {
         *p /= p.norm();
     }
-    for x in pts.iter_mut() {
+    let third: Vec<Vec4> = cams.iter().map(|p| p.row(2).transpose()).collect();
+    pts.par_iter_mut().for_each(|x| {
         *x /= x.norm();
-    }
-    let depth = |p: &Mat34, x: &Vec4| (p.row(2) * x)[0];
-    for x in pts.iter_mut() {
-        let positive = cams.iter().filter(|p| depth(p, x) > 0.0).count();
-        if 2 * positive < cams.len() {
+        let positive = third.iter().filter(|r| r.dot(x) > 0.0).count();
+        if 2 * positive < third.len() {
             *x = -*x;
         }
-    }
-    for p in cams.iter_mut() {
-        let positive = pts.iter().filter(|x| depth(p, x) > 0.0).count();
-        if 2 * positive < pts.len() {
+    });
+    // Positive depths per camera, counted over fixed blocks of points (integer sums, so the
+    // order is immaterial anyway).
+    let positive = pts
+        .par_chunks(POINT_BLOCK)
+        .map(|block| {
+            third
+                .iter()
+                .map(|r| block.iter().filter(|x| r.dot(x) > 0.0).count())
+                .collect::<Vec<usize>>()
+        })
+        .reduce(
+            || vec![0; third.len()],
+            |a, b| a.iter().zip(&b).map(|(u, v)| u + v).collect(),
+        );
+    for (p, count) in cams.iter_mut().zip(positive) {
+        if 2 * count < pts.len() {
             *p = -*p;
         }
     }
-    let d = DMatrix::from_fn(cams.len(), pts.len(), |i, k| depth(&cams[i], &pts[k]));
-    (cams, pts, d)
+    (cams, pts)
 }
 
-fn project(p: &Mat34, x: &Vec4) -> Vec2 {
-    let y = p * x;
-    Vec2::new(y.x / y.z, y.y / y.z)
-}
+/// Points per block of the parallel passes over the observations.
+const POINT_BLOCK: usize = 256;
 
-/// (mean Euclidean error, `sqrt(E/2V)`, `sqrt(E/V)`) in px; a reprojection at infinity counts
-/// as an infinite error.
-fn reprojection(x: &[Vec<Vec2>], cams: &[Mat34], pts: &[Vec4]) -> (f64, f64, f64) {
-    let (mut sum, mut sq, mut v) = (0.0, 0.0, 0usize);
-    for (i, p) in cams.iter().enumerate() {
-        for (k, xw) in pts.iter().enumerate() {
-            let d = (project(p, xw) - x[i][k]).norm();
-            let d = if d.is_finite() { d } else { f64::INFINITY };
-            sum += d;
-            sq += d * d;
-            v += 1;
-        }
-    }
-    let v = v as f64;
-    (sum / v, (sq / (2.0 * v)).sqrt(), (sq / v).sqrt())
+/// The depths `(P_i)_3 · X_p` (`m × n`), in parallel over blocks of points.
+fn depths_of(cams: &[Mat34], pts: &[Vec4]) -> DMatrix<f64> {
+    let m = cams.len();
+    let third: Vec<Vec4> = cams.iter().map(|p| p.row(2).transpose()).collect();
+    let mut depths = vec![0.0; m * pts.len()];
+    depths
+        .par_chunks_mut(m * POINT_BLOCK)
+        .zip(pts.par_chunks(POINT_BLOCK))
+        .for_each(|(out, block)| {
+            for (col, xw) in out.chunks_exact_mut(m).zip(block) {
+                col.iter_mut().zip(&third).for_each(|(d, r)| *d = r.dot(xw));
+            }
+        });
+    DMatrix::from_vec(m, pts.len(), depths)
 }
 
 #[cfg(test)]

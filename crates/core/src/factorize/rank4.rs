@@ -52,12 +52,13 @@
 //! sequential. The result is therefore bit-identical for any number of threads.
 
 use crate::error::{MvgError, Result};
-use crate::linalg::{dot, from_faer, sum_sq, vectorized};
+use crate::linalg::{dot, from_faer, sum_sq};
 use faer::diag::Diag;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::matmul::matmul;
 use faer::linalg::svd::{self, ComputeSvdVectors};
 use faer::{Accum, Mat, MatRef, Par};
+use multiversion::multiversion;
 use nalgebra::DMatrix;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -384,12 +385,8 @@ fn mul_wt(w: MatRef<'_, f64>, q: &Panel) -> Panel {
 /// column in `Q` and its remaining norm on the diagonal of `R`, so that `Q R` reproduces `A` to
 /// rounding and the nonzero columns of `Q` stay orthonormal (`Q Qᵀ` is an orthogonal
 /// projector).
+#[multiversion(targets("x86_64+avx2+fma"))]
 fn gram_schmidt_qr(a: &mut Panel) -> DMatrix<f64> {
-    vectorized(|| gram_schmidt_qr_kernel(a))
-}
-
-#[inline(always)]
-fn gram_schmidt_qr_kernel(a: &mut Panel) -> DMatrix<f64> {
     let (rows, k) = (a.len, a.k);
     let mut r = DMatrix::<f64>::zeros(k, k);
     for j in 0..k {
