@@ -171,3 +171,85 @@ impl Tracks {
         t
     }
 }
+
+/// Complete tracks from a dense row-major array of shape `(m, n, 2)`: `views[i][p]` is track
+/// `p` in view `i`. The one-pass equivalent of [`Tracks::from_dense`] followed by reading every
+/// entry, for the methods that need every track in every view (factorization).
+///
+/// Errors (invalid input): a length that is not `m·n·2`, an infinite coordinate, or a missing
+/// (NaN) entry, naming the first one in view-major order.
+pub fn complete_views_from_dense(
+    views: usize,
+    tracks: usize,
+    data: &[f64],
+) -> Result<Vec<Vec<Vec2>>> {
+    if views.checked_mul(tracks).and_then(|e| e.checked_mul(2)) != Some(data.len()) {
+        return Err(MvgError::argument(
+            "x",
+            format!(
+                "expected {} values for {views} views × {tracks} tracks × 2, got {}",
+                views * tracks * 2,
+                data.len()
+            ),
+        ));
+    }
+    let mut out = Vec::with_capacity(views);
+    for i in 0..views {
+        let row = &data[2 * i * tracks..2 * (i + 1) * tracks];
+        if let Some(j) = row
+            .chunks_exact(2)
+            .position(|v| !(v[0].is_finite() && v[1].is_finite()))
+        {
+            let (u, v) = (row[2 * j], row[2 * j + 1]);
+            let what = if u.is_nan() && v.is_nan() {
+                format!(
+                    "track {j} is not seen in view {i}: factorization needs complete tracks (drop incomplete tracks or use a missing-data method)"
+                )
+            } else if u.is_nan() || v.is_nan() {
+                format!("view {i}, track {j}: only one coordinate is NaN")
+            } else {
+                format!("view {i}, track {j}: infinite coordinate")
+            };
+            return Err(MvgError::argument("x", what));
+        }
+        out.push(row.chunks_exact(2).map(|v| Vec2::new(v[0], v[1])).collect());
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn complete_views_agree_with_tracks_and_name_the_first_gap() {
+        // 3 views × 4 tracks, entry (i, p) = (10 i + p, −p).
+        let data: Vec<f64> = (0..3)
+            .flat_map(|i| (0..4).flat_map(move |p| [(10 * i + p) as f64, -(p as f64)]))
+            .collect();
+        let views = complete_views_from_dense(3, 4, &data).unwrap();
+        let tracks = Tracks::from_dense(3, 4, &data).unwrap();
+        for (i, view) in views.iter().enumerate() {
+            assert_eq!(view.len(), 4);
+            for (p, v) in view.iter().enumerate() {
+                assert_eq!(Some(*v), tracks.get(i, p));
+            }
+        }
+        let mut gap = data.clone();
+        gap[2 * (4 + 2)] = f64::NAN;
+        gap[2 * (4 + 2) + 1] = f64::NAN;
+        gap[2 * (8 + 1)] = f64::NAN;
+        gap[2 * (8 + 1) + 1] = f64::NAN;
+        let err = complete_views_from_dense(3, 4, &gap).unwrap_err().to_string();
+        assert!(err.contains("track 2 is not seen in view 1"), "{err}");
+        let mut half = data.clone();
+        half[2 * 5] = f64::NAN;
+        let err = complete_views_from_dense(3, 4, &half).unwrap_err().to_string();
+        assert!(err.contains("view 1, track 1: only one coordinate"), "{err}");
+        let mut inf = data.clone();
+        inf[3] = f64::INFINITY;
+        let err = complete_views_from_dense(3, 4, &inf).unwrap_err().to_string();
+        assert!(err.contains("view 0, track 1: infinite"), "{err}");
+        assert!(complete_views_from_dense(3, 5, &data).is_err());
+    }
+}

@@ -2,10 +2,9 @@
 
 use crate::cameras::tracks_from;
 use crate::convert::{array, read, rows, Arr, ArrayIn, OrPy};
-use mvg_core::factorize::{
-    factorize_tracks, factorize_with_lines, FactorizeInfo, FactorizeNames, FactorizeOptions,
-};
+use mvg_core::factorize::{factorize_with_lines, FactorizeInfo, FactorizeNames, FactorizeOptions};
 use mvg_core::geom::Vec2;
+use mvg_core::tracks::complete_views_from_dense;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -82,7 +81,9 @@ pub fn factorize<'py>(
     iterations: usize,
     tolerance: f64,
 ) -> PyResult<(Arr<'py>, Arr<'py>, Bound<'py, PyDict>)> {
-    let tracks = tracks_from("x", &x)?;
+    let (shape, data) = read("x", &x, &[None, None, Some(2)], true)?;
+    let views = complete_views_from_dense(shape[0], shape[1], &data).or_py()?;
+    drop(data);
     let mut opts = FactorizeOptions {
         joint,
         sigma_px: sigma,
@@ -102,7 +103,9 @@ pub fn factorize<'py>(
     }
     .resolve(&mut opts)
     .or_py()?;
-    let f = py.detach(|| factorize_tracks(&tracks, &opts)).or_py()?;
+    let f = py
+        .detach(|| mvg_core::factorize::factorize(&views, &opts))
+        .or_py()?;
     let (m, n) = (f.cameras.len(), f.points.len());
     let p: Vec<f64> = f.cameras.iter().flat_map(rows).collect();
     let xs: Vec<f64> = f.points.iter().flat_map(|v| v.iter().copied()).collect();
