@@ -31,16 +31,7 @@ impl Tracks {
     /// Errors when the length is not `m·n·2`, when an entry is infinite, or when exactly one of
     /// the two coordinates of an entry is NaN.
     pub fn from_dense(views: usize, tracks: usize, data: &[f64]) -> Result<Self> {
-        if views.checked_mul(tracks).and_then(|e| e.checked_mul(2)) != Some(data.len()) {
-            return Err(MvgError::argument(
-                "x",
-                format!(
-                    "expected {} values for {views} views × {tracks} tracks × 2, got {}",
-                    views * tracks * 2,
-                    data.len()
-                ),
-            ));
-        }
+        check_dense_len(views, tracks, data)?;
         let mut t = Self::new(views, tracks);
         for i in 0..views {
             for j in 0..tracks {
@@ -172,6 +163,21 @@ impl Tracks {
     }
 }
 
+/// The length check of a dense `(views, tracks, 2)` array.
+fn check_dense_len(views: usize, tracks: usize, data: &[f64]) -> Result<()> {
+    if views.checked_mul(tracks).and_then(|e| e.checked_mul(2)) != Some(data.len()) {
+        return Err(MvgError::argument(
+            "x",
+            format!(
+                "expected {} values for {views} views × {tracks} tracks × 2, got {}",
+                views * tracks * 2,
+                data.len()
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Complete tracks from a dense row-major array of shape `(m, n, 2)`: `views[i][p]` is track
 /// `p` in view `i`. The one-pass equivalent of [`Tracks::from_dense`] followed by reading every
 /// entry, for the methods that need every track in every view (factorization).
@@ -183,16 +189,7 @@ pub fn complete_views_from_dense(
     tracks: usize,
     data: &[f64],
 ) -> Result<Vec<Vec<Vec2>>> {
-    if views.checked_mul(tracks).and_then(|e| e.checked_mul(2)) != Some(data.len()) {
-        return Err(MvgError::argument(
-            "x",
-            format!(
-                "expected {} values for {views} views × {tracks} tracks × 2, got {}",
-                views * tracks * 2,
-                data.len()
-            ),
-        ));
-    }
+    check_dense_len(views, tracks, data)?;
     let mut out = Vec::with_capacity(views);
     for i in 0..views {
         let row = &data[2 * i * tracks..2 * (i + 1) * tracks];
@@ -240,15 +237,24 @@ mod tests {
         gap[2 * (4 + 2) + 1] = f64::NAN;
         gap[2 * (8 + 1)] = f64::NAN;
         gap[2 * (8 + 1) + 1] = f64::NAN;
-        let err = complete_views_from_dense(3, 4, &gap).unwrap_err().to_string();
+        let err = complete_views_from_dense(3, 4, &gap)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("track 2 is not seen in view 1"), "{err}");
         let mut half = data.clone();
         half[2 * 5] = f64::NAN;
-        let err = complete_views_from_dense(3, 4, &half).unwrap_err().to_string();
-        assert!(err.contains("view 1, track 1: only one coordinate"), "{err}");
+        let err = complete_views_from_dense(3, 4, &half)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("view 1, track 1: only one coordinate"),
+            "{err}"
+        );
         let mut inf = data.clone();
         inf[3] = f64::INFINITY;
-        let err = complete_views_from_dense(3, 4, &inf).unwrap_err().to_string();
+        let err = complete_views_from_dense(3, 4, &inf)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("view 0, track 1: infinite"), "{err}");
         assert!(complete_views_from_dense(3, 5, &data).is_err());
     }

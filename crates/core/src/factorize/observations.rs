@@ -77,16 +77,7 @@ impl Observations {
     /// (invalid input).
     pub fn new(x: &[Vec<Vec3>], transforms: Option<&[ImageTransform]>) -> Result<Self> {
         let m = x.len();
-        let n = x.first().map_or(0, Vec::len);
-        if let Some(i) = x.iter().position(|v| v.len() != n) {
-            return Err(MvgError::argument(
-                "x",
-                format!(
-                    "view {i} has {} points but view 0 has {n}: tracks must be complete",
-                    x[i].len()
-                ),
-            ));
-        }
+        let n = complete_point_count(x)?;
         if let Some(t) = transforms {
             if t.len() != m {
                 return Err(MvgError::argument(
@@ -289,6 +280,22 @@ impl Observations {
             sign_changes,
             error,
         })
+    }
+}
+
+/// The common point count of views `x[i]` (0 without views). Errors (invalid input): a view
+/// with another count, naming it.
+pub(crate) fn complete_point_count<T>(x: &[Vec<T>]) -> Result<usize> {
+    let n = x.first().map_or(0, Vec::len);
+    match x.iter().position(|v| v.len() != n) {
+        Some(i) => Err(MvgError::argument(
+            "x",
+            format!(
+                "view {i} has {} points but view 0 has {n}: tracks must be complete",
+                x[i].len()
+            ),
+        )),
+        None => Ok(n),
     }
 }
 

@@ -21,6 +21,7 @@ use super::balance::{BalanceOptions, Balancing};
 use super::depths::ChainPolicy;
 use super::iterate::{iterate_factorization, IterateOptions, StopReason};
 use super::joint::{recover_depths, DepthOptions};
+use super::observations::complete_point_count;
 use super::pairs::{standardized_points, PairEstimation, PairEstimator};
 use super::rank4::Rank4Method;
 use super::tree::TreeOptions;
@@ -460,16 +461,7 @@ fn check_input(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<()> {
             format!("factorization needs at least 2 views, got {m}"),
         ));
     }
-    let n = x[0].len();
-    if let Some(i) = x.iter().position(|v| v.len() != n) {
-        return Err(MvgError::argument(
-            "x",
-            format!(
-                "view {i} has {} points but view 0 has {n}: tracks must be complete",
-                x[i].len()
-            ),
-        ));
-    }
+    let n = complete_point_count(x)?;
     // The chain needs the 8-point F's; the iteration itself needs at least 6 points.
     let min = if opts.start == DepthStart::Chain {
         8
