@@ -288,6 +288,23 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
+/// `‖a‖₂`: the root of [`sum_sq`] when that neither overflows nor underflows (entries of
+/// order one, the usual case), otherwise computed with the entries scaled by their largest
+/// magnitude.
+#[inline(always)]
+pub(crate) fn norm2(a: &[f64]) -> f64 {
+    let sq = sum_sq(a);
+    if sq.is_finite() && sq > f64::MIN_POSITIVE / f64::EPSILON {
+        return sq.sqrt();
+    }
+    let big = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if big == 0.0 || !big.is_finite() {
+        return big;
+    }
+    let inv = 1.0 / big;
+    big * a.iter().map(|v| (v * inv) * (v * inv)).sum::<f64>().sqrt()
+}
+
 /// `Σ a_i²` ([`dot`] of `a` with itself).
 #[inline(always)]
 pub(crate) fn sum_sq(a: &[f64]) -> f64 {

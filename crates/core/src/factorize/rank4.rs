@@ -52,7 +52,7 @@
 //! sequential. The result is therefore bit-identical for any number of threads.
 
 use crate::error::{MvgError, Result};
-use crate::linalg::{dot, from_faer, sum_sq};
+use crate::linalg::{dot, from_faer, norm2};
 use faer::diag::Diag;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::matmul::matmul;
@@ -242,7 +242,7 @@ pub fn rank4_factorize(w: &DMatrix<f64>, method: Rank4Method) -> Result<Rank4> {
     }
     let (p, x) = split(u.as_ref(), &s, v.as_ref(), RANK);
     let residual_fro = residual(wf, p.as_ref(), x.as_ref());
-    let w_fro = wf.squared_norm_l2().sqrt();
+    let w_fro = frobenius(wf);
     Ok(Rank4 {
         p: from_faer(p.as_ref()),
         x: from_faer(x.as_ref()),
@@ -392,7 +392,7 @@ fn gram_schmidt_qr(a: &mut Panel) -> DMatrix<f64> {
     for j in 0..k {
         let (done, rest) = a.data.split_at_mut(j * rows);
         let col = &mut rest[..rows];
-        let original = sum_sq(col).sqrt();
+        let original = norm2(col);
         for _pass in 0..2 {
             for (i, qi) in done.chunks_exact(rows).enumerate() {
                 let c = dot(qi, col);
@@ -400,7 +400,7 @@ fn gram_schmidt_qr(a: &mut Panel) -> DMatrix<f64> {
                 col.iter_mut().zip(qi).for_each(|(v, q)| *v -= c * q);
             }
         }
-        let norm = sum_sq(col).sqrt();
+        let norm = norm2(col);
         r[(j, j)] = norm;
         let scale = if norm > k as f64 * f64::EPSILON * original && norm > 0.0 {
             1.0 / norm
@@ -440,7 +440,18 @@ fn subspace_svd(
     // the SVD of the thin Bᵀ without squaring its singular values.
     let mut qb = mul_wt(w, &q);
     let r = gram_schmidt_qr(&mut qb);
-    let (ur, s, vr) = seq_thin_svd(MatRef::from_column_major_slice(r.as_slice(), k, k))?;
+    // R carries the scale of W; its SVD is taken at unit scale (faer's iteration does not
+    // converge at the extremes of the exponent range) and the singular values scaled back.
+    let scale = r.amax();
+    let unit = if scale > 0.0 && scale.is_finite() {
+        &r / scale
+    } else {
+        r.clone()
+    };
+    let (ur, mut s, vr) = seq_thin_svd(MatRef::from_column_major_slice(unit.as_slice(), k, k))?;
+    if scale > 0.0 && scale.is_finite() {
+        s.iter_mut().for_each(|v| *v *= scale);
+    }
     let v = product(qb.as_mat(), ur.as_ref());
     let u = product(q.as_mat(), vr.as_ref());
     Ok((u, s, v))
@@ -475,7 +486,18 @@ fn split(u: MatRef<'_, f64>, s: &[f64], v: MatRef<'_, f64>, r: usize) -> (Mat<f6
 fn residual(w: MatRef<'_, f64>, p: MatRef<'_, f64>, x: MatRef<'_, f64>) -> f64 {
     let mut d = w.to_owned();
     matmul(d.as_mut(), Accum::Add, p, x, -1.0, Par::Seq);
-    d.squared_norm_l2().sqrt()
+    frobenius(d.as_ref())
+}
+
+/// `‖A‖_F` as the root of the plain sum of squares (the entries of a balanced `W` are of order
+/// one); a sum that overflows or underflows falls back to faer's scaled norm.
+fn frobenius(a: MatRef<'_, f64>) -> f64 {
+    let sq = a.squared_norm_l2();
+    if sq.is_finite() && sq > f64::MIN_POSITIVE / f64::EPSILON {
+        sq.sqrt()
+    } else {
+        a.norm_l2()
+    }
 }
 
 #[cfg(test)]
@@ -608,6 +630,19 @@ mod tests {
         }
         let e = rank4_factorize(&DMatrix::zeros(9, 10), Rank4Method::Svd).unwrap_err();
         assert!(e.is_degenerate());
+    }
+
+    #[test]
+    fn norms_survive_extreme_scales() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let w = random(&mut rng, 30, 700);
+        let base = rank4_factorize(&w, Rank4Method::subspace_default()).unwrap();
+        for scale in [1e200, 1e-200] {
+            let f = rank4_factorize(&(&w * scale), Rank4Method::subspace_default()).unwrap();
+            assert!(f.w_fro.is_finite() && f.w_fro > 0.0);
+            let rel = (f.relative_residual() - base.relative_residual()).abs();
+            assert!(rel < 1e-12, "scale {scale}: {rel}");
+        }
     }
 
     #[test]
