@@ -224,6 +224,34 @@ pub fn chain_depths(x: &[Vec<Vec3>], root: usize, links: &[DepthLink]) -> Result
     )
 }
 
+/// Check that `(parent, child)` pairs, in order, extend a tree from `root` over all `m` views.
+pub(crate) fn check_tree(
+    pairs: impl Iterator<Item = (usize, usize)>,
+    root: usize,
+    m: usize,
+) -> Result<()> {
+    let mut known = vec![false; m];
+    known[root] = true;
+    for (k, (i, j)) in pairs.enumerate() {
+        if i >= m || j >= m || !known[i] || known[j] {
+            return Err(MvgError::argument(
+                "links",
+                format!(
+                    "link {k} ({i} → {j}) does not extend a tree from view {root}: its parent must be reached and its child new"
+                ),
+            ));
+        }
+        known[j] = true;
+    }
+    if let Some(v) = known.iter().position(|k| !k) {
+        return Err(MvgError::argument(
+            "links",
+            format!("view {v} is not reached by the links"),
+        ));
+    }
+    Ok(())
+}
+
 /// Points per block of the parallel depth chain (fixed, so that the count of ill-conditioned
 /// transfers is summed in a fixed order; the depths themselves are per point).
 const CHAIN_BLOCK: usize = 256;
@@ -254,25 +282,7 @@ pub(crate) fn chain_ratios(
             format!("root view {root} out of range"),
         ));
     }
-    let mut known = vec![false; m];
-    known[root] = true;
-    for (k, &(i, j)) in edges.iter().enumerate() {
-        if i >= m || j >= m || !known[i] || known[j] {
-            return Err(MvgError::argument(
-                "links",
-                format!(
-                    "link {k} ({i} → {j}) does not extend a tree from view {root}: its parent must be reached and its child new"
-                ),
-            ));
-        }
-        known[j] = true;
-    }
-    if let Some(v) = known.iter().position(|k| !k) {
-        return Err(MvgError::argument(
-            "links",
-            format!("view {v} is not reached by the links"),
-        ));
-    }
+    check_tree(edges.iter().copied(), root, m)?;
     // Each point's depths follow the tree on their own: blocks of points run in parallel
     // (columns of the column-major depth matrix), and within a block link by link, so that the
     // transfers of one link over consecutive points are independent and read each view's

@@ -24,7 +24,7 @@
 //! two homogeneous 3-vectors; zero exactly when the epipole is on the line); lines whose
 //! smallest sine along the chain is below [`LineTransferOptions::sine_limit`] are flagged.
 
-use super::super::depths::DepthLink;
+use super::super::depths::{check_tree, DepthLink};
 use crate::error::{MvgError, Result};
 use crate::geom::Vec3;
 use nalgebra::DMatrix;
@@ -239,34 +239,6 @@ pub(super) fn check_inputs(
         }
     }
     Ok((m, n))
-}
-
-/// Check that `(parent, child)` pairs, in order, extend a tree from `root` over all `m` views.
-pub(super) fn check_tree(
-    pairs: impl Iterator<Item = (usize, usize)>,
-    root: usize,
-    m: usize,
-) -> Result<()> {
-    let mut known = vec![false; m];
-    known[root] = true;
-    for (k, (i, j)) in pairs.enumerate() {
-        if i >= m || j >= m || !known[i] || known[j] {
-            return Err(MvgError::argument(
-                "links",
-                format!(
-                    "link {k} ({i} → {j}) does not extend a tree from view {root}: its parent must be reached and its child new"
-                ),
-            ));
-        }
-        known[j] = true;
-    }
-    if let Some(v) = known.iter().position(|k| !k) {
-        return Err(MvgError::argument(
-            "links",
-            format!("view {v} is not reached by the links"),
-        ));
-    }
-    Ok(())
 }
 
 /// Run a transfer along already checked links: `step(k, line, y_parent)` returns the child's

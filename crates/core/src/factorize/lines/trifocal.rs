@@ -29,9 +29,9 @@
 //! conditioning sine `|l_k · e_i^k| / (‖l_k‖ ‖e_i^k‖)` flags such lines as for the
 //! fundamental links.
 
-use super::super::depths::{chain_ratios, ChainPolicy, DepthChain, EPIPOLE_SINE_LIMIT};
+use super::super::depths::{chain_ratios, check_tree, ChainPolicy, DepthChain, EPIPOLE_SINE_LIMIT};
 use super::transfer::{
-    check_inputs, check_tree, epipolar_plane_sine, run_chain, LineTransfer, LineTransferOptions,
+    check_inputs, epipolar_plane_sine, run_chain, LineTransfer, LineTransferOptions,
 };
 use crate::error::{MvgError, Result};
 use crate::estimate::trifocal::trifocal_epipoles;
