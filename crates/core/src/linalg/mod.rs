@@ -6,6 +6,9 @@
 use crate::error::{MvgError, Result};
 use nalgebra::{DMatrix, DVector};
 
+mod smallest_eigenvector;
+use smallest_eigenvector::certified_smallest_eigenvector;
+
 /// Copy a nalgebra matrix into a faer matrix.
 pub fn to_faer(a: &DMatrix<f64>) -> faer::Mat<f64> {
     faer::Mat::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)])
@@ -198,74 +201,6 @@ pub fn homogeneous_null_vector9_with_normal(
         return None;
     }
     Some(vt.row(order[N - 1]).transpose())
-}
-
-/// Iterations of the inverse iteration in [`certified_smallest_eigenvector`]: each one
-/// shrinks the error by `λ_9 / λ_8`, so 60 reach rounding for ratios up to ≈ 0.55; slower
-/// cases go to the full eigen-solve.
-const INVERSE_ITERATIONS: usize = 60;
-
-/// The unit eigenvector of the smallest eigenvalue of a symmetric positive semi-definite `m`
-/// when it can be shown accurate to [`NULL_VECTOR_ANGLE_TOL`], else `None`.
-///
-/// First by inverse iteration with the Cholesky factor of `m + δI` (`δ = 10⁻¹³ tr m`, so that
-/// an exactly singular `m` factors; the shift does not move eigenvectors). For the final `v`
-/// with Rayleigh quotient `θ` and residual `r = m v − θ v`, the angle to the true eigenvector
-/// is at most `‖r‖ / (λ_8 − θ)`. The required separation `τ = θ + ‖r‖ / tol` is then
-/// *proved* by a second Cholesky factorization: `m + (tr m) v vᵀ − τ I` is positive definite
-/// only if `λ_8(m) > τ` (a rank-one positive term lifts at most one eigenvalue past `λ_8`, by
-/// interlacing). When the iteration converges too slowly (`λ_9 / λ_8` near 1) or the test
-/// fails, the symmetric eigen-solver is tried with the bound `ε λ_1 / (λ_8 − λ_9)`.
-fn certified_smallest_eigenvector(
-    m: &nalgebra::SMatrix<f64, 9, 9>,
-) -> Option<nalgebra::SVector<f64, 9>> {
-    const N: usize = 9;
-    let trace = m.trace();
-    if !(trace > 0.0 && trace.is_finite()) {
-        return None;
-    }
-    let identity = nalgebra::SMatrix::<f64, N, N>::identity();
-    if let Some(chol) = (m + identity * (1e-13 * trace)).cholesky() {
-        let mut v = chol.solve(&nalgebra::SVector::<f64, N>::repeat(1.0));
-        v /= v.norm();
-        for _ in 0..INVERSE_ITERATIONS {
-            let mut w = chol.solve(&v);
-            w /= w.norm();
-            if w.dot(&v) < 0.0 {
-                w = -w;
-            }
-            let step = (w - v).norm();
-            v = w;
-            if step <= 4.0 * f64::EPSILON {
-                break;
-            }
-        }
-        if v.iter().all(|x| x.is_finite()) {
-            let mv = m * v;
-            let theta = v.dot(&mv);
-            let residual = (mv - v * theta).norm();
-            let tau = theta + residual / NULL_VECTOR_ANGLE_TOL;
-            let lifted = m + v * v.transpose() * trace - identity * tau;
-            if tau < trace && lifted.cholesky().is_some() {
-                return Some(v);
-            }
-        }
-    }
-    let eig = nalgebra::SymmetricEigen::try_new(*m, f64::EPSILON, 100 * N)?;
-    let l = &eig.eigenvalues;
-    let mut order: [usize; N] = std::array::from_fn(|i| i);
-    order.sort_by(|&a, &b| l[b].total_cmp(&l[a]));
-    let (largest, second_smallest) = (l[order[0]], l[order[N - 2]]);
-    let smallest = l[order[N - 1]];
-    let separation = second_smallest - smallest;
-    if !(largest > 0.0 && separation > 0.0)
-        || f64::EPSILON * largest > NULL_VECTOR_ANGLE_TOL * separation
-    {
-        return None;
-    }
-    let v = eig.eigenvectors.column(order[N - 1]).into_owned();
-    let n = v.norm();
-    (n > 0.0).then(|| v / n)
 }
 
 /// `Σ a_i b_i` with four partial sums in a fixed order (so that the loop vectorizes and the
