@@ -516,6 +516,7 @@ fn fundamental_and_trifocal_recover_the_true_tensors() {
             assert_eq!(v["info"]["inlier_count"], 40);
             // Outlier-free data: nothing is gated, and the gate can be switched off.
             assert_eq!(v["info"]["degeneracy"]["parallax_gated"], 0);
+            assert_eq!(v["info"]["degeneracy"]["relief_gated"], 0);
             let off = run_json(&[
                 "fundamental".as_ref(),
                 tracks.as_os_str(),

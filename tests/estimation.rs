@@ -255,6 +255,47 @@ fn real_pairs_agree_with_the_ground_truth() {
     }
 }
 
+/// Real data: the hand-checked corner matches of house (all pairs sharing at least 30 tracks)
+/// and merton1 are all true matches with a varied relief, including a few near points well
+/// beyond the bulk's depth range. The robust F keeps every one of them: the parallax gate's
+/// relief test, which acts only when outliers are expected among the inliers, rejects nothing.
+#[test]
+fn robust_f_keeps_every_real_match() {
+    for name in ["house", "merton1"] {
+        let Some(dir) = dataset(name) else {
+            continue;
+        };
+        let (tracks, _) = read_tracks(&dir, TrackFormat::Vgg).unwrap();
+        let mut pairs = 0;
+        for i in 0..tracks.views() {
+            for j in i + 1..tracks.views() {
+                let (xi, xj): (Vec<Vec2>, Vec<Vec2>) = (0..tracks.tracks())
+                    .filter_map(|k| tracks.get(i, k).zip(tracks.get(j, k)))
+                    .unzip();
+                if xi.len() < 30 {
+                    continue;
+                }
+                let est =
+                    estimate_fundamental(&xi, &xj, "robust", &EstimateOptions::default()).unwrap();
+                let d = est.info.degeneracy.as_ref().unwrap();
+                let kept = est
+                    .info
+                    .inliers
+                    .as_ref()
+                    .unwrap()
+                    .iter()
+                    .filter(|b| **b)
+                    .count();
+                assert_eq!(d.parallax_gated, 0, "{name} {i}-{j}: {}", d.note);
+                assert_eq!(kept, xi.len(), "{name} {i}-{j}");
+                pairs += 1;
+            }
+        }
+        println!("{name}: robust F kept every match of {pairs} pairs");
+        assert!(pairs >= 3, "{name}: {pairs} pairs");
+    }
+}
+
 /// Near-planar scenes (1 % relief): the optimal essential matrix starts from the better of the
 /// 8-point and 5-point solutions, so it does not inherit the 8-point's ill-conditioning there.
 #[test]

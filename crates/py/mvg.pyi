@@ -182,7 +182,9 @@ def synth(
 # ``seed``, ``confidence``, ``max_trials`` (hypotheses), ``threshold_quantile`` (inlier
 # threshold t² = χ²_r(q)), ``scores`` (n,) PROSAC quality, higher = better, ``refine`` (run
 # the total-distribution M-estimator after the search), ``sprt``, ``local_optimization``, ``parallax_gate``
-# (robust F: drop matches implying a point behind a camera or at a camera centre).
+# (robust F: drop matches implying a point behind a camera or at a camera centre, or lying
+# along their epipolar line far outside the scene's relief; counts in
+# ``info["degeneracy"]["parallax_gated"]`` and ``["relief_gated"]``).
 # Bad input raises ``ValueError`` naming the argument; degenerate data ``DegenerateError``.
 
 _Loss = Literal["squared", "huber", "cauchy", "total"]

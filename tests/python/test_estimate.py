@@ -250,13 +250,14 @@ def test_fundamental_robust_finds_the_outliers(seed):
     assert "summary" not in raw and raw["inliers"].sum() >= 0.9 * mask.sum()
 
 
-def forward_scene(seed, points, outliers):
-    """Camera j one unit ahead of camera i (epipoles near the image centre), σ = 1 px, a
-    fraction `outliers` of the matches with one point replaced by a point uniform in the image."""
+def forward_scene(seed, points, outliers, centre=(0.05, -0.03, 1.0)):
+    """Camera j one unit ahead of camera i (epipoles near the image centre; another `centre`
+    of camera j for other motions), σ = 1 px, a fraction `outliers` of the matches with one
+    point replaced by a point uniform in the image."""
     rng = np.random.default_rng(seed)
     X = np.c_[rng.uniform(-3, 3, (points, 2)), rng.uniform(4, 9, points)]
     R = rotation(rng.normal(0, 0.02, 3))
-    Ps = [K @ np.c_[np.eye(3), np.zeros(3)], K @ np.c_[R, -R @ np.array([0.05, -0.03, 1.0])]]
+    Ps = [K @ np.c_[np.eye(3), np.zeros(3)], K @ np.c_[R, -R @ np.array(centre)]]
     xs = []
     for P in Ps:
         y = (P @ np.c_[X, np.ones(points)].T).T
@@ -294,6 +295,45 @@ def test_fundamental_robust_parallax_gate_on_forward_motion():
                 err_off += err
     assert gated >= 3 and accepted_on < accepted_off, (gated, accepted_on, accepted_off)
     assert err_on < err_off, (err_on, err_off)
+
+
+def sampson_cost(F, xi, xj):
+    """Σ of the squared Sampson errors (px²) of the matches under F."""
+    a, b = np.c_[xi, np.ones(len(xi))], np.c_[xj, np.ones(len(xj))]
+    lj, li = a @ F.T, b @ F
+    r = np.sum(b * lj, axis=1)
+    return float(np.sum(r**2 / (lj[:, 0] ** 2 + lj[:, 1] ** 2 + li[:, 0] ** 2 + li[:, 1] ** 2)))
+
+
+def test_fundamental_robust_relief_gate_on_lateral_motion():
+    # Sideways motion: epipoles far outside the image, every depth ratio near 1. About 1 % of
+    # the outliers land within the threshold of their epipolar line, anywhere along it; the
+    # relief test of the gate removes those far outside the scene's relief, so fewer outliers
+    # are accepted and the cost of the true inliers comes much closer to that of the optimal
+    # fit to them alone than with the gate switched off.
+    relief, accepted_on, accepted_off, excess_on, excess_off = 0, 0, 0, 0.0, 0.0
+    for seed in range(3):
+        _, xi, xj, truth = forward_scene(50 + seed, 1000, 0.5, centre=(0.6, 0.02, 0.03))
+        F_opt, _ = mvg.estimate_fundamental(xi[truth], xj[truth], method="optimal")
+        floor = sampson_cost(F_opt, xi[truth], xj[truth])
+        for gate in (True, False):
+            F, info = mvg.estimate_fundamental(xi, xj, method="robust", seed=seed, parallax_gate=gate)
+            mask, d = info["inliers"], info["degeneracy"]
+            assert isinstance(d["relief_gated"], int) and d["relief_gated"] <= d["parallax_gated"]
+            _, recall = precision_recall(mask, truth)
+            assert recall >= 0.97, (seed, gate, recall)
+            excess = sampson_cost(F, xi[truth], xj[truth]) - floor
+            if gate:
+                relief += d["relief_gated"]
+                accepted_on += np.sum(mask & ~truth)
+                excess_on += excess
+            else:
+                assert d["parallax_gated"] == 0
+                accepted_off += np.sum(mask & ~truth)
+                excess_off += excess
+    assert relief >= 3 and accepted_on < accepted_off, (relief, accepted_on, accepted_off)
+    # Measured: 0.36 px² with the gate against 31 px² without, over the three scenes.
+    assert excess_on < 0.1 * excess_off, (excess_on, excess_off)
 
 
 def test_robust_options_are_validated():

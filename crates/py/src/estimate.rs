@@ -239,6 +239,7 @@ fn degeneracy_dict<'py>(py: Python<'py>, g: &TwoViewDegeneracy) -> PyResult<Boun
     d.set_item("parallax_chance_limit", g.parallax_chance_limit)?;
     d.set_item("plane_and_parallax_used", g.plane_and_parallax_used)?;
     d.set_item("parallax_gated", g.parallax_gated)?;
+    d.set_item("relief_gated", g.relief_gated)?;
     d.set_item("note", g.note.as_str())?;
     Ok(d)
 }
@@ -313,7 +314,9 @@ fn matrix_result<'py>(
 /// `optimal`, with the 9×9 covariance of `F.ravel()`, rank 7), `"robust"` (LO-MSAC with
 /// DEGENSAC and GRIC, then the total-distribution M-estimator; `info["inliers"]`).
 /// `parallax_gate` (robust only) drops matches whose projective depth ratio puts the world
-/// point behind a camera or at a camera centre, counted in `info["degeneracy"]["parallax_gated"]`.
+/// point behind a camera or at a camera centre, or whose position along the epipolar line lies
+/// far outside the scene's relief, counted in `info["degeneracy"]["parallax_gated"]` (the last
+/// kind also in `["relief_gated"]`).
 /// `F` has unit Frobenius norm and its largest-magnitude entry positive.
 #[pyfunction]
 #[pyo3(signature = (xi, xj, method="8point", *, sigma=1.0, optimal="direct", loss="squared", loss_scale=1.0, max_iterations=100, seed=0, confidence=0.999, max_trials=10000, threshold_quantile=0.99, scores=None, refine=true, sprt=true, local_optimization=true, parallax_gate=true))]

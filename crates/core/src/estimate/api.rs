@@ -229,6 +229,7 @@ impl EstimateInfo {
                     "parallax_inliers": d.parallax_inliers,
                     "plane_and_parallax_used": d.plane_and_parallax_used,
                     "parallax_gated": d.parallax_gated,
+                    "relief_gated": d.relief_gated,
                     "note": d.note,
                 }),
             );

@@ -8,9 +8,11 @@
 //! - [`ransac_fundamental`] (7-point samples, Sampson error, χ²₁ threshold, DEGENSAC
 //!   plane-and-parallax repair, GRIC model selection against a homography, reported in
 //!   [`TwoViewDegeneracy`], then the parallax gate: consensus matches with a physically
-//!   implausible relative depth `Z_i/Z_j` or orientation — typically one point near an
-//!   epipole, where every partner is epipolar-consistent — are removed and `F` refitted,
-//!   reported in [`ParallaxGate`]; [`parallax_gate`] runs it on any `F`), [`ransac_homography`] (4-point samples, homography Sampson
+//!   implausible relative depth `Z_i/Z_j`, orientation or position along the epipolar line —
+//!   typically one point near an epipole, where every partner is epipolar-consistent, or,
+//!   with far epipoles, a partner that fell near the line but far from the scene's relief —
+//!   are removed and `F` refitted, reported in [`ParallaxGate`]; [`parallax_gate`] runs it on
+//!   any `F`), [`ransac_homography`] (4-point samples, homography Sampson
 //!   error, χ²₂) and [`ransac_trifocal`] (7-triple linear samples, first-order error, χ²₃).
 //!   They standardize each image (Hartley) once, search in standardized coordinates with
 //!   residuals measured in pixels, and return models in pixels in the orientation of
@@ -27,6 +29,7 @@ mod gric;
 mod local;
 pub mod parallax;
 mod prosac;
+pub mod relief;
 mod sampling;
 mod sprt;
 mod trifocal;

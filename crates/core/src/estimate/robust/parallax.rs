@@ -46,16 +46,27 @@
 //!    `N + κσ_N < D⁻ / μ_hi` with `D^± = D ± κσ_D` (`D⁻ ≥ 0`). Matches near **both**
 //!    epipoles (points near the baseline) are consistent with every band and never gated.
 //!
-//! **Where it fires.** Lateral motion (epipoles far outside the images) makes `μ ≈ 1` for
-//! every match, inlier or not, so the gate is inert; it fires in forward motion on matches
-//! near an epipole whose partner is far from the other epipole, and on matches whose position
-//! along the epipolar line implies a depth far outside the scene's. A true inlier is gated
-//! only if its depth ratio lies a full band width beyond the 2–98 % range of the others by
-//! more than `κ` standard deviations. The gate is not run on plane-dominated data, where `F`
-//! rests on a few parallax matches whose depths differ from the plane's by construction, nor
-//! with fewer than [`MIN_SUPPORT`] well-conditioned inliers.
+//! 4. the relief test ([`relief`](super::relief)): a match whose line through `e_j` is
+//!    determined (`N > κσ_N`) is also gated when its relative affine structure — its position
+//!    along the epipolar line — lies outside the inliers' relief band about their best plane
+//!    by more than `κ` standard deviations (same quantiles and margin as for `μ`) and the match
+//!    is more likely an accepted outlier than an inlier at that relief (the near misses, tested
+//!    but not inliers, estimate how many outliers were accepted; with none, the test is inert).
+//!
+//! **Where it fires.** In forward motion on matches near an epipole whose partner is far from
+//! the other epipole, and on matches whose position along the epipolar line implies a depth
+//! far outside the scene's. Lateral motion (epipoles far outside the images) makes `μ ≈ 1` for
+//! every match, inlier or not, so there only the relief test acts: an outlier that falls
+//! within the threshold of its epipolar line does so anywhere along it, mostly far from the
+//! scene's relief. A true inlier is gated only if its depth ratio or relief lies a full band
+//! width beyond the 2–98 % range of the others by more than `κ` standard deviations. The gate
+//! is not run on plane-dominated data, where `F` rests on a few parallax matches whose depths
+//! differ from the plane's by construction, nor with fewer than [`MIN_SUPPORT`]
+//! well-conditioned inliers; the relief test needs as many inliers off the epipoles.
 
+use super::relief::{Contamination, Plane, ReliefBand, Structure};
 use super::two_view::TwoViewData;
+use super::two_view::GATE_REACH;
 use crate::error::Result;
 use crate::estimate::fundamental::normalize_fundamental;
 use crate::geom::{hom, Mat3, Vec2, Vec3};
@@ -96,15 +107,25 @@ pub struct ParallaxGate {
     /// `behind[k]`: correspondence `k` is gated for its orientation — its oriented epipolar
     /// constraint puts the point behind a camera (a subset of `gated`).
     pub behind: Vec<bool>,
+    /// `off_relief[k]`: correspondence `k` is gated only for its position along its epipolar
+    /// line, far outside the inliers' relief about their best plane (see
+    /// [`relief`](super::relief); disjoint from `behind` and from the depth-ratio test).
+    pub off_relief: Vec<bool>,
     /// Number of gated correspondences.
     pub count: usize,
     /// Of those, the ones gated for their orientation.
     pub orientation: usize,
+    /// Of those, the ones gated only for their relief.
+    pub relief: usize,
     /// The band `[μ_lo, μ_hi]` of `μ = ‖F x̃_i‖ / ‖e_j × x̃_j‖ ∝ Z_j / Z_i` in standardized
     /// coordinates (`‖F‖ = ‖e_j‖ = 1`, sign of the majority); `(NaN, NaN)` when not applied.
     pub band: (f64, f64),
     /// Inliers the band was estimated from.
     pub support: usize,
+    /// The band of relief (relative affine structure `ρ` less the inliers' least-squares
+    /// plane in it, standardized units); `(NaN, NaN)` when not applied or with too few
+    /// inliers off the epipoles.
+    pub relief_band: (f64, f64),
     /// A plain-language summary.
     pub note: String,
 }
@@ -115,6 +136,7 @@ impl ParallaxGate {
         Self {
             applied: false,
             band: (f64::NAN, f64::NAN),
+            relief_band: (f64::NAN, f64::NAN),
             note: format!("parallax gate not applied: {reason}"),
             ..Self::default()
         }
@@ -126,9 +148,20 @@ impl ParallaxGate {
     }
 
     /// A gate from its flags, with the counts and the note.
-    fn from_flags(gated: Vec<bool>, behind: Vec<bool>, band: (f64, f64), support: usize) -> Self {
+    fn from_flags(
+        flags: GateFlags,
+        band: (f64, f64),
+        relief_band: (f64, f64),
+        support: usize,
+    ) -> Self {
+        let GateFlags {
+            gated,
+            behind,
+            off_relief,
+        } = flags;
         let count = gated.iter().filter(|g| **g).count();
         let orientation = behind.iter().filter(|g| **g).count();
+        let relief = off_relief.iter().filter(|g| **g).count();
         let note = if count == 0 {
             format!(
                 "parallax gate: no inlier rejected (relative-depth band from {support} inliers)"
@@ -138,18 +171,22 @@ impl ParallaxGate {
                 "parallax gate: {count} epipolar-consistent correspondences rejected as \
                  physically implausible ({orientation} would put the point behind a camera, {} \
                  imply a depth ratio Z_i/Z_j outside the scene's range, such as a match at one \
-                 epipole but far from the other)",
-                count - orientation
+                 epipole but far from the other, {relief} lie along their epipolar line far \
+                 outside the scene's relief)",
+                count - orientation - relief
             )
         };
         Self {
             applied: true,
             gated,
             behind,
+            off_relief,
             count,
             orientation,
+            relief,
             band,
             support,
+            relief_band,
             note,
         }
     }
@@ -169,11 +206,29 @@ impl ParallaxGate {
         let gated = (0..n)
             .map(|k| flag(&self.gated, k) || flag(&later.gated, k))
             .collect();
+        let first = |own: &[bool], theirs: &[bool], k: usize| {
+            flag(own, k) || (!flag(&self.gated, k) && flag(theirs, k))
+        };
         let behind = (0..n)
-            .map(|k| flag(&self.behind, k) || (!flag(&self.gated, k) && flag(&later.behind, k)))
+            .map(|k| first(&self.behind, &later.behind, k))
             .collect();
-        Self::from_flags(gated, behind, later.band, later.support)
+        let off_relief = (0..n)
+            .map(|k| first(&self.off_relief, &later.off_relief, k))
+            .collect();
+        let flags = GateFlags {
+            gated,
+            behind,
+            off_relief,
+        };
+        Self::from_flags(flags, later.band, later.relief_band, later.support)
     }
+}
+
+/// The per-match verdicts of one gate: rejected, and why (see [`ParallaxGate`]).
+struct GateFlags {
+    gated: Vec<bool>,
+    behind: Vec<bool>,
+    off_relief: Vec<bool>,
 }
 
 /// Per-match quantities of the test.
@@ -300,7 +355,7 @@ impl Geometry {
 }
 
 /// The `p`-quantile (nearest rank) of sorted values.
-fn quantile(sorted: &[f64], p: f64) -> f64 {
+pub(super) fn quantile(sorted: &[f64], p: f64) -> f64 {
     let idx = (p * (sorted.len() - 1) as f64).round() as usize;
     sorted[idx.min(sorted.len() - 1)]
 }
@@ -359,8 +414,50 @@ pub(crate) fn gate_standardized(
     );
     let margin = BAND_MARGIN * (q_hi - q_lo);
     let (mu_lo, mu_hi) = (q_lo - margin, q_hi + margin);
-    let mut gated = vec![false; data.len()];
-    let mut behind = vec![false; data.len()];
+    // The relief test, on the matches whose line through e_j is determined; the outliers'
+    // relief (every match not an inlier) gives the density of the accepted outliers.
+    let plane = Plane::new(&geo.f, &geo.e_j);
+    let structure: Vec<Option<Structure>> = measured
+        .iter()
+        .enumerate()
+        .map(|(k, m)| match m {
+            Some(m) if m.n > kappa * m.sd_n => plane.measure(data, k),
+            Some(_) => None,
+            None => plane.measure(data, k).filter(|_| !inliers[k]),
+        })
+        .collect();
+    let samples: Vec<Structure> = structure
+        .iter()
+        .zip(inliers)
+        .filter_map(|(s, &inlier)| s.filter(|_| inlier))
+        .collect();
+    let relief = ReliefBand::fit(&samples, BAND_QUANTILES, BAND_MARGIN, MIN_SUPPORT);
+    let contamination = relief.map(|band| {
+        let residuals = |inlier: bool| -> Vec<f64> {
+            structure
+                .iter()
+                .zip(inliers)
+                .filter(|(_, &i)| i == inlier)
+                .filter_map(|(s, _)| s.map(|s| band.residual(&s)))
+                .collect()
+        };
+        let near_misses = (0..data.len())
+            .filter(|&k| tested[k] && !inliers[k])
+            .count();
+        let window = (band.hi - band.lo) / (2.0 * (1.0 + 2.0 * BAND_MARGIN));
+        Contamination::new(
+            near_misses,
+            GATE_REACH,
+            residuals(true),
+            residuals(false),
+            window,
+        )
+    });
+    let mut flags = GateFlags {
+        gated: vec![false; data.len()],
+        behind: vec![false; data.len()],
+        off_relief: vec![false; data.len()],
+    };
     for (k, m) in measured.iter().enumerate() {
         let Some(m) = m.as_ref().filter(|_| tested[k]) else {
             continue;
@@ -374,10 +471,18 @@ pub(crate) fn gate_standardized(
         // [μ_lo n_lo, μ_hi n_hi] meets [d_lo, d_hi] (μ_lo ≤ 0: no upper bound on N).
         let too_far = mu_lo > 0.0 && n_lo * mu_lo > d_hi;
         let too_near = n_hi * mu_hi < d_lo;
-        gated[k] = flipped || too_far || too_near;
-        behind[k] = flipped;
+        let off_relief = relief
+            .zip(contamination.as_ref())
+            .zip(structure[k].filter(|_| m.n > kappa * m.sd_n))
+            .is_some_and(|((band, mix), s)| {
+                band.excludes(&s, kappa) && mix.dominates(band.residual(&s), inliers[k])
+            });
+        flags.gated[k] = flipped || too_far || too_near || off_relief;
+        flags.behind[k] = flipped;
+        flags.off_relief[k] = off_relief && !flipped && !too_far && !too_near;
     }
-    ParallaxGate::from_flags(gated, behind, (mu_lo, mu_hi), mu.len())
+    let relief_band = relief.map_or((f64::NAN, f64::NAN), |b| (b.lo, b.hi));
+    ParallaxGate::from_flags(flags, (mu_lo, mu_hi), relief_band, mu.len())
 }
 
 /// The parallax gate of a pixel fundamental matrix `f` (`x_jᵀ F x_i = 0`) on the
@@ -520,7 +625,7 @@ mod tests {
     }
 
     #[test]
-    fn no_true_inlier_is_gated_in_lateral_or_outlier_free_scenes() {
+    fn no_true_inlier_is_gated_and_outlier_free_scenes_are_untouched() {
         for (motion, outliers) in [
             (Motion::Lateral, 0.0),
             (Motion::Lateral, 0.3),
@@ -537,9 +642,12 @@ mod tests {
                 let gate = &search.parallax;
                 assert!(gate.applied, "{motion:?}: {}", gate.note);
                 assert_eq!(gated_true_inliers(gate, &inlier), 0, "{motion:?} {seed}");
-                if motion == Motion::Lateral || outliers == 0.0 {
-                    // Far epipoles make every depth ratio alike: the gate is inert there.
-                    assert_eq!(gate.count, 0, "{motion:?} {outliers} {seed}: {}", gate.note);
+                if outliers == 0.0 {
+                    assert_eq!(gate.count, 0, "{motion:?} {seed}: {}", gate.note);
+                } else if motion == Motion::Lateral {
+                    // Far epipoles make every depth ratio alike: only the relief test fires.
+                    assert_eq!(gate.relief, gate.count, "{seed}: {}", gate.note);
+                    assert!(gate.relief_band.0 < gate.relief_band.1, "{}", gate.note);
                 }
                 let opts = EstimateOptions {
                     robust,
@@ -552,6 +660,39 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn lateral_motion_outliers_along_the_epipolar_lines_are_gated_by_relief() {
+        // n = 1000, 50 % outliers, epipoles far outside the image: about 1 % of the outliers
+        // fall within the threshold of their epipolar line anywhere along it. Without the
+        // relief test they bias F (mean GFR/7 ≈ 2.7 over 200 trials); with it the robust F
+        // is as good as the optimum on the true inliers alone.
+        let (mut with_gate, mut without) = (0.0, 0.0);
+        let seeds = 0..4u64;
+        for seed in seeds.clone() {
+            let (xi, xj, ci, cj, inlier) = scene(Motion::Lateral, 1000, 0.5, seed);
+            let mut opts = EstimateOptions {
+                robust: RobustOptions {
+                    seed,
+                    ..RobustOptions::default()
+                },
+                ..EstimateOptions::default()
+            };
+            let est = estimate_fundamental(&xi, &xj, "robust", &opts).unwrap();
+            let mask = est.info.inliers.as_ref().unwrap();
+            let accepted = (0..xi.len()).filter(|&k| mask[k] && !inlier[k]).count();
+            assert!(accepted <= 2, "seed {seed}: {accepted} outliers accepted");
+            assert!(est.info.degeneracy.unwrap().parallax_gated > 0);
+            with_gate += gfr_over_inliers(&est.model, &ci, &cj, &inlier);
+            opts.robust.parallax_gate = false;
+            let plain = estimate_fundamental(&xi, &xj, "robust", &opts).unwrap();
+            without += gfr_over_inliers(&plain.model, &ci, &cj, &inlier);
+        }
+        let trials = seeds.count() as f64;
+        let (with_gate, without) = (with_gate / trials, without / trials);
+        assert!(with_gate < 1.6, "mean GFR/7 with the gate {with_gate}");
+        assert!(without > 1.5 * with_gate, "{without} vs {with_gate}");
     }
 
     #[test]

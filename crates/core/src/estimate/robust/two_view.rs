@@ -479,6 +479,10 @@ pub struct TwoViewDegeneracy {
     /// variety or with an implausible orientation, removed from the inliers by the parallax
     /// gate ([`ParallaxGate`]); 0 when the gate did not run.
     pub parallax_gated: usize,
+    /// Of those, the correspondences rejected only because their position along the epipolar
+    /// line lies far outside the inliers' relief about their best plane
+    /// ([`ParallaxGate::relief`]); the test that acts when the epipoles are far away.
+    pub relief_gated: usize,
     /// A plain-language summary for the caller (ending with the parallax gate's summary when
     /// it rejected correspondences).
     pub note: String,
@@ -493,6 +497,7 @@ impl TwoViewDegeneracy {
     /// `note`.
     pub fn record_parallax_gate(&mut self, gate: &ParallaxGate) {
         self.parallax_gated = gate.count;
+        self.relief_gated = gate.relief;
         if let Some(at) = self.note.find(GATE_NOTE_SEPARATOR) {
             self.note.truncate(at);
         }
@@ -824,6 +829,7 @@ fn assess_degeneracy(
         parallax_chance_limit: parallax.chance_limit,
         plane_and_parallax_used,
         parallax_gated: 0,
+        relief_gated: 0,
         note,
     })
 }
