@@ -667,7 +667,8 @@ mod tests {
         // n = 1000, 50 % outliers, epipoles far outside the image: about 1 % of the outliers
         // fall within the threshold of their epipolar line anywhere along it. Without the
         // relief test they bias F (mean GFR/7 ≈ 2.7 over 200 trials); with it the robust F
-        // is as good as the optimum on the true inliers alone.
+        // comes close to the optimum on the true inliers alone (1.25 against 1.03 over 200
+        // trials, `gfr_table --motion lateral --tables robust`).
         let (mut with_gate, mut without) = (0.0, 0.0);
         let seeds = 0..4u64;
         for seed in seeds.clone() {
