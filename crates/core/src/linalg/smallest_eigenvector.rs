@@ -9,7 +9,7 @@
 // index ranges (`k < j`, `c ≤ k < i`); iterator chains would hide the triangle.
 #![allow(clippy::needless_range_loop)]
 
-use super::NULL_VECTOR_ANGLE_TOL;
+use super::{dot, NULL_VECTOR_ANGLE_TOL};
 use nalgebra::{SMatrix, SVector};
 
 const N: usize = 9;
@@ -210,10 +210,6 @@ fn solve_factored(f: &Factor, b: &[f64; N]) -> [f64; N] {
 
 fn mat_vec(a: &Square, v: &[f64; N]) -> [f64; N] {
     std::array::from_fn(|i| dot(&a[i], v))
-}
-
-fn dot(a: &[f64; N], b: &[f64; N]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 fn norm(a: &[f64; N]) -> f64 {

@@ -423,7 +423,8 @@ pub(crate) fn gate_standardized(
         .map(|(k, m)| match m {
             Some(m) if m.n > kappa * m.sd_n => plane.measure(data, k),
             Some(_) => None,
-            None => plane.measure(data, k).filter(|_| !inliers[k]),
+            // Neither tested nor an inlier: an outlier.
+            None => plane.measure(data, k),
         })
         .collect();
     let samples: Vec<Structure> = structure
