@@ -36,7 +36,7 @@ const INVERSE_ITERATIONS: usize = 60;
 /// With the Cholesky factor `L` of `m + δI` (`δ = 10⁻¹³ tr m`, so that an exactly singular `m`
 /// factors; the shift does not move eigenvectors):
 /// 1. a start from the power iteration with `G⁴`, `G = L⁻ᵀL⁻¹ = (m + δI)⁻¹` formed explicitly
-///    (two squarings, each rescaled to unit largest entry), from the column of `G⁴` with the
+///    (two squarings, each rescaled to unit trace), from the column of `G⁴` with the
 ///    largest diagonal entry — the one with the largest component along the wanted vector;
 /// 2. inverse iteration by triangular solves with `L`, which are backward stable, so the
 ///    vector reaches the accuracy of the factorization whatever rounding the explicit

@@ -65,8 +65,7 @@
 //! well-conditioned inliers; the relief test needs as many inliers off the epipoles.
 
 use super::relief::{Contamination, Plane, ReliefBand, Structure};
-use super::two_view::TwoViewData;
-use super::two_view::GATE_REACH;
+use super::two_view::{TwoViewData, GATE_REACH};
 use crate::error::Result;
 use crate::estimate::fundamental::normalize_fundamental;
 use crate::geom::{hom, Mat3, Vec2, Vec3};
@@ -445,13 +444,12 @@ pub(crate) fn gate_standardized(
         let near_misses = (0..data.len())
             .filter(|&k| tested[k] && !inliers[k])
             .count();
-        let window = (band.hi - band.lo) / (2.0 * (1.0 + 2.0 * BAND_MARGIN));
         Contamination::new(
             near_misses,
             GATE_REACH,
             residuals(true),
             residuals(false),
-            window,
+            band.spread / 2.0,
         )
     });
     let mut flags = GateFlags {
@@ -474,7 +472,7 @@ pub(crate) fn gate_standardized(
         let too_near = n_hi * mu_hi < d_lo;
         let off_relief = relief
             .zip(contamination.as_ref())
-            .zip(structure[k].filter(|_| m.n > kappa * m.sd_n))
+            .zip(structure[k])
             .is_some_and(|((band, mix), s)| {
                 band.excludes(&s, kappa) && mix.dominates(band.residual(&s), inliers[k])
             });

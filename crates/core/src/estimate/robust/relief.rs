@@ -117,6 +117,8 @@ pub(crate) struct ReliefBand {
     pub lo: f64,
     /// Upper end.
     pub hi: f64,
+    /// The quantile range of the residuals, before the margins.
+    pub spread: f64,
 }
 
 impl ReliefBand {
@@ -160,6 +162,7 @@ impl ReliefBand {
             plane,
             lo: 0.0,
             hi: 0.0,
+            spread: 0.0,
         };
         let mut residuals: Vec<f64> = samples.map(|s| band.residual(s)).collect();
         residuals.sort_by(f64::total_cmp);
@@ -167,9 +170,9 @@ impl ReliefBand {
             super::parallax::quantile(&residuals, quantiles.0),
             super::parallax::quantile(&residuals, quantiles.1),
         );
-        let width = margin * (q_hi - q_lo);
-        band.lo = q_lo - width;
-        band.hi = q_hi + width;
+        band.spread = q_hi - q_lo;
+        band.lo = q_lo - margin * band.spread;
+        band.hi = q_hi + margin * band.spread;
         Some(band)
     }
 
