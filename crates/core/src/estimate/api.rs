@@ -780,19 +780,8 @@ pub fn estimate_quadrifocal(
         let res: Vec<f64> = (0..x[0].len())
             .map(|k| {
                 let obs = [x[0][k], x[1][k], x[2][k], x[3][k]];
-                let xs: Vec<crate::geom::Vec3> = obs
-                    .iter()
-                    .map(|p| crate::geom::Vec3::new(p.x, p.y, 1.0))
-                    .collect();
-                match crate::triangulate::triangulate_point_reweighted(&cams, &xs, 2) {
-                    Ok(t) => super::trifocal::refine_point_public(
-                        &cams,
-                        &obs,
-                        &[options.sigma_px; 4],
-                        &t.x,
-                    ),
-                    Err(_) => f64::INFINITY,
-                }
+                super::trifocal::optimal_point(&cams, &obs, &[options.sigma_px; 4])
+                    .map_or(f64::INFINITY, |(_, c)| c)
             })
             .collect();
         fill_costs(&mut info, &res, options.sigma_px);

@@ -8,5 +8,6 @@ mod optimal;
 pub use cameras::*;
 pub use linear::*;
 pub use optimal::{
-    refine_point_public, trifocal_optimal, triple_distance_sq, OptimalTrifocal, TrifocalOptions,
+    optimal_point, refine_point_public, trifocal_optimal, triple_distance_sq, OptimalTrifocal,
+    TrifocalOptions,
 };

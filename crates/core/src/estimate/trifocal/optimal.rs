@@ -93,8 +93,8 @@ fn view_system(
     Some(([(u - obs.x) / sigma, (v - obs.y) / sigma], jx, jp))
 }
 
-/// The optimal (maximum-likelihood) point for fixed cameras: Gauss–Newton on the whitened
-/// reprojection error from `start`, on the unit sphere. Returns the point and its cost.
+/// The optimal (maximum-likelihood) point for fixed cameras: Levenberg–Marquardt on the
+/// whitened reprojection error from `start`, on the unit sphere. Returns the point and its cost.
 pub(crate) fn refine_point(
     cameras: &[Mat34],
     obs: &[Vec2],
@@ -114,7 +114,13 @@ pub(crate) fn refine_point(
     };
     let mut x = start.normalize();
     let mut cost = cost_of(&x);
-    for _ in 0..10 {
+    // Levenberg–Marquardt: a pure Gauss–Newton step first (λ = 0, what converges in a few
+    // steps for almost every point); a step that raises the cost is retried with growing
+    // damping instead of ending the search. Near an epipole, or for a start from the
+    // algebraic triangulation far along a ray whose depth is poorly fixed, the undamped step
+    // overshoots through the plane at infinity and plain Gauss–Newton would stop at the start.
+    let mut lambda = 0.0_f64;
+    for _ in 0..30 {
         let b = sphere_tangent(&x);
         let mut h = nalgebra::Matrix3::zeros();
         let mut g = Vec3::zeros();
@@ -126,18 +132,38 @@ pub(crate) fn refine_point(
             h += j.transpose() * j;
             g += j.transpose() * nalgebra::Vector2::new(e[0], e[1]);
         }
-        let Some(step) = h.try_inverse().map(|hi| -(hi * g)) else {
-            break;
-        };
-        let trial = (x + b * step).normalize();
-        let trial_cost = cost_of(&trial);
-        if trial_cost.is_nan() || trial_cost >= cost {
+        let scale = h.trace() / 3.0;
+        if !(scale.is_finite() && scale > 0.0) {
             break;
         }
-        let gain = cost - trial_cost;
-        x = trial;
-        cost = trial_cost;
-        if gain <= 1e-14 * (1.0 + cost) {
+        let mut improved = false;
+        for _ in 0..12 {
+            let damped = h + nalgebra::Matrix3::identity() * (lambda * scale);
+            let Some(step) = damped.cholesky().map(|c| -c.solve(&g)) else {
+                lambda = (lambda * 10.0).max(1e-6);
+                continue;
+            };
+            // The model's predicted decrease; at rounding level the point has converged and
+            // a failed step is noise, not a reason to damp.
+            if -0.5 * g.dot(&step) <= 1e-12 * (1.0 + cost) {
+                break;
+            }
+            let trial = (x + b * step).normalize();
+            let trial_cost = cost_of(&trial);
+            if trial_cost < cost {
+                let gain = cost - trial_cost;
+                x = trial;
+                cost = trial_cost;
+                lambda *= 0.1;
+                if lambda < 1e-9 {
+                    lambda = 0.0;
+                }
+                improved = gain > 1e-14 * (1.0 + cost);
+                break;
+            }
+            lambda = (lambda * 10.0).max(1e-4);
+        }
+        if !improved {
             break;
         }
     }
@@ -353,13 +379,7 @@ pub fn trifocal_optimal(
         let cams = [Mat34::identity(), pj, pk];
         let points = obs
             .iter()
-            .map(|o| {
-                let xs: Vec<Vec3> = o.iter().map(|p| Vec3::new(p.x, p.y, 1.0)).collect();
-                let start = triangulate_point_reweighted(&cams, &xs, 2)
-                    .map(|t| t.x)
-                    .unwrap_or(Vec4::w());
-                refine_point(&cams, o, &sigma, &start).0
-            })
+            .map(|o| optimal_point(&cams, o, &sigma).map_or(Vec4::w(), |(x, _)| x))
             .collect();
         Ok(framework::solve(
             &problem,
@@ -398,19 +418,52 @@ pub fn trifocal_optimal(
 }
 
 /// The optimal reprojection cost (σ units) of observations `obs` (one per camera, any number
-/// of views) over world points, started from `start`: Gauss–Newton on the unit sphere.
+/// of views) over world points, started from `start`: damped Gauss–Newton on the unit sphere.
 pub fn refine_point_public(cameras: &[Mat34], obs: &[Vec2], sigma: &[f64], start: &Vec4) -> f64 {
     refine_point(cameras, obs, sigma, start).1
 }
 
+/// The maximum-likelihood world point of the observations `obs` (one per camera, ≥ 2 views,
+/// per-view noise `sigma`) and its cost `Σ ‖π(P_v X) − x_v‖² / σ_v²`, minimized over unit
+/// homogeneous `X` (or `None` when no start triangulates).
+///
+/// The search starts from the reweighted algebraic triangulation of all views. When the
+/// refined cost is implausible for a consistent observation (above `6(2m − 3) + 6` for m views,
+/// far in the tail of its χ²_{2m−3} law), it restarts from the triangulation of each pair of
+/// views and keeps the lowest cost: for a point near an epipole the rays are nearly parallel,
+/// the depth is barely fixed, and the all-view start can lie in the basin of a spurious
+/// minimum across the plane at infinity, whose cost is thousands of σ² while the true one is
+/// at the noise level.
+pub fn optimal_point(cameras: &[Mat34], obs: &[Vec2], sigma: &[f64]) -> Option<(Vec4, f64)> {
+    let m = cameras.len();
+    let xs: Vec<Vec3> = obs.iter().map(|p| Vec3::new(p.x, p.y, 1.0)).collect();
+    let mut best = triangulate_point_reweighted(cameras, &xs, 2)
+        .ok()
+        .map(|t| refine_point(cameras, obs, sigma, &t.x));
+    let plausible = (6 * (2 * m).saturating_sub(3) + 6) as f64;
+    if best.as_ref().is_some_and(|b| b.1 <= plausible) {
+        return best;
+    }
+    for a in 0..m {
+        for b in a + 1..m {
+            let Ok(t) = triangulate_point_reweighted(&[cameras[a], cameras[b]], &[xs[a], xs[b]], 2)
+            else {
+                continue;
+            };
+            let candidate = refine_point(cameras, obs, sigma, &t.x);
+            if best.as_ref().is_none_or(|b| candidate.1 < b.1) {
+                best = Some(candidate);
+            }
+        }
+    }
+    best
+}
+
 /// The squared Mahalanobis distance (σ units) of a point triple from the trifocal geometry of
-/// `cameras`: the optimal 3-view reprojection error of its best world point.
+/// `cameras`: the optimal 3-view reprojection error of its best world point
+/// ([`optimal_point`]; infinite when the triple does not triangulate).
 pub fn triple_distance_sq(cameras: &[Mat34; 3], triple: &[Vec2; 3], sigma: f64) -> f64 {
-    let xs: Vec<Vec3> = triple.iter().map(|p| Vec3::new(p.x, p.y, 1.0)).collect();
-    let Ok(start) = triangulate_point_reweighted(cameras, &xs, 2) else {
-        return f64::INFINITY;
-    };
-    refine_point(cameras, triple, &[sigma; 3], &start.x).1
+    optimal_point(cameras, triple, &[sigma; 3]).map_or(f64::INFINITY, |(_, c)| c)
 }
 
 #[cfg(test)]
@@ -463,8 +516,45 @@ mod tests {
         assert!(mean > 0.75 && mean < 1.3, "GFR/18 = {mean}");
     }
 
+    /// The distance of a noise-free triple can exceed the fitted distance of its noisy copy
+    /// only by the noise: `d(c) ≤ (√d(y) + ‖y − c‖/σ)²`. Near the epipoles of forward motion
+    /// the all-view triangulation can start in a spurious basin thousands of σ² up; the
+    /// pairwise restarts of `optimal_point` must find the true minimum for every triple.
+    #[test]
+    fn clean_distances_are_bounded_by_the_noisy_fit() {
+        let mut checked = 0;
+        // 20 triples per scene: few enough that some fits leave a triple near an epipole
+        // poorly fixed (seeds 142, 383, 426 and 570 failed before the restarts).
+        let n = 20;
+        for seed in 0..600 {
+            let t = trial(3, Geometry::Strong, Motion::Forward, n, 1.0, seed).unwrap();
+            let est = trifocal_optimal(
+                &t.noisy[0],
+                &t.noisy[1],
+                &t.noisy[2],
+                &TrifocalOptions::default(),
+            )
+            .unwrap();
+            for k in 0..n {
+                let clean = [0, 1, 2].map(|v| t.clean[v][k]);
+                let noisy = [0, 1, 2].map(|v| t.noisy[v][k]);
+                let noise: f64 = (0..3).map(|v| (noisy[v] - clean[v]).norm_squared()).sum();
+                let fit = triple_distance_sq(&est.cameras, &noisy, 1.0);
+                let d = triple_distance_sq(&est.cameras, &clean, 1.0);
+                let bound = (fit.sqrt() + noise.sqrt()).powi(2) * (1.0 + 1e-6) + 1e-9;
+                assert!(
+                    d <= bound,
+                    "seed {seed} triple {k}: {d} > {bound} (fit {fit})"
+                );
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 600 * n);
+    }
+
     /// Few noisy triples: the linear start sometimes leads to a poor local minimum; the
-    /// algebraic restart keeps breakdowns (GFR > 10 ν) rare.
+    /// algebraic restart and the pairwise restarts of the point fits keep breakdowns
+    /// (GFR > 10 ν) rare (none of these 60 trials).
     #[test]
     fn few_triples_rarely_break_down() {
         let trials = 60;
@@ -493,6 +583,6 @@ mod tests {
             }
         }
         println!("breakdowns: {breakdowns} of {trials}");
-        assert!(breakdowns <= 2, "{breakdowns} of {trials}");
+        assert!(breakdowns <= 1, "{breakdowns} of {trials}");
     }
 }
