@@ -55,7 +55,7 @@
 
 use mvg::estimate::fundamental::OptimalMethod;
 use mvg::estimate::gfr::{
-    gfr_fundamental, gfr_homography, trial, Geometry, GfrTrial, Motion, IMAGE_PX,
+    gfr_fundamental, gfr_homography, inject_outliers, trial, Geometry, GfrTrial, Motion, IMAGE_PX,
 };
 use mvg::estimate::robust::chi2_cdf;
 use mvg::estimate::trifocal::triple_distance_sq;
@@ -66,8 +66,6 @@ use mvg::estimate::{
 use mvg::geom::{Mat3, Mat34, Vec2};
 use mvg::tensor::Trifocal;
 use mvg::{MvgError, Result};
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -519,29 +517,6 @@ fn run_rows(table: &TensorTable, cfg: &Config, trials_for: impl Fn(usize) -> usi
 
 // ---------------------------------------------------------------------------------------------
 // Robust table.
-
-/// Replaces, for a seeded random `fraction` of the correspondences, the point of one randomly
-/// chosen view by a point uniform in the image. Returns the true-inlier mask.
-fn inject_outliers(noisy: &mut [Vec<Vec2>], fraction: f64, seed: u64) -> Vec<bool> {
-    let n = noisy[0].len();
-    let m = ((fraction * n as f64).round() as usize).min(n);
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x6f75_746c_6965_7273);
-    let mut order: Vec<usize> = (0..n).collect();
-    for k in 0..m {
-        let r = rng.random_range(k..n);
-        order.swap(k, r);
-    }
-    let mut inlier = vec![true; n];
-    for &k in &order[..m] {
-        inlier[k] = false;
-        let view = rng.random_range(0..noisy.len());
-        noisy[view][k] = Vec2::new(
-            IMAGE_PX * rng.random::<f64>(),
-            IMAGE_PX * rng.random::<f64>(),
-        );
-    }
-    inlier
-}
 
 /// One robust trial: the robust estimate and the optimal estimate from the true inliers alone
 /// (GFR over the true inliers' noise-free features), and the inlier recall / outlier

@@ -2,7 +2,9 @@
 //! with outliers), degeneracy flags, thread-count independence, and the real Oxford data
 //! (house, Merton College I) against the ground-truth cameras.
 
-use mvg::estimate::gfr::{gfr_fundamental, trial, Geometry, GfrTrial, Motion, IMAGE_PX};
+use mvg::estimate::gfr::{
+    gfr_fundamental, inject_outliers, trial, Geometry, GfrTrial, Motion, IMAGE_PX,
+};
 use mvg::estimate::trifocal::triple_distance_sq;
 use mvg::estimate::{
     estimate_fundamental, estimate_homography, estimate_trifocal, EstimateOptions,
@@ -126,6 +128,72 @@ fn robust_trifocal_reaches_the_outlier_free_optimum() {
         );
         assert!(d <= clean + 1.5, "{d} vs {clean}");
     }
+}
+
+/// Protocol J's robust rows in forward motion (nearly collinear centres), at the trials where
+/// the robust trifocal estimate used to break down (GFR > 10 ν): its 7-triple linear samples
+/// are poor there and the search settled on tensors that explain only part of the inliers, and
+/// distances near the epipoles fell into spurious minima. No trial may break down now, and
+/// the mean must stay near the optimum on the true inliers.
+#[test]
+fn robust_trifocal_survives_weak_forward_geometry() {
+    let cases: [(f64, u64); 15] = [
+        (0.3, 47),
+        (0.3, 48),
+        (0.3, 50),
+        (0.3, 89),
+        (0.5, 16),
+        (0.5, 29),
+        (0.5, 48),
+        (0.5, 50),
+        (0.5, 55),
+        (0.5, 100),
+        (0.5, 119),
+        (0.5, 170),
+        (0.5, 201),
+        (0.5, 224),
+        (0.5, 283),
+    ];
+    let opts = EstimateOptions::default();
+    let (mut robust_sum, mut optimum_sum) = (0.0, 0.0);
+    for (fraction, seed) in cases {
+        let t = trial(3, Geometry::Strong, Motion::Forward, 100, 1.0, seed).unwrap();
+        let mut noisy = t.noisy.clone();
+        let inlier = inject_outliers(&mut noisy, fraction, seed);
+        let gfr = |cams: &[Mat34]| -> f64 {
+            let cams: [Mat34; 3] = [cams[0], cams[1], cams[2]];
+            (0..100)
+                .filter(|&k| inlier[k])
+                .map(|k| {
+                    triple_distance_sq(&cams, &[t.clean[0][k], t.clean[1][k], t.clean[2][k]], 1.0)
+                })
+                .sum::<f64>()
+                / 18.0
+        };
+        let robust = estimate_trifocal(&noisy[0], &noisy[1], &noisy[2], "robust", &opts).unwrap();
+        let pick = |v: &[Vec2]| keep(v, &inlier.iter().map(|b| !b).collect::<Vec<_>>());
+        let optimum = estimate_trifocal(
+            &pick(&noisy[0]),
+            &pick(&noisy[1]),
+            &pick(&noisy[2]),
+            "optimal",
+            &opts,
+        )
+        .unwrap();
+        let (r, o) = (gfr(&robust.info.cameras), gfr(&optimum.info.cameras));
+        println!(
+            "{:.0} % outliers, seed {seed}: robust GFR/18 {r:.3}, optimum {o:.3}",
+            100.0 * fraction
+        );
+        assert!(r <= 10.0, "seed {seed}, {fraction}: robust GFR/18 = {r}");
+        robust_sum += r;
+        optimum_sum += o;
+    }
+    let (r, o) = (robust_sum / 15.0, optimum_sum / 15.0);
+    assert!(
+        r <= 1.5 * o,
+        "mean robust GFR/18 {r} against the optimum's {o}"
+    );
 }
 
 #[test]

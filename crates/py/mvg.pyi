@@ -289,7 +289,10 @@ def estimate_trifocal(
 ) -> Tuple[_F, dict[str, Any]]:
     """Trifocal tensor ``T`` (3, 3, 3) based in view i, unit norm, from ≥ 7 point triples;
     ``info["cameras"]`` (3, 3, 4) reproduce it by ``trifocal_from_cameras``. "linear" enforces no
-    internal constraint; "algebraic" and "optimal" give a consistent tensor."""
+    internal constraint; "algebraic" and "optimal" give a consistent tensor; "robust" runs
+    LO-MSAC, then the optimal fit (total-distribution kernel) on the search's inliers and on the
+    triples consistent with both robust two-view geometries, keeping the lower truncated cost;
+    ``info["inliers"]`` is its mask."""
 
 def estimate_quadrifocal(
     x1: ArrayLike,

@@ -485,7 +485,10 @@ pub fn estimate_essential<'py>(
 /// cameras `info["cameras"]` (3, 3, 4) that reproduce it.
 ///
 /// Methods: `"linear"` (normalized, ≥ 7 triples, constraints not enforced), `"algebraic"`
-/// (consistent, algebraic error), `"optimal"` (consistent gold standard), `"robust"`.
+/// (consistent, algebraic error), `"optimal"` (consistent gold standard), `"robust"` (LO-MSAC,
+/// then the optimal estimator with the total-distribution kernel on the search's inliers and on
+/// the triples consistent with both robust two-view geometries, the lower truncated cost
+/// winning).
 #[pyfunction]
 #[pyo3(signature = (xi, xj, xk, method="linear", *, sigma=1.0, optimal="direct", loss="squared", loss_scale=1.0, max_iterations=100, seed=0, confidence=0.999, max_trials=10000, threshold_quantile=0.99, scores=None, refine=true, sprt=true, local_optimization=true, parallax_gate=true))]
 #[allow(clippy::too_many_arguments)]

@@ -315,6 +315,71 @@ fn inlier_mask(res_sq: &[f64], dof: usize, quantile: f64) -> Vec<bool> {
     res_sq.iter().map(|r| *r <= t2).collect()
 }
 
+/// One optimal trifocal fit of the robust refinement: the subset it was fitted on, its
+/// exact distances over all triples and their truncated sum.
+struct TrifocalRefit {
+    score: f64,
+    subset: Vec<bool>,
+    opt: super::trifocal::OptimalTrifocal,
+    res: Vec<f64>,
+    info: EstimateInfo,
+}
+
+/// The best of the optimal trifocal fits on `candidates` (subsets of the triples) by truncated
+/// exact cost, each first refitted on its own model's inliers while that cost falls: this drops
+/// an outlier the set carried (one consistent with both epipolar geometries) and takes in the
+/// inliers its model explains. Errors only when no candidate fits (the first error).
+fn best_settled_refit(
+    candidates: &[Vec<bool>],
+    fit_on: impl Fn(&[bool]) -> Result<TrifocalRefit>,
+    threshold_quantile: f64,
+) -> Result<TrifocalRefit> {
+    let settle = |mut fit: TrifocalRefit| -> TrifocalRefit {
+        for _ in 0..4 {
+            let own = inlier_mask(&fit.res, 3, threshold_quantile);
+            if own == fit.subset {
+                break;
+            }
+            match fit_on(&own) {
+                Ok(r) if r.score < fit.score => fit = r,
+                _ => break,
+            }
+        }
+        fit
+    };
+    let mut best: Option<TrifocalRefit> = None;
+    let mut first_error = None;
+    for candidate in candidates {
+        match fit_on(candidate).map(settle) {
+            Ok(r) if best.as_ref().is_none_or(|b| r.score < b.score) => best = Some(r),
+            Ok(_) => {}
+            Err(e) => {
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    best.ok_or_else(|| first_error.expect("an error when no candidate fitted"))
+}
+
+/// The triples whose pairs `(x_i, x_j)` and `(x_i, x_k)` are both inliers of the robust
+/// fundamental matrices `F_ij` and `F_ik` (unrefined searches with the call's options), or
+/// `None` when either search fails.
+fn pairwise_consistent_triples(
+    xi: &[Vec2],
+    xj: &[Vec2],
+    xk: &[Vec2],
+    options: &EstimateOptions,
+) -> Option<Vec<bool>> {
+    let two_view = EstimateOptions {
+        refine: false,
+        ..options.clone()
+    };
+    let fij = estimate_fundamental(xi, xj, "robust", &two_view).ok()?;
+    let fik = estimate_fundamental(xi, xk, "robust", &two_view).ok()?;
+    let (a, b) = (fij.info.inliers?, fik.info.inliers?);
+    Some(a.iter().zip(&b).map(|(p, q)| *p && *q).collect())
+}
+
 fn not_converged_warning(summary: &Summary) -> Option<String> {
     (!summary.termination.converged()).then(|| {
         format!(
@@ -620,8 +685,12 @@ pub fn estimate_essential(
 /// Trifocal tensor (based in view `i`) from point triples, by `method`: `"linear"`
 /// (normalized, 26+ equations, no constraints enforced), `"algebraic"` (consistent, algebraic
 /// error with the linear epipoles), `"optimal"` (consistent gold standard over cameras and
-/// points) or `"robust"` (LO-MSAC over 7-triple linear samples, then the optimal estimator on
-/// the inliers). Unit Frobenius norm. `info.cameras` holds cameras reproducing the tensor.
+/// points) or `"robust"` (LO-MSAC over 7-triple linear samples; then, unless
+/// `options.refine` is off, the optimal estimator with the total-distribution kernel on the
+/// search's inliers and — when it adds many triples — on the triples consistent with both
+/// robust two-view geometries `F_ij`, `F_ik`, each refitted on its own inliers while the
+/// truncated exact cost `Σ min(d², t²)` falls, the lower cost winning). Unit Frobenius norm.
+/// `info.cameras` holds cameras reproducing the tensor.
 pub fn estimate_trifocal(
     xi: &[Vec2],
     xj: &[Vec2],
@@ -693,22 +762,24 @@ pub fn estimate_trifocal(
             None => Err(first_error.expect("an error when no candidate")),
         }
     };
-    let optimal =
-        |xs: [&[Vec2]; 3], info: &mut EstimateInfo| -> Result<super::trifocal::OptimalTrifocal> {
-            let opt = trifocal_optimal(
-                xs[0],
-                xs[1],
-                xs[2],
-                &TrifocalOptions {
-                    sigma_px: sigma,
-                    solver: options.solver(options.loss),
-                },
-            )?;
-            info.iterations = opt.summary.iterations;
-            info.warnings.extend(not_converged_warning(&opt.summary));
-            info.summary = Some(opt.summary.clone());
-            Ok(opt)
-        };
+    let optimal = |xs: [&[Vec2]; 3],
+                   loss: Loss,
+                   info: &mut EstimateInfo|
+     -> Result<super::trifocal::OptimalTrifocal> {
+        let opt = trifocal_optimal(
+            xs[0],
+            xs[1],
+            xs[2],
+            &TrifocalOptions {
+                sigma_px: sigma,
+                solver: options.solver(loss),
+            },
+        )?;
+        info.iterations = opt.summary.iterations;
+        info.warnings.extend(not_converged_warning(&opt.summary));
+        info.summary = Some(opt.summary.clone());
+        Ok(opt)
+    };
     let t = match method {
         "linear" | "algebraic" => {
             let t = if method == "linear" {
@@ -722,7 +793,7 @@ pub fn estimate_trifocal(
             t
         }
         "optimal" => {
-            let opt = optimal([xi, xj, xk], &mut info)?;
+            let opt = optimal([xi, xj, xk], options.loss, &mut info)?;
             fill_costs(&mut info, &opt.residuals_sq, sigma);
             info.cameras = opt.cameras.to_vec();
             opt.t
@@ -731,11 +802,57 @@ pub fn estimate_trifocal(
             let robust = ransac_trifocal(xi, xj, xk, &options.robust_options())?;
             let mut mask = robust.outcome.inliers.clone();
             let t = if options.refine {
-                let idx: Vec<usize> = (0..xi.len()).filter(|&k| mask[k]).collect();
-                let pick = |x: &[Vec2]| idx.iter().map(|&k| x[k]).collect::<Vec<_>>();
-                let (a, b, c) = (pick(xi), pick(xj), pick(xk));
-                let opt = optimal([&a, &b, &c], &mut info)?;
-                let res = distances(&opt.cameras, &mut (0..xi.len()));
+                // The optimal tensor on the search's inliers, and on the triples consistent
+                // with both robust two-view geometries F_ij and F_ik (an outlier in one view
+                // breaks at least one of them). In weak geometry (near-collinear centres of
+                // forward motion) every 7-triple linear sample is poor, and the search can
+                // settle on a wrong tensor that explains only part of the inliers; the
+                // two-view searches are far more reliable there. The candidate with the lower
+                // truncated exact cost Σ min(d², t²) over all triples wins.
+                let t2 = chi2_quantile(3, options.robust.threshold_quantile);
+                let mut candidates = vec![mask.clone()];
+                if let Some(pairwise) = pairwise_consistent_triples(xi, xj, xk, options) {
+                    // Only a set that adds many triples the search rejected is a different
+                    // answer; a few borderline triples are settled by the refits below.
+                    let found = mask.iter().filter(|v| **v).count();
+                    let added = (0..xi.len()).filter(|&k| pairwise[k] && !mask[k]).count();
+                    if added >= 3.max(found / 10) {
+                        candidates.push(pairwise);
+                    }
+                }
+                let fit_on = |subset: &[bool]| -> Result<TrifocalRefit> {
+                    let idx: Vec<usize> = (0..xi.len()).filter(|&k| subset[k]).collect();
+                    let pick = |x: &[Vec2]| idx.iter().map(|&k| x[k]).collect::<Vec<_>>();
+                    let (a, b, c) = (pick(xi), pick(xj), pick(xk));
+                    let mut fit_info = EstimateInfo::default();
+                    // The total-distribution kernel caps the pull of a stray outlier in the
+                    // set, which would otherwise drag the squared-error fit far off.
+                    let loss = options.total_distribution(
+                        3,
+                        idx.len() as f64 / xi.len() as f64,
+                        extent(&[xi, xj, xk]),
+                    );
+                    let opt = optimal([&a, &b, &c], loss, &mut fit_info)?;
+                    let res = distances(&opt.cameras, &mut (0..xi.len()));
+                    Ok(TrifocalRefit {
+                        score: res.iter().map(|r| r.min(t2)).sum(),
+                        subset: subset.to_vec(),
+                        opt,
+                        res,
+                        info: fit_info,
+                    })
+                };
+                let best =
+                    best_settled_refit(&candidates, fit_on, options.robust.threshold_quantile)?;
+                let TrifocalRefit {
+                    opt,
+                    res,
+                    info: fit_info,
+                    ..
+                } = best;
+                info.iterations = fit_info.iterations;
+                info.warnings.extend(fit_info.warnings);
+                info.summary = fit_info.summary;
                 mask = inlier_mask(&res, 3, options.robust.threshold_quantile);
                 info.inliers = Some(mask.clone());
                 fill_costs(&mut info, &res, sigma);

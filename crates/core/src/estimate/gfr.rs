@@ -182,6 +182,30 @@ pub fn trial(
     })
 }
 
+/// Gross outliers for the robust rows of protocol J: for a seeded random `fraction` of the
+/// correspondences (rounded, at most all), the point of one randomly chosen view is replaced
+/// by a point uniform in the `IMAGE_PX` square. Returns the true-inlier mask.
+pub fn inject_outliers(noisy: &mut [Vec<Vec2>], fraction: f64, seed: u64) -> Vec<bool> {
+    let n = noisy.first().map_or(0, Vec::len);
+    let m = ((fraction * n as f64).round() as usize).min(n);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x6f75_746c_6965_7273);
+    let mut order: Vec<usize> = (0..n).collect();
+    for k in 0..m {
+        let r = rng.random_range(k..n);
+        order.swap(k, r);
+    }
+    let mut inlier = vec![true; n];
+    for &k in &order[..m] {
+        inlier[k] = false;
+        let view = rng.random_range(0..noisy.len());
+        noisy[view][k] = Vec2::new(
+            IMAGE_PX * rng.random::<f64>(),
+            IMAGE_PX * rng.random::<f64>(),
+        );
+    }
+    inlier
+}
+
 /// GFR of an estimated F (`x_jᵀ F x_i = 0`): `Σ d²(x̄_i, x̄_j; F) / σ²` with the first-order
 /// (Sampson) distance of each noise-free pair — exact to first order, as the noise-free pairs
 /// lie within the estimation error of the estimated variety.
