@@ -469,8 +469,20 @@ pub fn triple_distance_sq(cameras: &[Mat34; 3], triple: &[Vec2; 3], sigma: f64) 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::estimate::gfr::GfrTrial;
     use crate::estimate::gfr::{trial, Geometry, Motion};
     use crate::geom::projective_distance;
+
+    /// The optimal tensor of a trial's noisy triples.
+    fn fit_noisy(t: &GfrTrial) -> OptimalTrifocal {
+        trifocal_optimal(
+            &t.noisy[0],
+            &t.noisy[1],
+            &t.noisy[2],
+            &TrifocalOptions::default(),
+        )
+        .unwrap()
+    }
 
     #[test]
     fn noise_free_triples_give_the_true_tensor() {
@@ -494,13 +506,7 @@ mod tests {
         let mut sum = 0.0;
         for seed in 0..trials {
             let t = trial(3, Geometry::Strong, Motion::Forward, 60, 1.0, 700 + seed).unwrap();
-            let est = trifocal_optimal(
-                &t.noisy[0],
-                &t.noisy[1],
-                &t.noisy[2],
-                &TrifocalOptions::default(),
-            )
-            .unwrap();
+            let est = fit_noisy(&t);
             assert_eq!(est.summary.model_dof, 18);
             sum += (0..60)
                 .map(|k| {
@@ -528,13 +534,7 @@ mod tests {
         let n = 20;
         for seed in 0..600 {
             let t = trial(3, Geometry::Strong, Motion::Forward, n, 1.0, seed).unwrap();
-            let est = trifocal_optimal(
-                &t.noisy[0],
-                &t.noisy[1],
-                &t.noisy[2],
-                &TrifocalOptions::default(),
-            )
-            .unwrap();
+            let est = fit_noisy(&t);
             for k in 0..n {
                 let clean = [0, 1, 2].map(|v| t.clean[v][k]);
                 let noisy = [0, 1, 2].map(|v| t.noisy[v][k]);
