@@ -820,6 +820,7 @@ pub fn estimate_trifocal(
                         candidates.push(pairwise);
                     }
                 }
+                let extent_px = extent(&[xi, xj, xk]);
                 let fit_on = |subset: &[bool]| -> Result<TrifocalRefit> {
                     let idx: Vec<usize> = (0..xi.len()).filter(|&k| subset[k]).collect();
                     let pick = |x: &[Vec2]| idx.iter().map(|&k| x[k]).collect::<Vec<_>>();
@@ -830,7 +831,7 @@ pub fn estimate_trifocal(
                     let loss = options.total_distribution(
                         3,
                         idx.len() as f64 / xi.len() as f64,
-                        extent(&[xi, xj, xk]),
+                        extent_px,
                     );
                     let opt = optimal([&a, &b, &c], loss, &mut fit_info)?;
                     let res = distances(&opt.cameras, &mut (0..xi.len()));

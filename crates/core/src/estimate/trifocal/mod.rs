@@ -8,6 +8,5 @@ mod optimal;
 pub use cameras::*;
 pub use linear::*;
 pub use optimal::{
-    optimal_point, refine_point_public, trifocal_optimal, triple_distance_sq, OptimalTrifocal,
-    TrifocalOptions,
+    optimal_point, trifocal_optimal, triple_distance_sq, OptimalTrifocal, TrifocalOptions,
 };

@@ -417,12 +417,6 @@ pub fn trifocal_optimal(
     })
 }
 
-/// The optimal reprojection cost (σ units) of observations `obs` (one per camera, any number
-/// of views) over world points, started from `start`: damped Gauss–Newton on the unit sphere.
-pub fn refine_point_public(cameras: &[Mat34], obs: &[Vec2], sigma: &[f64], start: &Vec4) -> f64 {
-    refine_point(cameras, obs, sigma, start).1
-}
-
 /// The maximum-likelihood world point of the observations `obs` (one per camera, ≥ 2 views,
 /// per-view noise `sigma`) and its cost `Σ ‖π(P_v X) − x_v‖² / σ_v²`, minimized over unit
 /// homogeneous `X` (or `None` when no start triangulates).
