@@ -3,9 +3,10 @@
 //! Every iteration of the Sturm–Triggs method touches each of the `m n` observations a few
 //! times: it builds `W = [λ_ip x_ip]`, reads the balanced depths back, reprojects
 //! `λ'_ip = x_ipᵀ (P_i X_p) / ‖x_ip‖²`, counts sign changes and measures the image error. Those
-//! passes run here on point-major arrays fixed once per run: the stacked points
-//! `x̄_p = (x_1p; …; x_mp)` (which is column `p` of `W` for unit depths), `1 / ‖x_ip‖²`, and the
-//! observed points dehomogenized in the frame the image error is measured in. A pass over the
+//! passes run here on one point-major array fixed once per run, the stacked points
+//! `x̄_p = (x_1p; …; x_mp)` (column `p` of `W` for unit depths), with each view's rule for
+//! taking image distances to pixels (a scale factor for the similarities of the
+//! standardizations, a mapping by `T⁻¹` otherwise). A pass over the
 //! observations is then one sweep down contiguous memory, in parallel over fixed blocks of
 //! points whose partial sums are added in block order, so that every figure is bit-identical
 //! for any number of threads.
@@ -14,22 +15,69 @@ use super::iterate::ReprojectionError;
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat3, Mat34, Vec3, Vec4};
 use crate::standardize::ImageTransform;
+use multiversion::multiversion;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 
 /// Points per block of a parallel pass (fixed, so that the summation order is too).
 const POINT_BLOCK: usize = 256;
 
-/// `(u/w, v/w)` of `y`, or `None` when `y` is at infinity (`|w| ≤ 10⁻¹⁴ ‖y‖`, the test of
+/// Whether the homogeneous point `y` is at infinity (`|w| ≤ 10⁻¹⁴ ‖y‖`, the test of
 /// [`crate::geom::dehom`], here without the square root) or not finite.
-#[inline]
-fn dehom(y: &Vec3) -> Option<[f64; 2]> {
-    let sq = y.norm_squared();
-    if !sq.is_finite() || y.z * y.z <= 1e-28 * sq {
-        None
-    } else {
-        let r = 1.0 / y.z;
-        Some([y.x * r, y.y * r])
+#[inline(always)]
+fn at_infinity(y: [f64; 3]) -> bool {
+    let sq = y[0] * y[0] + y[1] * y[1] + y[2] * y[2];
+    !(sq.is_finite() && y[2] * y[2] > 1e-28 * sq)
+}
+
+/// How an image error measured between two points of a view's frame (the frame of `x`) is
+/// taken to the frame the error is reported in.
+#[derive(Debug, Clone, Copy)]
+enum ErrorFrame {
+    /// A similarity `x = T x_px`: distances in pixels are `k` times distances between the
+    /// dehomogenized points of `x`'s frame (`k = 1` without transforms).
+    Scaled(f64),
+    /// Any other transform: both points are mapped by `T⁻¹` and dehomogenized there.
+    Mapped(Mat3),
+}
+
+impl ErrorFrame {
+    /// For `T = [[A, t], [0ᵀ, c]]` with `A = [[a, −b], [b, a]]`, `dehom(T x_px) = (A u + t) / c`,
+    /// so pixel distances are `|c| / √(a² + b²)` times distances in `T`'s frame.
+    fn of(t: &ImageTransform) -> Self {
+        let m = &t.t;
+        let (a, b) = (m[(0, 0)], m[(1, 0)]);
+        let similar = m[(2, 0)] == 0.0
+            && m[(2, 1)] == 0.0
+            && m[(1, 1)] == a
+            && m[(0, 1)] == -b
+            && m[(2, 2)] != 0.0
+            && a.hypot(b) > 0.0;
+        if similar {
+            ErrorFrame::Scaled(m[(2, 2)].abs() / a.hypot(b))
+        } else {
+            ErrorFrame::Mapped(t.t_inv)
+        }
+    }
+
+    /// `y` (in `x`'s frame) in the error frame, homogeneous (unchanged for a similarity).
+    #[inline(always)]
+    fn map(&self, y: [f64; 3]) -> [f64; 3] {
+        match self {
+            ErrorFrame::Scaled(_) => y,
+            ErrorFrame::Mapped(t) => {
+                let v = t * Vec3::new(y[0], y[1], y[2]);
+                [v.x, v.y, v.z]
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn scale(&self) -> f64 {
+        match self {
+            ErrorFrame::Scaled(k) => *k,
+            ErrorFrame::Mapped(_) => 1.0,
+        }
     }
 }
 
@@ -40,12 +88,8 @@ pub(crate) struct Observations {
     n: usize,
     /// `3m × n`, column-major: column `p` stacks `x_1p … x_mp`.
     stacked: Vec<f64>,
-    /// `m × n`, column-major: `1 / ‖x_ip‖²`.
-    inv_sq: Vec<f64>,
-    /// `m × n`, column-major: `dehom(T_i⁻¹ x_ip)` (or `dehom(x_ip)` without transforms).
-    seen: Vec<[f64; 2]>,
-    /// `T_i⁻¹`, when the image error is measured in pixels.
-    to_frame: Option<Vec<Mat3>>,
+    /// Per view, how its image errors reach the reported frame (pixels with transforms).
+    frames: Vec<ErrorFrame>,
 }
 
 /// What one reprojection pass found.
@@ -61,6 +105,7 @@ pub(crate) struct Reprojected {
 }
 
 /// Partial results of one block of points.
+#[derive(Default)]
 struct BlockSums {
     sign_changes: usize,
     sum: f64,
@@ -78,45 +123,34 @@ impl Observations {
     pub fn new(x: &[Vec<Vec3>], transforms: Option<&[ImageTransform]>) -> Result<Self> {
         let m = x.len();
         let n = complete_point_count(x)?;
-        if let Some(t) = transforms {
-            if t.len() != m {
+        let frames: Vec<ErrorFrame> = match transforms {
+            Some(t) if t.len() != m => {
                 return Err(MvgError::argument(
                     "transforms",
                     format!("expected one per view ({m}), got {}", t.len()),
-                ));
+                ))
             }
-        }
-        let to_frame: Option<Vec<Mat3>> = transforms.map(|t| t.iter().map(|t| t.t_inv).collect());
+            Some(t) => t.iter().map(ErrorFrame::of).collect(),
+            None => vec![ErrorFrame::Scaled(1.0); m],
+        };
         let mut stacked = vec![0.0; 3 * m * n];
-        let mut inv_sq = vec![0.0; m * n];
-        let mut seen = vec![[0.0; 2]; m * n];
         // Point-major writes, in parallel over blocks of points; the reads gather across the
         // views. The first observation at infinity (in point-major order) is reported.
         let bad = stacked
             .par_chunks_mut(3 * m * POINT_BLOCK)
-            .zip(inv_sq.par_chunks_mut(m * POINT_BLOCK))
-            .zip(seen.par_chunks_mut(m * POINT_BLOCK))
             .enumerate()
-            .map(|(b, ((st, inv), se))| {
-                let (p0, len) = (b * POINT_BLOCK, inv.len() / m.max(1));
+            .map(|(b, st)| {
+                let (p0, len) = (b * POINT_BLOCK, st.len() / (3 * m).max(1));
                 let mut bad: Option<(usize, usize)> = None;
                 // View by view, reading each view's points in order.
-                for (i, view) in x.iter().enumerate() {
+                for (i, (view, frame)) in x.iter().zip(&frames).enumerate() {
                     for (q, xp) in view[p0..p0 + len].iter().enumerate() {
                         let at = q * m + i;
                         st[3 * at..3 * at + 3].copy_from_slice(xp.as_slice());
-                        inv[at] = 1.0 / xp.norm_squared();
-                        let framed = match &to_frame {
-                            Some(t) => t[i] * xp,
-                            None => *xp,
-                        };
-                        match dehom(&framed) {
-                            Some(v) => se[at] = v,
-                            None => {
-                                if bad.is_none_or(|(bi, bp)| (p0 + q, i) < (bp, bi)) {
-                                    bad = Some((i, p0 + q));
-                                }
-                            }
+                        if at_infinity(frame.map([xp.x, xp.y, xp.z]))
+                            && bad.is_none_or(|(bi, bp)| (p0 + q, i) < (bp, bi))
+                        {
+                            bad = Some((i, p0 + q));
                         }
                     }
                 }
@@ -136,9 +170,7 @@ impl Observations {
             m,
             n,
             stacked,
-            inv_sq,
-            seen,
-            to_frame,
+            frames,
         })
     }
 
@@ -159,8 +191,10 @@ impl Observations {
             .as_slice()
             .chunks_exact(3)
             .zip(self.stacked.chunks_exact(3))
-            .zip(&self.inv_sq)
-            .map(|((a, b), s)| (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) * s)
+            .map(|(a, b)| {
+                (a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
+                    / (b[0] * b[0] + b[1] * b[1] + b[2] * b[2])
+            })
             .collect();
         DMatrix::from_vec(self.m, self.n, data)
     }
@@ -193,94 +227,114 @@ impl Observations {
                 ));
             }
         }
-        let framed: Vec<Mat34> = match &self.to_frame {
-            Some(t) => cameras.iter().zip(t).map(|(p, t)| t * p).collect(),
-            None => cameras.to_vec(),
-        };
+        // Row-major camera entries, read twelve at a time.
+        let rows: Vec<[f64; 12]> = cameras
+            .iter()
+            .map(|p| std::array::from_fn(|k| p[(k / 4, k % 4)]))
+            .collect();
         let mut depths = vec![0.0; m * n];
         let sums: Vec<BlockSums> = depths
             .par_chunks_mut(m * POINT_BLOCK)
             .enumerate()
             .map(|(b, out)| {
-                let mut s = BlockSums {
-                    sign_changes: 0,
-                    sum: 0.0,
-                    sum_sq: 0.0,
-                    max: 0.0,
-                    at_infinity: 0,
-                };
                 let p0 = b * POINT_BLOCK;
-                // Point by point: the observations are stored point-major.
-                for (q, col) in out.chunks_exact_mut(m).enumerate() {
-                    let xw = &points[p0 + q];
-                    for (i, (d, (cam, cam_f))) in
-                        col.iter_mut().zip(cameras.iter().zip(&framed)).enumerate()
-                    {
-                        let at = (p0 + q) * m + i;
-                        let y = cam * xw;
-                        let xs = &self.stacked[3 * at..3 * at + 3];
-                        let d = {
-                            *d = (xs[0] * y.x + xs[1] * y.y + xs[2] * y.z) * self.inv_sq[at];
-                            *d
-                        };
-                        if let Some(r) = reference {
-                            let was = r.as_slice()[at];
-                            if !(d.signum() == was.signum() && d != 0.0 && was != 0.0) {
-                                s.sign_changes += 1;
-                            }
-                        }
-                        let yf = if self.to_frame.is_some() {
-                            cam_f * xw
-                        } else {
-                            y
-                        };
-                        match dehom(&yf) {
-                            Some(v) => {
-                                let seen = self.seen[at];
-                                let e =
-                                    ((v[0] - seen[0]).powi(2) + (v[1] - seen[1]).powi(2)).sqrt();
-                                s.sum += e;
-                                s.sum_sq += e * e;
-                                s.max = s.max.max(e);
-                            }
-                            None => s.at_infinity += 1,
-                        }
-                    }
-                }
-                s
+                let len = out.len() / m.max(1);
+                reproject_block(
+                    &self.stacked[3 * m * p0..3 * m * (p0 + len)],
+                    &points[p0..p0 + len],
+                    &rows,
+                    &self.frames,
+                    reference.map(|r| &r.as_slice()[m * p0..m * (p0 + len)]),
+                    out,
+                )
             })
             .collect();
-        let (mut sign_changes, mut sum, mut sum_sq, mut max, mut at_infinity) =
-            (0, 0.0, 0.0, 0.0f64, 0);
+        let mut total = BlockSums::default();
         for s in &sums {
-            sign_changes += s.sign_changes;
-            sum += s.sum;
-            sum_sq += s.sum_sq;
-            max = max.max(s.max);
-            at_infinity += s.at_infinity;
+            total.sign_changes += s.sign_changes;
+            total.sum += s.sum;
+            total.sum_sq += s.sum_sq;
+            total.max = total.max.max(s.max);
+            total.at_infinity += s.at_infinity;
         }
         let v = (m * n).max(1) as f64;
-        let error = if at_infinity > 0 {
+        let error = if total.at_infinity > 0 {
             ReprojectionError {
                 mean: f64::INFINITY,
                 rms: f64::INFINITY,
                 max: f64::INFINITY,
-                at_infinity,
+                at_infinity: total.at_infinity,
             }
         } else {
             ReprojectionError {
-                mean: sum / v,
-                rms: (sum_sq / v).sqrt(),
-                max,
-                at_infinity,
+                mean: total.sum / v,
+                rms: (total.sum_sq / v).sqrt(),
+                max: total.max,
+                at_infinity: 0,
             }
         };
         Ok(Reprojected {
             depths: DMatrix::from_vec(m, n, depths),
-            sign_changes,
+            sign_changes: total.sign_changes,
             error,
         })
     }
+}
+
+/// One block of points of [`Observations::reproject`]: `stacked` and `reference` hold the
+/// block's columns, `out` receives its depths (compiled for AVX2 and FMA too, chosen at run
+/// time; the operations and their order are the same, so the result does not depend on the
+/// instruction set).
+#[multiversion(targets("x86_64+avx2+fma"))]
+fn reproject_block(
+    stacked: &[f64],
+    points: &[Vec4],
+    cameras: &[[f64; 12]],
+    frames: &[ErrorFrame],
+    reference: Option<&[f64]>,
+    out: &mut [f64],
+) -> BlockSums {
+    let m = cameras.len();
+    let mut s = BlockSums::default();
+    for (q, (col, xw)) in out.chunks_exact_mut(m).zip(points).enumerate() {
+        let xs = &stacked[3 * m * q..3 * m * (q + 1)];
+        for (i, ((d, c), frame)) in col.iter_mut().zip(cameras).zip(frames).enumerate() {
+            let y = [
+                c[0] * xw.x + c[1] * xw.y + c[2] * xw.z + c[3] * xw.w,
+                c[4] * xw.x + c[5] * xw.y + c[6] * xw.z + c[7] * xw.w,
+                c[8] * xw.x + c[9] * xw.y + c[10] * xw.z + c[11] * xw.w,
+            ];
+            let o = [xs[3 * i], xs[3 * i + 1], xs[3 * i + 2]];
+            let (oo, oy) = (
+                o[0] * o[0] + o[1] * o[1] + o[2] * o[2],
+                o[0] * y[0] + o[1] * y[1] + o[2] * y[2],
+            );
+            let (a, b) = (frame.map(y), frame.map(o));
+            // Observations at infinity are refused by `Observations::new`.
+            if at_infinity(a) || at_infinity(b) {
+                *d = oy / oo;
+                s.at_infinity += 1;
+            } else {
+                // One division for both: λ' = oᵀy / ‖o‖², and the distance between
+                // (a₀, a₁)/a₂ and (b₀, b₁)/b₂, which is ‖(a₀b₂ − b₀a₂, a₁b₂ − b₁a₂)‖ / |a₂b₂|.
+                let ab = a[2] * b[2];
+                let r = 1.0 / (oo * ab);
+                *d = oy * ab * r;
+                let (du, dv) = (a[0] * b[2] - b[0] * a[2], a[1] * b[2] - b[1] * a[2]);
+                let e = frame.scale() * (du * du + dv * dv).sqrt() * (oo * r).abs();
+                s.sum += e;
+                s.sum_sq += e * e;
+                s.max = s.max.max(e);
+            }
+            if let Some(r) = reference {
+                let was = r[q * m + i];
+                if !(d.signum() == was.signum() && *d != 0.0 && was != 0.0) {
+                    s.sign_changes += 1;
+                }
+            }
+        }
+    }
+    s
 }
 
 /// The common point count of views `x[i]` (0 without views). Errors (invalid input): a view
