@@ -67,7 +67,7 @@
 //! Determinism: everything outside [`rank4_factorize`] is sequential, and that is
 //! independent of the thread count, so the result is too.
 
-use super::balance::{balance_depths, balance_measurement, BalanceOptions, Balancing};
+use super::balance::{balance_depths, balance_scales, BalanceOptions, Balancing};
 use super::observations::{min_share, Observations, Reprojected};
 use super::rank4::{rank4_factorize, Rank4, Rank4Method};
 use crate::error::{MvgError, Result};
@@ -575,11 +575,20 @@ fn factorize_once(
             (l, w, Some(report))
         }
         Balancing::Measurement => {
-            let mut w = obs.measurement(lambda);
-            let report = balance_measurement(&mut w, 1, &opts.balance)?;
-            // W_ip = λ_ip x_ip exactly, so its depth is read back along x_ip.
-            let l = obs.depths_of(&w);
-            (l, w, Some(report))
+            // The scheme of `balance_measurement` on W = [λ_ip x_ip], run on its triplet norms
+            // λ_ip² ‖x_ip‖² alone: the balanced W is [(r_i c_p λ_ip) x_ip], so its depths are
+            // the rescaled λ and W is formed once, already balanced.
+            let (m, n) = lambda.shape();
+            let s = balance_scales(
+                &obs.triplet_norms(lambda),
+                n as f64 / m as f64,
+                1.0,
+                &opts.balance,
+                "measurement matrix",
+            )?;
+            let l = DMatrix::from_fn(m, n, |i, p| lambda[(i, p)] * (s.rows[i] * s.cols[p]));
+            let w = obs.measurement(&l);
+            (l, w, Some(s.report))
         }
     };
     if let Some(r) = report {

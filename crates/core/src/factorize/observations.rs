@@ -1,7 +1,7 @@
 //! The image points of a factorization laid out for the passes of each iteration.
 //!
 //! Every iteration of the Sturm–Triggs method touches each of the `m n` observations a few
-//! times: it builds `W = [λ_ip x_ip]`, reads the balanced depths back, reprojects
+//! times: it builds `W = [λ_ip x_ip]`, reprojects
 //! `λ'_ip = x_ipᵀ (P_i X_p) / ‖x_ip‖²`, counts sign changes and measures the image error. Those
 //! passes run here on one point-major array fixed once per run, the stacked points
 //! `x̄_p = (x_1p; …; x_mp)` (column `p` of `W` for unit depths), with each view's rule for
@@ -183,18 +183,14 @@ impl Observations {
         DMatrix::from_vec(3 * self.m, self.n, w)
     }
 
-    /// The depths of a matrix `W` (`3m × n`) along the observations,
-    /// `λ_ip = x_ipᵀ W_ip / ‖x_ip‖²` (exact when `W_ip` is a multiple of `x_ip`, as after
-    /// balancing).
-    pub fn depths_of(&self, w: &DMatrix<f64>) -> DMatrix<f64> {
-        let data: Vec<f64> = w
-            .as_slice()
+    /// `‖λ_ip x_ip‖²` (`m × n`): the squared norms of the row triplets of each column of
+    /// `W = [λ_ip x_ip]`, without forming `W`.
+    pub fn triplet_norms(&self, depths: &DMatrix<f64>) -> DMatrix<f64> {
+        let data: Vec<f64> = self
+            .stacked
             .chunks_exact(3)
-            .zip(self.stacked.chunks_exact(3))
-            .map(|(a, b)| {
-                (a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
-                    / (b[0] * b[0] + b[1] * b[1] + b[2] * b[2])
-            })
+            .zip(depths.as_slice())
+            .map(|(b, l)| l * l * (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]))
             .collect();
         DMatrix::from_vec(self.m, self.n, data)
     }
@@ -327,10 +323,10 @@ fn reproject_block(
                 s.max = s.max.max(e);
             }
             if let Some(r) = reference {
+                // Branch-free: `&` rather than `&&`.
                 let was = r[q * m + i];
-                if !(d.signum() == was.signum() && *d != 0.0 && was != 0.0) {
-                    s.sign_changes += 1;
-                }
+                let kept = (d.signum() == was.signum()) & (*d != 0.0) & (was != 0.0);
+                s.sign_changes += usize::from(!kept);
             }
         }
     }

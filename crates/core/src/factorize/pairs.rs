@@ -23,6 +23,7 @@
 
 use super::depths::{left_null_vector, DepthLink};
 use crate::error::{MvgError, Result};
+use crate::estimate::fundamental::view_moments::{fundamental_8point_tabulated, ViewMoments};
 use crate::estimate::residuals::sampson_fundamental_sq;
 use crate::estimate::{estimate_fundamental, EstimateOptions};
 use crate::geom::{Mat3, Vec2, Vec3};
@@ -120,6 +121,13 @@ pub trait PairFundamental: Sync {
         let f = self.fundamental(xi, xj)?;
         Ok(PairFit::from_fundamental(f, xi, xj))
     }
+
+    /// The built-in estimator this is, if any (`None` by default). For the 8-point algorithm
+    /// [`try_estimate_links`] then standardizes each image once for all its pairs instead of
+    /// once per pair (the same fit, to rounding).
+    fn builtin(&self) -> Option<PairEstimator> {
+        None
+    }
 }
 
 impl<F> PairFundamental for F
@@ -168,6 +176,10 @@ impl PairFundamental for PairEstimation {
             rms_px: est.info.rms_px,
         })
     }
+
+    fn builtin(&self) -> Option<PairEstimator> {
+        Some(self.estimator)
+    }
 }
 
 impl PairFundamental for PairEstimator {
@@ -181,6 +193,10 @@ impl PairFundamental for PairEstimator {
             options: EstimateOptions::default(),
         }
         .fit(xi, xj)
+    }
+
+    fn builtin(&self) -> Option<PairEstimator> {
+        Some(*self)
     }
 }
 
@@ -318,6 +334,16 @@ fn estimate_one(
     estimator: &dyn PairFundamental,
 ) -> Result<EstimatedLink> {
     let fit = estimator.fit(&pixels[i], &pixels[j])?;
+    link_of_fit(fit, pixels, transforms, (i, j))
+}
+
+/// A pair's fit in pixels moved to the standardized frames, with its epipole.
+fn link_of_fit(
+    fit: PairFit,
+    pixels: &[Vec<Vec2>],
+    transforms: &[ImageTransform],
+    (i, j): (usize, usize),
+) -> Result<EstimatedLink> {
     if let Some(mask) = &fit.inliers {
         if mask.len() != pixels[i].len() {
             return Err(MvgError::argument(
@@ -367,12 +393,64 @@ pub fn try_estimate_links(
 ) -> Result<Vec<Result<EstimatedLink>>> {
     let (m, _) = check_views(pixels, transforms)?;
     check_pairs(pairs, m)?;
+    if estimator.builtin() == Some(PairEstimator::EightPoint) {
+        return Ok(eight_point_links(pixels, transforms, pairs, m));
+    }
     Ok(pairs
         .par_iter()
         .map(|&(i, j)| {
             estimate_one(pixels, transforms, (i, j), estimator).map_err(|e| in_pair(e, i, j))
         })
         .collect())
+}
+
+/// [`try_estimate_links`] for the 8-point algorithm: each view in a pair is standardized and
+/// tabulated once ([`ViewMoments`]), then every pair is fitted from its two tables (checked
+/// input: `m` views of the same `n ≥ 8` finite points, pairs of different views below `m`).
+fn eight_point_links(
+    pixels: &[Vec<Vec2>],
+    transforms: &[ImageTransform],
+    pairs: &[(usize, usize)],
+    m: usize,
+) -> Vec<Result<EstimatedLink>> {
+    let mut used = vec![false; m];
+    for &(i, j) in pairs {
+        used[i] = true;
+        used[j] = true;
+    }
+    let tables: Vec<Option<ViewMoments>> = used
+        .par_iter()
+        .zip(pixels)
+        .map(|(&u, x)| u.then(|| ViewMoments::new(x).ok()).flatten())
+        .collect();
+    // A view without a table could not be standardized: its error is made again (it is
+    // deterministic) for each pair that needs it.
+    let table = |v: usize| -> Result<&ViewMoments> {
+        match &tables[v] {
+            Some(t) => Ok(t),
+            None => ViewMoments::new(&pixels[v]).and_then(|_| {
+                Err(MvgError::degenerate(
+                    format!("view {v} could not be standardized"),
+                    "check its points",
+                ))
+            }),
+        }
+    };
+    pairs
+        .par_iter()
+        .map(|&(i, j)| {
+            let (xi, xj) = (&pixels[i], &pixels[j]);
+            let f = fundamental_8point_tabulated(xi, xj, table(i)?, table(j)?)?;
+            link_of_fit(
+                PairFit::from_fundamental(f, xi, xj),
+                pixels,
+                transforms,
+                (i, j),
+            )
+        })
+        .zip(pairs)
+        .map(|(r, &(i, j))| r.map_err(|e| in_pair(e, i, j)))
+        .collect()
 }
 
 /// [`try_estimate_links`], failing with the error of the first pair (in the order of `pairs`)

@@ -205,8 +205,28 @@ fn linear_fit_in_frames(
     ti: &ImageTransform,
     tj: &ImageTransform,
 ) -> Option<Mat3> {
-    let f = homogeneous_null_vector9_with_normal(
+    linear_fit_with_normal(
         &epipolar_normal_matrix(xi, xj, weights, ti, tj),
+        xi,
+        xj,
+        weights,
+        ti,
+        tj,
+    )
+}
+
+/// [`linear_fit_in_frames`] from its normal matrix `Σ w² r rᵀ`, formed by the caller; the
+/// rows are only formed again if the eigenvector cannot be certified.
+pub(crate) fn linear_fit_with_normal(
+    normal: &SMatrix<f64, 9, 9>,
+    xi: &[Vec2],
+    xj: &[Vec2],
+    weights: Option<&[f64]>,
+    ti: &ImageTransform,
+    tj: &ImageTransform,
+) -> Option<Mat3> {
+    let f = homogeneous_null_vector9_with_normal(
+        normal,
         |sink| {
             for (k, (pi, pj)) in xi.iter().zip(xj).enumerate() {
                 let w = weights.map_or(1.0, |w| w[k]);
@@ -221,11 +241,11 @@ fn linear_fit_in_frames(
 
 /// Index of the product `a_p a_r` (`p, r ∈ {0, 1, 2}`) among the six distinct quadratic
 /// monomials `[a₀², a₀a₁, a₀a₂, a₁², a₁a₂, a₂²]` of a 3-vector.
-const QUADRATIC_MONOMIAL: [[usize; 3]; 3] = [[0, 1, 2], [1, 3, 4], [2, 4, 5]];
+pub(crate) const QUADRATIC_MONOMIAL: [[usize; 3]; 3] = [[0, 1, 2], [1, 3, 4], [2, 4, 5]];
 
 /// The six quadratic monomials of `(u, v, 1)`, in the order of [`QUADRATIC_MONOMIAL`].
 #[inline]
-fn quadratic_monomials(p: &Vec2) -> [f64; 6] {
+pub(crate) fn quadratic_monomials(p: &Vec2) -> [f64; 6] {
     [p.x * p.x, p.x * p.y, p.x, p.y * p.y, p.y, 1.0]
 }
 
@@ -279,7 +299,18 @@ pub(crate) fn epipolar_normal_matrix(
 pub fn fundamental_8point(xi: &[Vec2], xj: &[Vec2]) -> Result<Mat3> {
     check_correspondences(xi, xj, 8, false, "the 8-point algorithm")?;
     let (ti, tj) = (hartley_of(xi)?, hartley_of(xj)?);
-    let f = linear_fit_in_frames(xi, xj, None, &ti, &tj).ok_or_else(|| {
+    let f = linear_fit_in_frames(xi, xj, None, &ti, &tj);
+    eight_point_to_pixels(f, &ti, &tj)
+}
+
+/// The last step of the 8-point algorithm: the standardized fit `f` (`None` when the design
+/// had a larger null space) back in pixels, `F = T_jᵀ F' T_i`, normalized.
+pub(crate) fn eight_point_to_pixels(
+    f: Option<Mat3>,
+    ti: &ImageTransform,
+    tj: &ImageTransform,
+) -> Result<Mat3> {
+    let f = f.ok_or_else(|| {
         MvgError::degenerate(
             "the epipolar design matrix has a null space of dimension > 1, so the \
              correspondences do not determine a unique fundamental matrix (points on one \

@@ -1,0 +1,157 @@
+//! The normalized 8-point algorithm for many pairs of the same images: each image's
+//! standardized quadratic monomials are tabulated once, and a pair's normal matrix is then 25
+//! dot products of two tables.
+//!
+//! The 8-point normal matrix of a pair is `Σ_k r_k r_kᵀ` with `r_k = a_k ⊗ b_k`
+//! (`a = T_j x_j`, `b = T_i x_i`, Hartley frames), and entry `(3p+q, 3r+s)` is
+//! `Σ_k a_p a_r b_q b_s`, a sum of products of one quadratic monomial of `a` with one of `b`
+//! ([`super::eight_point::epipolar_normal_matrix`]). The monomials of `(u, v, 1)` are
+//! `[u², uv, u, v², v, 1]`; the five that are not constant are stored per image as contiguous
+//! columns, so the `6 × 6` table of sums is 25 dot products of length `n` plus the column
+//! sums. A chain of `m` views shares each image's table between its two pairs, and the
+//! standardization of each image is computed once.
+//!
+//! The fit is the one of [`super::fundamental_8point`]: the same frames and normal matrix
+//! (summed in another order, so equal to rounding), the same null vector, rank-2 projection
+//! and normalization.
+
+use super::eight_point::{
+    eight_point_to_pixels, linear_fit_with_normal, quadratic_monomials, QUADRATIC_MONOMIAL,
+};
+use crate::error::Result;
+use crate::geom::{Mat3, Vec2};
+use crate::linalg::dot;
+use crate::standardize::{hartley_of, ImageTransform};
+use multiversion::multiversion;
+use nalgebra::SMatrix;
+
+/// One image's Hartley frame and the non-constant quadratic monomials of its standardized
+/// points.
+#[derive(Debug, Clone)]
+pub(crate) struct ViewMoments {
+    /// Hartley's standardization of the image's points.
+    pub transform: ImageTransform,
+    /// `columns[c][k]`: monomial `c` (`u², uv, u, v², v`) of standardized point `k`.
+    columns: [Vec<f64>; 5],
+    /// `Σ_k columns[c][k]`.
+    sums: [f64; 5],
+}
+
+impl ViewMoments {
+    /// The table of `points` (errors: all points coincide, as [`hartley_of`]).
+    pub fn new(points: &[Vec2]) -> Result<Self> {
+        let transform = hartley_of(points)?;
+        let mut columns: [Vec<f64>; 5] = std::array::from_fn(|_| Vec::with_capacity(points.len()));
+        for p in points {
+            let q = quadratic_monomials(&transform.apply_point(p));
+            for (col, v) in columns.iter_mut().zip(q) {
+                col.push(v);
+            }
+        }
+        let sums = std::array::from_fn(|c| columns[c].iter().sum());
+        Ok(ViewMoments {
+            transform,
+            columns,
+            sums,
+        })
+    }
+
+    fn len(&self) -> usize {
+        self.columns[0].len()
+    }
+}
+
+/// `F_ji` (`x_jᵀ F x_i = 0`, pixels, unit norm, largest entry positive) of the correspondences
+/// `xi[k] ↔ xj[k]` whose tables are `mi`, `mj`: [`super::fundamental_8point`] without
+/// standardizing again. The points must be the ones the tables were made from (at least 8,
+/// finite, as many in both).
+///
+/// Errors: the design has a null space of dimension > 1 (degenerate), as the 8-point.
+pub(crate) fn fundamental_8point_tabulated(
+    xi: &[Vec2],
+    xj: &[Vec2],
+    mi: &ViewMoments,
+    mj: &ViewMoments,
+) -> Result<Mat3> {
+    debug_assert!(mi.len() == xi.len() && mj.len() == xj.len() && xi.len() == xj.len());
+    let table = moment_table(mi, mj);
+    let normal = SMatrix::<f64, 9, 9>::from_fn(|r, c| {
+        table[QUADRATIC_MONOMIAL[r / 3][c / 3]][QUADRATIC_MONOMIAL[r % 3][c % 3]]
+    });
+    let f = linear_fit_with_normal(&normal, xi, xj, None, &mi.transform, &mj.transform);
+    eight_point_to_pixels(f, &mi.transform, &mj.transform)
+}
+
+/// `table[a][b] = Σ_k A_a(k) B_b(k)` for the monomials `A` of view `j` and `B` of view `i`
+/// (the constant monomial is index 5). Compiled for AVX2 and FMA too; the sums have a fixed
+/// order either way.
+#[multiversion(targets("x86_64+avx2+fma"))]
+fn moment_table(mi: &ViewMoments, mj: &ViewMoments) -> [[f64; 6]; 6] {
+    let mut t = [[0.0; 6]; 6];
+    for (a, row) in t.iter_mut().enumerate().take(5) {
+        for (b, v) in row.iter_mut().enumerate().take(5) {
+            *v = dot(&mj.columns[a], &mi.columns[b]);
+        }
+        row[5] = mj.sums[a];
+    }
+    t[5][..5].copy_from_slice(&mi.sums);
+    t[5][5] = mi.len() as f64;
+    t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimate::fundamental::fundamental_8point;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn tabulated_fit_is_the_eight_point_fit() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for n in [8, 9, 50, 2000] {
+            let xi: Vec<Vec2> = (0..n)
+                .map(|_| Vec2::new(rng.random_range(0.0..640.0), rng.random_range(0.0..480.0)))
+                .collect();
+            // A rotation-and-shift-like map with noise: a generic, well-posed pair.
+            let xj: Vec<Vec2> = xi
+                .iter()
+                .map(|p| {
+                    Vec2::new(
+                        0.9 * p.x - 0.1 * p.y + 30.0 + rng.random_range(-2.0..2.0),
+                        0.1 * p.x + 0.95 * p.y - 12.0 + rng.random_range(-2.0..2.0),
+                    )
+                })
+                .collect();
+            let (mi, mj) = (
+                ViewMoments::new(&xi).unwrap(),
+                ViewMoments::new(&xj).unwrap(),
+            );
+            let fast = fundamental_8point_tabulated(&xi, &xj, &mi, &mj).unwrap();
+            let plain = fundamental_8point(&xi, &xj).unwrap();
+            assert!((fast - plain).norm() < 1e-9, "n = {n}: {fast} vs {plain}");
+        }
+    }
+
+    #[test]
+    fn coincident_points_and_planar_data_fail_as_the_eight_point() {
+        let same = vec![Vec2::new(1.0, 2.0); 10];
+        assert!(ViewMoments::new(&same).is_err());
+        // A homography relates the images: the null space is larger than one.
+        let xi: Vec<Vec2> = (0..12)
+            .map(|k| Vec2::new((k * 37 % 11) as f64, (k * 13 % 7) as f64))
+            .collect();
+        let xj: Vec<Vec2> = xi
+            .iter()
+            .map(|p| Vec2::new(2.0 * p.x + 1.0, p.y - 3.0))
+            .collect();
+        let (mi, mj) = (
+            ViewMoments::new(&xi).unwrap(),
+            ViewMoments::new(&xj).unwrap(),
+        );
+        let fast = fundamental_8point_tabulated(&xi, &xj, &mi, &mj);
+        let plain = fundamental_8point(&xi, &xj);
+        assert_eq!(fast.is_err(), plain.is_err());
+        assert!(fast.is_err());
+    }
+}
