@@ -49,7 +49,7 @@
 use super::depths::{chain_depths, ChainPolicy, DepthChain, DepthLink, EPIPOLE_SINE_LIMIT};
 use super::pairs::{check_views, standardized_points, PairFundamental};
 use super::tree::{
-    assess_pairs, candidate_pairs, pairs_for_policy, plan_from_pairs, plan_links, LinkPlan,
+    assess_pairs, candidate_pairs, pairs_for_policy, plan_checked_links, plan_from_pairs, LinkPlan,
     TreeOptions,
 };
 use crate::error::{MvgError, Result};
@@ -406,7 +406,7 @@ pub struct DepthRecovery {
 ///
 /// `pixels[i][p]`: point `p` in view `i` (complete tracks, pixels); `transforms[i]`: view
 /// `i`'s standardization `T_i`. `W = (λ_ip T_i (u_ip, v_ip, 1)ᵀ)` is then the rescaled
-/// measurement matrix to balance and factorize. Errors as [`plan_links`], [`chain_depths`]
+/// measurement matrix to balance and factorize. Errors as [`plan_links`](super::tree::plan_links), [`chain_depths`]
 /// and [`joint_depths`].
 pub fn recover_depths(
     pixels: &[Vec<Vec2>],
@@ -414,11 +414,24 @@ pub fn recover_depths(
     opts: &DepthOptions,
     estimator: &dyn PairFundamental,
 ) -> Result<DepthRecovery> {
-    let (m, _) = check_views(pixels, transforms)?;
+    check_views(pixels, transforms)?;
     let x = standardized_points(pixels, transforms);
+    recover_checked_depths(pixels, &x, transforms, opts, estimator)
+}
+
+/// [`recover_depths`] for views that passed [`check_views`], with their standardized points
+/// `x = standardized_points(pixels, transforms)`.
+pub(crate) fn recover_checked_depths(
+    pixels: &[Vec<Vec2>],
+    x: &[Vec<Vec3>],
+    transforms: &[ImageTransform],
+    opts: &DepthOptions,
+    estimator: &dyn PairFundamental,
+) -> Result<DepthRecovery> {
+    let m = pixels.len();
     if !opts.joint {
-        let plan = plan_links(pixels, transforms, opts.policy, &opts.tree, estimator)?;
-        let chain = chain_depths(&x, plan.root, &plan.links)?;
+        let plan = plan_checked_links(pixels, transforms, opts.policy, &opts.tree, estimator)?;
+        let chain = chain_depths(x, plan.root, &plan.links)?;
         return Ok(DepthRecovery {
             chain,
             plan,
@@ -434,7 +447,7 @@ pub fn recover_depths(
     }
     let assessed = assess_pairs(pixels, transforms, &pairs, estimator)?;
     let plan = plan_from_pairs(m, opts.policy, assessed)?;
-    let reference = chain_depths(&x, plan.root, &plan.links)?;
+    let reference = chain_depths(x, plan.root, &plan.links)?;
     let (links, weights): (Vec<DepthLink>, Vec<f64>) = plan
         .pairs
         .iter()
@@ -445,7 +458,7 @@ pub fn recover_depths(
         })
         .unzip();
     let chain = joint_depths(
-        &x,
+        x,
         plan.root,
         &links,
         &weights,
@@ -468,6 +481,7 @@ mod tests {
     };
     use crate::factorize::pairs::{PairEstimation, PairEstimator};
     use crate::factorize::rank4::{rank4_factorize, Rank4Method};
+    use crate::factorize::tree::plan_links;
     use crate::geom::Mat34;
     use crate::synth::{arc, sturm_triggs, ArcParams, Motion, Noise, Outliers, SynthOptions};
     use rand::{RngExt, SeedableRng};

@@ -391,7 +391,18 @@ pub fn try_estimate_links(
     pairs: &[(usize, usize)],
     estimator: &dyn PairFundamental,
 ) -> Result<Vec<Result<EstimatedLink>>> {
-    let (m, _) = check_views(pixels, transforms)?;
+    check_views(pixels, transforms)?;
+    estimate_checked_links(pixels, transforms, pairs, estimator)
+}
+
+/// [`try_estimate_links`] for views that passed [`check_views`].
+pub(crate) fn estimate_checked_links(
+    pixels: &[Vec<Vec2>],
+    transforms: &[ImageTransform],
+    pairs: &[(usize, usize)],
+    estimator: &dyn PairFundamental,
+) -> Result<Vec<Result<EstimatedLink>>> {
+    let m = pixels.len();
     check_pairs(pairs, m)?;
     if estimator.builtin() == Some(PairEstimator::EightPoint) {
         return Ok(eight_point_links(pixels, transforms, pairs, m));

@@ -20,7 +20,7 @@
 use super::balance::{BalanceOptions, Balancing};
 use super::depths::ChainPolicy;
 use super::iterate::{iterate_factorization, IterateOptions, StopReason};
-use super::joint::{recover_depths, DepthOptions};
+use super::joint::{recover_checked_depths, DepthOptions};
 use super::observations::complete_point_count;
 use super::pairs::{standardized_points, PairEstimation, PairEstimator};
 use super::rank4::Rank4Method;
@@ -350,7 +350,8 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
                 joint: opts.joint,
                 ..DepthOptions::default()
             };
-            let rec = recover_depths(x, &transforms, &depth_opts, &est)?;
+            // `check_input` has checked the views, and `transforms` are well formed.
+            let rec = recover_checked_depths(x, &plain, &transforms, &depth_opts, &est)?;
             let mut d = rec.chain.depths;
             if unit {
                 // λ T x = (λ ‖T x‖) (T x / ‖T x‖).

@@ -56,7 +56,8 @@
 
 use super::depths::{chain_links, homogeneous_sine, right_null_vector, ChainPolicy, DepthLink};
 use super::pairs::{
-    check_views, standardized_points, try_estimate_links, EstimatedLink, PairFundamental,
+    check_views, estimate_checked_links, standardized_points, try_estimate_links, EstimatedLink,
+    PairFundamental,
 };
 use crate::error::{MvgError, Result};
 use crate::estimate::homography::homography_dlt;
@@ -631,14 +632,26 @@ pub fn plan_links(
     opts: &TreeOptions,
     estimator: &dyn PairFundamental,
 ) -> Result<LinkPlan> {
-    let (m, _) = check_views(pixels, transforms)?;
+    check_views(pixels, transforms)?;
+    plan_checked_links(pixels, transforms, policy, opts, estimator)
+}
+
+/// [`plan_links`] for views that passed [`check_views`].
+pub(crate) fn plan_checked_links(
+    pixels: &[Vec<Vec2>],
+    transforms: &[ImageTransform],
+    policy: ChainPolicy,
+    opts: &TreeOptions,
+    estimator: &dyn PairFundamental,
+) -> Result<LinkPlan> {
+    let m = pixels.len();
     let pairs = pairs_for_policy(m, policy, opts)?;
     let assessed = if policy == ChainPolicy::SpanningTree {
         assess_pairs(pixels, transforms, &pairs, estimator)?
     } else {
         // A fixed chain needs no quality: estimate only (the quality measures sort the
         // points of each pair and fit a homography, several times the cost of the F).
-        try_estimate_links(pixels, transforms, &pairs, estimator)?
+        estimate_checked_links(pixels, transforms, &pairs, estimator)?
             .into_iter()
             .zip(&pairs)
             .map(|(r, &(i, j))| match r {

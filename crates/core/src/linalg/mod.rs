@@ -223,6 +223,20 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
+/// `Σ a_i` with four partial sums in a fixed order, like [`dot`].
+#[inline(always)]
+pub(crate) fn sum(a: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let chunks = a.chunks_exact(4);
+    let tail: f64 = chunks.remainder().iter().sum();
+    for x in chunks {
+        for l in 0..4 {
+            acc[l] += x[l];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
 /// `‖a‖₂`: the root of [`sum_sq`] when that neither overflows nor underflows (entries of
 /// order one, the usual case), otherwise computed with the entries scaled by their largest
 /// magnitude.

@@ -1,13 +1,13 @@
 //! The normalized 8-point algorithm for many pairs of the same images: each image's
-//! standardized quadratic monomials are tabulated once, and a pair's normal matrix is then 25
-//! dot products of two tables.
+//! standardized quadratic monomials are tabulated once, and a pair's normal matrix is then one
+//! product of two tables.
 //!
 //! The 8-point normal matrix of a pair is `Σ_k r_k r_kᵀ` with `r_k = a_k ⊗ b_k`
 //! (`a = T_j x_j`, `b = T_i x_i`, Hartley frames), and entry `(3p+q, 3r+s)` is
 //! `Σ_k a_p a_r b_q b_s`, a sum of products of one quadratic monomial of `a` with one of `b`
 //! ([`super::eight_point::epipolar_normal_matrix`]). The monomials of `(u, v, 1)` are
 //! `[u², uv, u, v², v, 1]`; the five that are not constant are stored per image as contiguous
-//! columns, so the `6 × 6` table of sums is 25 dot products of length `n` plus the column
+//! columns, so the `6 × 6` table of sums is one `5 × n` by `n × 5` product plus the column
 //! sums. A chain of `m` views shares each image's table between its two pairs, and the
 //! standardization of each image is computed once.
 //!
@@ -20,9 +20,10 @@ use super::eight_point::{
 };
 use crate::error::Result;
 use crate::geom::{Mat3, Vec2};
-use crate::linalg::dot;
+use crate::linalg::sum;
 use crate::standardize::{hartley_of, ImageTransform};
-use multiversion::multiversion;
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Mat, Par};
 use nalgebra::SMatrix;
 
 /// One image's Hartley frame and the non-constant quadratic monomials of its standardized
@@ -31,8 +32,9 @@ use nalgebra::SMatrix;
 pub(crate) struct ViewMoments {
     /// Hartley's standardization of the image's points.
     pub transform: ImageTransform,
-    /// `columns[c][k]`: monomial `c` (`u², uv, u, v², v`) of standardized point `k`.
-    columns: [Vec<f64>; 5],
+    /// `columns[(k, c)]`: monomial `c` (`u², uv, u, v², v`) of standardized point `k`
+    /// (column-major, so each monomial is one contiguous column).
+    columns: Mat<f64>,
     /// `Σ_k columns[c][k]`.
     sums: [f64; 5],
 }
@@ -41,14 +43,15 @@ impl ViewMoments {
     /// The table of `points` (errors: all points coincide, as [`hartley_of`]).
     pub fn new(points: &[Vec2]) -> Result<Self> {
         let transform = hartley_of(points)?;
-        let mut columns: [Vec<f64>; 5] = std::array::from_fn(|_| Vec::with_capacity(points.len()));
-        for p in points {
+        let n = points.len();
+        let mut columns = Mat::<f64>::zeros(n, 5);
+        for (k, p) in points.iter().enumerate() {
             let q = quadratic_monomials(&transform.apply_point(p));
-            for (col, v) in columns.iter_mut().zip(q) {
-                col.push(v);
+            for (c, v) in q.iter().take(5).enumerate() {
+                columns[(k, c)] = *v;
             }
         }
-        let sums = std::array::from_fn(|c| columns[c].iter().sum());
+        let sums = std::array::from_fn(|c| sum(columns.col_as_slice(c)));
         Ok(ViewMoments {
             transform,
             columns,
@@ -57,7 +60,7 @@ impl ViewMoments {
     }
 
     fn len(&self) -> usize {
-        self.columns[0].len()
+        self.columns.nrows()
     }
 }
 
@@ -83,14 +86,22 @@ pub(crate) fn fundamental_8point_tabulated(
 }
 
 /// `table[a][b] = Σ_k A_a(k) B_b(k)` for the monomials `A` of view `j` and `B` of view `i`
-/// (the constant monomial is index 5). Compiled for AVX2 and FMA too; the sums have a fixed
-/// order either way.
-#[multiversion(targets("x86_64+avx2+fma"))]
+/// (the constant monomial is index 5): the `5 × 5` block is the product `Aᵀ B` of the two
+/// `n × 5` tables (faer's sequential kernel, so independent of the thread count).
 fn moment_table(mi: &ViewMoments, mj: &ViewMoments) -> [[f64; 6]; 6] {
+    let mut block = Mat::<f64>::zeros(5, 5);
+    matmul(
+        block.as_mut(),
+        Accum::Replace,
+        mj.columns.as_ref().transpose(),
+        mi.columns.as_ref(),
+        1.0,
+        Par::Seq,
+    );
     let mut t = [[0.0; 6]; 6];
     for (a, row) in t.iter_mut().enumerate().take(5) {
         for (b, v) in row.iter_mut().enumerate().take(5) {
-            *v = dot(&mj.columns[a], &mi.columns[b]);
+            *v = block[(a, b)];
         }
         row[5] = mj.sums[a];
     }
