@@ -22,6 +22,7 @@
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat3, Mat34, Vec3};
 use crate::tensor::{epipole, fundamental_from_cameras};
+use multiversion::multiversion;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 
@@ -73,14 +74,28 @@ impl DepthLink {
         let a = self.epipole.cross(x_child);
         let b = self.f * x_parent;
         let aa = a.norm_squared();
-        // ‖e × x‖ ≤ L ‖e‖ ‖x‖, compared in squares.
-        let scale_sq = self.epipole.norm_squared() * x_child.norm_squared();
-        if aa <= EPIPOLE_SINE_LIMIT * EPIPOLE_SINE_LIMIT * scale_sq {
+        if aa <= near_epipole(&self.epipole, x_child) {
             let sign = if a.dot(&b) < 0.0 { -1.0 } else { 1.0 };
             let mag = if aa > 0.0 { b.norm() / aa.sqrt() } else { 1.0 };
             return (sign * mag, true);
         }
         (a.dot(&b) / aa, false)
+    }
+
+    /// [`DepthLink::ratio`] of every point `p` seen at `x_parent[p]` and `x_child[p]`, into
+    /// `out[p]`; returns the count of ill-conditioned transfers. The same values, bit for bit:
+    /// one pass with the regular formula, then the few transfers at the epipole again.
+    pub fn ratios(&self, x_parent: &[Vec3], x_child: &[Vec3], out: &mut [f64]) -> usize {
+        let ill = regular_ratios(&self.f, &self.epipole, x_parent, x_child, out);
+        if ill > 0 {
+            for (o, (xp, xc)) in out.iter_mut().zip(x_parent.iter().zip(x_child)) {
+                let a = self.epipole.cross(xc);
+                if a.norm_squared() <= near_epipole(&self.epipole, xc) {
+                    *o = self.ratio(xp, xc).0;
+                }
+            }
+        }
+        ill
     }
 
     /// The same view pair the other way round: `parent ↔ child`, `F_{parent,child} =
@@ -100,6 +115,35 @@ impl DepthLink {
             epipole,
         })
     }
+}
+
+/// The bound `(L ‖e‖ ‖x‖)²` below which `‖e × x‖²` puts `x` at the epipole `e`
+/// (`L = EPIPOLE_SINE_LIMIT`).
+#[inline(always)]
+fn near_epipole(e: &Vec3, x: &Vec3) -> f64 {
+    EPIPOLE_SINE_LIMIT * EPIPOLE_SINE_LIMIT * (e.norm_squared() * x.norm_squared())
+}
+
+/// `out[p] = ((e × x_c) · (F x_p)) / ‖e × x_c‖²` for every point, and the count of points
+/// at the epipole (whose entries the caller replaces). Branch-free, so the loop vectorizes;
+/// compiled for AVX2 and FMA too (the same operations in the same order).
+#[multiversion(targets("x86_64+avx2+fma"))]
+fn regular_ratios(
+    f: &Mat3,
+    e: &Vec3,
+    x_parent: &[Vec3],
+    x_child: &[Vec3],
+    out: &mut [f64],
+) -> usize {
+    let mut ill = 0;
+    for (o, (xp, xc)) in out.iter_mut().zip(x_parent.iter().zip(x_child)) {
+        let a = e.cross(xc);
+        let b = f * xp;
+        let aa = a.norm_squared();
+        ill += usize::from(aa <= near_epipole(e, xc));
+        *o = a.dot(&b) / aa;
+    }
+    ill
 }
 
 /// `‖a × b‖ / (‖a‖ ‖b‖)`, the sine of the angle between two homogeneous 3-vectors (0 when
@@ -219,7 +263,10 @@ pub fn chain_depths(x: &[Vec<Vec3>], root: usize, links: &[DepthLink]) -> Result
         x,
         root,
         &edges,
-        |k, p| links[k].ratio(&x[links[k].parent][p], &x[links[k].child][p]),
+        |k, points, out| {
+            let l = &links[k];
+            l.ratios(&x[l.parent][points.clone()], &x[l.child][points], out)
+        },
         "fundamental matrices",
     )
 }
@@ -256,16 +303,17 @@ pub(crate) fn check_tree(
 /// transfers is summed in a fixed order; the depths themselves are per point).
 const CHAIN_BLOCK: usize = 256;
 
-/// The tree walk behind every depth chain: `λ_child,p = ratio(k, p) · λ_parent,p` along the
-/// `edges[k] = (parent, child)`, from `λ_root = 1`; `ratio` also says whether the transfer
-/// was ill-conditioned. `tensors` names what the ratios come from, for the error message.
+/// The tree walk behind every depth chain: `λ_child,p = r_k(p) · λ_parent,p` along the
+/// `edges[k] = (parent, child)`, from `λ_root = 1`. `ratios(k, points, out)` writes the
+/// ratios `r_k(p)` of a range of points into `out` and returns how many of those transfers
+/// were ill-conditioned. `tensors` names what the ratios come from, for the error message.
 ///
 /// Errors as [`chain_depths`].
 pub(crate) fn chain_ratios(
     x: &[Vec<Vec3>],
     root: usize,
     edges: &[(usize, usize)],
-    ratio: impl Fn(usize, usize) -> (f64, bool) + Sync,
+    ratios: impl Fn(usize, std::ops::Range<usize>, &mut [f64]) -> usize + Sync,
     tensors: &str,
 ) -> Result<DepthChain> {
     let m = x.len();
@@ -293,13 +341,14 @@ pub(crate) fn chain_ratios(
         .enumerate()
         .map(|(b, block)| {
             let p0 = b * CHAIN_BLOCK;
+            let len = block.len() / m;
             let mut ill = 0;
+            let mut r = vec![0.0; len];
             block.chunks_exact_mut(m).for_each(|col| col[root] = 1.0);
             for (k, &(i, j)) in edges.iter().enumerate() {
-                for (q, col) in block.chunks_exact_mut(m).enumerate() {
-                    let (r, bad) = ratio(k, p0 + q);
-                    ill += bad as usize;
-                    col[j] = r * col[i];
+                ill += ratios(k, p0..p0 + len, &mut r);
+                for (col, rk) in block.chunks_exact_mut(m).zip(&r) {
+                    col[j] = rk * col[i];
                 }
             }
             ill

@@ -244,9 +244,15 @@ pub fn chain_depths_trifocal(
         x,
         root,
         &edges,
-        |k, p| {
+        |k, points, out| {
             let l = &links[k];
-            l.point_ratio(&x[l.parent][p], &x[l.child][p], &x[l.other][p])
+            let mut ill = 0;
+            for (o, p) in out.iter_mut().zip(points) {
+                let (r, bad) = l.point_ratio(&x[l.parent][p], &x[l.child][p], &x[l.other][p]);
+                *o = r;
+                ill += usize::from(bad);
+            }
+            ill
         },
         "trifocal tensors",
     )
