@@ -29,6 +29,9 @@
 //!   ```
 //!
 //!   which costs `(2q + 2)` products with `W` or `Wᵀ` against `k` columns, `O(m n k)` in all.
+//!   The iteration stops before `q` passes once the Ritz values predict a residual within
+//!   [`SUBSPACE_TOLERANCE`] (relative) of the optimum, as below; a measurement matrix with
+//!   `σ4/σ5` near 200, as in a 50-view scene with 1 px noise, stops after one pass.
 //!   The `k` values in `S` are Ritz values: by interlacing `s_i ≤ σ_i`, and they converge to
 //!   `σ_i` at the rate `(σ_{k+1}/σ_i)^{2q+1}`. The fifth one is the estimate of `σ5`.
 //!
@@ -36,7 +39,7 @@
 //! so its residual is `‖W − P X‖_F² = ‖W‖_F² − Σ_{i≤4} s_i²` and exceeds the optimum by
 //! `Σ_{i≤4} (σ_i² − s_i²)`, which decays like `(σ_{k+1}/σ_4)^{4q+2}`. For a measurement
 //! matrix close to rank 4 (`σ4/σ5` in the tens or more, which is what the factorization
-//! method needs anyway) this is far below rounding after the default two power iterations:
+//! method needs anyway) this is far below rounding after two power iterations:
 //! on a 30×200 random rank-4 matrix with `10⁻³` Gaussian noise (`σ4/σ5 ≈ 1.1·10³`,
 //! `σ1/σ4 ≈ 1.5`) the subspace residual equals the SVD optimum to `−1.6·10⁻¹⁵` relative
 //! (rounding), `σ1/σ4` agrees to the last bit, and `P X` agrees with the SVD's to
@@ -68,8 +71,13 @@ use rayon::prelude::*;
 /// The target rank of projective factorization.
 pub const RANK: usize = 4;
 
-/// Power iterations of the subspace method chosen by [`Rank4Method::Auto`].
+/// Most power iterations of the subspace method chosen by [`Rank4Method::Auto`] (it stops
+/// earlier at [`SUBSPACE_TOLERANCE`]).
 pub const DEFAULT_POWER_ITERATIONS: usize = 2;
+
+/// The subspace method stops its power iterations early once the predicted relative excess
+/// of `‖W − P X‖_F` over the SVD optimum is at most this.
+pub const SUBSPACE_TOLERANCE: f64 = 1e-10;
 
 /// Extra columns beyond the rank of the subspace method chosen by [`Rank4Method::Auto`].
 pub const DEFAULT_OVERSAMPLING: usize = 4;
@@ -111,7 +119,9 @@ pub enum Rank4Method {
     /// `min(3m, n)`; `oversampling` is raised to at least 1 so that `σ5` is estimated) and
     /// `power_iterations` passes of `Wᵀ` then `W`; `O(m n k (2 q + 2))`.
     Subspace {
-        /// Number `q` of power iterations (each one product with `Wᵀ` and one with `W`).
+        /// Most power iterations `q` (each one product with `Wᵀ` and one with `W`); fewer
+        /// are run once the predicted excess of the residual is at most
+        /// [`SUBSPACE_TOLERANCE`].
         power_iterations: usize,
         /// Number `k − 4` of extra columns carried beyond the rank.
         oversampling: usize,
@@ -149,7 +159,8 @@ pub struct Rank4 {
     /// Ritz values (lower bounds, `s_i ≤ σ_i`) for the subspace method. At least 5 whenever
     /// `min(3m, n) ≥ 5`.
     pub singular_values: Vec<f64>,
-    /// The method actually used (never [`Rank4Method::Auto`]; oversampling as applied).
+    /// The method actually used (never [`Rank4Method::Auto`]; oversampling as applied, and
+    /// for the subspace method the power iterations actually run).
     pub method_used: Rank4Method,
     /// Residual `‖W − P X‖_F`, computed entry by entry (no cancellation). For the SVD it is
     /// the optimum `(Σ_{i>4} σ_i²)^{1/2}`; for the subspace method it exceeds it by the amount
@@ -223,12 +234,22 @@ pub fn rank4_factorize(w: &DMatrix<f64>, method: Rank4Method) -> Result<Rank4> {
         },
         other => other,
     };
-    let (u, s, v) = match method_used {
+    let (u, s, v, method_used) = match method_used {
         Rank4Method::Subspace {
             power_iterations,
             oversampling,
-        } => subspace_svd(wf, RANK + oversampling, power_iterations)?,
-        _ => seq_thin_svd(wf)?,
+        } => {
+            let (u, s, v, passes) = subspace_svd(wf, RANK + oversampling, power_iterations)?;
+            let used = Rank4Method::Subspace {
+                power_iterations: passes,
+                oversampling,
+            };
+            (u, s, v, used)
+        }
+        _ => {
+            let (u, s, v) = seq_thin_svd(wf)?;
+            (u, s, v, method_used)
+        }
     };
     let tol = rows.max(cols) as f64 * f64::EPSILON;
     if s[0] <= 0.0 || s[RANK - 1] <= tol * s[0] {
@@ -413,12 +434,13 @@ fn gram_schmidt_qr(a: &mut Panel) -> DMatrix<f64> {
 }
 
 /// Randomized subspace iteration for the top `k` singular triplets of `W` (see the module
-/// documentation). Returns `(U, s, V)` with `U` `rows × k`, `V` `cols × k`, `s` decreasing.
+/// documentation), with at most `power_iterations` passes. Returns `(U, s, V, q)` with `U`
+/// `rows × k`, `V` `cols × k`, `s` decreasing and `q` the passes run.
 fn subspace_svd(
     w: MatRef<'_, f64>,
     k: usize,
     power_iterations: usize,
-) -> Result<(Mat<f64>, Vec<f64>, Mat<f64>)> {
+) -> Result<(Mat<f64>, Vec<f64>, Mat<f64>, usize)> {
     let (rows, cols) = w.shape();
     let k = k.min(rows.min(cols));
     let mut rng = ChaCha8Rng::seed_from_u64(START_SEED);
@@ -430,31 +452,53 @@ fn subspace_svd(
         .for_each(|v| *v = rng.sample(StandardNormal));
     let mut q = mul_w(w, &omega);
     gram_schmidt_qr(&mut q);
-    for _ in 0..power_iterations {
-        let mut z = mul_wt(w, &q);
-        gram_schmidt_qr(&mut z);
-        q = mul_w(w, &z);
+    let mut passes = 0;
+    loop {
+        // W ≈ Q B with Bᵀ = Wᵀ Q = Q_b R and R = U_r S V_rᵀ (k × k), so W ≈ (Q V_r) S (Q_b U_r)ᵀ:
+        // the SVD of the thin Bᵀ without squaring its singular values. The same product
+        // starts the next pass, Q ← orth(W Q_b).
+        let mut qb = mul_wt(w, &q);
+        let r = gram_schmidt_qr(&mut qb);
+        // R carries the scale of W; its SVD is taken at unit scale (faer's iteration does not
+        // converge at the extremes of the exponent range) and the singular values scaled back.
+        let scale = r.amax();
+        let unit = if scale > 0.0 && scale.is_finite() {
+            &r / scale
+        } else {
+            r.clone()
+        };
+        let (ur, mut s, vr) = seq_thin_svd(MatRef::from_column_major_slice(unit.as_slice(), k, k))?;
+        if scale > 0.0 && scale.is_finite() {
+            s.iter_mut().for_each(|v| *v *= scale);
+        }
+        if passes == power_iterations
+            || predicted_excess(&s, passes, rows.min(cols)) <= SUBSPACE_TOLERANCE
+        {
+            let v = product(qb.as_mat(), ur.as_ref());
+            let u = product(q.as_mat(), vr.as_ref());
+            return Ok((u, s, v, passes));
+        }
+        q = mul_w(w, &qb);
         gram_schmidt_qr(&mut q);
+        passes += 1;
     }
-    // W ≈ Q B with Bᵀ = Wᵀ Q = Q_b R and R = U_r S V_rᵀ (k × k), so W ≈ (Q V_r) S (Q_b U_r)ᵀ:
-    // the SVD of the thin Bᵀ without squaring its singular values.
-    let mut qb = mul_wt(w, &q);
-    let r = gram_schmidt_qr(&mut qb);
-    // R carries the scale of W; its SVD is taken at unit scale (faer's iteration does not
-    // converge at the extremes of the exponent range) and the singular values scaled back.
-    let scale = r.amax();
-    let unit = if scale > 0.0 && scale.is_finite() {
-        &r / scale
-    } else {
-        r.clone()
-    };
-    let (ur, mut s, vr) = seq_thin_svd(MatRef::from_column_major_slice(unit.as_slice(), k, k))?;
-    if scale > 0.0 && scale.is_finite() {
-        s.iter_mut().for_each(|v| *v *= scale);
+}
+
+/// The relative excess of `‖W − P X‖_F` over the optimum that the subspace method's next
+/// stop would leave, predicted from the Ritz values `s` after `passes` power iterations (`N =
+/// min(rows, cols)`): with `ρ = σ_{k+1}/σ_4 ≤ σ_5/σ_4`, estimated as `ρ̂ = 1.25 s_5/s_4` (the
+/// factor covers the Ritz underestimate of `σ_5`), the excess of the squared residual is at
+/// most about `4 σ_4² ρ^{4q+2}` against an optimum of at least `(N − 4) σ_5²`, hence
+/// `δ ≈ 2 · 1.25² ρ̂^{4q} / (N − 4)` for the residual itself. `+∞` (keep iterating) without
+/// a fifth value or with `s_4 = 0`.
+fn predicted_excess(s: &[f64], passes: usize, n: usize) -> f64 {
+    match (s.get(RANK - 1), s.get(RANK)) {
+        (Some(&s4), Some(&s5)) if s4 > 0.0 && n > RANK => {
+            let rho = (1.25 * s5 / s4).min(1.0);
+            2.0 * 1.25 * 1.25 * rho.powi(4 * passes as i32) / (n - RANK) as f64
+        }
+        _ => f64::INFINITY,
     }
-    let v = product(qb.as_mat(), ur.as_ref());
-    let u = product(q.as_mat(), vr.as_ref());
-    Ok((u, s, v))
 }
 
 /// `P = U_r Σ_r^{1/2}`, `X = Σ_r^{1/2} V_rᵀ`, after fixing the sign of each pair so that the
@@ -602,7 +646,16 @@ mod tests {
         );
         let w = noisy(4, 90, 300, 1e-3);
         let f = rank4_factorize(&w, Rank4Method::Auto).unwrap();
-        assert_eq!(f.method_used, Rank4Method::subspace_default());
+        match f.method_used {
+            Rank4Method::Subspace {
+                power_iterations,
+                oversampling,
+            } => assert!(
+                power_iterations <= DEFAULT_POWER_ITERATIONS
+                    && oversampling == DEFAULT_OVERSAMPLING
+            ),
+            other => panic!("{other:?}"),
+        }
         let sub = rank4_factorize(
             &w,
             Rank4Method::Subspace {
