@@ -239,12 +239,12 @@ pub fn rank4_factorize(w: &DMatrix<f64>, method: Rank4Method) -> Result<Rank4> {
             power_iterations,
             oversampling,
         } => {
-            let (u, s, v, passes) = subspace_svd(wf, RANK + oversampling, power_iterations)?;
+            let r = subspace_svd(wf, RANK + oversampling, power_iterations)?;
             let used = Rank4Method::Subspace {
-                power_iterations: passes,
+                power_iterations: r.passes,
                 oversampling,
             };
-            (u, s, v, used)
+            (r.u, r.s, r.v, used)
         }
         _ => {
             let (u, s, v) = seq_thin_svd(wf)?;
@@ -433,14 +433,21 @@ fn gram_schmidt_qr(a: &mut Panel) -> DMatrix<f64> {
     r
 }
 
+/// The top `k` singular triplets found by [`subspace_svd`].
+struct RitzTriplets {
+    /// `rows × k`.
+    u: Mat<f64>,
+    /// The Ritz values, decreasing.
+    s: Vec<f64>,
+    /// `cols × k`.
+    v: Mat<f64>,
+    /// Power iterations run.
+    passes: usize,
+}
+
 /// Randomized subspace iteration for the top `k` singular triplets of `W` (see the module
-/// documentation), with at most `power_iterations` passes. Returns `(U, s, V, q)` with `U`
-/// `rows × k`, `V` `cols × k`, `s` decreasing and `q` the passes run.
-fn subspace_svd(
-    w: MatRef<'_, f64>,
-    k: usize,
-    power_iterations: usize,
-) -> Result<(Mat<f64>, Vec<f64>, Mat<f64>, usize)> {
+/// documentation), with at most `power_iterations` passes.
+fn subspace_svd(w: MatRef<'_, f64>, k: usize, power_iterations: usize) -> Result<RitzTriplets> {
     let (rows, cols) = w.shape();
     let k = k.min(rows.min(cols));
     let mut rng = ChaCha8Rng::seed_from_u64(START_SEED);
@@ -474,9 +481,12 @@ fn subspace_svd(
         if passes == power_iterations
             || predicted_excess(&s, passes, rows.min(cols)) <= SUBSPACE_TOLERANCE
         {
-            let v = product(qb.as_mat(), ur.as_ref());
-            let u = product(q.as_mat(), vr.as_ref());
-            return Ok((u, s, v, passes));
+            return Ok(RitzTriplets {
+                u: product(q.as_mat(), vr.as_ref()),
+                s,
+                v: product(qb.as_mat(), ur.as_ref()),
+                passes,
+            });
         }
         q = mul_w(w, &qb);
         gram_schmidt_qr(&mut q);
