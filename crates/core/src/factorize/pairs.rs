@@ -24,10 +24,10 @@
 use super::depths::{left_null_vector, DepthLink};
 use crate::error::{MvgError, Result};
 use crate::estimate::fundamental::view_moments::{fundamental_8point_tabulated, ViewMoments};
-use crate::estimate::residuals::sampson_fundamental_sq;
 use crate::estimate::{estimate_fundamental, EstimateOptions};
 use crate::geom::{Mat3, Vec2, Vec3};
 use crate::standardize::ImageTransform;
+use multiversion::multiversion;
 use rayon::prelude::*;
 
 /// Fewest correspondences a pair needs (the 8-point algorithm).
@@ -82,12 +82,7 @@ pub struct PairFit {
 impl PairFit {
     /// A fit that keeps every correspondence, with its Sampson RMS (px) computed here.
     pub fn from_fundamental(f: Mat3, xi: &[Vec2], xj: &[Vec2]) -> Self {
-        let sum: f64 = xi
-            .iter()
-            .zip(xj)
-            .map(|(a, b)| sampson_fundamental_sq(&f, a, b))
-            .sum();
-        let rms_px = (sum / xi.len().max(1) as f64).sqrt();
+        let rms_px = (sampson_sum(&f, xi, xj) / xi.len().max(1) as f64).sqrt();
         PairFit {
             f,
             inliers: None,
@@ -101,6 +96,39 @@ impl PairFit {
             .as_ref()
             .map_or(n, |m| m.iter().filter(|b| **b).count())
     }
+}
+
+/// `Σ_k` of [`sampson_fundamental_sq`](crate::estimate::residuals::sampson_fundamental_sq)
+/// over the correspondences, in one pass with the
+/// entries of `F` held in registers and four partial sums in a fixed order (compiled for AVX2
+/// and FMA too; the same operations either way).
+#[multiversion(targets("x86_64+avx2+fma"))]
+fn sampson_sum(f: &Mat3, xi: &[Vec2], xj: &[Vec2]) -> f64 {
+    let g: [f64; 9] = std::array::from_fn(|k| f[(k / 3, k % 3)]);
+    let mut acc = [0.0; 4];
+    for (k, (a, b)) in xi.iter().zip(xj).enumerate() {
+        // l_j = F (a, 1), l_i = Fᵀ (b, 1), r = (b, 1)ᵀ F (a, 1).
+        let lj = [
+            g[0] * a.x + g[1] * a.y + g[2],
+            g[3] * a.x + g[4] * a.y + g[5],
+            g[6] * a.x + g[7] * a.y + g[8],
+        ];
+        let li = [
+            g[0] * b.x + g[3] * b.y + g[6],
+            g[1] * b.x + g[4] * b.y + g[7],
+        ];
+        let r = b.x * lj[0] + b.y * lj[1] + lj[2];
+        let d = lj[0] * lj[0] + lj[1] * lj[1] + li[0] * li[0] + li[1] * li[1];
+        let r2 = r * r;
+        acc[k % 4] += if d > 0.0 {
+            r2 / d
+        } else if r2 == 0.0 {
+            0.0
+        } else {
+            f64::INFINITY
+        };
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
 /// A way of estimating a pair's fundamental matrix `F_ji` (`x_jᵀ F x_i = 0`) from pixel
@@ -487,6 +515,34 @@ pub(crate) mod tests {
     use nalgebra::DMatrix;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn sampson_sum_is_the_sum_of_sampson_errors() {
+        use crate::estimate::residuals::sampson_fundamental_sq;
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let f = Mat3::from_fn(|_, _| rng.random_range(-1.0..1.0));
+        for n in [1usize, 7, 8, 2001] {
+            let pts = |rng: &mut ChaCha8Rng| -> Vec<Vec2> {
+                (0..n)
+                    .map(|_| Vec2::new(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0)))
+                    .collect()
+            };
+            let (xi, xj) = (pts(&mut rng), pts(&mut rng));
+            let plain: f64 = xi
+                .iter()
+                .zip(&xj)
+                .map(|(a, b)| sampson_fundamental_sq(&f, a, b))
+                .sum();
+            let fast = sampson_sum(&f, &xi, &xj);
+            assert!(
+                (fast - plain).abs() <= 1e-12 * plain.abs(),
+                "{n}: {fast} vs {plain}"
+            );
+        }
+        // A correspondence at both epipoles with a nonzero residual is infinitely far.
+        let g = Mat3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0);
+        assert!(sampson_sum(&g, &[Vec2::new(1.0, 2.0)], &[Vec2::new(3.0, 4.0)]).is_infinite());
+    }
 
     /// A scene for the depth tests: true cameras and points, pixels `[view][point]`.
     pub(crate) struct TestScene {

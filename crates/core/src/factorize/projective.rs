@@ -322,7 +322,7 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
     let n = x.first().map_or(0, |v| v.len());
     check_input(x, opts)?;
     let transforms: Vec<ImageTransform> = x
-        .iter()
+        .par_iter()
         .map(|xi| transform_for(opts.standardization, xi.iter().copied()))
         .collect::<Result<_>>()?;
     let unit = opts.standardization == Standardization::TriggsUnitBox;

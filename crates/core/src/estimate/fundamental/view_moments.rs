@@ -15,15 +15,13 @@
 //! (summed in another order, so equal to rounding), the same null vector, rank-2 projection
 //! and normalization.
 
-use super::eight_point::{
-    eight_point_to_pixels, linear_fit_with_normal, quadratic_monomials, QUADRATIC_MONOMIAL,
-};
+use super::eight_point::{eight_point_to_pixels, linear_fit_with_normal, QUADRATIC_MONOMIAL};
 use crate::error::Result;
 use crate::geom::{Mat3, Vec2};
 use crate::linalg::sum;
 use crate::standardize::{hartley_of, ImageTransform};
 use faer::linalg::matmul::matmul;
-use faer::{Accum, Mat, Par};
+use faer::{Accum, Mat, MatRef, Par};
 use nalgebra::SMatrix;
 
 /// One image's Hartley frame and the non-constant quadratic monomials of its standardized
@@ -32,10 +30,10 @@ use nalgebra::SMatrix;
 pub(crate) struct ViewMoments {
     /// Hartley's standardization of the image's points.
     pub transform: ImageTransform,
-    /// `columns[(k, c)]`: monomial `c` (`u², uv, u, v², v`) of standardized point `k`
-    /// (column-major, so each monomial is one contiguous column).
-    columns: Mat<f64>,
-    /// `Σ_k columns[c][k]`.
+    /// `n × 5`, column-major: entry `(k, c)` is monomial `c` (`u², uv, u, v², v`) of
+    /// standardized point `k`, so each monomial is one contiguous column.
+    columns: Vec<f64>,
+    /// `Σ_k` of each column.
     sums: [f64; 5],
 }
 
@@ -44,14 +42,15 @@ impl ViewMoments {
     pub fn new(points: &[Vec2]) -> Result<Self> {
         let transform = hartley_of(points)?;
         let n = points.len();
-        let mut columns = Mat::<f64>::zeros(n, 5);
-        for (k, p) in points.iter().enumerate() {
-            let q = quadratic_monomials(&transform.apply_point(p));
-            for (c, v) in q.iter().take(5).enumerate() {
-                columns[(k, c)] = *v;
+        let mut columns = vec![0.0; 5 * n];
+        if let [uu, uv, u, vv, v] = &mut columns.chunks_exact_mut(n.max(1)).collect::<Vec<_>>()[..]
+        {
+            for (k, p) in points.iter().enumerate() {
+                let q = transform.apply_point(p);
+                (uu[k], uv[k], u[k], vv[k], v[k]) = (q.x * q.x, q.x * q.y, q.x, q.y * q.y, q.y);
             }
         }
-        let sums = std::array::from_fn(|c| sum(columns.col_as_slice(c)));
+        let sums = std::array::from_fn(|k| sum(&columns[k * n..(k + 1) * n]));
         Ok(ViewMoments {
             transform,
             columns,
@@ -59,8 +58,13 @@ impl ViewMoments {
         })
     }
 
+    /// The table as an `n × 5` matrix.
+    fn table(&self) -> MatRef<'_, f64> {
+        MatRef::from_column_major_slice(&self.columns, self.len(), 5)
+    }
+
     fn len(&self) -> usize {
-        self.columns.nrows()
+        self.columns.len() / 5
     }
 }
 
@@ -93,8 +97,8 @@ fn moment_table(mi: &ViewMoments, mj: &ViewMoments) -> [[f64; 6]; 6] {
     matmul(
         block.as_mut(),
         Accum::Replace,
-        mj.columns.as_ref().transpose(),
-        mi.columns.as_ref(),
+        mj.table().transpose(),
+        mi.table(),
         1.0,
         Par::Seq,
     );
