@@ -322,7 +322,7 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
     let n = x.first().map_or(0, |v| v.len());
     check_input(x, opts)?;
     let transforms: Vec<ImageTransform> = x
-        .par_iter()
+        .iter()
         .map(|xi| transform_for(opts.standardization, xi.iter().copied()))
         .collect::<Result<_>>()?;
     let unit = opts.standardization == Standardization::TriggsUnitBox;
@@ -393,8 +393,7 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
         .or(it.history.last())
         .ok_or_else(|| MvgError::degenerate("no factorization was run", "check the input"))?;
     let cams = it.cameras_in_pixels(&transforms)?;
-    let (cameras, points) = orient(cams, it.x.clone());
-    let depths = depths_of(&cameras, &points);
+    let (cameras, points, depths) = orient(cams, it.x.clone());
     // Normalizing and orienting cameras and points leaves their projections as they were.
     let stats = (
         it.reprojection.mean,
@@ -502,59 +501,45 @@ fn check_input(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<()> {
 }
 
 /// Unit norms and the sign convention of the module documentation: each point, then each
-/// camera, takes the sign that gives most of its depths `(P_i)_3 · X_p` positive.
-fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>) {
+/// camera, takes the sign that gives most of its depths `(P_i)_3 · X_p` positive. Returns the
+/// cameras, the points and their depths (`m × n`).
+///
+/// One parallel pass over fixed blocks of points normalizes and orients each point and writes
+/// its depths; the cameras' signs are then counted from those depths (integer counts, so the
+/// order is immaterial) and a camera that flips negates its row of depths.
+fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>, DMatrix<f64>) {
     for p in cams.iter_mut() {
         *p /= p.norm();
     }
-    let third: Vec<Vec4> = cams.iter().map(|p| p.row(2).transpose()).collect();
-    pts.par_iter_mut().for_each(|x| {
-        *x /= x.norm();
-        let positive = third.iter().filter(|r| r.dot(x) > 0.0).count();
-        if 2 * positive < third.len() {
-            *x = -*x;
-        }
-    });
-    // Positive depths per camera, counted over fixed blocks of points (integer sums, so the
-    // order is immaterial anyway).
-    let positive = pts
-        .par_chunks(POINT_BLOCK)
-        .map(|block| {
-            third
-                .iter()
-                .map(|r| block.iter().filter(|x| r.dot(x) > 0.0).count())
-                .collect::<Vec<usize>>()
-        })
-        .reduce(
-            || vec![0; third.len()],
-            |a, b| a.iter().zip(&b).map(|(u, v)| u + v).collect(),
-        );
-    for (p, count) in cams.iter_mut().zip(positive) {
-        if 2 * count < pts.len() {
-            *p = -*p;
-        }
-    }
-    (cams, pts)
-}
-
-/// Points per block of the parallel passes over the observations.
-const POINT_BLOCK: usize = 256;
-
-/// The depths `(P_i)_3 · X_p` (`m × n`), in parallel over blocks of points.
-fn depths_of(cams: &[Mat34], pts: &[Vec4]) -> DMatrix<f64> {
     let m = cams.len();
     let third: Vec<Vec4> = cams.iter().map(|p| p.row(2).transpose()).collect();
     let mut depths = vec![0.0; m * pts.len()];
     depths
         .par_chunks_mut(m * POINT_BLOCK)
-        .zip(pts.par_chunks(POINT_BLOCK))
+        .zip(pts.par_chunks_mut(POINT_BLOCK))
         .for_each(|(out, block)| {
-            for (col, xw) in out.chunks_exact_mut(m).zip(block) {
-                col.iter_mut().zip(&third).for_each(|(d, r)| *d = r.dot(xw));
+            for (col, x) in out.chunks_exact_mut(m).zip(block) {
+                *x /= x.norm();
+                col.iter_mut().zip(&third).for_each(|(d, r)| *d = r.dot(x));
+                if 2 * col.iter().filter(|d| **d > 0.0).count() < m {
+                    *x = -*x;
+                    col.iter_mut().for_each(|d| *d = -*d);
+                }
             }
         });
-    DMatrix::from_vec(m, pts.len(), depths)
+    let mut depths = DMatrix::from_vec(m, pts.len(), depths);
+    for (i, p) in cams.iter_mut().enumerate() {
+        let mut row = depths.row_mut(i);
+        if 2 * row.iter().filter(|d| **d > 0.0).count() < pts.len() {
+            *p = -*p;
+            row.iter_mut().for_each(|d| *d = -*d);
+        }
+    }
+    (cams, pts, depths)
 }
+
+/// Points per block of the parallel pass over the observations.
+const POINT_BLOCK: usize = 256;
 
 #[cfg(test)]
 mod tests {
