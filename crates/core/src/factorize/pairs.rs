@@ -99,9 +99,9 @@ impl PairFit {
 }
 
 /// `Σ_k` of [`sampson_fundamental_sq`](crate::estimate::residuals::sampson_fundamental_sq)
-/// over the correspondences, in one pass with the
-/// entries of `F` held in registers and four partial sums in a fixed order (compiled for AVX2
-/// and FMA too; the same operations either way).
+/// over the correspondences, in one pass with the entries of `F` held in registers and four
+/// partial sums in a fixed order (compiled for AVX2 and FMA too; the same operations either
+/// way).
 #[multiversion(targets("x86_64+avx2+fma"))]
 fn sampson_sum(f: &Mat3, xi: &[Vec2], xj: &[Vec2]) -> f64 {
     let g: [f64; 9] = std::array::from_fn(|k| f[(k / 3, k % 3)]);
