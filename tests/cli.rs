@@ -931,3 +931,162 @@ fn reconstruct_refuses_incomplete_tracks_and_unavailable_frames() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--frame projective"));
 }
+
+/// A homogeneous 4-vector from a JSON list.
+fn vec4(v: &Value) -> mvg::geom::Vec4 {
+    let x: Vec<f64> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c.as_f64().unwrap())
+        .collect();
+    mvg::geom::Vec4::new(x[0], x[1], x[2], x[3])
+}
+
+#[test]
+fn reconstruct_with_lines_on_the_house() {
+    let Some(house) = mvg_suite::dataset("house") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("rec.json");
+    let out = mvg()
+        .arg("reconstruct")
+        .arg(&house)
+        .args(["--frame", "projective", "--views", "0-4", "--complete-only"])
+        .args(["--iterations", "1", "--lines"])
+        .arg(&house)
+        .arg("--output")
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("5 of 10 views") && text.contains("line tracks"),
+        "{text}"
+    );
+    let v: Value = serde_json::from_slice(&std::fs::read(&rec).unwrap()).unwrap();
+    assert_eq!(
+        (v["views"].as_u64(), v["line_tracks"].as_u64()),
+        (Some(10), Some(30))
+    );
+    let cams: Vec<(usize, mvg::geom::Mat34)> = v["cameras"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| {
+            let (_, p) = nested(&c["P"]);
+            (
+                c["view"].as_u64().unwrap() as usize,
+                mvg::geom::Mat34::from_row_slice(&p),
+            )
+        })
+        .collect();
+    assert_eq!(
+        cams.iter().map(|c| c.0).collect::<Vec<_>>(),
+        vec![0, 1, 2, 3, 4]
+    );
+    // Every line seen in views 0-4 is reconstructed; each projects onto its measured
+    // segments: the mean distance of the segment ends from the projected line, computed here
+    // from the file, is sub-pixel (a wrong sign or scale gives tens of pixels).
+    let segments = mvg::io::read_vgg_lines(&house).unwrap();
+    let complete = segments.complete_lines(&[0, 1, 2, 3, 4]);
+    let lines = v["lines"].as_array().unwrap();
+    assert_eq!(lines.len(), complete.len());
+    assert_eq!(complete.len(), 26);
+    let (mut sum, mut count) = (0.0, 0);
+    for entry in lines {
+        let l = entry["line"].as_u64().unwrap() as usize;
+        assert!(
+            complete.contains(&l),
+            "line {l} is not seen in every used view"
+        );
+        let (a, b) = (vec4(&entry["X"][0]), vec4(&entry["X"][1]));
+        for (i, p) in &cams {
+            let image = (p * a).cross(&(p * b));
+            let s = image.x.hypot(image.y);
+            for e in segments.segment(*i, l).unwrap() {
+                sum += (image.x * e.x + image.y * e.y + image.z).abs() / s;
+                count += 1;
+            }
+        }
+    }
+    let mean = sum / count as f64;
+    assert!(mean < 1.0, "mean line error {mean} px");
+    let stated = v["stats"]["line_error_px"].as_f64().unwrap();
+    assert!(
+        (stated - mean).abs() < 1e-6 * mean.max(1.0),
+        "{stated} vs {mean}"
+    );
+    // The house has a few mismatched corners (largest error about 12 px): the mean is robust.
+    assert!(
+        v["stats"]["mean_error_px"].as_f64().unwrap() < 1.0,
+        "{}",
+        v["stats"]
+    );
+    assert_eq!(v["stats"]["views_used"], serde_json::json!([0, 1, 2, 3, 4]));
+}
+
+#[test]
+fn reconstruct_views_and_lines_errors() {
+    let Some(house) = mvg_suite::dataset("house") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("rec.json");
+    let run = |args: &[&str], lines: Option<&std::path::Path>| {
+        let mut c = mvg();
+        c.arg("reconstruct")
+            .arg(&house)
+            .args(["--frame", "projective"]);
+        c.args(args);
+        if let Some(l) = lines {
+            c.arg("--lines").arg(l);
+        }
+        let out = c.arg("--output").arg(&rec).output().unwrap();
+        assert!(!rec.exists(), "nothing is written on failure");
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).to_string(),
+        )
+    };
+    let (code, err) = run(&["--views", "3"], None);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("at least two views"), "{err}");
+    let (code, err) = run(&["--views", "8-11"], None);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("view 10 out of range"), "{err}");
+    let (code, err) = run(&["--views", "1,x"], None);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("\"x\" is not a view number"), "{err}");
+    // Incomplete point tracks in the chosen views: exit 3 with the way out.
+    let (code, err) = run(&["--views", "0-4"], None);
+    assert_eq!(code, Some(3), "{err}");
+    assert!(
+        err.contains("of views 0-4") && err.contains("--complete-only"),
+        "{err}"
+    );
+    // Incomplete line tracks: the same, for lines.
+    let (code, err) = run(&["--views", "0-4"], Some(&house));
+    assert_eq!(code, Some(3), "{err}");
+    // A folder without line matches: exit 2 naming it.
+    let empty = dir.path().join("nolines");
+    std::fs::create_dir(&empty).unwrap();
+    let (code, err) = run(&["--views", "0-4", "--complete-only"], Some(&empty));
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("nolines") && err.contains("nview-lines"),
+        "{err}"
+    );
+    let (code, err) = run(
+        &["--views", "0-4", "--complete-only", "--balancing", "none"],
+        Some(&house),
+    );
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("joint one"), "{err}");
+}

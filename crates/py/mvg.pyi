@@ -25,7 +25,9 @@ class DegenerateError(RuntimeError):
 class Reconstruction:
     """Cameras ``P (m, 3, 4)`` to pixels (NaN blocks for unreconstructed views), points
     ``X (n, 4)`` homogeneous (NaN rows for unreconstructed tracks), ``K, R, t`` per view in a
-    metric frame (``P ≃ K [R | t]``, ``det R = +1``), and ``stats``."""
+    metric frame (``P ≃ K [R | t]``, ``det R = +1``), lines ``L (L, 2, 4)``, each as two
+    homogeneous points spanning it (NaN blocks for unreconstructed lines, shape ``(0, 2, 4)``
+    without line tracks), and ``stats``."""
 
     def __init__(
         self,
@@ -35,11 +37,14 @@ class Reconstruction:
         R: Optional[ArrayLike] = None,
         t: Optional[ArrayLike] = None,
         stats: Optional[dict[str, Any]] = None,
+        L: Optional[ArrayLike] = None,
     ) -> None: ...
     @property
     def P(self) -> _F: ...
     @property
     def X(self) -> _F: ...
+    @property
+    def L(self) -> _F: ...
     @property
     def K(self) -> Optional[_F]: ...
     @property
@@ -60,6 +65,10 @@ class Reconstruction:
 
 def load_tracks(path: _Path, format: Literal["auto", "vgg", "viff", "matrix", "csv"] = "auto") -> _F:
     """Read a track file into an array ``(m, n, 2)``, NaN where a track is not seen."""
+
+def load_lines(path: _Path) -> _F:
+    """Read VGG line matches (a folder with ``*nview-lines`` and ``*.lines``, or the
+    ``*nview-lines`` file) into ``(m, L, 4)`` segments ``x0, y0, x1, y1``, NaN where not seen."""
 
 def detect_track_format(path: _Path) -> Literal["vgg", "viff", "matrix", "csv"]:
     """The format ``load_tracks(path)`` chooses with ``format="auto"``."""

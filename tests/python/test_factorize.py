@@ -117,3 +117,48 @@ def test_points_and_lines_are_factorized_together():
     bad[1, 3] = [5.0, 5.0, 5.0, 5.0]
     with pytest.raises(ValueError, match="line 3 in view 1"):
         mvg.factorize_lines(x, bad)
+
+
+def test_house_lines_load_and_factorize_with_the_points(data_dir, tmp_path):
+    house = data_dir / "house"
+    seg = mvg.load_lines(house)
+    x = mvg.load_tracks(house)
+    assert seg.shape == (10, 30, 4) and x.shape[0] == 10
+    assert int(np.isfinite(seg[..., 0]).sum()) == 223
+    # Views 0-4: the points and lines seen in all five.
+    views = range(5)
+    pts = np.isfinite(x[views, :, 0]).all(axis=0)
+    lines = np.isfinite(seg[views, :, 0]).all(axis=0)
+    assert lines.sum() == 26
+    P, X, L, info = mvg.factorize_lines(x[views][:, pts], seg[views][:, lines], iterations=1)
+    # Sub-pixel line fit, computed here from the result (a wrong sign or scale gives tens of
+    # pixels), and it agrees with the reported one.
+    errs = []
+    for i in views:
+        for k, s in enumerate(seg[i, lines]):
+            l = np.cross(P[i] @ L[k, 0], P[i] @ L[k, 1])
+            l /= np.linalg.norm(l[:2])
+            errs += [abs(l @ np.r_[s[:2], 1.0]), abs(l @ np.r_[s[2:], 1.0])]
+    assert np.mean(errs) < 1.0 and abs(np.mean(errs) - info["line_error_px"]) < 1e-9
+    assert all(isinstance(k, int) for k, _ in info["flagged"])
+    # The lines travel through the reconstruction file.
+    full = np.full((30, 2, 4), np.nan)
+    full[lines] = L
+    Pf = np.full((10, 3, 4), np.nan)
+    Pf[list(views)] = P
+    Xf = np.full((x.shape[1], 4), np.nan)
+    Xf[pts] = X
+    rec = mvg.Reconstruction(Pf, Xf, L=full)
+    rec.save(tmp_path / "rec.json")
+    back = mvg.Reconstruction.load(tmp_path / "rec.json")
+    assert back.L.shape == (30, 2, 4)
+    assert np.array_equal(np.isnan(back.L), np.isnan(full))
+    assert np.allclose(back.L[lines], L, rtol=0, atol=1e-15)
+    assert mvg.Reconstruction(Pf, Xf).L.shape == (0, 2, 4)
+    k0 = int(np.flatnonzero(lines)[0])
+    bad = full.copy()
+    bad[k0, 0, 1] = np.nan
+    with pytest.raises(ValueError, match=f"line {k0} is partly NaN"):
+        mvg.Reconstruction(Pf, Xf, L=bad)
+    with pytest.raises(ValueError, match="nview-lines"):
+        mvg.load_lines(tmp_path)

@@ -1,8 +1,8 @@
 //! The result of a reconstruction: cameras per view, points per track, and summary statistics.
 //!
 //! Cameras map homogeneous world points to the input's pixel coordinates, `λ (u, v, 1)ᵀ = P X`.
-//! Views and tracks keep the input's 0-based numbering; an entry is `None` where that view or
-//! track was not reconstructed. The JSON form (`mvg.reconstruction`, version 1) is read and
+//! Views, tracks and line tracks keep the input's 0-based numbering; an entry is `None` where
+//! that view or track was not reconstructed. The JSON form (`mvg.reconstruction`, version 1) is read and
 //! written by [`crate::io::reconstruction`].
 
 use crate::camera::MetricCamera;
@@ -61,6 +61,9 @@ pub struct Reconstruction {
     pub cameras: Vec<Option<ViewCamera>>,
     /// Indexed by track: homogeneous world point; `None` where a track was not reconstructed.
     pub points: Vec<Option<Vec4>>,
+    /// Indexed by line track: two homogeneous world points spanning the 3D line; `None` where
+    /// a line was not reconstructed. Empty when the input had no line tracks.
+    pub lines: Vec<Option<[Vec4; 2]>>,
     /// Summary figures (`observations`, `normalized_cost_px`, `rms_point_px`, …).
     pub stats: BTreeMap<String, serde_json::Value>,
 }
@@ -74,5 +77,10 @@ impl Reconstruction {
     /// Number of tracks `n` (reconstructed or not).
     pub fn tracks(&self) -> usize {
         self.points.len()
+    }
+
+    /// Number of line tracks (reconstructed or not); 0 for a reconstruction of points only.
+    pub fn line_tracks(&self) -> usize {
+        self.lines.len()
     }
 }

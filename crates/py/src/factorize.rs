@@ -192,7 +192,12 @@ pub fn factorize_lines<'py>(
     let d = PyDict::new(py);
     d.set_item("point_error_px", f.point_error_px)?;
     d.set_item("line_error_px", f.line_error_px)?;
-    d.set_item("flagged", PyList::new(py, &f.flagged)?)?;
+    let flagged: Vec<(usize, String)> = f
+        .flagged
+        .iter()
+        .map(|(l, c)| (*l, flagged_reason(c)))
+        .collect();
+    d.set_item("flagged", PyList::new(py, &flagged)?)?;
     d.set_item("links", PyList::new(py, &f.links)?)?;
     d.set_item("factorizations", f.factorizations)?;
     Ok((
@@ -201,4 +206,10 @@ pub fn factorize_lines<'py>(
         array(py, &[nl, 2, 4], ls),
         d,
     ))
+}
+
+/// The words for a flagged line (every flagged line has a reason).
+fn flagged_reason(c: &mvg_core::factorize::lines::LineConditioning) -> String {
+    c.reason()
+        .unwrap_or_else(|| "near an epipolar plane".to_string())
 }

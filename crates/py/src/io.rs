@@ -2,7 +2,7 @@
 
 use crate::cameras::tracks_from;
 use crate::convert::{array, ArrayIn, OrPy};
-use mvg_core::io::{read_tracks, write_tracks_csv, TrackFormat};
+use mvg_core::io::{read_tracks, read_vgg_lines, write_tracks_csv, TrackFormat};
 use numpy::PyArrayDyn;
 use pyo3::prelude::*;
 use std::path::PathBuf;
@@ -35,4 +35,25 @@ pub fn detect_track_format(path: PathBuf) -> PyResult<&'static str> {
 pub fn save_tracks(path: PathBuf, x: ArrayIn<'_>) -> PyResult<()> {
     let t = tracks_from("x", &x)?;
     write_tracks_csv(&path, &t).or_py()
+}
+
+/// Read matched line segments in the Oxford VGG layout: a folder holding `*nview-lines` and
+/// the per-view `*.lines` files (or the `*nview-lines` file itself).
+///
+/// Returns an array `(m, L, 4)`: row `(i, l)` is the segment `x0, y0, x1, y1` (pixels) of line
+/// track `l` in view `i`, NaN where the line is not seen. Views are numbered as the corner
+/// files are, so view `i` is view `i` of `load_tracks` on the same folder.
+#[pyfunction]
+pub fn load_lines<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let t = py.detach(|| read_vgg_lines(&path)).or_py()?;
+    let mut d = Vec::with_capacity(t.views() * t.lines() * 4);
+    for i in 0..t.views() {
+        for l in 0..t.lines() {
+            match t.segment(i, l) {
+                Some([a, b]) => d.extend([a.x, a.y, b.x, b.y]),
+                None => d.extend([f64::NAN; 4]),
+            }
+        }
+    }
+    Ok(array(py, &[t.views(), t.lines(), 4], d))
 }

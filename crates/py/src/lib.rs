@@ -27,6 +27,7 @@ fn mvg(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<recon::PyReconstruction>()?;
     m.add_function(wrap_pyfunction!(io::load_tracks, m)?)?;
     m.add_function(wrap_pyfunction!(io::save_tracks, m)?)?;
+    m.add_function(wrap_pyfunction!(io::load_lines, m)?)?;
     m.add_function(wrap_pyfunction!(io::detect_track_format, m)?)?;
     m.add_function(wrap_pyfunction!(tensors::fundamental_from_cameras, m)?)?;
     m.add_function(wrap_pyfunction!(tensors::trifocal_from_cameras, m)?)?;

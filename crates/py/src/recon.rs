@@ -19,7 +19,9 @@ use crate::convert::Arr;
 
 /// A reconstruction: `P (m, 3, 4)` mapping homogeneous world points to pixels (NaN blocks for
 /// unreconstructed views), `X (n, 4)` homogeneous points (NaN rows for unreconstructed
-/// tracks), `K`, `R`, `t` per view when the frame is metric (else None), and `stats`.
+/// tracks), `K`, `R`, `t` per view when the frame is metric (else None), `L (L, 2, 4)` the 3D
+/// lines, each as two homogeneous points spanning it (NaN blocks for unreconstructed lines;
+/// shape `(0, 2, 4)` without line tracks), and `stats`.
 #[pyclass(name = "Reconstruction", module = "mvg")]
 pub struct PyReconstruction {
     inner: Reconstruction,
@@ -45,9 +47,11 @@ fn metric_parts(rec: &Reconstruction) -> Option<Vec<Option<MetricCamera>>> {
 impl PyReconstruction {
     /// Build from arrays. Passing `K (m, 3, 3)`, `R (m, 3, 3)` and `t (m, 3)` makes a metric
     /// reconstruction (then `P` must equal `K [R | t]` up to scale); otherwise it is projective.
+    /// `L (L, 2, 4)` optionally gives 3D lines, each as two homogeneous points (NaN blocks
+    /// for unreconstructed lines).
     #[new]
-    #[pyo3(signature = (P, X, K=None, R=None, t=None, stats=None))]
-    #[allow(non_snake_case)]
+    #[pyo3(signature = (P, X, K=None, R=None, t=None, stats=None, L=None))]
+    #[allow(non_snake_case, clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         P: ArrayIn<'_>,
@@ -56,6 +60,7 @@ impl PyReconstruction {
         R: Option<ArrayIn<'_>>,
         t: Option<ArrayIn<'_>>,
         stats: Option<Bound<'_, PyDict>>,
+        L: Option<ArrayIn<'_>>,
     ) -> PyResult<Self> {
         let (ps, pd) = read("P", &P, &[None, Some(3), Some(4)], true)?;
         let m = ps[0];
@@ -125,6 +130,29 @@ impl PyReconstruction {
                 }
             })
             .collect::<PyResult<Vec<_>>>()?;
+        let lines = match L {
+            None => Vec::new(),
+            Some(l) => {
+                let (_, ld) = read("L", &l, &[None, Some(2), Some(4)], true)?;
+                ld.chunks(8)
+                    .enumerate()
+                    .map(|(k, c)| {
+                        if c.iter().all(|v| v.is_nan()) {
+                            Ok(None)
+                        } else if c.iter().any(|v| !v.is_finite()) {
+                            Err(PyValueError::new_err(format!(
+                                "L: line {k} is partly NaN or infinite"
+                            )))
+                        } else {
+                            Ok(Some([
+                                Vec4::new(c[0], c[1], c[2], c[3]),
+                                Vec4::new(c[4], c[5], c[6], c[7]),
+                            ]))
+                        }
+                    })
+                    .collect::<PyResult<Vec<_>>>()?
+            }
+        };
         let stats = match stats {
             None => BTreeMap::new(),
             Some(d) => {
@@ -143,6 +171,7 @@ impl PyReconstruction {
                 frame,
                 cameras,
                 points,
+                lines,
                 stats,
             },
         })
@@ -172,6 +201,24 @@ impl PyReconstruction {
             .flat_map(|x| x.map_or(vec![f64::NAN; 4], |x| x.as_slice().to_vec()))
             .collect();
         array(py, &[self.inner.tracks(), 4], d)
+    }
+
+    /// Lines `(L, 2, 4)`, each as two homogeneous points spanning it; NaN blocks for
+    /// unreconstructed lines, shape `(0, 2, 4)` without line tracks.
+    #[getter]
+    #[allow(non_snake_case)]
+    fn L<'py>(&self, py: Python<'py>) -> Arr<'py> {
+        let d: Vec<f64> = self
+            .inner
+            .lines
+            .iter()
+            .flat_map(|l| {
+                l.map_or(vec![f64::NAN; 8], |l| {
+                    l.iter().flat_map(|x| x.iter().copied()).collect()
+                })
+            })
+            .collect();
+        array(py, &[self.inner.line_tracks(), 2, 4], d)
     }
 
     /// Intrinsics `(m, 3, 3)` in a metric frame, else None.
@@ -257,12 +304,13 @@ impl PyReconstruction {
 
     fn __repr__(&self) -> String {
         format!(
-            "Reconstruction(frame={:?}, views={}, tracks={}, cameras={}, points={})",
+            "Reconstruction(frame={:?}, views={}, tracks={}, cameras={}, points={}, lines={})",
             self.inner.frame.as_str(),
             self.inner.views(),
             self.inner.tracks(),
             self.inner.cameras.iter().flatten().count(),
-            self.inner.points.iter().flatten().count()
+            self.inner.points.iter().flatten().count(),
+            self.inner.lines.iter().flatten().count()
         )
     }
 }

@@ -279,6 +279,7 @@ impl Factorization {
                 .map(|p| Some(ViewCamera::projective(*p)))
                 .collect(),
             points: self.points.iter().map(|x| Some(*x)).collect(),
+            lines: Vec::new(),
             stats,
         }
     }

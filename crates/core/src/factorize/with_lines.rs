@@ -18,7 +18,8 @@ use super::iterate::measurement_matrix;
 use super::joint::{recover_depths, DepthOptions};
 use super::lines::{
     cameras_from_stack, corrected_via_points, join_points_and_lines, lines_from_structure,
-    project_line, transfer_lines, via_points_on_line, LineCorrection, LineTransferOptions,
+    project_line, transfer_lines, via_points_on_line, LineConditioning, LineCorrection,
+    LineTransferOptions,
 };
 use super::pairs::{standardized_points, PairEstimation};
 use super::projective::{DepthStart, FactorizeOptions};
@@ -38,8 +39,9 @@ pub struct LineFactorization {
     pub points: Vec<Vec4>,
     /// Lines, each as two homogeneous points spanning it.
     pub lines: Vec<[Vec4; 2]>,
-    /// `(line, reason)` for the lines transferred through a near-epipolar plane.
-    pub flagged: Vec<(usize, String)>,
+    /// The lines transferred through a near-epipolar plane, with the worst transfer of each
+    /// ([`LineConditioning::reason`] says why in words).
+    pub flagged: Vec<(usize, LineConditioning)>,
     /// Mean distance between each measured point and its reprojection (px).
     pub point_error_px: f64,
     /// Mean distance of the measured segment ends from the reprojected lines (px).
@@ -147,12 +149,7 @@ pub fn factorize_with_lines(
     let flagged = transfer
         .flagged()
         .into_iter()
-        .map(|l| {
-            let why = transfer.conditioning[l]
-                .reason()
-                .unwrap_or_else(|| "near an epipolar plane".into());
-            (l, why)
-        })
+        .map(|l| (l, transfer.conditioning[l]))
         .collect();
     let mut wp = measurement_matrix(&xs, &rec.chain.depths);
     let mut wl = transfer.via_points.clone();

@@ -8,9 +8,13 @@
 //!   "cameras": [ {"view": i, "P": [[4 numbers], [4], [4]],
 //!                 "K": [[3],[3],[3]], "R": [[3],[3],[3]], "t": [3]} ],   // K, R, t when metric
 //!   "points": [ {"track": j, "X": [x, y, z, w]} ],                      // reconstructed tracks only
+//!   "line_tracks": L,                                                   // only with lines
+//!   "lines": [ {"line": k, "X": [[x, y, z, w], [x, y, z, w]]} ],         // reconstructed lines only
 //!   "stats": { "observations": V, "normalized_cost_px": c, "rms_point_px": r, ... }
 //! }
 //! ```
+//! A 3D line is stored as two homogeneous points spanning it. `line_tracks` and `lines` are
+//! written only when the reconstruction has line tracks; a file without them has none.
 //! Matrices are lists of rows. `P` maps homogeneous world points to the input's pixel
 //! coordinates, `λ (u, v, 1)ᵀ = P X`; views and tracks keep the input's 0-based numbering, and a
 //! view or track that was not reconstructed has no entry (it is `None` in [`Reconstruction`]).
@@ -77,8 +81,16 @@ struct FileLayout {
     tracks: usize,
     cameras: Vec<CameraEntry>,
     points: Vec<PointEntry>,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    line_tracks: usize,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    lines: Vec<LineEntry>,
     #[serde(default)]
     stats: BTreeMap<String, serde_json::Value>,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 #[derive(Serialize, Deserialize)]
@@ -99,6 +111,13 @@ struct PointEntry {
     track: usize,
     #[serde(rename = "X")]
     x: Vec<Num>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct LineEntry {
+    line: usize,
+    #[serde(rename = "X")]
+    x: Vec<Vec<Num>>,
 }
 
 fn rows_of<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> Vec<Vec<Num>> {
@@ -134,6 +153,19 @@ fn layout_of(rec: &Reconstruction) -> FileLayout {
             })
         })
         .collect();
+    let lines = rec
+        .lines
+        .iter()
+        .enumerate()
+        .filter_map(|(line, l)| {
+            l.as_ref().map(|l| LineEntry {
+                line,
+                x: l.iter()
+                    .map(|x| x.iter().map(|v| Some(*v)).collect())
+                    .collect(),
+            })
+        })
+        .collect();
     FileLayout {
         format: FORMAT_NAME.to_string(),
         version: FORMAT_VERSION,
@@ -142,6 +174,8 @@ fn layout_of(rec: &Reconstruction) -> FileLayout {
         tracks: rec.tracks(),
         cameras,
         points,
+        line_tracks: rec.line_tracks(),
+        lines,
         stats: rec.stats.clone(),
     }
 }
@@ -240,6 +274,11 @@ fn check_writable(rec: &Reconstruction) -> std::result::Result<(), String> {
     for (j, x) in rec.points.iter().enumerate() {
         if x.is_some_and(|x| !x.iter().all(|v| v.is_finite())) {
             return Err(format!("point of track {j} has a non-finite coordinate"));
+        }
+    }
+    for (k, l) in rec.lines.iter().enumerate() {
+        if l.is_some_and(|l| !l.iter().flat_map(|x| x.iter()).all(|v| v.is_finite())) {
+            return Err(format!("line {k} has a non-finite coordinate"));
         }
     }
     Ok(())
@@ -357,10 +396,10 @@ fn from_layout(l: FileLayout) -> std::result::Result<Reconstruction, String> {
             ))
         }
     };
-    if l.views > MAX_COUNT || l.tracks > MAX_COUNT {
+    if l.views > MAX_COUNT || l.tracks > MAX_COUNT || l.line_tracks > MAX_COUNT {
         return Err(format!(
-            "huge \"views\" ({}) or \"tracks\" ({}): at most {MAX_COUNT}",
-            l.views, l.tracks
+            "huge \"views\" ({}), \"tracks\" ({}) or \"line_tracks\" ({}): at most {MAX_COUNT}",
+            l.views, l.tracks, l.line_tracks
         ));
     }
     if l.views
@@ -429,10 +468,27 @@ fn from_layout(l: FileLayout) -> std::result::Result<Reconstruction, String> {
         let x = vector(&pt.x, 4, &format!("{what}: X"))?;
         points[pt.track] = Some(Vec4::new(x[0], x[1], x[2], x[3]));
     }
+    let mut lines: Vec<Option<[Vec4; 2]>> = vec![None; l.line_tracks];
+    for (k, ln) in l.lines.iter().enumerate() {
+        let what = format!("lines[{k}] (line {})", ln.line);
+        if ln.line >= l.line_tracks {
+            return Err(format!(
+                "{what}: line {} out of range (\"line_tracks\" is {})",
+                ln.line, l.line_tracks
+            ));
+        }
+        if lines[ln.line].is_some() {
+            return Err(format!("{what}: duplicate entry for line {}", ln.line));
+        }
+        let x: nalgebra::SMatrix<f64, 2, 4> = matrix(&ln.x, &format!("{what}: X"))?;
+        let row = |r: usize| Vec4::new(x[(r, 0)], x[(r, 1)], x[(r, 2)], x[(r, 3)]);
+        lines[ln.line] = Some([row(0), row(1)]);
+    }
     Ok(Reconstruction {
         frame,
         cameras,
         points,
+        lines,
         stats: l.stats,
     })
 }
@@ -473,6 +529,13 @@ mod tests {
                 None,
                 None,
                 Some(Vec4::new(-1e10, 2.5e-8, 3.0, 0.999999999)),
+            ],
+            lines: vec![
+                None,
+                Some([
+                    Vec4::new(0.5, -0.25, 3.0, 1.0),
+                    Vec4::new(1.0, 0.0, 0.0, 0.0),
+                ]),
             ],
             stats,
         }
@@ -529,6 +592,18 @@ mod tests {
                 _ => panic!("points differ: {pa:?} != {pb:?}"),
             }
         }
+        assert_eq!(a.lines.len(), b.lines.len());
+        for (la, lb) in a.lines.iter().zip(&b.lines) {
+            match (la, lb) {
+                (None, None) => {}
+                (Some(la), Some(lb)) => {
+                    for (x, y) in la.iter().zip(lb) {
+                        assert!(close(x.as_slice(), y.as_slice()), "{la:?} != {lb:?}")
+                    }
+                }
+                _ => panic!("lines differ: {la:?} != {lb:?}"),
+            }
+        }
     }
 
     #[test]
@@ -546,6 +621,7 @@ mod tests {
 
         let mut proj = rec.clone();
         proj.frame = Frame::Projective;
+        proj.lines.clear();
         proj.cameras = vec![
             Some(ViewCamera::projective(Mat34::from_fn(|r, c| {
                 (r * 4 + c) as f64 / 7.0
@@ -554,6 +630,10 @@ mod tests {
         ];
         let text = reconstruction_to_json_string(&proj);
         assert!(!text.contains("\"K\""), "{text}");
+        assert!(
+            !text.contains("\"lines\"") && !text.contains("line_tracks"),
+            "{text}"
+        );
         assert_same(&reconstruction_from_json_str(&text, "mem").unwrap(), &proj);
 
         // The layout of the contract.
@@ -572,6 +652,10 @@ mod tests {
         assert_eq!(v["cameras"][0]["t"].as_array().unwrap().len(), 3);
         assert_eq!(v["points"][1]["track"], json!(3));
         assert_eq!(v["stats"]["observations"], json!(5));
+        assert_eq!(v["line_tracks"], json!(2));
+        assert_eq!(v["lines"].as_array().unwrap().len(), 1);
+        assert_eq!(v["lines"][0]["line"], json!(1));
+        assert_eq!(v["lines"][0]["X"][1], json!([1.0, 0.0, 0.0, 0.0]));
     }
 
     #[test]
@@ -589,6 +673,15 @@ mod tests {
         assert_err(
             write_reconstruction(&p, &rec),
             &["bad.json", "view 1", "no K, R, t"],
+        );
+        let mut rec = metric_rec();
+        rec.lines[0] = Some([
+            Vec4::new(0.0, 0.0, 1.0, 1.0),
+            Vec4::new(f64::INFINITY, 0.0, 0.0, 0.0),
+        ]);
+        assert_err(
+            write_reconstruction(&p, &rec),
+            &["bad.json", "line 0", "non-finite"],
         );
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
     }
@@ -807,6 +900,21 @@ mod tests {
             "pnan.json",
             with(&|v| v["cameras"][0]["P"][2][3] = json!(null)),
             &["P has a non-finite number"],
+        );
+        case(
+            "lx.json",
+            with(&|v| v["lines"][0]["X"] = json!([[1, 2, 3, 4]])),
+            &["lines[0] (line 1): X must be 2×4"],
+        );
+        case(
+            "lrange.json",
+            with(&|v| v["line_tracks"] = json!(1)),
+            &["line 1 out of range (\"line_tracks\" is 1)"],
+        );
+        case(
+            "lnan.json",
+            with(&|v| v["lines"][0]["X"][0][3] = json!(null)),
+            &["lines[0] (line 1): X has a non-finite number"],
         );
         case(
             "view.json",

@@ -127,6 +127,7 @@ pub fn demo(opts: &DemoOptions) -> Result<DemoRun> {
             .map(|c| Some(ViewCamera::metric(*c)))
             .collect(),
         points: points.iter().map(|p| p.as_ref().map(|t| t.x)).collect(),
+        lines: Vec::new(),
         stats: BTreeMap::new(),
     };
     let stats = metrics::reprojection_stats(&rec, tracks)?;

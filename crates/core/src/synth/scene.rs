@@ -80,6 +80,7 @@ impl Scene {
                 .iter()
                 .map(|p| Some(Vec4::new(p.x, p.y, p.z, 1.0)))
                 .collect(),
+            lines: Vec::new(),
             stats,
         };
         if let Ok(figures) = crate::metrics::reprojection_stats(&rec, &self.tracks) {

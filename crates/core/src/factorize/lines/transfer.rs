@@ -77,6 +77,18 @@ pub struct LineConditioning {
 }
 
 impl LineConditioning {
+    /// The same, with the views renamed `views[k]` (for instance from block order to the
+    /// input's view numbers), so that [`reason`](Self::reason) names them so.
+    ///
+    /// Panics if a view of `self` is out of range of `views`.
+    pub fn renumbered(&self, views: &[usize]) -> LineConditioning {
+        LineConditioning {
+            epipole_of: views[self.epipole_of],
+            line_view: views[self.line_view],
+            ..*self
+        }
+    }
+
     /// Why the line is flagged, or `None`.
     pub fn reason(&self) -> Option<String> {
         self.near_epipolar_plane.then(|| {
