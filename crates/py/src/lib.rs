@@ -16,6 +16,13 @@ mod tensors;
 
 use pyo3::prelude::*;
 
+// The library's large working arrays (a few MB per factorization) are allocated and freed on
+// every call. The system allocator hands such blocks back to the kernel and faults them in
+// again, zeroed, on the next call, which cost about a tenth of a factorization; mimalloc keeps
+// them for reuse.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// mvg — multi-view geometry: matching tensors, projective reconstruction, autocalibration.
 #[pymodule]
 fn mvg(m: &Bound<'_, PyModule>) -> PyResult<()> {

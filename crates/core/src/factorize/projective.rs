@@ -319,6 +319,17 @@ pub fn factorize_tracks(tracks: &Tracks, opts: &FactorizeOptions) -> Result<Fact
 /// (degenerate). Weak results (σ4/σ5 below [`RANK_GAP_WARNING`], transfers at an epipole,
 /// negative depths) are flagged in `info.warnings`.
 pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorization> {
+    // One hand-over to the worker pool for the whole call. Its dozen parallel passes then
+    // split their work on a worker's own queue; from outside the pool each pass would be
+    // injected and waited for, two thread switches apiece.
+    if rayon::current_thread_index().is_none() {
+        return rayon::scope(|_| factorize_in_pool(x, opts));
+    }
+    factorize_in_pool(x, opts)
+}
+
+/// [`factorize`], on a thread of the pool.
+fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorization> {
     let m = x.len();
     let n = x.first().map_or(0, |v| v.len());
     check_input(x, opts)?;
@@ -479,6 +490,13 @@ fn check_input(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<()> {
         ));
     }
     for (i, v) in x.iter().enumerate() {
+        // A branch-free pass first (it vectorizes); the bad point is looked for only then.
+        let finite = v
+            .iter()
+            .fold(true, |ok, p| ok & p.x.is_finite() & p.y.is_finite());
+        if finite {
+            continue;
+        }
         if let Some(p) = v.iter().position(|p| !(p.x.is_finite() && p.y.is_finite())) {
             return Err(MvgError::argument(
                 "x",
@@ -505,20 +523,21 @@ fn check_input(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<()> {
 /// camera, takes the sign that gives most of its depths `(P_i)_3 · X_p` positive. Returns the
 /// cameras, the points and their depths (`m × n`).
 ///
-/// One parallel pass over fixed blocks of points normalizes and orients each point and writes
-/// its depths; the cameras' signs are then counted from those depths (integer counts, so the
-/// order is immaterial) and a camera that flips negates its row of depths.
+/// One parallel pass over fixed blocks of points normalizes and orients each point, writes
+/// its depths and counts, per camera, the positive ones (integer counts, so the order of the
+/// blocks is immaterial); a camera that then flips negates its row of depths.
 fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>, DMatrix<f64>) {
     for p in cams.iter_mut() {
         *p /= p.norm();
     }
-    let m = cams.len();
+    let (m, n) = (cams.len(), pts.len());
     let third: Vec<Vec4> = cams.iter().map(|p| p.row(2).transpose()).collect();
-    let mut depths = vec![0.0; m * pts.len()];
-    depths
+    let mut depths = vec![0.0; m * n];
+    let positive = depths
         .par_chunks_mut(m * POINT_BLOCK)
         .zip(pts.par_chunks_mut(POINT_BLOCK))
-        .for_each(|(out, block)| {
+        .map(|(out, block)| {
+            let mut positive = vec![0usize; m];
             for (col, x) in out.chunks_exact_mut(m).zip(block) {
                 *x /= x.norm();
                 col.iter_mut().zip(&third).for_each(|(d, r)| *d = r.dot(x));
@@ -526,14 +545,25 @@ fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>, D
                     *x = -*x;
                     col.iter_mut().for_each(|d| *d = -*d);
                 }
+                // Contiguous per point; the camera's row would be strided.
+                for (c, d) in positive.iter_mut().zip(col.iter()) {
+                    *c += usize::from(*d > 0.0);
+                }
             }
-        });
-    let mut depths = DMatrix::from_vec(m, pts.len(), depths);
+            positive
+        })
+        .reduce(
+            || vec![0usize; m],
+            |mut a, b| {
+                a.iter_mut().zip(&b).for_each(|(a, b)| *a += b);
+                a
+            },
+        );
+    let mut depths = DMatrix::from_vec(m, n, depths);
     for (i, p) in cams.iter_mut().enumerate() {
-        let mut row = depths.row_mut(i);
-        if 2 * row.iter().filter(|d| **d > 0.0).count() < pts.len() {
+        if 2 * positive[i] < n {
             *p = -*p;
-            row.iter_mut().for_each(|d| *d = -*d);
+            depths.row_mut(i).iter_mut().for_each(|d| *d = -*d);
         }
     }
     (cams, pts, depths)

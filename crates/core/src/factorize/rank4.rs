@@ -216,14 +216,18 @@ pub fn rank4_factorize(w: &DMatrix<f64>, method: Rank4Method) -> Result<Rank4> {
             format!("a rank-4 factorization needs at least 2 views and 4 points, got a {rows}×{cols} matrix"),
         ));
     }
-    if let Some(k) = w.as_slice().iter().position(|v| !v.is_finite()) {
-        return Err(MvgError::argument(
-            "w",
-            format!("entry ({}, {}) is not finite", k % rows, k / rows),
-        ));
-    }
     // Zero-copy view of nalgebra's column-major storage.
     let wf = MatRef::from_column_major_slice(w.as_slice(), rows, cols);
+    // The (scaled) norm is finite exactly when every entry is: look for the bad entry only then.
+    let w_fro = frobenius(wf);
+    if !w_fro.is_finite() {
+        if let Some(k) = w.as_slice().iter().position(|v| !v.is_finite()) {
+            return Err(MvgError::argument(
+                "w",
+                format!("entry ({}, {}) is not finite", k % rows, k / rows),
+            ));
+        }
+    }
     let method_used = match method.resolve(rows, cols) {
         Rank4Method::Subspace {
             power_iterations,
@@ -263,7 +267,6 @@ pub fn rank4_factorize(w: &DMatrix<f64>, method: Rank4Method) -> Result<Rank4> {
     }
     let (p, x) = split(u.as_ref(), &s, v.as_ref(), RANK);
     let residual_fro = residual(wf, p.as_ref(), x.as_ref());
-    let w_fro = frobenius(wf);
     Ok(Rank4 {
         p: from_faer(p.as_ref()),
         x: from_faer(x.as_ref()),
@@ -535,12 +538,66 @@ fn split(u: MatRef<'_, f64>, s: &[f64], v: MatRef<'_, f64>, r: usize) -> (Mat<f6
     (p, x)
 }
 
-/// `‖W − P X‖_F`, entry by entry (`W − P X` formed, then its squared entries summed) so that
-/// a residual far below `‖W‖_F` keeps its relative accuracy.
+/// `‖W − P X‖_F`, entry by entry: each entry `w_rc − Σ_k p_rk x_kc` is formed before it is
+/// squared, so that a residual far below `‖W‖_F` keeps its relative accuracy. Nothing of the
+/// size of `W` is stored: one pass down the columns of `W`, in the fixed parts of [`parts`]
+/// summed in part order (so the result does not depend on the number of threads). A sum that
+/// overflows or underflows is recomputed with faer's scaled norm of the formed difference.
 fn residual(w: MatRef<'_, f64>, p: MatRef<'_, f64>, x: MatRef<'_, f64>) -> f64 {
+    let rows = w.nrows();
+    // `P` column-major, one contiguous slice per column.
+    let pc: Vec<f64> = (0..RANK)
+        .flat_map(|k| (0..rows).map(move |r| p[(r, k)]))
+        .collect();
+    let parts_sq: Vec<f64> = parts(w.ncols())
+        .par_iter()
+        .map(|&(s, e)| {
+            let mut acc = 0.0;
+            for c in s..e {
+                let col: Vec<f64>;
+                let wc = match w.col(c).try_as_col_major() {
+                    Some(v) => v.as_slice(),
+                    None => {
+                        col = (0..rows).map(|r| w[(r, c)]).collect();
+                        &col
+                    }
+                };
+                let xc = [x[(0, c)], x[(1, c)], x[(2, c)], x[(3, c)]];
+                acc += column_residual_sq(wc, &pc, xc);
+            }
+            acc
+        })
+        .collect();
+    let sq: f64 = parts_sq.iter().sum();
+    if sq.is_finite() && sq > f64::MIN_POSITIVE / f64::EPSILON {
+        return sq.sqrt();
+    }
     let mut d = w.to_owned();
     matmul(d.as_mut(), Accum::Add, p, x, -1.0, Par::Seq);
-    frobenius(d.as_ref())
+    d.norm_l2()
+}
+
+/// `Σ_r (w_r − Σ_k p_rk x_k)²` for one column `w` of `W`, `p` the four columns of `P` one
+/// after the other; four partial sums in a fixed order, like [`dot`].
+#[multiversion(targets("x86_64+avx2+fma"))]
+fn column_residual_sq(w: &[f64], p: &[f64], x: [f64; 4]) -> f64 {
+    let rows = w.len();
+    let (p0, rest) = p.split_at(rows);
+    let (p1, rest) = rest.split_at(rows);
+    let (p2, p3) = rest.split_at(rows);
+    let entry = |r: usize| {
+        let d = w[r] - p0[r] * x[0] - p1[r] * x[1] - p2[r] * x[2] - p3[r] * x[3];
+        d * d
+    };
+    let mut acc = [0.0; 4];
+    let full = rows - rows % 4;
+    for r in (0..full).step_by(4) {
+        for (l, a) in acc.iter_mut().enumerate() {
+            *a += entry(r + l);
+        }
+    }
+    let tail: f64 = (full..rows).map(entry).sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// `‖A‖_F` as the root of the plain sum of squares (the entries of a balanced `W` are of order
@@ -577,6 +634,37 @@ mod tests {
     }
 
     const METHODS: [Rank4Method; 2] = [Rank4Method::Svd, Rank4Method::subspace_default()];
+
+    #[test]
+    fn fused_residual_is_the_norm_of_the_formed_difference() {
+        // Row counts with and without a tail of the four-lane loop; tiny residuals keep their
+        // relative accuracy, and huge entries fall back to the scaled norm.
+        for (rows, cols, sigma) in [(30, 700, 1e-3), (9, 50, 1e-9), (150, 2000, 0.1)] {
+            let w = noisy(rows as u64, rows, cols, sigma);
+            let f = rank4_factorize(&w, Rank4Method::Svd).unwrap();
+            let formed = (&w - &f.p * &f.x).norm();
+            let wf = MatRef::from_column_major_slice(w.as_slice(), rows, cols);
+            let p = MatRef::from_column_major_slice(f.p.as_slice(), rows, RANK);
+            let x = MatRef::from_column_major_slice(f.x.as_slice(), RANK, cols);
+            let fused = residual(wf, p, x);
+            // Each entry of the difference carries a rounding of order ε|w|, in either way
+            // of forming it.
+            let tol = 1e-12 * formed + 64.0 * f64::EPSILON * w.norm();
+            assert!(
+                (fused - formed).abs() < tol,
+                "{rows}×{cols}: {fused} vs {formed}"
+            );
+            // Squares that overflow: the scaled norm of the formed difference.
+            let big = 1e160;
+            let (wb, pb) = (&w * big, &f.p * big);
+            let huge = residual(
+                MatRef::from_column_major_slice(wb.as_slice(), rows, cols),
+                MatRef::from_column_major_slice(pb.as_slice(), rows, RANK),
+                x,
+            );
+            assert!(((huge / big - fused) / fused).abs() < 1e-6, "{huge}");
+        }
+    }
 
     #[test]
     fn exact_rank4_is_recovered_by_both_methods() {

@@ -42,14 +42,14 @@ impl ViewMoments {
     pub fn new(points: &[Vec2]) -> Result<Self> {
         let transform = hartley_of(points)?;
         let n = points.len();
-        let mut columns = vec![0.0; 5 * n];
-        if let [uu, uv, u, vv, v] = &mut columns.chunks_exact_mut(n.max(1)).collect::<Vec<_>>()[..]
-        {
-            for (k, p) in points.iter().enumerate() {
-                let q = transform.apply_point(p);
-                (uu[k], uv[k], u[k], vv[k], v[k]) = (q.x * q.x, q.x * q.y, q.x, q.y * q.y, q.y);
-            }
-        }
+        let q: Vec<Vec2> = points.iter().map(|p| transform.apply_point(p)).collect();
+        // Column by column, each written once (no zero fill first).
+        let mut columns = Vec::with_capacity(5 * n);
+        columns.extend(q.iter().map(|q| q.x * q.x));
+        columns.extend(q.iter().map(|q| q.x * q.y));
+        columns.extend(q.iter().map(|q| q.x));
+        columns.extend(q.iter().map(|q| q.y * q.y));
+        columns.extend(q.iter().map(|q| q.y));
         let sums = std::array::from_fn(|k| sum(&columns[k * n..(k + 1) * n]));
         Ok(ViewMoments {
             transform,
