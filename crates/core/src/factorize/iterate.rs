@@ -586,8 +586,7 @@ fn factorize_once(
                 &opts.balance,
                 "measurement matrix",
             )?;
-            let l = DMatrix::from_fn(m, n, |i, p| lambda[(i, p)] * (s.rows[i] * s.cols[p]));
-            let w = obs.measurement(&l);
+            let (l, w) = obs.balanced_measurement(lambda, Some((&s.rows, &s.cols)));
             (l, w, Some(s.report))
         }
     };

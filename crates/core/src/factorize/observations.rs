@@ -176,23 +176,61 @@ impl Observations {
 
     /// `W = [λ_ip x_ip]` (`3m × n`) for depths `λ` (`m × n`).
     pub fn measurement(&self, depths: &DMatrix<f64>) -> DMatrix<f64> {
-        let mut w = self.stacked.clone();
-        for (triple, l) in w.chunks_exact_mut(3).zip(depths.as_slice()) {
-            triple.iter_mut().for_each(|v| *v *= l);
-        }
-        DMatrix::from_vec(3 * self.m, self.n, w)
+        self.balanced_measurement(depths, None).1
+    }
+
+    /// With `scales = (r, c)`, the rescaled depths `λ'_ip = (r_i c_p) λ_ip` and
+    /// `W = [λ'_ip x_ip]`, in one parallel pass over fixed blocks of points; without, `λ` and
+    /// `W = [λ_ip x_ip]`.
+    pub fn balanced_measurement(
+        &self,
+        depths: &DMatrix<f64>,
+        scales: Option<(&[f64], &[f64])>,
+    ) -> (DMatrix<f64>, DMatrix<f64>) {
+        let m = self.m;
+        let mut w = vec![0.0; 3 * m * self.n];
+        let mut l = depths.as_slice().to_vec();
+        w.par_chunks_mut(3 * m * POINT_BLOCK)
+            .zip(l.par_chunks_mut(m * POINT_BLOCK))
+            .zip(self.stacked.par_chunks(3 * m * POINT_BLOCK))
+            .enumerate()
+            .for_each(|(b, ((wb, lb), xb))| {
+                let p0 = b * POINT_BLOCK;
+                for (q, (wc, (lc, xc))) in wb
+                    .chunks_exact_mut(3 * m)
+                    .zip(lb.chunks_exact_mut(m).zip(xb.chunks_exact(3 * m)))
+                    .enumerate()
+                {
+                    if let Some((r, c)) = scales {
+                        let cp = c[p0 + q];
+                        lc.iter_mut().zip(r).for_each(|(v, ri)| *v *= ri * cp);
+                    }
+                    for ((wt, xt), lam) in wc.chunks_exact_mut(3).zip(xc.chunks_exact(3)).zip(&*lc)
+                    {
+                        wt.iter_mut().zip(xt).for_each(|(w, x)| *w = lam * x);
+                    }
+                }
+            });
+        (
+            DMatrix::from_vec(m, self.n, l),
+            DMatrix::from_vec(3 * m, self.n, w),
+        )
     }
 
     /// `‖λ_ip x_ip‖²` (`m × n`): the squared norms of the row triplets of each column of
-    /// `W = [λ_ip x_ip]`, without forming `W`.
+    /// `W = [λ_ip x_ip]`, without forming `W`; in parallel over fixed blocks of points.
     pub fn triplet_norms(&self, depths: &DMatrix<f64>) -> DMatrix<f64> {
-        let data: Vec<f64> = self
-            .stacked
-            .chunks_exact(3)
-            .zip(depths.as_slice())
-            .map(|(b, l)| l * l * (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]))
-            .collect();
-        DMatrix::from_vec(self.m, self.n, data)
+        let m = self.m;
+        let mut data = vec![0.0; m * self.n];
+        data.par_chunks_mut(m * POINT_BLOCK)
+            .zip(self.stacked.par_chunks(3 * m * POINT_BLOCK))
+            .zip(depths.as_slice().par_chunks(m * POINT_BLOCK))
+            .for_each(|((out, xb), lb)| {
+                for ((o, b), l) in out.iter_mut().zip(xb.chunks_exact(3)).zip(lb) {
+                    *o = l * l * (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
+                }
+            });
+        DMatrix::from_vec(m, self.n, data)
     }
 
     /// Reproject the cameras `P_i` and points `X_p` (in the frame of `x`): the depths

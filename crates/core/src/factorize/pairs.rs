@@ -253,7 +253,7 @@ pub fn fundamental_to_standardized(
 /// refer to, `λ_ip x'_ip = T_i P_i X_p`.
 pub fn standardized_points(pixels: &[Vec<Vec2>], transforms: &[ImageTransform]) -> Vec<Vec<Vec3>> {
     pixels
-        .iter()
+        .par_iter()
         .zip(transforms)
         .map(|(view, t)| {
             view.iter()

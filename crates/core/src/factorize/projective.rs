@@ -333,9 +333,12 @@ fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factori
     let m = x.len();
     let n = x.first().map_or(0, |v| v.len());
     check_input(x, opts)?;
+    // In parallel over the views; the first failing view (in view order) is reported.
     let transforms: Vec<ImageTransform> = x
-        .iter()
+        .par_iter()
         .map(|xi| transform_for(opts.standardization, xi.iter().copied()))
+        .collect::<Vec<_>>()
+        .into_iter()
         .collect::<Result<_>>()?;
     let unit = opts.standardization == Standardization::TriggsUnitBox;
     // T x, as the depth chain uses them; Triggs' scheme then works with T x / ‖T x‖.

@@ -585,18 +585,26 @@ fn column_residual_sq(w: &[f64], p: &[f64], x: [f64; 4]) -> f64 {
     let (p0, rest) = p.split_at(rows);
     let (p1, rest) = rest.split_at(rows);
     let (p2, p3) = rest.split_at(rows);
-    let entry = |r: usize| {
-        let d = w[r] - p0[r] * x[0] - p1[r] * x[1] - p2[r] * x[2] - p3[r] * x[3];
-        d * d
+    let entry = |w: f64, a: f64, b: f64, c: f64, d: f64| {
+        let r = w - a * x[0] - b * x[1] - c * x[2] - d * x[3];
+        r * r
     };
     let mut acc = [0.0; 4];
-    let full = rows - rows % 4;
-    for r in (0..full).step_by(4) {
-        for (l, a) in acc.iter_mut().enumerate() {
-            *a += entry(r + l);
+    for ((((wc, a), b), c), d) in w
+        .chunks_exact(4)
+        .zip(p0.chunks_exact(4))
+        .zip(p1.chunks_exact(4))
+        .zip(p2.chunks_exact(4))
+        .zip(p3.chunks_exact(4))
+    {
+        for (l, s) in acc.iter_mut().enumerate() {
+            *s += entry(wc[l], a[l], b[l], c[l], d[l]);
         }
     }
-    let tail: f64 = (full..rows).map(entry).sum();
+    let full = rows - rows % 4;
+    let tail: f64 = (full..rows)
+        .map(|r| entry(w[r], p0[r], p1[r], p2[r], p3[r]))
+        .sum();
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
