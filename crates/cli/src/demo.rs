@@ -32,9 +32,9 @@ pub fn run(a: Args) -> Result<(), Failure> {
         opts.sigma,
         opts.seed
     );
-    println!("stages: true-camera tensors vs tracks -> DLT resection -> linear triangulation -> RQ decomposition");
+    println!("stages: true-camera tensors vs tracks -> projective factorization of the tracks (one-shot, 10 iterations) -> DLT resection -> linear triangulation -> RQ decomposition");
     for (name, value) in &run.figures {
-        println!("  {name:<28} {value:>12.6}");
+        println!("  {name:<40} {value:>12.6}");
     }
     if let Some(dir) = &a.output {
         let truth = run.scene.truth();

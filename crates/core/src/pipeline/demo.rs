@@ -1,13 +1,16 @@
 //! The embedded demonstration: a seeded synthetic scene through the stages that exist.
 //!
 //! Steps: generate the scene (protocol B, circular motion); check the noisy tracks against the
-//! matching tensors of the true cameras (epipolar distances, trifocal transfer); resect every
+//! matching tensors of the true cameras (epipolar distances, trifocal transfer); reconstruct
+//! the scene projectively from the tracks alone by projective factorization (Sturm–Triggs,
+//! one-shot and iterated) and score it after a projective alignment to the truth; resect every
 //! camera by DLT from the true points; triangulate every track from the resected cameras;
 //! decompose the cameras to `K, R, t`; score the result against the statistical floor and the
 //! ground truth.
 
 use crate::camera::decompose;
 use crate::error::Result;
+use crate::factorize::{factorize_tracks, FactorizeOptions};
 use crate::geom::{dehom, hom, Vec2};
 use crate::metrics::{self, Alignment};
 use crate::reconstruction::{Frame, Reconstruction, ViewCamera};
@@ -107,6 +110,22 @@ pub fn demo(opts: &DemoOptions) -> Result<DemoRun> {
         (t2 / tcount.max(1) as f64).sqrt(),
     ));
 
+    // Projective reconstruction from the tracks alone: factorization, one-shot and iterated.
+    let truth: Vec<_> = scene.points.iter().map(|p| Some(*p)).collect();
+    for (label, iterations) in [("factorization", 0), ("factorization_iterated", 10)] {
+        let f = factorize_tracks(
+            tracks,
+            &FactorizeOptions {
+                iterations,
+                ..FactorizeOptions::default()
+            },
+        )?;
+        let points: Vec<_> = f.points.iter().map(|x| Some(*x)).collect();
+        let cmp = metrics::compare_points(&points, &truth, Alignment::Projective)?;
+        figures.push((format!("{label}_cost_px"), f.info.normalized_cost_px));
+        figures.push((format!("{label}_error_3d_percent"), cmp.error_3d_percent));
+    }
+
     // Resection from the true points, then triangulation from the resected cameras.
     let mut cameras = Vec::with_capacity(m);
     for i in 0..m {
@@ -138,7 +157,6 @@ pub fn demo(opts: &DemoOptions) -> Result<DemoRun> {
         d,
         metrics::projective_measurements(stats.observations),
     );
-    let truth: Vec<_> = scene.points.iter().map(|p| Some(*p)).collect();
     let cmp = metrics::compare_points(&rec.points, &truth, Alignment::Similarity)?;
     let focal_err = cameras
         .iter()
@@ -173,6 +191,16 @@ mod tests {
         let ratio = get("normalized_cost_px") / get("ml_floor_px");
         assert!(ratio > 0.9 && ratio < 1.1, "cost / floor = {ratio}");
         assert!(get("error_3d_percent") < 1.0);
+        // The projective reconstruction from the tracks alone fits them near the floor too
+        // (it has the projective freedom the metric one lacks), and iterating does not hurt.
+        let once = get("factorization_cost_px") / get("ml_floor_px");
+        let iterated = get("factorization_iterated_cost_px") / get("ml_floor_px");
+        assert!(
+            once > 0.8 && once < 1.3,
+            "factorization cost / floor = {once}"
+        );
+        assert!(iterated <= once * (1.0 + 1e-9), "{iterated} vs {once}");
+        assert!(get("factorization_error_3d_percent") < 1.0);
         assert_eq!(run.reconstruction.points.iter().flatten().count(), 40);
     }
 }
