@@ -88,10 +88,12 @@ pub const DEFAULT_OVERSAMPLING: usize = 4;
 /// The SVD costs about `c_svd · 3m · n · min(3m, n)` and the subspace method about
 /// `c_mul · (2q + 2) · 3m · n · k` (`k = 8`, `q = 2` by default): the subspace method wins
 /// once `min(3m, n)` exceeds a small multiple of `(2q + 2) k`. Measured with
-/// `benches/factorize.rs` (medians on a loaded 2-core machine): at `min(3m, n) = 30` the two
-/// tie (30×1000: 10.5 ms each) or the SVD is at most 2× slower; at 100–300 the subspace
-/// method is 5–11× faster (120×1000: 55 vs 12.7 ms; 300×1000: 278 vs 25.6 ms). Near the
-/// crossover the exact, optimal SVD is preferred.
+/// `benches/factorize.rs` (criterion medians, 2 cores): at `min(3m, n) = 30` the SVD is
+/// 2.5–3.6× slower (30×100: 200 vs 56 µs; 30×1000: 0.94 vs 0.37 ms; 30×10000: 10.2 vs
+/// 3.9 ms); at 100–300 the subspace method is 12–28× faster (120×1000: 6.7 vs 0.56 ms;
+/// 300×1000: 32 vs 1.15 ms). Near the crossover the exact, optimal SVD is still preferred,
+/// at a price of at most about 6 ms (30×10000): there the subspace method's two power
+/// iterations fall short of [`SUBSPACE_TOLERANCE`] when `σ4/σ5` is small (forward motion).
 pub const AUTO_SVD_MAX_MIN_DIM: usize = 48;
 
 /// Seed of the subspace method's Gaussian start block (fixed, so results are reproducible).
