@@ -1071,9 +1071,37 @@ fn reconstruct_views_and_lines_errors() {
         err.contains("of views 0-4") && err.contains("--complete-only"),
         "{err}"
     );
-    // Incomplete line tracks: the same, for lines.
-    let (code, err) = run(&["--views", "0-4"], Some(&house));
-    assert_eq!(code, Some(3), "{err}");
+    // Points complete in views 0-4 but some line tracks not: exit 3 for the lines.
+    let corners = mvg::io::read_vgg(&house).unwrap();
+    let keep: Vec<usize> = (0..corners.tracks())
+        .filter(|&j| (0..5).all(|i| corners.get(i, j).is_some()))
+        .collect();
+    let mut complete = mvg::Tracks::new(10, keep.len());
+    for (k, &j) in keep.iter().enumerate() {
+        for i in 0..10 {
+            if let Some(p) = corners.get(i, j) {
+                complete.set(i, k, p);
+            }
+        }
+    }
+    let csv = dir.path().join("complete.csv");
+    mvg::io::write_tracks_csv(&csv, &complete).unwrap();
+    let out = mvg()
+        .arg("reconstruct")
+        .arg(&csv)
+        .args(["--frame", "projective", "--views", "0-4", "--lines"])
+        .arg(&house)
+        .arg("--output")
+        .arg(&rec)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("4 of 30 line tracks are not seen") && err.contains("--complete-only"),
+        "{err}"
+    );
+    assert!(!rec.exists());
     // A folder without line matches: exit 2 naming it.
     let empty = dir.path().join("nolines");
     std::fs::create_dir(&empty).unwrap();

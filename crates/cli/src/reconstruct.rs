@@ -58,7 +58,7 @@ pub struct Args {
     /// How the views are chained for depth recovery.
     #[arg(long, default_value = "serial", value_parser = ["serial", "parallel", "tree"])]
     chain: String,
-    /// The key view of the parallel chain.
+    /// The key view of the parallel chain (a view number of the input, among --views).
     #[arg(long, default_value_t = 0)]
     key: usize,
     /// Re-solve the depths jointly from all candidate view pairs (scale-consistent links).
@@ -258,10 +258,21 @@ pub fn run(a: Args) -> Result<(), Failure> {
         iterations: a.iterations,
         ..FactorizeOptions::default()
     };
+    // The key view is named in the input's numbering; the factorization counts the used views.
+    let key = if a.chain == "parallel" {
+        views.iter().position(|&v| v == a.key).ok_or_else(|| {
+            Failure::usage(format!(
+                "--key {}: the key view of the parallel chain must be one of the used views",
+                a.key
+            ))
+        })?
+    } else {
+        0
+    };
     FactorizeNames {
         standardization: &a.standardization,
         chain: &a.chain,
-        key: a.key,
+        key,
         start: &a.start,
         balancing: &a.balancing,
         rank4: &a.rank4,

@@ -1,9 +1,10 @@
-//! The result of a reconstruction: cameras per view, points per track, and summary statistics.
+//! The result of a reconstruction: cameras per view, points per track, lines per line track,
+//! and summary statistics.
 //!
 //! Cameras map homogeneous world points to the input's pixel coordinates, `λ (u, v, 1)ᵀ = P X`.
 //! Views, tracks and line tracks keep the input's 0-based numbering; an entry is `None` where
-//! that view or track was not reconstructed. The JSON form (`mvg.reconstruction`, version 1) is read and
-//! written by [`crate::io::reconstruction`].
+//! that view, track or line was not reconstructed. The JSON form (`mvg.reconstruction`,
+//! version 1) is read and written by [`crate::io::reconstruction`].
 
 use crate::camera::MetricCamera;
 use crate::geom::{Mat34, Vec4};

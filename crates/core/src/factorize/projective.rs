@@ -319,13 +319,11 @@ pub fn factorize_tracks(tracks: &Tracks, opts: &FactorizeOptions) -> Result<Fact
 /// (degenerate). Weak results (σ4/σ5 below [`RANK_GAP_WARNING`], transfers at an epipole,
 /// negative depths) are flagged in `info.warnings`.
 pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorization> {
-    // One hand-over to the worker pool for the whole call. Its dozen parallel passes then
-    // split their work on a worker's own queue; from outside the pool each pass would be
-    // injected and waited for, two thread switches apiece.
-    if rayon::current_thread_index().is_none() {
-        return rayon::scope(|_| factorize_in_pool(x, opts));
-    }
-    factorize_in_pool(x, opts)
+    // One hand-over to the worker pool for the whole call (a scope runs on a worker thread,
+    // in place when called from one). Its dozen parallel passes then split their work on a
+    // worker's own queue; from outside the pool each pass would be injected and waited for,
+    // two thread switches apiece.
+    rayon::scope(|_| factorize_in_pool(x, opts))
 }
 
 /// [`factorize`], on a thread of the pool.

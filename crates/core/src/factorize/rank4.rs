@@ -86,8 +86,9 @@ pub const DEFAULT_OVERSAMPLING: usize = 4;
 /// above it.
 ///
 /// The SVD costs about `c_svd · 3m · n · min(3m, n)` and the subspace method about
-/// `c_mul · (2q + 2) · 3m · n · k` (`k = 8`, `q = 2` by default): the subspace method wins
-/// once `min(3m, n)` exceeds a small multiple of `(2q + 2) k`. Measured with
+/// `c_mul · (2q + 2) · 3m · n · k` (`k = 8`, `q = 2` by default), and faer's products are
+/// fast enough that the subspace method is already the faster at 30. The threshold is an
+/// accuracy choice made at a known cost. Measured with
 /// `benches/factorize.rs` (criterion medians, 2 cores): at `min(3m, n) = 30` the SVD is
 /// 2.5–3.6× slower (30×100: 200 vs 56 µs; 30×1000: 0.94 vs 0.37 ms; 30×10000: 10.2 vs
 /// 3.9 ms); at 100–300 the subspace method is 12–28× faster (120×1000: 6.7 vs 0.56 ms;

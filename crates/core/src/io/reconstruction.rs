@@ -13,8 +13,9 @@
 //!   "stats": { "observations": V, "normalized_cost_px": c, "rms_point_px": r, ... }
 //! }
 //! ```
-//! A 3D line is stored as two homogeneous points spanning it. `line_tracks` and `lines` are
-//! written only when the reconstruction has line tracks; a file without them has none.
+//! A 3D line is stored as two homogeneous points spanning it. `line_tracks` is written only
+//! when the reconstruction has line tracks and `lines` only when some line was
+//! reconstructed; a file without them has none.
 //! Matrices are lists of rows. `P` maps homogeneous world points to the input's pixel
 //! coordinates, `λ (u, v, 1)ᵀ = P X`; views and tracks keep the input's 0-based numbering, and a
 //! view or track that was not reconstructed has no entry (it is `None` in [`Reconstruction`]).
