@@ -7,8 +7,7 @@
 
 use crate::Failure;
 use mvg::factorize::{
-    factorize_tracks, factorize_with_lines, lines::LineConditioning, FactorizeNames,
-    FactorizeOptions, LineFactorization,
+    factorize_tracks, factorize_with_lines, FactorizeNames, FactorizeOptions, LineFactorization,
 };
 use mvg::geom::Vec2;
 use mvg::io::{read_tracks, read_vgg_lines, write_reconstruction, LineTracks, TrackFormat};
@@ -164,9 +163,7 @@ fn factorize_block(
     lines: &[usize],
     opts: &FactorizeOptions,
 ) -> mvg::Result<LineFactorization> {
-    let points: Vec<Vec<Vec2>> = (0..work.views())
-        .map(|a| work.view_observations(a).map(|(_, p)| p).collect())
-        .collect();
+    let points = work.complete_views()?;
     let segments: Vec<Vec<[Vec2; 2]>> = views
         .iter()
         .map(|&i| lines.iter().filter_map(|&l| tracks.segment(i, l)).collect())
@@ -386,12 +383,14 @@ fn solve_with_lines(
 ) -> Result<Solved, Failure> {
     let f = factorize_block(work, views, tracks, kept_lines, opts)?;
     // Flagged lines and links in the input's numbering.
-    let flagged: Vec<serde_json::Value> = f
-        .flagged
+    let reasons: Vec<(usize, String)> = f
+        .flagged_reasons(Some(views))
+        .into_iter()
+        .map(|(q, why)| (kept_lines[q], why))
+        .collect();
+    let flagged: Vec<serde_json::Value> = reasons
         .iter()
-        .map(|(q, c)| {
-            serde_json::json!({"line": kept_lines[*q], "reason": flagged_reason(c, views)})
-        })
+        .map(|(l, why)| serde_json::json!({"line": l, "reason": why}))
         .collect();
     let links: Vec<[usize; 2]> = f.links.iter().map(|&(p, c)| [views[p], views[c]]).collect();
     let mut stats = BTreeMap::new();
@@ -412,13 +411,11 @@ fn solve_with_lines(
         "mean 2D point error {:.6} px, mean line error {:.6} px (segment ends to reprojected lines)",
         f.point_error_px, f.line_error_px
     ));
-    summary.extend(f.flagged.iter().map(|(q, c)| {
-        format!(
-            "warning: line {}: {}",
-            kept_lines[*q],
-            flagged_reason(c, views)
-        )
-    }));
+    summary.extend(
+        reasons
+            .iter()
+            .map(|(l, why)| format!("warning: line {l}: {why}")),
+    );
     Ok(Solved {
         cameras: f.cameras,
         points: f.points,
@@ -426,11 +423,4 @@ fn solve_with_lines(
         stats,
         summary,
     })
-}
-
-/// Why a line was flagged, naming the input's views.
-fn flagged_reason(c: &LineConditioning, views: &[usize]) -> String {
-    c.renumbered(views)
-        .reason()
-        .unwrap_or_else(|| "near an epipolar plane".to_string())
 }

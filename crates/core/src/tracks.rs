@@ -141,6 +141,30 @@ impl Tracks {
         self.obs.iter().all(|o| o.is_some())
     }
 
+    /// Complete tracks as `x[i][p]`, the point of track `p` in view `i`, as the factorizations
+    /// take them.
+    ///
+    /// Errors: a track not seen in some view (invalid input naming the first, view by view;
+    /// incomplete tracks need a missing-data method).
+    pub fn complete_views(&self) -> Result<Vec<Vec<Vec2>>> {
+        (0..self.views)
+            .map(|i| {
+                (0..self.tracks)
+                    .map(|p| {
+                        self.get(i, p).ok_or_else(|| {
+                            MvgError::argument(
+                                "tracks",
+                                format!(
+                                    "track {p} is not seen in view {i}: factorization needs complete tracks (drop incomplete tracks or use a missing-data method)"
+                                ),
+                            )
+                        })
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
     /// The observations of one view as `(track, point)` pairs, in track order.
     pub fn view_observations(&self, view: usize) -> impl Iterator<Item = (usize, Vec2)> + '_ {
         (0..self.tracks).filter_map(move |j| self.get(view, j).map(|p| (j, p)))

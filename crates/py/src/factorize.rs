@@ -5,7 +5,6 @@ use crate::convert::{array, read, rows, Arr, ArrayIn, OrPy};
 use mvg_core::factorize::{factorize_with_lines, FactorizeInfo, FactorizeNames, FactorizeOptions};
 use mvg_core::geom::Vec2;
 use mvg_core::tracks::complete_views_from_dense;
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -143,16 +142,7 @@ pub fn factorize_lines<'py>(
     let (m, n) = (tracks.views(), tracks.tracks());
     let (shape, seg) = read("segments", &segments, &[Some(m), None, Some(4)], false)?;
     let nl = shape[1];
-    let mut pts = vec![Vec::with_capacity(n); m];
-    for (i, v) in pts.iter_mut().enumerate() {
-        for p in 0..n {
-            v.push(tracks.get(i, p).ok_or_else(|| {
-                PyValueError::new_err(format!(
-                    "x: track {p} is not seen in view {i}: factorization needs complete tracks"
-                ))
-            })?);
-        }
-    }
+    let pts = tracks.complete_views().or_py()?;
     let segs: Vec<Vec<[Vec2; 2]>> = (0..m)
         .map(|i| {
             (0..nl)
@@ -192,11 +182,7 @@ pub fn factorize_lines<'py>(
     let d = PyDict::new(py);
     d.set_item("point_error_px", f.point_error_px)?;
     d.set_item("line_error_px", f.line_error_px)?;
-    let flagged: Vec<(usize, String)> = f
-        .flagged
-        .iter()
-        .map(|(l, c)| (*l, flagged_reason(c)))
-        .collect();
+    let flagged = f.flagged_reasons(None);
     d.set_item("flagged", PyList::new(py, &flagged)?)?;
     d.set_item("links", PyList::new(py, &f.links)?)?;
     d.set_item("factorizations", f.factorizations)?;
@@ -206,10 +192,4 @@ pub fn factorize_lines<'py>(
         array(py, &[nl, 2, 4], ls),
         d,
     ))
-}
-
-/// The words for a flagged line (every flagged line has a reason).
-fn flagged_reason(c: &mvg_core::factorize::lines::LineConditioning) -> String {
-    c.reason()
-        .unwrap_or_else(|| "near an epipolar plane".to_string())
 }

@@ -43,6 +43,25 @@ fn metric_parts(rec: &Reconstruction) -> Option<Vec<Option<MetricCamera>>> {
     })
 }
 
+/// The rows of `width` numbers of `data`: `None` for an all-NaN row (not reconstructed); a
+/// row partly NaN or infinite is an error naming it (`what {k}`).
+fn entries<'a>(data: &'a [f64], width: usize, what: &str) -> PyResult<Vec<Option<&'a [f64]>>> {
+    data.chunks(width)
+        .enumerate()
+        .map(|(k, c)| {
+            if c.iter().all(|v| v.is_nan()) {
+                Ok(None)
+            } else if c.iter().any(|v| !v.is_finite()) {
+                Err(PyValueError::new_err(format!(
+                    "{what} {k} is partly NaN or infinite"
+                )))
+            } else {
+                Ok(Some(c))
+            }
+        })
+        .collect()
+}
+
 #[pymethods]
 impl PyReconstruction {
     /// Build from arrays. Passing `K (m, 3, 3)`, `R (m, 3, 3)` and `t (m, 3)` makes a metric
@@ -115,42 +134,25 @@ impl PyReconstruction {
             };
             cameras.push(Some(ViewCamera { p, metric }));
         }
-        let points = xd
-            .chunks(4)
-            .enumerate()
-            .map(|(j, c)| {
-                if c.iter().all(|v| v.is_nan()) {
-                    Ok(None)
-                } else if c.iter().any(|v| !v.is_finite()) {
-                    Err(PyValueError::new_err(format!(
-                        "X: row {j} is partly NaN or infinite"
-                    )))
-                } else {
-                    Ok(Some(Vec4::new(c[0], c[1], c[2], c[3])))
-                }
-            })
-            .collect::<PyResult<Vec<_>>>()?;
+        let points = entries(&xd, 4, "X: row")?
+            .into_iter()
+            .map(|c| c.map(|c| Vec4::new(c[0], c[1], c[2], c[3])))
+            .collect();
         let lines = match L {
             None => Vec::new(),
             Some(l) => {
                 let (_, ld) = read("L", &l, &[None, Some(2), Some(4)], true)?;
-                ld.chunks(8)
-                    .enumerate()
-                    .map(|(k, c)| {
-                        if c.iter().all(|v| v.is_nan()) {
-                            Ok(None)
-                        } else if c.iter().any(|v| !v.is_finite()) {
-                            Err(PyValueError::new_err(format!(
-                                "L: line {k} is partly NaN or infinite"
-                            )))
-                        } else {
-                            Ok(Some([
+                entries(&ld, 8, "L: line")?
+                    .into_iter()
+                    .map(|c| {
+                        c.map(|c| {
+                            [
                                 Vec4::new(c[0], c[1], c[2], c[3]),
                                 Vec4::new(c[4], c[5], c[6], c[7]),
-                            ]))
-                        }
+                            ]
+                        })
                     })
-                    .collect::<PyResult<Vec<_>>>()?
+                    .collect()
             }
         };
         let stats = match stats {

@@ -567,7 +567,10 @@ fn factorize_once(
     warnings: &mut Vec<String>,
 ) -> Result<(DMatrix<f64>, Rank4)> {
     let (w_depths, w, report) = match opts.balancing {
-        Balancing::None => (lambda.clone(), obs.measurement(lambda), None),
+        Balancing::None => {
+            let (l, w) = obs.balanced_measurement(lambda, None);
+            (l, w, None)
+        }
         Balancing::Depths => {
             let mut l = lambda.clone();
             let report = balance_depths(&mut l, &opts.balance)?;

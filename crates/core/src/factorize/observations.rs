@@ -261,11 +261,24 @@ impl Observations {
                 ));
             }
         }
-        // Row-major camera entries, read twelve at a time.
+        // Row-major camera entries, read twelve at a time; and, when every view's error frame
+        // is a similarity, in groups of views for the kernel that works on groups.
         let rows: Vec<[f64; 12]> = cameras
             .iter()
             .map(|p| std::array::from_fn(|k| p[(k / 4, k % 4)]))
             .collect();
+        let scales: Option<Vec<f64>> = self
+            .frames
+            .iter()
+            .map(|f| match f {
+                ErrorFrame::Scaled(k) => Some(*k),
+                ErrorFrame::Mapped(_) => None,
+            })
+            .collect();
+        let groups = match scales {
+            Some(_) => lane_cameras(&rows),
+            None => Vec::new(),
+        };
         let mut depths = vec![0.0; m * n];
         let sums: Vec<BlockSums> = depths
             .par_chunks_mut(m * POINT_BLOCK)
@@ -273,14 +286,26 @@ impl Observations {
             .map(|(b, out)| {
                 let p0 = b * POINT_BLOCK;
                 let len = out.len() / m.max(1);
-                reproject_block(
-                    &self.stacked[3 * m * p0..3 * m * (p0 + len)],
-                    &points[p0..p0 + len],
-                    &rows,
-                    &self.frames,
-                    reference.map(|r| &r.as_slice()[m * p0..m * (p0 + len)]),
-                    out,
-                )
+                let stacked = &self.stacked[3 * m * p0..3 * m * (p0 + len)];
+                let reference = reference.map(|r| &r.as_slice()[m * p0..m * (p0 + len)]);
+                match &scales {
+                    Some(k) => reproject_block_similar(
+                        stacked,
+                        &points[p0..p0 + len],
+                        &groups,
+                        k,
+                        reference,
+                        out,
+                    ),
+                    None => reproject_block(
+                        stacked,
+                        &points[p0..p0 + len],
+                        &rows,
+                        &self.frames,
+                        reference,
+                        out,
+                    ),
+                }
             })
             .collect();
         let mut total = BlockSums::default();
@@ -371,6 +396,118 @@ fn reproject_block(
     s
 }
 
+/// Views per group of [`reproject_block_similar`].
+const LANES: usize = 4;
+
+/// The cameras of [`LANES`] consecutive views, entry by entry: `c[k][l]` is entry `k`
+/// (row-major) of the group's view `l`; views past the last are zero.
+type LaneCameras = [[f64; LANES]; 12];
+
+/// The camera groups of [`reproject_block_similar`] from the row-major cameras.
+fn lane_cameras(rows: &[[f64; 12]]) -> Vec<LaneCameras> {
+    rows.chunks(LANES)
+        .map(|g| std::array::from_fn(|k| std::array::from_fn(|l| g.get(l).map_or(0.0, |r| r[k]))))
+        .collect()
+}
+
+/// Per-lane partial results of [`reproject_block_similar`].
+#[derive(Default)]
+struct LaneSums {
+    sum: [f64; LANES],
+    sum_sq: [f64; LANES],
+    max: [f64; LANES],
+    infinite: usize,
+    changed: usize,
+}
+
+/// [`reproject_block`] when every view's error frame is a similarity (Hartley's and Triggs'
+/// standardizations, or none): the same depths, bit for bit, computed branch-free on fixed
+/// groups of [`LANES`] views so that the lanes run as vector operations. `cameras` holds
+/// the groups ([`lane_cameras`]), `scales` the views' pixel factors. The error sums are kept
+/// per lane and added in lane order, a fixed order (compiled for AVX2 and FMA too, chosen at
+/// run time, with the same operations).
+#[multiversion(targets("x86_64+avx2+fma"))]
+fn reproject_block_similar(
+    stacked: &[f64],
+    points: &[Vec4],
+    cameras: &[LaneCameras],
+    scales: &[f64],
+    reference: Option<&[f64]>,
+    out: &mut [f64],
+) -> BlockSums {
+    let m = scales.len();
+    let mut acc = LaneSums::default();
+    for (q, (col, xw)) in out.chunks_exact_mut(m).zip(points).enumerate() {
+        let column = &stacked[3 * m * q..3 * m * (q + 1)];
+        let x = [xw.x, xw.y, xw.z, xw.w];
+        for (g, c) in cameras.iter().enumerate() {
+            let start = g * LANES;
+            let width = LANES.min(m - start);
+            // The group's observations, coordinate by coordinate; `(0, 0, 1)` past the last.
+            let mut o = [[0.0; LANES], [0.0; LANES], [1.0; LANES]];
+            let mut k = [0.0; LANES];
+            for l in 0..width {
+                let v = start + l;
+                (o[0][l], o[1][l], o[2][l]) = (column[3 * v], column[3 * v + 1], column[3 * v + 2]);
+                k[l] = scales[v];
+            }
+            let mut d = [0.0; LANES];
+            let mut e = [0.0; LANES];
+            let mut bad = [false; LANES];
+            for l in 0..LANES {
+                let y = [
+                    c[0][l] * x[0] + c[1][l] * x[1] + c[2][l] * x[2] + c[3][l] * x[3],
+                    c[4][l] * x[0] + c[5][l] * x[1] + c[6][l] * x[2] + c[7][l] * x[3],
+                    c[8][l] * x[0] + c[9][l] * x[1] + c[10][l] * x[2] + c[11][l] * x[3],
+                ];
+                let ol = [o[0][l], o[1][l], o[2][l]];
+                let (oo, oy) = (
+                    ol[0] * ol[0] + ol[1] * ol[1] + ol[2] * ol[2],
+                    ol[0] * y[0] + ol[1] * y[1] + ol[2] * y[2],
+                );
+                let ab = y[2] * ol[2];
+                let r = 1.0 / (oo * ab);
+                let (du, dv) = (y[0] * ol[2] - ol[0] * y[2], y[1] * ol[2] - ol[1] * y[2]);
+                let err = k[l] * (du * du + dv * dv).sqrt() * (oo * r).abs();
+                let inf = at_infinity(y) | at_infinity(ol);
+                // Selects, not branches: both sides are computed.
+                let (near, far) = (oy * ab * r, oy / oo);
+                d[l] = if inf { far } else { near };
+                e[l] = if inf { 0.0 } else { err };
+                bad[l] = inf;
+            }
+            for l in 0..width {
+                col[start + l] = d[l];
+                acc.sum[l] += e[l];
+                acc.sum_sq[l] += e[l] * e[l];
+                acc.max[l] = acc.max[l].max(e[l]);
+                acc.infinite += usize::from(bad[l]);
+            }
+            if let Some(r) = reference {
+                for l in 0..width {
+                    let was = r[q * m + start + l];
+                    let kept = (d[l].signum() == was.signum()) & (d[l] != 0.0) & (was != 0.0);
+                    acc.changed += usize::from(!kept);
+                }
+            }
+        }
+    }
+    let LaneSums {
+        sum,
+        sum_sq,
+        max,
+        infinite,
+        changed,
+    } = acc;
+    BlockSums {
+        sign_changes: changed,
+        sum: (sum[0] + sum[1]) + (sum[2] + sum[3]),
+        sum_sq: (sum_sq[0] + sum_sq[1]) + (sum_sq[2] + sum_sq[3]),
+        max: max[0].max(max[1]).max(max[2].max(max[3])),
+        at_infinity: infinite,
+    }
+}
+
 /// The common point count of views `x[i]` (0 without views). Errors (invalid input): a view
 /// with another count, naming it.
 pub(crate) fn complete_point_count<T>(x: &[Vec<T>]) -> Result<usize> {
@@ -414,5 +551,67 @@ pub(crate) fn min_share(l: &DMatrix<f64>, rows: bool) -> (f64, usize) {
         (low / mean, at)
     } else {
         (0.0, at)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The kernel on groups of views gives the general kernel's depths bit for bit, and its
+    /// sums to rounding, for view counts on and off the group size, with reprojections at
+    /// infinity and sign changes against a reference.
+    #[test]
+    fn grouped_kernel_is_the_general_kernel() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for m in [1usize, 3, 4, 7, 50] {
+            let n = 37;
+            let mut rows: Vec<[f64; 12]> = (0..m)
+                .map(|_| std::array::from_fn(|_| rng.random_range(-1.0..1.0)))
+                .collect();
+            // A camera whose third row is zero: every point reprojects to infinity there.
+            if m > 2 {
+                rows[2][8..].iter_mut().for_each(|v| *v = 0.0);
+            }
+            let points: Vec<Vec4> = (0..n)
+                .map(|_| Vec4::from_fn(|_, _| rng.random_range(-1.0..1.0)))
+                .collect();
+            let stacked: Vec<f64> = (0..3 * m * n)
+                .map(|k| {
+                    if k % 3 == 2 {
+                        rng.random_range(0.5..1.5)
+                    } else {
+                        rng.random_range(-1.0..1.0)
+                    }
+                })
+                .collect();
+            let reference: Vec<f64> = (0..m * n).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let scales: Vec<f64> = (0..m).map(|_| rng.random_range(0.5..200.0)).collect();
+            let frames: Vec<ErrorFrame> = scales.iter().map(|k| ErrorFrame::Scaled(*k)).collect();
+            let (mut a, mut b) = (vec![0.0; m * n], vec![0.0; m * n]);
+            let general =
+                reproject_block(&stacked, &points, &rows, &frames, Some(&reference), &mut a);
+            let grouped = reproject_block_similar(
+                &stacked,
+                &points,
+                &lane_cameras(&rows),
+                &scales,
+                Some(&reference),
+                &mut b,
+            );
+            assert_eq!(a, b, "m = {m}");
+            assert_eq!(
+                (general.sign_changes, general.at_infinity, general.max),
+                (grouped.sign_changes, grouped.at_infinity, grouped.max),
+                "m = {m}"
+            );
+            assert!(general.sign_changes > 0);
+            assert_eq!(general.at_infinity, if m > 2 { n } else { 0 });
+            for (x, y) in [(general.sum, grouped.sum), (general.sum_sq, grouped.sum_sq)] {
+                assert!((x - y).abs() <= 1e-12 * x.abs(), "m = {m}: {x} vs {y}");
+            }
+        }
     }
 }

@@ -290,24 +290,7 @@ impl Factorization {
 /// Errors: a missing observation (invalid input naming the view and track; incomplete tracks
 /// need the missing-data factorization) and the errors of [`factorize`].
 pub fn factorize_tracks(tracks: &Tracks, opts: &FactorizeOptions) -> Result<Factorization> {
-    let (m, n) = (tracks.views(), tracks.tracks());
-    let mut x = vec![Vec::with_capacity(n); m];
-    for (i, xi) in x.iter_mut().enumerate() {
-        for p in 0..n {
-            match tracks.get(i, p) {
-                Some(v) => xi.push(v),
-                None => {
-                    return Err(MvgError::argument(
-                        "tracks",
-                        format!(
-                            "track {p} is not seen in view {i}: factorization needs complete tracks (drop incomplete tracks or use a missing-data method)"
-                        ),
-                    ))
-                }
-            }
-        }
-    }
-    factorize(&x, opts)
+    factorize(&tracks.complete_views()?, opts)
 }
 
 /// Projective factorization of `x[i][p]`, the pixel observation of point `p` in view `i`

@@ -52,6 +52,23 @@ pub struct LineFactorization {
     pub factorizations: usize,
 }
 
+impl LineFactorization {
+    /// `(line, why)` for each flagged line, in words; with `views`, view `k` of the input of
+    /// [`factorize_with_lines`] is named `views[k]` (for instance the input's view numbers
+    /// of a block of views).
+    ///
+    /// Panics if a view is out of range of `views`.
+    pub fn flagged_reasons(&self, views: Option<&[usize]>) -> Vec<(usize, String)> {
+        self.flagged
+            .iter()
+            .filter_map(|(l, c)| {
+                let c = views.map_or(*c, |v| c.renumbered(v));
+                c.reason().map(|why| (*l, why))
+            })
+            .collect()
+    }
+}
+
 /// Factorize complete point tracks `points[i][p]` and complete line tracks
 /// `segments[i][l]` (two pixel end points of line `l` in view `i`) jointly.
 ///
