@@ -107,8 +107,7 @@ pub fn hartley_of(pts: &[Vec2]) -> Result<ImageTransform> {
     if pts.is_empty() {
         return Err(no_points("image points"));
     }
-    let c = pts.iter().fold(Vec2::zeros(), |a, p| a + p) / pts.len() as f64;
-    let mean = pts.iter().map(|p| (p - c).norm()).sum::<f64>() / pts.len() as f64;
+    let (c, mean) = centroid_and_mean_distance(pts);
     if !(mean > 0.0 && mean.is_finite()) {
         return Err(no_points("image points"));
     }
@@ -116,6 +115,37 @@ pub fn hartley_of(pts: &[Vec2]) -> Result<ImageTransform> {
         std::f64::consts::SQRT_2 / mean,
         c,
     ))
+}
+
+/// The centroid `c` of `pts` (not empty) and their mean distance from it, each sum kept in four
+/// partial sums added in a fixed order, so that the loops vectorize and the result depends on
+/// the points alone (compiled for AVX2 too, chosen at run time, with the same operations).
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+fn centroid_and_mean_distance(pts: &[Vec2]) -> (Vec2, f64) {
+    let n = pts.len() as f64;
+    let quads = pts.chunks_exact(4);
+    let tail = quads.remainder();
+    let (mut sx, mut sy) = ([0.0; 4], [0.0; 4]);
+    for q in quads.clone() {
+        for l in 0..4 {
+            sx[l] += q[l].x;
+            sy[l] += q[l].y;
+        }
+    }
+    let (tx, ty) = tail.iter().fold((0.0, 0.0), |(x, y), p| (x + p.x, y + p.y));
+    let c = Vec2::new(
+        ((sx[0] + sx[1]) + (sx[2] + sx[3]) + tx) / n,
+        ((sy[0] + sy[1]) + (sy[2] + sy[3]) + ty) / n,
+    );
+    let distance = |p: &Vec2| ((p.x - c.x) * (p.x - c.x) + (p.y - c.y) * (p.y - c.y)).sqrt();
+    let mut sd = [0.0; 4];
+    for q in quads {
+        for l in 0..4 {
+            sd[l] += distance(&q[l]);
+        }
+    }
+    let td: f64 = tail.iter().map(distance).sum();
+    (c, ((sd[0] + sd[1]) + (sd[2] + sd[3]) + td) / n)
 }
 
 /// Triggs standardization: the bounding box of the points, scaled isotropically into `[−1, 1]²`
@@ -236,6 +266,21 @@ pub fn hartley_3d<I: IntoIterator<Item = Vector3<f64>>>(points: I) -> Result<Wor
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn lane_sums_agree_with_the_plain_sums() {
+        // Counts on and off a multiple of the four lanes, far from the origin.
+        for n in 1..=11usize {
+            let pts: Vec<Vec2> = (0..n)
+                .map(|k| Vec2::new(500.0 + (k as f64 * 1.7).sin() * 90.0, 300.0 + k as f64))
+                .collect();
+            let c = pts.iter().fold(Vec2::zeros(), |a, p| a + p) / n as f64;
+            let mean = pts.iter().map(|p| (p - c).norm()).sum::<f64>() / n as f64;
+            let (c2, mean2) = centroid_and_mean_distance(&pts);
+            assert!((c2 - c).norm() <= 1e-12 * c.norm(), "n = {n}");
+            assert!((mean2 - mean).abs() <= 1e-12 * mean.max(1.0), "n = {n}");
+        }
+    }
 
     #[test]
     fn hartley_centres_and_scales() {
