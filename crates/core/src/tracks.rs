@@ -217,10 +217,15 @@ pub fn complete_views_from_dense(
     let mut out = Vec::with_capacity(views);
     for i in 0..views {
         let row = &data[2 * i * tracks..2 * (i + 1) * tracks];
-        if let Some(j) = row
-            .chunks_exact(2)
-            .position(|v| !(v[0].is_finite() && v[1].is_finite()))
-        {
+        // A branch-free pass first (it vectorizes); the bad entry is looked for only then.
+        let finite = row.iter().fold(true, |ok, v| ok & v.is_finite());
+        let bad = if finite {
+            None
+        } else {
+            row.chunks_exact(2)
+                .position(|v| !(v[0].is_finite() && v[1].is_finite()))
+        };
+        if let Some(j) = bad {
             let (u, v) = (row[2 * j], row[2 * j + 1]);
             let what = if u.is_nan() && v.is_nan() {
                 format!(

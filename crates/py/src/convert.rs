@@ -9,6 +9,7 @@ use numpy::ndarray::{ArrayD, IxDyn};
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayDyn, PyArrayLikeDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
+use std::borrow::Cow;
 
 pyo3::create_exception!(
     mvg,
@@ -52,6 +53,17 @@ pub fn read(
     shape: &[Option<usize>],
     allow_nan: bool,
 ) -> PyResult<(Vec<usize>, Vec<f64>)> {
+    read_borrowed(name, a, shape, allow_nan).map(|(s, d)| (s, d.into_owned()))
+}
+
+/// [`read`], borrowing the data of a C-contiguous array (the usual case) instead of copying
+/// it.
+pub fn read_borrowed<'a>(
+    name: &str,
+    a: &'a ArrayIn<'_>,
+    shape: &[Option<usize>],
+    allow_nan: bool,
+) -> PyResult<(Vec<usize>, Cow<'a, [f64]>)> {
     let got = a.shape().to_vec();
     let ok = got.len() == shape.len()
         && got
@@ -69,22 +81,21 @@ pub fn read(
             got
         )));
     }
-    // A C-contiguous array (the usual case) is copied in one go; any other layout —
-    // Fortran order, whose flat slice is column-major, or strided views — element by
-    // element in logical (row-major) order.
+    // A C-contiguous array is read in place; any other layout — Fortran order, whose flat
+    // slice is column-major, or strided views — is copied element by element in logical
+    // (row-major) order.
     let flat = if a.is_c_contiguous() {
         a.as_slice().ok()
     } else {
         None
     };
-    let data: Vec<f64> = match flat {
-        Some(flat) => flat.to_vec(),
-        None => a.as_array().iter().copied().collect(),
+    let data: Cow<'a, [f64]> = match flat {
+        Some(flat) => Cow::Borrowed(flat),
+        None => Cow::Owned(a.as_array().iter().copied().collect()),
     };
-    // `0·v` is 0 for finite v and NaN for NaN or ±∞, so one cheap pass shows whether any
-    // value is not finite; only then is each value examined (NaN may be allowed).
-    let probe: f64 = data.iter().map(|v| 0.0 * v).sum();
-    if probe == 0.0 {
+    // One branch-free pass (it vectorizes) shows whether any value is not finite; only then
+    // is each value examined (NaN may be allowed).
+    if data.iter().fold(true, |ok, v| ok & v.is_finite()) {
         return Ok((got, data));
     }
     if let Some(bad) = data.iter().position(|v| {
