@@ -24,6 +24,7 @@ use crate::error::{MvgError, Result};
 use crate::linalg::dot;
 use multiversion::multiversion;
 use nalgebra::DMatrix;
+use rayon::prelude::*;
 
 /// Which balancing to apply before factorizing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -168,10 +169,54 @@ pub fn balance_scales(
     })
 }
 
-/// The sweeps of [`balance_scales`] on the squared factors `(r², c²)`, in place (compiled
-/// for AVX2 too, chosen at run time; every sum has a fixed order, so the result does not
-/// depend on the instruction set).
+/// Columns per part of a sweep: the parts run in parallel and their row sums are added in
+/// part order (fixed by the column count alone, so the result does not depend on the number of
+/// threads).
+const SWEEP_PART: usize = 256;
+
+/// What one part of a sweep found: its partial row sums under the new column factors, the
+/// extreme factors, and its first zero column.
+struct PartSweep {
+    row_sums: Vec<f64>,
+    low: f64,
+    high: f64,
+    zero: Option<usize>,
+}
+
+/// One part of a sweep: the new column factors `c²` of the columns `ns` (column-major, each
+/// `r2.len()` long), and their contribution to the row sums (compiled for AVX2 too, chosen at
+/// run time; every sum has a fixed order, so the result does not depend on the instruction
+/// set).
 #[multiversion(targets("x86_64+avx2+fma"))]
+fn sweep_part(ns: &[f64], c2: &mut [f64], r2: &[f64], col_target: f64) -> PartSweep {
+    let rows = r2.len();
+    let mut part = PartSweep {
+        row_sums: vec![0.0; rows],
+        low: f64::INFINITY,
+        high: 0.0,
+        zero: None,
+    };
+    for (b, (c, col)) in c2.iter_mut().zip(ns.chunks_exact(rows)).enumerate() {
+        let sq = *c * dot(col, r2);
+        if sq <= 0.0 {
+            part.zero = part.zero.or(Some(b));
+            continue;
+        }
+        let f2 = col_target / sq;
+        (part.low, part.high) = (part.low.min(f2), part.high.max(f2));
+        *c *= f2;
+        let c = *c;
+        part.row_sums
+            .iter_mut()
+            .zip(col)
+            .for_each(|(acc, n)| *acc += n * c);
+    }
+    part
+}
+
+/// The sweeps of [`balance_scales`] on the squared factors `(r², c²)`, in place. The column
+/// half of a sweep runs over fixed parts of [`SWEEP_PART`] columns in parallel; the row half
+/// is small and sequential.
 fn sweeps(
     ns: &[f64],
     (r2, c2): (&mut [f64], &mut [f64]),
@@ -183,27 +228,32 @@ fn sweeps(
     let rows = r2.len();
     let mut row_sums = vec![0.0; rows];
     while report.sweeps < opts.max_sweeps {
-        // |√f − 1| is largest at the extreme factors, so only those are kept.
-        let (mut low, mut high) = (f64::INFINITY, 0.0f64);
         // The norm matrix is column-major: each column block is one contiguous slice, read
         // once per sweep for its own factor and for the row sums under the new factors.
+        let r = &*r2;
+        let parts: Vec<PartSweep> = c2
+            .par_chunks_mut(SWEEP_PART)
+            .zip(ns.par_chunks(rows * SWEEP_PART))
+            .map(|(c, block)| sweep_part(block, c, r, col_target))
+            .collect();
+        // |√f − 1| is largest at the extreme factors, so only those are kept.
+        let (mut low, mut high) = (f64::INFINITY, 0.0f64);
         row_sums.iter_mut().for_each(|v| *v = 0.0);
-        for (b, (c, col)) in c2.iter_mut().zip(ns.chunks_exact(rows)).enumerate() {
-            let sq = *c * dot(col, r2);
-            if sq <= 0.0 {
+        for (k, part) in parts.iter().enumerate() {
+            if let Some(b) = part.zero {
                 return Err(MvgError::degenerate(
-                    format!("{what}: column block {b} is zero (a point with all depths zero)"),
+                    format!(
+                        "{what}: column block {} is zero (a point with all depths zero)",
+                        k * SWEEP_PART + b
+                    ),
                     "remove the point or re-estimate its depths from better-conditioned view pairs",
                 ));
             }
-            let f2 = col_target / sq;
-            (low, high) = (low.min(f2), high.max(f2));
-            *c *= f2;
-            let c = *c;
+            (low, high) = (low.min(part.low), high.max(part.high));
             row_sums
                 .iter_mut()
-                .zip(col)
-                .for_each(|(acc, n)| *acc += n * c);
+                .zip(&part.row_sums)
+                .for_each(|(acc, v)| *acc += v);
         }
         for (i, (r, sum)) in r2.iter_mut().zip(&row_sums).enumerate() {
             let sq = *r * sum;

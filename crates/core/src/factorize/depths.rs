@@ -355,7 +355,12 @@ pub(crate) fn chain_ratios(
         })
         .sum();
     let depths = DMatrix::from_vec(m, n, data);
-    if let Some(k) = depths.iter().position(|v| !v.is_finite()) {
+    // A branch-free pass first (it vectorizes); the bad depth is looked for only then.
+    let finite = depths.iter().fold(true, |ok, v| ok & v.is_finite());
+    if let Some(k) = (!finite)
+        .then(|| depths.iter().position(|v| !v.is_finite()))
+        .flatten()
+    {
         return Err(MvgError::degenerate(
             format!(
                 "the depth of point {} in view {} is not finite",

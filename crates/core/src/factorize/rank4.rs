@@ -100,6 +100,10 @@ pub const AUTO_SVD_MAX_MIN_DIM: usize = 48;
 /// Seed of the subspace method's Gaussian start block (fixed, so results are reproducible).
 pub const START_SEED: u64 = 0x5354_5249_4747_5331;
 
+/// Entries of the start block drawn from one stream of the seeded generator (the chunks are
+/// drawn in parallel).
+const START_CHUNK: usize = 2048;
+
 /// Fewest columns of `W` per part in the products with `W` and `Wᵀ`: the parts are the unit
 /// of parallel work, their number (a power of two, at most 8) fixed by `n` alone so that the
 /// summation order does not depend on the number of threads.
@@ -456,13 +460,20 @@ struct RitzTriplets {
 fn subspace_svd(w: MatRef<'_, f64>, k: usize, power_iterations: usize) -> Result<RitzTriplets> {
     let (rows, cols) = w.shape();
     let k = k.min(rows.min(cols));
-    let mut rng = ChaCha8Rng::seed_from_u64(START_SEED);
-    // Column-major fill order, so the block depends only on (n, k).
+    // Filled column-major in fixed chunks, chunk `c` from stream `c` of the seeded generator,
+    // in parallel: the block depends only on (n, k).
     let mut omega = Panel::zeros(cols, k);
     omega
         .data
-        .iter_mut()
-        .for_each(|v| *v = rng.sample(StandardNormal));
+        .par_chunks_mut(START_CHUNK)
+        .enumerate()
+        .for_each(|(c, chunk)| {
+            let mut rng = ChaCha8Rng::seed_from_u64(START_SEED);
+            rng.set_stream(c as u64);
+            chunk
+                .iter_mut()
+                .for_each(|v| *v = rng.sample(StandardNormal));
+        });
     let mut q = mul_w(w, &omega);
     gram_schmidt_qr(&mut q);
     let mut passes = 0;
