@@ -105,8 +105,7 @@ impl PairFit {
 #[multiversion(targets("x86_64+avx2+fma"))]
 fn sampson_sum(f: &Mat3, xi: &[Vec2], xj: &[Vec2]) -> f64 {
     let g: [f64; 9] = std::array::from_fn(|k| f[(k / 3, k % 3)]);
-    let mut acc = [0.0; 4];
-    for (k, (a, b)) in xi.iter().zip(xj).enumerate() {
+    let term = |a: &Vec2, b: &Vec2| {
         // l_j = F (a, 1), l_i = Fᵀ (b, 1), r = (b, 1)ᵀ F (a, 1).
         let lj = [
             g[0] * a.x + g[1] * a.y + g[2],
@@ -120,13 +119,25 @@ fn sampson_sum(f: &Mat3, xi: &[Vec2], xj: &[Vec2]) -> f64 {
         let r = b.x * lj[0] + b.y * lj[1] + lj[2];
         let d = lj[0] * lj[0] + lj[1] * lj[1] + li[0] * li[0] + li[1] * li[1];
         let r2 = r * r;
-        acc[k % 4] += if d > 0.0 {
+        // Selects rather than branches (the lanes below vectorize).
+        let zero_or_inf = if r2 == 0.0 { 0.0 } else { f64::INFINITY };
+        if d > 0.0 {
             r2 / d
-        } else if r2 == 0.0 {
-            0.0
         } else {
-            f64::INFINITY
-        };
+            zero_or_inf
+        }
+    };
+    // Correspondence k goes to partial sum k mod 4, four at a time.
+    let mut acc = [0.0; 4];
+    let (qi, qj) = (xi.chunks_exact(4), xj.chunks_exact(4));
+    let (ti, tj) = (qi.remainder(), qj.remainder());
+    for (a, b) in qi.zip(qj) {
+        for (l, s) in acc.iter_mut().enumerate() {
+            *s += term(&a[l], &b[l]);
+        }
+    }
+    for (l, (a, b)) in ti.iter().zip(tj).enumerate() {
+        acc[l] += term(a, b);
     }
     (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
