@@ -140,7 +140,14 @@ pub fn balance_scales(
         return Err(MvgError::argument(what, "nothing to balance"));
     }
     let ns = norms.as_slice();
-    if let Some(k) = ns.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+    // A branch-free pass first (it vectorizes); the bad block is looked for only then.
+    let valid = ns
+        .iter()
+        .fold(true, |ok, v| ok & (v.is_finite() & (*v >= 0.0)));
+    if let Some(k) = (!valid)
+        .then(|| ns.iter().position(|v| !(v.is_finite() && *v >= 0.0)))
+        .flatten()
+    {
         return Err(MvgError::argument(
             what,
             format!("block ({}, {}) is not finite", k % rows, k / rows),
