@@ -1064,6 +1064,14 @@ fn reconstruct_views_and_lines_errors() {
     let (code, err) = run(&["--views", "1,x"], None);
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("\"x\" is not a view number"), "{err}");
+    // A failure inside the factorization of a selection says how its views are numbered
+    // (views 0 and 9 share only 7 complete tracks, too few for the 8-point F).
+    let (code, err) = run(&["--views", "0,9", "--complete-only"], None);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("got 7") && err.contains("in the order of --views") && err.contains("[0, 9]"),
+        "{err}"
+    );
     // Incomplete point tracks in the chosen views: exit 3 with the way out.
     let (code, err) = run(&["--views", "0-4"], None);
     assert_eq!(code, Some(3), "{err}");

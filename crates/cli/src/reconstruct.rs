@@ -277,9 +277,18 @@ pub fn run(a: Args) -> Result<(), Failure> {
     }
     .resolve(&mut opts)?;
     let solved = match &line_tracks {
-        Some(lt) => solve_with_lines(&work, &views, lt, &kept_lines, &opts)?,
-        None => solve_points(&work, &opts)?,
-    };
+        Some(lt) => solve_with_lines(&work, &views, lt, &kept_lines, &opts),
+        None => solve_points(&work, &opts),
+    }
+    .map_err(|mut f| {
+        // The library numbers the views it was given; say so when they are a selection.
+        if views.len() < tracks.views() {
+            f.message.push_str(&format!(
+                " (views are numbered in the order of --views: view k is input view views[k] of {views:?})"
+            ));
+        }
+        f
+    })?;
 
     // Back to the input's numbering: views, tracks and lines left out are unreconstructed.
     let mut cameras = vec![None; tracks.views()];
