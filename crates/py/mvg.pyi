@@ -408,4 +408,5 @@ def factorize_lines(
 
     Returns ``(P (m, 3, 4), X (n, 4), L (L, 2, 4), info)``, each line as two homogeneous points;
     ``info``: ``point_error_px``, ``line_error_px``, ``flagged`` (near-epipolar-plane lines with
-    the reason), ``links``, ``factorizations``."""
+    the reason), ``links``, ``factorizations``, ``warnings`` (iterations stopped by the
+    false-solution guard)."""

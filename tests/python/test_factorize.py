@@ -141,6 +141,7 @@ def test_house_lines_load_and_factorize_with_the_points(data_dir, tmp_path):
             errs += [abs(l @ np.r_[s[:2], 1.0]), abs(l @ np.r_[s[2:], 1.0])]
     assert np.mean(errs) < 1.0 and abs(np.mean(errs) - info["line_error_px"]) < 1e-9
     assert all(isinstance(k, int) for k, _ in info["flagged"])
+    assert info["warnings"] == [] and info["factorizations"] == 2
     # The lines travel through the reconstruction file.
     full = np.full((30, 2, 4), np.nan)
     full[lines] = L

@@ -408,6 +408,7 @@ fn solve_with_lines(
         serde_json::json!("factorization with lines"),
     );
     stats.insert("line_error_px".into(), serde_json::json!(f.line_error_px));
+    stats.insert("warnings".into(), serde_json::json!(f.warnings));
     stats.insert("flagged_lines".into(), serde_json::json!(flagged));
     stats.insert("links".into(), serde_json::json!(links));
     stats.insert("factorizations".into(), serde_json::json!(f.factorizations));
@@ -425,6 +426,7 @@ fn solve_with_lines(
             .iter()
             .map(|(l, why)| format!("warning: line {l}: {why}")),
     );
+    summary.extend(f.warnings.iter().map(|w| format!("warning: {w}")));
     Ok(Solved {
         cameras: f.cameras,
         points: f.points,

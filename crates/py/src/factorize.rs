@@ -120,7 +120,8 @@ pub fn factorize<'py>(
 /// Returns `(P (m, 3, 4), X (n, 4), L (L, 2, 4), info)`: each 3D line as two homogeneous
 /// points spanning it; `info`: `point_error_px`, `line_error_px` (mean distance of the segment
 /// ends from the reprojected lines), `flagged` (list of `(line, reason)` for lines transferred
-/// through a near-epipolar plane), `links`, `factorizations`. Options as [`factorize`] (the
+/// through a near-epipolar plane), `links`, `factorizations`, `warnings` (an iteration stopped
+/// by the false-solution guard). Options as [`factorize`] (the
 /// chain start only; balancing is the joint one).
 #[pyfunction]
 #[pyo3(signature = (x, segments, *, standardization="hartley", chain="serial", key=0, pair_method="8point", sigma=1.0, seed=0, rank4="auto", iterations=0))]
@@ -186,6 +187,7 @@ pub fn factorize_lines<'py>(
     d.set_item("flagged", PyList::new(py, &flagged)?)?;
     d.set_item("links", PyList::new(py, &f.links)?)?;
     d.set_item("factorizations", f.factorizations)?;
+    d.set_item("warnings", PyList::new(py, &f.warnings)?)?;
     Ok((
         array(py, &[m, 3, 4], p),
         array(py, &[n, 4], xs),

@@ -12,15 +12,22 @@
 //!
 //! Lines nearly in an epipolar plane of a link (`|l · e|` small) cannot be transferred
 //! reliably; they are kept but reported in [`LineFactorization::flagged`], with the reason.
+//!
+//! The iterations are guarded against the false solutions of the Sturm–Triggs iteration
+//! (Oliensis–Hartley) as the point path is ([`DegeneracyGuard`]): an iterate whose re-read
+//! point depths leave a view or a point with almost none of the mean depth, or flip the sign
+//! of too many of them, is refused; the previous factorization is kept and the stop reported
+//! in [`LineFactorization::warnings`].
 
 use super::depths::DepthLink;
-use super::iterate::measurement_matrix;
+use super::iterate::{measurement_matrix, DegeneracyGuard};
 use super::joint::{recover_depths, DepthOptions};
 use super::lines::{
     cameras_from_stack, corrected_via_points, join_points_and_lines, lines_from_structure,
     project_line, transfer_lines, via_points_on_line, LineConditioning, LineCorrection,
     LineTransferOptions,
 };
+use super::observations::min_share;
 use super::pairs::{standardized_points, PairEstimation};
 use super::projective::{DepthStart, FactorizeOptions};
 use super::rank4::rank4_factorize;
@@ -48,8 +55,10 @@ pub struct LineFactorization {
     pub line_error_px: f64,
     /// The view pairs `(parent, child)` of the chain.
     pub links: Vec<(usize, usize)>,
-    /// Factorizations run (1 + iterations).
+    /// Factorizations kept: 1 + the iterations run before the end or a guard's stop.
     pub factorizations: usize,
+    /// Why the iterations stopped early, if they did (the false-solution guard).
+    pub warnings: Vec<String>,
 }
 
 impl LineFactorization {
@@ -171,22 +180,39 @@ pub fn factorize_with_lines(
     let mut wp = measurement_matrix(&xs, &rec.chain.depths);
     let mut wl = transfer.via_points.clone();
     let mut factorizations = 0;
+    let mut warnings = Vec::new();
+    let guard = DegeneracyGuard::default();
+    // The last kept factorization and its re-read point depths.
+    let mut kept: Option<(super::rank4::Rank4, DMatrix<f64>)> = None;
     let f = loop {
         let joint = join_points_and_lines(&wp, &wl, Some(&opts.balance))?;
         let f = rank4_factorize(&joint.w, opts.rank4)?;
+        // λ'_ip = x_ipᵀ (P_i X_p) / ‖x_ip‖², the component of the reprojection along the ray.
+        let reproj = &f.p * f.x.columns(0, n);
+        let depths = DMatrix::from_fn(m, n, |i, p| {
+            let x = xs[i][p];
+            let y: Vec3 = reproj.fixed_view::<3, 1>(3 * i, p).into();
+            x.dot(&y) / x.norm_squared()
+        });
+        if let Some((previous, before)) = kept.take() {
+            let flags = false_solution_flags(&depths, &before, &guard);
+            if !flags.is_empty() {
+                warnings.push(format!(
+                    "stopped at iteration {}: {} — the depths are drifting to a false solution; the previous factorization is kept",
+                    factorizations,
+                    flags.join("; ")
+                ));
+                break previous;
+            }
+        }
         factorizations += 1;
         if factorizations > opts.iterations {
             break f;
         }
-        let reproj = &f.p * f.x.columns(0, n);
-        wp = DMatrix::from_fn(3 * m, n, |r, p| {
-            let (i, c) = (r / 3, r % 3);
-            let x = xs[i][p];
-            let y: Vec3 = reproj.fixed_view::<3, 1>(3 * i, p).into();
-            x.dot(&y) / x.norm_squared() * x[c]
-        });
+        wp = DMatrix::from_fn(3 * m, n, |r, p| depths[(r / 3, p)] * xs[r / 3][p][r % 3]);
         let via_cols = f.x.columns(n, 2 * nl).into_owned();
         wl = corrected_via_points(&f.p, &via_cols, &image_lines, LineCorrection::Homogeneous)?;
+        kept = Some((f, depths));
     };
     let cams_std = cameras_from_stack(&f.p)?;
     let cameras: Vec<Mat34> = cams_std
@@ -231,7 +257,42 @@ pub fn factorize_with_lines(
         },
         links: links.iter().map(|l| (l.parent, l.child)).collect(),
         factorizations,
+        warnings,
     })
+}
+
+/// What makes the re-read point depths `depths` (`m × n`) a false solution, against those of
+/// the previous iterate: a view or a point holding less than `guard.min_share` of the mean
+/// depth, or more than `guard.max_sign_change_fraction` of the depths changing sign (or
+/// becoming zero). Empty for a healthy iterate.
+fn false_solution_flags(
+    depths: &DMatrix<f64>,
+    before: &DMatrix<f64>,
+    guard: &DegeneracyGuard,
+) -> Vec<String> {
+    let mut flags = Vec::new();
+    for (rows, what) in [(true, "view"), (false, "point")] {
+        let (share, at) = min_share(depths, rows);
+        if share < guard.min_share {
+            flags.push(format!(
+                "{what} {at} holds {share:.1e} of the mean depth (threshold {:.0e})",
+                guard.min_share
+            ));
+        }
+    }
+    let changed = depths
+        .iter()
+        .zip(before.iter())
+        .filter(|(a, b)| !(a.signum() == b.signum() && **a != 0.0 && **b != 0.0))
+        .count();
+    if changed as f64 > guard.max_sign_change_fraction * depths.len() as f64 {
+        flags.push(format!(
+            "{changed} of {} depths changed sign (threshold {:.0}%)",
+            depths.len(),
+            100.0 * guard.max_sign_change_fraction
+        ));
+    }
+    flags
 }
 
 #[cfg(test)]
@@ -309,6 +370,31 @@ mod tests {
         );
         assert!(it.point_error_px < 1.5, "{}", it.point_error_px);
         assert_eq!(it.factorizations, 2);
+        assert!(it.warnings.is_empty(), "{:?}", it.warnings);
+    }
+
+    #[test]
+    fn false_solutions_are_flagged() {
+        let g = DegeneracyGuard::default();
+        let healthy = DMatrix::from_fn(4, 20, |i, p| 1.0 + 0.1 * ((i * 7 + p) % 5) as f64);
+        assert!(false_solution_flags(&healthy, &healthy, &g).is_empty());
+        // A view whose depths collapse to zero.
+        let mut collapsed = healthy.clone();
+        collapsed.row_mut(2).iter_mut().for_each(|v| *v *= 1e-6);
+        let f = false_solution_flags(&collapsed, &healthy, &g);
+        assert!(f.len() == 1 && f[0].contains("view 2"), "{f:?}");
+        // A point whose depths collapse, and more sign changes than allowed.
+        let mut flipped = healthy.clone();
+        flipped.column_mut(7).iter_mut().for_each(|v| *v = 0.0);
+        for p in 0..3 {
+            flipped[(1, p)] = -flipped[(1, p)];
+        }
+        let f = false_solution_flags(&flipped, &healthy, &g);
+        assert!(f.iter().any(|s| s.contains("point 7")), "{f:?}");
+        assert!(
+            f.iter().any(|s| s.contains("7 of 80 depths changed sign")),
+            "{f:?}"
+        );
     }
 
     #[test]
