@@ -479,32 +479,48 @@ fn guard_flags(
     depths: usize,
     g: &DegeneracyGuard,
 ) -> Vec<String> {
-    let mut flags = Vec::new();
-    if cost.min_view_share < g.min_share {
-        flags.push(format!(
-            "view {} holds {:.1e} of the mean depth (threshold {:.0e})",
-            worst.0, cost.min_view_share, g.min_share
-        ));
-    }
-    if cost.min_point_share < g.min_share {
-        flags.push(format!(
-            "point {} holds {:.1e} of the mean depth (threshold {:.0e})",
-            worst.1, cost.min_point_share, g.min_share
-        ));
-    }
-    let changed = cost.sign_changes as f64 / depths.max(1) as f64;
-    if cost.iteration > 1 && changed > g.max_sign_change_fraction {
-        flags.push(format!(
-            "{} of {depths} depths changed sign (threshold {:.0}%)",
-            cost.sign_changes,
-            100.0 * g.max_sign_change_fraction
-        ));
-    }
+    let mut flags = depth_flags(
+        (cost.min_view_share, worst.0),
+        (cost.min_point_share, worst.1),
+        (cost.iteration > 1).then_some(cost.sign_changes),
+        depths,
+        g,
+    );
     if cost.reprojection.at_infinity > 0 {
         flags.push(format!(
             "{} reprojections are at infinity",
             cost.reprojection.at_infinity
         ));
+    }
+    flags
+}
+
+/// The depth tests of the guard: the smallest view and point shares of the depths, with
+/// where they are, against `g.min_share`, and (when given) the count of sign changes among the
+/// `depths` entries against `g.max_sign_change_fraction`. Empty for a healthy iterate.
+pub(crate) fn depth_flags(
+    (view_share, view): (f64, usize),
+    (point_share, point): (f64, usize),
+    sign_changes: Option<usize>,
+    depths: usize,
+    g: &DegeneracyGuard,
+) -> Vec<String> {
+    let mut flags = Vec::new();
+    for (share, at, what) in [(view_share, view, "view"), (point_share, point, "point")] {
+        if share < g.min_share {
+            flags.push(format!(
+                "{what} {at} holds {share:.1e} of the mean depth (threshold {:.0e})",
+                g.min_share
+            ));
+        }
+    }
+    if let Some(changed) = sign_changes {
+        if changed as f64 / depths.max(1) as f64 > g.max_sign_change_fraction {
+            flags.push(format!(
+                "{changed} of {depths} depths changed sign (threshold {:.0}%)",
+                100.0 * g.max_sign_change_fraction
+            ));
+        }
     }
     flags
 }

@@ -20,7 +20,7 @@
 //! in [`LineFactorization::warnings`].
 
 use super::depths::DepthLink;
-use super::iterate::{measurement_matrix, DegeneracyGuard};
+use super::iterate::{depth_flags, measurement_matrix, DegeneracyGuard};
 use super::joint::{recover_depths, DepthOptions};
 use super::lines::{
     cameras_from_stack, corrected_via_points, join_points_and_lines, lines_from_structure,
@@ -270,29 +270,18 @@ fn false_solution_flags(
     before: &DMatrix<f64>,
     guard: &DegeneracyGuard,
 ) -> Vec<String> {
-    let mut flags = Vec::new();
-    for (rows, what) in [(true, "view"), (false, "point")] {
-        let (share, at) = min_share(depths, rows);
-        if share < guard.min_share {
-            flags.push(format!(
-                "{what} {at} holds {share:.1e} of the mean depth (threshold {:.0e})",
-                guard.min_share
-            ));
-        }
-    }
     let changed = depths
         .iter()
         .zip(before.iter())
         .filter(|(a, b)| !(a.signum() == b.signum() && **a != 0.0 && **b != 0.0))
         .count();
-    if changed as f64 > guard.max_sign_change_fraction * depths.len() as f64 {
-        flags.push(format!(
-            "{changed} of {} depths changed sign (threshold {:.0}%)",
-            depths.len(),
-            100.0 * guard.max_sign_change_fraction
-        ));
-    }
-    flags
+    depth_flags(
+        min_share(depths, true),
+        min_share(depths, false),
+        Some(changed),
+        depths.len(),
+        guard,
+    )
 }
 
 #[cfg(test)]
