@@ -28,7 +28,10 @@
 //!     W ≈ Q B = (Q Ṽ) S Ũᵀ,
 //!   ```
 //!
-//!   which costs `(2q + 2)` products with `W` or `Wᵀ` against `k` columns, `O(m n k)` in all.
+//!   `O(m n k)` in all. It is run in few passes over `W` (the `subspace` module): a power
+//!   iteration that the stopping rule could not end is one pass (`orth(W Wᵀ Q)`, the same
+//!   `Q`), the last product `Wᵀ Q` also gives the residual, and the first one `‖W‖_F`, so
+//!   that a scene that stops after one power iteration reads `W` three times.
 //!   The iteration stops before `q` passes once the Ritz values predict a residual within
 //!   [`SUBSPACE_TOLERANCE`] (relative) of the optimum, as below; a measurement matrix with
 //!   `σ4/σ5` near 200, as in a 50-view scene with 1 px noise, stops after one pass.
@@ -48,14 +51,17 @@
 //! `s_5` underestimates `σ5` (by 3.5% on that matrix with the default oversampling; the
 //! tests allow 15%); `σ4/σ5` from the subspace method is therefore a slight upper estimate.
 //!
-//! Determinism: the start block comes from a fixed-seed ChaCha generator; the products with
+//! Determinism: the start block comes from a fixed-seed ChaCha generator; the passes over
 //! `W` are cut into a number of column parts that depends only on `n` (at most 8, each of at
 //! least [`COLUMN_BLOCK`] columns), computed in parallel with sequential faer kernels, and their
 //! partial sums added in part order; the small SVDs and the Gram–Schmidt orthonormalization are
 //! sequential. The result is therefore bit-identical for any number of threads.
 
 use crate::error::{MvgError, Result};
-use crate::linalg::{dot, from_faer, norm2};
+use crate::linalg::from_faer;
+use subspace::{subspace_svd, Columns};
+
+mod subspace;
 use faer::diag::Diag;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::matmul::matmul;
@@ -63,9 +69,6 @@ use faer::linalg::svd::{self, ComputeSvdVectors};
 use faer::{Accum, Mat, MatRef, Par};
 use multiversion::multiversion;
 use nalgebra::DMatrix;
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use rand_distr::StandardNormal;
 use rayon::prelude::*;
 
 /// The target rank of projective factorization.
@@ -99,10 +102,6 @@ pub const AUTO_SVD_MAX_MIN_DIM: usize = 48;
 
 /// Seed of the subspace method's Gaussian start block (fixed, so results are reproducible).
 pub const START_SEED: u64 = 0x5354_5249_4747_5331;
-
-/// Entries of the start block drawn from one stream of the seeded generator (the chunks are
-/// drawn in parallel).
-const START_CHUNK: usize = 2048;
 
 /// Fewest columns of `W` per part in the products with `W` and `Wᵀ`: the parts are the unit
 /// of parallel work, their number (a power of two, at most 8) fixed by `n` alone so that the
@@ -169,9 +168,11 @@ pub struct Rank4 {
     /// The method actually used (never [`Rank4Method::Auto`]; oversampling as applied, and
     /// for the subspace method the power iterations actually run).
     pub method_used: Rank4Method,
-    /// Residual `‖W − P X‖_F`, computed entry by entry (no cancellation). For the SVD it is
-    /// the optimum `(Σ_{i>4} σ_i²)^{1/2}`; for the subspace method it exceeds it by the amount
-    /// described in the module documentation.
+    /// Residual `‖W − P X‖_F`, from differences formed entry by entry (no cancellation):
+    /// `W − P X` itself for the SVD, whose residual is the optimum `(Σ_{i>4} σ_i²)^{1/2}`;
+    /// for the subspace method `(‖(I − Q Qᵀ) W‖_F² + Σ_{i>4} s_i²)^{1/2}` over its basis `Q`
+    /// (the same quantity), which exceeds the optimum by the amount described in the module
+    /// documentation.
     pub residual_fro: f64,
     /// `‖W‖_F`, to put [`Rank4::residual_fro`] on a relative scale.
     pub w_fro: f64,
@@ -225,16 +226,28 @@ pub fn rank4_factorize(w: &DMatrix<f64>, method: Rank4Method) -> Result<Rank4> {
     }
     // Zero-copy view of nalgebra's column-major storage.
     let wf = MatRef::from_column_major_slice(w.as_slice(), rows, cols);
-    // The (scaled) norm is finite exactly when every entry is: look for the bad entry only then.
-    let w_fro = frobenius(wf);
-    if !w_fro.is_finite() {
-        if let Some(k) = w.as_slice().iter().position(|v| !v.is_finite()) {
-            return Err(MvgError::argument(
-                "w",
-                format!("entry ({}, {}) is not finite", k % rows, k / rows),
-            ));
+    // `‖W‖_F` from a plain sum of squares `sq` (the entries of a balanced `W` are of order
+    // one), or faer's scaled norm when that overflows or underflows; the norm is finite exactly
+    // when every entry is, so the bad entry is looked for only then.
+    let norm = |sq: f64| -> Result<f64> {
+        let w_fro = if sq.is_finite() && sq > f64::MIN_POSITIVE / f64::EPSILON {
+            sq.sqrt()
+        } else {
+            wf.norm_l2()
+        };
+        if w_fro.is_finite() {
+            return Ok(w_fro);
         }
-    }
+        let k = w
+            .as_slice()
+            .iter()
+            .position(|v| !v.is_finite())
+            .unwrap_or(0);
+        Err(MvgError::argument(
+            "w",
+            format!("entry ({}, {}) is not finite", k % rows, k / rows),
+        ))
+    };
     let method_used = match method.resolve(rows, cols) {
         Rank4Method::Subspace {
             power_iterations,
@@ -245,21 +258,27 @@ pub fn rank4_factorize(w: &DMatrix<f64>, method: Rank4Method) -> Result<Rank4> {
         },
         other => other,
     };
-    let (u, s, v, method_used) = match method_used {
+    let (u, s, v, method_used, residual_fro, w_fro) = match method_used {
         Rank4Method::Subspace {
             power_iterations,
             oversampling,
         } => {
-            let r = subspace_svd(wf, RANK + oversampling, power_iterations)?;
+            let r = subspace_svd(
+                Columns::new(w.as_slice(), rows, cols),
+                RANK + oversampling,
+                power_iterations,
+                norm,
+            )?;
             let used = Rank4Method::Subspace {
                 power_iterations: r.passes,
                 oversampling,
             };
-            (r.u, r.s, r.v, used)
+            (r.u, r.s, r.v, used, Some(r.residual_fro), r.w_fro)
         }
         _ => {
+            let w_fro = norm(wf.squared_norm_l2())?;
             let (u, s, v) = seq_thin_svd(wf)?;
-            (u, s, v, method_used)
+            (u, s, v, method_used, None, w_fro)
         }
     };
     let tol = rows.max(cols) as f64 * f64::EPSILON;
@@ -273,7 +292,12 @@ pub fn rank4_factorize(w: &DMatrix<f64>, method: Rank4Method) -> Result<Rank4> {
         ));
     }
     let (p, x) = split(u.as_ref(), &s, v.as_ref(), RANK);
-    let residual_fro = residual(wf, p.as_ref(), x.as_ref());
+    // The subspace passes give the residual on the way (subspace module); where their sums
+    // could not be formed, and for the SVD, it is taken entry by entry.
+    let residual_fro = match residual_fro {
+        Some(r) if r.is_finite() => r,
+        _ => residual(wf, p.as_ref(), x.as_ref()),
+    };
     Ok(Rank4 {
         p: from_faer(p.as_ref()),
         x: from_faer(x.as_ref()),
@@ -286,7 +310,7 @@ pub fn rank4_factorize(w: &DMatrix<f64>, method: Rank4Method) -> Result<Rank4> {
 
 /// Thin SVD `A = U diag(s) Vᵀ` with sequential kernels (so independent of the thread count),
 /// singular values in decreasing order.
-fn seq_thin_svd(a: MatRef<'_, f64>) -> Result<(Mat<f64>, Vec<f64>, Mat<f64>)> {
+pub(super) fn seq_thin_svd(a: MatRef<'_, f64>) -> Result<(Mat<f64>, Vec<f64>, Mat<f64>)> {
     let (m, n) = a.shape();
     let size = m.min(n);
     let mut u = Mat::<f64>::zeros(m, size);
@@ -322,7 +346,7 @@ fn seq_thin_svd(a: MatRef<'_, f64>) -> Result<(Mat<f64>, Vec<f64>, Mat<f64>)> {
 
 /// Part boundaries `[start, end)` of the columns of `W`: the largest power of two up to
 /// [`MAX_PARTS`] parts of at least [`COLUMN_BLOCK`] columns, fixed by `cols` alone.
-fn parts(cols: usize) -> Vec<(usize, usize)> {
+pub(super) fn parts(cols: usize) -> Vec<(usize, usize)> {
     let mut count = 1;
     while count < MAX_PARTS && 2 * count * COLUMN_BLOCK <= cols {
         count *= 2;
@@ -332,185 +356,6 @@ fn parts(cols: usize) -> Vec<(usize, usize)> {
         .collect()
 }
 
-/// A packed column-major `len × k` panel: each of its `k` columns is one contiguous slice, so
-/// that the Gram–Schmidt passes run down plain slices.
-#[derive(Debug, Clone)]
-struct Panel {
-    len: usize,
-    k: usize,
-    data: Vec<f64>,
-}
-
-impl Panel {
-    fn zeros(len: usize, k: usize) -> Self {
-        Panel {
-            len,
-            k,
-            data: vec![0.0; len * k],
-        }
-    }
-
-    fn as_mat(&self) -> MatRef<'_, f64> {
-        MatRef::from_column_major_slice(&self.data, self.len, self.k)
-    }
-
-    fn from_mat(a: MatRef<'_, f64>) -> Self {
-        let (len, k) = a.shape();
-        let mut p = Panel::zeros(len, k);
-        for (j, col) in p.data.chunks_exact_mut(len).enumerate() {
-            col.iter_mut().enumerate().for_each(|(i, v)| *v = a[(i, j)]);
-        }
-        p
-    }
-}
-
-/// `A B` with faer's sequential kernel: one product, so the result does not depend on the
-/// number of threads. For the thin panels met here (`k ≤ 8` columns) one product reads `W`
-/// once; cutting it into blocks would repeat faer's packing per block.
-fn product(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
-    let mut out = Mat::<f64>::zeros(a.nrows(), b.ncols());
-    matmul(out.as_mut(), Accum::Replace, a, b, 1.0, Par::Seq);
-    out
-}
-
-/// `W Z` (`rows × k`) for `Z` `cols × k`: one partial product per column part, summed in part
-/// order.
-fn mul_w(w: MatRef<'_, f64>, z: &Panel) -> Panel {
-    let zm = z.as_mat();
-    let partial: Vec<Mat<f64>> = parts(w.ncols())
-        .into_par_iter()
-        .map(|(s, e)| product(w.subcols(s, e - s), zm.subrows(s, e - s)))
-        .collect();
-    let mut partial = partial.into_iter();
-    let mut acc = partial.next().expect("at least one column part");
-    for part in partial {
-        acc += part;
-    }
-    Panel::from_mat(acc.as_ref())
-}
-
-/// `Wᵀ Q` (`cols × k`) for `Q` `rows × k`, computed as `(Qᵀ W)ᵀ` so that faer reads `W` down
-/// its contiguous columns; each column part gives its own rows of the result.
-fn mul_wt(w: MatRef<'_, f64>, q: &Panel) -> Panel {
-    let qt = q.as_mat().transpose();
-    let bounds = parts(w.ncols());
-    let partial: Vec<Mat<f64>> = bounds
-        .par_iter()
-        .map(|&(s, e)| product(qt, w.subcols(s, e - s)))
-        .collect();
-    let mut out = Panel::zeros(w.ncols(), q.k);
-    for (&(s, e), part) in bounds.iter().zip(&partial) {
-        for (j, col) in out.data.chunks_exact_mut(w.ncols()).enumerate() {
-            col[s..e]
-                .iter_mut()
-                .enumerate()
-                .for_each(|(c, v)| *v = part[(j, c)]);
-        }
-    }
-    out
-}
-
-/// Thin QR `A = Q R` of a panel by classical Gram–Schmidt with reorthogonalization (two
-/// passes, the coefficients of both accumulated into `R`, `k × k` upper triangular). A column
-/// whose remaining norm is lost in rounding (below `k ε` times its original norm) leaves a zero
-/// column in `Q` and its remaining norm on the diagonal of `R`, so that `Q R` reproduces `A` to
-/// rounding and the nonzero columns of `Q` stay orthonormal (`Q Qᵀ` is an orthogonal
-/// projector).
-#[multiversion(targets("x86_64+avx2+fma"))]
-fn gram_schmidt_qr(a: &mut Panel) -> DMatrix<f64> {
-    let (rows, k) = (a.len, a.k);
-    let mut r = DMatrix::<f64>::zeros(k, k);
-    for j in 0..k {
-        let (done, rest) = a.data.split_at_mut(j * rows);
-        let col = &mut rest[..rows];
-        let original = norm2(col);
-        for _pass in 0..2 {
-            for (i, qi) in done.chunks_exact(rows).enumerate() {
-                let c = dot(qi, col);
-                r[(i, j)] += c;
-                col.iter_mut().zip(qi).for_each(|(v, q)| *v -= c * q);
-            }
-        }
-        let norm = norm2(col);
-        r[(j, j)] = norm;
-        let scale = if norm > k as f64 * f64::EPSILON * original && norm > 0.0 {
-            1.0 / norm
-        } else {
-            0.0
-        };
-        col.iter_mut().for_each(|v| *v *= scale);
-    }
-    r
-}
-
-/// The top `k` singular triplets found by [`subspace_svd`].
-struct RitzTriplets {
-    /// `rows × k`.
-    u: Mat<f64>,
-    /// The Ritz values, decreasing.
-    s: Vec<f64>,
-    /// `cols × k`.
-    v: Mat<f64>,
-    /// Power iterations run.
-    passes: usize,
-}
-
-/// Randomized subspace iteration for the top `k` singular triplets of `W` (see the module
-/// documentation), with at most `power_iterations` passes.
-fn subspace_svd(w: MatRef<'_, f64>, k: usize, power_iterations: usize) -> Result<RitzTriplets> {
-    let (rows, cols) = w.shape();
-    let k = k.min(rows.min(cols));
-    // Filled column-major in fixed chunks, chunk `c` from stream `c` of the seeded generator,
-    // in parallel: the block depends only on (n, k).
-    let mut omega = Panel::zeros(cols, k);
-    omega
-        .data
-        .par_chunks_mut(START_CHUNK)
-        .enumerate()
-        .for_each(|(c, chunk)| {
-            let mut rng = ChaCha8Rng::seed_from_u64(START_SEED);
-            rng.set_stream(c as u64);
-            chunk
-                .iter_mut()
-                .for_each(|v| *v = rng.sample(StandardNormal));
-        });
-    let mut q = mul_w(w, &omega);
-    gram_schmidt_qr(&mut q);
-    let mut passes = 0;
-    loop {
-        // W ≈ Q B with Bᵀ = Wᵀ Q = Q_b R and R = U_r S V_rᵀ (k × k), so W ≈ (Q V_r) S (Q_b U_r)ᵀ:
-        // the SVD of the thin Bᵀ without squaring its singular values. The same product
-        // starts the next pass, Q ← orth(W Q_b).
-        let mut qb = mul_wt(w, &q);
-        let r = gram_schmidt_qr(&mut qb);
-        // R carries the scale of W; its SVD is taken at unit scale (faer's iteration does not
-        // converge at the extremes of the exponent range) and the singular values scaled back.
-        let scale = r.amax();
-        let unit = if scale > 0.0 && scale.is_finite() {
-            &r / scale
-        } else {
-            r.clone()
-        };
-        let (ur, mut s, vr) = seq_thin_svd(MatRef::from_column_major_slice(unit.as_slice(), k, k))?;
-        if scale > 0.0 && scale.is_finite() {
-            s.iter_mut().for_each(|v| *v *= scale);
-        }
-        if passes == power_iterations
-            || predicted_excess(&s, passes, rows.min(cols)) <= SUBSPACE_TOLERANCE
-        {
-            return Ok(RitzTriplets {
-                u: product(q.as_mat(), vr.as_ref()),
-                s,
-                v: product(qb.as_mat(), ur.as_ref()),
-                passes,
-            });
-        }
-        q = mul_w(w, &qb);
-        gram_schmidt_qr(&mut q);
-        passes += 1;
-    }
-}
-
 /// The relative excess of `‖W − P X‖_F` over the optimum that the subspace method's next
 /// stop would leave, predicted from the Ritz values `s` after `passes` power iterations (`N =
 /// min(rows, cols)`): with `ρ = σ_{k+1}/σ_4 ≤ σ_5/σ_4`, estimated as `ρ̂ = 1.25 s_5/s_4` (the
@@ -518,7 +363,7 @@ fn subspace_svd(w: MatRef<'_, f64>, k: usize, power_iterations: usize) -> Result
 /// most about `4 σ_4² ρ^{4q+2}` against an optimum of at least `(N − 4) σ_5²`, hence
 /// `δ ≈ 2 · 1.25² ρ̂^{4q} / (N − 4)` for the residual itself. `+∞` (keep iterating) without
 /// a fifth value or with `s_4 = 0`.
-fn predicted_excess(s: &[f64], passes: usize, n: usize) -> f64 {
+pub(super) fn predicted_excess(s: &[f64], passes: usize, n: usize) -> f64 {
     match (s.get(RANK - 1), s.get(RANK)) {
         (Some(&s4), Some(&s5)) if s4 > 0.0 && n > RANK => {
             let rho = (1.25 * s5 / s4).min(1.0);
@@ -622,20 +467,12 @@ fn column_residual_sq(w: &[f64], p: &[f64], x: [f64; 4]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
-/// `‖A‖_F` as the root of the plain sum of squares (the entries of a balanced `W` are of order
-/// one); a sum that overflows or underflows falls back to faer's scaled norm.
-fn frobenius(a: MatRef<'_, f64>) -> f64 {
-    let sq = a.squared_norm_l2();
-    if sq.is_finite() && sq > f64::MIN_POSITIVE / f64::EPSILON {
-        sq.sqrt()
-    } else {
-        a.norm_l2()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+    use rand_distr::StandardNormal;
 
     fn random(rng: &mut ChaCha8Rng, r: usize, c: usize) -> DMatrix<f64> {
         DMatrix::from_fn(r, c, |_, _| rng.random_range(-1.0..1.0))
@@ -685,6 +522,29 @@ mod tests {
                 x,
             );
             assert!(((huge / big - fused) / fused).abs() < 1e-6, "{huge}");
+        }
+    }
+
+    #[test]
+    fn subspace_residual_is_the_norm_of_the_formed_difference() {
+        // The residual the subspace passes give on the way, ‖(I − QQᵀ)W‖² + Σ_{i>4} s_i²,
+        // against ‖W − P X‖ formed entry by entry: at unit scale, with a residual far below
+        // ‖W‖ (exact rank 4 plus 1e-9 noise), and at scales whose squares leave the exponent
+        // range.
+        for (rows, cols, sigma) in [(60, 700, 1e-3), (150, 2000, 0.1), (90, 300, 1e-9)] {
+            let w = noisy(rows as u64, rows, cols, sigma);
+            for scale in [1.0, 1e200, 1e-200] {
+                let ws = &w * scale;
+                let f = rank4_factorize(&ws, Rank4Method::subspace_default()).unwrap();
+                let formed = (&w - (&f.p / scale.sqrt()) * (&f.x / scale.sqrt())).norm();
+                let tol = 1e-12 * formed + 64.0 * f64::EPSILON * w.norm();
+                let got = f.residual_fro / scale;
+                assert!(
+                    (got - formed).abs() < tol,
+                    "{rows}×{cols} σ {sigma} scale {scale:e}: {got} vs {formed}"
+                );
+                assert!(((f.w_fro / scale) / w.norm() - 1.0).abs() < 1e-14);
+            }
         }
     }
 
