@@ -204,6 +204,14 @@ pub fn transform_for<I: IntoIterator<Item = Vec2>>(
     }
 }
 
+/// [`transform_for`] of a slice of points, without copying them.
+pub fn transform_of(scheme: Standardization, points: &[Vec2]) -> Result<ImageTransform> {
+    match scheme {
+        Standardization::Hartley => hartley_of(points),
+        other => transform_for(other, points.iter().copied()),
+    }
+}
+
 /// A world similarity `X' = H X` with its inverse.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WorldTransform {

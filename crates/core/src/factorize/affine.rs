@@ -33,7 +33,7 @@
 use super::iterate::{reprojection_error, ReprojectionError};
 use crate::error::{MvgError, Result};
 use crate::geom::{hom, Mat34, Vec2, Vec3, Vec4};
-use crate::standardize::{transform_for, unit_norm, ImageTransform, Standardization};
+use crate::standardize::{transform_of, unit_norm, ImageTransform, Standardization};
 use nalgebra::{linalg::SVD, DMatrix};
 
 /// Image points standardized per view.
@@ -67,7 +67,7 @@ pub fn standardize_views(
                 format!("point {p} of view {i} is not finite"),
             ));
         }
-        let t = transform_for(scheme, view.iter().copied())?;
+        let t = transform_of(scheme, view)?;
         let row = view
             .iter()
             .map(|q| {
@@ -154,7 +154,7 @@ pub fn affine_factorize(
                     format!("point {p} of view {i} is not finite"),
                 ));
             }
-            transform_for(standardization, view.iter().copied())
+            transform_of(standardization, view)
         })
         .collect::<Result<Vec<ImageTransform>>>()?;
     let std_pts: Vec<Vec<Vec2>> = points_px

@@ -386,6 +386,11 @@ pub struct DepthOptions {
     pub joint: bool,
     /// The equations of the joint solve (default [`JointEquations::Projected`]).
     pub equations: JointEquations,
+    /// Leave each pair's Sampson RMS unmeasured on a fixed (serial or parallel) chain without
+    /// the joint solve: [`PairQuality::rms_px`](super::tree::PairQuality::rms_px) is then NaN
+    /// for the 8-point algorithm, for callers that do not read it. Default off (measured); the
+    /// spanning tree and the joint solve always measure it.
+    pub skip_pair_residuals: bool,
 }
 
 /// What [`recover_depths`] found.
@@ -430,7 +435,14 @@ pub(crate) fn recover_checked_depths(
 ) -> Result<DepthRecovery> {
     let m = pixels.len();
     if !opts.joint {
-        let plan = plan_checked_links(pixels, transforms, opts.policy, &opts.tree, estimator)?;
+        let plan = plan_checked_links(
+            pixels,
+            transforms,
+            opts.policy,
+            &opts.tree,
+            estimator,
+            !opts.skip_pair_residuals,
+        )?;
         let chain = chain_depths(x, plan.root, &plan.links)?;
         return Ok(DepthRecovery {
             chain,
@@ -715,6 +727,30 @@ mod tests {
                 );
                 assert_eq!(flips, 0, "{name} {policy}");
                 assert!(err < tol, "{name} {policy}: {err}");
+            }
+        }
+    }
+
+    #[test]
+    fn unmeasured_pair_residuals_change_nothing_else() {
+        let s = from_synth(&sturm_triggs(Motion::Lateral, &SynthOptions::seeded(6)).unwrap());
+        let ts = s.transforms();
+        for (policy, opts) in policies(s.cams.len()) {
+            let skip = DepthOptions {
+                skip_pair_residuals: true,
+                ..opts
+            };
+            let (a, b) = (
+                recover_depths(&s.pixels, &ts, &opts, &PairEstimator::EightPoint).unwrap(),
+                recover_depths(&s.pixels, &ts, &skip, &PairEstimator::EightPoint).unwrap(),
+            );
+            assert_eq!(a.chain, b.chain, "{policy}");
+            assert_eq!(a.plan.links, b.plan.links, "{policy}");
+            // Measured in every case but the fixed chain without the joint solve.
+            let fixed = opts.policy != ChainPolicy::SpanningTree && !opts.joint;
+            for (p, q) in a.plan.pairs.iter().zip(&b.plan.pairs) {
+                assert!(p.quality.rms_px.is_finite(), "{policy}");
+                assert_eq!(q.quality.rms_px.is_nan(), fixed, "{policy}");
             }
         }
     }

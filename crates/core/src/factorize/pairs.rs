@@ -431,20 +431,22 @@ pub fn try_estimate_links(
     estimator: &dyn PairFundamental,
 ) -> Result<Vec<Result<EstimatedLink>>> {
     check_views(pixels, transforms)?;
-    estimate_checked_links(pixels, transforms, pairs, estimator)
+    estimate_checked_links(pixels, transforms, pairs, estimator, true)
 }
 
-/// [`try_estimate_links`] for views that passed [`check_views`].
+/// [`try_estimate_links`] for views that passed [`check_views`]; without `residuals` the
+/// 8-point fits leave [`PairFit::rms_px`] NaN instead of measuring it.
 pub(crate) fn estimate_checked_links(
     pixels: &[Vec<Vec2>],
     transforms: &[ImageTransform],
     pairs: &[(usize, usize)],
     estimator: &dyn PairFundamental,
+    residuals: bool,
 ) -> Result<Vec<Result<EstimatedLink>>> {
     let m = pixels.len();
     check_pairs(pairs, m)?;
     if estimator.builtin() == Some(PairEstimator::EightPoint) {
-        return Ok(eight_point_links(pixels, transforms, pairs, m));
+        return Ok(eight_point_links(pixels, transforms, pairs, m, residuals));
     }
     Ok(pairs
         .par_iter()
@@ -456,12 +458,14 @@ pub(crate) fn estimate_checked_links(
 
 /// [`try_estimate_links`] for the 8-point algorithm: each view in a pair is standardized and
 /// tabulated once ([`ViewMoments`]), then every pair is fitted from its two tables (checked
-/// input: `m` views of the same `n ≥ 8` finite points, pairs of different views below `m`).
+/// input: `m` views of the same `n ≥ 8` finite points, pairs of different views below `m`);
+/// the Sampson RMS of each fit is measured only with `residuals` (NaN otherwise).
 fn eight_point_links(
     pixels: &[Vec<Vec2>],
     transforms: &[ImageTransform],
     pairs: &[(usize, usize)],
     m: usize,
+    residuals: bool,
 ) -> Vec<Result<EstimatedLink>> {
     let mut used = vec![false; m];
     for &(i, j) in pairs {
@@ -491,12 +495,16 @@ fn eight_point_links(
         .map(|&(i, j)| {
             let (xi, xj) = (&pixels[i], &pixels[j]);
             let f = fundamental_8point_tabulated(xi, xj, table(i)?, table(j)?)?;
-            link_of_fit(
-                PairFit::from_fundamental(f, xi, xj),
-                pixels,
-                transforms,
-                (i, j),
-            )
+            let fit = if residuals {
+                PairFit::from_fundamental(f, xi, xj)
+            } else {
+                PairFit {
+                    f,
+                    inliers: None,
+                    rms_px: f64::NAN,
+                }
+            };
+            link_of_fit(fit, pixels, transforms, (i, j))
         })
         .zip(pairs)
         .map(|(r, &(i, j))| r.map_err(|e| in_pair(e, i, j)))

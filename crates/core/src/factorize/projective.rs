@@ -28,7 +28,7 @@ use super::tree::TreeOptions;
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat34, Vec2, Vec3, Vec4};
 use crate::reconstruction::{Frame, Reconstruction, ViewCamera};
-use crate::standardize::{transform_for, unit_norm, ImageTransform, Standardization};
+use crate::standardize::{transform_of, unit_norm, ImageTransform, Standardization};
 use crate::tracks::Tracks;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
@@ -317,7 +317,7 @@ fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factori
     // In parallel over the views; the first failing view (in view order) is reported.
     let transforms: Vec<ImageTransform> = x
         .par_iter()
-        .map(|xi| transform_for(opts.standardization, xi.iter().copied()))
+        .map(|xi| transform_of(opts.standardization, xi))
         .collect::<Vec<_>>()
         .into_iter()
         .collect::<Result<_>>()?;
@@ -344,6 +344,8 @@ fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factori
                 policy: opts.chain,
                 tree: opts.tree,
                 joint: opts.joint,
+                // Only the links and the depths are read here.
+                skip_pair_residuals: true,
                 ..DepthOptions::default()
             };
             // `check_input` has checked the views, and `transforms` are well formed.

@@ -149,7 +149,8 @@ pub struct PairQuality {
     pub baseline: f64,
     /// Kept correspondences over all of them (1 for non-robust estimators).
     pub inlier_fraction: f64,
-    /// The fit's Sampson RMS over the kept correspondences (px); NaN when the pair failed.
+    /// The fit's Sampson RMS over the kept correspondences (px); NaN when the pair failed or
+    /// was not measured ([`DepthOptions::skip_pair_residuals`](super::joint::DepthOptions::skip_pair_residuals)).
     pub rms_px: f64,
     /// Whether the chosen tree (or chain) uses this pair.
     pub in_tree: bool,
@@ -633,7 +634,7 @@ pub fn plan_links(
     estimator: &dyn PairFundamental,
 ) -> Result<LinkPlan> {
     check_views(pixels, transforms)?;
-    plan_checked_links(pixels, transforms, policy, opts, estimator)
+    plan_checked_links(pixels, transforms, policy, opts, estimator, true)
 }
 
 /// [`plan_links`] for views that passed [`check_views`].
@@ -643,6 +644,7 @@ pub(crate) fn plan_checked_links(
     policy: ChainPolicy,
     opts: &TreeOptions,
     estimator: &dyn PairFundamental,
+    residuals: bool,
 ) -> Result<LinkPlan> {
     let m = pixels.len();
     let pairs = pairs_for_policy(m, policy, opts)?;
@@ -651,7 +653,7 @@ pub(crate) fn plan_checked_links(
     } else {
         // A fixed chain needs no quality: estimate only (the quality measures sort the
         // points of each pair and fit a homography, several times the cost of the F).
-        estimate_checked_links(pixels, transforms, &pairs, estimator)?
+        estimate_checked_links(pixels, transforms, &pairs, estimator, residuals)?
             .into_iter()
             .zip(&pairs)
             .map(|(r, &(i, j))| match r {

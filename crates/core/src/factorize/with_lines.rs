@@ -34,7 +34,7 @@ use super::rank4::rank4_factorize;
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat34, Vec2, Vec3, Vec4};
 use crate::io::lines::line_through;
-use crate::standardize::{transform_for, ImageTransform, Standardization};
+use crate::standardize::{transform_of, ImageTransform, Standardization};
 use nalgebra::DMatrix;
 
 /// A joint point and line reconstruction (pixels, projective frame).
@@ -129,7 +129,7 @@ pub fn factorize_with_lines(
     };
     let transforms: Vec<ImageTransform> = points
         .iter()
-        .map(|v| transform_for(scheme, v.iter().copied()))
+        .map(|v| transform_of(scheme, v))
         .collect::<Result<_>>()?;
     let xs = standardized_points(points, &transforms);
     // Standardized image lines and the ends of each segment.

@@ -42,14 +42,15 @@ impl ViewMoments {
     pub fn new(points: &[Vec2]) -> Result<Self> {
         let transform = hartley_of(points)?;
         let n = points.len();
-        let q: Vec<Vec2> = points.iter().map(|p| transform.apply_point(p)).collect();
-        // Column by column, each written once (no zero fill first).
+        // Column by column, each written once (no zero fill first); the standardized points
+        // are recomputed for each column rather than stored.
+        let q = || points.iter().map(|p| transform.apply_point(p));
         let mut columns = Vec::with_capacity(5 * n);
-        columns.extend(q.iter().map(|q| q.x * q.x));
-        columns.extend(q.iter().map(|q| q.x * q.y));
-        columns.extend(q.iter().map(|q| q.x));
-        columns.extend(q.iter().map(|q| q.y * q.y));
-        columns.extend(q.iter().map(|q| q.y));
+        columns.extend(q().map(|q| q.x * q.x));
+        columns.extend(q().map(|q| q.x * q.y));
+        columns.extend(q().map(|q| q.x));
+        columns.extend(q().map(|q| q.y * q.y));
+        columns.extend(q().map(|q| q.y));
         let sums = std::array::from_fn(|k| sum(&columns[k * n..(k + 1) * n]));
         Ok(ViewMoments {
             transform,
