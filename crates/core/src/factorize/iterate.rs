@@ -350,7 +350,7 @@ pub fn iterate_factorization(
         }
         let (cams, pts) = split_factors(&rank4, m, n);
         let Reprojected {
-            depths: reprojected,
+            depths: mut reprojected,
             sign_changes,
             error: reprojection,
         } = obs.reproject(&cams, &pts, Some(&w_depths))?;
@@ -390,11 +390,17 @@ pub fn iterate_factorization(
 
         let rms = reprojection.rms;
         if best.as_ref().is_none_or(|b| rms < b.cost.reprojection.rms) {
+            // The last iteration's depths are not read again: moved, not copied.
+            let depths = if k < opts.max_iterations {
+                reprojected.clone()
+            } else {
+                std::mem::replace(&mut reprojected, DMatrix::zeros(0, 0))
+            };
             best = Some(Iterate {
                 cost,
                 p: cams,
                 x: pts,
-                depths: reprojected.clone(),
+                depths,
             });
         }
         if rms <= opts.cost_floor {

@@ -420,6 +420,29 @@ struct LaneSums {
     changed: usize,
 }
 
+impl LaneSums {
+    /// Add the first `width` lanes of a group: its errors `e` and lanes at infinity.
+    #[inline(always)]
+    fn add(&mut self, e: &[f64; LANES], bad: &[bool; LANES], width: usize) {
+        for l in 0..width {
+            self.sum[l] += e[l];
+            self.sum_sq[l] += e[l] * e[l];
+            self.max[l] = self.max[l].max(e[l]);
+            self.infinite += usize::from(bad[l]);
+        }
+    }
+
+    /// Count the first `width` lanes whose depth `d` does not keep the sign of `was` (a zero
+    /// on either side counts as a change); branch-free.
+    #[inline(always)]
+    fn count_changes(&mut self, d: &[f64; LANES], was: &[f64; LANES], width: usize) {
+        for l in 0..width {
+            let kept = (d[l].signum() == was[l].signum()) & (d[l] != 0.0) & (was[l] != 0.0);
+            self.changed += usize::from(!kept);
+        }
+    }
+}
+
 /// [`reproject_block`] when every view's error frame is a similarity (Hartley's and Triggs'
 /// standardizations, or none): the same depths, bit for bit, computed branch-free on fixed
 /// groups of [`LANES`] views so that the lanes run as vector operations. `cameras` holds
@@ -446,10 +469,23 @@ fn reproject_block_similar(
             // The group's observations, coordinate by coordinate; `(0, 0, 1)` past the last.
             let mut o = [[0.0; LANES], [0.0; LANES], [1.0; LANES]];
             let mut k = [0.0; LANES];
-            for l in 0..width {
-                let v = start + l;
-                (o[0][l], o[1][l], o[2][l]) = (column[3 * v], column[3 * v + 1], column[3 * v + 2]);
-                k[l] = scales[v];
+            // A full group in fixed-length loops (so they vectorize), the last one lane by lane.
+            if width == LANES {
+                let (xs, ks) = (
+                    &column[3 * start..3 * (start + LANES)],
+                    &scales[start..start + LANES],
+                );
+                for l in 0..LANES {
+                    (o[0][l], o[1][l], o[2][l]) = (xs[3 * l], xs[3 * l + 1], xs[3 * l + 2]);
+                    k[l] = ks[l];
+                }
+            } else {
+                for l in 0..width {
+                    let v = start + l;
+                    (o[0][l], o[1][l], o[2][l]) =
+                        (column[3 * v], column[3 * v + 1], column[3 * v + 2]);
+                    k[l] = scales[v];
+                }
             }
             let mut d = [0.0; LANES];
             let mut e = [0.0; LANES];
@@ -476,18 +512,22 @@ fn reproject_block_similar(
                 e[l] = if inf { 0.0 } else { err };
                 bad[l] = inf;
             }
-            for l in 0..width {
-                col[start + l] = d[l];
-                acc.sum[l] += e[l];
-                acc.sum_sq[l] += e[l] * e[l];
-                acc.max[l] = acc.max[l].max(e[l]);
-                acc.infinite += usize::from(bad[l]);
-            }
-            if let Some(r) = reference {
-                for l in 0..width {
-                    let was = r[q * m + start + l];
-                    let kept = (d[l].signum() == was.signum()) & (d[l] != 0.0) & (was != 0.0);
-                    acc.changed += usize::from(!kept);
+            if width == LANES {
+                col[start..start + LANES].copy_from_slice(&d);
+                acc.add(&e, &bad, LANES);
+                if let Some(r) = reference {
+                    let was: &[f64; LANES] = r[q * m + start..q * m + start + LANES]
+                        .try_into()
+                        .expect("a full group");
+                    acc.count_changes(&d, was, LANES);
+                }
+            } else {
+                col[start..start + width].copy_from_slice(&d[..width]);
+                acc.add(&e, &bad, width);
+                if let Some(r) = reference {
+                    let mut was = [0.0; LANES];
+                    was[..width].copy_from_slice(&r[q * m + start..q * m + start + width]);
+                    acc.count_changes(&d, &was, width);
                 }
             }
         }
