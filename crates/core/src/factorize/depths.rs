@@ -356,9 +356,12 @@ pub(crate) fn chain_ratios(
         .sum();
     let depths = DMatrix::from_vec(m, n, data);
     // A branch-free pass first (it vectorizes); the bad depth is looked for only then.
-    let finite = depths.iter().fold(true, |ok, v| ok & v.is_finite());
+    let finite = depths
+        .as_slice()
+        .iter()
+        .fold(true, |ok, v| ok & v.is_finite());
     if let Some(k) = (!finite)
-        .then(|| depths.iter().position(|v| !v.is_finite()))
+        .then(|| depths.as_slice().iter().position(|v| !v.is_finite()))
         .flatten()
     {
         return Err(MvgError::degenerate(

@@ -665,8 +665,11 @@ fn validate(
             ),
         ));
     }
-    let d = depths.as_slice();
-    if d.iter().any(|v| !v.is_finite()) || d.iter().all(|v| *v == 0.0) {
+    // One branch-free pass (it vectorizes).
+    let (finite, zero) = depths.as_slice().iter().fold((true, true), |(f, z), v| {
+        (f & v.is_finite(), z & (*v == 0.0))
+    });
+    if !finite || zero {
         return Err(MvgError::argument(
             "depths",
             "the initial depths must be finite and not all zero",

@@ -14,6 +14,7 @@
 use super::iterate::ReprojectionError;
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat3, Mat34, Vec3, Vec4};
+use crate::linalg::sum_sq;
 use crate::standardize::ImageTransform;
 use multiversion::multiversion;
 use nalgebra::DMatrix;
@@ -578,7 +579,7 @@ pub(crate) fn min_share(l: &DMatrix<f64>, rows: bool) -> (f64, usize) {
         l.as_slice()
             .chunks_exact(m.max(1))
             .take(n)
-            .map(|c| c.iter().map(|v| v * v).sum::<f64>().sqrt())
+            .map(|c| sum_sq(c).sqrt())
             .collect()
     };
     let mean = norms.iter().sum::<f64>() / norms.len().max(1) as f64;

@@ -398,7 +398,12 @@ fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factori
         it.reprojection.rms / std::f64::consts::SQRT_2,
         it.reprojection.rms,
     );
-    let negative = depths.iter().filter(|d| **d < 0.0).count();
+    // Down the contiguous storage, branch-free (nalgebra's iterator does not vectorize).
+    let negative: usize = depths
+        .as_slice()
+        .iter()
+        .map(|d| usize::from(*d < 0.0))
+        .sum();
     let rank_gap = it.rank_gap;
     if rank_gap < RANK_GAP_WARNING {
         warnings.push(format!(
