@@ -5,6 +5,7 @@
 
 use crate::error::{MvgError, Result};
 use crate::geom::{Vec2, Vec3};
+use rayon::prelude::*;
 
 /// Pixel observations of `n` tracks in `m` views. Missing entries are `None`.
 ///
@@ -214,33 +215,38 @@ pub fn complete_views_from_dense(
     data: &[f64],
 ) -> Result<Vec<Vec<Vec2>>> {
     check_dense_len(views, tracks, data)?;
-    let mut out = Vec::with_capacity(views);
-    for i in 0..views {
-        let row = &data[2 * i * tracks..2 * (i + 1) * tracks];
-        // A branch-free pass first (it vectorizes); the bad entry is looked for only then.
-        let finite = row.iter().fold(true, |ok, v| ok & v.is_finite());
-        let bad = if finite {
-            None
+    // View by view in parallel; the first bad entry in view-major order is reported.
+    let rows: Vec<Result<Vec<Vec2>>> = (0..views)
+        .into_par_iter()
+        .map(|i| complete_view(i, &data[2 * i * tracks..2 * (i + 1) * tracks]))
+        .collect();
+    rows.into_iter().collect()
+}
+
+/// View `i` of [`complete_views_from_dense`] from its row `(u, v)` pairs.
+fn complete_view(i: usize, row: &[f64]) -> Result<Vec<Vec2>> {
+    // A branch-free pass first (it vectorizes); the bad entry is looked for only then.
+    let finite = row.iter().fold(true, |ok, v| ok & v.is_finite());
+    let bad = if finite {
+        None
+    } else {
+        row.chunks_exact(2)
+            .position(|v| !(v[0].is_finite() && v[1].is_finite()))
+    };
+    if let Some(j) = bad {
+        let (u, v) = (row[2 * j], row[2 * j + 1]);
+        let what = if u.is_nan() && v.is_nan() {
+            format!(
+                "track {j} is not seen in view {i}: factorization needs complete tracks (drop incomplete tracks or use a missing-data method)"
+            )
+        } else if u.is_nan() || v.is_nan() {
+            format!("view {i}, track {j}: only one coordinate is NaN")
         } else {
-            row.chunks_exact(2)
-                .position(|v| !(v[0].is_finite() && v[1].is_finite()))
+            format!("view {i}, track {j}: infinite coordinate")
         };
-        if let Some(j) = bad {
-            let (u, v) = (row[2 * j], row[2 * j + 1]);
-            let what = if u.is_nan() && v.is_nan() {
-                format!(
-                    "track {j} is not seen in view {i}: factorization needs complete tracks (drop incomplete tracks or use a missing-data method)"
-                )
-            } else if u.is_nan() || v.is_nan() {
-                format!("view {i}, track {j}: only one coordinate is NaN")
-            } else {
-                format!("view {i}, track {j}: infinite coordinate")
-            };
-            return Err(MvgError::argument("x", what));
-        }
-        out.push(row.chunks_exact(2).map(|v| Vec2::new(v[0], v[1])).collect());
+        return Err(MvgError::argument("x", what));
     }
-    Ok(out)
+    Ok(row.chunks_exact(2).map(|v| Vec2::new(v[0], v[1])).collect())
 }
 
 #[cfg(test)]

@@ -64,6 +64,38 @@ pub fn read_borrowed<'a>(
     shape: &[Option<usize>],
     allow_nan: bool,
 ) -> PyResult<(Vec<usize>, Cow<'a, [f64]>)> {
+    let (got, data) = read_layout(name, a, shape)?;
+    // One branch-free pass (it vectorizes) shows whether any value is not finite; only then
+    // is each value examined (NaN may be allowed).
+    if data.iter().fold(true, |ok, v| ok & v.is_finite()) {
+        return Ok((got, data));
+    }
+    if let Some(bad) = data.iter().position(|v| {
+        if allow_nan {
+            v.is_infinite()
+        } else {
+            !v.is_finite()
+        }
+    }) {
+        return Err(PyValueError::new_err(format!(
+            "{name}: non-finite value at flat index {bad}{}",
+            if allow_nan {
+                " (NaN marks a missing entry; infinity is not allowed)"
+            } else {
+                ""
+            }
+        )));
+    }
+    Ok((got, data))
+}
+
+/// The shape check and the data of [`read_borrowed`], without looking at the values (for
+/// callers whose reader checks every value itself and names the bad one better).
+pub fn read_layout<'a>(
+    name: &str,
+    a: &'a ArrayIn<'_>,
+    shape: &[Option<usize>],
+) -> PyResult<(Vec<usize>, Cow<'a, [f64]>)> {
     let got = a.shape().to_vec();
     let ok = got.len() == shape.len()
         && got
@@ -93,27 +125,6 @@ pub fn read_borrowed<'a>(
         Some(flat) => Cow::Borrowed(flat),
         None => Cow::Owned(a.as_array().iter().copied().collect()),
     };
-    // One branch-free pass (it vectorizes) shows whether any value is not finite; only then
-    // is each value examined (NaN may be allowed).
-    if data.iter().fold(true, |ok, v| ok & v.is_finite()) {
-        return Ok((got, data));
-    }
-    if let Some(bad) = data.iter().position(|v| {
-        if allow_nan {
-            v.is_infinite()
-        } else {
-            !v.is_finite()
-        }
-    }) {
-        return Err(PyValueError::new_err(format!(
-            "{name}: non-finite value at flat index {bad}{}",
-            if allow_nan {
-                " (NaN marks a missing entry; infinity is not allowed)"
-            } else {
-                ""
-            }
-        )));
-    }
     Ok((got, data))
 }
 

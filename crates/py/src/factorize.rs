@@ -1,7 +1,7 @@
 //! `mvg.factorize`: projective factorization of complete tracks.
 
 use crate::cameras::tracks_from;
-use crate::convert::{array, matrix_array, read, read_borrowed, rows, Arr, ArrayIn, OrPy};
+use crate::convert::{array, matrix_array, read, read_layout, rows, Arr, ArrayIn, OrPy};
 use mvg_core::factorize::{factorize_with_lines, FactorizeInfo, FactorizeNames, FactorizeOptions};
 use mvg_core::geom::Vec2;
 use mvg_core::tracks::complete_views_from_dense;
@@ -80,8 +80,11 @@ pub fn factorize<'py>(
     iterations: usize,
     tolerance: f64,
 ) -> PyResult<(Arr<'py>, Arr<'py>, Bound<'py, PyDict>)> {
-    let (shape, data) = read_borrowed("x", &x, &[None, None, Some(2)], true)?;
-    let views = complete_views_from_dense(shape[0], shape[1], &data).or_py()?;
+    // The reader of complete views checks every value (NaN and infinity, naming the entry).
+    let (shape, data) = read_layout("x", &x, &[None, None, Some(2)])?;
+    let views = py
+        .detach(|| complete_views_from_dense(shape[0], shape[1], &data))
+        .or_py()?;
     drop(data);
     let mut opts = FactorizeOptions {
         joint,
