@@ -47,7 +47,7 @@
 //! several paths.
 
 use super::depths::{chain_depths, ChainPolicy, DepthChain, DepthLink, EPIPOLE_SINE_LIMIT};
-use super::pairs::{check_views, standardized_points, PairFundamental};
+use super::pairs::{check_views, standardized_points, PairFundamental, PairNeeds};
 use super::tree::{
     assess_pairs, candidate_pairs, pairs_for_policy, plan_checked_links, plan_from_pairs, LinkPlan,
     TreeOptions,
@@ -421,27 +421,33 @@ pub fn recover_depths(
 ) -> Result<DepthRecovery> {
     check_views(pixels, transforms)?;
     let x = standardized_points(pixels, transforms);
-    recover_checked_depths(pixels, &x, transforms, opts, estimator)
+    recover_checked_depths(pixels, &x, transforms, false, opts, estimator)
 }
 
 /// [`recover_depths`] for views that passed [`check_views`], with their standardized points
-/// `x = standardized_points(pixels, transforms)`.
+/// `x = standardized_points(pixels, transforms)`; `hartley_frames` says that each transform is
+/// Hartley's standardization of its view's pixels (the 8-point fits then use it).
 pub(crate) fn recover_checked_depths(
     pixels: &[Vec<Vec2>],
     x: &[Vec<Vec3>],
     transforms: &[ImageTransform],
+    hartley_frames: bool,
     opts: &DepthOptions,
     estimator: &dyn PairFundamental,
 ) -> Result<DepthRecovery> {
     let m = pixels.len();
     if !opts.joint {
+        let needs = PairNeeds {
+            residuals: !opts.skip_pair_residuals,
+            hartley_frames,
+        };
         let plan = plan_checked_links(
             pixels,
             transforms,
             opts.policy,
             &opts.tree,
             estimator,
-            !opts.skip_pair_residuals,
+            needs,
         )?;
         let chain = chain_depths(x, plan.root, &plan.links)?;
         return Ok(DepthRecovery {

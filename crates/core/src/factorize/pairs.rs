@@ -431,22 +431,42 @@ pub fn try_estimate_links(
     estimator: &dyn PairFundamental,
 ) -> Result<Vec<Result<EstimatedLink>>> {
     check_views(pixels, transforms)?;
-    estimate_checked_links(pixels, transforms, pairs, estimator, true)
+    estimate_checked_links(pixels, transforms, pairs, estimator, PairNeeds::default())
 }
 
-/// [`try_estimate_links`] for views that passed [`check_views`]; without `residuals` the
-/// 8-point fits leave [`PairFit::rms_px`] NaN instead of measuring it.
+/// What a caller of the pair estimation needs and knows, for the 8-point path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct PairNeeds {
+    /// Measure each fit's Sampson RMS ([`PairFit::rms_px`]); NaN otherwise.
+    pub residuals: bool,
+    /// `transforms[i]` is Hartley's standardization of `pixels[i]` (the 8-point's own frame),
+    /// so the fits use it instead of computing it again.
+    pub hartley_frames: bool,
+}
+
+impl Default for PairNeeds {
+    /// Residuals measured; frames not known to be Hartley's.
+    fn default() -> Self {
+        PairNeeds {
+            residuals: true,
+            hartley_frames: false,
+        }
+    }
+}
+
+/// [`try_estimate_links`] for views that passed [`check_views`], the 8-point fits as `needs`
+/// says.
 pub(crate) fn estimate_checked_links(
     pixels: &[Vec<Vec2>],
     transforms: &[ImageTransform],
     pairs: &[(usize, usize)],
     estimator: &dyn PairFundamental,
-    residuals: bool,
+    needs: PairNeeds,
 ) -> Result<Vec<Result<EstimatedLink>>> {
     let m = pixels.len();
     check_pairs(pairs, m)?;
     if estimator.builtin() == Some(PairEstimator::EightPoint) {
-        return Ok(eight_point_links(pixels, transforms, pairs, m, residuals));
+        return Ok(eight_point_links(pixels, transforms, pairs, m, needs));
     }
     Ok(pairs
         .par_iter()
@@ -459,13 +479,14 @@ pub(crate) fn estimate_checked_links(
 /// [`try_estimate_links`] for the 8-point algorithm: each view in a pair is standardized and
 /// tabulated once ([`ViewMoments`]), then every pair is fitted from its two tables (checked
 /// input: `m` views of the same `n ≥ 8` finite points, pairs of different views below `m`);
-/// the Sampson RMS of each fit is measured only with `residuals` (NaN otherwise).
+/// the Sampson RMS of each fit is measured only with `needs.residuals` (NaN otherwise), and
+/// with `needs.hartley_frames` the given transforms are the tables' frames.
 fn eight_point_links(
     pixels: &[Vec<Vec2>],
     transforms: &[ImageTransform],
     pairs: &[(usize, usize)],
     m: usize,
-    residuals: bool,
+    needs: PairNeeds,
 ) -> Vec<Result<EstimatedLink>> {
     let mut used = vec![false; m];
     for &(i, j) in pairs {
@@ -475,7 +496,14 @@ fn eight_point_links(
     let tables: Vec<Option<ViewMoments>> = used
         .par_iter()
         .zip(pixels)
-        .map(|(&u, x)| u.then(|| ViewMoments::new(x).ok()).flatten())
+        .zip(transforms)
+        .map(|((&u, x), t)| {
+            u.then(|| match needs.hartley_frames {
+                true => Some(ViewMoments::in_frame(x, *t)),
+                false => ViewMoments::new(x).ok(),
+            })
+            .flatten()
+        })
         .collect();
     // A view without a table could not be standardized: its error is made again (it is
     // deterministic) for each pair that needs it.
@@ -495,7 +523,7 @@ fn eight_point_links(
         .map(|&(i, j)| {
             let (xi, xj) = (&pixels[i], &pixels[j]);
             let f = fundamental_8point_tabulated(xi, xj, table(i)?, table(j)?)?;
-            let fit = if residuals {
+            let fit = if needs.residuals {
                 PairFit::from_fundamental(f, xi, xj)
             } else {
                 PairFit {
@@ -713,6 +741,33 @@ pub(crate) mod tests {
     fn parallel(a: &Mat3, b: &Mat3) -> f64 {
         let (a, b) = (a / a.norm(), b / b.norm());
         (a - b).norm().min((a + b).norm())
+    }
+
+    #[test]
+    fn known_hartley_frames_and_skipped_residuals_change_no_link() {
+        let (_, px) = scene(5, 30, 4);
+        let ts = hartley_all(&px);
+        let pairs = [(0, 1), (1, 2), (3, 2), (3, 4)];
+        let plain = estimate_checked_links(
+            &px,
+            &ts,
+            &pairs,
+            &PairEstimator::EightPoint,
+            PairNeeds::default(),
+        )
+        .unwrap();
+        let lean = PairNeeds {
+            residuals: false,
+            hartley_frames: true,
+        };
+        let fast =
+            estimate_checked_links(&px, &ts, &pairs, &PairEstimator::EightPoint, lean).unwrap();
+        for (a, b) in plain.iter().zip(&fast) {
+            let (a, b) = (a.as_ref().unwrap(), b.as_ref().unwrap());
+            assert_eq!(a.link, b.link);
+            assert_eq!(a.fit.f, b.fit.f);
+            assert!(a.fit.rms_px.is_finite() && b.fit.rms_px.is_nan());
+        }
     }
 
     #[test]

@@ -349,7 +349,9 @@ fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factori
                 ..DepthOptions::default()
             };
             // `check_input` has checked the views, and `transforms` are well formed.
-            let rec = recover_checked_depths(x, &plain, &transforms, &depth_opts, &est)?;
+            // Hartley's frames are the 8-point's own: the fits reuse them.
+            let hartley = opts.standardization == Standardization::Hartley;
+            let rec = recover_checked_depths(x, &plain, &transforms, hartley, &depth_opts, &est)?;
             let mut d = rec.chain.depths;
             if unit {
                 // λ T x = (λ ‖T x‖) (T x / ‖T x‖).

@@ -57,7 +57,7 @@
 use super::depths::{chain_links, homogeneous_sine, right_null_vector, ChainPolicy, DepthLink};
 use super::pairs::{
     check_views, estimate_checked_links, standardized_points, try_estimate_links, EstimatedLink,
-    PairFundamental,
+    PairFundamental, PairNeeds,
 };
 use crate::error::{MvgError, Result};
 use crate::estimate::homography::homography_dlt;
@@ -634,7 +634,14 @@ pub fn plan_links(
     estimator: &dyn PairFundamental,
 ) -> Result<LinkPlan> {
     check_views(pixels, transforms)?;
-    plan_checked_links(pixels, transforms, policy, opts, estimator, true)
+    plan_checked_links(
+        pixels,
+        transforms,
+        policy,
+        opts,
+        estimator,
+        PairNeeds::default(),
+    )
 }
 
 /// [`plan_links`] for views that passed [`check_views`].
@@ -644,7 +651,7 @@ pub(crate) fn plan_checked_links(
     policy: ChainPolicy,
     opts: &TreeOptions,
     estimator: &dyn PairFundamental,
-    residuals: bool,
+    needs: PairNeeds,
 ) -> Result<LinkPlan> {
     let m = pixels.len();
     let pairs = pairs_for_policy(m, policy, opts)?;
@@ -653,7 +660,7 @@ pub(crate) fn plan_checked_links(
     } else {
         // A fixed chain needs no quality: estimate only (the quality measures sort the
         // points of each pair and fit a homography, several times the cost of the F).
-        estimate_checked_links(pixels, transforms, &pairs, estimator, residuals)?
+        estimate_checked_links(pixels, transforms, &pairs, estimator, needs)?
             .into_iter()
             .zip(&pairs)
             .map(|(r, &(i, j))| match r {

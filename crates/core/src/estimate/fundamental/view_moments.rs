@@ -40,7 +40,12 @@ pub(crate) struct ViewMoments {
 impl ViewMoments {
     /// The table of `points` (errors: all points coincide, as [`hartley_of`]).
     pub fn new(points: &[Vec2]) -> Result<Self> {
-        let transform = hartley_of(points)?;
+        Ok(Self::in_frame(points, hartley_of(points)?))
+    }
+
+    /// The table of `points` in `transform`, which must be [`hartley_of`] the same points
+    /// (computed by the caller already) for the fits to be the 8-point's.
+    pub fn in_frame(points: &[Vec2], transform: ImageTransform) -> Self {
         let n = points.len();
         // Column by column, each written once (no zero fill first); the standardized points
         // are recomputed for each column rather than stored.
@@ -52,11 +57,11 @@ impl ViewMoments {
         columns.extend(q().map(|q| q.y * q.y));
         columns.extend(q().map(|q| q.y));
         let sums = std::array::from_fn(|k| sum(&columns[k * n..(k + 1) * n]));
-        Ok(ViewMoments {
+        ViewMoments {
             transform,
             columns,
             sums,
-        })
+        }
     }
 
     /// The table as an `n × 5` matrix.
