@@ -68,7 +68,7 @@
 //! independent of the thread count, so the result is too.
 
 use super::balance::{balance_depths, balance_scales, BalanceOptions, Balancing};
-use super::observations::{min_share, Observations, Reprojected};
+use super::observations::{depth_shares, Observations, Reprojected};
 use super::rank4::{rank4_factorize, Rank4, Rank4Method};
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat34, Vec3, Vec4};
@@ -334,8 +334,7 @@ pub fn iterate_factorization(
         if k == 1 {
             // A start that is already collapsed is not a drift of the iteration: refuse it
             // with its own diagnosis.
-            let (vs, va) = min_share(&w_depths, true);
-            let (ps, pa) = min_share(&w_depths, false);
+            let ((vs, va), (ps, pa)) = depth_shares(&w_depths);
             for (share, at, what) in [(vs, va, "view"), (ps, pa, "point")] {
                 if share < g.min_share {
                     return Err(MvgError::degenerate(
@@ -354,8 +353,7 @@ pub fn iterate_factorization(
             sign_changes,
             error: reprojection,
         } = obs.reproject(&cams, &pts, Some(&w_depths))?;
-        let (view_share, worst_view) = min_share(&reprojected, true);
-        let (point_share, worst_point) = min_share(&reprojected, false);
+        let ((view_share, worst_view), (point_share, worst_point)) = depth_shares(&reprojected);
         let cost = IterationCost {
             iteration: k,
             algebraic: rank4.relative_residual(),

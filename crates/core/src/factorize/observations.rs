@@ -565,23 +565,24 @@ pub(crate) fn complete_point_count<T>(x: &[Vec<T>]) -> Result<usize> {
     }
 }
 
-/// The smallest row (`rows = true`) or column norm of `l` over the mean of those norms, and
-/// where it is (the first on ties); 0 when the mean is 0.
-pub(crate) fn min_share(l: &DMatrix<f64>, rows: bool) -> (f64, usize) {
+/// The smallest view (row) and point (column) norms of the depths `l` over the mean of those
+/// norms, each with where it is (the first on ties; 0 when the mean is 0), in one pass down
+/// the columns.
+pub(crate) fn depth_shares(l: &DMatrix<f64>) -> ((f64, usize), (f64, usize)) {
     let (m, n) = l.shape();
-    let norms: Vec<f64> = if rows {
-        let mut sq = vec![0.0; m];
-        for col in l.as_slice().chunks_exact(m.max(1)) {
-            sq.iter_mut().zip(col).for_each(|(a, v)| *a += v * v);
-        }
-        sq.iter().map(|v| v.sqrt()).collect()
-    } else {
-        l.as_slice()
-            .chunks_exact(m.max(1))
-            .take(n)
-            .map(|c| sum_sq(c).sqrt())
-            .collect()
-    };
+    let mut row_sq = vec![0.0; m];
+    let mut cols = Vec::with_capacity(n);
+    for c in l.as_slice().chunks_exact(m.max(1)).take(n) {
+        row_sq.iter_mut().zip(c).for_each(|(a, v)| *a += v * v);
+        cols.push(sum_sq(c).sqrt());
+    }
+    let rows: Vec<f64> = row_sq.iter().map(|v| v.sqrt()).collect();
+    (smallest_share(&rows), smallest_share(&cols))
+}
+
+/// The smallest of `norms` over their mean, and where it is (the first on ties); 0 when the
+/// mean is 0.
+fn smallest_share(norms: &[f64]) -> (f64, usize) {
     let mean = norms.iter().sum::<f64>() / norms.len().max(1) as f64;
     let (at, low) =
         norms.iter().enumerate().fold(

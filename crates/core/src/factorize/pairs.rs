@@ -266,11 +266,14 @@ pub fn standardized_points(pixels: &[Vec<Vec2>], transforms: &[ImageTransform]) 
     pixels
         .par_iter()
         .zip(transforms)
-        .map(|(view, t)| {
-            view.iter()
-                .map(|p| t.apply(&Vec3::new(p.x, p.y, 1.0)))
-                .collect()
-        })
+        .map(|(view, t)| standardized_view(view, t))
+        .collect()
+}
+
+/// One view of [`standardized_points`]: `T (u, v, 1)ᵀ` for each pixel `(u, v)` of `view`.
+pub(crate) fn standardized_view(view: &[Vec2], t: &ImageTransform) -> Vec<Vec3> {
+    view.iter()
+        .map(|p| t.apply(&Vec3::new(p.x, p.y, 1.0)))
         .collect()
 }
 

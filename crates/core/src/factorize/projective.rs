@@ -22,7 +22,7 @@ use super::depths::ChainPolicy;
 use super::iterate::{iterate_factorization, IterateOptions, StopReason};
 use super::joint::{recover_checked_depths, DepthOptions};
 use super::observations::complete_point_count;
-use super::pairs::{standardized_points, PairEstimation, PairEstimator};
+use super::pairs::{standardized_view, PairEstimation, PairEstimator};
 use super::rank4::Rank4Method;
 use super::tree::TreeOptions;
 use crate::error::{MvgError, Result};
@@ -314,16 +314,24 @@ fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factori
     let m = x.len();
     let n = x.first().map_or(0, |v| v.len());
     check_input(x, opts)?;
-    // In parallel over the views; the first failing view (in view order) is reported.
-    let transforms: Vec<ImageTransform> = x
+    // In parallel over the views, in one pass: each view's points are checked, its transform
+    // found and its points standardized (T x, as the depth chain uses them); the first failing
+    // view (in view order) is reported.
+    let (transforms, plain): (Vec<ImageTransform>, Vec<Vec<Vec3>>) = x
         .par_iter()
-        .map(|xi| transform_of(opts.standardization, xi))
-        .collect::<Vec<_>>()
+        .enumerate()
+        .map(|(i, xi)| {
+            finite_view(i, xi)?;
+            let t = transform_of(opts.standardization, xi)?;
+            Ok((t, standardized_view(xi, &t)))
+        })
+        .collect::<Vec<Result<_>>>()
         .into_iter()
-        .collect::<Result<_>>()?;
+        .collect::<Result<Vec<_>>>()?
+        .into_iter()
+        .unzip();
     let unit = opts.standardization == Standardization::TriggsUnitBox;
-    // T x, as the depth chain uses them; Triggs' scheme then works with T x / ‖T x‖.
-    let plain = standardized_points(x, &transforms);
+    // Triggs' scheme works with T x / ‖T x‖.
     let xs: Vec<Vec<Vec3>> = if unit {
         plain
             .iter()
@@ -482,21 +490,6 @@ fn check_input(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<()> {
             ),
         ));
     }
-    for (i, v) in x.iter().enumerate() {
-        // A branch-free pass first (it vectorizes); the bad point is looked for only then.
-        let finite = v
-            .iter()
-            .fold(true, |ok, p| ok & p.x.is_finite() & p.y.is_finite());
-        if finite {
-            continue;
-        }
-        if let Some(p) = v.iter().position(|p| !(p.x.is_finite() && p.y.is_finite())) {
-            return Err(MvgError::argument(
-                "x",
-                format!("point {p} of view {i} is not finite"),
-            ));
-        }
-    }
     if !(opts.tolerance.is_finite() && opts.tolerance >= 0.0) {
         return Err(MvgError::argument(
             "tolerance",
@@ -510,6 +503,24 @@ fn check_input(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+/// Errors (invalid input): a point of view `i` that is not finite, naming the first.
+fn finite_view(i: usize, v: &[Vec2]) -> Result<()> {
+    // A branch-free pass first (it vectorizes); the bad point is looked for only then.
+    let finite = v
+        .iter()
+        .fold(true, |ok, p| ok & p.x.is_finite() & p.y.is_finite());
+    match (!finite)
+        .then(|| v.iter().position(|p| !(p.x.is_finite() && p.y.is_finite())))
+        .flatten()
+    {
+        Some(p) => Err(MvgError::argument(
+            "x",
+            format!("point {p} of view {i} is not finite"),
+        )),
+        None => Ok(()),
+    }
 }
 
 /// Unit norms and the sign convention of the module documentation: each point, then each

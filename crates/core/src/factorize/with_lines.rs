@@ -27,7 +27,7 @@ use super::lines::{
     project_line, transfer_lines, via_points_on_line, LineConditioning, LineCorrection,
     LineTransferOptions,
 };
-use super::observations::min_share;
+use super::observations::depth_shares;
 use super::pairs::{standardized_points, PairEstimation};
 use super::projective::{DepthStart, FactorizeOptions};
 use super::rank4::rank4_factorize;
@@ -275,13 +275,8 @@ fn false_solution_flags(
         .zip(before.iter())
         .filter(|(a, b)| !(a.signum() == b.signum() && **a != 0.0 && **b != 0.0))
         .count();
-    depth_flags(
-        min_share(depths, true),
-        min_share(depths, false),
-        Some(changed),
-        depths.len(),
-        guard,
-    )
+    let (views, points) = depth_shares(depths);
+    depth_flags(views, points, Some(changed), depths.len(), guard)
 }
 
 #[cfg(test)]
