@@ -89,26 +89,27 @@ pub const DEFAULT_OVERSAMPLING: usize = 4;
 /// above it.
 ///
 /// The SVD costs about `c_svd · 3m · n · min(3m, n)` and the subspace method about
-/// `c_mul · (2q + 2) · 3m · n · k` (`k = 8`, `q = 2` by default), and faer's products are
-/// fast enough that the subspace method is already the faster at 30. The threshold is an
-/// accuracy choice made at a known cost. Measured with
-/// `benches/factorize.rs` (criterion medians, 2 cores): at `min(3m, n) = 30` the SVD is
-/// 2.5–3.6× slower (30×100: 200 vs 56 µs; 30×1000: 0.94 vs 0.37 ms; 30×10000: 10.2 vs
-/// 3.9 ms); at 100–300 the subspace method is 12–28× faster (120×1000: 6.7 vs 0.56 ms;
-/// 300×1000: 32 vs 1.15 ms). Near the crossover the exact, optimal SVD is still preferred,
-/// at a price of at most about 6 ms (30×10000): there the subspace method's two power
-/// iterations fall short of [`SUBSPACE_TOLERANCE`] when `σ4/σ5` is small (forward motion).
+/// `c_mul · (q + 2) · 3m · n · k` (`k = 8`, `q` power iterations run, one pass each; the
+/// `subspace` module), and faer's products are fast enough that the subspace method is
+/// already the faster at 30. The threshold is an accuracy choice made at a known cost.
+/// Measured with `benches/factorize.rs` (criterion medians, 2 cores, one run): at
+/// `min(3m, n) = 30` the SVD is 3.3–7× slower (30×100: 205 vs 29 µs; 30×1000: 0.91 vs
+/// 0.28 ms; 30×10000: 9.0 vs 2.0 ms); at 100–300 the subspace method is 14–33× faster
+/// (120×1000: 6.7 vs 0.47 ms; 300×1000: 34 vs 1.04 ms). Near the crossover the exact,
+/// optimal SVD is still preferred, at a price of at most about 7 ms (30×10000): there the
+/// subspace method's two power iterations fall short of [`SUBSPACE_TOLERANCE`] when `σ4/σ5`
+/// is small (forward motion).
 pub const AUTO_SVD_MAX_MIN_DIM: usize = 48;
 
 /// Seed of the subspace method's Gaussian start block (fixed, so results are reproducible).
 pub const START_SEED: u64 = 0x5354_5249_4747_5331;
 
-/// Fewest columns of `W` per part in the products with `W` and `Wᵀ`: the parts are the unit
+/// Fewest columns of `W` per part in the passes over `W`: the parts are the unit
 /// of parallel work, their number (a power of two, at most 8) fixed by `n` alone so that the
 /// summation order does not depend on the number of threads.
 pub const COLUMN_BLOCK: usize = 512;
 
-/// Most column parts of the products with `W`.
+/// Most column parts of the passes over `W`.
 const MAX_PARTS: usize = 8;
 
 /// How to compute the rank-4 factorization.
@@ -123,9 +124,11 @@ pub enum Rank4Method {
     Svd,
     /// Randomized subspace iteration with `k = 4 + oversampling` columns (`k` is capped at
     /// `min(3m, n)`; `oversampling` is raised to at least 1 so that `σ5` is estimated) and
-    /// `power_iterations` passes of `Wᵀ` then `W`; `O(m n k (2 q + 2))`.
+    /// at most `power_iterations` power iterations (each a product with `Wᵀ` then `W`);
+    /// `O(m n k (2 q + 2))` operations in at most `max(2 q + 1, 2)` passes over `W` (module
+    /// documentation).
     Subspace {
-        /// Most power iterations `q` (each one product with `Wᵀ` and one with `W`); fewer
+        /// Most power iterations `q` (each a product with `Wᵀ` and one with `W`); fewer
         /// are run once the predicted excess of the residual is at most
         /// [`SUBSPACE_TOLERANCE`].
         power_iterations: usize,
