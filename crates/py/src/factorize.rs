@@ -80,11 +80,10 @@ pub fn factorize<'py>(
     iterations: usize,
     tolerance: f64,
 ) -> PyResult<(Arr<'py>, Arr<'py>, Bound<'py, PyDict>)> {
-    // The reader of complete views checks every value (NaN and infinity, naming the entry).
+    // The reader of complete views checks every value (NaN and infinity, naming the entry). It
+    // reads the array in place, so the interpreter stays locked meanwhile.
     let (shape, data) = read_layout("x", &x, &[None, None, Some(2)])?;
-    let views = py
-        .detach(|| complete_views_from_dense(shape[0], shape[1], &data))
-        .or_py()?;
+    let views = complete_views_from_dense(shape[0], shape[1], &data).or_py()?;
     drop(data);
     let mut opts = FactorizeOptions {
         joint,

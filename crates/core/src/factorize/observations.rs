@@ -567,7 +567,8 @@ pub(crate) fn complete_point_count<T>(x: &[Vec<T>]) -> Result<usize> {
 
 /// The smallest view (row) and point (column) norms of the depths `l` over the mean of those
 /// norms, each with where it is (the first on ties; 0 when the mean is 0), in one pass down
-/// the columns.
+/// the columns (each column's sum of squares in four partial sums, like
+/// [`crate::linalg::dot`]).
 pub(crate) fn depth_shares(l: &DMatrix<f64>) -> ((f64, usize), (f64, usize)) {
     let (m, n) = l.shape();
     let mut row_sq = vec![0.0; m];

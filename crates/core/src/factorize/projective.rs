@@ -313,21 +313,25 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
 fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorization> {
     let m = x.len();
     let n = x.first().map_or(0, |v| v.len());
-    check_input(x, opts)?;
+    check_shape(x, opts)?;
     // In parallel over the views, in one pass: each view's points are checked, its transform
-    // found and its points standardized (T x, as the depth chain uses them); the first failing
-    // view (in view order) is reported.
-    let (transforms, plain): (Vec<ImageTransform>, Vec<Vec<Vec3>>) = x
+    // found and its points standardized (T x, as the depth chain uses them). A point that is
+    // not finite is reported first, then bad options, then a view that cannot be standardized,
+    // each the first in view order.
+    type View = (ImageTransform, Vec<Vec3>);
+    let views: Vec<Result<Result<View>>> = x
         .par_iter()
         .enumerate()
         .map(|(i, xi)| {
             finite_view(i, xi)?;
-            let t = transform_of(opts.standardization, xi)?;
-            Ok((t, standardized_view(xi, &t)))
+            Ok(transform_of(opts.standardization, xi).map(|t| (t, standardized_view(xi, &t))))
         })
-        .collect::<Vec<Result<_>>>()
+        .collect();
+    let views = views.into_iter().collect::<Result<Vec<_>>>()?;
+    check_options(opts)?;
+    let (transforms, plain): (Vec<ImageTransform>, Vec<Vec<Vec3>>) = views
         .into_iter()
-        .collect::<Result<Vec<_>>>()?
+        .collect::<Result<Vec<View>>>()?
         .into_iter()
         .unzip();
     let unit = opts.standardization == Standardization::TriggsUnitBox;
@@ -356,7 +360,7 @@ fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factori
                 skip_pair_residuals: true,
                 ..DepthOptions::default()
             };
-            // `check_input` has checked the views, and `transforms` are well formed.
+            // The views have been checked, and `transforms` are well formed.
             // Hartley's frames are the 8-point's own: the fits reuse them.
             let hartley = opts.standardization == Standardization::Hartley;
             let rec = recover_checked_depths(x, &plain, &transforms, hartley, &depth_opts, &est)?;
@@ -466,7 +470,9 @@ fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factori
     })
 }
 
-fn check_input(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<()> {
+/// The view and point counts of `x` (invalid input: fewer than 2 views, ragged views, or
+/// fewer points than the start needs).
+fn check_shape(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<()> {
     let m = x.len();
     if m < 2 {
         return Err(MvgError::argument(
@@ -490,6 +496,11 @@ fn check_input(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<()> {
             ),
         ));
     }
+    Ok(())
+}
+
+/// The numeric options (invalid input: a tolerance or σ out of range).
+fn check_options(opts: &FactorizeOptions) -> Result<()> {
     if !(opts.tolerance.is_finite() && opts.tolerance >= 0.0) {
         return Err(MvgError::argument(
             "tolerance",

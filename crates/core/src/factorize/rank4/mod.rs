@@ -230,8 +230,9 @@ pub fn rank4_factorize(w: &DMatrix<f64>, method: Rank4Method) -> Result<Rank4> {
     // Zero-copy view of nalgebra's column-major storage.
     let wf = MatRef::from_column_major_slice(w.as_slice(), rows, cols);
     // `‖W‖_F` from a plain sum of squares `sq` (the entries of a balanced `W` are of order
-    // one), or faer's scaled norm when that overflows or underflows; the norm is finite exactly
-    // when every entry is, so the bad entry is looked for only then.
+    // one), or faer's scaled norm when that overflows or underflows; the scaled norm is finite
+    // when every entry is (unless it exceeds the range itself), so the bad entry is looked for
+    // only then.
     let norm = |sq: f64| -> Result<f64> {
         let w_fro = if sq.is_finite() && sq > f64::MIN_POSITIVE / f64::EPSILON {
             sq.sqrt()
@@ -241,15 +242,16 @@ pub fn rank4_factorize(w: &DMatrix<f64>, method: Rank4Method) -> Result<Rank4> {
         if w_fro.is_finite() {
             return Ok(w_fro);
         }
-        let k = w
-            .as_slice()
-            .iter()
-            .position(|v| !v.is_finite())
-            .unwrap_or(0);
-        Err(MvgError::argument(
-            "w",
-            format!("entry ({}, {}) is not finite", k % rows, k / rows),
-        ))
+        Err(match w.as_slice().iter().position(|v| !v.is_finite()) {
+            Some(k) => MvgError::argument(
+                "w",
+                format!("entry ({}, {}) is not finite", k % rows, k / rows),
+            ),
+            None => MvgError::argument(
+                "w",
+                "its Frobenius norm exceeds the floating-point range: rescale it",
+            ),
+        })
     };
     let method_used = match method.resolve(rows, cols) {
         Rank4Method::Subspace {
@@ -295,8 +297,8 @@ pub fn rank4_factorize(w: &DMatrix<f64>, method: Rank4Method) -> Result<Rank4> {
         ));
     }
     let (p, x) = split(u.as_ref(), &s, v.as_ref(), RANK);
-    // The subspace passes give the residual on the way (subspace module); where their sums
-    // could not be formed, and for the SVD, it is taken entry by entry.
+    // The subspace passes give the residual on the way (subspace module); for the SVD, and as
+    // a safeguard should those scaled sums ever not be finite, it is taken entry by entry.
     let residual_fro = match residual_fro {
         Some(r) if r.is_finite() => r,
         _ => residual(wf, p.as_ref(), x.as_ref()),
@@ -440,7 +442,7 @@ fn residual(w: MatRef<'_, f64>, p: MatRef<'_, f64>, x: MatRef<'_, f64>) -> f64 {
 }
 
 /// `Σ_r (w_r − Σ_k p_rk x_k)²` for one column `w` of `W`, `p` the four columns of `P` one
-/// after the other; four partial sums in a fixed order, like [`dot`].
+/// after the other; four partial sums in a fixed order, like [`crate::linalg::dot`].
 #[multiversion(targets("x86_64+avx2+fma"))]
 fn column_residual_sq(w: &[f64], p: &[f64], x: [f64; 4]) -> f64 {
     let rows = w.len();
@@ -548,6 +550,50 @@ mod tests {
                 );
                 assert!(((f.w_fro / scale) / w.norm() - 1.0).abs() < 1e-14);
             }
+        }
+    }
+
+    #[test]
+    fn ritz_values_and_residual_survive_extreme_scales_with_a_wide_spectrum() {
+        // Singular values 1e4 … 1 and a 1e-4 noise floor: the fused pass's W WᵀQ spans 1e16
+        // in magnitude, which must neither underflow (tiny W) nor overflow (huge W).
+        let mut rng = ChaCha8Rng::seed_from_u64(12);
+        let spread =
+            DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![1e4, 1e2, 10.0, 1.0]));
+        let w = random(&mut rng, 150, 4) * spread * random(&mut rng, 4, 2000)
+            + DMatrix::from_fn(150, 2000, |_, _| {
+                1e-4 * rng.sample::<f64, _>(StandardNormal)
+            });
+        let base = rank4_factorize(&w, Rank4Method::subspace_default()).unwrap();
+        assert!(base.singular_values[4] > 0.0 && base.rank_gap().is_finite());
+        for scale in [1e-200, 1e200, 1e300, 1e-300] {
+            let f = rank4_factorize(&(&w * scale), Rank4Method::subspace_default()).unwrap();
+            // The four leading Ritz values to rounding; the noise tail's (a Ritz estimate of a
+            // flat spectrum, sensitive to the rounding of the basis) and the residual closely.
+            for (i, (a, b)) in f
+                .singular_values
+                .iter()
+                .zip(&base.singular_values)
+                .enumerate()
+            {
+                let tol = if i < RANK { 1e-13 } else { 1e-6 };
+                let rel = (a / scale / b - 1.0).abs();
+                assert!(rel < tol, "scale {scale:e}: s{i} {a:e} vs {b:e} ({rel:e})");
+            }
+            let r = f.residual_fro / scale / base.residual_fro - 1.0;
+            assert!(r.abs() < 1e-10, "scale {scale:e}: residual {r:e}");
+        }
+    }
+
+    #[test]
+    fn overflowing_norm_of_finite_entries_is_named() {
+        let w = DMatrix::from_element(60, 600, 1.5e307);
+        for method in METHODS {
+            let e = rank4_factorize(&w, method).unwrap_err();
+            assert!(
+                e.to_string().contains("exceeds the floating-point range"),
+                "{e}"
+            );
         }
     }
 

@@ -10,16 +10,19 @@
 //!         Z = Wᵀ Q and ‖(I − Q Qᵀ) W‖_F²             (one pass over W)
 //!         Z = Q_b R,  R = U_r S V_rᵀ                 (k × k)
 //!         stop if p = q or the Ritz values S predict an excess ≤ SUBSPACE_TOLERANCE
-//!         Q ← orth(W Z)                              (one pass over W)
+//!         Q ← orth(W Q_b)                            (one pass over W)
 //! ```
 //!
 //! `orth(W Wᵀ Q)` has the span of `orth(W orth(Wᵀ Q))`, and in exact arithmetic classical
 //! Gram–Schmidt gives both the same `Q` (with `Wᵀ Q = Q_b R`, `W Q_b = (W Wᵀ Q) R⁻¹`, and
-//! `R⁻¹` is upper triangular with a positive diagonal): one pass over `W` instead of two, at the price of forming `W Wᵀ Q`, whose columns
-//! spread like `σ_i²` instead of `σ_i`. That loses nothing that matters here: the top four
+//! `R⁻¹` is upper triangular with a positive diagonal): one pass over `W` instead of two, at
+//! the price of forming `W Wᵀ Q`, whose columns spread like `σ_i²` instead of `σ_i`. That loses nothing that matters here: the top four
 //! directions come out to about `ε (σ1/σ4)²`, far below what the residual (second order in
 //! that error) can see, and the last pass, which gives the Ritz values and the factors, is the
-//! plain `Wᵀ Q`. The fused pass is used only where the stopping rule could not stop anyway
+//! plain `Wᵀ Q`. The Ritz values of the noise tail (`s_5, …`, the estimate of `σ5`) keep
+//! more of the rounding: on a spectrum spread over `10⁴` they move by about `10⁻⁸` (relative)
+//! with the rounding of the basis, which is far below their use as an estimate. The fused
+//! pass is used only where the stopping rule could not stop anyway
 //! (at `p = 0` its prediction is about `3/N` whatever the Ritz values).
 //!
 //! The residual of the factorization comes with the last pass: with `U_4 ⊂ span Q`,
@@ -28,9 +31,11 @@
 //! entries `w_rc − Σ_j q_rj z_cj`, so a residual far below `‖W‖_F` keeps its relative
 //! accuracy, and the second is exact in the `k × k` SVD.
 //!
-//! Scale: `W Wᵀ Q` is formed as `W (s Wᵀ Q)` and the sums of squares over `s W`, with `s` a
-//! power of two near `1/‖W‖_F` (exact), so that entries of any magnitude neither overflow
-//! nor underflow.
+//! Scale: with `s` a power of two near `1/‖W‖_F` (so that scaling by it is exact), `W Wᵀ Q`
+//! is formed as `W (s Wᵀ Q)` when `‖W‖_F ≥ 1` (entries at most `‖W‖_F`) and as
+//! `W (s² Wᵀ Q)` below (entries of order `(σ_i/σ_1)²`, where `σ_i²/‖W‖_F` would underflow),
+//! and the complement's sum of squares is taken over `s W − s Q Z`; the first pass's `‖W‖_F²`
+//! is a plain sum, which the caller replaces by a scaled norm when it leaves the range.
 //!
 //! Determinism: the passes cut the columns of `W` into the fixed parts of [`parts`], run the
 //! parts in parallel with sequential faer kernels, and add the parts' sums in part order.
@@ -120,11 +125,12 @@ impl<'a> Columns<'a> {
         }
     }
 
-    /// The passes' scale set for `‖W‖_F = w_fro`: an exact power of two near `1/w_fro`, so
-    /// that scaling by it changes no digit of the products.
+    /// The passes' scale set for `‖W‖_F = w_fro`: the power of two `s` with
+    /// `s w_fro ∈ (1/2, 1]` (so that scaling by it changes no digit of the products and
+    /// `s σ_1² ≤ ‖W‖_F` cannot overflow), within the normal range of exponents.
     fn scaled_by_norm(self, w_fro: f64) -> Self {
         let exponent = if w_fro > 0.0 && w_fro.is_finite() {
-            (-w_fro.log2().round()).clamp(-1000.0, 1000.0) as i32
+            (-w_fro.log2().ceil()).clamp(-1022.0, 1023.0) as i32
         } else {
             0
         };
@@ -265,8 +271,9 @@ fn times(w: Columns<'_>, bounds: &[(usize, usize)], z: &Panel, norm: bool) -> (P
     (sum_parts(partial.into_iter().map(|(y, _)| y)), sq)
 }
 
-/// `W Wᵀ Q` times `w.scale` (`rows × k`, of the magnitude of `W`), in one pass over `W`: each
-/// part's `W_partᵀ Q` is taken back through the part while it is in the cache.
+/// `W Wᵀ Q` times `s = w.scale` for `‖W‖_F ≥ 1`, times `s²` below (module documentation), in
+/// one pass over `W`: each part's `W_partᵀ Q` is taken back through the part while it is in
+/// the cache.
 fn times_transpose_product(w: Columns<'_>, bounds: &[(usize, usize)], q: &Panel) -> Panel {
     let qt = q.as_mat().transpose();
     let partial = bounds
@@ -274,11 +281,14 @@ fn times_transpose_product(w: Columns<'_>, bounds: &[(usize, usize)], q: &Panel)
         .map(|&(s, e)| {
             let part = w.part((s, e));
             // `Qᵀ W_part` (k × len), so that faer reads the part down its contiguous columns.
-            // Scaled before the second product, so that no intermediate leaves the range.
+            // Scaled before the second product, so that no intermediate leaves the range; twice
+            // (two exact products, s² itself may not be representable) for a small W.
             let mut zt = product(qt, part);
+            let twice = w.scale > 1.0;
             for j in 0..zt.ncols() {
                 for i in 0..zt.nrows() {
-                    zt[(i, j)] *= w.scale;
+                    let v = zt[(i, j)] * w.scale;
+                    zt[(i, j)] = if twice { v * w.scale } else { v };
                 }
             }
             product(part, zt.transpose())
