@@ -14,8 +14,11 @@ same scenes for both): mean 2D error (px) and 3D error after projective alignmen
 sphere diameter 200), computed by the same code for both.
 
 Speed: a protocol-C-like scene (arc of cameras round the unit cube, ±1 px noise) with --views
-views × --points points; the median over --repeat calls of each, after a warm-up; the ratio
-numpy / mvg (> 1: mvg faster).
+views × --points points, timed two ways: back to back (the median of --repeat consecutive calls
+of each method, after a warm-up, so its data stays in the caches) and interleaved (one call of
+each method per round for --repeat rounds, so each call finds the caches filled by the
+others, as a single call in a larger program does); the ratio numpy / mvg of the medians
+(> 1: mvg faster).
 """
 
 import argparse
@@ -80,6 +83,8 @@ def errors(P, X, s):
 
 
 def median_time(f, repeat):
+    """Median of `repeat` back-to-back calls after a warm-up: the data of the calls stays in
+    the caches between them."""
     f()
     t = []
     for _ in range(repeat):
@@ -87,6 +92,20 @@ def median_time(f, repeat):
         f()
         t.append(time.perf_counter() - start)
     return statistics.median(t)
+
+
+def interleaved_times(fs, repeat):
+    """Per-call times of each function in `fs`, the calls interleaved (one of each per round,
+    after a warm-up round), so that every method sees the same stretches of machine load."""
+    for f in fs:
+        f()
+    t = [[] for _ in fs]
+    for _ in range(repeat):
+        for f, ti in zip(fs, t):
+            start = time.perf_counter()
+            f()
+            ti.append(time.perf_counter() - start)
+    return t
 
 
 def main():
@@ -117,15 +136,23 @@ def main():
 
     s = mvg.synth("arc", views=a.views, points=a.points, noise=1.0, seed=1)
     x = s["x"]
-    t_np = median_time(lambda: sturm_triggs(x), a.repeat)
-    t_mvg = median_time(lambda: mvg.factorize(x), a.repeat)
-    t_svd = median_time(lambda: mvg.factorize(x, rank4="svd"), a.repeat)
-    print(f"\n## Speed, {a.views} views × {a.points} points (median of {a.repeat})\n")
-    print("| method | ms per call | numpy / method |")
-    print("|---|---|---|")
-    for name, t in [("numpy Sturm–Triggs (thin SVD)", t_np), ("mvg.factorize (auto)", t_mvg), ("mvg.factorize (rank4='svd')", t_svd)]:
-        print(f"| {name} | {t * 1e3:.2f} | {t_np / t:.1f}× |")
-
+    methods = [
+        ("numpy Sturm–Triggs (thin SVD)", lambda: sturm_triggs(x)),
+        ("mvg.factorize (auto)", lambda: mvg.factorize(x)),
+        ("mvg.factorize (rank4='svd')", lambda: mvg.factorize(x, rank4="svd")),
+    ]
+    warm = [median_time(f, a.repeat) for _, f in methods]
+    runs = interleaved_times([f for _, f in methods], a.repeat)
+    cold = [statistics.median(t) for t in runs]
+    print(f"\n## Speed, {a.views} views × {a.points} points (medians of {a.repeat})\n")
+    print(
+        "Back to back: each method's calls one after another. Interleaved: one call of each "
+        "method per round, so each call starts after the others have used the caches.\n"
+    )
+    print("| method | back to back (ms) | numpy / method | interleaved (ms) | numpy / method |")
+    print("|---|---|---|---|---|")
+    for (name, _), w, c in zip(methods, warm, cold):
+        print(f"| {name} | {w * 1e3:.2f} | {warm[0] / w:.1f}× | {c * 1e3:.2f} | {cold[0] / c:.1f}× |")
 
 if __name__ == "__main__":
     main()

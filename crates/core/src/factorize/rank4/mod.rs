@@ -106,8 +106,10 @@ pub const START_SEED: u64 = 0x5354_5249_4747_5331;
 
 /// Fewest columns of `W` per part in the passes over `W`: the parts are the unit
 /// of parallel work, their number (a power of two, at most 8) fixed by `n` alone so that the
-/// summation order does not depend on the number of threads.
-pub const COLUMN_BLOCK: usize = 512;
+/// summation order does not depend on the number of threads. Small enough that a scene of a
+/// few thousand points has several parts per thread: a thread held up by the rest of the
+/// machine then delays its last part only, while the others take the remaining ones.
+pub const COLUMN_BLOCK: usize = 128;
 
 /// Most column parts of the passes over `W`.
 const MAX_PARTS: usize = 8;
@@ -745,7 +747,7 @@ mod tests {
 
     #[test]
     fn results_do_not_depend_on_thread_count() {
-        // 1200 columns: five column blocks, so the parallel reduction is exercised.
+        // 1200 columns: eight column parts, so the parallel reduction is exercised.
         let w = noisy(7, 60, 1200, 1e-3);
         let run = |threads: usize, method: Rank4Method| {
             rayon::ThreadPoolBuilder::new()
