@@ -3,13 +3,13 @@
 //! Every iteration of the Sturm–Triggs method touches each of the `m n` observations a few
 //! times: it builds `W = [λ_ip x_ip]`, reprojects
 //! `λ'_ip = x_ipᵀ (P_i X_p) / ‖x_ip‖²`, counts sign changes and measures the image error. Those
-//! passes run here on one point-major array fixed once per run, the stacked points
-//! `x̄_p = (x_1p; …; x_mp)` (column `p` of `W` for unit depths), with each view's rule for
-//! taking image distances to pixels (a scale factor for the similarities of the
-//! standardizations, a mapping by `T⁻¹` otherwise). A pass over the
-//! observations is then one sweep down contiguous memory, in parallel over fixed blocks of
-//! points whose partial sums are added in block order, so that every figure is bit-identical
-//! for any number of threads.
+//! passes run here on the caller's view-major points (no copy: the working set is what is
+//! moved), with each view's rule for taking image distances to pixels (a scale factor for
+//! the similarities of the standardizations, a mapping by `T⁻¹` otherwise). A pass works on
+//! fixed blocks of points in parallel; within a block it writes the point-major arrays
+//! (`W`, the depths) in order and reads the views' points as `m` short runs. Partial sums
+//! are added in block order, so that every figure is bit-identical for any number of
+//! threads.
 
 use super::iterate::ReprojectionError;
 use crate::error::{MvgError, Result};
@@ -82,13 +82,14 @@ impl ErrorFrame {
     }
 }
 
-/// The observations `x_ip` (standardized, homogeneous) of complete tracks, point-major.
+/// The observations `x_ip` (standardized, homogeneous) of complete tracks, borrowed view by
+/// view as the caller holds them.
 #[derive(Debug, Clone)]
-pub(crate) struct Observations {
+pub(crate) struct Observations<'a> {
     m: usize,
     n: usize,
-    /// `3m × n`, column-major: column `p` stacks `x_1p … x_mp`.
-    stacked: Vec<f64>,
+    /// `views[i][p] = x_ip`.
+    views: &'a [Vec<Vec3>],
     /// Per view, how its image errors reach the reported frame (pixels with transforms).
     frames: Vec<ErrorFrame>,
 }
@@ -115,13 +116,13 @@ struct BlockSums {
     at_infinity: usize,
 }
 
-impl Observations {
-    /// Lay out `x[i][p]` (`m` views of the same `n` points). With `transforms` (`x = T_i x_px`,
+impl<'a> Observations<'a> {
+    /// Take `x[i][p]` (`m` views of the same `n` points). With `transforms` (`x = T_i x_px`,
     /// one per view) image errors are in pixels, otherwise in the frame of `x`.
     ///
     /// Errors: a ragged `x`, a transform count that is not `m`, or an observation at infinity
     /// (invalid input).
-    pub fn new(x: &[Vec<Vec3>], transforms: Option<&[ImageTransform]>) -> Result<Self> {
+    pub fn new(x: &'a [Vec<Vec3>], transforms: Option<&[ImageTransform]>) -> Result<Self> {
         let m = x.len();
         let n = complete_point_count(x)?;
         let frames: Vec<ErrorFrame> = match transforms {
@@ -134,34 +135,21 @@ impl Observations {
             Some(t) => t.iter().map(ErrorFrame::of).collect(),
             None => vec![ErrorFrame::Scaled(1.0); m],
         };
-        let mut stacked = vec![0.0; 3 * m * n];
-        // Point-major writes, in parallel over blocks of points; the reads gather across the
-        // views. The first observation at infinity (in point-major order) is reported.
-        let bad = stacked
-            .par_chunks_mut(3 * m * POINT_BLOCK)
+        // In parallel over the views, reading only: the first observation at infinity in
+        // point-major order (smallest point, then smallest view) is reported.
+        let bad = x
+            .par_iter()
+            .zip(&frames)
             .enumerate()
-            .map(|(b, st)| {
-                let (p0, len) = (b * POINT_BLOCK, st.len() / (3 * m).max(1));
-                let mut bad: Option<(usize, usize)> = None;
-                // View by view, reading each view's points in order.
-                for (i, (view, frame)) in x.iter().zip(&frames).enumerate() {
-                    for (q, xp) in view[p0..p0 + len].iter().enumerate() {
-                        let at = q * m + i;
-                        st[3 * at..3 * at + 3].copy_from_slice(xp.as_slice());
-                        if at_infinity(frame.map([xp.x, xp.y, xp.z]))
-                            && bad.is_none_or(|(bi, bp)| (p0 + q, i) < (bp, bi))
-                        {
-                            bad = Some((i, p0 + q));
-                        }
-                    }
-                }
-                bad
+            .filter_map(|(i, (view, frame))| {
+                let infinite = |xp: &Vec3| at_infinity(frame.map([xp.x, xp.y, xp.z]));
+                // A branch-free pass first (it vectorizes); the point is looked for only then.
+                let any = view.iter().fold(false, |a, xp| a | infinite(xp));
+                any.then(|| view.iter().position(infinite).map(|p| (p, i)))
+                    .flatten()
             })
-            .collect::<Vec<_>>()
-            .into_iter()
-            .flatten()
-            .next();
-        if let Some((i, p)) = bad {
+            .min();
+        if let Some((p, i)) = bad {
             return Err(MvgError::argument(
                 "x",
                 format!("point {p} of view {i} is at infinity or not finite"),
@@ -170,9 +158,14 @@ impl Observations {
         Ok(Observations {
             m,
             n,
-            stacked,
+            views: x,
             frames,
         })
+    }
+
+    /// Each view's points `p0 .. p0 + len` (a block of a parallel pass).
+    fn block(&self, p0: usize, len: usize) -> Vec<&'a [Vec3]> {
+        self.views.iter().map(|v| &v[p0..p0 + len]).collect()
     }
 
     /// `W = [λ_ip x_ip]` (`3m × n`) for depths `λ` (`m × n`).
@@ -193,22 +186,24 @@ impl Observations {
         let mut l = depths.as_slice().to_vec();
         w.par_chunks_mut(3 * m * POINT_BLOCK)
             .zip(l.par_chunks_mut(m * POINT_BLOCK))
-            .zip(self.stacked.par_chunks(3 * m * POINT_BLOCK))
             .enumerate()
-            .for_each(|(b, ((wb, lb), xb))| {
+            .for_each(|(b, (wb, lb))| {
                 let p0 = b * POINT_BLOCK;
-                for (q, (wc, (lc, xc))) in wb
+                let xb = self.block(p0, lb.len() / m);
+                for (q, (wc, lc)) in wb
                     .chunks_exact_mut(3 * m)
-                    .zip(lb.chunks_exact_mut(m).zip(xb.chunks_exact(3 * m)))
+                    .zip(lb.chunks_exact_mut(m))
                     .enumerate()
                 {
                     if let Some((r, c)) = scales {
                         let cp = c[p0 + q];
                         lc.iter_mut().zip(r).for_each(|(v, ri)| *v *= ri * cp);
                     }
-                    for ((wt, xt), lam) in wc.chunks_exact_mut(3).zip(xc.chunks_exact(3)).zip(&*lc)
-                    {
-                        wt.iter_mut().zip(xt).for_each(|(w, x)| *w = lam * x);
+                    // Column p of W, written in order; the reads gather across the views.
+                    for ((wt, xv), lam) in wc.chunks_exact_mut(3).zip(&xb).zip(&*lc) {
+                        wt.iter_mut()
+                            .zip(xv[q].iter())
+                            .for_each(|(w, x)| *w = lam * x);
                     }
                 }
             });
@@ -224,11 +219,14 @@ impl Observations {
         let m = self.m;
         let mut data = vec![0.0; m * self.n];
         data.par_chunks_mut(m * POINT_BLOCK)
-            .zip(self.stacked.par_chunks(3 * m * POINT_BLOCK))
             .zip(depths.as_slice().par_chunks(m * POINT_BLOCK))
-            .for_each(|((out, xb), lb)| {
-                for ((o, b), l) in out.iter_mut().zip(xb.chunks_exact(3)).zip(lb) {
-                    *o = l * l * (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
+            .enumerate()
+            .for_each(|(b, (out, lb))| {
+                let xb = self.block(b * POINT_BLOCK, lb.len() / m);
+                for (q, (oc, lc)) in out.chunks_exact_mut(m).zip(lb.chunks_exact(m)).enumerate() {
+                    for ((o, xv), l) in oc.iter_mut().zip(&xb).zip(lc) {
+                        *o = l * l * xv[q].norm_squared();
+                    }
                 }
             });
         DMatrix::from_vec(m, self.n, data)
@@ -287,11 +285,11 @@ impl Observations {
             .map(|(b, out)| {
                 let p0 = b * POINT_BLOCK;
                 let len = out.len() / m.max(1);
-                let stacked = &self.stacked[3 * m * p0..3 * m * (p0 + len)];
+                let xb = self.block(p0, len);
                 let reference = reference.map(|r| &r.as_slice()[m * p0..m * (p0 + len)]);
                 match &scales {
                     Some(k) => reproject_block_similar(
-                        stacked,
+                        &xb,
                         &points[p0..p0 + len],
                         &groups,
                         k,
@@ -299,7 +297,7 @@ impl Observations {
                         out,
                     ),
                     None => reproject_block(
-                        stacked,
+                        &xb,
                         &points[p0..p0 + len],
                         &rows,
                         &self.frames,
@@ -341,13 +339,13 @@ impl Observations {
     }
 }
 
-/// One block of points of [`Observations::reproject`]: `stacked` and `reference` hold the
-/// block's columns, `out` receives its depths (compiled for AVX2 and FMA too, chosen at run
+/// One block of points of [`Observations::reproject`]: `views[i]` holds view `i`'s points of
+/// the block and `reference` the block's columns, `out` receives its depths (compiled for AVX2 and FMA too, chosen at run
 /// time; the operations and their order are the same, so the result does not depend on the
 /// instruction set).
 #[multiversion(targets("x86_64+avx2+fma"))]
 fn reproject_block(
-    stacked: &[f64],
+    views: &[&[Vec3]],
     points: &[Vec4],
     cameras: &[[f64; 12]],
     frames: &[ErrorFrame],
@@ -357,14 +355,19 @@ fn reproject_block(
     let m = cameras.len();
     let mut s = BlockSums::default();
     for (q, (col, xw)) in out.chunks_exact_mut(m).zip(points).enumerate() {
-        let xs = &stacked[3 * m * q..3 * m * (q + 1)];
-        for (i, ((d, c), frame)) in col.iter_mut().zip(cameras).zip(frames).enumerate() {
+        for (i, (((d, c), frame), view)) in col
+            .iter_mut()
+            .zip(cameras)
+            .zip(frames)
+            .zip(views)
+            .enumerate()
+        {
             let y = [
                 c[0] * xw.x + c[1] * xw.y + c[2] * xw.z + c[3] * xw.w,
                 c[4] * xw.x + c[5] * xw.y + c[6] * xw.z + c[7] * xw.w,
                 c[8] * xw.x + c[9] * xw.y + c[10] * xw.z + c[11] * xw.w,
             ];
-            let o = [xs[3 * i], xs[3 * i + 1], xs[3 * i + 2]];
+            let o = [view[q].x, view[q].y, view[q].z];
             let (oo, oy) = (
                 o[0] * o[0] + o[1] * o[1] + o[2] * o[2],
                 o[0] * y[0] + o[1] * y[1] + o[2] * y[2],
@@ -452,41 +455,33 @@ impl LaneSums {
 /// run time, with the same operations).
 #[multiversion(targets("x86_64+avx2+fma"))]
 fn reproject_block_similar(
-    stacked: &[f64],
+    views: &[&[Vec3]],
     points: &[Vec4],
     cameras: &[LaneCameras],
     scales: &[f64],
     reference: Option<&[f64]>,
     out: &mut [f64],
 ) -> BlockSums {
-    let m = scales.len();
+    let (m, len) = (scales.len(), points.len());
     let mut acc = LaneSums::default();
-    for (q, (col, xw)) in out.chunks_exact_mut(m).zip(points).enumerate() {
-        let column = &stacked[3 * m * q..3 * m * (q + 1)];
-        let x = [xw.x, xw.y, xw.z, xw.w];
-        for (g, c) in cameras.iter().enumerate() {
-            let start = g * LANES;
-            let width = LANES.min(m - start);
+    // Group by group, down the block's points: each group reads its views' runs in order.
+    for (g, c) in cameras.iter().enumerate() {
+        let start = g * LANES;
+        let width = LANES.min(m - start);
+        let mut k = [0.0; LANES];
+        k[..width].copy_from_slice(&scales[start..start + width]);
+        // Lanes past the last view read the group's first view; their results are dropped.
+        let vs: [&[Vec3]; LANES] =
+            std::array::from_fn(|l| &views[start + if l < width { l } else { 0 }][..len]);
+        for (q, xw) in points.iter().enumerate() {
+            let x = [xw.x, xw.y, xw.z, xw.w];
             // The group's observations, coordinate by coordinate; `(0, 0, 1)` past the last.
             let mut o = [[0.0; LANES], [0.0; LANES], [1.0; LANES]];
-            let mut k = [0.0; LANES];
-            // A full group in fixed-length loops (so they vectorize), the last one lane by lane.
-            if width == LANES {
-                let (xs, ks) = (
-                    &column[3 * start..3 * (start + LANES)],
-                    &scales[start..start + LANES],
-                );
-                for l in 0..LANES {
-                    (o[0][l], o[1][l], o[2][l]) = (xs[3 * l], xs[3 * l + 1], xs[3 * l + 2]);
-                    k[l] = ks[l];
-                }
-            } else {
-                for l in 0..width {
-                    let v = start + l;
-                    (o[0][l], o[1][l], o[2][l]) =
-                        (column[3 * v], column[3 * v + 1], column[3 * v + 2]);
-                    k[l] = scales[v];
-                }
+            for l in 0..LANES {
+                let (v, live) = (&vs[l][q], l < width);
+                o[0][l] = if live { v.x } else { 0.0 };
+                o[1][l] = if live { v.y } else { 0.0 };
+                o[2][l] = if live { v.z } else { 1.0 };
             }
             let mut d = [0.0; LANES];
             let mut e = [0.0; LANES];
@@ -513,21 +508,20 @@ fn reproject_block_similar(
                 e[l] = if inf { 0.0 } else { err };
                 bad[l] = inf;
             }
+            let at = q * m + start;
             if width == LANES {
-                col[start..start + LANES].copy_from_slice(&d);
+                out[at..at + LANES].copy_from_slice(&d);
                 acc.add(&e, &bad, LANES);
                 if let Some(r) = reference {
-                    let was: &[f64; LANES] = r[q * m + start..q * m + start + LANES]
-                        .try_into()
-                        .expect("a full group");
+                    let was: &[f64; LANES] = r[at..at + LANES].try_into().expect("a full group");
                     acc.count_changes(&d, was, LANES);
                 }
             } else {
-                col[start..start + width].copy_from_slice(&d[..width]);
+                out[at..at + width].copy_from_slice(&d[..width]);
                 acc.add(&e, &bad, width);
                 if let Some(r) = reference {
                     let mut was = [0.0; LANES];
-                    was[..width].copy_from_slice(&r[q * m + start..q * m + start + width]);
+                    was[..width].copy_from_slice(&r[at..at + width]);
                     acc.count_changes(&d, &was, width);
                 }
             }
@@ -621,23 +615,28 @@ mod tests {
             let points: Vec<Vec4> = (0..n)
                 .map(|_| Vec4::from_fn(|_, _| rng.random_range(-1.0..1.0)))
                 .collect();
-            let stacked: Vec<f64> = (0..3 * m * n)
-                .map(|k| {
-                    if k % 3 == 2 {
-                        rng.random_range(0.5..1.5)
-                    } else {
-                        rng.random_range(-1.0..1.0)
-                    }
+            let x: Vec<Vec<Vec3>> = (0..m)
+                .map(|_| {
+                    (0..n)
+                        .map(|_| {
+                            Vec3::new(
+                                rng.random_range(-1.0..1.0),
+                                rng.random_range(-1.0..1.0),
+                                rng.random_range(0.5..1.5),
+                            )
+                        })
+                        .collect()
                 })
                 .collect();
+            let views: Vec<&[Vec3]> = x.iter().map(Vec::as_slice).collect();
             let reference: Vec<f64> = (0..m * n).map(|_| rng.random_range(-1.0..1.0)).collect();
             let scales: Vec<f64> = (0..m).map(|_| rng.random_range(0.5..200.0)).collect();
             let frames: Vec<ErrorFrame> = scales.iter().map(|k| ErrorFrame::Scaled(*k)).collect();
             let (mut a, mut b) = (vec![0.0; m * n], vec![0.0; m * n]);
             let general =
-                reproject_block(&stacked, &points, &rows, &frames, Some(&reference), &mut a);
+                reproject_block(&views, &points, &rows, &frames, Some(&reference), &mut a);
             let grouped = reproject_block_similar(
-                &stacked,
+                &views,
                 &points,
                 &lane_cameras(&rows),
                 &scales,

@@ -540,7 +540,8 @@ fn finite_view(i: usize, v: &[Vec2]) -> Result<()> {
 ///
 /// One parallel pass over fixed blocks of points normalizes and orients each point, writes
 /// its depths and counts, per camera, the positive ones (integer counts, so the order of the
-/// blocks is immaterial); a camera that then flips negates its row of depths.
+/// blocks is immaterial); when cameras then flip, a second pass down the columns negates
+/// their depths.
 fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>, DMatrix<f64>) {
     for p in cams.iter_mut() {
         *p /= p.norm();
@@ -574,14 +575,22 @@ fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>, D
                 a
             },
         );
-    let mut depths = DMatrix::from_vec(m, n, depths);
-    for (i, p) in cams.iter_mut().enumerate() {
-        if 2 * positive[i] < n {
-            *p = -*p;
-            depths.row_mut(i).iter_mut().for_each(|d| *d = -*d);
+    // The cameras that flip negate their depths, column by column (a row is strided).
+    let signs: Vec<f64> = positive
+        .iter()
+        .map(|&k| if 2 * k < n { -1.0 } else { 1.0 })
+        .collect();
+    if signs.contains(&-1.0) {
+        depths.par_chunks_mut(m * POINT_BLOCK).for_each(|block| {
+            for col in block.chunks_exact_mut(m) {
+                col.iter_mut().zip(&signs).for_each(|(d, s)| *d *= s);
+            }
+        });
+        for (p, s) in cams.iter_mut().zip(&signs) {
+            *p *= *s;
         }
     }
-    (cams, pts, depths)
+    (cams, pts, DMatrix::from_vec(m, n, depths))
 }
 
 /// Points per block of the parallel pass over the observations.
