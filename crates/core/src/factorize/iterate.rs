@@ -303,14 +303,25 @@ pub fn iterate_factorization(
     transforms: Option<&[ImageTransform]>,
     opts: &IterateOptions,
 ) -> Result<Iterated> {
-    let (m, n) = validate(x, depths, transforms, opts)?;
+    iterate_factorization_from(x, depths.clone(), transforms, opts)
+}
+
+/// [`iterate_factorization`], taking the initial depths (the iteration replaces them, so a
+/// caller that has no further use for them saves a copy).
+pub(crate) fn iterate_factorization_from(
+    x: &[Vec<Vec3>],
+    depths: DMatrix<f64>,
+    transforms: Option<&[ImageTransform]>,
+    opts: &IterateOptions,
+) -> Result<Iterated> {
+    let (m, n) = validate(x, &depths, transforms, opts)?;
     let obs = Observations::new(x, transforms)?;
     let frame = match transforms {
         Some(_) => CostFrame::Pixels,
         None => CostFrame::Standardized,
     };
     let g = &opts.guard;
-    let mut lambda = depths.clone();
+    let mut lambda = depths;
     let mut history: Vec<IterationCost> = Vec::new();
     let mut warnings: Vec<String> = Vec::new();
     let mut best: Option<Iterate> = None;

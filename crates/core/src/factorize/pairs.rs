@@ -26,7 +26,7 @@ use crate::error::{MvgError, Result};
 use crate::estimate::fundamental::view_moments::{fundamental_8point_tabulated, ViewMoments};
 use crate::estimate::{estimate_fundamental, EstimateOptions};
 use crate::geom::{Mat3, Vec2, Vec3};
-use crate::standardize::ImageTransform;
+use crate::standardize::{hartley_of, ImageTransform};
 use multiversion::multiversion;
 use rayon::prelude::*;
 
@@ -479,8 +479,8 @@ pub(crate) fn estimate_checked_links(
         .collect())
 }
 
-/// [`try_estimate_links`] for the 8-point algorithm: each view in a pair is standardized and
-/// tabulated once ([`ViewMoments`]), then every pair is fitted from its two tables (checked
+/// [`try_estimate_links`] for the 8-point algorithm: each view in a pair is standardized once,
+/// then every pair is fitted from the tables of its two views ([`ViewMoments`]) (checked
 /// input: `m` views of the same `n ≥ 8` finite points, pairs of different views below `m`);
 /// the Sampson RMS of each fit is measured only with `needs.residuals` (NaN otherwise), and
 /// with `needs.hartley_frames` the given transforms are the tables' frames.
@@ -496,24 +496,25 @@ fn eight_point_links(
         used[i] = true;
         used[j] = true;
     }
-    let tables: Vec<Option<ViewMoments>> = used
+    // Each view's frame once: the given one, or Hartley's of its points.
+    let frames: Vec<Option<ImageTransform>> = used
         .par_iter()
         .zip(pixels)
         .zip(transforms)
         .map(|((&u, x), t)| {
             u.then(|| match needs.hartley_frames {
-                true => Some(ViewMoments::in_frame(x, *t)),
-                false => ViewMoments::new(x).ok(),
+                true => Some(*t),
+                false => hartley_of(x).ok(),
             })
             .flatten()
         })
         .collect();
-    // A view without a table could not be standardized: its error is made again (it is
+    // A view without a frame could not be standardized: its error is made again (it is
     // deterministic) for each pair that needs it.
-    let table = |v: usize| -> Result<&ViewMoments> {
-        match &tables[v] {
+    let frame = |v: usize| -> Result<ImageTransform> {
+        match frames[v] {
             Some(t) => Ok(t),
-            None => ViewMoments::new(&pixels[v]).and_then(|_| {
+            None => hartley_of(&pixels[v]).and_then(|_| {
                 Err(MvgError::degenerate(
                     format!("view {v} could not be standardized"),
                     "check its points",
@@ -521,22 +522,32 @@ fn eight_point_links(
             }),
         }
     };
+    // Each pair tabulates its two views in buffers reused within a task: the tables of all
+    // views at once (5 n values each) would be megabytes written and read back from memory.
     pairs
         .par_iter()
-        .map(|&(i, j)| {
-            let (xi, xj) = (&pixels[i], &pixels[j]);
-            let f = fundamental_8point_tabulated(xi, xj, table(i)?, table(j)?)?;
-            let fit = if needs.residuals {
-                PairFit::from_fundamental(f, xi, xj)
-            } else {
-                PairFit {
-                    f,
-                    inliers: None,
-                    rms_px: f64::NAN,
-                }
-            };
-            link_of_fit(fit, pixels, transforms, (i, j))
-        })
+        .map_init(
+            || (Vec::new(), Vec::new()),
+            |(bi, bj), &(i, j)| {
+                let (xi, xj) = (&pixels[i], &pixels[j]);
+                let (ti, tj) = (frame(i)?, frame(j)?);
+                let mi = ViewMoments::in_frame(xi, ti, std::mem::take(bi));
+                let mj = ViewMoments::in_frame(xj, tj, std::mem::take(bj));
+                let f = fundamental_8point_tabulated(xi, xj, &mi, &mj);
+                (*bi, *bj) = (mi.into_buffer(), mj.into_buffer());
+                let f = f?;
+                let fit = if needs.residuals {
+                    PairFit::from_fundamental(f, xi, xj)
+                } else {
+                    PairFit {
+                        f,
+                        inliers: None,
+                        rms_px: f64::NAN,
+                    }
+                };
+                link_of_fit(fit, pixels, transforms, (i, j))
+            },
+        )
         .zip(pairs)
         .map(|(r, &(i, j))| r.map_err(|e| in_pair(e, i, j)))
         .collect()

@@ -19,7 +19,7 @@
 
 use super::balance::{BalanceOptions, Balancing};
 use super::depths::ChainPolicy;
-use super::iterate::{iterate_factorization, IterateOptions, StopReason};
+use super::iterate::{iterate_factorization_from, IterateOptions, StopReason};
 use super::joint::{recover_checked_depths, DepthOptions};
 use super::observations::complete_point_count;
 use super::pairs::{standardized_view, PairEstimation, PairEstimator};
@@ -396,7 +396,7 @@ fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factori
         tolerance: opts.tolerance,
         ..IterateOptions::default()
     };
-    let it = iterate_factorization(xs, &depths, Some(&transforms), &iter_opts)?;
+    let it = iterate_factorization_from(xs, depths, Some(&transforms), &iter_opts)?;
     warnings.extend(it.warnings.iter().cloned());
     let best = it
         .history

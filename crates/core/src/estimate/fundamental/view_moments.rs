@@ -8,8 +8,9 @@
 //! ([`super::eight_point::epipolar_normal_matrix`]). The monomials of `(u, v, 1)` are
 //! `[u², uv, u, v², v, 1]`; the five that are not constant are stored per image as contiguous
 //! columns, so the `6 × 6` table of sums is one `5 × n` by `n × 5` product plus the column
-//! sums. A chain of `m` views shares each image's table between its two pairs, and the
-//! standardization of each image is computed once.
+//! sums. The standardization of each image is computed once; a table is cheap to make
+//! again, so a caller fitting many pairs makes each pair's two tables in reused buffers
+//! (cache-resident) rather than holding all images' tables at once.
 //!
 //! The fit is the one of [`super::fundamental_8point`]: the same frames and normal matrix
 //! (summed in another order, so equal to rounding), the same null vector, rank-2 projection
@@ -19,7 +20,7 @@ use super::eight_point::{eight_point_to_pixels, linear_fit_with_normal, QUADRATI
 use crate::error::Result;
 use crate::geom::{Mat3, Vec2};
 use crate::linalg::sum;
-use crate::standardize::{hartley_of, ImageTransform};
+use crate::standardize::ImageTransform;
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatRef, Par};
 use nalgebra::SMatrix;
@@ -38,19 +39,30 @@ pub(crate) struct ViewMoments {
 }
 
 impl ViewMoments {
-    /// The table of `points` (errors: all points coincide, as [`hartley_of`]).
+    /// The table of `points` (errors: all points coincide, as
+    /// [`crate::standardize::hartley_of`]).
+    #[cfg(test)]
     pub fn new(points: &[Vec2]) -> Result<Self> {
-        Ok(Self::in_frame(points, hartley_of(points)?))
+        Ok(Self::in_frame(
+            points,
+            crate::standardize::hartley_of(points)?,
+            Vec::new(),
+        ))
     }
 
-    /// The table of `points` in `transform`, which must be [`hartley_of`] the same points
-    /// (computed by the caller already) for the fits to be the 8-point's.
-    pub fn in_frame(points: &[Vec2], transform: ImageTransform) -> Self {
+    /// The table of `points` in `transform`, which must be
+    /// [`hartley_of`](crate::standardize::hartley_of) of the same points
+    /// (computed by the caller already) for the fits to be the 8-point's; written into
+    /// `buffer`, whose contents are dropped and whose capacity is reused (see
+    /// [`ViewMoments::into_buffer`]).
+    pub fn in_frame(points: &[Vec2], transform: ImageTransform, buffer: Vec<f64>) -> Self {
         let n = points.len();
         // Column by column, each written once (no zero fill first); the standardized points
         // are recomputed for each column rather than stored.
         let q = || points.iter().map(|p| transform.apply_point(p));
-        let mut columns = Vec::with_capacity(5 * n);
+        let mut columns = buffer;
+        columns.clear();
+        columns.reserve(5 * n);
         columns.extend(q().map(|q| q.x * q.x));
         columns.extend(q().map(|q| q.x * q.y));
         columns.extend(q().map(|q| q.x));
@@ -62,6 +74,11 @@ impl ViewMoments {
             columns,
             sums,
         }
+    }
+
+    /// The table's storage, for reuse by [`ViewMoments::in_frame`].
+    pub fn into_buffer(self) -> Vec<f64> {
+        self.columns
     }
 
     /// The table as an `n × 5` matrix.
