@@ -23,6 +23,10 @@ use rayon::prelude::*;
 /// Points per block of a parallel pass (fixed, so that the summation order is too).
 const POINT_BLOCK: usize = 256;
 
+/// Views read together within a block of points: few enough streams for the prefetchers
+/// whatever the number of views.
+const VIEW_GROUP: usize = 16;
+
 /// Whether the homogeneous point `y` is at infinity (`|w| ≤ 10⁻¹⁴ ‖y‖`, the test of
 /// [`crate::geom::dehom`], here without the square root) or not finite.
 #[inline(always)]
@@ -188,22 +192,28 @@ impl<'a> Observations<'a> {
             .zip(l.par_chunks_mut(m * POINT_BLOCK))
             .enumerate()
             .for_each(|(b, (wb, lb))| {
-                let p0 = b * POINT_BLOCK;
-                let xb = self.block(p0, lb.len() / m);
-                for (q, (wc, lc)) in wb
-                    .chunks_exact_mut(3 * m)
-                    .zip(lb.chunks_exact_mut(m))
-                    .enumerate()
-                {
-                    if let Some((r, c)) = scales {
-                        let cp = c[p0 + q];
+                let (p0, len) = (b * POINT_BLOCK, lb.len() / m);
+                if let Some((r, c)) = scales {
+                    for (lc, cp) in lb.chunks_exact_mut(m).zip(&c[p0..p0 + len]) {
                         lc.iter_mut().zip(r).for_each(|(v, ri)| *v *= ri * cp);
                     }
-                    // Column p of W, written in order; the reads gather across the views.
-                    for ((wt, xv), lam) in wc.chunks_exact_mut(3).zip(&xb).zip(&*lc) {
-                        wt.iter_mut()
-                            .zip(xv[q].iter())
-                            .for_each(|(w, x)| *w = lam * x);
+                }
+                let xb = self.block(p0, len);
+                // Group by group of views, down the block's points: each group reads its
+                // views' runs in order and writes its segment of every column of W.
+                for g in (0..m).step_by(VIEW_GROUP) {
+                    let views = &xb[g..m.min(g + VIEW_GROUP)];
+                    for (q, (wc, lc)) in wb
+                        .chunks_exact_mut(3 * m)
+                        .zip(lb.chunks_exact(m))
+                        .enumerate()
+                    {
+                        let (wg, lg) = (&mut wc[3 * g..], &lc[g..]);
+                        for ((wt, xv), lam) in wg.chunks_exact_mut(3).zip(views).zip(lg) {
+                            wt.iter_mut()
+                                .zip(xv[q].iter())
+                                .for_each(|(w, x)| *w = lam * x);
+                        }
                     }
                 }
             });
@@ -223,9 +233,14 @@ impl<'a> Observations<'a> {
             .enumerate()
             .for_each(|(b, (out, lb))| {
                 let xb = self.block(b * POINT_BLOCK, lb.len() / m);
-                for (q, (oc, lc)) in out.chunks_exact_mut(m).zip(lb.chunks_exact(m)).enumerate() {
-                    for ((o, xv), l) in oc.iter_mut().zip(&xb).zip(lc) {
-                        *o = l * l * xv[q].norm_squared();
+                // Group by group of views, as in `balanced_measurement`.
+                for g in (0..m).step_by(VIEW_GROUP) {
+                    let views = &xb[g..m.min(g + VIEW_GROUP)];
+                    for (q, (oc, lc)) in out.chunks_exact_mut(m).zip(lb.chunks_exact(m)).enumerate()
+                    {
+                        for ((o, xv), l) in oc[g..].iter_mut().zip(views).zip(&lc[g..]) {
+                            *o = l * l * xv[q].norm_squared();
+                        }
                     }
                 }
             });
@@ -596,6 +611,39 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
+
+    /// `W`, the rescaled depths and the triplet norms are the entrywise formulas bit for bit,
+    /// for view counts below, at and past the view group and point counts past one block.
+    #[test]
+    fn measurement_and_triplet_norms_are_the_entrywise_formulas() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        for (m, n) in [(3usize, 7usize), (16, 300), (17, 300), (40, 513)] {
+            let x: Vec<Vec<Vec3>> = (0..m)
+                .map(|_| {
+                    (0..n)
+                        .map(|_| Vec3::from_fn(|_, _| rng.random_range(0.5..1.5)))
+                        .collect()
+                })
+                .collect();
+            let depths = DMatrix::from_fn(m, n, |_, _| rng.random_range(-2.0..2.0));
+            let r: Vec<f64> = (0..m).map(|_| rng.random_range(0.5..2.0)).collect();
+            let c: Vec<f64> = (0..n).map(|_| rng.random_range(0.5..2.0)).collect();
+            let obs = Observations::new(&x, None).unwrap();
+            let (l, w) = obs.balanced_measurement(&depths, Some((&r, &c)));
+            let norms = obs.triplet_norms(&depths);
+            for i in 0..m {
+                for p in 0..n {
+                    let lam = depths[(i, p)] * (r[i] * c[p]);
+                    assert_eq!(l[(i, p)], lam, "m = {m}, ({i}, {p})");
+                    for k in 0..3 {
+                        assert_eq!(w[(3 * i + k, p)], lam * x[i][p][k], "m = {m}");
+                    }
+                    let d = depths[(i, p)];
+                    assert_eq!(norms[(i, p)], d * d * x[i][p].norm_squared(), "m = {m}");
+                }
+            }
+        }
+    }
 
     /// The kernel on groups of views gives the general kernel's depths bit for bit, and its
     /// sums to rounding, for view counts on and off the group size, with reprojections at
