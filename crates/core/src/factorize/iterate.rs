@@ -552,7 +552,7 @@ struct Iterate {
 /// points `x[i][p]` ([`ReprojectionError`]); in pixels when `transforms` (`x = T_i x_px`) are
 /// given, in the frame of `x` otherwise.
 ///
-/// Errors: shapes that do not agree, or an image point at infinity (invalid input).
+/// Errors: no views, shapes that do not agree, or an image point at infinity (invalid input).
 pub fn reprojection_error(
     x: &[Vec<Vec3>],
     cameras: &[Mat34],

@@ -1,4 +1,5 @@
-//! The image points of a factorization laid out for the passes of each iteration.
+//! The image points of a factorization, borrowed view by view, and the passes of each
+//! iteration over them.
 //!
 //! Every iteration of the Sturm–Triggs method touches each of the `m n` observations a few
 //! times: it builds `W = [λ_ip x_ip]`, reprojects
@@ -6,10 +7,11 @@
 //! passes run here on the caller's view-major points (no copy: the working set is what is
 //! moved), with each view's rule for taking image distances to pixels (a scale factor for
 //! the similarities of the standardizations, a mapping by `T⁻¹` otherwise). A pass works on
-//! fixed blocks of points in parallel; within a block it writes the point-major arrays
-//! (`W`, the depths) in order and reads the views' points as `m` short runs. Partial sums
-//! are added in block order, so that every figure is bit-identical for any number of
-//! threads.
+//! fixed blocks of points in parallel; within a block it goes group by group of views (16
+//! for `W` and the triplet norms, 4 for the reprojection), reading each view's points of the
+//! block as one short run and writing the group's rows of each point-major column. Partial
+//! sums are added in a fixed order within and across blocks, so that every figure is
+//! bit-identical for any number of threads.
 
 use super::iterate::ReprojectionError;
 use crate::error::{MvgError, Result};
@@ -124,10 +126,13 @@ impl<'a> Observations<'a> {
     /// Take `x[i][p]` (`m` views of the same `n` points). With `transforms` (`x = T_i x_px`,
     /// one per view) image errors are in pixels, otherwise in the frame of `x`.
     ///
-    /// Errors: a ragged `x`, a transform count that is not `m`, or an observation at infinity
-    /// (invalid input).
+    /// Errors: no views, a ragged `x`, a transform count that is not `m`, or an observation at
+    /// infinity (invalid input).
     pub fn new(x: &'a [Vec<Vec3>], transforms: Option<&[ImageTransform]>) -> Result<Self> {
         let m = x.len();
+        if m == 0 {
+            return Err(MvgError::argument("x", "no views"));
+        }
         let n = complete_point_count(x)?;
         let frames: Vec<ErrorFrame> = match transforms {
             Some(t) if t.len() != m => {
@@ -355,9 +360,9 @@ impl<'a> Observations<'a> {
 }
 
 /// One block of points of [`Observations::reproject`]: `views[i]` holds view `i`'s points of
-/// the block and `reference` the block's columns, `out` receives its depths (compiled for AVX2 and FMA too, chosen at run
-/// time; the operations and their order are the same, so the result does not depend on the
-/// instruction set).
+/// the block and `reference` the block's columns, `out` receives its depths (compiled for
+/// AVX2 and FMA too, chosen at run time; the operations and their order are the same, so the
+/// result does not depend on the instruction set).
 #[multiversion(targets("x86_64+avx2+fma"))]
 fn reproject_block(
     views: &[&[Vec3]],
@@ -611,6 +616,97 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
+
+    /// Of several observations at infinity or not finite, the first in point-major order is
+    /// named (smallest point, then smallest view); no views at all is refused.
+    #[test]
+    fn first_observation_at_infinity_is_named_in_point_major_order() {
+        let mut x = vec![vec![Vec3::new(0.1, 0.2, 1.0); 400]; 6];
+        x[0][300].z = 0.0;
+        x[5][10].z = 0.0;
+        x[2][10] = Vec3::new(f64::NAN, 0.0, 1.0);
+        let e = Observations::new(&x, None).unwrap_err().to_string();
+        assert!(e.contains("point 10 of view 2"), "{e}");
+        assert!(Observations::new(&[], None).is_err());
+        assert!(crate::factorize::reprojection_error(&[], &[], &[], None).is_err());
+    }
+
+    /// Over several blocks of points and a view count off the group size, the reprojected
+    /// depths and the mean image error are the direct formulas, for similarity frames (the
+    /// grouped kernel) and with a general affine frame (the general kernel).
+    #[test]
+    fn reprojection_over_several_blocks_is_the_direct_formula() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let (m, n) = (7usize, 600usize);
+        let x: Vec<Vec<Vec3>> = (0..m)
+            .map(|_| {
+                (0..n)
+                    .map(|_| {
+                        Vec3::new(
+                            rng.random_range(-1.0..1.0),
+                            rng.random_range(-1.0..1.0),
+                            rng.random_range(0.5..1.5),
+                        )
+                    })
+                    .collect()
+            })
+            .collect();
+        let cams: Vec<Mat34> = (0..m)
+            .map(|_| {
+                let mut c = Mat34::from_fn(|_, _| rng.random_range(-1.0..1.0));
+                c[(2, 3)] = 3.0;
+                c
+            })
+            .collect();
+        let pts: Vec<Vec4> = (0..n)
+            .map(|_| {
+                let mut v = Vec4::from_fn(|_, _| rng.random_range(-0.5..0.5));
+                v.w = 1.0;
+                v
+            })
+            .collect();
+        let similar: Vec<ImageTransform> = (0..m)
+            .map(|i| {
+                ImageTransform::scale_about(
+                    0.01 * (i + 1) as f64,
+                    crate::geom::Vec2::new(300.0, 200.0),
+                )
+            })
+            .collect();
+        let mut sheared = similar.clone();
+        let t = Mat3::new(0.02, 0.005, -3.0, 0.001, 0.015, -2.0, 0.0, 0.0, 1.0);
+        sheared[3] = ImageTransform {
+            t,
+            t_inv: t.try_inverse().unwrap(),
+        };
+        for transforms in [similar, sheared] {
+            let r = Observations::new(&x, Some(&transforms))
+                .unwrap()
+                .reproject(&cams, &pts, None)
+                .unwrap();
+            let mut sum = 0.0;
+            for (i, view) in x.iter().enumerate() {
+                for (p, o) in view.iter().enumerate() {
+                    let y = cams[i] * pts[p];
+                    let d = o.dot(&y) / o.norm_squared();
+                    assert!(
+                        (r.depths[(i, p)] - d).abs() <= 1e-12 * d.abs(),
+                        "({i}, {p})"
+                    );
+                    let (a, b) = (transforms[i].t_inv * y, transforms[i].t_inv * o);
+                    let dist = (a.xy() / a.z - b.xy() / b.z).norm();
+                    sum += dist;
+                }
+            }
+            let mean = sum / (m * n) as f64;
+            assert!(
+                (r.error.mean - mean).abs() <= 1e-11 * mean,
+                "{} vs {mean}",
+                r.error.mean
+            );
+            assert_eq!(r.error.at_infinity, 0);
+        }
+    }
 
     /// `W`, the rescaled depths and the triplet norms are the entrywise formulas bit for bit,
     /// for view counts below, at and past the view group and point counts past one block.

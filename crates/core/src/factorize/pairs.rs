@@ -480,7 +480,8 @@ pub(crate) fn estimate_checked_links(
 }
 
 /// [`try_estimate_links`] for the 8-point algorithm: each view in a pair is standardized once,
-/// then every pair is fitted from the tables of its two views ([`ViewMoments`]) (checked
+/// then every pair is fitted from the tables of its two views ([`ViewMoments`]: made per
+/// pair for a chain, once per view when there are more pairs than views) (checked
 /// input: `m` views of the same `n ≥ 8` finite points, pairs of different views below `m`);
 /// the Sampson RMS of each fit is measured only with `needs.residuals` (NaN otherwise), and
 /// with `needs.hartley_frames` the given transforms are the tables' frames.
@@ -522,8 +523,18 @@ fn eight_point_links(
             }),
         }
     };
-    // Each pair tabulates its two views in buffers reused within a task: the tables of all
-    // views at once (5 n values each) would be megabytes written and read back from memory.
+    // With few pairs per view (a chain: each view in at most about two) each pair tabulates
+    // its two views in buffers reused within a task, since the tables of all views at once
+    // (5 n values each) would be megabytes written and read back from memory; with many (a
+    // tree's candidate pairs) each view is tabulated once.
+    let used_views = used.iter().filter(|u| **u).count();
+    let shared: Option<Vec<Option<ViewMoments>>> = (pairs.len() > used_views).then(|| {
+        frames
+            .par_iter()
+            .zip(pixels)
+            .map(|(t, x)| t.map(|t| ViewMoments::in_frame(x, t, Vec::new())))
+            .collect()
+    });
     pairs
         .par_iter()
         .map_init(
@@ -531,10 +542,16 @@ fn eight_point_links(
             |(bi, bj), &(i, j)| {
                 let (xi, xj) = (&pixels[i], &pixels[j]);
                 let (ti, tj) = (frame(i)?, frame(j)?);
-                let mi = ViewMoments::in_frame(xi, ti, std::mem::take(bi));
-                let mj = ViewMoments::in_frame(xj, tj, std::mem::take(bj));
-                let f = fundamental_8point_tabulated(xi, xj, &mi, &mj);
-                (*bi, *bj) = (mi.into_buffer(), mj.into_buffer());
+                let f = match shared.as_ref().map(|t| (&t[i], &t[j])) {
+                    Some((Some(mi), Some(mj))) => fundamental_8point_tabulated(xi, xj, mi, mj),
+                    _ => {
+                        let mi = ViewMoments::in_frame(xi, ti, std::mem::take(bi));
+                        let mj = ViewMoments::in_frame(xj, tj, std::mem::take(bj));
+                        let f = fundamental_8point_tabulated(xi, xj, &mi, &mj);
+                        (*bi, *bj) = (mi.into_buffer(), mj.into_buffer());
+                        f
+                    }
+                };
                 let f = f?;
                 let fit = if needs.residuals {
                     PairFit::from_fundamental(f, xi, xj)

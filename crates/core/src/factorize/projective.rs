@@ -575,19 +575,21 @@ fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>, D
                 a
             },
         );
-    // The cameras that flip negate their depths, column by column (a row is strided).
-    let signs: Vec<f64> = positive
-        .iter()
-        .map(|&k| if 2 * k < n { -1.0 } else { 1.0 })
-        .collect();
-    if signs.contains(&-1.0) {
+    // The cameras that flip negate their depths, column by column (a row is strided); by
+    // negation, so that every value, a NaN too, keeps its bits but the sign.
+    let flips: Vec<bool> = positive.iter().map(|&k| 2 * k < n).collect();
+    if flips.contains(&true) {
         depths.par_chunks_mut(m * POINT_BLOCK).for_each(|block| {
             for col in block.chunks_exact_mut(m) {
-                col.iter_mut().zip(&signs).for_each(|(d, s)| *d *= s);
+                col.iter_mut()
+                    .zip(&flips)
+                    .for_each(|(d, &f)| *d = if f { -*d } else { *d });
             }
         });
-        for (p, s) in cams.iter_mut().zip(&signs) {
-            *p *= *s;
+        for (p, &f) in cams.iter_mut().zip(&flips) {
+            if f {
+                *p = -*p;
+            }
         }
     }
     (cams, pts, DMatrix::from_vec(m, n, depths))
@@ -622,6 +624,46 @@ mod tests {
         (0..t.views())
             .map(|i| (0..t.tracks()).map(|p| t.get(i, p).unwrap()).collect())
             .collect()
+    }
+
+    /// Cameras and points flipped at the input come out with most depths positive, the
+    /// depths are `(P_i)_3 · X_p` of the output bit for bit, and the output is the input up
+    /// to scale and sign.
+    #[test]
+    fn orientation_flips_cameras_and_points_to_positive_depths() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(6);
+        let (m, n) = (5usize, 700usize);
+        let cams: Vec<Mat34> = (0..m)
+            .map(|i| {
+                let mut c = Mat34::from_fn(|_, _| rng.random_range(-1.0..1.0));
+                c[(2, 3)] = 4.0;
+                if i == 1 || i == 3 {
+                    c = -c;
+                }
+                c
+            })
+            .collect();
+        let pts: Vec<Vec4> = (0..n)
+            .map(|p| {
+                let mut v = Vec4::from_fn(|_, _| rng.random_range(-0.5..0.5));
+                v.w = if p % 3 == 0 { -2.0 } else { 2.0 };
+                v
+            })
+            .collect();
+        let (oc, op, d) = orient(cams.clone(), pts.clone());
+        for (i, c) in oc.iter().enumerate() {
+            let want = cams[i] / cams[i].norm() * if i == 1 || i == 3 { -1.0 } else { 1.0 };
+            assert_eq!(*c, want, "camera {i}");
+            for (p, x) in op.iter().enumerate() {
+                assert_eq!(d[(i, p)], c.row(2).transpose().dot(x), "({i}, {p})");
+                assert!(d[(i, p)] > 0.0, "({i}, {p})");
+            }
+        }
+        for (p, x) in op.iter().enumerate() {
+            let want = pts[p] / pts[p].norm() * if p % 3 == 0 { -1.0 } else { 1.0 };
+            assert_eq!(*x, want, "point {p}");
+        }
     }
 
     /// 3D error in % of the sphere diameter after a projective alignment to the truth.

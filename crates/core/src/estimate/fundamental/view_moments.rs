@@ -1,6 +1,6 @@
-//! The normalized 8-point algorithm for many pairs of the same images: each image's
-//! standardized quadratic monomials are tabulated once, and a pair's normal matrix is then one
-//! product of two tables.
+//! The normalized 8-point algorithm for many pairs of the same images: each image is
+//! standardized once, and a pair's normal matrix is one product of the two images' tables of
+//! standardized quadratic monomials.
 //!
 //! The 8-point normal matrix of a pair is `Σ_k r_k r_kᵀ` with `r_k = a_k ⊗ b_k`
 //! (`a = T_j x_j`, `b = T_i x_i`, Hartley frames), and entry `(3p+q, 3r+s)` is
