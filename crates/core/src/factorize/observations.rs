@@ -617,6 +617,23 @@ mod tests {
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
+    /// `m` views of `n` points `(u, v, w)`, `u, v ∈ [−1, 1)`, `w ∈ [0.5, 1.5)`.
+    fn random_views(rng: &mut ChaCha8Rng, m: usize, n: usize) -> Vec<Vec<Vec3>> {
+        (0..m)
+            .map(|_| {
+                (0..n)
+                    .map(|_| {
+                        Vec3::new(
+                            rng.random_range(-1.0..1.0),
+                            rng.random_range(-1.0..1.0),
+                            rng.random_range(0.5..1.5),
+                        )
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
     /// Of several observations at infinity or not finite, the first in point-major order is
     /// named (smallest point, then smallest view); no views at all is refused.
     #[test]
@@ -638,19 +655,7 @@ mod tests {
     fn reprojection_over_several_blocks_is_the_direct_formula() {
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let (m, n) = (7usize, 600usize);
-        let x: Vec<Vec<Vec3>> = (0..m)
-            .map(|_| {
-                (0..n)
-                    .map(|_| {
-                        Vec3::new(
-                            rng.random_range(-1.0..1.0),
-                            rng.random_range(-1.0..1.0),
-                            rng.random_range(0.5..1.5),
-                        )
-                    })
-                    .collect()
-            })
-            .collect();
+        let x = random_views(&mut rng, m, n);
         let cams: Vec<Mat34> = (0..m)
             .map(|_| {
                 let mut c = Mat34::from_fn(|_, _| rng.random_range(-1.0..1.0));
@@ -759,19 +764,7 @@ mod tests {
             let points: Vec<Vec4> = (0..n)
                 .map(|_| Vec4::from_fn(|_, _| rng.random_range(-1.0..1.0)))
                 .collect();
-            let x: Vec<Vec<Vec3>> = (0..m)
-                .map(|_| {
-                    (0..n)
-                        .map(|_| {
-                            Vec3::new(
-                                rng.random_range(-1.0..1.0),
-                                rng.random_range(-1.0..1.0),
-                                rng.random_range(0.5..1.5),
-                            )
-                        })
-                        .collect()
-                })
-                .collect();
+            let x = random_views(&mut rng, m, n);
             let views: Vec<&[Vec3]> = x.iter().map(Vec::as_slice).collect();
             let reference: Vec<f64> = (0..m * n).map(|_| rng.random_range(-1.0..1.0)).collect();
             let scales: Vec<f64> = (0..m).map(|_| rng.random_range(0.5..200.0)).collect();
