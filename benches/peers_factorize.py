@@ -154,5 +154,6 @@ def main():
     for (name, _), w, c in zip(methods, warm, cold):
         print(f"| {name} | {w * 1e3:.2f} | {warm[0] / w:.1f}× | {c * 1e3:.2f} | {cold[0] / c:.1f}× |")
 
+
 if __name__ == "__main__":
     main()

@@ -123,8 +123,8 @@ pub fn factorize<'py>(
 /// points spanning it; `info`: `point_error_px`, `line_error_px` (mean distance of the segment
 /// ends from the reprojected lines), `flagged` (list of `(line, reason)` for lines transferred
 /// through a near-epipolar plane), `links`, `factorizations`, `warnings` (an iteration stopped
-/// by the false-solution guard). Options as [`factorize`] (the
-/// chain start only; balancing is the joint one).
+/// by the false-solution guard). Options as [`factorize`] (the chain start only; balancing is
+/// the joint one).
 #[pyfunction]
 #[pyo3(signature = (x, segments, *, standardization="hartley", chain="serial", key=0, pair_method="8point", sigma=1.0, seed=0, rank4="auto", iterations=0))]
 #[allow(clippy::too_many_arguments)]

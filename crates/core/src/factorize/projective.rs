@@ -470,8 +470,8 @@ fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factori
     })
 }
 
-/// The view and point counts of `x` (invalid input: fewer than 2 views, ragged views, or
-/// fewer points than the start needs).
+/// Checks the view and point counts of `x` (invalid input: fewer than 2 views, ragged views,
+/// or fewer points than the start needs).
 fn check_shape(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<()> {
     let m = x.len();
     if m < 2 {
