@@ -21,7 +21,7 @@
 //! zero rows or columns.
 
 use crate::error::{MvgError, Result};
-use crate::linalg::dot;
+use crate::linalg::{dot, dots};
 use multiversion::multiversion;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
@@ -203,23 +203,40 @@ fn sweep_part(ns: &[f64], c2: &mut [f64], r2: &[f64], col_target: f64) -> PartSw
         high: 0.0,
         zero: None,
     };
-    for (b, (c, col)) in c2.iter_mut().zip(ns.chunks_exact(rows)).enumerate() {
-        let sq = *c * dot(col, r2);
-        if sq <= 0.0 {
-            part.zero = part.zero.or(Some(b));
-            continue;
+    // The columns' sums under the row factors are independent of one another: taken
+    // `DOT_GROUP` at a time, side by side, each as `dot` gives it.
+    for (g, (cg, block)) in c2
+        .chunks_mut(DOT_GROUP)
+        .zip(ns.chunks(rows * DOT_GROUP))
+        .enumerate()
+    {
+        let col = |k: usize| &block[k * rows..(k + 1) * rows];
+        let sums: [f64; DOT_GROUP] = if cg.len() == DOT_GROUP {
+            dots(std::array::from_fn(col), r2)
+        } else {
+            std::array::from_fn(|k| if k < cg.len() { dot(col(k), r2) } else { 0.0 })
+        };
+        for (k, (c, sum)) in cg.iter_mut().zip(sums).enumerate() {
+            let sq = *c * sum;
+            if sq <= 0.0 {
+                part.zero = part.zero.or(Some(g * DOT_GROUP + k));
+                continue;
+            }
+            let f2 = col_target / sq;
+            (part.low, part.high) = (part.low.min(f2), part.high.max(f2));
+            *c *= f2;
+            let c = *c;
+            part.row_sums
+                .iter_mut()
+                .zip(col(k))
+                .for_each(|(acc, n)| *acc += n * c);
         }
-        let f2 = col_target / sq;
-        (part.low, part.high) = (part.low.min(f2), part.high.max(f2));
-        *c *= f2;
-        let c = *c;
-        part.row_sums
-            .iter_mut()
-            .zip(col)
-            .for_each(|(acc, n)| *acc += n * c);
     }
     part
 }
+
+/// Columns whose sums [`sweep_part`] takes side by side.
+const DOT_GROUP: usize = 4;
 
 /// The sweeps of [`balance_scales`] on the squared factors `(r², c²)`, in place. The column
 /// half of a sweep runs over fixed parts of [`SWEEP_PART`] columns in parallel; the row half

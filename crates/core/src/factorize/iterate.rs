@@ -68,7 +68,7 @@
 //! independent of the thread count, so the result is too.
 
 use super::balance::{balance_depths, balance_scales, BalanceOptions, Balancing};
-use super::observations::{depth_shares, Observations, Reprojected};
+use super::observations::{DepthShares, Observations, Reprojected};
 use super::rank4::{rank4_factorize, Rank4, Rank4Method};
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat34, Vec3, Vec4};
@@ -303,19 +303,25 @@ pub fn iterate_factorization(
     transforms: Option<&[ImageTransform]>,
     opts: &IterateOptions,
 ) -> Result<Iterated> {
-    iterate_factorization_from(x, depths.clone(), transforms, opts)
+    iterate_factorization_from(x, depths.clone(), transforms, false, opts)
 }
 
 /// [`iterate_factorization`], taking the initial depths (the iteration replaces them, so a
-/// caller that has no further use for them saves a copy).
+/// caller that has no further use for them saves a copy); with `points_checked`, the caller
+/// has already refused points at infinity ([`Observations::with_checked_points`]).
 pub(crate) fn iterate_factorization_from(
     x: &[Vec<Vec3>],
     depths: DMatrix<f64>,
     transforms: Option<&[ImageTransform]>,
+    points_checked: bool,
     opts: &IterateOptions,
 ) -> Result<Iterated> {
     let (m, n) = validate(x, &depths, transforms, opts)?;
-    let obs = Observations::new(x, transforms)?;
+    let obs = if points_checked {
+        Observations::with_checked_points(x, transforms)?
+    } else {
+        Observations::new(x, transforms)?
+    };
     let frame = match transforms {
         Some(_) => CostFrame::Pixels,
         None => CostFrame::Standardized,
@@ -331,7 +337,7 @@ pub(crate) fn iterate_factorization_from(
     let mut stop = StopReason::MaxIterations;
     for k in 1..=opts.max_iterations {
         let step = factorize_once(&obs, &lambda, opts, &mut balance_warned, &mut warnings);
-        let (w_depths, rank4) = match step {
+        let (w_depths, rank4, start_shares) = match step {
             Ok(s) => s,
             Err(e) if k == 1 => return Err(e),
             Err(e) => {
@@ -345,7 +351,7 @@ pub(crate) fn iterate_factorization_from(
         if k == 1 {
             // A start that is already collapsed is not a drift of the iteration: refuse it
             // with its own diagnosis.
-            let ((vs, va), (ps, pa)) = depth_shares(&w_depths);
+            let ((vs, va), (ps, pa)) = start_shares;
             for (share, at, what) in [(vs, va, "view"), (ps, pa, "point")] {
                 if share < g.min_share {
                     return Err(MvgError::degenerate(
@@ -363,8 +369,8 @@ pub(crate) fn iterate_factorization_from(
             depths: mut reprojected,
             sign_changes,
             error: reprojection,
+            shares: ((view_share, worst_view), (point_share, worst_point)),
         } = obs.reproject(&cams, &pts, Some(&w_depths))?;
-        let ((view_share, worst_view), (point_share, worst_point)) = depth_shares(&reprojected);
         let cost = IterationCost {
             iteration: k,
             algebraic: rank4.relative_residual(),
@@ -589,24 +595,20 @@ pub fn measurement_matrix(x: &[Vec<Vec3>], depths: &DMatrix<f64>) -> DMatrix<f64
 }
 
 /// Balance and factorize once; returns the depths of the balanced `W` (`λ_ip` times the
-/// positive balancing factors) and its factorization.
+/// positive balancing factors), its factorization and the shares of those depths.
 fn factorize_once(
     obs: &Observations,
     lambda: &DMatrix<f64>,
     opts: &IterateOptions,
     balance_warned: &mut bool,
     warnings: &mut Vec<String>,
-) -> Result<(DMatrix<f64>, Rank4)> {
-    let (w_depths, w, report) = match opts.balancing {
-        Balancing::None => {
-            let (l, w) = obs.balanced_measurement(lambda, None);
-            (l, w, None)
-        }
+) -> Result<(DMatrix<f64>, Rank4, DepthShares)> {
+    let (measured, report) = match opts.balancing {
+        Balancing::None => (obs.balanced_measurement(lambda, None), None),
         Balancing::Depths => {
             let mut l = lambda.clone();
             let report = balance_depths(&mut l, &opts.balance)?;
-            let w = obs.measurement(&l);
-            (l, w, Some(report))
+            (obs.balanced_measurement(&l, None), Some(report))
         }
         Balancing::Measurement => {
             // The scheme of `balance_measurement` on W = [λ_ip x_ip], run on its triplet norms
@@ -620,8 +622,8 @@ fn factorize_once(
                 &opts.balance,
                 "measurement matrix",
             )?;
-            let (l, w) = obs.balanced_measurement(lambda, Some((&s.rows, &s.cols)));
-            (l, w, Some(s.report))
+            let measured = obs.balanced_measurement(lambda, Some((&s.rows, &s.cols)));
+            (measured, Some(s.report))
         }
     };
     if let Some(r) = report {
@@ -633,8 +635,8 @@ fn factorize_once(
             ));
         }
     }
-    let rank4 = rank4_factorize(&w, opts.rank4)?;
-    Ok((w_depths, rank4))
+    let rank4 = rank4_factorize(&measured.w, opts.rank4)?;
+    Ok((measured.depths, rank4, measured.shares))
 }
 
 /// The cameras and points of a rank-4 factorization of an `3m × n` matrix.

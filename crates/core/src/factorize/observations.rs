@@ -37,6 +37,33 @@ fn at_infinity(y: [f64; 3]) -> bool {
     !(sq.is_finite() && y[2] * y[2] > 1e-28 * sq)
 }
 
+/// The first of a view's points `x = T x_px` that is at infinity or not finite where its
+/// image error is measured (after `T⁻¹` when `T` is not a similarity), if any: the check of
+/// [`Observations::new`], for a caller that has the view at hand in the cache.
+pub(crate) fn first_at_infinity(
+    view: &[Vec3],
+    transform: Option<&ImageTransform>,
+) -> Option<usize> {
+    let frame = transform.map_or(ErrorFrame::Scaled(1.0), ErrorFrame::of);
+    first_at_infinity_in(view, &frame)
+}
+
+/// [`first_at_infinity`] in the error frame `frame`.
+fn first_at_infinity_in(view: &[Vec3], frame: &ErrorFrame) -> Option<usize> {
+    let infinite = |xp: &Vec3| at_infinity(frame.map([xp.x, xp.y, xp.z]));
+    // A branch-free pass first (it vectorizes); the point is looked for only then.
+    let any = view.iter().fold(false, |a, xp| a | infinite(xp));
+    any.then(|| view.iter().position(infinite)).flatten()
+}
+
+/// The error for observation `p` of view `i` at infinity (invalid input).
+pub(crate) fn at_infinity_error(p: usize, i: usize) -> MvgError {
+    MvgError::argument(
+        "x",
+        format!("point {p} of view {i} is at infinity or not finite"),
+    )
+}
+
 /// How an image error measured between two points of a view's frame (the frame of `x`) is
 /// taken to the frame the error is reported in.
 #[derive(Debug, Clone, Copy)]
@@ -110,6 +137,19 @@ pub(crate) struct Reprojected {
     pub sign_changes: usize,
     /// Image error of the cameras and points.
     pub error: ReprojectionError,
+    /// The [`DepthShares`] of `depths`, as [`depth_shares`] gives them.
+    pub shares: DepthShares,
+}
+
+/// What one pass forming the measurement matrix gives.
+#[derive(Debug, Clone)]
+pub(crate) struct Measurement {
+    /// The depths of `W`, rescaled when it is balanced (`m × n`).
+    pub depths: DMatrix<f64>,
+    /// `W = [λ_ip x_ip]` (`3m × n`) for those depths.
+    pub w: DMatrix<f64>,
+    /// The [`DepthShares`] of `depths`, as [`depth_shares`] gives them.
+    pub shares: DepthShares,
 }
 
 /// Partial results of one block of points.
@@ -120,6 +160,7 @@ struct BlockSums {
     sum_sq: f64,
     max: f64,
     at_infinity: usize,
+    norms: BlockNorms,
 }
 
 impl<'a> Observations<'a> {
@@ -129,6 +170,15 @@ impl<'a> Observations<'a> {
     /// Errors: no views, a ragged `x`, a transform count that is not `m`, or an observation at
     /// infinity (invalid input).
     pub fn new(x: &'a [Vec<Vec3>], transforms: Option<&[ImageTransform]>) -> Result<Self> {
+        Self::build(x, transforms, true)
+    }
+
+    /// [`Observations::new`], with the check for points at infinity when `check`.
+    fn build(
+        x: &'a [Vec<Vec3>],
+        transforms: Option<&[ImageTransform]>,
+        check: bool,
+    ) -> Result<Self> {
         let m = x.len();
         if m == 0 {
             return Err(MvgError::argument("x", "no views"));
@@ -144,25 +194,18 @@ impl<'a> Observations<'a> {
             Some(t) => t.iter().map(ErrorFrame::of).collect(),
             None => vec![ErrorFrame::Scaled(1.0); m],
         };
-        // In parallel over the views, reading only: the first observation at infinity in
-        // point-major order (smallest point, then smallest view) is reported.
-        let bad = x
-            .par_iter()
-            .zip(&frames)
-            .enumerate()
-            .filter_map(|(i, (view, frame))| {
-                let infinite = |xp: &Vec3| at_infinity(frame.map([xp.x, xp.y, xp.z]));
-                // A branch-free pass first (it vectorizes); the point is looked for only then.
-                let any = view.iter().fold(false, |a, xp| a | infinite(xp));
-                any.then(|| view.iter().position(infinite).map(|p| (p, i)))
-                    .flatten()
-            })
-            .min();
-        if let Some((p, i)) = bad {
-            return Err(MvgError::argument(
-                "x",
-                format!("point {p} of view {i} is at infinity or not finite"),
-            ));
+        if check {
+            // In parallel over the views, reading only: the first observation at infinity in
+            // point-major order (smallest point, then smallest view) is reported.
+            let bad = x
+                .par_iter()
+                .zip(&frames)
+                .enumerate()
+                .filter_map(|(i, (view, frame))| first_at_infinity_in(view, frame).map(|p| (p, i)))
+                .min();
+            if let Some((p, i)) = bad {
+                return Err(at_infinity_error(p, i));
+            }
         }
         Ok(Observations {
             m,
@@ -172,31 +215,37 @@ impl<'a> Observations<'a> {
         })
     }
 
+    /// [`Observations::new`] for points the caller has already checked with
+    /// [`first_at_infinity`] (view by view, against the same transforms), so that they are
+    /// not read once more; the counts are still checked.
+    pub fn with_checked_points(
+        x: &'a [Vec<Vec3>],
+        transforms: Option<&[ImageTransform]>,
+    ) -> Result<Self> {
+        Self::build(x, transforms, false)
+    }
+
     /// Each view's points `p0 .. p0 + len` (a block of a parallel pass).
     fn block(&self, p0: usize, len: usize) -> Vec<&'a [Vec3]> {
         self.views.iter().map(|v| &v[p0..p0 + len]).collect()
     }
 
-    /// `W = [λ_ip x_ip]` (`3m × n`) for depths `λ` (`m × n`).
-    pub fn measurement(&self, depths: &DMatrix<f64>) -> DMatrix<f64> {
-        self.balanced_measurement(depths, None).1
-    }
-
     /// With `scales = (r, c)`, the rescaled depths `λ'_ip = (r_i c_p) λ_ip` and
     /// `W = [λ'_ip x_ip]`, in one parallel pass over fixed blocks of points; without, `λ` and
-    /// `W = [λ_ip x_ip]`.
+    /// `W = [λ_ip x_ip]`. The shares of those depths come with them.
     pub fn balanced_measurement(
         &self,
         depths: &DMatrix<f64>,
         scales: Option<(&[f64], &[f64])>,
-    ) -> (DMatrix<f64>, DMatrix<f64>) {
+    ) -> Measurement {
         let m = self.m;
         let mut w = vec![0.0; 3 * m * self.n];
         let mut l = depths.as_slice().to_vec();
-        w.par_chunks_mut(3 * m * POINT_BLOCK)
+        let norms: Vec<BlockNorms> = w
+            .par_chunks_mut(3 * m * POINT_BLOCK)
             .zip(l.par_chunks_mut(m * POINT_BLOCK))
             .enumerate()
-            .for_each(|(b, (wb, lb))| {
+            .map(|(b, (wb, lb))| {
                 let (p0, len) = (b * POINT_BLOCK, lb.len() / m);
                 if let Some((r, c)) = scales {
                     for (lc, cp) in lb.chunks_exact_mut(m).zip(&c[p0..p0 + len]) {
@@ -221,11 +270,14 @@ impl<'a> Observations<'a> {
                         }
                     }
                 }
-            });
-        (
-            DMatrix::from_vec(m, self.n, l),
-            DMatrix::from_vec(3 * m, self.n, w),
-        )
+                BlockNorms::of(lb, m)
+            })
+            .collect();
+        Measurement {
+            depths: DMatrix::from_vec(m, self.n, l),
+            w: DMatrix::from_vec(3 * m, self.n, w),
+            shares: shares_of_blocks(m, &norms),
+        }
     }
 
     /// `‖λ_ip x_ip‖²` (`m × n`): the squared norms of the row triplets of each column of
@@ -307,7 +359,7 @@ impl<'a> Observations<'a> {
                 let len = out.len() / m.max(1);
                 let xb = self.block(p0, len);
                 let reference = reference.map(|r| &r.as_slice()[m * p0..m * (p0 + len)]);
-                match &scales {
+                let mut sums = match &scales {
                     Some(k) => reproject_block_similar(
                         &xb,
                         &points[p0..p0 + len],
@@ -324,7 +376,10 @@ impl<'a> Observations<'a> {
                         reference,
                         out,
                     ),
-                }
+                };
+                // While the block's depths are in the cache.
+                sums.norms = BlockNorms::of(out, m);
+                sums
             })
             .collect();
         let mut total = BlockSums::default();
@@ -355,6 +410,7 @@ impl<'a> Observations<'a> {
             depths: DMatrix::from_vec(m, n, depths),
             sign_changes: total.sign_changes,
             error,
+            shares: shares_of_blocks(m, sums.iter().map(|s| &s.norms)),
         })
     }
 }
@@ -560,6 +616,7 @@ fn reproject_block_similar(
         sum_sq: (sum_sq[0] + sum_sq[1]) + (sum_sq[2] + sum_sq[3]),
         max: max[0].max(max[1]).max(max[2].max(max[3])),
         at_infinity: infinite,
+        norms: BlockNorms::default(),
     }
 }
 
@@ -579,20 +636,63 @@ pub(crate) fn complete_point_count<T>(x: &[Vec<T>]) -> Result<usize> {
     }
 }
 
-/// The smallest view (row) and point (column) norms of the depths `l` over the mean of those
-/// norms, each with where it is (the first on ties; 0 when the mean is 0), in one pass down
-/// the columns (each column's sum of squares in four partial sums, like
+/// The smallest share of a view (row) and of a point (column) of a depth matrix: each one's
+/// norm over the mean of those norms, with where it is (the first on ties; 0 when the mean is
+/// 0), as `((view share, view), (point share, point))`.
+pub(crate) type DepthShares = ((f64, usize), (f64, usize));
+
+/// What the depth shares are made of, for one block of points: each view's sum of squares
+/// over the block, and each point's norm (its sum of squares in four partial sums, like
 /// [`crate::linalg::dot`]).
-pub(crate) fn depth_shares(l: &DMatrix<f64>) -> ((f64, usize), (f64, usize)) {
-    let (m, n) = l.shape();
+#[derive(Debug, Default)]
+struct BlockNorms {
+    row_sq: Vec<f64>,
+    cols: Vec<f64>,
+}
+
+impl BlockNorms {
+    /// The norms of the block `l` (column-major, `m` rows).
+    fn of(l: &[f64], m: usize) -> Self {
+        let mut norms = BlockNorms {
+            row_sq: vec![0.0; m],
+            cols: Vec::with_capacity(l.len() / m.max(1)),
+        };
+        for c in l.chunks_exact(m.max(1)) {
+            norms
+                .row_sq
+                .iter_mut()
+                .zip(c)
+                .for_each(|(a, v)| *a += v * v);
+            norms.cols.push(sum_sq(c).sqrt());
+        }
+        norms
+    }
+}
+
+/// The shares from the norms of consecutive blocks of points: the views' sums of squares
+/// added in block order, the points' norms in turn.
+fn shares_of_blocks<'b>(m: usize, blocks: impl IntoIterator<Item = &'b BlockNorms>) -> DepthShares {
     let mut row_sq = vec![0.0; m];
-    let mut cols = Vec::with_capacity(n);
-    for c in l.as_slice().chunks_exact(m.max(1)).take(n) {
-        row_sq.iter_mut().zip(c).for_each(|(a, v)| *a += v * v);
-        cols.push(sum_sq(c).sqrt());
+    let mut cols = Vec::new();
+    for b in blocks {
+        row_sq.iter_mut().zip(&b.row_sq).for_each(|(a, v)| *a += v);
+        cols.extend_from_slice(&b.cols);
     }
     let rows: Vec<f64> = row_sq.iter().map(|v| v.sqrt()).collect();
     (smallest_share(&rows), smallest_share(&cols))
+}
+
+/// The [`DepthShares`] of the depths `l` (`m × n`), in parallel over fixed blocks of
+/// [`POINT_BLOCK`] points whose sums are added in block order (the order
+/// [`Observations::reproject`] uses for the same figures, so both agree bit for bit).
+pub(crate) fn depth_shares(l: &DMatrix<f64>) -> DepthShares {
+    let m = l.nrows();
+    let blocks: Vec<BlockNorms> = l
+        .as_slice()
+        .par_chunks((m * POINT_BLOCK).max(1))
+        .map(|b| BlockNorms::of(b, m))
+        .collect();
+    shares_of_blocks(m, &blocks)
 }
 
 /// The smallest of `norms` over their mean, and where it is (the first on ties); 0 when the
@@ -713,6 +813,42 @@ mod tests {
         }
     }
 
+    /// The depth shares are each view's and each point's norm over the mean of those norms,
+    /// the smallest and where it is, over several blocks of points; the reprojection gives
+    /// the shares of its depths bit for bit as `depth_shares` does.
+    #[test]
+    fn depth_shares_are_the_smallest_norms_over_their_mean() {
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        for (m, n) in [(2usize, 6usize), (5, 257), (9, 700)] {
+            let mut l = DMatrix::from_fn(m, n, |_, _| rng.random_range(0.5..2.0));
+            // A weak view and a weak point, away from the first of each.
+            l.row_mut(m - 1).scale_mut(0.01);
+            l.column_mut(n / 2 + 1).scale_mut(0.02);
+            let rows: Vec<f64> = (0..m).map(|i| l.row(i).norm()).collect();
+            let cols: Vec<f64> = (0..n).map(|p| l.column(p).norm()).collect();
+            let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+            let ((vs, va), (ps, pa)) = depth_shares(&l);
+            assert_eq!((va, pa), (m - 1, n / 2 + 1), "{m} × {n}");
+            assert!((vs - rows[m - 1] / mean(&rows)).abs() <= 1e-14, "{vs}");
+            assert!((ps - cols[n / 2 + 1] / mean(&cols)).abs() <= 1e-14, "{ps}");
+        }
+        assert_eq!(depth_shares(&DMatrix::zeros(3, 0)), ((0.0, 0), (0.0, 0)));
+
+        let (m, n) = (6usize, 600usize);
+        let x = random_views(&mut rng, m, n);
+        let cams: Vec<Mat34> = (0..m)
+            .map(|_| Mat34::from_fn(|_, _| rng.random_range(-1.0..1.0)))
+            .collect();
+        let pts: Vec<Vec4> = (0..n)
+            .map(|_| Vec4::from_fn(|_, _| rng.random_range(-1.0..1.0)))
+            .collect();
+        let r = Observations::new(&x, None)
+            .unwrap()
+            .reproject(&cams, &pts, None)
+            .unwrap();
+        assert_eq!(r.shares, depth_shares(&r.depths));
+    }
+
     /// `W`, the rescaled depths and the triplet norms are the entrywise formulas bit for bit,
     /// for view counts below, at and past the view group and point counts past one block.
     #[test]
@@ -730,7 +866,12 @@ mod tests {
             let r: Vec<f64> = (0..m).map(|_| rng.random_range(0.5..2.0)).collect();
             let c: Vec<f64> = (0..n).map(|_| rng.random_range(0.5..2.0)).collect();
             let obs = Observations::new(&x, None).unwrap();
-            let (l, w) = obs.balanced_measurement(&depths, Some((&r, &c)));
+            let Measurement {
+                depths: l,
+                w,
+                shares,
+            } = obs.balanced_measurement(&depths, Some((&r, &c)));
+            assert_eq!(shares, depth_shares(&l), "m = {m}");
             let norms = obs.triplet_norms(&depths);
             for i in 0..m {
                 for p in 0..n {

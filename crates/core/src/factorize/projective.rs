@@ -22,6 +22,7 @@ use super::depths::ChainPolicy;
 use super::iterate::{iterate_factorization_from, IterateOptions, StopReason};
 use super::joint::{recover_checked_depths, DepthOptions};
 use super::observations::complete_point_count;
+use super::observations::{at_infinity_error, first_at_infinity};
 use super::pairs::{standardized_view, PairEstimation, PairEstimator};
 use super::rank4::Rank4Method;
 use super::tree::TreeOptions;
@@ -314,27 +315,43 @@ fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factori
     let m = x.len();
     let n = x.first().map_or(0, |v| v.len());
     check_shape(x, opts)?;
+    let unit = opts.standardization == Standardization::TriggsUnitBox;
     // In parallel over the views, in one pass: each view's points are checked, its transform
-    // found and its points standardized (T x, as the depth chain uses them). A point that is
-    // not finite is reported first, then bad options, then a view that cannot be standardized,
-    // each the first in view order.
-    type View = (ImageTransform, Vec<Vec3>);
+    // found and its points standardized (T x, as the depth chain uses them) and, while they
+    // are in the cache, looked through for the first at infinity (for the factorization,
+    // which would otherwise read them again; Triggs' scheme factorizes other points and
+    // leaves the check to it). A point that is not finite is reported first, then bad
+    // options, then a view that cannot be standardized, each the first in view order, then
+    // the first standardized point at infinity in point-major order.
+    type View = (ImageTransform, (Vec<Vec3>, Option<usize>));
     let views: Vec<Result<Result<View>>> = x
         .par_iter()
         .enumerate()
         .map(|(i, xi)| {
             finite_view(i, xi)?;
-            Ok(transform_of(opts.standardization, xi).map(|t| (t, standardized_view(xi, &t))))
+            Ok(transform_of(opts.standardization, xi).map(|t| {
+                let v = standardized_view(xi, &t);
+                let bad = if unit {
+                    None
+                } else {
+                    first_at_infinity(&v, Some(&t))
+                };
+                (t, (v, bad))
+            }))
         })
         .collect();
     let views = views.into_iter().collect::<Result<Vec<_>>>()?;
     check_options(opts)?;
-    let (transforms, plain): (Vec<ImageTransform>, Vec<Vec<Vec3>>) = views
-        .into_iter()
-        .collect::<Result<Vec<View>>>()?
-        .into_iter()
-        .unzip();
-    let unit = opts.standardization == Standardization::TriggsUnitBox;
+    let views = views.into_iter().collect::<Result<Vec<View>>>()?;
+    let (transforms, (plain, bad)): (Vec<_>, (Vec<_>, Vec<_>)) = views.into_iter().unzip();
+    let bad = bad
+        .iter()
+        .enumerate()
+        .filter_map(|(i, p)| p.map(|p| (p, i)))
+        .min();
+    if let Some((p, i)) = bad {
+        return Err(at_infinity_error(p, i));
+    }
     // Triggs' scheme works with T x / ‖T x‖.
     let xs: Vec<Vec<Vec3>> = if unit {
         plain
@@ -396,7 +413,7 @@ fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factori
         tolerance: opts.tolerance,
         ..IterateOptions::default()
     };
-    let it = iterate_factorization_from(xs, depths, Some(&transforms), &iter_opts)?;
+    let it = iterate_factorization_from(xs, depths, Some(&transforms), !unit, &iter_opts)?;
     warnings.extend(it.warnings.iter().cloned());
     let best = it
         .history
@@ -547,7 +564,9 @@ fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>, D
         *p /= p.norm();
     }
     let (m, n) = (cams.len(), pts.len());
-    let third: Vec<Vec4> = cams.iter().map(|p| p.row(2).transpose()).collect();
+    // The cameras' third rows entry by entry (`third[k][i] = P_i[2, k]`), so that a point's
+    // depths are four products down contiguous runs (they vectorize across the cameras).
+    let third: [Vec<f64>; 4] = std::array::from_fn(|k| cams.iter().map(|p| p[(2, k)]).collect());
     let mut depths = vec![0.0; m * n];
     let positive = depths
         .par_chunks_mut(m * POINT_BLOCK)
@@ -556,8 +575,11 @@ fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>, D
             let mut positive = vec![0usize; m];
             for (col, x) in out.chunks_exact_mut(m).zip(block) {
                 *x /= x.norm();
-                col.iter_mut().zip(&third).for_each(|(d, r)| *d = r.dot(x));
-                if 2 * col.iter().filter(|d| **d > 0.0).count() < m {
+                let [t0, t1, t2, t3] = &third;
+                for ((((d, a), b), c), e) in col.iter_mut().zip(t0).zip(t1).zip(t2).zip(t3) {
+                    *d = a * x.x + b * x.y + c * x.z + e * x.w;
+                }
+                if 2 * col.iter().map(|d| usize::from(*d > 0.0)).sum::<usize>() < m {
                     *x = -*x;
                     col.iter_mut().for_each(|d| *d = -*d);
                 }
@@ -656,7 +678,8 @@ mod tests {
             let want = cams[i] / cams[i].norm() * if i == 1 || i == 3 { -1.0 } else { 1.0 };
             assert_eq!(*c, want, "camera {i}");
             for (p, x) in op.iter().enumerate() {
-                assert_eq!(d[(i, p)], c.row(2).transpose().dot(x), "({i}, {p})");
+                let depth = c[(2, 0)] * x.x + c[(2, 1)] * x.y + c[(2, 2)] * x.z + c[(2, 3)] * x.w;
+                assert_eq!(d[(i, p)], depth, "({i}, {p})");
                 assert!(d[(i, p)] > 0.0, "({i}, {p})");
             }
         }
@@ -798,6 +821,22 @@ mod tests {
         let mut bad = x.clone();
         bad[2][5].x = f64::NAN;
         assert!(factorize(&bad, &FactorizeOptions::default()).is_err());
+        // Unstandardized, points this far out are at infinity (`|w| ≤ 10⁻¹⁴ ‖x‖`): the first
+        // in point-major order is named, before any pair is fitted.
+        let mut far = x.clone();
+        far[4][7].x = 1e15;
+        far[2][7].y = -1e15;
+        far[1][9].x = 1e15;
+        let raw = FactorizeOptions {
+            standardization: Standardization::None,
+            ..FactorizeOptions::default()
+        };
+        let e = factorize(&far, &raw).unwrap_err();
+        assert!(matches!(e, MvgError::InvalidInput { .. }), "{e}");
+        assert!(
+            e.to_string().contains("point 7 of view 2 is at infinity"),
+            "{e}"
+        );
         let mut t = s.tracks.clone();
         t.clear(4, 9);
         let e = factorize_tracks(&t, &FactorizeOptions::default()).unwrap_err();

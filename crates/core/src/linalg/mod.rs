@@ -223,6 +223,33 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
+/// [`dot`] of each of the `K` vectors `a[k]` with `b` (all of `b`'s length), each bit for
+/// bit as `dot(a[k], b)`: the `K` chains of partial sums run side by side, so that they
+/// overlap instead of waiting on one another.
+#[inline(always)]
+pub(crate) fn dots<const K: usize>(a: [&[f64]; K], b: &[f64]) -> [f64; K] {
+    let n = b.len();
+    let a = a.map(|v| &v[..n]);
+    let full = n - n % 4;
+    let mut acc = [[0.0; 4]; K];
+    for (j, y) in b[..full].chunks_exact(4).enumerate() {
+        for (acc, v) in acc.iter_mut().zip(&a) {
+            let x = &v[4 * j..4 * j + 4];
+            for l in 0..4 {
+                acc[l] += x[l] * y[l];
+            }
+        }
+    }
+    std::array::from_fn(|k| {
+        let tail: f64 = a[k][full..]
+            .iter()
+            .zip(&b[full..])
+            .map(|(x, y)| x * y)
+            .sum();
+        (acc[k][0] + acc[k][1]) + (acc[k][2] + acc[k][3]) + tail
+    })
+}
+
 /// `Σ a_i` with four partial sums in a fixed order, like [`dot`].
 #[inline(always)]
 pub(crate) fn sum(a: &[f64]) -> f64 {
@@ -377,5 +404,19 @@ mod tests {
         let mut bad = system_with_null_vector(20, 8, &[1.0; 9]).0;
         bad[3][4] = f64::NAN;
         assert!(solve(&bad).is_none());
+    }
+
+    /// Side by side, each sum is `dot`'s bit for bit, for lengths with and without a tail.
+    #[test]
+    fn dots_are_dot_bit_for_bit() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for n in [0usize, 1, 3, 4, 7, 50, 53] {
+            let mut v = || -> Vec<f64> { (0..n).map(|_| rng.random_range(-1e3..1e3)).collect() };
+            let (a, b, c, d, y) = (v(), v(), v(), v(), v());
+            let got = dots([&a, &b, &c, &d], &y);
+            let want = [dot(&a, &y), dot(&b, &y), dot(&c, &y), dot(&d, &y)];
+            assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "n = {n}");
+        }
     }
 }
