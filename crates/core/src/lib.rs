@@ -19,6 +19,7 @@ pub mod io;
 pub mod linalg;
 pub mod metrics;
 pub mod pipeline;
+mod pool;
 pub mod reconstruction;
 pub mod resect;
 pub mod standardize;

@@ -302,12 +302,18 @@ pub fn factorize_tracks(tracks: &Tracks, opts: &FactorizeOptions) -> Result<Fact
 /// points coincide), a failed pair estimate, or a measurement matrix of rank below 4
 /// (degenerate). Weak results (σ4/σ5 below [`RANK_GAP_WARNING`], transfers at an epipole,
 /// negative depths) are flagged in `info.warnings`.
+///
+/// Threads: the call runs on rayon's pool. Called from outside it with two or more workers,
+/// it keeps a second worker awake until it returns (looking for the passes' work and spinning
+/// in between, with a yield to the operating system every so often), so that its passes do
+/// not wait for a sleeping worker; called from a worker (a batch in parallel) it runs in
+/// place. The result does not depend on the number of threads.
 pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorization> {
-    // One hand-over to the worker pool for the whole call (a scope runs on a worker thread,
-    // in place when called from one). Its dozen parallel passes then split their work on a
-    // worker's own queue; from outside the pool each pass would be injected and waited for,
-    // two thread switches apiece.
-    rayon::scope(|_| factorize_in_pool(x, opts))
+    // One hand-over to the worker pool for the whole call (in place when called from it). Its
+    // dozen parallel passes then split their work on a worker's own queue; from outside the
+    // pool each pass would be injected and waited for, two thread switches apiece. A second
+    // worker is kept awake meanwhile, so that the passes do not wait for it to wake.
+    crate::pool::run_with_helper(|| factorize_in_pool(x, opts))
 }
 
 /// [`factorize`], on a thread of the pool.
