@@ -562,6 +562,7 @@ fn reproject_block_similar(
             let mut d = [0.0; LANES];
             let mut e = [0.0; LANES];
             let mut bad = [false; LANES];
+            let (mut dot_oy, mut sq_o) = ([0.0; LANES], [0.0; LANES]);
             for l in 0..LANES {
                 let y = [
                     c[0][l] * x[0] + c[1][l] * x[1] + c[2][l] * x[2] + c[3][l] * x[3],
@@ -578,11 +579,20 @@ fn reproject_block_similar(
                 let (du, dv) = (y[0] * ol[2] - ol[0] * y[2], y[1] * ol[2] - ol[1] * y[2]);
                 let err = k[l] * (du * du + dv * dv).sqrt() * (oo * r).abs();
                 let inf = at_infinity(y) | at_infinity(ol);
-                // Selects, not branches: both sides are computed.
-                let (near, far) = (oy * ab * r, oy / oo);
-                d[l] = if inf { far } else { near };
+                // Selects, not branches, across the lanes.
+                d[l] = oy * ab * r;
                 e[l] = if inf { 0.0 } else { err };
                 bad[l] = inf;
+                (dot_oy[l], sq_o[l]) = (oy, oo);
+            }
+            // Points at infinity are rare: their depths `oᵀy / ‖o‖²` take a second division
+            // only in a group that has one.
+            if bad.contains(&true) {
+                for l in 0..LANES {
+                    if bad[l] {
+                        d[l] = dot_oy[l] / sq_o[l];
+                    }
+                }
             }
             let at = q * m + start;
             if width == LANES {

@@ -479,9 +479,42 @@ pub(crate) fn estimate_checked_links(
         .collect())
 }
 
+/// The tables of the views of the last pair or two a task fitted, and spare buffers: in a
+/// chain consecutive pairs share a view (`(i−1, i)` then `(i, i+1)`, or the key view of
+/// every pair), whose table is then made once per task, not once per pair. A table depends
+/// on its view alone, so which task made it never changes a fit.
+#[derive(Default)]
+struct RecentTables {
+    tables: Vec<(usize, ViewMoments)>,
+    spare: Vec<Vec<f64>>,
+}
+
+impl RecentTables {
+    /// Tables kept between pairs.
+    const KEPT: usize = 2;
+
+    /// View `v`'s table: the kept one, or a new one of `points` in `frame`.
+    fn take_or_make(&mut self, v: usize, points: &[Vec2], frame: ImageTransform) -> ViewMoments {
+        match self.tables.iter().position(|(w, _)| *w == v) {
+            Some(k) => self.tables.remove(k).1,
+            None => ViewMoments::in_frame(points, frame, self.spare.pop().unwrap_or_default()),
+        }
+    }
+
+    /// Keep view `v`'s table, dropping the oldest beyond [`RecentTables::KEPT`] to the spares.
+    fn keep(&mut self, v: usize, table: ViewMoments) {
+        self.tables.push((v, table));
+        if self.tables.len() > Self::KEPT {
+            let (_, old) = self.tables.remove(0);
+            self.spare.push(old.into_buffer());
+        }
+    }
+}
+
 /// [`try_estimate_links`] for the 8-point algorithm: each view in a pair is standardized once,
-/// then every pair is fitted from the tables of its two views ([`ViewMoments`]: made per
-/// pair for a chain, once per view when there are more pairs than views) (checked
+/// then every pair is fitted from the tables of its two views ([`ViewMoments`]: made within
+/// each task for a chain, shared by consecutive pairs ([`RecentTables`]), and once per view
+/// when there are more pairs than views) (checked
 /// input: `m` views of the same `n ≥ 8` finite points, pairs of different views below `m`);
 /// the Sampson RMS of each fit is measured only with `needs.residuals` (NaN otherwise), and
 /// with `needs.hartley_frames` the given transforms are the tables' frames.
@@ -523,8 +556,8 @@ fn eight_point_links(
             }),
         }
     };
-    // With few pairs per view (a chain: each view in at most about two) each pair tabulates
-    // its two views in buffers reused within a task, since the tables of all views at once
+    // With few pairs per view (a chain: each view in at most about two) each task tabulates
+    // its pairs' views in buffers it reuses, since the tables of all views at once
     // (5 n values each) would be megabytes written and read back from memory; with many (a
     // tree's candidate pairs) each view is tabulated once.
     let used_views = used.iter().filter(|u| **u).count();
@@ -537,34 +570,32 @@ fn eight_point_links(
     });
     pairs
         .par_iter()
-        .map_init(
-            || (Vec::new(), Vec::new()),
-            |(bi, bj), &(i, j)| {
-                let (xi, xj) = (&pixels[i], &pixels[j]);
-                let (ti, tj) = (frame(i)?, frame(j)?);
-                let f = match shared.as_ref().map(|t| (&t[i], &t[j])) {
-                    Some((Some(mi), Some(mj))) => fundamental_8point_tabulated(xi, xj, mi, mj),
-                    _ => {
-                        let mi = ViewMoments::in_frame(xi, ti, std::mem::take(bi));
-                        let mj = ViewMoments::in_frame(xj, tj, std::mem::take(bj));
-                        let f = fundamental_8point_tabulated(xi, xj, &mi, &mj);
-                        (*bi, *bj) = (mi.into_buffer(), mj.into_buffer());
-                        f
-                    }
-                };
-                let f = f?;
-                let fit = if needs.residuals {
-                    PairFit::from_fundamental(f, xi, xj)
-                } else {
-                    PairFit {
-                        f,
-                        inliers: None,
-                        rms_px: f64::NAN,
-                    }
-                };
-                link_of_fit(fit, pixels, transforms, (i, j))
-            },
-        )
+        .map_init(RecentTables::default, |recent, &(i, j)| {
+            let (xi, xj) = (&pixels[i], &pixels[j]);
+            let (ti, tj) = (frame(i)?, frame(j)?);
+            let f = match shared.as_ref().map(|t| (&t[i], &t[j])) {
+                Some((Some(mi), Some(mj))) => fundamental_8point_tabulated(xi, xj, mi, mj),
+                _ => {
+                    let mi = recent.take_or_make(i, xi, ti);
+                    let mj = recent.take_or_make(j, xj, tj);
+                    let f = fundamental_8point_tabulated(xi, xj, &mi, &mj);
+                    recent.keep(i, mi);
+                    recent.keep(j, mj);
+                    f
+                }
+            };
+            let f = f?;
+            let fit = if needs.residuals {
+                PairFit::from_fundamental(f, xi, xj)
+            } else {
+                PairFit {
+                    f,
+                    inliers: None,
+                    rms_px: f64::NAN,
+                }
+            };
+            link_of_fit(fit, pixels, transforms, (i, j))
+        })
         .zip(pairs)
         .map(|(r, &(i, j))| r.map_err(|e| in_pair(e, i, j)))
         .collect()

@@ -9,8 +9,9 @@
 //! `[u², uv, u, v², v, 1]`; the five that are not constant are stored per image as contiguous
 //! columns, so the `6 × 6` table of sums is one `5 × n` by `n × 5` product plus the column
 //! sums. The standardization of each image is computed once; a table is cheap to make
-//! again, so a caller fitting a chain (each image in about two pairs) makes each pair's two
-//! tables in reused, cache-resident buffers rather than holding all images' tables at once,
+//! again, so a caller fitting a chain (each image in about two pairs) makes the tables as its
+//! pairs need them (consecutive pairs sharing one), in reused, cache-resident buffers, rather
+//! than holding all images' tables at once,
 //! and one fitting many pairs per image tabulates each image once.
 //!
 //! The fit is the one of [`super::fundamental_8point`]: the same frames and normal matrix
