@@ -21,7 +21,7 @@
 //! zero rows or columns.
 
 use crate::error::{MvgError, Result};
-use crate::linalg::{dot, dots};
+use crate::linalg::{count_where, dot, dots};
 use multiversion::multiversion;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
@@ -140,10 +140,9 @@ pub fn balance_scales(
         return Err(MvgError::argument(what, "nothing to balance"));
     }
     let ns = norms.as_slice();
-    // A branch-free pass first (it vectorizes); the bad block is looked for only then.
-    let valid = ns
-        .iter()
-        .fold(true, |ok, v| ok & (v.is_finite() & (*v >= 0.0)));
+    // A branch-free pass first, the bad block looked for only then: the entries are all
+    // finite and ≥ 0 exactly when none is outside `[0, MAX]` (a NaN is outside too).
+    let valid = count_where(ns, |v| !((*v >= 0.0) & (*v <= f64::MAX))) == 0;
     if let Some(k) = (!valid)
         .then(|| ns.iter().position(|v| !(v.is_finite() && *v >= 0.0)))
         .flatten()

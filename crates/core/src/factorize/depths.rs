@@ -21,6 +21,7 @@
 
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat3, Mat34, Vec3};
+use crate::linalg::count_where;
 use crate::tensor::{epipole, fundamental_from_cameras};
 use multiversion::multiversion;
 use nalgebra::DMatrix;
@@ -355,11 +356,8 @@ pub(crate) fn chain_ratios(
         })
         .sum();
     let depths = DMatrix::from_vec(m, n, data);
-    // A branch-free pass first (it vectorizes); the bad depth is looked for only then.
-    let finite = depths
-        .as_slice()
-        .iter()
-        .fold(true, |ok, v| ok & v.is_finite());
+    // A branch-free pass first; the bad depth is looked for only then.
+    let finite = count_where(depths.as_slice(), |v| !v.is_finite()) == 0;
     if let Some(k) = (!finite)
         .then(|| depths.as_slice().iter().position(|v| !v.is_finite()))
         .flatten()

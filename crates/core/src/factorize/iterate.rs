@@ -72,6 +72,7 @@ use super::observations::{DepthShares, Observations, Reprojected};
 use super::rank4::{rank4_factorize, Rank4, Rank4Method};
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat34, Vec3, Vec4};
+use crate::linalg::count_where;
 use crate::standardize::ImageTransform;
 use nalgebra::DMatrix;
 
@@ -676,10 +677,9 @@ fn validate(
             ),
         ));
     }
-    // One branch-free pass (it vectorizes).
-    let (finite, zero) = depths.as_slice().iter().fold((true, true), |(f, z), v| {
-        (f & v.is_finite(), z & (*v == 0.0))
-    });
+    // One branch-free pass for the finite entries; the first nonzero entry ends the other.
+    let finite = count_where(depths.as_slice(), |v| !v.is_finite()) == 0;
+    let zero = depths.iter().all(|v| *v == 0.0);
     if !finite || zero {
         return Err(MvgError::argument(
             "depths",

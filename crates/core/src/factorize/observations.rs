@@ -16,7 +16,7 @@
 use super::iterate::ReprojectionError;
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat3, Mat34, Vec3, Vec4};
-use crate::linalg::sum_sq;
+use crate::linalg::{count_where, sum_sq};
 use crate::standardize::ImageTransform;
 use multiversion::multiversion;
 use nalgebra::DMatrix;
@@ -51,8 +51,8 @@ pub(crate) fn first_at_infinity(
 /// [`first_at_infinity`] in the error frame `frame`.
 fn first_at_infinity_in(view: &[Vec3], frame: &ErrorFrame) -> Option<usize> {
     let infinite = |xp: &Vec3| at_infinity(frame.map([xp.x, xp.y, xp.z]));
-    // A branch-free pass first (it vectorizes); the point is looked for only then.
-    let any = view.iter().fold(false, |a, xp| a | infinite(xp));
+    // A branch-free pass first; the point is looked for only then.
+    let any = count_where(view, infinite) > 0;
     any.then(|| view.iter().position(infinite)).flatten()
 }
 

@@ -28,6 +28,7 @@ use super::rank4::Rank4Method;
 use super::tree::TreeOptions;
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat34, Vec2, Vec3, Vec4};
+use crate::linalg::count_where;
 use crate::reconstruction::{Frame, Reconstruction, ViewCamera};
 use crate::standardize::{transform_of, unit_norm, ImageTransform, Standardization};
 use crate::tracks::Tracks;
@@ -435,12 +436,8 @@ fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factori
         it.reprojection.rms / std::f64::consts::SQRT_2,
         it.reprojection.rms,
     );
-    // Down the contiguous storage, branch-free (nalgebra's iterator does not vectorize).
-    let negative: usize = depths
-        .as_slice()
-        .iter()
-        .map(|d| usize::from(*d < 0.0))
-        .sum();
+    // Down the contiguous storage, branch-free.
+    let negative = count_where(depths.as_slice(), |d| *d < 0.0);
     let rank_gap = it.rank_gap;
     if rank_gap < RANK_GAP_WARNING {
         warnings.push(format!(
@@ -541,10 +538,8 @@ fn check_options(opts: &FactorizeOptions) -> Result<()> {
 
 /// Errors (invalid input): a point of view `i` that is not finite, naming the first.
 fn finite_view(i: usize, v: &[Vec2]) -> Result<()> {
-    // A branch-free pass first (it vectorizes); the bad point is looked for only then.
-    let finite = v
-        .iter()
-        .fold(true, |ok, p| ok & p.x.is_finite() & p.y.is_finite());
+    // A branch-free pass first; the bad point is looked for only then.
+    let finite = count_where(v, |p| !(p.x.is_finite() & p.y.is_finite())) == 0;
     match (!finite)
         .then(|| v.iter().position(|p| !(p.x.is_finite() && p.y.is_finite())))
         .flatten()

@@ -250,6 +250,22 @@ pub(crate) fn dots<const K: usize>(a: [&[f64]; K], b: &[f64]) -> [f64; K] {
     })
 }
 
+/// How many of `values` satisfy `pred`, counted branch-free in eight lanes, so that the pass
+/// vectorizes (a fold of booleans or an iterator's count does not).
+#[inline(always)]
+pub(crate) fn count_where<T>(values: &[T], pred: impl Fn(&T) -> bool) -> usize {
+    let hit = |v: &T| u64::from(pred(v));
+    let mut lanes = [0u64; 8];
+    let chunks = values.chunks_exact(8);
+    let tail: u64 = chunks.remainder().iter().map(hit).sum();
+    for c in chunks {
+        for (l, v) in lanes.iter_mut().zip(c) {
+            *l += hit(v);
+        }
+    }
+    (tail + lanes.iter().sum::<u64>()) as usize
+}
+
 /// `Σ a_i` with four partial sums in a fixed order, like [`dot`].
 #[inline(always)]
 pub(crate) fn sum(a: &[f64]) -> f64 {
@@ -417,6 +433,28 @@ mod tests {
             let got = dots([&a, &b, &c, &d], &y);
             let want = [dot(&a, &y), dot(&b, &y), dot(&c, &y), dot(&d, &y)];
             assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "n = {n}");
+        }
+    }
+
+    /// The lane count is the plain count, for lengths with and without a tail.
+    #[test]
+    fn count_where_counts() {
+        for n in [0usize, 1, 7, 8, 9, 100] {
+            let v: Vec<f64> = (0..n)
+                .map(|k| match k % 5 {
+                    0 => f64::NAN,
+                    1 => -1.0,
+                    2 => f64::INFINITY,
+                    _ => k as f64,
+                })
+                .collect();
+            for pred in [|x: &f64| !x.is_finite(), |x: &f64| *x < 0.0] {
+                assert_eq!(
+                    count_where(&v, pred),
+                    v.iter().filter(|x| pred(x)).count(),
+                    "n = {n}"
+                );
+            }
         }
     }
 }
