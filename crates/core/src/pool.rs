@@ -1,5 +1,5 @@
 //! Running a computation of many short parallel passes on the worker pool with a second
-//! worker kept awake.
+//! worker kept busy.
 //!
 //! A projective factorization is a dozen parallel passes of a few hundred microseconds each,
 //! with short sequential steps between them. The pool's idle policy does not suit that: a
@@ -13,8 +13,19 @@
 //! helper executes whatever is pending, as any worker would (so the passes split exactly as
 //! they did: which thread runs what never changes a result), and spins when nothing is;
 //! every so often it also yields to the operating system, so that on a busy machine it gives
-//! up its core to runnable threads. When the computation ends, by returning or by a panic, the
-//! helper stops and the pool goes back to its own policy.
+//! up its core to runnable threads.
+//!
+//! What the helper gives up:
+//! - It holds a core for the whole call, spinning between passes.
+//! - Like a worker waiting on a join, it may take up unrelated pending work of the pool (an
+//!   injected job, another caller's call); the call then returns once that job is done too.
+//! - One helper runs at a time in the process: concurrent calls share it instead of stacking
+//!   helpers inside helpers.
+//! - The worker running the computation never runs its own helper (a pool that pops its own
+//!   jobs first would otherwise spin there until the call ends, which it then never would).
+//!
+//! When the computation ends, by returning or by a panic, the helper stops at its next look
+//! (after the job it is running, if any) and the pool goes back to its own policy.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -22,30 +33,44 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// look for pending work, well under a microsecond).
 const ROUNDS_PER_OS_YIELD: u32 = 1024;
 
-/// Sets the flag when dropped, on return or on unwinding.
-struct StopOnDrop<'a>(&'a AtomicBool);
+/// Whether a helper is running in the process.
+static HELPER_RUNNING: AtomicBool = AtomicBool::new(false);
 
-impl Drop for StopOnDrop<'_> {
+/// Sets its flag when dropped, on return or on unwinding.
+struct SetOnDrop<'a>(&'a AtomicBool, bool);
+
+impl Drop for SetOnDrop<'_> {
     fn drop(&mut self) {
-        self.0.store(true, Ordering::Release);
+        self.0.store(self.1, Ordering::Release);
     }
 }
 
-/// `f()` on a worker of the pool, with one more worker kept looking for work while it runs
-/// (module documentation). Called from a worker of the pool (a batch run in parallel, whose
-/// workers are busy already), `f` runs in place; with a pool of one worker, it runs there
-/// without a helper.
+/// `f()` on a worker of the global pool, with one more worker kept looking for work while it
+/// runs (module documentation). Called from a worker of any pool (a batch run in parallel,
+/// or a call inside `ThreadPool::install`), `f` runs in place without a helper; with a pool
+/// of one worker, or while another call's helper runs, it runs in a plain scope.
 pub(crate) fn run_with_helper<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     if rayon::current_thread_index().is_some() {
         return f();
     }
-    if rayon::current_num_threads() < 2 {
+    let claimed = rayon::current_num_threads() >= 2
+        && HELPER_RUNNING
+            .compare_exchange(false, true, Ordering::AcqRel, Ordering::Acquire)
+            .is_ok();
+    if !claimed {
         return rayon::scope(|_| f());
     }
+    let _release = SetOnDrop(&HELPER_RUNNING, false);
     let done = AtomicBool::new(false);
     rayon::scope(|s| {
-        s.spawn(|_| keep_looking(&done));
-        let _stop = StopOnDrop(&done);
+        let owner = rayon::current_thread_index();
+        let done = &done;
+        s.spawn(move |_| {
+            if rayon::current_thread_index() != owner {
+                keep_looking(done);
+            }
+        });
+        let _stop = SetOnDrop(done, true);
         f()
     })
 }
@@ -72,12 +97,15 @@ mod tests {
     use super::*;
     use rayon::prelude::*;
 
+    fn sum(n: u64) -> u64 {
+        (0..n).into_par_iter().map(|k| k * k).sum()
+    }
+
     /// The parallel work inside is done, whoever runs it; nested calls from the pool run in
     /// place; calls from several threads at once all finish; a panic inside reaches the
-    /// caller and stops the helper.
+    /// caller (and the call returns: its helper stopped).
     #[test]
     fn work_is_done_nested_and_concurrent_calls_finish_and_panics_propagate() {
-        let sum = |n: u64| (0..n).into_par_iter().map(|k| k * k).sum::<u64>();
         let want = sum(100_000);
         assert_eq!(run_with_helper(|| sum(100_000)), want);
         let nested = run_with_helper(|| {
@@ -101,7 +129,21 @@ mod tests {
         }
         let caught = std::panic::catch_unwind(|| run_with_helper(|| -> u64 { panic!("inside") }));
         assert!(caught.is_err());
-        // The pool is not held by a helper left spinning.
-        assert_eq!(run_with_helper(|| sum(1_000)), sum(1_000));
+    }
+
+    /// The worker running the computation may pop its own helper job (a pool that takes its
+    /// newest job first does, when nothing steals it sooner): the helper then returns at once
+    /// instead of spinning until a call that cannot end.
+    #[test]
+    fn the_computation_may_run_its_own_helper() {
+        let got = run_with_helper(|| {
+            for _ in 0..10_000 {
+                if rayon::yield_now() == Some(rayon::Yield::Executed) {
+                    break;
+                }
+            }
+            sum(1_000)
+        });
+        assert_eq!(got, sum(1_000));
     }
 }

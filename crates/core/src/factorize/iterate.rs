@@ -337,7 +337,14 @@ pub(crate) fn iterate_factorization_from(
     let mut balance_warned = false;
     let mut stop = StopReason::MaxIterations;
     for k in 1..=opts.max_iterations {
-        let step = factorize_once(&obs, &lambda, opts, &mut balance_warned, &mut warnings);
+        let step = factorize_once(
+            &obs,
+            &lambda,
+            opts,
+            k == 1,
+            &mut balance_warned,
+            &mut warnings,
+        );
         let (w_depths, rank4, start_shares) = match step {
             Ok(s) => s,
             Err(e) if k == 1 => return Err(e),
@@ -349,10 +356,9 @@ pub(crate) fn iterate_factorization_from(
                 break;
             }
         };
-        if k == 1 {
+        if let Some(((vs, va), (ps, pa))) = start_shares {
             // A start that is already collapsed is not a drift of the iteration: refuse it
             // with its own diagnosis.
-            let ((vs, va), (ps, pa)) = start_shares;
             for (share, at, what) in [(vs, va, "view"), (ps, pa, "point")] {
                 if share < g.min_share {
                     return Err(MvgError::degenerate(
@@ -596,20 +602,22 @@ pub fn measurement_matrix(x: &[Vec<Vec3>], depths: &DMatrix<f64>) -> DMatrix<f64
 }
 
 /// Balance and factorize once; returns the depths of the balanced `W` (`λ_ip` times the
-/// positive balancing factors), its factorization and the shares of those depths.
+/// positive balancing factors), its factorization and, for the `first` iteration, the shares
+/// of those depths.
 fn factorize_once(
     obs: &Observations,
     lambda: &DMatrix<f64>,
     opts: &IterateOptions,
+    first: bool,
     balance_warned: &mut bool,
     warnings: &mut Vec<String>,
-) -> Result<(DMatrix<f64>, Rank4, DepthShares)> {
+) -> Result<(DMatrix<f64>, Rank4, Option<DepthShares>)> {
     let (measured, report) = match opts.balancing {
-        Balancing::None => (obs.balanced_measurement(lambda, None), None),
+        Balancing::None => (obs.balanced_measurement(lambda, None, first), None),
         Balancing::Depths => {
             let mut l = lambda.clone();
             let report = balance_depths(&mut l, &opts.balance)?;
-            (obs.balanced_measurement(&l, None), Some(report))
+            (obs.balanced_measurement(&l, None, first), Some(report))
         }
         Balancing::Measurement => {
             // The scheme of `balance_measurement` on W = [λ_ip x_ip], run on its triplet norms
@@ -623,7 +631,7 @@ fn factorize_once(
                 &opts.balance,
                 "measurement matrix",
             )?;
-            let measured = obs.balanced_measurement(lambda, Some((&s.rows, &s.cols)));
+            let measured = obs.balanced_measurement(lambda, Some((&s.rows, &s.cols)), first);
             (measured, Some(s.report))
         }
     };
@@ -666,7 +674,8 @@ fn validate(
             ),
         ));
     }
-    // Points at infinity (in the frame of the image error) are refused by `Observations::new`.
+    // Points at infinity (in the frame of the image error) are refused by `Observations::new`
+    // (or were by the caller, with `points_checked`).
     if depths.shape() != (m, n) {
         return Err(MvgError::argument(
             "depths",

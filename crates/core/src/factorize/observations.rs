@@ -148,8 +148,8 @@ pub(crate) struct Measurement {
     pub depths: DMatrix<f64>,
     /// `W = [λ_ip x_ip]` (`3m × n`) for those depths.
     pub w: DMatrix<f64>,
-    /// The [`DepthShares`] of `depths`, as [`depth_shares`] gives them.
-    pub shares: DepthShares,
+    /// The [`DepthShares`] of `depths`, as [`depth_shares`] gives them, when asked for.
+    pub shares: Option<DepthShares>,
 }
 
 /// Partial results of one block of points.
@@ -232,16 +232,17 @@ impl<'a> Observations<'a> {
 
     /// With `scales = (r, c)`, the rescaled depths `λ'_ip = (r_i c_p) λ_ip` and
     /// `W = [λ'_ip x_ip]`, in one parallel pass over fixed blocks of points; without, `λ` and
-    /// `W = [λ_ip x_ip]`. The shares of those depths come with them.
+    /// `W = [λ_ip x_ip]`. With `shares`, the shares of those depths come with them.
     pub fn balanced_measurement(
         &self,
         depths: &DMatrix<f64>,
         scales: Option<(&[f64], &[f64])>,
+        shares: bool,
     ) -> Measurement {
         let m = self.m;
         let mut w = vec![0.0; 3 * m * self.n];
         let mut l = depths.as_slice().to_vec();
-        let norms: Vec<BlockNorms> = w
+        let norms: Vec<Option<BlockNorms>> = w
             .par_chunks_mut(3 * m * POINT_BLOCK)
             .zip(l.par_chunks_mut(m * POINT_BLOCK))
             .enumerate()
@@ -270,13 +271,13 @@ impl<'a> Observations<'a> {
                         }
                     }
                 }
-                BlockNorms::of(lb, m)
+                shares.then(|| BlockNorms::of(lb, m))
             })
             .collect();
         Measurement {
             depths: DMatrix::from_vec(m, self.n, l),
             w: DMatrix::from_vec(3 * m, self.n, w),
-            shares: shares_of_blocks(m, &norms),
+            shares: shares.then(|| shares_of_blocks(m, norms.iter().flatten())),
         }
     }
 
@@ -449,7 +450,8 @@ fn reproject_block(
                 o[0] * y[0] + o[1] * y[1] + o[2] * y[2],
             );
             let (a, b) = (frame.map(y), frame.map(o));
-            // Observations at infinity are refused by `Observations::new`.
+            // Observations at infinity are refused before any pass (by `Observations::new`, or
+            // by the caller of `Observations::with_checked_points`).
             if at_infinity(a) || at_infinity(b) {
                 *d = oy / oo;
                 s.at_infinity += 1;
@@ -586,9 +588,10 @@ fn reproject_block_similar(
                 (dot_oy[l], sq_o[l]) = (oy, oo);
             }
             // Points at infinity are rare: their depths `oᵀy / ‖o‖²` take a second division
-            // only in a group that has one.
-            if bad.contains(&true) {
-                for l in 0..LANES {
+            // only in a group that has one (lanes past the last view are at infinity and
+            // dropped, so they do not count).
+            if bad[..width].contains(&true) {
+                for l in 0..width {
                     if bad[l] {
                         d[l] = dot_oy[l] / sq_o[l];
                     }
@@ -880,8 +883,9 @@ mod tests {
                 depths: l,
                 w,
                 shares,
-            } = obs.balanced_measurement(&depths, Some((&r, &c)));
-            assert_eq!(shares, depth_shares(&l), "m = {m}");
+            } = obs.balanced_measurement(&depths, Some((&r, &c)), true);
+            assert_eq!(shares, Some(depth_shares(&l)), "m = {m}");
+            assert_eq!(obs.balanced_measurement(&depths, None, false).shares, None);
             let norms = obs.triplet_norms(&depths);
             for i in 0..m {
                 for p in 0..n {
@@ -931,7 +935,8 @@ mod tests {
                 Some(&reference),
                 &mut b,
             );
-            assert_eq!(a, b, "m = {m}");
+            let bits = |v: &[f64]| v.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a), bits(&b), "m = {m}");
             assert_eq!(
                 (general.sign_changes, general.at_infinity, general.max),
                 (grouped.sign_changes, grouped.at_infinity, grouped.max),

@@ -298,17 +298,19 @@ pub fn factorize_tracks(tracks: &Tracks, opts: &FactorizeOptions) -> Result<Fact
 /// Projective factorization of `x[i][p]`, the pixel observation of point `p` in view `i`
 /// (`m ≥ 2` views, the same `n` points in each), as described in the module documentation.
 ///
-/// Errors: fewer than 2 views, ragged or non-finite points, fewer than 8 points for the chain
+/// Errors: fewer than 2 views, ragged or non-finite points, a point at infinity once
+/// standardized (so far out that `|w| ≤ 10⁻¹⁴ ‖T x‖`), fewer than 8 points for the chain
 /// start (6 for the affine start), a bad option (invalid input); degenerate images (all
 /// points coincide), a failed pair estimate, or a measurement matrix of rank below 4
 /// (degenerate). Weak results (σ4/σ5 below [`RANK_GAP_WARNING`], transfers at an epipole,
 /// negative depths) are flagged in `info.warnings`.
 ///
-/// Threads: the call runs on rayon's pool. Called from outside it with two or more workers,
-/// it keeps a second worker awake until it returns (looking for the passes' work and spinning
-/// in between, with a yield to the operating system every so often), so that its passes do
-/// not wait for a sleeping worker; called from a worker (a batch in parallel) it runs in
-/// place. The result does not depend on the number of threads.
+/// Threads: the call runs on rayon's global pool. Called from outside any pool, with two or
+/// more workers, it keeps a second worker busy until it returns (running the passes' work and
+/// spinning in between, with a yield to the operating system every so often), so that its
+/// passes do not wait for a sleeping worker (see `pool::run_with_helper`); called from a
+/// worker of any pool (a batch in parallel, or inside `ThreadPool::install`) it runs in
+/// place, without one. The result does not depend on the number of threads.
 pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorization> {
     // One hand-over to the worker pool for the whole call (in place when called from it). Its
     // dozen parallel passes then split their work on a worker's own queue; from outside the
@@ -326,10 +328,10 @@ fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factori
     // In parallel over the views, in one pass: each view's points are checked, its transform
     // found and its points standardized (T x, as the depth chain uses them) and, while they
     // are in the cache, looked through for the first at infinity (for the factorization,
-    // which would otherwise read them again; Triggs' scheme factorizes other points and
-    // leaves the check to it). A point that is not finite is reported first, then bad
-    // options, then a view that cannot be standardized, each the first in view order, then
-    // the first standardized point at infinity in point-major order.
+    // which would otherwise read them again; the test is unchanged by the rescaling of
+    // Triggs' scheme). A point that is not finite is reported first, then bad options, then a
+    // view that cannot be standardized, each the first in view order, then the first
+    // standardized point at infinity in point-major order.
     type View = (ImageTransform, (Vec<Vec3>, Option<usize>));
     let views: Vec<Result<Result<View>>> = x
         .par_iter()
@@ -338,11 +340,7 @@ fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factori
             finite_view(i, xi)?;
             Ok(transform_of(opts.standardization, xi).map(|t| {
                 let v = standardized_view(xi, &t);
-                let bad = if unit {
-                    None
-                } else {
-                    first_at_infinity(&v, Some(&t))
-                };
+                let bad = first_at_infinity(&v, Some(&t));
                 (t, (v, bad))
             }))
         })
@@ -420,7 +418,7 @@ fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factori
         tolerance: opts.tolerance,
         ..IterateOptions::default()
     };
-    let it = iterate_factorization_from(xs, depths, Some(&transforms), !unit, &iter_opts)?;
+    let it = iterate_factorization_from(xs, depths, Some(&transforms), true, &iter_opts)?;
     warnings.extend(it.warnings.iter().cloned());
     let best = it
         .history
@@ -578,7 +576,9 @@ fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>, D
                 *x /= x.norm();
                 let [t0, t1, t2, t3] = &third;
                 for ((((d, a), b), c), e) in col.iter_mut().zip(t0).zip(t1).zip(t2).zip(t3) {
-                    *d = a * x.x + b * x.y + c * x.z + e * x.w;
+                    // In the order of nalgebra's `dot`, so the depths are `(P_i)_3 · X_p` as
+                    // it gives them.
+                    *d = (a * x.x + c * x.z) + (b * x.y + e * x.w);
                 }
                 if 2 * col.iter().map(|d| usize::from(*d > 0.0)).sum::<usize>() < m {
                     *x = -*x;
@@ -679,8 +679,8 @@ mod tests {
             let want = cams[i] / cams[i].norm() * if i == 1 || i == 3 { -1.0 } else { 1.0 };
             assert_eq!(*c, want, "camera {i}");
             for (p, x) in op.iter().enumerate() {
-                let depth = c[(2, 0)] * x.x + c[(2, 1)] * x.y + c[(2, 2)] * x.z + c[(2, 3)] * x.w;
-                assert_eq!(d[(i, p)], depth, "({i}, {p})");
+                let depth = c.row(2).transpose().dot(x);
+                assert_eq!(d[(i, p)].to_bits(), depth.to_bits(), "({i}, {p})");
                 assert!(d[(i, p)] > 0.0, "({i}, {p})");
             }
         }
@@ -857,5 +857,11 @@ mod tests {
         let (a, b) = (run(1), run(2));
         assert_eq!(a.cameras, b.cameras);
         assert_eq!(a.points, b.points);
+        // From outside any pool: the global pool, with a helper when it has two workers.
+        let c = factorize_tracks(&s.tracks, &FactorizeOptions::default()).unwrap();
+        assert_eq!(a.cameras, c.cameras);
+        assert_eq!(a.points, c.points);
+        let bits = |d: &DMatrix<f64>| d.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&a.depths), bits(&c.depths));
     }
 }

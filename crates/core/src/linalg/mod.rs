@@ -223,12 +223,13 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
-/// [`dot`] of each of the `K` vectors `a[k]` with `b` (all of `b`'s length), each bit for
-/// bit as `dot(a[k], b)`: the `K` chains of partial sums run side by side, so that they
-/// overlap instead of waiting on one another.
+/// [`dot`] of each of the `K` vectors `a[k]` with `b`, each bit for bit as `dot(a[k], b)`:
+/// the `K` chains of partial sums run side by side, so that they overlap instead of waiting
+/// on one another. Every `a[k]` must have `b`'s length.
 #[inline(always)]
 pub(crate) fn dots<const K: usize>(a: [&[f64]; K], b: &[f64]) -> [f64; K] {
     let n = b.len();
+    debug_assert!(a.iter().all(|v| v.len() == n));
     let a = a.map(|v| &v[..n]);
     let full = n - n % 4;
     let mut acc = [[0.0; 4]; K];

@@ -11,8 +11,8 @@
 //! sums. The standardization of each image is computed once; a table is cheap to make
 //! again, so a caller fitting a chain (each image in about two pairs) makes the tables as its
 //! pairs need them (consecutive pairs sharing one), in reused, cache-resident buffers, rather
-//! than holding all images' tables at once,
-//! and one fitting many pairs per image tabulates each image once.
+//! than holding all images' tables at once, and one fitting many pairs per image tabulates
+//! each image once.
 //!
 //! The fit is the one of [`super::fundamental_8point`]: the same frames and normal matrix
 //! (summed in another order, so equal to rounding), the same null vector, rank-2 projection
