@@ -308,9 +308,10 @@ pub fn factorize_tracks(tracks: &Tracks, opts: &FactorizeOptions) -> Result<Fact
 /// Threads: the call runs on rayon's global pool. Called from outside any pool, with two or
 /// more workers, it keeps a second worker busy until it returns (running the passes' work and
 /// spinning in between, with a yield to the operating system every so often), so that its
-/// passes do not wait for a sleeping worker (see `pool::run_with_helper`); called from a
-/// worker of any pool (a batch in parallel, or inside `ThreadPool::install`) it runs in
-/// place, without one. The result does not depend on the number of threads.
+/// passes do not wait for a sleeping worker (one such helper runs in the process at a time;
+/// see `pool::run_with_helper`); called from a worker of any pool (a batch in parallel, or
+/// inside `ThreadPool::install`) it runs in place, without one. The result does not depend
+/// on the number of threads.
 pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorization> {
     // One hand-over to the worker pool for the whole call (in place when called from it). Its
     // dozen parallel passes then split their work on a worker's own queue; from outside the
