@@ -40,12 +40,8 @@ fn at_infinity(y: [f64; 3]) -> bool {
 /// The first of a view's points `x = T x_px` that is at infinity or not finite where its
 /// image error is measured (after `T⁻¹` when `T` is not a similarity), if any: the check of
 /// [`Observations::new`], for a caller that has the view at hand in the cache.
-pub(crate) fn first_at_infinity(
-    view: &[Vec3],
-    transform: Option<&ImageTransform>,
-) -> Option<usize> {
-    let frame = transform.map_or(ErrorFrame::Scaled(1.0), ErrorFrame::of);
-    first_at_infinity_in(view, &frame)
+pub(crate) fn first_at_infinity(view: &[Vec3], transform: &ImageTransform) -> Option<usize> {
+    first_at_infinity_in(view, &ErrorFrame::of(transform))
 }
 
 /// [`first_at_infinity`] in the error frame `frame`.

@@ -341,7 +341,7 @@ fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factori
             finite_view(i, xi)?;
             Ok(transform_of(opts.standardization, xi).map(|t| {
                 let v = standardized_view(xi, &t);
-                let bad = first_at_infinity(&v, Some(&t));
+                let bad = first_at_infinity(&v, &t);
                 (t, (v, bad))
             }))
         })
