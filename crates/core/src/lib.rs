@@ -18,6 +18,7 @@ pub mod geom;
 pub mod io;
 pub mod linalg;
 pub mod metrics;
+pub mod optimize;
 pub mod pipeline;
 mod pool;
 pub mod reconstruction;

@@ -8,11 +8,11 @@
 //! trifocal tensors based in view i; every model is scaled to unit Frobenius norm.
 
 use crate::convert::{array, mat3, read, rows, ArrayIn, OrPy};
-use mvg_core::estimate::framework::{Loss, Summary};
 use mvg_core::estimate::fundamental::OptimalMethod;
 use mvg_core::estimate::robust::{RobustOptions, RobustOutcome, TwoViewDegeneracy};
 use mvg_core::estimate::{self as est, Estimate, EstimateInfo, EstimateOptions};
 use mvg_core::geom::{Mat3, Vec2};
+use mvg_core::optimize::{Loss, Summary};
 use mvg_core::MvgError;
 use numpy::ndarray::{ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyArrayDyn};

@@ -16,7 +16,6 @@ use super::essential::{
     calibrated_points, essential_5point, essential_8point, essential_optimal, pose_from_essential,
     ransac_essential, EssentialOptions, RelativePose,
 };
-use super::framework::{Loss, SolverOptions, Summary};
 use super::fundamental::{
     fundamental_7point, fundamental_8point, fundamental_optimal, OptimalMethod, OptimalOptions,
 };
@@ -33,6 +32,7 @@ use super::trifocal::{
 };
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat3, Mat34, Vec2};
+use crate::optimize::{Loss, SolverOptions, Summary};
 use crate::standardize::hartley;
 use crate::tensor::{Quadrifocal, Trifocal};
 use nalgebra::DMatrix;

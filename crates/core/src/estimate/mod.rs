@@ -12,16 +12,16 @@
 //! 3. the **numerical method** — reduced (Sampson / gradient-weighted) or direct with
 //!    per-feature elimination, constrained steps by local elimination;
 //! 4. the **search control** — Levenberg–Marquardt damping and convergence tests, reporting a
-//!    [`framework::Summary`].
+//!    [`crate::optimize::Summary`].
 //!
-//! [`framework`] holds parts 2–4; each model module holds its parametrization and estimators.
+//! [`crate::optimize`] holds parts 2–4 (shared with every other optimizer of the library);
+//! each model module here holds its parametrization and estimators.
 //! All estimators standardize the image coordinates first (Hartley), work in double precision,
 //! and return models in the input's pixel frame, in the orientation of CONVENTIONS.md:
 //! `x_jᵀ F x_i = 0`, `x_j ≃ H x_i`, `x_jᵀ E x_i = 0`, trifocal based in view `i`.
 
 mod api;
 pub mod essential;
-pub mod framework;
 pub mod fundamental;
 pub mod gfr;
 pub mod homography;

@@ -1,8 +1,8 @@
 //! Standardized two-view correspondences shared by the two-view estimators.
 
 use crate::error::{MvgError, Result};
-use crate::estimate::framework::Observations;
 use crate::geom::{Vec2, Vec3};
+use crate::optimize::Observations;
 use crate::standardize::{hartley, ImageTransform};
 use nalgebra::Vector4;
 

@@ -9,10 +9,10 @@
 
 use super::decompose::RelativePose;
 use crate::error::{MvgError, Result};
-use crate::estimate::framework::{fit_implicit, ImplicitModel, SolverOptions, Summary};
 use crate::estimate::fundamental::OptimalMethod;
 use crate::estimate::pairs::StandardizedPairs;
 use crate::geom::{skew, Mat3, Vec2, Vec3};
+use crate::optimize::{fit_implicit, ImplicitModel, SolverOptions, Summary};
 use nalgebra::{Matrix1x4, Rotation3, SMatrix, Vector1, Vector4};
 
 /// Options of [`essential_optimal`].

@@ -12,9 +12,9 @@
 
 use super::optimal::EpipolarModel;
 use crate::error::{MvgError, Result};
-use crate::estimate::framework::{gauss_newton_step, Problem, ReducedProblem, SolverOptions};
 use crate::estimate::pairs::StandardizedPairs;
 use crate::geom::{Mat3, Vec2};
+use crate::optimize::{gauss_newton_step, Problem, ReducedProblem, SolverOptions};
 
 /// The result of [`fundamental_update`].
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -16,12 +16,12 @@ use super::eight_point::{fundamental_linear_raw, normalize_fundamental};
 use super::manifold::{det_constraint, retract, scale_gauge, vec9};
 use super::plane_parallax::{dominant_plane, plane_parallax_raw};
 use crate::error::{MvgError, Result};
-use crate::estimate::framework::{fit_implicit, ImplicitModel, SolverOptions, Summary};
 use crate::estimate::pairs::StandardizedPairs;
 use crate::geom::{Mat3, Vec2, Vec3};
+use crate::optimize::{fit_implicit, ImplicitModel, SolverOptions, Summary};
 use nalgebra::{DMatrix, Matrix1x4, SMatrix, Vector1, Vector4};
 
-pub use crate::estimate::framework::OptimalMethod;
+pub use crate::optimize::OptimalMethod;
 
 /// Options of the optimal two-view estimators ([`fundamental_optimal`],
 /// [`crate::estimate::homography::homography_optimal`]).

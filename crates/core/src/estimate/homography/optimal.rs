@@ -8,11 +8,11 @@
 
 use super::dlt::{homography_dlt_raw, normalize_homography};
 use crate::error::{MvgError, Result};
-use crate::estimate::framework::{fit_implicit, ImplicitModel, Summary};
 use crate::estimate::fundamental::manifold::{scale_gauge, vec9};
 use crate::estimate::fundamental::OptimalOptions;
 use crate::estimate::pairs::StandardizedPairs;
 use crate::geom::{Mat3, Vec2, Vec3};
+use crate::optimize::{fit_implicit, ImplicitModel, Summary};
 use nalgebra::{DMatrix, Matrix2x4, SMatrix, Vector2, Vector4};
 
 /// The result of [`homography_optimal`].
@@ -142,9 +142,9 @@ pub fn homography_optimal(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::estimate::framework::OptimalMethod;
     use crate::estimate::gfr::{gfr_homography, trial, Geometry, Motion};
     use crate::geom::projective_distance;
+    use crate::optimize::OptimalMethod;
 
     fn true_h(t: &crate::estimate::gfr::GfrTrial) -> Mat3 {
         // Fit exactly to the noise-free planar pairs.

@@ -15,8 +15,8 @@
 use super::cameras::cameras_from_trifocal;
 use super::linear::{normalized, trifocal_linear_raw, TrifocalFeatures};
 use crate::error::{MvgError, Result};
-use crate::estimate::framework::{self, Problem, SolverOptions, Summary};
 use crate::geom::{Mat34, Vec2, Vec3, Vec4};
+use crate::optimize::{self, Problem, SolverOptions, Summary};
 use crate::standardize::{hartley, ImageTransform};
 use crate::tensor::{trifocal_from_cameras, Trifocal};
 use crate::triangulate::triangulate_point_reweighted;
@@ -381,7 +381,7 @@ pub fn trifocal_optimal(
             .iter()
             .map(|o| optimal_point(&cams, o, &sigma).map_or(Vec4::w(), |(x, _)| x))
             .collect();
-        Ok(framework::solve(
+        Ok(optimize::solve(
             &problem,
             BundleState { pj, pk, points },
             &options.solver,

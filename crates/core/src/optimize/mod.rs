@@ -1,5 +1,6 @@
-//! The estimation framework: problems, robust kernels, the constrained Levenberg–Marquardt
-//! method and its summary (parts 2–4 of the architecture in [`crate::estimate`]).
+//! The optimization framework every optimizer of the library goes through: problems, robust
+//! kernels, the constrained Levenberg–Marquardt method and its summary (parts 2–4 of the
+//! architecture in [`crate::estimate`]).
 //!
 //! A model implements [`Problem`]: its tangent parametrization, internal constraints, gauge
 //! directions, retraction and the normalized residuals of its feature groups. [`solve`] then
