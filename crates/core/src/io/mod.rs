@@ -10,13 +10,18 @@
 //! | `csv` | [`read_tracks_csv`] | header `view,track,x,y`, one observation per row, 0-based ids (written by [`write_tracks_csv`]) |
 //! | `auto` | [`detect_format`] | decided from the path and the first lines |
 //!
-//! The reconstruction file (output, JSON) is read and written by [`reconstruction`].
-//! Ground truth shipped with the public data sets is read by [`read_vgg_cameras`],
-//! [`read_dino_cameras`] and [`read_points3d`].
+//! Line matches of the same VGG folders (`*nview-lines` + `*.lines`) are read by
+//! [`read_vgg_lines`], by the same folder reader as the points ([`vgg`]). The reconstruction
+//! file (output, JSON) is read and written by [`reconstruction`]. Ground truth shipped with the
+//! public data sets is read by [`read_vgg_cameras`], [`read_dino_cameras`], [`read_points3d`]
+//! and [`read_lines3d`].
 //!
-//! Every reader refuses unusable input with [`MvgError::InvalidInput`] naming the file, the
-//! 1-based line where there is one, and the reason; operating-system failures are
-//! [`MvgError::Io`]. Writers replace their target atomically.
+//! The readers are the boundary where input is checked: every reader refuses unusable input
+//! (a number that is not finite, a duplicate or out-of-range id, a row of the wrong shape, a
+//! blank line that would renumber the rows after it) with [`MvgError::InvalidInput`] naming the
+//! file, the 1-based line where there is one, and the reason; operating-system failures are
+//! [`MvgError::Io`]. What they return is finite and consistent, and the stages that use it rely
+//! on that. Writers replace their target atomically.
 
 mod atomic;
 pub mod csv;
@@ -31,14 +36,14 @@ pub mod vgg;
 pub mod viff;
 
 pub use csv::{parse_tracks_csv, read_tracks_csv, write_tracks_csv};
-pub use lines::{read_lines3d, read_vgg_lines, CompleteBlock, LineTracks};
+pub use lines::{read_lines3d, CompleteBlock, LineTracks};
 pub use matrix::{parse_matrix, read_matrix};
 pub use reconstruction::{
     read_reconstruction, reconstruction_from_json_str, reconstruction_to_json_string,
     write_reconstruction,
 };
 pub use truth::{read_dino_cameras, read_points3d, read_vgg_cameras};
-pub use vgg::read_vgg;
+pub use vgg::{read_vgg, read_vgg_lines};
 pub use viff::{parse_viff, read_viff};
 
 use crate::error::{Location, MvgError, Result};
@@ -117,6 +122,28 @@ impl FromStr for TrackFormat {
 ///
 /// Returns the tracks and the format actually used (never `Auto`), so that callers can say
 /// which one was chosen.
+///
+/// # Examples
+///
+/// ```
+/// use mvg::geom::Vec2;
+/// use mvg::io::{read_tracks, TrackFormat};
+///
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("tracks.csv");
+/// std::fs::write(&path, "view,track,x,y\n0,0,10.5,20\n1,0,11,21\n1,1,30,40\n").unwrap();
+///
+/// let (tracks, format) = read_tracks(&path, TrackFormat::Auto).unwrap();
+/// assert_eq!(format, TrackFormat::Csv);
+/// assert_eq!((tracks.views(), tracks.tracks(), tracks.observations()), (2, 2, 3));
+/// assert_eq!(tracks.get(0, 0), Some(Vec2::new(10.5, 20.0)));
+/// assert_eq!(tracks.get(0, 1), None); // track 1 is not seen in view 0
+///
+/// // A bad file is refused with its name, the line and the reason.
+/// std::fs::write(&path, "view,track,x,y\n0,0,10.5,20\n0,0,11,nan\n").unwrap();
+/// let e = read_tracks(&path, TrackFormat::Auto).unwrap_err().to_string();
+/// assert!(e.contains("tracks.csv:3") && e.contains("NaN"), "{e}");
+/// ```
 pub fn read_tracks(path: &Path, format: TrackFormat) -> Result<(Tracks, TrackFormat)> {
     if format == TrackFormat::Vgg || (format == TrackFormat::Auto && is_vgg_path(path)) {
         return Ok((read_vgg(path)?, TrackFormat::Vgg));

@@ -2,7 +2,7 @@
 //! and the dinosaur `dino_Ps.txt` cameras. They are what the tests of later stages compare to.
 
 use super::parse::{folder_of, read_text, rows, Row, Source};
-use super::vgg::{numbered_files, nview_files, nview_prefix};
+use super::vgg::{files_ending_in, numbered_files, prefix_before, NVIEW_SUFFIX};
 use crate::error::{Location, MvgError, Result};
 use crate::geom::Mat34;
 use nalgebra::Vector3;
@@ -41,9 +41,9 @@ pub fn read_vgg_cameras(folder: &Path) -> Result<Vec<Mat34>> {
     } else {
         folder
     };
-    let nviews = nview_files(folder)?;
+    let nviews = files_ending_in(folder, NVIEW_SUFFIX)?;
     let prefix = if nviews.len() == 1 {
-        Some(nview_prefix(&nviews[0]))
+        Some(prefix_before(&nviews[0], NVIEW_SUFFIX))
     } else {
         None
     };
