@@ -1,4 +1,4 @@
-//! Property tests of every identity in CONVENTIONS.md, on random cameras and points.
+//! Property tests of every identity of docs/conventions.md, on random cameras and points.
 
 use mvg::camera::{camera_center, decompose, pseudo_inverse};
 use mvg::geom::{projective_distance, skew, Mat3, Mat34, Mat4, Vec3, Vec4};

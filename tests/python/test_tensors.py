@@ -1,4 +1,4 @@
-"""Tensors from cameras equal the CONVENTIONS.md minor formulas, scale included."""
+"""Tensors from cameras equal the minor formulas of docs/conventions.md, scale included."""
 
 import itertools
 

@@ -1,7 +1,7 @@
 //! Projective and metric cameras.
 //!
 //! A projective camera is a 3×4 matrix `P` with `λ x = P X` (`λ` the projective depth).
-//! Its centre is taken by cofactors with the sign of CONVENTIONS.md,
+//! Its centre is taken by cofactors with the sign of docs/conventions.md (“Points and cameras”),
 //! `C[k] = (−1)^k det(P without column k)`, so that `P C = 0` and `[I | 0]` has `C = (0,0,0,−1)`;
 //! the epipoles `e_i^j = P_j C_i` and every tensor identity of [`crate::tensor`] depend on it.
 //!
@@ -141,12 +141,35 @@ pub fn rq3(m: &Mat3) -> (Mat3, Mat3) {
 
 /// Decompose a finite projective camera as `P = s K [R | t]`.
 ///
-/// Sign fixes (CONVENTIONS.md): the overall sign of `P` is chosen so that `det R = +1`, then
+/// Sign fixes (docs/conventions.md, “Metric cameras”): the overall sign of `P` is chosen so that `det R = +1`, then
 /// `diag K > 0` and `K[2][2] = 1`. Returns the metric camera and the scale `s` (which carries
 /// the sign of `P`).
 ///
 /// Errors with [`MvgError::Degenerate`] when the left 3×3 block is singular (a camera at
 /// infinity, such as an affine camera, has no such decomposition).
+///
+/// # Examples
+///
+/// ```
+/// use mvg::camera::{decompose, intrinsics, MetricCamera};
+/// use nalgebra::{Rotation3, Vector3};
+///
+/// let k = intrinsics(800.0, 780.0, 320.0, 240.0, 0.5);
+/// let r = *Rotation3::from_euler_angles(0.1, -0.2, 0.3).matrix();
+/// let c = Vector3::new(1.0, 2.0, -5.0);
+/// let p = MetricCamera::from_center(k, r, c).projection() * -2.5; // any scale, either sign
+///
+/// let (cam, s) = decompose(&p).unwrap();
+/// assert!((cam.k - k).norm() < 1e-9 * k.norm() && (cam.r - r).norm() < 1e-12);
+/// assert!((cam.center() - c).norm() < 1e-9 && (s + 2.5).abs() < 1e-12);
+/// assert!((cam.r.determinant() - 1.0).abs() < 1e-12);
+/// assert!((cam.projection() * s - p).norm() < 1e-9 * p.norm());
+///
+/// // An affine camera (centre at infinity) has no such decomposition.
+/// let mut affine = p;
+/// affine.fixed_view_mut::<1, 3>(2, 0).fill(0.0);
+/// assert!(decompose(&affine).is_err());
+/// ```
 pub fn decompose(p: &Mat34) -> Result<(MetricCamera, f64)> {
     let m: Mat3 = p.fixed_view::<3, 3>(0, 0).into();
     let det = m.determinant();

@@ -27,6 +27,40 @@ pub struct Resection {
 ///
 /// Errors: mismatched lengths, fewer than 6 points or non-finite values (invalid input);
 /// coplanar or collinear world points, for which the DLT has no unique solution (degenerate).
+///
+/// # Examples
+///
+/// ```
+/// use mvg::camera::{intrinsics, MetricCamera};
+/// use mvg::geom::{dehom, Vec2, Vec4};
+/// use mvg::resect::resect_dlt;
+/// use nalgebra::Vector3;
+///
+/// let k = intrinsics(500.0, 500.0, 320.0, 240.0, 0.0);
+/// let up = Vector3::new(0.0, -1.0, 0.0);
+/// let c = Vector3::new(2.0, 1.0, -10.0);
+/// let truth = MetricCamera::look_at(k, c, Vector3::zeros(), up).unwrap().projection();
+///
+/// let world: Vec<Vector3<f64>> = (0..8)
+///     .map(|n| {
+///         let s = n as f64;
+///         Vector3::new((1.3 * s).sin(), (0.7 * s).cos(), (2.1 * s).sin())
+///     })
+///     .collect();
+/// let image: Vec<Vec2> = world
+///     .iter()
+///     .map(|w| dehom(&(truth * Vec4::new(w.x, w.y, w.z, 1.0))).unwrap())
+///     .collect();
+///
+/// let r = resect_dlt(&world, &image).unwrap();
+/// // The camera up to scale: unit Frobenius norm, with the points in front (λ > 0).
+/// assert!((r.p - truth / truth.norm()).norm() < 1e-9);
+/// assert!(r.depths.iter().all(|&l| l > 0.0));
+///
+/// // Coplanar points do not fix the camera.
+/// let flat: Vec<_> = world.iter().map(|w| Vector3::new(w.x, w.y, 0.0)).collect();
+/// assert!(resect_dlt(&flat, &image).is_err());
+/// ```
 pub fn resect_dlt(world: &[Vector3<f64>], image: &[Vec2]) -> Result<Resection> {
     if world.len() != image.len() {
         return Err(MvgError::argument(

@@ -55,6 +55,30 @@ impl Default for TriangulateOptions {
 /// Errors: fewer than two views, a zero or non-finite point or camera (invalid input); a
 /// rank-deficient system, such as all centres on one line with the point on it or a point at a
 /// camera centre (degenerate).
+///
+/// # Examples
+///
+/// ```
+/// use mvg::geom::{Mat34, Vec3, Vec4};
+/// use mvg::triangulate::triangulate_point;
+///
+/// let cameras = [
+///     Mat34::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0),
+///     Mat34::new(0.9, 0.1, 0.3, -1.0, -0.1, 1.0, 0.0, 0.2, -0.3, 0.0, 0.9, 0.1),
+///     Mat34::new(1.0, -0.2, 0.0, 0.1, 0.2, 1.0, 0.1, -1.0, 0.0, -0.1, 1.0, 0.3),
+/// ];
+/// let x = Vec4::new(0.3, -0.2, 4.0, 1.0);
+/// let images: Vec<Vec3> = cameras.iter().map(|p| p * x).collect();
+///
+/// let t = triangulate_point(&cameras, &images).unwrap();
+/// // The point up to scale (unit norm, oriented so that the depths are positive) ...
+/// assert!((t.x - x / x.norm()).norm() < 1e-10);
+/// // ... and its depths λ_i = x_iᵀ (P_i X) / ‖x_i‖²: here 1/‖x‖ in every view.
+/// assert!(t.depths.iter().all(|&(_, l)| (l * x.norm() - 1.0).abs() < 1e-10));
+///
+/// // One view does not fix a point.
+/// assert!(triangulate_point(&cameras[..1], &images[..1]).is_err());
+/// ```
 pub fn triangulate_point(cameras: &[Mat34], xs: &[Vec3]) -> Result<TriangulatedPoint> {
     triangulate_point_reweighted(cameras, xs, 0)
 }
@@ -161,6 +185,39 @@ pub fn triangulate_point_reweighted(
 /// views) and cameras are scaled to unit norm. Points come back in the cameras' world frame; depths refer to the
 /// cameras as given and the pixel points `(u, v, 1)`. Entry `j` is `None` for a track seen too
 /// rarely or whose rays are degenerate.
+///
+/// # Examples
+///
+/// ```
+/// use mvg::camera::{intrinsics, MetricCamera};
+/// use mvg::geom::{dehom, Vec4};
+/// use mvg::triangulate::{triangulate_tracks, TriangulateOptions};
+/// use mvg::Tracks;
+/// use nalgebra::Vector3;
+///
+/// let k = intrinsics(500.0, 500.0, 320.0, 240.0, 0.0);
+/// let up = Vector3::new(0.0, -1.0, 0.0);
+/// let cameras: Vec<_> = [-1.0, 0.0, 1.0]
+///     .iter()
+///     .map(|&u| {
+///         let c = Vector3::new(u, 0.0, -10.0);
+///         MetricCamera::look_at(k, c, Vector3::zeros(), up).unwrap().projection()
+///     })
+///     .collect();
+/// let points = [Vec4::new(0.5, 0.2, 0.1, 1.0), Vec4::new(-0.3, 0.4, -0.2, 1.0)];
+///
+/// // Track 0 is seen in every view, track 1 only in view 2.
+/// let mut tracks = Tracks::new(3, 2);
+/// for (i, p) in cameras.iter().enumerate() {
+///     tracks.set(i, 0, dehom(&(p * points[0])).unwrap());
+/// }
+/// tracks.set(2, 1, dehom(&(cameras[2] * points[1])).unwrap());
+///
+/// let found = triangulate_tracks(&cameras, &tracks, &TriangulateOptions::default()).unwrap();
+/// let x = found[0].as_ref().unwrap().x;
+/// assert!((x / x.w - points[0]).norm() < 1e-9);
+/// assert!(found[1].is_none()); // seen in one view only
+/// ```
 pub fn triangulate_tracks(
     cameras: &[Mat34],
     tracks: &Tracks,

@@ -72,7 +72,8 @@ pub fn reprojection_stats<'py>(
     stats_dict(py, &figures(&p, &x3d, &x)?)
 }
 
-/// `sqrt(E / 2V)`: the per-coordinate RMS reprojection error in px (CONVENTIONS.md).
+/// `sqrt(E / 2V)`: the per-coordinate RMS reprojection error in px (docs/conventions.md,
+/// “Reprojection figures”).
 #[pyfunction]
 pub fn normalized_cost(p: ArrayIn<'_>, x3d: ArrayIn<'_>, x: ArrayIn<'_>) -> PyResult<f64> {
     Ok(figures(&p, &x3d, &x)?.normalized_cost_px)

@@ -280,7 +280,8 @@ impl PyReconstruction {
         py.import("json")?.call_method1("loads", (text,))
     }
 
-    /// Write the reconstruction file (JSON, CONTRACT.md); the file appears complete or not at all.
+    /// Write the reconstruction file (JSON `mvg.reconstruction`, version 1, as in
+    /// `mvg::io::reconstruction`); the file appears complete or not at all.
     fn save(&self, path: PathBuf) -> PyResult<()> {
         write_reconstruction(&path, &self.inner).or_py()
     }

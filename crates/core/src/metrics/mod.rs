@@ -1,7 +1,7 @@
 //! Reprojection figures, alignment of reconstructions to ground truth, statistical floors.
 //!
 //! - [`reprojection_stats`]: `E`, `V`, `normalized_cost = sqrt(E / 2V)`, `rms_point = sqrt(E / V)`,
-//!   the mean ("2D error"), median and largest residual (CONVENTIONS.md, "Reprojection figures").
+//!   the mean ("2D error"), median and largest residual (docs/conventions.md, “Reprojection figures”).
 //! - [`ml_residual_floor`], [`ml_estimation_floor`]: `σ sqrt(1 − d/N)` and `σ sqrt(d/N)` with
 //!   [`projective_dof`] `= 11m + 3n − 15` (`N = 2V`) or [`fundamental_dof`] `= 3n + 7` (`N = 4n`).
 //! - [`align_similarity`] (Umeyama, with scale) and [`align_projective`] (DLT + Levenberg–Marquardt

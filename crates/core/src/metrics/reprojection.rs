@@ -1,5 +1,5 @@
-//! Reprojection residuals and the figures quoted for them (CONVENTIONS.md, "Reprojection
-//! figures").
+//! Reprojection residuals and the figures quoted for them (docs/conventions.md, “Reprojection
+//! figures”).
 
 use crate::error::{MvgError, Result};
 use crate::geom::{dehom, Mat34, Vec2, Vec4};
@@ -77,12 +77,13 @@ pub fn reprojection_residuals(
     Ok(out)
 }
 
-/// Summary figures of the reprojection residuals (CONVENTIONS.md).
+/// Summary figures of the reprojection residuals (docs/conventions.md, “Reprojection figures”).
 ///
 /// With `E = Σ ‖r‖²` over the `V` counted observations:
-/// `normalized_cost = sqrt(E / 2V)` (per-coordinate RMS, the figure of PROTOCOLS.md A),
-/// `rms_point = sqrt(E / V)` (per-point Euclidean RMS, `√2 ×` the former), and
-/// `mean_error = (1/V) Σ ‖r‖` (the ECCV'96 "2D error").
+/// `normalized_cost = sqrt(E / 2V)` (per-coordinate RMS, the figure of the best-known optima of
+/// protocol A in docs/protocols.md), `rms_point = sqrt(E / V)` (per-point Euclidean RMS, `√2 ×`
+/// the former), and `mean_error = (1/V) Σ ‖r‖` (the "2D error" of Sturm & Triggs, ECCV'96,
+/// §4.1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReprojectionStats {
     /// `V`: observations counted.

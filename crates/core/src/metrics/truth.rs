@@ -9,7 +9,8 @@ use nalgebra::Vector3;
 
 /// Size of a point set: the diameter of the smallest sphere *centred at the centroid* that
 /// encloses every point, `2 max_k ‖p_k − p̄‖` (0 for an empty set). For the protocols' balls
-/// this is close to the ball's diameter (PROTOCOLS.md B: "we use the sphere diameter").
+/// this is close to the ball's diameter, the size protocol B expresses its 3D errors in
+/// (docs/protocols.md).
 pub fn scene_size(points: &[Vector3<f64>]) -> f64 {
     if points.is_empty() {
         return 0.0;

@@ -38,7 +38,7 @@ impl Default for ArcParams {
 /// Image side (px) of protocols C/D.
 pub const ARC_IMAGE_SIDE: f64 = 512.0;
 
-/// Protocols C (CVPR'96, seed l.2059–2104) and D (IVC'97, seed l.2310–2339).
+/// Protocols C (Triggs, CVPR'96, §5) and D (Triggs, IVC'97, §4); docs/protocols.md.
 ///
 /// Geometry: points (and the endpoints of `params.lines` segments) uniform in the cube
 /// `[−1, 1]³`; identical cameras `K = [[f, 0, 256], [0, f, 256], [0, 0, 1]]` (`f =

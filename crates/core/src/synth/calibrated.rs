@@ -55,7 +55,8 @@ impl Default for CalibratedParams {
 /// Image size (px) of protocol I.
 pub const CALIBRATED_IMAGE_SIZE: (f64, f64) = (640.0, 480.0);
 
-/// Protocol I (Ma, Košecká, Sastry, calibrated multi-frame structure, seed 000 l.399–668).
+/// Protocol I (Ma, Košecká & Sastry, 1998, §4–§5: calibrated multi-frame structure;
+/// docs/protocols.md).
 ///
 /// Geometry: points uniform in the unit ball about the origin; known, shared
 /// `K = [[500, 0, 320], [0, 500, 240], [0, 0, 1]]` (`params.focal`) on 640×480 images; centres

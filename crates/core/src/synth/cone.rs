@@ -40,7 +40,7 @@ impl Default for ConeParams {
 /// Image side (px) of protocol E.
 pub const CONE_IMAGE_SIDE: f64 = 512.0;
 
-/// Protocol E (CVPR'97 absolute-quadric autocalibration, seed l.2615–2623).
+/// Protocol E (Triggs, CVPR'97, §5: absolute-quadric autocalibration; docs/protocols.md).
 ///
 /// Geometry: points uniform in the unit ball; identical cameras
 /// `K = [[500, 0, 256], [0, 500, 256], [0, 0, 1]]` (`params.focal`) on 512×512 images. Each

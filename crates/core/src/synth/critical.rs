@@ -49,7 +49,8 @@ impl Default for CriticalParams {
 /// Image side (px) of protocol G.
 pub const CRITICAL_IMAGE_SIDE: f64 = 512.0;
 
-/// Protocol G (Kahl & Triggs, focal lengths from F and critical motions, seed l.3897–3910).
+/// Protocol G (Kahl & Triggs, CVPR'99, §6: focal lengths from F and critical motions;
+/// docs/protocols.md).
 ///
 /// Geometry: 25 points uniform in the unit ball; two cameras
 /// `K = [[256, 0, 256], [0, 256, 256], [0, 0, 1]]` (`params.focal`) on 512×512 images, world `+z`

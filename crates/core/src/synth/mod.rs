@@ -1,4 +1,5 @@
-//! Seeded synthetic scenes, one generator per experiment protocol (`PROTOCOLS.md` B–I).
+//! Seeded synthetic scenes, one generator per experiment protocol (B–I of
+//! docs/protocols.md).
 //!
 //! A generator takes its protocol's geometry parameters (each with the published defaults) and
 //! the common [`SynthOptions`] (sizes, noise, outliers, missing data, seed) and returns a
@@ -83,7 +84,7 @@ pub enum Protocol {
 }
 
 impl Protocol {
-    /// Every protocol, in the order of `PROTOCOLS.md`.
+    /// Every protocol, in the order of docs/protocols.md.
     pub const ALL: [Protocol; 9] = [
         Protocol::Lateral,
         Protocol::Toward,

@@ -55,7 +55,7 @@ impl Default for PlaneParams {
 /// Image side (px) of protocol F.
 pub const PLANE_IMAGE_SIDE: f64 = 512.0;
 
-/// Protocol F (ECCV'98 planar autocalibration, seed l.2863–2895).
+/// Protocol F (Triggs, ECCV'98, §5: planar autocalibration; docs/protocols.md).
 ///
 /// Geometry: the plane `z = 0` (`plane = (0, 0, 1, 0)`), points uniform in its unit disc.
 /// Calibration, drawn once and shared by all views: `f_x = 1024 · exp(0.3 z₁)`,

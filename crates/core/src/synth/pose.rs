@@ -46,7 +46,8 @@ impl Default for PoseParams {
 /// Image side (px) of protocol H.
 pub const POSE_IMAGE_SIDE: f64 = 512.0;
 
-/// Protocol H (ICCV'99 pose + calibration from 4 or 5 points, seed l.4076–4090).
+/// Protocol H (Triggs, ICCV'99, pose and calibration from 4 or 5 known points, §5;
+/// docs/protocols.md).
 ///
 /// Geometry: points uniform in the unit ball, then `z` scaled by `params.non_planarity`
 /// (relative thickness along the normal `+z`; the points are exactly coplanar at 0). Each view

@@ -34,7 +34,7 @@ pub const FOCAL: f64 = 1000.0;
 /// is `[−2000, 2000]²`, which holds every projection of the three motions.
 pub const IMAGE_SIDE: f64 = 4000.0;
 
-/// Protocol B (Sturm & Triggs, ECCV'96, seed l.1792–1878).
+/// Protocol B (Sturm & Triggs, ECCV'96, §4.1; docs/protocols.md).
 ///
 /// Geometry: `K = diag(1000, 1000, 1)` (principal point at the origin, so image coordinates
 /// are centred: `image_origin = (−2000, −2000)`, `image_size = (4000, 4000)`); points uniform in

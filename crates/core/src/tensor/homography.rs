@@ -6,7 +6,7 @@ use crate::geom::{Mat3, Mat34, Mat4, Vec4};
 use nalgebra::RowVector4;
 
 /// Homography induced by the world plane `p` (`p · X = 0`) from view `i` to view `j`,
-/// `x_j ≃ H x_i`, as minors of the joint image (seed l.671–690):
+/// `x_j ≃ H x_i`, as minors of the joint image (Triggs, Joint Image (1995), §7.6):
 /// `H[c][a] = (−1)^a det[p ; P_i without row a ; row c of P_j]`.
 ///
 /// Degenerate (zero) when the plane passes through the centre of view `i`.

@@ -52,7 +52,39 @@ pub(crate) fn rows_without(p: &Mat34, a: usize) -> [RowVector4<f64>; 2] {
 ///
 /// Nothing is precomputed: each tensor entry is one 4×4 minor, evaluated when asked for. A
 /// minor is addressed by four `(view, row)` pairs; the matching tensors are particular
-/// arrangements of them with the signs of CONVENTIONS.md.
+/// arrangements of them with the signs of docs/conventions.md (“Matching tensors are minors of
+/// the joint image”).
+///
+/// # Examples
+///
+/// ```
+/// use mvg::geom::Mat34;
+/// use mvg::tensor::JointImage;
+///
+/// let cameras = [
+///     Mat34::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0),
+///     Mat34::new(0.9, 0.1, 0.3, -1.0, -0.1, 1.0, 0.0, 0.2, -0.3, 0.0, 0.9, 0.1),
+///     Mat34::new(1.0, -0.2, 0.0, 0.1, 0.2, 1.0, 0.1, -1.0, 0.0, -0.1, 1.0, 0.3),
+///     Mat34::new(0.95, 0.0, -0.3, 1.0, 0.0, 1.0, 0.0, 0.5, 0.3, 0.0, 0.95, -0.2),
+/// ];
+/// let joint = JointImage::new(&cameras);
+/// let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * a.abs().max(1.0);
+///
+/// // F_10[b][a] = (−1)^(a+b) det[P_0 without row a ; P_1 without row b], here a = 0, b = 2.
+/// let f = joint.fundamental(0, 1);
+/// assert!(close(f[(2, 0)], joint.coordinate([(0, 1), (0, 2), (1, 0), (1, 1)])));
+/// // T[a][b][c] = (−1)^a det[P_0 without row a ; row b of P_1 ; row c of P_2], a = 1.
+/// let t = joint.trifocal(0, 1, 2);
+/// assert!(close(t.get(1, 0, 2), -joint.coordinate([(0, 0), (0, 2), (1, 0), (2, 2)])));
+/// // Q[a][b][c][d] = det[row a of P_0 ; row b of P_1 ; row c of P_2 ; row d of P_3].
+/// let q = joint.quadrifocal(0, 1, 2, 3);
+/// assert!(close(q.get(2, 0, 1, 2), joint.coordinate([(0, 2), (1, 0), (2, 1), (3, 2)])));
+///
+/// // One consistent scale for all of them: the closure F_10 P_0 = [e_0^1]× P_1 holds exactly.
+/// let e = joint.epipole(0, 1);
+/// let closure = f * cameras[0] - mvg::geom::skew(&e) * cameras[1];
+/// assert!(closure.norm() < 1e-12 * f.norm());
+/// ```
 #[derive(Debug, Clone, Copy)]
 pub struct JointImage<'a> {
     cameras: &'a [Mat34],

@@ -48,6 +48,28 @@ impl Quadrifocal {
 }
 
 /// `Q[a][b][c][d] = det[row a of P_1 ; row b of P_2 ; row c of P_3 ; row d of P_4]`.
+///
+/// # Examples
+///
+/// ```
+/// use mvg::geom::{Mat34, Vec3, Vec4};
+/// use mvg::tensor::quadrifocal_from_cameras;
+///
+/// let p = [
+///     Mat34::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0),
+///     Mat34::new(0.9, 0.1, 0.3, -1.0, -0.1, 1.0, 0.0, 0.2, -0.3, 0.0, 0.9, 0.1),
+///     Mat34::new(1.0, -0.2, 0.0, 0.1, 0.2, 1.0, 0.1, -1.0, 0.0, -0.1, 1.0, 0.3),
+///     Mat34::new(0.95, 0.0, -0.3, 1.0, 0.0, 1.0, 0.0, 0.5, 0.3, 0.0, 0.95, -0.2),
+/// ];
+/// let q = quadrifocal_from_cameras(&p[0], &p[1], &p[2], &p[3]);
+///
+/// // Any four lines through the four images of one point satisfy Q(l_1, l_2, l_3, l_4) = 0.
+/// let x = Vec4::new(0.3, -0.2, 4.0, 1.0);
+/// let dirs = [Vec3::x(), Vec3::y(), Vec3::new(1.0, 1.0, 0.0), Vec3::new(1.0, -2.0, 0.5)];
+/// let l: Vec<Vec3> = p.iter().zip(&dirs).map(|(p, d)| (p * x).cross(d)).collect();
+/// let scale = q.norm() * l.iter().map(|l| l.norm()).product::<f64>();
+/// assert!(q.contract(&l[0], &l[1], &l[2], &l[3]).abs() < 1e-12 * scale);
+/// ```
 pub fn quadrifocal_from_cameras(p1: &Mat34, p2: &Mat34, p3: &Mat34, p4: &Mat34) -> Quadrifocal {
     let pairs = |p: &Mat34, q: &Mat34| -> [[f64; 6]; 9] {
         std::array::from_fn(|k| pair_minors(&p.row(k / 3).into_owned(), &q.row(k % 3).into_owned()))

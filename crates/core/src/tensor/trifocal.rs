@@ -99,6 +99,27 @@ impl Trifocal {
 
 /// Trifocal tensor based in view `i`:
 /// `T[a][b][c] = (−1)^a det[P_i without row a ; row b of P_j ; row c of P_k]`.
+///
+/// # Examples
+///
+/// ```
+/// use mvg::geom::{skew, Mat34, Vec4};
+/// use mvg::tensor::trifocal_from_cameras;
+///
+/// let p_i = Mat34::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0);
+/// let p_j = Mat34::new(0.9, 0.1, 0.3, -1.0, -0.1, 1.0, 0.0, 0.2, -0.3, 0.0, 0.9, 0.1);
+/// let p_k = Mat34::new(1.0, -0.2, 0.0, 0.1, 0.2, 1.0, 0.1, -1.0, 0.0, -0.1, 1.0, 0.3);
+/// let t = trifocal_from_cameras(&p_i, &p_j, &p_k);
+///
+/// let x = Vec4::new(0.3, -0.2, 4.0, 1.0);
+/// let (x_i, x_j, x_k) = (p_i * x, p_j * x, p_k * x);
+/// // The point constraint [x_j]× (Σ_a x_i^a T[a]) [x_k]× = 0 ...
+/// let c = skew(&x_j) * t.contract_point(&x_i) * skew(&x_k);
+/// assert!(c.norm() < 1e-12 * t.norm() * x_i.norm() * x_j.norm() * x_k.norm());
+/// // ... and the transfer of the pair (x_i, x_j) into the third view.
+/// let x_k2 = t.transfer_point(&x_i, &x_j).unwrap();
+/// assert!(x_k2.cross(&x_k).norm() < 1e-12 * x_k2.norm() * x_k.norm());
+/// ```
 pub fn trifocal_from_cameras(p_i: &Mat34, p_j: &Mat34, p_k: &Mat34) -> Trifocal {
     let si = complementary_pairs(p_i);
     let mut slices = [Mat3::zeros(); 3];
