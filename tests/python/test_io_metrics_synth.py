@@ -44,6 +44,43 @@ def test_load_tracks_errors(tmp_path):
         mvg.load_tracks(bad, format="nope")
 
 
+BAD_FILES = {
+    "csv": ({"t.csv": "view,track,x,y\n0,0,1,2\n0,1,inf,2\n"}, "t.csv", r"t\.csv:3.*non-finite"),
+    "viff": ({"v.txt": "1 2 -1 -1\n3 4 nan 6\n"}, "v.txt", r"v\.txt:2.*NaN"),
+    "matrix": ({"m.txt": "1 0 3\n4 0\n"}, "m.txt", r"m\.txt:2.*ragged"),
+    "vgg": (
+        {"a.000.corners": "1 2\n", "a.001.corners": "3 4\n", "a.nview-corners": "0 0\n0 0\n"},
+        ".",
+        r"a\.nview-corners:2.*duplicate",
+    ),
+}
+
+
+@pytest.mark.parametrize("fmt", sorted(BAD_FILES))
+def test_bad_track_files_name_the_file_line_and_reason(tmp_path, fmt):
+    files, name, message = BAD_FILES[fmt]
+    for f, body in files.items():
+        (tmp_path / f).write_text(body)
+    for given in (fmt, "auto"):
+        with pytest.raises(ValueError, match=message):
+            mvg.load_tracks(tmp_path / name, format=given)
+
+
+def test_bad_line_files_name_the_file_line_and_reason(tmp_path):
+    (tmp_path / "x.000.lines").write_text("0 0 5 5\n")
+    (tmp_path / "x.001.lines").write_text("0 0 1 nan\n")
+    (tmp_path / "x.nview-lines").write_text("0 0\n")
+    with pytest.raises(ValueError, match=r"x\.001\.lines:1.*NaN"):
+        mvg.load_lines(tmp_path)
+    (tmp_path / "x.001.lines").write_text("0 0 1 1\n")
+    (tmp_path / "x.nview-lines").write_text("0 0\n0 3\n")
+    with pytest.raises(ValueError, match=r"x\.nview-lines:2.*out of range"):
+        mvg.load_lines(tmp_path)
+    (tmp_path / "x.nview-lines").write_text("0 0\n")
+    seg = mvg.load_lines(tmp_path / "x.nview-lines")
+    assert seg.shape == (2, 1, 4) and np.array_equal(seg[1, 0], [0, 0, 1, 1])
+
+
 def test_save_and_load_tracks_round_trip(tmp_path):
     s = mvg.synth("arc", views=5, points=20, seed=2)
     x = s["x"].copy()
