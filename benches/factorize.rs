@@ -14,24 +14,24 @@
 //! would need gigabytes and minutes per sample.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use faer::Mat;
 use mvg::factorize::{
     balance_measurement, factorize, measurement_matrix, rank4_factorize, recover_depths,
-    standardized_points, BalanceOptions, DepthOptions, FactorizeOptions, PairEstimation,
-    PairEstimator, Rank4Method,
+    BalanceOptions, DepthOptions, FactorizeOptions, PairEstimation, PairEstimator, Rank4Method,
 };
-use mvg::standardize::hartley_of;
+use mvg::linalg::from_faer;
+use mvg::standardize::{hartley_of, homogeneous_in_frames};
 use mvg::synth::{arc, ArcParams, Noise, SynthOptions};
-use nalgebra::DMatrix;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;
 use std::time::Duration;
 
-fn measurement(rows: usize, cols: usize) -> DMatrix<f64> {
+fn measurement(rows: usize, cols: usize) -> Mat<f64> {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let p = DMatrix::from_fn(rows, 4, |_, _| rng.random_range(-1.0..1.0));
-    let x = DMatrix::from_fn(4, cols, |_, _| rng.random_range(-1.0..1.0));
-    let noise = DMatrix::from_fn(rows, cols, |_, _| 1e-3 * rng.random_range(-1.0..1.0));
+    let p = Mat::from_fn(rows, 4, |_, _| rng.random_range(-1.0..1.0));
+    let x = Mat::from_fn(4, cols, |_, _| rng.random_range(-1.0..1.0));
+    let noise = Mat::from_fn(rows, cols, |_, _| 1e-3 * rng.random_range(-1.0..1.0));
     p * x + noise
 }
 
@@ -45,11 +45,13 @@ fn bench(c: &mut Criterion) {
             // The SVD is O(m n min(3m, n)); beyond the 300×1000 cost it is skipped.
             if 3 * m * n * (3 * m).min(n) <= 300 * 1000 * 300 {
                 g.bench_with_input(BenchmarkId::new("svd", &id), &w, |b, w| {
-                    b.iter(|| rank4_factorize(black_box(w), Rank4Method::Svd).unwrap())
+                    b.iter(|| rank4_factorize(black_box(w).as_ref(), Rank4Method::Svd).unwrap())
                 });
             }
             g.bench_with_input(BenchmarkId::new("subspace", &id), &w, |b, w| {
-                b.iter(|| rank4_factorize(black_box(w), Rank4Method::subspace_default()).unwrap())
+                b.iter(|| {
+                    rank4_factorize(black_box(w).as_ref(), Rank4Method::subspace_default()).unwrap()
+                })
             });
         }
     }
@@ -96,8 +98,8 @@ fn bench_pipeline(c: &mut Criterion) {
                 })
             });
             let rec = recover_depths(&x, &transforms, &DepthOptions::default(), &est).unwrap();
-            let xs = standardized_points(&x, &transforms);
-            let w = measurement_matrix(&xs, &rec.chain.depths);
+            let xs = homogeneous_in_frames(&x, &transforms);
+            let w = from_faer(measurement_matrix(&xs, &rec.chain.depths).as_ref());
             g.bench_with_input(BenchmarkId::new("balance", &id), &w, |b, w| {
                 b.iter(|| {
                     let mut w = w.clone();

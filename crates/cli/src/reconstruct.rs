@@ -51,11 +51,11 @@ pub struct Args {
     /// line (two homogeneous points spanning it).
     #[arg(long)]
     lines: Option<PathBuf>,
-    /// Per-image standardization.
-    #[arg(long, default_value = "hartley", value_parser = ["hartley", "unit_box", "none"])]
+    /// Per-image standardization: hartley, unit_box or none (names checked by the library).
+    #[arg(long, default_value = "hartley")]
     standardization: String,
-    /// How the views are chained for depth recovery.
-    #[arg(long, default_value = "serial", value_parser = ["serial", "parallel", "tree"])]
+    /// How the views are chained for depth recovery: serial, parallel or tree.
+    #[arg(long, default_value = "serial")]
     chain: String,
     /// The key view of the parallel chain (a view number of the input, among --views).
     #[arg(long, default_value_t = 0)]
@@ -63,20 +63,20 @@ pub struct Args {
     /// Re-solve the depths jointly from all candidate view pairs (scale-consistent links).
     #[arg(long)]
     joint: bool,
-    /// Estimator of each chained fundamental matrix.
-    #[arg(long, default_value = "8point", value_parser = ["8point", "optimal", "robust"])]
+    /// Estimator of each chained fundamental matrix: 8point, optimal or robust.
+    #[arg(long, default_value = "8point")]
     pair_method: String,
     /// Image noise σ in px, for the optimal and robust pair estimators.
     #[arg(long, default_value_t = 1.0)]
     sigma: f64,
-    /// Depth start: chained from the F's, or affine (λ = 1, needs --iterations).
-    #[arg(long, default_value = "chain", value_parser = ["chain", "affine"])]
+    /// Depth start: chain (from the F's) or affine (λ = 1, needs --iterations).
+    #[arg(long, default_value = "chain")]
     start: String,
-    /// Balancing before each factorization.
-    #[arg(long, default_value = "measurement", value_parser = ["measurement", "depths", "none"])]
+    /// Balancing before each factorization: measurement, depths or none.
+    #[arg(long, default_value = "measurement")]
     balancing: String,
-    /// Rank-4 factorization method.
-    #[arg(long, default_value = "auto", value_parser = ["auto", "svd", "subspace"])]
+    /// Rank-4 factorization method: auto, svd or subspace.
+    #[arg(long, default_value = "auto")]
     rank4: String,
     /// Depth re-estimation iterations after the first factorization.
     #[arg(long, default_value_t = 0)]
@@ -194,7 +194,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
         Some(text) => parse_views(text, tracks.views())?,
         None => (0..tracks.views()).collect(),
     };
-    if a.lines.is_some() && a.balancing != "measurement" {
+    if a.lines.is_some() && !a.balancing.eq_ignore_ascii_case("measurement") {
         return Err(Failure::usage(
             "--balancing: with --lines the balancing is the joint one of points and line pairs; leave --balancing at its default",
         ));
@@ -256,7 +256,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
         ..FactorizeOptions::default()
     };
     // The key view is named in the input's numbering; the factorization counts the used views.
-    let key = if a.chain == "parallel" {
+    let key = if a.chain.eq_ignore_ascii_case("parallel") {
         views.iter().position(|&v| v == a.key).ok_or_else(|| {
             Failure::usage(format!(
                 "--key {}: the key view of the parallel chain must be one of the used views",

@@ -20,7 +20,6 @@ pub mod linalg;
 pub mod metrics;
 pub mod optimize;
 pub mod pipeline;
-mod pool;
 pub mod reconstruction;
 pub mod resect;
 pub mod standardize;

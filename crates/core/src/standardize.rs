@@ -117,35 +117,11 @@ pub fn hartley_of(pts: &[Vec2]) -> Result<ImageTransform> {
     ))
 }
 
-/// The centroid `c` of `pts` (not empty) and their mean distance from it, each sum kept in four
-/// partial sums added in a fixed order, so that the loops vectorize and the result depends on
-/// the points alone (compiled for AVX2 too, chosen at run time, with the same operations).
-#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+/// The centroid `c` of `pts` (not empty) and their mean distance from it.
 fn centroid_and_mean_distance(pts: &[Vec2]) -> (Vec2, f64) {
     let n = pts.len() as f64;
-    let quads = pts.chunks_exact(4);
-    let tail = quads.remainder();
-    let (mut sx, mut sy) = ([0.0; 4], [0.0; 4]);
-    for q in quads.clone() {
-        for l in 0..4 {
-            sx[l] += q[l].x;
-            sy[l] += q[l].y;
-        }
-    }
-    let (tx, ty) = tail.iter().fold((0.0, 0.0), |(x, y), p| (x + p.x, y + p.y));
-    let c = Vec2::new(
-        ((sx[0] + sx[1]) + (sx[2] + sx[3]) + tx) / n,
-        ((sy[0] + sy[1]) + (sy[2] + sy[3]) + ty) / n,
-    );
-    let distance = |p: &Vec2| ((p.x - c.x) * (p.x - c.x) + (p.y - c.y) * (p.y - c.y)).sqrt();
-    let mut sd = [0.0; 4];
-    for q in quads {
-        for l in 0..4 {
-            sd[l] += distance(&q[l]);
-        }
-    }
-    let td: f64 = tail.iter().map(distance).sum();
-    (c, ((sd[0] + sd[1]) + (sd[2] + sd[3]) + td) / n)
+    let c = pts.iter().fold(Vec2::zeros(), |a, p| a + p) / n;
+    (c, pts.iter().map(|p| (p - c).norm()).sum::<f64>() / n)
 }
 
 /// Triggs standardization: the bounding box of the points, scaled isotropically into `[−1, 1]²`
@@ -212,6 +188,68 @@ pub fn transform_of(scheme: Standardization, points: &[Vec2]) -> Result<ImageTra
     }
 }
 
+/// Image points standardized per view.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StandardizedViews {
+    /// `x[i][p] = T_i (u, v, 1)ᵀ`; for [`Standardization::TriggsUnitBox`] scaled to unit norm
+    /// as that scheme prescribes ([`unit_norm`]).
+    pub x: Vec<Vec<Vec3>>,
+    /// `T_i`, one per view.
+    pub transforms: Vec<ImageTransform>,
+}
+
+/// The one standardization entry point for many views: each view's pixel points
+/// (`points_px[i][p]`) standardized with its own transform under `scheme`, homogenized.
+///
+/// Errors: a non-finite coordinate (invalid input, naming the point and view); a view whose
+/// points all coincide (degenerate).
+pub fn standardize_views(
+    points_px: &[Vec<Vec2>],
+    scheme: Standardization,
+) -> Result<StandardizedViews> {
+    let mut x = Vec::with_capacity(points_px.len());
+    let mut transforms = Vec::with_capacity(points_px.len());
+    for (i, view) in points_px.iter().enumerate() {
+        if let Some(p) = view
+            .iter()
+            .position(|q| !(q.x.is_finite() && q.y.is_finite()))
+        {
+            return Err(MvgError::argument(
+                "x",
+                format!("point {p} of view {i} is not finite"),
+            ));
+        }
+        let t = transform_of(scheme, view)?;
+        let mut row = in_frame(view, &t);
+        if scheme == Standardization::TriggsUnitBox {
+            row.iter_mut().for_each(|y| *y = unit_norm(y));
+        }
+        x.push(row);
+        transforms.push(t);
+    }
+    Ok(StandardizedViews { x, transforms })
+}
+
+/// `T (u, v, 1)ᵀ` for each pixel `(u, v)` of `view`.
+fn in_frame(view: &[Vec2], t: &ImageTransform) -> Vec<Vec3> {
+    view.iter()
+        .map(|q| t.apply(&Vec3::new(q.x, q.y, 1.0)))
+        .collect()
+}
+
+/// The homogeneous points `T_i (u, v, 1)ᵀ` of every view in the given frames (the points
+/// of [`standardize_views`] when the transforms are already known).
+pub fn homogeneous_in_frames(
+    pixels: &[Vec<Vec2>],
+    transforms: &[ImageTransform],
+) -> Vec<Vec<Vec3>> {
+    pixels
+        .iter()
+        .zip(transforms)
+        .map(|(view, t)| in_frame(view, t))
+        .collect()
+}
+
 /// A world similarity `X' = H X` with its inverse.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WorldTransform {
@@ -276,7 +314,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn lane_sums_agree_with_the_plain_sums() {
+    fn mean_distance_is_the_plain_mean() {
         // Counts on and off a multiple of the four lanes, far from the origin.
         for n in 1..=11usize {
             let pts: Vec<Vec2> = (0..n)

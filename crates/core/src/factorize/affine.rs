@@ -33,56 +33,8 @@
 use super::iterate::{reprojection_error, ReprojectionError};
 use crate::error::{MvgError, Result};
 use crate::geom::{hom, Mat34, Vec2, Vec3, Vec4};
-use crate::standardize::{transform_of, unit_norm, ImageTransform, Standardization};
+use crate::standardize::{standardize_views, ImageTransform, Standardization};
 use nalgebra::{linalg::SVD, DMatrix};
-
-/// Image points standardized per view.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StandardizedViews {
-    /// `x[i][p] = T_i (u, v, 1)ᵀ`; for [`Standardization::TriggsUnitBox`] scaled to unit norm
-    /// as that scheme prescribes.
-    pub x: Vec<Vec<Vec3>>,
-    /// `T_i`, one per view.
-    pub transforms: Vec<ImageTransform>,
-}
-
-/// Standardize each view's pixel points (`points_px[i][p]`) with its own transform under
-/// `scheme`, homogenized.
-///
-/// Errors: a non-finite coordinate (invalid input); a view whose points all coincide
-/// (degenerate).
-pub fn standardize_views(
-    points_px: &[Vec<Vec2>],
-    scheme: Standardization,
-) -> Result<StandardizedViews> {
-    let mut x = Vec::with_capacity(points_px.len());
-    let mut transforms = Vec::with_capacity(points_px.len());
-    for (i, view) in points_px.iter().enumerate() {
-        if let Some(p) = view
-            .iter()
-            .position(|q| !(q.x.is_finite() && q.y.is_finite()))
-        {
-            return Err(MvgError::argument(
-                "points",
-                format!("point {p} of view {i} is not finite"),
-            ));
-        }
-        let t = transform_of(scheme, view)?;
-        let row = view
-            .iter()
-            .map(|q| {
-                let y = t.apply(&hom(q));
-                match scheme {
-                    Standardization::TriggsUnitBox => unit_norm(&y),
-                    _ => y,
-                }
-            })
-            .collect();
-        x.push(row);
-        transforms.push(t);
-    }
-    Ok(StandardizedViews { x, transforms })
-}
 
 /// An affine reconstruction.
 #[derive(Debug, Clone)]
@@ -141,22 +93,7 @@ pub fn affine_factorize(
         ));
     }
     // The inhomogeneous standardized points (the affine model needs no unit-norm step).
-    let transforms = points_px
-        .iter()
-        .enumerate()
-        .map(|(i, view)| {
-            if let Some(p) = view
-                .iter()
-                .position(|q| !(q.x.is_finite() && q.y.is_finite()))
-            {
-                return Err(MvgError::argument(
-                    "points",
-                    format!("point {p} of view {i} is not finite"),
-                ));
-            }
-            transform_of(standardization, view)
-        })
-        .collect::<Result<Vec<ImageTransform>>>()?;
+    let transforms = standardize_views(points_px, standardization)?.transforms;
     let std_pts: Vec<Vec<Vec2>> = points_px
         .iter()
         .zip(&transforms)

@@ -21,10 +21,7 @@
 //! zero rows or columns.
 
 use crate::error::{MvgError, Result};
-use crate::linalg::{count_where, dot, dots};
-use multiversion::multiversion;
-use nalgebra::DMatrix;
-use rayon::prelude::*;
+use nalgebra::{DMatrix, DVector};
 
 /// Which balancing to apply before factorizing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -139,14 +136,7 @@ pub fn balance_scales(
     if rows == 0 || cols == 0 {
         return Err(MvgError::argument(what, "nothing to balance"));
     }
-    let ns = norms.as_slice();
-    // A branch-free pass first, the bad block looked for only then: the entries are all
-    // finite and ≥ 0 exactly when none is outside `[0, MAX]` (a NaN is outside too).
-    let valid = count_where(ns, |v| !((*v >= 0.0) & (*v <= f64::MAX))) == 0;
-    if let Some(k) = (!valid)
-        .then(|| ns.iter().position(|v| !(v.is_finite() && *v >= 0.0)))
-        .flatten()
-    {
+    if let Some(k) = norms.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
         return Err(MvgError::argument(
             what,
             format!("block ({}, {}) is not finite", k % rows, k / rows),
@@ -160,125 +150,24 @@ pub fn balance_scales(
         last_change: f64::INFINITY,
         converged: false,
     };
-    sweeps(
-        ns,
-        (&mut r2, &mut c2),
-        (row_target, col_target),
-        opts,
-        what,
-        &mut report,
-    )?;
-    Ok(BalanceScales {
-        rows: r2.iter().map(|v| v.sqrt()).collect(),
-        cols: c2.iter().map(|v| v.sqrt()).collect(),
-        report,
-    })
-}
-
-/// Columns per part of a sweep: the parts run in parallel and their row sums are added in
-/// part order (fixed by the column count alone, so the result does not depend on the number of
-/// threads).
-const SWEEP_PART: usize = 256;
-
-/// What one part of a sweep found: its partial row sums under the new column factors, the
-/// extreme factors, and its first zero column.
-struct PartSweep {
-    row_sums: Vec<f64>,
-    low: f64,
-    high: f64,
-    zero: Option<usize>,
-}
-
-/// One part of a sweep: the new column factors `c²` of the columns `ns` (column-major, each
-/// `r2.len()` long), and their contribution to the row sums (compiled for AVX2 too, chosen at
-/// run time; every sum has a fixed order, so the result does not depend on the instruction
-/// set).
-#[multiversion(targets("x86_64+avx2+fma"))]
-fn sweep_part(ns: &[f64], c2: &mut [f64], r2: &[f64], col_target: f64) -> PartSweep {
-    let rows = r2.len();
-    let mut part = PartSweep {
-        row_sums: vec![0.0; rows],
-        low: f64::INFINITY,
-        high: 0.0,
-        zero: None,
-    };
-    // The columns' sums under the row factors are independent of one another: taken
-    // `DOT_GROUP` at a time, side by side, each as `dot` gives it.
-    for (g, (cg, block)) in c2
-        .chunks_mut(DOT_GROUP)
-        .zip(ns.chunks(rows * DOT_GROUP))
-        .enumerate()
-    {
-        let col = |k: usize| &block[k * rows..(k + 1) * rows];
-        let sums: [f64; DOT_GROUP] = if cg.len() == DOT_GROUP {
-            dots(std::array::from_fn(col), r2)
-        } else {
-            std::array::from_fn(|k| if k < cg.len() { dot(col(k), r2) } else { 0.0 })
-        };
-        for (k, (c, sum)) in cg.iter_mut().zip(sums).enumerate() {
-            let sq = *c * sum;
-            if sq <= 0.0 {
-                part.zero = part.zero.or(Some(g * DOT_GROUP + k));
-                continue;
-            }
-            let f2 = col_target / sq;
-            (part.low, part.high) = (part.low.min(f2), part.high.max(f2));
-            *c *= f2;
-            let c = *c;
-            part.row_sums
-                .iter_mut()
-                .zip(col(k))
-                .for_each(|(acc, n)| *acc += n * c);
-        }
-    }
-    part
-}
-
-/// Columns whose sums [`sweep_part`] takes side by side.
-const DOT_GROUP: usize = 4;
-
-/// The sweeps of [`balance_scales`] on the squared factors `(r², c²)`, in place. The column
-/// half of a sweep runs over fixed parts of [`SWEEP_PART`] columns in parallel; the row half
-/// is small and sequential.
-fn sweeps(
-    ns: &[f64],
-    (r2, c2): (&mut [f64], &mut [f64]),
-    (row_target, col_target): (f64, f64),
-    opts: &BalanceOptions,
-    what: &str,
-    report: &mut BalanceReport,
-) -> Result<()> {
-    let rows = r2.len();
-    let mut row_sums = vec![0.0; rows];
     while report.sweeps < opts.max_sweeps {
-        // The norm matrix is column-major: each column block is one contiguous slice, read
-        // once per sweep for its own factor and for the row sums under the new factors.
-        let r = &*r2;
-        let parts: Vec<PartSweep> = c2
-            .par_chunks_mut(SWEEP_PART)
-            .zip(ns.par_chunks(rows * SWEEP_PART))
-            .map(|(c, block)| sweep_part(block, c, r, col_target))
-            .collect();
         // |√f − 1| is largest at the extreme factors, so only those are kept.
         let (mut low, mut high) = (f64::INFINITY, 0.0f64);
-        row_sums.iter_mut().for_each(|v| *v = 0.0);
-        for (k, part) in parts.iter().enumerate() {
-            if let Some(b) = part.zero {
+        let col_sums = norms.tr_mul(&DVector::from_column_slice(&r2));
+        for (b, (c, sum)) in c2.iter_mut().zip(col_sums.iter()).enumerate() {
+            let sq = *c * sum;
+            if sq <= 0.0 {
                 return Err(MvgError::degenerate(
-                    format!(
-                        "{what}: column block {} is zero (a point with all depths zero)",
-                        k * SWEEP_PART + b
-                    ),
+                    format!("{what}: column block {b} is zero (a point with all depths zero)"),
                     "remove the point or re-estimate its depths from better-conditioned view pairs",
                 ));
             }
-            (low, high) = (low.min(part.low), high.max(part.high));
-            row_sums
-                .iter_mut()
-                .zip(&part.row_sums)
-                .for_each(|(acc, v)| *acc += v);
+            let f2 = col_target / sq;
+            (low, high) = (low.min(f2), high.max(f2));
+            *c *= f2;
         }
-        for (i, (r, sum)) in r2.iter_mut().zip(&row_sums).enumerate() {
+        let row_sums = norms * DVector::from_column_slice(&c2);
+        for (i, (r, sum)) in r2.iter_mut().zip(row_sums.iter()).enumerate() {
             let sq = *r * sum;
             if sq <= 0.0 {
                 return Err(MvgError::degenerate(
@@ -290,15 +179,18 @@ fn sweeps(
             (low, high) = (low.min(f2), high.max(f2));
             *r *= f2;
         }
-        let change = (low.sqrt() - 1.0).abs().max((high.sqrt() - 1.0).abs());
         report.sweeps += 1;
-        report.last_change = change;
-        if change <= opts.tolerance {
+        report.last_change = (low.sqrt() - 1.0).abs().max((high.sqrt() - 1.0).abs());
+        if report.last_change <= opts.tolerance {
             report.converged = true;
             break;
         }
     }
-    Ok(())
+    Ok(BalanceScales {
+        rows: r2.iter().map(|v| v.sqrt()).collect(),
+        cols: c2.iter().map(|v| v.sqrt()).collect(),
+        report,
+    })
 }
 
 /// Balance `a` in place by blocks of `row_block × col_block` entries (see [`balance_scales`]).
@@ -319,50 +211,18 @@ fn balance_blocks(
             ),
         ));
     }
-    let data = a.as_mut_slice();
-    if let Some(k) = data.iter().position(|v| !v.is_finite()) {
-        return Err(MvgError::argument(
-            what,
-            format!("entry ({}, {}) is not finite", k % rows, k / rows),
-        ));
-    }
-    let (mb, nb) = (rows / row_block, cols / col_block);
-    let mut norms = DMatrix::<f64>::zeros(mb, nb);
-    let ns = norms.as_mut_slice();
-    block_norms(data, rows, (row_block, col_block), ns);
+    // A non-finite entry makes its block's norm non-finite, which `balance_scales` refuses.
+    let norms = DMatrix::from_fn(rows / row_block, cols / col_block, |i, b| {
+        a.view((i * row_block, b * col_block), (row_block, col_block))
+            .norm_squared()
+    });
     let s = balance_scales(&norms, targets.0, targets.1, opts, what)?;
-    let row_factors: Vec<f64> = (0..rows).map(|k| s.rows[k / row_block]).collect();
-    scale_blocks(data, &row_factors, &s.cols, col_block);
-    Ok(s.report)
-}
-
-/// `norms[(i, b)] += ‖block (i, b)‖²` for a column-major `rows`-row matrix `data` cut into
-/// `row_block × col_block` blocks (`norms` column-major, zero on entry).
-#[multiversion(targets("x86_64+avx2+fma"))]
-fn block_norms(
-    data: &[f64],
-    rows: usize,
-    (row_block, col_block): (usize, usize),
-    norms: &mut [f64],
-) {
-    let mb = rows / row_block;
-    for (c, col) in data.chunks_exact(rows).enumerate() {
-        let out = &mut norms[(c / col_block) * mb..(c / col_block + 1) * mb];
-        for (acc, block) in out.iter_mut().zip(col.chunks_exact(row_block)) {
-            *acc += block.iter().map(|v| v * v).sum::<f64>();
+    for c in 0..cols {
+        for r in 0..rows {
+            a[(r, c)] *= s.rows[r / row_block] * s.cols[c / col_block];
         }
     }
-}
-
-/// `a_rc ← a_rc · row_factors[r] · col_factors[c / col_block]` for a column-major `a`.
-#[multiversion(targets("x86_64+avx2+fma"))]
-fn scale_blocks(data: &mut [f64], row_factors: &[f64], col_factors: &[f64], col_block: usize) {
-    for (c, col) in data.chunks_exact_mut(row_factors.len()).enumerate() {
-        let fc = col_factors[c / col_block];
-        col.iter_mut()
-            .zip(row_factors)
-            .for_each(|(v, fr)| *v *= fc * fr);
-    }
+    Ok(s.report)
 }
 
 /// Balance the rescaled measurement matrix `W` (`3m × k`) in place: each group of

@@ -21,11 +21,8 @@
 
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat3, Mat34, Vec3};
-use crate::linalg::count_where;
 use crate::tensor::{epipole, fundamental_from_cameras};
-use multiversion::multiversion;
 use nalgebra::DMatrix;
-use rayon::prelude::*;
 
 /// Relative size of `‖e × x_j‖ / (‖e‖ ‖x_j‖)` (the sine of the angle between the point and
 /// the epipole as homogeneous 3-vectors) below which a depth transfer counts as
@@ -84,17 +81,13 @@ impl DepthLink {
     }
 
     /// [`DepthLink::ratio`] of every point `p` seen at `x_parent[p]` and `x_child[p]`, into
-    /// `out[p]`; returns the count of ill-conditioned transfers. The same values, bit for bit:
-    /// one pass with the regular formula, then the few transfers at the epipole again.
+    /// `out[p]`; returns the count of ill-conditioned transfers.
     pub fn ratios(&self, x_parent: &[Vec3], x_child: &[Vec3], out: &mut [f64]) -> usize {
-        let ill = regular_ratios(&self.f, &self.epipole, x_parent, x_child, out);
-        if ill > 0 {
-            for (o, (xp, xc)) in out.iter_mut().zip(x_parent.iter().zip(x_child)) {
-                let a = self.epipole.cross(xc);
-                if a.norm_squared() <= near_epipole(&self.epipole, xc) {
-                    *o = self.ratio(xp, xc).0;
-                }
-            }
+        let mut ill = 0;
+        for (o, (xp, xc)) in out.iter_mut().zip(x_parent.iter().zip(x_child)) {
+            let (r, bad) = self.ratio(xp, xc);
+            *o = r;
+            ill += usize::from(bad);
         }
         ill
     }
@@ -120,31 +113,8 @@ impl DepthLink {
 
 /// The bound `(L ‖e‖ ‖x‖)²` below which `‖e × x‖²` puts `x` at the epipole `e`
 /// (`L = EPIPOLE_SINE_LIMIT`).
-#[inline(always)]
 fn near_epipole(e: &Vec3, x: &Vec3) -> f64 {
     EPIPOLE_SINE_LIMIT * EPIPOLE_SINE_LIMIT * (e.norm_squared() * x.norm_squared())
-}
-
-/// `out[p] = ((e × x_c) · (F x_p)) / ‖e × x_c‖²` for every point, and the count of points
-/// at the epipole (whose entries the caller replaces). Branch-free, so the loop vectorizes;
-/// compiled for AVX2 and FMA too (the same operations in the same order).
-#[multiversion(targets("x86_64+avx2+fma"))]
-fn regular_ratios(
-    f: &Mat3,
-    e: &Vec3,
-    x_parent: &[Vec3],
-    x_child: &[Vec3],
-    out: &mut [f64],
-) -> usize {
-    let mut ill = 0;
-    for (o, (xp, xc)) in out.iter_mut().zip(x_parent.iter().zip(x_child)) {
-        let a = e.cross(xc);
-        let b = f * xp;
-        let aa = a.norm_squared();
-        ill += usize::from(aa <= near_epipole(e, xc));
-        *o = a.dot(&b) / aa;
-    }
-    ill
 }
 
 /// `‖a × b‖ / (‖a‖ ‖b‖)`, the sine of the angle between two homogeneous 3-vectors (0 when
@@ -215,27 +185,37 @@ impl ChainPolicy {
 /// Errors: fewer than 2 views, a key out of range, or [`ChainPolicy::SpanningTree`] (which
 /// needs pair qualities; build it with [`crate::factorize::tree::plan_links`]).
 pub fn chain_links(views: usize, policy: ChainPolicy) -> Result<Vec<(usize, usize)>> {
-    if views < 2 {
-        return Err(MvgError::argument(
-            "views",
-            format!("depth recovery needs at least 2 views, got {views}"),
-        ));
-    }
-    match policy {
-        ChainPolicy::Serial => Ok((1..views).map(|j| (j - 1, j)).collect()),
+    match policy.check(views, 2, "depth recovery")? {
         ChainPolicy::Parallel { key } => {
-            if key >= views {
-                return Err(MvgError::argument(
-                    "key",
-                    format!("the key view {key} is out of range for {views} views"),
-                ));
-            }
             Ok((0..views).filter(|&j| j != key).map(|j| (key, j)).collect())
         }
-        ChainPolicy::SpanningTree => Err(MvgError::argument(
-            "policy",
-            "a spanning tree needs the pair qualities; use the spanning-tree builder",
-        )),
+        _ => Ok((1..views).map(|j| (j - 1, j)).collect()),
+    }
+}
+
+impl ChainPolicy {
+    /// The one check of a chain's arguments: at least `min_views` views (`what` names the
+    /// computation in the message), a key view in range, and a serial or parallel chain (a
+    /// spanning tree needs the pair qualities: [`crate::factorize::tree::plan_links`]).
+    /// Returns the policy.
+    pub fn check(self, views: usize, min_views: usize, what: &str) -> Result<Self> {
+        if views < min_views {
+            return Err(MvgError::argument(
+                "views",
+                format!("{what} needs at least {min_views} views, got {views}"),
+            ));
+        }
+        match self {
+            ChainPolicy::Parallel { key } if key >= views => Err(MvgError::argument(
+                "key",
+                format!("the key view {key} is out of range for {views} views"),
+            )),
+            ChainPolicy::SpanningTree => Err(MvgError::argument(
+                "policy",
+                "a spanning tree needs the pair qualities; use the spanning-tree builder",
+            )),
+            other => Ok(other),
+        }
     }
 }
 
@@ -300,10 +280,6 @@ pub(crate) fn check_tree(
     Ok(())
 }
 
-/// Points per block of the parallel depth chain (fixed, so that the count of ill-conditioned
-/// transfers is summed in a fixed order; the depths themselves are per point).
-const CHAIN_BLOCK: usize = 256;
-
 /// The tree walk behind every depth chain: `λ_child,p = r_k(p) · λ_parent,p` along the
 /// `edges[k] = (parent, child)`, from `λ_root = 1`. `ratios(k, points, out)` writes the
 /// ratios `r_k(p)` of a range of points into `out` and returns how many of those transfers
@@ -314,7 +290,7 @@ pub(crate) fn chain_ratios(
     x: &[Vec<Vec3>],
     root: usize,
     edges: &[(usize, usize)],
-    ratios: impl Fn(usize, std::ops::Range<usize>, &mut [f64]) -> usize + Sync,
+    ratios: impl Fn(usize, std::ops::Range<usize>, &mut [f64]) -> usize,
     tensors: &str,
 ) -> Result<DepthChain> {
     let m = x.len();
@@ -332,36 +308,17 @@ pub(crate) fn chain_ratios(
         ));
     }
     check_tree(edges.iter().copied(), root, m)?;
-    // Each point's depths follow the tree on their own: blocks of points run in parallel
-    // (columns of the column-major depth matrix), and within a block link by link, so that the
-    // transfers of one link over consecutive points are independent and read each view's
-    // points in order.
-    let mut data = vec![0.0; m * n];
-    let ill: usize = data
-        .par_chunks_mut(m * CHAIN_BLOCK)
-        .enumerate()
-        .map(|(b, block)| {
-            let p0 = b * CHAIN_BLOCK;
-            let len = block.len() / m;
-            let mut ill = 0;
-            let mut r = vec![0.0; len];
-            block.chunks_exact_mut(m).for_each(|col| col[root] = 1.0);
-            for (k, &(i, j)) in edges.iter().enumerate() {
-                ill += ratios(k, p0..p0 + len, &mut r);
-                for (col, rk) in block.chunks_exact_mut(m).zip(&r) {
-                    col[j] = rk * col[i];
-                }
-            }
-            ill
-        })
-        .sum();
-    let depths = DMatrix::from_vec(m, n, data);
-    // A branch-free pass first; the bad depth is looked for only then.
-    let finite = count_where(depths.as_slice(), |v| !v.is_finite()) == 0;
-    if let Some(k) = (!finite)
-        .then(|| depths.as_slice().iter().position(|v| !v.is_finite()))
-        .flatten()
-    {
+    let mut depths = DMatrix::<f64>::zeros(m, n);
+    depths.row_mut(root).fill(1.0);
+    let mut r = vec![0.0; n];
+    let mut ill = 0;
+    for (k, &(i, j)) in edges.iter().enumerate() {
+        ill += ratios(k, 0..n, &mut r);
+        for (p, rk) in r.iter().enumerate() {
+            depths[(j, p)] = rk * depths[(i, p)];
+        }
+    }
+    if let Some(k) = depths.iter().position(|v| !v.is_finite()) {
         return Err(MvgError::degenerate(
             format!(
                 "the depth of point {} in view {} is not finite",

@@ -68,12 +68,14 @@
 //! independent of the thread count, so the result is too.
 
 use super::balance::{balance_depths, balance_scales, BalanceOptions, Balancing};
-use super::observations::{DepthShares, Observations, Reprojected};
+use super::observations::{
+    check_at_infinity, complete_point_count, depth_shares, DepthShares, Observations, Reprojected,
+};
 use super::rank4::{rank4_factorize, Rank4, Rank4Method};
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat34, Vec3, Vec4};
-use crate::linalg::count_where;
 use crate::standardize::ImageTransform;
+use faer::Mat;
 use nalgebra::DMatrix;
 
 /// Thresholds of the false-solution guard (module documentation, "False solutions").
@@ -304,25 +306,22 @@ pub fn iterate_factorization(
     transforms: Option<&[ImageTransform]>,
     opts: &IterateOptions,
 ) -> Result<Iterated> {
-    iterate_factorization_from(x, depths.clone(), transforms, false, opts)
+    validate(x, depths, transforms, opts)?;
+    check_at_infinity(x, transforms)?;
+    iterate_checked(x, depths.clone(), transforms, opts)
 }
 
-/// [`iterate_factorization`], taking the initial depths (the iteration replaces them, so a
-/// caller that has no further use for them saves a copy); with `points_checked`, the caller
-/// has already refused points at infinity ([`Observations::with_checked_points`]).
-pub(crate) fn iterate_factorization_from(
+/// [`iterate_factorization`] for input that meets its preconditions (complete tracks in
+/// `m ≥ 2` views of `n ≥ 6` points, none at infinity in its error frame, `m × n` finite depths
+/// not all zero, one transform per view, valid options), taking the initial depths.
+pub(crate) fn iterate_checked(
     x: &[Vec<Vec3>],
     depths: DMatrix<f64>,
     transforms: Option<&[ImageTransform]>,
-    points_checked: bool,
     opts: &IterateOptions,
 ) -> Result<Iterated> {
-    let (m, n) = validate(x, &depths, transforms, opts)?;
-    let obs = if points_checked {
-        Observations::with_checked_points(x, transforms)?
-    } else {
-        Observations::new(x, transforms)?
-    };
+    let (m, n) = depths.shape();
+    let obs = Observations::new(x, transforms);
     let frame = match transforms {
         Some(_) => CostFrame::Pixels,
         None => CostFrame::Standardized,
@@ -376,8 +375,8 @@ pub(crate) fn iterate_factorization_from(
             depths: mut reprojected,
             sign_changes,
             error: reprojection,
-            shares: ((view_share, worst_view), (point_share, worst_point)),
-        } = obs.reproject(&cams, &pts, Some(&w_depths))?;
+        } = obs.reproject(&cams, &pts, Some(&w_depths));
+        let ((view_share, worst_view), (point_share, worst_point)) = depth_shares(&reprojected);
         let cost = IterationCost {
             iteration: k,
             algebraic: rank4.relative_residual(),
@@ -572,8 +571,24 @@ pub fn reprojection_error(
     points: &[Vec4],
     transforms: Option<&[ImageTransform]>,
 ) -> Result<ReprojectionError> {
-    Ok(Observations::new(x, transforms)?
-        .reproject(cameras, points, None)?
+    let n = complete_point_count(x)?;
+    if x.is_empty() || cameras.len() != x.len() || points.len() != n {
+        return Err(MvgError::argument(
+            "x",
+            format!(
+                "{} cameras and {} points do not match the image points ({} views of {n} points)",
+                cameras.len(),
+                points.len(),
+                x.len()
+            ),
+        ));
+    }
+    if transforms.is_some_and(|t| t.len() != x.len()) {
+        return Err(MvgError::argument("transforms", "expected one per view"));
+    }
+    check_at_infinity(x, transforms)?;
+    Ok(Observations::new(x, transforms)
+        .reproject(cameras, points, None)
         .error)
 }
 
@@ -586,19 +601,10 @@ pub fn reproject_depths(x: &[Vec<Vec3>], cameras: &[Mat34], points: &[Vec4]) -> 
 }
 
 /// `W = [λ_ip x_ip]` (`3m × n`).
-pub fn measurement_matrix(x: &[Vec<Vec3>], depths: &DMatrix<f64>) -> DMatrix<f64> {
-    let (m, n) = depths.shape();
-    let mut w = DMatrix::<f64>::zeros(3 * m, n);
-    for (p, col) in w.as_mut_slice().chunks_exact_mut(3 * m).enumerate() {
-        for (i, triple) in col.chunks_exact_mut(3).enumerate() {
-            let l = depths[(i, p)];
-            triple
-                .iter_mut()
-                .zip(x[i][p].iter())
-                .for_each(|(v, c)| *v = l * c);
-        }
-    }
-    w
+pub fn measurement_matrix(x: &[Vec<Vec3>], depths: &DMatrix<f64>) -> Mat<f64> {
+    Observations::new(x, None)
+        .balanced_measurement(depths, None)
+        .1
 }
 
 /// Balance and factorize once; returns the depths of the balanced `W` (`λ_ip` times the
@@ -612,12 +618,12 @@ fn factorize_once(
     balance_warned: &mut bool,
     warnings: &mut Vec<String>,
 ) -> Result<(DMatrix<f64>, Rank4, Option<DepthShares>)> {
-    let (measured, report) = match opts.balancing {
-        Balancing::None => (obs.balanced_measurement(lambda, None, first), None),
+    let ((depths, w), report) = match opts.balancing {
+        Balancing::None => (obs.balanced_measurement(lambda, None), None),
         Balancing::Depths => {
             let mut l = lambda.clone();
             let report = balance_depths(&mut l, &opts.balance)?;
-            (obs.balanced_measurement(&l, None, first), Some(report))
+            (obs.balanced_measurement(&l, None), Some(report))
         }
         Balancing::Measurement => {
             // The scheme of `balance_measurement` on W = [λ_ip x_ip], run on its triplet norms
@@ -631,7 +637,7 @@ fn factorize_once(
                 &opts.balance,
                 "measurement matrix",
             )?;
-            let measured = obs.balanced_measurement(lambda, Some((&s.rows, &s.cols)), first);
+            let measured = obs.balanced_measurement(lambda, Some((&s.rows, &s.cols)));
             (measured, Some(s.report))
         }
     };
@@ -644,8 +650,9 @@ fn factorize_once(
             ));
         }
     }
-    let rank4 = rank4_factorize(&measured.w, opts.rank4)?;
-    Ok((measured.depths, rank4, measured.shares))
+    let rank4 = rank4_factorize(w.as_ref(), opts.rank4)?;
+    let shares = first.then(|| depth_shares(&depths));
+    Ok((depths, rank4, shares))
 }
 
 /// The cameras and points of a rank-4 factorization of an `3m × n` matrix.
@@ -674,8 +681,6 @@ fn validate(
             ),
         ));
     }
-    // Points at infinity (in the frame of the image error) are refused by `Observations::new`
-    // (or were by the caller, with `points_checked`).
     if depths.shape() != (m, n) {
         return Err(MvgError::argument(
             "depths",
@@ -687,7 +692,7 @@ fn validate(
         ));
     }
     // One branch-free pass for the finite entries; the first nonzero entry ends the other.
-    let finite = count_where(depths.as_slice(), |v| !v.is_finite()) == 0;
+    let finite = depths.iter().all(|v| v.is_finite());
     let zero = depths.iter().all(|v| *v == 0.0);
     if !finite || zero {
         return Err(MvgError::argument(
@@ -727,10 +732,10 @@ fn validate(
 pub(crate) mod tests_support {
     use super::*;
     use crate::estimate::{estimate_fundamental, EstimateOptions};
-    use crate::factorize::affine::{standardize_views, StandardizedViews};
     use crate::factorize::depths::{chain_depths, chain_links, ChainPolicy, DepthLink};
     use crate::geom::Vec2;
     use crate::standardize::Standardization;
+    use crate::standardize::{standardize_views, StandardizedViews};
     use crate::synth::{sturm_triggs, Motion, Noise, Scene, SynthOptions};
     use crate::tracks::Tracks;
 
@@ -1168,134 +1173,5 @@ mod tests {
         assert!(a.reprojection.mean > 10.0, "{:?}", a.reprojection);
         let r = run(&s, &affine_depths(10, 50), &IterateOptions::default()).unwrap();
         assert!(r.reprojection.mean < 1e-9);
-    }
-}
-
-#[cfg(test)]
-mod measurements {
-    use super::tests_support::*;
-    use super::*;
-    use crate::factorize::affine::affine_factorize;
-    use crate::metrics::{compare_points, Alignment};
-    use crate::standardize::Standardization;
-    use crate::synth::Motion;
-    use std::collections::BTreeMap;
-    use std::time::Instant;
-
-    fn median(v: &mut [f64]) -> f64 {
-        v.sort_by(f64::total_cmp);
-        let k = v.len();
-        if k % 2 == 1 {
-            v[k / 2]
-        } else {
-            0.5 * (v[k / 2 - 1] + v[k / 2])
-        }
-    }
-
-    /// One method's result on one scene.
-    #[derive(Clone, Default)]
-    struct Run {
-        mean_px: f64,
-        rms_px: f64,
-        err_3d: f64,
-        iterations: f64,
-        ms: f64,
-        stop: String,
-    }
-
-    /// Protocol B table (prints Markdown): `cargo test --release -p mvg --lib
-    /// factorize::iterate::measurements -- --ignored --nocapture`.
-    #[test]
-    #[ignore]
-    fn protocol_b_affine_one_shot_and_iterated() {
-        const SEEDS: u64 = 20;
-        let names = [
-            "affine factorization",
-            "iterated from λ = 1",
-            "one-shot from F chain",
-            "iterated from F chain",
-            "(8-point F chain alone)",
-        ];
-        println!("| motion | σ px | method | mean 2D px | RMS 2D px | 3D % | iterations median [min–max] | stops | ms/call median |");
-        println!("|---|---|---|---|---|---|---|---|---|");
-        for motion in [Motion::Lateral, Motion::Circular] {
-            for sigma in [0.5, 1.0, 2.0] {
-                let mut rows: Vec<Vec<Run>> = vec![Vec::new(); names.len()];
-                for seed in 1..=SEEDS {
-                    let s = scene(motion, sigma, seed);
-                    let truth: Vec<Option<nalgebra::Vector3<f64>>> =
-                        s.points.iter().map(|p| Some(*p)).collect();
-                    let err3d = |pts: &[Vec4]| {
-                        let o: Vec<Option<Vec4>> = pts.iter().map(|p| Some(*p)).collect();
-                        compare_points(&o, &truth, Alignment::Projective)
-                            .map_or(f64::NAN, |c| c.error_3d_percent)
-                    };
-                    let t0 = Instant::now();
-                    let a = affine_factorize(&pixels(&s.tracks), Standardization::Hartley).unwrap();
-                    rows[0].push(Run {
-                        mean_px: a.reprojection.mean,
-                        rms_px: a.reprojection.rms,
-                        err_3d: err3d(&a.points),
-                        ms: t0.elapsed().as_secs_f64() * 1e3,
-                        ..Default::default()
-                    });
-                    let v = standardized(&s);
-                    let opts = IterateOptions::default();
-                    let go = |d: &DMatrix<f64>, o: &IterateOptions| {
-                        let t0 = Instant::now();
-                        let r = iterate_factorization(&v.x, d, Some(&v.transforms), o).unwrap();
-                        Run {
-                            mean_px: r.reprojection.mean,
-                            rms_px: r.reprojection.rms,
-                            err_3d: err3d(&r.x),
-                            iterations: r.iterations as f64,
-                            ms: t0.elapsed().as_secs_f64() * 1e3,
-                            stop: format!("{:?}", r.stop),
-                        }
-                    };
-                    rows[1].push(go(&affine_depths(10, 50), &opts));
-                    let t0 = Instant::now();
-                    let chain = chain_start(&s, &v);
-                    let chain_ms = t0.elapsed().as_secs_f64() * 1e3;
-                    rows[2].push(go(&chain, &opts.one_shot()));
-                    rows[3].push(go(&chain, &opts));
-                    rows[4].push(Run {
-                        mean_px: f64::NAN,
-                        rms_px: f64::NAN,
-                        err_3d: f64::NAN,
-                        ms: chain_ms,
-                        ..Default::default()
-                    });
-                }
-                for (name, r) in names.iter().zip(&rows) {
-                    let n = r.len() as f64;
-                    let mean = |f: fn(&Run) -> f64| r.iter().map(f).sum::<f64>() / n;
-                    let mut its: Vec<f64> = r.iter().map(|x| x.iterations).collect();
-                    let (lo, hi) = its
-                        .iter()
-                        .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
-                    let iters = if hi > 0.0 {
-                        format!("{} [{lo}–{hi}]", median(&mut its))
-                    } else {
-                        "—".to_string()
-                    };
-                    let mut stops: BTreeMap<&str, usize> = BTreeMap::new();
-                    for x in r.iter().filter(|x| !x.stop.is_empty()) {
-                        *stops.entry(x.stop.as_str()).or_default() += 1;
-                    }
-                    let stops: Vec<String> =
-                        stops.iter().map(|(k, v)| format!("{k} {v}")).collect();
-                    let mut ms: Vec<f64> = r.iter().map(|x| x.ms).collect();
-                    println!(
-                        "| {motion:?} | {sigma} | {name} | {:.3} | {:.3} | {:.3} | {iters} | {} | {:.3} |",
-                        mean(|x| x.mean_px),
-                        mean(|x| x.rms_px),
-                        mean(|x| x.err_3d),
-                        stops.join(", "),
-                        median(&mut ms)
-                    );
-                }
-            }
-        }
     }
 }

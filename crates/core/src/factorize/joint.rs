@@ -47,14 +47,14 @@
 //! several paths.
 
 use super::depths::{chain_depths, ChainPolicy, DepthChain, DepthLink, EPIPOLE_SINE_LIMIT};
-use super::pairs::{check_views, standardized_points, PairFundamental, PairNeeds};
+use super::pairs::{check_views, PairFundamental};
 use super::tree::{
     assess_pairs, candidate_pairs, pairs_for_policy, plan_checked_links, plan_from_pairs, LinkPlan,
     TreeOptions,
 };
 use crate::error::{MvgError, Result};
 use crate::geom::{Vec2, Vec3};
-use crate::standardize::ImageTransform;
+use crate::standardize::{homogeneous_in_frames, ImageTransform};
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use std::collections::BTreeSet;
@@ -115,10 +115,11 @@ fn check_points(x: &[Vec<Vec3>]) -> Result<(usize, usize)> {
 /// `ρ = Σ_p a_p · b_p / Σ_p ‖a_p‖²` with `b_p = F x_ip d_ip`, `a_p = (e × x_jp) d_jp` (see
 /// the module documentation).
 ///
-/// Errors: shapes that do not match, or every point at the child's epipole (degenerate).
+/// The points must be finite (checked by [`joint_depths`] and [`recover_depths`]). Errors:
+/// shapes that do not match, or every point at the child's epipole (degenerate).
 pub fn link_scale(x: &[Vec<Vec3>], link: &DepthLink, depths: &DMatrix<f64>) -> Result<f64> {
-    let (m, n) = check_points(x)?;
-    if depths.shape() != (m, n) || link.parent >= m || link.child >= m {
+    let (m, n) = depths.shape();
+    if x.len() != m || x.iter().any(|v| v.len() != n) || link.parent >= m || link.child >= m {
         return Err(MvgError::argument(
             "depths",
             format!("expected an {m}×{n} depth matrix and a link between its views"),
@@ -386,17 +387,12 @@ pub struct DepthOptions {
     pub joint: bool,
     /// The equations of the joint solve (default [`JointEquations::Projected`]).
     pub equations: JointEquations,
-    /// Leave each pair's Sampson RMS unmeasured on a fixed (serial or parallel) chain without
-    /// the joint solve: [`PairQuality::rms_px`](super::tree::PairQuality::rms_px) is then NaN
-    /// for the 8-point algorithm, for callers that do not read it. Default off (measured); the
-    /// spanning tree and the joint solve always measure it.
-    pub skip_pair_residuals: bool,
 }
 
 /// What [`recover_depths`] found.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DepthRecovery {
-    /// `λ_ip` for the standardized points `T_i (u, v, 1)ᵀ` ([`super::pairs::standardized_points`]),
+    /// `λ_ip` for the standardized points `T_i (u, v, 1)ᵀ` ([`crate::standardize::homogeneous_in_frames`]),
     /// `λ_root,p = 1`, not yet balanced.
     pub chain: DepthChain,
     /// The chain's links and every estimated pair with its quality.
@@ -420,35 +416,22 @@ pub fn recover_depths(
     estimator: &dyn PairFundamental,
 ) -> Result<DepthRecovery> {
     check_views(pixels, transforms)?;
-    let x = standardized_points(pixels, transforms);
-    recover_checked_depths(pixels, &x, transforms, false, opts, estimator)
+    let x = homogeneous_in_frames(pixels, transforms);
+    recover_checked_depths(pixels, &x, transforms, opts, estimator)
 }
 
 /// [`recover_depths`] for views that passed [`check_views`], with their standardized points
-/// `x = standardized_points(pixels, transforms)`; `hartley_frames` says that each transform is
-/// Hartley's standardization of its view's pixels (the 8-point fits then use it).
+/// `x = homogeneous_in_frames(pixels, transforms)`.
 pub(crate) fn recover_checked_depths(
     pixels: &[Vec<Vec2>],
     x: &[Vec<Vec3>],
     transforms: &[ImageTransform],
-    hartley_frames: bool,
     opts: &DepthOptions,
     estimator: &dyn PairFundamental,
 ) -> Result<DepthRecovery> {
     let m = pixels.len();
     if !opts.joint {
-        let needs = PairNeeds {
-            residuals: !opts.skip_pair_residuals,
-            hartley_frames,
-        };
-        let plan = plan_checked_links(
-            pixels,
-            transforms,
-            opts.policy,
-            &opts.tree,
-            estimator,
-            needs,
-        )?;
+        let plan = plan_checked_links(pixels, transforms, opts.policy, &opts.tree, estimator)?;
         let chain = chain_depths(x, plan.root, &plan.links)?;
         return Ok(DepthRecovery {
             chain,
@@ -519,7 +502,7 @@ mod tests {
     fn consistent_scales_make_the_joint_solution_exact() {
         let s = random_scene(8, 25, 31);
         let ts = s.transforms();
-        let x = standardized_points(&s.pixels, &ts);
+        let x = homogeneous_in_frames(&s.pixels, &ts);
         let truth = s.true_depths();
         let cams = standardized_cameras(&s, &ts);
         let pairs = all_pairs(8);
@@ -651,7 +634,7 @@ mod tests {
         let sc = sturm_triggs(Motion::Circular, &SynthOptions::seeded(3)).unwrap();
         let s = from_synth(&sc);
         let ts = s.transforms();
-        let x = standardized_points(&s.pixels, &ts);
+        let x = homogeneous_in_frames(&s.pixels, &ts);
         let plan = plan_links(
             &s.pixels,
             &ts,
@@ -678,19 +661,19 @@ mod tests {
     /// Mean 2D reprojection error (px) of the factorization of the balanced depths, against
     /// the measured and against the noise-free pixels.
     fn reprojection_px(s: &TestScene, ts: &[ImageTransform], depths: &DMatrix<f64>) -> (f64, f64) {
-        let x = standardized_points(&s.pixels, ts);
+        let x = homogeneous_in_frames(&s.pixels, ts);
         let (m, n) = depths.shape();
         let mut lam = depths.clone();
         balance_depths(&mut lam, &BalanceOptions::default()).unwrap();
         let w = DMatrix::from_fn(3 * m, n, |r, p| lam[(r / 3, p)] * x[r / 3][p][r % 3]);
-        let f = rank4_factorize(&w, Rank4Method::Svd).unwrap();
+        let f = rank4_factorize(crate::linalg::to_faer(&w).as_ref(), Rank4Method::Svd).unwrap();
         let clean = project(&s.cams, &s.points);
         let (mut meas, mut truth) = (0.0, 0.0);
         for i in 0..m {
-            let p = f.p.fixed_view::<3, 4>(3 * i, 0).into_owned();
+            let p = crate::geom::Mat34::from_fn(|r, c| f.p[(3 * i + r, c)]);
             let back = ts[i].unstandardize_camera(&p);
             for (k, (seen, exact)) in s.pixels[i].iter().zip(&clean[i]).enumerate() {
-                let y = back * f.x.fixed_view::<4, 1>(0, k).into_owned();
+                let y = back * crate::geom::Vec4::from_fn(|r, _| f.x[(r, k)]);
                 let u = crate::geom::Vec2::new(y.x / y.z, y.y / y.z);
                 meas += (u - seen).norm();
                 truth += (u - exact).norm();
@@ -733,30 +716,6 @@ mod tests {
                 );
                 assert_eq!(flips, 0, "{name} {policy}");
                 assert!(err < tol, "{name} {policy}: {err}");
-            }
-        }
-    }
-
-    #[test]
-    fn unmeasured_pair_residuals_change_nothing_else() {
-        let s = from_synth(&sturm_triggs(Motion::Lateral, &SynthOptions::seeded(6)).unwrap());
-        let ts = s.transforms();
-        for (policy, opts) in policies(s.cams.len()) {
-            let skip = DepthOptions {
-                skip_pair_residuals: true,
-                ..opts
-            };
-            let (a, b) = (
-                recover_depths(&s.pixels, &ts, &opts, &PairEstimator::EightPoint).unwrap(),
-                recover_depths(&s.pixels, &ts, &skip, &PairEstimator::EightPoint).unwrap(),
-            );
-            assert_eq!(a.chain, b.chain, "{policy}");
-            assert_eq!(a.plan.links, b.plan.links, "{policy}");
-            // Measured in every case but the fixed chain without the joint solve.
-            let fixed = opts.policy != ChainPolicy::SpanningTree && !opts.joint;
-            for (p, q) in a.plan.pairs.iter().zip(&b.plan.pairs) {
-                assert!(p.quality.rms_px.is_finite(), "{policy}");
-                assert_eq!(q.quality.rms_px.is_nan(), fixed, "{policy}");
             }
         }
     }
@@ -854,7 +813,7 @@ mod tests {
     fn bad_input_is_refused() {
         let s = random_scene(4, 12, 51);
         let ts = s.transforms();
-        let x = standardized_points(&s.pixels, &ts);
+        let x = homogeneous_in_frames(&s.pixels, &ts);
         let cams = standardized_cameras(&s, &ts);
         let link = |i: usize, j: usize| DepthLink::from_cameras(i, j, &cams);
         let links = vec![link(0, 1), link(1, 2), link(2, 3)];
@@ -937,91 +896,5 @@ mod tests {
             ..opts
         };
         assert!(recover_depths(&s.pixels, &ts, &bad_key, &PairEstimator::EightPoint).is_err());
-    }
-
-    /// Depth and 2D errors of serial, parallel, tree and joint recovery on 40- and 100-view
-    /// arcs (protocol C geometry, 50 points; ±1 px uniform noise as in the protocol, then
-    /// Gaussian σ = 1 px), 10 trials each. Run with
-    /// `cargo test --release -p mvg --lib factorize::joint::tests::measure_policies_on_long_arcs -- --ignored --nocapture`.
-    #[test]
-    #[ignore]
-    fn measure_policies_on_long_arcs() {
-        let trials = 10;
-        for noise in [
-            Noise::Uniform { half_width: 1.0 },
-            Noise::Gaussian { sigma: 1.0 },
-        ] {
-            println!("{noise:?}");
-            measure_table(noise, trials);
-        }
-    }
-
-    fn measure_table(noise: Noise, trials: u64) {
-        println!(
-            "views policy    depth_log_rms  2D_vs_measured_px  2D_vs_true_px  height  flips  time_ms"
-        );
-        for m in [40usize, 100] {
-            let mut rows: Vec<(&str, f64, f64, f64, usize, usize, f64)> = Vec::new();
-            for t in 0..trials {
-                let params = ArcParams {
-                    lines: 0,
-                    ..ArcParams::default()
-                };
-                let sc = arc(
-                    &params,
-                    &SynthOptions::seeded(100 + t)
-                        .with_views(m)
-                        .with_noise(noise),
-                )
-                .unwrap();
-                let s = from_synth(&sc);
-                let ts = s.transforms();
-                let truth = s.true_depths();
-                let mut all = policies(m);
-                let full = DepthOptions {
-                    equations: JointEquations::Full,
-                    ..all[3].1
-                };
-                all.push(("joint-3eq", full));
-                let serial_joint = DepthOptions {
-                    policy: ChainPolicy::Serial,
-                    ..all[3].1
-                };
-                all.push(("ser+joint", serial_joint));
-                for (window, tree_name, joint_name) in [
-                    (2, "tree-w2", "joint-w2"),
-                    (4, "tree-w4", "joint-w4"),
-                    (6, "tree-w6", "joint-w6"),
-                ] {
-                    let tree = TreeOptions {
-                        window,
-                        ..TreeOptions::default()
-                    };
-                    all.push((tree_name, DepthOptions { tree, ..all[2].1 }));
-                    all.push((joint_name, DepthOptions { tree, ..all[3].1 }));
-                }
-                for (k, (name, opts)) in all.into_iter().enumerate() {
-                    let start = std::time::Instant::now();
-                    let r =
-                        recover_depths(&s.pixels, &ts, &opts, &PairEstimator::EightPoint).unwrap();
-                    let ms = start.elapsed().as_secs_f64() * 1e3;
-                    let (err, flips) = log_depth_error(&r.chain.depths, &truth);
-                    let (meas, clean) = reprojection_px(&s, &ts, &r.chain.depths);
-                    if t == 0 {
-                        rows.push((name, 0.0, 0.0, 0.0, r.plan.height, 0, 0.0));
-                    }
-                    rows[k].1 += err / trials as f64;
-                    rows[k].2 += meas / trials as f64;
-                    rows[k].3 += clean / trials as f64;
-                    rows[k].5 += flips;
-                    rows[k].6 += ms / trials as f64;
-                }
-            }
-            for (name, e, meas, clean, h, flips, ms) in rows {
-                println!(
-                    "{m:5} {name:9} {e:13.5} {meas:18.3} {clean:14.3} {h:7} {flips:6} {ms:8.1}"
-                );
-            }
-        }
     }
 }

@@ -25,8 +25,8 @@
 //!   and [`recover_depths`], from pixels to depths in one call.
 //! - [`balance`]: rescaling of `W` (columns and row triplets) or of the depth matrix (rows and
 //!   columns) so that no image or point dominates the factorization.
-//! - [`rank4`]: the rank-4 factorization itself, by exact thin SVD or by an output-sensitive
-//!   `O(m n r)` subspace iteration, with the diagnostics `σ1/σ4` (conditioning of the
+//! - [`rank4`]: the rank-4 factorization itself (faer), by exact thin SVD or by an
+//!   output-sensitive `O(m n r)` subspace iteration, with the diagnostics `σ1/σ4` (conditioning of the
 //!   reconstruction) and `σ4/σ5` (closeness of `W` to rank 4) used to judge the depths.
 //! - [`iterate`]: the iteration that re-reads the depths from the factorization, with a guard
 //!   against the collapsing false solutions; [`affine`]: the Tomasi–Kanade baseline.
@@ -50,7 +50,7 @@ pub mod rank4;
 pub mod tree;
 pub mod with_lines;
 
-pub use affine::{affine_factorize, standardize_views, AffineFactorization, StandardizedViews};
+pub use affine::{affine_factorize, AffineFactorization};
 pub use balance::{
     balance_depths, balance_measurement, balance_scales, BalanceOptions, BalanceReport,
     BalanceScales, Balancing,
@@ -68,8 +68,7 @@ pub use lines::{
     join_points_and_lines, transfer_lines, transfer_lines_trifocal, LineTransfer, TrifocalLink,
 };
 pub use pairs::{
-    estimate_links, standardized_points, EstimatedLink, PairEstimation, PairEstimator, PairFit,
-    PairFundamental,
+    estimate_links, EstimatedLink, PairEstimation, PairEstimator, PairFit, PairFundamental,
 };
 pub use projective::{
     factorize, factorize_tracks, DepthStart, Factorization, FactorizeInfo, FactorizeNames,

@@ -23,11 +23,10 @@
 
 use super::depths::{left_null_vector, DepthLink};
 use crate::error::{MvgError, Result};
-use crate::estimate::fundamental::view_moments::{fundamental_8point_tabulated, ViewMoments};
+use crate::estimate::residuals::sampson_fundamental_sq;
 use crate::estimate::{estimate_fundamental, EstimateOptions};
-use crate::geom::{Mat3, Vec2, Vec3};
-use crate::standardize::{hartley_of, ImageTransform};
-use multiversion::multiversion;
+use crate::geom::{Mat3, Vec2};
+use crate::standardize::ImageTransform;
 use rayon::prelude::*;
 
 /// Fewest correspondences a pair needs (the 8-point algorithm).
@@ -82,7 +81,12 @@ pub struct PairFit {
 impl PairFit {
     /// A fit that keeps every correspondence, with its Sampson RMS (px) computed here.
     pub fn from_fundamental(f: Mat3, xi: &[Vec2], xj: &[Vec2]) -> Self {
-        let rms_px = (sampson_sum(&f, xi, xj) / xi.len().max(1) as f64).sqrt();
+        let sum: f64 = xi
+            .iter()
+            .zip(xj)
+            .map(|(a, b)| sampson_fundamental_sq(&f, a, b))
+            .sum();
+        let rms_px = (sum / xi.len().max(1) as f64).sqrt();
         PairFit {
             f,
             inliers: None,
@@ -96,50 +100,6 @@ impl PairFit {
             .as_ref()
             .map_or(n, |m| m.iter().filter(|b| **b).count())
     }
-}
-
-/// `Σ_k` of [`sampson_fundamental_sq`](crate::estimate::residuals::sampson_fundamental_sq)
-/// over the correspondences, in one pass with the entries of `F` held in registers and four
-/// partial sums in a fixed order (compiled for AVX2 and FMA too; the same operations either
-/// way).
-#[multiversion(targets("x86_64+avx2+fma"))]
-fn sampson_sum(f: &Mat3, xi: &[Vec2], xj: &[Vec2]) -> f64 {
-    let g: [f64; 9] = std::array::from_fn(|k| f[(k / 3, k % 3)]);
-    let term = |a: &Vec2, b: &Vec2| {
-        // l_j = F (a, 1), l_i = Fᵀ (b, 1), r = (b, 1)ᵀ F (a, 1).
-        let lj = [
-            g[0] * a.x + g[1] * a.y + g[2],
-            g[3] * a.x + g[4] * a.y + g[5],
-            g[6] * a.x + g[7] * a.y + g[8],
-        ];
-        let li = [
-            g[0] * b.x + g[3] * b.y + g[6],
-            g[1] * b.x + g[4] * b.y + g[7],
-        ];
-        let r = b.x * lj[0] + b.y * lj[1] + lj[2];
-        let d = lj[0] * lj[0] + lj[1] * lj[1] + li[0] * li[0] + li[1] * li[1];
-        let r2 = r * r;
-        // Selects rather than branches (the lanes below vectorize).
-        let zero_or_inf = if r2 == 0.0 { 0.0 } else { f64::INFINITY };
-        if d > 0.0 {
-            r2 / d
-        } else {
-            zero_or_inf
-        }
-    };
-    // Correspondence k goes to partial sum k mod 4, four at a time.
-    let mut acc = [0.0; 4];
-    let (qi, qj) = (xi.chunks_exact(4), xj.chunks_exact(4));
-    let (ti, tj) = (qi.remainder(), qj.remainder());
-    for (a, b) in qi.zip(qj) {
-        for (l, s) in acc.iter_mut().enumerate() {
-            *s += term(&a[l], &b[l]);
-        }
-    }
-    for (l, (a, b)) in ti.iter().zip(tj).enumerate() {
-        acc[l] += term(a, b);
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
 /// A way of estimating a pair's fundamental matrix `F_ji` (`x_jᵀ F x_i = 0`) from pixel
@@ -159,13 +119,6 @@ pub trait PairFundamental: Sync {
     fn fit(&self, xi: &[Vec2], xj: &[Vec2]) -> Result<PairFit> {
         let f = self.fundamental(xi, xj)?;
         Ok(PairFit::from_fundamental(f, xi, xj))
-    }
-
-    /// The built-in estimator this is, if any (`None` by default). For the 8-point algorithm
-    /// [`try_estimate_links`] then standardizes each image once for all its pairs instead of
-    /// once per pair (the same fit, to rounding).
-    fn builtin(&self) -> Option<PairEstimator> {
-        None
     }
 }
 
@@ -215,10 +168,6 @@ impl PairFundamental for PairEstimation {
             rms_px: est.info.rms_px,
         })
     }
-
-    fn builtin(&self) -> Option<PairEstimator> {
-        Some(self.estimator)
-    }
 }
 
 impl PairFundamental for PairEstimator {
@@ -232,10 +181,6 @@ impl PairFundamental for PairEstimator {
             options: EstimateOptions::default(),
         }
         .fit(xi, xj)
-    }
-
-    fn builtin(&self) -> Option<PairEstimator> {
-        Some(*self)
     }
 }
 
@@ -257,24 +202,6 @@ pub fn fundamental_to_standardized(
     child: &ImageTransform,
 ) -> Mat3 {
     child.t_inv.transpose() * f * parent.t_inv
-}
-
-/// The standardized homogeneous points `x'_ip = T_i (u, v, 1)ᵀ` of every view (third
-/// coordinate 1, since each `T_i` is a similarity): the points the depths of this module
-/// refer to, `λ_ip x'_ip = T_i P_i X_p`.
-pub fn standardized_points(pixels: &[Vec<Vec2>], transforms: &[ImageTransform]) -> Vec<Vec<Vec3>> {
-    pixels
-        .par_iter()
-        .zip(transforms)
-        .map(|(view, t)| standardized_view(view, t))
-        .collect()
-}
-
-/// One view of [`standardized_points`]: `T (u, v, 1)ᵀ` for each pixel `(u, v)` of `view`.
-pub(crate) fn standardized_view(view: &[Vec2], t: &ImageTransform) -> Vec<Vec3> {
-    view.iter()
-        .map(|p| t.apply(&Vec3::new(p.x, p.y, 1.0)))
-        .collect()
 }
 
 /// Checks the views (at least 2, the same number `n ≥ 8` of finite points each) and their
@@ -434,171 +361,23 @@ pub fn try_estimate_links(
     estimator: &dyn PairFundamental,
 ) -> Result<Vec<Result<EstimatedLink>>> {
     check_views(pixels, transforms)?;
-    estimate_checked_links(pixels, transforms, pairs, estimator, PairNeeds::default())
+    estimate_checked_links(pixels, transforms, pairs, estimator)
 }
 
-/// What a caller of the pair estimation needs and knows, for the 8-point path.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) struct PairNeeds {
-    /// Measure each fit's Sampson RMS ([`PairFit::rms_px`]); NaN otherwise.
-    pub residuals: bool,
-    /// `transforms[i]` is Hartley's standardization of `pixels[i]` (the 8-point's own frame),
-    /// so the fits use it instead of computing it again.
-    pub hartley_frames: bool,
-}
-
-impl Default for PairNeeds {
-    /// Residuals measured; frames not known to be Hartley's.
-    fn default() -> Self {
-        PairNeeds {
-            residuals: true,
-            hartley_frames: false,
-        }
-    }
-}
-
-/// [`try_estimate_links`] for views that passed [`check_views`], the 8-point fits as `needs`
-/// says.
+/// [`try_estimate_links`] for views that passed [`check_views`].
 pub(crate) fn estimate_checked_links(
     pixels: &[Vec<Vec2>],
     transforms: &[ImageTransform],
     pairs: &[(usize, usize)],
     estimator: &dyn PairFundamental,
-    needs: PairNeeds,
 ) -> Result<Vec<Result<EstimatedLink>>> {
-    let m = pixels.len();
-    check_pairs(pairs, m)?;
-    if estimator.builtin() == Some(PairEstimator::EightPoint) {
-        return Ok(eight_point_links(pixels, transforms, pairs, m, needs));
-    }
+    check_pairs(pairs, pixels.len())?;
     Ok(pairs
         .par_iter()
         .map(|&(i, j)| {
             estimate_one(pixels, transforms, (i, j), estimator).map_err(|e| in_pair(e, i, j))
         })
         .collect())
-}
-
-/// The tables of the views of the last pair or two a task fitted, and spare buffers: in a
-/// chain consecutive pairs share a view (`(i−1, i)` then `(i, i+1)`, or the key view of
-/// every pair), whose table is then made once per task, not once per pair. A table depends
-/// on its view alone, so which task made it never changes a fit.
-#[derive(Default)]
-struct RecentTables {
-    tables: Vec<(usize, ViewMoments)>,
-    spare: Vec<Vec<f64>>,
-}
-
-impl RecentTables {
-    /// Tables kept between pairs.
-    const KEPT: usize = 2;
-
-    /// View `v`'s table: the kept one, or a new one of `points` in `frame`.
-    fn take_or_make(&mut self, v: usize, points: &[Vec2], frame: ImageTransform) -> ViewMoments {
-        match self.tables.iter().position(|(w, _)| *w == v) {
-            Some(k) => self.tables.remove(k).1,
-            None => ViewMoments::in_frame(points, frame, self.spare.pop().unwrap_or_default()),
-        }
-    }
-
-    /// Keep view `v`'s table, dropping the oldest beyond [`RecentTables::KEPT`] to the spares.
-    fn keep(&mut self, v: usize, table: ViewMoments) {
-        self.tables.push((v, table));
-        if self.tables.len() > Self::KEPT {
-            let (_, old) = self.tables.remove(0);
-            self.spare.push(old.into_buffer());
-        }
-    }
-}
-
-/// [`try_estimate_links`] for the 8-point algorithm: each view in a pair is standardized once,
-/// then every pair is fitted from the tables of its two views ([`ViewMoments`]: made within
-/// each task for a chain, shared by consecutive pairs ([`RecentTables`]), and once per view
-/// when there are more pairs than views) (checked
-/// input: `m` views of the same `n ≥ 8` finite points, pairs of different views below `m`);
-/// the Sampson RMS of each fit is measured only with `needs.residuals` (NaN otherwise), and
-/// with `needs.hartley_frames` the given transforms are the tables' frames.
-fn eight_point_links(
-    pixels: &[Vec<Vec2>],
-    transforms: &[ImageTransform],
-    pairs: &[(usize, usize)],
-    m: usize,
-    needs: PairNeeds,
-) -> Vec<Result<EstimatedLink>> {
-    let mut used = vec![false; m];
-    for &(i, j) in pairs {
-        used[i] = true;
-        used[j] = true;
-    }
-    // Each view's frame once: the given one, or Hartley's of its points.
-    let frames: Vec<Option<ImageTransform>> = used
-        .par_iter()
-        .zip(pixels)
-        .zip(transforms)
-        .map(|((&u, x), t)| {
-            u.then(|| match needs.hartley_frames {
-                true => Some(*t),
-                false => hartley_of(x).ok(),
-            })
-            .flatten()
-        })
-        .collect();
-    // A view without a frame could not be standardized: its error is made again (it is
-    // deterministic) for each pair that needs it.
-    let frame = |v: usize| -> Result<ImageTransform> {
-        match frames[v] {
-            Some(t) => Ok(t),
-            None => hartley_of(&pixels[v]).and_then(|_| {
-                Err(MvgError::degenerate(
-                    format!("view {v} could not be standardized"),
-                    "check its points",
-                ))
-            }),
-        }
-    };
-    // With few pairs per view (a chain: each view in at most about two) each task tabulates
-    // its pairs' views in buffers it reuses, since the tables of all views at once
-    // (5 n values each) would be megabytes written and read back from memory; with many (a
-    // tree's candidate pairs) each view is tabulated once.
-    let used_views = used.iter().filter(|u| **u).count();
-    let shared: Option<Vec<Option<ViewMoments>>> = (pairs.len() > used_views).then(|| {
-        frames
-            .par_iter()
-            .zip(pixels)
-            .map(|(t, x)| t.map(|t| ViewMoments::in_frame(x, t, Vec::new())))
-            .collect()
-    });
-    pairs
-        .par_iter()
-        .map_init(RecentTables::default, |recent, &(i, j)| {
-            let (xi, xj) = (&pixels[i], &pixels[j]);
-            let (ti, tj) = (frame(i)?, frame(j)?);
-            let f = match shared.as_ref().map(|t| (&t[i], &t[j])) {
-                Some((Some(mi), Some(mj))) => fundamental_8point_tabulated(xi, xj, mi, mj),
-                _ => {
-                    let mi = recent.take_or_make(i, xi, ti);
-                    let mj = recent.take_or_make(j, xj, tj);
-                    let f = fundamental_8point_tabulated(xi, xj, &mi, &mj);
-                    recent.keep(i, mi);
-                    recent.keep(j, mj);
-                    f
-                }
-            };
-            let f = f?;
-            let fit = if needs.residuals {
-                PairFit::from_fundamental(f, xi, xj)
-            } else {
-                PairFit {
-                    f,
-                    inliers: None,
-                    rms_px: f64::NAN,
-                }
-            };
-            link_of_fit(fit, pixels, transforms, (i, j))
-        })
-        .zip(pairs)
-        .map(|(r, &(i, j))| r.map_err(|e| in_pair(e, i, j)))
-        .collect()
 }
 
 /// [`try_estimate_links`], failing with the error of the first pair (in the order of `pairs`)
@@ -618,40 +397,12 @@ pub fn estimate_links(
 pub(crate) mod tests {
     use super::*;
     use crate::factorize::depths::right_null_vector;
-    use crate::geom::{Mat34, Vec4};
+    use crate::geom::{Mat34, Vec3, Vec4};
     use crate::standardize::hartley_of;
     use crate::tensor::{epipole, fundamental_from_cameras};
     use nalgebra::DMatrix;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
-
-    #[test]
-    fn sampson_sum_is_the_sum_of_sampson_errors() {
-        use crate::estimate::residuals::sampson_fundamental_sq;
-        let mut rng = ChaCha8Rng::seed_from_u64(5);
-        let f = Mat3::from_fn(|_, _| rng.random_range(-1.0..1.0));
-        for n in [1usize, 7, 8, 2001] {
-            let pts = |rng: &mut ChaCha8Rng| -> Vec<Vec2> {
-                (0..n)
-                    .map(|_| Vec2::new(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0)))
-                    .collect()
-            };
-            let (xi, xj) = (pts(&mut rng), pts(&mut rng));
-            let plain: f64 = xi
-                .iter()
-                .zip(&xj)
-                .map(|(a, b)| sampson_fundamental_sq(&f, a, b))
-                .sum();
-            let fast = sampson_sum(&f, &xi, &xj);
-            assert!(
-                (fast - plain).abs() <= 1e-12 * plain.abs(),
-                "{n}: {fast} vs {plain}"
-            );
-        }
-        // A correspondence at both epipoles with a nonzero residual is infinitely far.
-        let g = Mat3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0);
-        assert!(sampson_sum(&g, &[Vec2::new(1.0, 2.0)], &[Vec2::new(3.0, 4.0)]).is_infinite());
-    }
 
     /// A scene for the depth tests: true cameras and points, pixels `[view][point]`.
     pub(crate) struct TestScene {
@@ -806,39 +557,12 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn known_hartley_frames_and_skipped_residuals_change_no_link() {
-        let (_, px) = scene(5, 30, 4);
-        let ts = hartley_all(&px);
-        let pairs = [(0, 1), (1, 2), (3, 2), (3, 4)];
-        let plain = estimate_checked_links(
-            &px,
-            &ts,
-            &pairs,
-            &PairEstimator::EightPoint,
-            PairNeeds::default(),
-        )
-        .unwrap();
-        let lean = PairNeeds {
-            residuals: false,
-            hartley_frames: true,
-        };
-        let fast =
-            estimate_checked_links(&px, &ts, &pairs, &PairEstimator::EightPoint, lean).unwrap();
-        for (a, b) in plain.iter().zip(&fast) {
-            let (a, b) = (a.as_ref().unwrap(), b.as_ref().unwrap());
-            assert_eq!(a.link, b.link);
-            assert_eq!(a.fit.f, b.fit.f);
-            assert!(a.fit.rms_px.is_finite() && b.fit.rms_px.is_nan());
-        }
-    }
-
-    #[test]
     fn standardized_fundamental_is_the_one_of_the_standardized_cameras() {
         let (cams, px) = scene(4, 20, 1);
         let ts = hartley_all(&px);
         let pairs = [(0, 1), (2, 1), (3, 0)];
         let links = estimate_links(&px, &ts, &pairs, &PairEstimator::EightPoint).unwrap();
-        let x = standardized_points(&px, &ts);
+        let x = crate::standardize::homogeneous_in_frames(&px, &ts);
         for (l, &(i, j)) in links.iter().zip(&pairs) {
             assert_eq!((l.link.parent, l.link.child), (i, j));
             let (pi, pj) = (ts[i].t * cams[i], ts[j].t * cams[j]);

@@ -19,21 +19,18 @@
 
 use super::balance::{BalanceOptions, Balancing};
 use super::depths::ChainPolicy;
-use super::iterate::{iterate_factorization_from, IterateOptions, StopReason};
+use super::iterate::{iterate_checked, IterateOptions, StopReason};
 use super::joint::{recover_checked_depths, DepthOptions};
-use super::observations::complete_point_count;
-use super::observations::{at_infinity_error, first_at_infinity};
-use super::pairs::{standardized_view, PairEstimation, PairEstimator};
+use super::observations::{check_at_infinity, complete_point_count};
+use super::pairs::{PairEstimation, PairEstimator};
 use super::rank4::Rank4Method;
 use super::tree::TreeOptions;
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat34, Vec2, Vec3, Vec4};
-use crate::linalg::count_where;
 use crate::reconstruction::{Frame, Reconstruction, ViewCamera};
-use crate::standardize::{transform_of, unit_norm, ImageTransform, Standardization};
+use crate::standardize::{standardize_views, Standardization, StandardizedViews};
 use crate::tracks::Tracks;
 use nalgebra::DMatrix;
-use rayon::prelude::*;
 use std::collections::BTreeMap;
 
 /// Where the projective depths start.
@@ -305,69 +302,26 @@ pub fn factorize_tracks(tracks: &Tracks, opts: &FactorizeOptions) -> Result<Fact
 /// (degenerate). Weak results (σ4/σ5 below [`RANK_GAP_WARNING`], transfers at an epipole,
 /// negative depths) are flagged in `info.warnings`.
 ///
-/// Threads: the call runs on rayon's global pool. Called from outside any pool, with two or
-/// more workers, it keeps a second worker busy until it returns (running the passes' work and
-/// spinning in between, with a yield to the operating system every so often), so that its
-/// passes do not wait for a sleeping worker (one such helper runs in the process at a time;
-/// see `pool::run_with_helper`); called from a worker of any pool (a batch in parallel, or
-/// inside `ThreadPool::install`) it runs in place, without one. The result does not depend
-/// on the number of threads.
+/// Threads: the passes run on rayon's current pool; the result does not depend on the number
+/// of threads.
 pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorization> {
-    // One hand-over to the worker pool for the whole call (in place when called from it). Its
-    // dozen parallel passes then split their work on a worker's own queue; from outside the
-    // pool each pass would be injected and waited for, two thread switches apiece. A second
-    // worker is kept awake meanwhile, so that the passes do not wait for it to wake.
-    crate::pool::run_with_helper(|| factorize_in_pool(x, opts))
-}
-
-/// [`factorize`], on a thread of the pool.
-fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorization> {
     let m = x.len();
-    let n = x.first().map_or(0, |v| v.len());
     check_shape(x, opts)?;
-    let unit = opts.standardization == Standardization::TriggsUnitBox;
-    // In parallel over the views, in one pass: each view's points are checked, its transform
-    // found and its points standardized (T x, as the depth chain uses them) and, while they
-    // are in the cache, looked through for the first at infinity (for the factorization,
-    // which would otherwise read them again; the test is unchanged by the rescaling of
-    // Triggs' scheme). A point that is not finite is reported first, then bad options, then a
-    // view that cannot be standardized, each the first in view order, then the first
-    // standardized point at infinity in point-major order.
-    type View = (ImageTransform, (Vec<Vec3>, Option<usize>));
-    let views: Vec<Result<Result<View>>> = x
-        .par_iter()
-        .enumerate()
-        .map(|(i, xi)| {
-            finite_view(i, xi)?;
-            Ok(transform_of(opts.standardization, xi).map(|t| {
-                let v = standardized_view(xi, &t);
-                let bad = first_at_infinity(&v, &t);
-                (t, (v, bad))
-            }))
-        })
-        .collect();
-    let views = views.into_iter().collect::<Result<Vec<_>>>()?;
+    let n = x[0].len();
+    // `T x`, or `T x / ‖T x‖` for Triggs' scheme, which the iteration factorizes; the depth
+    // chain uses `T x` (third coordinate 1).
+    let StandardizedViews { x: xs, transforms } = standardize_views(x, opts.standardization)?;
     check_options(opts)?;
-    let views = views.into_iter().collect::<Result<Vec<View>>>()?;
-    let (transforms, (plain, bad)): (Vec<_>, (Vec<_>, Vec<_>)) = views.into_iter().unzip();
-    let bad = bad
-        .iter()
-        .enumerate()
-        .filter_map(|(i, p)| p.map(|p| (p, i)))
-        .min();
-    if let Some((p, i)) = bad {
-        return Err(at_infinity_error(p, i));
-    }
-    // Triggs' scheme works with T x / ‖T x‖.
-    let xs: Vec<Vec<Vec3>> = if unit {
-        plain
-            .iter()
-            .map(|v| v.iter().map(unit_norm).collect())
+    let unit = opts.standardization == Standardization::TriggsUnitBox;
+    let plain: Vec<Vec<Vec3>> = if unit {
+        xs.iter()
+            .map(|v| v.iter().map(|y| y / y.z).collect())
             .collect()
     } else {
         Vec::new()
     };
-    let xs = if unit { &xs } else { &plain };
+    let plain = if unit { &plain } else { &xs };
+    check_at_infinity(plain, Some(&transforms))?;
 
     let mut warnings = Vec::new();
     let (mut tree_height, mut joint_links) = (None, 0);
@@ -379,14 +333,9 @@ fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factori
                 policy: opts.chain,
                 tree: opts.tree,
                 joint: opts.joint,
-                // Only the links and the depths are read here.
-                skip_pair_residuals: true,
                 ..DepthOptions::default()
             };
-            // The views have been checked, and `transforms` are well formed.
-            // Hartley's frames are the 8-point's own: the fits reuse them.
-            let hartley = opts.standardization == Standardization::Hartley;
-            let rec = recover_checked_depths(x, &plain, &transforms, hartley, &depth_opts, &est)?;
+            let rec = recover_checked_depths(x, plain, &transforms, &depth_opts, &est)?;
             let mut d = rec.chain.depths;
             if unit {
                 // λ T x = (λ ‖T x‖) (T x / ‖T x‖).
@@ -419,7 +368,7 @@ fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factori
         tolerance: opts.tolerance,
         ..IterateOptions::default()
     };
-    let it = iterate_factorization_from(xs, depths, Some(&transforms), true, &iter_opts)?;
+    let it = iterate_checked(&xs, depths, Some(&transforms), &iter_opts)?;
     warnings.extend(it.warnings.iter().cloned());
     let best = it
         .history
@@ -435,8 +384,7 @@ fn factorize_in_pool(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factori
         it.reprojection.rms / std::f64::consts::SQRT_2,
         it.reprojection.rms,
     );
-    // Down the contiguous storage, branch-free.
-    let negative = count_where(depths.as_slice(), |d| *d < 0.0);
+    let negative = depths.iter().filter(|d| **d < 0.0).count();
     let rank_gap = it.rank_gap;
     if rank_gap < RANK_GAP_WARNING {
         warnings.push(format!(
@@ -535,92 +483,30 @@ fn check_options(opts: &FactorizeOptions) -> Result<()> {
     Ok(())
 }
 
-/// Errors (invalid input): a point of view `i` that is not finite, naming the first.
-fn finite_view(i: usize, v: &[Vec2]) -> Result<()> {
-    // A branch-free pass first; the bad point is looked for only then.
-    let finite = count_where(v, |p| !(p.x.is_finite() & p.y.is_finite())) == 0;
-    match (!finite)
-        .then(|| v.iter().position(|p| !(p.x.is_finite() && p.y.is_finite())))
-        .flatten()
-    {
-        Some(p) => Err(MvgError::argument(
-            "x",
-            format!("point {p} of view {i} is not finite"),
-        )),
-        None => Ok(()),
-    }
-}
-
 /// Unit norms and the sign convention of the module documentation: each point, then each
 /// camera, takes the sign that gives most of its depths `(P_i)_3 · X_p` positive. Returns the
 /// cameras, the points and their depths (`m × n`).
-///
-/// One parallel pass over fixed blocks of points normalizes and orients each point, writes
-/// its depths and counts, per camera, the positive ones (integer counts, so the order of the
-/// blocks is immaterial); when cameras then flip, a second pass down the columns negates
-/// their depths.
 fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>, DMatrix<f64>) {
     for p in cams.iter_mut() {
         *p /= p.norm();
     }
-    let (m, n) = (cams.len(), pts.len());
-    // The cameras' third rows entry by entry (`third[k][i] = P_i[2, k]`), so that a point's
-    // depths are four products down contiguous runs (they vectorize across the cameras).
-    let third: [Vec<f64>; 4] = std::array::from_fn(|k| cams.iter().map(|p| p[(2, k)]).collect());
-    let mut depths = vec![0.0; m * n];
-    let positive = depths
-        .par_chunks_mut(m * POINT_BLOCK)
-        .zip(pts.par_chunks_mut(POINT_BLOCK))
-        .map(|(out, block)| {
-            let mut positive = vec![0usize; m];
-            for (col, x) in out.chunks_exact_mut(m).zip(block) {
-                *x /= x.norm();
-                let [t0, t1, t2, t3] = &third;
-                for ((((d, a), b), c), e) in col.iter_mut().zip(t0).zip(t1).zip(t2).zip(t3) {
-                    // In the order of nalgebra's `dot`, so the depths are `(P_i)_3 · X_p` as
-                    // it gives them.
-                    *d = (a * x.x + c * x.z) + (b * x.y + e * x.w);
-                }
-                if 2 * col.iter().map(|d| usize::from(*d > 0.0)).sum::<usize>() < m {
-                    *x = -*x;
-                    col.iter_mut().for_each(|d| *d = -*d);
-                }
-                // Contiguous per point; the camera's row would be strided.
-                for (c, d) in positive.iter_mut().zip(col.iter()) {
-                    *c += usize::from(*d > 0.0);
-                }
-            }
-            positive
-        })
-        .reduce(
-            || vec![0usize; m],
-            |mut a, b| {
-                a.iter_mut().zip(&b).for_each(|(a, b)| *a += b);
-                a
-            },
-        );
-    // The cameras that flip negate their depths, column by column (a row is strided); by
-    // negation, so that every value, a NaN too, keeps its bits but the sign.
-    let flips: Vec<bool> = positive.iter().map(|&k| 2 * k < n).collect();
-    if flips.contains(&true) {
-        depths.par_chunks_mut(m * POINT_BLOCK).for_each(|block| {
-            for col in block.chunks_exact_mut(m) {
-                col.iter_mut()
-                    .zip(&flips)
-                    .for_each(|(d, &f)| *d = if f { -*d } else { *d });
-            }
-        });
-        for (p, &f) in cams.iter_mut().zip(&flips) {
-            if f {
-                *p = -*p;
-            }
+    let depth = |p: &Mat34, x: &Vec4| p.row(2).transpose().dot(x);
+    for x in pts.iter_mut() {
+        *x /= x.norm();
+        let positive = cams.iter().filter(|p| depth(p, x) > 0.0).count();
+        if 2 * positive < cams.len() {
+            *x = -*x;
         }
     }
-    (cams, pts, DMatrix::from_vec(m, n, depths))
+    for p in cams.iter_mut() {
+        let positive = pts.iter().filter(|x| depth(p, x) > 0.0).count();
+        if 2 * positive < pts.len() {
+            *p = -*p;
+        }
+    }
+    let depths = DMatrix::from_fn(cams.len(), pts.len(), |i, j| depth(&cams[i], &pts[j]));
+    (cams, pts, depths)
 }
-
-/// Points per block of the parallel pass over the observations.
-const POINT_BLOCK: usize = 256;
 
 #[cfg(test)]
 mod tests {
@@ -858,7 +744,7 @@ mod tests {
         let (a, b) = (run(1), run(2));
         assert_eq!(a.cameras, b.cameras);
         assert_eq!(a.points, b.points);
-        // From outside any pool: the global pool, with a helper when it has two workers.
+        // From outside any pool: the global pool.
         let c = factorize_tracks(&s.tracks, &FactorizeOptions::default()).unwrap();
         assert_eq!(a.cameras, c.cameras);
         assert_eq!(a.points, c.points);

@@ -56,14 +56,13 @@
 
 use super::depths::{chain_links, homogeneous_sine, right_null_vector, ChainPolicy, DepthLink};
 use super::pairs::{
-    check_views, estimate_checked_links, standardized_points, try_estimate_links, EstimatedLink,
-    PairFundamental, PairNeeds,
+    check_views, estimate_checked_links, try_estimate_links, EstimatedLink, PairFundamental,
 };
 use crate::error::{MvgError, Result};
 use crate::estimate::homography::homography_dlt;
 use crate::estimate::residuals::{sampson_fundamental_sq, sampson_homography_sq};
 use crate::geom::{Vec2, Vec3};
-use crate::standardize::ImageTransform;
+use crate::standardize::{homogeneous_in_frames, ImageTransform};
 use rayon::prelude::*;
 use std::collections::{BTreeMap, VecDeque};
 
@@ -150,7 +149,7 @@ pub struct PairQuality {
     /// Kept correspondences over all of them (1 for non-robust estimators).
     pub inlier_fraction: f64,
     /// The fit's Sampson RMS over the kept correspondences (px); NaN when the pair failed or
-    /// was not measured ([`DepthOptions::skip_pair_residuals`](super::joint::DepthOptions::skip_pair_residuals)).
+    /// was not measured.
     pub rms_px: f64,
     /// Whether the chosen tree (or chain) uses this pair.
     pub in_tree: bool,
@@ -331,7 +330,7 @@ pub fn assess_pairs(
     estimator: &dyn PairFundamental,
 ) -> Result<Vec<AssessedPair>> {
     let estimated = try_estimate_links(pixels, transforms, pairs, estimator)?;
-    let x = standardized_points(pixels, transforms);
+    let x = homogeneous_in_frames(pixels, transforms);
     Ok(estimated
         .into_par_iter()
         .zip(pairs.par_iter())
@@ -623,7 +622,7 @@ pub fn pairs_for_policy(
 ///
 /// `pixels[i][p]`: point `p` in view `i` (complete tracks, pixels); `transforms[i]`: view
 /// `i`'s standardization `T_i`; the links are in the standardized frames, for the points
-/// [`super::pairs::standardized_points`]. Serial and parallel chains fail on the first pair
+/// [`crate::standardize::homogeneous_in_frames`]. Serial and parallel chains fail on the first pair
 /// that cannot be estimated (naming it); the spanning tree leaves such pairs out and fails
 /// only when the rest do not connect the views.
 pub fn plan_links(
@@ -634,14 +633,7 @@ pub fn plan_links(
     estimator: &dyn PairFundamental,
 ) -> Result<LinkPlan> {
     check_views(pixels, transforms)?;
-    plan_checked_links(
-        pixels,
-        transforms,
-        policy,
-        opts,
-        estimator,
-        PairNeeds::default(),
-    )
+    plan_checked_links(pixels, transforms, policy, opts, estimator)
 }
 
 /// [`plan_links`] for views that passed [`check_views`].
@@ -651,7 +643,6 @@ pub(crate) fn plan_checked_links(
     policy: ChainPolicy,
     opts: &TreeOptions,
     estimator: &dyn PairFundamental,
-    needs: PairNeeds,
 ) -> Result<LinkPlan> {
     let m = pixels.len();
     let pairs = pairs_for_policy(m, policy, opts)?;
@@ -660,7 +651,7 @@ pub(crate) fn plan_checked_links(
     } else {
         // A fixed chain needs no quality: estimate only (the quality measures sort the
         // points of each pair and fit a homography, several times the cost of the F).
-        estimate_checked_links(pixels, transforms, &pairs, estimator, needs)?
+        estimate_checked_links(pixels, transforms, &pairs, estimator)?
             .into_iter()
             .zip(&pairs)
             .map(|(r, &(i, j))| match r {
@@ -754,7 +745,7 @@ mod tests {
     fn every_policy_recovers_exact_depths() {
         let s = random_scene(7, 30, 11);
         let ts = s.transforms();
-        let x = standardized_points(&s.pixels, &ts);
+        let x = homogeneous_in_frames(&s.pixels, &ts);
         let truth = s.true_depths();
         for policy in [
             ChainPolicy::Serial,
@@ -856,7 +847,7 @@ mod tests {
         assert!(good.quality.baseline > 0.99, "{:?}", good.quality);
         // A serial chain through the duplicate (… 9 → 10 is fine, but put 10 next to 3) is the
         // case the tree avoids; the tree's depths are accurate for every view, 10 included.
-        let x = standardized_points(&s.pixels, &ts);
+        let x = homogeneous_in_frames(&s.pixels, &ts);
         let chain = chain_depths(&x, plan.root, &plan.links).unwrap();
         let (err, flips) =
             crate::factorize::pairs::tests::log_depth_error(&chain.depths, &s.true_depths());

@@ -20,7 +20,7 @@
 //! in [`LineFactorization::warnings`].
 
 use super::depths::DepthLink;
-use super::iterate::{depth_flags, measurement_matrix, DegeneracyGuard};
+use super::iterate::{depth_flags, DegeneracyGuard};
 use super::joint::{recover_depths, DepthOptions};
 use super::lines::{
     cameras_from_stack, corrected_via_points, join_points_and_lines, lines_from_structure,
@@ -28,13 +28,14 @@ use super::lines::{
     LineTransferOptions,
 };
 use super::observations::depth_shares;
-use super::pairs::{standardized_points, PairEstimation};
+use super::pairs::PairEstimation;
 use super::projective::{DepthStart, FactorizeOptions};
 use super::rank4::rank4_factorize;
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat34, Vec2, Vec3, Vec4};
 use crate::io::lines::line_through;
-use crate::standardize::{transform_of, ImageTransform, Standardization};
+use crate::linalg::to_faer;
+use crate::standardize::{standardize_views, Standardization, StandardizedViews};
 use nalgebra::DMatrix;
 
 /// A joint point and line reconstruction (pixels, projective frame).
@@ -127,11 +128,7 @@ pub fn factorize_with_lines(
         Standardization::None => Standardization::None,
         _ => Standardization::Hartley,
     };
-    let transforms: Vec<ImageTransform> = points
-        .iter()
-        .map(|v| transform_of(scheme, v))
-        .collect::<Result<_>>()?;
-    let xs = standardized_points(points, &transforms);
+    let StandardizedViews { x: xs, transforms } = standardize_views(points, scheme)?;
     // Standardized image lines and the ends of each segment.
     let mut image_lines = vec![Vec::with_capacity(nl); m];
     let mut ends = vec![Vec::with_capacity(nl); m];
@@ -177,7 +174,9 @@ pub fn factorize_with_lines(
         .into_iter()
         .map(|l| (l, transfer.conditioning[l]))
         .collect();
-    let mut wp = measurement_matrix(&xs, &rec.chain.depths);
+    let point_block =
+        |d: &DMatrix<f64>| DMatrix::from_fn(3 * m, n, |r, p| d[(r / 3, p)] * xs[r / 3][p][r % 3]);
+    let mut wp = point_block(&rec.chain.depths);
     let mut wl = transfer.via_points.clone();
     let mut factorizations = 0;
     let mut warnings = Vec::new();
@@ -186,12 +185,16 @@ pub fn factorize_with_lines(
     let mut kept: Option<(super::rank4::Rank4, DMatrix<f64>)> = None;
     let f = loop {
         let joint = join_points_and_lines(&wp, &wl, Some(&opts.balance))?;
-        let f = rank4_factorize(&joint.w, opts.rank4)?;
+        let f = rank4_factorize(to_faer(&joint.w).as_ref(), opts.rank4)?;
         // λ'_ip = x_ipᵀ (P_i X_p) / ‖x_ip‖², the component of the reprojection along the ray.
-        let reproj = &f.p * f.x.columns(0, n);
+        let reproj = crate::linalg::product(f.p.as_ref(), f.x.subcols(0, n));
         let depths = DMatrix::from_fn(m, n, |i, p| {
             let x = xs[i][p];
-            let y: Vec3 = reproj.fixed_view::<3, 1>(3 * i, p).into();
+            let y = Vec3::new(
+                reproj[(3 * i, p)],
+                reproj[(3 * i + 1, p)],
+                reproj[(3 * i + 2, p)],
+            );
             x.dot(&y) / x.norm_squared()
         });
         if let Some((previous, before)) = kept.take() {
@@ -209,12 +212,17 @@ pub fn factorize_with_lines(
         if factorizations > opts.iterations {
             break f;
         }
-        wp = DMatrix::from_fn(3 * m, n, |r, p| depths[(r / 3, p)] * xs[r / 3][p][r % 3]);
-        let via_cols = f.x.columns(n, 2 * nl).into_owned();
-        wl = corrected_via_points(&f.p, &via_cols, &image_lines, LineCorrection::Homogeneous)?;
+        wp = point_block(&depths);
+        let via_cols = f.x.subcols(n, 2 * nl);
+        wl = corrected_via_points(
+            f.p.as_ref(),
+            via_cols,
+            &image_lines,
+            LineCorrection::Homogeneous,
+        )?;
         kept = Some((f, depths));
     };
-    let cams_std = cameras_from_stack(&f.p)?;
+    let cams_std = cameras_from_stack(f.p.as_ref())?;
     let cameras: Vec<Mat34> = cams_std
         .iter()
         .zip(&transforms)
@@ -225,11 +233,11 @@ pub fn factorize_with_lines(
         .collect();
     let pts: Vec<Vec4> = (0..n)
         .map(|p| {
-            let v = f.x.fixed_view::<4, 1>(0, p).into_owned();
+            let v = Vec4::from_fn(|r, _| f.x[(r, p)]);
             v / v.norm()
         })
         .collect();
-    let lines = lines_from_structure(&f.x, n, nl)?;
+    let lines = lines_from_structure(f.x.as_ref(), n, nl)?;
     let (mut perr, mut lerr) = (0.0, 0.0);
     for (i, p) in cameras.iter().enumerate() {
         for (k, x) in pts.iter().enumerate() {

@@ -19,6 +19,21 @@ pub fn from_faer(a: faer::MatRef<'_, f64>) -> DMatrix<f64> {
     DMatrix::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)])
 }
 
+/// `A B` with faer's sequential kernel, so that the result does not depend on the number of
+/// threads (faer's operators use its global parallelism).
+pub fn product(a: faer::MatRef<'_, f64>, b: faer::MatRef<'_, f64>) -> faer::Mat<f64> {
+    let mut out = faer::Mat::zeros(a.nrows(), b.ncols());
+    faer::linalg::matmul::matmul(
+        out.as_mut(),
+        faer::Accum::Replace,
+        a,
+        b,
+        1.0,
+        faer::Par::Seq,
+    );
+    out
+}
+
 /// The least-squares null vector of `A`: the unit right singular vector of the smallest
 /// singular value, with all singular values in decreasing order.
 ///
@@ -203,107 +218,6 @@ pub fn homogeneous_null_vector9_with_normal(
     Some(vt.row(order[N - 1]).transpose())
 }
 
-/// `Σ a_i b_i` with four partial sums in a fixed order (so that the loop vectorizes and the
-/// result does not depend on anything but the inputs).
-#[inline(always)]
-pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let tail: f64 = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
-    for (x, y) in ca.zip(cb) {
-        for l in 0..4 {
-            acc[l] += x[l] * y[l];
-        }
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
-
-/// [`dot`] of each of the `K` vectors `a[k]` with `b`, each bit for bit as `dot(a[k], b)`:
-/// the `K` chains of partial sums run side by side, so that they overlap instead of waiting
-/// on one another. Every `a[k]` must have `b`'s length.
-#[inline(always)]
-pub(crate) fn dots<const K: usize>(a: [&[f64]; K], b: &[f64]) -> [f64; K] {
-    let n = b.len();
-    debug_assert!(a.iter().all(|v| v.len() == n));
-    let a = a.map(|v| &v[..n]);
-    let full = n - n % 4;
-    let mut acc = [[0.0; 4]; K];
-    for (j, y) in b[..full].chunks_exact(4).enumerate() {
-        for (acc, v) in acc.iter_mut().zip(&a) {
-            let x = &v[4 * j..4 * j + 4];
-            for l in 0..4 {
-                acc[l] += x[l] * y[l];
-            }
-        }
-    }
-    std::array::from_fn(|k| {
-        let tail: f64 = a[k][full..]
-            .iter()
-            .zip(&b[full..])
-            .map(|(x, y)| x * y)
-            .sum();
-        (acc[k][0] + acc[k][1]) + (acc[k][2] + acc[k][3]) + tail
-    })
-}
-
-/// How many of `values` satisfy `pred`, counted branch-free in eight lanes, so that the pass
-/// vectorizes (a fold of booleans or an iterator's count does not).
-#[inline(always)]
-pub(crate) fn count_where<T>(values: &[T], pred: impl Fn(&T) -> bool) -> usize {
-    let hit = |v: &T| u64::from(pred(v));
-    let mut lanes = [0u64; 8];
-    let chunks = values.chunks_exact(8);
-    let tail: u64 = chunks.remainder().iter().map(hit).sum();
-    for c in chunks {
-        for (l, v) in lanes.iter_mut().zip(c) {
-            *l += hit(v);
-        }
-    }
-    (tail + lanes.iter().sum::<u64>()) as usize
-}
-
-/// `Σ a_i` with four partial sums in a fixed order, like [`dot`].
-#[inline(always)]
-pub(crate) fn sum(a: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
-    let chunks = a.chunks_exact(4);
-    let tail: f64 = chunks.remainder().iter().sum();
-    for x in chunks {
-        for l in 0..4 {
-            acc[l] += x[l];
-        }
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
-
-/// `‖a‖₂`: the root of [`sum_sq`] when that neither overflows nor underflows (entries of
-/// order one, the usual case), otherwise computed with the entries scaled by their largest
-/// magnitude.
-#[inline(always)]
-pub(crate) fn norm2(a: &[f64]) -> f64 {
-    let sq = sum_sq(a);
-    if sq.is_finite() && sq > f64::MIN_POSITIVE / f64::EPSILON {
-        return sq.sqrt();
-    }
-    let big = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    if big == 0.0 || !big.is_finite() {
-        return big;
-    }
-    let inv = 1.0 / big;
-    big * a.iter().map(|v| (v * inv) * (v * inv)).sum::<f64>().sqrt()
-}
-
-/// `Σ a_i²` ([`dot`] of `a` with itself).
-#[inline(always)]
-pub(crate) fn sum_sq(a: &[f64]) -> f64 {
-    dot(a, a)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -421,41 +335,5 @@ mod tests {
         let mut bad = system_with_null_vector(20, 8, &[1.0; 9]).0;
         bad[3][4] = f64::NAN;
         assert!(solve(&bad).is_none());
-    }
-
-    /// Side by side, each sum is `dot`'s bit for bit, for lengths with and without a tail.
-    #[test]
-    fn dots_are_dot_bit_for_bit() {
-        use rand::{RngExt, SeedableRng};
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        for n in [0usize, 1, 3, 4, 7, 50, 53] {
-            let mut v = || -> Vec<f64> { (0..n).map(|_| rng.random_range(-1e3..1e3)).collect() };
-            let (a, b, c, d, y) = (v(), v(), v(), v(), v());
-            let got = dots([&a, &b, &c, &d], &y);
-            let want = [dot(&a, &y), dot(&b, &y), dot(&c, &y), dot(&d, &y)];
-            assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "n = {n}");
-        }
-    }
-
-    /// The lane count is the plain count, for lengths with and without a tail.
-    #[test]
-    fn count_where_counts() {
-        for n in [0usize, 1, 7, 8, 9, 100] {
-            let v: Vec<f64> = (0..n)
-                .map(|k| match k % 5 {
-                    0 => f64::NAN,
-                    1 => -1.0,
-                    2 => f64::INFINITY,
-                    _ => k as f64,
-                })
-                .collect();
-            for pred in [|x: &f64| !x.is_finite(), |x: &f64| *x < 0.0] {
-                assert_eq!(
-                    count_where(&v, pred),
-                    v.iter().filter(|x| pred(x)).count(),
-                    "n = {n}"
-                );
-            }
-        }
     }
 }

@@ -9,10 +9,15 @@
 // index ranges (`k < j`, `c ≤ k < i`); iterator chains would hide the triangle.
 #![allow(clippy::needless_range_loop)]
 
-use super::{dot, NULL_VECTOR_ANGLE_TOL};
+use super::NULL_VECTOR_ANGLE_TOL;
 use nalgebra::{SMatrix, SVector};
 
 const N: usize = 9;
+
+/// `Σ a_i b_i`.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
 
 /// A 9 × 9 matrix, row-major.
 type Square = [[f64; N]; N];

@@ -215,9 +215,9 @@ fn linear_fit_in_frames(
     )
 }
 
-/// [`linear_fit_in_frames`] from its normal matrix `Σ w² r rᵀ`, formed by the caller; the
-/// rows are only formed again if the eigenvector cannot be certified.
-pub(crate) fn linear_fit_with_normal(
+/// [`linear_fit_in_frames`] from its normal matrix `Σ w² r rᵀ`; the rows are only formed
+/// again if the eigenvector cannot be certified.
+fn linear_fit_with_normal(
     normal: &SMatrix<f64, 9, 9>,
     xi: &[Vec2],
     xj: &[Vec2],
@@ -241,7 +241,7 @@ pub(crate) fn linear_fit_with_normal(
 
 /// Index of the product `a_p a_r` (`p, r ∈ {0, 1, 2}`) among the six distinct quadratic
 /// monomials `[a₀², a₀a₁, a₀a₂, a₁², a₁a₂, a₂²]` of a 3-vector.
-pub(crate) const QUADRATIC_MONOMIAL: [[usize; 3]; 3] = [[0, 1, 2], [1, 3, 4], [2, 4, 5]];
+const QUADRATIC_MONOMIAL: [[usize; 3]; 3] = [[0, 1, 2], [1, 3, 4], [2, 4, 5]];
 
 /// The six quadratic monomials of `(u, v, 1)`, in the order of [`QUADRATIC_MONOMIAL`].
 #[inline]
@@ -305,7 +305,7 @@ pub fn fundamental_8point(xi: &[Vec2], xj: &[Vec2]) -> Result<Mat3> {
 
 /// The last step of the 8-point algorithm: the standardized fit `f` (`None` when the design
 /// had a larger null space) back in pixels, `F = T_jᵀ F' T_i`, normalized.
-pub(crate) fn eight_point_to_pixels(
+fn eight_point_to_pixels(
     f: Option<Mat3>,
     ti: &ImageTransform,
     tj: &ImageTransform,

@@ -7,7 +7,6 @@ pub(crate) mod manifold;
 mod optimal;
 mod plane_parallax;
 mod seven_point;
-pub(crate) mod view_moments;
 
 pub use differential::{fundamental_update, FundamentalUpdate};
 pub use eight_point::*;

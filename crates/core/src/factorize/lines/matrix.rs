@@ -20,6 +20,7 @@
 use super::super::balance::{balance_measurement, BalanceOptions, BalanceReport};
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat34, Vec3, Vec4};
+use faer::MatRef;
 use nalgebra::DMatrix;
 
 /// Sine of the angle between a line's two via-point columns (as `3m`-vectors) below which
@@ -209,7 +210,7 @@ pub fn join_points_and_lines(
 ///
 /// Errors: `x` without 4 rows or without `2 · lines` columns after `first`.
 pub fn lines_from_structure(
-    x: &DMatrix<f64>,
+    x: MatRef<'_, f64>,
     first: usize,
     lines: usize,
 ) -> Result<Vec<[Vec4; 2]>> {
@@ -228,8 +229,8 @@ pub fn lines_from_structure(
         .map(|l| {
             let c = first + 2 * l;
             [
-                x.fixed_view::<4, 1>(0, c).into_owned(),
-                x.fixed_view::<4, 1>(0, c + 1).into_owned(),
+                Vec4::from_fn(|r, _| x[(r, c)]),
+                Vec4::from_fn(|r, _| x[(r, c + 1)]),
             ]
         })
         .collect())
@@ -238,7 +239,7 @@ pub fn lines_from_structure(
 /// The stacked cameras `P` (`3m × 4`, `Rank4::p`) as `m` 3×4 matrices.
 ///
 /// Errors: `p` not of shape `3m × 4`.
-pub fn cameras_from_stack(p: &DMatrix<f64>) -> Result<Vec<Mat34>> {
+pub fn cameras_from_stack(p: MatRef<'_, f64>) -> Result<Vec<Mat34>> {
     if p.ncols() != 4 || p.nrows() == 0 || !p.nrows().is_multiple_of(3) {
         return Err(MvgError::argument(
             "p",
@@ -250,7 +251,7 @@ pub fn cameras_from_stack(p: &DMatrix<f64>) -> Result<Vec<Mat34>> {
         ));
     }
     Ok((0..p.nrows() / 3)
-        .map(|i| p.fixed_view::<3, 4>(3 * i, 0).into_owned())
+        .map(|i| Mat34::from_fn(|r, c| p[(3 * i + r, c)]))
         .collect())
 }
 
@@ -343,10 +344,10 @@ mod tests {
         let j = join_points_and_lines(&wp, &wl, Some(&opts)).unwrap();
         assert!(j.balance.converged);
         assert_eq!((j.points, j.lines, j.first_line_column()), (n, l, n));
-        let f = rank4_factorize(&j.w, Rank4Method::Svd).unwrap();
+        let f = rank4_factorize(crate::linalg::to_faer(&j.w).as_ref(), Rank4Method::Svd).unwrap();
         assert!(f.relative_residual() < 1e-12, "{}", f.relative_residual());
-        let cams = cameras_from_stack(&f.p).unwrap();
-        let rec = lines_from_structure(&f.x, n, l).unwrap();
+        let cams = cameras_from_stack(f.p.as_ref()).unwrap();
+        let rec = lines_from_structure(f.x.as_ref(), n, l).unwrap();
         for (i, p) in cams.iter().enumerate() {
             for (k, line) in rec.iter().enumerate() {
                 let got = project_line(p, line);
@@ -369,7 +370,7 @@ mod tests {
         let mut wl_bal = wl.clone();
         balance_line_block(&mut wl_bal, &opts).unwrap();
         assert!(
-            rank4_factorize(&wl_bal, Rank4Method::Svd)
+            rank4_factorize(crate::linalg::to_faer(&wl_bal).as_ref(), Rank4Method::Svd)
                 .unwrap()
                 .relative_residual()
                 < 1e-12
@@ -389,7 +390,7 @@ mod tests {
         balance_measurement(&mut wp, 1, &BalanceOptions::default()).unwrap();
         balance_measurement(&mut wl, 2, &BalanceOptions::default()).unwrap();
         let j = join_points_and_lines(&wp, &wl, None).unwrap();
-        let f = rank4_factorize(&j.w, Rank4Method::Svd).unwrap();
+        let f = rank4_factorize(crate::linalg::to_faer(&j.w).as_ref(), Rank4Method::Svd).unwrap();
         assert!(f.relative_residual() > 1e-6, "{}", f.relative_residual());
     }
 
@@ -404,8 +405,9 @@ mod tests {
         let mut zero = wp.clone();
         zero.column_mut(2).fill(0.0);
         assert!(join_points_and_lines(&zero, &wl, Some(&opts)).is_err());
-        assert!(lines_from_structure(&DMatrix::zeros(4, 5), 2, 2).is_err());
-        assert!(lines_from_structure(&DMatrix::zeros(3, 6), 2, 2).is_err());
-        assert!(cameras_from_stack(&DMatrix::zeros(7, 4)).is_err());
+        let zeros = faer::Mat::<f64>::zeros;
+        assert!(lines_from_structure(zeros(4, 5).as_ref(), 2, 2).is_err());
+        assert!(lines_from_structure(zeros(3, 6).as_ref(), 2, 2).is_err());
+        assert!(cameras_from_stack(zeros(7, 4).as_ref()).is_err());
     }
 }

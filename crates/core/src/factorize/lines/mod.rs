@@ -46,9 +46,6 @@ mod test_scene;
 mod transfer;
 mod trifocal;
 
-#[cfg(test)]
-mod experiments;
-
 pub use block::{standardized_line_block, via_points_on_line, LineBlock};
 pub use matrix::{
     balance_line_block, cameras_from_stack, join_points_and_lines, lines_from_structure,

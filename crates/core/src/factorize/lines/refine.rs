@@ -22,6 +22,7 @@
 
 use crate::error::{MvgError, Result};
 use crate::geom::Vec3;
+use faer::MatRef;
 use nalgebra::DMatrix;
 
 /// How a reprojected via-point is moved onto its measured image line.
@@ -71,8 +72,8 @@ pub fn correct_onto_line(y: &Vec3, l: &Vec3, how: LineCorrection) -> Vec3 {
 ///
 /// Errors: shapes that do not match (invalid input).
 pub fn corrected_via_points(
-    p: &DMatrix<f64>,
-    via: &DMatrix<f64>,
+    p: MatRef<'_, f64>,
+    via: MatRef<'_, f64>,
     lines: &[Vec<Vec3>],
     how: LineCorrection,
 ) -> Result<DMatrix<f64>> {
@@ -94,14 +95,14 @@ pub fn corrected_via_points(
             ),
         ));
     }
-    let reproj = p * via;
+    let reproj = crate::linalg::product(p, via);
+    let y = |r: usize, c: usize| Vec3::new(reproj[(r, c)], reproj[(r + 1, c)], reproj[(r + 2, c)]);
     let mut out = DMatrix::<f64>::zeros(3 * m, 2 * n);
     for (i, view) in lines.iter().enumerate() {
         for (l, line) in view.iter().enumerate() {
             for c in 0..2 {
-                let y: Vec3 = reproj.fixed_view::<3, 1>(3 * i, 2 * l + c).into();
                 out.fixed_view_mut::<3, 1>(3 * i, 2 * l + c)
-                    .copy_from(&correct_onto_line(&y, line, how));
+                    .copy_from(&correct_onto_line(&y(3 * i, 2 * l + c), line, how));
             }
         }
     }
@@ -137,13 +138,19 @@ mod tests {
 
     #[test]
     fn corrected_matrix_shapes() {
-        let p = DMatrix::from_fn(6, 4, |r, c| (r * 4 + c) as f64 + 1.0);
-        let via = DMatrix::from_fn(4, 2, |r, c| (r + c) as f64 * 0.1 + 1.0);
+        let p = faer::Mat::from_fn(6, 4, |r, c| (r * 4 + c) as f64 + 1.0);
+        let via = faer::Mat::from_fn(4, 2, |r, c| (r + c) as f64 * 0.1 + 1.0);
         let lines = vec![
             vec![Vec3::new(1.0, 2.0, 3.0)],
             vec![Vec3::new(-1.0, 0.5, 2.0)],
         ];
-        let w = corrected_via_points(&p, &via, &lines, LineCorrection::Homogeneous).unwrap();
+        let w = corrected_via_points(
+            p.as_ref(),
+            via.as_ref(),
+            &lines,
+            LineCorrection::Homogeneous,
+        )
+        .unwrap();
         for (i, view) in lines.iter().enumerate() {
             for c in 0..2 {
                 let y: Vec3 = w.fixed_view::<3, 1>(3 * i, c).into();
@@ -151,15 +158,15 @@ mod tests {
             }
         }
         assert!(corrected_via_points(
-            &p,
-            &via.columns(0, 1).into_owned(),
+            p.as_ref(),
+            via.subcols(0, 1),
             &lines,
             LineCorrection::Homogeneous
         )
         .is_err());
         assert!(corrected_via_points(
-            &p.rows(0, 3).into_owned(),
-            &via,
+            p.subrows(0, 3),
+            via.as_ref(),
             &lines,
             LineCorrection::Homogeneous
         )

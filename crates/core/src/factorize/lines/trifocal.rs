@@ -132,23 +132,8 @@ pub fn trifocal_chain_links(
     views: usize,
     policy: ChainPolicy,
 ) -> Result<Vec<(usize, usize, usize)>> {
-    if views < 3 {
-        return Err(MvgError::argument(
-            "views",
-            format!("trifocal transfer needs at least 3 views, got {views}"),
-        ));
-    }
-    match policy {
-        ChainPolicy::Serial => Ok((1..views)
-            .map(|j| (j - 1, j, if j + 1 < views { j + 1 } else { j - 2 }))
-            .collect()),
+    match policy.check(views, 3, "trifocal transfer")? {
         ChainPolicy::Parallel { key } => {
-            if key >= views {
-                return Err(MvgError::argument(
-                    "key",
-                    format!("the key view {key} is out of range for {views} views"),
-                ));
-            }
             // The third view farthest from the key (in view order, a proxy for the baseline;
             // ties to the later view), or the next farthest for that view itself.
             let mut by_distance: Vec<usize> = (0..views).filter(|&v| v != key).collect();
@@ -165,10 +150,9 @@ pub fn trifocal_chain_links(
                 })
                 .collect())
         }
-        ChainPolicy::SpanningTree => Err(MvgError::argument(
-            "policy",
-            "trifocal chains are serial or parallel; a spanning tree needs pair qualities",
-        )),
+        _ => Ok((1..views)
+            .map(|j| (j - 1, j, if j + 1 < views { j + 1 } else { j - 2 }))
+            .collect()),
     }
 }
 

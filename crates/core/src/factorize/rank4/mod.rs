@@ -28,10 +28,7 @@
 //!     W ≈ Q B = (Q Ṽ) S Ũᵀ,
 //!   ```
 //!
-//!   `O(m n k)` in all. It is run in few passes over `W` (the `subspace` module): a power
-//!   iteration that the stopping rule could not end is one pass (`orth(W Wᵀ Q)`, the same
-//!   `Q`), the last product `Wᵀ Q` also gives the residual, and the first one `‖W‖_F`, so
-//!   that a scene that stops after one power iteration reads `W` three times.
+//!   `O(m n k)` in all (the `subspace` module).
 //!   The iteration stops before `q` passes once the Ritz values predict a residual within
 //!   [`SUBSPACE_TOLERANCE`] (relative) of the optimum, as below; a measurement matrix with
 //!   `σ4/σ5` near 200, as in a 50-view scene with 1 px noise, stops after one pass.
@@ -51,15 +48,12 @@
 //! `s_5` underestimates `σ5` (by 3.5% on that matrix with the default oversampling; the
 //! tests allow 15%); `σ4/σ5` from the subspace method is therefore a slight upper estimate.
 //!
-//! Determinism: the start block comes from a fixed-seed ChaCha generator; the passes over
-//! `W` are cut into a number of column parts that depends only on `n` (at most 8, each of at
-//! least [`COLUMN_BLOCK`] columns), computed in parallel with sequential faer kernels, and their
-//! partial sums added in part order; the small SVDs and the Gram–Schmidt orthonormalization are
-//! sequential. The result is therefore bit-identical for any number of threads.
+//! Determinism: the start block comes from a fixed-seed ChaCha generator and every product
+//! and decomposition runs with faer's sequential kernels, so the result is bit-identical for
+//! any number of threads.
 
 use crate::error::{MvgError, Result};
-use crate::linalg::from_faer;
-use subspace::{subspace_svd, Columns};
+use subspace::subspace_svd;
 
 mod subspace;
 use faer::diag::Diag;
@@ -67,9 +61,6 @@ use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::matmul::matmul;
 use faer::linalg::svd::{self, ComputeSvdVectors};
 use faer::{Accum, Mat, MatRef, Par};
-use multiversion::multiversion;
-use nalgebra::DMatrix;
-use rayon::prelude::*;
 
 /// The target rank of projective factorization.
 pub const RANK: usize = 4;
@@ -103,16 +94,6 @@ pub const AUTO_SVD_MAX_MIN_DIM: usize = 48;
 
 /// Seed of the subspace method's Gaussian start block (fixed, so results are reproducible).
 pub const START_SEED: u64 = 0x5354_5249_4747_5331;
-
-/// Fewest columns of `W` per part in the passes over `W`: the parts are the unit
-/// of parallel work, their number (a power of two, at most 8) fixed by `n` alone so that the
-/// summation order does not depend on the number of threads. Small enough that a scene of a
-/// few thousand points has several parts per thread: a thread held up by the rest of the
-/// machine then delays its last part only, while the others take the remaining ones.
-pub const COLUMN_BLOCK: usize = 128;
-
-/// Most column parts of the passes over `W`.
-const MAX_PARTS: usize = 8;
 
 /// How to compute the rank-4 factorization.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -163,9 +144,9 @@ impl Rank4Method {
 #[derive(Debug, Clone)]
 pub struct Rank4 {
     /// Stacked cameras `P` (`3m × 4`): rows `3i..3i+3` are view `i`'s 3×4 projection.
-    pub p: DMatrix<f64>,
+    pub p: Mat<f64>,
     /// Points `X` (`4 × n`): column `p` is point `p`'s homogeneous 4-vector.
-    pub x: DMatrix<f64>,
+    pub x: Mat<f64>,
     /// Singular values in decreasing order: all `min(3m, n)` of them for the SVD, the `k`
     /// Ritz values (lower bounds, `s_i ≤ σ_i`) for the subspace method. At least 5 whenever
     /// `min(3m, n) ≥ 5`.
@@ -173,11 +154,9 @@ pub struct Rank4 {
     /// The method actually used (never [`Rank4Method::Auto`]; oversampling as applied, and
     /// for the subspace method the power iterations actually run).
     pub method_used: Rank4Method,
-    /// Residual `‖W − P X‖_F`, from differences formed entry by entry (no cancellation):
-    /// `W − P X` itself for the SVD, whose residual is the optimum `(Σ_{i>4} σ_i²)^{1/2}`;
-    /// for the subspace method `(‖(I − Q Qᵀ) W‖_F² + Σ_{i>4} s_i²)^{1/2}` over its basis `Q`
-    /// (the same quantity), which exceeds the optimum by the amount described in the module
-    /// documentation.
+    /// Residual `‖W − P X‖_F`, from `W − P X` formed entry by entry (no cancellation): for the
+    /// SVD the optimum `(Σ_{i>4} σ_i²)^{1/2}`, for the subspace method above it by the amount
+    /// described in the module documentation.
     pub residual_fro: f64,
     /// `‖W‖_F`, to put [`Rank4::residual_fro`] on a relative scale.
     pub w_fro: f64,
@@ -215,7 +194,7 @@ impl Rank4 {
 /// `3m < 4`, `n < 4`, or an entry is not finite; [`MvgError::Degenerate`] when `W` has
 /// numerical rank below 4, `σ4 ≤ max(3m, n) · ε · σ1` (including `W = 0`), or the SVD fails
 /// to converge.
-pub fn rank4_factorize(w: &DMatrix<f64>, method: Rank4Method) -> Result<Rank4> {
+pub fn rank4_factorize(w: MatRef<'_, f64>, method: Rank4Method) -> Result<Rank4> {
     let (rows, cols) = w.shape();
     if rows == 0 || rows % 3 != 0 {
         return Err(MvgError::argument(
@@ -229,32 +208,21 @@ pub fn rank4_factorize(w: &DMatrix<f64>, method: Rank4Method) -> Result<Rank4> {
             format!("a rank-4 factorization needs at least 2 views and 4 points, got a {rows}×{cols} matrix"),
         ));
     }
-    // Zero-copy view of nalgebra's column-major storage.
-    let wf = MatRef::from_column_major_slice(w.as_slice(), rows, cols);
-    // `‖W‖_F` from a plain sum of squares `sq` (the entries of a balanced `W` are of order
-    // one), or faer's scaled norm when that overflows or underflows; the scaled norm is finite
-    // when every entry is (unless it exceeds the range itself), so the bad entry is looked for
-    // only then.
-    let norm = |sq: f64| -> Result<f64> {
-        let w_fro = if sq.is_finite() && sq > f64::MIN_POSITIVE / f64::EPSILON {
-            sq.sqrt()
-        } else {
-            wf.norm_l2()
-        };
-        if w_fro.is_finite() {
-            return Ok(w_fro);
-        }
-        Err(match w.as_slice().iter().position(|v| !v.is_finite()) {
-            Some(k) => MvgError::argument(
-                "w",
-                format!("entry ({}, {}) is not finite", k % rows, k / rows),
-            ),
+    // faer's norm is scaled, so it is finite whenever every entry is (unless the norm itself
+    // leaves the range); the bad entry is looked for only then.
+    let w_fro = w.norm_l2();
+    if !w_fro.is_finite() {
+        let bad = (0..cols)
+            .flat_map(|c| (0..rows).map(move |r| (r, c)))
+            .find(|&(r, c)| !w[(r, c)].is_finite());
+        return Err(match bad {
+            Some((r, c)) => MvgError::argument("w", format!("entry ({r}, {c}) is not finite")),
             None => MvgError::argument(
                 "w",
                 "its Frobenius norm exceeds the floating-point range: rescale it",
             ),
-        })
-    };
+        });
+    }
     let method_used = match method.resolve(rows, cols) {
         Rank4Method::Subspace {
             power_iterations,
@@ -265,27 +233,21 @@ pub fn rank4_factorize(w: &DMatrix<f64>, method: Rank4Method) -> Result<Rank4> {
         },
         other => other,
     };
-    let (u, s, v, method_used, residual_fro, w_fro) = match method_used {
+    let (u, s, v, method_used) = match method_used {
         Rank4Method::Subspace {
             power_iterations,
             oversampling,
         } => {
-            let r = subspace_svd(
-                Columns::new(w.as_slice(), rows, cols),
-                RANK + oversampling,
-                power_iterations,
-                norm,
-            )?;
+            let r = subspace_svd(w, w_fro, RANK + oversampling, power_iterations)?;
             let used = Rank4Method::Subspace {
                 power_iterations: r.passes,
                 oversampling,
             };
-            (r.u, r.s, r.v, used, Some(r.residual_fro), r.w_fro)
+            (r.u, r.s, r.v, used)
         }
         _ => {
-            let w_fro = norm(wf.squared_norm_l2())?;
-            let (u, s, v) = seq_thin_svd(wf)?;
-            (u, s, v, method_used, None, w_fro)
+            let (u, s, v) = seq_thin_svd(w)?;
+            (u, s, v, method_used)
         }
     };
     let tol = rows.max(cols) as f64 * f64::EPSILON;
@@ -299,18 +261,23 @@ pub fn rank4_factorize(w: &DMatrix<f64>, method: Rank4Method) -> Result<Rank4> {
         ));
     }
     let (p, x) = split(u.as_ref(), &s, v.as_ref(), RANK);
-    // The subspace passes give the residual on the way (subspace module); for the SVD, and as
-    // a safeguard should those scaled sums ever not be finite, it is taken entry by entry.
-    let residual_fro = match residual_fro {
-        Some(r) if r.is_finite() => r,
-        _ => residual(wf, p.as_ref(), x.as_ref()),
-    };
+    // `W − P X` formed entry by entry, so that a residual far below `‖W‖_F` keeps its
+    // relative accuracy.
+    let mut d = w.to_owned();
+    matmul(
+        d.as_mut(),
+        Accum::Add,
+        p.as_ref(),
+        x.as_ref(),
+        -1.0,
+        Par::Seq,
+    );
     Ok(Rank4 {
-        p: from_faer(p.as_ref()),
-        x: from_faer(x.as_ref()),
+        p,
+        x,
         singular_values: s,
         method_used,
-        residual_fro,
+        residual_fro: d.norm_l2(),
         w_fro,
     })
 }
@@ -349,18 +316,6 @@ pub(super) fn seq_thin_svd(a: MatRef<'_, f64>) -> Result<(Mat<f64>, Vec<f64>, Ma
     })?;
     let sv: Vec<f64> = (0..size).map(|i| s.column_vector()[i]).collect();
     Ok((u, sv, v))
-}
-
-/// Part boundaries `[start, end)` of the columns of `W`: the largest power of two up to
-/// [`MAX_PARTS`] parts of at least [`COLUMN_BLOCK`] columns, fixed by `cols` alone.
-pub(super) fn parts(cols: usize) -> Vec<(usize, usize)> {
-    let mut count = 1;
-    while count < MAX_PARTS && 2 * count * COLUMN_BLOCK <= cols {
-        count *= 2;
-    }
-    (0..count)
-        .map(|b| (b * cols / count, (b + 1) * cols / count))
-        .collect()
 }
 
 /// The relative excess of `‖W − P X‖_F` over the optimum that the subspace method's next
@@ -404,82 +359,21 @@ fn split(u: MatRef<'_, f64>, s: &[f64], v: MatRef<'_, f64>, r: usize) -> (Mat<f6
     (p, x)
 }
 
-/// `‖W − P X‖_F`, entry by entry: each entry `w_rc − Σ_k p_rk x_kc` is formed before it is
-/// squared, so that a residual far below `‖W‖_F` keeps its relative accuracy. Nothing of the
-/// size of `W` is stored: one pass down the columns of `W`, in the fixed parts of [`parts`]
-/// summed in part order (so the result does not depend on the number of threads). A sum that
-/// overflows or underflows is recomputed with faer's scaled norm of the formed difference.
-fn residual(w: MatRef<'_, f64>, p: MatRef<'_, f64>, x: MatRef<'_, f64>) -> f64 {
-    let rows = w.nrows();
-    // `P` column-major, one contiguous slice per column.
-    let pc: Vec<f64> = (0..RANK)
-        .flat_map(|k| (0..rows).map(move |r| p[(r, k)]))
-        .collect();
-    let parts_sq: Vec<f64> = parts(w.ncols())
-        .par_iter()
-        .map(|&(s, e)| {
-            let mut acc = 0.0;
-            for c in s..e {
-                let col: Vec<f64>;
-                let wc = match w.col(c).try_as_col_major() {
-                    Some(v) => v.as_slice(),
-                    None => {
-                        col = (0..rows).map(|r| w[(r, c)]).collect();
-                        &col
-                    }
-                };
-                let xc = [x[(0, c)], x[(1, c)], x[(2, c)], x[(3, c)]];
-                acc += column_residual_sq(wc, &pc, xc);
-            }
-            acc
-        })
-        .collect();
-    let sq: f64 = parts_sq.iter().sum();
-    if sq.is_finite() && sq > f64::MIN_POSITIVE / f64::EPSILON {
-        return sq.sqrt();
-    }
-    let mut d = w.to_owned();
-    matmul(d.as_mut(), Accum::Add, p, x, -1.0, Par::Seq);
-    d.norm_l2()
-}
-
-/// `Σ_r (w_r − Σ_k p_rk x_k)²` for one column `w` of `W`, `p` the four columns of `P` one
-/// after the other; four partial sums in a fixed order, like [`crate::linalg::dot`].
-#[multiversion(targets("x86_64+avx2+fma"))]
-fn column_residual_sq(w: &[f64], p: &[f64], x: [f64; 4]) -> f64 {
-    let rows = w.len();
-    let (p0, rest) = p.split_at(rows);
-    let (p1, rest) = rest.split_at(rows);
-    let (p2, p3) = rest.split_at(rows);
-    let entry = |w: f64, a: f64, b: f64, c: f64, d: f64| {
-        let r = w - a * x[0] - b * x[1] - c * x[2] - d * x[3];
-        r * r
-    };
-    let mut acc = [0.0; 4];
-    for ((((wc, a), b), c), d) in w
-        .chunks_exact(4)
-        .zip(p0.chunks_exact(4))
-        .zip(p1.chunks_exact(4))
-        .zip(p2.chunks_exact(4))
-        .zip(p3.chunks_exact(4))
-    {
-        for (l, s) in acc.iter_mut().enumerate() {
-            *s += entry(wc[l], a[l], b[l], c[l], d[l]);
-        }
-    }
-    let full = rows - rows % 4;
-    let tail: f64 = (full..rows)
-        .map(|r| entry(w[r], p0[r], p1[r], p2[r], p3[r]))
-        .sum();
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::DMatrix;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
     use rand_distr::StandardNormal;
+
+    fn fact(w: &DMatrix<f64>, method: Rank4Method) -> Result<Rank4> {
+        rank4_factorize(crate::linalg::to_faer(w).as_ref(), method)
+    }
+
+    fn na(a: &Mat<f64>) -> DMatrix<f64> {
+        crate::linalg::from_faer(a.as_ref())
+    }
 
     fn random(rng: &mut ChaCha8Rng, r: usize, c: usize) -> DMatrix<f64> {
         DMatrix::from_fn(r, c, |_, _| rng.random_range(-1.0..1.0))
@@ -502,37 +396,6 @@ mod tests {
     const METHODS: [Rank4Method; 2] = [Rank4Method::Svd, Rank4Method::subspace_default()];
 
     #[test]
-    fn fused_residual_is_the_norm_of_the_formed_difference() {
-        // Row counts with and without a tail of the four-lane loop; tiny residuals keep their
-        // relative accuracy, and huge entries fall back to the scaled norm.
-        for (rows, cols, sigma) in [(30, 700, 1e-3), (9, 50, 1e-9), (150, 2000, 0.1)] {
-            let w = noisy(rows as u64, rows, cols, sigma);
-            let f = rank4_factorize(&w, Rank4Method::Svd).unwrap();
-            let formed = (&w - &f.p * &f.x).norm();
-            let wf = MatRef::from_column_major_slice(w.as_slice(), rows, cols);
-            let p = MatRef::from_column_major_slice(f.p.as_slice(), rows, RANK);
-            let x = MatRef::from_column_major_slice(f.x.as_slice(), RANK, cols);
-            let fused = residual(wf, p, x);
-            // Each entry of the difference carries a rounding of order ε|w|, in either way
-            // of forming it.
-            let tol = 1e-12 * formed + 64.0 * f64::EPSILON * w.norm();
-            assert!(
-                (fused - formed).abs() < tol,
-                "{rows}×{cols}: {fused} vs {formed}"
-            );
-            // Squares that overflow: the scaled norm of the formed difference.
-            let big = 1e160;
-            let (wb, pb) = (&w * big, &f.p * big);
-            let huge = residual(
-                MatRef::from_column_major_slice(wb.as_slice(), rows, cols),
-                MatRef::from_column_major_slice(pb.as_slice(), rows, RANK),
-                x,
-            );
-            assert!(((huge / big - fused) / fused).abs() < 1e-6, "{huge}");
-        }
-    }
-
-    #[test]
     fn subspace_residual_is_the_norm_of_the_formed_difference() {
         // The residual the subspace passes give on the way, ‖(I − QQᵀ)W‖² + Σ_{i>4} s_i²,
         // against ‖W − P X‖ formed entry by entry: at unit scale, with a residual far below
@@ -542,8 +405,8 @@ mod tests {
             let w = noisy(rows as u64, rows, cols, sigma);
             for scale in [1.0, 1e200, 1e-200] {
                 let ws = &w * scale;
-                let f = rank4_factorize(&ws, Rank4Method::subspace_default()).unwrap();
-                let formed = (&w - (&f.p / scale.sqrt()) * (&f.x / scale.sqrt())).norm();
+                let f = fact(&ws, Rank4Method::subspace_default()).unwrap();
+                let formed = (&w - (&na(&f.p) / scale.sqrt()) * (&na(&f.x) / scale.sqrt())).norm();
                 let tol = 1e-12 * formed + 64.0 * f64::EPSILON * w.norm();
                 let got = f.residual_fro / scale;
                 assert!(
@@ -566,10 +429,10 @@ mod tests {
             + DMatrix::from_fn(150, 2000, |_, _| {
                 1e-4 * rng.sample::<f64, _>(StandardNormal)
             });
-        let base = rank4_factorize(&w, Rank4Method::subspace_default()).unwrap();
+        let base = fact(&w, Rank4Method::subspace_default()).unwrap();
         assert!(base.singular_values[4] > 0.0 && base.rank_gap().is_finite());
         for scale in [1e-200, 1e200, 1e300, 1e-300] {
-            let f = rank4_factorize(&(&w * scale), Rank4Method::subspace_default()).unwrap();
+            let f = fact(&(&w * scale), Rank4Method::subspace_default()).unwrap();
             // The four leading Ritz values to rounding; the noise tail's (a Ritz estimate of a
             // flat spectrum, sensitive to the rounding of the basis) and the residual closely.
             for (i, (a, b)) in f
@@ -591,7 +454,7 @@ mod tests {
     fn overflowing_norm_of_finite_entries_is_named() {
         let w = DMatrix::from_element(60, 600, 1.5e307);
         for method in METHODS {
-            let e = rank4_factorize(&w, method).unwrap_err();
+            let e = fact(&w, method).unwrap_err();
             assert!(
                 e.to_string().contains("exceeds the floating-point range"),
                 "{e}"
@@ -603,17 +466,17 @@ mod tests {
     fn exact_rank4_is_recovered_by_both_methods() {
         let w = low_rank(1, 30, 200, 4);
         for method in METHODS {
-            let f = rank4_factorize(&w, method).unwrap();
-            assert_eq!(f.p.shape(), (30, 4));
-            assert_eq!(f.x.shape(), (4, 200));
-            let err = (&w - &f.p * &f.x).norm() / w.norm();
+            let f = fact(&w, method).unwrap();
+            assert_eq!(na(&f.p).shape(), (30, 4));
+            assert_eq!(na(&f.x).shape(), (4, 200));
+            let err = (&w - &na(&f.p) * &na(&f.x)).norm() / w.norm();
             assert!(err < 1e-12, "{method:?}: ‖W − PX‖/‖W‖ = {err:e}");
             assert!(f.relative_residual() < 1e-12, "{method:?}");
             assert!(f.singular_values.len() >= 5);
             assert!(f.rank_gap() > 1e10, "{method:?}: σ4/σ5 = {}", f.rank_gap());
             // The singular values are split evenly: PᵀP = X Xᵀ = diag(σ1..σ4).
-            let ptp = f.p.transpose() * &f.p;
-            let xxt = &f.x * f.x.transpose();
+            let ptp = na(&f.p).transpose() * &na(&f.p);
+            let xxt = &na(&f.x) * na(&f.x).transpose();
             for i in 0..4 {
                 for j in 0..4 {
                     let want = if i == j { f.singular_values[i] } else { 0.0 };
@@ -627,12 +490,12 @@ mod tests {
 
     #[test]
     fn wide_and_tall_exact_inputs() {
-        // Several column blocks (cols > COLUMN_BLOCK) and more rows than columns.
+        // Many columns, and more rows than columns.
         for (rows, cols) in [(9, 1000), (300, 40), (6, 4)] {
             let w = low_rank(2, rows, cols, 4);
             for method in METHODS {
-                let f = rank4_factorize(&w, method).unwrap();
-                let err = (&w - &f.p * &f.x).norm() / w.norm();
+                let f = fact(&w, method).unwrap();
+                let err = (&w - &na(&f.p) * &na(&f.x)).norm() / w.norm();
                 assert!(err < 1e-11, "{rows}×{cols} {method:?}: {err:e}");
             }
         }
@@ -641,8 +504,8 @@ mod tests {
     #[test]
     fn noisy_rank4_subspace_matches_svd_optimum() {
         let w = noisy(3, 30, 200, 1e-3);
-        let exact = rank4_factorize(&w, Rank4Method::Svd).unwrap();
-        let fast = rank4_factorize(&w, Rank4Method::subspace_default()).unwrap();
+        let exact = fact(&w, Rank4Method::Svd).unwrap();
+        let fast = fact(&w, Rank4Method::subspace_default()).unwrap();
         // The SVD residual is the Eckart–Young optimum.
         let tail: f64 = exact.singular_values[4..]
             .iter()
@@ -653,7 +516,10 @@ mod tests {
         // The projection P X of the subspace method is as good, to rounding.
         let excess = fast.residual_fro / exact.residual_fro - 1.0;
         assert!(excess.abs() < 1e-12, "excess {excess:e}");
-        assert!(((&fast.p * &fast.x) - (&exact.p * &exact.x)).norm() < 1e-6 * exact.residual_fro);
+        assert!(
+            ((&na(&fast.p) * &na(&fast.x)) - (&na(&exact.p) * &na(&exact.x))).norm()
+                < 1e-6 * exact.residual_fro
+        );
         // Conditioning agrees closely; the rank gap in order of magnitude (Ritz σ5 ≤ σ5).
         let c = fast.conditioning() / exact.conditioning() - 1.0;
         assert!(c.abs() < 1e-12, "σ1/σ4 relative difference {c:e}");
@@ -665,7 +531,7 @@ mod tests {
             assert!(*s <= t * (1.0 + 1e-12));
         }
         // The factors themselves agree (distinct singular values, fixed signs).
-        assert!((&fast.p - &exact.p).norm() < 1e-6 * exact.p.norm());
+        assert!((&na(&fast.p) - &na(&exact.p)).norm() < 1e-6 * na(&exact.p).norm());
     }
 
     #[test]
@@ -676,7 +542,7 @@ mod tests {
             Rank4Method::subspace_default()
         );
         let w = noisy(4, 90, 300, 1e-3);
-        let f = rank4_factorize(&w, Rank4Method::Auto).unwrap();
+        let f = fact(&w, Rank4Method::Auto).unwrap();
         match f.method_used {
             Rank4Method::Subspace {
                 power_iterations,
@@ -687,7 +553,7 @@ mod tests {
             ),
             other => panic!("{other:?}"),
         }
-        let sub = rank4_factorize(
+        let sub = fact(
             &w,
             Rank4Method::Subspace {
                 power_iterations: 1,
@@ -709,10 +575,10 @@ mod tests {
     fn rank3_input_is_degenerate() {
         let w = low_rank(5, 30, 200, 3);
         for method in METHODS {
-            let e = rank4_factorize(&w, method).unwrap_err();
+            let e = fact(&w, method).unwrap_err();
             assert!(e.is_degenerate(), "{method:?}: {e}");
         }
-        let e = rank4_factorize(&DMatrix::zeros(9, 10), Rank4Method::Svd).unwrap_err();
+        let e = fact(&DMatrix::zeros(9, 10), Rank4Method::Svd).unwrap_err();
         assert!(e.is_degenerate());
     }
 
@@ -720,9 +586,9 @@ mod tests {
     fn norms_survive_extreme_scales() {
         let mut rng = ChaCha8Rng::seed_from_u64(11);
         let w = random(&mut rng, 30, 700);
-        let base = rank4_factorize(&w, Rank4Method::subspace_default()).unwrap();
+        let base = fact(&w, Rank4Method::subspace_default()).unwrap();
         for scale in [1e200, 1e-200] {
-            let f = rank4_factorize(&(&w * scale), Rank4Method::subspace_default()).unwrap();
+            let f = fact(&(&w * scale), Rank4Method::subspace_default()).unwrap();
             assert!(f.w_fro.is_finite() && f.w_fro > 0.0);
             let rel = (f.relative_residual() - base.relative_residual()).abs();
             assert!(rel < 1e-12, "scale {scale}: {rel}");
@@ -734,13 +600,12 @@ mod tests {
         let mut w = low_rank(6, 30, 200, 4);
         w[(7, 11)] = f64::NAN;
         for method in METHODS {
-            let e = rank4_factorize(&w, method).unwrap_err();
+            let e = fact(&w, method).unwrap_err();
             assert!(matches!(e, MvgError::InvalidInput { .. }), "{e}");
             assert!(e.to_string().contains("(7, 11)"), "{e}");
         }
         for (r, c) in [(31, 200), (3, 200), (30, 3), (0, 5)] {
-            let e =
-                rank4_factorize(&DMatrix::from_element(r, c, 1.0), Rank4Method::Auto).unwrap_err();
+            let e = fact(&DMatrix::from_element(r, c, 1.0), Rank4Method::Auto).unwrap_err();
             assert!(matches!(e, MvgError::InvalidInput { .. }), "{r}×{c}: {e}");
         }
     }
@@ -754,13 +619,13 @@ mod tests {
                 .num_threads(threads)
                 .build()
                 .unwrap()
-                .install(|| rank4_factorize(&w, method).unwrap())
+                .install(|| fact(&w, method).unwrap())
         };
         for method in METHODS {
             let a = run(1, method);
             let b = run(2, method);
-            assert_eq!(a.p, b.p, "{method:?}");
-            assert_eq!(a.x, b.x, "{method:?}");
+            assert_eq!(na(&a.p), na(&b.p), "{method:?}");
+            assert_eq!(na(&a.x), na(&b.x), "{method:?}");
             assert_eq!(a.singular_values, b.singular_values, "{method:?}");
             assert_eq!(a.residual_fro.to_bits(), b.residual_fro.to_bits());
         }

@@ -11,21 +11,25 @@
 //! the points, and the image distance (px) of the measured segment endpoints to the
 //! reprojected lines.
 //!
-//! The tables are printed by the ignored tests:
-//! `cargo test --release -p mvg --lib factorize::lines::experiments -- --ignored --nocapture`.
+//! ```sh
+//! cargo run --release --example line_factorization_tables
+//! ```
+//!
+//! Runs the two exactness checks (noise-free protocol C, the house's reprojection bounds) and
+//! prints the protocol C and house tables.
 
-use super::*;
-use crate::error::Result;
-use crate::estimate::trifocal::{transform_trifocal, trifocal_algebraic, TrifocalFeatures};
-use crate::estimate::{estimate_fundamental, EstimateOptions};
-use crate::factorize::balance::BalanceOptions;
-use crate::factorize::depths::{chain_depths, chain_links, ChainPolicy, DepthChain, DepthLink};
-use crate::factorize::rank4::{rank4_factorize, Rank4Method};
-use crate::geom::{hom, Mat3, Mat34, Mat4, Vec2, Vec3, Vec4};
-use crate::io::LineTracks;
-use crate::metrics::align_projective;
-use crate::standardize::{unit_box_for_size, unit_norm, ImageTransform};
-use crate::tracks::Tracks;
+use mvg::error::Result;
+use mvg::estimate::trifocal::{transform_trifocal, trifocal_algebraic, TrifocalFeatures};
+use mvg::estimate::{estimate_fundamental, EstimateOptions};
+use mvg::factorize::balance::BalanceOptions;
+use mvg::factorize::depths::{chain_depths, chain_links, ChainPolicy, DepthChain, DepthLink};
+use mvg::factorize::lines::*;
+use mvg::factorize::rank4::{rank4_factorize, Rank4Method};
+use mvg::geom::{hom, Mat3, Mat34, Mat4, Vec2, Vec3, Vec4};
+use mvg::io::LineTracks;
+use mvg::metrics::align_projective;
+use mvg::standardize::{unit_box_for_size, unit_norm, ImageTransform};
+use mvg::tracks::Tracks;
 use nalgebra::{DMatrix, Vector3};
 use std::path::PathBuf;
 
@@ -245,26 +249,33 @@ fn reconstruct(data: &Data, links: &Links, drop_flagged: bool, iterations: usize
     let mut it = 0;
     loop {
         let joint = join_points_and_lines(&wp, &wl, Some(&bal))?;
-        f = rank4_factorize(&joint.w, Rank4Method::Svd)?;
+        f = rank4_factorize(mvg::linalg::to_faer(&joint.w).as_ref(), Rank4Method::Svd)?;
         if it == iterations {
             break;
         }
         it += 1;
-        let reproj = &f.p * f.x.columns(0, n);
+        let reproj = &f.p * f.x.subcols(0, n);
         wp = DMatrix::from_fn(wp.nrows(), n, |r, p| {
             let (i, c) = (r / 3, r % 3);
             let xi = data.x[i][p];
-            let y: Vec3 = reproj.fixed_view::<3, 1>(3 * i, p).into();
+            let y = Vec3::new(
+                reproj[(3 * i, p)],
+                reproj[(3 * i + 1, p)],
+                reproj[(3 * i + 2, p)],
+            );
             xi.dot(&y) / xi.norm_squared() * xi[c]
         });
-        let via_cols = f.x.columns(n, 2 * kept.len()).into_owned();
-        wl = corrected_via_points(&f.p, &via_cols, &kept_lines, LineCorrection::Homogeneous)?;
+        let via_cols = f.x.subcols(n, 2 * kept.len());
+        wl = corrected_via_points(
+            f.p.as_ref(),
+            via_cols,
+            &kept_lines,
+            LineCorrection::Homogeneous,
+        )?;
     }
-    let cameras = cameras_from_stack(&f.p)?;
-    let points = (0..n)
-        .map(|p| f.x.fixed_view::<4, 1>(0, p).into_owned())
-        .collect();
-    let lines = lines_from_structure(&f.x, n, kept.len())?;
+    let cameras = cameras_from_stack(f.p.as_ref())?;
+    let points = (0..n).map(|p| Vec4::from_fn(|r, _| f.x[(r, p)])).collect();
+    let lines = lines_from_structure(f.x.as_ref(), n, kept.len())?;
     Ok(Recon {
         cameras,
         points,
@@ -363,8 +374,8 @@ fn triangulate_lines(cameras: &[Mat34], lines: &[Vec<Vec3>]) -> Vec<[Vec4; 2]> {
 }
 
 /// The protocol-C scene of a seed with its standardized data.
-fn protocol_c(seed: u64, noise: crate::synth::Noise) -> (crate::synth::Scene, Data) {
-    use crate::synth::{arc, line_tracks, ArcParams, SynthOptions, ARC_IMAGE_SIDE};
+fn protocol_c(seed: u64, noise: mvg::synth::Noise) -> (mvg::synth::Scene, Data) {
+    use mvg::synth::{arc, line_tracks, ArcParams, SynthOptions, ARC_IMAGE_SIDE};
     let scene = arc(
         &ArcParams::default(),
         &SynthOptions::seeded(seed).with_noise(noise),
@@ -380,9 +391,8 @@ fn protocol_c(seed: u64, noise: crate::synth::Noise) -> (crate::synth::Scene, Da
     (scene, data)
 }
 
-#[test]
 fn noise_free_protocol_c_reconstructs_every_line_exactly() {
-    let (scene, data) = protocol_c(3, crate::synth::Noise::None);
+    let (scene, data) = protocol_c(3, mvg::synth::Noise::None);
     let true_cams: Vec<Mat34> = scene
         .projective_cameras()
         .iter()
@@ -427,8 +437,8 @@ fn noise_free_protocol_c_reconstructs_every_line_exactly() {
         .map(|&(i, j)| DepthLink {
             parent: i,
             child: j,
-            f: crate::tensor::fundamental_from_cameras(&true_cams[i], &true_cams[j]),
-            epipole: crate::tensor::epipole(&true_cams[i], &true_cams[j]),
+            f: mvg::tensor::fundamental_from_cameras(&true_cams[i], &true_cams[j]),
+            epipole: mvg::tensor::epipole(&true_cams[i], &true_cams[j]),
         })
         .collect();
     let rec = reconstruct(&data, &Links::F(links), false, 0).unwrap();
@@ -466,8 +476,8 @@ struct House {
 }
 
 fn house(dir: &std::path::Path, views: Option<Vec<usize>>) -> House {
-    let corners = crate::io::read_vgg(dir).unwrap();
-    let lt = crate::io::read_vgg_lines(dir).unwrap();
+    let corners = mvg::io::read_vgg(dir).unwrap();
+    let lt = mvg::io::read_vgg_lines(dir).unwrap();
     assert_eq!((lt.views(), lt.lines(), lt.observations()), (10, 30, 223));
     let (views, lines) = match views {
         Some(v) => {
@@ -494,9 +504,9 @@ fn house(dir: &std::path::Path, views: Option<Vec<usize>>) -> House {
         points,
         views,
         corners,
-        truth_cameras: crate::io::read_vgg_cameras(dir).unwrap(),
-        truth_points: crate::io::read_points3d(&dir.join("house.p3d")).unwrap(),
-        truth_lines: crate::io::read_lines3d(&dir.join("house.l3d")).unwrap(),
+        truth_cameras: mvg::io::read_vgg_cameras(dir).unwrap(),
+        truth_points: mvg::io::read_points3d(&dir.join("house.p3d")).unwrap(),
+        truth_lines: mvg::io::read_lines3d(&dir.join("house.l3d")).unwrap(),
     }
 }
 
@@ -505,7 +515,7 @@ fn house(dir: &std::path::Path, views: Option<Vec<usize>>) -> House {
 fn house_figures(h: &House, rec: &Recon) -> (f64, f64, f64) {
     let mut px = line_reprojection_px(&h.data, rec);
     let truth: Vec<Vector3<f64>> = h.points.iter().map(|&p| h.truth_points[p]).collect();
-    let size = crate::metrics::scene_size(&truth);
+    let size = mvg::metrics::scene_size(&truth);
     let a = align_projective(&rec.points, &truth).unwrap();
     let mut e3: Vec<f64> = rec
         .lines
@@ -521,7 +531,6 @@ fn house_figures(h: &House, rec: &Recon) -> (f64, f64, f64) {
     )
 }
 
-#[test]
 fn house_lines_reproject_onto_their_segments() {
     let Some(dir) = house_dir() else { return };
     let h = house(&dir, None);
@@ -543,8 +552,6 @@ fn house_lines_reproject_onto_their_segments() {
     assert!(px < 1.0 && pt < 1.0 && e3 < 5.0, "{px} px, {e3} %, {pt} px");
 }
 
-#[test]
-#[ignore = "measurement: prints the protocol C table (about a minute in release)"]
 fn protocol_c_table() {
     let trials = 50u64;
     println!("protocol C: cube [-1,1]^3, 10 views on a 90° arc of radius 2, 50 points + 50 lines, ±1 px uniform, {trials} trials");
@@ -553,7 +560,7 @@ fn protocol_c_table() {
         "{:<18} {:>4} | {:>10} {:>10} | {:>10} {:>10} | {:>8}",
         "method", "iter", "3D all", "px all", "3D kept", "px kept", "flagged"
     );
-    let noise = crate::synth::Noise::Uniform { half_width: 1.0 };
+    let noise = mvg::synth::Noise::Uniform { half_width: 1.0 };
     let mut bins: Vec<Vec<f64>> = vec![Vec::new(); 4];
     for method in Method::ALL {
         for iterations in [0, 1] {
@@ -664,8 +671,6 @@ fn protocol_c_table() {
     }
 }
 
-#[test]
-#[ignore = "measurement: prints the house table"]
 fn house_table() {
     let Some(dir) = house_dir() else { return };
     for views in [None, Some((0..10).collect::<Vec<usize>>())] {
@@ -754,4 +759,11 @@ fn house_table() {
             }
         }
     }
+}
+
+fn main() {
+    noise_free_protocol_c_reconstructs_every_line_exactly();
+    house_lines_reproject_onto_their_segments();
+    protocol_c_table();
+    house_table();
 }
