@@ -164,17 +164,27 @@ impl<'a> Observations<'a> {
             Some((r, c)) => DMatrix::from_fn(m, n, |i, p| depths[(i, p)] * (r[i] * c[p])),
             None => depths.clone(),
         };
-        let w = Mat::from_fn(3 * m, n, |r, p| l[(r / 3, p)] * self.views[r / 3][p][r % 3]);
+        let mut w = Mat::<f64>::zeros(3 * m, n);
+        for p in 0..n {
+            let col = w.col_as_slice_mut(p);
+            for (i, (t, lam)) in col.chunks_exact_mut(3).zip(l.column(p).iter()).enumerate() {
+                let x = &self.views[i][p];
+                t.copy_from_slice(&[lam * x.x, lam * x.y, lam * x.z]);
+            }
+        }
         (l, w)
     }
 
     /// `‖λ_ip x_ip‖²` (`m × n`): the squared norms of the row triplets of each column of
     /// `W = [λ_ip x_ip]`, without forming `W`.
     pub fn triplet_norms(&self, depths: &DMatrix<f64>) -> DMatrix<f64> {
-        let (m, n) = self.shape();
-        DMatrix::from_fn(m, n, |i, p| {
-            depths[(i, p)].powi(2) * self.views[i][p].norm_squared()
-        })
+        let mut out = depths.clone();
+        for (i, view) in self.views.iter().enumerate() {
+            for (p, x) in view.iter().enumerate() {
+                out[(i, p)] = out[(i, p)].powi(2) * x.norm_squared();
+            }
+        }
+        out
     }
 
     /// Reproject the cameras `P_i` and points `X_p` (in the frame of `x`): the depths

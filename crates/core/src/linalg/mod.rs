@@ -19,20 +19,57 @@ pub fn from_faer(a: faer::MatRef<'_, f64>) -> DMatrix<f64> {
     DMatrix::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)])
 }
 
-/// `A B` with faer's sequential kernel, so that the result does not depend on the number of
-/// threads (faer's operators use its global parallelism).
+/// `A B`, in parallel over fixed blocks of [`PRODUCT_BLOCK`] rows of the result (independent)
+/// or, for a long inner dimension, of the inner index (partial products added in block order),
+/// each block with faer's sequential kernel: the blocks depend on the shapes alone, so the
+/// result does not depend on the number of threads (faer's own operators use its global
+/// parallelism, which does not promise that).
 pub fn product(a: faer::MatRef<'_, f64>, b: faer::MatRef<'_, f64>) -> faer::Mat<f64> {
-    let mut out = faer::Mat::zeros(a.nrows(), b.ncols());
-    faer::linalg::matmul::matmul(
-        out.as_mut(),
-        faer::Accum::Replace,
-        a,
-        b,
-        1.0,
-        faer::Par::Seq,
-    );
-    out
+    use faer::{linalg::matmul::matmul, Accum, Mat, Par};
+    use rayon::prelude::*;
+    let seq = |a: faer::MatRef<'_, f64>, b: faer::MatRef<'_, f64>| {
+        let mut out = Mat::zeros(a.nrows(), b.ncols());
+        matmul(out.as_mut(), Accum::Replace, a, b, 1.0, Par::Seq);
+        out
+    };
+    let (rows, inner) = (a.nrows(), a.ncols());
+    let blocks = |len: usize| -> Vec<(usize, usize)> {
+        (0..len.div_ceil(PRODUCT_BLOCK))
+            .map(|k| {
+                (
+                    k * PRODUCT_BLOCK,
+                    PRODUCT_BLOCK.min(len - k * PRODUCT_BLOCK),
+                )
+            })
+            .collect()
+    };
+    if rows >= 2 * PRODUCT_BLOCK {
+        let parts: Vec<Mat<f64>> = blocks(rows)
+            .par_iter()
+            .map(|&(r, len)| seq(a.subrows(r, len), b))
+            .collect();
+        let mut out = Mat::zeros(rows, b.ncols());
+        for (&(r, len), part) in blocks(rows).iter().zip(&parts) {
+            out.as_mut().subrows_mut(r, len).copy_from(part);
+        }
+        out
+    } else if inner >= 2 * PRODUCT_BLOCK {
+        let parts: Vec<Mat<f64>> = blocks(inner)
+            .par_iter()
+            .map(|&(k, len)| seq(a.subcols(k, len), b.subrows(k, len)))
+            .collect();
+        let mut out = Mat::zeros(rows, b.ncols());
+        for part in &parts {
+            out += part;
+        }
+        out
+    } else {
+        seq(a, b)
+    }
 }
+
+/// Rows (or inner indices) per block of [`product`].
+pub const PRODUCT_BLOCK: usize = 256;
 
 /// The least-squares null vector of `A`: the unit right singular vector of the smallest
 /// singular value, with all singular values in decreasing order.

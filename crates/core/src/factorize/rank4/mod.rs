@@ -58,9 +58,8 @@ use subspace::subspace_svd;
 mod subspace;
 use faer::diag::Diag;
 use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::matmul::matmul;
 use faer::linalg::svd::{self, ComputeSvdVectors};
-use faer::{Accum, Mat, MatRef, Par};
+use faer::{Mat, MatRef, Par};
 
 /// The target rank of projective factorization.
 pub const RANK: usize = 4;
@@ -261,25 +260,31 @@ pub fn rank4_factorize(w: MatRef<'_, f64>, method: Rank4Method) -> Result<Rank4>
         ));
     }
     let (p, x) = split(u.as_ref(), &s, v.as_ref(), RANK);
-    // `W − P X` formed entry by entry, so that a residual far below `‖W‖_F` keeps its
-    // relative accuracy.
-    let mut d = w.to_owned();
-    matmul(
-        d.as_mut(),
-        Accum::Add,
-        p.as_ref(),
-        x.as_ref(),
-        -1.0,
-        Par::Seq,
-    );
+    let residual_fro = residual(w, &p, &x, w_fro);
     Ok(Rank4 {
         p,
         x,
         singular_values: s,
         method_used,
-        residual_fro: d.norm_l2(),
+        residual_fro,
         w_fro,
     })
+}
+
+/// `‖W − P X‖_F` with every entry `w_rc − Σ_k p_rk x_kc` formed before it is squared, so that
+/// a residual far below `‖W‖_F` keeps its relative accuracy; the squares are of the entries
+/// over `‖W‖_F = w_fro`, so that they cannot leave the exponent range.
+fn residual(w: MatRef<'_, f64>, p: &Mat<f64>, x: &Mat<f64>, w_fro: f64) -> f64 {
+    let scale = 1.0 / w_fro;
+    let mut sq = 0.0;
+    for c in 0..w.ncols() {
+        let xc = [x[(0, c)], x[(1, c)], x[(2, c)], x[(3, c)]];
+        for r in 0..w.nrows() {
+            let fit = p[(r, 0)] * xc[0] + p[(r, 1)] * xc[1] + p[(r, 2)] * xc[2] + p[(r, 3)] * xc[3];
+            sq += ((w[(r, c)] - fit) * scale).powi(2);
+        }
+    }
+    sq.sqrt() * w_fro
 }
 
 /// Thin SVD `A = U diag(s) Vᵀ` with sequential kernels (so independent of the thread count),

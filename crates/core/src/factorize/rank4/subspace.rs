@@ -51,10 +51,10 @@ pub(super) fn subspace_svd(
     let n = rows.min(cols);
     let k = k.min(n);
     let mut rng = ChaCha8Rng::seed_from_u64(START_SEED);
-    let omega = Mat::<f64>::from_fn(cols, k, |_, _| rng.sample(StandardNormal));
-    // At unit scale, so that no product leaves the exponent range.
-    let w = Mat::from_fn(rows, cols, |r, c| w[(r, c)] / w_fro);
-    let mut q = orth(product(w.as_ref(), omega.as_ref()).as_ref())?;
+    // Scaled by 1 / ‖W‖_F, so that `W Ω` cannot leave the exponent range (the later
+    // products are with orthonormal bases).
+    let omega = Mat::<f64>::from_fn(cols, k, |_, _| rng.sample::<f64, _>(StandardNormal) / w_fro);
+    let mut q = orth(product(w, omega.as_ref()).as_ref())?;
     let mut passes = 0;
     loop {
         let bt = product(w.transpose(), q.as_ref());
@@ -65,7 +65,6 @@ pub(super) fn subspace_svd(
         let (ur, mut s, vr) = seq_thin_svd(unit.as_ref())?;
         s.iter_mut().for_each(|v| *v *= scale);
         if passes == power_iterations || predicted_excess(&s, passes, n) <= SUBSPACE_TOLERANCE {
-            s.iter_mut().for_each(|v| *v *= w_fro);
             return Ok(RitzTriplets {
                 u: product(q.as_ref(), vr.as_ref()),
                 s,
@@ -73,7 +72,7 @@ pub(super) fn subspace_svd(
                 passes,
             });
         }
-        q = orth(product(w.as_ref(), orth(bt.as_ref())?.as_ref()).as_ref())?;
+        q = orth(product(w, orth(bt.as_ref())?.as_ref()).as_ref())?;
         passes += 1;
     }
 }
