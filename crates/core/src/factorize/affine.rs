@@ -18,9 +18,9 @@
 //! `P_i = [M_i | t̄_i; 0 0 0 1]` and the points as `(X_p, 1)`, so that they enter the same
 //! reprojection and projective-alignment figures as the projective reconstructions.
 //!
-//! The SVD is nalgebra's (sequential, so the result does not depend on the thread count): the
-//! matrix has only `2m` rows, and the cost `O(m² n)` is small next to the projective
-//! iteration's.
+//! The SVD is faer's thin SVD with sequential kernels (so the result does not depend on the
+//! thread count): the matrix has only `2m` rows, and the cost `O(m² n)` is small next to the
+//! projective iteration's.
 //!
 //! Frame: the image points are standardized per image (`x' = T_i x`, an isotropic similarity,
 //! so affine data stay affine) and the cameras returned in pixels, `P_i = T_i⁻¹ P'_i`, which
@@ -33,8 +33,9 @@
 use super::iterate::{reprojection_error, ReprojectionError};
 use crate::error::{MvgError, Result};
 use crate::geom::{hom, Mat34, Vec2, Vec3, Vec4};
+use crate::linalg::thin_svd;
 use crate::standardize::{standardize_views, ImageTransform, Standardization};
-use nalgebra::{linalg::SVD, DMatrix};
+use faer::Mat;
 
 /// An affine reconstruction.
 #[derive(Debug, Clone)]
@@ -103,27 +104,12 @@ pub fn affine_factorize(
         .iter()
         .map(|v| v.iter().fold(Vec2::zeros(), |a, q| a + q) / n as f64)
         .collect();
-    let w = DMatrix::from_fn(2 * m, n, |r, p| {
+    let w = Mat::from_fn(2 * m, n, |r, p| {
         let (i, c) = (r / 2, r % 2);
         std_pts[i][p][c] - centroids[i][c]
     });
-    let w_fro = w.norm();
-    let svd = SVD::try_new(w.clone(), true, true, f64::EPSILON, 0).ok_or_else(|| {
-        MvgError::degenerate(
-            "the SVD of the centred measurement matrix did not converge",
-            "check the tracks for extreme values",
-        )
-    })?;
-    let (u, vt) = match (svd.u, svd.v_t) {
-        (Some(u), Some(vt)) => (u, vt),
-        _ => {
-            return Err(MvgError::degenerate(
-                "the SVD of the centred measurement matrix failed",
-                "check the tracks for extreme values",
-            ))
-        }
-    };
-    let s: Vec<f64> = svd.singular_values.iter().copied().collect();
+    let w_fro = w.norm_l2();
+    let (u, s, v) = thin_svd(w.as_ref())?;
     let tol = (2 * m).max(n) as f64 * f64::EPSILON;
     if s.len() < 3 || s[0] <= 0.0 || s[2] <= tol * s[0] {
         return Err(MvgError::degenerate(
@@ -151,18 +137,18 @@ pub fn affine_factorize(
     let points: Vec<Vec4> = (0..n)
         .map(|p| {
             Vec4::new(
-                root[0] * vt[(0, p)],
-                root[1] * vt[(1, p)],
-                root[2] * vt[(2, p)],
+                root[0] * v[(p, 0)],
+                root[1] * v[(p, 1)],
+                root[2] * v[(p, 2)],
                 1.0,
             )
         })
         .collect();
-    let fit = DMatrix::from_fn(2 * m, n, |r, p| {
-        (0..3).map(|b| u[(r, b)] * s[b] * vt[(b, p)]).sum::<f64>()
+    let residual = Mat::from_fn(2 * m, n, |r, p| {
+        w[(r, p)] - (0..3).map(|b| u[(r, b)] * s[b] * v[(p, b)]).sum::<f64>()
     });
     let relative_residual = if w_fro > 0.0 {
-        (&w - fit).norm() / w_fro
+        residual.norm_l2() / w_fro
     } else {
         0.0
     };

@@ -592,14 +592,6 @@ pub fn reprojection_error(
         .error)
 }
 
-/// The reprojected depths `λ'_ip = x_ipᵀ (P_i X_p) / ‖x_ip‖²`.
-pub fn reproject_depths(x: &[Vec<Vec3>], cameras: &[Mat34], points: &[Vec4]) -> DMatrix<f64> {
-    DMatrix::from_fn(x.len(), points.len(), |i, p| {
-        let xp = &x[i][p];
-        xp.dot(&(cameras[i] * points[p])) / xp.norm_squared()
-    })
-}
-
 /// `W = [λ_ip x_ip]` (`3m × n`).
 pub fn measurement_matrix(x: &[Vec<Vec3>], depths: &DMatrix<f64>) -> Mat<f64> {
     Observations::new(x, None)
@@ -765,7 +757,9 @@ pub(crate) mod tests_support {
             .zip(&v.transforms)
             .map(|(p, t)| t.standardize_camera(p))
             .collect();
-        reproject_depths(&v.x, &cams, &s.homogeneous_points())
+        Observations::new(&v.x, None)
+            .reproject(&cams, &s.homogeneous_points(), None)
+            .depths
     }
 
     /// Depths chained serially through 8-point fundamental matrices (pixels → standardized).

@@ -57,9 +57,8 @@ pub use balance::{
 };
 pub use depths::{chain_depths, chain_links, ChainPolicy, DepthChain, DepthLink};
 pub use iterate::{
-    affine_depths, iterate_factorization, measurement_matrix, reproject_depths, reprojection_error,
-    CostFrame, DegeneracyGuard, IterateOptions, Iterated, IterationCost, ReprojectionError,
-    StopReason,
+    affine_depths, iterate_factorization, measurement_matrix, reprojection_error, CostFrame,
+    DegeneracyGuard, IterateOptions, Iterated, IterationCost, ReprojectionError, StopReason,
 };
 pub use joint::{
     joint_depths, recover_depths, DepthOptions, DepthRecovery, JointEquations, LinkScales,

@@ -71,6 +71,48 @@ pub fn product(a: faer::MatRef<'_, f64>, b: faer::MatRef<'_, f64>) -> faer::Mat<
 /// Rows (or inner indices) per block of [`product`].
 pub const PRODUCT_BLOCK: usize = 256;
 
+/// Thin SVD `A = U diag(s) Vᵀ` (faer, sequential kernels, so independent of the thread count),
+/// singular values in decreasing order; `U` is `rows × k`, `V` is `cols × k`, `k = min(rows, cols)`.
+///
+/// Errors with [`MvgError::Degenerate`] when the iteration does not converge.
+pub fn thin_svd(a: faer::MatRef<'_, f64>) -> Result<(faer::Mat<f64>, Vec<f64>, faer::Mat<f64>)> {
+    use faer::diag::Diag;
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::svd::{self, ComputeSvdVectors};
+    use faer::{Mat, Par};
+    let (m, n) = a.shape();
+    let size = m.min(n);
+    let mut u = Mat::<f64>::zeros(m, size);
+    let mut v = Mat::<f64>::zeros(n, size);
+    let mut s = Diag::<f64>::zeros(size);
+    let par = Par::Seq;
+    let mut buf = MemBuffer::new(svd::svd_scratch::<f64>(
+        m,
+        n,
+        ComputeSvdVectors::Thin,
+        ComputeSvdVectors::Thin,
+        par,
+        Default::default(),
+    ));
+    svd::svd(
+        a,
+        s.as_mut(),
+        Some(u.as_mut()),
+        Some(v.as_mut()),
+        par,
+        MemStack::new(&mut buf),
+        Default::default(),
+    )
+    .map_err(|_| {
+        MvgError::degenerate(
+            "the SVD did not converge",
+            "check the matrix for extreme values and rescale it",
+        )
+    })?;
+    let sv: Vec<f64> = (0..size).map(|i| s.column_vector()[i]).collect();
+    Ok((u, sv, v))
+}
+
 /// The least-squares null vector of `A`: the unit right singular vector of the smallest
 /// singular value, with all singular values in decreasing order.
 ///

@@ -53,13 +53,11 @@
 //! any number of threads.
 
 use crate::error::{MvgError, Result};
+use crate::linalg::thin_svd;
 use subspace::subspace_svd;
 
 mod subspace;
-use faer::diag::Diag;
-use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::svd::{self, ComputeSvdVectors};
-use faer::{Mat, MatRef, Par};
+use faer::{Mat, MatRef};
 
 /// The target rank of projective factorization.
 pub const RANK: usize = 4;
@@ -245,7 +243,7 @@ pub fn rank4_factorize(w: MatRef<'_, f64>, method: Rank4Method) -> Result<Rank4>
             (r.u, r.s, r.v, used)
         }
         _ => {
-            let (u, s, v) = seq_thin_svd(w)?;
+            let (u, s, v) = thin_svd(w)?;
             (u, s, v, method_used)
         }
     };
@@ -285,42 +283,6 @@ fn residual(w: MatRef<'_, f64>, p: &Mat<f64>, x: &Mat<f64>, w_fro: f64) -> f64 {
         }
     }
     sq.sqrt() * w_fro
-}
-
-/// Thin SVD `A = U diag(s) Vᵀ` with sequential kernels (so independent of the thread count),
-/// singular values in decreasing order.
-pub(super) fn seq_thin_svd(a: MatRef<'_, f64>) -> Result<(Mat<f64>, Vec<f64>, Mat<f64>)> {
-    let (m, n) = a.shape();
-    let size = m.min(n);
-    let mut u = Mat::<f64>::zeros(m, size);
-    let mut v = Mat::<f64>::zeros(n, size);
-    let mut s = Diag::<f64>::zeros(size);
-    let par = Par::Seq;
-    let mut buf = MemBuffer::new(svd::svd_scratch::<f64>(
-        m,
-        n,
-        ComputeSvdVectors::Thin,
-        ComputeSvdVectors::Thin,
-        par,
-        Default::default(),
-    ));
-    svd::svd(
-        a,
-        s.as_mut(),
-        Some(u.as_mut()),
-        Some(v.as_mut()),
-        par,
-        MemStack::new(&mut buf),
-        Default::default(),
-    )
-    .map_err(|_| {
-        MvgError::degenerate(
-            "the SVD of the measurement matrix did not converge",
-            "check the matrix for extreme values and rescale it",
-        )
-    })?;
-    let sv: Vec<f64> = (0..size).map(|i| s.column_vector()[i]).collect();
-    Ok((u, sv, v))
 }
 
 /// The relative excess of `‖W − P X‖_F` over the optimum that the subspace method's next

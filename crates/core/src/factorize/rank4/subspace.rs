@@ -14,9 +14,9 @@
 //! Every product and decomposition runs with faer's sequential kernels, so the result does not
 //! depend on the number of threads.
 
-use super::{predicted_excess, seq_thin_svd, START_SEED, SUBSPACE_TOLERANCE};
+use super::{predicted_excess, START_SEED, SUBSPACE_TOLERANCE};
 use crate::error::Result;
-use crate::linalg::product;
+use crate::linalg::{product, thin_svd};
 use faer::{Mat, MatRef};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -34,9 +34,11 @@ pub(super) struct RitzTriplets {
     pub passes: usize,
 }
 
-/// An orthonormal basis of the columns of `a` (full column rank).
+/// An orthonormal basis of the columns of `a` (full column rank), from the SVD of `a` at unit
+/// scale (faer's SVD iteration does not converge at the extremes of the exponent range).
 fn orth(a: MatRef<'_, f64>) -> Result<Mat<f64>> {
-    Ok(seq_thin_svd(a)?.0)
+    let scale = a.norm_max();
+    Ok(thin_svd(Mat::from_fn(a.nrows(), a.ncols(), |r, c| a[(r, c)] / scale).as_ref())?.0)
 }
 
 /// Randomized subspace iteration for the top `k` singular triplets of `W` (module
@@ -62,7 +64,7 @@ pub(super) fn subspace_svd(
         // is taken at unit scale and the singular values scaled back.
         let scale = bt.norm_max();
         let unit = Mat::from_fn(bt.nrows(), bt.ncols(), |r, c| bt[(r, c)] / scale);
-        let (ur, mut s, vr) = seq_thin_svd(unit.as_ref())?;
+        let (ur, mut s, vr) = thin_svd(unit.as_ref())?;
         s.iter_mut().for_each(|v| *v *= scale);
         if passes == power_iterations || predicted_excess(&s, passes, n) <= SUBSPACE_TOLERANCE {
             return Ok(RitzTriplets {
