@@ -308,14 +308,18 @@ pub(crate) fn chain_ratios(
         ));
     }
     check_tree(edges.iter().copied(), root, m)?;
+    // The ratios of every link, then each point's depths down its own column.
+    let mut r = vec![0.0; edges.len() * n];
+    let ill: usize = r
+        .chunks_exact_mut(n.max(1))
+        .enumerate()
+        .map(|(k, out)| ratios(k, 0..n, out))
+        .sum();
     let mut depths = DMatrix::<f64>::zeros(m, n);
-    depths.row_mut(root).fill(1.0);
-    let mut r = vec![0.0; n];
-    let mut ill = 0;
-    for (k, &(i, j)) in edges.iter().enumerate() {
-        ill += ratios(k, 0..n, &mut r);
-        for (p, rk) in r.iter().enumerate() {
-            depths[(j, p)] = rk * depths[(i, p)];
+    for (p, mut col) in depths.column_iter_mut().enumerate() {
+        col[root] = 1.0;
+        for (k, &(i, j)) in edges.iter().enumerate() {
+            col[j] = r[k * n + p] * col[i];
         }
     }
     if let Some(k) = depths.iter().position(|v| !v.is_finite()) {

@@ -104,12 +104,14 @@ impl ErrorFrame {
     }
 }
 
-/// The observations `x_ip` (standardized, homogeneous) of complete tracks, borrowed view by
-/// view as the caller holds them.
+/// The observations `x_ip` (standardized, homogeneous) of complete tracks, copied once into the
+/// point-major order of the columns of `W`, which every pass reads.
 #[derive(Debug, Clone)]
-pub(crate) struct Observations<'a> {
-    /// `views[i][p] = x_ip`.
-    views: &'a [Vec<Vec3>],
+pub(crate) struct Observations {
+    m: usize,
+    n: usize,
+    /// `points[p m + i] = x_ip`.
+    points: Vec<Vec3>,
     /// Per view, how its image errors reach the reported frame (pixels with transforms).
     frames: Vec<ErrorFrame>,
 }
@@ -136,20 +138,32 @@ struct PointSums {
     at_infinity: usize,
 }
 
-impl<'a> Observations<'a> {
+impl Observations {
     /// `x[i][p]` (`m ≥ 1` views of the same `n` points, none at infinity in its error frame).
     /// With `transforms` (`x = T_i x_px`, one per view) image errors are in pixels, otherwise
     /// in the frame of `x`.
-    pub fn new(x: &'a [Vec<Vec3>], transforms: Option<&[ImageTransform]>) -> Self {
+    pub fn new(x: &[Vec<Vec3>], transforms: Option<&[ImageTransform]>) -> Self {
         let frames = match transforms {
             Some(t) => t.iter().map(ErrorFrame::of).collect(),
             None => vec![ErrorFrame::Scaled(1.0); x.len()],
         };
-        Observations { views: x, frames }
+        let (m, n) = (x.len(), x.first().map_or(0, Vec::len));
+        let points = (0..m * n).map(|k| x[k % m][k / m]).collect();
+        Observations {
+            m,
+            n,
+            points,
+            frames,
+        }
     }
 
     fn shape(&self) -> (usize, usize) {
-        (self.views.len(), self.views.first().map_or(0, Vec::len))
+        (self.m, self.n)
+    }
+
+    /// Point `p`'s observations in every view.
+    fn column(&self, p: usize) -> &[Vec3] {
+        &self.points[p * self.m..(p + 1) * self.m]
     }
 
     /// With `scales = (r, c)`, the rescaled depths `λ'_ip = (r_i c_p) λ_ip` and
@@ -167,8 +181,11 @@ impl<'a> Observations<'a> {
         let mut w = Mat::<f64>::zeros(3 * m, n);
         for p in 0..n {
             let col = w.col_as_slice_mut(p);
-            for (i, (t, lam)) in col.chunks_exact_mut(3).zip(l.column(p).iter()).enumerate() {
-                let x = &self.views[i][p];
+            for ((t, lam), x) in col
+                .chunks_exact_mut(3)
+                .zip(l.column(p).iter())
+                .zip(self.column(p))
+            {
                 t.copy_from_slice(&[lam * x.x, lam * x.y, lam * x.z]);
             }
         }
@@ -179,9 +196,9 @@ impl<'a> Observations<'a> {
     /// `W = [λ_ip x_ip]`, without forming `W`.
     pub fn triplet_norms(&self, depths: &DMatrix<f64>) -> DMatrix<f64> {
         let mut out = depths.clone();
-        for (i, view) in self.views.iter().enumerate() {
-            for (p, x) in view.iter().enumerate() {
-                out[(i, p)] = out[(i, p)].powi(2) * x.norm_squared();
+        for (p, mut col) in out.column_iter_mut().enumerate() {
+            for (v, x) in col.iter_mut().zip(self.column(p)) {
+                *v = v.powi(2) * x.norm_squared();
             }
         }
         out
@@ -206,7 +223,7 @@ impl<'a> Observations<'a> {
             .map(|(p, (col, xw))| {
                 let mut s = PointSums::default();
                 for (i, d) in col.iter_mut().enumerate() {
-                    let (y, o, frame) = (cameras[i] * xw, &self.views[i][p], &self.frames[i]);
+                    let (y, o, frame) = (cameras[i] * xw, &self.points[p * m + i], &self.frames[i]);
                     *d = o.dot(&y) / o.norm_squared();
                     let (a, b) = (frame.map(&y), frame.map(o));
                     if at_infinity(&a) || at_infinity(&b) {
@@ -281,7 +298,11 @@ pub(crate) type DepthShares = ((f64, usize), (f64, usize));
 
 /// The [`DepthShares`] of the depths `l` (`m × n`).
 pub(crate) fn depth_shares(l: &DMatrix<f64>) -> DepthShares {
-    let rows: Vec<f64> = l.row_iter().map(|r| r.norm()).collect();
+    let mut rows = vec![0.0; l.nrows()];
+    for c in l.column_iter() {
+        rows.iter_mut().zip(c.iter()).for_each(|(r, v)| *r += v * v);
+    }
+    rows.iter_mut().for_each(|r| *r = r.sqrt());
     let cols: Vec<f64> = l.column_iter().map(|c| c.norm()).collect();
     (smallest_share(&rows), smallest_share(&cols))
 }

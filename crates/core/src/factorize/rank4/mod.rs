@@ -274,12 +274,19 @@ pub fn rank4_factorize(w: MatRef<'_, f64>, method: Rank4Method) -> Result<Rank4>
 /// over `‖W‖_F = w_fro`, so that they cannot leave the exponent range.
 fn residual(w: MatRef<'_, f64>, p: &Mat<f64>, x: &Mat<f64>, w_fro: f64) -> f64 {
     let scale = 1.0 / w_fro;
+    let pc: [&[f64]; RANK] = std::array::from_fn(|k| p.col_as_slice(k));
     let mut sq = 0.0;
     for c in 0..w.ncols() {
-        let xc = [x[(0, c)], x[(1, c)], x[(2, c)], x[(3, c)]];
-        for r in 0..w.nrows() {
-            let fit = p[(r, 0)] * xc[0] + p[(r, 1)] * xc[1] + p[(r, 2)] * xc[2] + p[(r, 3)] * xc[3];
-            sq += ((w[(r, c)] - fit) * scale).powi(2);
+        let xc: [f64; RANK] = std::array::from_fn(|k| x[(k, c)]);
+        let wc = w.col(c);
+        for (r, ((p0, p1), (p2, p3))) in pc[0]
+            .iter()
+            .zip(pc[1])
+            .zip(pc[2].iter().zip(pc[3]))
+            .enumerate()
+        {
+            let fit = p0 * xc[0] + p1 * xc[1] + p2 * xc[2] + p3 * xc[3];
+            sq += ((wc[r] - fit) * scale).powi(2);
         }
     }
     sq.sqrt() * w_fro
