@@ -77,16 +77,12 @@ pub const DEFAULT_OVERSAMPLING: usize = 4;
 /// above it.
 ///
 /// The SVD costs about `c_svd · 3m · n · min(3m, n)` and the subspace method about
-/// `c_mul · (q + 2) · 3m · n · k` (`k = 8`, `q` power iterations run, one pass each; the
-/// `subspace` module), and faer's products are fast enough that the subspace method is
-/// already the faster at 30. The threshold is an accuracy choice made at a known cost.
-/// Measured with `benches/factorize.rs` (criterion medians, 2 cores, one run): at
-/// `min(3m, n) = 30` the SVD is 3.3–7× slower (30×100: 205 vs 29 µs; 30×1000: 0.91 vs
-/// 0.28 ms; 30×10000: 9.0 vs 2.0 ms); at 100–300 the subspace method is 14–33× faster
-/// (120×1000: 6.7 vs 0.47 ms; 300×1000: 34 vs 1.04 ms). Near the crossover the exact,
-/// optimal SVD is still preferred, at a price of at most about 7 ms (30×10000): there the
-/// subspace method's two power iterations fall short of [`SUBSPACE_TOLERANCE`] when `σ4/σ5`
-/// is small (forward motion).
+/// `c_mul · (2 q + 2) · 3m · n · k` (`k = 8`, `q` power iterations run; the `subspace`
+/// module). The threshold is an accuracy choice: near the crossover the exact, optimal SVD is
+/// preferred, since there the subspace method's two power iterations may fall short of
+/// [`SUBSPACE_TOLERANCE`] when `σ4/σ5` is small (forward motion). Far above it the subspace
+/// method pays for itself: on 50 views × 2000 points (`W` 150 × 2000) the whole
+/// [`crate::factorize::factorize`] takes 2.2× as long with the SVD (A/B medians, one run).
 pub const AUTO_SVD_MAX_MIN_DIM: usize = 48;
 
 /// Seed of the subspace method's Gaussian start block (fixed, so results are reproducible).
