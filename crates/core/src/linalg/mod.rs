@@ -19,6 +19,100 @@ pub fn from_faer(a: faer::MatRef<'_, f64>) -> DMatrix<f64> {
     DMatrix::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)])
 }
 
+/// `A B`, in parallel over fixed blocks of [`PRODUCT_BLOCK`] rows of the result (independent)
+/// or, for a long inner dimension, of the inner index (partial products added in block order),
+/// each block with faer's sequential kernel: the blocks depend on the shapes alone, so the
+/// result does not depend on the number of threads (faer's own operators use its global
+/// parallelism, which does not promise that).
+pub fn product(a: faer::MatRef<'_, f64>, b: faer::MatRef<'_, f64>) -> faer::Mat<f64> {
+    use faer::{linalg::matmul::matmul, Accum, Mat, Par};
+    use rayon::prelude::*;
+    let seq = |a: faer::MatRef<'_, f64>, b: faer::MatRef<'_, f64>| {
+        let mut out = Mat::zeros(a.nrows(), b.ncols());
+        matmul(out.as_mut(), Accum::Replace, a, b, 1.0, Par::Seq);
+        out
+    };
+    let (rows, inner) = (a.nrows(), a.ncols());
+    let blocks = |len: usize| -> Vec<(usize, usize)> {
+        (0..len.div_ceil(PRODUCT_BLOCK))
+            .map(|k| {
+                (
+                    k * PRODUCT_BLOCK,
+                    PRODUCT_BLOCK.min(len - k * PRODUCT_BLOCK),
+                )
+            })
+            .collect()
+    };
+    if rows >= 2 * PRODUCT_BLOCK {
+        let parts: Vec<Mat<f64>> = blocks(rows)
+            .par_iter()
+            .map(|&(r, len)| seq(a.subrows(r, len), b))
+            .collect();
+        let mut out = Mat::zeros(rows, b.ncols());
+        for (&(r, len), part) in blocks(rows).iter().zip(&parts) {
+            out.as_mut().subrows_mut(r, len).copy_from(part);
+        }
+        out
+    } else if inner >= 2 * PRODUCT_BLOCK {
+        let parts: Vec<Mat<f64>> = blocks(inner)
+            .par_iter()
+            .map(|&(k, len)| seq(a.subcols(k, len), b.subrows(k, len)))
+            .collect();
+        let mut out = Mat::zeros(rows, b.ncols());
+        for part in &parts {
+            out += part;
+        }
+        out
+    } else {
+        seq(a, b)
+    }
+}
+
+/// Rows (or inner indices) per block of [`product`].
+pub const PRODUCT_BLOCK: usize = 256;
+
+/// Thin SVD `A = U diag(s) Vᵀ` (faer, sequential kernels, so independent of the thread count),
+/// singular values in decreasing order; `U` is `rows × k`, `V` is `cols × k`, `k = min(rows, cols)`.
+///
+/// Errors with [`MvgError::Degenerate`] when the iteration does not converge.
+pub fn thin_svd(a: faer::MatRef<'_, f64>) -> Result<(faer::Mat<f64>, Vec<f64>, faer::Mat<f64>)> {
+    use faer::diag::Diag;
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::svd::{self, ComputeSvdVectors};
+    use faer::{Mat, Par};
+    let (m, n) = a.shape();
+    let size = m.min(n);
+    let mut u = Mat::<f64>::zeros(m, size);
+    let mut v = Mat::<f64>::zeros(n, size);
+    let mut s = Diag::<f64>::zeros(size);
+    let par = Par::Seq;
+    let mut buf = MemBuffer::new(svd::svd_scratch::<f64>(
+        m,
+        n,
+        ComputeSvdVectors::Thin,
+        ComputeSvdVectors::Thin,
+        par,
+        Default::default(),
+    ));
+    svd::svd(
+        a,
+        s.as_mut(),
+        Some(u.as_mut()),
+        Some(v.as_mut()),
+        par,
+        MemStack::new(&mut buf),
+        Default::default(),
+    )
+    .map_err(|_| {
+        MvgError::degenerate(
+            "the SVD did not converge",
+            "check the matrix for extreme values and rescale it",
+        )
+    })?;
+    let sv: Vec<f64> = (0..size).map(|i| s.column_vector()[i]).collect();
+    Ok((u, sv, v))
+}
+
 /// The least-squares null vector of `A`: the unit right singular vector of the smallest
 /// singular value, with all singular values in decreasing order.
 ///
@@ -203,107 +297,6 @@ pub fn homogeneous_null_vector9_with_normal(
     Some(vt.row(order[N - 1]).transpose())
 }
 
-/// `Σ a_i b_i` with four partial sums in a fixed order (so that the loop vectorizes and the
-/// result does not depend on anything but the inputs).
-#[inline(always)]
-pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let tail: f64 = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
-    for (x, y) in ca.zip(cb) {
-        for l in 0..4 {
-            acc[l] += x[l] * y[l];
-        }
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
-
-/// [`dot`] of each of the `K` vectors `a[k]` with `b`, each bit for bit as `dot(a[k], b)`:
-/// the `K` chains of partial sums run side by side, so that they overlap instead of waiting
-/// on one another. Every `a[k]` must have `b`'s length.
-#[inline(always)]
-pub(crate) fn dots<const K: usize>(a: [&[f64]; K], b: &[f64]) -> [f64; K] {
-    let n = b.len();
-    debug_assert!(a.iter().all(|v| v.len() == n));
-    let a = a.map(|v| &v[..n]);
-    let full = n - n % 4;
-    let mut acc = [[0.0; 4]; K];
-    for (j, y) in b[..full].chunks_exact(4).enumerate() {
-        for (acc, v) in acc.iter_mut().zip(&a) {
-            let x = &v[4 * j..4 * j + 4];
-            for l in 0..4 {
-                acc[l] += x[l] * y[l];
-            }
-        }
-    }
-    std::array::from_fn(|k| {
-        let tail: f64 = a[k][full..]
-            .iter()
-            .zip(&b[full..])
-            .map(|(x, y)| x * y)
-            .sum();
-        (acc[k][0] + acc[k][1]) + (acc[k][2] + acc[k][3]) + tail
-    })
-}
-
-/// How many of `values` satisfy `pred`, counted branch-free in eight lanes, so that the pass
-/// vectorizes (a fold of booleans or an iterator's count does not).
-#[inline(always)]
-pub(crate) fn count_where<T>(values: &[T], pred: impl Fn(&T) -> bool) -> usize {
-    let hit = |v: &T| u64::from(pred(v));
-    let mut lanes = [0u64; 8];
-    let chunks = values.chunks_exact(8);
-    let tail: u64 = chunks.remainder().iter().map(hit).sum();
-    for c in chunks {
-        for (l, v) in lanes.iter_mut().zip(c) {
-            *l += hit(v);
-        }
-    }
-    (tail + lanes.iter().sum::<u64>()) as usize
-}
-
-/// `Σ a_i` with four partial sums in a fixed order, like [`dot`].
-#[inline(always)]
-pub(crate) fn sum(a: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
-    let chunks = a.chunks_exact(4);
-    let tail: f64 = chunks.remainder().iter().sum();
-    for x in chunks {
-        for l in 0..4 {
-            acc[l] += x[l];
-        }
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
-
-/// `‖a‖₂`: the root of [`sum_sq`] when that neither overflows nor underflows (entries of
-/// order one, the usual case), otherwise computed with the entries scaled by their largest
-/// magnitude.
-#[inline(always)]
-pub(crate) fn norm2(a: &[f64]) -> f64 {
-    let sq = sum_sq(a);
-    if sq.is_finite() && sq > f64::MIN_POSITIVE / f64::EPSILON {
-        return sq.sqrt();
-    }
-    let big = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    if big == 0.0 || !big.is_finite() {
-        return big;
-    }
-    let inv = 1.0 / big;
-    big * a.iter().map(|v| (v * inv) * (v * inv)).sum::<f64>().sqrt()
-}
-
-/// `Σ a_i²` ([`dot`] of `a` with itself).
-#[inline(always)]
-pub(crate) fn sum_sq(a: &[f64]) -> f64 {
-    dot(a, a)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -421,41 +414,5 @@ mod tests {
         let mut bad = system_with_null_vector(20, 8, &[1.0; 9]).0;
         bad[3][4] = f64::NAN;
         assert!(solve(&bad).is_none());
-    }
-
-    /// Side by side, each sum is `dot`'s bit for bit, for lengths with and without a tail.
-    #[test]
-    fn dots_are_dot_bit_for_bit() {
-        use rand::{RngExt, SeedableRng};
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        for n in [0usize, 1, 3, 4, 7, 50, 53] {
-            let mut v = || -> Vec<f64> { (0..n).map(|_| rng.random_range(-1e3..1e3)).collect() };
-            let (a, b, c, d, y) = (v(), v(), v(), v(), v());
-            let got = dots([&a, &b, &c, &d], &y);
-            let want = [dot(&a, &y), dot(&b, &y), dot(&c, &y), dot(&d, &y)];
-            assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "n = {n}");
-        }
-    }
-
-    /// The lane count is the plain count, for lengths with and without a tail.
-    #[test]
-    fn count_where_counts() {
-        for n in [0usize, 1, 7, 8, 9, 100] {
-            let v: Vec<f64> = (0..n)
-                .map(|k| match k % 5 {
-                    0 => f64::NAN,
-                    1 => -1.0,
-                    2 => f64::INFINITY,
-                    _ => k as f64,
-                })
-                .collect();
-            for pred in [|x: &f64| !x.is_finite(), |x: &f64| *x < 0.0] {
-                assert_eq!(
-                    count_where(&v, pred),
-                    v.iter().filter(|x| pred(x)).count(),
-                    "n = {n}"
-                );
-            }
-        }
     }
 }

@@ -33,8 +33,8 @@
 //! let t = transfer_lines(&block.image_lines, &via, 0, links, &LineTransferOptions::default())?;
 //! let mut w = t.select(&t.kept())?;
 //! balance_line_block(&mut w, &BalanceOptions::default())?;
-//! let f = rank4_factorize(&w, Rank4Method::Svd)?;
-//! let lines3d = lines_from_structure(&f.x, 0, t.kept().len())?;
+//! let f = rank4_factorize(mvg::linalg::to_faer(&w).as_ref(), Rank4Method::Svd)?;
+//! let lines3d = lines_from_structure(f.x.as_ref(), 0, t.kept().len())?;
 //! # Ok(()) }
 //! ```
 
@@ -45,9 +45,6 @@ mod refine;
 mod test_scene;
 mod transfer;
 mod trifocal;
-
-#[cfg(test)]
-mod experiments;
 
 pub use block::{standardized_line_block, via_points_on_line, LineBlock};
 pub use matrix::{
