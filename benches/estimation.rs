@@ -1,27 +1,30 @@
 //! Estimation of matching tensors from correspondences: minimal solvers, linear and optimal
 //! estimators, robust estimation with gross outliers.
 //!
-//! Inputs are protocol-J scenes ([`mvg::estimate::gfr::trial`]: f = 1000 px, 1000 × 1000 px,
+//! Inputs are protocol-J scenes ([`mvg::synth::protocol_j::trial`]: f = 1000 px, 1000 × 1000 px,
 //! forward motion, σ = 1 px) with fixed seeds; outliers replace the view-j point of a seeded
 //! random 30 % of the correspondences by a point uniform in the image.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, SamplingMode};
 use mvg::estimate::essential::{calibrated_points, essential_5point, essential_8point};
-use mvg::estimate::fundamental::{fundamental_7point, fundamental_8point, OptimalMethod};
-use mvg::estimate::gfr::{trial, Geometry, GfrTrial, Motion, IMAGE_PX};
+use mvg::estimate::fundamental::{
+    fundamental_7point, fundamental_8point, OptimalMethod, OptimalOptions,
+};
 use mvg::estimate::homography::{homography_4point_raw, homography_dlt};
 use mvg::estimate::quadrifocal::quadrifocal_linear;
 use mvg::estimate::trifocal::{trifocal_linear, TrifocalFeatures};
 use mvg::estimate::{
-    estimate_fundamental, estimate_homography, estimate_trifocal, EstimateOptions,
+    estimate_fundamental, estimate_homography, estimate_trifocal, FundamentalMethod,
+    HomographyMethod, RobustEstimation, TrifocalMethod,
 };
 use mvg::geom::Vec2;
+use mvg::synth::protocol_j::{trial, Geometry, Motion, Trial, IMAGE_PX};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;
 use std::time::Duration;
 
-fn scene(views: usize, geometry: Geometry, n: usize, seed: u64) -> GfrTrial {
+fn scene(views: usize, geometry: Geometry, n: usize, seed: u64) -> Trial {
     trial(views, geometry, Motion::Forward, n, 1.0, seed).expect("protocol-J scene")
 }
 
@@ -42,11 +45,11 @@ fn with_outliers(xj: &[Vec2], fraction: f64, seed: u64) -> Vec<Vec2> {
     out
 }
 
-fn optimal(method: OptimalMethod) -> EstimateOptions {
-    EstimateOptions {
-        optimal: method,
-        ..EstimateOptions::default()
-    }
+fn optimal(method: OptimalMethod) -> FundamentalMethod {
+    FundamentalMethod::Optimal(OptimalOptions {
+        method,
+        ..OptimalOptions::default()
+    })
 }
 
 fn minimal_solvers(c: &mut Criterion) {
@@ -123,26 +126,24 @@ fn optimal_estimators(c: &mut Criterion) {
             ("reduced", OptimalMethod::Reduced),
             ("direct", OptimalMethod::Direct),
         ] {
-            let opts = optimal(method);
+            let method = optimal(method);
             g.bench_with_input(
                 BenchmarkId::new(format!("fundamental_{name}"), n),
                 &n,
-                |b, _| {
-                    b.iter(|| estimate_fundamental(black_box(xi), black_box(xj), "optimal", &opts))
-                },
+                |b, _| b.iter(|| estimate_fundamental(black_box(xi), black_box(xj), 1.0, &method)),
             );
         }
     }
     let t3 = scene(3, Geometry::Strong, 100, 8);
-    let opts = EstimateOptions::default();
+    let method = TrifocalMethod::Optimal(Default::default());
     g.bench_function("trifocal_optimal_100", |b| {
         b.iter(|| {
             estimate_trifocal(
                 black_box(&t3.noisy[0]),
                 black_box(&t3.noisy[1]),
                 black_box(&t3.noisy[2]),
-                "optimal",
-                &opts,
+                1.0,
+                &method,
             )
         })
     });
@@ -152,37 +153,33 @@ fn optimal_estimators(c: &mut Criterion) {
 fn robust_estimators(c: &mut Criterion) {
     let mut g = c.benchmark_group("robust");
     g.sample_size(20).sampling_mode(SamplingMode::Flat);
-    let opts = EstimateOptions::default();
+    let robust = FundamentalMethod::Robust(RobustEstimation::default());
     // The search alone, without the total-distribution refinement over all correspondences.
-    let search_only = EstimateOptions {
-        refine: false,
-        ..EstimateOptions::default()
-    };
+    let search_only = FundamentalMethod::Robust(RobustEstimation {
+        refine: None,
+        ..RobustEstimation::default()
+    });
     for n in [100usize, 1000] {
         let t = scene(2, Geometry::Strong, n, 9);
         let xj = with_outliers(&t.noisy[1], 0.3, 10);
         g.bench_with_input(BenchmarkId::new("fundamental_30pct", n), &n, |b, _| {
-            b.iter(|| estimate_fundamental(black_box(&t.noisy[0]), black_box(&xj), "robust", &opts))
+            b.iter(|| estimate_fundamental(black_box(&t.noisy[0]), black_box(&xj), 1.0, &robust))
         });
         g.bench_with_input(
             BenchmarkId::new("fundamental_30pct_search_only", n),
             &n,
             |b, _| {
                 b.iter(|| {
-                    estimate_fundamental(
-                        black_box(&t.noisy[0]),
-                        black_box(&xj),
-                        "robust",
-                        &search_only,
-                    )
+                    estimate_fundamental(black_box(&t.noisy[0]), black_box(&xj), 1.0, &search_only)
                 })
             },
         );
     }
     let p = scene(2, Geometry::Planar, 100, 11);
     let pj = with_outliers(&p.noisy[1], 0.3, 12);
+    let robust_h = HomographyMethod::Robust(RobustEstimation::default());
     g.bench_function("homography_30pct/100", |b| {
-        b.iter(|| estimate_homography(black_box(&p.noisy[0]), black_box(&pj), "robust", &opts))
+        b.iter(|| estimate_homography(black_box(&p.noisy[0]), black_box(&pj), 1.0, &robust_h))
     });
     g.finish();
 }

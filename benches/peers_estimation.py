@@ -204,14 +204,21 @@ def make_methods(args):
             return fn({**s, "x1": s["x1"][m], "x2": s["x2"][m]}, seed)
         return run
 
+    def seeded(method, seed, searched=("robust",)):
+        """The seed for the methods that search (the others refuse it)."""
+        return {"seed": seed} if method in searched else {}
+
     def mvg_f(method, **kw):
-        return lambda s, seed: mvg.estimate_fundamental(s["x1"], s["x2"], method, seed=seed, sigma=SIGMA, **kw)[0]
+        return lambda s, seed: mvg.estimate_fundamental(
+            s["x1"], s["x2"], method, sigma=SIGMA, **seeded(method, seed), **kw)[0]
 
     def mvg_h(method, **kw):
-        return lambda s, seed: mvg.estimate_homography(s["x1"], s["x2"], method, seed=seed, sigma=SIGMA, **kw)[0]
+        return lambda s, seed: mvg.estimate_homography(
+            s["x1"], s["x2"], method, sigma=SIGMA, **seeded(method, seed), **kw)[0]
 
     def mvg_e(method, **kw):
-        return lambda s, seed: mvg.estimate_essential(s["x1"], s["x2"], K, method, seed=seed, sigma=SIGMA, **kw)[0]
+        return lambda s, seed: mvg.estimate_essential(
+            s["x1"], s["x2"], K, method, sigma=SIGMA, **seeded(method, seed, ("robust", "optimal")), **kw)[0]
 
     def cv_f(*a):
         return cv_seeded(lambda x1, x2: first3(cv2.findFundamentalMat(x1, x2, *a)[0]))

@@ -19,7 +19,7 @@
 //! for the trifocal tensor), so mean GFR/ν ≈ 1 and a Kolmogorov–Smirnov test against `χ²_ν`
 //! does not reject; a biased estimator's GFR grows with `n`.
 //!
-//! Scenes come from [`mvg::estimate::gfr::trial`] (f = 1000 px, 1000 × 1000 px images,
+//! Scenes come from [`mvg::synth::protocol_j::trial`] (f = 1000 px, 1000 × 1000 px images,
 //! scene ~10 units away, σ = 1 px). Trial `s` of every row uses seed `s`, so the methods of a
 //! row are compared on the same data and the tables do not depend on the thread count.
 //!
@@ -53,17 +53,18 @@
 //! GFR/ν over the true inliers' noise-free features, next to the optimal (direct) estimator run
 //! on the true inliers alone, with the inlier recall and the fraction of outliers accepted.
 
-use mvg::estimate::fundamental::OptimalMethod;
-use mvg::estimate::gfr::{
-    gfr_fundamental, gfr_homography, inject_outliers, trial, Geometry, GfrTrial, Motion, IMAGE_PX,
-};
+use mvg::estimate::fundamental::{OptimalMethod, OptimalOptions};
 use mvg::estimate::robust::chi2_cdf;
+use mvg::estimate::robust::{RobustFundamentalOptions, RobustOptions};
 use mvg::estimate::trifocal::triple_distance_sq;
 use mvg::estimate::{
-    estimate_essential, estimate_fundamental, estimate_homography, estimate_trifocal, Estimate,
-    EstimateOptions,
+    estimate_essential, estimate_fundamental, estimate_homography, estimate_trifocal,
+    EssentialMethod, Estimate, FitInfo, FundamentalMethod, HomographyMethod, RobustEstimation,
+    TrifocalInfo, TrifocalMethod,
 };
 use mvg::geom::{Mat3, Mat34, Vec2};
+use mvg::metrics::{gfr_fundamental, gfr_homography};
+use mvg::synth::protocol_j::{inject_outliers, trial, Geometry, Motion, Trial, IMAGE_PX};
 use mvg::tensor::Trifocal;
 use mvg::{MvgError, Result};
 use rayon::prelude::*;
@@ -315,7 +316,7 @@ impl Variant {
     }
 }
 
-fn scene(views: usize, variant: Variant, motion: Motion, n: usize, seed: u64) -> Result<GfrTrial> {
+fn scene(views: usize, variant: Variant, motion: Motion, n: usize, seed: u64) -> Result<Trial> {
     match variant {
         Variant::Strong => trial(views, Geometry::Strong, motion, n, SIGMA, seed),
         Variant::Weak => trial(views, Geometry::Weak, motion, n, SIGMA, seed),
@@ -326,7 +327,7 @@ fn scene(views: usize, variant: Variant, motion: Motion, n: usize, seed: u64) ->
 
 /// A planar trial keeping only the points whose noise-free view-i image lies in the central
 /// window. The selection looks at noise-free positions only, so the kept noise is unbiased.
-fn windowed_plane(views: usize, motion: Motion, n: usize, seed: u64) -> Result<GfrTrial> {
+fn windowed_plane(views: usize, motion: Motion, n: usize, seed: u64) -> Result<Trial> {
     let centre = IMAGE_PX / 2.0;
     let inside =
         |p: &Vec2| (p.x - centre).abs() <= WINDOW_HALF_PX && (p.y - centre).abs() <= WINDOW_HALF_PX;
@@ -340,7 +341,7 @@ fn windowed_plane(views: usize, motion: Motion, n: usize, seed: u64) -> Result<G
             .collect();
         if keep.len() == n {
             let pick = |v: &Vec<Vec2>| keep.iter().map(|&k| v[k]).collect::<Vec<_>>();
-            return Ok(GfrTrial {
+            return Ok(Trial {
                 cameras: t.cameras.clone(),
                 points: keep.iter().map(|&k| t.points[k]).collect(),
                 clean: t.clean.iter().map(pick).collect(),
@@ -359,11 +360,18 @@ fn windowed_plane(views: usize, motion: Motion, n: usize, seed: u64) -> Result<G
 // ---------------------------------------------------------------------------------------------
 // GFR of each estimator on one trial.
 
-fn options(method: OptimalMethod) -> EstimateOptions {
-    EstimateOptions {
-        sigma_px: SIGMA,
-        optimal: method,
-        ..EstimateOptions::default()
+fn optimal(method: OptimalMethod) -> OptimalOptions {
+    OptimalOptions {
+        method,
+        ..OptimalOptions::default()
+    }
+}
+
+/// The robust search's options with seed `seed`.
+fn search(seed: u64) -> RobustOptions {
+    RobustOptions {
+        seed,
+        ..RobustOptions::default()
     }
 }
 
@@ -380,65 +388,65 @@ struct Outcome {
     warned: bool,
 }
 
-fn outcome<M>(result: Result<Estimate<M>>, gfr: impl Fn(&Estimate<M>) -> Option<f64>) -> Outcome {
+fn outcome<M, I: AsRef<FitInfo>>(
+    result: Result<Estimate<M, I>>,
+    gfr: impl Fn(&Estimate<M, I>) -> Option<f64>,
+) -> Outcome {
     match result {
         Ok(e) => Outcome {
             gfr: gfr(&e),
-            warned: !e.info.warnings.is_empty(),
+            warned: !e.info.as_ref().warnings.is_empty(),
         },
         Err(_) => Outcome::default(),
     }
 }
 
-fn fundamental_gfrs(t: &GfrTrial) -> Vec<Outcome> {
+fn fundamental_gfrs(t: &Trial) -> Vec<Outcome> {
     let (xi, xj) = (&t.noisy[0], &t.noisy[1]);
     let gfr =
-        |e: &Estimate<Mat3>| finite(gfr_fundamental(&e.model, &t.clean[0], &t.clean[1], SIGMA));
-    let run = |method: &str, opts: EstimateOptions| {
-        outcome(estimate_fundamental(xi, xj, method, &opts), gfr)
-    };
+        |e: &Estimate<Mat3, _>| finite(gfr_fundamental(&e.model, &t.clean[0], &t.clean[1], SIGMA));
+    let run =
+        |method: FundamentalMethod| outcome(estimate_fundamental(xi, xj, SIGMA, &method), gfr);
     vec![
-        run("8point", options(OptimalMethod::Direct)),
-        run("optimal", options(OptimalMethod::Reduced)),
-        run("optimal", options(OptimalMethod::Direct)),
+        run(FundamentalMethod::EightPoint),
+        run(FundamentalMethod::Optimal(optimal(OptimalMethod::Reduced))),
+        run(FundamentalMethod::Optimal(optimal(OptimalMethod::Direct))),
     ]
 }
 
-fn homography_gfrs(t: &GfrTrial) -> Vec<Outcome> {
+fn homography_gfrs(t: &Trial) -> Vec<Outcome> {
     let (xi, xj) = (&t.noisy[0], &t.noisy[1]);
     let gfr =
-        |e: &Estimate<Mat3>| finite(gfr_homography(&e.model, &t.clean[0], &t.clean[1], SIGMA));
-    let run = |method: &str, opts: EstimateOptions| {
-        outcome(estimate_homography(xi, xj, method, &opts), gfr)
-    };
+        |e: &Estimate<Mat3, _>| finite(gfr_homography(&e.model, &t.clean[0], &t.clean[1], SIGMA));
+    let run = |method: HomographyMethod| outcome(estimate_homography(xi, xj, SIGMA, &method), gfr);
     vec![
-        run("dlt", options(OptimalMethod::Direct)),
-        run("optimal", options(OptimalMethod::Reduced)),
-        run("optimal", options(OptimalMethod::Direct)),
+        run(HomographyMethod::Dlt),
+        run(HomographyMethod::Optimal(optimal(OptimalMethod::Reduced))),
+        run(HomographyMethod::Optimal(optimal(OptimalMethod::Direct))),
     ]
 }
 
-fn essential_gfrs(t: &GfrTrial) -> Vec<Outcome> {
+fn essential_gfrs(t: &Trial) -> Vec<Outcome> {
     let (xi, xj) = (&t.noisy[0], &t.noisy[1]);
     let (ki, kj) = (t.cameras[0].k, t.cameras[1].k);
     let (Some(ki_inv), Some(kj_inv)) = (ki.try_inverse(), kj.try_inverse()) else {
         return vec![Outcome::default(); 2];
     };
-    let gfr = |e: &Estimate<Mat3>| {
+    let gfr = |e: &Estimate<Mat3, _>| {
         let f = kj_inv.transpose() * e.model * ki_inv;
         finite(gfr_fundamental(&f, &t.clean[0], &t.clean[1], SIGMA))
     };
-    let run = |method: &str| {
-        outcome(
-            estimate_essential(xi, xj, &ki, &kj, method, &options(OptimalMethod::Direct)),
-            gfr,
-        )
+    let run = |method: EssentialMethod| {
+        outcome(estimate_essential(xi, xj, &ki, &kj, SIGMA, &method), gfr)
     };
-    vec![run("8point"), run("optimal")]
+    vec![
+        run(EssentialMethod::EightPoint),
+        run(EssentialMethod::Optimal(Default::default())),
+    ]
 }
 
 /// Σ over the features `idx` of the optimal reprojection error of the noise-free triples.
-fn trifocal_gfr(cams: &[Mat34; 3], t: &GfrTrial, idx: impl Iterator<Item = usize>) -> Option<f64> {
+fn trifocal_gfr(cams: &[Mat34; 3], t: &Trial, idx: impl Iterator<Item = usize>) -> Option<f64> {
     finite(
         idx.map(|k| {
             triple_distance_sq(cams, &[t.clean[0][k], t.clean[1][k], t.clean[2][k]], SIGMA)
@@ -447,18 +455,18 @@ fn trifocal_gfr(cams: &[Mat34; 3], t: &GfrTrial, idx: impl Iterator<Item = usize
     )
 }
 
-fn three_cameras(cams: &[Mat34]) -> Option<[Mat34; 3]> {
-    (cams.len() == 3).then(|| [cams[0], cams[1], cams[2]])
-}
-
-fn trifocal_gfrs(t: &GfrTrial) -> Vec<Outcome> {
+fn trifocal_gfrs(t: &Trial) -> Vec<Outcome> {
     let x = [t.noisy[0].as_slice(), &t.noisy[1], &t.noisy[2]];
-    let opts = options(OptimalMethod::Direct);
-    let gfr = |e: &Estimate<Trifocal>| {
-        three_cameras(&e.info.cameras).and_then(|c| trifocal_gfr(&c, t, 0..t.clean[0].len()))
+    let gfr = |e: &Estimate<Trifocal, TrifocalInfo>| {
+        trifocal_gfr(&e.info.cameras, t, 0..t.clean[0].len())
     };
-    let run = |method: &str| outcome(estimate_trifocal(x[0], x[1], x[2], method, &opts), gfr);
-    vec![run("linear"), run("algebraic"), run("optimal")]
+    let run =
+        |method: TrifocalMethod| outcome(estimate_trifocal(x[0], x[1], x[2], SIGMA, &method), gfr);
+    vec![
+        run(TrifocalMethod::Linear),
+        run(TrifocalMethod::Algebraic),
+        run(TrifocalMethod::Optimal(Default::default())),
+    ]
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -471,7 +479,7 @@ struct TensorTable {
     views: usize,
     methods: &'static [&'static str],
     variants: [Variant; 2],
-    gfrs: fn(&GfrTrial) -> Vec<Outcome>,
+    gfrs: fn(&Trial) -> Vec<Outcome>,
 }
 
 fn run_rows(table: &TensorTable, cfg: &Config, trials_for: impl Fn(usize) -> usize) {
@@ -546,11 +554,14 @@ fn mask_rates(found: &[bool], truth: &[bool]) -> (Option<f64>, Option<f64>) {
     )
 }
 
-fn rates<M>(robust: &Result<Estimate<M>>, truth: &[bool]) -> (Option<f64>, Option<f64>) {
+fn rates<M, I: AsRef<FitInfo>>(
+    robust: &Result<Estimate<M, I>>,
+    truth: &[bool],
+) -> (Option<f64>, Option<f64>) {
     robust
         .as_ref()
         .ok()
-        .and_then(|e| e.info.inliers.as_deref())
+        .and_then(|e| e.info.as_ref().inliers.as_deref())
         .map_or((None, None), |m| mask_rates(m, truth))
 }
 
@@ -563,12 +574,22 @@ fn robust_fundamental_trial(motion: Motion, n: usize, fraction: f64, seed: u64) 
     let idx: Vec<usize> = (0..n).filter(|&k| truth[k]).collect();
     let pick = |v: &[Vec2]| idx.iter().map(|&k| v[k]).collect::<Vec<_>>();
     let (ci, cj) = (pick(&t.clean[0]), pick(&t.clean[1]));
-    let gfr = |e: &Estimate<Mat3>| finite(gfr_fundamental(&e.model, &ci, &cj, SIGMA));
-    let mut opts = options(OptimalMethod::Direct);
-    opts.robust.seed = seed;
-    let robust = estimate_fundamental(&noisy[0], &noisy[1], "robust", &opts);
+    let gfr = |e: &Estimate<Mat3, _>| finite(gfr_fundamental(&e.model, &ci, &cj, SIGMA));
+    let method = FundamentalMethod::Robust(RobustEstimation {
+        search: RobustFundamentalOptions {
+            search: search(seed),
+            ..RobustFundamentalOptions::default()
+        },
+        ..RobustEstimation::default()
+    });
+    let robust = estimate_fundamental(&noisy[0], &noisy[1], SIGMA, &method);
     let (recall, false_accept) = rates(&robust, &truth);
-    let optimum = estimate_fundamental(&pick(&noisy[0]), &pick(&noisy[1]), "optimal", &opts);
+    let optimum = estimate_fundamental(
+        &pick(&noisy[0]),
+        &pick(&noisy[1]),
+        SIGMA,
+        &FundamentalMethod::Optimal(optimal(OptimalMethod::Direct)),
+    );
     RobustTrial {
         robust: outcome(robust, gfr),
         optimum: outcome(optimum, gfr),
@@ -585,19 +606,21 @@ fn robust_trifocal_trial(motion: Motion, n: usize, fraction: f64, seed: u64) -> 
     let truth = inject_outliers(&mut noisy, fraction, seed);
     let idx: Vec<usize> = (0..n).filter(|&k| truth[k]).collect();
     let pick = |v: &[Vec2]| idx.iter().map(|&k| v[k]).collect::<Vec<_>>();
-    let gfr = |e: &Estimate<Trifocal>| {
-        three_cameras(&e.info.cameras).and_then(|c| trifocal_gfr(&c, &t, idx.iter().copied()))
+    let gfr = |e: &Estimate<Trifocal, TrifocalInfo>| {
+        trifocal_gfr(&e.info.cameras, &t, idx.iter().copied())
     };
-    let mut opts = options(OptimalMethod::Direct);
-    opts.robust.seed = seed;
-    let robust = estimate_trifocal(&noisy[0], &noisy[1], &noisy[2], "robust", &opts);
+    let method = TrifocalMethod::Robust(RobustEstimation {
+        search: search(seed),
+        ..RobustEstimation::default()
+    });
+    let robust = estimate_trifocal(&noisy[0], &noisy[1], &noisy[2], SIGMA, &method);
     let (recall, false_accept) = rates(&robust, &truth);
     let optimum = estimate_trifocal(
         &pick(&noisy[0]),
         &pick(&noisy[1]),
         &pick(&noisy[2]),
-        "optimal",
-        &opts,
+        SIGMA,
+        &TrifocalMethod::Optimal(Default::default()),
     );
     RobustTrial {
         robust: outcome(robust, gfr),

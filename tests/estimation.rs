@@ -2,15 +2,12 @@
 //! with outliers), degeneracy flags, thread-count independence, and the real Oxford data
 //! (house, Merton College I) against the ground-truth cameras.
 
-use mvg::estimate::gfr::{
-    gfr_fundamental, inject_outliers, trial, Geometry, GfrTrial, Motion, IMAGE_PX,
-};
 use mvg::estimate::trifocal::triple_distance_sq;
-use mvg::estimate::{
-    estimate_fundamental, estimate_homography, estimate_trifocal, EstimateOptions,
-};
+use mvg::estimate::{estimate_fundamental, estimate_homography, estimate_trifocal};
 use mvg::geom::{Mat34, Vec2, Vec4};
 use mvg::io::{read_points3d, read_tracks, read_vgg_cameras, TrackFormat};
+use mvg::metrics::gfr_fundamental;
+use mvg::synth::protocol_j::{inject_outliers, trial, Geometry, Motion, Trial, IMAGE_PX};
 use mvg::tensor::fundamental_from_cameras;
 use mvg_suite::dataset;
 use rand::{RngExt, SeedableRng};
@@ -18,7 +15,7 @@ use rand_chacha::ChaCha8Rng;
 
 /// Replaces `fraction` of the correspondences' last-view points by uniform points in the image;
 /// returns the outlier mask.
-fn corrupt(t: &mut GfrTrial, fraction: f64, seed: u64) -> Vec<bool> {
+fn corrupt(t: &mut Trial, fraction: f64, seed: u64) -> Vec<bool> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let n = t.noisy[0].len();
     let mut idx: Vec<usize> = (0..n).collect();
@@ -37,6 +34,14 @@ fn corrupt(t: &mut GfrTrial, fraction: f64, seed: u64) -> Vec<bool> {
     outlier
 }
 
+/// The method of that name with its default options.
+fn named<M: std::str::FromStr>(name: &str) -> M
+where
+    M::Err: std::fmt::Debug,
+{
+    name.parse().expect("a method name")
+}
+
 fn keep<T: Copy>(v: &[T], mask: &[bool]) -> Vec<T> {
     v.iter()
         .zip(mask)
@@ -49,18 +54,19 @@ fn keep<T: Copy>(v: &[T], mask: &[bool]) -> Vec<T> {
 fn robust_fundamental_reaches_the_outlier_free_optimum() {
     let trials = 25;
     let n = 200;
-    let opts = EstimateOptions::default();
     let mut clean_gfr = 0.0;
     let mut gfr = [0.0; 2];
     for seed in 0..trials {
         let base = trial(2, Geometry::Strong, Motion::Forward, n, 1.0, 40 + seed).unwrap();
-        let opt = estimate_fundamental(&base.noisy[0], &base.noisy[1], "optimal", &opts).unwrap();
+        let opt =
+            estimate_fundamental(&base.noisy[0], &base.noisy[1], 1.0, &named("optimal")).unwrap();
         clean_gfr += gfr_fundamental(&opt.model, &base.clean[0], &base.clean[1], 1.0) / 7.0;
         for (k, fraction) in [0.3, 0.5].iter().enumerate() {
             let mut t = base.clone();
             let outlier = corrupt(&mut t, *fraction, seed);
-            let est = estimate_fundamental(&t.noisy[0], &t.noisy[1], "robust", &opts).unwrap();
-            let inl = est.info.inliers.as_ref().unwrap();
+            let est =
+                estimate_fundamental(&t.noisy[0], &t.noisy[1], 1.0, &named("robust")).unwrap();
+            let inl = est.info.fit.inliers.as_ref().unwrap();
             let found_out = (0..n).filter(|&i| outlier[i] && !inl[i]).count();
             let true_out = outlier.iter().filter(|b| **b).count();
             let wrong_in = (0..n).filter(|&i| outlier[i] && inl[i]).count();
@@ -90,8 +96,7 @@ fn robust_fundamental_reaches_the_outlier_free_optimum() {
 fn robust_trifocal_reaches_the_outlier_free_optimum() {
     let trials = 8;
     let n = 120;
-    let opts = EstimateOptions::default();
-    let gfr_of = |cams: &[Mat34], t: &GfrTrial, mask: &[bool]| -> f64 {
+    let gfr_of = |cams: &[Mat34], t: &Trial, mask: &[bool]| -> f64 {
         let cams: [Mat34; 3] = [cams[0], cams[1], cams[2]];
         (0..t.clean[0].len())
             .filter(|&k| !mask[k])
@@ -106,8 +111,8 @@ fn robust_trifocal_reaches_the_outlier_free_optimum() {
             &base.noisy[0],
             &base.noisy[1],
             &base.noisy[2],
-            "optimal",
-            &opts,
+            1.0,
+            &named("optimal"),
         )
         .unwrap();
         clean += gfr_of(&opt.info.cameras, &base, &vec![false; n]);
@@ -115,7 +120,8 @@ fn robust_trifocal_reaches_the_outlier_free_optimum() {
             let mut t = base.clone();
             let outlier = corrupt(&mut t, *fraction, seed);
             let est =
-                estimate_trifocal(&t.noisy[0], &t.noisy[1], &t.noisy[2], "robust", &opts).unwrap();
+                estimate_trifocal(&t.noisy[0], &t.noisy[1], &t.noisy[2], 1.0, &named("robust"))
+                    .unwrap();
             dirty[k] += gfr_of(&est.info.cameras, &t, &outlier);
         }
     }
@@ -154,7 +160,6 @@ fn robust_trifocal_survives_weak_forward_geometry() {
         (0.5, 224),
         (0.5, 283),
     ];
-    let opts = EstimateOptions::default();
     let (mut robust_sum, mut optimum_sum) = (0.0, 0.0);
     for (fraction, seed) in cases {
         let t = trial(3, Geometry::Strong, Motion::Forward, 100, 1.0, seed).unwrap();
@@ -170,14 +175,15 @@ fn robust_trifocal_survives_weak_forward_geometry() {
                 .sum::<f64>()
                 / 18.0
         };
-        let robust = estimate_trifocal(&noisy[0], &noisy[1], &noisy[2], "robust", &opts).unwrap();
+        let robust =
+            estimate_trifocal(&noisy[0], &noisy[1], &noisy[2], 1.0, &named("robust")).unwrap();
         let pick = |v: &[Vec2]| keep(v, &inlier.iter().map(|b| !b).collect::<Vec<_>>());
         let optimum = estimate_trifocal(
             &pick(&noisy[0]),
             &pick(&noisy[1]),
             &pick(&noisy[2]),
-            "optimal",
-            &opts,
+            1.0,
+            &named("optimal"),
         )
         .unwrap();
         let (r, o) = (gfr(&robust.info.cameras), gfr(&optimum.info.cameras));
@@ -199,29 +205,18 @@ fn robust_trifocal_survives_weak_forward_geometry() {
 #[test]
 fn a_dominant_plane_is_flagged() {
     let t = trial(2, Geometry::Planar, Motion::Forward, 150, 1.0, 3).unwrap();
-    let est = estimate_fundamental(
-        &t.noisy[0],
-        &t.noisy[1],
-        "robust",
-        &EstimateOptions::default(),
-    );
+    let est = estimate_fundamental(&t.noisy[0], &t.noisy[1], 1.0, &named("robust"));
     match est {
         Ok(e) => {
             let d = e.info.degeneracy.as_ref().unwrap();
             assert!(d.dominant_plane, "{d:?}");
-            assert!(!e.info.warnings.is_empty());
+            assert!(!e.info.fit.warnings.is_empty());
         }
         Err(err) => assert!(err.is_degenerate(), "{err}"),
     }
     // The homography itself is fine.
-    let h = estimate_homography(
-        &t.noisy[0],
-        &t.noisy[1],
-        "robust",
-        &EstimateOptions::default(),
-    )
-    .unwrap();
-    assert!(h.info.inliers.unwrap().iter().filter(|b| **b).count() >= 140);
+    let h = estimate_homography(&t.noisy[0], &t.noisy[1], 1.0, &named("robust")).unwrap();
+    assert!(h.info.fit.inliers.unwrap().iter().filter(|b| **b).count() >= 140);
 }
 
 #[test]
@@ -234,18 +229,12 @@ fn robust_results_do_not_depend_on_the_thread_count() {
             .build()
             .unwrap()
             .install(|| {
-                estimate_fundamental(
-                    &t.noisy[0],
-                    &t.noisy[1],
-                    "robust",
-                    &EstimateOptions::default(),
-                )
-                .unwrap()
+                estimate_fundamental(&t.noisy[0], &t.noisy[1], 1.0, &named("robust")).unwrap()
             })
     };
     let (a, b) = (run(1), run(2));
     assert_eq!(a.model, b.model);
-    assert_eq!(a.info.inliers, b.info.inliers);
+    assert_eq!(a.info.fit.inliers, b.info.fit.inliers);
 }
 
 /// The pairs of `views` seen in both, with the ground-truth projections of their 3D points.
@@ -306,16 +295,18 @@ fn real_pairs_agree_with_the_ground_truth() {
         let n = p.xi.len() as f64;
         let true_rms = (gfr_fundamental(&f_true, &p.xi, &p.xj, 1.0) / n).sqrt();
         for method in ["8point", "optimal", "robust"] {
-            let est =
-                estimate_fundamental(&p.xi, &p.xj, method, &EstimateOptions::default()).unwrap();
+            let est = estimate_fundamental(&p.xi, &p.xj, 1.0, &named(method)).unwrap();
             let truth_fit = (gfr_fundamental(&est.model, &p.clean_i, &p.clean_j, 1.0) / n).sqrt();
             println!(
                 "{name} {i}-{j} {method}: {} pairs, Sampson RMS {:.4} px (ground-truth F {true_rms:.4}), \
                  ground-truth points off the estimate by {truth_fit:.4} px RMS",
                 p.xi.len(),
-                est.info.rms_px
+                est.info.fit.rms_px
             );
-            assert!(est.info.rms_px <= true_rms * 1.02 + 1e-9, "{name} {method}");
+            assert!(
+                est.info.fit.rms_px <= true_rms * 1.02 + 1e-9,
+                "{name} {method}"
+            );
             if method != "8point" {
                 assert!(truth_fit < 0.5, "{name} {method}: {truth_fit}");
             }
@@ -343,11 +334,11 @@ fn robust_f_keeps_every_real_match() {
                 if xi.len() < 30 {
                     continue;
                 }
-                let est =
-                    estimate_fundamental(&xi, &xj, "robust", &EstimateOptions::default()).unwrap();
+                let est = estimate_fundamental(&xi, &xj, 1.0, &named("robust")).unwrap();
                 let d = est.info.degeneracy.as_ref().unwrap();
                 let kept = est
                     .info
+                    .fit
                     .inliers
                     .as_ref()
                     .unwrap()
@@ -378,8 +369,8 @@ fn optimal_essential_handles_near_planar_scenes() {
             &t.noisy[1],
             &k,
             &k,
-            "optimal",
-            &EstimateOptions::default(),
+            1.0,
+            &named("optimal"),
         )
         .unwrap();
         let ki = k.try_inverse().unwrap();

@@ -176,23 +176,30 @@ def synth(
 # and a dict with ``method``, ``correspondences``, ``cost`` (Σ d²/σ² over the inliers, or all
 # correspondences), ``rms_px`` (√mean d², px), ``iterations``, ``warnings`` (list of str) and,
 # when the method produces them: ``inliers`` (bool (n,)) and ``inlier_count`` (robust),
-# ``roots`` (list of (3, 3): every 7-point / 5-point root), ``covariance`` (first-order, of the
+# ``roots`` ((k, 3, 3): every 7-point / 5-point root), ``covariance`` (first-order, of the
 # model entries row-major in the returned gauge; the 5 pose parameters for E), ``summary``
 # (dict of the refinement: iterations, accepted_steps, rejected_steps, initial_cost,
 # final_cost, termination, converged, groups, model_dof), ``search`` (dict of the robust
-# search), ``degeneracy`` (dict: H-versus-F model selection of robust F), ``corrected``
-# (tuple of two (n, 2) arrays: exactly consistent pairs of direct fits), ``R``, ``t`` (essential)
-# and ``cameras`` (trifocal (3, 3, 4), quadrifocal (4, 3, 4)).
+# search: trials, models_evaluated, residual_evaluations, consensus_inliers, score,
+# termination ("confidence", "prosac" or "max_trials") and its message, …), ``degeneracy``
+# (dict: H-versus-F model selection of robust F), ``corrected`` ((2, n, 2): the exactly
+# consistent pairs x̂_i, x̂_j of direct fits), ``R``, ``t`` (essential) and ``cameras``
+# (trifocal (3, 3, 4), quadrifocal (4, 3, 4)). The dict is the library's serialized report:
+# nested lists of numbers or booleans become arrays.
 #
-# Shared keyword options: ``sigma`` image noise σ in px (scales costs, covariances and the
-# robust threshold); ``optimal`` "direct" (gold standard) or "reduced" (Sampson); ``loss`` of
-# the optimal methods, "squared", "huber", "cauchy" (scale ``loss_scale`` σ-units) or "total"
-# (total distribution, β = ``loss_scale``); ``max_iterations`` of the refinement; robust search:
-# ``seed``, ``confidence``, ``max_trials`` (hypotheses), ``threshold_quantile`` (inlier
-# threshold t² = χ²_r(q)), ``scores`` (n,) PROSAC quality, higher = better, ``refine`` (run
-# the total-distribution M-estimator after the search), ``sprt``, ``local_optimization``, ``parallax_gate``
-# (robust F: drop matches implying a point behind a camera or at a camera centre, or lying
-# along their epipolar line far outside the scene's relief; counts in
+# Keyword options (all keyword-only), each taken only by the methods that use it — any other
+# raises ``ValueError`` naming it: ``sigma`` image noise σ in px (every method: scales costs,
+# covariances and the robust threshold); ``optimal`` "direct" (gold standard) or "reduced"
+# (Sampson), for the optimal two-view methods and the robust refit; ``loss`` of the optimal
+# methods, "squared", "huber", "cauchy" (scale ``loss_scale`` σ-units) or "total" (total
+# distribution, β = ``loss_scale``); ``max_iterations`` of the optimal fit or refit; robust
+# search (and the 5-point start of the optimal E): ``seed``, ``confidence``, ``max_trials``
+# (hypotheses), ``threshold_quantile`` (inlier threshold t² = χ²_r(q)), ``scores`` (n,) PROSAC
+# quality, higher = better, ``sprt``, ``local_optimization``; robust only: ``refine`` (run the
+# total-distribution M-estimator after the search; with ``refine=False`` the refit's
+# ``optimal`` and ``max_iterations`` are refused); robust F only: ``parallax_gate`` (drop
+# matches implying a point behind a camera or at a camera centre, or lying along their
+# epipolar line far outside the scene's relief; counts in
 # ``info["degeneracy"]["parallax_gated"]`` and ``["relief_gated"]``).
 # Bad input raises ``ValueError`` naming the argument; degenerate data ``DegenerateError``.
 
@@ -224,7 +231,10 @@ def estimate_fundamental(
     "7point": exactly 7 pairs, ``F`` = first root, ``info["roots"]`` all (1 or 3); "8point":
     normalized, rank 2; "optimal": gold standard / Sampson with ``info["covariance"]`` the 9×9
     covariance of ``F.ravel()`` (rank 7); "robust": LO-MSAC + DEGENSAC + GRIC, then the
-    total-distribution M-estimator (``info["inliers"]``, ``"search"``, ``"degeneracy"``)."""
+    total-distribution M-estimator (``info["inliers"]``, ``"search"``, ``"degeneracy"``).
+    "7point" and "8point" take only ``sigma``; "optimal" also ``optimal``, ``loss``,
+    ``loss_scale``, ``max_iterations``; "robust" the search options, ``refine``,
+    ``parallax_gate`` and (refining) ``optimal``, ``max_iterations``."""
 
 def estimate_homography(
     xi: ArrayLike,
@@ -244,10 +254,10 @@ def estimate_homography(
     refine: bool = True,
     sprt: bool = True,
     local_optimization: bool = True,
-    parallax_gate: bool = True,
 ) -> Tuple[_F, dict[str, Any]]:
     """Plane homography ``H`` (3, 3), ``x_j ≃ H x_i``, unit Frobenius norm, ``H[2, 2] > 0``;
-    "optimal" gives the 9×9 covariance of ``H.ravel()`` (rank 8)."""
+    "optimal" gives the 9×9 covariance of ``H.ravel()`` (rank 8). Options by method as for
+    ``estimate_fundamental`` ("dlt" like "8point"), without ``parallax_gate``."""
 
 def estimate_essential(
     xi: ArrayLike,
@@ -269,11 +279,12 @@ def estimate_essential(
     refine: bool = True,
     sprt: bool = True,
     local_optimization: bool = True,
-    parallax_gate: bool = True,
 ) -> Tuple[_F, dict[str, Any]]:
     """Essential matrix ``E = [t]× R`` (3, 3, unit norm) with ``x̂_jᵀ E x̂_i = 0``, ``x̂ = K⁻¹ x``
     (``K2`` for view j, default ``K``); ``info["R"]``, ``info["t"]``: ``X_j = R X_i + t`` chosen by
-    cheirality. "5point" needs exactly 5 pairs (all roots in ``info["roots"]``, calibrated)."""
+    cheirality. "5point" needs exactly 5 pairs (all roots in ``info["roots"]``, calibrated).
+    "optimal" takes the options of the optimal fit and the search options of its 5-point start;
+    "robust" those of ``estimate_homography``'s "robust"."""
 
 def estimate_trifocal(
     xi: ArrayLike,
@@ -282,7 +293,6 @@ def estimate_trifocal(
     method: Literal["linear", "algebraic", "optimal", "robust"] = "linear",
     *,
     sigma: float = 1.0,
-    optimal: _Optimal = "direct",
     loss: _Loss = "squared",
     loss_scale: float = 1.0,
     max_iterations: int = 100,
@@ -294,14 +304,15 @@ def estimate_trifocal(
     refine: bool = True,
     sprt: bool = True,
     local_optimization: bool = True,
-    parallax_gate: bool = True,
 ) -> Tuple[_F, dict[str, Any]]:
     """Trifocal tensor ``T`` (3, 3, 3) based in view i, unit norm, from ≥ 7 point triples;
     ``info["cameras"]`` (3, 3, 4) reproduce it by ``trifocal_from_cameras``. "linear" enforces no
     internal constraint; "algebraic" and "optimal" give a consistent tensor; "robust" runs
     LO-MSAC, then the optimal fit (total-distribution kernel) on the search's inliers and on the
     triples consistent with both robust two-view geometries, keeping the lower truncated cost;
-    ``info["inliers"]`` is its mask."""
+    ``info["inliers"]`` is its mask. "linear" and "algebraic" take only ``sigma``; "optimal"
+    also ``loss``, ``loss_scale``, ``max_iterations`` (it has no reduced form); "robust" the
+    search options, ``refine`` and (refining) ``max_iterations``."""
 
 def estimate_quadrifocal(
     x1: ArrayLike,
@@ -360,7 +371,6 @@ def estimate_homography_batch(
     refine: bool = True,
     sprt: bool = True,
     local_optimization: bool = True,
-    parallax_gate: bool = True,
 ) -> Tuple[_F, dict[str, Any]]:
     """``estimate_homography`` on each of B pairs (B, n, 2), in parallel; ``info`` as for
     ``estimate_fundamental_batch``."""

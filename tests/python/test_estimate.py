@@ -238,7 +238,7 @@ def test_fundamental_robust_finds_the_outliers(seed):
     assert precision >= 0.95 and recall >= 0.95, (precision, recall)
     assert scale_distance(F, mvg.fundamental_from_cameras(s["P"][0], s["P"][1])) < 0.02
     search = info["search"]
-    assert search["iterations"] >= 1 and search["models_evaluated"] >= 1
+    assert search["trials"] >= 1 and search["models_evaluated"] >= 1
     assert isinstance(search["termination"], str)
     assert info["degeneracy"]["dominant_plane"] is False
     assert isinstance(info["degeneracy"]["note"], str)
@@ -352,6 +352,103 @@ def test_robust_options_are_validated():
         x0, x1, method="robust", scores=np.linspace(1, 0, 40), sprt=False, local_optimization=False
     )
     assert info["inlier_count"] == 40
+
+
+# ---------------------------------------------------------------------------------------------
+# Method names and their options
+
+
+def method_inputs(function, method):
+    """Noise-free inputs of `function` sized for `method` (the minimal methods take exactly
+    their sample size)."""
+    if function == "estimate_fundamental":
+        s = scene(61, 2, 7 if method == "7point" else 30)
+        return (s["x"][0], s["x"][1])
+    if function == "estimate_homography":
+        s = scene(62, 2, 30, plane=PLANE)
+        return (s["x"][0], s["x"][1])
+    if function == "estimate_essential":
+        s = scene(63, 2, 5 if method == "5point" else 30)
+        return (s["x"][0], s["x"][1], K)
+    if function == "estimate_trifocal":
+        return tuple(scene(64, 3, 30)["x"])
+    return tuple(scene(65, 4, 30)["x"])
+
+
+METHODS = [
+    ("estimate_fundamental", m) for m in ("7point", "8point", "optimal", "robust")
+] + [("estimate_homography", m) for m in ("dlt", "optimal", "robust")] + [
+    ("estimate_essential", m) for m in ("5point", "8point", "optimal", "robust")
+] + [("estimate_trifocal", m) for m in ("linear", "algebraic", "optimal", "robust")] + [
+    ("estimate_quadrifocal", "linear")
+]
+
+
+@pytest.mark.parametrize("function, method", METHODS)
+def test_every_method_name_runs_and_is_reported(function, method):
+    args = method_inputs(function, method)
+    model, info = getattr(mvg, function)(*args, method.upper(), sigma=0.5)
+    assert info["method"] == method
+    assert info["correspondences"] == len(args[0])
+    assert abs(np.linalg.norm(model) - 1) < 1e-9
+    assert ("inliers" in info) == (method == "robust")
+    assert ("search" in info) == (method == "robust")
+    assert info["rms_px"] < 1e-5, "noise-free data"
+
+
+@pytest.mark.parametrize(
+    "function, method, option, value",
+    [
+        ("estimate_homography", "robust", "parallax_gate", False),
+        ("estimate_essential", "robust", "parallax_gate", False),
+        ("estimate_trifocal", "robust", "parallax_gate", False),
+        ("estimate_fundamental", "8point", "seed", 1),
+        ("estimate_fundamental", "7point", "scores", np.ones(7)),
+        ("estimate_fundamental", "8point", "parallax_gate", True),
+        ("estimate_fundamental", "optimal", "max_trials", 10),
+        ("estimate_fundamental", "optimal", "refine", False),
+        ("estimate_fundamental", "robust", "loss", "huber"),
+        ("estimate_fundamental", "robust", "max_iterations_typo", 3),
+        ("estimate_homography", "dlt", "optimal", "reduced"),
+        ("estimate_essential", "8point", "confidence", 0.9),
+        ("estimate_trifocal", "optimal", "optimal", "reduced"),
+        ("estimate_trifocal", "linear", "max_iterations", 5),
+        ("estimate_quadrifocal", "linear", "seed", 0),
+    ],
+)
+def test_an_option_the_method_does_not_use_is_refused(function, method, option, value):
+    args = method_inputs(function, method)
+    with pytest.raises(ValueError, match=f"^{option}: not an option of {function} with method"):
+        getattr(mvg, function)(*args, method, **{option: value})
+
+
+def test_the_refit_options_need_the_refit():
+    s = scene(66, 2, 30)
+    with pytest.raises(ValueError, match="^optimal: not an option"):
+        mvg.estimate_fundamental(s["x"][0], s["x"][1], "robust", refine=False, optimal="reduced")
+    with pytest.raises(ValueError, match="^max_iterations: not an option"):
+        mvg.estimate_homography(s["x"][0], s["x"][1], "robust", refine=False, max_iterations=5)
+    # With the refit they are taken.
+    _, info = mvg.estimate_fundamental(s["x"][0], s["x"][1], "robust", optimal="reduced", max_iterations=5)
+    assert info["iterations"] <= 5 * 4, "at most the refit rounds' iteration limits"
+
+
+def test_batches_refuse_options_like_single_calls():
+    x = np.array([scene(67 + b, 2, 20)["x"] for b in range(2)])
+    with pytest.raises(ValueError, match="^parallax_gate: not an option of estimate_homography_batch"):
+        mvg.estimate_homography_batch(x[:, 0], x[:, 1], "robust", parallax_gate=False)
+    with pytest.raises(ValueError, match="^seed: not an option of estimate_fundamental_batch"):
+        mvg.estimate_fundamental_batch(x[:, 0], x[:, 1], "8point", seed=3)
+    with pytest.raises(ValueError, match="max_trials"):
+        mvg.estimate_fundamental_batch(x[:, 0], x[:, 1], "robust", max_trials=0)
+
+
+def test_a_wrongly_typed_option_names_itself():
+    s = scene(68, 2, 20)
+    with pytest.raises(TypeError, match="^seed: "):
+        mvg.estimate_fundamental(s["x"][0], s["x"][1], "robust", seed="three")
+    with pytest.raises(ValueError, match="max_iterations"):
+        mvg.estimate_fundamental(s["x"][0], s["x"][1], "optimal", max_iterations=0)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -3,16 +3,22 @@
 //!
 //! Each command prints one JSON object,
 //! `{"format", "views", "tracks", "model", "F" | "H" | "E" | "T", "info"}`: `tracks` lists the
-//! 0-based ids of the tracks used, in the order of the correspondences, `info` is
-//! `EstimateInfo::to_json()` (its `inliers` aligned with `tracks`), and the tensor is nested
+//! 0-based ids of the tracks used, in the order of the correspondences, `info` is the
+//! estimate's serialized info (`FundamentalInfo`, …; its `inliers` aligned with `tracks`), and
+//! the tensor is nested
 //! lists in pixels, unit Frobenius norm, oriented as in CONVENTIONS.md (`x_jᵀ F x_i = 0`,
 //! `x_j ≃ H x_i`, `x̂_jᵀ E x̂_i = 0`, trifocal based in the first view). With `--output` the
 //! same text is also written to a file, atomically.
 
 use crate::output::write_all;
 use crate::Failure;
+use clap::builder::PossibleValuesParser;
 use mvg::estimate::fundamental::OptimalMethod;
-use mvg::estimate::{self as est, EstimateInfo, EstimateOptions};
+use mvg::estimate::robust::RobustOptions;
+use mvg::estimate::{
+    self as est, EssentialMethod, FundamentalMethod, HomographyMethod, RefineOptions,
+    TrifocalMethod,
+};
 use mvg::geom::{Mat3, Vec2};
 use mvg::io::{read_tracks, TrackFormat};
 use mvg::tensor::Trifocal;
@@ -37,6 +43,9 @@ pub struct Common {
     /// Seed of the robust search.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Most hypotheses (minimal samples) the robust search draws.
+    #[arg(long, default_value_t = RobustOptions::default().max_trials)]
+    max_trials: usize,
     /// Optimal estimator: direct (gold standard) or reduced (Sampson).
     #[arg(long, default_value = "direct", value_parser = ["direct", "reduced"])]
     optimal: String,
@@ -51,7 +60,7 @@ pub struct FundamentalArgs {
     #[command(flatten)]
     common: Common,
     /// Estimator (7point uses the first 7 common tracks).
-    #[arg(long, default_value = "8point", value_parser = ["7point", "8point", "optimal", "robust"])]
+    #[arg(long, default_value = "8point", value_parser = PossibleValuesParser::new(FundamentalMethod::NAMES))]
     method: String,
     /// Then track F from view I along these views (comma-separated, 0-based): each F_{I,v} by
     /// one differential update of the previous one from the tracks seen in I and v.
@@ -69,7 +78,7 @@ pub struct HomographyArgs {
     #[command(flatten)]
     common: Common,
     /// Estimator.
-    #[arg(long, default_value = "dlt", value_parser = ["dlt", "optimal", "robust"])]
+    #[arg(long, default_value = "dlt", value_parser = PossibleValuesParser::new(HomographyMethod::NAMES))]
     method: String,
 }
 
@@ -79,7 +88,7 @@ pub struct TrifocalArgs {
     #[command(flatten)]
     common: Common,
     /// Estimator.
-    #[arg(long, default_value = "linear", value_parser = ["linear", "algebraic", "optimal", "robust"])]
+    #[arg(long, default_value = "linear", value_parser = PossibleValuesParser::new(TrifocalMethod::NAMES))]
     method: String,
 }
 
@@ -92,7 +101,7 @@ pub struct EssentialArgs {
     #[arg(long)]
     intrinsics: String,
     /// Estimator (5point uses the first 5 common tracks).
-    #[arg(long, default_value = "8point", value_parser = ["5point", "8point", "optimal", "robust"])]
+    #[arg(long, default_value = "8point", value_parser = PossibleValuesParser::new(EssentialMethod::NAMES))]
     method: String,
 }
 
@@ -195,24 +204,48 @@ impl Correspondences {
     }
 }
 
-fn options(common: &Common) -> Result<EstimateOptions, Failure> {
-    if !(common.sigma.is_finite() && common.sigma > 0.0) {
-        return Err(Failure::usage(format!(
-            "--sigma: the noise level must be finite and > 0, got {}",
-            common.sigma
-        )));
+/// The options every estimation command shares: the noise σ, the numerical method of the
+/// optimal fits and refits (`--optimal`) and the robust search (`--seed`, `--max-trials`).
+struct Shared {
+    sigma: f64,
+    optimal: OptimalMethod,
+    search: RobustOptions,
+}
+
+impl Shared {
+    fn new(common: &Common) -> Result<Self, Failure> {
+        if !(common.sigma.is_finite() && common.sigma > 0.0) {
+            return Err(Failure::usage(format!(
+                "--sigma: the noise level must be finite and > 0, got {}",
+                common.sigma
+            )));
+        }
+        if common.max_trials == 0 {
+            return Err(Failure::usage("--max-trials: must be at least 1"));
+        }
+        Ok(Shared {
+            sigma: common.sigma,
+            optimal: common.optimal.parse()?,
+            search: RobustOptions {
+                seed: common.seed,
+                max_trials: common.max_trials,
+                ..RobustOptions::default()
+            },
+        })
     }
-    let mut o = EstimateOptions {
-        sigma_px: common.sigma,
-        optimal: if common.optimal == "reduced" {
-            OptimalMethod::Reduced
-        } else {
-            OptimalMethod::Direct
-        },
-        ..EstimateOptions::default()
-    };
-    o.robust.seed = common.seed;
-    Ok(o)
+
+    /// The refit of a robust estimate with `--optimal`.
+    fn refine(&self) -> RefineOptions {
+        RefineOptions {
+            method: self.optimal,
+            ..RefineOptions::default()
+        }
+    }
+}
+
+/// The method `name` (one of the command's possible values) with its default options.
+fn parse_method<M: std::str::FromStr<Err = MvgError>>(name: &str) -> Result<M, Failure> {
+    Ok(name.parse::<M>()?)
 }
 
 fn mat3_json(m: &Mat3) -> Value {
@@ -230,18 +263,21 @@ fn emit(
     common: &Common,
     c: &Correspondences,
     (model, key, tensor): (&str, &str, Value),
-    mut info: EstimateInfo,
+    info: &impl serde::Serialize,
     note: Option<String>,
     extra: Option<(&str, Value)>,
 ) -> Result<(), Failure> {
-    info.warnings.extend(note);
+    let mut info = serde_json::to_value(info).expect("serializable");
+    if let (Some(note), Some(Value::Array(warnings))) = (note, info.get_mut("warnings")) {
+        warnings.push(Value::String(note));
+    }
     let mut out = json!({
         "format": c.format.as_str(),
         "views": c.views,
         "tracks": c.tracks,
         "model": model,
         key: tensor,
-        "info": info.to_json(),
+        "info": info,
     });
     if let Some((k, v)) = extra {
         out[k] = v;
@@ -287,13 +323,22 @@ pub fn fundamental(a: FundamentalArgs) -> Result<(), Failure> {
         _ => (8, false),
     };
     let note = c.fit_to(&a.method, min, exact)?;
-    let mut opts = options(&a.common)?;
-    opts.robust.parallax_gate = !a.no_parallax_gate;
-    let e = est::estimate_fundamental(&c.points[0], &c.points[1], &a.method, &opts)?;
+    let shared = Shared::new(&a.common)?;
+    let mut method: FundamentalMethod = parse_method(&a.method)?;
+    match &mut method {
+        FundamentalMethod::Optimal(o) => o.method = shared.optimal,
+        FundamentalMethod::Robust(r) => {
+            r.search.search = shared.search.clone();
+            r.search.parallax_gate = !a.no_parallax_gate;
+            r.refine = Some(shared.refine());
+        }
+        _ => {}
+    }
+    let e = est::estimate_fundamental(&c.points[0], &c.points[1], shared.sigma, &method)?;
     let tracked = match &a.track {
         Some(list) => Some((
             "tracked",
-            track_fundamental(&a.common, list, c.views[0], &e.model, opts.sigma_px)?,
+            track_fundamental(&a.common, list, c.views[0], &e.model, shared.sigma)?,
         )),
         None => None,
     };
@@ -301,7 +346,7 @@ pub fn fundamental(a: FundamentalArgs) -> Result<(), Failure> {
         &a.common,
         &c,
         ("fundamental", "F", mat3_json(&e.model)),
-        e.info,
+        &e.info,
         note,
         tracked,
     )
@@ -355,12 +400,22 @@ fn track_fundamental(
 pub fn homography(a: HomographyArgs) -> Result<(), Failure> {
     let mut c = gather(&a.common, 2)?;
     let note = c.fit_to(&a.method, 4, false)?;
-    let e = est::estimate_homography(&c.points[0], &c.points[1], &a.method, &options(&a.common)?)?;
+    let shared = Shared::new(&a.common)?;
+    let mut method: HomographyMethod = parse_method(&a.method)?;
+    match &mut method {
+        HomographyMethod::Optimal(o) => o.method = shared.optimal,
+        HomographyMethod::Robust(r) => {
+            r.search = shared.search.clone();
+            r.refine = Some(shared.refine());
+        }
+        HomographyMethod::Dlt => {}
+    }
+    let e = est::estimate_homography(&c.points[0], &c.points[1], shared.sigma, &method)?;
     emit(
         &a.common,
         &c,
         ("homography", "H", mat3_json(&e.model)),
-        e.info,
+        &e.info,
         note,
         None,
     )
@@ -370,18 +425,23 @@ pub fn homography(a: HomographyArgs) -> Result<(), Failure> {
 pub fn trifocal(a: TrifocalArgs) -> Result<(), Failure> {
     let mut c = gather(&a.common, 3)?;
     let note = c.fit_to(&a.method, 7, false)?;
+    let shared = Shared::new(&a.common)?;
+    let mut method: TrifocalMethod = parse_method(&a.method)?;
+    if let TrifocalMethod::Robust(r) = &mut method {
+        r.search = shared.search.clone();
+    }
     let e = est::estimate_trifocal(
         &c.points[0],
         &c.points[1],
         &c.points[2],
-        &a.method,
-        &options(&a.common)?,
+        shared.sigma,
+        &method,
     )?;
     emit(
         &a.common,
         &c,
         ("trifocal", "T", trifocal_json(&e.model)),
-        e.info,
+        &e.info,
         note,
         None,
     )
@@ -419,19 +479,25 @@ pub fn essential(a: EssentialArgs) -> Result<(), Failure> {
         _ => (6, false),
     };
     let note = c.fit_to(&a.method, min, exact)?;
-    let e = est::estimate_essential(
-        &c.points[0],
-        &c.points[1],
-        &k,
-        &k,
-        &a.method,
-        &options(&a.common)?,
-    )?;
+    let shared = Shared::new(&a.common)?;
+    let mut method: EssentialMethod = parse_method(&a.method)?;
+    match &mut method {
+        EssentialMethod::Optimal(o) => {
+            o.refine.method = shared.optimal;
+            o.start = shared.search.clone();
+        }
+        EssentialMethod::Robust(r) => {
+            r.search = shared.search.clone();
+            r.refine = Some(shared.refine());
+        }
+        _ => {}
+    }
+    let e = est::estimate_essential(&c.points[0], &c.points[1], &k, &k, shared.sigma, &method)?;
     emit(
         &a.common,
         &c,
         ("essential", "E", mat3_json(&e.model)),
-        e.info,
+        &e.info,
         note,
         None,
     )

@@ -1,7 +1,8 @@
 //! Conversions between numpy arrays and the core's types, and error mapping.
 //!
 //! Inputs are accepted as anything `numpy.asarray(…, dtype=float64)` accepts; shapes are
-//! checked here so that a wrong shape is a `ValueError` naming the argument.
+//! checked here so that a wrong shape is a `ValueError` naming the argument. Reports (info
+//! dicts) are made from the core's serialized report types by [`json_to_py`].
 
 use mvg_core::geom::{Mat3, Mat34, Mat4, Vec3, Vec4};
 use mvg_core::MvgError;
@@ -9,6 +10,8 @@ use numpy::ndarray::{ArrayD, IxDyn};
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayDyn, PyArrayLikeDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyList, PyString};
+use serde_json::Value;
 use std::borrow::Cow;
 
 pyo3::create_exception!(
@@ -223,4 +226,128 @@ pub fn out_mat34<'py>(py: Python<'py>, m: &Mat34) -> Bound<'py, PyArrayDyn<f64>>
 /// A vector as a numpy array.
 pub fn out_vec<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArrayDyn<f64>> {
     array(py, &[v.len()], v.to_vec())
+}
+
+/// A serialized report as a Python object: objects become dicts, strings `str`, booleans
+/// `bool`, integers `int`, other numbers `float`, `null` `None`; a non-empty array nested to
+/// any depth with equal lengths whose leaves are all booleans becomes a numpy `bool` array,
+/// one whose leaves are numbers (or `null`, read as NaN, at least one number) a `float64`
+/// array (`int64` when every leaf is an integer); any other array a list.
+pub fn json_to_py<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match v {
+        Value::Null => py.None().into_bound(py),
+        Value::Bool(b) => PyBool::new(py, *b).to_owned().into_any(),
+        Value::Number(n) => match (n.as_i64(), n.as_u64()) {
+            (Some(i), _) => i.into_pyobject(py)?.into_any(),
+            (None, Some(u)) => u.into_pyobject(py)?.into_any(),
+            _ => n.as_f64().unwrap_or(f64::NAN).into_pyobject(py)?.into_any(),
+        },
+        Value::String(s) => PyString::new(py, s).into_any(),
+        Value::Object(map) => {
+            let d = PyDict::new(py);
+            for (k, item) in map {
+                d.set_item(k, json_to_py(py, item)?)?;
+            }
+            d.into_any()
+        }
+        Value::Array(items) => match rectangular(v) {
+            Some((shape, Leaves::Bool)) => {
+                let mut data = Vec::new();
+                flatten(v, &mut |x| data.push(x.as_bool().unwrap_or(false)));
+                ArrayD::from_shape_vec(IxDyn(&shape), data)
+                    .expect("shape matches data")
+                    .into_pyarray(py)
+                    .into_any()
+            }
+            Some((shape, Leaves::Integer)) => {
+                let mut data = Vec::new();
+                flatten(v, &mut |x| data.push(x.as_i64().unwrap_or(0)));
+                ArrayD::from_shape_vec(IxDyn(&shape), data)
+                    .expect("shape matches data")
+                    .into_pyarray(py)
+                    .into_any()
+            }
+            Some((shape, Leaves::Float)) => {
+                let mut data = Vec::new();
+                flatten(v, &mut |x| data.push(x.as_f64().unwrap_or(f64::NAN)));
+                array(py, &shape, data).into_any()
+            }
+            None => {
+                let list = PyList::empty(py);
+                for item in items {
+                    list.append(json_to_py(py, item)?)?;
+                }
+                list.into_any()
+            }
+        },
+    })
+}
+
+/// The kind of the leaves of a rectangular array.
+#[derive(Clone, Copy, PartialEq)]
+enum Leaves {
+    Bool,
+    Integer,
+    Float,
+}
+
+/// The shape and leaf kind of a non-empty array nested with equal lengths whose leaves are
+/// all booleans, or all numbers and `null`s (at least one number); `None` otherwise.
+fn rectangular(v: &Value) -> Option<(Vec<usize>, Leaves)> {
+    fn walk(v: &Value, depth: usize, shape: &mut Vec<usize>, kind: &mut Option<Leaves>) -> bool {
+        match v {
+            Value::Array(items) => {
+                if items.is_empty() {
+                    return false;
+                }
+                if shape.len() == depth {
+                    shape.push(items.len());
+                } else if shape.get(depth) != Some(&items.len()) {
+                    return false;
+                }
+                items.iter().all(|x| walk(x, depth + 1, shape, kind))
+            }
+            leaf => {
+                if depth != shape.len() {
+                    return false;
+                }
+                let this = match leaf {
+                    Value::Bool(_) => Leaves::Bool,
+                    Value::Number(n) if n.is_f64() => Leaves::Float,
+                    Value::Number(_) => Leaves::Integer,
+                    Value::Null => return *kind != Some(Leaves::Bool),
+                    _ => return false,
+                };
+                *kind = match (*kind, this) {
+                    (None, k) => Some(k),
+                    (Some(a), b) if a == b => Some(a),
+                    (Some(Leaves::Bool), _) | (_, Leaves::Bool) => return false,
+                    _ => Some(Leaves::Float),
+                };
+                true
+            }
+        }
+    }
+    let mut shape = Vec::new();
+    let mut kind = None;
+    if !walk(v, 0, &mut shape, &mut kind) {
+        return None;
+    }
+    // A null leaf makes the array a float one; no number at all makes it a list.
+    let mut has_null = false;
+    flatten(v, &mut |x| has_null |= x.is_null());
+    match kind {
+        Some(Leaves::Bool) if has_null => None,
+        Some(Leaves::Integer) if has_null => Some((shape, Leaves::Float)),
+        Some(k) => Some((shape, k)),
+        None => None,
+    }
+}
+
+/// Visit the leaves of a nested array in row-major order.
+fn flatten(v: &Value, visit: &mut impl FnMut(&Value)) {
+    match v {
+        Value::Array(items) => items.iter().for_each(|x| flatten(x, visit)),
+        leaf => visit(leaf),
+    }
 }

@@ -1,18 +1,25 @@
 //! Estimation of matching tensors from correspondences: fundamental matrix, plane homography,
 //! essential matrix, trifocal and quadrifocal tensors, and batched two-view estimation.
 //!
-//! Thin wrappers over `mvg::estimate`: every function takes pixel coordinates `(n, 2)`, builds
-//! one [`EstimateOptions`] from its keyword options, runs with the GIL released and returns the
-//! model as a numpy array with an `info` dict built field by field from [`EstimateInfo`].
+//! Thin wrappers over `mvg::estimate`: every function takes pixel coordinates `(n, 2)`, the
+//! method's name and flat keyword options, which one parser ([`Options`] and the `*_method`
+//! functions) turns into the core's typed method; an option that means nothing for that
+//! function and method is refused with a `ValueError` naming it. The estimation runs with the
+//! GIL released, and the `info` dict is made from the serialized info type
+//! ([`crate::convert::json_to_py`]).
 //! Orientation (CONVENTIONS.md): `x_jᵀ F x_i = 0`, `x_j ≃ H x_i`, `x̂_jᵀ E x̂_i = 0`,
 //! trifocal tensors based in view i; every model is scaled to unit Frobenius norm.
 
-use crate::convert::{array, mat3, read, rows, ArrayIn, OrPy};
-use mvg_core::estimate::fundamental::OptimalMethod;
-use mvg_core::estimate::robust::{RobustOptions, RobustOutcome, TwoViewDegeneracy};
-use mvg_core::estimate::{self as est, Estimate, EstimateInfo, EstimateOptions};
+use crate::convert::{array, json_to_py, mat3, read, rows, Arr, ArrayIn, OrPy};
+use mvg_core::estimate::fundamental::{OptimalMethod, OptimalOptions};
+use mvg_core::estimate::robust::{RobustFundamentalOptions, RobustOptions};
+use mvg_core::estimate::trifocal::TrifocalOptions;
+use mvg_core::estimate::{
+    self as est, EssentialMethod, FitInfo, FundamentalMethod, HomographyMethod,
+    OptimalEssentialOptions, QuadrifocalMethod, RefineOptions, RobustEstimation, TrifocalMethod,
+};
 use mvg_core::geom::{Mat3, Vec2};
-use mvg_core::optimize::{Loss, Summary};
+use mvg_core::optimize::{Loss, SolverOptions};
 use mvg_core::MvgError;
 use numpy::ndarray::{ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyArrayDyn};
@@ -20,32 +27,93 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
+use serde::Serialize;
 
-use crate::convert::Arr;
-
-const FUNDAMENTAL_METHODS: &[&str] = &["7point", "8point", "optimal", "robust"];
-const HOMOGRAPHY_METHODS: &[&str] = &["dlt", "optimal", "robust"];
 const LOSSES: &[&str] = &["squared", "huber", "cauchy", "total"];
 
-/// The keyword options every estimator shares, as given in Python.
-struct PyOptions<'py> {
-    sigma: f64,
-    optimal: &'py str,
-    loss: &'py str,
-    loss_scale: f64,
-    max_iterations: usize,
-    seed: u64,
-    confidence: f64,
-    max_trials: usize,
-    threshold_quantile: f64,
-    scores: Option<ArrayIn<'py>>,
-    refine: bool,
-    sprt: bool,
-    local_optimization: bool,
-    parallax_gate: bool,
+/// The keyword options of one call. The parser of the call's method takes those the method
+/// uses, one by one; [`Options::finish`] then refuses any left over, which mean nothing for
+/// that call.
+struct Options<'py> {
+    given: Vec<(String, Bound<'py, PyAny>)>,
+    taken: Vec<&'static str>,
 }
 
-/// Parse a robust kernel name; `scale` is Huber's / Cauchy's `s` or the total-distribution `β`.
+impl<'py> Options<'py> {
+    fn new(kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Self> {
+        let mut given = Vec::new();
+        if let Some(d) = kwargs {
+            for (k, v) in d.iter() {
+                given.push((k.extract::<String>()?, v));
+            }
+        }
+        Ok(Self {
+            given,
+            taken: Vec::new(),
+        })
+    }
+
+    /// The option `name` if given, converted to `T`; a conversion error names it.
+    fn take<T: FromPyObjectOwned<'py>>(&mut self, name: &'static str) -> PyResult<Option<T>> {
+        self.taken.push(name);
+        let Some(at) = self.given.iter().position(|(k, _)| k == name) else {
+            return Ok(None);
+        };
+        let (_, value) = self.given.remove(at);
+        value.extract::<T>().map(Some).map_err(|e| {
+            let e: PyErr = e.into();
+            let py = value.py();
+            PyErr::from_type(e.get_type(py), format!("{name}: {}", e.value(py)))
+        })
+    }
+
+    /// The option `name`, or `default` when it is not given.
+    fn take_or<T: FromPyObjectOwned<'py>>(
+        &mut self,
+        name: &'static str,
+        default: T,
+    ) -> PyResult<T> {
+        Ok(self.take(name)?.unwrap_or(default))
+    }
+
+    /// Refuse the options no parser took: they mean nothing for `function` with `method`.
+    fn finish(self, function: &str, method: &str) -> PyResult<()> {
+        match self.given.first() {
+            None => Ok(()),
+            Some((name, _)) => Err(PyValueError::new_err(format!(
+                "{name}: not an option of {function} with method {method:?} (its options: {})",
+                self.taken.join(", ")
+            ))),
+        }
+    }
+}
+
+/// `name: reason` for an invalid option found by the core's checks.
+fn option_error(e: MvgError) -> PyErr {
+    match e {
+        MvgError::InvalidInput { reason, location } => {
+            let name = location
+                .file
+                .trim_start_matches("argument ")
+                .replace('`', "");
+            PyValueError::new_err(format!("{name}: {reason}"))
+        }
+        other => crate::convert::to_py(other),
+    }
+}
+
+/// The noise level σ (px per coordinate) of every call, default 1.
+fn sigma(o: &mut Options<'_>) -> PyResult<f64> {
+    let sigma: f64 = o.take_or("sigma", 1.0)?;
+    if !(sigma.is_finite() && sigma > 0.0) {
+        return Err(PyValueError::new_err(format!(
+            "sigma: the noise level must be finite and > 0, got {sigma}"
+        )));
+    }
+    Ok(sigma)
+}
+
+/// A robust kernel by name; `scale` is Huber's / Cauchy's `s` or the total-distribution `β`.
 fn parse_loss(name: &str, scale: f64) -> PyResult<Loss> {
     let loss = match name.to_ascii_lowercase().as_str() {
         "squared" => return Ok(Loss::Squared),
@@ -67,86 +135,130 @@ fn parse_loss(name: &str, scale: f64) -> PyResult<Loss> {
     Ok(loss)
 }
 
-fn parse_optimal(name: &str) -> PyResult<OptimalMethod> {
-    match name.to_ascii_lowercase().as_str() {
-        "direct" => Ok(OptimalMethod::Direct),
-        "reduced" => Ok(OptimalMethod::Reduced),
-        _ => Err(PyValueError::new_err(format!(
-            "optimal: unknown optimal method {name:?}; use one of direct, reduced"
-        ))),
+/// `max_iterations` (default 100) and, with `loss`, the kernel (`loss`, `loss_scale`).
+fn solver(o: &mut Options<'_>, loss: bool) -> PyResult<SolverOptions> {
+    let mut solver = SolverOptions {
+        max_iterations: o.take_or("max_iterations", 100)?,
+        ..SolverOptions::default()
+    };
+    if loss {
+        let name: String = o.take_or("loss", "squared".to_string())?;
+        solver.loss = parse_loss(&name, o.take_or("loss_scale", 1.0)?)?;
     }
+    Ok(solver)
 }
 
-/// The accepted spelling of `method` (case-insensitive), or a `ValueError` listing them.
-fn check_method(method: &str, accepted: &[&str]) -> PyResult<String> {
-    accepted
-        .iter()
-        .find(|m| m.eq_ignore_ascii_case(method))
-        .map(|m| m.to_string())
-        .ok_or_else(|| {
-            PyValueError::new_err(format!(
-                "method: unknown method {method:?}; use one of {}",
-                accepted.join(", ")
-            ))
-        })
+/// `optimal` (`"direct"` or `"reduced"`, default direct).
+fn optimal_method(o: &mut Options<'_>) -> PyResult<OptimalMethod> {
+    let name: String = o.take_or("optimal", "direct".to_string())?;
+    name.parse().map_err(option_error)
 }
 
-impl PyOptions<'_> {
-    /// The core options for `n` correspondences; `ValueError` naming the offending option.
-    ///
-    /// The robust options are validated here rather than left to the estimator, so that a bad
-    /// option is an error of the call even in a batch (where estimator errors are per pair).
-    fn to_core(&self, n: usize) -> PyResult<EstimateOptions> {
-        if !(self.sigma.is_finite() && self.sigma > 0.0) {
-            return Err(PyValueError::new_err(format!(
-                "sigma: the noise level must be finite and > 0, got {}",
-                self.sigma
-            )));
-        }
-        if self.max_iterations == 0 {
-            return Err(PyValueError::new_err("max_iterations: must be at least 1"));
-        }
-        if self.max_trials == 0 {
-            return Err(PyValueError::new_err("max_trials: must be at least 1"));
-        }
-        let scores = match &self.scores {
-            None => None,
-            Some(s) => {
-                let (_, d) = read("scores", s, &[Some(n)], false)?;
-                Some(d)
-            }
-        };
-        let robust = RobustOptions {
-            sigma_px: self.sigma,
-            confidence: self.confidence,
-            max_iterations: self.max_trials,
-            seed: self.seed,
-            local_optimization: self.local_optimization,
-            sprt: self.sprt,
-            parallax_gate: self.parallax_gate,
-            scores,
-            threshold_quantile: self.threshold_quantile,
-            ..RobustOptions::default()
-        };
-        robust.validate(n).map_err(|e| match e {
-            MvgError::InvalidInput { reason, location } => {
-                let name = location
-                    .file
-                    .trim_start_matches("argument ")
-                    .replace('`', "");
-                PyValueError::new_err(format!("{name}: {reason}"))
-            }
-            other => crate::convert::to_py(other),
-        })?;
-        Ok(EstimateOptions {
-            sigma_px: self.sigma,
-            optimal: parse_optimal(self.optimal)?,
-            loss: parse_loss(self.loss, self.loss_scale)?,
-            max_iterations: self.max_iterations,
-            robust,
-            refine: self.refine,
-        })
+/// The options of an optimal two-view fit.
+fn optimal_options(o: &mut Options<'_>) -> PyResult<OptimalOptions> {
+    Ok(OptimalOptions {
+        method: optimal_method(o)?,
+        solver: solver(o, true)?,
+        initial: None,
+    })
+}
+
+/// The robust search's options for `n` correspondences.
+fn search_options(o: &mut Options<'_>, n: usize) -> PyResult<RobustOptions> {
+    let defaults = RobustOptions::default();
+    let scores = match o.take::<ArrayIn<'_>>("scores")? {
+        Some(s) => Some(read("scores", &s, &[Some(n)], false)?.1),
+        None => None,
+    };
+    Ok(RobustOptions {
+        seed: o.take_or("seed", defaults.seed)?,
+        confidence: o.take_or("confidence", defaults.confidence)?,
+        max_trials: o.take_or("max_trials", defaults.max_trials)?,
+        threshold_quantile: o.take_or("threshold_quantile", defaults.threshold_quantile)?,
+        sprt: o.take_or("sprt", defaults.sprt)?,
+        local_optimization: o.take_or("local_optimization", defaults.local_optimization)?,
+        scores,
+        ..defaults
+    })
+}
+
+/// `refine` (default true) and, when on, the refit's `optimal` and `max_iterations`.
+fn refine_options(o: &mut Options<'_>) -> PyResult<Option<RefineOptions>> {
+    if !o.take_or("refine", true)? {
+        return Ok(None);
     }
+    Ok(Some(RefineOptions {
+        method: optimal_method(o)?,
+        solver: solver(o, false)?,
+    }))
+}
+
+/// The fundamental-matrix method `name` with the options it takes.
+fn fundamental_method(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<FundamentalMethod> {
+    Ok(match name.parse().or_py()? {
+        FundamentalMethod::Optimal(_) => FundamentalMethod::Optimal(optimal_options(o)?),
+        FundamentalMethod::Robust(_) => {
+            let search = RobustFundamentalOptions {
+                search: search_options(o, n)?,
+                parallax_gate: o.take_or("parallax_gate", true)?,
+            };
+            let refine = refine_options(o)?;
+            FundamentalMethod::Robust(RobustEstimation { search, refine })
+        }
+        closed_form => closed_form,
+    })
+}
+
+/// The homography method `name` with the options it takes.
+fn homography_method(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<HomographyMethod> {
+    Ok(match name.parse().or_py()? {
+        HomographyMethod::Optimal(_) => HomographyMethod::Optimal(optimal_options(o)?),
+        HomographyMethod::Robust(_) => HomographyMethod::Robust(RobustEstimation {
+            search: search_options(o, n)?,
+            refine: refine_options(o)?,
+        }),
+        closed_form => closed_form,
+    })
+}
+
+/// The essential-matrix method `name` with the options it takes.
+fn essential_method(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<EssentialMethod> {
+    Ok(match name.parse().or_py()? {
+        EssentialMethod::Optimal(_) => {
+            let (method, solver) = (optimal_method(o)?, solver(o, true)?);
+            EssentialMethod::Optimal(OptimalEssentialOptions {
+                refine: mvg_core::estimate::essential::EssentialOptions { method, solver },
+                start: search_options(o, n)?,
+            })
+        }
+        EssentialMethod::Robust(_) => EssentialMethod::Robust(RobustEstimation {
+            search: search_options(o, n)?,
+            refine: refine_options(o)?,
+        }),
+        closed_form => closed_form,
+    })
+}
+
+/// The trifocal method `name` with the options it takes (its optimal fit has no reduced
+/// form, so no `optimal`).
+fn trifocal_method(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<TrifocalMethod> {
+    Ok(match name.parse().or_py()? {
+        TrifocalMethod::Optimal(_) => TrifocalMethod::Optimal(TrifocalOptions {
+            solver: solver(o, true)?,
+        }),
+        TrifocalMethod::Robust(_) => {
+            let search = search_options(o, n)?;
+            let refine = if o.take_or("refine", true)? {
+                Some(TrifocalOptions {
+                    solver: solver(o, false)?,
+                })
+            } else {
+                None
+            };
+            TrifocalMethod::Robust(RobustEstimation { search, refine })
+        }
+        closed_form => closed_form,
+    })
 }
 
 /// Pixel points `(n, 2)`, finite.
@@ -191,120 +303,16 @@ fn int_array<'py>(py: Python<'py>, data: Vec<i64>) -> Bound<'py, PyArrayDyn<i64>
         .into_pyarray(py)
 }
 
-/// `None` for ±∞ / NaN, as in `EstimateInfo::to_json`.
-fn finite(x: f64) -> Option<f64> {
-    x.is_finite().then_some(x)
-}
-
-fn summary_dict<'py>(py: Python<'py>, s: &Summary) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("iterations", s.iterations)?;
-    d.set_item("accepted_steps", s.accepted_steps)?;
-    d.set_item("rejected_steps", s.rejected_steps)?;
-    d.set_item("initial_cost", s.initial_cost)?;
-    d.set_item("final_cost", s.final_cost)?;
-    d.set_item("termination", s.termination.as_str())?;
-    d.set_item("converged", s.termination.converged())?;
-    d.set_item("groups", s.groups)?;
-    d.set_item("model_dof", s.model_dof)?;
-    Ok(d)
-}
-
-fn search_dict<'py>(py: Python<'py>, s: &RobustOutcome<()>) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("iterations", s.iterations)?;
-    d.set_item("models_evaluated", s.models_evaluated)?;
-    d.set_item("residual_evaluations", s.residual_evaluations)?;
-    d.set_item("verification_evaluations", s.verification_evaluations)?;
-    d.set_item("degenerate_samples", s.degenerate_samples)?;
-    d.set_item("repaired_samples", s.repaired_samples)?;
-    d.set_item("model_from_repair", s.model_from_repair)?;
-    d.set_item("local_optimizations", s.local_optimizations)?;
-    d.set_item("sprt_rejections", s.sprt_rejections)?;
-    d.set_item("consensus_inliers", s.inlier_count)?;
-    d.set_item("score", s.score)?;
-    d.set_item("threshold_sq", s.threshold_sq)?;
-    d.set_item("termination", s.termination.as_str())?;
-    Ok(d)
-}
-
-fn degeneracy_dict<'py>(py: Python<'py>, g: &TwoViewDegeneracy) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("gric_f", finite(g.gric_f))?;
-    d.set_item("gric_h", finite(g.gric_h))?;
-    d.set_item("homography_inliers", g.homography_inliers)?;
-    d.set_item("homography", g.homography.map(|h| mat3_out(py, &h)))?;
-    d.set_item("dominant_plane", g.dominant_plane)?;
-    d.set_item("parallax_inliers", g.parallax_inliers)?;
-    d.set_item("parallax_chance_limit", g.parallax_chance_limit)?;
-    d.set_item("plane_and_parallax_used", g.plane_and_parallax_used)?;
-    d.set_item("parallax_gated", g.parallax_gated)?;
-    d.set_item("relief_gated", g.relief_gated)?;
-    d.set_item("note", g.note.as_str())?;
-    Ok(d)
-}
-
-fn mat3_out<'py>(py: Python<'py>, m: &Mat3) -> Arr<'py> {
-    array(py, &[3, 3], rows(m))
-}
-
-fn points_out<'py>(py: Python<'py>, p: &[Vec2]) -> Arr<'py> {
-    array(
-        py,
-        &[p.len(), 2],
-        p.iter().flat_map(|v| [v.x, v.y]).collect(),
-    )
-}
-
-/// The info dict of one estimate: the keys of `EstimateInfo::to_json`, with numpy arrays for
-/// matrices and masks.
-fn info_dict<'py>(py: Python<'py>, info: &EstimateInfo) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("method", info.method.as_str())?;
-    d.set_item("correspondences", info.correspondences)?;
-    d.set_item("cost", info.cost)?;
-    d.set_item("rms_px", info.rms_px)?;
-    d.set_item("iterations", info.iterations)?;
-    d.set_item("warnings", PyList::new(py, &info.warnings)?)?;
-    if let Some(mask) = &info.inliers {
-        d.set_item("inliers", bool_array(py, &[mask.len()], mask.clone()))?;
-        d.set_item("inlier_count", mask.iter().filter(|b| **b).count())?;
-    }
-    if !info.roots.is_empty() {
-        let roots: Vec<Arr<'py>> = info.roots.iter().map(|r| mat3_out(py, r)).collect();
-        d.set_item("roots", PyList::new(py, roots)?)?;
-    }
-    if let Some(c) = &info.covariance {
-        d.set_item("covariance", array(py, &[c.nrows(), c.ncols()], rows(c)))?;
-    }
-    if let Some(s) = &info.summary {
-        d.set_item("summary", summary_dict(py, s)?)?;
-    }
-    if let Some(s) = &info.search {
-        d.set_item("search", search_dict(py, s)?)?;
-    }
-    if let Some(g) = &info.degeneracy {
-        d.set_item("degeneracy", degeneracy_dict(py, g)?)?;
-    }
-    if let Some((ci, cj)) = &info.corrected {
-        d.set_item("corrected", (points_out(py, ci), points_out(py, cj)))?;
-    }
-    if let Some(p) = &info.pose {
-        d.set_item("R", mat3_out(py, &p.r))?;
-        d.set_item("t", array(py, &[3], p.t.as_slice().to_vec()))?;
-    }
-    if !info.cameras.is_empty() {
-        let data: Vec<f64> = info.cameras.iter().flat_map(rows).collect();
-        d.set_item("cameras", array(py, &[info.cameras.len(), 3, 4], data))?;
-    }
-    Ok(d)
-}
-
-fn matrix_result<'py>(
+/// The model as an array of `shape` and the info dict made from the serialized info.
+fn result<'py>(
     py: Python<'py>,
-    e: Estimate<Mat3>,
-) -> PyResult<(Arr<'py>, Bound<'py, PyDict>)> {
-    Ok((mat3_out(py, &e.model), info_dict(py, &e.info)?))
+    shape: &[usize],
+    model: Vec<f64>,
+    info: &impl Serialize,
+) -> PyResult<(Arr<'py>, Bound<'py, PyAny>)> {
+    let value = serde_json::to_value(info)
+        .map_err(|e| PyValueError::new_err(format!("info: not serializable: {e}")))?;
+    Ok((array(py, shape, model), json_to_py(py, &value)?))
 }
 
 /// Fundamental matrix `F` (3, 3) with `x_jᵀ F x_i = 0` from pixel pairs `xi`, `xj` `(n, 2)`.
@@ -316,107 +324,54 @@ fn matrix_result<'py>(
 /// `parallax_gate` (robust only) drops matches whose projective depth ratio puts the world
 /// point behind a camera or at a camera centre, or whose position along the epipolar line lies
 /// far outside the scene's relief, counted in `info["degeneracy"]["parallax_gated"]` (the last
-/// kind also in `["relief_gated"]`).
+/// kind also in `["relief_gated"]`). Options the method does not use raise `ValueError`.
 /// `F` has unit Frobenius norm and its largest-magnitude entry positive.
 #[pyfunction]
-#[pyo3(signature = (xi, xj, method="8point", *, sigma=1.0, optimal="direct", loss="squared", loss_scale=1.0, max_iterations=100, seed=0, confidence=0.999, max_trials=10000, threshold_quantile=0.99, scores=None, refine=true, sprt=true, local_optimization=true, parallax_gate=true))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (xi, xj, method="8point", **options))]
 pub fn estimate_fundamental<'py>(
     py: Python<'py>,
     xi: ArrayIn<'py>,
     xj: ArrayIn<'py>,
     method: &str,
-    sigma: f64,
-    optimal: &'py str,
-    loss: &'py str,
-    loss_scale: f64,
-    max_iterations: usize,
-    seed: u64,
-    confidence: f64,
-    max_trials: usize,
-    threshold_quantile: f64,
-    scores: Option<ArrayIn<'py>>,
-    refine: bool,
-    sprt: bool,
-    local_optimization: bool,
-    parallax_gate: bool,
-) -> PyResult<(Arr<'py>, Bound<'py, PyDict>)> {
-    let method = check_method(method, FUNDAMENTAL_METHODS)?;
+    options: Option<&Bound<'py, PyDict>>,
+) -> PyResult<(Arr<'py>, Bound<'py, PyAny>)> {
     let xs = point_lists(&[("xi", &xi), ("xj", &xj)])?;
-    let opts = PyOptions {
-        sigma,
-        optimal,
-        loss,
-        loss_scale,
-        max_iterations,
-        seed,
-        confidence,
-        max_trials,
-        threshold_quantile,
-        scores,
-        refine,
-        sprt,
-        local_optimization,
-        parallax_gate,
-    }
-    .to_core(xs[0].len())?;
+    let mut o = Options::new(options)?;
+    let sigma = sigma(&mut o)?;
+    let method = fundamental_method(method, &mut o, xs[0].len())?;
+    o.finish("estimate_fundamental", method.name())?;
+    method.validate(xs[0].len()).map_err(option_error)?;
     let e = py
-        .detach(|| est::estimate_fundamental(&xs[0], &xs[1], &method, &opts))
+        .detach(|| est::estimate_fundamental(&xs[0], &xs[1], sigma, &method))
         .or_py()?;
-    matrix_result(py, e)
+    result(py, &[3, 3], rows(&e.model), &e.info)
 }
 
 /// Plane homography `H` (3, 3) with `x_j ≃ H x_i` from pixel pairs `(n, 2)`.
 ///
 /// Methods: `"dlt"` (normalized), `"optimal"` (gold standard or Sampson, with the 9×9
 /// covariance), `"robust"` (LO-MSAC, then the total-distribution M-estimator). Unit Frobenius
-/// norm, `H[2, 2] > 0`. Collinear points raise `DegenerateError`.
+/// norm, `H[2, 2] > 0`. Collinear points raise `DegenerateError`; options the method does not
+/// use raise `ValueError`.
 #[pyfunction]
-#[pyo3(signature = (xi, xj, method="dlt", *, sigma=1.0, optimal="direct", loss="squared", loss_scale=1.0, max_iterations=100, seed=0, confidence=0.999, max_trials=10000, threshold_quantile=0.99, scores=None, refine=true, sprt=true, local_optimization=true, parallax_gate=true))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (xi, xj, method="dlt", **options))]
 pub fn estimate_homography<'py>(
     py: Python<'py>,
     xi: ArrayIn<'py>,
     xj: ArrayIn<'py>,
     method: &str,
-    sigma: f64,
-    optimal: &'py str,
-    loss: &'py str,
-    loss_scale: f64,
-    max_iterations: usize,
-    seed: u64,
-    confidence: f64,
-    max_trials: usize,
-    threshold_quantile: f64,
-    scores: Option<ArrayIn<'py>>,
-    refine: bool,
-    sprt: bool,
-    local_optimization: bool,
-    parallax_gate: bool,
-) -> PyResult<(Arr<'py>, Bound<'py, PyDict>)> {
-    let method = check_method(method, HOMOGRAPHY_METHODS)?;
+    options: Option<&Bound<'py, PyDict>>,
+) -> PyResult<(Arr<'py>, Bound<'py, PyAny>)> {
     let xs = point_lists(&[("xi", &xi), ("xj", &xj)])?;
-    let opts = PyOptions {
-        sigma,
-        optimal,
-        loss,
-        loss_scale,
-        max_iterations,
-        seed,
-        confidence,
-        max_trials,
-        threshold_quantile,
-        scores,
-        refine,
-        sprt,
-        local_optimization,
-        parallax_gate,
-    }
-    .to_core(xs[0].len())?;
+    let mut o = Options::new(options)?;
+    let sigma = sigma(&mut o)?;
+    let method = homography_method(method, &mut o, xs[0].len())?;
+    o.finish("estimate_homography", method.name())?;
+    method.validate(xs[0].len()).map_err(option_error)?;
     let e = py
-        .detach(|| est::estimate_homography(&xs[0], &xs[1], &method, &opts))
+        .detach(|| est::estimate_homography(&xs[0], &xs[1], sigma, &method))
         .or_py()?;
-    matrix_result(py, e)
+    result(py, &[3, 3], rows(&e.model), &e.info)
 }
 
 /// Essential matrix `E = [t]× R` (3, 3, unit Frobenius norm) of cameras with intrinsics `K`
@@ -424,10 +379,11 @@ pub fn estimate_homography<'py>(
 /// `X_j = R X_i + t`. `info["R"]`, `info["t"]` hold the pose chosen by cheirality.
 ///
 /// Methods: `"5point"` (exactly 5 pairs; all roots in `info["roots"]`), `"8point"`,
-/// `"optimal"` (on the essential manifold; 5×5 pose covariance), `"robust"`.
+/// `"optimal"` (on the essential manifold; 5×5 pose covariance; its 5-point start takes the
+/// search options), `"robust"`.
 #[pyfunction]
-#[pyo3(signature = (xi, xj, K, method="8point", *, K2=None, sigma=1.0, optimal="direct", loss="squared", loss_scale=1.0, max_iterations=100, seed=0, confidence=0.999, max_trials=10000, threshold_quantile=0.99, scores=None, refine=true, sprt=true, local_optimization=true, parallax_gate=true))]
-#[allow(clippy::too_many_arguments, non_snake_case)]
+#[pyo3(signature = (xi, xj, K, method="8point", *, K2=None, **options))]
+#[allow(non_snake_case)]
 pub fn estimate_essential<'py>(
     py: Python<'py>,
     xi: ArrayIn<'py>,
@@ -435,49 +391,23 @@ pub fn estimate_essential<'py>(
     K: ArrayIn<'py>,
     method: &str,
     K2: Option<ArrayIn<'py>>,
-    sigma: f64,
-    optimal: &'py str,
-    loss: &'py str,
-    loss_scale: f64,
-    max_iterations: usize,
-    seed: u64,
-    confidence: f64,
-    max_trials: usize,
-    threshold_quantile: f64,
-    scores: Option<ArrayIn<'py>>,
-    refine: bool,
-    sprt: bool,
-    local_optimization: bool,
-    parallax_gate: bool,
-) -> PyResult<(Arr<'py>, Bound<'py, PyDict>)> {
-    let method = check_method(method, &["5point", "8point", "optimal", "robust"])?;
+    options: Option<&Bound<'py, PyDict>>,
+) -> PyResult<(Arr<'py>, Bound<'py, PyAny>)> {
     let xs = point_lists(&[("xi", &xi), ("xj", &xj)])?;
     let ki = mat3("K", &K)?;
     let kj = match &K2 {
         Some(k) => mat3("K2", k)?,
         None => ki,
     };
-    let opts = PyOptions {
-        sigma,
-        optimal,
-        loss,
-        loss_scale,
-        max_iterations,
-        seed,
-        confidence,
-        max_trials,
-        threshold_quantile,
-        scores,
-        refine,
-        sprt,
-        local_optimization,
-        parallax_gate,
-    }
-    .to_core(xs[0].len())?;
+    let mut o = Options::new(options)?;
+    let sigma = sigma(&mut o)?;
+    let method = essential_method(method, &mut o, xs[0].len())?;
+    o.finish("estimate_essential", method.name())?;
+    method.validate(xs[0].len()).map_err(option_error)?;
     let e = py
-        .detach(|| est::estimate_essential(&xs[0], &xs[1], &ki, &kj, &method, &opts))
+        .detach(|| est::estimate_essential(&xs[0], &xs[1], &ki, &kj, sigma, &method))
         .or_py()?;
-    matrix_result(py, e)
+    result(py, &[3, 3], rows(&e.model), &e.info)
 }
 
 /// Trifocal tensor `T` (3, 3, 3) based in view i from pixel triples `(n, 2)`, unit Frobenius
@@ -490,55 +420,25 @@ pub fn estimate_essential<'py>(
 /// the triples consistent with both robust two-view geometries, the lower truncated cost
 /// winning).
 #[pyfunction]
-#[pyo3(signature = (xi, xj, xk, method="linear", *, sigma=1.0, optimal="direct", loss="squared", loss_scale=1.0, max_iterations=100, seed=0, confidence=0.999, max_trials=10000, threshold_quantile=0.99, scores=None, refine=true, sprt=true, local_optimization=true, parallax_gate=true))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (xi, xj, xk, method="linear", **options))]
 pub fn estimate_trifocal<'py>(
     py: Python<'py>,
     xi: ArrayIn<'py>,
     xj: ArrayIn<'py>,
     xk: ArrayIn<'py>,
     method: &str,
-    sigma: f64,
-    optimal: &'py str,
-    loss: &'py str,
-    loss_scale: f64,
-    max_iterations: usize,
-    seed: u64,
-    confidence: f64,
-    max_trials: usize,
-    threshold_quantile: f64,
-    scores: Option<ArrayIn<'py>>,
-    refine: bool,
-    sprt: bool,
-    local_optimization: bool,
-    parallax_gate: bool,
-) -> PyResult<(Arr<'py>, Bound<'py, PyDict>)> {
-    let method = check_method(method, &["linear", "algebraic", "optimal", "robust"])?;
+    options: Option<&Bound<'py, PyDict>>,
+) -> PyResult<(Arr<'py>, Bound<'py, PyAny>)> {
     let xs = point_lists(&[("xi", &xi), ("xj", &xj), ("xk", &xk)])?;
-    let opts = PyOptions {
-        sigma,
-        optimal,
-        loss,
-        loss_scale,
-        max_iterations,
-        seed,
-        confidence,
-        max_trials,
-        threshold_quantile,
-        scores,
-        refine,
-        sprt,
-        local_optimization,
-        parallax_gate,
-    }
-    .to_core(xs[0].len())?;
+    let mut o = Options::new(options)?;
+    let sigma = sigma(&mut o)?;
+    let method = trifocal_method(method, &mut o, xs[0].len())?;
+    o.finish("estimate_trifocal", method.name())?;
+    method.validate(xs[0].len()).map_err(option_error)?;
     let e = py
-        .detach(|| est::estimate_trifocal(&xs[0], &xs[1], &xs[2], &method, &opts))
+        .detach(|| est::estimate_trifocal(&xs[0], &xs[1], &xs[2], sigma, &method))
         .or_py()?;
-    Ok((
-        array(py, &[3, 3, 3], e.model.to_array().to_vec()),
-        info_dict(py, &e.info)?,
-    ))
+    result(py, &[3, 3, 3], e.model.to_array().to_vec(), &e.info)
 }
 
 /// Quadrifocal tensor `Q` (3, 3, 3, 3) from ≥ 6 pixel quadruples (method `"linear"`, the only
@@ -547,7 +447,7 @@ pub fn estimate_trifocal<'py>(
 /// the cameras `info["cameras"]` (4, 3, 4) recovered from it (absent with a warning when
 /// recovery fails).
 #[pyfunction]
-#[pyo3(signature = (x1, x2, x3, x4, method="linear", *, sigma=1.0))]
+#[pyo3(signature = (x1, x2, x3, x4, method="linear", **options))]
 pub fn estimate_quadrifocal<'py>(
     py: Python<'py>,
     x1: ArrayIn<'py>,
@@ -555,26 +455,17 @@ pub fn estimate_quadrifocal<'py>(
     x3: ArrayIn<'py>,
     x4: ArrayIn<'py>,
     method: &str,
-    sigma: f64,
-) -> PyResult<(Arr<'py>, Bound<'py, PyDict>)> {
-    let method = check_method(method, &["linear"])?;
-    if !(sigma.is_finite() && sigma > 0.0) {
-        return Err(PyValueError::new_err(format!(
-            "sigma: the noise level must be finite and > 0, got {sigma}"
-        )));
-    }
+    options: Option<&Bound<'py, PyDict>>,
+) -> PyResult<(Arr<'py>, Bound<'py, PyAny>)> {
+    let method: QuadrifocalMethod = method.parse().or_py()?;
+    let mut o = Options::new(options)?;
+    let sigma = sigma(&mut o)?;
+    o.finish("estimate_quadrifocal", method.name())?;
     let xs = point_lists(&[("x1", &x1), ("x2", &x2), ("x3", &x3), ("x4", &x4)])?;
-    let opts = EstimateOptions {
-        sigma_px: sigma,
-        ..EstimateOptions::default()
-    };
     let e = py
-        .detach(|| est::estimate_quadrifocal([&xs[0], &xs[1], &xs[2], &xs[3]], &method, &opts))
+        .detach(|| est::estimate_quadrifocal([&xs[0], &xs[1], &xs[2], &xs[3]], sigma, &method))
         .or_py()?;
-    Ok((
-        array(py, &[3, 3, 3, 3], e.model.q.to_vec()),
-        info_dict(py, &e.info)?,
-    ))
+    result(py, &[3, 3, 3, 3], e.model.q.to_vec(), &e.info)
 }
 
 /// A batch of B two-view problems with n correspondences each.
@@ -609,32 +500,26 @@ fn point_stacks(xis: &ArrayIn<'_>, xjs: &ArrayIn<'_>) -> PyResult<PairBatch> {
     })
 }
 
-type TwoViewEstimator =
-    fn(&[Vec2], &[Vec2], &str, &EstimateOptions) -> mvg_core::Result<Estimate<Mat3>>;
-
-/// Run one two-view estimator on every pair of a batch, in parallel, and pack the results.
+/// Run one two-view estimation on every pair of a batch, in parallel, and pack the results.
 ///
 /// Each pair runs exactly as a single call with the same options would (same seed), and the
 /// results are collected in pair order, so the output does not depend on the thread count.
 /// A failing pair yields NaN entries, `ok = False` and its message in `errors`.
 fn run_batch<'py>(
     py: Python<'py>,
-    estimator: TwoViewEstimator,
-    xis: &ArrayIn<'py>,
-    xjs: &ArrayIn<'py>,
+    batch: PairBatch,
     method: &str,
-    options: PyOptions<'py>,
+    robust: bool,
+    estimator: impl Fn(&[Vec2], &[Vec2]) -> mvg_core::Result<(Mat3, FitInfo)> + Sync,
 ) -> PyResult<(Arr<'py>, Bound<'py, PyDict>)> {
-    let PairBatch { xi, xj, n } = point_stacks(xis, xjs)?;
-    let opts = options.to_core(n)?;
-    let results: Vec<mvg_core::Result<Estimate<Mat3>>> = py.detach(|| {
+    let PairBatch { xi, xj, n } = batch;
+    let results: Vec<mvg_core::Result<(Mat3, FitInfo)>> = py.detach(|| {
         xi.par_iter()
             .zip(xj.par_iter())
-            .map(|(a, b)| estimator(a, b, method, &opts))
+            .map(|(a, b)| estimator(a, b))
             .collect()
     });
     let b = results.len();
-    let robust = method == "robust";
     let mut models = Vec::with_capacity(9 * b);
     let (mut cost, mut rms) = (Vec::with_capacity(b), Vec::with_capacity(b));
     let mut iterations = Vec::with_capacity(b);
@@ -644,14 +529,14 @@ fn run_batch<'py>(
     let errors = PyList::empty(py);
     for r in &results {
         match r {
-            Ok(e) => {
-                models.extend(rows(&e.model));
-                cost.push(e.info.cost);
-                rms.push(e.info.rms_px);
-                iterations.push(e.info.iterations as i64);
+            Ok((model, fit)) => {
+                models.extend(rows(model));
+                cost.push(fit.cost);
+                rms.push(fit.rms_px);
+                iterations.push(fit.iterations as i64);
                 ok.push(true);
                 if robust {
-                    let mask = e.info.inliers.clone().unwrap_or_else(|| vec![false; n]);
+                    let mask = fit.inliers.clone().unwrap_or_else(|| vec![false; n]);
                     inlier_count.push(mask.iter().filter(|v| **v).count() as i64);
                     inliers.extend(mask);
                 }
@@ -692,90 +577,46 @@ fn run_batch<'py>(
 /// (list of str or None); for `"robust"` also `inliers` (B, n) bool and `inlier_count` (B,).
 /// A failing pair does not fail the batch: its `F` is NaN. Bad arguments raise `ValueError`.
 #[pyfunction]
-#[pyo3(signature = (xis, xjs, method="8point", *, sigma=1.0, optimal="direct", loss="squared", loss_scale=1.0, max_iterations=100, seed=0, confidence=0.999, max_trials=10000, threshold_quantile=0.99, scores=None, refine=true, sprt=true, local_optimization=true, parallax_gate=true))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (xis, xjs, method="8point", **options))]
 pub fn estimate_fundamental_batch<'py>(
     py: Python<'py>,
     xis: ArrayIn<'py>,
     xjs: ArrayIn<'py>,
     method: &str,
-    sigma: f64,
-    optimal: &'py str,
-    loss: &'py str,
-    loss_scale: f64,
-    max_iterations: usize,
-    seed: u64,
-    confidence: f64,
-    max_trials: usize,
-    threshold_quantile: f64,
-    scores: Option<ArrayIn<'py>>,
-    refine: bool,
-    sprt: bool,
-    local_optimization: bool,
-    parallax_gate: bool,
+    options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<(Arr<'py>, Bound<'py, PyDict>)> {
-    let method = check_method(method, FUNDAMENTAL_METHODS)?;
-    let options = PyOptions {
-        sigma,
-        optimal,
-        loss,
-        loss_scale,
-        max_iterations,
-        seed,
-        confidence,
-        max_trials,
-        threshold_quantile,
-        scores,
-        refine,
-        sprt,
-        local_optimization,
-        parallax_gate,
-    };
-    run_batch(py, est::estimate_fundamental, &xis, &xjs, &method, options)
+    let batch = point_stacks(&xis, &xjs)?;
+    let mut o = Options::new(options)?;
+    let sigma = sigma(&mut o)?;
+    let method = fundamental_method(method, &mut o, batch.n)?;
+    o.finish("estimate_fundamental_batch", method.name())?;
+    method.validate(batch.n).map_err(option_error)?;
+    let robust = matches!(method, FundamentalMethod::Robust(_));
+    run_batch(py, batch, method.name(), robust, |a, b| {
+        est::estimate_fundamental(a, b, sigma, &method).map(|e| (e.model, e.info.fit))
+    })
 }
 
 /// Homographies `Hs` (B, 3, 3) of B pairs `xis`, `xjs` (B, n, 2), in parallel with the GIL
 /// released; each equals `estimate_homography(xis[b], xjs[b], …)`. `info` as for
 /// [`estimate_fundamental_batch`].
 #[pyfunction]
-#[pyo3(signature = (xis, xjs, method="dlt", *, sigma=1.0, optimal="direct", loss="squared", loss_scale=1.0, max_iterations=100, seed=0, confidence=0.999, max_trials=10000, threshold_quantile=0.99, scores=None, refine=true, sprt=true, local_optimization=true, parallax_gate=true))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (xis, xjs, method="dlt", **options))]
 pub fn estimate_homography_batch<'py>(
     py: Python<'py>,
     xis: ArrayIn<'py>,
     xjs: ArrayIn<'py>,
     method: &str,
-    sigma: f64,
-    optimal: &'py str,
-    loss: &'py str,
-    loss_scale: f64,
-    max_iterations: usize,
-    seed: u64,
-    confidence: f64,
-    max_trials: usize,
-    threshold_quantile: f64,
-    scores: Option<ArrayIn<'py>>,
-    refine: bool,
-    sprt: bool,
-    local_optimization: bool,
-    parallax_gate: bool,
+    options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<(Arr<'py>, Bound<'py, PyDict>)> {
-    let method = check_method(method, HOMOGRAPHY_METHODS)?;
-    let options = PyOptions {
-        sigma,
-        optimal,
-        loss,
-        loss_scale,
-        max_iterations,
-        seed,
-        confidence,
-        max_trials,
-        threshold_quantile,
-        scores,
-        refine,
-        sprt,
-        local_optimization,
-        parallax_gate,
-    };
-    run_batch(py, est::estimate_homography, &xis, &xjs, &method, options)
+    let batch = point_stacks(&xis, &xjs)?;
+    let mut o = Options::new(options)?;
+    let sigma = sigma(&mut o)?;
+    let method = homography_method(method, &mut o, batch.n)?;
+    o.finish("estimate_homography_batch", method.name())?;
+    method.validate(batch.n).map_err(option_error)?;
+    let robust = matches!(method, HomographyMethod::Robust(_));
+    run_batch(py, batch, method.name(), robust, |a, b| {
+        est::estimate_homography(a, b, sigma, &method).map(|e| (e.model, e.info.fit))
+    })
 }

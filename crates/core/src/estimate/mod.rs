@@ -23,15 +23,18 @@
 mod api;
 pub mod essential;
 pub mod fundamental;
-pub mod gfr;
 pub mod homography;
 mod pairs;
 pub mod quadrifocal;
 pub mod residuals;
 pub mod robust;
+mod serialize;
 pub mod trifocal;
 
+pub(crate) use api::validate_solver;
 pub use api::{
     estimate_essential, estimate_fundamental, estimate_homography, estimate_quadrifocal,
-    estimate_trifocal, Estimate, EstimateInfo, EstimateOptions,
+    estimate_trifocal, EssentialInfo, EssentialMethod, Estimate, FitInfo, FundamentalInfo,
+    FundamentalMethod, HomographyInfo, HomographyMethod, OptimalEssentialOptions, QuadrifocalInfo,
+    QuadrifocalMethod, RefineOptions, RobustEstimation, TrifocalInfo, TrifocalMethod, Validate,
 };

@@ -20,12 +20,7 @@ impl StandardizedPairs {
     /// Checks the pairs (at least `min`), standardizes each image and carries σ into its units.
     pub fn new(xi: &[Vec2], xj: &[Vec2], sigma_px: f64, min: usize) -> Result<Self> {
         check_pairs(xi, xj, min)?;
-        if !(sigma_px.is_finite() && sigma_px > 0.0) {
-            return Err(MvgError::argument(
-                "sigma",
-                format!("the noise level must be finite and > 0, got {sigma_px}"),
-            ));
-        }
+        check_sigma(sigma_px)?;
         let ti = hartley(xi.iter().copied())?;
         let tj = hartley(xj.iter().copied())?;
         let ui = xi
@@ -71,6 +66,18 @@ impl StandardizedPairs {
             .iter()
             .map(|c| (back(&self.ti, c[0], c[1]), back(&self.tj, c[2], c[3])))
             .unzip()
+    }
+}
+
+/// Checks a noise level σ (px per coordinate): finite and positive.
+pub(crate) fn check_sigma(sigma_px: f64) -> Result<()> {
+    if sigma_px.is_finite() && sigma_px > 0.0 {
+        Ok(())
+    } else {
+        Err(MvgError::argument(
+            "sigma",
+            format!("the noise level must be finite and > 0, got {sigma_px}"),
+        ))
     }
 }
 

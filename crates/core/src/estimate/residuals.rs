@@ -40,12 +40,33 @@ fn ratio_or_inf(r2: f64, d: f64) -> f64 {
 /// It approximates the squared distance the two points must move (jointly) to satisfy the
 /// epipolar constraint. `0` on exact correspondences; `+∞` when both points sit on the epipoles
 /// (both epipolar lines undefined) but the residual is not zero.
+#[inline]
 pub fn sampson_fundamental_sq(f: &Mat3, xi: &Vec2, xj: &Vec2) -> f64 {
+    sampson_fundamental_scaled_sq(f, xi, xj, (1.0, 1.0))
+}
+
+/// [`sampson_fundamental_sq`] of points given in rescaled coordinates, measured in the units
+/// of the original ones.
+///
+/// For `x'_i = s_i x_i + c_i`, `x'_j = s_j x_j + c_j` (an isotropic standardization of each
+/// image, e.g. Hartley's) and `F'` the relation between them, the Jacobian of the constraint
+/// in the original coordinates is the rescaled one times `diag(s_i, s_i, s_j, s_j)`, and the
+/// algebraic residuals of the two frames differ by a constant factor, to which `cᵀ (J Jᵀ)⁻¹ c`
+/// is invariant. So the original-unit error is
+/// `(x'_jᵀ F' x'_i)² / (s_j² ‖(F' x'_i)₀₁‖² + s_i² ‖(F'ᵀ x'_j)₀₁‖²)`, with
+/// `scales_sq = (s_i², s_j²)`; `(1, 1)` gives [`sampson_fundamental_sq`].
+#[inline]
+pub fn sampson_fundamental_scaled_sq(
+    f: &Mat3,
+    xi: &Vec2,
+    xj: &Vec2,
+    (si2, sj2): (f64, f64),
+) -> f64 {
     let (hi, hj) = (hom(xi), hom(xj));
     let lj = f * hi;
     let li = f.transpose() * hj;
     let r = hj.dot(&lj);
-    let d = lj.x * lj.x + lj.y * lj.y + li.x * li.x + li.y * li.y;
+    let d = sj2 * (lj.x * lj.x + lj.y * lj.y) + si2 * (li.x * li.x + li.y * li.y);
     ratio_or_inf(r * r, d)
 }
 
@@ -104,32 +125,35 @@ pub fn symmetric_transfer_sq(h: &Mat3, xi: &Vec2, xj: &Vec2) -> f64 {
 ///
 /// `0` on exact correspondences; `+∞` when `J Jᵀ` is singular but `c ≠ 0` (only for
 /// degenerate `H`, for example when `x_i` maps to infinity and `H` is not affine there).
+#[inline]
 pub fn sampson_homography_sq(h: &Mat3, xi: &Vec2, xj: &Vec2) -> f64 {
-    let x = hom(xi);
-    let hx = h * x;
+    sampson_homography_scaled_sq(h, xi, xj, (1.0, 1.0))
+}
+
+/// [`sampson_homography_sq`] of points given in rescaled coordinates `x' = s x + c` (per
+/// image), measured in the units of the original ones: `cᵀ (J D² Jᵀ)⁻¹ c` with `J` the
+/// Jacobian in the rescaled coordinates and `D = diag(s_i, s_i, s_j, s_j)`, for
+/// `scales_sq = (s_i², s_j²)` (see [`sampson_fundamental_scaled_sq`]).
+#[inline]
+pub fn sampson_homography_scaled_sq(h: &Mat3, xi: &Vec2, xj: &Vec2, (si2, sj2): (f64, f64)) -> f64 {
+    let hx = h * hom(xi);
     let (up, vp) = (xj.x, xj.y);
-    let c = [vp * hx.z - hx.y, hx.x - up * hx.z];
-    // Rows of J over (u, v, u', v').
-    let j0 = [
-        vp * h[(2, 0)] - h[(1, 0)],
-        vp * h[(2, 1)] - h[(1, 1)],
-        0.0,
-        hx.z,
-    ];
-    let j1 = [
-        h[(0, 0)] - up * h[(2, 0)],
-        h[(0, 1)] - up * h[(2, 1)],
-        -hx.z,
-        0.0,
-    ];
-    let dot = |a: &[f64; 4], b: &[f64; 4]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
-    let (a, b, d) = (dot(&j0, &j0), dot(&j0, &j1), dot(&j1, &j1));
-    // cᵀ M⁻¹ c for M = [[a, b], [b, d]], via the adjugate [[d, −b], [−b, a]].
-    let num = d * c[0] * c[0] - 2.0 * b * c[0] * c[1] + a * c[1] * c[1];
+    let c0 = vp * hx.z - hx.y;
+    let c1 = hx.x - up * hx.z;
+    if c0 == 0.0 && c1 == 0.0 {
+        return 0.0;
+    }
+    // The rows of J over (u, v, u', v') are (j00, j01, 0, h_z) and (j10, j11, −h_z, 0).
+    let (j00, j01) = (vp * h[(2, 0)] - h[(1, 0)], vp * h[(2, 1)] - h[(1, 1)]);
+    let (j10, j11) = (h[(0, 0)] - up * h[(2, 0)], h[(0, 1)] - up * h[(2, 1)]);
+    let w = hx.z * hx.z * sj2;
+    // M = J D² Jᵀ = [[a, b], [b, d]]; cᵀ M⁻¹ c via the adjugate [[d, −b], [−b, a]].
+    let a = si2 * (j00 * j00 + j01 * j01) + w;
+    let b = si2 * (j00 * j10 + j01 * j11);
+    let d = si2 * (j10 * j10 + j11 * j11) + w;
+    let num = d * c0 * c0 - 2.0 * b * c0 * c1 + a * c1 * c1;
     let det = a * d - b * b;
-    if c[0] == 0.0 && c[1] == 0.0 {
-        0.0
-    } else if det > 0.0 {
+    if det > 0.0 {
         num / det
     } else {
         f64::INFINITY

@@ -726,7 +726,7 @@ fn validate(
 #[cfg(test)]
 pub(crate) mod tests_support {
     use super::*;
-    use crate::estimate::{estimate_fundamental, EstimateOptions};
+    use crate::estimate::{estimate_fundamental, FundamentalMethod};
     use crate::factorize::affine::{standardize_views, StandardizedViews};
     use crate::factorize::depths::{chain_depths, chain_links, ChainPolicy, DepthLink};
     use crate::geom::Vec2;
@@ -771,7 +771,7 @@ pub(crate) mod tests_support {
             .unwrap()
             .into_iter()
             .map(|(i, j)| {
-                let f = estimate_fundamental(&px[i], &px[j], "8point", &EstimateOptions::default())
+                let f = estimate_fundamental(&px[i], &px[j], 1.0, &FundamentalMethod::EightPoint)
                     .unwrap()
                     .model;
                 let f_std = v.transforms[j].t_inv.transpose() * f * v.transforms[i].t_inv;

@@ -24,7 +24,8 @@
 use super::depths::{left_null_vector, DepthLink};
 use crate::error::{MvgError, Result};
 use crate::estimate::fundamental::view_moments::{fundamental_8point_tabulated, ViewMoments};
-use crate::estimate::{estimate_fundamental, EstimateOptions};
+use crate::estimate::robust::{RobustFundamentalOptions, RobustOptions};
+use crate::estimate::{estimate_fundamental, FundamentalMethod, RobustEstimation};
 use crate::geom::{Mat3, Vec2, Vec3};
 use crate::standardize::{hartley_of, ImageTransform};
 use multiversion::multiversion;
@@ -47,13 +48,32 @@ pub enum PairEstimator {
 }
 
 impl PairEstimator {
-    /// The method name of [`crate::estimate::estimate_fundamental`]: `"8point"`, `"optimal"`,
-    /// `"robust"`.
+    /// The estimator's name, as the factorization options spell it: `"8point"`, `"optimal"`,
+    /// `"robust"` (those of the corresponding [`FundamentalMethod`]).
     pub fn method(&self) -> &'static str {
         match self {
             PairEstimator::EightPoint => "8point",
             PairEstimator::Optimal => "optimal",
             PairEstimator::Robust => "robust",
+        }
+    }
+
+    /// The [`FundamentalMethod`] of this estimator, with default options and the robust
+    /// search seeded by `seed`.
+    pub fn fundamental_method(&self, seed: u64) -> FundamentalMethod {
+        match self {
+            PairEstimator::EightPoint => FundamentalMethod::EightPoint,
+            PairEstimator::Optimal => FundamentalMethod::Optimal(Default::default()),
+            PairEstimator::Robust => FundamentalMethod::Robust(RobustEstimation {
+                search: RobustFundamentalOptions {
+                    search: RobustOptions {
+                        seed,
+                        ..RobustOptions::default()
+                    },
+                    ..RobustFundamentalOptions::default()
+                },
+                ..RobustEstimation::default()
+            }),
         }
     }
 
@@ -178,27 +198,35 @@ where
     }
 }
 
-/// A built-in estimator with its options: the noise σ (px, which sets the robust threshold
-/// and the optimal fit's weights) and the robust seed live in `options`
-/// (`options.sigma_px`, `options.robust.seed`).
-#[derive(Debug, Clone, PartialEq, Default)]
+/// A built-in estimator with its options: the noise σ of the correspondences (px, which sets
+/// the robust threshold and the optimal fit's weights) and the method with its options (the
+/// robust seed among them).
+#[derive(Debug, Clone, PartialEq)]
 pub struct PairEstimation {
     /// Which estimator.
     pub estimator: PairEstimator,
-    /// Its options (defaults: σ = 1 px, seed 0).
-    pub options: EstimateOptions,
+    /// The noise σ (px per coordinate; default 1).
+    pub sigma_px: f64,
+    /// The estimator's method and options (default: [`PairEstimator::fundamental_method`]
+    /// with seed 0).
+    pub method: FundamentalMethod,
+}
+
+impl Default for PairEstimation {
+    fn default() -> Self {
+        PairEstimation::new(PairEstimator::default(), 1.0, 0)
+    }
 }
 
 impl PairEstimation {
     /// `estimator` with noise `sigma_px` and robust seed `seed`, other options at their
     /// defaults.
     pub fn new(estimator: PairEstimator, sigma_px: f64, seed: u64) -> Self {
-        let mut options = EstimateOptions {
+        PairEstimation {
+            estimator,
             sigma_px,
-            ..EstimateOptions::default()
-        };
-        options.robust.seed = seed;
-        PairEstimation { estimator, options }
+            method: estimator.fundamental_method(seed),
+        }
     }
 }
 
@@ -208,11 +236,11 @@ impl PairFundamental for PairEstimation {
     }
 
     fn fit(&self, xi: &[Vec2], xj: &[Vec2]) -> Result<PairFit> {
-        let est = estimate_fundamental(xi, xj, self.estimator.method(), &self.options)?;
+        let est = estimate_fundamental(xi, xj, self.sigma_px, &self.method)?;
         Ok(PairFit {
             f: est.model,
-            inliers: est.info.inliers,
-            rms_px: est.info.rms_px,
+            inliers: est.info.fit.inliers,
+            rms_px: est.info.fit.rms_px,
         })
     }
 
@@ -227,11 +255,7 @@ impl PairFundamental for PairEstimator {
     }
 
     fn fit(&self, xi: &[Vec2], xj: &[Vec2]) -> Result<PairFit> {
-        PairEstimation {
-            estimator: *self,
-            options: EstimateOptions::default(),
-        }
-        .fit(xi, xj)
+        PairEstimation::new(*self, 1.0, 0).fit(xi, xj)
     }
 
     fn builtin(&self) -> Option<PairEstimator> {

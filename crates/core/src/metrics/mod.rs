@@ -7,8 +7,11 @@
 //! - [`align_similarity`] (Umeyama, with scale) and [`align_projective`] (DLT + Levenberg–Marquardt
 //!   on the Euclidean 3D error), and [`compare_to_truth`], which picks the one the reconstruction's
 //!   frame calls for and reports the 3D error in percent of [`scene_size`].
+//! - [`gfr_fundamental`], [`gfr_homography`]: protocol J's ground-truth feature residual of an
+//!   estimated relation.
 
 mod floors;
+mod gfr;
 mod projective;
 mod reprojection;
 mod similarity;
@@ -18,6 +21,7 @@ pub use floors::{
     fundamental_dof, fundamental_measurements, ml_estimation_floor, ml_residual_floor,
     projective_dof, projective_measurements,
 };
+pub use gfr::{gfr_fundamental, gfr_homography};
 pub use projective::{
     align_projective, align_projective_linear, projective_alignment_cost, transform_point,
 };

@@ -14,6 +14,7 @@
 //! | G | `critical` | [`critical()`] | 2 views, 25 points, Gaussian σ = 1 px |
 //! | H | `pose` | [`pose()`] | 1 view, 6 points, Gaussian σ = 0.5 px |
 //! | I | `calibrated` | [`calibrated()`] | 10 views, 20 points, Gaussian σ = 1 px |
+//! | J | — | [`protocol_j::trial`] | 2–4 views, f = 1000 px, 1000 × 1000 px images |
 //!
 //! Reproducibility: a scene depends only on its parameters and seed, never on the platform or
 //! the thread count. Each stage draws from its own ChaCha8 stream of the seed (geometry, noise,
@@ -35,6 +36,7 @@ mod noise;
 mod options;
 mod plane;
 mod pose;
+pub mod protocol_j;
 mod sample;
 mod scene;
 mod sturm_triggs;

@@ -9,16 +9,19 @@
 use super::eight_point::svd3;
 use crate::error::{MvgError, Result};
 use crate::geom::{hom, skew, Mat3, Mat34, Vec2, Vec3};
+use serde::Serialize;
 
 /// The relative pose of camera `j` with respect to camera `i`: `X_j = R X_i + t`.
 ///
 /// As produced here `‖t‖ = 1` (the scale of a translation is not observable from two views)
-/// and `det R = +1`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// and `det R = +1`. Serialized as `{"R": rows, "t": [x, y, z]}`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct RelativePose {
     /// Rotation, world (camera `i`) to camera `j`.
+    #[serde(rename = "R", serialize_with = "crate::estimate::serialize::matrix")]
     pub r: Mat3,
     /// Translation in camera `j`'s frame: the image of `i`'s centre is `t` (it is `e_i^j` up to sign).
+    #[serde(serialize_with = "crate::estimate::serialize::vector")]
     pub t: Vec3,
 }
 

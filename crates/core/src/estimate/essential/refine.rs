@@ -15,13 +15,11 @@ use crate::geom::{skew, Mat3, Vec2, Vec3};
 use crate::optimize::{fit_implicit, ImplicitModel, SolverOptions, Summary};
 use nalgebra::{Matrix1x4, Rotation3, SMatrix, Vector1, Vector4};
 
-/// Options of [`essential_optimal`].
+/// Options of [`essential_optimal`] (the image noise σ comes with the data).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EssentialOptions {
     /// Reduced (Sampson) or direct (gold standard, the default).
     pub method: OptimalMethod,
-    /// Image noise σ (px per coordinate). Default 1.
-    pub sigma_px: f64,
     /// Search control and robust kernel.
     pub solver: SolverOptions,
 }
@@ -30,9 +28,17 @@ impl Default for EssentialOptions {
     fn default() -> Self {
         Self {
             method: OptimalMethod::Direct,
-            sigma_px: 1.0,
             solver: SolverOptions::default(),
         }
+    }
+}
+
+impl EssentialOptions {
+    /// Check the options as a whole: [`MvgError::InvalidInput`] naming the solver option
+    /// that is invalid (a bad loss, no iteration allowed, a negative or non-finite tolerance
+    /// or damping).
+    pub fn validate(&self) -> Result<()> {
+        crate::estimate::validate_solver(&self.solver)
     }
 }
 
@@ -116,22 +122,24 @@ impl ImplicitModel<4, 1, 5> for EssentialModel {
 }
 
 /// Statistically optimal relative pose from `n ≥ 6` pixel correspondences of two cameras with
-/// known intrinsics `k_i`, `k_j`, started from `initial` (e.g. the 5-point solution chosen by
-/// cheirality): minimizes `Σ ρ(d_i²/σ²)` over the 5-dimensional essential manifold, with `d_i`
+/// known intrinsics `k_i`, `k_j` and image noise `sigma_px` (px per coordinate), started from
+/// `initial` (e.g. the 5-point solution chosen by cheirality): minimizes `Σ ρ(d_i²/σ²)` over the 5-dimensional essential manifold, with `d_i`
 /// the Sampson (reduced) or exact (direct) distance of each pixel pair from the epipolar
 /// geometry `F = K_j⁻ᵀ [t]× R K_i⁻¹`. Its ground-truth feature residual follows `χ²_5`.
 ///
-/// Errors: bad shapes, non-finite input, non-invertible intrinsics → invalid input.
+/// Errors: bad shapes, non-finite input, non-invertible intrinsics, a bad σ or invalid options
+/// ([`EssentialOptions::validate`]) → invalid input.
 pub fn essential_optimal(
     xi: &[Vec2],
     xj: &[Vec2],
     k_i: &Mat3,
     k_j: &Mat3,
     initial: &RelativePose,
+    sigma_px: f64,
     options: &EssentialOptions,
 ) -> Result<OptimalEssential> {
-    options.solver.loss.validate()?;
-    let data = StandardizedPairs::new(xi, xj, options.sigma_px, 6)?;
+    options.validate()?;
+    let data = StandardizedPairs::new(xi, xj, sigma_px, 6)?;
     let inv = |name: &str, k: &Mat3| {
         k.try_inverse()
             .filter(|m| m.iter().all(|v| v.is_finite()))
@@ -171,14 +179,15 @@ pub fn essential_optimal(
 mod tests {
     use super::*;
     use crate::estimate::essential::{calibrated_points, essential_8point, pose_from_essential};
-    use crate::estimate::gfr::{gfr_fundamental, trial, Geometry, Motion};
+    use crate::metrics::gfr_fundamental;
+    use crate::synth::protocol_j::{trial, Geometry, Motion};
 
     fn pixel_f(pose: &RelativePose, k: &Mat3) -> Mat3 {
         let ki = k.try_inverse().unwrap();
         ki.transpose() * pose.essential() * ki
     }
 
-    fn start(t: &crate::estimate::gfr::GfrTrial) -> RelativePose {
+    fn start(t: &crate::synth::protocol_j::Trial) -> RelativePose {
         let k = t.cameras[0].k;
         let ci = calibrated_points(&k, &t.noisy[0]).unwrap();
         let cj = calibrated_points(&k, &t.noisy[1]).unwrap();
@@ -204,6 +213,7 @@ mod tests {
             &k,
             &k,
             &init,
+            1.0,
             &EssentialOptions::default(),
         )
         .unwrap();
@@ -228,7 +238,7 @@ mod tests {
                     ..Default::default()
                 };
                 let est =
-                    essential_optimal(&t.noisy[0], &t.noisy[1], &k, &k, &init, &opts).unwrap();
+                    essential_optimal(&t.noisy[0], &t.noisy[1], &k, &k, &init, 1.0, &opts).unwrap();
                 sums[m] += gfr_fundamental(&pixel_f(&est.pose, &k), &t.clean[0], &t.clean[1], 1.0);
             }
         }

@@ -59,20 +59,23 @@ impl RobustProblem for EssentialSearch<'_> {
     }
 }
 
-/// Robust essential matrix from pixel correspondences of cameras with intrinsics `k_i`, `k_j`:
+/// Robust essential matrix from pixel correspondences of cameras with intrinsics `k_i`, `k_j`
+/// and noise `sigma_px` (px per coordinate):
 /// LO-MSAC over 5-point samples (every real root), residual the pixel Sampson error of
 /// `F = K_j⁻ᵀ E K_i⁻¹` over σ, then the pose by cheirality on the inliers.
 ///
-/// Errors: invalid intrinsics or points → invalid input; no supported model or ambiguous
-/// cheirality → degenerate.
+/// Errors: invalid intrinsics, points or `sigma_px` → invalid input; no supported model or
+/// ambiguous cheirality → degenerate.
 pub fn ransac_essential(
     xi: &[Vec2],
     xj: &[Vec2],
     k_i: &Mat3,
     k_j: &Mat3,
+    sigma_px: f64,
     options: &RobustOptions,
 ) -> Result<RobustEssential> {
     crate::estimate::pairs::check_pairs(xi, xj, 5)?;
+    crate::estimate::pairs::check_sigma(sigma_px)?;
     let ci = calibrated_points(k_i, xi)?;
     let cj = calibrated_points(k_j, xj)?;
     let inv = |k: &Mat3| k.try_inverse().unwrap_or_else(Mat3::identity);
@@ -83,7 +86,7 @@ pub fn ransac_essential(
         xj,
         ki_inv: inv(k_i),
         kj_inv: inv(k_j),
-        var: options.sigma_px * options.sigma_px,
+        var: sigma_px * sigma_px,
     };
     let outcome = lo_msac(&search, options)?;
     let idx = outcome.inlier_indices();

@@ -76,13 +76,14 @@ pub fn fundamental_update(
 mod tests {
     use super::*;
     use crate::estimate::fundamental::{fundamental_optimal, OptimalOptions};
-    use crate::estimate::gfr::{gfr_fundamental, trial, Geometry, Motion};
+    use crate::metrics::gfr_fundamental;
+    use crate::synth::protocol_j::{trial, Geometry, Motion};
 
     #[test]
     fn repeated_updates_converge_to_consistency_and_optimality() {
         let t = trial(2, Geometry::Strong, Motion::Forward, 60, 1.0, 21).unwrap();
         let opt =
-            fundamental_optimal(&t.noisy[0], &t.noisy[1], &OptimalOptions::default()).unwrap();
+            fundamental_optimal(&t.noisy[0], &t.noisy[1], 1.0, &OptimalOptions::default()).unwrap();
         // Start from a perturbed, inconsistent F.
         let mut f = opt.f.component_mul(&Mat3::from_fn(|a, b| {
             1.0 + 1e-3 * ((a * 3 + b) as f64 - 4.0)
@@ -112,10 +113,8 @@ mod tests {
         let mut f = fundamental_optimal(
             &base.noisy[0],
             &base.noisy[1],
-            &OptimalOptions {
-                sigma_px: 0.5,
-                ..Default::default()
-            },
+            0.5,
+            &OptimalOptions::default(),
         )
         .unwrap()
         .f;
@@ -141,15 +140,7 @@ mod tests {
                 .map(|x| project(&cam, x, &mut rng, 0.0))
                 .collect();
             f = fundamental_update(&f, &xi, &xj, 0.5).unwrap().f;
-            let opt = fundamental_optimal(
-                &xi,
-                &xj,
-                &OptimalOptions {
-                    sigma_px: 0.5,
-                    ..Default::default()
-                },
-            )
-            .unwrap();
+            let opt = fundamental_optimal(&xi, &xj, 0.5, &OptimalOptions::default()).unwrap();
             let g_up = gfr_fundamental(&f, &clean_i, &clean_j, 0.5);
             let g_opt = gfr_fundamental(&opt.f, &clean_i, &clean_j, 0.5);
             assert!(

@@ -24,14 +24,12 @@ use nalgebra::{DMatrix, Matrix1x4, SMatrix, Vector1, Vector4};
 pub use crate::optimize::OptimalMethod;
 
 /// Options of the optimal two-view estimators ([`fundamental_optimal`],
-/// [`crate::estimate::homography::homography_optimal`]).
+/// [`crate::estimate::homography::homography_optimal`]). The image noise σ is not among them:
+/// it comes with the data.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OptimalOptions {
     /// Reduced or direct. Default direct.
     pub method: OptimalMethod,
-    /// Image noise σ (pixels, per coordinate, both images). Scales the covariance and the
-    /// χ² costs; it does not move the estimate under the squared loss. Default 1.
-    pub sigma_px: f64,
     /// Search control and robust kernel.
     pub solver: SolverOptions,
     /// Starting point (pixels); default: the normalized linear estimate (8-point for F, DLT
@@ -43,9 +41,25 @@ impl Default for OptimalOptions {
     fn default() -> Self {
         Self {
             method: OptimalMethod::Direct,
-            sigma_px: 1.0,
             solver: SolverOptions::default(),
             initial: None,
+        }
+    }
+}
+
+impl OptimalOptions {
+    /// Check the options as a whole.
+    ///
+    /// Errors ([`MvgError::InvalidInput`], naming the option): an invalid solver (a bad loss,
+    /// no iteration allowed, a negative or non-finite tolerance or damping), or an `initial`
+    /// model that is not finite or is zero.
+    pub fn validate(&self) -> Result<()> {
+        crate::estimate::validate_solver(&self.solver)?;
+        match &self.initial {
+            Some(m) if m.iter().any(|v| !v.is_finite()) || m.norm() == 0.0 => Err(
+                MvgError::argument("initial", "the initial model must be finite and non-zero"),
+            ),
+            _ => Ok(()),
         }
     }
 }
@@ -237,7 +251,9 @@ fn near_planar_start(
     (cos < SAME_BASIN_DEG.to_radians().cos()).then_some(start)
 }
 
-/// Statistically optimal F from `n ≥ 8` correspondences `x_jᵀ F x_i = 0` (pixels).
+/// Statistically optimal F from `n ≥ 8` correspondences `x_jᵀ F x_i = 0` (pixels) with
+/// image noise `sigma_px` (px per coordinate, both images), which scales the covariance and
+/// the χ² costs (and, under a robust loss, where the kernel acts).
 ///
 /// Minimizes `Σ ρ(d_i²/σ²)` subject to `det F = 0`, with `d_i` the Sampson distance (reduced
 /// method) or the exact distance of the observed pair from the nearest consistent pair
@@ -254,25 +270,19 @@ fn near_planar_start(
 /// epipole's cost profile has several basins and the 8-point start often lies in a wrong one.
 /// The returned summary is that of the kept fit.
 ///
-/// Errors: bad shapes or non-finite input → invalid input; a rank-deficient configuration
-/// (e.g. all points on a plane) → degenerate.
+/// Errors: bad shapes, non-finite input, a bad σ or invalid options
+/// ([`OptimalOptions::validate`]) → invalid input; a rank-deficient configuration (e.g. all
+/// points on a plane) → degenerate.
 pub fn fundamental_optimal(
     xi: &[Vec2],
     xj: &[Vec2],
+    sigma_px: f64,
     options: &OptimalOptions,
 ) -> Result<OptimalFundamental> {
-    options.solver.loss.validate()?;
-    let data = StandardizedPairs::new(xi, xj, options.sigma_px, 8)?;
+    options.validate()?;
+    let data = StandardizedPairs::new(xi, xj, sigma_px, 8)?;
     let start = match &options.initial {
-        Some(f) => {
-            if f.iter().any(|v| !v.is_finite()) || f.norm() == 0.0 {
-                return Err(MvgError::argument(
-                    "initial",
-                    "the initial F must be finite and non-zero",
-                ));
-            }
-            data.to_standardized(f)
-        }
+        Some(f) => data.to_standardized(f),
         None => data.linear_start()?,
     };
     let observations = data.observations();
@@ -317,8 +327,9 @@ pub fn fundamental_optimal(
 mod tests {
     use super::*;
     use crate::estimate::fundamental::fundamental_8point;
-    use crate::estimate::gfr::{gfr_fundamental, trial, Geometry, Motion};
     use crate::geom::projective_distance;
+    use crate::metrics::gfr_fundamental;
+    use crate::synth::protocol_j::{trial, Geometry, Motion};
     use crate::tensor::fundamental_from_cameras;
 
     fn options(method: OptimalMethod) -> OptimalOptions {
@@ -334,7 +345,7 @@ mod tests {
         let truth =
             fundamental_from_cameras(&t.cameras[0].projection(), &t.cameras[1].projection());
         for method in [OptimalMethod::Reduced, OptimalMethod::Direct] {
-            let est = fundamental_optimal(&t.clean[0], &t.clean[1], &options(method)).unwrap();
+            let est = fundamental_optimal(&t.clean[0], &t.clean[1], 1.0, &options(method)).unwrap();
             let d = projective_distance(est.f.as_slice(), truth.as_slice());
             assert!(d < 1e-9, "{method:?}: {d}");
             assert!(est.f.determinant().abs() < 1e-12);
@@ -344,8 +355,13 @@ mod tests {
     #[test]
     fn direct_method_returns_consistent_corrected_matches() {
         let t = trial(2, Geometry::Strong, Motion::Forward, 50, 1.0, 5).unwrap();
-        let est =
-            fundamental_optimal(&t.noisy[0], &t.noisy[1], &options(OptimalMethod::Direct)).unwrap();
+        let est = fundamental_optimal(
+            &t.noisy[0],
+            &t.noisy[1],
+            1.0,
+            &options(OptimalMethod::Direct),
+        )
+        .unwrap();
         let (ci, cj) = est.corrected.as_ref().unwrap();
         let scale = est.f.norm();
         for k in 0..ci.len() {
@@ -362,8 +378,13 @@ mod tests {
     #[test]
     fn covariance_has_rank_seven_and_matches_the_gauge() {
         let t = trial(2, Geometry::Strong, Motion::Lateral, 60, 1.0, 8).unwrap();
-        let est = fundamental_optimal(&t.noisy[0], &t.noisy[1], &options(OptimalMethod::Reduced))
-            .unwrap();
+        let est = fundamental_optimal(
+            &t.noisy[0],
+            &t.noisy[1],
+            1.0,
+            &options(OptimalMethod::Reduced),
+        )
+        .unwrap();
         let cov = est.covariance;
         // Null directions: F itself (scale gauge) and cof(F) (the linearized det F = 0).
         let f = SMatrix::<f64, 9, 1>::from_column_slice(&vec9(&est.f));
@@ -400,7 +421,7 @@ mod tests {
                 .iter()
                 .enumerate()
             {
-                let est = fundamental_optimal(&t.noisy[0], &t.noisy[1], &options(*m)).unwrap();
+                let est = fundamental_optimal(&t.noisy[0], &t.noisy[1], 1.0, &options(*m)).unwrap();
                 sums[k + 1] += gfr_fundamental(&est.f, &t.clean[0], &t.clean[1], 1.0);
             }
         }
@@ -434,10 +455,11 @@ mod tests {
             let truth =
                 fundamental_from_cameras(&t.cameras[0].projection(), &t.cameras[1].projection());
             let opts = options(OptimalMethod::Direct);
-            let est = fundamental_optimal(&t.noisy[0], &t.noisy[1], &opts).unwrap();
+            let est = fundamental_optimal(&t.noisy[0], &t.noisy[1], 1.0, &opts).unwrap();
             let from_truth = fundamental_optimal(
                 &t.noisy[0],
                 &t.noisy[1],
+                1.0,
                 &OptimalOptions {
                     initial: Some(truth),
                     ..opts
@@ -448,6 +470,7 @@ mod tests {
             let single = fundamental_optimal(
                 &t.noisy[0],
                 &t.noisy[1],
+                1.0,
                 &OptimalOptions {
                     initial: Some(eight),
                     ..opts
@@ -478,9 +501,13 @@ mod tests {
         for (motion, n, seed) in [(Motion::Forward, 50, 3), (Motion::Lateral, 200, 4)] {
             let t = trial(2, Geometry::Strong, motion, n, 1.0, seed).unwrap();
             let data = StandardizedPairs::new(&t.noisy[0], &t.noisy[1], 1.0, 8).unwrap();
-            let est =
-                fundamental_optimal(&t.noisy[0], &t.noisy[1], &options(OptimalMethod::Direct))
-                    .unwrap();
+            let est = fundamental_optimal(
+                &t.noisy[0],
+                &t.noisy[1],
+                1.0,
+                &options(OptimalMethod::Direct),
+            )
+            .unwrap();
             let plane = dominant_plane(&data.ui, &data.uj, data.var_i, data.var_j).unwrap();
             let excess = (plane.cost - est.residuals_sq.iter().sum::<f64>()) / n as f64;
             assert!(
@@ -491,6 +518,7 @@ mod tests {
             let single = fundamental_optimal(
                 &t.noisy[0],
                 &t.noisy[1],
+                1.0,
                 &OptimalOptions {
                     initial: Some(start),
                     ..options(OptimalMethod::Direct)
@@ -506,18 +534,18 @@ mod tests {
     fn invalid_inputs_are_refused() {
         let p = vec![Vec2::new(1.0, 2.0); 9];
         let q = vec![Vec2::new(1.0, 2.0); 8];
-        assert!(!fundamental_optimal(&p, &q, &OptimalOptions::default())
-            .unwrap_err()
-            .is_degenerate());
+        assert!(
+            !fundamental_optimal(&p, &q, 1.0, &OptimalOptions::default())
+                .unwrap_err()
+                .is_degenerate()
+        );
         let mut r = p.clone();
         r[3].x = f64::NAN;
-        assert!(!fundamental_optimal(&p, &r, &OptimalOptions::default())
-            .unwrap_err()
-            .is_degenerate());
-        let bad = OptimalOptions {
-            sigma_px: 0.0,
-            ..Default::default()
-        };
-        assert!(fundamental_optimal(&p, &p, &bad).is_err());
+        assert!(
+            !fundamental_optimal(&p, &r, 1.0, &OptimalOptions::default())
+                .unwrap_err()
+                .is_degenerate()
+        );
+        assert!(fundamental_optimal(&p, &p, 0.0, &OptimalOptions::default()).is_err());
     }
 }

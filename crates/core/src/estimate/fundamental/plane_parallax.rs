@@ -463,12 +463,12 @@ pub fn fundamental_plane_parallax(xi: &[Vec2], xj: &[Vec2]) -> Result<Mat3> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::estimate::gfr::{trial, Geometry, Motion};
     use crate::estimate::residuals::sampson_homography_sq;
     use crate::geom::projective_distance;
+    use crate::synth::protocol_j::{trial, Geometry, Motion};
     use crate::tensor::fundamental_from_cameras;
 
-    fn truth(t: &crate::estimate::gfr::GfrTrial) -> Mat3 {
+    fn truth(t: &crate::synth::protocol_j::Trial) -> Mat3 {
         fundamental_from_cameras(&t.cameras[0].projection(), &t.cameras[1].projection())
     }
 

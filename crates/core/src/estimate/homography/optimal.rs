@@ -73,29 +73,26 @@ impl ImplicitModel<4, 2, 9> for HomographyModel {
     }
 }
 
-/// Statistically optimal homography from `n ≥ 4` pairs `x_j ≃ H x_i` (pixels).
+/// Statistically optimal homography from `n ≥ 4` pairs `x_j ≃ H x_i` (pixels) with image
+/// noise `sigma_px` (px per coordinate).
 ///
 /// Minimizes `Σ ρ(d_i²/σ²)` with `d_i` the Sampson distance (reduced) or the exact distance of
 /// the observed pair from the nearest pair related by H (direct, gold standard), by
 /// Levenberg–Marquardt from the normalized DLT (or `options.initial`). Under Gaussian noise its
 /// ground-truth feature residual follows `χ²_8` whatever `n`.
 ///
-/// Errors: bad shapes or non-finite input → invalid input; collinear points → degenerate.
+/// Errors: bad shapes, non-finite input, a bad σ or invalid options
+/// ([`OptimalOptions::validate`]) → invalid input; collinear points → degenerate.
 pub fn homography_optimal(
     xi: &[Vec2],
     xj: &[Vec2],
+    sigma_px: f64,
     options: &OptimalOptions,
 ) -> Result<OptimalHomography> {
-    options.solver.loss.validate()?;
-    let data = StandardizedPairs::new(xi, xj, options.sigma_px, 4)?;
+    options.validate()?;
+    let data = StandardizedPairs::new(xi, xj, sigma_px, 4)?;
     let start = match &options.initial {
         Some(h) => {
-            if h.iter().any(|v| !v.is_finite()) || h.norm() == 0.0 {
-                return Err(MvgError::argument(
-                    "initial",
-                    "the initial H must be finite and non-zero",
-                ));
-            }
             let g = data.tj.t * h * data.ti.t_inv;
             g / g.norm()
         }
@@ -142,13 +139,14 @@ pub fn homography_optimal(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::estimate::gfr::{gfr_homography, trial, Geometry, Motion};
     use crate::geom::projective_distance;
+    use crate::metrics::gfr_homography;
     use crate::optimize::OptimalMethod;
+    use crate::synth::protocol_j::{trial, Geometry, Motion};
 
-    fn true_h(t: &crate::estimate::gfr::GfrTrial) -> Mat3 {
+    fn true_h(t: &crate::synth::protocol_j::Trial) -> Mat3 {
         // Fit exactly to the noise-free planar pairs.
-        homography_optimal(&t.clean[0], &t.clean[1], &OptimalOptions::default())
+        homography_optimal(&t.clean[0], &t.clean[1], 1.0, &OptimalOptions::default())
             .unwrap()
             .h
     }
@@ -164,6 +162,7 @@ mod tests {
         let red = homography_optimal(
             &t.clean[0],
             &t.clean[1],
+            1.0,
             &OptimalOptions {
                 method: OptimalMethod::Reduced,
                 ..Default::default()
@@ -187,7 +186,7 @@ mod tests {
                     method: *m,
                     ..Default::default()
                 };
-                let est = homography_optimal(&t.noisy[0], &t.noisy[1], &opts).unwrap();
+                let est = homography_optimal(&t.noisy[0], &t.noisy[1], 1.0, &opts).unwrap();
                 sums[k] += gfr_homography(&est.h, &t.clean[0], &t.clean[1], 1.0);
                 if *m == OptimalMethod::Direct {
                     let (ci, cj) = est.corrected.as_ref().unwrap();
@@ -207,7 +206,7 @@ mod tests {
         let xi: Vec<Vec2> = (0..6)
             .map(|k| Vec2::new(k as f64, 2.0 * k as f64))
             .collect();
-        let err = homography_optimal(&xi, &xi, &OptimalOptions::default()).unwrap_err();
+        let err = homography_optimal(&xi, &xi, 1.0, &OptimalOptions::default()).unwrap_err();
         assert!(err.is_degenerate() || matches!(err, MvgError::InvalidInput { .. }));
     }
 }

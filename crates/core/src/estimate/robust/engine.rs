@@ -19,6 +19,7 @@ use crate::error::{MvgError, Result};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use serde::Serialize;
 
 /// A robust estimation problem: data indexed `0..len()`, a minimal solver, a least-squares
 /// solver and a residual.
@@ -99,17 +100,18 @@ pub trait RobustProblem: Sync {
 }
 
 /// Options of [`lo_msac`] and of the adapters built on it.
+///
+/// The noise level `σ` is not an option of the search: it belongs to the data, and each
+/// adapter takes it with them to normalize its residuals (the inlier threshold on the pixel
+/// error is then `σ √(χ²_r(q))`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobustOptions {
-    /// Noise standard deviation `σ` per image coordinate, in pixels (default 1). The adapters
-    /// normalize residuals by it; the inlier threshold is `σ √(χ²_r(q))`.
-    pub sigma_px: f64,
     /// Probability of having drawn at least one all-inlier sample when stopping (default 0.999).
     pub confidence: f64,
-    /// Hard cap on the number of hypotheses (minimal samples), default 10 000.
-    pub max_iterations: usize,
+    /// Hard cap on the number of hypotheses (minimal samples, "trials"), default 10 000.
+    pub max_trials: usize,
     /// Fewest hypotheses before the adaptive stopping rule may stop, default 8.
-    pub min_iterations: usize,
+    pub min_trials: usize,
     /// Seed of every random stream (default 0).
     pub seed: u64,
     /// Local optimization of every new best model (default on).
@@ -133,19 +135,14 @@ pub struct RobustOptions {
     pub lo_irls_steps: usize,
     /// PROSAC's `T_N`: draws after which sampling is uniform over all data (default 200 000).
     pub prosac_growth_draws: usize,
-    /// Robust fundamental matrix only: reject the consensus matches whose relative depth
-    /// `Z_i/Z_j` or orientation is physically implausible — those consistent with `F` only
-    /// near an epipole (the parallax gate, see `ransac_fundamental`; default on).
-    pub parallax_gate: bool,
 }
 
 impl Default for RobustOptions {
     fn default() -> Self {
         Self {
-            sigma_px: 1.0,
             confidence: 0.999,
-            max_iterations: 10_000,
-            min_iterations: 8,
+            max_trials: 10_000,
+            min_trials: 8,
             seed: 0,
             local_optimization: true,
             sprt: true,
@@ -156,7 +153,6 @@ impl Default for RobustOptions {
             lo_inner_iterations: 10,
             lo_irls_steps: 4,
             prosac_growth_draws: 200_000,
-            parallax_gate: true,
         }
     }
 }
@@ -164,16 +160,10 @@ impl Default for RobustOptions {
 impl RobustOptions {
     /// Check every option against `n` data.
     ///
-    /// Errors ([`MvgError::InvalidInput`]): `sigma_px` not finite and positive, `confidence` or
-    /// `threshold_quantile` outside `(0, 1)`, `max_iterations` or `batch_size` zero, `scores`
-    /// of the wrong length or not finite.
+    /// Errors ([`MvgError::InvalidInput`], naming the option): `confidence` or
+    /// `threshold_quantile` outside `(0, 1)`, `max_trials` or `batch_size` zero, `scores` of
+    /// the wrong length or not finite.
     pub fn validate(&self, n: usize) -> Result<()> {
-        if !(self.sigma_px.is_finite() && self.sigma_px > 0.0) {
-            return Err(MvgError::argument(
-                "sigma_px",
-                format!("must be finite and > 0, got {}", self.sigma_px),
-            ));
-        }
         for (name, v) in [
             ("confidence", self.confidence),
             ("threshold_quantile", self.threshold_quantile),
@@ -185,11 +175,13 @@ impl RobustOptions {
                 ));
             }
         }
-        if self.max_iterations == 0 || self.batch_size == 0 {
-            return Err(MvgError::argument(
-                "max_iterations / batch_size",
-                "must be at least 1",
-            ));
+        for (name, v) in [
+            ("max_trials", self.max_trials),
+            ("batch_size", self.batch_size),
+        ] {
+            if v == 0 {
+                return Err(MvgError::argument(name, "must be at least 1"));
+            }
         }
         if let Some(scores) = &self.scores {
             if scores.len() != n {
@@ -206,21 +198,51 @@ impl RobustOptions {
     }
 }
 
+/// Why a robust search stopped (the counterpart of the solver's
+/// [`crate::optimize::Termination`]); [`RobustOutcome::message`] gives the figures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SearchTermination {
+    /// The probability of having missed an all-inlier sample fell to `1 − confidence`.
+    Confidence,
+    /// PROSAC's maximality and non-randomness criteria held in the top-ranked data.
+    Prosac,
+    /// [`RobustOptions::max_trials`] hypotheses were drawn before either rule stopped.
+    MaxTrials,
+}
+
+impl SearchTermination {
+    /// The snake_case name used in JSON and Python.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            SearchTermination::Confidence => "confidence",
+            SearchTermination::Prosac => "prosac",
+            SearchTermination::MaxTrials => "max_trials",
+        }
+    }
+}
+
 /// The result of a robust estimation.
-#[derive(Debug, Clone, PartialEq)]
+///
+/// Serialized (for reports) without the model and the inlier mask, which the estimators
+/// report themselves; `inlier_count` is named `consensus_inliers` there.
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RobustOutcome<M> {
     /// The best model (after local optimization).
+    #[serde(skip)]
     pub model: M,
     /// `inliers[i]`: datum `i` has `residual_sq < t²`.
+    #[serde(skip)]
     pub inliers: Vec<bool>,
     /// Number of `true` entries of `inliers`.
+    #[serde(rename = "consensus_inliers")]
     pub inlier_count: usize,
     /// MSAC cost `Σ_i min(e_i²/σ², t²)` of `model` (lower is better).
     pub score: f64,
     /// The inlier threshold `t² = χ²_r(q)` on `e²/σ²`.
     pub threshold_sq: f64,
     /// Hypotheses (minimal samples) drawn up to the stop, degenerate ones included.
-    pub iterations: usize,
+    pub trials: usize,
     /// Models verified (a sample can give several, as the 7-point F does).
     pub models_evaluated: usize,
     /// Residual evaluations spent verifying hypotheses (SPRT or full MSAC passes).
@@ -237,8 +259,10 @@ pub struct RobustOutcome<M> {
     pub local_optimizations: usize,
     /// Models rejected early by the SPRT.
     pub sprt_rejections: usize,
-    /// Why the search stopped: starts with `"confidence"`, `"prosac"` or `"max_iterations"`.
-    pub termination: String,
+    /// Why the search stopped.
+    pub termination: SearchTermination,
+    /// The stopping rule's figures in words (the miss probability reached, the cap hit).
+    pub message: String,
 }
 
 impl<M> RobustOutcome<M> {
@@ -251,7 +275,7 @@ impl<M> RobustOutcome<M> {
             inlier_count: self.inlier_count,
             score: self.score,
             threshold_sq: self.threshold_sq,
-            iterations: self.iterations,
+            trials: self.trials,
             models_evaluated: self.models_evaluated,
             verification_evaluations: self.verification_evaluations,
             residual_evaluations: self.residual_evaluations,
@@ -261,6 +285,7 @@ impl<M> RobustOutcome<M> {
             local_optimizations: self.local_optimizations,
             sprt_rejections: self.sprt_rejections,
             termination: self.termination,
+            message: self.message,
         }
     }
 
@@ -368,9 +393,9 @@ impl<'a, P: RobustProblem> Search<'a, P> {
             let j = order_rng.random_range(0..=i);
             order.swap(i, j);
         }
-        // The smallest inlier ratio max_iterations can cope with: a good model's ε is at least
+        // The smallest inlier ratio max_trials can cope with: a good model's ε is at least
         // this, so an SPRT designed with it will not reject good models.
-        let eps_min = (1.0 - (1.0 - options.confidence).powf(1.0 / options.max_iterations as f64))
+        let eps_min = (1.0 - (1.0 - options.confidence).powf(1.0 / options.max_trials as f64))
             .powf(1.0 / s as f64);
         let epsilon_initial = eps_min.clamp(0.01, 0.5);
         let test = if options.sprt {
@@ -608,34 +633,43 @@ impl<'a, P: RobustProblem> Search<'a, P> {
     }
 
     /// Why to stop after hypothesis `tau`, if at all.
-    fn stop_reason(&self, tau: usize, subset: usize) -> Option<String> {
+    fn stop_reason(&self, tau: usize, subset: usize) -> Option<(SearchTermination, String)> {
         if let Some(best) = &self.best {
-            if tau >= self.options.min_iterations {
+            if tau >= self.options.min_trials {
                 let p_good = all_inlier_probability(best.scored.inliers, self.n, self.s);
                 let log_miss = log_miss_probability(&self.history, p_good);
                 if log_miss <= (1.0 - self.options.confidence).ln() {
-                    return Some(format!(
-                        "confidence: the probability of having missed an all-inlier sample is \
-                         {:.2e} ≤ 1 − {} after {tau} hypotheses (inlier ratio {:.3})",
-                        log_miss.exp(),
-                        self.options.confidence,
-                        best.scored.inliers as f64 / self.n as f64
+                    return Some((
+                        SearchTermination::Confidence,
+                        format!(
+                            "the probability of having missed an all-inlier sample is {:.2e} ≤ \
+                             1 − {} after {tau} hypotheses (inlier ratio {:.3})",
+                            log_miss.exp(),
+                            self.options.confidence,
+                            best.scored.inliers as f64 / self.n as f64
+                        ),
                     ));
                 }
                 if let Some((_, stop)) = &self.prosac {
                     if stop.satisfied(tau, subset) {
-                        return Some(format!(
-                            "prosac: maximal and non-random support in the top-ranked data \
-                             after {tau} hypotheses"
+                        return Some((
+                            SearchTermination::Prosac,
+                            format!(
+                                "maximal and non-random support in the top-ranked data after \
+                                 {tau} hypotheses"
+                            ),
                         ));
                     }
                 }
             }
         }
-        if tau >= self.options.max_iterations {
-            return Some(format!(
-                "max_iterations: stopped at the cap of {} hypotheses before reaching confidence {}",
-                self.options.max_iterations, self.options.confidence
+        if tau >= self.options.max_trials {
+            return Some((
+                SearchTermination::MaxTrials,
+                format!(
+                    "stopped at the cap of {} hypotheses before reaching confidence {}",
+                    self.options.max_trials, self.options.confidence
+                ),
             ));
         }
         None
@@ -672,12 +706,12 @@ impl<'a, P: RobustProblem> Search<'a, P> {
         }
     }
 
-    /// Run batches until a stopping rule fires; returns the termination reason.
-    fn run(&mut self) -> String {
+    /// Run batches until a stopping rule fires; returns why, with its figures.
+    fn run(&mut self) -> (SearchTermination, String) {
         let mut processed = 0usize;
         for b in 0u64.. {
             let count =
-                batch_len(self.options.batch_size, b).min(self.options.max_iterations - processed);
+                batch_len(self.options.batch_size, b).min(self.options.max_trials - processed);
             let batch = self.draw_batch(b, count);
             let test = self.test;
             let this = &*self;
@@ -694,7 +728,7 @@ impl<'a, P: RobustProblem> Search<'a, P> {
             }
             self.redesign_test();
         }
-        unreachable!("the loop ends at max_iterations at the latest")
+        unreachable!("the loop ends at max_trials at the latest")
     }
 }
 
@@ -713,7 +747,7 @@ impl<'a, P: RobustProblem> Search<'a, P> {
 ///   `P_g = Π_{j<s} (I−j)/(N−j)` from the best model's `I` inliers (the classical
 ///   `log(1−p)/log(1−ε^s)` when SPRT is off); with PROSAC also by its maximality and
 ///   non-randomness criteria (`β` = the current `δ`, `ψ = 0.05`; the maximality test there
-///   ignores the SPRT's false rejections, a simplification); always at `max_iterations`.
+///   ignores the SPRT's false rejections, a simplification); always at `max_trials`.
 /// - **Batches**: the SPRT is redesigned only between batches (the reduction inside a batch is
 ///   sequential and exact otherwise), and hypotheses drawn past the stopping one in the last
 ///   batch are discarded uncounted.
@@ -753,8 +787,8 @@ pub fn lo_msac<P: RobustProblem>(
     }
     let t2 = chi2_quantile(problem.residual_dof(), options.threshold_quantile);
     let mut search = Search::new(problem, options, t2);
-    let termination = search.run();
-    let iterations = search.history.iter().map(|(_, k)| k).sum();
+    let (termination, message) = search.run();
+    let trials = search.history.iter().map(|(_, k)| k).sum();
     let counters = search.counters;
     let best_support = search.best.as_ref().map_or(0, |b| b.scored.inliers);
     let best = match search.best {
@@ -763,14 +797,13 @@ pub fn lo_msac<P: RobustProblem>(
             return Err(MvgError::degenerate(
                 format!(
                     "no {} is supported by more than {best_support} of {n} {} (at least \
-                     {min_inliers} needed) after {iterations} hypotheses",
+                     {min_inliers} needed) after {trials} hypotheses",
                     problem.model_name(),
                     problem.data_name()
                 ),
                 format!(
-                    "use a larger noise level or threshold (now σ = {} px, χ² quantile {}), \
-                     more {}, or data with fewer outliers",
-                    options.sigma_px,
+                    "use a larger noise level σ or threshold (now the χ² quantile {}), more \
+                     {}, or data with fewer outliers",
                     options.threshold_quantile,
                     problem.data_name()
                 ),
@@ -783,7 +816,7 @@ pub fn lo_msac<P: RobustProblem>(
         model: best.scored.model,
         inliers: best.mask,
         threshold_sq: t2,
-        iterations,
+        trials,
         models_evaluated: counters.models_evaluated,
         verification_evaluations: counters.verification_evaluations,
         residual_evaluations: counters.residual_evaluations,
@@ -793,6 +826,7 @@ pub fn lo_msac<P: RobustProblem>(
         local_optimizations: counters.local_optimizations,
         sprt_rejections: counters.sprt_rejections,
         termination,
+        message,
     })
 }
 
@@ -991,10 +1025,11 @@ pub(crate) mod tests {
                 "{outliers}: vs truth {angle} {offset}"
             );
             assert_eq!(out.inlier_count, out.inliers.iter().filter(|m| **m).count());
-            assert!(
-                out.termination.starts_with("confidence"),
+            assert_eq!(
+                out.termination,
+                SearchTermination::Confidence,
                 "{}",
-                out.termination
+                out.message
             );
             assert!(out.local_optimizations >= 1);
             // The truncated cost of the returned model is what its residuals give.
@@ -1092,12 +1127,12 @@ pub(crate) mod tests {
             assert!(precision >= 0.99 && recall >= 0.97);
         }
         assert!(
-            2 * prosac.iterations <= plain.iterations,
+            2 * prosac.trials <= plain.trials,
             "PROSAC {} ({}) vs uniform {} ({})",
-            prosac.iterations,
-            prosac.termination,
-            plain.iterations,
-            plain.termination
+            prosac.trials,
+            prosac.message,
+            plain.trials,
+            plain.message
         );
     }
 
@@ -1122,7 +1157,7 @@ pub(crate) mod tests {
                     .install(|| lo_msac(&problem, &options).unwrap())
             };
             let one = run(1);
-            assert!(one.iterations > options.batch_size, "want several batches");
+            assert!(one.trials > options.batch_size, "want several batches");
             assert_eq!(one, run(2));
             assert_eq!(one, run(4));
         }
@@ -1174,7 +1209,7 @@ pub(crate) mod tests {
             sigma: 1.0,
         };
         let opts = RobustOptions {
-            min_iterations: 200,
+            min_trials: 200,
             ..RobustOptions::default()
         };
         let out = lo_msac(&problem, &opts).unwrap();
@@ -1239,7 +1274,7 @@ pub(crate) mod tests {
                 ..RobustOptions::default()
             },
             RobustOptions {
-                sigma_px: -1.0,
+                max_trials: 0,
                 ..RobustOptions::default()
             },
             RobustOptions {

@@ -518,9 +518,29 @@ pub fn parallax_gate(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::estimate::gfr::{gfr_fundamental, trial, Geometry, Motion, IMAGE_PX};
-    use crate::estimate::robust::{ransac_fundamental, RobustOptions};
-    use crate::estimate::{estimate_fundamental, EstimateOptions};
+    use crate::estimate::robust::{ransac_fundamental, RobustFundamentalOptions, RobustOptions};
+    use crate::estimate::{estimate_fundamental, FundamentalMethod, RobustEstimation};
+    use crate::metrics::gfr_fundamental;
+    use crate::synth::protocol_j::{trial, Geometry, Motion, IMAGE_PX};
+
+    /// The options of a robust F search with seed `seed` and the gate on or off.
+    fn search_options(seed: u64, gate: bool) -> RobustFundamentalOptions {
+        RobustFundamentalOptions {
+            search: RobustOptions {
+                seed,
+                ..RobustOptions::default()
+            },
+            parallax_gate: gate,
+        }
+    }
+
+    /// The robust F with its refit, seed `seed` and the gate on or off.
+    fn robust_method(seed: u64, gate: bool) -> FundamentalMethod {
+        FundamentalMethod::Robust(RobustEstimation {
+            search: search_options(seed, gate),
+            ..RobustEstimation::default()
+        })
+    }
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -582,11 +602,7 @@ mod tests {
         let seeds = 0..4u64;
         for seed in seeds.clone() {
             let (xi, xj, ci, cj, inlier) = scene(Motion::Forward, 1000, 0.3, seed);
-            let robust = RobustOptions {
-                seed,
-                ..RobustOptions::default()
-            };
-            let search = ransac_fundamental(&xi, &xj, &robust).unwrap();
+            let search = ransac_fundamental(&xi, &xj, 1.0, &search_options(seed, true)).unwrap();
             let gate = &search.parallax;
             assert!(gate.applied, "{}", gate.note);
             assert!(gate.count >= 5, "seed {seed}: {}", gate.note);
@@ -599,12 +615,8 @@ mod tests {
             assert_eq!(search.degeneracy.parallax_gated, gate.count);
             assert!(search.degeneracy.note.contains("parallax gate: "));
 
-            let mut opts = EstimateOptions {
-                robust,
-                ..EstimateOptions::default()
-            };
-            let est = estimate_fundamental(&xi, &xj, "robust", &opts).unwrap();
-            let mask = est.info.inliers.as_ref().unwrap();
+            let est = estimate_fundamental(&xi, &xj, 1.0, &robust_method(seed, true)).unwrap();
+            let mask = est.info.fit.inliers.as_ref().unwrap();
             let d = est.info.degeneracy.as_ref().unwrap();
             assert!(d.parallax_gated >= gate.count);
             // Every gated match is out of the returned inliers.
@@ -612,8 +624,7 @@ mod tests {
             let accepted = (0..xi.len()).filter(|&k| mask[k] && !inlier[k]).count();
             assert!(accepted <= 3, "seed {seed}: {accepted} outliers accepted");
             with_gate += gfr_over_inliers(&est.model, &ci, &cj, &inlier);
-            opts.robust.parallax_gate = false;
-            let plain = estimate_fundamental(&xi, &xj, "robust", &opts).unwrap();
+            let plain = estimate_fundamental(&xi, &xj, 1.0, &robust_method(seed, false)).unwrap();
             assert_eq!(plain.info.degeneracy.unwrap().parallax_gated, 0);
             without += gfr_over_inliers(&plain.model, &ci, &cj, &inlier);
         }
@@ -633,11 +644,8 @@ mod tests {
         ] {
             for seed in 10..13u64 {
                 let (xi, xj, _, _, inlier) = scene(motion, 1000, outliers, seed);
-                let robust = RobustOptions {
-                    seed,
-                    ..RobustOptions::default()
-                };
-                let search = ransac_fundamental(&xi, &xj, &robust).unwrap();
+                let search =
+                    ransac_fundamental(&xi, &xj, 1.0, &search_options(seed, true)).unwrap();
                 let gate = &search.parallax;
                 assert!(gate.applied, "{motion:?}: {}", gate.note);
                 assert_eq!(gated_true_inliers(gate, &inlier), 0, "{motion:?} {seed}");
@@ -648,11 +656,7 @@ mod tests {
                     assert_eq!(gate.relief, gate.count, "{seed}: {}", gate.note);
                     assert!(gate.relief_band.0 < gate.relief_band.1, "{}", gate.note);
                 }
-                let opts = EstimateOptions {
-                    robust,
-                    ..EstimateOptions::default()
-                };
-                let est = estimate_fundamental(&xi, &xj, "robust", &opts).unwrap();
+                let est = estimate_fundamental(&xi, &xj, 1.0, &robust_method(seed, true)).unwrap();
                 let d = est.info.degeneracy.unwrap();
                 if outliers == 0.0 {
                     assert_eq!(d.parallax_gated, 0, "{motion:?} {seed}: {}", d.note);
@@ -672,21 +676,13 @@ mod tests {
         let seeds = 0..4u64;
         for seed in seeds.clone() {
             let (xi, xj, ci, cj, inlier) = scene(Motion::Lateral, 1000, 0.5, seed);
-            let mut opts = EstimateOptions {
-                robust: RobustOptions {
-                    seed,
-                    ..RobustOptions::default()
-                },
-                ..EstimateOptions::default()
-            };
-            let est = estimate_fundamental(&xi, &xj, "robust", &opts).unwrap();
-            let mask = est.info.inliers.as_ref().unwrap();
+            let est = estimate_fundamental(&xi, &xj, 1.0, &robust_method(seed, true)).unwrap();
+            let mask = est.info.fit.inliers.as_ref().unwrap();
             let accepted = (0..xi.len()).filter(|&k| mask[k] && !inlier[k]).count();
             assert!(accepted <= 2, "seed {seed}: {accepted} outliers accepted");
             assert!(est.info.degeneracy.unwrap().parallax_gated > 0);
             with_gate += gfr_over_inliers(&est.model, &ci, &cj, &inlier);
-            opts.robust.parallax_gate = false;
-            let plain = estimate_fundamental(&xi, &xj, "robust", &opts).unwrap();
+            let plain = estimate_fundamental(&xi, &xj, 1.0, &robust_method(seed, false)).unwrap();
             without += gfr_over_inliers(&plain.model, &ci, &cj, &inlier);
         }
         let trials = seeds.count() as f64;
@@ -764,16 +760,13 @@ mod tests {
     #[test]
     fn gated_search_is_thread_count_independent() {
         let (xi, xj, _, _, _) = scene(Motion::Forward, 600, 0.4, 31);
-        let opts = RobustOptions {
-            seed: 3,
-            ..RobustOptions::default()
-        };
+        let opts = search_options(3, true);
         let run = |threads: usize| {
             rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()
                 .unwrap()
-                .install(|| ransac_fundamental(&xi, &xj, &opts).unwrap())
+                .install(|| ransac_fundamental(&xi, &xj, 1.0, &opts).unwrap())
         };
         let one = run(1);
         assert!(one.parallax.count > 0, "{}", one.parallax.note);
@@ -792,11 +785,9 @@ mod tests {
             for seed in 0..runs {
                 let (xi, xj, _, _, _) = scene(Motion::Forward, n, 0.3, seed);
                 for (slot, on) in [(0, true), (1, false)] {
-                    let mut opts = EstimateOptions::default();
-                    opts.robust.seed = seed;
-                    opts.robust.parallax_gate = on;
+                    let method = robust_method(seed, on);
                     let start = std::time::Instant::now();
-                    estimate_fundamental(&xi, &xj, "robust", &opts).unwrap();
+                    estimate_fundamental(&xi, &xj, 1.0, &method).unwrap();
                     time[slot] += start.elapsed().as_secs_f64();
                 }
             }

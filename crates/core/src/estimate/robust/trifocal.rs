@@ -60,12 +60,7 @@ impl ThreeViewData {
                 ));
             }
         }
-        if !(sigma_px.is_finite() && sigma_px > 0.0) {
-            return Err(MvgError::argument(
-                "sigma_px",
-                format!("must be finite and > 0, got {sigma_px}"),
-            ));
-        }
+        crate::estimate::pairs::check_sigma(sigma_px)?;
         if xi.is_empty() {
             return Err(MvgError::degenerate(
                 "no point triples",
@@ -255,23 +250,25 @@ pub struct RobustTrifocal {
     pub outcome: RobustOutcome<Trifocal>,
 }
 
-/// Robust trifocal tensor (based in view `i`) from pixel point triples `xi[k] ↔ xj[k] ↔ xk[k]`.
+/// Robust trifocal tensor (based in view `i`) from pixel point triples `xi[k] ↔ xj[k] ↔ xk[k]`
+/// with noise `sigma_px` (px per coordinate).
 ///
 /// LO-MSAC over 7-triple linear minimal samples in Hartley-standardized coordinates, residual
 /// the first-order geometric error of the module documentation over `σ` (threshold
 /// `σ √χ²₃(q)`), least squares by the weighted linear fit, tensor returned to pixels by
 /// [`transform_trifocal`].
 ///
-/// Errors: [`MvgError::InvalidInput`] for lists of different lengths, non-finite coordinates
-/// or bad options; [`MvgError::Degenerate`] when all points of a view coincide, there are
+/// Errors: [`MvgError::InvalidInput`] for lists of different lengths, non-finite coordinates,
+/// a `sigma_px` that is not finite and positive, or bad options; [`MvgError::Degenerate`] when all points of a view coincide, there are
 /// fewer than 7 triples, or no tensor is supported by at least `min_inliers` (default 10).
 pub fn ransac_trifocal(
     xi: &[Vec2],
     xj: &[Vec2],
     xk: &[Vec2],
+    sigma_px: f64,
     options: &RobustOptions,
 ) -> Result<RobustTrifocal> {
-    let data = ThreeViewData::new(xi, xj, xk, options.sigma_px)?;
+    let data = ThreeViewData::new(xi, xj, xk, sigma_px)?;
     let outcome =
         lo_msac(&TrifocalProblem { data: &data }, options)?.map_model(|t| data.to_pixels(&t));
     Ok(RobustTrifocal {
@@ -378,7 +375,8 @@ mod tests {
     #[test]
     fn recovers_tensor_and_inliers_with_30_percent_outliers() {
         let sc = scene(300, 0.3, 1.0, 2);
-        let out = ransac_trifocal(&sc.x[0], &sc.x[1], &sc.x[2], &RobustOptions::default()).unwrap();
+        let out =
+            ransac_trifocal(&sc.x[0], &sc.x[1], &sc.x[2], 1.0, &RobustOptions::default()).unwrap();
         let tp = out
             .outcome
             .inliers
@@ -411,9 +409,10 @@ mod tests {
     fn bad_input_is_refused() {
         let sc = scene(30, 0.0, 1.0, 4);
         let opts = RobustOptions::default();
-        let err = ransac_trifocal(&sc.x[0], &sc.x[1], &sc.x[2][..29], &opts).unwrap_err();
+        let err = ransac_trifocal(&sc.x[0], &sc.x[1], &sc.x[2][..29], 1.0, &opts).unwrap_err();
         assert!(!err.is_degenerate());
-        let err = ransac_trifocal(&sc.x[0][..6], &sc.x[1][..6], &sc.x[2][..6], &opts).unwrap_err();
+        let err =
+            ransac_trifocal(&sc.x[0][..6], &sc.x[1][..6], &sc.x[2][..6], 1.0, &opts).unwrap_err();
         assert!(
             err.is_degenerate() && err.to_string().contains("point triples"),
             "{err}"

@@ -28,10 +28,12 @@ use crate::estimate::fundamental::{
 use crate::estimate::homography::{
     homography_4point_raw, homography_dlt_raw, normalize_homography,
 };
+use crate::estimate::residuals::{sampson_fundamental_scaled_sq, sampson_homography_scaled_sq};
 use crate::geom::{hom, Mat3, Vec2, Vec3};
 use crate::standardize::{hartley, ImageTransform};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
 
 /// Two images' correspondences in standardized coordinates, with what is needed to measure
 /// residuals in pixels.
@@ -73,12 +75,7 @@ impl TwoViewData {
                 format!("correspondence {k} has a non-finite coordinate"),
             ));
         }
-        if !(sigma_px.is_finite() && sigma_px > 0.0) {
-            return Err(MvgError::argument(
-                "sigma_px",
-                format!("must be finite and > 0, got {sigma_px}"),
-            ));
-        }
+        crate::estimate::pairs::check_sigma(sigma_px)?;
         if xi.is_empty() {
             return Err(MvgError::degenerate(
                 "no correspondences",
@@ -103,36 +100,20 @@ impl TwoViewData {
         self.xi.len()
     }
 
-    /// Sampson error of correspondence `k` under a standardized `F'`, in px², over `σ²`:
-    /// `(x'_jᵀ F' x'_i)² / (s_j² ‖(F' x'_i)₀₁‖² + s_i² ‖(F'ᵀ x'_j)₀₁‖²)` (the pixel `F`'s
-    /// epipolar lines have their first two components scaled by `s_j`, `s_i`).
+    /// Sampson error of correspondence `k` under a standardized `F'`, in px², over `σ²`
+    /// ([`sampson_fundamental_scaled_sq`] with the standardizing scales).
+    #[inline]
     pub(crate) fn sampson_f(&self, f: &Mat3, k: usize) -> f64 {
-        let (a, b) = (hom(&self.xi[k]), hom(&self.xj[k]));
-        let lj = f * a;
-        let li = f.transpose() * b;
-        let r = b.dot(&lj);
-        let d = self.sj2 * (lj.x * lj.x + lj.y * lj.y) + self.si2 * (li.x * li.x + li.y * li.y);
-        sampson_ratio(r * r, d) * self.inv_sigma2
+        sampson_fundamental_scaled_sq(f, &self.xi[k], &self.xj[k], (self.si2, self.sj2))
+            * self.inv_sigma2
     }
 
-    /// Sampson error of correspondence `k` under a standardized `H'`, in px², over `σ²`:
-    /// `cᵀ (J D² Jᵀ)⁻¹ c` with `c` the first two components of `x'_j × H' x'_i`, `J` their
-    /// Jacobian in `(u_i, v_i, u_j, v_j)` and `D = diag(s_i, s_i, s_j, s_j)`.
+    /// Sampson error of correspondence `k` under a standardized `H'`, in px², over `σ²`
+    /// ([`sampson_homography_scaled_sq`] with the standardizing scales).
+    #[inline]
     pub(crate) fn sampson_h(&self, h: &Mat3, k: usize) -> f64 {
-        let x = hom(&self.xi[k]);
-        let hx = h * x;
-        let (up, vp) = (self.xj[k].x, self.xj[k].y);
-        let c0 = vp * hx.z - hx.y;
-        let c1 = hx.x - up * hx.z;
-        let (j00, j01) = (vp * h[(2, 0)] - h[(1, 0)], vp * h[(2, 1)] - h[(1, 1)]);
-        let (j10, j11) = (h[(0, 0)] - up * h[(2, 0)], h[(0, 1)] - up * h[(2, 1)]);
-        let w = hx.z * hx.z * self.sj2;
-        // J D² Jᵀ, with rows j0 = (j00, j01, 0, hz), j1 = (j10, j11, −hz, 0).
-        let a = self.si2 * (j00 * j00 + j01 * j01) + w;
-        let b = self.si2 * (j00 * j10 + j01 * j11);
-        let d = self.si2 * (j10 * j10 + j11 * j11) + w;
-        let num = d * c0 * c0 - 2.0 * b * c0 * c1 + a * c1 * c1;
-        sampson_ratio(num, a * d - b * b) * self.inv_sigma2
+        sampson_homography_scaled_sq(h, &self.xi[k], &self.xj[k], (self.si2, self.sj2))
+            * self.inv_sigma2
     }
 
     /// A standardized `F'` in pixels: `normalize_fundamental(T_jᵀ F' T_i)`.
@@ -161,17 +142,6 @@ impl TwoViewData {
                 .iter()
                 .any(|&b| same(&self.xi[a], &self.xi[b]) || same(&self.xj[a], &self.xj[b]))
         })
-    }
-}
-
-/// `r²/d`, with `0` for an exact correspondence and `+∞` when only the normalizer vanishes.
-fn sampson_ratio(r2: f64, d: f64) -> f64 {
-    if r2 == 0.0 {
-        0.0
-    } else if d > 0.0 {
-        r2 / d
-    } else {
-        f64::INFINITY
     }
 }
 
@@ -449,8 +419,9 @@ impl RobustProblem for HomographyProblem<'_> {
     }
 }
 
-/// How well a homography explains the data a fundamental matrix was fitted to.
-#[derive(Debug, Clone, PartialEq)]
+/// How well a homography explains the data a fundamental matrix was fitted to (serialized
+/// with non-finite GRIC values as `null`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TwoViewDegeneracy {
     /// GRIC of `F` (`d = 3`, `k = 7`, `r = 4`) on the `F` inliers, σ-normalized Sampson errors.
     pub gric_f: f64,
@@ -460,6 +431,7 @@ pub struct TwoViewDegeneracy {
     /// Correspondences (of all) whose homography Sampson error is below `σ √χ²₂(q)`.
     pub homography_inliers: usize,
     /// The best homography in pixels (`x_j ≃ H x_i`, [`normalize_homography`]), if one was found.
+    #[serde(serialize_with = "crate::estimate::serialize::optional_matrix")]
     pub homography: Option<Mat3>,
     /// `gric_h < gric_f`, or the homography explains ≥ 90 % of the `F` inliers.
     pub dominant_plane: bool,
@@ -538,7 +510,37 @@ const DOMINANT_RATIO: f64 = 0.9;
 /// sure (at the requested confidence) of finding it.
 const MIN_PLANE_SHARE: f64 = 0.3;
 
-/// Robust fundamental matrix `x_jᵀ F x_i = 0` from pixel correspondences `xi[k] ↔ xj[k]`.
+/// Options of [`ransac_fundamental`]: the search's, and those of the fundamental matrix alone.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobustFundamentalOptions {
+    /// The LO-MSAC search (its seed and cap also drive the homography search of the model
+    /// selection).
+    pub search: RobustOptions,
+    /// Reject the consensus matches whose relative depth `Z_i/Z_j`, orientation or position
+    /// along the epipolar line is physically implausible — those consistent with `F` only
+    /// near an epipole, or far outside the scene's relief (the parallax gate,
+    /// [`super::parallax`]; default on).
+    pub parallax_gate: bool,
+}
+
+impl Default for RobustFundamentalOptions {
+    fn default() -> Self {
+        Self {
+            search: RobustOptions::default(),
+            parallax_gate: true,
+        }
+    }
+}
+
+impl RobustFundamentalOptions {
+    /// Check the options against `n` correspondences ([`RobustOptions::validate`]).
+    pub fn validate(&self, n: usize) -> Result<()> {
+        self.search.validate(n)
+    }
+}
+
+/// Robust fundamental matrix `x_jᵀ F x_i = 0` from pixel correspondences `xi[k] ↔ xj[k]`
+/// with noise `sigma_px` (px per coordinate).
 ///
 /// LO-MSAC ([`lo_msac`]) over 7-point samples in standardized coordinates, residual the
 /// Sampson error in pixels over `σ` (threshold `σ √χ²₁(q)`), least squares by the weighted
@@ -548,7 +550,8 @@ const MIN_PLANE_SHARE: f64 = 0.3;
 /// those inliers. A dominant plane is **flagged**, not refused: `F` is
 /// then determined only by the correspondences off the plane (if any), which the note says.
 ///
-/// Then (unless a plane dominates, or `options.parallax_gate` is off) the parallax gate
+/// Then (unless a plane dominates, or [`RobustFundamentalOptions::parallax_gate`] is off) the
+/// parallax gate
 /// ([`super::parallax`]): consensus matches whose relative depth `Z_i/Z_j` — from
 /// `e_j × x̃_j = det(K_j) (Z_i/Z_j) F x̃_i` — lies far outside the scene's range, or whose
 /// orientation puts the point behind a camera, are removed from the inliers and `F` is
@@ -559,23 +562,26 @@ const MIN_PLANE_SHARE: f64 = 0.3;
 /// epipolar-consistent; they are reported in `parallax` and counted in
 /// `degeneracy.parallax_gated`.
 ///
-/// Errors: [`MvgError::InvalidInput`] for mismatched lengths, non-finite coordinates or bad
-/// options; [`MvgError::Degenerate`] when all points of an image coincide, there are fewer
-/// than 7 correspondences, or no `F` is supported by at least `min_inliers` (default 10).
+/// Errors: [`MvgError::InvalidInput`] for mismatched lengths, non-finite coordinates, a
+/// `sigma_px` that is not finite and positive, or bad options; [`MvgError::Degenerate`] when
+/// all points of an image coincide, there are fewer than 7 correspondences, or no `F` is
+/// supported by at least `min_inliers` (default 10).
 pub fn ransac_fundamental(
     xi: &[Vec2],
     xj: &[Vec2],
-    options: &RobustOptions,
+    sigma_px: f64,
+    options: &RobustFundamentalOptions,
 ) -> Result<RobustFundamental> {
-    let data = TwoViewData::new(xi, xj, options.sigma_px)?;
-    let h_threshold_sq = chi2_quantile(2, options.threshold_quantile);
+    let data = TwoViewData::new(xi, xj, sigma_px)?;
+    let search = &options.search;
+    let h_threshold_sq = chi2_quantile(2, search.threshold_quantile);
     let problem = FundamentalProblem {
         data: &data,
         h_threshold_sq,
-        confidence: options.confidence,
+        confidence: search.confidence,
     };
-    let outcome = lo_msac(&problem, options)?;
-    let mut degeneracy = assess_degeneracy(&data, &outcome, options, h_threshold_sq)?;
+    let outcome = lo_msac(&problem, search)?;
+    let mut degeneracy = assess_degeneracy(&data, &outcome, search, h_threshold_sq)?;
     let (outcome, parallax) = if !options.parallax_gate {
         (
             outcome,
@@ -587,7 +593,7 @@ pub fn ransac_fundamental(
             ParallaxGate::not_applied("a plane dominates the inliers"),
         )
     } else {
-        apply_parallax_gate(&problem, outcome, options)
+        apply_parallax_gate(&problem, outcome, search)
     };
     degeneracy.record_parallax_gate(&parallax);
     let outcome = outcome.map_model(|f| data.fundamental_to_pixels(&f));
@@ -742,11 +748,11 @@ fn assess_degeneracy(
     };
     // Only a plane carrying a large share of the F inliers matters here, so the search is
     // capped at the hypotheses that find one carrying 30 % of them with the requested
-    // confidence; without the cap a scene with no plane would run to `max_iterations`.
+    // confidence; without the cap a scene with no plane would run to `max_trials`.
     let plane_search_cap =
         ((1.0 - options.confidence).ln() / (-MIN_PLANE_SHARE.powi(4)).ln_1p()).ceil() as usize;
     let h_options = RobustOptions {
-        max_iterations: options.max_iterations.min(plane_search_cap.max(1)),
+        max_trials: options.max_trials.min(plane_search_cap.max(1)),
         seed: options.seed ^ 0x484f_4d4f_4752_4150,
         scores: options
             .scores
@@ -908,7 +914,8 @@ fn parallax_support(
     }
 }
 
-/// Robust plane homography `x_j ≃ H x_i` from pixel correspondences `xi[k] ↔ xj[k]`.
+/// Robust plane homography `x_j ≃ H x_i` from pixel correspondences `xi[k] ↔ xj[k]` with
+/// noise `sigma_px` (px per coordinate).
 ///
 /// LO-MSAC over 4-point samples in standardized coordinates (samples with repeated points or
 /// inconsistent triangle orientations are skipped), residual the homography Sampson error in
@@ -920,9 +927,10 @@ fn parallax_support(
 pub fn ransac_homography(
     xi: &[Vec2],
     xj: &[Vec2],
+    sigma_px: f64,
     options: &RobustOptions,
 ) -> Result<RobustHomography> {
-    let data = TwoViewData::new(xi, xj, options.sigma_px)?;
+    let data = TwoViewData::new(xi, xj, sigma_px)?;
     let problem = HomographyProblem {
         data: &data,
         indices: (0..data.len()).collect(),
@@ -1124,7 +1132,8 @@ mod tests {
         // so recall ≥ 0.98 leaves a margin of ~3 standard deviations of the miss count.
         for (outliers, n, seed) in [(0.3, 1400, 2u64), (0.5, 2000, 3)] {
             let sc = scene(n, outliers, 0.0, seed);
-            let out = ransac_fundamental(&sc.xi, &sc.xj, &RobustOptions::default()).unwrap();
+            let out = ransac_fundamental(&sc.xi, &sc.xj, 1.0, &RobustFundamentalOptions::default())
+                .unwrap();
             let (precision, recall) = precision_recall(&out.outcome.inliers, &sc.inlier);
             assert!(
                 precision >= 0.98 && recall >= 0.98,
@@ -1155,16 +1164,14 @@ mod tests {
     #[test]
     fn fundamental_does_not_depend_on_the_pixel_frame() {
         let sc = scene(300, 0.3, 0.0, 4);
-        let base = ransac_fundamental(&sc.xi, &sc.xj, &RobustOptions::default()).unwrap();
+        let base =
+            ransac_fundamental(&sc.xi, &sc.xj, 1.0, &RobustFundamentalOptions::default()).unwrap();
         // Scale both images by 3 and shift them; σ scales with the pixels.
         let (s, di, dj) = (3.0, Vec2::new(-500.0, 70.0), Vec2::new(1000.0, -20.0));
         let xi: Vec<Vec2> = sc.xi.iter().map(|p| p * s + di).collect();
         let xj: Vec<Vec2> = sc.xj.iter().map(|p| p * s + dj).collect();
-        let opts = RobustOptions {
-            sigma_px: 3.0,
-            ..RobustOptions::default()
-        };
-        let moved = ransac_fundamental(&xi, &xj, &opts).unwrap();
+        let moved =
+            ransac_fundamental(&xi, &xj, 3.0, &RobustFundamentalOptions::default()).unwrap();
         assert_eq!(base.outcome.inliers, moved.outcome.inliers);
         let ti = crate::standardize::ImageTransform::scale_about(s, -di / s);
         let tj = crate::standardize::ImageTransform::scale_about(s, -dj / s);
@@ -1175,7 +1182,8 @@ mod tests {
     #[test]
     fn dominant_plane_is_flagged_and_parallax_fixes_f() {
         let sc = scene(600, 0.2, 0.95, 5);
-        let out = ransac_fundamental(&sc.xi, &sc.xj, &RobustOptions::default()).unwrap();
+        let out =
+            ransac_fundamental(&sc.xi, &sc.xj, 1.0, &RobustFundamentalOptions::default()).unwrap();
         let d = &out.degeneracy;
         assert!(d.dominant_plane, "{}", d.note);
         assert!(d.note.contains("off"), "{}", d.note);
@@ -1206,7 +1214,8 @@ mod tests {
     #[test]
     fn pure_plane_is_flagged() {
         let sc = scene(300, 0.2, 1.0, 6);
-        let out = ransac_fundamental(&sc.xi, &sc.xj, &RobustOptions::default()).unwrap();
+        let out =
+            ransac_fundamental(&sc.xi, &sc.xj, 1.0, &RobustFundamentalOptions::default()).unwrap();
         let d = &out.degeneracy;
         assert!(d.dominant_plane && d.gric_h < d.gric_f, "{}", d.note);
         assert!(d.note.contains("F is not determined"), "{}", d.note);
@@ -1217,7 +1226,7 @@ mod tests {
     #[test]
     fn homography_with_outliers() {
         let sc = scene(400, 0.4, 1.0, 7);
-        let out = ransac_homography(&sc.xi, &sc.xj, &RobustOptions::default()).unwrap();
+        let out = ransac_homography(&sc.xi, &sc.xj, 1.0, &RobustOptions::default()).unwrap();
         let (precision, recall) = precision_recall(&out.outcome.inliers, &sc.inlier);
         assert!(
             precision >= 0.98 && recall >= 0.98,
@@ -1242,22 +1251,22 @@ mod tests {
     #[test]
     fn bad_input_is_refused() {
         let sc = scene(20, 0.0, 0.0, 8);
-        let opts = RobustOptions::default();
-        assert!(!ransac_fundamental(&sc.xi, &sc.xj[..19], &opts)
+        let opts = RobustFundamentalOptions::default();
+        assert!(!ransac_fundamental(&sc.xi, &sc.xj[..19], 1.0, &opts)
             .unwrap_err()
             .is_degenerate());
         let mut bad = sc.xi.clone();
         bad[3].x = f64::NAN;
-        assert!(!ransac_homography(&bad, &sc.xj, &opts)
+        assert!(!ransac_homography(&bad, &sc.xj, 1.0, &opts.search)
             .unwrap_err()
             .is_degenerate());
-        let err = ransac_fundamental(&sc.xi[..6], &sc.xj[..6], &opts).unwrap_err();
+        let err = ransac_fundamental(&sc.xi[..6], &sc.xj[..6], 1.0, &opts).unwrap_err();
         assert!(
             err.is_degenerate() && err.to_string().contains("fewer than the 7"),
             "{err}"
         );
         let same = vec![Vec2::new(3.0, 4.0); 20];
-        assert!(ransac_fundamental(&same, &sc.xj, &opts)
+        assert!(ransac_fundamental(&same, &sc.xj, 1.0, &opts)
             .unwrap_err()
             .is_degenerate());
         // Unrelated random points: no F has support beyond chance at a tight threshold.
@@ -1268,11 +1277,7 @@ mod tests {
                 .collect()
         };
         let (a, b) = (rand_pts(&mut rng), rand_pts(&mut rng));
-        let tight = RobustOptions {
-            sigma_px: 0.01,
-            ..RobustOptions::default()
-        };
-        let err = ransac_fundamental(&a, &b, &tight).unwrap_err();
+        let err = ransac_fundamental(&a, &b, 0.01, &opts).unwrap_err();
         assert!(
             err.to_string()
                 .contains("no fundamental matrix is supported by more than"),
@@ -1284,22 +1289,25 @@ mod tests {
     #[test]
     fn fundamental_is_reproducible_and_thread_count_independent() {
         let sc = scene(400, 0.4, 0.0, 11);
-        let opts = RobustOptions {
-            seed: 5,
-            ..RobustOptions::default()
+        let opts = RobustFundamentalOptions {
+            search: RobustOptions {
+                seed: 5,
+                ..RobustOptions::default()
+            },
+            ..RobustFundamentalOptions::default()
         };
         let run = |threads: usize| {
             rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()
                 .unwrap()
-                .install(|| ransac_fundamental(&sc.xi, &sc.xj, &opts).unwrap())
+                .install(|| ransac_fundamental(&sc.xi, &sc.xj, 1.0, &opts).unwrap())
         };
         let one = run(1);
-        assert!(one.outcome.iterations > 64, "want several batches");
+        assert!(one.outcome.trials > 64, "want several batches");
         assert_eq!(one, run(2));
         assert_eq!(one, run(3));
-        let again = ransac_fundamental(&sc.xi, &sc.xj, &opts).unwrap();
+        let again = ransac_fundamental(&sc.xi, &sc.xj, 1.0, &opts).unwrap();
         assert_eq!(one, again);
     }
 
@@ -1313,11 +1321,14 @@ mod tests {
             let start = std::time::Instant::now();
             let mut last = None;
             for seed in 0..runs {
-                let opts = RobustOptions {
-                    seed,
-                    ..RobustOptions::default()
+                let opts = RobustFundamentalOptions {
+                    search: RobustOptions {
+                        seed,
+                        ..RobustOptions::default()
+                    },
+                    ..RobustFundamentalOptions::default()
                 };
-                last = Some(ransac_fundamental(&sc.xi, &sc.xj, &opts).unwrap());
+                last = Some(ransac_fundamental(&sc.xi, &sc.xj, 1.0, &opts).unwrap());
             }
             let per_run = start.elapsed().as_secs_f64() / runs as f64;
             // The search alone, without the model selection against a homography.
@@ -1343,7 +1354,7 @@ mod tests {
                  {} residual evaluations; precision {p:.3} recall {r:.3}",
                 per_run * 1e3,
                 search * 1e3,
-                out.outcome.iterations,
+                out.outcome.trials,
                 out.outcome.models_evaluated,
                 out.outcome.sprt_rejections,
                 out.outcome.local_optimizations,

@@ -22,21 +22,19 @@ use crate::tensor::{trifocal_from_cameras, Trifocal};
 use crate::triangulate::triangulate_point_reweighted;
 use nalgebra::{DMatrix, Matrix4x3, SMatrix, Vector6};
 
-/// Options of [`trifocal_optimal`].
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Options of [`trifocal_optimal`] (the image noise σ comes with the data).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TrifocalOptions {
-    /// Image noise σ (px per coordinate). Default 1.
-    pub sigma_px: f64,
     /// Search control and robust kernel.
     pub solver: SolverOptions,
 }
 
-impl Default for TrifocalOptions {
-    fn default() -> Self {
-        Self {
-            sigma_px: 1.0,
-            solver: SolverOptions::default(),
-        }
+impl TrifocalOptions {
+    /// Check the options as a whole: [`MvgError::InvalidInput`] naming the solver option
+    /// that is invalid (a bad loss, no iteration allowed, a negative or non-finite tolerance
+    /// or damping).
+    pub fn validate(&self) -> Result<()> {
+        crate::estimate::validate_solver(&self.solver)
     }
 }
 
@@ -305,18 +303,21 @@ fn canonical_frame(cams: &[Mat34; 3]) -> Option<[Mat34; 2]> {
 
 /// The statistically optimal consistent trifocal tensor from `n ≥ 7` point triples
 /// (pixels; the triple `k` is `(xi[k], xj[k], xk[k])`), starting from the normalized linear
-/// estimate, by Levenberg–Marquardt over cameras and points with per-point elimination.
-/// Its ground-truth feature residual follows `χ²_18` whatever `n`.
+/// estimate, by Levenberg–Marquardt over cameras and points with per-point elimination, for
+/// image noise `sigma_px` (px per coordinate). Its ground-truth feature residual follows
+/// `χ²_18` whatever `n`.
 ///
-/// Errors: shapes / non-finite → invalid input; a configuration that does not determine the
+/// Errors: shapes / non-finite / a bad σ or invalid options ([`TrifocalOptions::validate`]) →
+/// invalid input; a configuration that does not determine the
 /// tensor (fewer than 7 triples, coplanar points) → degenerate.
 pub fn trifocal_optimal(
     xi: &[Vec2],
     xj: &[Vec2],
     xk: &[Vec2],
+    sigma_px: f64,
     options: &TrifocalOptions,
 ) -> Result<OptimalTrifocal> {
-    options.solver.loss.validate()?;
+    options.validate()?;
     let n = xi.len();
     if xj.len() != n || xk.len() != n {
         return Err(MvgError::argument(
@@ -329,12 +330,7 @@ pub fn trifocal_optimal(
             ),
         ));
     }
-    if !(options.sigma_px.is_finite() && options.sigma_px > 0.0) {
-        return Err(MvgError::argument(
-            "sigma",
-            "the noise level must be finite and > 0",
-        ));
-    }
+    crate::estimate::pairs::check_sigma(sigma_px)?;
     if n < 7 {
         return Err(MvgError::degenerate(
             format!("{n} point triples do not determine a trifocal tensor"),
@@ -371,7 +367,7 @@ pub fn trifocal_optimal(
         )
     };
     let t0 = trifocal_linear_raw(&features, None).ok_or_else(degenerate)?;
-    let sigma = [0, 1, 2].map(|v| options.sigma_px * frames[v].scale());
+    let sigma = [0, 1, 2].map(|v| sigma_px * frames[v].scale());
     let problem = BundleProblem { obs: &obs, sigma };
     // The bundle from the cameras of a starting tensor (standardized coordinates).
     let run = |t: &Trifocal| -> Result<(BundleState, Summary)> {
@@ -463,16 +459,16 @@ pub fn triple_distance_sq(cameras: &[Mat34; 3], triple: &[Vec2; 3], sigma: f64) 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::estimate::gfr::GfrTrial;
-    use crate::estimate::gfr::{trial, Geometry, Motion};
     use crate::geom::projective_distance;
+    use crate::synth::protocol_j::{trial, Geometry, Motion, Trial};
 
     /// The optimal tensor of a trial's noisy triples.
-    fn fit_noisy(t: &GfrTrial) -> OptimalTrifocal {
+    fn fit_noisy(t: &Trial) -> OptimalTrifocal {
         trifocal_optimal(
             &t.noisy[0],
             &t.noisy[1],
             &t.noisy[2],
+            1.0,
             &TrifocalOptions::default(),
         )
         .unwrap()
@@ -487,6 +483,7 @@ mod tests {
             &t.clean[0],
             &t.clean[1],
             &t.clean[2],
+            1.0,
             &TrifocalOptions::default(),
         )
         .unwrap();
@@ -559,6 +556,7 @@ mod tests {
                 &t.noisy[0],
                 &t.noisy[1],
                 &t.noisy[2],
+                1.0,
                 &TrifocalOptions::default(),
             ) else {
                 continue;

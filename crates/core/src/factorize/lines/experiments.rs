@@ -17,7 +17,7 @@
 use super::*;
 use crate::error::Result;
 use crate::estimate::trifocal::{transform_trifocal, trifocal_algebraic, TrifocalFeatures};
-use crate::estimate::{estimate_fundamental, EstimateOptions};
+use crate::estimate::{estimate_fundamental, FundamentalMethod};
 use crate::factorize::balance::BalanceOptions;
 use crate::factorize::depths::{chain_depths, chain_links, ChainPolicy, DepthChain, DepthLink};
 use crate::factorize::rank4::{rank4_factorize, Rank4Method};
@@ -97,7 +97,7 @@ fn estimate_links(
     f_method: &str,
 ) -> Result<Links> {
     let m = views.len();
-    let opts = EstimateOptions::default();
+    let f_method: FundamentalMethod = f_method.parse()?;
     match method {
         Method::FParallel | Method::FSerial => {
             let pairs = chain_links(m, method.policy())?;
@@ -105,7 +105,7 @@ fn estimate_links(
                 .iter()
                 .map(|&(i, j)| {
                     let x = common_matches(tracks, &[views[i], views[j]]);
-                    let f = estimate_fundamental(&x[0], &x[1], f_method, &opts)?.model;
+                    let f = estimate_fundamental(&x[0], &x[1], 1.0, &f_method)?.model;
                     DepthLink::from_fundamental(
                         i,
                         j,

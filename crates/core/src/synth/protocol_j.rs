@@ -1,20 +1,19 @@
-//! The ground-truth feature residual (GFR) of protocol J (seed l.1249–1251): scenes and the
-//! residual of the noise-free features from an estimated relation.
+//! Protocol J (PROTOCOLS.md): the two- to four-view scenes of the ground-truth feature
+//! residual experiment ([`crate::metrics::gfr_fundamental`]), and its gross outliers.
 //!
-//! GFR is the squared Mahalanobis distance of the *noise-free* features from the *estimated*
-//! matching relation, summed over the features used. For a statistically optimal estimator it
-//! follows `χ²_ν` whatever the number of features (`ν` = 7 for F, 8 for H, 5 for E, 18 for the
-//! trifocal tensor); a biased estimator's GFR grows with `n`.
+//! Cameras with `f = 1000 px` view a `1000 × 1000` px image, the scene about 10 units away.
+//! *Strong* geometry fills a depth volume (depth 8–12 units across the field of view); *weak*
+//! geometry puts the points on a plane at depth 10 with an out-of-plane scatter of 1 % of the
+//! depth; *planar* puts them exactly on that (slanted) plane. *Forward* motion moves the second
+//! (and third) camera 1.5 units towards the scene (epipoles inside the image); *lateral*
+//! motion moves it 1.5 units sideways.
 //!
-//! Scenes: cameras with `f = 1000 px` viewing a `1000 × 1000` px image, the scene about 10 units
-//! away. *Strong* geometry fills a depth volume (depth 8–12 units across the field of view);
-//! *weak* geometry puts the points on a plane at depth 10 with an out-of-plane scatter of 1 %
-//! of the depth. *Forward* motion moves the second (and third) camera 1.5 units towards the
-//! scene (epipoles inside the image); *lateral* motion moves it 1.5 units sideways.
+//! One ChaCha8 stream of the seed draws, in order, the camera jitters and rolls, the points
+//! (rejecting those out of any view) and the noise; [`inject_outliers`] draws from its own
+//! stream of the seed.
 
 use crate::camera::{intrinsics, MetricCamera};
 use crate::error::{MvgError, Result};
-use crate::estimate::residuals::{sampson_fundamental_sq, sampson_homography_sq};
 use crate::geom::{Mat3, Vec2};
 use nalgebra::{Rotation3, Vector3};
 use rand::{RngExt, SeedableRng};
@@ -43,7 +42,7 @@ pub enum Motion {
 
 /// One seeded protocol-J trial: the cameras, the noise-free and the noisy image points.
 #[derive(Debug, Clone)]
-pub struct GfrTrial {
+pub struct Trial {
     /// The metric cameras (first at the origin looking down +z).
     pub cameras: Vec<MetricCamera>,
     /// The 3D points (world = first camera frame).
@@ -69,7 +68,7 @@ pub fn trial(
     n: usize,
     sigma: f64,
     seed: u64,
-) -> Result<GfrTrial> {
+) -> Result<Trial> {
     if !(2..=4).contains(&views) {
         return Err(MvgError::argument("views", "protocol J uses 2 to 4 views"));
     }
@@ -173,7 +172,7 @@ pub fn trial(
                 .collect()
         })
         .collect();
-    Ok(GfrTrial {
+    Ok(Trial {
         cameras,
         points: world,
         clean,
@@ -204,27 +203,4 @@ pub fn inject_outliers(noisy: &mut [Vec<Vec2>], fraction: f64, seed: u64) -> Vec
         );
     }
     inlier
-}
-
-/// GFR of an estimated F (`x_jᵀ F x_i = 0`): `Σ d²(x̄_i, x̄_j; F) / σ²` with the first-order
-/// (Sampson) distance of each noise-free pair — exact to first order, as the noise-free pairs
-/// lie within the estimation error of the estimated variety.
-pub fn gfr_fundamental(f: &Mat3, clean_i: &[Vec2], clean_j: &[Vec2], sigma: f64) -> f64 {
-    clean_i
-        .iter()
-        .zip(clean_j)
-        .map(|(a, b)| sampson_fundamental_sq(f, a, b))
-        .sum::<f64>()
-        / (sigma * sigma)
-}
-
-/// GFR of an estimated homography (`x_j ≃ H x_i`): first-order Mahalanobis distances of the
-/// noise-free pairs, over σ².
-pub fn gfr_homography(h: &Mat3, clean_i: &[Vec2], clean_j: &[Vec2], sigma: f64) -> f64 {
-    clean_i
-        .iter()
-        .zip(clean_j)
-        .map(|(a, b)| sampson_homography_sq(h, a, b))
-        .sum::<f64>()
-        / (sigma * sigma)
 }

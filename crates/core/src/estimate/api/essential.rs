@@ -1,0 +1,279 @@
+//! [`estimate_essential`]: the essential matrix `E = [t]× R` of calibrated cameras by a chosen
+//! method.
+
+use super::info::{extent, fraction, inlier_mask, FitInfo};
+use super::options::{by_name, total_distribution, RobustEstimation, Validate};
+use super::Estimate;
+use crate::error::{MvgError, Result};
+use crate::estimate::essential::{
+    calibrated_points, essential_5point, essential_8point, essential_optimal, pose_from_essential,
+    ransac_essential, EssentialOptions, RelativePose,
+};
+use crate::estimate::pairs::check_sigma;
+use crate::estimate::residuals::sampson_fundamental_sq;
+use crate::estimate::robust::RobustOptions;
+use crate::geom::{Mat3, Vec2};
+use crate::optimize::SolverOptions;
+use nalgebra::SMatrix;
+use serde::Serialize;
+use std::str::FromStr;
+
+/// Options of the optimal essential matrix: the refinement on the manifold, and the robust
+/// 5-point search that gives one of its two starts.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct OptimalEssentialOptions {
+    /// The refinement (reduced or direct, solver and loss).
+    pub refine: EssentialOptions,
+    /// The 5-point LO-MSAC whose pose is the second start (the first is the 8-point one).
+    pub start: RobustOptions,
+}
+
+impl Validate for OptimalEssentialOptions {
+    fn validate_for(&self, n: usize) -> Result<()> {
+        self.refine.validate()?;
+        self.start.validate(n)
+    }
+}
+
+/// How [`estimate_essential`] estimates `E`, with the options of that method.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum EssentialMethod {
+    /// The 5-point solver on exactly 5 pairs: the model is the first root,
+    /// [`EssentialInfo::roots`] holds all.
+    FivePoint,
+    /// The linear 8-point fit with singular-value projection (the default).
+    #[default]
+    EightPoint,
+    /// Refinement on the essential manifold from the better-fitting of the 8-point solution
+    /// and the 5-point LO-MSAC solution (the 8-point start is ill-conditioned on near-planar
+    /// scenes, where the 5-point search, exact for planes, is not), with covariance of the 5
+    /// pose parameters.
+    Optimal(OptimalEssentialOptions),
+    /// 5-point LO-MSAC, then the M-estimator refit on the manifold.
+    Robust(RobustEstimation<RobustOptions>),
+}
+
+impl EssentialMethod {
+    /// The names [`FromStr`] accepts (any case), in the order of the variants.
+    pub const NAMES: [&'static str; 4] = ["5point", "8point", "optimal", "robust"];
+
+    /// The method's name (one of [`EssentialMethod::NAMES`]).
+    pub fn name(&self) -> &'static str {
+        match self {
+            EssentialMethod::FivePoint => "5point",
+            EssentialMethod::EightPoint => "8point",
+            EssentialMethod::Optimal(_) => "optimal",
+            EssentialMethod::Robust(_) => "robust",
+        }
+    }
+
+    /// Every method with its default options.
+    fn defaults() -> [Self; 4] {
+        [
+            EssentialMethod::FivePoint,
+            EssentialMethod::EightPoint,
+            EssentialMethod::Optimal(OptimalEssentialOptions::default()),
+            EssentialMethod::Robust(RobustEstimation::default()),
+        ]
+    }
+
+    /// Check the method's options for `n` correspondences ([`Validate`]).
+    pub fn validate(&self, n: usize) -> Result<()> {
+        match self {
+            EssentialMethod::FivePoint | EssentialMethod::EightPoint => Ok(()),
+            EssentialMethod::Optimal(o) => o.validate_for(n),
+            EssentialMethod::Robust(r) => r.validate_for(n),
+        }
+    }
+}
+
+impl FromStr for EssentialMethod {
+    type Err = MvgError;
+
+    /// The method named `name` (any case) with its default options.
+    fn from_str(name: &str) -> Result<Self> {
+        by_name(name, Self::defaults(), Self::name)
+    }
+}
+
+/// What [`estimate_essential`] did and found beside `E`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EssentialInfo {
+    /// The report common to every estimate.
+    #[serde(flatten)]
+    pub fit: FitInfo,
+    /// Every root of the 5-point solver, in calibrated coordinates (empty for the others).
+    #[serde(
+        skip_serializing_if = "Vec::is_empty",
+        serialize_with = "crate::estimate::serialize::matrices"
+    )]
+    pub roots: Vec<Mat3>,
+    /// First-order covariance of the 5 local pose parameters `(ω, τ)` at the solution
+    /// (optimal method and robust refit).
+    #[serde(
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "crate::estimate::serialize::optional_matrix"
+    )]
+    pub covariance: Option<SMatrix<f64, 5, 5>>,
+    /// Corrected pixel pairs consistent with the pose (direct refinement).
+    #[serde(
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "crate::estimate::serialize::optional_point_pairs"
+    )]
+    pub corrected: Option<(Vec<Vec2>, Vec<Vec2>)>,
+    /// The relative pose chosen by cheirality (serialized as `R` and `t`).
+    #[serde(flatten)]
+    pub pose: Option<RelativePose>,
+}
+
+impl AsRef<FitInfo> for EssentialInfo {
+    fn as_ref(&self) -> &FitInfo {
+        &self.fit
+    }
+}
+
+/// Essential matrix of cameras with intrinsics `k_i`, `k_j` from pixel pairs with image noise
+/// `sigma_px` (px per coordinate), by `method` ([`EssentialMethod`]).
+///
+/// `E = [t]× R` with `X_j = R X_i + t`, `x̂_jᵀ E x̂_i = 0` (`x̂ = K⁻¹ x`), unit Frobenius norm;
+/// the pose chosen by cheirality is in [`EssentialInfo::pose`]. Costs are the pixel Sampson
+/// errors of `F = K_j⁻ᵀ E K_i⁻¹` for the closed-form and unrefined robust methods.
+///
+/// # Errors
+/// [`MvgError::InvalidInput`] for bad points or intrinsics, a bad `sigma_px` or invalid
+/// options ([`EssentialMethod::validate`]); [`MvgError::Degenerate`] when the pairs admit no
+/// essential matrix or no consensus.
+///
+/// # Examples
+/// ```
+/// use mvg::estimate::{estimate_essential, EssentialMethod};
+/// use mvg::synth::protocol_j::{trial, Geometry, Motion};
+///
+/// let t = trial(2, Geometry::Strong, Motion::Lateral, 20, 0.0, 3)?;
+/// let k = t.cameras[0].k;
+/// let est = estimate_essential(&t.noisy[0], &t.noisy[1], &k, &k, 1.0, &EssentialMethod::EightPoint)?;
+/// let pose = est.info.pose.expect("a pose by cheirality");
+/// assert!((pose.r.determinant() - 1.0).abs() < 1e-9);
+/// # Ok::<(), mvg::MvgError>(())
+/// ```
+pub fn estimate_essential(
+    xi: &[Vec2],
+    xj: &[Vec2],
+    k_i: &Mat3,
+    k_j: &Mat3,
+    sigma_px: f64,
+    method: &EssentialMethod,
+) -> Result<Estimate<Mat3, EssentialInfo>> {
+    check_sigma(sigma_px)?;
+    method.validate(xi.len())?;
+    let mut info = EssentialInfo {
+        fit: FitInfo::new(method.name(), xi.len()),
+        roots: Vec::new(),
+        covariance: None,
+        corrected: None,
+        pose: None,
+    };
+    let ci = calibrated_points(k_i, xi)?;
+    let cj = calibrated_points(k_j, xj)?;
+    let (ki_inv, kj_inv) = (
+        k_i.try_inverse().unwrap_or_else(Mat3::identity),
+        k_j.try_inverse().unwrap_or_else(Mat3::identity),
+    );
+    let sampson = |e: &Mat3| -> Vec<f64> {
+        let f = kj_inv.transpose() * e * ki_inv;
+        xi.iter()
+            .zip(xj)
+            .map(|(a, b)| sampson_fundamental_sq(&f, a, b) / (sigma_px * sigma_px))
+            .collect()
+    };
+    let mut refine =
+        |pose: &RelativePose, options: &EssentialOptions| -> Result<(RelativePose, Vec<f64>)> {
+            let opt = essential_optimal(xi, xj, k_i, k_j, pose, sigma_px, options)?;
+            info.covariance = Some(opt.covariance);
+            info.corrected = opt.corrected;
+            info.fit.set_summary(opt.summary);
+            Ok((opt.pose, opt.residuals_sq))
+        };
+    let (e, pose, res, mask) = match method {
+        EssentialMethod::FivePoint => {
+            let roots = essential_5point(&ci, &cj)?;
+            let e = *roots.first().ok_or_else(|| {
+                MvgError::degenerate(
+                    "the five correspondences admit no essential matrix",
+                    "check the correspondences and intrinsics, or use more points",
+                )
+            })?;
+            info.roots = roots;
+            let pose = pose_from_essential(&e, &ci, &cj).ok().map(|p| p.0);
+            (e, pose, sampson(&e), None)
+        }
+        EssentialMethod::EightPoint => {
+            let e = essential_8point(&ci, &cj)?;
+            let pose = pose_from_essential(&e, &ci, &cj)?.0;
+            (e, Some(pose), sampson(&e), None)
+        }
+        EssentialMethod::Optimal(options) => {
+            let linear = (ci.len() >= 8)
+                .then(|| essential_8point(&ci, &cj).and_then(|e| pose_from_essential(&e, &ci, &cj)))
+                .map(|r| r.map(|(p, _)| p));
+            let minimal =
+                ransac_essential(xi, xj, k_i, k_j, sigma_px, &options.start).map(|r| r.pose);
+            let cost = |p: &RelativePose| sampson(&p.essential()).iter().sum::<f64>();
+            let start = match (linear, minimal) {
+                (Some(Ok(a)), Ok(b)) => {
+                    if cost(&b) < cost(&a) {
+                        b
+                    } else {
+                        a
+                    }
+                }
+                (Some(Ok(a)), Err(_)) => a,
+                (_, Ok(b)) => b,
+                (Some(Err(e)), Err(_)) | (None, Err(e)) => return Err(e),
+            };
+            let (pose, res) = refine(&start, &options.refine)?;
+            (unit(&pose.essential()), Some(pose), res, None)
+        }
+        EssentialMethod::Robust(options) => {
+            let robust = ransac_essential(xi, xj, k_i, k_j, sigma_px, &options.search)?;
+            let quantile = options.search.threshold_quantile;
+            let (pose, res, mask) = match &options.refine {
+                Some(r) => {
+                    let loss = total_distribution(
+                        1,
+                        quantile,
+                        sigma_px,
+                        fraction(&robust.outcome.inliers),
+                        extent(&[xi, xj]),
+                    );
+                    let solver = SolverOptions { loss, ..r.solver };
+                    let options = EssentialOptions {
+                        method: r.method,
+                        solver,
+                    };
+                    let (pose, res) = refine(&robust.pose, &options)?;
+                    let mask = inlier_mask(&res, 1, quantile);
+                    (pose, res, mask)
+                }
+                None => (
+                    robust.pose,
+                    sampson(&robust.e),
+                    robust.outcome.inliers.clone(),
+                ),
+            };
+            info.fit.set_search(robust.outcome);
+            (unit(&pose.essential()), Some(pose), res, Some(mask))
+        }
+    };
+    if let Some(mask) = mask {
+        info.fit.set_inliers(mask);
+    }
+    info.fit.set_costs(&res, sigma_px);
+    info.pose = pose;
+    Ok(Estimate { model: e, info })
+}
+
+/// `m / ‖m‖_F`.
+fn unit(m: &Mat3) -> Mat3 {
+    m / m.norm()
+}

@@ -1,0 +1,148 @@
+//! What every estimate reports beside its model ([`FitInfo`]), and the helpers that fill it.
+
+use crate::estimate::robust::{chi2_quantile, RobustOutcome};
+use crate::geom::Vec2;
+use crate::optimize::Summary;
+use serde::{Serialize, Serializer};
+
+/// What every estimation reports, whatever the model; each model's info type holds one (its
+/// `fit`, serialized inline) beside the model-specific parts.
+///
+/// `cost` and `rms_px` are taken over the inliers for robust methods and over all
+/// correspondences otherwise, with `d_k` the method's error: Sampson for F, E and H from
+/// linear or reduced fits, the exact geometric error for direct fits, the optimal reprojection
+/// error for trifocal and quadrifocal tensors.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FitInfo {
+    /// The method that ran, by the name its method enum parses (`"8point"`, `"optimal"`, …).
+    pub method: &'static str,
+    /// Number of correspondences given.
+    pub correspondences: usize,
+    /// Inlier mask (robust methods).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub inliers: Option<Vec<bool>>,
+    /// Number of `true` entries of `inliers` (robust methods).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub inlier_count: Option<usize>,
+    /// `Σ d_k²/σ²` (χ² units).
+    pub cost: f64,
+    /// `√(mean d_k²)`, in pixels.
+    pub rms_px: f64,
+    /// Iterations of the refinement (0 for closed-form methods).
+    pub iterations: usize,
+    /// Report of the optimal refinement (serialized with its `converged` flag).
+    #[serde(
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "summary_with_convergence"
+    )]
+    pub summary: Option<Summary>,
+    /// Report of the robust search (without its model and mask).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub search: Option<RobustOutcome<()>>,
+    /// Plain-language warnings (dominant plane, poor conditioning, no convergence).
+    pub warnings: Vec<String>,
+}
+
+impl FitInfo {
+    /// An empty report of `method` on `correspondences` correspondences.
+    pub(super) fn new(method: &'static str, correspondences: usize) -> Self {
+        Self {
+            method,
+            correspondences,
+            inliers: None,
+            inlier_count: None,
+            cost: 0.0,
+            rms_px: 0.0,
+            iterations: 0,
+            summary: None,
+            search: None,
+            warnings: Vec::new(),
+        }
+    }
+
+    /// Record the inlier mask and its count.
+    pub(super) fn set_inliers(&mut self, mask: Vec<bool>) {
+        self.inlier_count = Some(mask.iter().filter(|b| **b).count());
+        self.inliers = Some(mask);
+    }
+
+    /// `cost` and `rms_px` from the squared normalized errors `res_sq` (`d_k²/σ²`), over the
+    /// inliers when there is a mask.
+    pub(super) fn set_costs(&mut self, res_sq: &[f64], sigma_px: f64) {
+        let mut s = 0.0;
+        let mut n = 0;
+        for (k, r) in res_sq.iter().enumerate() {
+            if self.inliers.as_ref().is_none_or(|m| m[k]) {
+                s += r;
+                n += 1;
+            }
+        }
+        self.cost = s;
+        self.rms_px = if n > 0 {
+            sigma_px * (s / n as f64).sqrt()
+        } else {
+            f64::NAN
+        };
+    }
+
+    /// Record the summary of a refinement: its iterations, and a warning when it did not
+    /// converge.
+    pub(super) fn set_summary(&mut self, summary: Summary) {
+        self.iterations = summary.iterations;
+        if !summary.termination.converged() {
+            self.warnings.push(format!(
+                "the refinement stopped without converging ({}) after {} iterations",
+                summary.termination.as_str(),
+                summary.iterations
+            ));
+        }
+        self.summary = Some(summary);
+    }
+
+    /// Record the robust search (its model dropped).
+    pub(super) fn set_search<M>(&mut self, outcome: RobustOutcome<M>) {
+        self.search = Some(outcome.map_model(|_| ()));
+    }
+}
+
+/// A [`Summary`] serialized with its `converged` flag.
+fn summary_with_convergence<S: Serializer>(
+    summary: &Option<Summary>,
+    s: S,
+) -> Result<S::Ok, S::Error> {
+    #[derive(Serialize)]
+    struct WithConvergence<'a> {
+        #[serde(flatten)]
+        summary: &'a Summary,
+        converged: bool,
+    }
+    summary
+        .as_ref()
+        .map(|summary| WithConvergence {
+            summary,
+            converged: summary.termination.converged(),
+        })
+        .serialize(s)
+}
+
+/// `residual ≤ t²` with `t² = χ²_dof(quantile)`: the inliers of squared normalized errors.
+pub(super) fn inlier_mask(res_sq: &[f64], dof: usize, quantile: f64) -> Vec<bool> {
+    let t2 = chi2_quantile(dof, quantile);
+    res_sq.iter().map(|r| *r <= t2).collect()
+}
+
+/// The larger side of the bounding box of some image points (px).
+pub(super) fn extent(points: &[&[Vec2]]) -> f64 {
+    let mut lo = Vec2::repeat(f64::INFINITY);
+    let mut hi = Vec2::repeat(f64::NEG_INFINITY);
+    for p in points.iter().flat_map(|s| s.iter()) {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    (hi - lo).max()
+}
+
+/// The share of `true` entries of a mask.
+pub(super) fn fraction(mask: &[bool]) -> f64 {
+    mask.iter().filter(|b| **b).count() as f64 / mask.len().max(1) as f64
+}
