@@ -81,6 +81,22 @@ pub(crate) fn check_sigma(sigma_px: f64) -> Result<()> {
     }
 }
 
+/// Checks that three point lists (of views `i`, `j`, `k`) have the same length.
+pub(crate) fn check_triples(xi: &[Vec2], xj: &[Vec2], xk: &[Vec2]) -> Result<()> {
+    if xi.len() == xj.len() && xi.len() == xk.len() {
+        return Ok(());
+    }
+    Err(MvgError::argument(
+        "xj, xk",
+        format!(
+            "point lists differ in length: {}, {}, {}",
+            xi.len(),
+            xj.len(),
+            xk.len()
+        ),
+    ))
+}
+
 /// Checks two correspondence lists: equal length, at least `min` pairs, finite.
 pub(crate) fn check_pairs(xi: &[Vec2], xj: &[Vec2], min: usize) -> Result<()> {
     if xi.len() != xj.len() {

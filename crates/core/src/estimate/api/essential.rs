@@ -2,7 +2,7 @@
 //! method.
 
 use super::info::{extent, fraction, inlier_mask, FitInfo};
-use super::options::{by_name, total_distribution, RobustEstimation, Validate};
+use super::options::{method_enum, total_distribution, RobustEstimation, Validate};
 use super::Estimate;
 use crate::error::{MvgError, Result};
 use crate::estimate::essential::{
@@ -14,9 +14,7 @@ use crate::estimate::residuals::sampson_fundamental_sq;
 use crate::estimate::robust::RobustOptions;
 use crate::geom::{Mat3, Vec2};
 use crate::optimize::SolverOptions;
-use nalgebra::SMatrix;
 use serde::Serialize;
-use std::str::FromStr;
 
 /// Options of the optimal essential matrix: the refinement on the manifold, and the robust
 /// 5-point search that gives one of its two starts.
@@ -35,92 +33,33 @@ impl Validate for OptimalEssentialOptions {
     }
 }
 
-/// How [`estimate_essential`] estimates `E`, with the options of that method.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub enum EssentialMethod {
-    /// The 5-point solver on exactly 5 pairs: the model is the first root,
-    /// [`EssentialInfo::roots`] holds all.
-    FivePoint,
-    /// The linear 8-point fit with singular-value projection (the default).
-    #[default]
-    EightPoint,
-    /// Refinement on the essential manifold from the better-fitting of the 8-point solution
-    /// and the 5-point LO-MSAC solution (the 8-point start is ill-conditioned on near-planar
-    /// scenes, where the 5-point search, exact for planes, is not), with covariance of the 5
-    /// pose parameters.
-    Optimal(OptimalEssentialOptions),
-    /// 5-point LO-MSAC, then the M-estimator refit on the manifold.
-    Robust(RobustEstimation<RobustOptions>),
-}
-
-impl EssentialMethod {
-    /// The names [`FromStr`] accepts (any case), in the order of the variants.
-    pub const NAMES: [&'static str; 4] = ["5point", "8point", "optimal", "robust"];
-
-    /// The method's name (one of [`EssentialMethod::NAMES`]).
-    pub fn name(&self) -> &'static str {
-        match self {
-            EssentialMethod::FivePoint => "5point",
-            EssentialMethod::EightPoint => "8point",
-            EssentialMethod::Optimal(_) => "optimal",
-            EssentialMethod::Robust(_) => "robust",
-        }
-    }
-
-    /// Every method with its default options.
-    fn defaults() -> [Self; 4] {
-        [
-            EssentialMethod::FivePoint,
-            EssentialMethod::EightPoint,
-            EssentialMethod::Optimal(OptimalEssentialOptions::default()),
-            EssentialMethod::Robust(RobustEstimation::default()),
-        ]
-    }
-
-    /// Check the method's options for `n` correspondences ([`Validate`]).
-    pub fn validate(&self, n: usize) -> Result<()> {
-        match self {
-            EssentialMethod::FivePoint | EssentialMethod::EightPoint => Ok(()),
-            EssentialMethod::Optimal(o) => o.validate_for(n),
-            EssentialMethod::Robust(r) => r.validate_for(n),
-        }
-    }
-}
-
-impl FromStr for EssentialMethod {
-    type Err = MvgError;
-
-    /// The method named `name` (any case) with its default options.
-    fn from_str(name: &str) -> Result<Self> {
-        by_name(name, Self::defaults(), Self::name)
+method_enum! {
+    /// How [`estimate_essential`] estimates `E`, with the options of that method.
+    #[derive(Debug, Clone, PartialEq, Default)]
+    pub enum EssentialMethod {
+        /// The 5-point solver on exactly 5 pairs: the model is the first root,
+        /// [`FitInfo::roots`] holds all.
+        FivePoint = "5point",
+        /// The linear 8-point fit with singular-value projection (the default).
+        #[default]
+        EightPoint = "8point",
+        /// Refinement on the essential manifold from the better-fitting of the 8-point
+        /// solution and the 5-point LO-MSAC solution (the 8-point start is ill-conditioned on
+        /// near-planar scenes, where the 5-point search, exact for planes, is not), with
+        /// covariance of the 5 pose parameters.
+        Optimal(OptimalEssentialOptions) = "optimal",
+        /// 5-point LO-MSAC, then the M-estimator refit on the manifold.
+        Robust(RobustEstimation<RobustOptions>) = "robust",
     }
 }
 
 /// What [`estimate_essential`] did and found beside `E`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct EssentialInfo {
-    /// The report common to every estimate.
+    /// The report of the fit (its errors: the pixel distances of the pairs from
+    /// `F = K_j⁻ᵀ E K_i⁻¹`; its roots are calibrated, its covariance that of the pose).
     #[serde(flatten)]
     pub fit: FitInfo,
-    /// Every root of the 5-point solver, in calibrated coordinates (empty for the others).
-    #[serde(
-        skip_serializing_if = "Vec::is_empty",
-        serialize_with = "crate::estimate::serialize::matrices"
-    )]
-    pub roots: Vec<Mat3>,
-    /// First-order covariance of the 5 local pose parameters `(ω, τ)` at the solution
-    /// (optimal method and robust refit).
-    #[serde(
-        skip_serializing_if = "Option::is_none",
-        serialize_with = "crate::estimate::serialize::optional_matrix"
-    )]
-    pub covariance: Option<SMatrix<f64, 5, 5>>,
-    /// Corrected pixel pairs consistent with the pose (direct refinement).
-    #[serde(
-        skip_serializing_if = "Option::is_none",
-        serialize_with = "crate::estimate::serialize::optional_point_pairs"
-    )]
-    pub corrected: Option<(Vec<Vec2>, Vec<Vec2>)>,
     /// The relative pose chosen by cheirality (serialized as `R` and `t`).
     #[serde(flatten)]
     pub pose: Option<RelativePose>,
@@ -168,10 +107,7 @@ pub fn estimate_essential(
     method.validate(xi.len())?;
     let mut info = EssentialInfo {
         fit: FitInfo::new(method.name(), xi.len()),
-        roots: Vec::new(),
-        covariance: None,
-        corrected: None,
-        pose: None,
+        ..EssentialInfo::default()
     };
     let ci = calibrated_points(k_i, xi)?;
     let cj = calibrated_points(k_j, xj)?;
@@ -189,9 +125,8 @@ pub fn estimate_essential(
     let mut refine =
         |pose: &RelativePose, options: &EssentialOptions| -> Result<(RelativePose, Vec<f64>)> {
             let opt = essential_optimal(xi, xj, k_i, k_j, pose, sigma_px, options)?;
-            info.covariance = Some(opt.covariance);
-            info.corrected = opt.corrected;
-            info.fit.set_summary(opt.summary);
+            info.fit
+                .set_optimal(opt.summary, &opt.covariance, opt.corrected);
             Ok((opt.pose, opt.residuals_sq))
         };
     let (e, pose, res, mask) = match method {
@@ -203,7 +138,7 @@ pub fn estimate_essential(
                     "check the correspondences and intrinsics, or use more points",
                 )
             })?;
-            info.roots = roots;
+            info.fit.roots = roots;
             let pose = pose_from_essential(&e, &ci, &cj).ok().map(|p| p.0);
             (e, pose, sampson(&e), None)
         }

@@ -1,7 +1,7 @@
 //! [`estimate_fundamental`]: the fundamental matrix `x_jᵀ F x_i = 0` by a chosen method.
 
 use super::info::{extent, inlier_mask, FitInfo};
-use super::options::{by_name, total_distribution, RefineOptions, RobustEstimation, Validate};
+use super::options::{method_enum, total_distribution, RefineOptions, RobustEstimation};
 use super::Estimate;
 use crate::error::Result;
 use crate::estimate::fundamental::{
@@ -14,94 +14,33 @@ use crate::estimate::robust::{
     TwoViewDegeneracy, GATE_ROUNDS,
 };
 use crate::geom::{Mat3, Vec2};
-use nalgebra::SMatrix;
 use serde::Serialize;
-use std::str::FromStr;
 
-/// How [`estimate_fundamental`] estimates `F`, with the options of that method.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub enum FundamentalMethod {
-    /// The 7-point algorithm on exactly 7 pairs: the model is the first real root,
-    /// [`FundamentalInfo::roots`] holds all (1 or 3).
-    SevenPoint,
-    /// The normalized 8-point algorithm with rank-2 projection (the default).
-    #[default]
-    EightPoint,
-    /// The statistically optimal fit (direct gold standard or reduced Sampson), with
-    /// covariance.
-    Optimal(OptimalOptions),
-    /// LO-MSAC with DEGENSAC, GRIC and the parallax gate, then the M-estimator refit.
-    Robust(RobustEstimation<RobustFundamentalOptions>),
-}
-
-impl FundamentalMethod {
-    /// The names [`FromStr`] accepts (any case), in the order of the variants.
-    pub const NAMES: [&'static str; 4] = ["7point", "8point", "optimal", "robust"];
-
-    /// The method's name (one of [`FundamentalMethod::NAMES`]).
-    pub fn name(&self) -> &'static str {
-        match self {
-            FundamentalMethod::SevenPoint => "7point",
-            FundamentalMethod::EightPoint => "8point",
-            FundamentalMethod::Optimal(_) => "optimal",
-            FundamentalMethod::Robust(_) => "robust",
-        }
-    }
-
-    /// Every method with its default options.
-    fn defaults() -> [Self; 4] {
-        [
-            FundamentalMethod::SevenPoint,
-            FundamentalMethod::EightPoint,
-            FundamentalMethod::Optimal(OptimalOptions::default()),
-            FundamentalMethod::Robust(RobustEstimation::default()),
-        ]
-    }
-
-    /// Check the method's options for `n` correspondences ([`Validate`]).
-    pub fn validate(&self, n: usize) -> Result<()> {
-        match self {
-            FundamentalMethod::SevenPoint | FundamentalMethod::EightPoint => Ok(()),
-            FundamentalMethod::Optimal(o) => o.validate(),
-            FundamentalMethod::Robust(r) => r.validate_for(n),
-        }
-    }
-}
-
-impl FromStr for FundamentalMethod {
-    type Err = crate::MvgError;
-
-    /// The method named `name` (any case) with its default options.
-    fn from_str(name: &str) -> Result<Self> {
-        by_name(name, Self::defaults(), Self::name)
+method_enum! {
+    /// How [`estimate_fundamental`] estimates `F`, with the options of that method.
+    #[derive(Debug, Clone, PartialEq, Default)]
+    pub enum FundamentalMethod {
+        /// The 7-point algorithm on exactly 7 pairs: the model is the first real root,
+        /// [`FitInfo::roots`] holds all (1 or 3).
+        SevenPoint = "7point",
+        /// The normalized 8-point algorithm with rank-2 projection (the default).
+        #[default]
+        EightPoint = "8point",
+        /// The statistically optimal fit (direct gold standard or reduced Sampson), with
+        /// covariance.
+        Optimal(OptimalOptions) = "optimal",
+        /// LO-MSAC with DEGENSAC, GRIC and the parallax gate, then the M-estimator refit.
+        Robust(RobustEstimation<RobustFundamentalOptions>) = "robust",
     }
 }
 
 /// What [`estimate_fundamental`] did and found beside `F`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct FundamentalInfo {
-    /// The report common to every estimate.
+    /// The report of the fit (its errors: the Sampson distances of the pairs from `F`, exact
+    /// for the direct fits).
     #[serde(flatten)]
     pub fit: FitInfo,
-    /// Every real root of the 7-point solver, in pixels (empty for the other methods).
-    #[serde(
-        skip_serializing_if = "Vec::is_empty",
-        serialize_with = "crate::estimate::serialize::matrices"
-    )]
-    pub roots: Vec<Mat3>,
-    /// First-order covariance of `F` as a row-major 9-vector in the returned gauge (rank 7),
-    /// for the optimal method and the robust refit.
-    #[serde(
-        skip_serializing_if = "Option::is_none",
-        serialize_with = "crate::estimate::serialize::optional_matrix"
-    )]
-    pub covariance: Option<SMatrix<f64, 9, 9>>,
-    /// Corrected, exactly consistent pairs `(x̂_i, x̂_j)` in pixels (direct optimal fit).
-    #[serde(
-        skip_serializing_if = "Option::is_none",
-        serialize_with = "crate::estimate::serialize::optional_point_pairs"
-    )]
-    pub corrected: Option<(Vec<Vec2>, Vec<Vec2>)>,
     /// H-versus-F model selection and the parallax gate (robust method).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub degeneracy: Option<TwoViewDegeneracy>,
@@ -139,7 +78,7 @@ impl AsRef<FitInfo> for FundamentalInfo {
 /// let method: FundamentalMethod = "optimal".parse()?;
 /// let est = estimate_fundamental(&t.noisy[0], &t.noisy[1], 0.5, &method)?;
 /// assert_eq!(est.info.fit.method, "optimal");
-/// assert!(est.info.covariance.is_some());
+/// assert!(est.info.fit.covariance.is_some());
 /// assert!((est.model.norm() - 1.0).abs() < 1e-12);
 /// # Ok::<(), mvg::MvgError>(())
 /// ```
@@ -153,10 +92,7 @@ pub fn estimate_fundamental(
     method.validate(xi.len())?;
     let mut info = FundamentalInfo {
         fit: FitInfo::new(method.name(), xi.len()),
-        roots: Vec::new(),
-        covariance: None,
-        corrected: None,
-        degeneracy: None,
+        ..FundamentalInfo::default()
     };
     let sampson = |f: &Mat3| -> Vec<f64> {
         xi.iter()
@@ -168,7 +104,7 @@ pub fn estimate_fundamental(
         FundamentalMethod::SevenPoint => {
             let roots = fundamental_7point(xi, xj)?;
             let f = roots[0];
-            info.roots = roots;
+            info.fit.roots = roots;
             info.fit.set_costs(&sampson(&f), sigma_px);
             f
         }
@@ -217,9 +153,8 @@ pub fn estimate_fundamental(
 
 /// Record an optimal fit's summary, covariance and corrected pairs; returns its `F`.
 fn record_optimal(info: &mut FundamentalInfo, opt: OptimalFundamental) -> Mat3 {
-    info.covariance = Some(opt.covariance);
-    info.corrected = opt.corrected;
-    info.fit.set_summary(opt.summary);
+    info.fit
+        .set_optimal(opt.summary, &opt.covariance, opt.corrected);
     opt.f
 }
 
@@ -313,7 +248,7 @@ mod tests {
 
     #[test]
     fn every_name_parses_to_its_method() {
-        for name in FundamentalMethod::NAMES {
+        for &name in FundamentalMethod::NAMES {
             assert_eq!(name.parse::<FundamentalMethod>().unwrap().name(), name);
             let upper = name.to_uppercase().parse::<FundamentalMethod>().unwrap();
             assert_eq!(upper.name(), name);

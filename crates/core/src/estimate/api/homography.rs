@@ -1,7 +1,7 @@
 //! [`estimate_homography`]: the plane homography `x_j ≃ H x_i` by a chosen method.
 
 use super::info::{extent, fraction, inlier_mask, FitInfo};
-use super::options::{by_name, total_distribution, RobustEstimation, Validate};
+use super::options::{method_enum, total_distribution, RobustEstimation};
 use super::Estimate;
 use crate::error::Result;
 use crate::estimate::fundamental::OptimalOptions;
@@ -10,83 +10,30 @@ use crate::estimate::pairs::check_sigma;
 use crate::estimate::residuals::sampson_homography_sq;
 use crate::estimate::robust::{ransac_homography, RobustOptions};
 use crate::geom::{Mat3, Vec2};
-use nalgebra::SMatrix;
 use serde::Serialize;
-use std::str::FromStr;
 
-/// How [`estimate_homography`] estimates `H`, with the options of that method.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub enum HomographyMethod {
-    /// The normalized direct linear transform (the default).
-    #[default]
-    Dlt,
-    /// The statistically optimal fit (direct gold standard or reduced Sampson), with
-    /// covariance.
-    Optimal(OptimalOptions),
-    /// LO-MSAC over 4-point samples, then the M-estimator refit.
-    Robust(RobustEstimation<RobustOptions>),
-}
-
-impl HomographyMethod {
-    /// The names [`FromStr`] accepts (any case), in the order of the variants.
-    pub const NAMES: [&'static str; 3] = ["dlt", "optimal", "robust"];
-
-    /// The method's name (one of [`HomographyMethod::NAMES`]).
-    pub fn name(&self) -> &'static str {
-        match self {
-            HomographyMethod::Dlt => "dlt",
-            HomographyMethod::Optimal(_) => "optimal",
-            HomographyMethod::Robust(_) => "robust",
-        }
-    }
-
-    /// Every method with its default options.
-    fn defaults() -> [Self; 3] {
-        [
-            HomographyMethod::Dlt,
-            HomographyMethod::Optimal(OptimalOptions::default()),
-            HomographyMethod::Robust(RobustEstimation::default()),
-        ]
-    }
-
-    /// Check the method's options for `n` correspondences ([`Validate`]).
-    pub fn validate(&self, n: usize) -> Result<()> {
-        match self {
-            HomographyMethod::Dlt => Ok(()),
-            HomographyMethod::Optimal(o) => o.validate(),
-            HomographyMethod::Robust(r) => r.validate_for(n),
-        }
-    }
-}
-
-impl FromStr for HomographyMethod {
-    type Err = crate::MvgError;
-
-    /// The method named `name` (any case) with its default options.
-    fn from_str(name: &str) -> Result<Self> {
-        by_name(name, Self::defaults(), Self::name)
+method_enum! {
+    /// How [`estimate_homography`] estimates `H`, with the options of that method.
+    #[derive(Debug, Clone, PartialEq, Default)]
+    pub enum HomographyMethod {
+        /// The normalized direct linear transform (the default).
+        #[default]
+        Dlt = "dlt",
+        /// The statistically optimal fit (direct gold standard or reduced Sampson), with
+        /// covariance.
+        Optimal(OptimalOptions) = "optimal",
+        /// LO-MSAC over 4-point samples, then the M-estimator refit.
+        Robust(RobustEstimation<RobustOptions>) = "robust",
     }
 }
 
 /// What [`estimate_homography`] did and found beside `H`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct HomographyInfo {
-    /// The report common to every estimate.
+    /// The report of the fit (its errors: the Sampson distances of the pairs from `H`, exact
+    /// for the direct fits); nothing else is particular to a homography.
     #[serde(flatten)]
     pub fit: FitInfo,
-    /// First-order covariance of `H` as a row-major 9-vector in the returned gauge (rank 8),
-    /// for the optimal method and the robust refit.
-    #[serde(
-        skip_serializing_if = "Option::is_none",
-        serialize_with = "crate::estimate::serialize::optional_matrix"
-    )]
-    pub covariance: Option<SMatrix<f64, 9, 9>>,
-    /// Corrected, exactly consistent pairs `(x̂_i, x̂_j)` in pixels (direct optimal fit).
-    #[serde(
-        skip_serializing_if = "Option::is_none",
-        serialize_with = "crate::estimate::serialize::optional_point_pairs"
-    )]
-    pub corrected: Option<(Vec<Vec2>, Vec<Vec2>)>,
 }
 
 impl AsRef<FitInfo> for HomographyInfo {
@@ -127,8 +74,6 @@ pub fn estimate_homography(
     method.validate(xi.len())?;
     let mut info = HomographyInfo {
         fit: FitInfo::new(method.name(), xi.len()),
-        covariance: None,
-        corrected: None,
     };
     let sampson = |h: &Mat3| -> Vec<f64> {
         xi.iter()
@@ -138,9 +83,8 @@ pub fn estimate_homography(
     };
     let mut run_optimal = |options: &OptimalOptions| -> Result<(Mat3, Vec<f64>)> {
         let opt = homography_optimal(xi, xj, sigma_px, options)?;
-        info.covariance = Some(opt.covariance);
-        info.corrected = opt.corrected;
-        info.fit.set_summary(opt.summary);
+        info.fit
+            .set_optimal(opt.summary, &opt.covariance, opt.corrected);
         Ok((opt.h, opt.residuals_sq))
     };
     let (h, res) = match method {

@@ -1,8 +1,10 @@
 //! What every estimate reports beside its model ([`FitInfo`]), and the helpers that fill it.
 
 use crate::estimate::robust::{chi2_quantile, RobustOutcome};
-use crate::geom::Vec2;
+use crate::estimate::serialize as ser;
+use crate::geom::{Mat3, Vec2};
 use crate::optimize::Summary;
+use nalgebra::DMatrix;
 use serde::{Serialize, Serializer};
 
 /// What every estimation reports, whatever the model; each model's info type holds one (its
@@ -11,8 +13,8 @@ use serde::{Serialize, Serializer};
 /// `cost` and `rms_px` are taken over the inliers for robust methods and over all
 /// correspondences otherwise, with `d_k` the method's error: Sampson for F, E and H from
 /// linear or reduced fits, the exact geometric error for direct fits, the optimal reprojection
-/// error for trifocal and quadrifocal tensors.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// error for trifocal and quadrifocal tensors. Matrices serialize as lists of rows.
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct FitInfo {
     /// The method that ran, by the name its method enum parses (`"8point"`, `"optimal"`, …).
     pub method: &'static str,
@@ -39,6 +41,27 @@ pub struct FitInfo {
     /// Report of the robust search (without its model and mask).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub search: Option<RobustOutcome<()>>,
+    /// Every real root of the minimal solver (7-point F in pixels, 5-point E in calibrated
+    /// coordinates); empty for the other methods.
+    #[serde(
+        skip_serializing_if = "Vec::is_empty",
+        serialize_with = "ser::matrices"
+    )]
+    pub roots: Vec<Mat3>,
+    /// First-order covariance of the model's parameters at the solution (optimal fits and
+    /// robust refits): the row-major entries of F or H in the returned gauge, the 5 local
+    /// pose parameters `(ω, τ)` of E.
+    #[serde(
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "ser::optional_matrix"
+    )]
+    pub covariance: Option<DMatrix<f64>>,
+    /// Corrected, exactly consistent pairs `(x̂_i, x̂_j)` in pixels (direct two-view fits).
+    #[serde(
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "ser::optional_point_pairs"
+    )]
+    pub corrected: Option<(Vec<Vec2>, Vec<Vec2>)>,
     /// Plain-language warnings (dominant plane, poor conditioning, no convergence).
     pub warnings: Vec<String>,
 }
@@ -49,14 +72,7 @@ impl FitInfo {
         Self {
             method,
             correspondences,
-            inliers: None,
-            inlier_count: None,
-            cost: 0.0,
-            rms_px: 0.0,
-            iterations: 0,
-            summary: None,
-            search: None,
-            warnings: Vec::new(),
+            ..Self::default()
         }
     }
 
@@ -97,6 +113,19 @@ impl FitInfo {
             ));
         }
         self.summary = Some(summary);
+    }
+
+    /// Record an optimal fit's report: its summary, the covariance of its `p` parameters
+    /// (row-major `p × p` entries) and its corrected pairs.
+    pub(super) fn set_optimal<const P: usize>(
+        &mut self,
+        summary: Summary,
+        covariance: &nalgebra::SMatrix<f64, P, P>,
+        corrected: Option<(Vec<Vec2>, Vec<Vec2>)>,
+    ) {
+        self.set_summary(summary);
+        self.covariance = Some(DMatrix::from_fn(P, P, |r, c| covariance[(r, c)]));
+        self.corrected = corrected;
     }
 
     /// Record the robust search (its model dropped).

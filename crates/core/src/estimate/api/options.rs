@@ -3,8 +3,9 @@
 //! the parsing of method names.
 
 use crate::error::{MvgError, Result};
-use crate::estimate::fundamental::OptimalMethod;
+use crate::estimate::fundamental::{OptimalMethod, OptimalOptions};
 use crate::estimate::robust::{chi2_quantile, RobustFundamentalOptions, RobustOptions};
+use crate::estimate::trifocal::TrifocalOptions;
 use crate::optimize::{Loss, SolverOptions};
 use std::str::FromStr;
 
@@ -24,6 +25,18 @@ impl Validate for RobustOptions {
 impl Validate for RobustFundamentalOptions {
     fn validate_for(&self, n: usize) -> Result<()> {
         self.validate(n)
+    }
+}
+
+impl Validate for OptimalOptions {
+    fn validate_for(&self, _: usize) -> Result<()> {
+        self.validate()
+    }
+}
+
+impl Validate for TrifocalOptions {
+    fn validate_for(&self, _: usize) -> Result<()> {
+        self.validate()
     }
 }
 
@@ -146,26 +159,70 @@ pub(super) fn total_distribution(
     }
 }
 
-/// The method among `candidates` (each with its default options) whose name is `name`,
-/// ignoring case; an [`MvgError::InvalidInput`] on `method` listing the names otherwise.
-pub(super) fn by_name<M>(
-    name: &str,
-    candidates: impl IntoIterator<Item = M>,
-    name_of: fn(&M) -> &'static str,
-) -> Result<M> {
-    let candidates: Vec<M> = candidates.into_iter().collect();
-    let names: Vec<&str> = candidates.iter().map(name_of).collect();
-    let list = names.join(", ");
-    candidates
-        .into_iter()
-        .find(|m| name_of(m).eq_ignore_ascii_case(name))
-        .ok_or_else(|| {
-            MvgError::argument(
-                "method",
-                format!("unknown method {name:?}; use one of {list}"),
-            )
-        })
+/// Defines a method enum from its variants, the options type each carries (if any) and
+/// their names: the enum, `NAMES`, `name()`, `validate(n)` (each carried options type's
+/// [`Validate`]) and a `FromStr` that gives the method of a name (any case) with its default
+/// options.
+macro_rules! method_enum {
+    (
+        $(#[$meta:meta])*
+        pub enum $enum:ident {
+            $(
+                $(#[$vmeta:meta])*
+                $variant:ident $(($options:ty))? = $name:literal
+            ),+ $(,)?
+        }
+    ) => {
+        $(#[$meta])*
+        pub enum $enum {
+            $( $(#[$vmeta])* $variant $(($options))? ),+
+        }
+
+        impl $enum {
+            /// The names [`std::str::FromStr`] accepts (any case), in the order of the
+            /// variants.
+            pub const NAMES: &'static [&'static str] = &[$($name),+];
+
+            /// The method's name (one of `NAMES`).
+            pub fn name(&self) -> &'static str {
+                match self {
+                    $( Self::$variant { .. } => $name ),+
+                }
+            }
+
+            /// Check the options the method carries for `n` correspondences
+            /// ([`crate::estimate::Validate`]).
+            #[allow(unused_variables)]
+            pub fn validate(&self, n: usize) -> crate::error::Result<()> {
+                #[allow(unreachable_patterns)]
+                match self {
+                    $( $( Self::$variant(options) => {
+                        <$options as crate::estimate::Validate>::validate_for(options, n)
+                    } )? )+
+                    _ => Ok(()),
+                }
+            }
+        }
+
+        impl std::str::FromStr for $enum {
+            type Err = crate::MvgError;
+
+            /// The method named `name` (any case) with its default options.
+            fn from_str(name: &str) -> crate::error::Result<Self> {
+                $(
+                    if name.eq_ignore_ascii_case($name) {
+                        return Ok(Self::$variant $((<$options>::default()))?);
+                    }
+                )+
+                Err(crate::MvgError::argument(
+                    "method",
+                    format!("unknown method {name:?}; use one of {}", Self::NAMES.join(", ")),
+                ))
+            }
+        }
+    };
 }
+pub(super) use method_enum;
 
 /// `"direct"` or `"reduced"` (any case), the names front ends use for the numerical method of
 /// the optimal estimators; [`MvgError::InvalidInput`] on `optimal` otherwise.

@@ -1,50 +1,31 @@
 //! [`estimate_quadrifocal`]: the quadrifocal tensor of four views.
 
 use super::info::FitInfo;
-use super::options::by_name;
+use super::options::method_enum;
 use super::Estimate;
-use crate::error::{MvgError, Result};
+use crate::error::Result;
 use crate::estimate::pairs::check_sigma;
 use crate::estimate::quadrifocal::{cameras_from_quadrifocal_in_frames, quadrifocal_linear};
+use crate::estimate::serialize as ser;
 use crate::estimate::trifocal::optimal_point;
 use crate::geom::{Mat34, Vec2};
 use crate::standardize::hartley;
 use crate::tensor::Quadrifocal;
 use serde::Serialize;
-use std::str::FromStr;
 
-/// How [`estimate_quadrifocal`] estimates the tensor.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum QuadrifocalMethod {
-    /// The normalized linear fit to ≥ 6 quadruples, no internal constraint enforced (the
-    /// only method).
-    #[default]
-    Linear,
-}
-
-impl QuadrifocalMethod {
-    /// The names [`FromStr`] accepts (any case).
-    pub const NAMES: [&'static str; 1] = ["linear"];
-
-    /// The method's name (one of [`QuadrifocalMethod::NAMES`]).
-    pub fn name(&self) -> &'static str {
-        match self {
-            QuadrifocalMethod::Linear => "linear",
-        }
-    }
-}
-
-impl FromStr for QuadrifocalMethod {
-    type Err = MvgError;
-
-    /// The method named `name` (any case).
-    fn from_str(name: &str) -> Result<Self> {
-        by_name(name, [QuadrifocalMethod::Linear], Self::name)
+method_enum! {
+    /// How [`estimate_quadrifocal`] estimates the tensor.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+    pub enum QuadrifocalMethod {
+        /// The normalized linear fit to ≥ 6 quadruples, no internal constraint enforced (the
+        /// only method).
+        #[default]
+        Linear = "linear",
     }
 }
 
 /// What [`estimate_quadrifocal`] did and found beside the tensor.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct QuadrifocalInfo {
     /// The report common to every estimate; its errors are the optimal 4-view reprojection
     /// errors of the quadruples for [`QuadrifocalInfo::cameras`] (none when there are none).
@@ -54,7 +35,7 @@ pub struct QuadrifocalInfo {
     /// warning says so).
     #[serde(
         skip_serializing_if = "Option::is_none",
-        serialize_with = "crate::estimate::serialize::optional_matrices"
+        serialize_with = "ser::optional_matrices"
     )]
     pub cameras: Option<[Mat34; 4]>,
 }
@@ -71,8 +52,8 @@ impl AsRef<FitInfo> for QuadrifocalInfo {
 /// for its conditioning.
 ///
 /// # Errors
-/// [`MvgError::InvalidInput`] for lists of different lengths, non-finite points or a bad
-/// `sigma_px`; [`MvgError::Degenerate`] when the quadruples do not determine a tensor.
+/// [`crate::MvgError::InvalidInput`] for lists of different lengths, non-finite points or a bad
+/// `sigma_px`; [`crate::MvgError::Degenerate`] when the quadruples do not determine a tensor.
 ///
 /// # Examples
 /// ```

@@ -2,13 +2,14 @@
 
 use super::fundamental::{estimate_fundamental, FundamentalMethod};
 use super::info::{extent, inlier_mask, FitInfo};
-use super::options::{by_name, total_distribution, validate_refit_solver, RobustEstimation};
+use super::options::{method_enum, total_distribution, validate_refit_solver, RobustEstimation};
 use super::Estimate;
-use crate::error::{MvgError, Result};
-use crate::estimate::pairs::check_sigma;
+use crate::error::Result;
+use crate::estimate::pairs::{check_sigma, check_triples};
 use crate::estimate::robust::{
     chi2_quantile, ransac_trifocal, RobustFundamentalOptions, RobustOptions,
 };
+use crate::estimate::serialize as ser;
 use crate::estimate::trifocal::{
     cameras_from_trifocal, cameras_from_trifocal_in_frames, trifocal_algebraic, trifocal_linear,
     trifocal_optimal, triple_distance_sq, OptimalTrifocal, TrifocalFeatures, TrifocalOptions,
@@ -18,75 +19,28 @@ use crate::optimize::SolverOptions;
 use crate::standardize::{hartley, ImageTransform};
 use crate::tensor::Trifocal;
 use serde::Serialize;
-use std::str::FromStr;
 
-/// How [`estimate_trifocal`] estimates the tensor, with the options of that method.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub enum TrifocalMethod {
-    /// The normalized linear fit to 26+ equations, no internal constraint enforced (the
-    /// default).
-    #[default]
-    Linear,
-    /// A consistent tensor minimizing the algebraic error with the linear epipoles.
-    Algebraic,
-    /// The consistent gold standard over cameras and points.
-    Optimal(TrifocalOptions),
-    /// LO-MSAC over 7-triple linear samples, then the optimal refit (see
-    /// [`estimate_trifocal`]).
-    Robust(RobustEstimation<RobustOptions, TrifocalOptions>),
-}
-
-impl TrifocalMethod {
-    /// The names [`FromStr`] accepts (any case), in the order of the variants.
-    pub const NAMES: [&'static str; 4] = ["linear", "algebraic", "optimal", "robust"];
-
-    /// The method's name (one of [`TrifocalMethod::NAMES`]).
-    pub fn name(&self) -> &'static str {
-        match self {
-            TrifocalMethod::Linear => "linear",
-            TrifocalMethod::Algebraic => "algebraic",
-            TrifocalMethod::Optimal(_) => "optimal",
-            TrifocalMethod::Robust(_) => "robust",
-        }
-    }
-
-    /// Every method with its default options.
-    fn defaults() -> [Self; 4] {
-        [
-            TrifocalMethod::Linear,
-            TrifocalMethod::Algebraic,
-            TrifocalMethod::Optimal(TrifocalOptions::default()),
-            TrifocalMethod::Robust(RobustEstimation::default()),
-        ]
-    }
-
-    /// Check the method's options for `n` triples ([`super::Validate`]); the refit of the
-    /// robust method chooses its own kernel, so its solver's loss must stay squared.
-    pub fn validate(&self, n: usize) -> Result<()> {
-        match self {
-            TrifocalMethod::Linear | TrifocalMethod::Algebraic => Ok(()),
-            TrifocalMethod::Optimal(o) => o.validate(),
-            TrifocalMethod::Robust(r) => {
-                r.search.validate(n)?;
-                r.refine
-                    .as_ref()
-                    .map_or(Ok(()), |o| validate_refit_solver(&o.solver))
-            }
-        }
-    }
-}
-
-impl FromStr for TrifocalMethod {
-    type Err = MvgError;
-
-    /// The method named `name` (any case) with its default options.
-    fn from_str(name: &str) -> Result<Self> {
-        by_name(name, Self::defaults(), Self::name)
+method_enum! {
+    /// How [`estimate_trifocal`] estimates the tensor, with the options of that method.
+    #[derive(Debug, Clone, PartialEq, Default)]
+    pub enum TrifocalMethod {
+        /// The normalized linear fit to 26+ equations, no internal constraint enforced (the
+        /// default).
+        #[default]
+        Linear = "linear",
+        /// A consistent tensor minimizing the algebraic error with the linear epipoles.
+        Algebraic = "algebraic",
+        /// The consistent gold standard over cameras and points.
+        Optimal(TrifocalOptions) = "optimal",
+        /// LO-MSAC over 7-triple linear samples, then the optimal refit (see
+        /// [`estimate_trifocal`]; its solver's loss must stay squared, the refit choosing
+        /// its own kernel).
+        Robust(RobustEstimation<RobustOptions, TrifocalOptions>) = "robust",
     }
 }
 
 /// What [`estimate_trifocal`] did and found beside the tensor.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct TrifocalInfo {
     /// The report common to every estimate; its errors are the optimal 3-view reprojection
     /// errors of the triples for [`TrifocalInfo::cameras`].
@@ -94,7 +48,7 @@ pub struct TrifocalInfo {
     pub fit: FitInfo,
     /// Cameras in pixels reproducing the tensor (for the linear tensor, the extraction from
     /// it that reprojects the triples best).
-    #[serde(serialize_with = "crate::estimate::serialize::matrices")]
+    #[serde(serialize_with = "ser::matrices")]
     pub cameras: [Mat34; 3],
 }
 
@@ -185,8 +139,8 @@ fn pairwise_consistent_triples(
 /// explains only part of the inliers; the two-view searches are far more reliable there.
 ///
 /// # Errors
-/// [`MvgError::InvalidInput`] for lists of different lengths, non-finite points, a bad
-/// `sigma_px` or invalid options ([`TrifocalMethod::validate`]); [`MvgError::Degenerate`] when
+/// [`crate::MvgError::InvalidInput`] for lists of different lengths, non-finite points, a bad
+/// `sigma_px` or invalid options ([`TrifocalMethod::validate`]); [`crate::MvgError::Degenerate`] when
 /// the triples do not determine a tensor or no cameras can be recovered from it.
 ///
 /// # Examples
@@ -207,17 +161,7 @@ pub fn estimate_trifocal(
     sigma_px: f64,
     method: &TrifocalMethod,
 ) -> Result<Estimate<Trifocal, TrifocalInfo>> {
-    if xj.len() != xi.len() || xk.len() != xi.len() {
-        return Err(MvgError::argument(
-            "xj, xk",
-            format!(
-                "point lists differ in length: {}, {}, {}",
-                xi.len(),
-                xj.len(),
-                xk.len()
-            ),
-        ));
-    }
+    check_triples(xi, xj, xk)?;
     check_sigma(sigma_px)?;
     method.validate(xi.len())?;
     let mut fit = FitInfo::new(method.name(), xi.len());
@@ -283,6 +227,7 @@ pub fn estimate_trifocal(
             let quantile = options.search.threshold_quantile;
             let found = match &options.refine {
                 Some(refine) => {
+                    validate_refit_solver(&refine.solver)?;
                     let t2 = chi2_quantile(3, quantile);
                     let mask = &robust.outcome.inliers;
                     let mut candidates = vec![mask.clone()];

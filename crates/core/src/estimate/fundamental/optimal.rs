@@ -332,6 +332,11 @@ mod tests {
     use crate::synth::protocol_j::{trial, Geometry, Motion};
     use crate::tensor::fundamental_from_cameras;
 
+    /// The optimal F of a trial's noisy pairs (σ = 1 px) by `method`.
+    fn fit_noisy(t: &crate::synth::protocol_j::Trial, method: OptimalMethod) -> OptimalFundamental {
+        fundamental_optimal(&t.noisy[0], &t.noisy[1], 1.0, &options(method)).unwrap()
+    }
+
     fn options(method: OptimalMethod) -> OptimalOptions {
         OptimalOptions {
             method,
@@ -355,13 +360,7 @@ mod tests {
     #[test]
     fn direct_method_returns_consistent_corrected_matches() {
         let t = trial(2, Geometry::Strong, Motion::Forward, 50, 1.0, 5).unwrap();
-        let est = fundamental_optimal(
-            &t.noisy[0],
-            &t.noisy[1],
-            1.0,
-            &options(OptimalMethod::Direct),
-        )
-        .unwrap();
+        let est = fit_noisy(&t, OptimalMethod::Direct);
         let (ci, cj) = est.corrected.as_ref().unwrap();
         let scale = est.f.norm();
         for k in 0..ci.len() {
@@ -378,13 +377,7 @@ mod tests {
     #[test]
     fn covariance_has_rank_seven_and_matches_the_gauge() {
         let t = trial(2, Geometry::Strong, Motion::Lateral, 60, 1.0, 8).unwrap();
-        let est = fundamental_optimal(
-            &t.noisy[0],
-            &t.noisy[1],
-            1.0,
-            &options(OptimalMethod::Reduced),
-        )
-        .unwrap();
+        let est = fit_noisy(&t, OptimalMethod::Reduced);
         let cov = est.covariance;
         // Null directions: F itself (scale gauge) and cof(F) (the linearized det F = 0).
         let f = SMatrix::<f64, 9, 1>::from_column_slice(&vec9(&est.f));
@@ -421,7 +414,7 @@ mod tests {
                 .iter()
                 .enumerate()
             {
-                let est = fundamental_optimal(&t.noisy[0], &t.noisy[1], 1.0, &options(*m)).unwrap();
+                let est = fit_noisy(&t, *m);
                 sums[k + 1] += gfr_fundamental(&est.f, &t.clean[0], &t.clean[1], 1.0);
             }
         }
@@ -501,13 +494,7 @@ mod tests {
         for (motion, n, seed) in [(Motion::Forward, 50, 3), (Motion::Lateral, 200, 4)] {
             let t = trial(2, Geometry::Strong, motion, n, 1.0, seed).unwrap();
             let data = StandardizedPairs::new(&t.noisy[0], &t.noisy[1], 1.0, 8).unwrap();
-            let est = fundamental_optimal(
-                &t.noisy[0],
-                &t.noisy[1],
-                1.0,
-                &options(OptimalMethod::Direct),
-            )
-            .unwrap();
+            let est = fit_noisy(&t, OptimalMethod::Direct);
             let plane = dominant_plane(&data.ui, &data.uj, data.var_i, data.var_j).unwrap();
             let excess = (plane.cost - est.residuals_sq.iter().sum::<f64>()) / n as f64;
             assert!(

@@ -417,17 +417,7 @@ pub fn trifocal_linear(features: &TrifocalFeatures) -> Result<Trifocal> {
 /// non-finite coordinate; [`MvgError::Degenerate`] for fewer than 7 triples or a degenerate
 /// configuration.
 pub fn trifocal_from_points(xi: &[Vec2], xj: &[Vec2], xk: &[Vec2]) -> Result<Trifocal> {
-    if xi.len() != xj.len() || xi.len() != xk.len() {
-        return Err(MvgError::argument(
-            "xj, xk",
-            format!(
-                "point lists differ in length: {}, {}, {}",
-                xi.len(),
-                xj.len(),
-                xk.len()
-            ),
-        ));
-    }
+    crate::estimate::pairs::check_triples(xi, xj, xk)?;
     let features = TrifocalFeatures {
         points: (0..xi.len()).map(|n| [xi[n], xj[n], xk[n]]).collect(),
         ..TrifocalFeatures::default()
