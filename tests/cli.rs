@@ -525,8 +525,13 @@ fn fundamental_and_trifocal_recover_the_true_tensors() {
                 "--method".as_ref(),
                 "robust".as_ref(),
                 "--no-parallax-gate".as_ref(),
+                "--max-trials".as_ref(),
+                "30".as_ref(),
             ]);
             assert_eq!(off["info"]["degeneracy"]["parallax_gated"], 0);
+            // The hypotheses drawn stay within --max-trials.
+            let trials = off["info"]["search"]["trials"].as_u64().unwrap();
+            assert!((1..=30).contains(&trials), "{trials}");
         }
         if method != "8point" {
             assert_eq!(nested(&v["info"]["covariance"]).0, [9, 9]);
@@ -718,6 +723,13 @@ fn estimation_argument_errors_exit_2_and_too_few_tracks_exit_3() {
         ),
         ("fundamental", "0,1", vec!["--sigma", "0"], "--sigma"),
         ("fundamental", "0,1", vec!["--method", "9point"], "9point"),
+        (
+            "homography",
+            "0,1",
+            vec!["--max-trials", "0"],
+            "--max-trials",
+        ),
+        ("trifocal", "0,1,2", vec!["--optimal", "best"], "optimal"),
     ] {
         let out = mvg()
             .arg(cmd)

@@ -1,5 +1,6 @@
-//! The ground-truth feature residual (GFR) of protocol J (PROTOCOLS.md): the residual of
-//! the noise-free features from an estimated relation.
+//! The ground-truth feature residual (GFR) of protocol J (PROTOCOLS.md; Triggs, *Optimal
+//! estimation of matching constraints*, SMILE'98, §5): the residual of the noise-free
+//! features from an estimated relation.
 //!
 //! GFR is the squared Mahalanobis distance of the *noise-free* features from the *estimated*
 //! matching relation, summed over the features used. For a statistically optimal estimator it

@@ -60,7 +60,11 @@ pub const FOCAL_PX: f64 = 1000.0;
 /// Image side (px); the principal point is at the centre.
 pub const IMAGE_PX: f64 = 1000.0;
 
-/// A seeded trial with `views` (2 or 3) cameras and `n` points visible in all of them.
+/// A seeded trial with `views` (2 to 4) cameras and `n` points visible in all of them, with
+/// Gaussian noise of `sigma` px per coordinate.
+///
+/// Errors: [`MvgError::InvalidInput`] for another number of views or a negative or
+/// non-finite `sigma`; [`MvgError::Degenerate`] when the points keep falling out of view.
 pub fn trial(
     views: usize,
     geometry: Geometry,

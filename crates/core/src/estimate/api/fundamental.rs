@@ -116,7 +116,9 @@ pub fn estimate_fundamental(
         FundamentalMethod::Optimal(options) => {
             let opt = fundamental_optimal(xi, xj, sigma_px, options)?;
             info.fit.set_costs(&opt.residuals_sq, sigma_px);
-            record_optimal(&mut info, opt)
+            info.fit
+                .set_optimal(opt.summary, &opt.covariance, opt.corrected);
+            opt.f
         }
         FundamentalMethod::Robust(options) => {
             let mut robust = ransac_fundamental(xi, xj, sigma_px, &options.search)?;
@@ -130,12 +132,14 @@ pub fn estimate_fundamental(
                         refit_fundamental_gated(xi, xj, sigma_px, &robust, refine, quantile)?;
                     info.fit.set_inliers(refit.inliers);
                     info.fit.set_costs(&refit.residuals_sq, sigma_px);
-                    let f = record_optimal(&mut info, refit.fit);
+                    let opt = refit.fit;
+                    info.fit
+                        .set_optimal(opt.summary, &opt.covariance, opt.corrected);
                     info.fit.iterations = refit.iterations;
                     if refit.gate.count > robust.parallax.count {
                         robust.degeneracy.record_parallax_gate(&refit.gate);
                     }
-                    f
+                    opt.f
                 }
                 None => {
                     info.fit.set_inliers(robust.outcome.inliers.clone());
@@ -149,13 +153,6 @@ pub fn estimate_fundamental(
         }
     };
     Ok(Estimate { model: f, info })
-}
-
-/// Record an optimal fit's summary, covariance and corrected pairs; returns its `F`.
-fn record_optimal(info: &mut FundamentalInfo, opt: OptimalFundamental) -> Mat3 {
-    info.fit
-        .set_optimal(opt.summary, &opt.covariance, opt.corrected);
-    opt.f
 }
 
 /// The total-distribution refit of a robust F, see [`refit_fundamental_gated`].

@@ -77,9 +77,9 @@ pub(crate) fn validate_solver(solver: &SolverOptions) -> Result<()> {
 /// The M-estimator refit of a robust consensus: the optimal estimator, started from the
 /// search's model, over **all** correspondences under the total-distribution cost
 /// `ρ(z) = −2 ln((e^{−z/2} + β)/(1 + β))` of a Gaussian inlier peak on a uniform outlier
-/// background (Triggs, *Optimal estimation of matching constraints*, SMILE'98), with `β` set
-/// from the search's inlier share and the image extent and limited to `e^{−t²/2}`, so that the
-/// cost saturates at the inlier threshold `t² = χ²_r(q)`.
+/// background (Triggs, *Optimal estimation of matching constraints*, SMILE'98, §2.3 and
+/// §4.4), with `β` set from the search's inlier share and the image extent and limited to
+/// `e^{−t²/2}`, so that the cost saturates at the inlier threshold `t² = χ²_r(q)`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RefineOptions {
     /// Reduced (Sampson) or direct (gold standard, the default) refit.
