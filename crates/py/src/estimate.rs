@@ -195,7 +195,7 @@ fn refine_options(o: &mut Options<'_>) -> PyResult<Option<RefineOptions>> {
 
 /// The fundamental-matrix method `name` with the options it takes.
 fn fundamental_method(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<FundamentalMethod> {
-    Ok(match name.parse().or_py()? {
+    Ok(match name.parse().map_err(option_error)? {
         FundamentalMethod::Optimal(_) => FundamentalMethod::Optimal(optimal_options(o)?),
         FundamentalMethod::Robust(_) => {
             let search = RobustFundamentalOptions {
@@ -211,7 +211,7 @@ fn fundamental_method(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<Fun
 
 /// The homography method `name` with the options it takes.
 fn homography_method(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<HomographyMethod> {
-    Ok(match name.parse().or_py()? {
+    Ok(match name.parse().map_err(option_error)? {
         HomographyMethod::Optimal(_) => HomographyMethod::Optimal(optimal_options(o)?),
         HomographyMethod::Robust(_) => HomographyMethod::Robust(RobustEstimation {
             search: search_options(o, n)?,
@@ -223,7 +223,7 @@ fn homography_method(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<Homo
 
 /// The essential-matrix method `name` with the options it takes.
 fn essential_method(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<EssentialMethod> {
-    Ok(match name.parse().or_py()? {
+    Ok(match name.parse().map_err(option_error)? {
         EssentialMethod::Optimal(_) => {
             let (method, solver) = (optimal_method(o)?, solver(o, true)?);
             EssentialMethod::Optimal(OptimalEssentialOptions {
@@ -242,7 +242,7 @@ fn essential_method(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<Essen
 /// The trifocal method `name` with the options it takes (its optimal fit has no reduced
 /// form, so no `optimal`).
 fn trifocal_method(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<TrifocalMethod> {
-    Ok(match name.parse().or_py()? {
+    Ok(match name.parse().map_err(option_error)? {
         TrifocalMethod::Optimal(_) => TrifocalMethod::Optimal(TrifocalOptions {
             solver: solver(o, true)?,
         }),
@@ -457,7 +457,7 @@ pub fn estimate_quadrifocal<'py>(
     method: &str,
     options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<(Arr<'py>, Bound<'py, PyAny>)> {
-    let method: QuadrifocalMethod = method.parse().or_py()?;
+    let method: QuadrifocalMethod = method.parse().map_err(option_error)?;
     let mut o = Options::new(options)?;
     let sigma = sigma(&mut o)?;
     o.finish("estimate_quadrifocal", method.name())?;

@@ -1,38 +1,15 @@
 //! Serialization of the matrices in estimation reports: a matrix as its list of rows
-//! (`[[m00, m01, …], [m10, …], …]`, the row-major nesting of CONVENTIONS.md), a vector as one
+//! (`[[m00, m01, …], [m10, …], …]`, as the cameras of the reconstruction file), a vector as one
 //! flat list, a point as `[x, y]`. Used through `#[serde(serialize_with = …)]` on the fields
 //! of the report types, so that JSON and Python dicts are made from them at the edge.
 
 use crate::geom::Vec2;
 use nalgebra::{Dim, Matrix, RawStorage};
-use serde::ser::{SerializeSeq, Serializer};
-use serde::Serialize;
+use serde::{Serialize, Serializer};
 
-/// A matrix seen as its rows.
-struct Rows<'a, R: Dim, C: Dim, S>(&'a Matrix<f64, R, C, S>);
-
-/// One row of a matrix.
-struct Row<'a, R: Dim, C: Dim, S>(&'a Matrix<f64, R, C, S>, usize);
-
-impl<R: Dim, C: Dim, S: RawStorage<f64, R, C>> Serialize for Row<'_, R, C, S> {
-    fn serialize<Z: Serializer>(&self, s: Z) -> Result<Z::Ok, Z::Error> {
-        let (m, r) = (self.0, self.1);
-        let mut seq = s.serialize_seq(Some(m.ncols()))?;
-        for c in 0..m.ncols() {
-            seq.serialize_element(&m[(r, c)])?;
-        }
-        seq.end()
-    }
-}
-
-impl<R: Dim, C: Dim, S: RawStorage<f64, R, C>> Serialize for Rows<'_, R, C, S> {
-    fn serialize<Z: Serializer>(&self, s: Z) -> Result<Z::Ok, Z::Error> {
-        let mut seq = s.serialize_seq(Some(self.0.nrows()))?;
-        for r in 0..self.0.nrows() {
-            seq.serialize_element(&Row(self.0, r))?;
-        }
-        seq.end()
-    }
+/// The rows of a matrix.
+fn rows<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(m: &Matrix<f64, R, C, S>) -> Vec<Vec<f64>> {
+    m.row_iter().map(|r| r.iter().copied().collect()).collect()
 }
 
 /// A matrix as its list of rows.
@@ -40,15 +17,15 @@ pub(crate) fn matrix<R: Dim, C: Dim, S: RawStorage<f64, R, C>, Z: Serializer>(
     m: &Matrix<f64, R, C, S>,
     s: Z,
 ) -> Result<Z::Ok, Z::Error> {
-    Rows(m).serialize(s)
+    rows(m).serialize(s)
 }
 
-/// An optional matrix as its list of rows (or nothing).
+/// An optional matrix as its list of rows.
 pub(crate) fn optional_matrix<R: Dim, C: Dim, S: RawStorage<f64, R, C>, Z: Serializer>(
     m: &Option<Matrix<f64, R, C, S>>,
     s: Z,
 ) -> Result<Z::Ok, Z::Error> {
-    m.as_ref().map(Rows).serialize(s)
+    m.as_ref().map(rows).serialize(s)
 }
 
 /// A list of matrices, each as its list of rows.
@@ -56,10 +33,10 @@ pub(crate) fn matrices<R: Dim, C: Dim, S: RawStorage<f64, R, C>, Z: Serializer>(
     ms: &[Matrix<f64, R, C, S>],
     s: Z,
 ) -> Result<Z::Ok, Z::Error> {
-    s.collect_seq(ms.iter().map(Rows))
+    s.collect_seq(ms.iter().map(rows))
 }
 
-/// An optional list of matrices.
+/// An optional array of matrices, each as its list of rows.
 pub(crate) fn optional_matrices<R: Dim, C: Dim, S, Z: Serializer, const N: usize>(
     ms: &Option<[Matrix<f64, R, C, S>; N]>,
     s: Z,
@@ -67,10 +44,9 @@ pub(crate) fn optional_matrices<R: Dim, C: Dim, S, Z: Serializer, const N: usize
 where
     S: RawStorage<f64, R, C>,
 {
-    match ms {
-        Some(ms) => s.collect_seq(ms.iter().map(Rows)),
-        None => s.serialize_none(),
-    }
+    ms.as_ref()
+        .map(|ms| ms.iter().map(rows).collect::<Vec<_>>())
+        .serialize(s)
 }
 
 /// A vector as one flat list.

@@ -199,7 +199,8 @@ impl RobustOptions {
 }
 
 /// Why a robust search stopped (the counterpart of the solver's
-/// [`crate::optimize::Termination`]); [`RobustOutcome::message`] gives the figures.
+/// [`crate::optimize::Termination`]; serialized in snake_case: `"confidence"`, `"prosac"`,
+/// `"max_trials"`); [`RobustOutcome::message`] gives the figures.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SearchTermination {
@@ -209,17 +210,6 @@ pub enum SearchTermination {
     Prosac,
     /// [`RobustOptions::max_trials`] hypotheses were drawn before either rule stopped.
     MaxTrials,
-}
-
-impl SearchTermination {
-    /// The snake_case name used in JSON and Python.
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            SearchTermination::Confidence => "confidence",
-            SearchTermination::Prosac => "prosac",
-            SearchTermination::MaxTrials => "max_trials",
-        }
-    }
 }
 
 /// The result of a robust estimation.
