@@ -6,7 +6,7 @@
 //! cargo run --release --example iteration_tables
 //! ```
 
-use mvg::estimate::{estimate_fundamental, EstimateOptions};
+use mvg::estimate::{estimate_fundamental, FundamentalMethod};
 use mvg::factorize::{
     affine_depths, affine_factorize, chain_depths, chain_links, iterate_factorization, ChainPolicy,
     DepthLink, IterateOptions,
@@ -46,7 +46,7 @@ fn chain_start(s: &Scene, v: &StandardizedViews) -> DMatrix<f64> {
         .unwrap()
         .into_iter()
         .map(|(i, j)| {
-            let f = estimate_fundamental(&px[i], &px[j], "8point", &EstimateOptions::default())
+            let f = estimate_fundamental(&px[i], &px[j], 1.0, &FundamentalMethod::EightPoint)
                 .unwrap()
                 .model;
             let f_std = v.transforms[j].t_inv.transpose() * f * v.transforms[i].t_inv;

@@ -20,7 +20,7 @@
 
 use mvg::error::Result;
 use mvg::estimate::trifocal::{transform_trifocal, trifocal_algebraic, TrifocalFeatures};
-use mvg::estimate::{estimate_fundamental, EstimateOptions};
+use mvg::estimate::{estimate_fundamental, FundamentalMethod};
 use mvg::factorize::balance::BalanceOptions;
 use mvg::factorize::depths::{chain_depths, chain_links, ChainPolicy, DepthChain, DepthLink};
 use mvg::factorize::lines::*;
@@ -101,7 +101,7 @@ fn estimate_links(
     f_method: &str,
 ) -> Result<Links> {
     let m = views.len();
-    let opts = EstimateOptions::default();
+    let f_method: FundamentalMethod = f_method.parse()?;
     match method {
         Method::FParallel | Method::FSerial => {
             let pairs = chain_links(m, method.policy())?;
@@ -109,7 +109,7 @@ fn estimate_links(
                 .iter()
                 .map(|&(i, j)| {
                     let x = common_matches(tracks, &[views[i], views[j]]);
-                    let f = estimate_fundamental(&x[0], &x[1], f_method, &opts)?.model;
+                    let f = estimate_fundamental(&x[0], &x[1], 1.0, &f_method)?.model;
                     DepthLink::from_fundamental(
                         i,
                         j,
