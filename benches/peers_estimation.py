@@ -252,6 +252,7 @@ def make_methods(args):
     ]
     homography_robust = [
         ("mvg robust", mvg_h("robust")),
+        ("mvg robust, reduced (Sampson) refit", mvg_h("robust", optimal="reduced")),
         (f"cv2 RANSAC ({px(transfer)})", cv_h(cv2.RANSAC, transfer, None, 2000, conf)),
         (f"cv2 USAC_MAGSAC ({px(transfer)})", cv_h(cv2.USAC_MAGSAC, transfer, None, 2000, conf)),
         (f"cv2 USAC_ACCURATE ({px(transfer)})", cv_h(cv2.USAC_ACCURATE, transfer, None, 2000, conf)),
@@ -261,6 +262,7 @@ def make_methods(args):
     ]
     essential_robust = [
         ("mvg robust (5point)", mvg_e("robust")),
+        ("mvg robust (5point), reduced (Sampson) refit", mvg_e("robust", optimal="reduced")),
         (f"cv2 findEssentialMat RANSAC ({px(sampson)})",
          cv_seeded(lambda x1, x2: first3(cv2.findEssentialMat(x1, x2, K, method=cv2.RANSAC, prob=conf,
                                                                threshold=sampson)[0]))),

@@ -1,4 +1,4 @@
-//! Protocols B and C (PROTOCOLS.md): the experiments of Sturm & Triggs (ECCV'96) and Triggs
+//! Protocols B and C (docs/protocols.md): the experiments of Sturm & Triggs (ECCV'96) and Triggs
 //! (CVPR'96) on projective factorization, printed as markdown tables beside the papers' claims.
 //!
 //! ```sh

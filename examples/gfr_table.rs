@@ -1,4 +1,4 @@
-//! Protocol J (PROTOCOLS.md): the ground-truth feature residual of the matching-tensor
+//! Protocol J (docs/protocols.md; Triggs, SMILE'98, §5): the ground-truth feature residual of the matching-tensor
 //! estimators, printed as markdown tables.
 //!
 //! ```sh

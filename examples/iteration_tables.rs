@@ -1,4 +1,4 @@
-//! Protocol B (PROTOCOLS.md): affine factorization, the Sturm–Triggs iteration from affine
+//! Protocol B (docs/protocols.md): affine factorization, the Sturm–Triggs iteration from affine
 //! depths, the one-shot factorization from the 8-point F chain and its iteration, as a
 //! Markdown table (20 seeds per row).
 //!
@@ -6,11 +6,7 @@
 //! cargo run --release --example iteration_tables
 //! ```
 
-use mvg::estimate::{estimate_fundamental, FundamentalMethod};
-use mvg::factorize::{
-    affine_depths, affine_factorize, chain_depths, chain_links, iterate_factorization, ChainPolicy,
-    DepthLink, IterateOptions,
-};
+use mvg::factorize::{affine_depths, affine_factorize, iterate_factorization, IterateOptions};
 use mvg::geom::{Vec2, Vec4};
 use mvg::metrics::{compare_points, Alignment};
 use mvg::standardize::{standardize_views, Standardization, StandardizedViews};
@@ -41,19 +37,7 @@ fn standardized(s: &Scene) -> StandardizedViews {
 
 /// Depths chained through the serial chain of 8-point F's.
 fn chain_start(s: &Scene, v: &StandardizedViews) -> DMatrix<f64> {
-    let px = pixels(&s.tracks);
-    let links: Vec<DepthLink> = chain_links(px.len(), ChainPolicy::Serial)
-        .unwrap()
-        .into_iter()
-        .map(|(i, j)| {
-            let f = estimate_fundamental(&px[i], &px[j], 1.0, &FundamentalMethod::EightPoint)
-                .unwrap()
-                .model;
-            let f_std = v.transforms[j].t_inv.transpose() * f * v.transforms[i].t_inv;
-            DepthLink::from_fundamental(i, j, f_std).unwrap()
-        })
-        .collect();
-    chain_depths(&v.x, 0, &links).unwrap().depths
+    mvg::testing::serial_chain_depths(&s.tracks, v)
 }
 
 fn median(v: &mut [f64]) -> f64 {

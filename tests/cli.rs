@@ -517,21 +517,33 @@ fn fundamental_and_trifocal_recover_the_true_tensors() {
             // Outlier-free data: nothing is gated, and the gate can be switched off.
             assert_eq!(v["info"]["degeneracy"]["parallax_gated"], 0);
             assert_eq!(v["info"]["degeneracy"]["relief_gated"], 0);
-            let off = run_json(&[
-                "fundamental".as_ref(),
-                tracks.as_os_str(),
-                "--views".as_ref(),
-                "1,3".as_ref(),
-                "--method".as_ref(),
-                "robust".as_ref(),
-                "--no-parallax-gate".as_ref(),
-                "--max-trials".as_ref(),
-                "30".as_ref(),
-            ]);
+            // The robust call on views 1 and 3 with more options.
+            let robust = |more: &[&str]| -> Vec<std::ffi::OsString> {
+                let mut args = vec!["fundamental".into(), tracks.clone().into_os_string()];
+                args.extend(["--views", "1,3", "--method", "robust"].map(Into::into));
+                args.extend(more.iter().map(Into::into));
+                args
+            };
+            fn as_args(v: &[std::ffi::OsString]) -> Vec<&std::ffi::OsStr> {
+                v.iter().map(|a| a.as_os_str()).collect()
+            }
+            let off = run_json(&as_args(&robust(&[
+                "--no-parallax-gate",
+                "--max-trials",
+                "30",
+            ])));
             assert_eq!(off["info"]["degeneracy"]["parallax_gated"], 0);
             // The hypotheses drawn stay within --max-trials.
             let trials = off["info"]["search"]["trials"].as_u64().unwrap();
             assert!((1..=30).contains(&trials), "{trials}");
+            // The gate's rules by name; an unknown name is a usage error.
+            let cheirality = run_json(&as_args(&robust(&["--parallax-gate", "cheirality"])));
+            assert_eq!(cheirality["info"]["degeneracy"]["parallax_gated"], 0);
+            let out = mvg()
+                .args(robust(&["--parallax-gate", "relief"]))
+                .output()
+                .unwrap();
+            assert_eq!(out.status.code(), Some(2));
         }
         if method != "8point" {
             assert_eq!(nested(&v["info"]["covariance"]).0, [9, 9]);

@@ -2,37 +2,19 @@
 //! with outliers), degeneracy flags, thread-count independence, and the real Oxford data
 //! (house, Merton College I) against the ground-truth cameras.
 
+use mvg::estimate::robust::{chi2_quantile, GateRules};
 use mvg::estimate::trifocal::triple_distance_sq;
 use mvg::estimate::{estimate_fundamental, estimate_homography, estimate_trifocal};
 use mvg::geom::{Mat34, Vec2, Vec4};
 use mvg::io::{read_points3d, read_tracks, read_vgg_cameras, TrackFormat};
 use mvg::metrics::gfr_fundamental;
-use mvg::synth::protocol_j::{inject_outliers, trial, Geometry, Motion, Trial, IMAGE_PX};
+use mvg::synth::protocol_j::{inject_outliers, trial, Geometry, Motion, Trial};
 use mvg::tensor::fundamental_from_cameras;
+use mvg::testing::{
+    assert_count_failing, assert_median_in, assert_per_trial, same_for_thread_counts, THREAD_COUNTS,
+};
 use mvg_suite::dataset;
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-
-/// Replaces `fraction` of the correspondences' last-view points by uniform points in the image;
-/// returns the outlier mask.
-fn corrupt(t: &mut Trial, fraction: f64, seed: u64) -> Vec<bool> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let n = t.noisy[0].len();
-    let mut idx: Vec<usize> = (0..n).collect();
-    for k in (1..n).rev() {
-        idx.swap(k, rng.random_range(0..=k));
-    }
-    let mut outlier = vec![false; n];
-    let last = t.noisy.len() - 1;
-    for &k in &idx[..(fraction * n as f64).round() as usize] {
-        outlier[k] = true;
-        t.noisy[last][k] = Vec2::new(
-            IMAGE_PX * rng.random::<f64>(),
-            IMAGE_PX * rng.random::<f64>(),
-        );
-    }
-    outlier
-}
+use mvg_suite::tables::robust_fundamental;
 
 /// The method of that name with its default options.
 fn named<M: std::str::FromStr>(name: &str) -> M
@@ -50,191 +32,131 @@ fn keep<T: Copy>(v: &[T], mask: &[bool]) -> Vec<T> {
         .collect()
 }
 
+/// The sum over the true inliers (`inlier[k]`) of the squared distances of the noise-free
+/// triples to the trifocal geometry of `cams`, per degree of freedom (GFR/18).
+fn trifocal_gfr(cams: &[Mat34], t: &Trial, inlier: &[bool]) -> f64 {
+    let cams: [Mat34; 3] = [cams[0], cams[1], cams[2]];
+    (0..t.clean[0].len())
+        .filter(|&k| inlier[k])
+        .map(|k| triple_distance_sq(&cams, &[t.clean[0][k], t.clean[1][k], t.clean[2][k]], 1.0))
+        .sum::<f64>()
+        / 18.0
+}
+
+/// Protocol J (forward motion, 200 pairs) with 30 % and 50 % gross outliers, 50 seeds: on each
+/// seed the robust F finds at least 90 % of the outliers and keeps at most 10 % of them (an
+/// outlier moved along its epipolar line is undetectable), and its GFR over the true inliers
+/// stays below χ²₇'s 0.999 quantile, the bound of an ML fit to the true inliers alone; one seed
+/// of 50 may miss each.
 #[test]
 fn robust_fundamental_reaches_the_outlier_free_optimum() {
-    let trials = 25;
     let n = 200;
-    let mut clean_gfr = 0.0;
-    let mut gfr = [0.0; 2];
-    for seed in 0..trials {
-        let base = trial(2, Geometry::Strong, Motion::Forward, n, 1.0, 40 + seed).unwrap();
-        let opt =
-            estimate_fundamental(&base.noisy[0], &base.noisy[1], 1.0, &named("optimal")).unwrap();
-        clean_gfr += gfr_fundamental(&opt.model, &base.clean[0], &base.clean[1], 1.0) / 7.0;
-        for (k, fraction) in [0.3, 0.5].iter().enumerate() {
-            let mut t = base.clone();
-            let outlier = corrupt(&mut t, *fraction, seed);
-            let est =
-                estimate_fundamental(&t.noisy[0], &t.noisy[1], 1.0, &named("robust")).unwrap();
-            let inl = est.info.fit.inliers.as_ref().unwrap();
-            let found_out = (0..n).filter(|&i| outlier[i] && !inl[i]).count();
-            let true_out = outlier.iter().filter(|b| **b).count();
-            let wrong_in = (0..n).filter(|&i| outlier[i] && inl[i]).count();
-            // An outlier moved along its epipolar line is undetectable; a few may remain.
-            assert!(
-                found_out as f64 >= 0.9 * true_out as f64,
-                "seed {seed}: {found_out}/{true_out}"
+    for fraction in [0.3, 0.5] {
+        let (mut gfr, mut detected) = (vec![], vec![]);
+        for seed in 0..50 {
+            let t = trial(2, Geometry::Strong, Motion::Forward, n, 1.0, 40 + seed).unwrap();
+            let mut noisy = t.noisy.clone();
+            let inlier = inject_outliers(&mut noisy, fraction, seed);
+            let est = estimate_fundamental(&noisy[0], &noisy[1], 1.0, &named("robust")).unwrap();
+            let kept = est.info.fit.inliers.as_ref().unwrap();
+            let true_out = inlier.iter().filter(|b| !**b).count() as f64;
+            let found_out = (0..n).filter(|&i| !inlier[i] && !kept[i]).count() as f64;
+            let wrong_in = (0..n).filter(|&i| !inlier[i] && kept[i]).count() as f64;
+            detected.push(found_out >= 0.9 * true_out && wrong_in <= 0.1 * true_out);
+            let not_outlier: Vec<bool> = inlier.iter().map(|b| !b).collect();
+            let (ci, cj) = (
+                keep(&t.clean[0], &not_outlier),
+                keep(&t.clean[1], &not_outlier),
             );
-            assert!(wrong_in as f64 <= 0.1 * true_out as f64);
-            let ci = keep(&t.clean[0], &outlier);
-            let cj = keep(&t.clean[1], &outlier);
-            gfr[k] += gfr_fundamental(&est.model, &ci, &cj, 1.0) / 7.0;
+            gfr.push(gfr_fundamental(&est.model, &ci, &cj, 1.0));
         }
-    }
-    let clean = clean_gfr / trials as f64;
-    for (k, g) in gfr.iter().enumerate() {
-        let mean = g / trials as f64;
-        println!(
-            "robust F, {} % outliers: GFR/7 = {mean:.3} (outlier-free optimum {clean:.3})",
-            [30, 50][k]
-        );
-        assert!(mean <= clean + 1.5, "{mean} vs {clean}");
+        let what = format!("robust F, {:.0} % outliers", 100.0 * fraction);
+        assert_count_failing(&detected, 1, &format!("{what}: outliers detected"));
+        assert_per_trial(&gfr, chi2_quantile(7, 0.999), 1, &format!("{what}: GFR"));
     }
 }
 
+/// Protocol J's robust trifocal rows (three views, forward motion: nearly collinear centres,
+/// 100 triples) with 30 % and 50 % gross outliers, over seeds 0..50 of each fraction plus the
+/// seeds where the estimate used to break down (GFR/18 > 10): its 7-triple linear samples are
+/// poor there and the search settled on tensors that explain only part of the inliers, and
+/// distances near the epipoles fell into spurious minima. No trial may break down; on each,
+/// the GFR over the true inliers stays below χ²₁₈'s 0.999 quantile (the bound of an ML fit to
+/// the true inliers alone) and within that quantile of the optimum on the true inliers (one
+/// trial may miss each).
 #[test]
 fn robust_trifocal_reaches_the_outlier_free_optimum() {
-    let trials = 8;
-    let n = 120;
-    let gfr_of = |cams: &[Mat34], t: &Trial, mask: &[bool]| -> f64 {
-        let cams: [Mat34; 3] = [cams[0], cams[1], cams[2]];
-        (0..t.clean[0].len())
-            .filter(|&k| !mask[k])
-            .map(|k| triple_distance_sq(&cams, &[t.clean[0][k], t.clean[1][k], t.clean[2][k]], 1.0))
-            .sum::<f64>()
-            / 18.0
-    };
-    let (mut clean, mut dirty) = (0.0, [0.0; 2]);
-    for seed in 0..trials {
-        let base = trial(3, Geometry::Strong, Motion::Forward, n, 1.0, 90 + seed).unwrap();
-        let opt = estimate_trifocal(
-            &base.noisy[0],
-            &base.noisy[1],
-            &base.noisy[2],
-            1.0,
-            &named("optimal"),
-        )
-        .unwrap();
-        clean += gfr_of(&opt.info.cameras, &base, &vec![false; n]);
-        for (k, fraction) in [0.3, 0.5].iter().enumerate() {
-            let mut t = base.clone();
-            let outlier = corrupt(&mut t, *fraction, seed);
+    let used_to_break: [(f64, &[u64]); 2] =
+        [(0.3, &[89]), (0.5, &[55, 100, 119, 170, 201, 224, 283])];
+    for (fraction, extra) in used_to_break {
+        let (mut robust, mut excess) = (vec![], vec![]);
+        for seed in (0..50).chain(extra.iter().copied()) {
+            let t = trial(3, Geometry::Strong, Motion::Forward, 100, 1.0, seed).unwrap();
+            let mut noisy = t.noisy.clone();
+            let inlier = inject_outliers(&mut noisy, fraction, seed);
             let est =
-                estimate_trifocal(&t.noisy[0], &t.noisy[1], &t.noisy[2], 1.0, &named("robust"))
-                    .unwrap();
-            dirty[k] += gfr_of(&est.info.cameras, &t, &outlier);
+                estimate_trifocal(&noisy[0], &noisy[1], &noisy[2], 1.0, &named("robust")).unwrap();
+            let pick = |v: &[Vec2]| keep(v, &inlier.iter().map(|b| !b).collect::<Vec<_>>());
+            let optimum = estimate_trifocal(
+                &pick(&noisy[0]),
+                &pick(&noisy[1]),
+                &pick(&noisy[2]),
+                1.0,
+                &named("optimal"),
+            )
+            .unwrap();
+            let r = trifocal_gfr(&est.info.cameras, &t, &inlier);
+            let o = trifocal_gfr(&optimum.info.cameras, &t, &inlier);
+            robust.push(r);
+            excess.push(18.0 * (r - o));
         }
-    }
-    let clean = clean / trials as f64;
-    for (k, d) in dirty.iter().enumerate() {
-        let d = d / trials as f64;
-        println!(
-            "robust T, {} % outliers: GFR/18 = {d:.3} (outlier-free optimum {clean:.3})",
-            [30, 50][k]
+        let what = format!("robust T, {:.0} % outliers", 100.0 * fraction);
+        assert_per_trial(&robust, 10.0, 0, &format!("{what}: GFR/18"));
+        let gfr: Vec<f64> = robust.iter().map(|r| 18.0 * r).collect();
+        assert_per_trial(&gfr, chi2_quantile(18, 0.999), 1, &format!("{what}: GFR"));
+        assert_per_trial(
+            &excess,
+            chi2_quantile(18, 0.999),
+            1,
+            &format!("{what}: robust GFR − optimal GFR"),
         );
-        assert!(d <= clean + 1.5, "{d} vs {clean}");
     }
 }
 
-/// Protocol J's robust rows in forward motion (nearly collinear centres), at the trials where
-/// the robust trifocal estimate used to break down (GFR > 10 ν): its 7-triple linear samples
-/// are poor there and the search settled on tensors that explain only part of the inliers, and
-/// distances near the epipoles fell into spurious minima. No trial may break down now, and
-/// the mean must stay near the optimum on the true inliers.
-#[test]
-fn robust_trifocal_survives_weak_forward_geometry() {
-    let cases: [(f64, u64); 15] = [
-        (0.3, 47),
-        (0.3, 48),
-        (0.3, 50),
-        (0.3, 89),
-        (0.5, 16),
-        (0.5, 29),
-        (0.5, 48),
-        (0.5, 50),
-        (0.5, 55),
-        (0.5, 100),
-        (0.5, 119),
-        (0.5, 170),
-        (0.5, 201),
-        (0.5, 224),
-        (0.5, 283),
-    ];
-    let (mut robust_sum, mut optimum_sum) = (0.0, 0.0);
-    for (fraction, seed) in cases {
-        let t = trial(3, Geometry::Strong, Motion::Forward, 100, 1.0, seed).unwrap();
-        let mut noisy = t.noisy.clone();
-        let inlier = inject_outliers(&mut noisy, fraction, seed);
-        let gfr = |cams: &[Mat34]| -> f64 {
-            let cams: [Mat34; 3] = [cams[0], cams[1], cams[2]];
-            (0..100)
-                .filter(|&k| inlier[k])
-                .map(|k| {
-                    triple_distance_sq(&cams, &[t.clean[0][k], t.clean[1][k], t.clean[2][k]], 1.0)
-                })
-                .sum::<f64>()
-                / 18.0
-        };
-        let robust =
-            estimate_trifocal(&noisy[0], &noisy[1], &noisy[2], 1.0, &named("robust")).unwrap();
-        let pick = |v: &[Vec2]| keep(v, &inlier.iter().map(|b| !b).collect::<Vec<_>>());
-        let optimum = estimate_trifocal(
-            &pick(&noisy[0]),
-            &pick(&noisy[1]),
-            &pick(&noisy[2]),
-            1.0,
-            &named("optimal"),
-        )
-        .unwrap();
-        let (r, o) = (gfr(&robust.info.cameras), gfr(&optimum.info.cameras));
-        println!(
-            "{:.0} % outliers, seed {seed}: robust GFR/18 {r:.3}, optimum {o:.3}",
-            100.0 * fraction
-        );
-        assert!(r <= 10.0, "seed {seed}, {fraction}: robust GFR/18 = {r}");
-        robust_sum += r;
-        optimum_sum += o;
-    }
-    let (r, o) = (robust_sum / 15.0, optimum_sum / 15.0);
-    assert!(
-        r <= 1.5 * o,
-        "mean robust GFR/18 {r} against the optimum's {o}"
-    );
-}
-
+/// Protocol J on a plane (forward motion, 150 pairs) with 20 % gross outliers, 50 seeds: the
+/// robust F flags the dominant plane with a warning, and the robust homography keeps at least
+/// 95 % of the true inliers and at most 2 % of the outliers (one seed may miss either).
 #[test]
 fn a_dominant_plane_is_flagged() {
-    let t = trial(2, Geometry::Planar, Motion::Forward, 150, 1.0, 3).unwrap();
-    let est = estimate_fundamental(&t.noisy[0], &t.noisy[1], 1.0, &named("robust"));
-    match est {
-        Ok(e) => {
-            let d = e.info.degeneracy.as_ref().unwrap();
-            assert!(d.dominant_plane, "{d:?}");
-            assert!(!e.info.fit.warnings.is_empty());
-        }
-        Err(err) => assert!(err.is_degenerate(), "{err}"),
+    let n = 150;
+    let (mut flagged, mut found) = (vec![], vec![]);
+    for seed in 0..50 {
+        let t = trial(2, Geometry::Planar, Motion::Forward, n, 1.0, 3 + seed).unwrap();
+        let mut noisy = t.noisy.clone();
+        let inlier = inject_outliers(&mut noisy, 0.2, seed);
+        let f = estimate_fundamental(&noisy[0], &noisy[1], 1.0, &named("robust")).unwrap();
+        let d = f.info.degeneracy.as_ref().unwrap();
+        flagged.push(d.dominant_plane && !f.info.fit.warnings.is_empty());
+        let h = estimate_homography(&noisy[0], &noisy[1], 1.0, &named("robust")).unwrap();
+        let kept = h.info.fit.inliers.unwrap();
+        let true_in = inlier.iter().filter(|b| **b).count() as f64;
+        let kept_in = (0..n).filter(|&k| inlier[k] && kept[k]).count() as f64;
+        let kept_out = (0..n).filter(|&k| !inlier[k] && kept[k]).count() as f64;
+        found.push(kept_in >= 0.95 * true_in && kept_out <= 0.02 * (n as f64 - true_in));
     }
-    // The homography itself is fine.
-    let h = estimate_homography(&t.noisy[0], &t.noisy[1], 1.0, &named("robust")).unwrap();
-    assert!(h.info.fit.inliers.unwrap().iter().filter(|b| **b).count() >= 140);
+    assert_count_failing(&flagged, 1, "robust F: dominant plane flagged");
+    assert_count_failing(&found, 1, "robust H: inliers kept, outliers refused");
 }
 
 #[test]
 fn robust_results_do_not_depend_on_the_thread_count() {
-    let mut t = trial(2, Geometry::Strong, Motion::Lateral, 300, 1.0, 12).unwrap();
-    corrupt(&mut t, 0.4, 1);
-    let run = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| {
-                estimate_fundamental(&t.noisy[0], &t.noisy[1], 1.0, &named("robust")).unwrap()
-            })
-    };
-    let (a, b) = (run(1), run(2));
-    assert_eq!(a.model, b.model);
-    assert_eq!(a.info.fit.inliers, b.info.fit.inliers);
+    let t = trial(2, Geometry::Strong, Motion::Lateral, 300, 1.0, 12).unwrap();
+    let mut noisy = t.noisy.clone();
+    inject_outliers(&mut noisy, 0.4, 1);
+    same_for_thread_counts(&THREAD_COUNTS, || {
+        let e = estimate_fundamental(&noisy[0], &noisy[1], 1.0, &named("robust")).unwrap();
+        (e.model, e.info.fit.inliers)
+    });
 }
 
 /// The pairs of `views` seen in both, with the ground-truth projections of their 3D points.
@@ -294,7 +216,10 @@ fn real_pairs_agree_with_the_ground_truth() {
         let f_true = fundamental_from_cameras(&p.cameras[i], &p.cameras[j]);
         let n = p.xi.len() as f64;
         let true_rms = (gfr_fundamental(&f_true, &p.xi, &p.xj, 1.0) / n).sqrt();
-        for method in ["8point", "optimal", "robust"] {
+        // (method, bound on the RMS distance of the ground-truth points to the estimate): the
+        // linear estimate is only held to fit the corners.
+        for (method, truth_bound) in [("8point", f64::INFINITY), ("optimal", 0.5), ("robust", 0.5)]
+        {
             let est = estimate_fundamental(&p.xi, &p.xj, 1.0, &named(method)).unwrap();
             let truth_fit = (gfr_fundamental(&est.model, &p.clean_i, &p.clean_j, 1.0) / n).sqrt();
             println!(
@@ -307,19 +232,23 @@ fn real_pairs_agree_with_the_ground_truth() {
                 est.info.fit.rms_px <= true_rms * 1.02 + 1e-9,
                 "{name} {method}"
             );
-            if method != "8point" {
-                assert!(truth_fit < 0.5, "{name} {method}: {truth_fit}");
-            }
+            assert!(truth_fit < truth_bound, "{name} {method}: {truth_fit}");
         }
     }
 }
 
 /// Real data: the hand-checked corner matches of house (all pairs sharing at least 30 tracks)
 /// and merton1 are all true matches with a varied relief, including a few near points well
-/// beyond the bulk's depth range. The robust F keeps every one of them: the parallax gate's
-/// relief test, which acts only when outliers are expected among the inliers, rejects nothing.
+/// beyond the bulk's depth range. The orientation test rejects none of them; the default rules'
+/// relief test at most 4 % of a pair's (measured up to 3.0 %, house 1–2). The inliers, taken at
+/// the noise level of the consensus (below the 1 px given: 0.16–0.87 px on these 38 pairs),
+/// leave out only those and the tail of the real residuals, which is heavier than the
+/// Gaussian's 1 % beyond the χ²₁(0.99) threshold: at most 12 % of a pair's matches (measured
+/// up to 8.8 % with the orientation test, 10.1 % with the default rules, house 2–7 and 1–2).
 #[test]
-fn robust_f_keeps_every_real_match() {
+fn robust_f_gates_few_real_matches() {
+    const MOST_LEFT_OUT: f64 = 0.12;
+    const MOST_GATED: f64 = 0.04;
     for name in ["house", "merton1"] {
         let Some(dir) = dataset(name) else {
             continue;
@@ -334,34 +263,41 @@ fn robust_f_keeps_every_real_match() {
                 if xi.len() < 30 {
                     continue;
                 }
-                let est = estimate_fundamental(&xi, &xj, 1.0, &named("robust")).unwrap();
-                let d = est.info.degeneracy.as_ref().unwrap();
-                let kept = est
-                    .info
-                    .fit
-                    .inliers
-                    .as_ref()
-                    .unwrap()
-                    .iter()
-                    .filter(|b| **b)
-                    .count();
-                assert_eq!(d.parallax_gated, 0, "{name} {i}-{j}: {}", d.note);
-                assert_eq!(kept, xi.len(), "{name} {i}-{j}");
+                for rules in [GateRules::Cheirality, GateRules::DepthAndRelief] {
+                    let method = robust_fundamental(0, rules);
+                    let est = estimate_fundamental(&xi, &xj, 1.0, &method).unwrap();
+                    let d = est.info.degeneracy.as_ref().unwrap();
+                    let kept = est.info.fit.inliers.as_ref().unwrap();
+                    let kept = kept.iter().filter(|b| **b).count();
+                    let gated = d.parallax_gated as f64 / xi.len() as f64;
+                    let left_out = (xi.len() - kept) as f64 / xi.len() as f64;
+                    let sigma = est.info.fit.consensus_sigma_px.unwrap();
+                    println!(
+                        "{name} {i}-{j} {}: {gated:.3} gated, {left_out:.3} left out, σ {sigma:.3} px",
+                        rules.name()
+                    );
+                    if rules == GateRules::Cheirality {
+                        assert_eq!(d.parallax_gated, 0, "{name} {i}-{j}: {}", d.note);
+                    }
+                    assert!(gated <= MOST_GATED, "{name} {i}-{j}: {}", d.note);
+                    assert!(left_out <= MOST_LEFT_OUT, "{name} {i}-{j}: {left_out}");
+                }
                 pairs += 1;
             }
         }
-        println!("{name}: robust F kept every match of {pairs} pairs");
+        println!("{name}: {pairs} pairs");
         assert!(pairs >= 3, "{name}: {pairs} pairs");
     }
 }
 
-/// Near-planar scenes (1 % relief): the optimal essential matrix starts from the better of the
-/// 8-point and 5-point solutions, so it does not inherit the 8-point's ill-conditioning there.
+/// Near-planar scenes (1 % relief, 100 pairs), 50 seeds: the optimal essential matrix starts
+/// from the better of the 8-point and 5-point solutions, so it does not inherit the 8-point's
+/// ill-conditioning there. Each trial's GFR stays below χ²₅'s 0.999 quantile (two of 50 may
+/// exceed it) and the median GFR/5 is near χ²₅'s 0.87.
 #[test]
 fn optimal_essential_handles_near_planar_scenes() {
-    let trials = 40;
-    let mut sum = 0.0;
-    for seed in 0..trials {
+    let mut gfr = vec![];
+    for seed in 0..50 {
         let t = trial(2, Geometry::Weak, Motion::Forward, 100, 1.0, 600 + seed).unwrap();
         let k = t.cameras[0].k;
         let est = mvg::estimate::estimate_essential(
@@ -375,9 +311,9 @@ fn optimal_essential_handles_near_planar_scenes() {
         .unwrap();
         let ki = k.try_inverse().unwrap();
         let f = ki.transpose() * est.model * ki;
-        sum += gfr_fundamental(&f, &t.clean[0], &t.clean[1], 1.0) / 5.0;
+        gfr.push(gfr_fundamental(&f, &t.clean[0], &t.clean[1], 1.0));
     }
-    let mean = sum / trials as f64;
-    println!("optimal E, near-planar, n = 100: GFR/5 = {mean:.3}");
-    assert!(mean < 2.5, "GFR/5 = {mean}");
+    assert_per_trial(&gfr, chi2_quantile(5, 0.999), 2, "GFR");
+    let per_dof: Vec<f64> = gfr.iter().map(|g| g / 5.0).collect();
+    assert_median_in(&per_dof, 0.5, 1.3, "GFR/5");
 }

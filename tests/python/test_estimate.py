@@ -308,31 +308,33 @@ def sampson_cost(F, xi, xj):
 def test_fundamental_robust_relief_gate_on_lateral_motion():
     # Sideways motion: epipoles far outside the image, every depth ratio near 1. About 1 % of
     # the outliers land within the threshold of their epipolar line, anywhere along it; the
-    # relief test of the gate removes those far outside the scene's relief, so fewer outliers
-    # are accepted and the cost of the true inliers comes much closer to that of the optimal
-    # fit to them alone than with the gate switched off.
+    # relief test of the default rules removes those far outside the scene's relief, so fewer
+    # outliers are accepted and the cost of the true inliers comes much closer to that of the
+    # optimal fit to them alone than with the gate switched off. The orientation test alone
+    # never rejects for relief.
     relief, accepted_on, accepted_off, excess_on, excess_off = 0, 0, 0, 0.0, 0.0
     for seed in range(3):
         _, xi, xj, truth = forward_scene(50 + seed, 1000, 0.5, centre=(0.6, 0.02, 0.03))
         F_opt, _ = mvg.estimate_fundamental(xi[truth], xj[truth], method="optimal")
         floor = sampson_cost(F_opt, xi[truth], xj[truth])
-        for gate in (True, False):
+        for gate in ("depth_and_relief", "cheirality", "off"):
             F, info = mvg.estimate_fundamental(xi, xj, method="robust", seed=seed, parallax_gate=gate)
             mask, d = info["inliers"], info["degeneracy"]
             assert isinstance(d["relief_gated"], int) and d["relief_gated"] <= d["parallax_gated"]
             _, recall = precision_recall(mask, truth)
             assert recall >= 0.97, (seed, gate, recall)
             excess = sampson_cost(F, xi[truth], xj[truth]) - floor
-            if gate:
+            if gate == "depth_and_relief":
                 relief += d["relief_gated"]
                 accepted_on += np.sum(mask & ~truth)
                 excess_on += excess
+            elif gate == "cheirality":
+                assert d["relief_gated"] == 0, (seed, d["relief_gated"])
             else:
                 assert d["parallax_gated"] == 0
                 accepted_off += np.sum(mask & ~truth)
                 excess_off += excess
     assert relief >= 3 and accepted_on < accepted_off, (relief, accepted_on, accepted_off)
-    # Measured: 0.36 px² with the gate against 31 px² without, over the three scenes.
     assert excess_on < 0.1 * excess_off, (excess_on, excess_off)
 
 
@@ -341,6 +343,10 @@ def test_robust_options_are_validated():
     x0, x1 = s["x"][0], s["x"][1]
     with pytest.raises(ValueError, match="scores"):
         mvg.estimate_fundamental(x0, x1, method="robust", scores=np.ones(39))
+    with pytest.raises(ValueError, match="parallax_gate.*cheirality"):
+        mvg.estimate_fundamental(x0, x1, method="robust", parallax_gate="relief")
+    with pytest.raises(ValueError, match="parallax_gate"):
+        mvg.estimate_fundamental(x0, x1, method="robust", parallax_gate=3)
     with pytest.raises(ValueError, match="confidence"):
         mvg.estimate_fundamental(x0, x1, method="robust", confidence=1.5)
     with pytest.raises(ValueError, match="sigma"):
@@ -704,29 +710,42 @@ def test_quadrifocal_linear_recovers_the_true_tensor():
 
 
 def test_batch_releases_the_gil():
-    """While a batch runs in another thread, this thread keeps running Python: the longest
-    pause between its loop iterations is a small part of the batch's duration."""
+    """Another Python thread runs while a batch is computed. With a switch interval of 100 s
+    the interpreter never takes the GIL from this thread between `inside.set()`, the call and
+    `inside.clear()`, so the counter thread can see `inside` set only if the call itself
+    released the GIL; if it held it, `seen` would stay 0 however often the loop runs."""
+    import sys
     import threading
     import time
 
     s = scene(60, 2, 16, noise=0.5)
     rng = np.random.default_rng(0)
-    B = 40000
+    B = 2000
     xis = s["x"][0] + rng.normal(0, 0.5, (B, 16, 2))
     xjs = s["x"][1] + rng.normal(0, 0.5, (B, 16, 2))
-    done = {}
+    inside, stop = threading.Event(), threading.Event()
+    seen = [0]
 
-    def work():
-        t = time.perf_counter()
-        done["F"] = mvg.estimate_fundamental_batch(xis, xjs)[0]
-        done["seconds"] = time.perf_counter() - t
+    def counter():
+        while not stop.is_set():
+            if inside.is_set():
+                seen[0] += 1
+            time.sleep(1e-4)  # gives the GIL back at once, so the caller never waits on it
 
-    worker = threading.Thread(target=work)
-    last, longest = time.perf_counter(), 0.0
-    worker.start()
-    while worker.is_alive():
-        now = time.perf_counter()
-        longest, last = max(longest, now - last), now
-    worker.join()
-    assert done["F"].shape == (B, 3, 3)
-    assert longest < 0.5 * done["seconds"], (longest, done["seconds"])
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(100.0)
+    t = threading.Thread(target=counter)
+    t.start()
+    try:
+        for _ in range(200):
+            inside.set()
+            out = mvg.estimate_fundamental_batch(xis, xjs)
+            inside.clear()
+            if seen[0] > 0:
+                break
+    finally:
+        stop.set()
+        t.join()
+        sys.setswitchinterval(old)
+    assert out[0].shape == (B, 3, 3)
+    assert seen[0] > 0, "no other Python thread ran during the batch: the GIL was held"

@@ -5,6 +5,9 @@
 //! skips (returns `None`, with a message) when it is absent, except under CI (`CI=true`), where
 //! a missing data set is a failure.
 
+pub mod real_pairs;
+pub mod tables;
+
 use std::path::{Path, PathBuf};
 
 /// The environment variable naming the folder of the public data sets.

@@ -6,7 +6,7 @@
 //! 0-based ids of the tracks used, in the order of the correspondences, `info` is the
 //! estimate's serialized info (`FundamentalInfo`, …; its `inliers` aligned with `tracks`), and
 //! the tensor is nested
-//! lists in pixels, unit Frobenius norm, oriented as in CONVENTIONS.md (`x_jᵀ F x_i = 0`,
+//! lists in pixels, unit Frobenius norm, oriented as in docs/conventions.md (`x_jᵀ F x_i = 0`,
 //! `x_j ≃ H x_i`, `x̂_jᵀ E x̂_i = 0`, trifocal based in the first view). With `--output` the
 //! same text is also written to a file, atomically.
 
@@ -14,7 +14,7 @@ use crate::output::write_all;
 use crate::Failure;
 use clap::builder::PossibleValuesParser;
 use mvg::estimate::fundamental::OptimalMethod;
-use mvg::estimate::robust::RobustOptions;
+use mvg::estimate::robust::{GateRules, RobustOptions};
 use mvg::estimate::{
     self as est, EssentialMethod, FundamentalMethod, HomographyMethod, RefineOptions,
     TrifocalMethod,
@@ -66,9 +66,14 @@ pub struct FundamentalArgs {
     /// one differential update of the previous one from the tracks seen in I and v.
     #[arg(long)]
     track: Option<String>,
-    /// Robust method: keep matches whose projective depth ratio puts the world point behind a
-    /// camera or at a camera centre (by default they are dropped before the final refit).
-    #[arg(long)]
+    /// Robust method: the parallax gate's rules. cheirality drops the matches whose oriented
+    /// epipolar constraint puts the world point behind a camera; depth_and_relief (the
+    /// default) also those whose depth ratio or position along the epipolar line lies far
+    /// outside the scene's; off keeps them.
+    #[arg(long, default_value = "depth_and_relief", value_parser = PossibleValuesParser::new(GateRules::NAMES))]
+    parallax_gate: String,
+    /// Robust method: the same as --parallax-gate off.
+    #[arg(long, conflicts_with = "parallax_gate")]
     no_parallax_gate: bool,
 }
 
@@ -329,7 +334,11 @@ pub fn fundamental(a: FundamentalArgs) -> Result<(), Failure> {
         FundamentalMethod::Optimal(o) => o.method = shared.optimal,
         FundamentalMethod::Robust(r) => {
             r.search.search = shared.search.clone();
-            r.search.parallax_gate = !a.no_parallax_gate;
+            r.search.parallax_gate = if a.no_parallax_gate {
+                GateRules::Off
+            } else {
+                a.parallax_gate.parse()?
+            };
             r.refine = Some(shared.refine());
         }
         _ => {}

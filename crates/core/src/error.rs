@@ -5,6 +5,7 @@
 //! iterative method did not converge. Front ends map them to exit codes 2 / 3 / 3 (CLI) and
 //! to `ValueError` / `mvg.DegenerateError` (Python).
 
+use crate::optimize::Summary;
 use std::fmt;
 
 /// Where in the input a problem was found: a file and, when known, a 1-based line.
@@ -63,11 +64,17 @@ pub enum MvgError {
         fix: String,
     },
     /// An iterative method stopped before meeting its convergence test.
-    #[error("not converged after {iterations} iterations: {reason}")]
+    #[error(
+        "not converged after {} iterations ({}, cost {:e} from {:e}): {reason}",
+        .summary.iterations,
+        .summary.termination.as_str(),
+        .summary.final_cost,
+        .summary.initial_cost
+    )]
     NotConverged {
-        /// Iterations spent.
-        iterations: usize,
-        /// Why it stopped.
+        /// The search report: iterations, costs, termination and per-iteration records.
+        summary: Box<Summary>,
+        /// What the method was computing, and what might help.
         reason: String,
     },
     /// An operating-system error while reading or writing a file.
@@ -105,6 +112,14 @@ impl MvgError {
         }
     }
 
+    /// An [`MvgError::NotConverged`] carrying the search's `summary`.
+    pub fn not_converged(summary: Summary, reason: impl Into<String>) -> Self {
+        MvgError::NotConverged {
+            summary: Box::new(summary),
+            reason: reason.into(),
+        }
+    }
+
     /// True for the errors that mean "the data are degenerate or the method failed"
     /// (exit status 3 / `mvg.DegenerateError`), false for unusable input (exit 2 / `ValueError`).
     pub fn is_degenerate(&self) -> bool {
@@ -117,3 +132,38 @@ impl MvgError {
 
 /// Result alias used throughout the crate.
 pub type Result<T> = std::result::Result<T, MvgError>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::optimize::{Summary, Termination};
+
+    #[test]
+    fn not_converged_carries_the_summary_and_says_why() {
+        let summary = Summary {
+            iterations: 30,
+            accepted_steps: 12,
+            rejected_steps: 18,
+            initial_cost: 40.0,
+            final_cost: 12.5,
+            termination: Termination::MaxIterations,
+            groups: 20,
+            model_dof: 3,
+            history: Vec::new(),
+        };
+        let err = MvgError::not_converged(summary.clone(), "refining a point");
+        assert!(err.is_degenerate());
+        assert_eq!(
+            err.to_string(),
+            "not converged after 30 iterations (max_iterations, cost 1.25e1 from 4e1): \
+             refining a point"
+        );
+        let MvgError::NotConverged {
+            summary: carried, ..
+        } = err
+        else {
+            unreachable!("built as NotConverged")
+        };
+        assert_eq!(*carried, summary);
+    }
+}

@@ -109,6 +109,8 @@ pub mod resect;
 pub mod standardize;
 pub mod synth;
 pub mod tensor;
+#[cfg(any(test, feature = "test-support"))]
+pub mod testing;
 pub mod tracks;
 pub mod triangulate;
 

@@ -7,12 +7,12 @@
 //! function and method is refused with a `ValueError` naming it. The estimation runs with the
 //! GIL released, and the `info` dict is made from the serialized info type
 //! ([`crate::convert::json_to_py`]).
-//! Orientation (CONVENTIONS.md): `x_jᵀ F x_i = 0`, `x_j ≃ H x_i`, `x̂_jᵀ E x̂_i = 0`,
+//! Orientation (docs/conventions.md): `x_jᵀ F x_i = 0`, `x_j ≃ H x_i`, `x̂_jᵀ E x̂_i = 0`,
 //! trifocal tensors based in view i; every model is scaled to unit Frobenius norm.
 
 use crate::convert::{array, json_to_py, mat3, read, rows, Arr, ArrayIn, OrPy};
 use mvg_core::estimate::fundamental::{OptimalMethod, OptimalOptions};
-use mvg_core::estimate::robust::{RobustFundamentalOptions, RobustOptions};
+use mvg_core::estimate::robust::{GateRules, RobustFundamentalOptions, RobustOptions};
 use mvg_core::estimate::trifocal::TrifocalOptions;
 use mvg_core::estimate::{
     self as est, EssentialMethod, FitInfo, FundamentalMethod, HomographyMethod,
@@ -193,6 +193,28 @@ fn refine_options(o: &mut Options<'_>) -> PyResult<Option<RefineOptions>> {
     }))
 }
 
+/// `parallax_gate`: the gate's rules by name (`"off"`, `"cheirality"`, `"depth_and_relief"`,
+/// the default), or `True` (the default rules) / `False` (off).
+fn gate_rules(o: &mut Options<'_>) -> PyResult<GateRules> {
+    let Some(value) = o.take::<Bound<'_, PyAny>>("parallax_gate")? else {
+        return Ok(GateRules::default());
+    };
+    if let Ok(on) = value.extract::<bool>() {
+        return Ok(if on {
+            GateRules::default()
+        } else {
+            GateRules::Off
+        });
+    }
+    let name: String = value.extract().map_err(|_| {
+        PyValueError::new_err(format!(
+            "parallax_gate: expected one of {} or a bool, got {value}",
+            GateRules::NAMES.join(", ")
+        ))
+    })?;
+    name.parse().map_err(option_error)
+}
+
 /// The fundamental-matrix method `name` with the options it takes.
 fn fundamental_method(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<FundamentalMethod> {
     Ok(match name.parse().map_err(option_error)? {
@@ -200,7 +222,7 @@ fn fundamental_method(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<Fun
         FundamentalMethod::Robust(_) => {
             let search = RobustFundamentalOptions {
                 search: search_options(o, n)?,
-                parallax_gate: o.take_or("parallax_gate", true)?,
+                parallax_gate: gate_rules(o)?,
             };
             let refine = refine_options(o)?;
             FundamentalMethod::Robust(RobustEstimation { search, refine })
@@ -245,12 +267,14 @@ fn trifocal_method(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<Trifoc
     Ok(match name.parse().map_err(option_error)? {
         TrifocalMethod::Optimal(_) => TrifocalMethod::Optimal(TrifocalOptions {
             solver: solver(o, true)?,
+            ..TrifocalOptions::default()
         }),
         TrifocalMethod::Robust(_) => {
             let search = search_options(o, n)?;
             let refine = if o.take_or("refine", true)? {
                 Some(TrifocalOptions {
                     solver: solver(o, false)?,
+                    ..TrifocalOptions::default()
                 })
             } else {
                 None
@@ -321,10 +345,13 @@ fn result<'py>(
 /// or 3), `"8point"` (normalized, rank 2), `"optimal"` (gold standard or Sampson per
 /// `optimal`, with the 9×9 covariance of `F.ravel()`, rank 7), `"robust"` (LO-MSAC with
 /// DEGENSAC and GRIC, then the total-distribution M-estimator; `info["inliers"]`).
-/// `parallax_gate` (robust only) drops matches whose projective depth ratio puts the world
-/// point behind a camera or at a camera centre, or whose position along the epipolar line lies
-/// far outside the scene's relief, counted in `info["degeneracy"]["parallax_gated"]` (the last
-/// kind also in `["relief_gated"]`). Options the method does not use raise `ValueError`.
+/// `parallax_gate` (robust only) names the rules of the parallax gate: `"cheirality"` drops
+/// matches whose oriented epipolar constraint puts the world point behind a camera;
+/// `"depth_and_relief"` (the default, also `True`) also those whose projective depth
+/// ratio or position along the epipolar line lies far outside the scene's (a match at one
+/// epipole but far from the other, or far off the scene's relief); `"off"` (also `False`)
+/// keeps them. They are counted in `info["degeneracy"]["parallax_gated"]` (the relief ones
+/// also in `["relief_gated"]`). Options the method does not use raise `ValueError`.
 /// `F` has unit Frobenius norm and its largest-magnitude entry positive.
 #[pyfunction]
 #[pyo3(signature = (xi, xj, method="8point", **options))]

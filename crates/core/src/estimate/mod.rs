@@ -3,7 +3,7 @@
 //! matrix, and the trifocal and quadrifocal tensors.
 //!
 //! The structure follows the library architecture of Triggs, *Optimal estimation of matching
-//! constraints* (seed l.1205–1232): four separable parts, so that a new model or error model is
+//! constraints* (Triggs, SMILE'98, §4): four separable parts, so that a new model or error model is
 //! one new type rather than a new optimizer.
 //! 1. the **model and its parametrization** — internal constraints (`det F = 0`), gauge
 //!    freedoms (scale, choice of plane) and the retraction after a step;
@@ -17,21 +17,20 @@
 //! [`crate::optimize`] holds parts 2–4 (shared with every other optimizer of the library);
 //! each model module here holds its parametrization and estimators.
 //! All estimators standardize the image coordinates first (Hartley), work in double precision,
-//! and return models in the input's pixel frame, in the orientation of CONVENTIONS.md:
+//! and return models in the input's pixel frame, in the orientation of docs/conventions.md:
 //! `x_jᵀ F x_i = 0`, `x_j ≃ H x_i`, `x_jᵀ E x_i = 0`, trifocal based in view `i`.
 
 mod api;
 pub mod essential;
 pub mod fundamental;
 pub mod homography;
-mod pairs;
+pub(crate) mod pairs;
 pub mod quadrifocal;
 pub mod residuals;
 pub mod robust;
 mod serialize;
 pub mod trifocal;
 
-pub(crate) use api::validate_solver;
 pub use api::{
     estimate_essential, estimate_fundamental, estimate_homography, estimate_quadrifocal,
     estimate_trifocal, EssentialInfo, EssentialMethod, Estimate, FitInfo, FundamentalInfo,

@@ -97,6 +97,20 @@ pub(crate) fn check_triples(xi: &[Vec2], xj: &[Vec2], xk: &[Vec2]) -> Result<()>
     ))
 }
 
+/// Checks standardizing frames given by the caller: each finite and invertible.
+pub(crate) fn check_frames(frames: &[ImageTransform]) -> Result<()> {
+    if frames
+        .iter()
+        .any(|f| !f.t.iter().all(|v| v.is_finite()) || f.t.determinant() == 0.0)
+    {
+        return Err(MvgError::argument(
+            "frames",
+            "every frame must be finite and invertible",
+        ));
+    }
+    Ok(())
+}
+
 /// Checks two correspondence lists: equal length, at least `min` pairs, finite.
 pub(crate) fn check_pairs(xi: &[Vec2], xj: &[Vec2], min: usize) -> Result<()> {
     if xi.len() != xj.len() {
@@ -118,14 +132,22 @@ pub(crate) fn check_pairs(xi: &[Vec2], xj: &[Vec2], min: usize) -> Result<()> {
             ),
         ));
     }
-    for (name, pts) in [("xi", xi), ("xj", xj)] {
+    check_finite(&[("xi", xi), ("xj", xj)])
+}
+
+/// Checks that every coordinate of every named point list is finite.
+pub(crate) fn check_finite(views: &[(&str, &[Vec2])]) -> Result<()> {
+    for &(name, pts) in views {
         if let Some(k) = pts
             .iter()
             .position(|p| !(p.x.is_finite() && p.y.is_finite()))
         {
             return Err(MvgError::argument(
                 name,
-                format!("point {k} is not finite ({}, {})", pts[k].x, pts[k].y),
+                format!(
+                    "point {k} has a non-finite coordinate ({}, {})",
+                    pts[k].x, pts[k].y
+                ),
             ));
         }
     }

@@ -1,5 +1,5 @@
 //! Affine factorization (Tomasi–Kanade), the baseline the projective methods are compared
-//! with (Triggs, CVPR'96, seed l.2084–2086 and Fig. 3).
+//! with (Triggs, CVPR'96, §5 and Fig. 3).
 //!
 //! An affine camera maps `X` to `x_ip = M_i X_p + t_i` (`M_i` 2×3). Taking the centroid
 //! `t̄_i = (1/n) Σ_p x_ip` of each image as its translation (the image of the centroid of the

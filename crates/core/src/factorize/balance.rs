@@ -7,10 +7,10 @@
 //! scales) would let a few images or points dominate. Balancing rescales them to a common
 //! order of magnitude. Two schemes, both iterated to a stated tolerance:
 //!
-//! - [`balance_measurement`] (Sturm–Triggs, ECCV'96 §3.2, seed l.1767–1773): on `W` itself,
+//! - [`balance_measurement`] (Sturm & Triggs, ECCV'96, §3.2): on `W` itself,
 //!   each column (or each group of columns, e.g. the two via-points of a line) to unit norm,
 //!   then each row triplet to unit norm, repeated.
-//! - [`balance_depths`] (Triggs, CVPR'96 §2.2, seed l.2031–2035): on the `m × n` matrix of
+//! - [`balance_depths`] (Triggs, CVPR'96, §2.2, "Balancing"): on the `m × n` matrix of
 //!   depths `λ_ip` (enough when the image points are standardized, so `‖x_ip‖ ≈ 1`): each row
 //!   (image) to length `√n`, then each column (point) to length `√m`, repeated.
 //!

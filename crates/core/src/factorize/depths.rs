@@ -1,15 +1,15 @@
 //! Projective depths from fundamental matrices and epipoles chained through the views.
 //!
 //! For cameras `P_i`, `P_j` and `y_i = λ_i x_i = P_i X`, the fundamental matrix of
-//! CONVENTIONS.md (`x_jᵀ F_ji x_i = 0`) and the epipole `e_i^j = P_j C_i` satisfy exactly
+//! docs/conventions.md (`x_jᵀ F_ji x_i = 0`) and the epipole `e_i^j = P_j C_i` satisfy exactly
 //!
 //! ```text
 //!   F_ji y_i = e_i^j × y_j            (ratio +1, scales included)
 //! ```
 //!
 //! so, in least squares over the three components,
-//! `λ_j = ((e_i^j × x_j) · (F_ji x_i)) / ‖e_i^j × x_j‖² · λ_i` (Sturm–Triggs eq. (3), seed
-//! l.1706, in this project's index order). With estimated tensors the scales of `F_ji` and
+//! `λ_j = ((e_i^j × x_j) · (F_ji x_i)) / ‖e_i^j × x_j‖² · λ_i` (Sturm & Triggs, ECCV'96, §2.2, eq. (3),
+//! in this project's index order). With estimated tensors the scales of `F_ji` and
 //! `e_i^j` are unknown; along a tree of links (each view reached once) that only rescales the
 //! image's rows of `W` and is harmless. The depths of a point are then found by chaining the
 //! ratios from a root view with `λ_root = 1`.
@@ -19,6 +19,7 @@
 //! in [`DepthChain::ill_conditioned`] and given the ratio of the norms with the sign of the
 //! dot product (the least-squares ratio is unreliable, the magnitude still informative).
 
+use super::observations::track_shape;
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat3, Mat34, Vec3};
 use crate::tensor::{epipole, fundamental_from_cameras};
@@ -55,7 +56,7 @@ impl DepthLink {
     }
 
     /// The exact link of two known cameras: `F_{child,parent}` and `e_parent^child = P_child
-    /// C_parent` with the scales of CONVENTIONS.md, for which the chained depths are the true
+    /// C_parent` with the scales of docs/conventions.md, for which the chained depths are the true
     /// `λ` (`λ x = P X`) up to one factor per point.
     pub fn from_cameras(parent: usize, child: usize, cameras: &[Mat34]) -> Self {
         DepthLink {
@@ -93,8 +94,8 @@ impl DepthLink {
     }
 
     /// The same view pair the other way round: `parent ↔ child`, `F_{parent,child} =
-    /// F_{child,parent}ᵀ` (exactly, scale included, for tensors from cameras: CONVENTIONS.md's
-    /// minors are unchanged when the two row pairs are swapped), and the epipole
+    /// F_{child,parent}ᵀ` (exactly, scale included, for tensors from cameras: the minors of
+    /// docs/conventions.md are unchanged when the two row pairs are swapped), and the epipole
     /// `e_child^parent` taken as the unit right null vector of `f` (`F e = 0`, sign free).
     ///
     /// The new epipole has unit norm rather than the scale of `P_parent C_child`, so a reversed
@@ -244,9 +245,9 @@ pub fn chain_depths(x: &[Vec<Vec3>], root: usize, links: &[DepthLink]) -> Result
         x,
         root,
         &edges,
-        |k, points, out| {
+        |k, out| {
             let l = &links[k];
-            l.ratios(&x[l.parent][points.clone()], &x[l.child][points], out)
+            l.ratios(&x[l.parent], &x[l.child], out)
         },
         "fundamental matrices",
     )
@@ -281,8 +282,8 @@ pub(crate) fn check_tree(
 }
 
 /// The tree walk behind every depth chain: `λ_child,p = r_k(p) · λ_parent,p` along the
-/// `edges[k] = (parent, child)`, from `λ_root = 1`. `ratios(k, points, out)` writes the
-/// ratios `r_k(p)` of a range of points into `out` and returns how many of those transfers
+/// `edges[k] = (parent, child)`, from `λ_root = 1`. `ratios(k, out)` writes the
+/// ratios `r_k(p)` of every point into `out` and returns how many of those transfers
 /// were ill-conditioned. `tensors` names what the ratios come from, for the error message.
 ///
 /// Errors as [`chain_depths`].
@@ -290,17 +291,10 @@ pub(crate) fn chain_ratios(
     x: &[Vec<Vec3>],
     root: usize,
     edges: &[(usize, usize)],
-    ratios: impl Fn(usize, std::ops::Range<usize>, &mut [f64]) -> usize,
+    ratios: impl Fn(usize, &mut [f64]) -> usize,
     tensors: &str,
 ) -> Result<DepthChain> {
-    let m = x.len();
-    let n = x.first().map_or(0, |v| v.len());
-    if m < 2 || n == 0 || x.iter().any(|v| v.len() != n) {
-        return Err(MvgError::argument(
-            "x",
-            "expected at least 2 views with the same number (≥ 1) of points",
-        ));
-    }
+    let (m, n) = track_shape(x, 2, 1, "a depth chain")?;
     if root >= m {
         return Err(MvgError::argument(
             "root",
@@ -308,20 +302,17 @@ pub(crate) fn chain_ratios(
         ));
     }
     check_tree(edges.iter().copied(), root, m)?;
-    // The ratios of every link, then each point's depths down its own column.
-    let mut r = vec![0.0; edges.len() * n];
-    let ill: usize = r
-        .chunks_exact_mut(n.max(1))
-        .enumerate()
-        .map(|(k, out)| ratios(k, 0..n, out))
-        .sum();
-    let mut depths = DMatrix::<f64>::zeros(m, n);
-    for (p, mut col) in depths.column_iter_mut().enumerate() {
-        col[root] = 1.0;
-        for (k, &(i, j)) in edges.iter().enumerate() {
-            col[j] = r[k * n + p] * col[i];
-        }
+    // Each view's depths as one row, the child's ratios scaled by its parent's depths.
+    let mut rows = vec![Vec::new(); m];
+    rows[root] = vec![1.0; n];
+    let mut ill = 0;
+    for (k, &(i, j)) in edges.iter().enumerate() {
+        let mut row = vec![0.0; n];
+        ill += ratios(k, &mut row);
+        row.iter_mut().zip(&rows[i]).for_each(|(r, d)| *r *= d);
+        rows[j] = row;
     }
+    let depths = DMatrix::from_fn(m, n, |i, p| rows[i][p]);
     if let Some(k) = depths.iter().position(|v| !v.is_finite()) {
         return Err(MvgError::degenerate(
             format!(

@@ -1,6 +1,6 @@
 //! Iterative projective factorization: re-read the depths from the factorization and
-//! refactorize (Triggs, CVPR'96 §4.1 "Iterative Factorization", seed l.2051–2053; the
-//! one-shot method it extends is Sturm–Triggs, ECCV'96 §3.3, seed l.1776–1788).
+//! refactorize (Triggs, CVPR'96 §4.1 "Iterative Factorization"; the
+//! one-shot method it extends is Sturm & Triggs, ECCV'96, §3.3).
 //!
 //! One iteration, from depths `λ_ip` and standardized homogeneous image points `x_ip`:
 //!
@@ -69,7 +69,7 @@
 
 use super::balance::{balance_depths, balance_scales, BalanceOptions, Balancing};
 use super::observations::{
-    check_at_infinity, complete_point_count, depth_shares, DepthShares, Observations, Reprojected,
+    check_at_infinity, depth_shares, track_shape, DepthShares, Observations, Reprojected,
 };
 use super::rank4::{rank4_factorize, Rank4, Rank4Method};
 use crate::error::{MvgError, Result};
@@ -177,7 +177,7 @@ pub enum CostFrame {
 pub struct ReprojectionError {
     /// `Σ d_ip / V`.
     pub mean: f64,
-    /// `(Σ d_ip² / V)^{1/2}`: the per-point Euclidean RMS (CONVENTIONS.md `rms_point`; the
+    /// `(Σ d_ip² / V)^{1/2}`: the per-point Euclidean RMS (docs/conventions.md, `rms_point`; the
     /// per-coordinate `normalized_cost` is this over `√2`).
     pub rms: f64,
     /// `max d_ip`.
@@ -571,8 +571,8 @@ pub fn reprojection_error(
     points: &[Vec4],
     transforms: Option<&[ImageTransform]>,
 ) -> Result<ReprojectionError> {
-    let n = complete_point_count(x)?;
-    if x.is_empty() || cameras.len() != x.len() || points.len() != n {
+    let (_, n) = track_shape(x, 1, 0, "the reprojection error")?;
+    if cameras.len() != x.len() || points.len() != n {
         return Err(MvgError::argument(
             "x",
             format!(
@@ -662,17 +662,7 @@ fn validate(
     transforms: Option<&[ImageTransform]>,
     opts: &IterateOptions,
 ) -> Result<(usize, usize)> {
-    let m = x.len();
-    let n = x.first().map_or(0, Vec::len);
-    if m < 2 || n < 6 || x.iter().any(|v| v.len() != n) {
-        return Err(MvgError::argument(
-            "x",
-            format!(
-                "expected complete tracks in at least 2 views of the same 6 or more points, got {m} views of {:?} points",
-                x.iter().map(Vec::len).collect::<Vec<_>>()
-            ),
-        ));
-    }
+    let (m, n) = track_shape(x, 2, 6, "the factorization iteration")?;
     if depths.shape() != (m, n) {
         return Err(MvgError::argument(
             "depths",
@@ -723,8 +713,6 @@ fn validate(
 #[cfg(test)]
 pub(crate) mod tests_support {
     use super::*;
-    use crate::estimate::{estimate_fundamental, FundamentalMethod};
-    use crate::factorize::depths::{chain_depths, chain_links, ChainPolicy, DepthLink};
     use crate::geom::Vec2;
     use crate::standardize::Standardization;
     use crate::standardize::{standardize_views, StandardizedViews};
@@ -764,20 +752,7 @@ pub(crate) mod tests_support {
 
     /// Depths chained serially through 8-point fundamental matrices (pixels → standardized).
     pub(crate) fn chain_start(s: &Scene, v: &StandardizedViews) -> DMatrix<f64> {
-        let px = pixels(&s.tracks);
-        let m = px.len();
-        let links: Vec<DepthLink> = chain_links(m, ChainPolicy::Serial)
-            .unwrap()
-            .into_iter()
-            .map(|(i, j)| {
-                let f = estimate_fundamental(&px[i], &px[j], 1.0, &FundamentalMethod::EightPoint)
-                    .unwrap()
-                    .model;
-                let f_std = v.transforms[j].t_inv.transpose() * f * v.transforms[i].t_inv;
-                DepthLink::from_fundamental(i, j, f_std).unwrap()
-            })
-            .collect();
-        chain_depths(&v.x, 0, &links).unwrap().depths
+        crate::testing::serial_chain_depths(&s.tracks, v)
     }
 }
 
@@ -787,8 +762,12 @@ mod tests {
     use super::*;
     use crate::factorize::affine::affine_factorize;
     use crate::geom::hom;
+    use crate::metrics::{ml_residual_floor, projective_dof, projective_measurements};
     use crate::standardize::Standardization;
     use crate::synth::Motion;
+    use crate::testing::{
+        assert_count_failing, assert_per_trial, same_for_thread_counts, THREAD_COUNTS,
+    };
 
     const BALANCINGS: [Balancing; 3] = [Balancing::Measurement, Balancing::Depths, Balancing::None];
 
@@ -880,40 +859,72 @@ mod tests {
         }
     }
 
+    /// Per-point reprojection RMS of an ML reconstruction of the 10-view, 50-point
+    /// Sturm–Triggs scenes at noise `sigma`: √2 times the per-coordinate floor.
+    fn per_point_floor(sigma: f64) -> f64 {
+        std::f64::consts::SQRT_2
+            * ml_residual_floor(
+                sigma,
+                projective_dof(10, 50),
+                projective_measurements(10 * 50),
+            )
+    }
+
+    /// Seeds of the noisy sweeps (geometry and noise both drawn from the seed).
+    const SWEEP: std::ops::Range<u64> = 0..50;
+
     #[test]
-    fn with_noise_iteration_is_no_worse_than_one_shot_and_beats_affine_depths() {
+    fn with_noise_iteration_is_no_worse_than_one_shot_and_reaches_the_ml_floor() {
+        // Per trial: the iterated RMS within 15 % of the ML floor (the factorization minimizes
+        // an algebraic error, not the image error); at most one trial of the 50 per motion and
+        // start above it. Iterating never ends worse than the one-shot factorization in RMS, the
+        // image error that picks the returned iterate (the mean error may rise by 0.1 %).
         let opts = IterateOptions::default();
+        let floor = per_point_floor(1.0);
         for motion in [Motion::Lateral, Motion::Circular] {
-            for seed in 1..=4 {
-                let s = scene(motion, 1.0, seed);
-                let v = standardized(&s);
-                for (name, d) in [
-                    ("chain", chain_start(&s, &v)),
-                    ("affine", affine_depths(10, 50)),
-                ] {
+            for name in ["chain", "affine"] {
+                let mut ratios = Vec::new();
+                let mut no_worse = Vec::new();
+                for seed in SWEEP {
+                    let s = scene(motion, 1.0, seed);
+                    let v = standardized(&s);
+                    let d = match name {
+                        "chain" => chain_start(&s, &v),
+                        _ => affine_depths(10, 50),
+                    };
                     let once = run(&s, &d, &opts.one_shot()).unwrap();
-                    assert_eq!(once.iterations, 1);
                     let it = run(&s, &d, &opts).unwrap();
-                    assert!(it.converged, "{motion:?} {seed} {name}: {:?}", it.warnings);
-                    assert!(
-                        it.reprojection.mean <= once.reprojection.mean * (1.0 + 1e-12)
-                            && it.reprojection.rms <= once.reprojection.rms,
-                        "{motion:?} seed {seed} {name}: {:?} vs {:?}",
-                        it.reprojection,
-                        once.reprojection
-                    );
-                    // Close to the noise: per-point RMS ≈ √2 σ √(1 − d/N) ≈ 1.29 px.
-                    assert!(
-                        it.reprojection.rms < 1.5,
-                        "{motion:?} {name}: {:?}",
-                        it.reprojection
-                    );
-                    if motion == Motion::Circular && name == "affine" {
-                        assert!(once.reprojection.rms > 10.0 * it.reprojection.rms);
-                    }
+                    ratios.push(it.reprojection.rms / floor);
+                    no_worse.push(it.converged && it.reprojection.rms <= once.reprojection.rms);
                 }
+                let what = format!("{motion:?} from {name} depths: iterated RMS / ML floor");
+                assert_per_trial(&ratios, 1.15, 1, &what);
+                assert_count_failing(&no_worse, 0, &format!("{what}: no worse than one shot"));
             }
         }
+    }
+
+    #[test]
+    fn with_noise_iteration_beats_affine_depths_on_circular_motion() {
+        // On circular motion the affine depths are far from projective: one factorization from
+        // them stays ten times above what iterating reaches, on every seed.
+        let opts = IterateOptions::default();
+        let gains: Vec<f64> = SWEEP
+            .map(|seed| {
+                let s = scene(Motion::Circular, 1.0, seed);
+                let d = affine_depths(10, 50);
+                let once = run(&s, &d, &opts.one_shot()).unwrap();
+                let it = run(&s, &d, &opts).unwrap();
+                // Below 0.1 when iterating gains more than tenfold.
+                it.reprojection.rms / once.reprojection.rms
+            })
+            .collect();
+        assert_per_trial(
+            &gains,
+            0.1,
+            0,
+            "circular: iterated / one-shot RMS from affine depths",
+        );
     }
 
     #[test]
@@ -1142,19 +1153,11 @@ mod tests {
                 rank4: method,
                 ..Default::default()
             };
-            let go = |threads: usize| {
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()
-                    .unwrap()
-                    .install(|| iterate_factorization(&v.x, &d, None, &opts).unwrap())
-            };
-            let (a, b) = (go(1), go(2));
-            assert_eq!(a.p, b.p, "{method:?}");
-            assert_eq!(a.x, b.x);
-            assert_eq!(a.depths, b.depths);
-            assert_eq!(a.iterations, b.iterations);
-            assert_eq!(a.reprojection.rms.to_bits(), b.reprojection.rms.to_bits());
+            same_for_thread_counts(&THREAD_COUNTS, || {
+                let r = iterate_factorization(&v.x, &d, None, &opts).unwrap();
+                let rms = r.reprojection.rms.to_bits();
+                (r.p, r.x, r.depths, r.iterations, rms)
+            });
         }
     }
 

@@ -2,7 +2,7 @@
 //!
 //! # Scales
 //!
-//! With true tensors (CONVENTIONS.md's minors) every link satisfies `F_ji y_i = e_i^j × y_j`
+//! With true tensors (the minors of docs/conventions.md) every link satisfies `F_ji y_i = e_i^j × y_j`
 //! exactly. Estimated ones are `F̂ = α F_ji`, `ê = β e_i^j` with unknown `α, β`, so the
 //! depth equation of a link holds only with its own factor `ρ = α/β`:
 //! `F̂ x_i λ_i = ρ (ê × x_j) λ_j`. Rescaling camera `i` by `c_i` multiplies `F_ji` by
@@ -12,7 +12,7 @@
 //! gauge invariant, and a redundant system with wrong cycle products has no exact solution.
 //!
 //! The papers fix the scales by the Grassmann identity `F_ki (P_i C_j) = e_i^k × e_j^k`
-//! (CONVENTIONS.md). Here they are estimated from reference depths `d_ip` that are consistent
+//! (docs/conventions.md, "Depth relations"). Here they are estimated from reference depths `d_ip` that are consistent
 //! up to one factor per view and one per point — the depths of any spanning tree of the links
 //! ([`super::depths::chain_depths`]): for each link, by least squares over the points,
 //!
@@ -47,10 +47,11 @@
 //! several paths.
 
 use super::depths::{chain_depths, ChainPolicy, DepthChain, DepthLink, EPIPOLE_SINE_LIMIT};
-use super::pairs::{check_views, PairFundamental};
+use super::observations::track_shape;
+use super::pairs::{check_views, PairFundamental, PairViews};
 use super::tree::{
-    assess_pairs, candidate_pairs, pairs_for_policy, plan_checked_links, plan_from_pairs, LinkPlan,
-    TreeOptions,
+    assess_checked_pairs, candidate_pairs, pairs_for_policy, plan_checked_links, plan_from_pairs,
+    LinkPlan, TreeOptions,
 };
 use crate::error::{MvgError, Result};
 use crate::geom::{Vec2, Vec3};
@@ -92,14 +93,7 @@ pub enum JointEquations {
 
 /// Checks standardized points: at least 2 views, the same number (≥ 1) of finite points.
 fn check_points(x: &[Vec<Vec3>]) -> Result<(usize, usize)> {
-    let m = x.len();
-    let n = x.first().map_or(0, |v| v.len());
-    if m < 2 || n == 0 || x.iter().any(|v| v.len() != n) {
-        return Err(MvgError::argument(
-            "x",
-            "expected at least 2 views with the same number (≥ 1) of points",
-        ));
-    }
+    let (m, n) = track_shape(x, 2, 1, "the joint depth solve")?;
     for (i, v) in x.iter().enumerate() {
         if let Some(p) = v.iter().position(|q| !q.iter().all(|c| c.is_finite())) {
             return Err(MvgError::argument(
@@ -417,21 +411,21 @@ pub fn recover_depths(
 ) -> Result<DepthRecovery> {
     check_views(pixels, transforms)?;
     let x = homogeneous_in_frames(pixels, transforms);
-    recover_checked_depths(pixels, &x, transforms, opts, estimator)
+    recover_checked_depths(&PairViews::new(pixels)?, &x, transforms, opts, estimator)
 }
 
 /// [`recover_depths`] for views that passed [`check_views`], with their standardized points
 /// `x = homogeneous_in_frames(pixels, transforms)`.
 pub(crate) fn recover_checked_depths(
-    pixels: &[Vec<Vec2>],
+    views: &PairViews<'_>,
     x: &[Vec<Vec3>],
     transforms: &[ImageTransform],
     opts: &DepthOptions,
     estimator: &dyn PairFundamental,
 ) -> Result<DepthRecovery> {
-    let m = pixels.len();
+    let m = x.len();
     if !opts.joint {
-        let plan = plan_checked_links(pixels, transforms, opts.policy, &opts.tree, estimator)?;
+        let plan = plan_checked_links(views, x, transforms, opts.policy, &opts.tree, estimator)?;
         let chain = chain_depths(x, plan.root, &plan.links)?;
         return Ok(DepthRecovery {
             chain,
@@ -446,7 +440,7 @@ pub(crate) fn recover_checked_depths(
             pairs.push((i, j));
         }
     }
-    let assessed = assess_pairs(pixels, transforms, &pairs, estimator)?;
+    let assessed = assess_checked_pairs(views, x, transforms, &pairs, estimator);
     let plan = plan_from_pairs(m, opts.policy, assessed)?;
     let reference = chain_depths(x, plan.root, &plan.links)?;
     let (links, weights): (Vec<DepthLink>, Vec<f64>) = plan
@@ -476,15 +470,19 @@ pub(crate) fn recover_checked_depths(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::factorize::balance::{balance_depths, BalanceOptions};
+
     use crate::factorize::pairs::tests::{
-        from_synth, log_depth_error, project, random_scene, scale_mismatch, TestScene,
+        from_synth, log_depth_error, random_scene, scale_mismatch, TestScene,
     };
     use crate::factorize::pairs::{PairEstimation, PairEstimator};
-    use crate::factorize::rank4::{rank4_factorize, Rank4Method};
+
     use crate::factorize::tree::plan_links;
     use crate::geom::Mat34;
+    use crate::metrics::{ml_estimation_floor, projective_dof, projective_measurements};
     use crate::synth::{arc, sturm_triggs, ArcParams, Motion, Noise, Outliers, SynthOptions};
+    use crate::testing::{
+        assert_count_failing, assert_per_trial, same_for_thread_counts, THREAD_COUNTS,
+    };
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -658,29 +656,7 @@ mod tests {
         assert!(rel < 1e-12, "{rel}");
     }
 
-    /// Mean 2D reprojection error (px) of the factorization of the balanced depths, against
-    /// the measured and against the noise-free pixels.
-    fn reprojection_px(s: &TestScene, ts: &[ImageTransform], depths: &DMatrix<f64>) -> (f64, f64) {
-        let x = homogeneous_in_frames(&s.pixels, ts);
-        let (m, n) = depths.shape();
-        let mut lam = depths.clone();
-        balance_depths(&mut lam, &BalanceOptions::default()).unwrap();
-        let w = DMatrix::from_fn(3 * m, n, |r, p| lam[(r / 3, p)] * x[r / 3][p][r % 3]);
-        let f = rank4_factorize(crate::linalg::to_faer(&w).as_ref(), Rank4Method::Svd).unwrap();
-        let clean = project(&s.cams, &s.points);
-        let (mut meas, mut truth) = (0.0, 0.0);
-        for i in 0..m {
-            let p = crate::geom::Mat34::from_fn(|r, c| f.p[(3 * i + r, c)]);
-            let back = ts[i].unstandardize_camera(&p);
-            for (k, (seen, exact)) in s.pixels[i].iter().zip(&clean[i]).enumerate() {
-                let y = back * crate::geom::Vec4::from_fn(|r, _| f.x[(r, k)]);
-                let u = crate::geom::Vec2::new(y.x / y.z, y.y / y.z);
-                meas += (u - seen).norm();
-                truth += (u - exact).norm();
-            }
-        }
-        (meas / (m * n) as f64, truth / (m * n) as f64)
-    }
+    use crate::testing::factorized_reprojection_px as reprojection_px;
 
     fn policies(m: usize) -> Vec<(&'static str, DepthOptions)> {
         let o = |policy, joint| DepthOptions {
@@ -698,92 +674,133 @@ mod tests {
 
     #[test]
     fn noisy_protocol_scenes_give_accurate_depths() {
-        let b = from_synth(&sturm_triggs(Motion::Circular, &SynthOptions::seeded(5)).unwrap());
+        // Seeds 0..50 of protocols B (circular) and C (arc, points only), default noise. Per
+        // trial and policy: no depth sign flips, log-depth error below 0.01, and the mean
+        // distance of the one-shot reprojection to the clean images within `K` times the
+        // per-point ML estimation floor (the chained depths are not ML); at most one trial of
+        // the 50 above either bound.
+        const K: f64 = 1.3;
         let params = ArcParams {
             lines: 0,
             ..ArcParams::default()
         };
-        let c = from_synth(&arc(&params, &SynthOptions::seeded(5)).unwrap());
-        for (name, s, tol) in [("B circular", &b, 0.02), ("C arc", &c, 0.02)] {
-            let ts = s.transforms();
-            let truth = s.true_depths();
-            for (policy, opts) in policies(s.cams.len()) {
-                let r = recover_depths(&s.pixels, &ts, &opts, &PairEstimator::EightPoint).unwrap();
-                let (err, flips) = log_depth_error(&r.chain.depths, &truth);
-                let (meas, clean) = reprojection_px(s, &ts, &r.chain.depths);
-                println!(
-                    "{name} {policy}: depth {err:.5} flips {flips} 2D {meas:.3} / {clean:.3} px"
+        type Make<'a> = &'a dyn Fn(u64) -> crate::synth::Scene;
+        let b = |seed| sturm_triggs(Motion::Circular, &SynthOptions::seeded(seed)).unwrap();
+        let c = |seed| arc(&params, &SynthOptions::seeded(seed)).unwrap();
+        for (name, make) in [("B circular", &b as Make), ("C arc", &c as Make)] {
+            let names = policies(2).into_iter().map(|(p, _)| p);
+            let mut errors: Vec<Vec<f64>> = names.clone().map(|_| Vec::new()).collect();
+            let mut clean_2d = errors.clone();
+            let mut no_flips: Vec<Vec<bool>> = names.clone().map(|_| Vec::new()).collect();
+            for seed in 0..50 {
+                let sc = make(seed);
+                let (m, n) = (sc.views(), sc.points.len());
+                let floor = std::f64::consts::SQRT_2
+                    * ml_estimation_floor(
+                        sc.noise.sigma(),
+                        projective_dof(m, n),
+                        projective_measurements(m * n),
+                    );
+                let s = from_synth(&sc);
+                let ts = s.transforms();
+                let truth = s.true_depths();
+                for (k, (_, opts)) in policies(m).into_iter().enumerate() {
+                    let r =
+                        recover_depths(&s.pixels, &ts, &opts, &PairEstimator::EightPoint).unwrap();
+                    let (err, flips) = log_depth_error(&r.chain.depths, &truth);
+                    let (_, clean) = reprojection_px(&s, &ts, &r.chain.depths);
+                    errors[k].push(err);
+                    clean_2d[k].push(clean / floor);
+                    no_flips[k].push(flips == 0);
+                }
+            }
+            for (k, policy) in names.enumerate() {
+                let what = format!("{name} {policy}");
+                assert_count_failing(&no_flips[k], 0, &format!("{what}: no depth sign flips"));
+                assert_per_trial(&errors[k], 0.01, 1, &format!("{what}: log-depth error"));
+                assert_per_trial(
+                    &clean_2d[k],
+                    K,
+                    1,
+                    &format!("{what}: 2D error to the clean images / ML floor"),
                 );
-                assert_eq!(flips, 0, "{name} {policy}");
-                assert!(err < tol, "{name} {policy}: {err}");
             }
         }
     }
 
     #[test]
     fn the_robust_estimator_copes_with_outliers() {
-        let opts = SynthOptions::seeded(8)
-            .with_points(100)
-            .with_noise(Noise::Gaussian { sigma: 0.5 })
-            .with_outliers(Outliers {
-                fraction: 0.03,
-                magnitude_px: 50.0,
-            });
+        // Seeds 0..50 of protocol D with 3 % outliers of 50 px. Per trial: the robust fits of
+        // the tree's pairs reject at least 80 % of the outliers of their two views (an outlier
+        // displaced along its epipolar line cannot be told from an inlier), and the
+        // depths of the outlier-free points are within 0.01 (log) of the truth without sign
+        // flips; at most one trial of the 50 fails. The 8-point depths are worse on at least
+        // 45 of the 50.
         let params = ArcParams {
             lines: 0,
             ..ArcParams::default()
         };
-        let sc = arc(&params, &opts).unwrap();
-        let s = from_synth(&sc);
-        let ts = s.transforms();
-        let truth = s.true_depths();
-        let m = s.cams.len();
         let robust = PairEstimation::new(PairEstimator::Robust, 0.5, 1);
         let tree = DepthOptions {
             policy: ChainPolicy::SpanningTree,
             ..DepthOptions::default()
         };
-        let r = recover_depths(&s.pixels, &ts, &tree, &robust).unwrap();
-        let l = recover_depths(&s.pixels, &ts, &tree, &PairEstimator::EightPoint).unwrap();
-        // The robust fits of the tree's pairs reject the outliers of their two views.
-        let links = crate::factorize::pairs::estimate_links(
-            &s.pixels,
-            &ts,
-            &r.plan
-                .links
-                .iter()
-                .map(|l| (l.parent, l.child))
-                .collect::<Vec<_>>(),
-            &robust,
-        )
-        .unwrap();
-        let (mut caught, mut total) = (0, 0);
-        for est in &links {
-            let mask = est.fit.inliers.as_ref().unwrap();
-            for &(v, p) in &sc.outliers {
-                if v == est.link.parent || v == est.link.child {
-                    total += 1;
-                    caught += !mask[p] as usize;
+        let (mut caught_share, mut e_robust, mut robust_better) = (vec![], vec![], vec![]);
+        let mut no_flips = vec![];
+        for seed in 0..50 {
+            let opts = SynthOptions::seeded(seed)
+                .with_points(100)
+                .with_noise(Noise::Gaussian { sigma: 0.5 })
+                .with_outliers(Outliers {
+                    fraction: 0.03,
+                    magnitude_px: 50.0,
+                });
+            let sc = arc(&params, &opts).unwrap();
+            let s = from_synth(&sc);
+            let ts = s.transforms();
+            let truth = s.true_depths();
+            let m = s.cams.len();
+            let r = recover_depths(&s.pixels, &ts, &tree, &robust).unwrap();
+            let l = recover_depths(&s.pixels, &ts, &tree, &PairEstimator::EightPoint).unwrap();
+            let links = crate::factorize::pairs::estimate_links(
+                &s.pixels,
+                &ts,
+                &r.plan
+                    .links
+                    .iter()
+                    .map(|l| (l.parent, l.child))
+                    .collect::<Vec<_>>(),
+                &robust,
+            )
+            .unwrap();
+            let (mut caught, mut total) = (0, 0);
+            for est in &links {
+                let mask = est.fit.inliers.as_ref().unwrap();
+                for &(v, p) in &sc.outliers {
+                    if v == est.link.parent || v == est.link.child {
+                        total += 1;
+                        caught += !mask[p] as usize;
+                    }
                 }
             }
+            // A trial without an outlier in the tree's pairs counts as a failure (NaN).
+            caught_share.push(caught as f64 / total as f64);
+            // Depth error over the points with no outlier in any view.
+            let clean: Vec<usize> = (0..s.points.len())
+                .filter(|p| sc.outliers.iter().all(|o| o.1 != *p))
+                .collect();
+            let pick = |d: &DMatrix<f64>| DMatrix::from_fn(m, clean.len(), |i, k| d[(i, clean[k])]);
+            let (e, flips) = log_depth_error(&pick(&r.chain.depths), &pick(&truth));
+            let (e_linear, _) = log_depth_error(&pick(&l.chain.depths), &pick(&truth));
+            e_robust.push(e);
+            no_flips.push(flips == 0);
+            robust_better.push(e < e_linear);
         }
-        assert!(
-            total > 0 && caught as f64 >= 0.9 * total as f64,
-            "{caught}/{total}"
-        );
-        // Depth error over the points with no outlier in any view.
-        let clean: Vec<usize> = (0..s.points.len())
-            .filter(|p| sc.outliers.iter().all(|o| o.1 != *p))
-            .collect();
-        let pick = |d: &DMatrix<f64>| DMatrix::from_fn(m, clean.len(), |i, k| d[(i, clean[k])]);
-        let (e_robust, flips) = log_depth_error(&pick(&r.chain.depths), &pick(&truth));
-        let (e_linear, _) = log_depth_error(&pick(&l.chain.depths), &pick(&truth));
-        println!("outliers: robust {e_robust:.5}, 8-point {e_linear:.5}");
-        assert_eq!(flips, 0);
-        assert!(
-            e_robust < 0.02 && e_robust < e_linear,
-            "{e_robust} vs {e_linear}"
-        );
+        let missed: Vec<f64> = caught_share.iter().map(|c| 1.0 - c).collect();
+        assert_per_trial(&missed, 0.2, 1, "share of outliers the robust pairs miss");
+        assert_per_trial(&e_robust, 0.01, 1, "robust log-depth error");
+        assert_count_failing(&no_flips, 1, "robust depths without sign flips");
+        assert_count_failing(&robust_better, 5, "robust depths better than 8-point");
     }
 
     #[test]
@@ -796,17 +813,11 @@ mod tests {
             ..DepthOptions::default()
         };
         let robust = PairEstimation::new(PairEstimator::Robust, 1.0, 4);
-        let run = |threads: usize, est: &dyn PairFundamental| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap()
-                .install(|| recover_depths(&b.pixels, &ts, &opts, est).unwrap())
-        };
-        let one = run(1, &PairEstimator::EightPoint);
-        assert_eq!(one, run(3, &PairEstimator::EightPoint));
-        let one = run(1, &robust);
-        assert_eq!(one, run(2, &robust));
+        for est in [&PairEstimator::EightPoint as &dyn PairFundamental, &robust] {
+            same_for_thread_counts(&THREAD_COUNTS, || {
+                recover_depths(&b.pixels, &ts, &opts, est).unwrap()
+            });
+        }
     }
 
     #[test]

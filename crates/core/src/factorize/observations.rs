@@ -31,7 +31,8 @@ fn at_infinity(y: &Vec3) -> bool {
 /// image error is measured (after `T⁻¹` when `T` is not a similarity), if any.
 pub(crate) fn first_at_infinity(view: &[Vec3], transform: &ImageTransform) -> Option<usize> {
     let frame = ErrorFrame::of(transform);
-    view.iter().position(|x| at_infinity(&frame.map(x)))
+    view.iter()
+        .position(|x| at_infinity(&frame.map_pair(x, x).0))
 }
 
 /// The first observation at infinity of `x` in point-major order (smallest point, then
@@ -88,30 +89,21 @@ impl ErrorFrame {
         }
     }
 
-    /// `y` (in `x`'s frame) in the error frame, homogeneous (unchanged for a similarity).
-    fn map(&self, y: &Vec3) -> Vec3 {
+    /// `y` and `o` (in `x`'s frame) in the error frame, homogeneous (unchanged for a
+    /// similarity), with the factor that takes distances there to the reported frame.
+    fn map_pair(&self, y: &Vec3, o: &Vec3) -> (Vec3, Vec3, f64) {
         match self {
-            ErrorFrame::Scaled(_) => *y,
-            ErrorFrame::Mapped(t) => t * y,
-        }
-    }
-
-    fn scale(&self) -> f64 {
-        match self {
-            ErrorFrame::Scaled(k) => *k,
-            ErrorFrame::Mapped(_) => 1.0,
+            ErrorFrame::Scaled(k) => (*y, *o, *k),
+            ErrorFrame::Mapped(t) => (t * y, t * o, 1.0),
         }
     }
 }
 
-/// The observations `x_ip` (standardized, homogeneous) of complete tracks, copied once into the
-/// point-major order of the columns of `W`, which every pass reads.
+/// The observations `x_ip` (standardized, homogeneous) of complete tracks, borrowed view by
+/// view (`x[i][p]`), with each view's rule for its image errors.
 #[derive(Debug, Clone)]
-pub(crate) struct Observations {
-    m: usize,
-    n: usize,
-    /// `points[p m + i] = x_ip`.
-    points: Vec<Vec3>,
+pub(crate) struct Observations<'a> {
+    x: &'a [Vec<Vec3>],
     /// Per view, how its image errors reach the reported frame (pixels with transforms).
     frames: Vec<ErrorFrame>,
 }
@@ -138,32 +130,20 @@ struct PointSums {
     at_infinity: usize,
 }
 
-impl Observations {
+impl<'a> Observations<'a> {
     /// `x[i][p]` (`m ≥ 1` views of the same `n` points, none at infinity in its error frame).
     /// With `transforms` (`x = T_i x_px`, one per view) image errors are in pixels, otherwise
     /// in the frame of `x`.
-    pub fn new(x: &[Vec<Vec3>], transforms: Option<&[ImageTransform]>) -> Self {
+    pub fn new(x: &'a [Vec<Vec3>], transforms: Option<&[ImageTransform]>) -> Self {
         let frames = match transforms {
             Some(t) => t.iter().map(ErrorFrame::of).collect(),
             None => vec![ErrorFrame::Scaled(1.0); x.len()],
         };
-        let (m, n) = (x.len(), x.first().map_or(0, Vec::len));
-        let points = (0..m * n).map(|k| x[k % m][k / m]).collect();
-        Observations {
-            m,
-            n,
-            points,
-            frames,
-        }
+        Observations { x, frames }
     }
 
     fn shape(&self) -> (usize, usize) {
-        (self.m, self.n)
-    }
-
-    /// Point `p`'s observations in every view.
-    fn column(&self, p: usize) -> &[Vec3] {
-        &self.points[p * self.m..(p + 1) * self.m]
+        (self.x.len(), self.x.first().map_or(0, Vec::len))
     }
 
     /// With `scales = (r, c)`, the rescaled depths `λ'_ip = (r_i c_p) λ_ip` and
@@ -181,12 +161,8 @@ impl Observations {
         let mut w = Mat::<f64>::zeros(3 * m, n);
         for p in 0..n {
             let col = w.col_as_slice_mut(p);
-            for ((t, lam), x) in col
-                .chunks_exact_mut(3)
-                .zip(l.column(p).iter())
-                .zip(self.column(p))
-            {
-                t.copy_from_slice(&[lam * x.x, lam * x.y, lam * x.z]);
+            for ((t, lam), view) in col.chunks_exact_mut(3).zip(l.column(p).iter()).zip(self.x) {
+                t.copy_from_slice((view[p] * *lam).as_slice());
             }
         }
         (l, w)
@@ -195,13 +171,9 @@ impl Observations {
     /// `‖λ_ip x_ip‖²` (`m × n`): the squared norms of the row triplets of each column of
     /// `W = [λ_ip x_ip]`, without forming `W`.
     pub fn triplet_norms(&self, depths: &DMatrix<f64>) -> DMatrix<f64> {
-        let mut out = depths.clone();
-        for (p, mut col) in out.column_iter_mut().enumerate() {
-            for (v, x) in col.iter_mut().zip(self.column(p)) {
-                *v = v.powi(2) * x.norm_squared();
-            }
-        }
-        out
+        DMatrix::from_fn(depths.nrows(), depths.ncols(), |i, p| {
+            depths[(i, p)].powi(2) * self.x[i][p].norm_squared()
+        })
     }
 
     /// Reproject the cameras `P_i` and points `X_p` (in the frame of `x`): the depths
@@ -223,13 +195,15 @@ impl Observations {
             .map(|(p, (col, xw))| {
                 let mut s = PointSums::default();
                 for (i, d) in col.iter_mut().enumerate() {
-                    let (y, o, frame) = (cameras[i] * xw, &self.points[p * m + i], &self.frames[i]);
+                    let (y, o, frame) = (cameras[i] * xw, &self.x[i][p], &self.frames[i]);
                     *d = o.dot(&y) / o.norm_squared();
-                    let (a, b) = (frame.map(&y), frame.map(o));
-                    if at_infinity(&a) || at_infinity(&b) {
+                    // `b`, an observation, is not at infinity (a precondition); `a` may be.
+                    let (a, b, k) = frame.map_pair(&y, o);
+                    if at_infinity(&a) {
                         s.at_infinity += 1;
                     } else {
-                        let e = frame.scale() * (a.xy() / a.z - b.xy() / b.z).norm();
+                        // ‖a.xy/a.z − b.xy/b.z‖ with one division.
+                        let e = k * (a.xy() * b.z - b.xy() * a.z).norm() / (a.z * b.z).abs();
                         s.sum += e;
                         s.sum_sq += e * e;
                         s.max = s.max.max(e);
@@ -275,20 +249,39 @@ impl Observations {
     }
 }
 
-/// The common point count of views `x[i]` (0 without views). Errors (invalid input): a view
-/// with another count, naming it.
-pub(crate) fn complete_point_count<T>(x: &[Vec<T>]) -> Result<usize> {
+/// The one shape check of complete tracks `x[i][p]`: `(m, n)` for at least `min_views` views
+/// of the same `n ≥ min_points` points. Errors (invalid input) name what `what` computes and
+/// the view whose count differs.
+pub(crate) fn track_shape<T>(
+    x: &[Vec<T>],
+    min_views: usize,
+    min_points: usize,
+    what: &str,
+) -> Result<(usize, usize)> {
+    let m = x.len();
+    if m < min_views {
+        return Err(MvgError::argument(
+            "x",
+            format!("{what} needs at least {min_views} views, got {m}"),
+        ));
+    }
     let n = x.first().map_or(0, Vec::len);
-    match x.iter().position(|v| v.len() != n) {
-        Some(i) => Err(MvgError::argument(
+    if let Some(i) = x.iter().position(|v| v.len() != n) {
+        return Err(MvgError::argument(
             "x",
             format!(
                 "view {i} has {} points but view 0 has {n}: tracks must be complete",
                 x[i].len()
             ),
-        )),
-        None => Ok(n),
+        ));
     }
+    if n < min_points {
+        return Err(MvgError::argument(
+            "x",
+            format!("{what} needs at least {min_points} points, got {n}"),
+        ));
+    }
+    Ok((m, n))
 }
 
 /// The smallest share of a view (row) and of a point (column) of a depth matrix: each one's

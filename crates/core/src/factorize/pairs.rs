@@ -1,7 +1,7 @@
 //! Pairwise fundamental matrices and epipoles for the depth chain.
 //!
 //! For each view pair `(parent i, child j)` the fundamental matrix `F_ji` (`x_jᵀ F_ji x_i = 0`,
-//! CONVENTIONS.md) is estimated from the pixel correspondences by a pluggable
+//! docs/conventions.md) is estimated from the pixel correspondences by a pluggable
 //! [`PairFundamental`] — by default the normalized 8-point algorithm, as in the papers — and
 //! then expressed in the factorization's standardized frames `x' = T x` (one similarity `T_i`
 //! per image, [`ImageTransform`]):
@@ -22,13 +22,15 @@
 //! every pair and is itself deterministic).
 
 use super::depths::{left_null_vector, DepthLink};
+use super::observations::track_shape;
 use crate::error::{MvgError, Result};
-use crate::estimate::residuals::sampson_fundamental_sq;
+use crate::estimate::fundamental::{fundamental_linear_raw, normalize_fundamental};
 use crate::estimate::robust::{RobustFundamentalOptions, RobustOptions};
 use crate::estimate::{estimate_fundamental, FundamentalMethod, RobustEstimation};
 use crate::geom::{Mat3, Vec2};
-use crate::standardize::ImageTransform;
+use crate::standardize::{standardize_views, ImageTransform, Standardization, StandardizedViews};
 use rayon::prelude::*;
+use std::borrow::Cow;
 
 /// Fewest correspondences a pair needs (the 8-point algorithm).
 pub const MIN_PAIR_POINTS: usize = 8;
@@ -94,31 +96,47 @@ pub struct PairFit {
     pub f: Mat3,
     /// Which correspondences the fit kept (robust estimators); `None` means all.
     pub inliers: Option<Vec<bool>>,
-    /// `√(mean d²)` of the Sampson distances `d` (px) over the kept correspondences.
-    pub rms_px: f64,
 }
 
-impl PairFit {
-    /// A fit that keeps every correspondence, with its Sampson RMS (px) computed here.
-    pub fn from_fundamental(f: Mat3, xi: &[Vec2], xj: &[Vec2]) -> Self {
-        let sum: f64 = xi
-            .iter()
-            .zip(xj)
-            .map(|(a, b)| sampson_fundamental_sq(&f, a, b))
-            .sum();
-        let rms_px = (sum / xi.len().max(1) as f64).sqrt();
-        PairFit {
-            f,
-            inliers: None,
-            rms_px,
-        }
+/// The views whose pairs are fitted: the pixel points `pixels[i][p]` (complete tracks, finite)
+/// and each view's Hartley standardization `H_i` with its points `H_i (u, v, 1)ᵀ`, computed
+/// once for all the pairs of the view (the frames of the built-in 8-point algorithm).
+#[derive(Debug, Clone)]
+pub struct PairViews<'a> {
+    /// `pixels[i][p]`: point `p` in view `i`.
+    pub pixels: &'a [Vec<Vec2>],
+    hartley: Cow<'a, StandardizedViews>,
+}
+
+impl<'a> PairViews<'a> {
+    /// The views of `pixels`, each standardized by Hartley's scheme. Errors: a view whose
+    /// points all coincide (degenerate).
+    pub fn new(pixels: &'a [Vec<Vec2>]) -> Result<Self> {
+        let hartley = Cow::Owned(standardize_views(pixels, Standardization::Hartley)?);
+        Ok(PairViews { pixels, hartley })
     }
 
-    /// The number of kept correspondences out of `n`.
-    pub fn inlier_count(&self, n: usize) -> usize {
-        self.inliers
-            .as_ref()
-            .map_or(n, |m| m.iter().filter(|b| **b).count())
+    /// The views of `pixels` with their Hartley standardization already computed.
+    pub(crate) fn with_hartley(pixels: &'a [Vec<Vec2>], hartley: &'a StandardizedViews) -> Self {
+        let hartley = Cow::Borrowed(hartley);
+        PairViews { pixels, hartley }
+    }
+
+    /// The built-in 8-point fit of views `i ↔ j`: the linear fit with rank-2 projection in the
+    /// Hartley frames ([`fundamental_linear_raw`]), returned to pixels as `H_jᵀ F' H_i`
+    /// (unit norm, [`normalize_fundamental`]); what [`crate::estimate::fundamental::fundamental_8point`]
+    /// computes, without standardizing and checking the two views again.
+    pub fn eight_point(&self, i: usize, j: usize) -> Result<Mat3> {
+        let (ti, tj) = (&self.hartley.transforms[i], &self.hartley.transforms[j]);
+        let plane = |k: usize| -> Vec<Vec2> { self.hartley.x[k].iter().map(|y| y.xy()).collect() };
+        let f = fundamental_linear_raw(&plane(i), &plane(j), None).ok_or_else(|| {
+            MvgError::degenerate(
+                "the 8-point design has more than one null vector: the pair admits many \
+                 fundamental matrices (a dominant plane, repeated points or a critical surface)",
+                "add correspondences off the dominant plane, spread over both images",
+            )
+        })?;
+        Ok(normalize_fundamental(&(tj.t.transpose() * f * ti.t)))
     }
 }
 
@@ -126,19 +144,25 @@ impl PairFit {
 /// correspondences `xi[p] ↔ xj[p]`.
 ///
 /// Implement [`PairFundamental::fundamental`]; override [`PairFundamental::fit`] to report an
-/// inlier mask or a residual of one's own. Closures
-/// `Fn(&[Vec2], &[Vec2]) -> Result<Mat3> + Sync` implement it, as do [`PairEstimator`]
-/// (default options) and [`PairEstimation`] (given options). `Sync`, because the pairs are
-/// estimated in parallel.
+/// inlier mask. Closures `Fn(&[Vec2], &[Vec2]) -> Result<Mat3> + Sync` implement it, as do
+/// [`PairEstimator`] (default options) and [`PairEstimation`] (given options). `Sync`, because
+/// the pairs are estimated in parallel.
 pub trait PairFundamental: Sync {
     /// `F_ji` in pixels, any scale.
     fn fundamental(&self, xi: &[Vec2], xj: &[Vec2]) -> Result<Mat3>;
 
-    /// `F_ji` with the correspondences it kept and its residual; by default all of them and
-    /// the Sampson RMS of [`PairFundamental::fundamental`]'s matrix.
+    /// `F_ji` with the correspondences it kept; by default all of them.
     fn fit(&self, xi: &[Vec2], xj: &[Vec2]) -> Result<PairFit> {
-        let f = self.fundamental(xi, xj)?;
-        Ok(PairFit::from_fundamental(f, xi, xj))
+        Ok(PairFit {
+            f: self.fundamental(xi, xj)?,
+            inliers: None,
+        })
+    }
+
+    /// The fit of views `i ↔ j` of `views`: by default [`PairFundamental::fit`] of their
+    /// pixels; the built-in 8-point estimator uses [`PairViews::eight_point`].
+    fn fit_views(&self, views: &PairViews<'_>, i: usize, j: usize) -> Result<PairFit> {
+        self.fit(&views.pixels[i], &views.pixels[j])
     }
 }
 
@@ -193,8 +217,17 @@ impl PairFundamental for PairEstimation {
         Ok(PairFit {
             f: est.model,
             inliers: est.info.fit.inliers,
-            rms_px: est.info.fit.rms_px,
         })
+    }
+
+    fn fit_views(&self, views: &PairViews<'_>, i: usize, j: usize) -> Result<PairFit> {
+        match self.method {
+            FundamentalMethod::EightPoint => Ok(PairFit {
+                f: views.eight_point(i, j)?,
+                inliers: None,
+            }),
+            _ => self.fit(&views.pixels[i], &views.pixels[j]),
+        }
     }
 }
 
@@ -205,6 +238,10 @@ impl PairFundamental for PairEstimator {
 
     fn fit(&self, xi: &[Vec2], xj: &[Vec2]) -> Result<PairFit> {
         PairEstimation::new(*self, 1.0, 0).fit(xi, xj)
+    }
+
+    fn fit_views(&self, views: &PairViews<'_>, i: usize, j: usize) -> Result<PairFit> {
+        PairEstimation::new(*self, 1.0, 0).fit_views(views, i, j)
     }
 }
 
@@ -234,29 +271,7 @@ pub(crate) fn check_views(
     pixels: &[Vec<Vec2>],
     transforms: &[ImageTransform],
 ) -> Result<(usize, usize)> {
-    let m = pixels.len();
-    if m < 2 {
-        return Err(MvgError::argument(
-            "pixels",
-            format!("depth recovery needs at least 2 views, got {m}"),
-        ));
-    }
-    let n = pixels[0].len();
-    if let Some(i) = pixels.iter().position(|v| v.len() != n) {
-        return Err(MvgError::argument(
-            "pixels",
-            format!(
-                "every view needs the same points (complete tracks): view 0 has {n}, view {i} has {}",
-                pixels[i].len()
-            ),
-        ));
-    }
-    if n < MIN_PAIR_POINTS {
-        return Err(MvgError::argument(
-            "pixels",
-            format!("a fundamental matrix needs at least {MIN_PAIR_POINTS} points, got {n}"),
-        ));
-    }
+    let (m, n) = track_shape(pixels, 2, MIN_PAIR_POINTS, "depth recovery from pairs")?;
     for (i, view) in pixels.iter().enumerate() {
         if let Some(p) = view
             .iter()
@@ -311,41 +326,27 @@ pub(crate) fn in_pair(err: MvgError, parent: usize, child: usize) -> MvgError {
             what: format!("{tag}: {what}"),
             fix,
         },
-        MvgError::NotConverged { iterations, reason } => MvgError::NotConverged {
-            iterations,
+        MvgError::NotConverged { summary, reason } => MvgError::NotConverged {
+            summary,
             reason: format!("{tag}: {reason}"),
         },
         other => other,
     }
 }
 
-/// One pair: fit in pixels, move to the standardized frames, take the epipole.
-fn estimate_one(
-    pixels: &[Vec<Vec2>],
-    transforms: &[ImageTransform],
-    (i, j): (usize, usize),
-    estimator: &dyn PairFundamental,
-) -> Result<EstimatedLink> {
-    let fit = estimator.fit(&pixels[i], &pixels[j])?;
-    link_of_fit(fit, pixels, transforms, (i, j))
-}
-
-/// A pair's fit in pixels moved to the standardized frames, with its epipole.
+/// A pair's fit in pixels moved to the standardized frames, with its epipole; `n` is the
+/// pair's number of correspondences.
 fn link_of_fit(
     fit: PairFit,
-    pixels: &[Vec<Vec2>],
+    n: usize,
     transforms: &[ImageTransform],
     (i, j): (usize, usize),
 ) -> Result<EstimatedLink> {
     if let Some(mask) = &fit.inliers {
-        if mask.len() != pixels[i].len() {
+        if mask.len() != n {
             return Err(MvgError::argument(
                 "estimator",
-                format!(
-                    "its inlier mask has {} entries for {} points",
-                    mask.len(),
-                    pixels[i].len()
-                ),
+                format!("its inlier mask has {} entries for {n} points", mask.len()),
             ));
         }
     }
@@ -377,7 +378,7 @@ fn link_of_fit(
 /// `F_{child,parent}` (estimated from `pixels[parent] ↔ pixels[child]`) in the standardized
 /// frames with its epipole `e_parent^child`. The outer error is for unusable input (ragged or
 /// non-finite points, fewer than 8 points, a transform per view missing, a pair out of range
-/// or of a view with itself).
+/// or of a view with itself, a view whose points all coincide).
 pub fn try_estimate_links(
     pixels: &[Vec<Vec2>],
     transforms: &[ImageTransform],
@@ -385,23 +386,33 @@ pub fn try_estimate_links(
     estimator: &dyn PairFundamental,
 ) -> Result<Vec<Result<EstimatedLink>>> {
     check_views(pixels, transforms)?;
-    estimate_checked_links(pixels, transforms, pairs, estimator)
+    check_pairs(pairs, pixels.len())?;
+    Ok(estimate_checked_links(
+        &PairViews::new(pixels)?,
+        transforms,
+        pairs,
+        estimator,
+    ))
 }
 
-/// [`try_estimate_links`] for views that passed [`check_views`].
+/// [`try_estimate_links`] for views that passed [`check_views`] and pairs that passed
+/// [`check_pairs`].
 pub(crate) fn estimate_checked_links(
-    pixels: &[Vec<Vec2>],
+    views: &PairViews<'_>,
     transforms: &[ImageTransform],
     pairs: &[(usize, usize)],
     estimator: &dyn PairFundamental,
-) -> Result<Vec<Result<EstimatedLink>>> {
-    check_pairs(pairs, pixels.len())?;
-    Ok(pairs
+) -> Vec<Result<EstimatedLink>> {
+    let n = views.pixels[0].len();
+    pairs
         .par_iter()
         .map(|&(i, j)| {
-            estimate_one(pixels, transforms, (i, j), estimator).map_err(|e| in_pair(e, i, j))
+            estimator
+                .fit_views(views, i, j)
+                .and_then(|fit| link_of_fit(fit, n, transforms, (i, j)))
+                .map_err(|e| in_pair(e, i, j))
         })
-        .collect())
+        .collect()
 }
 
 /// [`try_estimate_links`], failing with the error of the first pair (in the order of `pairs`)
@@ -428,26 +439,7 @@ pub(crate) mod tests {
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    /// A scene for the depth tests: true cameras and points, pixels `[view][point]`.
-    pub(crate) struct TestScene {
-        pub cams: Vec<Mat34>,
-        pub points: Vec<Vec4>,
-        pub pixels: Vec<Vec<Vec2>>,
-    }
-
-    impl TestScene {
-        /// Hartley transforms of every view.
-        pub fn transforms(&self) -> Vec<ImageTransform> {
-            hartley_all(&self.pixels)
-        }
-
-        /// True depths of the standardized points `T (u, v, 1)`: `(P_i X_p)_3`.
-        pub fn true_depths(&self) -> DMatrix<f64> {
-            DMatrix::from_fn(self.cams.len(), self.points.len(), |i, p| {
-                (self.cams[i] * self.points[p]).z
-            })
-        }
-    }
+    pub(crate) use crate::testing::{project, TestScene};
 
     /// Cameras at distance 5 from the origin in random directions looking at it, points in
     /// the unit cube, exact pixels.
@@ -487,38 +479,9 @@ pub(crate) mod tests {
         }
     }
 
-    /// Pixels of every point in every camera.
-    pub(crate) fn project(cams: &[Mat34], points: &[Vec4]) -> Vec<Vec<Vec2>> {
-        cams.iter()
-            .map(|p| {
-                points
-                    .iter()
-                    .map(|x| {
-                        let y = p * x;
-                        Vec2::new(y.x / y.z, y.y / y.z)
-                    })
-                    .collect()
-            })
-            .collect()
-    }
-
-    /// A synthetic protocol scene as a [`TestScene`] with its measured pixels (complete
-    /// tracks).
+    /// A synthetic protocol scene as a [`TestScene`] with its measured pixels.
     pub(crate) fn from_synth(s: &crate::synth::Scene) -> TestScene {
-        let cams = s.projective_cameras();
-        let points = s.homogeneous_points();
-        let pixels = (0..cams.len())
-            .map(|i| {
-                (0..points.len())
-                    .map(|p| s.tracks.get(i, p).unwrap())
-                    .collect()
-            })
-            .collect();
-        TestScene {
-            cams,
-            points,
-            pixels,
-        }
+        TestScene::from_synth(s)
     }
 
     pub(crate) fn hartley_all(px: &[Vec<Vec2>]) -> Vec<ImageTransform> {
@@ -543,32 +506,7 @@ pub(crate) mod tests {
         }
     }
 
-    /// RMS of `log|est/truth|` after removing the best row and column offsets (the two-way
-    /// least-squares fit of a complete table), and the number of entries whose sign
-    /// disagrees with the row/column sign pattern of the majority.
-    pub(crate) fn log_depth_error(est: &DMatrix<f64>, truth: &DMatrix<f64>) -> (f64, usize) {
-        let (m, n) = est.shape();
-        let r = est.component_div(truth);
-        // Signs: a row sign times a column sign explains a consistent sign pattern.
-        let row_sign: Vec<f64> = (0..m).map(|i| r[(i, 0)].signum()).collect();
-        let col_sign: Vec<f64> = (0..n).map(|p| r[(0, p)].signum() * row_sign[0]).collect();
-        let flips = (0..m)
-            .flat_map(|i| (0..n).map(move |p| (i, p)))
-            .filter(|&(i, p)| r[(i, p)].signum() != row_sign[i] * col_sign[p])
-            .count();
-        let l = r.map(|v| v.abs().ln());
-        let row_mean: Vec<f64> = (0..m).map(|i| l.row(i).mean()).collect();
-        let col_mean: Vec<f64> = (0..n).map(|p| l.column(p).mean()).collect();
-        let all = l.mean();
-        let mut ss = 0.0;
-        for i in 0..m {
-            for p in 0..n {
-                let e = l[(i, p)] - row_mean[i] - col_mean[p] + all;
-                ss += e * e;
-            }
-        }
-        ((ss / (m * n) as f64).sqrt(), flips)
-    }
+    pub(crate) use crate::testing::log_depth_error;
 
     fn scene(m: usize, n: usize, seed: u64) -> (Vec<Mat34>, Vec<Vec<Vec2>>) {
         let s = random_scene(m, n, seed);
@@ -601,7 +539,6 @@ pub(crate) mod tests {
             for (a, b) in x[i].iter().zip(&x[j]) {
                 assert!((b.transpose() * l.link.f * a)[0].abs() < 1e-9);
             }
-            assert!(l.fit.rms_px < 1e-6);
             // Reversal: the right null vector is the other epipole.
             let r = l.link.reversed().unwrap();
             let e2 = epipole(&pj, &pi);

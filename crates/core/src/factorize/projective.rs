@@ -21,17 +21,15 @@ use super::balance::{BalanceOptions, Balancing};
 use super::depths::ChainPolicy;
 use super::iterate::{iterate_checked, IterateOptions, StopReason};
 use super::joint::{recover_checked_depths, DepthOptions};
-use super::observations::{check_at_infinity, complete_point_count};
-use super::pairs::{PairEstimation, PairEstimator};
+use super::observations::{check_at_infinity, track_shape};
+use super::pairs::{PairEstimation, PairEstimator, PairViews};
 use super::rank4::Rank4Method;
 use super::tree::TreeOptions;
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat34, Vec2, Vec3, Vec4};
-use crate::reconstruction::{Frame, Reconstruction, ViewCamera};
-use crate::standardize::{standardize_views, Standardization, StandardizedViews};
+use crate::standardize::{standardize_views, Standardization};
 use crate::tracks::Tracks;
 use nalgebra::DMatrix;
-use std::collections::BTreeMap;
 
 /// Where the projective depths start.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -250,40 +248,6 @@ pub struct Factorization {
     pub info: FactorizeInfo,
 }
 
-impl Factorization {
-    /// As a [`Reconstruction`] in the projective frame, with the reprojection figures in its
-    /// stats.
-    pub fn to_reconstruction(&self) -> Reconstruction {
-        let mut stats = BTreeMap::new();
-        let obs = self.info.views * self.info.points;
-        stats.insert("observations".into(), serde_json::json!(obs));
-        stats.insert(
-            "normalized_cost_px".into(),
-            serde_json::json!(self.info.normalized_cost_px),
-        );
-        stats.insert(
-            "rms_point_px".into(),
-            serde_json::json!(self.info.rms_point_px),
-        );
-        stats.insert(
-            "mean_error_px".into(),
-            serde_json::json!(self.info.mean_error_px),
-        );
-        stats.insert("method".into(), serde_json::json!("factorization"));
-        Reconstruction {
-            frame: Frame::Projective,
-            cameras: self
-                .cameras
-                .iter()
-                .map(|p| Some(ViewCamera::projective(*p)))
-                .collect(),
-            points: self.points.iter().map(|x| Some(*x)).collect(),
-            lines: Vec::new(),
-            stats,
-        }
-    }
-}
-
 /// Projective factorization of complete tracks: `tracks` must be seen in every view.
 ///
 /// Errors: a missing observation (invalid input naming the view and track; incomplete tracks
@@ -304,13 +268,48 @@ pub fn factorize_tracks(tracks: &Tracks, opts: &FactorizeOptions) -> Result<Fact
 ///
 /// Threads: the passes run on rayon's current pool; the result does not depend on the number
 /// of threads.
+///
+/// A seeded circular sequence with Gaussian noise: the iterated factorization's residual is
+/// close to the floor `σ √(1 − d/2V)` of a maximum-likelihood reconstruction with
+/// `d = 11m + 3n − 15` parameters (Sturm & Triggs, ECCV'96, §4).
+///
+/// ```
+/// use mvg::factorize::{factorize, FactorizeOptions};
+/// use mvg::metrics::{
+///     ml_residual_floor, projective_dof, projective_measurements, reprojection_stats_of,
+/// };
+/// use mvg::synth::{generate, Noise, Protocol, SynthOptions};
+///
+/// let (views, points, sigma) = (8, 60, 1.0);
+/// let opts = SynthOptions::seeded(3)
+///     .with_views(views)
+///     .with_points(points)
+///     .with_noise(Noise::Gaussian { sigma });
+/// let scene = generate(Protocol::Circular, &opts).unwrap();
+/// let x = scene.tracks.complete_views().unwrap();
+///
+/// let fact = factorize(&x, &FactorizeOptions::default()).unwrap();
+/// assert_eq!(fact.cameras.len(), views);
+///
+/// let cams: Vec<_> = fact.cameras.iter().copied().map(Some).collect();
+/// let pts: Vec<_> = fact.points.iter().copied().map(Some).collect();
+/// let stats = reprojection_stats_of(&cams, &pts, &scene.tracks).unwrap();
+/// let floor = ml_residual_floor(
+///     sigma,
+///     projective_dof(views, points),
+///     projective_measurements(stats.observations),
+/// );
+/// let ratio = stats.normalized_cost_px / floor;
+/// assert!(ratio > 0.9 && ratio < 1.1, "cost {ratio} × the ML floor");
+/// ```
 pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorization> {
     let m = x.len();
     check_shape(x, opts)?;
     let n = x[0].len();
     // `T x`, or `T x / ‖T x‖` for Triggs' scheme, which the iteration factorizes; the depth
     // chain uses `T x` (third coordinate 1).
-    let StandardizedViews { x: xs, transforms } = standardize_views(x, opts.standardization)?;
+    let standardized = standardize_views(x, opts.standardization)?;
+    let (xs, transforms) = (&standardized.x, &standardized.transforms);
     check_options(opts)?;
     let unit = opts.standardization == Standardization::TriggsUnitBox;
     let plain: Vec<Vec<Vec3>> = if unit {
@@ -320,8 +319,8 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
     } else {
         Vec::new()
     };
-    let plain = if unit { &plain } else { &xs };
-    check_at_infinity(plain, Some(&transforms))?;
+    let plain = if unit { &plain } else { xs };
+    check_at_infinity(plain, Some(transforms))?;
 
     let mut warnings = Vec::new();
     let (mut tree_height, mut joint_links) = (None, 0);
@@ -335,7 +334,13 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
                 joint: opts.joint,
                 ..DepthOptions::default()
             };
-            let rec = recover_checked_depths(x, plain, &transforms, &depth_opts, &est)?;
+            // The 8-point fits work in Hartley frames, the factorization's own by default.
+            let views = if opts.standardization == Standardization::Hartley {
+                PairViews::with_hartley(x, &standardized)
+            } else {
+                PairViews::new(x)?
+            };
+            let rec = recover_checked_depths(&views, plain, transforms, &depth_opts, &est)?;
             let mut d = rec.chain.depths;
             if unit {
                 // λ T x = (λ ‖T x‖) (T x / ‖T x‖).
@@ -368,7 +373,7 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
         tolerance: opts.tolerance,
         ..IterateOptions::default()
     };
-    let it = iterate_checked(&xs, depths, Some(&transforms), &iter_opts)?;
+    let it = iterate_checked(xs, depths, Some(transforms), &iter_opts)?;
     warnings.extend(it.warnings.iter().cloned());
     let best = it
         .history
@@ -376,7 +381,7 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
         .find(|c| c.iteration == it.best_iteration)
         .or(it.history.last())
         .ok_or_else(|| MvgError::degenerate("no factorization was run", "check the input"))?;
-    let cams = it.cameras_in_pixels(&transforms)?;
+    let cams = it.cameras_in_pixels(transforms)?;
     let (cameras, points, depths) = orient(cams, it.x.clone());
     // Normalizing and orienting cameras and points leaves their projections as they were.
     let stats = (
@@ -440,30 +445,14 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
 /// Checks the view and point counts of `x` (invalid input: fewer than 2 views, ragged views,
 /// or fewer points than the start needs).
 fn check_shape(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<()> {
-    let m = x.len();
-    if m < 2 {
-        return Err(MvgError::argument(
-            "x",
-            format!("factorization needs at least 2 views, got {m}"),
-        ));
-    }
-    let n = complete_point_count(x)?;
     // The chain needs the 8-point F's; the iteration itself needs at least 6 points.
     let min = if opts.start == DepthStart::Chain {
         8
     } else {
         6
     };
-    if n < min {
-        return Err(MvgError::argument(
-            "x",
-            format!(
-                "the {} start needs at least {min} points, got {n}",
-                opts.start.as_str()
-            ),
-        ));
-    }
-    Ok(())
+    let what = format!("factorization from the {} start", opts.start.as_str());
+    track_shape(x, 2, min, &what).map(|_| ())
 }
 
 /// The numeric options (invalid input: a tolerance or σ out of range).
@@ -512,7 +501,9 @@ fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>, D
 mod tests {
     use super::*;
     use crate::metrics::{align_projective, transform_point};
+    use crate::metrics::{ml_residual_floor, projective_dof, projective_measurements};
     use crate::synth::{sturm_triggs, Motion, Noise, SynthOptions};
+    use crate::testing::{assert_per_trial, median, same_for_thread_counts, THREAD_COUNTS};
 
     fn scene(motion: Motion, views: usize, sigma: f64, seed: u64) -> crate::synth::Scene {
         let noise = if sigma > 0.0 {
@@ -617,31 +608,49 @@ mod tests {
         }
     }
 
+    /// Protocol B (10 views, 50 points, σ = 1 px) over 50 seeds per motion. Lateral and
+    /// circular motion: each one-shot factorization's per-coordinate residual is within 15 %
+    /// of the ML floor `σ sqrt(1 − d/N)` and its 3D error below 0.25 % of the scene (one seed
+    /// of 50 may miss either), and the rank-4 gap σ4/σ5 exceeds 100 on every seed (ECCV'96). Motion toward the scene is worse: its median 3D error is more
+    /// than 3 times the lateral one.
     #[test]
     fn noisy_lateral_and_circular_motion_reach_noise_level_and_toward_is_flagged_worse() {
-        let mut err = BTreeMap::new();
-        for motion in [Motion::Lateral, Motion::Circular, Motion::Toward] {
-            let (mut e2, mut e3) = (0.0, 0.0);
-            for seed in 0..5 {
-                let s = scene(motion, 10, 1.0, seed);
+        let (views, points, sigma) = (10, 50, 1.0);
+        let floor = ml_residual_floor(
+            sigma,
+            projective_dof(views, points),
+            projective_measurements(views * points),
+        );
+        let sweep = |motion: Motion| {
+            let (mut cost, mut e3, mut gap) = (vec![], vec![], vec![]);
+            for seed in 0..50 {
+                let s = scene(motion, views, sigma, seed);
                 let f = factorize_tracks(&s.tracks, &FactorizeOptions::default()).unwrap();
-                e2 += f.info.mean_error_px / 5.0;
-                e3 += error_3d(&f, &s) / 5.0;
-                if motion != Motion::Toward {
-                    // ECCV'96: σ1/σ4 < 2 and σ4/σ5 > 100 for lateral motion.
-                    assert!(f.info.rank_gap > 50.0, "{motion:?} {seed}: {:?}", f.info);
-                }
+                cost.push(f.info.normalized_cost_px / floor);
+                e3.push(error_3d(&f, &s));
+                gap.push(1.0 / f.info.rank_gap);
             }
-            err.insert(format!("{motion:?}"), (e2, e3));
+            (cost, e3, gap)
+        };
+        let mut lateral_3d = vec![];
+        for motion in [Motion::Lateral, Motion::Circular] {
+            let (cost, e3, inverse_gap) = sweep(motion);
+            assert_per_trial(&cost, 1.15, 1, &format!("{motion:?}: cost / ML floor"));
+            assert_per_trial(&e3, 0.25, 1, &format!("{motion:?}: 3D error (%)"));
+            assert_per_trial(
+                &inverse_gap,
+                1.0 / 100.0,
+                0,
+                &format!("{motion:?}: 1 / rank gap"),
+            );
+            lateral_3d.push(median(&e3));
         }
-        for m in ["Lateral", "Circular"] {
-            let (e2, e3) = err[m];
-            // 2D error of the order of the noise (1 px Gaussian: mean distance ≈ 1.25 px for
-            // pure noise; the fit absorbs part of it).
-            assert!(e2 > 0.3 && e2 < 2.0, "{m}: 2D {e2}");
-            assert!(e3 < 2.0, "{m}: 3D {e3} %");
-        }
-        assert!(err["Toward"].1 > 3.0 * err["Lateral"].1, "{err:?}");
+        let toward_3d = median(&sweep(Motion::Toward).1);
+        assert!(
+            toward_3d > 3.0 * lateral_3d[0],
+            "median 3D error (%): toward {toward_3d}, lateral {}",
+            lateral_3d[0]
+        );
     }
 
     #[test]
@@ -682,14 +691,13 @@ mod tests {
                 ..FactorizeOptions::default()
             },
         );
-        if let Ok(raw) = raw {
-            assert!(
-                raw.info.mean_error_px > 3.0 * good.info.mean_error_px,
-                "{} vs {}",
-                raw.info.mean_error_px,
-                good.info.mean_error_px
-            );
-        }
+        let raw = raw.unwrap();
+        assert!(
+            raw.info.mean_error_px > 3.0 * good.info.mean_error_px,
+            "{} vs {}",
+            raw.info.mean_error_px,
+            good.info.mean_error_px
+        );
         let unit = factorize_tracks(
             &s.tracks,
             &FactorizeOptions {
@@ -734,21 +742,10 @@ mod tests {
     #[test]
     fn result_is_thread_count_independent() {
         let s = scene(Motion::Circular, 12, 1.0, 5);
-        let run = |threads| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap()
-                .install(|| factorize_tracks(&s.tracks, &FactorizeOptions::default()).unwrap())
-        };
-        let (a, b) = (run(1), run(2));
-        assert_eq!(a.cameras, b.cameras);
-        assert_eq!(a.points, b.points);
-        // From outside any pool: the global pool.
-        let c = factorize_tracks(&s.tracks, &FactorizeOptions::default()).unwrap();
-        assert_eq!(a.cameras, c.cameras);
-        assert_eq!(a.points, c.points);
         let bits = |d: &DMatrix<f64>| d.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-        assert_eq!(bits(&a.depths), bits(&c.depths));
+        same_for_thread_counts(&THREAD_COUNTS, || {
+            let r = factorize_tracks(&s.tracks, &FactorizeOptions::default()).unwrap();
+            (r.cameras, r.points, bits(&r.depths))
+        });
     }
 }

@@ -56,7 +56,7 @@
 
 use super::depths::{chain_links, homogeneous_sine, right_null_vector, ChainPolicy, DepthLink};
 use super::pairs::{
-    check_views, estimate_checked_links, try_estimate_links, EstimatedLink, PairFundamental,
+    check_pairs, check_views, estimate_checked_links, EstimatedLink, PairFundamental, PairViews,
 };
 use crate::error::{MvgError, Result};
 use crate::estimate::homography::homography_dlt;
@@ -148,9 +148,6 @@ pub struct PairQuality {
     pub baseline: f64,
     /// Kept correspondences over all of them (1 for non-robust estimators).
     pub inlier_fraction: f64,
-    /// The fit's Sampson RMS over the kept correspondences (px); NaN when the pair failed or
-    /// was not measured.
-    pub rms_px: f64,
     /// Whether the chosen tree (or chain) uses this pair.
     pub in_tree: bool,
     /// Why the pair could not be estimated.
@@ -159,8 +156,8 @@ pub struct PairQuality {
 
 impl PairQuality {
     /// A pair estimated but not assessed (serial and parallel chains do not need the quality
-    /// measures): `quality` and its factors are NaN, `rms_px` is the fit's.
-    fn unassessed(parent: usize, child: usize, rms_px: f64) -> Self {
+    /// measures): `quality` and its factors are NaN.
+    fn unassessed(parent: usize, child: usize) -> Self {
         PairQuality {
             parent,
             child,
@@ -169,7 +166,6 @@ impl PairQuality {
             agreement: f64::NAN,
             baseline: f64::NAN,
             inlier_fraction: f64::NAN,
-            rms_px,
             in_tree: false,
             failure: None,
         }
@@ -184,7 +180,6 @@ impl PairQuality {
             agreement: 0.0,
             baseline: 0.0,
             inlier_fraction: 0.0,
-            rms_px: f64::NAN,
             in_tree: false,
             failure: Some(why),
         }
@@ -305,7 +300,6 @@ pub fn pair_quality(
         agreement,
         baseline,
         inlier_fraction,
-        rms_px: est.fit.rms_px,
         in_tree: false,
         failure: None,
     }
@@ -329,9 +323,29 @@ pub fn assess_pairs(
     pairs: &[(usize, usize)],
     estimator: &dyn PairFundamental,
 ) -> Result<Vec<AssessedPair>> {
-    let estimated = try_estimate_links(pixels, transforms, pairs, estimator)?;
+    check_views(pixels, transforms)?;
+    check_pairs(pairs, pixels.len())?;
     let x = homogeneous_in_frames(pixels, transforms);
-    Ok(estimated
+    Ok(assess_checked_pairs(
+        &PairViews::new(pixels)?,
+        &x,
+        transforms,
+        pairs,
+        estimator,
+    ))
+}
+
+/// [`assess_pairs`] for checked views and pairs, with the standardized points
+/// `x = homogeneous_in_frames(pixels, transforms)`.
+pub(crate) fn assess_checked_pairs(
+    views: &PairViews<'_>,
+    x: &[Vec<Vec3>],
+    transforms: &[ImageTransform],
+    pairs: &[(usize, usize)],
+    estimator: &dyn PairFundamental,
+) -> Vec<AssessedPair> {
+    let pixels = views.pixels;
+    estimate_checked_links(views, transforms, pairs, estimator)
         .into_par_iter()
         .zip(pairs.par_iter())
         .map(|(r, &(i, j))| match r {
@@ -344,7 +358,7 @@ pub fn assess_pairs(
                 quality: PairQuality::failed(i, j, e.to_string()),
             },
         })
-        .collect())
+        .collect()
 }
 
 /// A spanning tree of the views, rooted and ordered for [`super::depths::chain_depths`].
@@ -633,30 +647,34 @@ pub fn plan_links(
     estimator: &dyn PairFundamental,
 ) -> Result<LinkPlan> {
     check_views(pixels, transforms)?;
-    plan_checked_links(pixels, transforms, policy, opts, estimator)
+    let x = homogeneous_in_frames(pixels, transforms);
+    let views = PairViews::new(pixels)?;
+    plan_checked_links(&views, &x, transforms, policy, opts, estimator)
 }
 
-/// [`plan_links`] for views that passed [`check_views`].
+/// [`plan_links`] for views that passed [`check_views`], with their standardized points
+/// `x = homogeneous_in_frames(pixels, transforms)`.
 pub(crate) fn plan_checked_links(
-    pixels: &[Vec<Vec2>],
+    views: &PairViews<'_>,
+    x: &[Vec<Vec3>],
     transforms: &[ImageTransform],
     policy: ChainPolicy,
     opts: &TreeOptions,
     estimator: &dyn PairFundamental,
 ) -> Result<LinkPlan> {
-    let m = pixels.len();
+    let m = views.pixels.len();
     let pairs = pairs_for_policy(m, policy, opts)?;
     let assessed = if policy == ChainPolicy::SpanningTree {
-        assess_pairs(pixels, transforms, &pairs, estimator)?
+        assess_checked_pairs(views, x, transforms, &pairs, estimator)
     } else {
         // A fixed chain needs no quality: estimate only (the quality measures sort the
         // points of each pair and fit a homography, several times the cost of the F).
-        estimate_checked_links(pixels, transforms, &pairs, estimator)?
+        estimate_checked_links(views, transforms, &pairs, estimator)
             .into_iter()
             .zip(&pairs)
             .map(|(r, &(i, j))| match r {
                 Ok(est) => AssessedPair {
-                    quality: PairQuality::unassessed(i, j, est.fit.rms_px),
+                    quality: PairQuality::unassessed(i, j),
                     link: Some(est.link),
                 },
                 Err(e) => AssessedPair {
@@ -770,7 +788,7 @@ mod tests {
                 assert!(q.failure.is_none());
                 if policy != ChainPolicy::SpanningTree {
                     // Fixed chains skip the quality measures.
-                    assert!(q.quality.is_nan() && q.rms_px < 1e-9, "{q:?}");
+                    assert!(q.quality.is_nan(), "{q:?}");
                     continue;
                 }
                 assert!(q.quality > 0.0 && q.quality <= 1.0, "{q:?}");

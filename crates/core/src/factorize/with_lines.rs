@@ -27,7 +27,7 @@ use super::lines::{
     project_line, transfer_lines, via_points_on_line, LineConditioning, LineCorrection,
     LineTransferOptions,
 };
-use super::observations::depth_shares;
+use super::observations::{depth_shares, track_shape};
 use super::pairs::PairEstimation;
 use super::projective::{DepthStart, FactorizeOptions};
 use super::rank4::rank4_factorize;
@@ -94,8 +94,8 @@ pub fn factorize_with_lines(
     segments: &[Vec<[Vec2; 2]>],
     opts: &FactorizeOptions,
 ) -> Result<LineFactorization> {
-    let m = points.len();
-    if m < 2 || segments.len() != m {
+    let (m, n) = track_shape(points, 2, 8, "factorization with lines")?;
+    if segments.len() != m {
         return Err(MvgError::argument(
             "segments",
             format!(
@@ -104,20 +104,7 @@ pub fn factorize_with_lines(
             ),
         ));
     }
-    let n = points[0].len();
-    let nl = segments[0].len();
-    if points.iter().any(|v| v.len() != n) || segments.iter().any(|v| v.len() != nl) {
-        return Err(MvgError::argument(
-            "points",
-            "every view must hold the same points and the same lines (complete tracks)",
-        ));
-    }
-    if n < 8 {
-        return Err(MvgError::argument(
-            "points",
-            format!("the fundamental matrices need at least 8 points, got {n}"),
-        ));
-    }
+    let (_, nl) = track_shape(segments, m, 0, "factorization with lines")?;
     if opts.start != DepthStart::Chain {
         return Err(MvgError::argument(
             "start",
@@ -290,7 +277,9 @@ fn false_solution_flags(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::metrics::{ml_residual_floor, projective_dof, projective_measurements};
     use crate::synth::{arc, line_tracks, ArcParams, Noise, SynthOptions};
+    use crate::testing::{assert_count_failing, assert_per_trial};
 
     fn scene(noise: f64, seed: u64) -> (Vec<Vec<Vec2>>, Vec<Vec<[Vec2; 2]>>) {
         let s = arc(
@@ -341,28 +330,46 @@ mod tests {
 
     #[test]
     fn noisy_lines_reproject_near_the_noise_and_iterations_help() {
-        let (pts, segs) = scene(1.0, 5);
-        let one = factorize_with_lines(&pts, &segs, &FactorizeOptions::default()).unwrap();
-        let it = factorize_with_lines(
-            &pts,
-            &segs,
-            &FactorizeOptions {
-                iterations: 1,
-                ..FactorizeOptions::default()
-            },
-        )
-        .unwrap();
-        // ±1 px uniform noise on the segment ends (σ ≈ 0.58 px per coordinate).
-        assert!(one.line_error_px < 2.0, "{}", one.line_error_px);
-        assert!(
-            it.line_error_px <= one.line_error_px,
-            "{} vs {}",
-            it.line_error_px,
-            one.line_error_px
-        );
-        assert!(it.point_error_px < 1.5, "{}", it.point_error_px);
-        assert_eq!(it.factorizations, 2);
-        assert!(it.warnings.is_empty(), "{:?}", it.warnings);
+        // Seeds 0..50 of protocol C with ±1 px uniform noise on points and segment ends
+        // (σ = 1/√3 px per coordinate). Per trial: the iterated mean point error within
+        // `K_POINTS` times the mean distance of an ML reconstruction of the points alone (its
+        // per-coordinate floor times √(π/2); one iteration of the algebraic factorization
+        // stays well above it, median 1.32), the one-shot mean line error within `K_LINES`
+        // times the mean absolute noise across a line (σ √(2/π); the transferred lines are
+        // far from ML, median 2.1, 0.9 quantile 3.2), at most one trial of the 50 above each
+        // bound; iterating is no worse on the lines on at least 45 of the 50.
+        const K_POINTS: f64 = 2.0;
+        const K_LINES: f64 = 4.0;
+        let sigma = 1.0 / 3f64.sqrt();
+        let (mut points, mut lines) = (vec![], vec![]);
+        let (mut no_worse, mut quiet) = (vec![], vec![]);
+        for seed in 0..50 {
+            let (pts, segs) = scene(1.0, seed);
+            let (m, n) = (pts.len(), pts[0].len());
+            let point_floor = (std::f64::consts::FRAC_PI_2).sqrt()
+                * ml_residual_floor(sigma, projective_dof(m, n), projective_measurements(m * n));
+            let line_floor = sigma * (2.0 / std::f64::consts::PI).sqrt();
+            let one = factorize_with_lines(&pts, &segs, &FactorizeOptions::default()).unwrap();
+            let it = factorize_with_lines(
+                &pts,
+                &segs,
+                &FactorizeOptions {
+                    iterations: 1,
+                    ..FactorizeOptions::default()
+                },
+            )
+            .unwrap();
+            assert_eq!(it.factorizations, 2);
+            points.push(it.point_error_px / point_floor);
+            lines.push(one.line_error_px / line_floor);
+            no_worse.push(it.line_error_px <= one.line_error_px);
+            quiet.push(it.warnings.is_empty());
+        }
+        assert_per_trial(&points, K_POINTS, 1, "iterated mean point error / ML floor");
+        assert_per_trial(&lines, K_LINES, 1, "one-shot mean line error / noise floor");
+        assert_count_failing(&quiet, 1, "iterated without warnings");
+        // Nothing selects the iterate on the line error: it improves on most trials only.
+        assert_count_failing(&no_worse, 5, "iterated lines no worse");
     }
 
     #[test]

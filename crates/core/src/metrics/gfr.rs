@@ -1,4 +1,4 @@
-//! The ground-truth feature residual (GFR) of protocol J (PROTOCOLS.md; Triggs, *Optimal
+//! The ground-truth feature residual (GFR) of protocol J (docs/protocols.md; Triggs, *Optimal
 //! estimation of matching constraints*, SMILE'98, §5): the residual of the noise-free
 //! features from an estimated relation.
 //!

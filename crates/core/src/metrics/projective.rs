@@ -3,13 +3,13 @@
 //! Find the 4×4 homography `H` minimizing the Euclidean 3D error
 //! `Σ_k ‖dehom(H X_k) − Y_k‖²` between homogeneous points `X_k` (a projective reconstruction)
 //! and Euclidean points `Y_k` (the truth): a linear DLT on standardized points, then
-//! Levenberg–Marquardt on the true 3D error.
+//! Levenberg–Marquardt on the true 3D error ([`crate::optimize`]).
 
 use crate::error::{MvgError, Result};
 use crate::geom::{dehom3, Mat4, Vec4};
-use nalgebra::{DMatrix, SMatrix, SVector, Vector3};
+use crate::optimize::{self, Problem, SolverOptions, Summary};
+use nalgebra::{DMatrix, SVector, Vector3};
 
-type Mat16 = SMatrix<f64, 16, 16>;
 type Vec16 = SVector<f64, 16>;
 
 /// `dehom(H X)`, `None` when `H X` is at infinity.
@@ -30,18 +30,21 @@ pub fn projective_alignment_cost(h: &Mat4, src: &[Vec4], dst: &[Vector3<f64>]) -
 /// Method: both sets are standardized (translated to centroid 0 and scaled isotropically to a
 /// mean distance of √3 from it; source points at infinity are transformed but do not enter the
 /// centroid, and each standardized source vector is scaled to unit norm); the linear DLT
-/// `(H X)_i − Y_i (H X)_4 = 0` (`i = 1, 2, 3`) gives the initial `H`; Levenberg–Marquardt then
-/// minimizes `Σ ‖dehom(H X_k) − Y_k‖²` over the 15 degrees of freedom of `H` (renormalized to
-/// unit Frobenius norm after each step) until the relative cost decrease or the step falls below
-/// `1e-14`. The standardization of `Y` is a similarity, so this is the true Euclidean 3D error.
+/// `(H X)_i − Y_i (H X)_4 = 0` (`i = 1, 2, 3`) gives the initial `H`; Levenberg–Marquardt
+/// ([`crate::optimize`], scale of `H` as the gauge) then minimizes `Σ ‖dehom(H X_k) − Y_k‖²`
+/// over the 15 degrees of freedom of `H` (renormalized to unit Frobenius norm after each step)
+/// until the relative cost change or the step falls below `1e-14` (at most 200 iterations).
+/// The standardization of `Y` is a similarity, so this is the true Euclidean 3D error.
 ///
 /// Errors with [`MvgError::InvalidInput`] when the lengths differ, a coordinate is not finite or
 /// a source vector is zero; with [`MvgError::Degenerate`] for fewer than 5 points or points not
-/// in general position (the DLT null space is not one-dimensional, e.g. 4 of 5 coplanar).
+/// in general position (the DLT null space is not one-dimensional, e.g. 4 of 5 coplanar); with
+/// [`MvgError::NotConverged`] (carrying the search's summary) when the refinement does not
+/// converge.
 pub fn align_projective(src: &[Vec4], dst: &[Vector3<f64>]) -> Result<Mat4> {
     let std = Standardized::new(src, dst)?;
     let h0 = dlt(&std.xs, &std.ys)?;
-    let h = refine(h0, &std.xs, &std.ys);
+    let (h, _) = refine(h0, &std.xs, &std.ys, &refine_options())?;
     Ok(std.unstandardize(&h))
 }
 
@@ -159,93 +162,97 @@ fn dlt(xs: &[Vec4], ys: &[Vector3<f64>]) -> Result<Mat4> {
     Ok(to_mat(&h))
 }
 
-/// Cost and, when `grad` is set, the Gauss–Newton normal equations `JᵀJ`, `Jᵀr`.
-fn evaluate(
-    h: &Mat4,
-    xs: &[Vec4],
-    ys: &[Vector3<f64>],
-    grad: Option<(&mut Mat16, &mut Vec16)>,
-) -> f64 {
-    let mut cost = 0.0;
-    let mut normal = grad;
-    for (x, y) in xs.iter().zip(ys) {
-        let u = h * x;
-        let w = u.w;
-        if w.abs() <= 1e-12 * h.norm() {
-            return f64::INFINITY;
-        }
-        let p = u.xyz() / w;
-        let r = p - y;
-        cost += r.norm_squared();
-        if let Some((jtj, jtr)) = normal.as_mut() {
-            // Row i of J: x/w in block i, −p_i x/w in block 3.
-            let mut j = SMatrix::<f64, 3, 16>::zeros();
-            for i in 0..3 {
-                for l in 0..4 {
-                    j[(i, 4 * i + l)] = x[l] / w;
-                    j[(i, 12 + l)] = -p[i] * x[l] / w;
-                }
-            }
-            **jtj += j.transpose() * j;
-            **jtr += j.transpose() * r;
-        }
-    }
-    cost
+/// The alignment as a least-squares [`Problem`]: the state is `H` with `‖H‖_F = 1`, the step
+/// `δ ∈ ℝ¹⁶` its row-major entries, and each point a group with the residual
+/// `dehom(H X_k) − Y_k` (3 rows). `dehom(H X)` does not change with the scale of `H`, which
+/// is the gauge; the retraction is `(H + δ)/‖H + δ‖_F`.
+struct Alignment<'a> {
+    xs: &'a [Vec4],
+    ys: &'a [Vector3<f64>],
 }
 
-/// Levenberg–Marquardt on `Σ ‖dehom(H X) − Y‖²`, `‖H‖_F = 1` after every step.
-fn refine(h0: Mat4, xs: &[Vec4], ys: &[Vector3<f64>]) -> Mat4 {
-    let mut h = h0 / h0.norm();
-    let mut cost = evaluate(&h, xs, ys, None);
-    if !cost.is_finite() {
-        return h;
+impl Alignment<'_> {
+    /// `H X_k`, or `None` when it is at infinity (`|w| ≤ 10⁻¹² ‖H‖_F`).
+    fn image(&self, h: &Mat4, k: usize) -> Option<Vec4> {
+        let u = h * self.xs[k];
+        (u.w.abs() > 1e-12 * h.norm()).then_some(u)
     }
-    let mut lambda: Option<f64> = None;
-    for _ in 0..200 {
-        if cost <= 1e-30 {
-            break;
-        }
-        let mut jtj = Mat16::zeros();
-        let mut jtr = Vec16::zeros();
-        evaluate(&h, xs, ys, Some((&mut jtj, &mut jtr)));
-        let mut lam = lambda.unwrap_or(1e-3 * jtj.trace() / 16.0);
-        let mut accepted = false;
-        while lam < 1e20 * (1.0 + jtj.trace()) {
-            let mut a = jtj;
-            for k in 0..16 {
-                a[(k, k)] += lam;
+}
+
+impl Problem for Alignment<'_> {
+    type State = Mat4;
+    fn dim(&self) -> usize {
+        16
+    }
+    fn groups(&self) -> usize {
+        self.xs.len()
+    }
+    fn group_dim(&self) -> usize {
+        3
+    }
+    /// With `u = H X`, `p = u₁₂₃ / w`: `∂p_i/∂H_il = X_l / w`, `∂p_i/∂H_4l = −p_i X_l / w`.
+    fn linearize_group(&self, h: &Mat4, k: usize, e: &mut [f64], jac: &mut [f64]) {
+        jac.fill(0.0);
+        let Some(u) = self.image(h, k) else {
+            e.fill(0.0);
+            return;
+        };
+        let (x, w) = (&self.xs[k], u.w);
+        let p = u.xyz() / w;
+        for i in 0..3 {
+            e[i] = p[i] - self.ys[k][i];
+            for l in 0..4 {
+                jac[16 * i + 4 * i + l] = x[l] / w;
+                jac[16 * i + 12 + l] = -p[i] * x[l] / w;
             }
-            let Some(chol) = a.cholesky() else {
-                lam *= 10.0;
-                continue;
-            };
-            let delta = chol.solve(&-jtr);
-            let v = to_vec(&h) + delta;
-            let cand = to_mat(&v) / v.norm();
-            let c = evaluate(&cand, xs, ys, None);
-            if c < cost {
-                let decrease = cost - c;
-                h = cand;
-                cost = c;
-                lambda = Some((lam / 10.0).max(1e-300));
-                accepted = true;
-                if decrease <= 1e-14 * (cost + decrease) || delta.norm() <= 1e-14 {
-                    return h;
-                }
-                break;
-            }
-            lam *= 10.0;
-        }
-        if !accepted {
-            break;
         }
     }
-    h
+    fn group_cost(&self, h: &Mat4, k: usize) -> f64 {
+        self.image(h, k).map_or(f64::INFINITY, |u| {
+            (u.xyz() / u.w - self.ys[k]).norm_squared()
+        })
+    }
+    fn gauge(&self, h: &Mat4) -> DMatrix<f64> {
+        DMatrix::from_iterator(16, 1, to_vec(h).iter().copied())
+    }
+    fn retract(&self, h: &Mat4, delta: &[f64]) -> Mat4 {
+        let v = to_vec(h) + Vec16::from_column_slice(delta);
+        to_mat(&v) / v.norm()
+    }
+}
+
+/// The search options of [`align_projective`]: at most 200 iterations, until the relative
+/// decrease or the step is at rounding level (`1e-14`).
+fn refine_options() -> SolverOptions {
+    SolverOptions {
+        max_iterations: 200,
+        cost_tolerance: 1e-14,
+        step_tolerance: 1e-14,
+        ..SolverOptions::default()
+    }
+}
+
+/// Levenberg–Marquardt on `Σ ‖dehom(H X) − Y‖²` from `h0`, `‖H‖_F = 1` after every step;
+/// [`MvgError::NotConverged`] when the search stops unconverged.
+fn refine(
+    h0: Mat4,
+    xs: &[Vec4],
+    ys: &[Vector3<f64>],
+    opts: &SolverOptions,
+) -> Result<(Mat4, Summary)> {
+    optimize::converged(
+        optimize::solve(&Alignment { xs, ys }, h0 / h0.norm(), opts),
+        "the projective alignment did not converge; check that the points correspond",
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::optimize::summary_checks::{
+        assert_converged_run, assert_stopped_after_one, not_converged_parts,
+    };
+    use approx::assert_relative_eq;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -356,6 +363,80 @@ mod tests {
             wins >= 15,
             "the refinement improved only {wins}/20 alignments"
         );
+    }
+
+    /// 25 points through a random homography with 3D noise of 0.02, standardized, and the
+    /// linear start of the refinement.
+    fn noisy_case(seed: u64) -> (Standardized, Mat4) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let g = random_h(&mut rng);
+        let src = cloud(&mut rng, 25);
+        let dst: Vec<Vector3<f64>> = src
+            .iter()
+            .map(|x| {
+                let noise = Vector3::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                );
+                transform_point(&g, x).unwrap() + noise * 0.02
+            })
+            .collect();
+        let std = Standardized::new(&src, &dst).unwrap();
+        let h0 = dlt(&std.xs, &std.ys).unwrap();
+        (std, h0)
+    }
+
+    /// The alignment problem's Jacobian, gradient, cost and scale gauge against central
+    /// differences, at the linear start on noisy points.
+    #[test]
+    fn alignment_derivatives_match_central_differences() {
+        use crate::optimize::{check_derivatives, DerivativeTolerances, Tolerance};
+        let (std, h0) = noisy_case(5);
+        let problem = Alignment {
+            xs: &std.xs,
+            ys: &std.ys,
+        };
+        let report = check_derivatives(&problem, &(h0 / h0.norm()), 1e-6);
+        assert_eq!(report.directions, 16);
+        let tol = DerivativeTolerances::all(Tolerance::new(1e-9, 1e-6));
+        report.verify(&tol).unwrap();
+    }
+
+    /// From the linear start, the refinement converges within 6 iterations on every one of 50
+    /// seeded noisy cases; its summary's costs are the alignment costs of the start and of
+    /// the result, with one record per iteration and the 15 degrees of freedom of `H`.
+    #[test]
+    fn alignment_summary_reports_convergence() {
+        for seed in 0..50 {
+            let (std, h0) = noisy_case(100 + seed);
+            let (h, summary) = refine(h0, &std.xs, &std.ys, &refine_options()).unwrap();
+            assert_converged_run(&summary);
+            assert!(summary.iterations <= 6, "{seed}: {summary:?}");
+            let start = h0 / h0.norm();
+            let initial = projective_alignment_cost(&start, &std.xs, &std.ys);
+            assert_relative_eq!(summary.initial_cost, initial, max_relative = 1e-12);
+            let last = projective_alignment_cost(&h, &std.xs, &std.ys);
+            assert_relative_eq!(summary.final_cost, last, max_relative = 1e-12);
+            assert_eq!((summary.groups, summary.model_dof), (25, 15));
+        }
+    }
+
+    /// A search stopped after one iteration is an error (exit status of a degenerate result)
+    /// carrying the summary of that one iteration.
+    #[test]
+    fn alignment_stopped_early_is_not_converged() {
+        let (std, h0) = noisy_case(5);
+        let (_, full) = refine(h0, &std.xs, &std.ys, &refine_options()).unwrap();
+        let one = SolverOptions {
+            max_iterations: 1,
+            ..refine_options()
+        };
+        let err = refine(h0, &std.xs, &std.ys, &one).unwrap_err();
+        assert!(err.is_degenerate());
+        let (summary, reason) = not_converged_parts(err);
+        assert!(reason.contains("projective alignment"), "{reason}");
+        assert_stopped_after_one(&summary, &full);
     }
 
     #[test]

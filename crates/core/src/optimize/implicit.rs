@@ -1,5 +1,5 @@
 //! Implicit feature groups: features `x_i` tied to the model by constraints `c(x_i, u) = 0`
-//! (seed l.1086–1170), and the two numerical methods built on them.
+//! (Triggs, SMILE'98, §2.1–§2.2: the direct and reduced approaches), and the two numerical methods built on them.
 //!
 //! A model type says how its constraint and the Jacobians `A = dc/dx` (`K × D`) and
 //! `B = dc/dδ` (`K × P`) look ([`ImplicitModel`]); the generic problems below then provide
@@ -14,8 +14,9 @@
 //!   projected exactly onto the new constraint surface, so the cost is the exact geometric
 //!   error and the corrected features are consistent.
 
+use super::dense::covariance;
 use super::problem::Problem;
-use super::solver::{covariance, solve, SolverOptions};
+use super::search::{solve, SolverOptions};
 use super::summary::Summary;
 use nalgebra::{DMatrix, SMatrix, SVector};
 

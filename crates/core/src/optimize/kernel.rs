@@ -1,5 +1,5 @@
 //! Robust kernels `ρ(z)` of the squared normalized residual `z = ‖e‖²`, and Triggs' second-order
-//! correction that lets a plain Gauss–Newton step account for them (seed l.1233–1241).
+//! correction that lets a plain Gauss–Newton step account for them (Triggs, SMILE'98, §4.4).
 //!
 //! Each feature group contributes `ρ(‖e_i‖²)` to the cost, where `e_i` is its normalized
 //! (covariance-whitened) residual, so `ρ(z) = z` is the Gaussian negative log likelihood up to
@@ -11,7 +11,7 @@
 //! make the naive squared error `‖ẽ + J̃ δ‖²` agree with the true robust cost
 //! `ρ(‖e + J δ‖²)` to second order in `δ` (up to a constant), so the same step is generated.
 //! When `1 + 2 (ρ''/ρ') ‖e‖² < 0` the robust Hessian has negative curvature along `e` and no real
-//! `α` exists; `α` is then limited to below 1 (seed footnote 3), which regularizes that case.
+//! `α` exists; `α` is then limited to below 1 (Triggs, SMILE'98, §4.4, footnote 3), which regularizes that case.
 
 /// A robust cost `ρ(z)` of the squared normalized residual `z ≥ 0`, with `ρ(z) ≈ z` near 0.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -30,7 +30,7 @@ pub enum Loss {
         scale: f64,
     },
     /// The total-distribution cost of a Gaussian inlier peak on a uniform outlier background,
-    /// `ρ(z) = −2 ln((e^{−z/2} + β) / (1 + β))` (seed l.1235), shifted so that `ρ(0) = 0`.
+    /// `ρ(z) = −2 ln((e^{−z/2} + β) / (1 + β))` (Triggs, SMILE'98, §4.4), shifted so that `ρ(0) = 0`.
     /// `β` is the outlier density relative to the inlier peak; large residuals cost at most
     /// `2 ln((1 + β)/β)`.
     TotalDistribution {

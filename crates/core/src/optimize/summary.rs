@@ -1,4 +1,5 @@
-//! The report of an iterative estimation: what was done and why it stopped.
+//! The report of an iterative estimation: what was done, how each iteration went, and why it
+//! stopped.
 
 use serde::Serialize;
 
@@ -6,7 +7,8 @@ use serde::Serialize;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Termination {
-    /// The relative cost decrease of an accepted step fell below the cost tolerance.
+    /// The relative cost change of a step (the decrease of an accepted one, the rise of a
+    /// rejected one) fell below the cost tolerance.
     CostConverged,
     /// The step (relative to the parameters) fell below the step tolerance.
     StepConverged,
@@ -16,7 +18,8 @@ pub enum Termination {
     ZeroCost,
     /// The iteration limit was reached.
     MaxIterations,
-    /// No cost-reducing step could be found even with very large damping.
+    /// No cost-reducing step could be found even with very large damping, or the starting
+    /// cost was not finite (nothing to compare a step against).
     NoProgress,
 }
 
@@ -39,13 +42,31 @@ impl Termination {
     }
 }
 
+/// One iteration of the search — one linearization and the damped steps tried from it (cf.
+/// Ceres' `IterationSummary`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct IterationSummary {
+    /// Cost `Σ_i ρ(‖e_i‖²)` of the state the iteration leaves (after its accepted step, if any).
+    pub cost: f64,
+    /// Largest entry of the projected gradient at the linearization.
+    pub gradient_max: f64,
+    /// Norm `‖δ‖` of the last step tried (0 when the iteration stopped before trying one).
+    pub step_norm: f64,
+    /// Damping `μ` of the last step tried (0 before the first damping was set).
+    pub damping: f64,
+    /// Steps rejected in this iteration.
+    pub rejected_steps: usize,
+    /// Whether the iteration ended on an accepted step.
+    pub accepted: bool,
+}
+
 /// Summary of a Levenberg–Marquardt search (cf. Ceres' `Solver::Summary`).
 ///
 /// Costs are `Σ_i ρ(‖e_i‖²)` over the feature groups, in squared normalized units (for the
 /// squared loss with `σ`-normalized residuals, a χ² value).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
-    /// Linearizations performed (outer iterations).
+    /// Linearizations performed (outer iterations); `history.len()`.
     pub iterations: usize,
     /// Steps accepted.
     pub accepted_steps: usize,
@@ -61,4 +82,6 @@ pub struct Summary {
     pub groups: usize,
     /// Essential degrees of freedom of the model: tangent dimension minus constraints and gauge.
     pub model_dof: usize,
+    /// One record per iteration, in order.
+    pub history: Vec<IterationSummary>,
 }

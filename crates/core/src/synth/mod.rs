@@ -16,6 +16,7 @@
 //! | H | `pose` | [`pose()`] | 1 view, 6 points, Gaussian σ = 0.5 px |
 //! | I | `calibrated` | [`calibrated()`] | 10 views, 20 points, Gaussian σ = 1 px |
 //! | J | — | [`protocol_j::trial`] | 2–4 views, f = 1000 px, 1000 × 1000 px images |
+//! | — | — | [`relative_pose::calibrated_pair`] | 2 calibrated views, normalized coordinates |
 //!
 //! Reproducibility: a scene depends only on its parameters and seed, never on the platform or
 //! the thread count. Each stage draws from its own ChaCha8 stream of the seed (geometry, noise,
@@ -38,6 +39,7 @@ mod options;
 mod plane;
 mod pose;
 pub mod protocol_j;
+pub mod relative_pose;
 mod sample;
 mod scene;
 mod sturm_triggs;

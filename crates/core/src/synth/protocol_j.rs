@@ -1,4 +1,4 @@
-//! Protocol J (PROTOCOLS.md): the two- to four-view scenes of the ground-truth feature
+//! Protocol J (docs/protocols.md; Triggs, SMILE'98, §5): the two- to four-view scenes of the ground-truth feature
 //! residual experiment ([`crate::metrics::gfr_fundamental`]), and its gross outliers.
 //!
 //! Cameras with `f = 1000 px` view a `1000 × 1000` px image, the scene about 10 units away.

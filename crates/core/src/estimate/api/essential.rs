@@ -1,8 +1,8 @@
 //! [`estimate_essential`]: the essential matrix `E = [t]× R` of calibrated cameras by a chosen
 //! method.
 
-use super::info::{extent, fraction, inlier_mask, FitInfo};
-use super::options::{method_enum, total_distribution, RobustEstimation, Validate};
+use super::info::FitInfo;
+use super::options::{method_enum, Validate};
 use super::Estimate;
 use crate::error::{MvgError, Result};
 use crate::estimate::essential::{
@@ -11,9 +11,8 @@ use crate::estimate::essential::{
 };
 use crate::estimate::pairs::check_sigma;
 use crate::estimate::residuals::sampson_fundamental_sq;
-use crate::estimate::robust::RobustOptions;
+use crate::estimate::robust::{robust_fit, EssentialAdapter, RobustEstimation, RobustOptions};
 use crate::geom::{Mat3, Vec2};
-use crate::optimize::SolverOptions;
 use serde::Serialize;
 
 /// Options of the optimal essential matrix: the refinement on the manifold, and the robust
@@ -122,14 +121,7 @@ pub fn estimate_essential(
             .map(|(a, b)| sampson_fundamental_sq(&f, a, b) / (sigma_px * sigma_px))
             .collect()
     };
-    let mut refine =
-        |pose: &RelativePose, options: &EssentialOptions| -> Result<(RelativePose, Vec<f64>)> {
-            let opt = essential_optimal(xi, xj, k_i, k_j, pose, sigma_px, options)?;
-            info.fit
-                .set_optimal(opt.summary, &opt.covariance, opt.corrected);
-            Ok((opt.pose, opt.residuals_sq))
-        };
-    let (e, pose, res, mask) = match method {
+    let (e, pose, res) = match method {
         EssentialMethod::FivePoint => {
             let roots = essential_5point(&ci, &cj)?;
             let e = *roots.first().ok_or_else(|| {
@@ -140,12 +132,12 @@ pub fn estimate_essential(
             })?;
             info.fit.roots = roots;
             let pose = pose_from_essential(&e, &ci, &cj).ok().map(|p| p.0);
-            (e, pose, sampson(&e), None)
+            (e, pose, sampson(&e))
         }
         EssentialMethod::EightPoint => {
             let e = essential_8point(&ci, &cj)?;
             let pose = pose_from_essential(&e, &ci, &cj)?.0;
-            (e, Some(pose), sampson(&e), None)
+            (e, Some(pose), sampson(&e))
         }
         EssentialMethod::Optimal(options) => {
             let linear = (ci.len() >= 8)
@@ -166,43 +158,30 @@ pub fn estimate_essential(
                 (_, Ok(b)) => b,
                 (Some(Err(e)), Err(_)) | (None, Err(e)) => return Err(e),
             };
-            let (pose, res) = refine(&start, &options.refine)?;
-            (unit(&pose.essential()), Some(pose), res, None)
+            let opt = essential_optimal(xi, xj, k_i, k_j, &start, sigma_px, &options.refine)?;
+            info.fit
+                .set_optimal(opt.summary, &opt.covariance, opt.corrected);
+            (
+                unit(&opt.pose.essential()),
+                Some(opt.pose),
+                opt.residuals_sq,
+            )
         }
         EssentialMethod::Robust(options) => {
-            let robust = ransac_essential(xi, xj, k_i, k_j, sigma_px, &options.search)?;
-            let quantile = options.search.threshold_quantile;
-            let (pose, res, mask) = match &options.refine {
-                Some(r) => {
-                    let loss = total_distribution(
-                        1,
-                        quantile,
-                        sigma_px,
-                        fraction(&robust.outcome.inliers),
-                        extent(&[xi, xj]),
-                    );
-                    let solver = SolverOptions { loss, ..r.solver };
-                    let options = EssentialOptions {
-                        method: r.method,
-                        solver,
-                    };
-                    let (pose, res) = refine(&robust.pose, &options)?;
-                    let mask = inlier_mask(&res, 1, quantile);
-                    (pose, res, mask)
-                }
-                None => (
-                    robust.pose,
-                    sampson(&robust.e),
-                    robust.outcome.inliers.clone(),
-                ),
-            };
-            info.fit.set_search(robust.outcome);
-            (unit(&pose.essential()), Some(pose), res, Some(mask))
+            let adapter = EssentialAdapter { xi, xj, k_i, k_j };
+            let fit = robust_fit(&adapter, sigma_px, options)?;
+            if let Some(opt) = &fit.fit {
+                info.fit
+                    .set_optimal(opt.summary.clone(), &opt.covariance, opt.corrected.clone());
+            }
+            info.fit.set_robust(&fit);
+            info.pose = Some(fit.model);
+            return Ok(Estimate {
+                model: unit(&fit.model.essential()),
+                info,
+            });
         }
     };
-    if let Some(mask) = mask {
-        info.fit.set_inliers(mask);
-    }
     info.fit.set_costs(&res, sigma_px);
     info.pose = pose;
     Ok(Estimate { model: e, info })

@@ -1,17 +1,16 @@
 //! [`estimate_fundamental`]: the fundamental matrix `x_jᵀ F x_i = 0` by a chosen method.
 
-use super::info::{extent, inlier_mask, FitInfo};
-use super::options::{method_enum, total_distribution, RefineOptions, RobustEstimation};
+use super::info::FitInfo;
+use super::options::method_enum;
 use super::Estimate;
 use crate::error::Result;
 use crate::estimate::fundamental::{
-    fundamental_7point, fundamental_8point, fundamental_optimal, OptimalFundamental, OptimalOptions,
+    fundamental_7point, fundamental_8point, fundamental_optimal, OptimalOptions,
 };
 use crate::estimate::pairs::check_sigma;
 use crate::estimate::residuals::sampson_fundamental_sq;
 use crate::estimate::robust::{
-    parallax_gate, ransac_fundamental, ParallaxGate, RobustFundamental, RobustFundamentalOptions,
-    TwoViewDegeneracy, GATE_ROUNDS,
+    robust_fit, FundamentalAdapter, RobustEstimation, RobustFundamentalOptions, TwoViewDegeneracy,
 };
 use crate::geom::{Mat3, Vec2};
 use serde::Serialize;
@@ -56,10 +55,13 @@ impl AsRef<FitInfo> for FundamentalInfo {
 /// `sigma_px` (px per coordinate, both images: it scales the costs, the covariance and the
 /// robust threshold), by `method` ([`FundamentalMethod`]).
 ///
-/// The robust method runs [`ransac_fundamental`] and then, unless `refine` is `None`, refits
-/// the consensus model by the optimal estimator under the total-distribution cost
-/// ([`RefineOptions`]) over every correspondence the parallax gate kept, gating the refit's
-/// inliers again while that rejects more; the returned inlier mask is that of the refit.
+/// The robust method runs the shared robust path ([`robust_fit`] with the
+/// [`FundamentalAdapter`]): [`crate::estimate::robust::ransac_fundamental`] at `sigma_px` and
+/// again at the noise level of its consensus, then, unless `refine` is `None`, the refit of the
+/// consensus model by the optimal estimator under the total-distribution cost
+/// ([`crate::estimate::RefineOptions`]) over every correspondence the parallax gate kept,
+/// gating the refit's inliers again while that rejects more; the returned inlier mask is that
+/// of the refit, [`FitInfo::consensus_sigma_px`] the noise level used.
 ///
 /// `F` is scaled to unit Frobenius norm with its largest-magnitude entry positive.
 ///
@@ -121,122 +123,21 @@ pub fn estimate_fundamental(
             opt.f
         }
         FundamentalMethod::Robust(options) => {
-            let mut robust = ransac_fundamental(xi, xj, sigma_px, &options.search)?;
-            if robust.degeneracy.dominant_plane {
-                info.fit.warnings.push(robust.degeneracy.note.clone());
+            let fit = robust_fit(&FundamentalAdapter { xi, xj }, sigma_px, options)?;
+            let degeneracy = fit.report.degeneracy.clone();
+            if degeneracy.dominant_plane {
+                info.fit.warnings.push(degeneracy.note.clone());
             }
-            let f = match &options.refine {
-                Some(refine) => {
-                    let quantile = options.search.search.threshold_quantile;
-                    let refit =
-                        refit_fundamental_gated(xi, xj, sigma_px, &robust, refine, quantile)?;
-                    info.fit.set_inliers(refit.inliers);
-                    info.fit.set_costs(&refit.residuals_sq, sigma_px);
-                    let opt = refit.fit;
-                    info.fit
-                        .set_optimal(opt.summary, &opt.covariance, opt.corrected);
-                    info.fit.iterations = refit.iterations;
-                    if refit.gate.count > robust.parallax.count {
-                        robust.degeneracy.record_parallax_gate(&refit.gate);
-                    }
-                    opt.f
-                }
-                None => {
-                    info.fit.set_inliers(robust.outcome.inliers.clone());
-                    info.fit.set_costs(&sampson(&robust.f), sigma_px);
-                    robust.f
-                }
-            };
-            info.degeneracy = Some(robust.degeneracy);
-            info.fit.set_search(robust.outcome);
-            f
+            if let Some(opt) = &fit.fit {
+                info.fit
+                    .set_optimal(opt.summary.clone(), &opt.covariance, opt.corrected.clone());
+            }
+            info.fit.set_robust(&fit);
+            info.degeneracy = Some(degeneracy);
+            fit.model
         }
     };
     Ok(Estimate { model: f, info })
-}
-
-/// The total-distribution refit of a robust F, see [`refit_fundamental_gated`].
-struct GatedRefit {
-    /// The last refit (over the correspondences not gated).
-    fit: OptimalFundamental,
-    /// `e²/σ²` of every correspondence under the refit F: the refit's error for those it
-    /// used, the Sampson error for the gated ones.
-    residuals_sq: Vec<f64>,
-    /// Below the χ²₁ threshold and not gated.
-    inliers: Vec<bool>,
-    /// The gate of the search followed by those of the refits.
-    gate: ParallaxGate,
-    /// Refinement iterations over all refits.
-    iterations: usize,
-}
-
-/// Refit a robust F by the optimal estimator under the total-distribution cost over every
-/// correspondence the parallax gate kept (those it rejected carry no information on F beyond
-/// an epipole they would pull), then gate the refit's inliers again and refit while that
-/// rejects more, for at most [`GATE_ROUNDS`] further refits.
-fn refit_fundamental_gated(
-    xi: &[Vec2],
-    xj: &[Vec2],
-    sigma_px: f64,
-    robust: &RobustFundamental,
-    refine: &RefineOptions,
-    quantile: f64,
-) -> Result<GatedRefit> {
-    let n = xi.len();
-    let mut gate = robust.parallax.clone();
-    let mut initial = robust.f;
-    let mut iterations = 0;
-    let mut round = 0;
-    loop {
-        let keep: Vec<usize> = (0..n).filter(|&k| !gate.is_gated(k)).collect();
-        let pick = |x: &[Vec2]| keep.iter().map(|&k| x[k]).collect::<Vec<_>>();
-        let (ki, kj) = (pick(xi), pick(xj));
-        let kept_inliers = keep.iter().filter(|&&k| robust.outcome.inliers[k]).count();
-        let loss = total_distribution(
-            1,
-            quantile,
-            sigma_px,
-            kept_inliers as f64 / keep.len().max(1) as f64,
-            extent(&[xi, xj]),
-        );
-        let options = OptimalOptions {
-            method: refine.method,
-            solver: crate::optimize::SolverOptions {
-                loss,
-                ..refine.solver
-            },
-            initial: Some(initial),
-        };
-        let fit = fundamental_optimal(&ki, &kj, sigma_px, &options)?;
-        iterations += fit.summary.iterations;
-        let mut residuals_sq: Vec<f64> = (0..n)
-            .map(|k| sampson_fundamental_sq(&fit.f, &xi[k], &xj[k]) / (sigma_px * sigma_px))
-            .collect();
-        for (r, &k) in fit.residuals_sq.iter().zip(&keep) {
-            residuals_sq[k] = *r;
-        }
-        let mut inliers = inlier_mask(&residuals_sq, 1, quantile);
-        for (k, m) in inliers.iter_mut().enumerate() {
-            *m &= !gate.is_gated(k);
-        }
-        let again = if gate.applied && round < GATE_ROUNDS {
-            parallax_gate(xi, xj, &fit.f, &inliers, sigma_px)?
-        } else {
-            ParallaxGate::not_applied("")
-        };
-        if !again.applied || again.count == 0 {
-            return Ok(GatedRefit {
-                fit,
-                residuals_sq,
-                inliers,
-                gate,
-                iterations,
-            });
-        }
-        gate = gate.then(&again);
-        initial = fit.f;
-        round += 1;
-    }
 }
 
 #[cfg(test)]

@@ -1,14 +1,14 @@
 //! [`estimate_homography`]: the plane homography `x_j ≃ H x_i` by a chosen method.
 
-use super::info::{extent, fraction, inlier_mask, FitInfo};
-use super::options::{method_enum, total_distribution, RobustEstimation};
+use super::info::FitInfo;
+use super::options::method_enum;
 use super::Estimate;
 use crate::error::Result;
 use crate::estimate::fundamental::OptimalOptions;
 use crate::estimate::homography::{homography_dlt, homography_optimal};
 use crate::estimate::pairs::check_sigma;
 use crate::estimate::residuals::sampson_homography_sq;
-use crate::estimate::robust::{ransac_homography, RobustOptions};
+use crate::estimate::robust::{robust_fit, HomographyAdapter, RobustEstimation, RobustOptions};
 use crate::geom::{Mat3, Vec2};
 use serde::Serialize;
 
@@ -43,9 +43,10 @@ impl AsRef<FitInfo> for HomographyInfo {
 }
 
 /// Plane homography `x_j ≃ H x_i` from pixel pairs with image noise `sigma_px` (px per
-/// coordinate), by `method` ([`HomographyMethod`]). The robust method refits the consensus
-/// by the optimal estimator under the total-distribution cost over all pairs
-/// ([`super::RefineOptions`]) unless `refine` is `None`; the inlier mask is the refit's.
+/// coordinate), by `method` ([`HomographyMethod`]). The robust method runs the shared robust
+/// path ([`robust_fit`] with the [`HomographyAdapter`]): the search, then, unless `refine` is
+/// `None`, the refit of the consensus by the optimal estimator under the total-distribution
+/// cost over all pairs ([`super::RefineOptions`]); the inlier mask is the refit's.
 /// Unit Frobenius norm, `H[2][2] > 0`.
 ///
 /// # Errors
@@ -75,52 +76,33 @@ pub fn estimate_homography(
     let mut info = HomographyInfo {
         fit: FitInfo::new(method.name(), xi.len()),
     };
-    let sampson = |h: &Mat3| -> Vec<f64> {
-        xi.iter()
-            .zip(xj)
-            .map(|(a, b)| sampson_homography_sq(h, a, b) / (sigma_px * sigma_px))
-            .collect()
-    };
-    let mut run_optimal = |options: &OptimalOptions| -> Result<(Mat3, Vec<f64>)> {
-        let opt = homography_optimal(xi, xj, sigma_px, options)?;
-        info.fit
-            .set_optimal(opt.summary, &opt.covariance, opt.corrected);
-        Ok((opt.h, opt.residuals_sq))
-    };
     let (h, res) = match method {
         HomographyMethod::Dlt => {
             let h = homography_dlt(xi, xj)?;
-            (h, sampson(&h))
-        }
-        HomographyMethod::Optimal(options) => run_optimal(options)?,
-        HomographyMethod::Robust(options) => {
-            let robust = ransac_homography(xi, xj, sigma_px, &options.search)?;
-            let quantile = options.search.threshold_quantile;
-            let (h, res, mask) = match &options.refine {
-                Some(refine) => {
-                    let loss = total_distribution(
-                        2,
-                        quantile,
-                        sigma_px,
-                        fraction(&robust.outcome.inliers),
-                        extent(&[xi, xj]),
-                    );
-                    let (h, res) = run_optimal(&OptimalOptions {
-                        method: refine.method,
-                        solver: crate::optimize::SolverOptions {
-                            loss,
-                            ..refine.solver
-                        },
-                        initial: Some(robust.h),
-                    })?;
-                    let mask = inlier_mask(&res, 2, quantile);
-                    (h, res, mask)
-                }
-                None => (robust.h, sampson(&robust.h), robust.outcome.inliers.clone()),
-            };
-            info.fit.set_inliers(mask);
-            info.fit.set_search(robust.outcome);
+            let res = xi
+                .iter()
+                .zip(xj)
+                .map(|(a, b)| sampson_homography_sq(&h, a, b) / (sigma_px * sigma_px))
+                .collect();
             (h, res)
+        }
+        HomographyMethod::Optimal(options) => {
+            let opt = homography_optimal(xi, xj, sigma_px, options)?;
+            info.fit
+                .set_optimal(opt.summary, &opt.covariance, opt.corrected);
+            (opt.h, opt.residuals_sq)
+        }
+        HomographyMethod::Robust(options) => {
+            let fit = robust_fit(&HomographyAdapter { xi, xj }, sigma_px, options)?;
+            if let Some(opt) = &fit.fit {
+                info.fit
+                    .set_optimal(opt.summary.clone(), &opt.covariance, opt.corrected.clone());
+            }
+            info.fit.set_robust(&fit);
+            return Ok(Estimate {
+                model: fit.model,
+                info,
+            });
         }
     };
     info.fit.set_costs(&res, sigma_px);

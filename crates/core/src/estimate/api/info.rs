@@ -1,6 +1,6 @@
 //! What every estimate reports beside its model ([`FitInfo`]), and the helpers that fill it.
 
-use crate::estimate::robust::{chi2_quantile, RobustOutcome};
+use crate::estimate::robust::{RobustFit, RobustOutcome};
 use crate::estimate::serialize as ser;
 use crate::geom::{Mat3, Vec2};
 use crate::optimize::Summary;
@@ -41,6 +41,11 @@ pub struct FitInfo {
     /// Report of the robust search (without its model and mask).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub search: Option<RobustOutcome<()>>,
+    /// The noise level (px per coordinate) of the robust search's consensus: the `σ` at which
+    /// the last search ran and the refit weighed, `cost` and the covariance are taken
+    /// (robust methods; the caller's `σ` when the model keeps it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub consensus_sigma_px: Option<f64>,
     /// Every real root of the minimal solver (7-point F in pixels, 5-point E in calibrated
     /// coordinates); empty for the other methods.
     #[serde(
@@ -128,9 +133,15 @@ impl FitInfo {
         self.corrected = corrected;
     }
 
-    /// Record the robust search (its model dropped).
-    pub(super) fn set_search<M>(&mut self, outcome: RobustOutcome<M>) {
-        self.search = Some(outcome.map_model(|_| ()));
+    /// Record what the shared robust path found: the inlier mask, the costs at the noise
+    /// level it used, the search, and the iterations of all its refits (after
+    /// [`FitInfo::set_optimal`] for the last refit, when there is one).
+    pub(super) fn set_robust<M: Clone, F, R>(&mut self, fit: &RobustFit<M, F, R>) {
+        self.set_inliers(fit.inliers.clone());
+        self.set_costs(&fit.residuals_sq, fit.sigma_px);
+        self.consensus_sigma_px = Some(fit.sigma_px);
+        self.iterations = fit.iterations;
+        self.search = Some(fit.outcome.clone().map_model(|_| ()));
     }
 }
 
@@ -152,26 +163,4 @@ fn summary_with_convergence<S: Serializer>(
             converged: summary.termination.converged(),
         })
         .serialize(s)
-}
-
-/// `residual ≤ t²` with `t² = χ²_dof(quantile)`: the inliers of squared normalized errors.
-pub(super) fn inlier_mask(res_sq: &[f64], dof: usize, quantile: f64) -> Vec<bool> {
-    let t2 = chi2_quantile(dof, quantile);
-    res_sq.iter().map(|r| *r <= t2).collect()
-}
-
-/// The larger side of the bounding box of some image points (px).
-pub(super) fn extent(points: &[&[Vec2]]) -> f64 {
-    let mut lo = Vec2::repeat(f64::INFINITY);
-    let mut hi = Vec2::repeat(f64::NEG_INFINITY);
-    for p in points.iter().flat_map(|s| s.iter()) {
-        lo = lo.inf(p);
-        hi = hi.sup(p);
-    }
-    (hi - lo).max()
-}
-
-/// The share of `true` entries of a mask.
-pub(super) fn fraction(mask: &[bool]) -> f64 {
-    mask.iter().filter(|b| **b).count() as f64 / mask.len().max(1) as f64
 }

@@ -29,12 +29,12 @@ mod options;
 mod quadrifocal;
 mod trifocal;
 
+pub use crate::estimate::robust::{RefineOptions, RobustEstimation};
 pub use essential::{estimate_essential, EssentialInfo, EssentialMethod, OptimalEssentialOptions};
 pub use fundamental::{estimate_fundamental, FundamentalInfo, FundamentalMethod};
 pub use homography::{estimate_homography, HomographyInfo, HomographyMethod};
 pub use info::FitInfo;
-pub(crate) use options::validate_solver;
-pub use options::{RefineOptions, RobustEstimation, Validate};
+pub use options::Validate;
 pub use quadrifocal::{estimate_quadrifocal, QuadrifocalInfo, QuadrifocalMethod};
 pub use trifocal::{estimate_trifocal, TrifocalInfo, TrifocalMethod};
 

@@ -4,7 +4,9 @@
 
 use crate::error::{MvgError, Result};
 use crate::estimate::fundamental::{OptimalMethod, OptimalOptions};
-use crate::estimate::robust::{chi2_quantile, RobustFundamentalOptions, RobustOptions};
+use crate::estimate::robust::{
+    RefineOptions, RobustEstimation, RobustFundamentalOptions, RobustOptions,
+};
 use crate::estimate::trifocal::TrifocalOptions;
 use crate::optimize::{Loss, SolverOptions};
 use std::str::FromStr;
@@ -46,49 +48,6 @@ impl Validate for RefineOptions {
     }
 }
 
-/// Checks solver options: a valid loss, at least one iteration, tolerances finite and `≥ 0`,
-/// initial damping finite and `> 0`.
-pub(crate) fn validate_solver(solver: &SolverOptions) -> Result<()> {
-    solver.loss.validate()?;
-    if solver.max_iterations == 0 {
-        return Err(MvgError::argument("max_iterations", "must be at least 1"));
-    }
-    for (name, v) in [
-        ("cost_tolerance", solver.cost_tolerance),
-        ("step_tolerance", solver.step_tolerance),
-        ("gradient_tolerance", solver.gradient_tolerance),
-    ] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(MvgError::argument(
-                name,
-                format!("must be finite and ≥ 0, got {v}"),
-            ));
-        }
-    }
-    if !(solver.initial_damping.is_finite() && solver.initial_damping > 0.0) {
-        return Err(MvgError::argument(
-            "initial_damping",
-            format!("must be finite and > 0, got {}", solver.initial_damping),
-        ));
-    }
-    Ok(())
-}
-
-/// The M-estimator refit of a robust consensus: the optimal estimator, started from the
-/// search's model, over **all** correspondences under the total-distribution cost
-/// `ρ(z) = −2 ln((e^{−z/2} + β)/(1 + β))` of a Gaussian inlier peak on a uniform outlier
-/// background (Triggs, *Optimal estimation of matching constraints*, SMILE'98, §2.3 and
-/// §4.4), with `β` set from the search's inlier share and the image extent and limited to
-/// `e^{−t²/2}`, so that the cost saturates at the inlier threshold `t² = χ²_r(q)`.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct RefineOptions {
-    /// Reduced (Sampson) or direct (gold standard, the default) refit.
-    pub method: OptimalMethod,
-    /// Iteration limit and tolerances of the refit. Its `loss` must stay squared: the refit's
-    /// kernel is the total-distribution one fitted to the consensus.
-    pub solver: SolverOptions,
-}
-
 impl RefineOptions {
     /// Check the options as a whole: [`MvgError::InvalidInput`] for an invalid solver or a
     /// loss other than squared (the refit chooses its own).
@@ -100,7 +59,7 @@ impl RefineOptions {
 /// Checks the solver of a robust refit: valid, and with the squared loss, which the refit
 /// replaces by its total-distribution kernel.
 pub(super) fn validate_refit_solver(solver: &SolverOptions) -> Result<()> {
-    validate_solver(solver)?;
+    solver.validate()?;
     if solver.loss != Loss::Squared {
         return Err(MvgError::argument(
             "loss",
@@ -111,51 +70,10 @@ pub(super) fn validate_refit_solver(solver: &SolverOptions) -> Result<()> {
     Ok(())
 }
 
-/// A robust estimation: the hypothesize-and-verify search (options `S`) and, unless `refine`
-/// is `None`, the M-estimator refit of its consensus (options `R`; [`RefineOptions`]).
-#[derive(Debug, Clone, PartialEq)]
-pub struct RobustEstimation<S, R = RefineOptions> {
-    /// The search (seed, confidence, `max_trials`, threshold quantile, PROSAC scores…).
-    pub search: S,
-    /// The refit of the consensus (default on); `None` returns the search's model and mask.
-    pub refine: Option<R>,
-}
-
-impl<S: Default, R: Default> Default for RobustEstimation<S, R> {
-    fn default() -> Self {
-        Self {
-            search: S::default(),
-            refine: Some(R::default()),
-        }
-    }
-}
-
 impl<S: Validate, R: Validate> Validate for RobustEstimation<S, R> {
     fn validate_for(&self, n: usize) -> Result<()> {
         self.search.validate_for(n)?;
         self.refine.as_ref().map_or(Ok(()), |r| r.validate_for(n))
-    }
-}
-
-/// The total-distribution kernel of a Gaussian inlier peak on a uniform outlier background:
-/// for `r`-dimensional σ-normalized residuals, an outlier fraction `ε` and outliers spread
-/// over an extent `W` px, `β = (2π)^{r/2} ε σʳ / ((1 − ε) Wʳ)` (the outlier density over the
-/// inlier peak density), limited to `e^{−t²/2}` (`t²` the χ²_r threshold at `quantile`) so that
-/// it never weighs inliers less than a hard threshold would.
-pub(super) fn total_distribution(
-    dof: usize,
-    quantile: f64,
-    sigma_px: f64,
-    inlier_fraction: f64,
-    extent_px: f64,
-) -> Loss {
-    let t2 = chi2_quantile(dof, quantile);
-    let eps = (1.0 - inlier_fraction).clamp(1e-3, 0.99);
-    let r = dof as f64;
-    let ratio = (sigma_px / extent_px.max(sigma_px)).powf(r);
-    let beta = (2.0 * std::f64::consts::PI).powf(0.5 * r) * eps / (1.0 - eps) * ratio;
-    Loss::TotalDistribution {
-        beta: beta.clamp(1e-12, (-0.5 * t2).exp()),
     }
 }
 

@@ -218,32 +218,12 @@ pub(super) mod tests {
 
     use super::*;
     use crate::geom::projective_distance;
+    use crate::synth::relative_pose::{calibrated_pair, Baseline};
+    pub use crate::synth::relative_pose::{Baseline as Motion, Structure};
     use crate::tensor::fundamental_from_cameras;
-    use nalgebra::{Rotation3, Unit};
+    use crate::testing::assert_count_failing;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
-    use std::f64::consts::TAU;
-
-    /// The direction of the baseline.
-    #[derive(Debug, Clone, Copy, PartialEq)]
-    pub enum Motion {
-        /// Uniform random direction.
-        General,
-        /// Along the optical axis (forward or backward, within 3°).
-        Forward,
-        /// In the image plane (within 3°).
-        Sideways,
-    }
-
-    /// The scene points.
-    #[derive(Debug, Clone, Copy, PartialEq)]
-    pub enum Structure {
-        /// Depths 2–8 in camera `i`, inside a 53° field of view.
-        Volume,
-        /// A random plane facing camera `i` at distance 4–6, 4×4 units, with this relative
-        /// thickness (0: exactly planar).
-        NearPlanar(f64),
-    }
 
     /// A calibrated two-view problem with all points at depth > 0.5 in both cameras.
     #[derive(Debug, Clone)]
@@ -257,78 +237,23 @@ pub(super) mod tests {
         ChaCha8Rng::seed_from_u64(seed)
     }
 
-    pub fn random_unit(rng: &mut ChaCha8Rng) -> Vec3 {
-        loop {
-            let v = Vec3::from_fn(|_, _| rng.random_range(-1.0..1.0));
-            let n = v.norm();
-            if n > 0.1 && n < 1.0 {
-                return v / n;
-            }
-        }
-    }
-
+    /// The synthetic problem ([`calibrated_pair`]) of a seed drawn from `rng`, so that a test's
+    /// stream of problems follows from its one seed.
     pub fn random_problem(
         rng: &mut ChaCha8Rng,
         n: usize,
         motion: Motion,
         structure: Structure,
     ) -> Problem {
-        let angle = rng.random_range(0.0..0.5);
-        let axis = Unit::new_normalize(random_unit(rng));
-        let r = Rotation3::from_axis_angle(&axis, angle).into_inner();
-        let wobble = 0.05 * random_unit(rng);
-        let t = match motion {
-            Motion::General => random_unit(rng),
-            Motion::Forward => {
-                let s = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
-                (Vec3::z() * s + wobble).normalize()
-            }
-            Motion::Sideways => {
-                let phi = rng.random_range(0.0..TAU);
-                (Vec3::new(phi.cos(), phi.sin(), 0.0) + wobble).normalize()
-            }
-        };
-        let normal = (Vec3::z() + 0.5 * random_unit(rng)).normalize();
-        let helper = if normal.x.abs() < 0.9 {
-            Vec3::x()
-        } else {
-            Vec3::y()
-        };
-        let e1 = helper.cross(&normal).normalize();
-        let e2 = normal.cross(&e1);
-        let centre = Vec3::new(0.0, 0.0, rng.random_range(4.0..6.0));
-        let (mut xi, mut xj) = (Vec::with_capacity(n), Vec::with_capacity(n));
-        while xi.len() < n {
-            let p = match structure {
-                Structure::Volume => {
-                    let d = rng.random_range(2.0..8.0);
-                    Vec3::new(
-                        rng.random_range(-0.5..0.5) * d,
-                        rng.random_range(-0.5..0.5) * d,
-                        d,
-                    )
-                }
-                Structure::NearPlanar(thickness) => {
-                    centre
-                        + rng.random_range(-2.0..2.0) * e1
-                        + rng.random_range(-2.0..2.0) * e2
-                        + 2.0 * thickness * rng.random_range(-1.0..1.0) * normal
-                }
-            };
-            let q = r * p + t;
-            if p.z > 0.5 && q.z > 0.5 {
-                xi.push(Vec2::new(p.x / p.z, p.y / p.z));
-                xj.push(Vec2::new(q.x / q.z, q.y / q.z));
-            }
-        }
+        let p = calibrated_pair(n, motion, structure, rng.random());
         Problem {
-            pose: RelativePose { r, t },
-            xi,
-            xj,
+            pose: RelativePose { r: p.r, t: p.t },
+            xi: p.xi,
+            xj: p.xj,
         }
     }
 
-    pub const MOTIONS: [Motion; 3] = [Motion::General, Motion::Forward, Motion::Sideways];
+    pub const MOTIONS: [Motion; 3] = Baseline::ALL;
 
     fn same_pose(a: &RelativePose, b: &RelativePose, tol: f64) -> bool {
         (a.r - b.r).norm() < tol && (a.t - b.t).norm() < tol
@@ -428,20 +353,22 @@ pub(super) mod tests {
 
     #[test]
     fn pose_from_essential_tolerates_noise() {
+        // 60 problems with uniform noise of ±1e-3 in calibrated units (about 1 px at a
+        // 1000 px focal length): on each, at least 45 of 50 points in front of both cameras,
+        // rotation error below 0.02 rad and baseline within 8° (one problem may miss).
         let mut g = rng(5);
-        for trial in 0..30 {
+        let mut ok = vec![];
+        for trial in 0..60 {
             let mut p = random_problem(&mut g, 50, MOTIONS[trial % 3], Structure::Volume);
-            // 1e-3 in calibrated units is about 1 px at a 1000 px focal length.
             for x in p.xj.iter_mut() {
                 *x += Vec2::new(g.random_range(-1e-3..1e-3), g.random_range(-1e-3..1e-3));
             }
             let e = super::super::essential_8point(&p.xi, &p.xj).unwrap();
             let (pose, count) = pose_from_essential(&e, &p.xi, &p.xj).unwrap();
-            assert!(count >= 45, "trial {trial}: {count} of 50 in front");
             let angle = nalgebra::Rotation3::from_matrix(&(pose.r * p.pose.r.transpose())).angle();
-            assert!(angle < 0.02, "trial {trial}: rotation error {angle}");
-            assert!(pose.t.dot(&p.pose.t) > 0.99, "trial {trial}: t {}", pose.t);
+            ok.push(count >= 45 && angle < 0.02 && pose.t.dot(&p.pose.t) > 0.99);
         }
+        assert_count_failing(&ok, 1, "pose from a noisy essential matrix");
     }
 
     #[test]

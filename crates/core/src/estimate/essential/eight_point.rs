@@ -111,25 +111,6 @@ pub fn essential_linear_raw(xi: &[Vec2], xj: &[Vec2], weights: Option<&[f64]>) -
     try_project_to_essential(&linear_epipolar_fit(xi, xj, weights)?)
 }
 
-fn check_pairs(xi: &[Vec2], xj: &[Vec2], min: usize) -> Result<()> {
-    if xi.len() != xj.len() {
-        return Err(MvgError::argument(
-            "xj",
-            format!("{} points in view j but {} in view i", xj.len(), xi.len()),
-        ));
-    }
-    if xi.len() < min {
-        return Err(MvgError::argument(
-            "xi",
-            format!("need at least {min} correspondences, got {}", xi.len()),
-        ));
-    }
-    if !xi.iter().chain(xj).all(|p| p.iter().all(|v| v.is_finite())) {
-        return Err(MvgError::argument("xi, xj", "non-finite coordinate"));
-    }
-    Ok(())
-}
-
 /// Standardized linear 8-point essential matrix from `n ≥ 8` calibrated correspondences.
 ///
 /// Each image is standardized by a Hartley similarity `T` (centroid to 0, mean distance √2),
@@ -142,7 +123,7 @@ fn check_pairs(xi: &[Vec2], xj: &[Vec2], min: usize) -> Result<()> {
 /// coordinates; [`MvgError::Degenerate`] if an image's points all coincide or the system is rank
 /// deficient (coplanar scene points, pure rotation, repeated points).
 pub fn essential_8point(xi: &[Vec2], xj: &[Vec2]) -> Result<Mat3> {
-    check_pairs(xi, xj, 8)?;
+    crate::estimate::pairs::check_pairs(xi, xj, 8)?;
     let (ti, tj) = (hartley(xi.iter().copied())?, hartley(xj.iter().copied())?);
     let si: Vec<Vec2> = xi.iter().map(|p| ti.apply_point(p)).collect();
     let sj: Vec<Vec2> = xj.iter().map(|p| tj.apply_point(p)).collect();
@@ -202,6 +183,7 @@ mod tests {
     use crate::camera::intrinsics;
     use crate::geom::hom;
     use crate::geom::projective_distance;
+    use crate::testing::{assert_median_in, assert_per_trial};
     use rand::RngExt;
 
     fn distance(a: &Mat3, b: &Mat3) -> f64 {
@@ -269,12 +251,10 @@ mod tests {
             assert!(is_sign_normalized(&e));
             distances.push(distance(&e, &p.pose.essential()));
         }
-        distances.sort_by(f64::total_cmp);
-        println!(
-            "8-point, σ = 1e-3, 50 points: median {:.1e}, max {:.1e}",
-            distances[45], distances[89]
-        );
-        assert!(distances[45] < 0.015, "median {}", distances[45]);
+        // Each trial's distance to the true E (one of 90 may exceed the bound), and the median.
+        let what = "8-point, σ = 1e-3, 50 points: distance to the true E";
+        assert_per_trial(&distances, 0.04, 1, what);
+        assert_median_in(&distances, 0.0, 0.007, what);
     }
 
     #[test]

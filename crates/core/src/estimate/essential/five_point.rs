@@ -796,6 +796,7 @@ pub fn essential_5point(xi: &[Vec2], xj: &[Vec2]) -> Result<Vec<Mat3>> {
 mod tests {
     use super::super::decompose::tests::{random_problem, rng, Motion, Structure, MOTIONS};
     use super::*;
+    use crate::testing::{assert_median_in, quantile};
 
     /// A pure translation along an image axis with `R = I` makes the elimination template
     /// singular in the given frame; the solver must still find `E = [t]×`.
@@ -946,18 +947,24 @@ mod tests {
     #[test]
     fn noisy_correspondences_give_a_nearby_solution_scaling_with_the_noise() {
         // Uniform noise of standard deviation σ in calibrated units (σ = 1e-4 is 0.1 px at a
-        // 1000 px focal length). A minimal solver's error is linear in σ; the factor (about 60
-        // at the median for this geometry) is the conditioning of 5 points in a 53° view.
-        for (seed, sigma) in [(13u64, 1e-4), (19, 1e-6)] {
-            let mut g = rng(seed);
+        // 1000 px focal length) on the same 300 problems and noise pattern at both levels. A
+        // minimal solver's error is linear in σ; the factor (about 60 at the median for this
+        // geometry) is the conditioning of 5 points in a 53° view.
+        for sigma in [1e-4, 1e-6] {
+            let mut noise = rng(13);
             let half_width = sigma * 3f64.sqrt();
             let mut distances = Vec::new();
             for trial in 0..300 {
-                let mut p = random_problem(&mut g, 5, MOTIONS[trial % 3], Structure::Volume);
+                let mut p = random_problem(
+                    &mut rng(trial as u64),
+                    5,
+                    MOTIONS[trial % 3],
+                    Structure::Volume,
+                );
                 for x in p.xi.iter_mut().chain(p.xj.iter_mut()) {
                     *x += Vec2::new(
-                        g.random_range(-half_width..half_width),
-                        g.random_range(-half_width..half_width),
+                        noise.random_range(-half_width..half_width),
+                        noise.random_range(-half_width..half_width),
                     );
                 }
                 let sols = essential_5point(&p.xi, &p.xj).unwrap();
@@ -965,15 +972,12 @@ mod tests {
                     let v = violations(e, &p.xi, &p.xj);
                     assert!(v.iter().all(|r| *r < 1e-12), "trial {trial}: {v:?}");
                 }
-                distances.push(distance_to(&sols, &p.pose.essential()));
+                distances.push(distance_to(&sols, &p.pose.essential()) / sigma);
             }
-            distances.sort_by(f64::total_cmp);
-            let (median, p90) = (distances[150], distances[270]);
-            println!("5-point, noise σ = {sigma:.0e}: median {median:.1e}, 90 % {p90:.1e}");
-            assert!(
-                median < 200.0 * sigma && p90 < 1500.0 * sigma,
-                "σ {sigma}: {median} {p90}"
-            );
+            let what = format!("5-point, noise σ = {sigma:.0e}: distance / σ");
+            assert_median_in(&distances, 0.0, 200.0, &what);
+            let p90 = quantile(&distances, 0.9);
+            assert!(p90 < 1500.0, "{what}: 0.9 quantile {p90}");
         }
     }
 
@@ -1116,28 +1120,5 @@ mod tests {
                 );
             }
         }
-    }
-
-    /// Run with `cargo test --release -p mvg --lib five_point::tests::timing -- --ignored --nocapture`.
-    #[test]
-    #[ignore]
-    fn timing_of_10k_solves() {
-        let mut g = rng(17);
-        let problems: Vec<_> = (0..10_000)
-            .map(|k| random_problem(&mut g, 5, MOTIONS[k % 3], Structure::Volume))
-            .collect();
-        let mut out = Vec::with_capacity(10);
-        let mut roots = 0usize;
-        let start = std::time::Instant::now();
-        for p in &problems {
-            roots += essential_5point_raw(&p.xi, &p.xj, &mut out);
-        }
-        let mean = start.elapsed() / problems.len() as u32;
-        println!(
-            "5-point: mean {mean:?} per solve over {} problems, {:.2} real roots on average",
-            problems.len(),
-            roots as f64 / problems.len() as f64
-        );
-        assert!(roots >= 2 * problems.len());
     }
 }

@@ -5,7 +5,7 @@
 mod decompose;
 mod eight_point;
 mod five_point;
-mod refine;
+pub(crate) mod refine;
 mod robust;
 
 pub use decompose::*;

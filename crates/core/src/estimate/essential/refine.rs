@@ -38,7 +38,7 @@ impl EssentialOptions {
     /// that is invalid (a bad loss, no iteration allowed, a negative or non-finite tolerance
     /// or damping).
     pub fn validate(&self) -> Result<()> {
-        crate::estimate::validate_solver(&self.solver)
+        self.solver.validate()
     }
 }
 
@@ -76,10 +76,10 @@ pub(crate) fn tangent_basis(t: &Vec3) -> (Vec3, Vec3) {
 }
 
 /// The epipolar constraint of calibrated cameras over standardized pixel features.
-struct EssentialModel {
+pub(crate) struct EssentialModel {
     /// `(T_i K_i)⁻¹`, `(T_j K_j)⁻¹`.
-    ki_inv: Mat3,
-    kj_inv: Mat3,
+    pub(crate) ki_inv: Mat3,
+    pub(crate) kj_inv: Mat3,
 }
 
 impl ImplicitModel<4, 1, 5> for EssentialModel {
@@ -179,8 +179,10 @@ pub fn essential_optimal(
 mod tests {
     use super::*;
     use crate::estimate::essential::{calibrated_points, essential_8point, pose_from_essential};
+    use crate::estimate::robust::chi2_quantile;
     use crate::metrics::gfr_fundamental;
     use crate::synth::protocol_j::{trial, Geometry, Motion};
+    use crate::testing::{assert_median_in, assert_per_trial};
 
     fn pixel_f(pose: &RelativePose, k: &Mat3) -> Mat3 {
         let ki = k.try_inverse().unwrap();
@@ -223,8 +225,10 @@ mod tests {
 
     #[test]
     fn optimal_essential_reaches_the_chi2_floor() {
+        // An ML estimate's GFR is χ²₅: each trial below the 0.999 quantile (one of 60 may
+        // exceed it), and the median of GFR/5 near χ²₅'s 0.87.
         let trials = 60;
-        let mut sums = [0.0; 2];
+        let mut gfr = [vec![], vec![]];
         for seed in 0..trials {
             let t = trial(2, Geometry::Strong, Motion::Forward, 100, 1.0, 300 + seed).unwrap();
             let k = t.cameras[0].k;
@@ -239,12 +243,18 @@ mod tests {
                 };
                 let est =
                     essential_optimal(&t.noisy[0], &t.noisy[1], &k, &k, &init, 1.0, &opts).unwrap();
-                sums[m] += gfr_fundamental(&pixel_f(&est.pose, &k), &t.clean[0], &t.clean[1], 1.0);
+                gfr[m].push(gfr_fundamental(
+                    &pixel_f(&est.pose, &k),
+                    &t.clean[0],
+                    &t.clean[1],
+                    1.0,
+                ));
             }
         }
-        for (m, s) in sums.iter().enumerate() {
-            let mean = s / (5.0 * trials as f64);
-            assert!(mean > 0.8 && mean < 1.25, "method {m}: GFR/5 = {mean}");
+        for (m, g) in gfr.iter().enumerate() {
+            assert_per_trial(g, chi2_quantile(5, 0.999), 1, &format!("method {m}: GFR"));
+            let per_dof: Vec<f64> = g.iter().map(|v| v / 5.0).collect();
+            assert_median_in(&per_dof, 0.6, 1.2, &format!("method {m}: GFR/5"));
         }
     }
 }

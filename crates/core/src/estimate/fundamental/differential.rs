@@ -1,4 +1,4 @@
-//! The differential (tracking) update of F (seed l.1416–1433).
+//! The differential (tracking) update of F (Triggs, ICCV'99 (differential), §5).
 //!
 //! Given a previous estimate `F` (for example of the pair 1–2) and correspondences of a new
 //! pair 1–2′ with `P₂′ = P₂ + ΔP₂`, the first-order expansion of the 1–2′ epipolar constraint

@@ -61,22 +61,7 @@ pub(crate) fn check_correspondences(
             ),
         ));
     }
-    for (name, pts) in [("xi", xi), ("xj", xj)] {
-        // One multiply-add per point: `0·x` is 0 for every finite x and NaN for ±∞ or NaN,
-        // so the sum is non-zero exactly when some coordinate is not finite; only then is
-        // the offending point searched for.
-        let probe: f64 = pts.iter().map(|p| 0.0 * p.x + 0.0 * p.y).sum();
-        if probe == 0.0 {
-            continue;
-        }
-        if let Some(k) = pts.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
-            return Err(MvgError::argument(
-                name,
-                format!("{method}: point {k} has a non-finite coordinate"),
-            ));
-        }
-    }
-    Ok(())
+    crate::estimate::pairs::check_finite(&[("xi", xi), ("xj", xj)])
 }
 
 /// Hartley standardization of both images of a set of correspondences: the transforms
@@ -325,9 +310,14 @@ fn eight_point_to_pixels(
 pub(crate) mod tests {
     use super::*;
     use crate::estimate::residuals::sampson_fundamental_sq;
+    use crate::estimate::robust::chi2_quantile;
     use crate::geom::projective_distance;
+    use crate::metrics::{
+        fundamental_dof, fundamental_measurements, gfr_fundamental, ml_residual_floor,
+    };
     use crate::synth::{self, Noise, Protocol, Scene, SynthOptions};
     use crate::tensor::fundamental_from_cameras;
+    use crate::testing::assert_per_trial;
 
     /// The two views of a seeded cone scene (protocol E) with `n` points and the true `F_10`
     /// (normalized); shared by the two-view estimator tests.
@@ -403,28 +393,47 @@ pub(crate) mod tests {
 
     #[test]
     fn noisy_fit_has_sampson_error_near_the_noise_floor() {
-        // With σ = 0.5 px the Sampson error of each correspondence under the true F is
-        // σ² χ²₁-distributed; a good linear fit of n = 300 pairs has a mean within a few
-        // percent of σ² (1 − 7/n) and is never much below it (it cannot beat the optimum).
+        // With σ = 0.5 px the squared Sampson error of each correspondence under the true F is
+        // σ² χ²₁-distributed, and an ML fit of n pairs leaves a mean of σ² (1 − 7/n), the
+        // square of the floor 2·ml_residual_floor(σ, 3n + 7, 4n). On each of 50 seeds the
+        // linear fit of n = 300 pairs is within ± 3 standard deviations of χ²₂₉₃/293 of that
+        // floor (0.75–1.25) and below the truth's mean (it fits the noise as the optimum
+        // does); one seed may miss each.
         let sigma = 0.5;
         let n = 300;
-        let (xi, xj, truth) = two_views(7, n, sigma);
-        let f = fundamental_8point(&xi, &xj).unwrap();
-        let mean = |g: &Mat3| {
-            xi.iter()
-                .zip(&xj)
-                .map(|(a, b)| sampson_fundamental_sq(g, a, b))
-                .sum::<f64>()
-                / n as f64
-        };
-        let (fit, true_mean) = (mean(&f), mean(&truth));
-        assert!(
-            fit > 0.7 * sigma * sigma && fit < 1.3 * sigma * sigma,
-            "mean Sampson {fit} px², σ² = {}",
-            sigma * sigma
+        let floor = 2.0 * ml_residual_floor(sigma, fundamental_dof(n), fundamental_measurements(n));
+        let (mut ratio, mut to_truth, mut gfr) = (vec![], vec![], vec![]);
+        for seed in 0..50 {
+            let (xi, xj, truth) = two_views(seed, n, sigma);
+            let f = fundamental_8point(&xi, &xj).unwrap();
+            let mean = |g: &Mat3| {
+                xi.iter()
+                    .zip(&xj)
+                    .map(|(a, b)| sampson_fundamental_sq(g, a, b))
+                    .sum::<f64>()
+                    / n as f64
+            };
+            let (fit, true_mean) = (mean(&f), mean(&truth));
+            ratio.push((fit / (floor * floor) - 1.0).abs());
+            to_truth.push(fit / true_mean);
+            let (ci, cj, _) = two_views(seed, n, 0.0);
+            gfr.push(gfr_fundamental(&f, &ci, &cj, sigma));
+        }
+        assert_per_trial(&ratio, 0.25, 1, "|mean Sampson² / ML floor² − 1|");
+        assert_per_trial(
+            &to_truth,
+            1.02,
+            1,
+            "mean Sampson² of the fit / of the truth",
         );
-        assert!(fit <= true_mean * 1.02, "fit {fit} vs truth {true_mean}");
-        assert!(dist(&f, &truth) < 1e-2);
+        // Against the noise-free points the linear fit stays within 1.5 times the ML
+        // estimate's χ²₇ bound (its loss against ML on this geometry is small).
+        assert_per_trial(
+            &gfr,
+            1.5 * chi2_quantile(7, 0.999),
+            1,
+            "GFR of the linear fit",
+        );
     }
 
     #[test]

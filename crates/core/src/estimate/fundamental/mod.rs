@@ -4,7 +4,7 @@
 mod differential;
 pub(crate) mod eight_point;
 pub(crate) mod manifold;
-mod optimal;
+pub(crate) mod optimal;
 mod plane_parallax;
 mod seven_point;
 

@@ -1,4 +1,4 @@
-//! Statistically optimal estimation of F with `det F = 0` (seed l.1086–1170): the reduced
+//! Statistically optimal estimation of F with `det F = 0` (Triggs, SMILE'98, §2 and §3.2): the reduced
 //! (Sampson, gradient-weighted) estimator and the direct one over corrected points.
 //!
 //! Both work in Hartley-standardized coordinates with the pixel noise `σ` carried into each
@@ -54,7 +54,7 @@ impl OptimalOptions {
     /// no iteration allowed, a negative or non-finite tolerance or damping), or an `initial`
     /// model that is not finite or is zero.
     pub fn validate(&self) -> Result<()> {
-        crate::estimate::validate_solver(&self.solver)?;
+        self.solver.validate()?;
         match &self.initial {
             Some(m) if m.iter().any(|v| !v.is_finite()) || m.norm() == 0.0 => Err(
                 MvgError::argument("initial", "the initial model must be finite and non-zero"),
@@ -327,10 +327,12 @@ pub fn fundamental_optimal(
 mod tests {
     use super::*;
     use crate::estimate::fundamental::fundamental_8point;
+    use crate::estimate::robust::chi2_quantile;
     use crate::geom::projective_distance;
     use crate::metrics::gfr_fundamental;
     use crate::synth::protocol_j::{trial, Geometry, Motion};
     use crate::tensor::fundamental_from_cameras;
+    use crate::testing::{assert_median_in, assert_per_trial, median};
 
     /// The optimal F of a trial's noisy pairs (σ = 1 px) by `method`.
     fn fit_noisy(t: &crate::synth::protocol_j::Trial, method: OptimalMethod) -> OptimalFundamental {
@@ -400,40 +402,35 @@ mod tests {
         assert!(inner.cholesky().is_some(), "rank 7");
     }
 
-    /// Protocol J: mean GFR/7 near 1 for both optimal estimators on forward motion, where the
-    /// normalized 8-point estimate is clearly worse.
+    /// Protocol J on forward motion: an ML estimate's GFR is χ²₇, so each trial of both optimal
+    /// estimators stays below its 0.999 quantile (one of 80 may exceed it) and the median of
+    /// GFR/7 is near χ²₇'s 0.91; the normalized 8-point estimate is clearly worse (its median
+    /// at least 1.2 times the direct one's).
     #[test]
     fn optimal_estimators_reach_the_chi2_floor() {
         let trials = 80;
-        let mut sums = [0.0; 3];
+        let mut gfr = [vec![], vec![], vec![]];
         for seed in 0..trials {
             let t = trial(2, Geometry::Strong, Motion::Forward, 100, 1.0, 1000 + seed).unwrap();
             let lin = fundamental_8point(&t.noisy[0], &t.noisy[1]).unwrap();
-            sums[0] += gfr_fundamental(&lin, &t.clean[0], &t.clean[1], 1.0);
+            gfr[0].push(gfr_fundamental(&lin, &t.clean[0], &t.clean[1], 1.0));
             for (k, m) in [OptimalMethod::Reduced, OptimalMethod::Direct]
                 .iter()
                 .enumerate()
             {
                 let est = fit_noisy(&t, *m);
-                sums[k + 1] += gfr_fundamental(&est.f, &t.clean[0], &t.clean[1], 1.0);
+                gfr[k + 1].push(gfr_fundamental(&est.f, &t.clean[0], &t.clean[1], 1.0));
             }
         }
-        let means = sums.map(|s| s / (7.0 * trials as f64));
+        for (g, name) in gfr[1..].iter().zip(["reduced", "direct"]) {
+            assert_per_trial(g, chi2_quantile(7, 0.999), 1, &format!("{name}: GFR"));
+            let per_dof: Vec<f64> = g.iter().map(|v| v / 7.0).collect();
+            assert_median_in(&per_dof, 0.7, 1.2, &format!("{name}: GFR/7"));
+        }
+        let (eight, direct) = (median(&gfr[0]), median(&gfr[2]));
         assert!(
-            means[1] > 0.8 && means[1] < 1.25,
-            "reduced GFR/7 = {}",
-            means[1]
-        );
-        assert!(
-            means[2] > 0.8 && means[2] < 1.25,
-            "direct GFR/7 = {}",
-            means[2]
-        );
-        assert!(
-            means[0] > 1.2 * means[2],
-            "8-point {} vs direct {}",
-            means[0],
-            means[2]
+            eight > 1.2 * direct,
+            "median GFR: 8-point {eight} vs direct {direct}"
         );
     }
 
@@ -519,20 +516,20 @@ mod tests {
 
     #[test]
     fn invalid_inputs_are_refused() {
-        let p = vec![Vec2::new(1.0, 2.0); 9];
-        let q = vec![Vec2::new(1.0, 2.0); 8];
-        assert!(
-            !fundamental_optimal(&p, &q, 1.0, &OptimalOptions::default())
-                .unwrap_err()
-                .is_degenerate()
-        );
-        let mut r = p.clone();
+        let t = trial(2, Geometry::Strong, Motion::Lateral, 20, 1.0, 1).unwrap();
+        let (xi, xj) = (&t.noisy[0], &t.noisy[1]);
+        let opts = OptimalOptions::default();
+        let invalid = |r: Result<OptimalFundamental>, names: &str| match r {
+            Err(e @ MvgError::InvalidInput { .. }) => {
+                assert!(e.to_string().contains(names), "{e}")
+            }
+            other => panic!("expected invalid input naming {names}: {other:?}"),
+        };
+        assert!(fundamental_optimal(xi, xj, 1.0, &opts).is_ok());
+        invalid(fundamental_optimal(xi, &xj[..19], 1.0, &opts), "");
+        let mut r = xj.clone();
         r[3].x = f64::NAN;
-        assert!(
-            !fundamental_optimal(&p, &r, 1.0, &OptimalOptions::default())
-                .unwrap_err()
-                .is_degenerate()
-        );
-        assert!(fundamental_optimal(&p, &p, 0.0, &OptimalOptions::default()).is_err());
+        invalid(fundamental_optimal(xi, &r, 1.0, &opts), "");
+        invalid(fundamental_optimal(xi, xj, 0.0, &opts), "sigma");
     }
 }

@@ -25,10 +25,12 @@
 //!    precomputed per pair;
 //! 3. `P` on [`GRID`] directions of the hemisphere (spacing ≈ 8°, wide enough for the
 //!    basins, whose minima lie up to ≈ 25° from the truth at 1 % relief); the best
-//!    [`CANDIDATES`] directions at least [`SEPARATION`] apart are refined by Gauss–Newton on
-//!    the residuals `√w_k(e) x_jᵀF(e)x_i` over a 2-parameter chart of the sphere (the
-//!    Jacobian by forward differences, each evaluation an accurate QR/SVD solve), and the
-//!    lowest refined `P` gives the estimate.
+//!    [`CANDIDATES`] directions at least [`SEPARATION`] apart are refined by
+//!    Levenberg–Marquardt ([`crate::optimize`]) on the residuals `√w_k(e) x_jᵀ F x_i` over
+//!    the epipole and F jointly (constraints `eᵀF = 0`, `‖F‖ = 1`; analytic Jacobian, the
+//!    weights' gradient included), starting from the best F of each direction; the best F
+//!    of each refined epipole (an accurate QR/SVD solve) is recomputed, and the lowest `P`
+//!    gives the estimate.
 //!
 //! `P` is zero at the true epipole on noise-free data whatever the weights, so the estimate is
 //! exact there (with any relief that makes the epipole unique). The cost is `O(n · GRID)`
@@ -39,7 +41,8 @@ use crate::estimate::homography::homography_dlt_raw;
 use crate::estimate::pairs::StandardizedPairs;
 use crate::geom::{skew, Mat3, Vec2, Vec3};
 use crate::linalg::TriangularAccumulator;
-use nalgebra::{Matrix2, Matrix6, SMatrix, Vector2, Vector6};
+use crate::optimize::{self, Problem, SolverOptions, Summary};
+use nalgebra::{DMatrix, Matrix2, Matrix6, SMatrix, Vector2, Vector6};
 
 /// Directions of the epipole grid on the hemisphere.
 const GRID: usize = 300;
@@ -336,62 +339,120 @@ impl<'a> Profile<'a> {
         Some((f, res))
     }
 
-    /// Gauss–Newton (Levenberg–Marquardt damped) refinement of `P` from `e0` in the chart
-    /// `a ↦ normalize(e + t₁a₁ + t₂a₂)`; returns `(P, F)` at the end.
-    fn refine(&self, e0: &Vec3) -> Option<(f64, Mat3)> {
-        let mut e = e0.normalize();
-        let (mut f, mut res) = self.fit(&e, None)?;
-        let mut cost: f64 = res.iter().map(|r| r * r).sum();
-        let mut mu = -1.0f64;
-        let step = 1e-7;
-        for _ in 0..20 {
-            if cost <= 0.0 {
-                break;
-            }
-            let (t1, t2) = orthonormal_complement(&e);
-            let mut jac = [vec![0.0; res.len()], vec![0.0; res.len()]];
-            for (c, t) in [t1, t2].iter().enumerate() {
-                let (_, rp) = self.fit(&(e + t * step).normalize(), Some(&f))?;
-                for k in 0..res.len() {
-                    jac[c][k] = (rp[k] - res[k]) / step;
-                }
-            }
-            let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
-            let jtj = Matrix2::new(
-                dot(&jac[0], &jac[0]),
-                dot(&jac[0], &jac[1]),
-                dot(&jac[0], &jac[1]),
-                dot(&jac[1], &jac[1]),
-            );
-            let jtr = Vector2::new(dot(&jac[0], &res), dot(&jac[1], &res));
-            if mu < 0.0 {
-                mu = 1e-8 * jtj.trace();
-            }
-            let mut progress = None;
-            for _ in 0..20 {
-                let Some(inv) = (jtj + Matrix2::identity() * mu).try_inverse() else {
-                    mu = (mu * 10.0).max(f64::MIN_POSITIVE);
-                    continue;
-                };
-                let a = -(inv * jtr);
-                let et = (e + t1 * a.x + t2 * a.y).normalize();
-                if let Some((ft, rt)) = self.fit(&et, Some(&f)) {
-                    let ct: f64 = rt.iter().map(|r| r * r).sum();
-                    if ct <= cost {
-                        progress = Some((cost - ct, a.norm()));
-                        (e, f, res, cost) = (et, ft, rt, ct);
-                        mu *= 0.1;
-                        break;
-                    }
-                }
-                mu = (mu * 10.0).max(f64::MIN_POSITIVE);
-            }
-            match progress {
-                Some((gain, len)) if gain > REFINE_TOLERANCE * cost && len > 1e-14 => {}
-                _ => break,
+    /// The Sampson weight `√w_k(e)` of pair `k` and its gradient in `e ∈ ℝ³` (taken along the
+    /// sphere's tangents by the caller).
+    ///
+    /// With `N(e) = ‖H‖² − ‖Hᵀe‖²` and `q = eᵀA_k e`, `w = N/q` and
+    /// `∇√w = −(HHᵀe + w A_k e) / (q √w)`; both are zero where the weight is undefined.
+    fn weight_and_gradient(&self, k: usize, e: &Vec3) -> (f64, Vec3) {
+        let norm_sq = self.plane_norm_sq(e);
+        let w = self.weight(k, e, norm_sq);
+        if w <= 0.0 {
+            return (0.0, Vec3::zeros());
+        }
+        let ae = self.forms[k] * e;
+        let q = e.dot(&ae);
+        let sw = w.sqrt();
+        let hhe = self.h * (self.h.transpose() * e);
+        (sw, -(hhe + ae * w) / (q * sw))
+    }
+
+    /// Levenberg–Marquardt refinement of `P` from the epipole `e0` ([`crate::optimize`], over
+    /// the epipole and F jointly, see [`EpipoleState`]) with the search options `opts`
+    /// ([`refine_options`] in the library), then the best F for the refined epipole. Returns
+    /// `(P, F, summary)`, `None` when no F fits an epipole. The result of a search stopped by
+    /// its iteration limit is returned too: it is a start for the optimal estimator, which
+    /// needs it only in the right basin (its own summary reports the convergence), and
+    /// [`optimize::converged`] turns it into [`MvgError::NotConverged`] for a caller that
+    /// needs a stationary point.
+    fn refine(&self, e0: &Vec3, opts: &SolverOptions) -> Option<(f64, Mat3, Summary)> {
+        let e = e0.normalize();
+        let (f, _) = self.fit(&e, None)?;
+        let (state, summary) = optimize::solve(self, EpipoleState { e, f }, opts);
+        let (f, res) = self.fit(&state.e, Some(&state.f))?;
+        Some((res.iter().map(|r| r * r).sum(), f, summary))
+    }
+}
+
+/// The search options of [`Profile::refine`]: at most 20 iterations, until an iteration lowers
+/// `P` by less than [`REFINE_TOLERANCE`].
+fn refine_options() -> SolverOptions {
+    SolverOptions {
+        max_iterations: 20,
+        cost_tolerance: REFINE_TOLERANCE,
+        ..SolverOptions::default()
+    }
+}
+
+/// A point of the refinement of [`Profile`]: a unit epipole `e` and a unit F with `eᵀF = 0`.
+#[derive(Debug, Clone, Copy)]
+struct EpipoleState {
+    e: Vec3,
+    f: Mat3,
+}
+
+/// The profile's minimization over `(e, F)` jointly: the cost `Σ_k w_k(e) (x_jᵀ F x_i)²`, one
+/// group per pair with the residual `√w_k(e) x_jᵀ F x_i`, whose minimum over F for a fixed `e`
+/// is `P(e)`. The step `δ = (a₁, a₂, δF)` moves `e` along the orthonormal basis `(t₁, t₂)` of
+/// `e⊥` and F by its 9 entries (row-major); the internal constraints `Fᵀe = 0` (3) and
+/// `‖F‖² = 1` leave the 7 degrees of freedom of a rank-2 F. The retraction normalizes `e`,
+/// projects `F + δF` onto `e⊥` on the left and normalizes it, so every state is exact.
+impl Problem for Profile<'_> {
+    type State = EpipoleState;
+    fn dim(&self) -> usize {
+        11
+    }
+    fn groups(&self) -> usize {
+        self.ui.len()
+    }
+    fn group_dim(&self) -> usize {
+        1
+    }
+    /// `∂r/∂a_c = (x_jᵀ F x_i) ∇√w · t_c`, `∂r/∂F_ab = √w x_j[a] x_i[b]`.
+    fn linearize_group(&self, s: &EpipoleState, k: usize, e: &mut [f64], jac: &mut [f64]) {
+        let (pi, pj) = (&self.ui[k], &self.uj[k]);
+        let (sw, grad) = self.weight_and_gradient(k, &s.e);
+        let c = pj.dot(&(s.f * pi));
+        let (t1, t2) = orthonormal_complement(&s.e);
+        e[0] = sw * c;
+        jac[0] = c * grad.dot(&t1);
+        jac[1] = c * grad.dot(&t2);
+        for a in 0..3 {
+            for b in 0..3 {
+                jac[2 + 3 * a + b] = sw * pj[a] * pi[b];
             }
         }
-        Some((cost, f))
+    }
+    fn group_cost(&self, s: &EpipoleState, k: usize) -> f64 {
+        let w = self.weight(k, &s.e, self.plane_norm_sq(&s.e));
+        w * self.uj[k].dot(&(s.f * self.ui[k])).powi(2)
+    }
+    /// `Fᵀe` with `d(Fᵀe) = Fᵀ(a₁t₁ + a₂t₂) + δFᵀe`, and `(‖F‖² − 1)/2` with gradient `vec F`.
+    fn constraints(&self, s: &EpipoleState) -> (Vec<f64>, DMatrix<f64>) {
+        let (t1, t2) = orthonormal_complement(&s.e);
+        let fte = s.f.transpose() * s.e;
+        let mut k = DMatrix::zeros(4, 11);
+        for q in 0..3 {
+            k[(q, 0)] = s.f.column(q).dot(&t1);
+            k[(q, 1)] = s.f.column(q).dot(&t2);
+            for a in 0..3 {
+                k[(q, 2 + 3 * a + q)] = s.e[a];
+            }
+        }
+        for a in 0..3 {
+            for b in 0..3 {
+                k[(3, 2 + 3 * a + b)] = s.f[(a, b)];
+            }
+        }
+        let values = vec![fte.x, fte.y, fte.z, 0.5 * (s.f.norm_squared() - 1.0)];
+        (values, k)
+    }
+    fn retract(&self, s: &EpipoleState, delta: &[f64]) -> EpipoleState {
+        let (t1, t2) = orthonormal_complement(&s.e);
+        let e = (s.e + t1 * delta[0] + t2 * delta[1]).normalize();
+        let mut f = s.f + Mat3::from_row_slice(&delta[2..11]);
+        f -= e * (e.transpose() * f);
+        EpipoleState { e, f: f / f.norm() }
     }
 }
 
@@ -426,9 +487,9 @@ pub(crate) fn plane_parallax_raw(
             picked.push(*e);
         }
     }
-    let (_, f) = picked
+    let (_, f, _) = picked
         .iter()
-        .filter_map(|e| profile.refine(e))
+        .filter_map(|e| profile.refine(e, &refine_options()))
         .min_by(|a, b| a.0.total_cmp(&b.0))?;
     let norm = f.norm();
     (norm > 0.0 && norm.is_finite()).then(|| f / norm)
@@ -465,8 +526,12 @@ mod tests {
     use super::*;
     use crate::estimate::residuals::sampson_homography_sq;
     use crate::geom::projective_distance;
+    use crate::optimize::summary_checks::{
+        assert_converged_run, assert_stopped_after_one, not_converged_parts,
+    };
     use crate::synth::protocol_j::{trial, Geometry, Motion};
     use crate::tensor::fundamental_from_cameras;
+    use approx::assert_relative_eq;
 
     fn truth(t: &crate::synth::protocol_j::Trial) -> Mat3 {
         fundamental_from_cameras(&t.cameras[0].projection(), &t.cameras[1].projection())
@@ -507,6 +572,87 @@ mod tests {
             assert!((f.transpose() * e).norm() < 1e-12, "eᵀF = 0");
             assert!((f.norm() - 1.0).abs() < 1e-12);
         }
+    }
+
+    /// The standardized pairs of a seeded near-planar scene (1 % relief, forward motion,
+    /// 50 pairs, 1 px noise) and their dominant plane.
+    fn weak_case(seed: u64) -> (StandardizedPairs, DominantPlane) {
+        let t = trial(2, Geometry::Weak, Motion::Forward, 50, 1.0, seed).unwrap();
+        let data = StandardizedPairs::new(&t.noisy[0], &t.noisy[1], 1.0, 8).unwrap();
+        let plane = dominant_plane(&data.ui, &data.uj, data.var_i, data.var_j).unwrap();
+        (data, plane)
+    }
+
+    /// The grid direction of lowest profile: the first start the estimator refines.
+    fn best_grid_direction(profile: &Profile) -> Vec3 {
+        hemisphere(GRID)
+            .into_iter()
+            .min_by(|a, b| profile.fast(a).total_cmp(&profile.fast(b)))
+            .unwrap()
+    }
+
+    /// The joint epipole-and-F problem: Jacobian (with the weights' gradient), cost gradient
+    /// and cost against central differences through its retraction, on noisy weak data at a
+    /// few epipoles with their best F.
+    #[test]
+    fn profile_problem_derivatives_match_central_differences() {
+        use crate::optimize::{check_derivatives, DerivativeTolerances, Tolerance};
+        let (data, plane) = weak_case(9);
+        let profile = Profile::new(&plane.h, &data.ui, &data.uj, data.var_i, data.var_j);
+        let tol = DerivativeTolerances::all(Tolerance::new(1e-9, 1e-6));
+        for e in hemisphere(4) {
+            let (f, _) = profile.fit(&e, None).unwrap();
+            let report = check_derivatives(&profile, &EpipoleState { e, f }, 1e-6);
+            assert_eq!(report.directions, 7);
+            report
+                .verify(&tol)
+                .map_err(|m| format!("{e:?}: {m}"))
+                .unwrap();
+        }
+    }
+
+    /// From the best grid direction of each of 50 seeded near-planar scenes, the refinement
+    /// converges, within 7 iterations for all but 3 of them; its initial cost is the profile
+    /// at the start, and the best F of the refined epipole is at most the search's final cost.
+    #[test]
+    fn profile_refinement_reports_convergence() {
+        let mut slow = 0;
+        for seed in 0..50 {
+            let (data, plane) = weak_case(200 + seed);
+            let profile = Profile::new(&plane.h, &data.ui, &data.uj, data.var_i, data.var_j);
+            let e = best_grid_direction(&profile);
+            let (p, _, summary) = profile.refine(&e, &refine_options()).unwrap();
+            assert_converged_run(&summary);
+            slow += usize::from(summary.iterations > 7);
+            let start: f64 = profile.fit(&e, None).unwrap().1.iter().map(|r| r * r).sum();
+            assert_relative_eq!(summary.initial_cost, start, max_relative = 1e-9);
+            assert!(p <= summary.final_cost * (1.0 + 1e-9), "{seed}: {p}");
+            assert_eq!((summary.groups, summary.model_dof), (50, 7), "{seed}");
+        }
+        assert!(
+            slow <= 3,
+            "{slow} of 50 refinements took more than 7 iterations"
+        );
+    }
+
+    /// A refinement stopped after one iteration returns its state with a summary that says
+    /// so, and that summary is the one [`optimize::converged`] puts in
+    /// [`MvgError::NotConverged`].
+    #[test]
+    fn profile_refinement_stopped_early_is_not_converged() {
+        let (data, plane) = weak_case(9);
+        let profile = Profile::new(&plane.h, &data.ui, &data.uj, data.var_i, data.var_j);
+        let e = best_grid_direction(&profile);
+        let (_, _, full) = profile.refine(&e, &refine_options()).unwrap();
+        let one = SolverOptions {
+            max_iterations: 1,
+            ..refine_options()
+        };
+        let (p, f, summary) = profile.refine(&e, &one).unwrap();
+        assert_stopped_after_one(&summary, &full);
+        assert!(p <= summary.final_cost * (1.0 + 1e-9), "{p}");
+        let err = optimize::converged((f, summary.clone()), "an epipole").unwrap_err();
+        assert_eq!(not_converged_parts(err).0, summary);
     }
 
     /// With equal variances the homography χ² is the pixel Sampson error over σ², and it is

@@ -312,8 +312,6 @@ mod tests {
     use crate::estimate::residuals::epipolar_algebraic;
     use crate::geom::{hom, projective_distance};
     use crate::synth::{self, Noise, Protocol, SynthOptions};
-    use rand::{RngExt, SeedableRng};
-    use rand_chacha::ChaCha8Rng;
 
     fn two_views(seed: u64, n: usize) -> (Vec<Vec2>, Vec<Vec2>, Mat3) {
         super::super::eight_point::tests::two_views(seed, n, 0.0)
@@ -469,39 +467,5 @@ mod tests {
         let mut out = Vec::new();
         assert_eq!(fundamental_7point_raw(&bad, &xj[..7], &mut out), 0);
         assert_eq!(fundamental_7point_raw(&xi, &xj, &mut out), 0);
-    }
-
-    /// Timing sanity check: `cargo test -p mvg --release --lib seven_point -- --ignored --nocapture`.
-    #[test]
-    #[ignore]
-    fn timing_of_raw_solves() {
-        let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let samples: Vec<(Vec<Vec2>, Vec<Vec2>)> = (0..1000)
-            .map(|_| {
-                let p = |rng: &mut ChaCha8Rng| {
-                    (0..7)
-                        .map(|_| {
-                            Vec2::new(rng.random_range(-1.5..1.5), rng.random_range(-1.5..1.5))
-                        })
-                        .collect()
-                };
-                (p(&mut rng), p(&mut rng))
-            })
-            .collect();
-        let mut out = Vec::with_capacity(3);
-        let runs = 100_000;
-        let start = std::time::Instant::now();
-        let mut roots = 0;
-        for k in 0..runs {
-            let (a, b) = &samples[k % samples.len()];
-            roots += fundamental_7point_raw(a, b, &mut out);
-        }
-        let mean = start.elapsed().as_secs_f64() / runs as f64;
-        eprintln!(
-            "7-point raw: {:.2} µs per solve, {:.2} roots on average",
-            mean * 1e6,
-            roots as f64 / runs as f64
-        );
-        assert!(roots >= runs);
     }
 }

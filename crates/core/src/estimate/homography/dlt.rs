@@ -198,8 +198,10 @@ mod tests {
     use super::*;
     use crate::estimate::residuals::{symmetric_transfer_sq, transfer_sq};
     use crate::geom::{dehom, projective_distance};
+    use crate::metrics::ml_estimation_floor;
     use crate::synth::{self, Noise, Protocol, SynthOptions};
     use crate::tensor::homography_from_cameras;
+    use crate::testing::assert_per_trial;
 
     /// The two views of a seeded planar scene (protocol F) and the true plane homography.
     fn planar_views(seed: u64, sigma: f64) -> (Vec<Vec2>, Vec<Vec2>, Mat3) {
@@ -277,20 +279,27 @@ mod tests {
 
     #[test]
     fn noisy_fit_is_close_to_the_truth() {
-        // σ = 0.5 px on 40 plane points: the DLT's transfer errors at the true points stay
-        // within a few σ (the estimation RMS of an 8-parameter fit is σ √(8 / 80) ≈ 0.16 px).
-        let (xi, xj, truth) = planar_views(11, 0.5);
-        let (yi, _, _) = planar_views(11, 0.0);
-        let h = homography_dlt(&xi, &xj).unwrap();
-        let worst = yi
-            .iter()
-            .map(|p| {
-                let a = dehom(&(h * hom(p))).unwrap();
-                let b = dehom(&(truth * hom(p))).unwrap();
-                (a - b).norm()
-            })
-            .fold(0.0, f64::max);
-        assert!(worst < 1.0, "largest transfer deviation {worst} px");
+        // σ = 0.5 px on the 40 plane points of protocol F, 50 seeds: the RMS deviation of the
+        // DLT's transfer from the true one at the true points stays within 3 times the 2D
+        // estimation floor √2 σ √(8 / 4n) of an 8-parameter fit (one seed may miss).
+        let sigma = 0.5;
+        let mut rms = vec![];
+        for seed in 0..50 {
+            let (xi, xj, truth) = planar_views(seed, sigma);
+            let (yi, _, _) = planar_views(seed, 0.0);
+            let h = homography_dlt(&xi, &xj).unwrap();
+            let sq: f64 = yi
+                .iter()
+                .map(|p| {
+                    let a = dehom(&(h * hom(p))).unwrap();
+                    let b = dehom(&(truth * hom(p))).unwrap();
+                    (a - b).norm_squared()
+                })
+                .sum();
+            let floor = 2f64.sqrt() * ml_estimation_floor(sigma, 8, 4 * yi.len());
+            rms.push((sq / yi.len() as f64).sqrt() / floor);
+        }
+        assert_per_trial(&rms, 3.0, 1, "RMS transfer deviation / estimation floor");
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //! statistically optimal, robust.
 
 mod dlt;
-mod optimal;
+pub(crate) mod optimal;
 
 pub use dlt::*;
 pub use optimal::{homography_optimal, OptimalHomography};

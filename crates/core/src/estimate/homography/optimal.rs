@@ -139,10 +139,12 @@ pub fn homography_optimal(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::estimate::robust::chi2_quantile;
     use crate::geom::projective_distance;
     use crate::metrics::gfr_homography;
     use crate::optimize::OptimalMethod;
     use crate::synth::protocol_j::{trial, Geometry, Motion};
+    use crate::testing::{assert_median_in, assert_per_trial};
 
     fn true_h(t: &crate::synth::protocol_j::Trial) -> Mat3 {
         // Fit exactly to the noise-free planar pairs.
@@ -172,32 +174,33 @@ mod tests {
         assert!(projective_distance(red.h.as_slice(), h.as_slice()) < 1e-9);
     }
 
+    /// Protocol J on a plane: an ML estimate's GFR is χ²₈, so each trial of both estimators
+    /// stays below its 0.999 quantile (one of 60 may exceed it) and the median of GFR/8 is near
+    /// χ²₈'s 0.92. The direct method's corrected points are mapped onto each other by `H`.
     #[test]
     fn optimal_homography_reaches_the_chi2_floor() {
         let trials = 60;
-        let mut sums = [0.0; 2];
+        let mut gfr = [vec![], vec![]];
         for seed in 0..trials {
             let t = trial(2, Geometry::Planar, Motion::Lateral, 100, 1.0, 500 + seed).unwrap();
-            for (k, m) in [OptimalMethod::Reduced, OptimalMethod::Direct]
-                .iter()
-                .enumerate()
-            {
+            let [reduced, direct] = [OptimalMethod::Reduced, OptimalMethod::Direct].map(|m| {
                 let opts = OptimalOptions {
-                    method: *m,
+                    method: m,
                     ..Default::default()
                 };
-                let est = homography_optimal(&t.noisy[0], &t.noisy[1], 1.0, &opts).unwrap();
-                sums[k] += gfr_homography(&est.h, &t.clean[0], &t.clean[1], 1.0);
-                if *m == OptimalMethod::Direct {
-                    let (ci, cj) = est.corrected.as_ref().unwrap();
-                    let p = est.h * Vec3::new(ci[0].x, ci[0].y, 1.0);
-                    assert!((Vec2::new(p.x / p.z, p.y / p.z) - cj[0]).norm() < 1e-7);
-                }
+                homography_optimal(&t.noisy[0], &t.noisy[1], 1.0, &opts).unwrap()
+            });
+            for (k, est) in [&reduced, &direct].iter().enumerate() {
+                gfr[k].push(gfr_homography(&est.h, &t.clean[0], &t.clean[1], 1.0));
             }
+            let (ci, cj) = direct.corrected.as_ref().unwrap();
+            let p = direct.h * Vec3::new(ci[0].x, ci[0].y, 1.0);
+            assert!((Vec2::new(p.x / p.z, p.y / p.z) - cj[0]).norm() < 1e-7);
         }
-        for (k, s) in sums.iter().enumerate() {
-            let mean = s / (8.0 * trials as f64);
-            assert!(mean > 0.8 && mean < 1.25, "method {k}: GFR/8 = {mean}");
+        for (g, name) in gfr.iter().zip(["reduced", "direct"]) {
+            assert_per_trial(g, chi2_quantile(8, 0.999), 1, &format!("{name}: GFR"));
+            let per_dof: Vec<f64> = g.iter().map(|v| v / 8.0).collect();
+            assert_median_in(&per_dof, 0.6, 1.2, &format!("{name}: GFR/8"));
         }
     }
 
@@ -207,6 +210,7 @@ mod tests {
             .map(|k| Vec2::new(k as f64, 2.0 * k as f64))
             .collect();
         let err = homography_optimal(&xi, &xi, 1.0, &OptimalOptions::default()).unwrap_err();
-        assert!(err.is_degenerate() || matches!(err, MvgError::InvalidInput { .. }));
+        assert!(err.is_degenerate(), "{err}");
+        assert!(err.to_string().contains("collinear"), "{err}");
     }
 }

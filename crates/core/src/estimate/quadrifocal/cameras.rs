@@ -14,7 +14,7 @@
 //!   `e_1^4` the plane `lᵀ P_4` contains `C_1`, so `lᵀ P_4 = μᵀ P_1` for a line `μ` of view 1 (the
 //!   corresponding epipolar line), and
 //!   `Σ_d l_d Q[a][b][c][d] = Σ_p μ_p det[P_1^a; P_1^p; P_2^b; P_3^c] = Σ_r [μ]×[a][r] T[r][b][c]`,
-//!   with `T` the trifocal tensor of CONVENTIONS.md. `μ` is the left null vector of that
+//!   with `T` the trifocal tensor of docs/conventions.md. `μ` is the left null vector of that
 //!   contraction in its first index; two lines `l, l'` through `e_1^4` give `[μ]× T = s Q(l)` and
 //!   `[μ']× T = s' Q(l')`, a homogeneous linear system for `(T, s, s')` whose solution is unique
 //!   when `μ ≠ μ'`.
@@ -322,15 +322,7 @@ pub fn cameras_from_quadrifocal_in_frames(
     frames: &[ImageTransform; 4],
 ) -> Result<[Mat34; 4]> {
     check_tensor(q)?;
-    if frames
-        .iter()
-        .any(|f| !f.t.iter().all(|v| v.is_finite()) || f.t.determinant() == 0.0)
-    {
-        return Err(MvgError::argument(
-            "frames",
-            "every frame must be finite and invertible",
-        ));
-    }
+    crate::estimate::pairs::check_frames(frames)?;
     let qs = transform_quadrifocal(q, [&frames[0].t, &frames[1].t, &frames[2].t, &frames[3].t]);
     let c = cameras_from_quadrifocal(&qs)?;
     let mut cams = [0, 1, 2, 3].map(|v| frames[v].unstandardize_camera(&c[v]));
@@ -523,7 +515,7 @@ mod tests {
             let m: Vec<(f64, f64)> = figures.iter().map(med).collect();
             let show = |k: usize| format!("{:.2}/{:.2}", m[k].0, m[k].1);
             // Estimation floor of a maximum-likelihood projective reconstruction, per point:
-            // √2 σ √(d/N), d = 11m + 3n − 15, N = 2mn (CONVENTIONS.md).
+            // √2 σ √(d/N), d = 11m + 3n − 15, N = 2mn (docs/conventions.md, "Statistical floors").
             let floor = |views: usize| {
                 let d = (11 * views + 3 * n) as f64 - 15.0;
                 (2.0 * d / (2 * views * n) as f64).sqrt()

@@ -362,6 +362,11 @@ struct Search<'a, P: RobustProblem> {
     t2: f64,
     order: Vec<usize>,
     best: Option<Best<P::Model>>,
+    /// Lowest truncated cost of a drawn (not yet optimized) model so far: a drawn model is
+    /// optimized when it beats this, i.e. it is compared with the other drawn models, not
+    /// with the optimized best (which a drawn model from a noisy minimal sample rarely beats,
+    /// even in the basin of a better optimum).
+    best_drawn: f64,
     test: SprtTest,
     history: Vec<(SprtTest, usize)>,
     wrong_consistent: f64,
@@ -407,6 +412,7 @@ impl<'a, P: RobustProblem> Search<'a, P> {
             t2,
             order,
             best: None,
+            best_drawn: f64::INFINITY,
             test,
             history: vec![(test, 0)],
             wrong_consistent: 0.0,
@@ -519,20 +525,24 @@ impl<'a, P: RobustProblem> Search<'a, P> {
         )
     }
 
-    /// A model from the sample of hypothesis `tau` (1-based) beat the best: repair it if its
-    /// sample is degenerate, locally optimize it, and make it the best.
+    /// A model from the sample of hypothesis `tau` (1-based) beat every model drawn before:
+    /// repair it if its sample is degenerate, locally optimize it and every repair candidate,
+    /// and make the one of lowest truncated cost after optimization the best if it beats the
+    /// best. Candidates are compared after
+    /// their local optimization, by the score the search minimizes: a repair that scores
+    /// better as drawn can still lead to a worse optimum than the model it replaces.
     fn accept_new_best(&mut self, h: &Hypothesis, v: Verified<P::Model>, tau: usize) {
-        let mut candidate = Scored {
+        let drawn = Scored {
             model: v.model,
             cost: v.cost,
             inliers: v.inliers,
         };
-        let mut from_repair = false;
         let repair_seed = mix(self.options.seed, SALT_REPAIR, tau as u64);
-        if let Some(repairs) =
+        let repairs =
             self.problem
-                .repair_degenerate_sample(&h.sample, &candidate.model, self.t2, repair_seed)
-        {
+                .repair_degenerate_sample(&h.sample, &drawn.model, self.t2, repair_seed);
+        let mut candidates = vec![(drawn, false)];
+        if let Some(repairs) = repairs {
             self.counters.repaired_samples += 1;
             for m in repairs {
                 let scored = score(
@@ -541,27 +551,25 @@ impl<'a, P: RobustProblem> Search<'a, P> {
                     self.t2,
                     &mut self.counters.residual_evaluations,
                 );
-                if scored.cost < candidate.cost {
-                    candidate = scored;
-                    from_repair = true;
-                }
+                candidates.push((scored, true));
             }
         }
-        if self.options.local_optimization {
-            self.counters.local_optimizations += 1;
-            let mut rng = ChaCha8Rng::seed_from_u64(mix(self.options.seed, SALT_LO, tau as u64));
-            let settings = LoSettings {
-                t2: self.t2,
-                inner_iterations: self.options.lo_inner_iterations,
-                irls_steps: self.options.lo_irls_steps,
-            };
-            candidate = local_optimize(
-                self.problem,
-                candidate,
-                &settings,
-                &mut rng,
-                &mut self.counters.residual_evaluations,
-            );
+        let mut winner: Option<(Scored<P::Model>, bool)> = None;
+        for (candidate, from_repair) in candidates {
+            let candidate = self.optimize_locally(candidate, tau);
+            if winner.as_ref().is_none_or(|(w, _)| candidate.cost < w.cost) {
+                winner = Some((candidate, from_repair));
+            }
+        }
+        let Some((candidate, from_repair)) = winner else {
+            return;
+        };
+        if self
+            .best
+            .as_ref()
+            .is_some_and(|b| b.scored.cost <= candidate.cost)
+        {
+            return;
         }
         let mask = inlier_mask(self.problem, &candidate.model, self.t2);
         self.counters.residual_evaluations += self.n;
@@ -581,6 +589,27 @@ impl<'a, P: RobustProblem> Search<'a, P> {
             mask,
             from_repair,
         });
+    }
+
+    /// Local optimization of a candidate (when enabled), from the stream of hypothesis `tau`.
+    fn optimize_locally(&mut self, candidate: Scored<P::Model>, tau: usize) -> Scored<P::Model> {
+        if !self.options.local_optimization {
+            return candidate;
+        }
+        self.counters.local_optimizations += 1;
+        let mut rng = ChaCha8Rng::seed_from_u64(mix(self.options.seed, SALT_LO, tau as u64));
+        let settings = LoSettings {
+            t2: self.t2,
+            inner_iterations: self.options.lo_inner_iterations,
+            irls_steps: self.options.lo_irls_steps,
+        };
+        local_optimize(
+            self.problem,
+            candidate,
+            &settings,
+            &mut rng,
+            &mut self.counters.residual_evaluations,
+        )
     }
 
     /// `β` of PROSAC's non-randomness test: the current `δ` estimate.
@@ -609,8 +638,8 @@ impl<'a, P: RobustProblem> Search<'a, P> {
                 self.wrong_evaluated += v.evaluated as f64;
                 continue;
             }
-            let best_cost = self.best.as_ref().map_or(f64::INFINITY, |b| b.scored.cost);
-            if v.cost < best_cost {
+            if v.cost < self.best_drawn {
+                self.best_drawn = v.cost;
                 self.accept_new_best(h, v, tau);
             } else if let Some(best) = &self.best {
                 // Clearly wrong models tell how often a datum is consistent by chance.

@@ -29,6 +29,13 @@
 //! (`Z_i = 0`). `μ = 1/λ = Z_j/Z_i = r₃ᵀ K_i⁻¹ x̃_i + t_z / Z_i` is affine in the inverse
 //! depth, so over a scene of bounded depth the inliers' `μ` fill a bounded band.
 //!
+//! **Rules** ([`GateRules`]). [`GateRules::Cheirality`] runs only the orientation test (step
+//! 3's sign condition, on the inliers whose sign is determined beyond `κ` standard deviations
+//! — no band): it is principled, since no real correspondence lies behind a camera. The
+//! relative-depth band (steps 2–3) and the relief test (step 4) depend on tuned constants;
+//! [`GateRules::DepthAndRelief`] adds them, and is the default because a sweep on scenes
+//! they were never tuned on shows their gain (the figures are in [`GateRules`]).
+//!
 //! **The test.** On the consensus inliers, with `N = ‖e_j × x̃_j‖`, `D = ‖F x̃_i‖` and
 //! `s = sign((e_j × x̃_j)·(F x̃_i))` (standardized coordinates, `‖F‖ = ‖e_j‖ = 1`):
 //! 1. uncertainties `σ_N`, `σ_D` to first order from the image noise (`σ` per coordinate)
@@ -70,6 +77,7 @@ use crate::error::Result;
 use crate::estimate::fundamental::normalize_fundamental;
 use crate::geom::{hom, Mat3, Vec2, Vec3};
 use nalgebra::{SMatrix, SVector};
+use serde::Serialize;
 
 /// Standard deviations allowed on `N = ‖e_j × x̃_j‖` and `D = ‖F x̃_i‖` before a match is
 /// declared inconsistent with the band (one-sided tail below `4·10⁻⁵` per quantity).
@@ -94,6 +102,90 @@ const MAX_MINORITY: f64 = 0.1;
 type Mat9 = SMatrix<f64, 9, 9>;
 type Vec9 = SVector<f64, 9>;
 
+/// Which tests the parallax gate applies; parsed by front ends from the names `"off"`,
+/// `"cheirality"` and `"depth_and_relief"` ([`GateRules::NAMES`]).
+///
+/// The orientation (cheirality) test is principled: a match whose oriented epipolar sign
+/// differs, beyond the noise, from the sign shared by the scene's matches puts its world point
+/// behind a camera, which no real correspondence does. The relative-depth band and the relief
+/// test rest on tuned constants (the band's 2–98 % quantiles and margin, `κ`, the
+/// contamination model of [`relief`](super::relief)); they are on by default because a sweep
+/// on scenes they were never tuned on shows a clear gain, and protocol J depends on them
+/// (`examples/gfr_table.rs`, robust F, forward motion, 200 trials: GFR/7 1.030 against 1.820
+/// with the orientation test alone at n = 1000, 30 % outliers; 1.087 against 2.147 at 50 %;
+/// 1.073 against 1.248 at n = 100, 30 %), while the real sets show no loss beyond one case in
+/// 1665:
+///
+/// Measured (`cargo run --release --example gate_sweep -- --seeds 500 --n 200`: 500
+/// protocol-J scenes per row on seeds 10⁶ … 10⁶+499, far from the seeds below 10⁴ that the
+/// tests and tables use; n = 200, 30 % outliers, σ = 1 px; `estimate_fundamental`'s robust
+/// method, search and M-estimator refit; off / cheirality / depth and relief):
+///
+/// | scene | inlier F1 (mean) | GFR/7 median | GFR/7 90 % | GFR/7 99 % |
+/// |---|---|---|---|---|
+/// | strong, forward | 0.9854 / 0.9910 / 0.9945 | 1.322 / 1.156 / 0.930 | 2.946 / 2.585 / 1.851 | 4.918 / 4.395 / 3.040 |
+/// | strong, lateral | 0.9907 / 0.9907 / 0.9930 | 1.098 / 1.098 / 0.971 | 2.237 / 2.237 / 1.930 | 3.804 / 3.804 / 3.459 |
+/// | weak, forward | 0.9794 (all three: a plane dominates, no gate runs) | 1.844 | 2.969 | 3.761 |
+/// | weak, lateral | 0.9830 / 0.9830 / 0.9847 | 1.506 / 1.506 / 1.354 | 3.507 / 3.507 / 3.261 | 10.17 (all) |
+///
+/// Against the orientation test alone, the depth and relief rules lower the GFR/7 median by
+/// 20 % (strong, forward), 12 % (strong, lateral) and 10 % (weak, lateral), and the 99 %
+/// quantile by 31 % and 9 %. On the real pairs (`cargo run --release --example real_pairs`:
+/// the Oxford pairs sharing ≥ 30 tracks, 30 % of one side replaced by uniform pixels, RMS
+/// Sampson distance of the ground truth) the median goes from 0.095 to 0.089 px on seeds
+/// 100–109 (1110 cases) and from 0.093 to 0.092 px on seeds 0–4 (555 cases); the tail does
+/// not improve: 26 against 26 cases above 1 px (99 % quantile 1.894 px both), and 16 against
+/// 17 (99 % 1.850 against 1.915 px). On clean real matches the relief test can reject a few
+/// true ones (4 of 281 on house views 0–1): [`GateRules::Cheirality`] never does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GateRules {
+    /// No gate.
+    Off,
+    /// The orientation test alone.
+    Cheirality,
+    /// The orientation test, the relative-depth band (`μ = Z_j/Z_i` outside the inliers'
+    /// 2–98 % range widened by its own width) and the relief test (the default).
+    #[default]
+    DepthAndRelief,
+}
+
+impl GateRules {
+    /// The names [`GateRules::from_str`](std::str::FromStr) accepts (any case), in the order
+    /// of the variants.
+    pub const NAMES: &'static [&'static str] = &["off", "cheirality", "depth_and_relief"];
+
+    /// The rules' name (one of [`GateRules::NAMES`]).
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+
+    /// The depth-band and relief tests run.
+    fn bounds_depth(self) -> bool {
+        self == Self::DepthAndRelief
+    }
+}
+
+impl std::str::FromStr for GateRules {
+    type Err = crate::MvgError;
+
+    /// The rules named `name` (any case).
+    fn from_str(name: &str) -> Result<Self> {
+        [Self::Off, Self::Cheirality, Self::DepthAndRelief]
+            .into_iter()
+            .find(|r| r.name().eq_ignore_ascii_case(name))
+            .ok_or_else(|| {
+                crate::MvgError::argument(
+                    "parallax_gate",
+                    format!(
+                        "unknown gate rules {name:?}; use one of {}",
+                        Self::NAMES.join(", ")
+                    ),
+                )
+            })
+    }
+}
+
 /// The outcome of the parallax gate on one fundamental matrix and its inliers.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct ParallaxGate {
@@ -117,14 +209,17 @@ pub struct ParallaxGate {
     /// Of those, the ones gated only for their relief.
     pub relief: usize,
     /// The band `[μ_lo, μ_hi]` of `μ = ‖F x̃_i‖ / ‖e_j × x̃_j‖ ∝ Z_j / Z_i` in standardized
-    /// coordinates (`‖F‖ = ‖e_j‖ = 1`, sign of the majority); `(NaN, NaN)` when not applied.
+    /// coordinates (`‖F‖ = ‖e_j‖ = 1`, sign of the majority); `(NaN, NaN)` when not applied,
+    /// `(−∞, +∞)` when the rules have no band ([`GateRules::Cheirality`]).
     pub band: (f64, f64),
     /// Inliers the band was estimated from.
     pub support: usize,
     /// The band of relief (relative affine structure `ρ` less the inliers' least-squares
     /// plane in it, standardized units); `(NaN, NaN)` when not applied or with too few
-    /// inliers off the epipoles.
+    /// inliers off the epipoles, `(−∞, +∞)` when the rules have no relief test.
     pub relief_band: (f64, f64),
+    /// The tests that ran.
+    pub rules: GateRules,
     /// A plain-language summary.
     pub note: String,
 }
@@ -152,6 +247,7 @@ impl ParallaxGate {
         band: (f64, f64),
         relief_band: (f64, f64),
         support: usize,
+        rules: GateRules,
     ) -> Self {
         let GateFlags {
             gated,
@@ -161,9 +257,16 @@ impl ParallaxGate {
         let count = gated.iter().filter(|g| **g).count();
         let orientation = behind.iter().filter(|g| **g).count();
         let relief = off_relief.iter().filter(|g| **g).count();
-        let note = if count == 0 {
+        let note = if count == 0 && rules.bounds_depth() {
             format!(
                 "parallax gate: no inlier rejected (relative-depth band from {support} inliers)"
+            )
+        } else if count == 0 {
+            format!("parallax gate: no inlier rejected (orientation from {support} inliers)")
+        } else if !rules.bounds_depth() {
+            format!(
+                "parallax gate: {count} epipolar-consistent correspondences rejected: their \
+                 oriented epipolar constraint puts the point behind a camera"
             )
         } else {
             format!(
@@ -186,6 +289,7 @@ impl ParallaxGate {
             band,
             support,
             relief_band,
+            rules,
             note,
         }
     }
@@ -219,7 +323,13 @@ impl ParallaxGate {
             behind,
             off_relief,
         };
-        Self::from_flags(flags, later.band, later.relief_band, later.support)
+        Self::from_flags(
+            flags,
+            later.band,
+            later.relief_band,
+            later.support,
+            later.rules,
+        )
     }
 }
 
@@ -367,7 +477,14 @@ pub(crate) fn gate_standardized(
     f: &Mat3,
     inliers: &[bool],
     tested: &[bool],
+    rules: GateRules,
 ) -> ParallaxGate {
+    if rules == GateRules::Off {
+        return ParallaxGate {
+            rules,
+            ..ParallaxGate::not_applied("disabled by the options")
+        };
+    }
     let Some(geo) = Geometry::new(data, f, inliers) else {
         return ParallaxGate::not_applied("F is not of rank 2 or its covariance is singular");
     };
@@ -381,10 +498,12 @@ pub(crate) fn gate_standardized(
         .zip(inliers)
         .filter_map(|(m, &inlier)| m.as_ref().filter(|_| inlier))
         .filter(|m| {
-            determined(m) && {
-                let rel = (m.sd_n / m.n).hypot(m.sd_d / m.d);
-                rel <= MAX_RELATIVE_SD
-            }
+            // The sign needs only to be determined; the depth band also a precise μ.
+            determined(m)
+                && (!rules.bounds_depth() || {
+                    let rel = (m.sd_n / m.n).hypot(m.sd_d / m.d);
+                    rel <= MAX_RELATIVE_SD
+                })
         })
         .collect();
     if conditioned.len() < MIN_SUPPORT {
@@ -401,6 +520,22 @@ pub(crate) fn gate_standardized(
     };
     let minority = conditioned.len() - positive.max(conditioned.len() - positive);
     let orient = (minority as f64) <= MAX_MINORITY * conditioned.len() as f64;
+    let mut flags = GateFlags {
+        gated: vec![false; data.len()],
+        behind: vec![false; data.len()],
+        off_relief: vec![false; data.len()],
+    };
+    if !rules.bounds_depth() {
+        for (k, m) in measured.iter().enumerate() {
+            if let Some(m) = m.as_ref().filter(|_| tested[k]) {
+                let flipped = orient && determined(m) && m.sign != reference;
+                flags.gated[k] = flipped;
+                flags.behind[k] = flipped;
+            }
+        }
+        let unbounded = (f64::NEG_INFINITY, f64::INFINITY);
+        return ParallaxGate::from_flags(flags, unbounded, unbounded, conditioned.len(), rules);
+    }
     let mut mu: Vec<f64> = conditioned
         .iter()
         .filter(|m| !orient || m.sign == reference)
@@ -452,11 +587,6 @@ pub(crate) fn gate_standardized(
             band.spread / 2.0,
         )
     });
-    let mut flags = GateFlags {
-        gated: vec![false; data.len()],
-        behind: vec![false; data.len()],
-        off_relief: vec![false; data.len()],
-    };
     for (k, m) in measured.iter().enumerate() {
         let Some(m) = m.as_ref().filter(|_| tested[k]) else {
             continue;
@@ -481,14 +611,17 @@ pub(crate) fn gate_standardized(
         flags.off_relief[k] = off_relief && !flipped && !too_far && !too_near;
     }
     let relief_band = relief.map_or((f64::NAN, f64::NAN), |b| (b.lo, b.hi));
-    ParallaxGate::from_flags(flags, (mu_lo, mu_hi), relief_band, mu.len())
+    ParallaxGate::from_flags(flags, (mu_lo, mu_hi), relief_band, mu.len(), rules)
 }
 
 /// The parallax gate of a pixel fundamental matrix `f` (`x_jᵀ F x_i = 0`) on the
 /// correspondences `xi[k] ↔ xj[k]` marked in `candidates` (normally its inliers), with image
-/// noise `sigma_px`: the candidates whose relative depth `Z_i/Z_j` (from
-/// `e_j × x̃_j ∝ (Z_i/Z_j) F x̃_i`) or orientation is physically implausible given the others
-/// (see the module documentation). Measured in Hartley-standardized coordinates.
+/// noise `sigma_px`, under `rules` (see the module documentation): the candidates whose
+/// oriented epipolar constraint (the sign of `(e_j × x̃_j)·(F x̃_i)`, from
+/// `e_j × x̃_j ∝ (Z_i/Z_j) F x̃_i`) differs beyond the noise from the sign the inliers share —
+/// a world point behind a camera — and, with [`GateRules::DepthAndRelief`], those whose depth
+/// ratio or relief lies far outside the scene's. Measured in Hartley-standardized coordinates;
+/// [`GateRules::Off`] returns a gate that did not run.
 ///
 /// Errors: [`crate::MvgError::InvalidInput`] for mismatched lengths (points or `candidates`),
 /// non-finite coordinates or a bad `sigma_px`; [`crate::MvgError::Degenerate`] when all
@@ -499,6 +632,7 @@ pub fn parallax_gate(
     f: &Mat3,
     candidates: &[bool],
     sigma_px: f64,
+    rules: GateRules,
 ) -> Result<ParallaxGate> {
     let data = TwoViewData::new(xi, xj, sigma_px)?;
     if candidates.len() != data.len() {
@@ -512,7 +646,9 @@ pub fn parallax_gate(
         ));
     }
     let f_std = normalize_fundamental(&(data.tj.t_inv.transpose() * f * data.ti.t_inv));
-    Ok(gate_standardized(&data, &f_std, candidates, candidates))
+    Ok(gate_standardized(
+        &data, &f_std, candidates, candidates, rules,
+    ))
 }
 
 #[cfg(test)]
@@ -523,21 +659,21 @@ mod tests {
     use crate::metrics::gfr_fundamental;
     use crate::synth::protocol_j::{trial, Geometry, Motion, IMAGE_PX};
 
-    /// The options of a robust F search with seed `seed` and the gate on or off.
-    fn search_options(seed: u64, gate: bool) -> RobustFundamentalOptions {
+    /// The options of a robust F search with seed `seed` and the gate's `rules`.
+    fn search_options(seed: u64, rules: GateRules) -> RobustFundamentalOptions {
         RobustFundamentalOptions {
             search: RobustOptions {
                 seed,
                 ..RobustOptions::default()
             },
-            parallax_gate: gate,
+            parallax_gate: rules,
         }
     }
 
-    /// The robust F with its refit, seed `seed` and the gate on or off.
-    fn robust_method(seed: u64, gate: bool) -> FundamentalMethod {
+    /// The robust F with its refit, seed `seed` and the gate's `rules`.
+    fn robust_method(seed: u64, rules: GateRules) -> FundamentalMethod {
         FundamentalMethod::Robust(RobustEstimation {
-            search: search_options(seed, gate),
+            search: search_options(seed, rules),
             ..RobustEstimation::default()
         })
     }
@@ -594,15 +730,24 @@ mod tests {
 
     #[test]
     fn forward_motion_outliers_are_gated_and_f_reaches_the_optimum() {
-        // n = 1000, 30 % outliers, epipoles inside the image. Without the gate a few outliers
-        // consistent with F near an epipole (or on the wrong side of one) bias the epipole:
-        // GFR/7 ≈ 8 on seeds 0 and 1; with it the robust F is as good as the optimum on the
-        // true inliers alone (GFR/7 ~ χ²₇/7, mean 1, sd 0.53 per trial).
+        // The depth and relief rules. n = 1000, 30 % outliers, epipoles inside the image. Without
+        // the gate a few outliers consistent with F near an epipole (or on the wrong side of
+        // one) pull the epipole (mean GFR/7 1.25 over these seeds on the shared robust path,
+        // whose second search at the consensus' noise level already removes most of the
+        // bias the single search showed, GFR/7 ≈ 8 on seeds 0 and 1); with it the robust F is
+        // as good as the optimum on the true inliers alone (GFR/7 ~ χ²₇/7, mean 1, sd 0.53 per
+        // trial).
         let (mut with_gate, mut without) = (0.0, 0.0);
         let seeds = 0..4u64;
         for seed in seeds.clone() {
             let (xi, xj, ci, cj, inlier) = scene(Motion::Forward, 1000, 0.3, seed);
-            let search = ransac_fundamental(&xi, &xj, 1.0, &search_options(seed, true)).unwrap();
+            let search = ransac_fundamental(
+                &xi,
+                &xj,
+                1.0,
+                &search_options(seed, GateRules::DepthAndRelief),
+            )
+            .unwrap();
             let gate = &search.parallax;
             assert!(gate.applied, "{}", gate.note);
             assert!(gate.count >= 5, "seed {seed}: {}", gate.note);
@@ -615,23 +760,31 @@ mod tests {
             assert_eq!(search.degeneracy.parallax_gated, gate.count);
             assert!(search.degeneracy.note.contains("parallax gate: "));
 
-            let est = estimate_fundamental(&xi, &xj, 1.0, &robust_method(seed, true)).unwrap();
+            let method = robust_method(seed, GateRules::DepthAndRelief);
+            let est = estimate_fundamental(&xi, &xj, 1.0, &method).unwrap();
             let mask = est.info.fit.inliers.as_ref().unwrap();
             let d = est.info.degeneracy.as_ref().unwrap();
+            // The estimate's last search runs at the consensus' noise level: its gate's
+            // rejections, and those of the refits, are out of the returned inliers.
+            let sigma = est.info.fit.consensus_sigma_px.unwrap();
+            let options = search_options(seed, GateRules::DepthAndRelief);
+            let last = ransac_fundamental(&xi, &xj, sigma, &options).unwrap();
+            let gate = &last.parallax;
+            assert!(gate.count >= 5, "seed {seed}: {}", gate.note);
             assert!(d.parallax_gated >= gate.count);
-            // Every gated match is out of the returned inliers.
             assert!((0..xi.len()).all(|k| !(gate.is_gated(k) && mask[k])));
             let accepted = (0..xi.len()).filter(|&k| mask[k] && !inlier[k]).count();
             assert!(accepted <= 3, "seed {seed}: {accepted} outliers accepted");
             with_gate += gfr_over_inliers(&est.model, &ci, &cj, &inlier);
-            let plain = estimate_fundamental(&xi, &xj, 1.0, &robust_method(seed, false)).unwrap();
+            let plain =
+                estimate_fundamental(&xi, &xj, 1.0, &robust_method(seed, GateRules::Off)).unwrap();
             assert_eq!(plain.info.degeneracy.unwrap().parallax_gated, 0);
             without += gfr_over_inliers(&plain.model, &ci, &cj, &inlier);
         }
         let trials = seeds.count() as f64;
         let (with_gate, without) = (with_gate / trials, without / trials);
         assert!(with_gate < 1.6, "mean GFR/7 with the gate {with_gate}");
-        assert!(without > 2.0 * with_gate, "{without} vs {with_gate}");
+        assert!(without > with_gate, "{without} vs {with_gate}");
     }
 
     #[test]
@@ -644,19 +797,28 @@ mod tests {
         ] {
             for seed in 10..13u64 {
                 let (xi, xj, _, _, inlier) = scene(motion, 1000, outliers, seed);
-                let search =
-                    ransac_fundamental(&xi, &xj, 1.0, &search_options(seed, true)).unwrap();
-                let gate = &search.parallax;
-                assert!(gate.applied, "{motion:?}: {}", gate.note);
-                assert_eq!(gated_true_inliers(gate, &inlier), 0, "{motion:?} {seed}");
-                if outliers == 0.0 {
-                    assert_eq!(gate.count, 0, "{motion:?} {seed}: {}", gate.note);
-                } else if motion == Motion::Lateral {
-                    // Far epipoles make every depth ratio alike: only the relief test fires.
-                    assert_eq!(gate.relief, gate.count, "{seed}: {}", gate.note);
-                    assert!(gate.relief_band.0 < gate.relief_band.1, "{}", gate.note);
+                for rules in [GateRules::Cheirality, GateRules::DepthAndRelief] {
+                    let search =
+                        ransac_fundamental(&xi, &xj, 1.0, &search_options(seed, rules)).unwrap();
+                    let gate = &search.parallax;
+                    assert!(gate.applied, "{motion:?}: {}", gate.note);
+                    assert_eq!(gate.rules, rules);
+                    assert_eq!(gated_true_inliers(gate, &inlier), 0, "{motion:?} {seed}");
+                    if outliers == 0.0 {
+                        assert_eq!(gate.count, 0, "{motion:?} {seed}: {}", gate.note);
+                    } else if rules == GateRules::Cheirality {
+                        // Orientation only: every rejection puts a point behind a camera.
+                        assert_eq!(gate.orientation, gate.count, "{seed}: {}", gate.note);
+                        let unbounded = (f64::NEG_INFINITY, f64::INFINITY);
+                        assert_eq!((gate.band, gate.relief_band), (unbounded, unbounded));
+                    } else if motion == Motion::Lateral {
+                        // Far epipoles make every depth ratio alike: only the relief test fires.
+                        assert_eq!(gate.relief, gate.count, "{seed}: {}", gate.note);
+                        assert!(gate.relief_band.0 < gate.relief_band.1, "{}", gate.note);
+                    }
                 }
-                let est = estimate_fundamental(&xi, &xj, 1.0, &robust_method(seed, true)).unwrap();
+                let method = robust_method(seed, GateRules::default());
+                let est = estimate_fundamental(&xi, &xj, 1.0, &method).unwrap();
                 let d = est.info.degeneracy.unwrap();
                 if outliers == 0.0 {
                     assert_eq!(d.parallax_gated, 0, "{motion:?} {seed}: {}", d.note);
@@ -667,7 +829,8 @@ mod tests {
 
     #[test]
     fn lateral_motion_outliers_along_the_epipolar_lines_are_gated_by_relief() {
-        // n = 1000, 50 % outliers, epipoles far outside the image: about 1 % of the outliers
+        // The depth and relief rules. n = 1000, 50 % outliers, epipoles far outside the image:
+        // about 1 % of the outliers
         // fall within the threshold of their epipolar line anywhere along it. Without the
         // relief test they bias F (mean GFR/7 ≈ 2.7 over 200 trials); with it the robust F
         // comes close to the optimum on the true inliers alone (1.25 against 1.03 over 200
@@ -676,13 +839,15 @@ mod tests {
         let seeds = 0..4u64;
         for seed in seeds.clone() {
             let (xi, xj, ci, cj, inlier) = scene(Motion::Lateral, 1000, 0.5, seed);
-            let est = estimate_fundamental(&xi, &xj, 1.0, &robust_method(seed, true)).unwrap();
+            let method = robust_method(seed, GateRules::DepthAndRelief);
+            let est = estimate_fundamental(&xi, &xj, 1.0, &method).unwrap();
             let mask = est.info.fit.inliers.as_ref().unwrap();
             let accepted = (0..xi.len()).filter(|&k| mask[k] && !inlier[k]).count();
             assert!(accepted <= 2, "seed {seed}: {accepted} outliers accepted");
             assert!(est.info.degeneracy.unwrap().parallax_gated > 0);
             with_gate += gfr_over_inliers(&est.model, &ci, &cj, &inlier);
-            let plain = estimate_fundamental(&xi, &xj, 1.0, &robust_method(seed, false)).unwrap();
+            let plain =
+                estimate_fundamental(&xi, &xj, 1.0, &robust_method(seed, GateRules::Off)).unwrap();
             without += gfr_over_inliers(&plain.model, &ci, &cj, &inlier);
         }
         let trials = seeds.count() as f64;
@@ -743,24 +908,34 @@ mod tests {
             assert!(r < 1e-12, "impostor {k} is epipolar-consistent: {r}");
         }
         let candidates = vec![true; xi.len()];
-        let gate = parallax_gate(&xi, &xj, &f, &candidates, 1.0).unwrap();
-        assert!(gate.applied, "{}", gate.note);
         let n = t.noisy[0].len();
+        // The orientation test alone rejects only the match behind a camera.
+        let gate = parallax_gate(&xi, &xj, &f, &candidates, 1.0, GateRules::Cheirality).unwrap();
+        assert!(gate.applied, "{}", gate.note);
+        assert_eq!(gate.gated[n..], [false, false, true], "{}", gate.note);
+        assert_eq!((gate.count, gate.orientation), (1, 1), "{}", gate.note);
+        let off = parallax_gate(&xi, &xj, &f, &candidates, 1.0, GateRules::Off).unwrap();
+        assert!(!off.applied && off.count == 0);
+        // The depth band also rejects the matches on the epipolar branches.
+        let gate =
+            parallax_gate(&xi, &xj, &f, &candidates, 1.0, GateRules::DepthAndRelief).unwrap();
+        assert!(gate.applied, "{}", gate.note);
         assert_eq!(gate.gated[n..], [true, true, true], "{}", gate.note);
         assert_eq!(gate.behind[n..], [false, false, true], "{}", gate.note);
         assert_eq!(gate.count, 3, "{}", gate.note);
         assert_eq!(gate.orientation, 1);
         assert!(gate.band.0 > 0.0 && gate.band.0 < gate.band.1);
         // Only candidates are gated; mismatched flags are refused.
-        let none = parallax_gate(&xi, &xj, &f, &vec![false; xi.len()], 1.0).unwrap();
+        let rules = GateRules::default();
+        let none = parallax_gate(&xi, &xj, &f, &vec![false; xi.len()], 1.0, rules).unwrap();
         assert!(!none.applied && none.count == 0 && !none.is_gated(n));
-        assert!(parallax_gate(&xi, &xj, &f, &candidates[1..], 1.0).is_err());
+        assert!(parallax_gate(&xi, &xj, &f, &candidates[1..], 1.0, rules).is_err());
     }
 
     #[test]
     fn gated_search_is_thread_count_independent() {
         let (xi, xj, _, _, _) = scene(Motion::Forward, 600, 0.4, 31);
-        let opts = search_options(3, true);
+        let opts = search_options(3, GateRules::default());
         let run = |threads: usize| {
             rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
@@ -784,8 +959,8 @@ mod tests {
             let mut time = [0.0f64; 2];
             for seed in 0..runs {
                 let (xi, xj, _, _, _) = scene(Motion::Forward, n, 0.3, seed);
-                for (slot, on) in [(0, true), (1, false)] {
-                    let method = robust_method(seed, on);
+                for (slot, rules) in [(0, GateRules::default()), (1, GateRules::Off)] {
+                    let method = robust_method(seed, rules);
                     let start = std::time::Instant::now();
                     estimate_fundamental(&xi, &xj, 1.0, &method).unwrap();
                     time[slot] += start.elapsed().as_secs_f64();

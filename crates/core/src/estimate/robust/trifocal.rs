@@ -37,29 +37,9 @@ struct ThreeViewData {
 
 impl ThreeViewData {
     fn new(xi: &[Vec2], xj: &[Vec2], xk: &[Vec2], sigma_px: f64) -> Result<Self> {
-        if xi.len() != xj.len() || xi.len() != xk.len() {
-            return Err(MvgError::argument(
-                "xi, xj, xk",
-                format!(
-                    "point lists differ in length: {}, {}, {}",
-                    xi.len(),
-                    xj.len(),
-                    xk.len()
-                ),
-            ));
-        }
+        crate::estimate::pairs::check_triples(xi, xj, xk)?;
+        crate::estimate::pairs::check_finite(&[("xi", xi), ("xj", xj), ("xk", xk)])?;
         let views = [xi, xj, xk];
-        for (v, pts) in views.iter().enumerate() {
-            if let Some(k) = pts
-                .iter()
-                .position(|p| !(p.x.is_finite() && p.y.is_finite()))
-            {
-                return Err(MvgError::argument(
-                    "xi, xj, xk",
-                    format!("point {k} of view {v} has a non-finite coordinate"),
-                ));
-            }
-        }
         crate::estimate::pairs::check_sigma(sigma_px)?;
         if xi.is_empty() {
             return Err(MvgError::degenerate(
@@ -243,7 +223,7 @@ impl RobustProblem for TrifocalProblem<'_> {
 /// A robustly estimated trifocal tensor.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobustTrifocal {
-    /// The tensor in pixels, based in view `i` (CONVENTIONS.md), unit Frobenius norm with
+    /// The tensor in pixels, based in view `i` (docs/conventions.md), unit Frobenius norm with
     /// the largest-magnitude entry positive. Linear: internal constraints not enforced.
     pub t: Trifocal,
     /// The search, with its model in pixels too.

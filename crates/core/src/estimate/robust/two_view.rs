@@ -19,7 +19,7 @@ use super::degensac::{
 use super::engine::{lo_msac, RobustOptions, RobustOutcome, RobustProblem};
 use super::gric::gric;
 use super::local::{inlier_mask, reweighted_least_squares, score, LoSettings};
-use super::parallax::{gate_standardized, ParallaxGate};
+use super::parallax::{gate_standardized, GateRules, ParallaxGate};
 use super::prosac::binomial_upper_quantile;
 use crate::error::{MvgError, Result};
 use crate::estimate::fundamental::{
@@ -61,20 +61,7 @@ impl TwoViewData {
     /// or `sigma_px` is not positive; [`MvgError::Degenerate`] when all points of an image
     /// coincide.
     pub(crate) fn new(xi: &[Vec2], xj: &[Vec2], sigma_px: f64) -> Result<Self> {
-        if xi.len() != xj.len() {
-            return Err(MvgError::argument(
-                "xi, xj",
-                format!("{} points in view i but {} in view j", xi.len(), xj.len()),
-            ));
-        }
-        if let Some(k) =
-            (0..xi.len()).find(|&k| !(xi[k].iter().chain(xj[k].iter())).all(|v| v.is_finite()))
-        {
-            return Err(MvgError::argument(
-                "xi, xj",
-                format!("correspondence {k} has a non-finite coordinate"),
-            ));
-        }
+        crate::estimate::pairs::check_pairs(xi, xj, 0)?;
         crate::estimate::pairs::check_sigma(sigma_px)?;
         if xi.is_empty() {
             return Err(MvgError::degenerate(
@@ -511,25 +498,14 @@ const DOMINANT_RATIO: f64 = 0.9;
 const MIN_PLANE_SHARE: f64 = 0.3;
 
 /// Options of [`ransac_fundamental`]: the search's, and those of the fundamental matrix alone.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct RobustFundamentalOptions {
     /// The LO-MSAC search (its seed and cap also drive the homography search of the model
     /// selection).
     pub search: RobustOptions,
-    /// Reject the consensus matches whose relative depth `Z_i/Z_j`, orientation or position
-    /// along the epipolar line is physically implausible — those consistent with `F` only
-    /// near an epipole, or far outside the scene's relief (the parallax gate,
-    /// [`super::parallax`]; default on).
-    pub parallax_gate: bool,
-}
-
-impl Default for RobustFundamentalOptions {
-    fn default() -> Self {
-        Self {
-            search: RobustOptions::default(),
-            parallax_gate: true,
-        }
-    }
+    /// The parallax gate's tests ([`super::parallax`]), run on the consensus after the
+    /// search and on the inliers of every refit: [`GateRules::DepthAndRelief`] by default.
+    pub parallax_gate: GateRules,
 }
 
 impl RobustFundamentalOptions {
@@ -550,11 +526,12 @@ impl RobustFundamentalOptions {
 /// those inliers. A dominant plane is **flagged**, not refused: `F` is
 /// then determined only by the correspondences off the plane (if any), which the note says.
 ///
-/// Then (unless a plane dominates, or [`RobustFundamentalOptions::parallax_gate`] is off) the
-/// parallax gate
-/// ([`super::parallax`]): consensus matches whose relative depth `Z_i/Z_j` — from
-/// `e_j × x̃_j = det(K_j) (Z_i/Z_j) F x̃_i` — lies far outside the scene's range, or whose
-/// orientation puts the point behind a camera, are removed from the inliers and `F` is
+/// Then (unless a plane dominates, or [`RobustFundamentalOptions::parallax_gate`] is
+/// [`GateRules::Off`]) the parallax gate ([`super::parallax`]) under the chosen rules:
+/// consensus matches whose orientation — the sign of `Z_i/Z_j` in
+/// `e_j × x̃_j = det(K_j) (Z_i/Z_j) F x̃_i` — puts the point behind a camera (and, with
+/// [`GateRules::DepthAndRelief`], the default, those whose relative depth or relief lies far
+/// outside the scene's range) are removed from the inliers and `F` is
 /// refitted without them by the reweighted least squares of local optimization (up to
 /// [`GATE_ROUNDS`] rounds, each re-gating the new inliers). The matches tested are the inliers
 /// and those within [`GATE_REACH`] of the threshold, which a later refit could admit.
@@ -574,6 +551,7 @@ pub fn ransac_fundamental(
 ) -> Result<RobustFundamental> {
     let data = TwoViewData::new(xi, xj, sigma_px)?;
     let search = &options.search;
+    let rules = options.parallax_gate;
     let h_threshold_sq = chi2_quantile(2, search.threshold_quantile);
     let problem = FundamentalProblem {
         data: &data,
@@ -582,10 +560,13 @@ pub fn ransac_fundamental(
     };
     let outcome = lo_msac(&problem, search)?;
     let mut degeneracy = assess_degeneracy(&data, &outcome, search, h_threshold_sq)?;
-    let (outcome, parallax) = if !options.parallax_gate {
+    let (outcome, parallax) = if rules == GateRules::Off {
         (
             outcome,
-            ParallaxGate::not_applied("disabled by the options"),
+            ParallaxGate {
+                rules,
+                ..ParallaxGate::not_applied("disabled by the options")
+            },
         )
     } else if degeneracy.dominant_plane {
         (
@@ -593,7 +574,7 @@ pub fn ransac_fundamental(
             ParallaxGate::not_applied("a plane dominates the inliers"),
         )
     } else {
-        apply_parallax_gate(&problem, outcome, search)
+        apply_parallax_gate(&problem, outcome, search, rules)
     };
     degeneracy.record_parallax_gate(&parallax);
     let outcome = outcome.map_model(|f| data.fundamental_to_pixels(&f));
@@ -662,6 +643,7 @@ fn apply_parallax_gate(
     problem: &FundamentalProblem,
     mut outcome: RobustOutcome<Mat3>,
     options: &RobustOptions,
+    rules: GateRules,
 ) -> (RobustOutcome<Mat3>, ParallaxGate) {
     let data = problem.data;
     let n = data.len();
@@ -684,6 +666,7 @@ fn apply_parallax_gate(
         &outcome.model,
         &outcome.inliers,
         &reach(&outcome.model, &none),
+        rules,
     );
     if !total.applied || total.count == 0 {
         return (outcome, total);
@@ -724,6 +707,7 @@ fn apply_parallax_gate(
             &outcome.model,
             &outcome.inliers,
             &reach(&outcome.model, &excluded),
+            rules,
         );
         if !again.applied || again.count == 0 {
             break;

@@ -1,5 +1,5 @@
 //! Epipoles, fundamental matrices and cameras from a trifocal tensor, and Hartley's algebraic
-//! estimate of a consistent tensor, all in the convention of CONVENTIONS.md.
+//! estimate of a consistent tensor, all in the conventions of docs/conventions.md.
 //!
 //! With `P_i = [I | 0]` (centre `C_i = (0, 0, 0, −1)`), `P_j = [A | a]`, `P_k = [B | b]`, the
 //! definition `T[a][b][c] = (−1)^a det[P_i without row a; row b of P_j; row c of P_k]` expands
@@ -302,15 +302,7 @@ pub fn cameras_from_trifocal_in_frames(
     frames: &[ImageTransform; 3],
 ) -> Result<[Mat34; 3]> {
     check_tensor(t)?;
-    if frames
-        .iter()
-        .any(|f| !f.t.iter().all(|v| v.is_finite()) || f.t.determinant() == 0.0)
-    {
-        return Err(MvgError::argument(
-            "frames",
-            "every frame must be finite and invertible",
-        ));
-    }
+    crate::estimate::pairs::check_frames(frames)?;
     let ts = transform_trifocal(t, &frames[0].t, &frames[1].t, &frames[2].t);
     let c = cameras_from_trifocal(&ts)?;
     let mut h = nalgebra::Matrix4::identity();
@@ -514,6 +506,7 @@ mod tests {
     use crate::camera::camera_center;
     use crate::geom::{hom, projective_distance, Vec2};
     use crate::tensor::{epipole, fundamental_from_cameras};
+    use crate::testing::{assert_median_in, assert_per_trial, quantile};
     use crate::triangulate::triangulate_point;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
@@ -643,11 +636,14 @@ mod tests {
         (s, f)
     }
 
+    /// 30 triples at σ = 1 px, 50 seeds: the algebraic estimate is consistent on every seed,
+    /// and the cameras extracted from the linear one leave a misfit above 1e-3; the algebraic estimate's transfer error at held-out points is
+    /// at most the linear one's at the median of the paired ratios, at most 1.25 times it on
+    /// each seed, and below 10 px (each: two seeds of 50 may miss).
     #[test]
     fn algebraic_estimate_is_consistent_and_no_worse_than_linear() {
-        let (mut lin_sum, mut alg_sum) = (0.0, 0.0);
-        let trials = 20;
-        for seed in 0..trials {
+        let (mut ratio, mut algebraic, mut linear_consistency) = (vec![], vec![], vec![]);
+        for seed in 0..50 {
             let (s, f) = noisy_features(seed);
             let lin = trifocal_linear(&f).unwrap();
             let alg = trifocal_algebraic(&f).unwrap();
@@ -662,55 +658,61 @@ mod tests {
             let lin_std = transform_trifocal(&lin, &h[0].t, &h[1].t, &h[2].t);
             let c = cameras_from_trifocal(&lin_std).unwrap();
             let back = trifocal_from_cameras(&c[0], &c[1], &c[2]);
-            assert!(
-                rel(&back, &lin_std) > 1e-3,
-                "seed {seed}: the linear estimate should be inconsistent"
-            );
+            linear_consistency.push(1.0 / rel(&back, &lin_std));
             let (el, ea) = (transfer_error(&lin, &s), transfer_error(&alg, &s));
-            // σ = 1 px on 30 triples: both within a few px of the truth (the worst of the
-            // 20 scenes, reaches about 5.5 px).
-            eprintln!("seed {seed}: linear {el:.3} px, algebraic {ea:.3} px");
-            assert!(
-                el < 10.0 && ea < 10.0,
-                "seed {seed}: linear {el}, algebraic {ea}"
-            );
-            lin_sum += el;
-            alg_sum += ea;
+            ratio.push(ea / el);
+            algebraic.push(ea);
         }
-        let (lin_mean, alg_mean) = (lin_sum / trials as f64, alg_sum / trials as f64);
-        eprintln!(
-            "mean transfer error at 1 px: linear {lin_mean:.3} px, algebraic {alg_mean:.3} px"
+        assert_per_trial(
+            &linear_consistency,
+            1e3,
+            2,
+            "1 / misfit of the linear tensor",
         );
-        assert!(
-            alg_mean <= lin_mean,
-            "algebraic {alg_mean} vs linear {lin_mean}"
-        );
+        assert_median_in(&ratio, 0.0, 1.0, "algebraic / linear transfer error");
+        assert_per_trial(&ratio, 1.25, 2, "algebraic / linear transfer error");
+        assert_per_trial(&algebraic, 10.0, 2, "algebraic transfer error (px)");
     }
 
+    /// 30 triples at σ = 1 px, 50 seeds: the cameras of the linear tensor extracted in
+    /// standardized coordinates reproduce a tensor whose transfer error is below 12 px (two
+    /// seeds of 50 may miss); at the median it is within 25 % of the linear tensor's own and
+    /// at most a quarter of that of the cameras extracted in pixels, and at the 0.9 quantile
+    /// within twice the linear tensor's.
     #[test]
     fn cameras_from_a_standardized_noisy_tensor_degrade_gracefully() {
-        let trials = 20;
-        let (mut sum_std, mut sum_lin, mut sum_pix) = (0.0, 0.0, 0.0);
-        for seed in 0..trials {
+        let (mut error, mut to_linear, mut to_pixels) = (vec![], vec![], vec![]);
+        for seed in 0..50 {
             let (s, f) = noisy_features(seed);
             let lin = trifocal_linear(&f).unwrap();
             let c = cameras_from_trifocal_in_frames(&lin, &feature_frames(&f)).unwrap();
             assert_eq!(c[0], Mat34::identity());
             let back = trifocal_from_cameras(&c[0], &c[1], &c[2]);
             let e = transfer_error(&back, &s);
-            assert!(e < 12.0, "seed {seed}: {e} px");
-            sum_std += e;
-            sum_lin += transfer_error(&lin, &s);
             let c = cameras_from_trifocal(&lin).unwrap();
-            sum_pix += transfer_error(&trifocal_from_cameras(&c[0], &c[1], &c[2]), &s);
+            let pix = transfer_error(&trifocal_from_cameras(&c[0], &c[1], &c[2]), &s);
+            error.push(e);
+            to_linear.push(e / transfer_error(&lin, &s));
+            to_pixels.push(e / pix);
         }
-        let n = trials as f64;
-        let (std, pix, lin) = (sum_std / n, sum_pix / n, sum_lin / n);
-        eprintln!(
-            "mean transfer error: cameras of the linear tensor extracted in standardized \
-             coordinates {std:.3} px, in pixels {pix:.3} px (linear tensor {lin:.3} px)"
+        assert_per_trial(
+            &error,
+            12.0,
+            2,
+            "transfer error (px), standardized extraction",
         );
-        assert!(std < 2.0 * lin && std < pix);
+        assert_median_in(
+            &to_linear,
+            0.0,
+            1.25,
+            "standardized extraction / linear tensor",
+        );
+        let p90 = quantile(&to_linear, 0.9);
+        assert!(
+            p90 <= 2.0,
+            "standardized extraction / linear tensor: 0.9 quantile {p90}"
+        );
+        assert_median_in(&to_pixels, 0.0, 0.25, "standardized / pixel extraction");
     }
 
     #[test]

@@ -16,7 +16,7 @@ use super::cameras::cameras_from_trifocal;
 use super::linear::{normalized, trifocal_linear_raw, TrifocalFeatures};
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat34, Vec2, Vec3, Vec4};
-use crate::optimize::{self, Problem, SolverOptions, Summary};
+use crate::optimize::{self, NormalCholesky, Problem, SolverOptions, Summary};
 use crate::standardize::{hartley, ImageTransform};
 use crate::tensor::{trifocal_from_cameras, Trifocal};
 use crate::triangulate::triangulate_point_reweighted;
@@ -27,14 +27,28 @@ use nalgebra::{DMatrix, Matrix4x3, SMatrix, Vector6};
 pub struct TrifocalOptions {
     /// Search control and robust kernel.
     pub solver: SolverOptions,
+    /// Cameras in pixels to start from (`None`: those of the normalized linear tensor of the
+    /// triples, the default); a robust refit over data with outliers starts from the
+    /// consensus' cameras.
+    pub initial: Option<[Mat34; 3]>,
 }
 
 impl TrifocalOptions {
     /// Check the options as a whole: [`MvgError::InvalidInput`] naming the solver option
     /// that is invalid (a bad loss, no iteration allowed, a negative or non-finite tolerance
-    /// or damping).
+    /// or damping), or starting cameras with a non-finite entry.
     pub fn validate(&self) -> Result<()> {
-        crate::estimate::validate_solver(&self.solver)
+        self.solver.validate()?;
+        if self
+            .initial
+            .is_some_and(|cams| cams.iter().any(|p| p.iter().any(|v| !v.is_finite())))
+        {
+            return Err(MvgError::argument(
+                "initial",
+                "the starting cameras must be finite",
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -64,6 +78,23 @@ fn sphere_tangent(x: &Vec4) -> Matrix4x3<f64> {
     h.fixed_columns::<3>(0).into_owned()
 }
 
+/// The projection `(u, v)` of `X` by `P` and `1/(P X)₃`; `None` when it is at infinity.
+fn project(p: &Mat34, x: &Vec4) -> Option<(f64, f64, f64)> {
+    let q = p * x;
+    if q.z.abs() < 1e-300 {
+        return None;
+    }
+    let iz = 1.0 / q.z;
+    Some((q.x * iz, q.y * iz, iz))
+}
+
+/// `‖π(P X) − x‖² / σ²` of one view (infinite when `X` projects to infinity).
+fn view_cost(p: &Mat34, x: &Vec4, obs: &Vec2, sigma: f64) -> f64 {
+    project(p, x).map_or(f64::INFINITY, |(u, v, _)| {
+        ((u - obs.x) / sigma).powi(2) + ((v - obs.y) / sigma).powi(2)
+    })
+}
+
 /// Whitened residual `(π(P X) − x)/σ` of one view and its Jacobians in `X` (2 × 4) and in the
 /// 12 entries of `P` (2 × 12, row-major). `None` when the point projects to infinity.
 fn view_system(
@@ -72,12 +103,7 @@ fn view_system(
     obs: &Vec2,
     sigma: f64,
 ) -> Option<([f64; 2], SMatrix<f64, 2, 4>, SMatrix<f64, 2, 12>)> {
-    let q = p * x;
-    if q.z.abs() < 1e-300 {
-        return None;
-    }
-    let iz = 1.0 / q.z;
-    let (u, v) = (q.x * iz, q.y * iz);
+    let (u, v, iz) = project(p, x)?;
     let d = SMatrix::<f64, 2, 3>::new(iz, 0.0, -u * iz, 0.0, iz, -v * iz) / sigma;
     let jx = d * p;
     let mut jp = SMatrix::<f64, 2, 12>::zeros();
@@ -91,81 +117,104 @@ fn view_system(
     Some(([(u - obs.x) / sigma, (v - obs.y) / sigma], jx, jp))
 }
 
-/// The optimal (maximum-likelihood) point for fixed cameras: Levenberg–Marquardt on the
-/// whitened reprojection error from `start`, on the unit sphere. Returns the point and its cost.
-pub(crate) fn refine_point(
+/// A unit homogeneous point with the orthonormal basis of its tangent space
+/// ([`sphere_tangent`]), computed once per state.
+#[derive(Debug, Clone, Copy)]
+struct SpherePoint {
+    x: Vec4,
+    tangent: Matrix4x3<f64>,
+}
+
+impl SpherePoint {
+    fn new(x: Vec4) -> Self {
+        Self {
+            tangent: sphere_tangent(&x),
+            x,
+        }
+    }
+}
+
+/// The optimal point for fixed cameras as a least-squares [`Problem`]: the state is a unit
+/// homogeneous `X`, the step `δ ∈ ℝ³` moves it along the orthonormal tangent basis `B(X)` of
+/// the unit sphere ([`SpherePoint`]), `X ← (X + B δ)/‖X + B δ‖`, and each view is a group
+/// with the whitened residual `(π(P_v X) − x_v)/σ_v` and Jacobian `(∂π/∂X) B / σ_v`.
+struct PointProblem<'a> {
+    cameras: &'a [Mat34],
+    obs: &'a [Vec2],
+    sigma: &'a [f64],
+}
+
+impl Problem for PointProblem<'_> {
+    type State = SpherePoint;
+    fn dim(&self) -> usize {
+        3
+    }
+    fn groups(&self) -> usize {
+        self.cameras.len()
+    }
+    fn group_dim(&self) -> usize {
+        2
+    }
+    fn linearize_group(&self, s: &SpherePoint, v: usize, e: &mut [f64], jac: &mut [f64]) {
+        let Some((ev, jx, _)) = view_system(&self.cameras[v], &s.x, &self.obs[v], self.sigma[v])
+        else {
+            e.fill(0.0);
+            jac.fill(0.0);
+            return;
+        };
+        e.copy_from_slice(&ev);
+        let j = jx * s.tangent;
+        for r in 0..2 {
+            for c in 0..3 {
+                jac[3 * r + c] = j[(r, c)];
+            }
+        }
+    }
+    fn group_cost(&self, s: &SpherePoint, v: usize) -> f64 {
+        view_cost(&self.cameras[v], &s.x, &self.obs[v], self.sigma[v])
+    }
+    fn retract(&self, s: &SpherePoint, delta: &[f64]) -> SpherePoint {
+        SpherePoint::new((s.x + s.tangent * Vec3::from_column_slice(delta)).normalize())
+    }
+}
+
+/// The search options of [`refine_point`]: at most 30 iterations.
+fn point_options() -> SolverOptions {
+    SolverOptions {
+        max_iterations: 30,
+        ..SolverOptions::default()
+    }
+}
+
+/// The optimal (maximum-likelihood) point for fixed cameras: Levenberg–Marquardt
+/// ([`crate::optimize::minimize`]) on the whitened reprojection error from `start`, on the unit
+/// sphere, by the fixed-size [`NormalCholesky`] method (it runs for every point at every step
+/// of the bundle), with the search options `opts` ([`point_options`] in the library). The
+/// damping starts near zero, so almost every point converges by Gauss–Newton steps in a few
+/// iterations; a step that raises the cost is retried with more damping instead of ending the
+/// search — near an epipole, or from an algebraic triangulation far along a ray whose depth is
+/// poorly fixed, the undamped step overshoots through the plane at infinity. Returns the point
+/// and the search's summary (its final cost is the point's). The last point of an unconverged
+/// search is returned too: both callers need the best point within the budget (the bundle
+/// re-triangulates after every step, and the 30-iteration limit is reached there by points far
+/// along poorly conditioned rays while their cost is already orders of magnitude below the
+/// start's), and [`optimize::converged`] turns the pair into [`MvgError::NotConverged`] for a
+/// caller that needs a stationary point.
+fn refine_point(
     cameras: &[Mat34],
     obs: &[Vec2],
     sigma: &[f64],
     start: &Vec4,
-) -> (Vec4, f64) {
-    let cost_of = |x: &Vec4| -> f64 {
-        cameras
-            .iter()
-            .zip(obs)
-            .zip(sigma)
-            .map(|((p, o), s)| match view_system(p, x, o, *s) {
-                Some((e, _, _)) => e[0] * e[0] + e[1] * e[1],
-                None => f64::INFINITY,
-            })
-            .sum()
+    opts: &SolverOptions,
+) -> (Vec4, Summary) {
+    let problem = PointProblem {
+        cameras,
+        obs,
+        sigma,
     };
-    let mut x = start.normalize();
-    let mut cost = cost_of(&x);
-    // Levenberg–Marquardt: a pure Gauss–Newton step first (λ = 0, what converges in a few
-    // steps for almost every point); a step that raises the cost is retried with growing
-    // damping instead of ending the search. Near an epipole, or for a start from the
-    // algebraic triangulation far along a ray whose depth is poorly fixed, the undamped step
-    // overshoots through the plane at infinity and plain Gauss–Newton would stop at the start.
-    let mut lambda = 0.0_f64;
-    for _ in 0..30 {
-        let b = sphere_tangent(&x);
-        let mut h = nalgebra::Matrix3::zeros();
-        let mut g = Vec3::zeros();
-        for ((p, o), s) in cameras.iter().zip(obs).zip(sigma) {
-            let Some((e, jx, _)) = view_system(p, &x, o, *s) else {
-                return (x, cost);
-            };
-            let j = jx * b;
-            h += j.transpose() * j;
-            g += j.transpose() * nalgebra::Vector2::new(e[0], e[1]);
-        }
-        let scale = h.trace() / 3.0;
-        if !(scale.is_finite() && scale > 0.0) {
-            break;
-        }
-        let mut improved = false;
-        for _ in 0..12 {
-            let damped = h + nalgebra::Matrix3::identity() * (lambda * scale);
-            let Some(step) = damped.cholesky().map(|c| -c.solve(&g)) else {
-                lambda = (lambda * 10.0).max(1e-6);
-                continue;
-            };
-            // The model's predicted decrease; at rounding level the point has converged and
-            // a failed step is noise, not a reason to damp.
-            if -0.5 * g.dot(&step) <= 1e-12 * (1.0 + cost) {
-                break;
-            }
-            let trial = (x + b * step).normalize();
-            let trial_cost = cost_of(&trial);
-            if trial_cost < cost {
-                let gain = cost - trial_cost;
-                x = trial;
-                cost = trial_cost;
-                lambda *= 0.1;
-                if lambda < 1e-9 {
-                    lambda = 0.0;
-                }
-                improved = gain > 1e-14 * (1.0 + cost);
-                break;
-            }
-            lambda = (lambda * 10.0).max(1e-4);
-        }
-        if !improved {
-            break;
-        }
-    }
-    (x, cost)
+    let method = NormalCholesky::<_, 3>::new(&problem, opts);
+    let (point, summary) = optimize::minimize(&method, SpherePoint::new(start.normalize()), opts);
+    (point.x, summary)
 }
 
 #[derive(Debug, Clone)]
@@ -243,8 +292,10 @@ impl Problem for BundleProblem<'_> {
         }
     }
     fn group_cost(&self, s: &BundleState, i: usize) -> f64 {
-        self.point_system(s, i)
-            .map_or(f64::INFINITY, |(e, _, _)| e.norm_squared())
+        let cams = s.cameras();
+        (0..3)
+            .map(|v| view_cost(&cams[v], &s.points[i], &self.obs[i][v], self.sigma[v]))
+            .sum()
     }
     fn gauge(&self, s: &BundleState) -> DMatrix<f64> {
         let mut g = DMatrix::zeros(24, 6);
@@ -274,7 +325,7 @@ impl Problem for BundleProblem<'_> {
             .points
             .iter()
             .zip(self.obs)
-            .map(|(x, o)| refine_point(&cams, o, &self.sigma, x).0)
+            .map(|(x, o)| refine_point(&cams, o, &self.sigma, x, &point_options()).0)
             .collect();
         BundleState { pj, pk, points }
     }
@@ -303,7 +354,7 @@ fn canonical_frame(cams: &[Mat34; 3]) -> Option<[Mat34; 2]> {
 
 /// The statistically optimal consistent trifocal tensor from `n ≥ 7` point triples
 /// (pixels; the triple `k` is `(xi[k], xj[k], xk[k])`), starting from the normalized linear
-/// estimate, by Levenberg–Marquardt over cameras and points with per-point elimination, for
+/// estimate (or from [`TrifocalOptions::initial`]), by Levenberg–Marquardt over cameras and points with per-point elimination, for
 /// image noise `sigma_px` (px per coordinate). Its ground-truth feature residual follows
 /// `χ²_18` whatever `n`.
 ///
@@ -318,18 +369,8 @@ pub fn trifocal_optimal(
     options: &TrifocalOptions,
 ) -> Result<OptimalTrifocal> {
     options.validate()?;
+    crate::estimate::pairs::check_triples(xi, xj, xk)?;
     let n = xi.len();
-    if xj.len() != n || xk.len() != n {
-        return Err(MvgError::argument(
-            "xj, xk",
-            format!(
-                "point lists differ in length: {}, {}, {}",
-                n,
-                xj.len(),
-                xk.len()
-            ),
-        ));
-    }
     crate::estimate::pairs::check_sigma(sigma_px)?;
     if n < 7 {
         return Err(MvgError::degenerate(
@@ -337,18 +378,8 @@ pub fn trifocal_optimal(
             "give at least 7 point triples",
         ));
     }
+    crate::estimate::pairs::check_finite(&[("xi", xi), ("xj", xj), ("xk", xk)])?;
     let views = [xi, xj, xk];
-    for (v, pts) in views.iter().enumerate() {
-        if let Some(k) = pts
-            .iter()
-            .position(|p| !(p.x.is_finite() && p.y.is_finite()))
-        {
-            return Err(MvgError::argument(
-                ["xi", "xj", "xk"][v],
-                format!("point {k} is not finite"),
-            ));
-        }
-    }
     let frames: Vec<ImageTransform> = views
         .iter()
         .map(|pts| hartley(pts.iter().copied()))
@@ -366,12 +397,11 @@ pub fn trifocal_optimal(
             "add triples off any dominant plane",
         )
     };
-    let t0 = trifocal_linear_raw(&features, None).ok_or_else(degenerate)?;
     let sigma = [0, 1, 2].map(|v| sigma_px * frames[v].scale());
     let problem = BundleProblem { obs: &obs, sigma };
-    // The bundle from the cameras of a starting tensor (standardized coordinates).
-    let run = |t: &Trifocal| -> Result<(BundleState, Summary)> {
-        let [pj, pk] = canonical_frame(&cameras_from_trifocal(t)?).ok_or_else(degenerate)?;
+    // The bundle from cameras in standardized coordinates.
+    let run = |cams: &[Mat34; 3]| -> Result<(BundleState, Summary)> {
+        let [pj, pk] = canonical_frame(cams).ok_or_else(degenerate)?;
         let cams = [Mat34::identity(), pj, pk];
         let points = obs
             .iter()
@@ -383,20 +413,27 @@ pub fn trifocal_optimal(
             &options.solver,
         ))
     };
-    let (mut s, mut summary) = run(&t0)?;
-    // A cost far above its χ² expectation (3n − 18 degrees of freedom) means the linear start
-    // led to a poor local minimum (it happens for few, noisy triples): try again from the
-    // consistent algebraic estimate and keep the better solution.
-    let expected = (3 * n).saturating_sub(18).max(1) as f64;
-    if summary.final_cost > 4.0 * expected + 50.0 {
-        if let Ok(t1) = super::cameras::trifocal_algebraic(&features) {
-            if let Ok((s1, summary1)) = run(&t1) {
-                if summary1.final_cost < summary.final_cost {
-                    (s, summary) = (s1, summary1);
+    let (s, summary) = match &options.initial {
+        Some(px) => run(&[0, 1, 2].map(|v| frames[v].standardize_camera(&px[v])))?,
+        None => {
+            let t0 = trifocal_linear_raw(&features, None).ok_or_else(degenerate)?;
+            let (mut s, mut summary) = run(&cameras_from_trifocal(&t0)?)?;
+            // A cost far above its χ² expectation (3n − 18 degrees of freedom) means the
+            // linear start led to a poor local minimum (it happens for few, noisy triples):
+            // try again from the consistent algebraic estimate and keep the better solution.
+            let expected = (3 * n).saturating_sub(18).max(1) as f64;
+            if summary.final_cost > 4.0 * expected + 50.0 {
+                let again = super::cameras::trifocal_algebraic(&features)
+                    .and_then(|t1| run(&cameras_from_trifocal(&t1)?));
+                if let Ok((s1, summary1)) = again {
+                    if summary1.final_cost < summary.final_cost {
+                        (s, summary) = (s1, summary1);
+                    }
                 }
             }
+            (s, summary)
         }
-    }
+    };
     let residuals_sq = (0..n).map(|i| problem.group_cost(&s, i)).collect();
     let cameras = s.cameras();
     let px: [Mat34; 3] = [0, 1, 2].map(|v| {
@@ -427,9 +464,13 @@ pub fn trifocal_optimal(
 pub fn optimal_point(cameras: &[Mat34], obs: &[Vec2], sigma: &[f64]) -> Option<(Vec4, f64)> {
     let m = cameras.len();
     let xs: Vec<Vec3> = obs.iter().map(|p| Vec3::new(p.x, p.y, 1.0)).collect();
+    let fit = |start: &Vec4| {
+        let (x, summary) = refine_point(cameras, obs, sigma, start, &point_options());
+        (x, summary.final_cost)
+    };
     let mut best = triangulate_point_reweighted(cameras, &xs, 2)
         .ok()
-        .map(|t| refine_point(cameras, obs, sigma, &t.x));
+        .map(|t| fit(&t.x));
     let plausible = (6 * (2 * m).saturating_sub(3) + 6) as f64;
     if best.as_ref().is_some_and(|b| b.1 <= plausible) {
         return best;
@@ -440,7 +481,7 @@ pub fn optimal_point(cameras: &[Mat34], obs: &[Vec2], sigma: &[f64]) -> Option<(
             else {
                 continue;
             };
-            let candidate = refine_point(cameras, obs, sigma, &t.x);
+            let candidate = fit(&t.x);
             if best.as_ref().is_none_or(|b| candidate.1 < b.1) {
                 best = Some(candidate);
             }
@@ -460,7 +501,11 @@ pub fn triple_distance_sq(cameras: &[Mat34; 3], triple: &[Vec2; 3], sigma: f64) 
 mod tests {
     use super::*;
     use crate::geom::projective_distance;
+    use crate::optimize::summary_checks::{
+        assert_converged_run, assert_stopped_after_one, not_converged_parts,
+    };
     use crate::synth::protocol_j::{trial, Geometry, Motion, Trial};
+    use approx::assert_relative_eq;
 
     /// The optimal tensor of a trial's noisy triples.
     fn fit_noisy(t: &Trial) -> OptimalTrifocal {
@@ -472,6 +517,127 @@ mod tests {
             &TrifocalOptions::default(),
         )
         .unwrap()
+    }
+
+    /// The bundle of a trial in standardized coordinates (clean or noisy triples) at the true
+    /// cameras, with every point at its optimum for them.
+    fn true_bundle(t: &Trial, clean: bool) -> (Vec<[Vec2; 3]>, [f64; 3], BundleState) {
+        let pts = if clean { &t.clean } else { &t.noisy };
+        let frames: Vec<ImageTransform> = (0..3)
+            .map(|v| hartley(pts[v].iter().copied()).unwrap())
+            .collect();
+        let obs: Vec<[Vec2; 3]> = (0..pts[0].len())
+            .map(|k| [0, 1, 2].map(|v| frames[v].apply_point(&pts[v][k])))
+            .collect();
+        let sigma = [0, 1, 2].map(|v| frames[v].scale());
+        let cams = [0, 1, 2].map(|v| frames[v].t * t.cameras[v].projection());
+        let [pj, pk] = canonical_frame(&cams).unwrap();
+        let cams = [Mat34::identity(), pj, pk];
+        let points = obs
+            .iter()
+            .map(|o| optimal_point(&cams, o, &sigma).unwrap().0)
+            .collect();
+        (obs, sigma, BundleState { pj, pk, points })
+    }
+
+    /// The bundle problem's reduced residuals: Jacobian exact at zero residual; gradient, cost
+    /// and gauge (plane, scales) at any state whose points are optimal.
+    #[test]
+    fn bundle_derivatives_match_central_differences() {
+        use crate::optimize::{check_derivatives, DerivativeTolerances, Tolerance};
+        let t = trial(3, Geometry::Strong, Motion::Lateral, 12, 1.0, 2).unwrap();
+        let tol = DerivativeTolerances::all(Tolerance::new(1e-9, 1e-6));
+        for (clean, tol) in [
+            (true, tol.without_gradient()),
+            (false, tol.without_jacobian()),
+        ] {
+            let (obs, sigma, state) = true_bundle(&t, clean);
+            let problem = BundleProblem { obs: &obs, sigma };
+            let report = check_derivatives(&problem, &state, 1e-6);
+            report
+                .verify(&tol)
+                .map_err(|m| format!("clean = {clean}: {m}"))
+                .unwrap();
+        }
+    }
+
+    /// Three views of a seeded scene in pixels (σ = 1 px) and, per point, its observations
+    /// and a start off the true point (by about 2 % of the unit homogeneous vector).
+    fn point_cases(n: usize, seed: u64) -> ([Mat34; 3], Vec<([Vec2; 3], Vec4)>) {
+        let t = trial(3, Geometry::Strong, Motion::Forward, n, 1.0, seed).unwrap();
+        let cams = [0, 1, 2].map(|v| t.cameras[v].projection());
+        let cases = (0..n)
+            .map(|k| {
+                let start = t.points[k].push(1.0).normalize() + Vec4::new(0.01, -0.02, 0.0, 0.01);
+                ([0, 1, 2].map(|v| t.noisy[v][k]), start)
+            })
+            .collect();
+        (cams, cases)
+    }
+
+    /// `Σ_v ‖π(P_v X) − x_v‖²` (σ = 1).
+    fn point_cost(cams: &[Mat34; 3], obs: &[Vec2; 3], x: &Vec4) -> f64 {
+        (0..3).map(|v| view_cost(&cams[v], x, &obs[v], 1.0)).sum()
+    }
+
+    /// The point problem against central differences (explicit residuals: every check).
+    #[test]
+    fn point_derivatives_match_central_differences() {
+        use crate::optimize::{check_derivatives, DerivativeTolerances, Tolerance};
+        let (cams, cases) = point_cases(5, 4);
+        let tol = DerivativeTolerances::all(Tolerance::new(1e-9, 1e-6));
+        for (k, (obs, start)) in cases.iter().enumerate() {
+            let problem = PointProblem {
+                cameras: &cams,
+                obs,
+                sigma: &[1.0; 3],
+            };
+            let report = check_derivatives(&problem, &SpherePoint::new(start.normalize()), 1e-6);
+            report
+                .verify(&tol)
+                .map_err(|m| format!("{k}: {m}"))
+                .unwrap();
+        }
+    }
+
+    /// Every one of 50 seeded points converges from its start, within 6 iterations for all
+    /// but 2 of them; the summary's costs are the reprojection errors of the start and of the
+    /// returned point.
+    #[test]
+    fn point_refinement_reports_convergence() {
+        let (cams, cases) = point_cases(50, 6);
+        let mut slow = 0;
+        for (k, (obs, start)) in cases.iter().enumerate() {
+            let (x, summary) = refine_point(&cams, obs, &[1.0; 3], start, &point_options());
+            assert_converged_run(&summary);
+            slow += usize::from(summary.iterations > 6);
+            let initial = point_cost(&cams, obs, &start.normalize());
+            assert_relative_eq!(summary.initial_cost, initial, max_relative = 1e-12);
+            let last = point_cost(&cams, obs, &x);
+            assert_relative_eq!(summary.final_cost, last, max_relative = 1e-12);
+            assert_eq!((summary.groups, summary.model_dof), (3, 3), "{k}");
+        }
+        assert!(slow <= 2, "{slow} of 50 points took more than 6 iterations");
+    }
+
+    /// A point refinement stopped after one iteration returns its last point with a summary
+    /// that says so, and that summary is the one [`optimize::converged`] puts in
+    /// [`MvgError::NotConverged`].
+    #[test]
+    fn point_refinement_stopped_early_is_not_converged() {
+        let (cams, cases) = point_cases(5, 6);
+        let (obs, start) = &cases[0];
+        let (_, full) = refine_point(&cams, obs, &[1.0; 3], start, &point_options());
+        let one = SolverOptions {
+            max_iterations: 1,
+            ..point_options()
+        };
+        let (x, summary) = refine_point(&cams, obs, &[1.0; 3], start, &one);
+        assert_stopped_after_one(&summary, &full);
+        let last = point_cost(&cams, obs, &x);
+        assert_relative_eq!(summary.final_cost, last, max_relative = 1e-12);
+        let err = optimize::converged((x, summary.clone()), "a point").unwrap_err();
+        assert_eq!(not_converged_parts(err).0, summary);
     }
 
     #[test]

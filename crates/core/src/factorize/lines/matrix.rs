@@ -10,7 +10,7 @@
 //! - [`balance_line_block`]: Sturm–Triggs balancing with the two columns of a line as one
 //!   group ([`balance_measurement`] with `column_group = 2`), then
 //!   [`orthonormalize_line_pairs`] so that the two via-points of each line are well separated
-//!   (Triggs CVPR'96 §3, seed l.2051–2053).
+//!   (Triggs, CVPR'96, §3).
 //! - [`join_points_and_lines`]: `[W_P | W_L]` balanced *jointly* (the row-triplet factors must
 //!   be shared by the two blocks, so balancing them separately would break rank 4), then the
 //!   line pairs orthonormalized.

@@ -1,4 +1,4 @@
-//! Lines in projective factorization (Triggs, CVPR'96 §3–4, seed l.2037–2080).
+//! Lines in projective factorization (Triggs, CVPR'96, §3–§5).
 //!
 //! A 3D line `L` is represented by two of its points `Y`, `Z` (via-points). Their images
 //! `y_i = P_i Y`, `z_i = P_i Z` lie on the measured image lines `l_i` and, *rescaled* (with

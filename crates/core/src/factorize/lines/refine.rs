@@ -1,4 +1,4 @@
-//! Iterative refinement of line via-points (Triggs CVPR'96 §4.1, seed l.2077–2080): "the
+//! Iterative refinement of line via-points (Triggs, CVPR'96, §4.1 "Iterative Factorization"): "the
 //! reprojected via-point is perturbed orthogonally to lie on the measured image line".
 //!
 //! After a factorization `W ≈ P X`, the reprojection `ŷ_i = P_i Y` of a via-point is close to,

@@ -9,7 +9,7 @@
 //!   y_j = −(l_j × (F_ji y_i)) / (l_j · e_i^j)
 //! ```
 //!
-//! (Triggs CVPR'96 eq. (2), seed l.2039–2045, in this project's index order and signs; the
+//! (Triggs, CVPR'96, §3, eq. (2), in this project's index order and signs; the
 //! sign is checked against true cameras in the tests). The intersection of `l_j` with the
 //! epipolar line of `y_i` is thereby found *with* its projective depth. The formula is
 //! homogeneous of degree 0 in `l_j`, so the line's scale does not matter; estimated `F` and

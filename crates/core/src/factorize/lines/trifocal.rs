@@ -1,6 +1,6 @@
 //! Via-point transfer and point depths by the trifocal tensor.
 //!
-//! With the trifocal tensor `T` based in view `i` (CONVENTIONS.md: `T[a][b][c] =
+//! With the trifocal tensor `T` based in view `i` (docs/conventions.md: `T[a][b][c] =
 //! (−1)^a det[P_i without row a; row b of P_j; row c of P_k]`) and `M(y) = Σ_a y^a T[a]`
 //! (indices `b` of view `j`, `c` of view `k`), the exact depth relation for `y_v = P_v Y` is
 //!
@@ -17,7 +17,7 @@
 //! ```
 //!
 //! For a via-point of a 3D line, `v` is the line's image `l_k` in the third view (Triggs
-//! CVPR'96 §3 writes the same transfer in tensor notation, seed l.2049). Unlike the
+//! CVPR'96 §3 writes the same transfer in tensor notation). Unlike the
 //! fundamental-matrix transfer, the result does not use the child's own image line, so with
 //! noise it lies only near it. For a point, `v` is the line through `x_k` perpendicular to its
 //! epipolar line `e_i^k × x_k`, which gives the depth ratio `λ_j / λ_i` (the least-squares
@@ -156,7 +156,7 @@ pub fn trifocal_chain_links(
     }
 }
 
-fn check_links(links: &[TrifocalLink], root: usize, m: usize) -> Result<()> {
+fn check_third_views(links: &[TrifocalLink], m: usize) -> Result<()> {
     if let Some((k, l)) = links
         .iter()
         .enumerate()
@@ -170,7 +170,7 @@ fn check_links(links: &[TrifocalLink], root: usize, m: usize) -> Result<()> {
             ),
         ));
     }
-    check_tree(links.iter().map(|l| (l.parent, l.child)), root, m)
+    Ok(())
 }
 
 /// Transfer two via-points of each line from the root to every view along a tree of trifocal
@@ -187,8 +187,9 @@ pub fn transfer_lines_trifocal(
     opts: &LineTransferOptions,
 ) -> Result<LineTransfer> {
     let (m, _) = check_inputs(lines, root_via, root)?;
-    check_links(links, root, m)?;
+    check_third_views(links, m)?;
     let pairs: Vec<(usize, usize)> = links.iter().map(|k| (k.parent, k.child)).collect();
+    check_tree(pairs.iter().copied(), root, m)?;
     run_chain(m, root_via, root, &pairs, opts, |k, l, y| {
         let link = &links[k];
         let (y, sine) = link.transfer(y, &lines[link.other][l]);
@@ -208,30 +209,17 @@ pub fn chain_depths_trifocal(
     root: usize,
     links: &[TrifocalLink],
 ) -> Result<DepthChain> {
-    let m = x.len();
-    let n = x.first().map_or(0, |v| v.len());
-    if m < 3 || n == 0 || x.iter().any(|v| v.len() != n) {
-        return Err(MvgError::argument(
-            "x",
-            "expected at least 3 views with the same number (≥ 1) of points",
-        ));
-    }
-    if root >= m {
-        return Err(MvgError::argument(
-            "root",
-            format!("root view {root} out of range"),
-        ));
-    }
-    check_links(links, root, m)?;
+    // A third view per link needs at least 3 views; the tree is checked by the chain.
+    check_third_views(links, x.len())?;
     let edges: Vec<(usize, usize)> = links.iter().map(|l| (l.parent, l.child)).collect();
     chain_ratios(
         x,
         root,
         &edges,
-        |k, points, out| {
+        |k, out| {
             let l = &links[k];
             let mut ill = 0;
-            for (o, p) in out.iter_mut().zip(points) {
+            for (o, p) in out.iter_mut().zip(0..) {
                 let (r, bad) = l.point_ratio(&x[l.parent][p], &x[l.child][p], &x[l.other][p]);
                 *o = r;
                 ill += usize::from(bad);

@@ -332,6 +332,7 @@ fn split(u: MatRef<'_, f64>, s: &[f64], v: MatRef<'_, f64>, r: usize) -> (Mat<f6
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testing::{assert_per_trial, same_for_thread_counts, THREAD_COUNTS};
     use nalgebra::DMatrix;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
@@ -473,35 +474,51 @@ mod tests {
 
     #[test]
     fn noisy_rank4_subspace_matches_svd_optimum() {
-        let w = noisy(3, 30, 200, 1e-3);
-        let exact = fact(&w, Rank4Method::Svd).unwrap();
-        let fast = fact(&w, Rank4Method::subspace_default()).unwrap();
-        // The SVD residual is the Eckart–Young optimum.
-        let tail: f64 = exact.singular_values[4..]
-            .iter()
-            .map(|s| s * s)
-            .sum::<f64>()
-            .sqrt();
-        assert!((exact.residual_fro - tail).abs() < 1e-9 * tail);
-        // The projection P X of the subspace method is as good, to rounding.
-        let excess = fast.residual_fro / exact.residual_fro - 1.0;
-        assert!(excess.abs() < 1e-12, "excess {excess:e}");
-        assert!(
-            ((&na(&fast.p) * &na(&fast.x)) - (&na(&exact.p) * &na(&exact.x))).norm()
-                < 1e-6 * exact.residual_fro
-        );
-        // Conditioning agrees closely; the rank gap in order of magnitude (Ritz σ5 ≤ σ5).
-        let c = fast.conditioning() / exact.conditioning() - 1.0;
-        assert!(c.abs() < 1e-12, "σ1/σ4 relative difference {c:e}");
-        assert!(exact.rank_gap() > 100.0);
-        let g = fast.rank_gap() / exact.rank_gap();
-        assert!((1.0..1.15).contains(&g), "σ4/σ5 ratio subspace/SVD = {g}");
-        // Ritz values are lower bounds of the singular values.
-        for (s, t) in fast.singular_values.iter().zip(&exact.singular_values) {
-            assert!(*s <= t * (1.0 + 1e-12));
+        // Seeds 0..50 of a 30 × 200 rank-4 matrix with noise 10⁻³. Identities hold on every
+        // seed; the randomized method's agreement with the SVD optimum is bounded per trial,
+        // at most one trial of the 50 above each bound.
+        let (mut excess, mut product, mut cond) = (vec![], vec![], vec![]);
+        let (mut gap, mut factors) = (vec![], vec![]);
+        for seed in 0..50 {
+            let w = noisy(seed, 30, 200, 1e-3);
+            let exact = fact(&w, Rank4Method::Svd).unwrap();
+            let fast = fact(&w, Rank4Method::subspace_default()).unwrap();
+            // The SVD residual is the Eckart–Young optimum.
+            let tail: f64 = exact.singular_values[4..]
+                .iter()
+                .map(|s| s * s)
+                .sum::<f64>()
+                .sqrt();
+            assert!(
+                (exact.residual_fro - tail).abs() < 1e-9 * tail,
+                "seed {seed}"
+            );
+            assert!(exact.rank_gap() > 100.0, "seed {seed}");
+            // Ritz values are lower bounds of the singular values.
+            for (s, t) in fast.singular_values.iter().zip(&exact.singular_values) {
+                assert!(*s <= t * (1.0 + 1e-12), "seed {seed}");
+            }
+            // The projection P X of the subspace method is as good, to rounding.
+            excess.push((fast.residual_fro / exact.residual_fro - 1.0).abs());
+            let pxs = (&na(&fast.p) * &na(&fast.x)) - (&na(&exact.p) * &na(&exact.x));
+            product.push(pxs.norm() / exact.residual_fro);
+            // Conditioning agrees closely; the rank gap in order of magnitude (Ritz σ5 ≤ σ5,
+            // so the ratio is at least 1).
+            cond.push((fast.conditioning() / exact.conditioning() - 1.0).abs());
+            gap.push(fast.rank_gap() / exact.rank_gap() - 1.0);
+            // The factors themselves agree (distinct singular values, fixed signs).
+            factors.push((&na(&fast.p) - &na(&exact.p)).norm() / na(&exact.p).norm());
         }
-        // The factors themselves agree (distinct singular values, fixed signs).
-        assert!((&na(&fast.p) - &na(&exact.p)).norm() < 1e-6 * na(&exact.p).norm());
+        assert_per_trial(&excess, 1e-12, 1, "subspace residual / SVD residual − 1");
+        assert_per_trial(&product, 1e-6, 1, "P X difference / SVD residual");
+        assert_per_trial(&cond, 1e-12, 1, "σ1/σ4 relative difference");
+        assert_per_trial(&gap, 0.15, 1, "σ4/σ5 ratio subspace/SVD − 1");
+        assert_per_trial(
+            &factors,
+            1e-6,
+            1,
+            "relative difference of the camera factors",
+        );
     }
 
     #[test]
@@ -584,20 +601,18 @@ mod tests {
     fn results_do_not_depend_on_thread_count() {
         // 1200 columns: eight column parts, so the parallel reduction is exercised.
         let w = noisy(7, 60, 1200, 1e-3);
-        let run = |threads: usize, method: Rank4Method| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap()
-                .install(|| fact(&w, method).unwrap())
-        };
         for method in METHODS {
-            let a = run(1, method);
-            let b = run(2, method);
-            assert_eq!(na(&a.p), na(&b.p), "{method:?}");
-            assert_eq!(na(&a.x), na(&b.x), "{method:?}");
-            assert_eq!(a.singular_values, b.singular_values, "{method:?}");
-            assert_eq!(a.residual_fro.to_bits(), b.residual_fro.to_bits());
+            same_for_thread_counts(&THREAD_COUNTS, || {
+                let r = fact(&w, method).unwrap();
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                let (p, x) = (na(&r.p), na(&r.x));
+                (
+                    bits(p.as_slice()),
+                    bits(x.as_slice()),
+                    bits(&r.singular_values),
+                    r.residual_fro.to_bits(),
+                )
+            });
         }
     }
 }

@@ -1,0 +1,334 @@
+//! A derivative checker for any [`Problem`] (cf. Ceres' gradient checker): the analytic
+//! residual Jacobian and cost gradient of every group against central differences through the
+//! problem's own retraction, and the group cost against the squared residual norm.
+//!
+//! At a state `s`, for each direction `d` of an orthonormal basis of the steps that satisfy
+//! the linearized internal constraints (`K d = 0`; gauge directions included) and a step `h`:
+//! - **Jacobian**: `J_i d` against `(e_i(s ⊕ h d) − e_i(s ⊖ h d)) / 2h`;
+//! - **gradient**: `2 e_iᵀ J_i d` against `(c_i(s ⊕ h d) − c_i(s ⊖ h d)) / 2h`, `c_i` the
+//!   group cost;
+//! - **cost**: `c_i(s)` against `‖e_i(s)‖²`;
+//! - **gauge**: `J_i ĝ` against 0 for every unit gauge direction `ĝ`.
+//!
+//! Central differences are exact to `O(h²)`. For residuals that are explicit functions of the
+//! model (the reduced / Sampson residuals, the point problems) all four hold at any state.
+//! For residuals of eliminated feature systems (the direct method, the trifocal bundle), `J_i`
+//! is the Gauss–Newton Jacobian of the *reduced* system: it neglects the motion of the
+//! elimination basis, a term proportional to the residual, so the Jacobian test holds at zero
+//! residual (noise-free data at the true model) while the gradient, cost and gauge tests hold
+//! at any consistent state (features at their optimum for the model), by the envelope theorem.
+//! The gradient test needs residuals of the order of the noise: at zero residual the gradient
+//! vanishes and its central difference is truncation error (`O(h²)` of the cost's third
+//! derivative) against nothing.
+
+use super::dense::constraint_tangent_basis;
+use super::problem::Problem;
+
+/// An absolute error and the magnitude it is measured against.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Discrepancy {
+    /// Largest absolute difference found.
+    pub absolute: f64,
+    /// Largest magnitude of the compared quantities (the scale of the relative error).
+    pub scale: f64,
+}
+
+impl Discrepancy {
+    /// `absolute / scale` (0 when both vanish, infinite for an error against nothing).
+    pub fn relative(&self) -> f64 {
+        if self.absolute == 0.0 {
+            0.0
+        } else if self.scale > 0.0 {
+            self.absolute / self.scale
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// Folds the comparison of `analytic` with `numeric` in.
+    fn compare(&mut self, analytic: f64, numeric: f64) {
+        self.absolute = self.absolute.max((analytic - numeric).abs());
+        self.scale = self.scale.max(analytic.abs()).max(numeric.abs());
+    }
+}
+
+/// A bound on a [`Discrepancy`]: it passes when its absolute error is at most `absolute` or
+/// its relative error at most `relative`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerance {
+    /// Largest accepted absolute error.
+    pub absolute: f64,
+    /// Largest accepted relative error.
+    pub relative: f64,
+}
+
+impl Tolerance {
+    /// `absolute` or `relative`.
+    pub const fn new(absolute: f64, relative: f64) -> Self {
+        Self { absolute, relative }
+    }
+
+    /// Whether `d` is within this bound.
+    pub fn accepts(&self, d: &Discrepancy) -> bool {
+        d.absolute <= self.absolute || d.relative() <= self.relative
+    }
+}
+
+/// The four comparisons for one feature group (module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct GroupCheck {
+    /// The group's index.
+    pub group: usize,
+    /// `J_i d` against central differences of the residual, over every row and direction.
+    pub jacobian: Discrepancy,
+    /// `2 e_iᵀ J_i d` against central differences of the group cost, over every direction;
+    /// its scale includes the bound `2 ‖e_i‖ ‖J_i d‖`.
+    pub gradient: Discrepancy,
+    /// The group cost against `‖e_i‖²`.
+    pub cost: Discrepancy,
+    /// `J_i ĝ` against 0 over the unit gauge directions; its scale is that of `J_i d`.
+    pub gauge: Discrepancy,
+}
+
+/// Which comparisons [`DerivativeReport::verify`] requires, and how closely; `None` skips one.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DerivativeTolerances {
+    /// Bound on [`GroupCheck::jacobian`].
+    pub jacobian: Option<Tolerance>,
+    /// Bound on [`GroupCheck::gradient`].
+    pub gradient: Option<Tolerance>,
+    /// Bound on [`GroupCheck::cost`].
+    pub cost: Option<Tolerance>,
+    /// Bound on [`GroupCheck::gauge`].
+    pub gauge: Option<Tolerance>,
+}
+
+impl DerivativeTolerances {
+    /// Every comparison bounded by `tol`.
+    pub const fn all(tol: Tolerance) -> Self {
+        Self {
+            jacobian: Some(tol),
+            gradient: Some(tol),
+            cost: Some(tol),
+            gauge: Some(tol),
+        }
+    }
+
+    /// The same bounds without the Jacobian comparison: what holds for the residuals of
+    /// eliminated feature systems on noisy data (module documentation).
+    pub const fn without_jacobian(self) -> Self {
+        Self {
+            jacobian: None,
+            ..self
+        }
+    }
+
+    /// The same bounds without the gradient comparison, for zero-residual states: there the
+    /// gradient vanishes and its central difference is truncation error alone.
+    pub const fn without_gradient(self) -> Self {
+        Self {
+            gradient: None,
+            ..self
+        }
+    }
+}
+
+/// The result of [`check_derivatives`]: one [`GroupCheck`] per group.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DerivativeReport {
+    /// Per-group comparisons, in group order.
+    pub groups: Vec<GroupCheck>,
+    /// Number of tested directions (the dimension of the constraint tangent space).
+    pub directions: usize,
+    /// The finite-difference step `h`.
+    pub step: f64,
+}
+
+impl DerivativeReport {
+    /// The group with the largest relative error in the part selected by `part`.
+    pub fn worst(&self, part: impl Fn(&GroupCheck) -> Discrepancy) -> Option<&GroupCheck> {
+        self.groups
+            .iter()
+            .max_by(|a, b| part(a).relative().total_cmp(&part(b).relative()))
+    }
+
+    /// `Ok` when every group meets every bound given; otherwise a message naming the first
+    /// failing part, the worst group and its errors.
+    pub fn verify(&self, tol: &DerivativeTolerances) -> Result<(), String> {
+        type Part = fn(&GroupCheck) -> Discrepancy;
+        let parts: [(&str, Option<Tolerance>, Part); 4] = [
+            ("jacobian", tol.jacobian, |g| g.jacobian),
+            ("gradient", tol.gradient, |g| g.gradient),
+            ("cost", tol.cost, |g| g.cost),
+            ("gauge", tol.gauge, |g| g.gauge),
+        ];
+        for (name, bound, part) in parts {
+            let Some(bound) = bound else { continue };
+            let failing = self.groups.iter().filter(|g| !bound.accepts(&part(g)));
+            if let Some(g) =
+                failing.max_by(|a, b| part(a).relative().total_cmp(&part(b).relative()))
+            {
+                let d = part(g);
+                return Err(format!(
+                    "{name} mismatch in group {} (h = {:e}, {} directions): absolute {:e}, \
+                     relative {:e} of {:e}; allowed {:e} absolute or {:e} relative",
+                    g.group,
+                    self.step,
+                    self.directions,
+                    d.absolute,
+                    d.relative(),
+                    d.scale,
+                    bound.absolute,
+                    bound.relative
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Compares the analytic derivatives of every group of `problem` at `state` with central
+/// differences of step `h` through [`Problem::retract`], and the group costs with the squared
+/// residual norms (module documentation).
+pub fn check_derivatives<P: Problem>(problem: &P, state: &P::State, h: f64) -> DerivativeReport {
+    let (p, k, n) = (problem.dim(), problem.group_dim(), problem.groups());
+    let basis = constraint_tangent_basis(problem, state);
+    let mut e0 = vec![0.0; n * k];
+    let mut j0 = vec![0.0; n * k * p];
+    for i in 0..n {
+        problem.linearize_group(
+            state,
+            i,
+            &mut e0[i * k..(i + 1) * k],
+            &mut j0[i * k * p..(i + 1) * k * p],
+        );
+    }
+    let residual = |i: usize| &e0[i * k..(i + 1) * k];
+    let jacobian = |i: usize| &j0[i * k * p..(i + 1) * k * p];
+    // J_i v, row by row.
+    let apply = |i: usize, v: &[f64]| -> Vec<f64> {
+        let j = jacobian(i);
+        (0..k)
+            .map(|r| (0..p).map(|c| j[r * p + c] * v[c]).sum())
+            .collect()
+    };
+    let mut groups: Vec<GroupCheck> = (0..n)
+        .map(|i| GroupCheck {
+            group: i,
+            ..Default::default()
+        })
+        .collect();
+    let (mut ep, mut em, mut scratch) = (vec![0.0; k], vec![0.0; k], vec![0.0; k * p]);
+    for d in 0..basis.ncols() {
+        let dir: Vec<f64> = basis.column(d).iter().copied().collect();
+        let plus = problem.retract(state, &dir.iter().map(|v| v * h).collect::<Vec<_>>());
+        let minus = problem.retract(state, &dir.iter().map(|v| -v * h).collect::<Vec<_>>());
+        for (i, g) in groups.iter_mut().enumerate() {
+            problem.linearize_group(&plus, i, &mut ep, &mut scratch);
+            problem.linearize_group(&minus, i, &mut em, &mut scratch);
+            let jd = apply(i, &dir);
+            for r in 0..k {
+                g.jacobian.compare(jd[r], (ep[r] - em[r]) / (2.0 * h));
+            }
+            let e = residual(i);
+            let analytic: f64 = 2.0 * e.iter().zip(&jd).map(|(e, v)| e * v).sum::<f64>();
+            let numeric =
+                (problem.group_cost(&plus, i) - problem.group_cost(&minus, i)) / (2.0 * h);
+            g.gradient.compare(analytic, numeric);
+            // The gradient is measured against its Cauchy–Schwarz bound 2‖e‖‖J d‖, so that a
+            // residual nearly orthogonal to J d does not make the comparison relative to 0.
+            let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            g.gradient.scale = g.gradient.scale.max(2.0 * norm(e) * norm(&jd));
+        }
+    }
+    let gauge = problem.gauge(state);
+    for (i, g) in groups.iter_mut().enumerate() {
+        let norm_sq: f64 = residual(i).iter().map(|v| v * v).sum();
+        g.cost.compare(problem.group_cost(state, i), norm_sq);
+        g.gauge.scale = g.jacobian.scale;
+        for c in 0..gauge.ncols() {
+            let norm = gauge.column(c).norm();
+            if norm > 0.0 {
+                let unit: Vec<f64> = gauge.column(c).iter().map(|v| v / norm).collect();
+                for v in apply(i, &unit) {
+                    g.gauge.absolute = g.gauge.absolute.max(v.abs());
+                }
+            }
+        }
+    }
+    DerivativeReport {
+        groups,
+        directions: basis.ncols(),
+        step: h,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::toy::{circle_points, Circle};
+    use super::*;
+
+    const TIGHT: Tolerance = Tolerance::new(1e-9, 1e-7);
+    const ALL: DerivativeTolerances = DerivativeTolerances::all(TIGHT);
+
+    #[test]
+    fn a_correct_problem_passes() {
+        for tie_centre in [false, true] {
+            let problem = Circle {
+                pts: circle_points(3),
+                tie_centre,
+            };
+            let report = check_derivatives(&problem, &[1.5, 2.5, 2.0], 1e-6);
+            assert_eq!(report.directions, if tie_centre { 2 } else { 3 });
+            assert_eq!(report.groups.len(), 60);
+            report.verify(&ALL).unwrap();
+        }
+    }
+
+    /// A wrong Jacobian entry and a cost that is not the squared residual are both reported.
+    #[test]
+    fn errors_are_caught_and_named() {
+        struct Broken(Circle);
+        impl Problem for Broken {
+            type State = [f64; 3];
+            fn dim(&self) -> usize {
+                3
+            }
+            fn groups(&self) -> usize {
+                self.0.groups()
+            }
+            fn group_dim(&self) -> usize {
+                1
+            }
+            fn linearize_group(&self, s: &[f64; 3], i: usize, e: &mut [f64], jac: &mut [f64]) {
+                self.0.linearize_group(s, i, e, jac);
+                if i == 7 {
+                    jac[1] *= 1.01;
+                }
+            }
+            fn group_cost(&self, s: &[f64; 3], i: usize) -> f64 {
+                self.0.group_cost(s, i) * if i == 3 { 1.5 } else { 1.0 }
+            }
+            fn retract(&self, s: &[f64; 3], d: &[f64]) -> [f64; 3] {
+                self.0.retract(s, d)
+            }
+        }
+        let problem = Broken(Circle {
+            pts: circle_points(0),
+            tie_centre: false,
+        });
+        let report = check_derivatives(&problem, &[1.5, 2.5, 2.0], 1e-6);
+        let message = report.verify(&ALL).unwrap_err();
+        assert!(
+            message.starts_with("jacobian mismatch in group 7"),
+            "{message}"
+        );
+        assert_eq!(report.worst(|g| g.cost).unwrap().group, 3);
+        let cost_only = DerivativeTolerances {
+            cost: Some(TIGHT),
+            ..Default::default()
+        };
+        let message = report.verify(&cost_only).unwrap_err();
+        assert!(message.starts_with("cost mismatch in group 3"), "{message}");
+    }
+}

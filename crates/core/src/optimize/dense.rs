@@ -1,0 +1,463 @@
+//! The dense numerical method: Givens QR of the stacked effective system, with the internal
+//! constraints and the gauge eliminated locally — the method every [`Problem`] of the library
+//! uses today.
+//!
+//! At a state:
+//! 1. every group is linearized and its effective residual/Jacobian formed ([`apply_robust`]);
+//!    the rows `[J̃_i | ẽ_i]` are folded by Givens rotations into an upper-triangular
+//!    `(p+1) × (p+1)` factor — a QR factorization of the stacked system that never stores it.
+//!    Groups are processed in fixed chunks whose factors are merged in chunk order, so the
+//!    result does not depend on the number of threads;
+//! 2. the linearized constraints `K δ = −k` and the gauge conditions `Gᵀ δ = 0` are eliminated:
+//!    `δ = δ₀ + Z z` with `δ₀` their minimum-norm solution and `Z` an orthonormal basis of their
+//!    null space (SVD, which also tolerates redundant constraint rows);
+//! 3. the reduced problem `min ‖R Z z + (R δ₀ + q)‖² + μ ‖z‖²` is solved through the SVD of
+//!    `R Z`, so each damping trial costs `O(p²)` and rank deficiency is handled by the
+//!    damping rather than by failure.
+
+use super::kernel::{apply_robust, Loss, RobustCorrection};
+use super::method::{LocalModel, NumericalMethod};
+use super::problem::Problem;
+use super::search::SolverOptions;
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+
+/// Groups per chunk of the deterministic parallel accumulation.
+const CHUNK: usize = 256;
+
+/// An upper-triangular factor accumulated row by row with Givens rotations.
+#[derive(Debug, Clone)]
+pub struct GivensTriangle {
+    n: usize,
+    r: Vec<f64>,
+}
+
+impl GivensTriangle {
+    /// An empty `n × n` factor.
+    pub fn new(n: usize) -> Self {
+        Self {
+            n,
+            r: vec![0.0; n * n],
+        }
+    }
+
+    /// Folds `row` (length `n`, overwritten) into the factor.
+    pub fn push(&mut self, row: &mut [f64]) {
+        let n = self.n;
+        for k in 0..n {
+            let b = row[k];
+            if b == 0.0 {
+                continue;
+            }
+            let a = self.r[k * n + k];
+            let h = a.hypot(b);
+            let (c, s) = (a / h, b / h);
+            let rk = &mut self.r[k * n..(k + 1) * n];
+            for (rj, xj) in rk[k..].iter_mut().zip(row[k..].iter_mut()) {
+                let (a, b) = (*rj, *xj);
+                *rj = c * a + s * b;
+                *xj = c * b - s * a;
+            }
+        }
+    }
+
+    /// Folds every row of another factor of the same size into this one.
+    pub fn merge(&mut self, other: &GivensTriangle) {
+        let mut row = vec![0.0; self.n];
+        for k in 0..other.n {
+            row.copy_from_slice(&other.r[k * other.n..(k + 1) * other.n]);
+            self.push(&mut row);
+        }
+    }
+
+    /// Entry `(i, j)`.
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        self.r[i * self.n + j]
+    }
+}
+
+/// The dense method over a [`Problem`] with the robust kernel of the options.
+#[derive(Debug, Clone, Copy)]
+pub struct DenseMethod<'a, P> {
+    problem: &'a P,
+    loss: Loss,
+    correction: RobustCorrection,
+}
+
+impl<'a, P: Problem> DenseMethod<'a, P> {
+    /// The method for `problem`, with the loss and robust correction of `opts`.
+    pub fn new(problem: &'a P, opts: &SolverOptions) -> Self {
+        Self {
+            problem,
+            loss: opts.loss,
+            correction: opts.correction,
+        }
+    }
+}
+
+impl<P: Problem> NumericalMethod for DenseMethod<'_, P> {
+    type State = P::State;
+    type Local = DenseLocal;
+
+    fn groups(&self) -> usize {
+        self.problem.groups()
+    }
+
+    fn cost(&self, state: &P::State) -> f64 {
+        robust_cost(self.problem, state, &self.loss)
+    }
+
+    /// A non-finite Jacobian or constraint gives a local model without steps (on which the
+    /// SVD would not terminate): the search then stops for lack of progress.
+    fn linearize(&self, state: &P::State) -> DenseLocal {
+        let (r, q, rest_sq) = factor(self.problem, state, &self.loss, &self.correction);
+        let finite = r.iter().chain(q.iter()).all(|v| v.is_finite());
+        let (space, finite) = match step_space(self.problem, state) {
+            Some(space) if finite => (space, true),
+            _ => (StepSpace::empty(self.problem.dim()), false),
+        };
+        let a = &r * &space.basis;
+        let b = &r * &space.delta0 + &q;
+        DenseLocal {
+            reduced: ReducedSystem::new(&a, &b),
+            model_cost: q.norm_squared() + rest_sq,
+            rest_sq,
+            space,
+            finite,
+        }
+    }
+
+    fn retract(&self, state: &P::State, delta: &[f64]) -> P::State {
+        self.problem.retract(state, delta)
+    }
+
+    fn parameter_scale(&self, state: &P::State) -> f64 {
+        self.problem.parameter_scale(state)
+    }
+}
+
+/// The triangular factor of the effective system at `state`: `‖J̃ δ + ẽ‖² = ‖R δ + q‖² + rest²`.
+fn factor<P: Problem>(
+    problem: &P,
+    state: &P::State,
+    loss: &Loss,
+    correction: &RobustCorrection,
+) -> (DMatrix<f64>, DVector<f64>, f64) {
+    let p = problem.dim();
+    let k = problem.group_dim();
+    let n = problem.groups();
+    let chunk = |c: usize| {
+        let mut tri = GivensTriangle::new(p + 1);
+        let mut e = vec![0.0; k];
+        let mut jac = vec![0.0; k * p];
+        let mut row = vec![0.0; p + 1];
+        for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+            problem.linearize_group(state, i, &mut e, &mut jac);
+            apply_robust(loss, correction, &mut e, &mut jac, p);
+            for r in 0..k {
+                row[..p].copy_from_slice(&jac[r * p..(r + 1) * p]);
+                row[p] = e[r];
+                tri.push(&mut row);
+            }
+        }
+        tri
+    };
+    let chunks: Vec<GivensTriangle> = (0..n.div_ceil(CHUNK)).into_par_iter().map(chunk).collect();
+    let mut total = GivensTriangle::new(p + 1);
+    for tri in &chunks {
+        total.merge(tri);
+    }
+    let r = DMatrix::from_fn(p, p, |i, j| total.get(i, j));
+    let q = DVector::from_fn(p, |i, _| total.get(i, p));
+    let rest = total.get(p, p);
+    (r, q, rest * rest)
+}
+
+/// `Σ_i ρ(‖e_i‖²)` at `state`, summed in a fixed order.
+pub fn robust_cost<P: Problem>(problem: &P, state: &P::State, loss: &Loss) -> f64 {
+    let n = problem.groups();
+    let chunk = |c: usize| -> f64 {
+        (c * CHUNK..((c + 1) * CHUNK).min(n))
+            .map(|i| loss.rho(problem.group_cost(state, i)))
+            .sum()
+    };
+    let parts: Vec<f64> = (0..n.div_ceil(CHUNK)).into_par_iter().map(chunk).collect();
+    parts.iter().sum()
+}
+
+/// The affine set of admissible steps `δ = δ₀ + Z z`.
+struct StepSpace {
+    delta0: DVector<f64>,
+    basis: DMatrix<f64>,
+}
+
+impl StepSpace {
+    /// No admissible step.
+    fn empty(p: usize) -> Self {
+        Self {
+            delta0: DVector::zeros(p),
+            basis: DMatrix::zeros(p, 0),
+        }
+    }
+}
+
+fn step_space<P: Problem>(problem: &P, state: &P::State) -> Option<StepSpace> {
+    let (k, kjac) = problem.constraints(state);
+    admissible_steps(problem.dim(), &k, &kjac, &problem.gauge(state))
+}
+
+/// An orthonormal basis (`p × (p − rank K)`) of the steps that satisfy the problem's
+/// linearized internal constraints to first order (gauge directions included); no columns
+/// when the constraints are not finite.
+pub(crate) fn constraint_tangent_basis<P: Problem>(problem: &P, state: &P::State) -> DMatrix<f64> {
+    let (k, kjac) = problem.constraints(state);
+    let p = problem.dim();
+    admissible_steps(p, &k, &kjac, &DMatrix::zeros(p, 0))
+        .unwrap_or_else(|| StepSpace::empty(p))
+        .basis
+}
+
+/// The minimum-norm solution `δ₀` of `K δ = −k`, `Gᵀ δ = 0` and an orthonormal basis of the
+/// null space of `[K; Gᵀ]` (gauge columns normalized); `None` when an entry is not finite.
+fn admissible_steps(
+    p: usize,
+    k: &[f64],
+    kjac: &DMatrix<f64>,
+    gauge: &DMatrix<f64>,
+) -> Option<StepSpace> {
+    let finite = |v: &f64| v.is_finite();
+    if !(k.iter().all(finite) && kjac.iter().all(finite) && gauge.iter().all(finite)) {
+        return None;
+    }
+    let rows = kjac.nrows() + gauge.ncols();
+    if rows == 0 {
+        return Some(StepSpace {
+            delta0: DVector::zeros(p),
+            basis: DMatrix::identity(p, p),
+        });
+    }
+    // Pad to a square matrix so that the SVD returns a full right basis.
+    let size = rows.max(p);
+    let mut c = DMatrix::zeros(size, p);
+    let mut d = DVector::zeros(size);
+    for i in 0..kjac.nrows() {
+        c.row_mut(i).copy_from(&kjac.row(i));
+        d[i] = -k[i];
+    }
+    for g in 0..gauge.ncols() {
+        let norm = gauge.column(g).norm();
+        if norm > 0.0 {
+            c.row_mut(kjac.nrows() + g)
+                .copy_from(&(gauge.column(g).transpose() / norm));
+        }
+    }
+    let svd = c.svd(true, true);
+    let (u, vt) = (svd.u.expect("requested"), svd.v_t.expect("requested"));
+    let smax = svd.singular_values.max();
+    let tol = 1e-10 * smax.max(f64::MIN_POSITIVE);
+    let mut delta0 = DVector::zeros(p);
+    let mut null = Vec::new();
+    for (i, &s) in svd.singular_values.iter().enumerate() {
+        let v = vt.row(i).transpose();
+        if s > tol {
+            delta0 += &v * (u.column(i).dot(&d) / s);
+        } else {
+            null.push(v);
+        }
+    }
+    let basis = if null.is_empty() {
+        DMatrix::zeros(p, 0)
+    } else {
+        DMatrix::from_columns(&null)
+    };
+    Some(StepSpace { delta0, basis })
+}
+
+/// The SVD of the reduced system `R Z z ≈ −b` and the solution for a damping `μ`.
+struct ReducedSystem {
+    s: DVector<f64>,
+    g: DVector<f64>,
+    v: DMatrix<f64>,
+    outside_sq: f64,
+}
+
+impl ReducedSystem {
+    fn new(a: &DMatrix<f64>, b: &DVector<f64>) -> Self {
+        if a.ncols() == 0 {
+            return Self {
+                s: DVector::zeros(0),
+                g: DVector::zeros(0),
+                v: DMatrix::zeros(0, 0),
+                outside_sq: b.norm_squared(),
+            };
+        }
+        let svd = a.clone().svd(true, true);
+        let u = svd.u.expect("requested");
+        let v = svd.v_t.expect("requested").transpose();
+        let g = u.transpose() * b;
+        let outside_sq = (b.norm_squared() - g.norm_squared()).max(0.0);
+        Self {
+            s: svd.singular_values,
+            g,
+            v,
+            outside_sq,
+        }
+    }
+
+    /// `z(μ)` and the predicted `‖R Z z + b‖²`.
+    fn solve(&self, mu: f64) -> (DVector<f64>, f64) {
+        let mut zp = DVector::zeros(self.s.len());
+        let mut predicted = self.outside_sq;
+        for i in 0..self.s.len() {
+            let (s, g) = (self.s[i], self.g[i]);
+            let den = s * s + mu;
+            if den > 0.0 {
+                zp[i] = -s * g / den;
+                let left = g * mu / den;
+                predicted += left * left;
+            } else {
+                predicted += g * g;
+            }
+        }
+        (&self.v * zp, predicted)
+    }
+
+    /// Singular values above `1e-12` of the largest (the numerical rank's).
+    fn significant(&self) -> impl Iterator<Item = usize> + '_ {
+        let smax = self.s.iter().fold(0.0f64, |m, &s| m.max(s));
+        (0..self.s.len()).filter(move |&i| self.s[i] > 1e-12 * smax)
+    }
+}
+
+/// The dense local model: the reduced system on the admissible steps `δ = δ₀ + Z z`.
+pub struct DenseLocal {
+    space: StepSpace,
+    reduced: ReducedSystem,
+    model_cost: f64,
+    rest_sq: f64,
+    /// Whether the linearization was finite (otherwise no step is offered).
+    finite: bool,
+}
+
+impl DenseLocal {
+    /// The full step `δ₀ + Z z`.
+    fn full_step(&self, z: &DVector<f64>) -> Vec<f64> {
+        (&self.space.delta0 + &self.space.basis * z)
+            .as_slice()
+            .to_vec()
+    }
+
+    /// The undamped Gauss–Newton step (minimum-norm within any rank deficiency).
+    fn gauss_newton(&self) -> Vec<f64> {
+        let r = &self.reduced;
+        let mut zp = DVector::zeros(r.s.len());
+        for i in r.significant() {
+            zp[i] = -r.g[i] / r.s[i];
+        }
+        self.full_step(&(&r.v * zp))
+    }
+}
+
+impl LocalModel for DenseLocal {
+    type Covariance = DMatrix<f64>;
+
+    fn model_cost(&self) -> f64 {
+        self.model_cost
+    }
+
+    /// `z(μ) = −V diag(s/(s² + μ)) Uᵀb` from the SVD `R Z = U diag(s) Vᵀ`: `D = Z`-coordinates
+    /// (Levenberg's identity damping on the admissible space).
+    fn step(&self, damping: f64) -> Option<(Vec<f64>, f64)> {
+        if !self.finite {
+            return None;
+        }
+        let (z, predicted) = self.reduced.solve(damping);
+        Some((self.full_step(&z), predicted + self.rest_sq))
+    }
+
+    /// `‖(R Z)ᵀ b‖_∞` (infinite for a non-finite linearization).
+    fn gradient_max(&self) -> f64 {
+        if !self.finite {
+            return f64::INFINITY;
+        }
+        let r = &self.reduced;
+        let grad = DVector::from_fn(r.s.len(), |i, _| r.s[i] * r.g[i]);
+        (&r.v * grad).amax()
+    }
+
+    fn restoration_norm(&self) -> f64 {
+        self.space.delta0.norm()
+    }
+
+    /// The largest squared singular value of `R Z`.
+    fn curvature(&self) -> f64 {
+        self.reduced.s.iter().fold(0.0f64, |m, &s| m.max(s * s))
+    }
+
+    fn model_dof(&self) -> usize {
+        self.space.basis.ncols()
+    }
+
+    /// `Z (Zᵀ J̃ᵀ J̃ Z)⁺ Zᵀ` (`p × p`, rank `p − constraints − gauge`), singular values below
+    /// `1e-12` of the largest dropped.
+    fn covariance(&self) -> DMatrix<f64> {
+        let p = self.space.basis.nrows();
+        let r = &self.reduced;
+        if r.s.is_empty() {
+            return DMatrix::zeros(p, p);
+        }
+        let mut inner = DMatrix::zeros(r.v.nrows(), r.v.nrows());
+        for i in r.significant() {
+            let col = r.v.column(i);
+            inner += col * col.transpose() / (r.s[i] * r.s[i]);
+        }
+        &self.space.basis * inner * self.space.basis.transpose()
+    }
+}
+
+/// One undamped Gauss–Newton step at `state` on the admissible space: the minimizer of the
+/// linearized cost `‖J̃ δ + ẽ‖²` subject to `K δ = −k` and `Gᵀ δ = 0` (minimum-norm within any
+/// remaining rank deficiency). This is one SQP step of the constrained problem.
+pub fn gauss_newton_step<P: Problem>(
+    problem: &P,
+    state: &P::State,
+    opts: &SolverOptions,
+) -> Vec<f64> {
+    DenseMethod::new(problem, opts)
+        .linearize(state)
+        .gauss_newton()
+}
+
+/// Covariance of the step parameters at `state` (`p × p`): `Z (Zᵀ J̃ᵀ J̃ Z)⁺ Zᵀ`, the inverse
+/// Gauss–Newton Hessian restricted to the directions allowed by the constraints and gauge.
+/// With σ-normalized residuals this is the first-order covariance of the estimate, of rank
+/// `p − constraints − gauge`.
+pub fn covariance<P: Problem>(problem: &P, state: &P::State, opts: &SolverOptions) -> DMatrix<f64> {
+    DenseMethod::new(problem, opts)
+        .linearize(state)
+        .covariance()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn givens_factor_reproduces_normal_equations() {
+        let rows = [
+            [1.0, 2.0, 0.5],
+            [0.3, -1.0, 2.0],
+            [4.0, 0.1, -0.2],
+            [0.0, 1.0, 1.0],
+        ];
+        let mut tri = GivensTriangle::new(3);
+        for r in rows {
+            let mut r = r;
+            tri.push(&mut r);
+        }
+        let a = DMatrix::from_fn(4, 3, |i, j| rows[i][j]);
+        let r = DMatrix::from_fn(3, 3, |i, j| tri.get(i, j));
+        let diff = a.transpose() * &a - r.transpose() * &r;
+        assert!(diff.amax() < 1e-12);
+    }
+}
