@@ -140,18 +140,14 @@ fn every_protocol_synthesizes() {
             (cost - truth["stats"]["normalized_cost_px"].as_f64().unwrap()).abs() < 1e-9,
             "{p}"
         );
+        // With the true cameras and points the normalized cost is the RMS of 2N noise draws:
+        // cost/σ has a standard deviation of about 1/(2√N), bounded here at six of them.
         let sigma = truth["stats"]["noise_sigma_px"].as_f64().unwrap();
-        if v["observations"].as_u64().unwrap() >= 200 {
-            assert!(
-                (cost / sigma - 1.0).abs() < 0.2,
-                "{p}: cost {cost}, σ {sigma}"
-            );
-        } else {
-            assert!(
-                cost > 0.0 && cost < 3.0 * sigma,
-                "{p}: cost {cost}, σ {sigma}"
-            );
-        }
+        let n = v["observations"].as_u64().unwrap() as f64;
+        assert!(
+            (cost / sigma - 1.0).abs() < 3.0 / n.sqrt(),
+            "{p}: cost {cost}, σ {sigma}, {n} observations"
+        );
     }
 }
 
@@ -511,44 +507,54 @@ fn fundamental_and_trifocal_recover_the_true_tensors() {
         let truth = mvg::tensor::fundamental_from_cameras(&cams[1], &cams[3]);
         let t: Vec<f64> = (0..9).map(|k| truth[(k / 3, k % 3)]).collect();
         assert!(projective_distance(&f, &t) < 1e-7, "{method}");
-        if method == "robust" {
-            assert_eq!(v["info"]["inliers"].as_array().unwrap().len(), 40);
-            assert_eq!(v["info"]["inlier_count"], 40);
-            // Outlier-free data: nothing is gated, and the gate can be switched off.
-            assert_eq!(v["info"]["degeneracy"]["parallax_gated"], 0);
-            assert_eq!(v["info"]["degeneracy"]["relief_gated"], 0);
-            // The robust call on views 1 and 3 with more options.
-            let robust = |more: &[&str]| -> Vec<std::ffi::OsString> {
-                let mut args = vec!["fundamental".into(), tracks.clone().into_os_string()];
-                args.extend(["--views", "1,3", "--method", "robust"].map(Into::into));
-                args.extend(more.iter().map(Into::into));
-                args
-            };
-            fn as_args(v: &[std::ffi::OsString]) -> Vec<&std::ffi::OsStr> {
-                v.iter().map(|a| a.as_os_str()).collect()
-            }
-            let off = run_json(&as_args(&robust(&[
-                "--no-parallax-gate",
-                "--max-trials",
-                "30",
-            ])));
-            assert_eq!(off["info"]["degeneracy"]["parallax_gated"], 0);
-            // The hypotheses drawn stay within --max-trials.
-            let trials = off["info"]["search"]["trials"].as_u64().unwrap();
-            assert!((1..=30).contains(&trials), "{trials}");
-            // The gate's rules by name; an unknown name is a usage error.
-            let cheirality = run_json(&as_args(&robust(&["--parallax-gate", "cheirality"])));
-            assert_eq!(cheirality["info"]["degeneracy"]["parallax_gated"], 0);
-            let out = mvg()
-                .args(robust(&["--parallax-gate", "relief"]))
-                .output()
-                .unwrap();
-            assert_eq!(out.status.code(), Some(2));
-        }
-        if method != "8point" {
-            assert_eq!(nested(&v["info"]["covariance"]).0, [9, 9]);
-        }
+        // Every method but the linear one reports the covariance of its estimate.
+        assert_eq!(
+            v["info"]["covariance"].is_null(),
+            method == "8point",
+            "{method}"
+        );
     }
+    // The robust call on outlier-free data: every match is kept and nothing is gated.
+    let v = run_json(&[
+        "fundamental".as_ref(),
+        tracks.as_os_str(),
+        "--views".as_ref(),
+        "1,3".as_ref(),
+        "--method".as_ref(),
+        "robust".as_ref(),
+    ]);
+    assert_eq!(v["info"]["inliers"].as_array().unwrap().len(), 40);
+    assert_eq!(v["info"]["inlier_count"], 40);
+    // Outlier-free data: nothing is gated, and the gate can be switched off.
+    assert_eq!(v["info"]["degeneracy"]["parallax_gated"], 0);
+    assert_eq!(v["info"]["degeneracy"]["relief_gated"], 0);
+    // The robust call on views 1 and 3 with more options.
+    let robust = |more: &[&str]| -> Vec<std::ffi::OsString> {
+        let mut args = vec!["fundamental".into(), tracks.clone().into_os_string()];
+        args.extend(["--views", "1,3", "--method", "robust"].map(Into::into));
+        args.extend(more.iter().map(Into::into));
+        args
+    };
+    fn as_args(v: &[std::ffi::OsString]) -> Vec<&std::ffi::OsStr> {
+        v.iter().map(|a| a.as_os_str()).collect()
+    }
+    let off = run_json(&as_args(&robust(&[
+        "--no-parallax-gate",
+        "--max-trials",
+        "30",
+    ])));
+    assert_eq!(off["info"]["degeneracy"]["parallax_gated"], 0);
+    // The hypotheses drawn stay within --max-trials.
+    let trials = off["info"]["search"]["trials"].as_u64().unwrap();
+    assert!((1..=30).contains(&trials), "{trials}");
+    // The gate's rules by name; an unknown name is a usage error.
+    let cheirality = run_json(&as_args(&robust(&["--parallax-gate", "cheirality"])));
+    assert_eq!(cheirality["info"]["degeneracy"]["parallax_gated"], 0);
+    let out = mvg()
+        .args(robust(&["--parallax-gate", "relief"]))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
     let v = run_json(&[
         "fundamental".as_ref(),
         tracks.as_os_str(),
@@ -627,8 +633,8 @@ fn homography_and_essential_recover_plane_and_pose() {
     let intrinsics = format!("{},{},{},{}", k[(0, 0)], k[(1, 1)], k[(0, 2)], k[(1, 2)]);
     let r_true = m3(&truth["cameras"][1]["R"]) * m3(&truth["cameras"][0]["R"]).transpose();
     let csv = c.join("tracks.csv");
-    for method in ["8point", "optimal", "robust", "5point"] {
-        let v = run_json(&[
+    let essential = |method: &str| {
+        run_json(&[
             "essential".as_ref(),
             csv.as_os_str(),
             "--views".as_ref(),
@@ -637,21 +643,25 @@ fn homography_and_essential_recover_plane_and_pose() {
             intrinsics.as_ref(),
             "--method".as_ref(),
             method.as_ref(),
-        ]);
+        ])
+    };
+    for method in ["8point", "optimal", "robust"] {
+        let v = essential(method);
         assert_eq!(v["model"], "essential");
         assert_eq!(nested(&v["E"]).0, [3, 3]);
-        if method != "5point" {
-            let r = m3(&v["info"]["R"]);
-            assert!(
-                (r - r_true).norm() < 1e-6,
-                "{method}: R off by {}",
-                (r - r_true).norm()
-            );
-            assert_eq!(nested(&v["info"]["t"]).0, [3]);
-        } else {
-            assert_eq!(v["tracks"].as_array().unwrap().len(), 5);
-        }
+        let r = m3(&v["info"]["R"]);
+        assert!(
+            (r - r_true).norm() < 1e-6,
+            "{method}: R off by {}",
+            (r - r_true).norm()
+        );
+        assert_eq!(nested(&v["info"]["t"]).0, [3]);
     }
+    // The minimal solver uses the first five matches.
+    let v = essential("5point");
+    assert_eq!(v["model"], "essential");
+    assert_eq!(nested(&v["E"]).0, [3, 3]);
+    assert_eq!(v["tracks"].as_array().unwrap().len(), 5);
 }
 
 #[test]

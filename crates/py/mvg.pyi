@@ -8,7 +8,9 @@ Bad input raises ``ValueError``; degenerate data raise ``DegenerateError``.
 """
 
 from os import PathLike
-from typing import Any, Literal, Optional, Sequence, Tuple, Union
+from typing import Any, Literal, Optional, Sequence, Tuple, TypedDict, Union
+
+from typing_extensions import Unpack
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -205,26 +207,42 @@ def synth(
 
 _Loss = Literal["squared", "huber", "cauchy", "total"]
 _Optimal = Literal["direct", "reduced"]
+_Gate = Union[bool, Literal["off", "cheirality", "depth_and_relief"]]
+
+class _FitOptions(TypedDict, total=False):
+    """Options of the optimal fits and the robust search, as described above; defaults:
+    ``sigma=1.0``, ``loss="squared"``, ``loss_scale=1.0``, ``max_iterations=100``, ``seed=0``,
+    ``confidence=0.999``, ``max_trials=10000``, ``threshold_quantile=0.99``, ``scores=None``,
+    ``refine=True``, ``sprt=True``, ``local_optimization=True``."""
+
+    sigma: float
+    loss: _Loss
+    loss_scale: float
+    max_iterations: int
+    seed: int
+    confidence: float
+    max_trials: int
+    threshold_quantile: float
+    scores: Optional[ArrayLike]
+    refine: bool
+    sprt: bool
+    local_optimization: bool
+
+class _TwoViewOptions(_FitOptions, total=False):
+    """``_FitOptions`` and ``optimal`` (default "direct")."""
+
+    optimal: _Optimal
+
+class _FundamentalOptions(_TwoViewOptions, total=False):
+    """``_TwoViewOptions`` and ``parallax_gate`` (default "depth_and_relief", also ``True``)."""
+
+    parallax_gate: _Gate
 
 def estimate_fundamental(
     xi: ArrayLike,
     xj: ArrayLike,
     method: Literal["8point", "7point", "optimal", "robust"] = "8point",
-    *,
-    sigma: float = 1.0,
-    optimal: _Optimal = "direct",
-    loss: _Loss = "squared",
-    loss_scale: float = 1.0,
-    max_iterations: int = 100,
-    seed: int = 0,
-    confidence: float = 0.999,
-    max_trials: int = 10000,
-    threshold_quantile: float = 0.99,
-    scores: Optional[ArrayLike] = None,
-    refine: bool = True,
-    sprt: bool = True,
-    local_optimization: bool = True,
-    parallax_gate: bool = True,
+    **options: Unpack[_FundamentalOptions],
 ) -> Tuple[_F, dict[str, Any]]:
     """Fundamental matrix ``F`` (3, 3), ``x_jᵀ F x_i = 0``, unit Frobenius norm, largest entry positive.
 
@@ -240,20 +258,7 @@ def estimate_homography(
     xi: ArrayLike,
     xj: ArrayLike,
     method: Literal["dlt", "optimal", "robust"] = "dlt",
-    *,
-    sigma: float = 1.0,
-    optimal: _Optimal = "direct",
-    loss: _Loss = "squared",
-    loss_scale: float = 1.0,
-    max_iterations: int = 100,
-    seed: int = 0,
-    confidence: float = 0.999,
-    max_trials: int = 10000,
-    threshold_quantile: float = 0.99,
-    scores: Optional[ArrayLike] = None,
-    refine: bool = True,
-    sprt: bool = True,
-    local_optimization: bool = True,
+    **options: Unpack[_TwoViewOptions],
 ) -> Tuple[_F, dict[str, Any]]:
     """Plane homography ``H`` (3, 3), ``x_j ≃ H x_i``, unit Frobenius norm, ``H[2, 2] > 0``;
     "optimal" gives the 9×9 covariance of ``H.ravel()`` (rank 8). Options by method as for
@@ -266,19 +271,7 @@ def estimate_essential(
     method: Literal["5point", "8point", "optimal", "robust"] = "8point",
     *,
     K2: Optional[ArrayLike] = None,
-    sigma: float = 1.0,
-    optimal: _Optimal = "direct",
-    loss: _Loss = "squared",
-    loss_scale: float = 1.0,
-    max_iterations: int = 100,
-    seed: int = 0,
-    confidence: float = 0.999,
-    max_trials: int = 10000,
-    threshold_quantile: float = 0.99,
-    scores: Optional[ArrayLike] = None,
-    refine: bool = True,
-    sprt: bool = True,
-    local_optimization: bool = True,
+    **options: Unpack[_TwoViewOptions],
 ) -> Tuple[_F, dict[str, Any]]:
     """Essential matrix ``E = [t]× R`` (3, 3, unit norm) with ``x̂_jᵀ E x̂_i = 0``, ``x̂ = K⁻¹ x``
     (``K2`` for view j, default ``K``); ``info["R"]``, ``info["t"]``: ``X_j = R X_i + t`` chosen by
@@ -291,19 +284,7 @@ def estimate_trifocal(
     xj: ArrayLike,
     xk: ArrayLike,
     method: Literal["linear", "algebraic", "optimal", "robust"] = "linear",
-    *,
-    sigma: float = 1.0,
-    loss: _Loss = "squared",
-    loss_scale: float = 1.0,
-    max_iterations: int = 100,
-    seed: int = 0,
-    confidence: float = 0.999,
-    max_trials: int = 10000,
-    threshold_quantile: float = 0.99,
-    scores: Optional[ArrayLike] = None,
-    refine: bool = True,
-    sprt: bool = True,
-    local_optimization: bool = True,
+    **options: Unpack[_FitOptions],
 ) -> Tuple[_F, dict[str, Any]]:
     """Trifocal tensor ``T`` (3, 3, 3) based in view i, unit norm, from ≥ 7 point triples;
     ``info["cameras"]`` (3, 3, 4) reproduce it by ``trifocal_from_cameras``. "linear" enforces no
@@ -330,21 +311,7 @@ def estimate_fundamental_batch(
     xis: ArrayLike,
     xjs: ArrayLike,
     method: Literal["8point", "7point", "optimal", "robust"] = "8point",
-    *,
-    sigma: float = 1.0,
-    optimal: _Optimal = "direct",
-    loss: _Loss = "squared",
-    loss_scale: float = 1.0,
-    max_iterations: int = 100,
-    seed: int = 0,
-    confidence: float = 0.999,
-    max_trials: int = 10000,
-    threshold_quantile: float = 0.99,
-    scores: Optional[ArrayLike] = None,
-    refine: bool = True,
-    sprt: bool = True,
-    local_optimization: bool = True,
-    parallax_gate: bool = True,
+    **options: Unpack[_FundamentalOptions],
 ) -> Tuple[_F, dict[str, Any]]:
     """``estimate_fundamental`` on each of B pairs ``xis``, ``xjs`` (B, n, 2), in parallel with the
     GIL released; ``Fs`` (B, 3, 3) equal to the single calls (same options, same seed).
@@ -357,20 +324,7 @@ def estimate_homography_batch(
     xis: ArrayLike,
     xjs: ArrayLike,
     method: Literal["dlt", "optimal", "robust"] = "dlt",
-    *,
-    sigma: float = 1.0,
-    optimal: _Optimal = "direct",
-    loss: _Loss = "squared",
-    loss_scale: float = 1.0,
-    max_iterations: int = 100,
-    seed: int = 0,
-    confidence: float = 0.999,
-    max_trials: int = 10000,
-    threshold_quantile: float = 0.99,
-    scores: Optional[ArrayLike] = None,
-    refine: bool = True,
-    sprt: bool = True,
-    local_optimization: bool = True,
+    **options: Unpack[_TwoViewOptions],
 ) -> Tuple[_F, dict[str, Any]]:
     """``estimate_homography`` on each of B pairs (B, n, 2), in parallel; ``info`` as for
     ``estimate_fundamental_batch``."""

@@ -55,16 +55,22 @@ def test_decompose_essential_contains_the_true_pose():
         mvg.decompose_essential(np.zeros((3, 3)))
 
 
-def test_update_fundamental_converges_to_consistency():
-    s = scene(8, 2, 60, noise=0.5)
+@pytest.mark.parametrize("seed", range(100, 150))
+def test_update_fundamental_converges_to_consistency(seed):
+    # Started off the rank-2 variety near the optimum, four updates restore det F = 0 and land
+    # on the optimum again, on every scene.
+    s = scene(seed, 2, 60, noise=0.5)
     xi, xj = s["x"][0], s["x"][1]
     F, _ = mvg.estimate_fundamental(xi, xj, "optimal", sigma=0.5)
     G = F * (1 + 1e-3 * np.arange(9).reshape(3, 3))
-    dets = []
     for _ in range(4):
         G, info = mvg.update_fundamental(G, xi, xj, sigma=0.5)
-        dets.append(info["det_residual"])
-    assert dets[-1] < 1e-10
+    assert info["det_residual"] < 1e-10
     assert same_up_to_scale(G, F, 1e-3)
+
+
+def test_update_fundamental_refuses_a_zero_matrix():
+    s = scene(8, 2, 60, noise=0.5)
+    xi, xj = s["x"][0], s["x"][1]
     with pytest.raises(ValueError):
         mvg.update_fundamental(np.zeros((3, 3)), xi, xj)

@@ -1,18 +1,16 @@
 //! Cameras, standardization, triangulation and resection.
 
 use crate::convert::{
-    array, cameras, mat3, mat34, out_mat3, out_mat34, out_vec, read, rows, ArrayIn, OrPy,
+    array, cameras, mat3, mat34, out_mat3, out_mat34, out_vec, read, rows, Arr, ArrayIn, OrPy,
 };
+use crate::estimate::points2;
 use mvg_core::camera::{self, MetricCamera};
-use mvg_core::geom::Vec2;
 use mvg_core::standardize;
 use mvg_core::triangulate::{triangulate_tracks, TriangulateOptions};
 use mvg_core::Tracks;
 use nalgebra::Vector3;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-
-use crate::convert::Arr;
 
 /// Centre of a camera by cofactors, `C[k] = (−1)^k det(P without column k)`, so `P C = 0`.
 #[pyfunction]
@@ -54,11 +52,6 @@ pub fn compose_camera<'py>(
         t: Vector3::new(t.x, t.y, t.z),
     };
     Ok(out_mat34(py, &m.projection()))
-}
-
-fn points2(name: &str, x: &ArrayIn<'_>) -> PyResult<Vec<Vec2>> {
-    let (_, d) = read(name, x, &[None, Some(2)], false)?;
-    Ok(d.chunks(2).map(|c| Vec2::new(c[0], c[1])).collect())
 }
 
 /// Standardizing image transform `T` (3×3) of pixel points `(n, 2)`:

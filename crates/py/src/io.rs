@@ -1,9 +1,8 @@
 //! Track files.
 
 use crate::cameras::tracks_from;
-use crate::convert::{array, ArrayIn, OrPy};
+use crate::convert::{array, Arr, ArrayIn, OrPy};
 use mvg_core::io::{read_tracks, read_vgg_lines, write_tracks_csv, TrackFormat};
-use numpy::PyArrayDyn;
 use pyo3::prelude::*;
 use std::path::PathBuf;
 
@@ -13,11 +12,7 @@ use std::path::PathBuf;
 /// Views and tracks keep the file's 0-based numbering.
 #[pyfunction]
 #[pyo3(signature = (path, format="auto"))]
-pub fn load_tracks<'py>(
-    py: Python<'py>,
-    path: PathBuf,
-    format: &str,
-) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+pub fn load_tracks<'py>(py: Python<'py>, path: PathBuf, format: &str) -> PyResult<Arr<'py>> {
     let fmt: TrackFormat = format.parse().or_py()?;
     let (t, _) = py.detach(|| read_tracks(&path, fmt)).or_py()?;
     Ok(array(py, &[t.views(), t.tracks(), 2], t.to_dense()))
@@ -44,7 +39,7 @@ pub fn save_tracks(path: PathBuf, x: ArrayIn<'_>) -> PyResult<()> {
 /// track `l` in view `i`, NaN where the line is not seen. Views are numbered as the corner
 /// files are, so view `i` is view `i` of `load_tracks` on the same folder.
 #[pyfunction]
-pub fn load_lines<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+pub fn load_lines<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Arr<'py>> {
     let t = py.detach(|| read_vgg_lines(&path)).or_py()?;
     let mut d = Vec::with_capacity(t.views() * t.lines() * 4);
     for i in 0..t.views() {

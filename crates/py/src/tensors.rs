@@ -1,8 +1,7 @@
 //! Matching tensors from cameras.
 
-use crate::convert::{array, mat34, out_mat3, out_vec, rows, vec4, ArrayIn};
+use crate::convert::{array, mat34, out_mat3, out_vec, rows, vec4, Arr, ArrayIn};
 use mvg_core::tensor;
-use numpy::PyArrayDyn;
 use pyo3::prelude::*;
 
 /// Fundamental matrix `F_ji` from cameras `P_i`, `P_j`: `x_jᵀ F x_i = 0`.
@@ -15,7 +14,7 @@ pub fn fundamental_from_cameras<'py>(
     py: Python<'py>,
     pi: ArrayIn<'py>,
     pj: ArrayIn<'py>,
-) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+) -> PyResult<Arr<'py>> {
     Ok(out_mat3(
         py,
         &tensor::fundamental_from_cameras(&mat34("Pi", &pi)?, &mat34("Pj", &pj)?),
@@ -30,7 +29,7 @@ pub fn trifocal_from_cameras<'py>(
     pi: ArrayIn<'py>,
     pj: ArrayIn<'py>,
     pk: ArrayIn<'py>,
-) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+) -> PyResult<Arr<'py>> {
     let t =
         tensor::trifocal_from_cameras(&mat34("Pi", &pi)?, &mat34("Pj", &pj)?, &mat34("Pk", &pk)?);
     Ok(array(py, &[3, 3, 3], t.to_array().to_vec()))
@@ -45,7 +44,7 @@ pub fn quadrifocal_from_cameras<'py>(
     p2: ArrayIn<'py>,
     p3: ArrayIn<'py>,
     p4: ArrayIn<'py>,
-) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+) -> PyResult<Arr<'py>> {
     let q = tensor::quadrifocal_from_cameras(
         &mat34("P1", &p1)?,
         &mat34("P2", &p2)?,
@@ -57,11 +56,7 @@ pub fn quadrifocal_from_cameras<'py>(
 
 /// Epipole `e_i^j = P_j C_i`: the image of the centre of camera i in camera j.
 #[pyfunction]
-pub fn epipole<'py>(
-    py: Python<'py>,
-    pi: ArrayIn<'py>,
-    pj: ArrayIn<'py>,
-) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+pub fn epipole<'py>(py: Python<'py>, pi: ArrayIn<'py>, pj: ArrayIn<'py>) -> PyResult<Arr<'py>> {
     Ok(out_vec(
         py,
         tensor::epipole(&mat34("Pi", &pi)?, &mat34("Pj", &pj)?).as_slice(),
@@ -75,7 +70,7 @@ pub fn homography_from_cameras<'py>(
     pi: ArrayIn<'py>,
     pj: ArrayIn<'py>,
     plane: ArrayIn<'py>,
-) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+) -> PyResult<Arr<'py>> {
     Ok(out_mat3(
         py,
         &tensor::homography_from_cameras(
@@ -94,7 +89,7 @@ pub fn transfer_point<'py>(
     t: ArrayIn<'py>,
     xi: ArrayIn<'py>,
     xj: ArrayIn<'py>,
-) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+) -> PyResult<Arr<'py>> {
     let (_, d) = crate::convert::read("T", &t, &[Some(3), Some(3), Some(3)], false)?;
     let arr: [f64; 27] = d.try_into().expect("27 entries");
     let tt = tensor::Trifocal::from_array(&arr);

@@ -542,78 +542,13 @@ mod tests {
         }
     }
 
-    /// serde_json reads floats exactly (to the last bit) only with its `float_roundtrip` feature;
-    /// without it a number may come back one unit in the last place off.
-    fn exact_float_parsing() -> bool {
-        let s = "0.19866933079506122";
-        serde_json::from_str::<f64>(s).unwrap() == s.parse::<f64>().unwrap()
-    }
-
-    fn close(a: &[f64], b: &[f64]) -> bool {
-        a.len() == b.len()
-            && a.iter()
-                .zip(b)
-                .all(|(x, y)| (x - y).abs() <= 4.5e-16 * x.abs().max(y.abs()))
-    }
-
-    /// Equal, or (without exact float parsing) equal up to the last bit of each number.
-    #[track_caller]
-    fn assert_same(a: &Reconstruction, b: &Reconstruction) {
-        if exact_float_parsing() {
-            assert_eq!(a, b);
-            return;
-        }
-        assert_eq!((a.frame, &a.stats), (b.frame, &b.stats));
-        assert_eq!(a.cameras.len(), b.cameras.len());
-        for (ca, cb) in a.cameras.iter().zip(&b.cameras) {
-            match (ca, cb) {
-                (None, None) => {}
-                (Some(ca), Some(cb)) => {
-                    assert!(close(ca.p.as_slice(), cb.p.as_slice()), "{ca:?} != {cb:?}");
-                    match (&ca.metric, &cb.metric) {
-                        (None, None) => {}
-                        (Some(ma), Some(mb)) => {
-                            assert!(close(ma.k.as_slice(), mb.k.as_slice()), "{ma:?} != {mb:?}");
-                            assert!(close(ma.r.as_slice(), mb.r.as_slice()), "{ma:?} != {mb:?}");
-                            assert!(close(ma.t.as_slice(), mb.t.as_slice()), "{ma:?} != {mb:?}");
-                        }
-                        _ => panic!("metric parts differ: {ca:?} != {cb:?}"),
-                    }
-                }
-                _ => panic!("cameras differ: {ca:?} != {cb:?}"),
-            }
-        }
-        assert_eq!(a.points.len(), b.points.len());
-        for (pa, pb) in a.points.iter().zip(&b.points) {
-            match (pa, pb) {
-                (None, None) => {}
-                (Some(pa), Some(pb)) => {
-                    assert!(close(pa.as_slice(), pb.as_slice()), "{pa:?} != {pb:?}")
-                }
-                _ => panic!("points differ: {pa:?} != {pb:?}"),
-            }
-        }
-        assert_eq!(a.lines.len(), b.lines.len());
-        for (la, lb) in a.lines.iter().zip(&b.lines) {
-            match (la, lb) {
-                (None, None) => {}
-                (Some(la), Some(lb)) => {
-                    for (x, y) in la.iter().zip(lb) {
-                        assert!(close(x.as_slice(), y.as_slice()), "{la:?} != {lb:?}")
-                    }
-                }
-                _ => panic!("lines differ: {la:?} != {lb:?}"),
-            }
-        }
-    }
-
     #[test]
     fn round_trip_metric_and_projective() {
         let dir = tempfile::tempdir().unwrap();
         let rec = metric_rec();
         let p = dir.path().join("rec.json");
         write_reconstruction(&p, &rec).unwrap();
-        assert_same(&read_reconstruction(&p).unwrap(), &rec);
+        assert_eq!(read_reconstruction(&p).unwrap(), rec);
         assert_eq!(
             std::fs::read_dir(dir.path()).unwrap().count(),
             1,
@@ -635,7 +570,7 @@ mod tests {
             !text.contains("\"lines\"") && !text.contains("line_tracks"),
             "{text}"
         );
-        assert_same(&reconstruction_from_json_str(&text, "mem").unwrap(), &proj);
+        assert_eq!(reconstruction_from_json_str(&text, "mem").unwrap(), proj);
 
         // The layout of the contract.
         let v: serde_json::Value =

@@ -282,18 +282,24 @@ mod tests {
 
     #[test]
     fn matches_the_eigen_solver_and_is_certified() {
-        for seed in 0..20 {
+        for seed in 0..50 {
             for noise in [0.0, 1e-8, 1e-3, 0.1] {
-                let (m, w) = normal_matrix(seed, noise);
+                let (m, _) = normal_matrix(seed, noise);
                 let v = certified_smallest_eigenvector(&m).expect("well separated");
                 let reference = eigen_solver_fallback(&m).expect("well separated");
                 let d = (v - reference).norm().min((v + reference).norm());
                 assert!(d < 1e-11, "seed {seed}, noise {noise:e}: {d:e}");
-                if noise == 0.0 {
-                    let e = (v - w).norm().min((v + w).norm());
-                    assert!(e < 1e-12, "seed {seed}: exact null vector off by {e:e}");
-                }
             }
+        }
+    }
+
+    #[test]
+    fn an_exact_null_vector_is_found_to_rounding() {
+        for seed in 0..50 {
+            let (m, w) = normal_matrix(seed, 0.0);
+            let v = certified_smallest_eigenvector(&m).expect("well separated");
+            let e = (v - w).norm().min((v + w).norm());
+            assert!(e < 1e-12, "seed {seed}: exact null vector off by {e:e}");
         }
     }
 

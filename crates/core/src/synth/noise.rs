@@ -95,9 +95,10 @@ mod tests {
     #[test]
     fn noise_statistics() {
         let clean = grid(20, 1000);
-        for (noise, sigma) in [
-            (Noise::Gaussian { sigma: 0.7 }, 0.7),
-            (Noise::Uniform { half_width: 2.0 }, 2.0 / 3f64.sqrt()),
+        // Each law with its standard deviation and the largest offset it can give.
+        for (noise, sigma, bound) in [
+            (Noise::Gaussian { sigma: 0.7 }, 0.7, f64::INFINITY),
+            (Noise::Uniform { half_width: 2.0 }, 2.0 / 3f64.sqrt(), 2.0),
         ] {
             let noisy = add_noise(&clean, &noise, &mut stream(5, Stage::Noise));
             let (mut s, mut s2, mut amax) = (0.0, 0.0, 0.0f64);
@@ -113,9 +114,7 @@ mod tests {
             let sd = (s2 / n).sqrt();
             assert!((sd / sigma - 1.0).abs() < 0.02, "{sd} vs {sigma}");
             assert!((s / n).abs() < 0.05 * sigma);
-            if let Noise::Uniform { half_width } = noise {
-                assert!(amax <= half_width);
-            }
+            assert!(amax <= bound, "{amax} > {bound}");
         }
         assert_eq!(
             add_noise(&clean, &Noise::None, &mut stream(5, Stage::Noise)),
