@@ -30,6 +30,26 @@ pub use reprojection::{
     Residuals,
 };
 pub use similarity::{align_similarity, Similarity};
+
+use crate::{MvgError, Result};
+
+/// The alignments' argument check: as many targets as sources, every coordinate finite.
+fn check_matched<const S: usize, const D: usize>(
+    src: &[nalgebra::SVector<f64, S>],
+    dst: &[nalgebra::SVector<f64, D>],
+) -> Result<()> {
+    if src.len() != dst.len() {
+        return Err(MvgError::argument(
+            "dst",
+            format!("{} source points but {} targets", src.len(), dst.len()),
+        ));
+    }
+    let finite = |c: &[f64]| c.iter().all(|v| v.is_finite());
+    if !(src.iter().all(|p| finite(p.as_slice())) && dst.iter().all(|p| finite(p.as_slice()))) {
+        return Err(MvgError::argument("points", "a coordinate is not finite"));
+    }
+    Ok(())
+}
 pub use truth::{
     compare_points, compare_to_truth, compare_to_truth_reconstruction, error_3d_percent,
     rms_distance, scene_size, Alignment, TruthComparison,

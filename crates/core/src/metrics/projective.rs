@@ -76,21 +76,9 @@ fn standardizing(points: &[Vector3<f64>]) -> Option<Mat4> {
 
 impl Standardized {
     fn new(src: &[Vec4], dst: &[Vector3<f64>]) -> Result<Self> {
-        if src.len() != dst.len() {
-            return Err(MvgError::argument(
-                "dst",
-                format!("{} source points but {} targets", src.len(), dst.len()),
-            ));
-        }
-        if src
-            .iter()
-            .any(|x| !x.iter().all(|v| v.is_finite()) || x.norm() == 0.0)
-            || dst.iter().any(|y| !y.iter().all(|v| v.is_finite()))
-        {
-            return Err(MvgError::argument(
-                "points",
-                "a coordinate is not finite or a homogeneous point is zero",
-            ));
+        super::check_matched(src, dst)?;
+        if src.iter().any(|x| x.norm() == 0.0) {
+            return Err(MvgError::argument("points", "a homogeneous point is zero"));
         }
         let degenerate = || {
             MvgError::degenerate(

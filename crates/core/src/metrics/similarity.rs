@@ -57,19 +57,7 @@ impl Similarity {
 /// finite, and with [`MvgError::Degenerate`] for fewer than 3 points or when either set is
 /// collinear (rank of `Σ` below 2: the rotation is not determined).
 pub fn align_similarity(src: &[Vector3<f64>], dst: &[Vector3<f64>]) -> Result<Similarity> {
-    if src.len() != dst.len() {
-        return Err(MvgError::argument(
-            "dst",
-            format!("{} source points but {} targets", src.len(), dst.len()),
-        ));
-    }
-    if src
-        .iter()
-        .chain(dst)
-        .any(|p| !p.iter().all(|v| v.is_finite()))
-    {
-        return Err(MvgError::argument("points", "a coordinate is not finite"));
-    }
+    super::check_matched(src, dst)?;
     let degenerate = || {
         MvgError::degenerate(
             "similarity alignment needs at least 3 non-collinear points in both sets",
