@@ -223,11 +223,11 @@ fn reconstruct(data: &Data, links: &Links, drop_flagged: bool, iterations: usize
     let (chain, transfer) = match links {
         Links::F(l) => (
             chain_depths(&data.x, root, l)?,
-            transfer_lines(&data.lines.image_lines, &via, root, l, &opts)?,
+            transfer_lines(&data.lines.image_lines, &via, root, l, &opts),
         ),
         Links::T(l) => (
             chain_depths_trifocal(&data.x, root, l)?,
-            transfer_lines_trifocal(&data.lines.image_lines, &via, root, l, &opts)?,
+            transfer_lines_trifocal(&data.lines.image_lines, &via, root, l, &opts),
         ),
     };
     let kept: Vec<usize> = if drop_flagged {
@@ -271,11 +271,11 @@ fn reconstruct(data: &Data, links: &Links, drop_flagged: bool, iterations: usize
             via_cols,
             &kept_lines,
             LineCorrection::Homogeneous,
-        )?;
+        );
     }
-    let cameras = cameras_from_stack(f.p.as_ref())?;
+    let cameras = cameras_from_stack(f.p.as_ref());
     let points = (0..n).map(|p| Vec4::from_fn(|r, _| f.x[(r, p)])).collect();
-    let lines = lines_from_structure(f.x.as_ref(), n, kept.len())?;
+    let lines = lines_from_structure(f.x.as_ref(), n, kept.len());
     Ok(Recon {
         cameras,
         points,

@@ -74,25 +74,14 @@ impl AffineFactorization {
 /// views of the same `n ≥ 4` points), standardized per image with `standardization` (module
 /// documentation).
 ///
-/// Errors: ragged or too small input or non-finite coordinates (invalid input); a view whose
-/// points coincide, or a centred matrix of numerical rank below 3 (`σ3 ≤ max(2m, n) ε σ1`:
-/// coplanar points or cameras that see the points along parallel rays) or an SVD that fails
-/// (degenerate).
+/// Preconditions: complete tracks of finite points. Errors: a view whose points coincide, or
+/// a centred matrix of numerical rank below 3 (`σ3 ≤ max(2m, n) ε σ1`: coplanar points or
+/// cameras that see the points along parallel rays) or an SVD that fails (degenerate).
 pub fn affine_factorize(
     points_px: &[Vec<Vec2>],
     standardization: Standardization,
 ) -> Result<AffineFactorization> {
-    let m = points_px.len();
-    let n = points_px.first().map_or(0, Vec::len);
-    if m < 2 || n < 4 || points_px.iter().any(|v| v.len() != n) {
-        return Err(MvgError::argument(
-            "points",
-            format!(
-                "affine factorization needs complete tracks in at least 2 views of the same 4 or more points, got {m} views of {:?} points",
-                points_px.iter().map(Vec::len).collect::<Vec<_>>()
-            ),
-        ));
-    }
+    let (m, n) = (points_px.len(), points_px[0].len());
     // The inhomogeneous standardized points (the affine model needs no unit-norm step).
     let transforms = standardize_views(points_px, standardization)?.transforms;
     let std_pts: Vec<Vec<Vec2>> = points_px
@@ -120,35 +109,25 @@ pub fn affine_factorize(
             "use points that are not coplanar, seen from viewing directions that are not all parallel",
         ));
     }
-    let root: [f64; 3] = [s[0].sqrt(), s[1].sqrt(), s[2].sqrt()];
+    let root = [s[0].sqrt(), s[1].sqrt(), s[2].sqrt()];
     let cameras: Vec<Mat34> = (0..m)
         .map(|i| {
-            let mut p = Mat34::zeros();
-            for a in 0..2 {
-                for b in 0..3 {
-                    p[(a, b)] = u[(2 * i + a, b)] * root[b];
-                }
-                p[(a, 3)] = centroids[i][a];
-            }
-            p[(2, 3)] = 1.0;
+            let p = Mat34::from_fn(|a, b| match (a, b) {
+                (2, 3) => 1.0,
+                (2, _) => 0.0,
+                (_, 3) => centroids[i][a],
+                _ => u[(2 * i + a, b)] * root[b],
+            });
             transforms[i].unstandardize_camera(&p)
         })
         .collect();
     let points: Vec<Vec4> = (0..n)
-        .map(|p| {
-            Vec4::new(
-                root[0] * v[(p, 0)],
-                root[1] * v[(p, 1)],
-                root[2] * v[(p, 2)],
-                1.0,
-            )
-        })
+        .map(|p| Vec4::from_fn(|b, _| if b < 3 { root[b] * v[(p, b)] } else { 1.0 }))
         .collect();
-    let residual = Mat::from_fn(2 * m, n, |r, p| {
-        w[(r, p)] - (0..3).map(|b| u[(r, b)] * s[b] * v[(p, b)]).sum::<f64>()
-    });
+    // Eckart–Young: the residual of the rank-3 truncation is the norm of σ4, σ5, ….
+    let tail: f64 = s[3..].iter().map(|x| x * x).sum();
     let relative_residual = if w_fro > 0.0 {
-        residual.norm_l2() / w_fro
+        tail.sqrt() / w_fro
     } else {
         0.0
     };
@@ -172,35 +151,28 @@ mod tests {
     use super::*;
     use crate::factorize::iterate::tests_support::{pixels, scene};
     use crate::geom::{dehom, Mat4};
-    use crate::synth::Motion;
-    use rand::{RngExt, SeedableRng};
-    use rand_chacha::ChaCha8Rng;
+    use crate::synth::{cone, ConeParams, Motion, SynthOptions};
+    use crate::testing::project;
+    use nalgebra::RowVector4;
 
-    /// Random affine cameras (last row `(0, 0, 0, 1)`) and points, and the pixel images.
+    /// Exactly affine images of a noise-free protocol E scene: each camera replaced by its
+    /// affine (weak-perspective) approximation about the centroid `X̄` of the points,
+    /// `[P¹; P²; (0 0 0 P³X̄)] / P³X̄` (rows `Pᵏ`), with the true points and the pixels.
     fn affine_scene(m: usize, n: usize, seed: u64) -> (Vec<Mat34>, Vec<Vec4>, Vec<Vec<Vec2>>) {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let cams: Vec<Mat34> = (0..m)
-            .map(|_| {
-                let mut p = Mat34::from_fn(|_, _| rng.random_range(-800.0..800.0));
-                p.row_mut(2)
-                    .copy_from(&nalgebra::RowVector4::new(0.0, 0.0, 0.0, 1.0));
-                p
-            })
-            .collect();
-        let pts: Vec<Vec4> = (0..n)
-            .map(|_| {
-                Vec4::new(
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(-1.0..1.0),
-                    1.0,
-                )
-            })
-            .collect();
-        let px = cams
+        let opts = SynthOptions::seeded(seed).with_views(m).with_points(n);
+        let s = cone(&ConeParams::default(), &opts).unwrap();
+        let pts = s.homogeneous_points();
+        let centroid = pts.iter().sum::<Vec4>() / n as f64;
+        let cams: Vec<Mat34> = s
+            .projective_cameras()
             .iter()
-            .map(|p| pts.iter().map(|x| dehom(&(p * x)).unwrap()).collect())
+            .map(|p| {
+                let mut a = p / p.row(2).dot(&centroid.transpose());
+                a.row_mut(2).copy_from(&RowVector4::new(0.0, 0.0, 0.0, 1.0));
+                a
+            })
             .collect();
+        let px = project(&cams, &pts);
         (cams, pts, px)
     }
 
@@ -221,7 +193,7 @@ mod tests {
             assert!(a.relative_residual < 1e-12 && a.rank_gap() > 1e10);
             assert!(a.conditioning().is_finite());
             for p in &a.cameras {
-                assert_eq!(p.row(2), nalgebra::RowVector4::new(0.0, 0.0, 0.0, 1.0));
+                assert_eq!(p.row(2), RowVector4::new(0.0, 0.0, 0.0, 1.0));
             }
             assert!(a.points.iter().all(|x| x.w == 1.0));
             // The structure is the truth up to a 3D affine map: fit X_true ≈ A X by least
@@ -255,21 +227,8 @@ mod tests {
     }
 
     #[test]
-    fn bad_or_degenerate_input_is_refused() {
+    fn degenerate_input_is_refused() {
         let (_, _, px) = affine_scene(4, 10, 1);
-        let arg = |r: Result<AffineFactorization>| {
-            let e = r.unwrap_err();
-            assert!(matches!(e, MvgError::InvalidInput { .. }), "{e}");
-        };
-        arg(affine_factorize(&px[..1], Standardization::Hartley));
-        let few: Vec<Vec<Vec2>> = px.iter().map(|v| v[..3].to_vec()).collect();
-        arg(affine_factorize(&few, Standardization::Hartley));
-        let mut ragged = px.clone();
-        ragged[1].pop();
-        arg(affine_factorize(&ragged, Standardization::Hartley));
-        let mut nan = px.clone();
-        nan[2][5].x = f64::NAN;
-        arg(affine_factorize(&nan, Standardization::Hartley));
         // Coplanar points: rank 2.
         let (cams, mut pts, _) = affine_scene(4, 10, 2);
         for x in &mut pts {

@@ -19,7 +19,6 @@
 //! in [`DepthChain::ill_conditioned`] and given the ratio of the norms with the sign of the
 //! dot product (the least-squares ratio is unreliable, the magnitude still informative).
 
-use super::observations::track_shape;
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat3, Mat34, Vec3};
 use crate::tensor::{epipole, fundamental_from_cameras};
@@ -233,12 +232,12 @@ pub struct DepthChain {
 
 /// Chain the depths of `n` points through `links` from `root`.
 ///
-/// `x[i][p]` is the (standardized, homogeneous) image point of point `p` in view `i`; `links`
-/// must form a tree over all views rooted at `root`, listed so that each link's parent is the
-/// root or the child of an earlier link (as [`chain_links`] returns them).
+/// `x[i][p]` is the (standardized, homogeneous) image point of point `p` in view `i` (complete
+/// tracks of finite points, `m ≥ 2` views); `links` must form a tree over all views rooted at
+/// `root`, listed so that each link's parent is the root or the child of an earlier link (as
+/// [`chain_links`] and [`crate::factorize::tree::max_spanning_tree`] return them).
 ///
-/// Errors: ragged or non-finite points, or links that do not form such a tree (invalid
-/// input).
+/// Errors: a depth that is not finite (degenerate: a zero or non-finite tensor).
 pub fn chain_depths(x: &[Vec<Vec3>], root: usize, links: &[DepthLink]) -> Result<DepthChain> {
     let edges: Vec<(usize, usize)> = links.iter().map(|l| (l.parent, l.child)).collect();
     chain_ratios(
@@ -253,40 +252,12 @@ pub fn chain_depths(x: &[Vec<Vec3>], root: usize, links: &[DepthLink]) -> Result
     )
 }
 
-/// Check that `(parent, child)` pairs, in order, extend a tree from `root` over all `m` views.
-pub(crate) fn check_tree(
-    pairs: impl Iterator<Item = (usize, usize)>,
-    root: usize,
-    m: usize,
-) -> Result<()> {
-    let mut known = vec![false; m];
-    known[root] = true;
-    for (k, (i, j)) in pairs.enumerate() {
-        if i >= m || j >= m || !known[i] || known[j] {
-            return Err(MvgError::argument(
-                "links",
-                format!(
-                    "link {k} ({i} → {j}) does not extend a tree from view {root}: its parent must be reached and its child new"
-                ),
-            ));
-        }
-        known[j] = true;
-    }
-    if let Some(v) = known.iter().position(|k| !k) {
-        return Err(MvgError::argument(
-            "links",
-            format!("view {v} is not reached by the links"),
-        ));
-    }
-    Ok(())
-}
-
 /// The tree walk behind every depth chain: `λ_child,p = r_k(p) · λ_parent,p` along the
 /// `edges[k] = (parent, child)`, from `λ_root = 1`. `ratios(k, out)` writes the
 /// ratios `r_k(p)` of every point into `out` and returns how many of those transfers
 /// were ill-conditioned. `tensors` names what the ratios come from, for the error message.
 ///
-/// Errors as [`chain_depths`].
+/// Preconditions and errors as [`chain_depths`].
 pub(crate) fn chain_ratios(
     x: &[Vec<Vec3>],
     root: usize,
@@ -294,25 +265,18 @@ pub(crate) fn chain_ratios(
     ratios: impl Fn(usize, &mut [f64]) -> usize,
     tensors: &str,
 ) -> Result<DepthChain> {
-    let (m, n) = track_shape(x, 2, 1, "a depth chain")?;
-    if root >= m {
-        return Err(MvgError::argument(
-            "root",
-            format!("root view {root} out of range"),
-        ));
-    }
-    check_tree(edges.iter().copied(), root, m)?;
+    let (m, n) = (x.len(), x[0].len());
     // Each view's depths as one row, the child's ratios scaled by its parent's depths.
-    let mut rows = vec![Vec::new(); m];
-    rows[root] = vec![1.0; n];
+    let mut depths = DMatrix::<f64>::zeros(m, n);
+    depths.row_mut(root).fill(1.0);
     let mut ill = 0;
+    let mut row = vec![0.0; n];
     for (k, &(i, j)) in edges.iter().enumerate() {
-        let mut row = vec![0.0; n];
         ill += ratios(k, &mut row);
-        row.iter_mut().zip(&rows[i]).for_each(|(r, d)| *r *= d);
-        rows[j] = row;
+        for (p, r) in row.iter().enumerate() {
+            depths[(j, p)] = r * depths[(i, p)];
+        }
     }
-    let depths = DMatrix::from_fn(m, n, |i, p| rows[i][p]);
     if let Some(k) = depths.iter().position(|v| !v.is_finite()) {
         return Err(MvgError::degenerate(
             format!(
@@ -334,23 +298,21 @@ pub(crate) fn chain_ratios(
 mod tests {
     use super::*;
     use crate::geom::Vec4;
+    use crate::synth::{cone, ConeParams, SynthOptions};
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    fn random_cameras_and_points(m: usize, n: usize, seed: u64) -> (Vec<Mat34>, Vec<Vec4>) {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let cams = (0..m)
-            .map(|_| Mat34::from_fn(|_, _| rng.random_range(-1.0..1.0)))
-            .collect();
-        let pts = (0..n)
-            .map(|_| Vec4::from_fn(|_, _| rng.random_range(-1.0..1.0)))
-            .collect();
-        (cams, pts)
+    /// The true cameras and points of a noise-free protocol E scene (cameras in a cone of
+    /// viewing directions around the unit ball).
+    fn cone_cameras_and_points(m: usize, n: usize, seed: u64) -> (Vec<Mat34>, Vec<Vec4>) {
+        let opts = SynthOptions::seeded(seed).with_views(m).with_points(n);
+        let s = cone(&ConeParams::default(), &opts).unwrap();
+        (s.projective_cameras(), s.homogeneous_points())
     }
 
     #[test]
     fn true_tensors_give_the_true_depth_ratios_on_every_chain() {
-        let (cams, pts) = random_cameras_and_points(6, 25, 4);
+        let (cams, pts) = cone_cameras_and_points(6, 25, 4);
         // Observed points with arbitrary scales: x = (P X) / s.
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let mut x = vec![vec![Vec3::zeros(); pts.len()]; cams.len()];
@@ -407,13 +369,6 @@ mod tests {
         assert!(chain_links(1, ChainPolicy::Serial).is_err());
         assert!(chain_links(3, ChainPolicy::Parallel { key: 3 }).is_err());
         assert!(chain_links(3, ChainPolicy::SpanningTree).is_err());
-        let x = vec![vec![Vec3::new(0.1, 0.2, 1.0); 5]; 3];
-        let f = Mat3::new(0.0, -1.0, 0.3, 1.0, 0.0, -0.2, -0.3, 0.2, 0.0);
-        let l = |i, j| DepthLink::from_fundamental(i, j, f).unwrap();
-        // Child already known, parent unknown, a view not reached.
-        assert!(chain_depths(&x, 0, &[l(0, 1), l(1, 0)]).is_err());
-        assert!(chain_depths(&x, 0, &[l(2, 1)]).is_err());
-        assert!(chain_depths(&x, 0, &[l(0, 1)]).is_err());
         assert!(DepthLink::from_fundamental(0, 1, Mat3::zeros()).is_err());
     }
 }

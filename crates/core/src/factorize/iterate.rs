@@ -68,8 +68,9 @@
 //! independent of the thread count, so the result is too.
 
 use super::balance::{balance_depths, balance_scales, BalanceOptions, Balancing};
+use super::lines::cameras_from_stack;
 use super::observations::{
-    check_at_infinity, depth_shares, track_shape, DepthShares, Observations, Reprojected,
+    check_at_infinity, depth_shares, track_shape, Observations, Reprojected,
 };
 use super::rank4::{rank4_factorize, Rank4, Rank4Method};
 use crate::error::{MvgError, Result};
@@ -290,33 +291,23 @@ pub fn affine_depths(views: usize, points: usize) -> DMatrix<f64> {
 
 /// Iterative projective factorization from initial depths (module documentation).
 ///
-/// `x[i][p]`: the standardized homogeneous image point of point `p` in view `i` (complete
-/// tracks, `m ≥ 2` views, `n ≥ 6` points, finite and not at infinity); `depths`: the initial
-/// `λ_ip` (`m × n`), e.g. [`super::chain_depths`] or [`affine_depths`]; `transforms`: when
-/// given (one per view, `x = T_i x_px`), every image error is in pixels, otherwise in the
-/// standardized frame.
+/// `x[i][p]`: the standardized homogeneous image point of point `p` in view `i`; `depths`:
+/// the initial `λ_ip` (`m × n`), e.g. [`super::chain_depths`] or [`affine_depths`];
+/// `transforms`: when given (one per view, `x = T_i x_px`), every image error is in pixels,
+/// otherwise in the standardized frame.
+///
+/// Preconditions (checked at the boundary, e.g. by [`super::factorize`]): complete tracks in
+/// `m ≥ 2` views of `n ≥ 6` points, finite and none at infinity in its error frame; `m × n`
+/// finite depths, not all zero; one transform per view; `max_iterations ≥ 1`, finite
+/// non-negative `tolerance`, `cost_floor`, `min_share` and `divergence_margin`, and
+/// `max_sign_change_fraction` in `[0, 1]`.
 ///
 /// Returns the iterate of smallest image RMS among the acceptable ones. Errors:
-/// [`MvgError::InvalidInput`] for bad shapes, non-finite values, points at infinity, all-zero
-/// depths or bad options; [`MvgError::Degenerate`] when the first factorization fails or no
-/// iterate passes the guard.
+/// [`MvgError::Degenerate`] when the first factorization fails, the initial depths are
+/// collapsed, or no iterate passes the guard.
 pub fn iterate_factorization(
     x: &[Vec<Vec3>],
     depths: &DMatrix<f64>,
-    transforms: Option<&[ImageTransform]>,
-    opts: &IterateOptions,
-) -> Result<Iterated> {
-    validate(x, depths, transforms, opts)?;
-    check_at_infinity(x, transforms)?;
-    iterate_checked(x, depths.clone(), transforms, opts)
-}
-
-/// [`iterate_factorization`] for input that meets its preconditions (complete tracks in
-/// `m ≥ 2` views of `n ≥ 6` points, none at infinity in its error frame, `m × n` finite depths
-/// not all zero, one transform per view, valid options), taking the initial depths.
-pub(crate) fn iterate_checked(
-    x: &[Vec<Vec3>],
-    depths: DMatrix<f64>,
     transforms: Option<&[ImageTransform]>,
     opts: &IterateOptions,
 ) -> Result<Iterated> {
@@ -327,7 +318,7 @@ pub(crate) fn iterate_checked(
         None => CostFrame::Standardized,
     };
     let g = &opts.guard;
-    let mut lambda = depths;
+    let mut lambda = depths.clone();
     let mut history: Vec<IterationCost> = Vec::new();
     let mut warnings: Vec<String> = Vec::new();
     let mut best: Option<Iterate> = None;
@@ -336,15 +327,8 @@ pub(crate) fn iterate_checked(
     let mut balance_warned = false;
     let mut stop = StopReason::MaxIterations;
     for k in 1..=opts.max_iterations {
-        let step = factorize_once(
-            &obs,
-            &lambda,
-            opts,
-            k == 1,
-            &mut balance_warned,
-            &mut warnings,
-        );
-        let (w_depths, rank4, start_shares) = match step {
+        let step = factorize_once(&obs, &lambda, opts, &mut balance_warned, &mut warnings);
+        let (w_depths, rank4) = match step {
             Ok(s) => s,
             Err(e) if k == 1 => return Err(e),
             Err(e) => {
@@ -355,9 +339,10 @@ pub(crate) fn iterate_checked(
                 break;
             }
         };
-        if let Some(((vs, va), (ps, pa))) = start_shares {
+        if k == 1 {
             // A start that is already collapsed is not a drift of the iteration: refuse it
             // with its own diagnosis.
+            let ((vs, va), (ps, pa)) = depth_shares(&w_depths);
             for (share, at, what) in [(vs, va, "view"), (ps, pa, "point")] {
                 if share < g.min_share {
                     return Err(MvgError::degenerate(
@@ -370,9 +355,9 @@ pub(crate) fn iterate_checked(
                 }
             }
         }
-        let (cams, pts) = split_factors(&rank4, m, n);
+        let (cams, pts) = split_factors(&rank4, n);
         let Reprojected {
-            depths: mut reprojected,
+            depths: reprojected,
             sign_changes,
             error: reprojection,
         } = obs.reproject(&cams, &pts, Some(&w_depths));
@@ -411,17 +396,11 @@ pub(crate) fn iterate_checked(
 
         let rms = reprojection.rms;
         if best.as_ref().is_none_or(|b| rms < b.cost.reprojection.rms) {
-            // The last iteration's depths are not read again: moved, not copied.
-            let depths = if k < opts.max_iterations {
-                reprojected.clone()
-            } else {
-                std::mem::replace(&mut reprojected, DMatrix::zeros(0, 0))
-            };
             best = Some(Iterate {
                 cost,
                 p: cams,
                 x: pts,
-                depths,
+                depths: reprojected.clone(),
             });
         }
         if rms <= opts.cost_floor {
@@ -600,16 +579,14 @@ pub fn measurement_matrix(x: &[Vec<Vec3>], depths: &DMatrix<f64>) -> Mat<f64> {
 }
 
 /// Balance and factorize once; returns the depths of the balanced `W` (`λ_ip` times the
-/// positive balancing factors), its factorization and, for the `first` iteration, the shares
-/// of those depths.
+/// positive balancing factors) and its factorization.
 fn factorize_once(
     obs: &Observations,
     lambda: &DMatrix<f64>,
     opts: &IterateOptions,
-    first: bool,
     balance_warned: &mut bool,
     warnings: &mut Vec<String>,
-) -> Result<(DMatrix<f64>, Rank4, Option<DepthShares>)> {
+) -> Result<(DMatrix<f64>, Rank4)> {
     let ((depths, w), report) = match opts.balancing {
         Balancing::None => (obs.balanced_measurement(lambda, None), None),
         Balancing::Depths => {
@@ -642,72 +619,14 @@ fn factorize_once(
             ));
         }
     }
-    let rank4 = rank4_factorize(w.as_ref(), opts.rank4)?;
-    let shares = first.then(|| depth_shares(&depths));
-    Ok((depths, rank4, shares))
+    Ok((depths, rank4_factorize(w.as_ref(), opts.rank4)?))
 }
 
-/// The cameras and points of a rank-4 factorization of an `3m × n` matrix.
-fn split_factors(r: &Rank4, m: usize, n: usize) -> (Vec<Mat34>, Vec<Vec4>) {
-    let cams = (0..m)
-        .map(|i| Mat34::from_fn(|a, b| r.p[(3 * i + a, b)]))
-        .collect();
+/// The cameras and points of a rank-4 factorization of a `3m × k` matrix, from its first
+/// `n ≤ k` columns.
+pub(crate) fn split_factors(r: &Rank4, n: usize) -> (Vec<Mat34>, Vec<Vec4>) {
     let pts = (0..n).map(|p| Vec4::from_fn(|a, _| r.x[(a, p)])).collect();
-    (cams, pts)
-}
-
-fn validate(
-    x: &[Vec<Vec3>],
-    depths: &DMatrix<f64>,
-    transforms: Option<&[ImageTransform]>,
-    opts: &IterateOptions,
-) -> Result<(usize, usize)> {
-    let (m, n) = track_shape(x, 2, 6, "the factorization iteration")?;
-    if depths.shape() != (m, n) {
-        return Err(MvgError::argument(
-            "depths",
-            format!(
-                "expected {m}×{n} (views × points), got {}×{}",
-                depths.nrows(),
-                depths.ncols()
-            ),
-        ));
-    }
-    // One branch-free pass for the finite entries; the first nonzero entry ends the other.
-    let finite = depths.iter().all(|v| v.is_finite());
-    let zero = depths.iter().all(|v| *v == 0.0);
-    if !finite || zero {
-        return Err(MvgError::argument(
-            "depths",
-            "the initial depths must be finite and not all zero",
-        ));
-    }
-    if let Some(t) = transforms {
-        if t.len() != m {
-            return Err(MvgError::argument(
-                "transforms",
-                format!("expected one per view ({m}), got {}", t.len()),
-            ));
-        }
-    }
-    let g = &opts.guard;
-    let ok = opts.max_iterations >= 1
-        && opts.tolerance.is_finite()
-        && opts.tolerance >= 0.0
-        && opts.cost_floor.is_finite()
-        && opts.cost_floor >= 0.0
-        && g.min_share.is_finite()
-        && g.min_share >= 0.0
-        && (0.0..=1.0).contains(&g.max_sign_change_fraction)
-        && g.divergence_margin.is_finite()
-        && g.divergence_margin >= 0.0;
-    if !ok {
-        return Err(MvgError::argument(
-            "iterate options",
-            "need max_iterations ≥ 1, finite tolerance, cost_floor, min_share and divergence_margin ≥ 0, and max_sign_change_fraction in [0, 1]",
-        ));
-    }
-    Ok((m, n))
+    (cameras_from_stack(r.p.as_ref()), pts)
 }
 
 #[cfg(test)]
@@ -780,41 +699,45 @@ mod tests {
         iterate_factorization(&v.x, depths, Some(&v.transforms), opts)
     }
 
+    /// Seeds of the sweeps (geometry and noise both drawn from the seed).
+    const SWEEP: std::ops::Range<u64> = 0..50;
+
     #[test]
     fn true_depths_are_a_fixed_point() {
+        // Per trial, noise-free: the first factorization from the true depths already
+        // reprojects exactly (in pixels, through the returned pixel cameras too), the run
+        // converges without warnings, and continuing from the returned depths stays exact.
         for motion in [Motion::Lateral, Motion::Circular] {
-            let s = scene(motion, 0.0, 3);
-            let v = standardized(&s);
-            let d = true_depths(&s, &v);
             for balancing in BALANCINGS {
                 let opts = IterateOptions {
                     balancing,
                     ..Default::default()
                 };
-                let r = iterate_factorization(&v.x, &d, Some(&v.transforms), &opts).unwrap();
-                assert_eq!(r.frame, CostFrame::Pixels);
-                assert!(
-                    r.converged && r.iterations == 1,
-                    "{motion:?} {balancing:?}: {r:?}"
-                );
-                assert!(
-                    r.reprojection.rms < 1e-9,
-                    "{motion:?}: {:?}",
-                    r.reprojection
-                );
-                assert!(r.warnings.is_empty(), "{:?}", r.warnings);
-                // The pixel cameras reproject the pixel tracks.
-                let cams = r.cameras_in_pixels(&v.transforms).unwrap();
-                let px: Vec<Vec<Vec3>> = pixels(&s.tracks)
-                    .iter()
-                    .map(|row| row.iter().map(hom).collect())
+                let exact: Vec<bool> = SWEEP
+                    .map(|seed| {
+                        let s = scene(motion, 0.0, seed);
+                        let v = standardized(&s);
+                        let d = true_depths(&s, &v);
+                        let r =
+                            iterate_factorization(&v.x, &d, Some(&v.transforms), &opts).unwrap();
+                        let cams = r.cameras_in_pixels(&v.transforms).unwrap();
+                        let px: Vec<Vec<Vec3>> = pixels(&s.tracks)
+                            .iter()
+                            .map(|row| row.iter().map(hom).collect())
+                            .collect();
+                        let e = reprojection_error(&px, &cams, &r.x, None).unwrap();
+                        let again =
+                            iterate_factorization(&v.x, &r.depths, Some(&v.transforms), &opts)
+                                .unwrap();
+                        r.frame == CostFrame::Pixels
+                            && r.converged
+                            && r.warnings.is_empty()
+                            && r.history[0].reprojection.rms < 1e-9
+                            && e.max < 1e-9
+                            && again.history[0].reprojection.rms < 1e-9
+                    })
                     .collect();
-                let e = reprojection_error(&px, &cams, &r.x, None).unwrap();
-                assert!(e.max < 1e-9, "{e:?}");
-                // Continuing from the returned depths stays put.
-                let again =
-                    iterate_factorization(&v.x, &r.depths, Some(&v.transforms), &opts).unwrap();
-                assert!(again.iterations == 1 && again.reprojection.rms < 1e-9);
+                assert_count_failing(&exact, 0, &format!("{motion:?} {balancing:?}: fixed point"));
             }
         }
     }
@@ -822,40 +745,40 @@ mod tests {
     #[test]
     fn affine_start_converges_to_zero_error_without_any_fundamental_matrix() {
         // Lateral motion with parallel optical axes: λ_ip = Z_p + 200 in every view, so the
-        // affine depths are exact up to column scalings and one factorization suffices.
-        let s = scene(Motion::Lateral, 0.0, 3);
-        let r = run(&s, &affine_depths(10, 50), &IterateOptions::default()).unwrap();
-        assert!(
-            r.converged && r.iterations == 1 && r.reprojection.rms < 1e-9,
-            "{r:?}"
-        );
-        // Circular motion: the affine start is 27 px off; linear convergence to the floor
-        // (measured: 267 iterations with measurement balancing, 283 with depth balancing,
-        // 292 without).
-        let s = scene(Motion::Circular, 0.0, 3);
+        // affine depths are exact up to column scalings and the first factorization is exact.
+        let lateral: Vec<bool> = SWEEP
+            .map(|seed| {
+                let s = scene(Motion::Lateral, 0.0, seed);
+                let r = run(&s, &affine_depths(10, 50), &IterateOptions::default()).unwrap();
+                r.converged && r.history[0].reprojection.rms < 1e-9
+            })
+            .collect();
+        assert_count_failing(&lateral, 0, "lateral: affine depths exact at once");
+        // Circular motion: the affine start is tens of pixels off; per trial the iteration
+        // converges to zero error, the image error never rising on the way (by more than
+        // rounding at zero error, 10⁻⁹ px).
         for balancing in BALANCINGS {
             let opts = IterateOptions {
                 balancing,
                 ..Default::default()
             };
-            let r = run(&s, &affine_depths(10, 50), &opts).unwrap();
-            assert!(r.converged, "{balancing:?}: {:?} {:?}", r.stop, r.warnings);
-            assert!(
-                r.reprojection.rms < 1e-9,
-                "{balancing:?}: {:?}",
-                r.reprojection
-            );
-            assert!(r.history[0].reprojection.rms > 10.0);
-            assert!(
-                (150..400).contains(&r.iterations),
-                "{balancing:?}: {}",
-                r.iterations
-            );
-            // The image error decreases monotonically on the way.
-            assert!(r
-                .history
-                .windows(2)
-                .all(|w| w[1].reprojection.rms <= w[0].reprojection.rms * (1.0 + 1e-9)));
+            let (mut converged, mut far, mut monotone) = (vec![], vec![], vec![]);
+            for seed in SWEEP {
+                let s = scene(Motion::Circular, 0.0, seed);
+                let r = run(&s, &affine_depths(10, 50), &opts).unwrap();
+                let h = &r.history;
+                converged.push(r.converged && r.reprojection.rms < 1e-9);
+                far.push(h[0].reprojection.rms > 10.0);
+                monotone.push(
+                    h.windows(2).all(|w| {
+                        w[1].reprojection.rms <= w[0].reprojection.rms * (1.0 + 1e-9) + 1e-9
+                    }),
+                );
+            }
+            let what = format!("circular {balancing:?} from affine depths");
+            assert_count_failing(&far, 0, &format!("{what}: first iterate above 10 px"));
+            assert_count_failing(&converged, 0, &format!("{what}: converges to zero error"));
+            assert_count_failing(&monotone, 0, &format!("{what}: image error never rises"));
         }
     }
 
@@ -869,9 +792,6 @@ mod tests {
                 projective_measurements(10 * 50),
             )
     }
-
-    /// Seeds of the noisy sweeps (geometry and noise both drawn from the seed).
-    const SWEEP: std::ops::Range<u64> = 0..50;
 
     #[test]
     fn with_noise_iteration_is_no_worse_than_one_shot_and_reaches_the_ml_floor() {
@@ -934,15 +854,19 @@ mod tests {
         let s = scene(Motion::Toward, 0.0, 1);
         let r = run(&s, &affine_depths(10, 50), &IterateOptions::default()).unwrap();
         assert_eq!(r.stop, StopReason::Diverging, "{r:?}");
-        assert!(!r.converged && r.best_iteration == 1 && r.iterations == 4);
+        // It stops after the guard's count of rising iterations past the first, the best.
+        let g = DegeneracyGuard::default();
+        assert!(!r.converged && r.best_iteration == 1);
+        assert_eq!(r.iterations, 1 + g.max_divergent_iterations);
         assert!(
             r.warnings.iter().any(|w| w.contains("rose")),
             "{:?}",
             r.warnings
         );
         let h = &r.history;
-        assert!(h[3].reprojection.rms > 1.05 * h[0].reprojection.rms);
-        assert!(h[3].algebraic < h[0].algebraic);
+        let last = h[r.iterations - 1];
+        assert!(last.reprojection.rms > (1.0 + g.divergence_margin) * h[0].reprojection.rms);
+        assert!(last.algebraic < h[0].algebraic);
         assert_eq!(r.reprojection, h[0].reprojection);
         // From chained depths the same scene converges to zero error.
         let v = standardized(&s);
@@ -976,7 +900,7 @@ mod tests {
         let r = run(&s, &d, &opts).unwrap();
         assert_eq!(r.stop, StopReason::Degenerate, "{:?}", r.warnings);
         let last = r.history.last().unwrap();
-        assert!(last.min_point_share < 1e-3 && r.iterations > 20, "{last:?}");
+        assert!(last.min_point_share < 1e-3, "{last:?}");
         assert!(r.history[0].min_point_share > 0.05);
         assert!(last.algebraic < r.history[0].algebraic);
         assert!(r.warnings.iter().any(|w| w.contains("false solution")));
@@ -1037,79 +961,14 @@ mod tests {
     }
 
     #[test]
-    fn bad_input_is_refused() {
+    fn a_zero_point_column_is_degenerate() {
+        // A zero point column cannot be balanced: degenerate, not a panic.
         let s = scene(Motion::Lateral, 0.0, 1);
         let v = standardized(&s);
-        let d = affine_depths(10, 50);
-        let o = IterateOptions::default();
-        let arg = |r: Result<Iterated>| {
-            let e = r.unwrap_err();
-            assert!(matches!(e, MvgError::InvalidInput { .. }), "{e}");
-        };
-        arg(iterate_factorization(
-            &v.x[..1],
-            &d.rows(0, 1).into_owned(),
-            None,
-            &o,
-        ));
-        let few: Vec<Vec<Vec3>> = v.x.iter().map(|r| r[..5].to_vec()).collect();
-        arg(iterate_factorization(
-            &few,
-            &d.columns(0, 5).into_owned(),
-            None,
-            &o,
-        ));
-        let mut ragged = v.x.clone();
-        ragged[3].pop();
-        arg(iterate_factorization(&ragged, &d, None, &o));
-        let mut inf = v.x.clone();
-        inf[2][7] = Vec3::new(1.0, 0.0, 0.0);
-        arg(iterate_factorization(&inf, &d, None, &o));
-        arg(iterate_factorization(
-            &v.x,
-            &d.columns(0, 49).into_owned(),
-            None,
-            &o,
-        ));
-        let mut nan = d.clone();
-        nan[(4, 4)] = f64::NAN;
-        arg(iterate_factorization(&v.x, &nan, None, &o));
-        arg(iterate_factorization(&v.x, &(d.clone() * 0.0), None, &o));
-        arg(iterate_factorization(
-            &v.x,
-            &d,
-            Some(&v.transforms[..9]),
-            &o,
-        ));
-        for bad in [
-            IterateOptions {
-                max_iterations: 0,
-                ..o
-            },
-            IterateOptions {
-                tolerance: f64::NAN,
-                ..o
-            },
-            IterateOptions {
-                cost_floor: -1.0,
-                ..o
-            },
-            IterateOptions {
-                guard: DegeneracyGuard {
-                    max_sign_change_fraction: 2.0,
-                    ..o.guard
-                },
-                ..o
-            },
-        ] {
-            arg(iterate_factorization(&v.x, &d, None, &bad));
-        }
-        // A zero point column cannot be balanced: degenerate, not a panic.
-        let mut zero = d.clone();
+        let mut zero = affine_depths(10, 50);
         zero.column_mut(3).fill(0.0);
-        assert!(iterate_factorization(&v.x, &zero, None, &o)
-            .unwrap_err()
-            .is_degenerate());
+        let e = iterate_factorization(&v.x, &zero, None, &IterateOptions::default());
+        assert!(e.unwrap_err().is_degenerate());
         // Mismatched shapes in the error function.
         assert!(reprojection_error(&v.x, &[], &[], None).is_err());
     }

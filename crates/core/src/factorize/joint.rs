@@ -47,11 +47,10 @@
 //! several paths.
 
 use super::depths::{chain_depths, ChainPolicy, DepthChain, DepthLink, EPIPOLE_SINE_LIMIT};
-use super::observations::track_shape;
-use super::pairs::{check_views, PairFundamental, PairViews};
+use super::pairs::{PairFundamental, PairViews};
 use super::tree::{
-    assess_checked_pairs, candidate_pairs, pairs_for_policy, plan_checked_links, plan_from_pairs,
-    LinkPlan, TreeOptions,
+    assess_pairs, candidate_pairs, pairs_for_policy, plan_checked_links, plan_from_pairs, LinkPlan,
+    TreeOptions,
 };
 use crate::error::{MvgError, Result};
 use crate::geom::{Vec2, Vec3};
@@ -91,34 +90,14 @@ pub enum JointEquations {
     Full,
 }
 
-/// Checks standardized points: at least 2 views, the same number (≥ 1) of finite points.
-fn check_points(x: &[Vec<Vec3>]) -> Result<(usize, usize)> {
-    let (m, n) = track_shape(x, 2, 1, "the joint depth solve")?;
-    for (i, v) in x.iter().enumerate() {
-        if let Some(p) = v.iter().position(|q| !q.iter().all(|c| c.is_finite())) {
-            return Err(MvgError::argument(
-                "x",
-                format!("point {p} of view {i} is not finite"),
-            ));
-        }
-    }
-    Ok((m, n))
-}
-
 /// The factor `ρ` with which `link` holds for the reference depths `depths` (`m × n`):
 /// `ρ = Σ_p a_p · b_p / Σ_p ‖a_p‖²` with `b_p = F x_ip d_ip`, `a_p = (e × x_jp) d_jp` (see
 /// the module documentation).
 ///
-/// The points must be finite (checked by [`joint_depths`] and [`recover_depths`]). Errors:
-/// shapes that do not match, or every point at the child's epipole (degenerate).
+/// Preconditions: finite points `x[i][p]` of `m × n` complete tracks, `m × n` depths, a link
+/// between two of the views. Errors: every point at the child's epipole (degenerate).
 pub fn link_scale(x: &[Vec<Vec3>], link: &DepthLink, depths: &DMatrix<f64>) -> Result<f64> {
-    let (m, n) = depths.shape();
-    if x.len() != m || x.iter().any(|v| v.len() != n) || link.parent >= m || link.child >= m {
-        return Err(MvgError::argument(
-            "depths",
-            format!("expected an {m}×{n} depth matrix and a link between its views"),
-        ));
-    }
+    let n = depths.ncols();
     let (i, j) = (link.parent, link.child);
     let (mut ab, mut aa) = (0.0, 0.0);
     for p in 0..n {
@@ -135,43 +114,6 @@ pub fn link_scale(x: &[Vec<Vec3>], link: &DepthLink, depths: &DMatrix<f64>) -> R
         ));
     }
     Ok(rho)
-}
-
-/// Views reachable from `root` over the links with positive weight.
-fn check_connected(m: usize, root: usize, links: &[DepthLink], weights: &[f64]) -> Result<()> {
-    let mut adj = vec![Vec::new(); m];
-    for (l, &w) in links.iter().zip(weights) {
-        if w > 0.0 {
-            adj[l.parent].push(l.child);
-            adj[l.child].push(l.parent);
-        }
-    }
-    let mut seen = vec![false; m];
-    let mut stack = vec![root];
-    seen[root] = true;
-    while let Some(v) = stack.pop() {
-        for &w in &adj[v] {
-            if !seen[w] {
-                seen[w] = true;
-                stack.push(w);
-            }
-        }
-    }
-    let cut: Vec<String> = (0..m)
-        .filter(|&v| !seen[v])
-        .map(|v| v.to_string())
-        .collect();
-    if cut.is_empty() {
-        Ok(())
-    } else {
-        Err(MvgError::argument(
-            "links",
-            format!(
-                "views {} are not connected to the root view {root} by links of positive weight",
-                cut.join(", ")
-            ),
-        ))
-    }
 }
 
 /// One link's coefficients for every point, with its normalized weight.
@@ -194,9 +136,11 @@ struct LinkRows {
 /// [`LinkScales::AsGiven`]); [`DepthChain::ill_conditioned`] counts the link–point equations
 /// with the point at the child's epipole.
 ///
-/// Errors: bad shapes, indices, weights or non-finite values, views not connected (invalid
-/// input); a link whose scale cannot be estimated, or a point whose depths the equations do
-/// not determine (degenerate, naming it).
+/// Preconditions: at least 2 views of the same `n ≥ 1` finite points, `root` a view, one
+/// finite weight `≥ 0` per link, each link between two different views with finite tensors,
+/// the links of positive weight connecting every view, and reference depths (if any) `m × n`,
+/// finite and nonzero. Errors: a link whose scale cannot be estimated, or a point whose
+/// depths the equations do not determine (degenerate, naming it).
 pub fn joint_depths(
     x: &[Vec<Vec3>],
     root: usize,
@@ -205,67 +149,10 @@ pub fn joint_depths(
     scales: LinkScales<'_>,
     equations: JointEquations,
 ) -> Result<DepthChain> {
-    let (m, n) = check_points(x)?;
-    if root >= m {
-        return Err(MvgError::argument(
-            "root",
-            format!("root view {root} out of range for {m} views"),
-        ));
-    }
-    if weights.len() != links.len() {
-        return Err(MvgError::argument(
-            "weights",
-            format!(
-                "expected one per link ({}), got {}",
-                links.len(),
-                weights.len()
-            ),
-        ));
-    }
-    for (k, (l, &w)) in links.iter().zip(weights).enumerate() {
-        let finite = l.f.iter().chain(l.epipole.iter()).all(|v| v.is_finite());
-        if l.parent >= m || l.child >= m || l.parent == l.child || !finite {
-            return Err(MvgError::argument(
-                "links",
-                format!(
-                    "link {k} ({} → {}) needs two different views below {m} and finite tensors",
-                    l.parent, l.child
-                ),
-            ));
-        }
-        if !(w.is_finite() && w >= 0.0) {
-            return Err(MvgError::argument(
-                "weights",
-                format!("weight {k} must be finite and ≥ 0, got {w}"),
-            ));
-        }
-    }
-    check_connected(m, root, links, weights)?;
+    let (m, n) = (x.len(), x[0].len());
     let reference = match scales {
         LinkScales::AsGiven => None,
-        LinkScales::FromDepths(d) => {
-            if d.shape() != (m, n) {
-                return Err(MvgError::argument(
-                    "depths",
-                    format!(
-                        "expected {m}×{n} reference depths, got {}×{}",
-                        d.nrows(),
-                        d.ncols()
-                    ),
-                ));
-            }
-            if let Some(k) = d.iter().position(|v| !(v.is_finite() && *v != 0.0)) {
-                return Err(MvgError::argument(
-                    "depths",
-                    format!(
-                        "the reference depth of point {} in view {} is zero or not finite",
-                        k / m,
-                        k % m
-                    ),
-                ));
-            }
-            Some(d)
-        }
+        LinkScales::FromDepths(d) => Some(d),
     };
     let d = |i: usize, p: usize| reference.map_or(1.0, |r| r[(i, p)]);
     let mut rows = Vec::with_capacity(links.len());
@@ -399,22 +286,22 @@ pub struct DepthRecovery {
 /// the chain of `opts.policy`, chain the depths, and, with `opts.joint`, re-solve them from
 /// all candidate pairs jointly.
 ///
-/// `pixels[i][p]`: point `p` in view `i` (complete tracks, pixels); `transforms[i]`: view
-/// `i`'s standardization `T_i`. `W = (λ_ip T_i (u_ip, v_ip, 1)ᵀ)` is then the rescaled
-/// measurement matrix to balance and factorize. Errors as [`plan_links`](super::tree::plan_links), [`chain_depths`]
-/// and [`joint_depths`].
+/// `pixels[i][p]`: point `p` in view `i` (complete tracks of `n ≥ 8` finite points in `m ≥ 2`
+/// views, pixels); `transforms[i]`: view `i`'s standardization `T_i` (one per view).
+/// `W = (λ_ip T_i (u_ip, v_ip, 1)ᵀ)` is then the rescaled measurement matrix to balance and
+/// factorize. Errors as [`plan_links`](super::tree::plan_links), [`chain_depths`] and
+/// [`joint_depths`].
 pub fn recover_depths(
     pixels: &[Vec<Vec2>],
     transforms: &[ImageTransform],
     opts: &DepthOptions,
     estimator: &dyn PairFundamental,
 ) -> Result<DepthRecovery> {
-    check_views(pixels, transforms)?;
     let x = homogeneous_in_frames(pixels, transforms);
     recover_checked_depths(&PairViews::new(pixels)?, &x, transforms, opts, estimator)
 }
 
-/// [`recover_depths`] for views that passed [`check_views`], with their standardized points
+/// [`recover_depths`] for the views of the pixels, with their standardized points
 /// `x = homogeneous_in_frames(pixels, transforms)`.
 pub(crate) fn recover_checked_depths(
     views: &PairViews<'_>,
@@ -433,14 +320,14 @@ pub(crate) fn recover_checked_depths(
             joint_links: 0,
         });
     }
-    let mut pairs = candidate_pairs(m, &opts.tree)?;
+    let mut pairs = candidate_pairs(m, &opts.tree);
     let mut seen: BTreeSet<(usize, usize)> = pairs.iter().copied().collect();
     for (i, j) in pairs_for_policy(m, opts.policy, &opts.tree)? {
         if seen.insert((i.min(j), i.max(j))) {
             pairs.push((i, j));
         }
     }
-    let assessed = assess_checked_pairs(views, x, transforms, &pairs, estimator);
+    let assessed = assess_pairs(views, x, transforms, &pairs, estimator, true);
     let plan = plan_from_pairs(m, opts.policy, assessed)?;
     let reference = chain_depths(x, plan.root, &plan.links)?;
     let (links, weights): (Vec<DepthLink>, Vec<f64>) = plan
@@ -472,7 +359,7 @@ mod tests {
     use super::*;
 
     use crate::factorize::pairs::tests::{
-        from_synth, log_depth_error, random_scene, scale_mismatch, TestScene,
+        cone_scene, from_synth, log_depth_error, scale_mismatch, TestScene,
     };
     use crate::factorize::pairs::{PairEstimation, PairEstimator};
 
@@ -498,7 +385,7 @@ mod tests {
 
     #[test]
     fn consistent_scales_make_the_joint_solution_exact() {
-        let s = random_scene(8, 25, 31);
+        let s = cone_scene(8, 25, 31);
         let ts = s.transforms();
         let x = homogeneous_in_frames(&s.pixels, &ts);
         let truth = s.true_depths();
@@ -593,7 +480,7 @@ mod tests {
 
     #[test]
     fn every_policy_with_and_without_the_joint_solve_is_exact_on_exact_data() {
-        let s = random_scene(9, 30, 41);
+        let s = cone_scene(9, 30, 41);
         let ts = s.transforms();
         let truth = s.true_depths();
         let small = TreeOptions {
@@ -821,90 +708,26 @@ mod tests {
     }
 
     #[test]
-    fn bad_input_is_refused() {
-        let s = random_scene(4, 12, 51);
+    fn undetermined_scales_and_bad_keys_are_refused() {
+        let s = cone_scene(4, 12, 51);
         let ts = s.transforms();
         let x = homogeneous_in_frames(&s.pixels, &ts);
         let cams = standardized_cameras(&s, &ts);
-        let link = |i: usize, j: usize| DepthLink::from_cameras(i, j, &cams);
-        let links = vec![link(0, 1), link(1, 2), link(2, 3)];
-        let w = [1.0, 1.0, 1.0];
-        let given = LinkScales::AsGiven;
-        assert!(joint_depths(&x, 0, &links, &w, given, JointEquations::Full).is_ok());
-        assert!(joint_depths(&x, 4, &links, &w, given, JointEquations::Full).is_err());
-        assert!(joint_depths(&x, 0, &links, &w[..2], given, JointEquations::Full).is_err());
-        assert!(joint_depths(
-            &x,
-            0,
-            &links,
-            &[1.0, -1.0, 1.0],
-            given,
-            JointEquations::Full
-        )
-        .is_err());
-        assert!(joint_depths(
-            &x,
-            0,
-            &links,
-            &[1.0, f64::NAN, 1.0],
-            given,
-            JointEquations::Full
-        )
-        .is_err());
-        // A zero weight disconnects view 3.
-        let err =
-            joint_depths(&x, 0, &links, &[1.0, 1.0, 0.0], given, JointEquations::Full).unwrap_err();
-        assert!(err.to_string().contains("views 3"), "{err}");
-        assert!(joint_depths(
-            &x,
-            0,
-            &[link(0, 1), link(1, 1)],
-            &[1.0, 1.0],
-            given,
-            JointEquations::Full
-        )
-        .is_err());
-        assert!(joint_depths(&x[..1], 0, &links, &w, given, JointEquations::Full).is_err());
-        let mut nan = x.clone();
-        nan[2][3].y = f64::NAN;
-        assert!(joint_depths(&nan, 0, &links, &w, given, JointEquations::Full).is_err());
-        let bad_shape = DMatrix::from_element(3, 12, 1.0);
-        assert!(joint_depths(
-            &x,
-            0,
-            &links,
-            &w,
-            LinkScales::FromDepths(&bad_shape),
-            JointEquations::Full
-        )
-        .is_err());
+        let link = DepthLink::from_cameras(0, 1, &cams);
+        // Zero reference depths, or every point at the child's epipole: the link's scale is
+        // undetermined.
         let zero = DMatrix::zeros(4, 12);
-        assert!(joint_depths(
-            &x,
-            0,
-            &links,
-            &w,
-            LinkScales::FromDepths(&zero),
-            JointEquations::Full
-        )
-        .is_err());
-        assert!(link_scale(&x, &link(0, 1), &zero)
-            .unwrap_err()
-            .is_degenerate());
-        // Every point at the child's epipole: the link's scale is undetermined.
+        assert!(link_scale(&x, &link, &zero).unwrap_err().is_degenerate());
         let mut at_epipole = x.clone();
-        let e = link(0, 1).epipole;
-        at_epipole[1] = vec![e; 12];
+        at_epipole[1] = vec![link.epipole; 12];
         let ones = DMatrix::from_element(4, 12, 1.0);
-        assert!(link_scale(&at_epipole, &link(0, 1), &ones)
+        assert!(link_scale(&at_epipole, &link, &ones)
             .unwrap_err()
             .is_degenerate());
-        // The one-call helper checks its input too.
-        let opts = DepthOptions::default();
-        assert!(recover_depths(&s.pixels, &ts[..3], &opts, &PairEstimator::EightPoint).is_err());
+        // The key of a parallel chain must be a view.
         let bad_key = DepthOptions {
             policy: ChainPolicy::Parallel { key: 9 },
-            ..opts
+            ..DepthOptions::default()
         };
         assert!(recover_depths(&s.pixels, &ts, &bad_key, &PairEstimator::EightPoint).is_err());
     }

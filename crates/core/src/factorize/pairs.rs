@@ -22,7 +22,6 @@
 //! every pair and is itself deterministic).
 
 use super::depths::{left_null_vector, DepthLink};
-use super::observations::track_shape;
 use crate::error::{MvgError, Result};
 use crate::estimate::fundamental::{fundamental_linear_raw, normalize_fundamental};
 use crate::estimate::robust::{RobustFundamentalOptions, RobustOptions};
@@ -31,9 +30,6 @@ use crate::geom::{Mat3, Vec2};
 use crate::standardize::{standardize_views, ImageTransform, Standardization, StandardizedViews};
 use rayon::prelude::*;
 use std::borrow::Cow;
-
-/// Fewest correspondences a pair needs (the 8-point algorithm).
-pub const MIN_PAIR_POINTS: usize = 8;
 
 /// The built-in estimators of a pair's fundamental matrix (all through
 /// [`crate::estimate::estimate_fundamental`], in pixels).
@@ -265,55 +261,6 @@ pub fn fundamental_to_standardized(
     child.t_inv.transpose() * f * parent.t_inv
 }
 
-/// Checks the views (at least 2, the same number `n ≥ 8` of finite points each) and their
-/// transforms (one each, finite and invertible); returns `(m, n)`.
-pub(crate) fn check_views(
-    pixels: &[Vec<Vec2>],
-    transforms: &[ImageTransform],
-) -> Result<(usize, usize)> {
-    let (m, n) = track_shape(pixels, 2, MIN_PAIR_POINTS, "depth recovery from pairs")?;
-    for (i, view) in pixels.iter().enumerate() {
-        if let Some(p) = view
-            .iter()
-            .position(|q| !(q.x.is_finite() && q.y.is_finite()))
-        {
-            return Err(MvgError::argument(
-                "pixels",
-                format!("point {p} of view {i} is not finite"),
-            ));
-        }
-    }
-    if transforms.len() != m {
-        return Err(MvgError::argument(
-            "transforms",
-            format!("expected one per view ({m}), got {}", transforms.len()),
-        ));
-    }
-    for (i, t) in transforms.iter().enumerate() {
-        let finite = t.t.iter().chain(t.t_inv.iter()).all(|v| v.is_finite());
-        if !finite || (t.t * t.t_inv - Mat3::identity()).norm() > 1e-8 {
-            return Err(MvgError::argument(
-                "transforms",
-                format!("the transform of view {i} is not finite or its inverse is wrong"),
-            ));
-        }
-    }
-    Ok((m, n))
-}
-
-/// Checks `(parent, child)` pairs against `m` views.
-pub(crate) fn check_pairs(pairs: &[(usize, usize)], m: usize) -> Result<()> {
-    for (k, &(i, j)) in pairs.iter().enumerate() {
-        if i >= m || j >= m || i == j {
-            return Err(MvgError::argument(
-                "pairs",
-                format!("pair {k} ({i}, {j}) needs two different views below {m}"),
-            ));
-        }
-    }
-    Ok(())
-}
-
 /// `err` with the view pair it concerns named in its message.
 pub(crate) fn in_pair(err: MvgError, parent: usize, child: usize) -> MvgError {
     let tag = format!("view pair ({parent} → {child})");
@@ -334,22 +281,12 @@ pub(crate) fn in_pair(err: MvgError, parent: usize, child: usize) -> MvgError {
     }
 }
 
-/// A pair's fit in pixels moved to the standardized frames, with its epipole; `n` is the
-/// pair's number of correspondences.
+/// A pair's fit in pixels moved to the standardized frames, with its epipole.
 fn link_of_fit(
     fit: PairFit,
-    n: usize,
     transforms: &[ImageTransform],
     (i, j): (usize, usize),
 ) -> Result<EstimatedLink> {
-    if let Some(mask) = &fit.inliers {
-        if mask.len() != n {
-            return Err(MvgError::argument(
-                "estimator",
-                format!("its inlier mask has {} entries for {n} points", mask.len()),
-            ));
-        }
-    }
     let fs = fundamental_to_standardized(&fit.f, &transforms[i], &transforms[j]);
     let norm = fs.norm();
     if !(norm.is_finite() && norm > 0.0) {
@@ -373,57 +310,38 @@ fn link_of_fit(
 
 /// Every pair's link or its own error (naming the pair), in the order of `pairs`.
 ///
-/// `pixels[i][p]` is point `p` in view `i` (pixels, complete tracks), `transforms[i]` the
-/// standardization `T_i` of view `i`, and each `(parent, child)` of `pairs` gives
-/// `F_{child,parent}` (estimated from `pixels[parent] ↔ pixels[child]`) in the standardized
-/// frames with its epipole `e_parent^child`. The outer error is for unusable input (ragged or
-/// non-finite points, fewer than 8 points, a transform per view missing, a pair out of range
-/// or of a view with itself, a view whose points all coincide).
+/// `views`: the pixel points `pixels[i][p]` (complete tracks of `n ≥ 8` finite points in
+/// `m ≥ 2` views) with their Hartley frames; `transforms[i]` the standardization `T_i` of view
+/// `i` (one per view, finite and invertible); each `(parent, child)` of `pairs` (two different
+/// views) gives `F_{child,parent}` (estimated from `pixels[parent] ↔ pixels[child]`) in the
+/// standardized frames with its epipole `e_parent^child`.
 pub fn try_estimate_links(
-    pixels: &[Vec<Vec2>],
-    transforms: &[ImageTransform],
-    pairs: &[(usize, usize)],
-    estimator: &dyn PairFundamental,
-) -> Result<Vec<Result<EstimatedLink>>> {
-    check_views(pixels, transforms)?;
-    check_pairs(pairs, pixels.len())?;
-    Ok(estimate_checked_links(
-        &PairViews::new(pixels)?,
-        transforms,
-        pairs,
-        estimator,
-    ))
-}
-
-/// [`try_estimate_links`] for views that passed [`check_views`] and pairs that passed
-/// [`check_pairs`].
-pub(crate) fn estimate_checked_links(
     views: &PairViews<'_>,
     transforms: &[ImageTransform],
     pairs: &[(usize, usize)],
     estimator: &dyn PairFundamental,
 ) -> Vec<Result<EstimatedLink>> {
-    let n = views.pixels[0].len();
     pairs
         .par_iter()
         .map(|&(i, j)| {
             estimator
                 .fit_views(views, i, j)
-                .and_then(|fit| link_of_fit(fit, n, transforms, (i, j)))
+                .and_then(|fit| link_of_fit(fit, transforms, (i, j)))
                 .map_err(|e| in_pair(e, i, j))
         })
         .collect()
 }
 
-/// [`try_estimate_links`], failing with the error of the first pair (in the order of `pairs`)
-/// that could not be estimated.
+/// [`try_estimate_links`] of the views of `pixels` (preconditions as there), failing with the
+/// error of the first pair (in the order of `pairs`) that could not be estimated, or of a view
+/// whose points all coincide.
 pub fn estimate_links(
     pixels: &[Vec<Vec2>],
     transforms: &[ImageTransform],
     pairs: &[(usize, usize)],
     estimator: &dyn PairFundamental,
 ) -> Result<Vec<EstimatedLink>> {
-    try_estimate_links(pixels, transforms, pairs, estimator)?
+    try_estimate_links(&PairViews::new(pixels)?, transforms, pairs, estimator)
         .into_iter()
         .collect()
 }
@@ -432,51 +350,22 @@ pub fn estimate_links(
 pub(crate) mod tests {
     use super::*;
     use crate::factorize::depths::right_null_vector;
-    use crate::geom::{Mat34, Vec3, Vec4};
+    use crate::geom::{Mat34, Vec3};
     use crate::standardize::hartley_of;
+    use crate::synth::{cone, ConeParams, Noise, SynthOptions};
     use crate::tensor::{epipole, fundamental_from_cameras};
     use nalgebra::DMatrix;
-    use rand::{RngExt, SeedableRng};
-    use rand_chacha::ChaCha8Rng;
 
     pub(crate) use crate::testing::{project, TestScene};
 
-    /// Cameras at distance 5 from the origin in random directions looking at it, points in
-    /// the unit cube, exact pixels.
-    pub(crate) fn random_scene(m: usize, n: usize, seed: u64) -> TestScene {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let k = Mat3::new(500.0, 0.0, 320.0, 0.0, 500.0, 240.0, 0.0, 0.0, 1.0);
-        let cams: Vec<Mat34> = (0..m)
-            .map(|_| {
-                let c = nalgebra::Vector3::new(
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(-1.0..1.0),
-                )
-                .normalize()
-                    * 5.0;
-                let up = nalgebra::Vector3::new(0.3, 0.1, 1.0);
-                crate::camera::MetricCamera::look_at(k, c, nalgebra::Vector3::zeros(), up)
-                    .unwrap()
-                    .projection()
-            })
-            .collect();
-        let points: Vec<Vec4> = (0..n)
-            .map(|_| {
-                Vec4::new(
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(-1.0..1.0),
-                    1.0,
-                )
-            })
-            .collect();
-        let pixels = project(&cams, &points);
-        TestScene {
-            cams,
-            points,
-            pixels,
-        }
+    /// A noise-free protocol E scene of `m` views and `n` points (cameras in a cone of viewing
+    /// directions around the unit ball) with its exact pixels.
+    pub(crate) fn cone_scene(m: usize, n: usize, seed: u64) -> TestScene {
+        let opts = SynthOptions::seeded(seed)
+            .with_views(m)
+            .with_points(n)
+            .with_noise(Noise::None);
+        TestScene::from_synth(&cone(&ConeParams::default(), &opts).unwrap())
     }
 
     /// A synthetic protocol scene as a [`TestScene`] with its measured pixels.
@@ -509,7 +398,7 @@ pub(crate) mod tests {
     pub(crate) use crate::testing::log_depth_error;
 
     fn scene(m: usize, n: usize, seed: u64) -> (Vec<Mat34>, Vec<Vec<Vec2>>) {
-        let s = random_scene(m, n, seed);
+        let s = cone_scene(m, n, seed);
         (s.cams, s.pixels)
     }
 
@@ -586,29 +475,18 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn bad_input_is_refused_and_failures_name_the_pair() {
+    fn failures_name_the_pair() {
         let (_, px) = scene(3, 12, 3);
         let ts = hartley_all(&px);
         let e = &PairEstimator::EightPoint;
-        assert!(estimate_links(&px[..1], &ts[..1], &[], e).is_err());
-        assert!(estimate_links(&px, &ts[..2], &[(0, 1)], e).is_err());
-        assert!(estimate_links(&px, &ts, &[(0, 3)], e).is_err());
-        assert!(estimate_links(&px, &ts, &[(1, 1)], e).is_err());
-        let mut ragged = px.clone();
-        ragged[2].pop();
-        assert!(estimate_links(&ragged, &ts, &[(0, 1)], e).is_err());
-        let mut nan = px.clone();
-        nan[1][4].x = f64::NAN;
-        assert!(estimate_links(&nan, &ts, &[(0, 1)], e).is_err());
-        let short: Vec<Vec<Vec2>> = px.iter().map(|v| v[..7].to_vec()).collect();
-        assert!(estimate_links(&short, &ts, &[(0, 1)], e).is_err());
         // View 2's points all on a line: F between 1 and 2 is not determined.
         let mut flat = px.clone();
         for (k, p) in flat[2].iter_mut().enumerate() {
             *p = Vec2::new(k as f64, 2.0 * k as f64);
         }
         let ts2 = hartley_all(&flat);
-        let all = try_estimate_links(&flat, &ts2, &[(0, 1), (1, 2)], e).unwrap();
+        let views = PairViews::new(&flat).unwrap();
+        let all = try_estimate_links(&views, &ts2, &[(0, 1), (1, 2)], e);
         assert!(all[0].is_ok());
         let err = all[1].as_ref().unwrap_err().to_string();
         assert!(err.contains("view pair (1 → 2)"), "{err}");

@@ -19,7 +19,7 @@
 
 use super::balance::{BalanceOptions, Balancing};
 use super::depths::ChainPolicy;
-use super::iterate::{iterate_checked, IterateOptions, StopReason};
+use super::iterate::{iterate_factorization, IterateOptions, StopReason};
 use super::joint::{recover_checked_depths, DepthOptions};
 use super::observations::{check_at_infinity, track_shape};
 use super::pairs::{PairEstimation, PairEstimator, PairViews};
@@ -373,7 +373,7 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
         tolerance: opts.tolerance,
         ..IterateOptions::default()
     };
-    let it = iterate_checked(xs, depths, Some(transforms), &iter_opts)?;
+    let it = iterate_factorization(xs, &depths, Some(transforms), &iter_opts)?;
     warnings.extend(it.warnings.iter().cloned());
     let best = it
         .history

@@ -55,9 +55,7 @@
 //! `O(m · w · n)`.
 
 use super::depths::{chain_links, homogeneous_sine, right_null_vector, ChainPolicy, DepthLink};
-use super::pairs::{
-    check_pairs, check_views, estimate_checked_links, EstimatedLink, PairFundamental, PairViews,
-};
+use super::pairs::{try_estimate_links, EstimatedLink, PairFundamental, PairViews};
 use crate::error::{MvgError, Result};
 use crate::estimate::homography::homography_dlt;
 use crate::estimate::residuals::{sampson_fundamental_sq, sampson_homography_sq};
@@ -102,30 +100,16 @@ impl Default for TreeOptions {
 }
 
 /// The candidate pairs `(i, j)`, `i < j`, in lexicographic order: all pairs for
-/// `views ≤ opts.all_pairs_max_views`, else those with `j − i ≤ opts.window`.
-///
-/// Errors: fewer than 2 views or a zero window.
-pub fn candidate_pairs(views: usize, opts: &TreeOptions) -> Result<Vec<(usize, usize)>> {
-    if views < 2 {
-        return Err(MvgError::argument(
-            "views",
-            format!("depth recovery needs at least 2 views, got {views}"),
-        ));
-    }
-    if opts.window == 0 {
-        return Err(MvgError::argument(
-            "window",
-            "the pair window must be at least 1 (pairs of neighbouring views)",
-        ));
-    }
+/// `views ≤ opts.all_pairs_max_views`, else those with `j − i ≤ opts.window` (`window ≥ 1`).
+pub fn candidate_pairs(views: usize, opts: &TreeOptions) -> Vec<(usize, usize)> {
     let w = if views <= opts.all_pairs_max_views {
         views
     } else {
         opts.window
     };
-    Ok((0..views)
+    (0..views)
         .flat_map(|i| (i + 1..views.min(i + w + 1)).map(move |j| (i, j)))
-        .collect())
+        .collect()
 }
 
 /// How good one view pair is for depth transfer (see the module documentation).
@@ -158,30 +142,25 @@ impl PairQuality {
     /// A pair estimated but not assessed (serial and parallel chains do not need the quality
     /// measures): `quality` and its factors are NaN.
     fn unassessed(parent: usize, child: usize) -> Self {
-        PairQuality {
-            parent,
-            child,
-            quality: f64::NAN,
-            epipole_sine: f64::NAN,
-            agreement: f64::NAN,
-            baseline: f64::NAN,
-            inlier_fraction: f64::NAN,
-            in_tree: false,
-            failure: None,
-        }
+        PairQuality::with_factors(parent, child, f64::NAN, None)
     }
 
     fn failed(parent: usize, child: usize, why: String) -> Self {
+        PairQuality::with_factors(parent, child, 0.0, Some(why))
+    }
+
+    /// Every factor and the quality set to `value`, not in the tree.
+    fn with_factors(parent: usize, child: usize, value: f64, failure: Option<String>) -> Self {
         PairQuality {
             parent,
             child,
-            quality: 0.0,
-            epipole_sine: 0.0,
-            agreement: 0.0,
-            baseline: 0.0,
-            inlier_fraction: 0.0,
+            quality: value,
+            epipole_sine: value,
+            agreement: value,
+            baseline: value,
+            inlier_fraction: value,
             in_tree: false,
-            failure: Some(why),
+            failure,
         }
     }
 }
@@ -314,43 +293,31 @@ pub struct AssessedPair {
     pub quality: PairQuality,
 }
 
-/// Estimate each pair (see [`super::pairs::try_estimate_links`]) and assess its quality, in
-/// parallel, in the order of `pairs`. A pair that cannot be estimated is kept with quality 0
-/// and its error message; unusable input is an error.
-pub fn assess_pairs(
-    pixels: &[Vec<Vec2>],
-    transforms: &[ImageTransform],
-    pairs: &[(usize, usize)],
-    estimator: &dyn PairFundamental,
-) -> Result<Vec<AssessedPair>> {
-    check_views(pixels, transforms)?;
-    check_pairs(pairs, pixels.len())?;
-    let x = homogeneous_in_frames(pixels, transforms);
-    Ok(assess_checked_pairs(
-        &PairViews::new(pixels)?,
-        &x,
-        transforms,
-        pairs,
-        estimator,
-    ))
-}
-
-/// [`assess_pairs`] for checked views and pairs, with the standardized points
-/// `x = homogeneous_in_frames(pixels, transforms)`.
-pub(crate) fn assess_checked_pairs(
+/// Estimate each pair ([`try_estimate_links`]: preconditions as there) in parallel, in the
+/// order of `pairs`, and with `assess` measure its quality ([`pair_quality`]; `x` are the
+/// standardized points `homogeneous_in_frames(pixels, transforms)`). Without, the quality is
+/// NaN: fixed chains need none, and the measures sort the points of each pair and fit a
+/// homography, several times the cost of the `F`. A pair that cannot be estimated is kept
+/// with quality 0 and its error message.
+pub(crate) fn assess_pairs(
     views: &PairViews<'_>,
     x: &[Vec<Vec3>],
     transforms: &[ImageTransform],
     pairs: &[(usize, usize)],
     estimator: &dyn PairFundamental,
+    assess: bool,
 ) -> Vec<AssessedPair> {
     let pixels = views.pixels;
-    estimate_checked_links(views, transforms, pairs, estimator)
+    try_estimate_links(views, transforms, pairs, estimator)
         .into_par_iter()
         .zip(pairs.par_iter())
         .map(|(r, &(i, j))| match r {
             Ok(est) => AssessedPair {
-                quality: pair_quality(&pixels[i], &pixels[j], &x[i], &x[j], &est),
+                quality: if assess {
+                    pair_quality(&pixels[i], &pixels[j], &x[i], &x[j], &est)
+                } else {
+                    PairQuality::unassessed(i, j)
+                },
                 link: Some(est.link),
             },
             Err(e) => AssessedPair {
@@ -445,24 +412,10 @@ fn root_at_centre(views: usize, edges: &[(usize, usize)]) -> SpanningTree {
 /// The maximum-quality spanning tree of `views` views over the undirected weighted edges
 /// `(a, b, quality)`, rooted at its centre (see the module documentation).
 ///
-/// Errors: an edge out of range, of a view with itself, or with a non-finite quality (invalid
-/// input); edges that do not connect all views (degenerate: the message lists the views not
-/// connected to view 0).
+/// Preconditions: `views ≥ 2`; each edge between two different views below `views`, with a
+/// finite quality. Errors: edges that do not connect all views (degenerate: the message lists
+/// the views not connected to view 0).
 pub fn max_spanning_tree(views: usize, edges: &[(usize, usize, f64)]) -> Result<SpanningTree> {
-    if views < 2 {
-        return Err(MvgError::argument(
-            "views",
-            format!("a spanning tree needs at least 2 views, got {views}"),
-        ));
-    }
-    for (k, &(a, b, q)) in edges.iter().enumerate() {
-        if a >= views || b >= views || a == b || !q.is_finite() {
-            return Err(MvgError::argument(
-                "edges",
-                format!("edge {k} ({a}, {b}, {q}) needs two different views below {views} and a finite quality"),
-            ));
-        }
-    }
     let key = |&(a, b, _): &(usize, usize, f64)| (a.min(b), a.max(b));
     let mut order: Vec<usize> = (0..edges.len()).collect();
     order.sort_by(|&x, &y| {
@@ -564,12 +517,6 @@ pub fn plan_from_pairs(
     let mut index = BTreeMap::new();
     for (k, p) in pairs.iter().enumerate() {
         let (a, b) = (p.quality.parent, p.quality.child);
-        if a >= views || b >= views {
-            return Err(MvgError::argument(
-                "pairs",
-                format!("pair ({a}, {b}) is out of range for {views} views"),
-            ));
-        }
         index.entry((a.min(b), a.max(b))).or_insert(k);
     }
     let tree = match policy {
@@ -625,7 +572,7 @@ pub fn pairs_for_policy(
     opts: &TreeOptions,
 ) -> Result<Vec<(usize, usize)>> {
     match policy {
-        ChainPolicy::SpanningTree => candidate_pairs(views, opts),
+        ChainPolicy::SpanningTree => Ok(candidate_pairs(views, opts)),
         _ => chain_links(views, policy),
     }
 }
@@ -646,13 +593,12 @@ pub fn plan_links(
     opts: &TreeOptions,
     estimator: &dyn PairFundamental,
 ) -> Result<LinkPlan> {
-    check_views(pixels, transforms)?;
     let x = homogeneous_in_frames(pixels, transforms);
     let views = PairViews::new(pixels)?;
     plan_checked_links(&views, &x, transforms, policy, opts, estimator)
 }
 
-/// [`plan_links`] for views that passed [`check_views`], with their standardized points
+/// [`plan_links`] for the views of the pixels, with their standardized points
 /// `x = homogeneous_in_frames(pixels, transforms)`.
 pub(crate) fn plan_checked_links(
     views: &PairViews<'_>,
@@ -664,26 +610,8 @@ pub(crate) fn plan_checked_links(
 ) -> Result<LinkPlan> {
     let m = views.pixels.len();
     let pairs = pairs_for_policy(m, policy, opts)?;
-    let assessed = if policy == ChainPolicy::SpanningTree {
-        assess_checked_pairs(views, x, transforms, &pairs, estimator)
-    } else {
-        // A fixed chain needs no quality: estimate only (the quality measures sort the
-        // points of each pair and fit a homography, several times the cost of the F).
-        estimate_checked_links(views, transforms, &pairs, estimator)
-            .into_iter()
-            .zip(&pairs)
-            .map(|(r, &(i, j))| match r {
-                Ok(est) => AssessedPair {
-                    quality: PairQuality::unassessed(i, j),
-                    link: Some(est.link),
-                },
-                Err(e) => AssessedPair {
-                    link: None,
-                    quality: PairQuality::failed(i, j, e.to_string()),
-                },
-            })
-            .collect()
-    };
+    let tree = policy == ChainPolicy::SpanningTree;
+    let assessed = assess_pairs(views, x, transforms, &pairs, estimator, tree);
     plan_from_pairs(m, policy, assessed)
 }
 
@@ -691,9 +619,12 @@ pub(crate) fn plan_checked_links(
 mod tests {
     use super::*;
     use crate::factorize::depths::chain_depths;
-    use crate::factorize::pairs::tests::{from_synth, project, random_scene, scale_mismatch};
+    use crate::factorize::pairs::tests::{
+        cone_scene, from_synth, log_depth_error, project, scale_mismatch, TestScene,
+    };
     use crate::factorize::pairs::{PairEstimation, PairEstimator};
     use crate::synth::{arc, ArcParams, Noise, SynthOptions};
+    use crate::testing::{assert_count_failing, assert_per_trial};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
     use rand_distr::{Distribution, Normal};
@@ -701,24 +632,18 @@ mod tests {
     #[test]
     fn candidates_are_all_pairs_or_a_window() {
         let opts = TreeOptions::default();
-        assert_eq!(candidate_pairs(4, &opts).unwrap().len(), 6);
-        assert_eq!(candidate_pairs(12, &opts).unwrap().len(), 66);
+        assert_eq!(candidate_pairs(4, &opts).len(), 6);
+        assert_eq!(candidate_pairs(12, &opts).len(), 66);
         let w = TreeOptions {
             window: 2,
             all_pairs_max_views: 3,
         };
         assert_eq!(
-            candidate_pairs(5, &w).unwrap(),
+            candidate_pairs(5, &w),
             vec![(0, 1), (0, 2), (1, 2), (1, 3), (2, 3), (2, 4), (3, 4)]
         );
         // m·w − w(w+1)/2 pairs in a window.
-        assert_eq!(candidate_pairs(100, &opts).unwrap().len(), 100 * 10 - 55);
-        assert!(candidate_pairs(1, &opts).is_err());
-        let zero = TreeOptions {
-            window: 0,
-            all_pairs_max_views: 0,
-        };
-        assert!(candidate_pairs(5, &zero).is_err());
+        assert_eq!(candidate_pairs(100, &opts).len(), 100 * 10 - 55);
     }
 
     #[test]
@@ -754,61 +679,75 @@ mod tests {
             err.is_degenerate() && err.to_string().contains("views 2, 3"),
             "{err}"
         );
-        assert!(max_spanning_tree(3, &[(0, 3, 1.0)]).is_err());
-        assert!(max_spanning_tree(3, &[(0, 1, f64::NAN)]).is_err());
-        assert!(max_spanning_tree(3, &[(1, 1, 1.0)]).is_err());
+    }
+
+    /// The plan of `policy` on a noise-free 7-view cone scene, and the largest mismatch of its
+    /// chained depths to the true ones (up to one factor per view and per point).
+    fn exact_plan(policy: ChainPolicy, seed: u64) -> (LinkPlan, f64) {
+        let s = cone_scene(7, 30, seed);
+        let ts = s.transforms();
+        let x = homogeneous_in_frames(&s.pixels, &ts);
+        let estimator = &PairEstimator::EightPoint;
+        let plan = plan_links(&s.pixels, &ts, policy, &TreeOptions::default(), estimator).unwrap();
+        let chain = chain_depths(&x, plan.root, &plan.links).unwrap();
+        let err = scale_mismatch(&chain.depths, &s.true_depths());
+        (plan, err)
+    }
+
+    /// Seeds of the noise-free sweeps.
+    const SEEDS: std::ops::Range<u64> = 0..50;
+
+    /// A plan over all 7 views with exact depths, whose used pairs are exactly its links.
+    fn exact_tree(plan: &LinkPlan, err: f64) -> bool {
+        let used = plan.pairs.iter().filter(|p| p.quality.in_tree).count();
+        plan.links.len() == 6 && used == 6 && err < 1e-9
     }
 
     #[test]
-    fn every_policy_recovers_exact_depths() {
-        let s = random_scene(7, 30, 11);
-        let ts = s.transforms();
-        let x = homogeneous_in_frames(&s.pixels, &ts);
-        let truth = s.true_depths();
-        for policy in [
-            ChainPolicy::Serial,
-            ChainPolicy::Parallel { key: 4 },
-            ChainPolicy::SpanningTree,
+    fn fixed_chains_recover_exact_depths_without_assessing_the_pairs() {
+        // Per trial: exact depths, every pair estimated, none assessed (the quality is NaN);
+        // the serial chain has height 6 from view 0, the parallel one height 1 from its key.
+        for (policy, root, height) in [
+            (ChainPolicy::Serial, 0, 6),
+            (ChainPolicy::Parallel { key: 4 }, 4, 1),
         ] {
-            let plan = plan_links(
-                &s.pixels,
-                &ts,
-                policy,
-                &TreeOptions::default(),
-                &PairEstimator::EightPoint,
-            )
-            .unwrap();
-            assert_eq!(plan.links.len(), 6);
-            let used = plan.pairs.iter().filter(|p| p.quality.in_tree).count();
-            assert_eq!(used, 6, "{policy:?}");
-            let chain = chain_depths(&x, plan.root, &plan.links).unwrap();
-            let err = scale_mismatch(&chain.depths, &truth);
-            assert!(err < 1e-9, "{policy:?}: {err}");
-            for q in plan.report() {
-                assert!(q.failure.is_none());
-                if policy != ChainPolicy::SpanningTree {
-                    // Fixed chains skip the quality measures.
-                    assert!(q.quality.is_nan(), "{q:?}");
-                    continue;
-                }
-                assert!(q.quality > 0.0 && q.quality <= 1.0, "{q:?}");
-                assert!((q.agreement - 1.0).abs() < 1e-9 && (q.baseline - 1.0).abs() < 1e-6);
-            }
+            let ok: Vec<bool> = SEEDS
+                .map(|seed| {
+                    let (plan, err) = exact_plan(policy, seed);
+                    exact_tree(&plan, err)
+                        && (plan.root, plan.height) == (root, height)
+                        && plan
+                            .report()
+                            .iter()
+                            .all(|q| q.failure.is_none() && q.quality.is_nan())
+                })
+                .collect();
+            assert_count_failing(&ok, 0, &format!("{policy:?}: exact, unassessed"));
         }
-        // Parallel chains are rooted at the key; the tree at its centre.
-        let p = plan_links(
-            &s.pixels,
-            &ts,
-            ChainPolicy::Parallel { key: 4 },
-            &TreeOptions::default(),
-            &PairEstimator::EightPoint,
-        )
-        .unwrap();
-        assert_eq!((p.root, p.height), (4, 1));
+    }
+
+    #[test]
+    fn the_spanning_tree_recovers_exact_depths_from_assessed_pairs() {
+        // Per trial: exact depths, and every pair assessed with a quality in (0, 1], its
+        // agreement and baseline factors 1 on exact data.
+        let ok: Vec<bool> = SEEDS
+            .map(|seed| {
+                let (plan, err) = exact_plan(ChainPolicy::SpanningTree, seed);
+                exact_tree(&plan, err)
+                    && plan.report().iter().all(|q| {
+                        q.failure.is_none()
+                            && q.quality > 0.0
+                            && q.quality <= 1.0
+                            && (q.agreement - 1.0).abs() < 1e-9
+                            && (q.baseline - 1.0).abs() < 1e-6
+                    })
+            })
+            .collect();
+        assert_count_failing(&ok, 0, "spanning tree: exact, assessed");
     }
 
     /// A 10-view arc with view 10 a second, independently noisy shot from view 3's camera.
-    fn arc_with_duplicate(seed: u64) -> crate::factorize::pairs::tests::TestScene {
+    fn arc_with_duplicate(seed: u64) -> TestScene {
         let opts = SynthOptions::seeded(seed)
             .with_views(10)
             .with_noise(Noise::Gaussian { sigma: 0.5 });
@@ -832,50 +771,53 @@ mod tests {
 
     #[test]
     fn the_tree_avoids_a_duplicated_view() {
-        let s = arc_with_duplicate(21);
-        let ts = s.transforms();
-        let plan = plan_links(
-            &s.pixels,
-            &ts,
-            ChainPolicy::SpanningTree,
-            &TreeOptions::default(),
-            &PairEstimator::EightPoint,
-        )
-        .unwrap();
-        let bad = plan
-            .pairs
-            .iter()
-            .find(|p| (p.quality.parent, p.quality.child) == (3, 10))
+        // Seeds 0..50, σ = 0.5 px. Per trial: the duplicate pair (3, 10) is the worst of all
+        // 55 pairs and stays out of the tree, a pair with parallax (0, 5) has a baseline
+        // factor near 1, and the tree's depths are accurate for every view, 10 included
+        // (log-depth error below 0.01, no sign flips); no trial may fail these. The
+        // duplicate's baseline factor is below 0.5 on all but at most 5 trials (the
+        // independent noise of the two shots leaves some apparent parallax).
+        let (mut avoided, mut baselines, mut parallax, mut accurate) =
+            (vec![], vec![], vec![], vec![]);
+        for seed in SEEDS {
+            let s = arc_with_duplicate(seed);
+            let ts = s.transforms();
+            let plan = plan_links(
+                &s.pixels,
+                &ts,
+                ChainPolicy::SpanningTree,
+                &TreeOptions::default(),
+                &PairEstimator::EightPoint,
+            )
             .unwrap();
-        assert!(!bad.quality.in_tree);
-        assert!(bad.quality.baseline < 0.5, "{:?}", bad.quality);
-        // It is the worst pair of all 55.
-        let worst = plan
-            .pairs
-            .iter()
-            .min_by(|a, b| a.quality.quality.total_cmp(&b.quality.quality))
-            .unwrap();
-        assert_eq!((worst.quality.parent, worst.quality.child), (3, 10));
-        // Good pairs have parallax: the baseline factor is near 1.
-        let good = plan
-            .pairs
-            .iter()
-            .find(|p| (p.quality.parent, p.quality.child) == (0, 5))
-            .unwrap();
-        assert!(good.quality.baseline > 0.99, "{:?}", good.quality);
-        // A serial chain through the duplicate (… 9 → 10 is fine, but put 10 next to 3) is the
-        // case the tree avoids; the tree's depths are accurate for every view, 10 included.
-        let x = homogeneous_in_frames(&s.pixels, &ts);
-        let chain = chain_depths(&x, plan.root, &plan.links).unwrap();
-        let (err, flips) =
-            crate::factorize::pairs::tests::log_depth_error(&chain.depths, &s.true_depths());
-        assert_eq!(flips, 0);
-        assert!(err < 0.01, "{err}");
+            let pair = |ends| {
+                let mut q = plan.pairs.iter().map(|p| &p.quality);
+                q.find(|q| (q.parent, q.child) == ends).unwrap()
+            };
+            let bad = pair((3, 10));
+            let worst = plan
+                .pairs
+                .iter()
+                .map(|p| &p.quality)
+                .min_by(|a, b| a.quality.total_cmp(&b.quality))
+                .unwrap();
+            avoided.push(!bad.in_tree && (worst.parent, worst.child) == (3, 10));
+            baselines.push(bad.baseline);
+            parallax.push(pair((0, 5)).baseline > 0.99);
+            let x = homogeneous_in_frames(&s.pixels, &ts);
+            let chain = chain_depths(&x, plan.root, &plan.links).unwrap();
+            let (err, flips) = log_depth_error(&chain.depths, &s.true_depths());
+            accurate.push(flips == 0 && err < 0.01);
+        }
+        assert_count_failing(&avoided, 0, "the duplicate pair is the worst and left out");
+        assert_per_trial(&baselines, 0.5, 5, "baseline factor of the duplicate pair");
+        assert_count_failing(&parallax, 0, "a pair with parallax has a baseline near 1");
+        assert_count_failing(&accurate, 0, "the tree's depths are accurate");
     }
 
     #[test]
     fn failed_pairs_are_left_out_of_the_tree_but_stop_a_chain() {
-        let mut s = random_scene(5, 20, 5);
+        let mut s = cone_scene(5, 20, 5);
         // View 4's points on a line: every pair with view 4 fails, so nothing reaches it.
         for (k, p) in s.pixels[4].iter_mut().enumerate() {
             *p = crate::geom::Vec2::new(k as f64, 3.0 * k as f64 + 1.0);
@@ -904,8 +846,10 @@ mod tests {
         .unwrap_err();
         assert!(err.to_string().contains("(3 → 4)"), "{err}");
         // The assessment reports the failures and keeps the rest.
-        let pairs = candidate_pairs(5, &TreeOptions::default()).unwrap();
-        let assessed = assess_pairs(&s.pixels, &ts, &pairs, &e).unwrap();
+        let pairs = candidate_pairs(5, &TreeOptions::default());
+        let x = homogeneous_in_frames(&s.pixels, &ts);
+        let views = PairViews::new(&s.pixels).unwrap();
+        let assessed = assess_pairs(&views, &x, &ts, &pairs, &e, true);
         for a in &assessed {
             let with_4 = a.quality.child == 4;
             assert_eq!(a.link.is_none(), with_4);

@@ -20,19 +20,18 @@
 //! in [`LineFactorization::warnings`].
 
 use super::depths::DepthLink;
-use super::iterate::{depth_flags, DegeneracyGuard};
+use super::iterate::{depth_flags, split_factors, DegeneracyGuard};
 use super::joint::{recover_depths, DepthOptions};
 use super::lines::{
-    cameras_from_stack, corrected_via_points, join_points_and_lines, lines_from_structure,
-    project_line, transfer_lines, via_points_on_line, LineConditioning, LineCorrection,
-    LineTransferOptions,
+    corrected_via_points, join_points_and_lines, lines_from_structure, project_line,
+    transfer_lines, via_points_on_line, LineConditioning, LineCorrection, LineTransferOptions,
 };
-use super::observations::{depth_shares, track_shape};
+use super::observations::{depth_shares, track_shape, Observations};
 use super::pairs::PairEstimation;
 use super::projective::{DepthStart, FactorizeOptions};
-use super::rank4::rank4_factorize;
+use super::rank4::{rank4_factorize, Rank4};
 use crate::error::{MvgError, Result};
-use crate::geom::{Mat34, Vec2, Vec3, Vec4};
+use crate::geom::{hom, Mat34, Vec2, Vec3, Vec4};
 use crate::io::lines::line_through;
 use crate::linalg::to_faer;
 use crate::standardize::{standardize_views, Standardization, StandardizedViews};
@@ -129,11 +128,7 @@ pub fn factorize_with_lines(
                 )
             })?;
             image_lines[i].push(transforms[i].apply_line(&line));
-            let t = &transforms[i];
-            ends[i].push([
-                t.apply(&Vec3::new(seg[0].x, seg[0].y, 1.0)),
-                t.apply(&Vec3::new(seg[1].x, seg[1].y, 1.0)),
-            ]);
+            ends[i].push(seg.map(|p| transforms[i].apply(&hom(&p))));
         }
     }
     let est = PairEstimation::new(opts.pair, opts.sigma_px, opts.seed);
@@ -146,8 +141,10 @@ pub fn factorize_with_lines(
     let rec = recover_depths(points, &transforms, &depth_opts, &est)?;
     let root = rec.plan.root;
     let links: &[DepthLink] = &rec.plan.links;
-    let via: Vec<[Vec3; 2]> = (0..nl)
-        .map(|l| via_points_on_line(&image_lines[root][l], &ends[root][l][0], &ends[root][l][1]))
+    let via: Vec<[Vec3; 2]> = image_lines[root]
+        .iter()
+        .zip(&ends[root])
+        .map(|(l, [a, b])| via_points_on_line(l, a, b))
         .collect();
     let transfer = transfer_lines(
         &image_lines,
@@ -155,37 +152,31 @@ pub fn factorize_with_lines(
         root,
         links,
         &LineTransferOptions::default(),
-    )?;
+    );
     let flagged = transfer
         .flagged()
         .into_iter()
         .map(|l| (l, transfer.conditioning[l]))
         .collect();
+    let obs = Observations::new(&xs, None);
     let point_block =
         |d: &DMatrix<f64>| DMatrix::from_fn(3 * m, n, |r, p| d[(r / 3, p)] * xs[r / 3][p][r % 3]);
-    let mut wp = point_block(&rec.chain.depths);
+    let mut depths = rec.chain.depths.clone();
     let mut wl = transfer.via_points.clone();
     let mut factorizations = 0;
     let mut warnings = Vec::new();
     let guard = DegeneracyGuard::default();
-    // The last kept factorization and its re-read point depths.
-    let mut kept: Option<(super::rank4::Rank4, DMatrix<f64>)> = None;
+    // The last kept factorization; `depths` are its re-read point depths.
+    let mut kept: Option<Rank4> = None;
     let f = loop {
-        let joint = join_points_and_lines(&wp, &wl, Some(&opts.balance))?;
+        let joint = join_points_and_lines(&point_block(&depths), &wl, Some(&opts.balance))?;
         let f = rank4_factorize(to_faer(&joint.w).as_ref(), opts.rank4)?;
-        // λ'_ip = x_ipᵀ (P_i X_p) / ‖x_ip‖², the component of the reprojection along the ray.
-        let reproj = crate::linalg::product(f.p.as_ref(), f.x.subcols(0, n));
-        let depths = DMatrix::from_fn(m, n, |i, p| {
-            let x = xs[i][p];
-            let y = Vec3::new(
-                reproj[(3 * i, p)],
-                reproj[(3 * i + 1, p)],
-                reproj[(3 * i + 2, p)],
-            );
-            x.dot(&y) / x.norm_squared()
-        });
-        if let Some((previous, before)) = kept.take() {
-            let flags = false_solution_flags(&depths, &before, &guard);
+        // λ'_ip = x_ipᵀ (P_i X_p) / ‖x_ip‖², with the sign changes against the last depths.
+        let (cams, pts) = split_factors(&f, n);
+        let re = obs.reproject(&cams, &pts, Some(&depths));
+        if let Some(previous) = kept.take() {
+            let (views, points) = depth_shares(&re.depths);
+            let flags = depth_flags(views, points, Some(re.sign_changes), m * n, &guard);
             if !flags.is_empty() {
                 warnings.push(format!(
                     "stopped at iteration {}: {} — the depths are drifting to a false solution; the previous factorization is kept",
@@ -199,17 +190,16 @@ pub fn factorize_with_lines(
         if factorizations > opts.iterations {
             break f;
         }
-        wp = point_block(&depths);
-        let via_cols = f.x.subcols(n, 2 * nl);
         wl = corrected_via_points(
             f.p.as_ref(),
-            via_cols,
+            f.x.subcols(n, 2 * nl),
             &image_lines,
             LineCorrection::Homogeneous,
-        )?;
-        kept = Some((f, depths));
+        );
+        depths = re.depths;
+        kept = Some(f);
     };
-    let cams_std = cameras_from_stack(f.p.as_ref())?;
+    let (cams_std, pts) = split_factors(&f, n);
     let cameras: Vec<Mat34> = cams_std
         .iter()
         .zip(&transforms)
@@ -218,25 +208,18 @@ pub fn factorize_with_lines(
             q / q.norm()
         })
         .collect();
-    let pts: Vec<Vec4> = (0..n)
-        .map(|p| {
-            let v = Vec4::from_fn(|r, _| f.x[(r, p)]);
-            v / v.norm()
-        })
-        .collect();
-    let lines = lines_from_structure(f.x.as_ref(), n, nl)?;
-    let (mut perr, mut lerr) = (0.0, 0.0);
-    for (i, p) in cameras.iter().enumerate() {
-        for (k, x) in pts.iter().enumerate() {
-            let y = p * x;
-            perr += (Vec2::new(y.x / y.z, y.y / y.z) - points[i][k]).norm();
-        }
-        for (l, line) in lines.iter().enumerate() {
+    let pts: Vec<Vec4> = pts.iter().map(|v| v / v.norm()).collect();
+    let lines = lines_from_structure(f.x.as_ref(), n, nl);
+    let point_error_px = Observations::new(&xs, Some(&transforms))
+        .reproject(&cams_std, &pts, None)
+        .error
+        .mean;
+    let mut lerr = 0.0;
+    for (p, view) in cameras.iter().zip(segments) {
+        for (line, ends) in lines.iter().zip(view) {
             let img = project_line(p, line);
-            let s = (img.x * img.x + img.y * img.y).sqrt();
-            for e in &segments[i][l] {
-                lerr += (img.x * e.x + img.y * e.y + img.z).abs() / s;
-            }
+            let s = img.xy().norm();
+            lerr += ends.iter().map(|e| img.dot(&hom(e)).abs() / s).sum::<f64>();
         }
     }
     Ok(LineFactorization {
@@ -244,7 +227,7 @@ pub fn factorize_with_lines(
         points: pts,
         lines,
         flagged,
-        point_error_px: perr / (m * n) as f64,
+        point_error_px,
         line_error_px: if nl > 0 {
             lerr / (2 * m * nl) as f64
         } else {
@@ -254,24 +237,6 @@ pub fn factorize_with_lines(
         factorizations,
         warnings,
     })
-}
-
-/// What makes the re-read point depths `depths` (`m × n`) a false solution, against those of
-/// the previous iterate: a view or a point holding less than `guard.min_share` of the mean
-/// depth, or more than `guard.max_sign_change_fraction` of the depths changing sign (or
-/// becoming zero). Empty for a healthy iterate.
-fn false_solution_flags(
-    depths: &DMatrix<f64>,
-    before: &DMatrix<f64>,
-    guard: &DegeneracyGuard,
-) -> Vec<String> {
-    let changed = depths
-        .iter()
-        .zip(before.iter())
-        .filter(|(a, b)| !(a.signum() == b.signum() && **a != 0.0 && **b != 0.0))
-        .count();
-    let (views, points) = depth_shares(depths);
-    depth_flags(views, points, Some(changed), depths.len(), guard)
 }
 
 #[cfg(test)]
@@ -375,20 +340,21 @@ mod tests {
     #[test]
     fn false_solutions_are_flagged() {
         let g = DegeneracyGuard::default();
+        let flags = |d: &DMatrix<f64>, changed| {
+            let (views, points) = depth_shares(d);
+            depth_flags(views, points, Some(changed), d.len(), &g)
+        };
         let healthy = DMatrix::from_fn(4, 20, |i, p| 1.0 + 0.1 * ((i * 7 + p) % 5) as f64);
-        assert!(false_solution_flags(&healthy, &healthy, &g).is_empty());
+        assert!(flags(&healthy, 0).is_empty());
         // A view whose depths collapse to zero.
         let mut collapsed = healthy.clone();
         collapsed.row_mut(2).iter_mut().for_each(|v| *v *= 1e-6);
-        let f = false_solution_flags(&collapsed, &healthy, &g);
+        let f = flags(&collapsed, 0);
         assert!(f.len() == 1 && f[0].contains("view 2"), "{f:?}");
-        // A point whose depths collapse, and more sign changes than allowed.
+        // A point whose depths collapse (4 changes of sign, to zero) and 3 more sign changes.
         let mut flipped = healthy.clone();
         flipped.column_mut(7).iter_mut().for_each(|v| *v = 0.0);
-        for p in 0..3 {
-            flipped[(1, p)] = -flipped[(1, p)];
-        }
-        let f = false_solution_flags(&flipped, &healthy, &g);
+        let f = flags(&flipped, 7);
         assert!(f.iter().any(|s| s.contains("point 7")), "{f:?}");
         assert!(
             f.iter().any(|s| s.contains("7 of 80 depths changed sign")),

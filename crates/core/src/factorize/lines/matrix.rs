@@ -39,17 +39,10 @@ pub const PAIR_SINE_LIMIT: f64 = 1e-12;
 /// `U = (R + det(R) R⁻ᵀ) / ‖·‖` (the orthogonal polar factor of the 2×2 `R`, in closed form),
 /// so the result is orthonormal to rounding however close the two via-points are.
 ///
-/// Errors: an odd number of line columns (invalid input); a pair whose columns are zero or
-/// parallel to within [`PAIR_SINE_LIMIT`] (degenerate).
+/// Precondition: an even number of columns from `first` on. Errors: a pair whose columns are
+/// zero or parallel to within [`PAIR_SINE_LIMIT`] (degenerate).
 pub fn orthonormalize_line_pairs(w: &mut DMatrix<f64>, first: usize) -> Result<()> {
-    let cols = w.ncols();
-    if first > cols || !(cols - first).is_multiple_of(2) {
-        return Err(MvgError::argument(
-            "w",
-            format!("columns {first}..{cols} do not split into pairs of via-point columns"),
-        ));
-    }
-    for l in 0..(cols - first) / 2 {
+    for l in 0..(w.ncols() - first) / 2 {
         let c = first + 2 * l;
         let (a, b) = (w.column(c).clone_owned(), w.column(c + 1).clone_owned());
         let (na, nb) = (a.norm(), b.norm());
@@ -112,13 +105,6 @@ pub struct JointMeasurement {
     pub balance: BalanceReport,
 }
 
-impl JointMeasurement {
-    /// The first column of the lines (`n`): line `l` occupies columns `n + 2l`, `n + 2l + 1`.
-    pub fn first_line_column(&self) -> usize {
-        self.points
-    }
-}
-
 /// Join a point block `W_P` (`3m × n`, columns `λ_ip x_ip`) and a line block `W_L`
 /// (`3m × 2L`, [`LineTransfer::via_points`](super::LineTransfer::via_points) or a selection)
 /// into one matrix for `rank4_factorize`.
@@ -133,38 +119,17 @@ impl JointMeasurement {
 /// column). Then every line pair is orthonormalized ([`orthonormalize_line_pairs`]). With
 /// `None` only the orthonormalization is done (for ablations).
 ///
-/// Either block may have no columns (but not both). Errors: different row counts, an odd
-/// number of line columns, too few rows (invalid input); those of the balancing and the
+/// Preconditions: the same `3m` rows (`m ≥ 2`) in both blocks, an even number of line columns;
+/// either block may have no columns (but not both). Errors: those of the balancing and the
 /// orthonormalization (a zero point column or row triplet, a degenerate line pair).
 pub fn join_points_and_lines(
     points: &DMatrix<f64>,
     lines: &DMatrix<f64>,
     balance: Option<&BalanceOptions>,
 ) -> Result<JointMeasurement> {
-    let (rows, n) = points.shape();
+    let n = points.ncols();
     let k = lines.ncols();
-    if rows != lines.nrows() && n > 0 && k > 0 {
-        return Err(MvgError::argument(
-            "lines",
-            format!(
-                "the point block has {rows} rows but the line block {}: both must have 3 rows per view",
-                lines.nrows()
-            ),
-        ));
-    }
-    let rows = if n > 0 { rows } else { lines.nrows() };
-    if !k.is_multiple_of(2) {
-        return Err(MvgError::argument(
-            "lines",
-            format!("{k} line columns: expected two via-point columns per line"),
-        ));
-    }
-    if rows < 6 || rows % 3 != 0 || n + k == 0 {
-        return Err(MvgError::argument(
-            "points",
-            format!("expected at least 2 views (3 rows each) and some columns, got {rows} rows and {} columns", n + k),
-        ));
-    }
+    let rows = if n > 0 { points.nrows() } else { lines.nrows() };
     let mut w = DMatrix::<f64>::zeros(rows, n + k);
     if n > 0 {
         w.columns_mut(0, n).copy_from(points);
@@ -204,55 +169,21 @@ pub fn join_points_and_lines(
 }
 
 /// The reconstructed 3D lines: line `l` is spanned by columns `first + 2l` and `first + 2l + 1`
-/// of the structure matrix `x` (`4 × (first + 2L)`, `Rank4::x`), returned as that pair of
-/// homogeneous 4-vectors (two points of the line; any two independent combinations of them
-/// describe the same line).
-///
-/// Errors: `x` without 4 rows or without `2 · lines` columns after `first`.
-pub fn lines_from_structure(
-    x: MatRef<'_, f64>,
-    first: usize,
-    lines: usize,
-) -> Result<Vec<[Vec4; 2]>> {
-    if x.nrows() != 4 || first + 2 * lines > x.ncols() {
-        return Err(MvgError::argument(
-            "x",
-            format!(
-                "expected 4 rows and at least {} columns for {lines} lines after column {first}, got {}×{}",
-                first + 2 * lines,
-                x.nrows(),
-                x.ncols()
-            ),
-        ));
-    }
-    Ok((0..lines)
-        .map(|l| {
-            let c = first + 2 * l;
-            [
-                Vec4::from_fn(|r, _| x[(r, c)]),
-                Vec4::from_fn(|r, _| x[(r, c + 1)]),
-            ]
-        })
-        .collect())
+/// of the structure matrix `x` (`4 × (first + 2L)` or wider, `Rank4::x`), returned as that
+/// pair of homogeneous 4-vectors (two points of the line; any two independent combinations of
+/// them describe the same line).
+pub fn lines_from_structure(x: MatRef<'_, f64>, first: usize, lines: usize) -> Vec<[Vec4; 2]> {
+    let col = |c: usize| Vec4::from_fn(|r, _| x[(r, c)]);
+    (0..lines)
+        .map(|l| [col(first + 2 * l), col(first + 2 * l + 1)])
+        .collect()
 }
 
 /// The stacked cameras `P` (`3m × 4`, `Rank4::p`) as `m` 3×4 matrices.
-///
-/// Errors: `p` not of shape `3m × 4`.
-pub fn cameras_from_stack(p: MatRef<'_, f64>) -> Result<Vec<Mat34>> {
-    if p.ncols() != 4 || p.nrows() == 0 || !p.nrows().is_multiple_of(3) {
-        return Err(MvgError::argument(
-            "p",
-            format!(
-                "expected 3m × 4 stacked cameras, got {}×{}",
-                p.nrows(),
-                p.ncols()
-            ),
-        ));
-    }
-    Ok((0..p.nrows() / 3)
+pub fn cameras_from_stack(p: MatRef<'_, f64>) -> Vec<Mat34> {
+    (0..p.nrows() / 3)
         .map(|i| Mat34::from_fn(|r, c| p[(3 * i + r, c)]))
-        .collect())
+        .collect()
 }
 
 /// The image of a 3D line spanned by two points `Y`, `Z` in camera `P`: the homogeneous line
@@ -308,7 +239,6 @@ mod tests {
         bad.column_mut(1).copy_from(&(c0 * 2.0));
         let e = orthonormalize_line_pairs(&mut bad, 0).unwrap_err();
         assert!(e.to_string().contains("line 0 are parallel"), "{e}");
-        assert!(orthonormalize_line_pairs(&mut before.clone(), 1).is_err());
     }
 
     /// Exact point and line blocks of one scene, with per-view factors `f_i` common to both
@@ -343,11 +273,11 @@ mod tests {
         let opts = BalanceOptions::default();
         let j = join_points_and_lines(&wp, &wl, Some(&opts)).unwrap();
         assert!(j.balance.converged);
-        assert_eq!((j.points, j.lines, j.first_line_column()), (n, l, n));
+        assert_eq!((j.points, j.lines), (n, l));
         let f = rank4_factorize(crate::linalg::to_faer(&j.w).as_ref(), Rank4Method::Svd).unwrap();
         assert!(f.relative_residual() < 1e-12, "{}", f.relative_residual());
-        let cams = cameras_from_stack(f.p.as_ref()).unwrap();
-        let rec = lines_from_structure(f.x.as_ref(), n, l).unwrap();
+        let cams = cameras_from_stack(f.p.as_ref());
+        let rec = lines_from_structure(f.x.as_ref(), n, l);
         for (i, p) in cams.iter().enumerate() {
             for (k, line) in rec.iter().enumerate() {
                 let got = project_line(p, line);
@@ -395,19 +325,11 @@ mod tests {
     }
 
     #[test]
-    fn bad_blocks_are_refused() {
+    fn a_zero_point_column_cannot_be_balanced() {
         let (_, wp, wl, _) = blocks(1, 3, 5, 3);
-        let opts = BalanceOptions::default();
-        assert!(join_points_and_lines(&wp, &wl.columns(0, 5).into_owned(), Some(&opts)).is_err());
-        assert!(join_points_and_lines(&wp.rows(0, 6).into_owned(), &wl, Some(&opts)).is_err());
-        let e0 = DMatrix::<f64>::zeros(9, 0);
-        assert!(join_points_and_lines(&e0, &e0, Some(&opts)).is_err());
         let mut zero = wp.clone();
         zero.column_mut(2).fill(0.0);
-        assert!(join_points_and_lines(&zero, &wl, Some(&opts)).is_err());
-        let zeros = faer::Mat::<f64>::zeros;
-        assert!(lines_from_structure(zeros(4, 5).as_ref(), 2, 2).is_err());
-        assert!(lines_from_structure(zeros(3, 6).as_ref(), 2, 2).is_err());
-        assert!(cameras_from_stack(zeros(7, 4).as_ref()).is_err());
+        let e = join_points_and_lines(&zero, &wl, Some(&BalanceOptions::default()));
+        assert!(e.is_err());
     }
 }

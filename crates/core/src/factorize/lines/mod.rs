@@ -30,11 +30,11 @@
 //! # use mvg::factorize::lines::*;
 //! # fn run(block: &LineBlock, links: &[DepthLink]) -> mvg::Result<()> {
 //! let via = block.root_via_points(0)?;
-//! let t = transfer_lines(&block.image_lines, &via, 0, links, &LineTransferOptions::default())?;
+//! let t = transfer_lines(&block.image_lines, &via, 0, links, &LineTransferOptions::default());
 //! let mut w = t.select(&t.kept())?;
 //! balance_line_block(&mut w, &BalanceOptions::default())?;
 //! let f = rank4_factorize(mvg::linalg::to_faer(&w).as_ref(), Rank4Method::Svd)?;
-//! let lines3d = lines_from_structure(f.x.as_ref(), 0, t.kept().len())?;
+//! let lines3d = lines_from_structure(f.x.as_ref(), 0, t.kept().len());
 //! # Ok(()) }
 //! ```
 

@@ -20,7 +20,6 @@
 //! normal of the line, to the foot of the perpendicular, and keeps the third coordinate (the
 //! projective depth) unchanged; it needs a line that is not the line at infinity.
 
-use crate::error::{MvgError, Result};
 use crate::geom::Vec3;
 use faer::MatRef;
 use nalgebra::DMatrix;
@@ -70,31 +69,15 @@ pub fn correct_onto_line(y: &Vec3, l: &Vec3, how: LineCorrection) -> Vec3 {
 /// as given to the transfer. Returns `3m × 2L`, to be balanced and orthonormalized again
 /// (with the points' block when factorizing jointly) before refactorizing.
 ///
-/// Errors: shapes that do not match (invalid input).
+/// Preconditions: `m ≥ 1` views of the same `L` lines, `p` of shape `3m × 4` and `via` of
+/// shape `4 × 2L`.
 pub fn corrected_via_points(
     p: MatRef<'_, f64>,
     via: MatRef<'_, f64>,
     lines: &[Vec<Vec3>],
     how: LineCorrection,
-) -> Result<DMatrix<f64>> {
-    let m = lines.len();
-    let n = lines.first().map_or(0, |v| v.len());
-    if p.shape() != (3 * m, 4)
-        || via.shape() != (4, 2 * n)
-        || m == 0
-        || lines.iter().any(|v| v.len() != n)
-    {
-        return Err(MvgError::argument(
-            "via",
-            format!(
-                "expected 3m × 4 cameras, 4 × 2L via-points and m views of L lines; got {}×{} cameras, {}×{} via-points, {m} views",
-                p.nrows(),
-                p.ncols(),
-                via.nrows(),
-                via.ncols()
-            ),
-        ));
-    }
+) -> DMatrix<f64> {
+    let (m, n) = (lines.len(), lines[0].len());
     let reproj = crate::linalg::product(p, via);
     let y = |r: usize, c: usize| Vec3::new(reproj[(r, c)], reproj[(r + 1, c)], reproj[(r + 2, c)]);
     let mut out = DMatrix::<f64>::zeros(3 * m, 2 * n);
@@ -106,7 +89,7 @@ pub fn corrected_via_points(
             }
         }
     }
-    Ok(out)
+    out
 }
 
 #[cfg(test)]
@@ -149,27 +132,12 @@ mod tests {
             via.as_ref(),
             &lines,
             LineCorrection::Homogeneous,
-        )
-        .unwrap();
+        );
         for (i, view) in lines.iter().enumerate() {
             for c in 0..2 {
                 let y: Vec3 = w.fixed_view::<3, 1>(3 * i, c).into();
                 assert!(view[0].dot(&y).abs() < 1e-12 * y.norm());
             }
         }
-        assert!(corrected_via_points(
-            p.as_ref(),
-            via.subcols(0, 1),
-            &lines,
-            LineCorrection::Homogeneous
-        )
-        .is_err());
-        assert!(corrected_via_points(
-            p.subrows(0, 3),
-            via.as_ref(),
-            &lines,
-            LineCorrection::Homogeneous
-        )
-        .is_err());
     }
 }

@@ -24,7 +24,7 @@
 //! two homogeneous 3-vectors; zero exactly when the epipole is on the line); lines whose
 //! smallest sine along the chain is below [`LineTransferOptions::sine_limit`] are flagged.
 
-use super::super::depths::{check_tree, DepthLink};
+use super::super::depths::DepthLink;
 use crate::error::{MvgError, Result};
 use crate::geom::Vec3;
 use nalgebra::DMatrix;
@@ -149,35 +149,6 @@ impl LineTransfer {
         let cols: Vec<usize> = lines.iter().flat_map(|&l| [2 * l, 2 * l + 1]).collect();
         Ok(self.via_points.select_columns(&cols))
     }
-
-    /// `Ok` when no line is flagged; otherwise [`MvgError::Degenerate`] naming the flagged
-    /// lines and why (for callers that refuse rather than drop them).
-    pub fn refuse_flagged(&self) -> Result<()> {
-        let flagged = self.flagged();
-        if flagged.is_empty() {
-            return Ok(());
-        }
-        let detail: Vec<String> = flagged
-            .iter()
-            .take(5)
-            .map(|&l| {
-                format!(
-                    "line {l}: {}",
-                    self.conditioning[l].reason().unwrap_or_default()
-                )
-            })
-            .collect();
-        Err(MvgError::degenerate(
-            format!(
-                "{} of {} lines cannot be transferred reliably ({}{})",
-                flagged.len(),
-                self.lines(),
-                detail.join("; "),
-                if flagged.len() > 5 { "; …" } else { "" }
-            ),
-            "drop the flagged lines (LineTransfer::kept), or chain the views differently so that no link has the line in an epipolar plane",
-        ))
-    }
 }
 
 /// The conditioning sine `|l · e| / (‖l‖ ‖e‖)` of a transfer through line `l` and epipole `e`
@@ -201,60 +172,8 @@ pub fn transfer_via_point(link: &DepthLink, y_parent: &Vec3, l_child: &Vec3) -> 
     (y, epipolar_plane_sine(l_child, &link.epipole))
 }
 
-/// Check the image lines and root via-points and return `(m, L)`.
-pub(super) fn check_inputs(
-    lines: &[Vec<Vec3>],
-    root_via: &[[Vec3; 2]],
-    root: usize,
-) -> Result<(usize, usize)> {
-    let m = lines.len();
-    let n = root_via.len();
-    if m < 2 || n == 0 || lines.iter().any(|v| v.len() != n) {
-        return Err(MvgError::argument(
-            "lines",
-            format!(
-                "expected at least 2 views, each with the image of every one of the {n} (≥ 1) lines"
-            ),
-        ));
-    }
-    if root >= m {
-        return Err(MvgError::argument(
-            "root",
-            format!("root view {root} out of range for {m} views"),
-        ));
-    }
-    for (i, view) in lines.iter().enumerate() {
-        for (l, v) in view.iter().enumerate() {
-            if v.iter().any(|c| !c.is_finite()) || v.norm() == 0.0 {
-                return Err(MvgError::argument(
-                    "lines",
-                    format!("the image of line {l} in view {i} is zero or not finite"),
-                ));
-            }
-        }
-    }
-    for (l, pair) in root_via.iter().enumerate() {
-        if pair.iter().flatten().any(|c| !c.is_finite()) {
-            return Err(MvgError::argument(
-                "root_via",
-                format!("a via-point of line {l} is not finite"),
-            ));
-        }
-        let scale = pair[0].norm() * pair[1].norm();
-        if pair[0].cross(&pair[1]).norm() <= 1e-12 * scale || scale == 0.0 {
-            return Err(MvgError::argument(
-                "root_via",
-                format!(
-                    "the two via-points of line {l} coincide or one is zero: choose two distinct, widely spaced points on the line"
-                ),
-            ));
-        }
-    }
-    Ok((m, n))
-}
-
-/// Run a transfer along already checked links: `step(k, line, y_parent)` returns the child's
-/// via-point, the sine and the view whose line was used; fills the matrix and conditioning.
+/// Run a transfer along the links: `step(k, line, y_parent)` returns the child's via-point,
+/// the sine and the view whose line was used; fills the matrix and conditioning.
 pub(super) fn run_chain(
     m: usize,
     root_via: &[[Vec3; 2]],
@@ -262,13 +181,7 @@ pub(super) fn run_chain(
     links: &[(usize, usize)],
     opts: &LineTransferOptions,
     step: impl Fn(usize, usize, &Vec3) -> (Vec3, f64, usize),
-) -> Result<LineTransfer> {
-    if !(opts.sine_limit.is_finite() && opts.sine_limit >= 0.0) {
-        return Err(MvgError::argument(
-            "sine_limit",
-            format!("must be finite and ≥ 0, got {}", opts.sine_limit),
-        ));
-    }
+) -> LineTransfer {
     let n = root_via.len();
     let mut w = DMatrix::<f64>::zeros(3 * m, 2 * n);
     let mut conditioning = vec![
@@ -317,41 +230,37 @@ pub(super) fn run_chain(
             cond.near_epipolar_plane |= !finite || sine < opts.sine_limit;
         }
     }
-    Ok(LineTransfer {
+    LineTransfer {
         via_points: w,
         root,
         conditioning,
-    })
+    }
 }
 
 /// Transfer two via-points of each line from the root view to every view along a tree of
 /// fundamental-matrix links, rescaling them in the same step ([`transfer_via_point`]).
 ///
-/// `lines[i][l]` is the (standardized, homogeneous) image of line `l` in view `i`, every line
-/// seen in every view; `root_via[l]` are two distinct points on `lines[root][l]`, widely
-/// spaced (for instance the segment ends, [`super::via_points_on_line`]). `links` must form a
-/// tree over all views rooted at `root`, each link's parent the root or the child of an
-/// earlier link, as [`super::super::chain_links`] lists them (`Serial` or `Parallel`).
+/// `lines[i][l]` is the (standardized, homogeneous, nonzero and finite) image of line `l` in
+/// view `i`, every line seen in every view (`m ≥ 2`, `L ≥ 1`); `root_via[l]` are two distinct,
+/// finite points on `lines[root][l]`, widely spaced (for instance the segment ends,
+/// [`super::via_points_on_line`]). `links` must form a tree over all views rooted at `root`,
+/// each link's parent the root or the child of an earlier link, as
+/// [`super::super::chain_links`] lists them (`Serial` or `Parallel`); `opts.sine_limit` is
+/// finite and `≥ 0`.
 ///
 /// With the same links and the same `F`, `e` scales, the via-points and the point depths of
 /// [`super::super::chain_depths`] carry the same per-view factors, so the two blocks can be
-/// joined ([`super::join_points_and_lines`]).
-///
-/// Errors: ragged, zero or non-finite input, coinciding root via-points, or links that do not
-/// form such a tree (invalid input). Ill-conditioned lines are not an error: they are flagged
-/// in [`LineTransfer::conditioning`] (see [`LineTransfer::refuse_flagged`],
-/// [`LineTransfer::kept`]).
+/// joined ([`super::join_points_and_lines`]). Ill-conditioned lines are flagged in
+/// [`LineTransfer::conditioning`] (see [`LineTransfer::kept`]).
 pub fn transfer_lines(
     lines: &[Vec<Vec3>],
     root_via: &[[Vec3; 2]],
     root: usize,
     links: &[DepthLink],
     opts: &LineTransferOptions,
-) -> Result<LineTransfer> {
-    let (m, _) = check_inputs(lines, root_via, root)?;
+) -> LineTransfer {
     let pairs: Vec<(usize, usize)> = links.iter().map(|k| (k.parent, k.child)).collect();
-    check_tree(pairs.iter().copied(), root, m)?;
-    run_chain(m, root_via, root, &pairs, opts, |k, l, y| {
+    run_chain(lines.len(), root_via, root, &pairs, opts, |k, l, y| {
         let link = &links[k];
         let (y, sine) = transfer_via_point(link, y, &lines[link.child][l]);
         (y, sine, link.child)
@@ -413,8 +322,7 @@ mod tests {
                     root,
                     &links,
                     &LineTransferOptions::default(),
-                )
-                .unwrap();
+                );
                 assert_eq!(t.root, root);
                 assert_exact(&s, &t, 1e-9);
                 // Every transferred via-point is on its image line.
@@ -461,8 +369,7 @@ mod tests {
             0,
             &links,
             &LineTransferOptions::default(),
-        )
-        .unwrap();
+        );
         for (i, p) in s.cameras.iter().enumerate() {
             let ratio = |l: usize, c: usize| {
                 let want = p * s.via[l][c] / s.root_scale[l][c];
@@ -501,8 +408,7 @@ mod tests {
             0,
             &links,
             &LineTransferOptions::default(),
-        )
-        .unwrap();
+        );
         assert_eq!(t.flagged(), vec![2, 4]);
         assert_eq!(t.kept(), vec![0, 1, 3, 5]);
         let c = t.conditioning[2];
@@ -515,11 +421,6 @@ mod tests {
             .unwrap()
             .contains("epipolar plane of the two views"));
         assert!(t.conditioning[0].reason().is_none());
-        let e = t.refuse_flagged().unwrap_err().to_string();
-        assert!(
-            e.contains("2 of 6 lines") && e.contains("line 2") && e.contains("line 4"),
-            "{e}"
-        );
         // The kept lines are exact, and selecting them gives their columns.
         let kept = t.select(&t.kept()).unwrap();
         assert_eq!(kept.ncols(), 8);
@@ -532,37 +433,8 @@ mod tests {
             0,
             &links,
             &LineTransferOptions { sine_limit: 0.0 },
-        )
-        .unwrap();
+        );
         assert!(!t0.conditioning[4].near_epipolar_plane);
         assert!(t0.conditioning[2].sine < 1e-9);
-    }
-
-    #[test]
-    fn bad_input_is_refused() {
-        let s = random_scene(3, 2, 1);
-        let pairs = chain_links(3, ChainPolicy::Serial).unwrap();
-        let links = true_links(&s.cameras, &pairs);
-        let via = s.root_via(0);
-        let opts = LineTransferOptions::default();
-        assert!(transfer_lines(&s.lines, &via, 3, &links, &opts).is_err());
-        assert!(transfer_lines(&s.lines[..1], &via, 0, &links[..0], &opts).is_err());
-        assert!(transfer_lines(&s.lines, &via[..1], 0, &links, &opts).is_err());
-        assert!(transfer_lines(&s.lines, &via, 0, &links[..1], &opts).is_err());
-        assert!(transfer_lines(&s.lines, &via, 1, &links, &opts).is_err());
-        let mut bad = via.clone();
-        bad[1][1] = bad[1][0] * 2.0;
-        let e = transfer_lines(&s.lines, &bad, 0, &links, &opts).unwrap_err();
-        assert!(
-            e.to_string().contains("via-points of line 1 coincide"),
-            "{e}"
-        );
-        let mut bad = s.lines.clone();
-        bad[2][0] = Vec3::zeros();
-        assert!(transfer_lines(&bad, &via, 0, &links, &opts).is_err());
-        let nan = LineTransferOptions {
-            sine_limit: f64::NAN,
-        };
-        assert!(transfer_lines(&s.lines, &via, 0, &links, &nan).is_err());
     }
 }

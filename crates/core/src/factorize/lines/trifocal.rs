@@ -29,11 +29,9 @@
 //! conditioning sine `|l_k · e_i^k| / (‖l_k‖ ‖e_i^k‖)` flags such lines as for the
 //! fundamental links.
 
-use super::super::depths::{chain_ratios, check_tree, ChainPolicy, DepthChain, EPIPOLE_SINE_LIMIT};
-use super::transfer::{
-    check_inputs, epipolar_plane_sine, run_chain, LineTransfer, LineTransferOptions,
-};
-use crate::error::{MvgError, Result};
+use super::super::depths::{chain_ratios, ChainPolicy, DepthChain, EPIPOLE_SINE_LIMIT};
+use super::transfer::{epipolar_plane_sine, run_chain, LineTransfer, LineTransferOptions};
+use crate::error::Result;
 use crate::estimate::trifocal::trifocal_epipoles;
 use crate::geom::Vec3;
 use crate::tensor::Trifocal;
@@ -61,17 +59,9 @@ impl TrifocalLink {
     /// ([`trifocal_epipoles`]: unit norm, sign free; a wrong sign or scale only multiplies
     /// the child's via-points by one common factor).
     ///
-    /// Errors: repeated views, or those of [`trifocal_epipoles`] (a zero, non-finite or
-    /// degenerate tensor).
+    /// The three views must differ. Errors: those of [`trifocal_epipoles`] (a zero,
+    /// non-finite or degenerate tensor).
     pub fn from_tensor(parent: usize, child: usize, other: usize, t: Trifocal) -> Result<Self> {
-        if parent == child || parent == other || child == other {
-            return Err(MvgError::argument(
-                "views",
-                format!(
-                    "a trifocal link needs three different views, got {parent}, {child}, {other}"
-                ),
-            ));
-        }
         let (_, epipole) = trifocal_epipoles(&t)?;
         Ok(TrifocalLink {
             parent,
@@ -156,41 +146,21 @@ pub fn trifocal_chain_links(
     }
 }
 
-fn check_third_views(links: &[TrifocalLink], m: usize) -> Result<()> {
-    if let Some((k, l)) = links
-        .iter()
-        .enumerate()
-        .find(|(_, l)| l.other >= m || l.other == l.parent || l.other == l.child)
-    {
-        return Err(MvgError::argument(
-            "links",
-            format!(
-                "link {k} ({} → {} via {}): the third view must be another view in range",
-                l.parent, l.child, l.other
-            ),
-        ));
-    }
-    Ok(())
-}
-
 /// Transfer two via-points of each line from the root to every view along a tree of trifocal
 /// links ([`TrifocalLink::transfer`]), with the image line of each link's third view.
 ///
-/// Arguments and errors as [`super::transfer_lines`]; the links must also name a third view
-/// different from parent and child. Lines are flagged where `l_other` passes near the
-/// epipole `e_parent^other`.
+/// Preconditions as [`super::transfer_lines`]; each link also names a third view different
+/// from parent and child. Lines are flagged where `l_other` passes near the epipole
+/// `e_parent^other`.
 pub fn transfer_lines_trifocal(
     lines: &[Vec<Vec3>],
     root_via: &[[Vec3; 2]],
     root: usize,
     links: &[TrifocalLink],
     opts: &LineTransferOptions,
-) -> Result<LineTransfer> {
-    let (m, _) = check_inputs(lines, root_via, root)?;
-    check_third_views(links, m)?;
+) -> LineTransfer {
     let pairs: Vec<(usize, usize)> = links.iter().map(|k| (k.parent, k.child)).collect();
-    check_tree(pairs.iter().copied(), root, m)?;
-    run_chain(m, root_via, root, &pairs, opts, |k, l, y| {
+    run_chain(lines.len(), root_via, root, &pairs, opts, |k, l, y| {
         let link = &links[k];
         let (y, sine) = link.transfer(y, &lines[link.other][l]);
         (y, sine, link.other)
@@ -202,15 +172,14 @@ pub fn transfer_lines_trifocal(
 /// [`chain_depths`](super::super::chain_depths) whose per-view factors match those of
 /// [`transfer_lines_trifocal`] with the same links.
 ///
-/// `x[i][p]`: standardized homogeneous image point of point `p` in view `i`. Errors as
-/// [`chain_depths`](super::super::chain_depths), plus links with a bad third view.
+/// `x[i][p]`: standardized homogeneous image point of point `p` in view `i`. Preconditions
+/// and errors as [`chain_depths`](super::super::chain_depths); each link's third view differs
+/// from its parent and child.
 pub fn chain_depths_trifocal(
     x: &[Vec<Vec3>],
     root: usize,
     links: &[TrifocalLink],
 ) -> Result<DepthChain> {
-    // A third view per link needs at least 3 views; the tree is checked by the chain.
-    check_third_views(links, x.len())?;
     let edges: Vec<(usize, usize)> = links.iter().map(|l| (l.parent, l.child)).collect();
     chain_ratios(
         x,
@@ -219,7 +188,7 @@ pub fn chain_depths_trifocal(
         |k, out| {
             let l = &links[k];
             let mut ill = 0;
-            for (o, p) in out.iter_mut().zip(0..) {
+            for (p, o) in out.iter_mut().enumerate() {
                 let (r, bad) = l.point_ratio(&x[l.parent][p], &x[l.child][p], &x[l.other][p]);
                 *o = r;
                 ill += usize::from(bad);
@@ -283,8 +252,7 @@ mod tests {
                     root,
                     &links,
                     &LineTransferOptions::default(),
-                )
-                .unwrap();
+                );
                 // Random lines may pass near an epipole (flagged), yet transfer exactly.
                 for (i, p) in s.cameras.iter().enumerate() {
                     for l in 0..10 {
@@ -339,8 +307,7 @@ mod tests {
             0,
             &links,
             &LineTransferOptions::default(),
-        )
-        .unwrap();
+        );
         // Points: the second via-point of each line, seen with arbitrary scales.
         let x: Vec<Vec<Vec3>> = s
             .cameras
@@ -370,24 +337,10 @@ mod tests {
     }
 
     #[test]
-    fn bad_links_are_refused() {
-        let s = random_scene(3, 2, 1);
-        let good = true_links(&s.cameras, &[(0, 1, 2), (0, 2, 1)]);
-        let via = s.root_via(0);
-        let opts = LineTransferOptions::default();
-        assert!(transfer_lines_trifocal(&s.lines, &via, 0, &good, &opts).is_ok());
-        let mut bad = good.clone();
-        bad[1].other = 2;
-        assert!(transfer_lines_trifocal(&s.lines, &via, 0, &bad, &opts).is_err());
-        bad[1].other = 3;
-        assert!(transfer_lines_trifocal(&s.lines, &via, 0, &bad, &opts).is_err());
-        assert!(transfer_lines_trifocal(&s.lines, &via, 1, &good, &opts).is_err());
-        assert!(TrifocalLink::from_tensor(0, 1, 1, good[0].t).is_err());
+    fn degenerate_tensors_are_refused() {
         let zero = Trifocal {
             slices: [crate::geom::Mat3::zeros(); 3],
         };
         assert!(TrifocalLink::from_tensor(0, 1, 2, zero).is_err());
-        let x = vec![vec![Vec3::new(0.1, 0.2, 1.0); 4]; 2];
-        assert!(chain_depths_trifocal(&x, 0, &good).is_err());
     }
 }
