@@ -87,9 +87,14 @@ pub(crate) fn epipole_from_parallax(
     (n > 1e-12 * la.norm() * lb.norm() && n.is_finite()).then(|| e / n)
 }
 
-/// `F = [e]× H`, scaled to unit Frobenius norm.
-pub(crate) fn fundamental_from_plane_and_epipole(h: &Mat3, e: &Vec3) -> Option<Mat3> {
-    let f = skew(e) * h;
+/// `F = [e]× H` with `e` the epipole of two off-plane correspondences `(x_i, x_j)`
+/// ([`epipole_from_parallax`]), scaled to unit Frobenius norm.
+pub(crate) fn fundamental_from_parallax(
+    h: &Mat3,
+    a: &(Vec3, Vec3),
+    b: &(Vec3, Vec3),
+) -> Option<Mat3> {
+    let f = skew(&epipole_from_parallax(h, (&a.0, &a.1), (&b.0, &b.1))?) * h;
     let n = f.norm();
     (n > 0.0 && n.is_finite()).then(|| f / n)
 }
@@ -148,7 +153,7 @@ mod tests {
         let e2 = epipole_from_parallax(&h, (&oi[0], &oj[0]), (&oi[1], &oj[1])).unwrap();
         let e_true = epipole(&pi, &pj);
         assert!(crate::geom::projective_distance(e2.as_slice(), e_true.as_slice()) < 1e-9);
-        let f2 = fundamental_from_plane_and_epipole(&h, &e2).unwrap();
+        let f2 = fundamental_from_parallax(&h, &(oi[0], oj[0]), &(oi[1], oj[1])).unwrap();
         assert!(crate::geom::projective_distance(f2.as_slice(), f.as_slice()) < 1e-9);
         // A plane point carries no parallax: its line is zero and gives no epipole.
         let p = hom(&nalgebra::Vector2::new(xi[0].x, xi[0].y));

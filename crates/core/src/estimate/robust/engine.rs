@@ -11,7 +11,7 @@
 //! Local optimization and degeneracy repairs draw from streams keyed by the hypothesis index.
 
 use super::chi2::chi2_quantile;
-use super::local::{inlier_mask, local_optimize, score, LoSettings, Scored};
+use super::local::{inlier_mask, local_optimize, score, Scored};
 use super::prosac::ProsacStop;
 use super::sampling::{draw_uniform, ProsacSchedule};
 use super::sprt::{all_inlier_probability, log_miss_probability, SprtTest};
@@ -129,12 +129,6 @@ pub struct RobustOptions {
     pub batch_size: usize,
     /// Fewest inliers an accepted model needs (default `None`: `sample_size + 3`).
     pub min_inliers: Option<usize>,
-    /// Non-minimal inner samples per local optimization (default 10).
-    pub lo_inner_iterations: usize,
-    /// Reweighting steps per least-squares refinement (default 4).
-    pub lo_irls_steps: usize,
-    /// PROSAC's `T_N`: draws after which sampling is uniform over all data (default 200 000).
-    pub prosac_growth_draws: usize,
 }
 
 impl Default for RobustOptions {
@@ -150,9 +144,6 @@ impl Default for RobustOptions {
             threshold_quantile: 0.99,
             batch_size: 64,
             min_inliers: None,
-            lo_inner_iterations: 10,
-            lo_irls_steps: 4,
-            prosac_growth_draws: 200_000,
         }
     }
 }
@@ -297,6 +288,8 @@ const DELTA_MIN_EVIDENCE: f64 = 200.0;
 const SALT_LO: u64 = 0x4c4f_5f52_414e_5341;
 const SALT_REPAIR: u64 = 0x4445_4745_4e53_4143;
 const SALT_ORDER: u64 = 0x5350_5254_4f52_4445;
+/// PROSAC's `T_N`: the draws after which its sampling is uniform over all data.
+const PROSAC_GROWTH_DRAWS: usize = 200_000;
 
 /// A drawn hypothesis: its sample, where its SPRT verification starts in the random order,
 /// and (PROSAC) the size of the subset it was drawn from.
@@ -313,7 +306,6 @@ struct Verified<M> {
     cost: f64,
     inliers: usize,
     evaluated: usize,
-    consistent: usize,
 }
 
 /// Verification of one hypothesis (`None`: degenerate sample).
@@ -400,7 +392,7 @@ impl<'a, P: RobustProblem> Search<'a, P> {
         };
         let prosac = options.scores.as_ref().map(|scores| {
             (
-                ProsacSchedule::new(scores, s, options.prosac_growth_draws),
+                ProsacSchedule::new(scores, s, PROSAC_GROWTH_DRAWS),
                 ProsacStop::new(),
             )
         });
@@ -489,7 +481,6 @@ impl<'a, P: RobustProblem> Search<'a, P> {
                     cost: f64::INFINITY,
                     inliers,
                     evaluated: k + 1,
-                    consistent: inliers,
                 };
             }
         }
@@ -499,7 +490,6 @@ impl<'a, P: RobustProblem> Search<'a, P> {
             cost,
             inliers,
             evaluated: n,
-            consistent: inliers,
         }
     }
 
@@ -573,7 +563,8 @@ impl<'a, P: RobustProblem> Search<'a, P> {
         }
         let mask = inlier_mask(self.problem, &candidate.model, self.t2);
         self.counters.residual_evaluations += self.n;
-        let beta = self.delta_for_prosac();
+        // PROSAC's non-randomness test takes the current `δ` as its `β`.
+        let beta = self.delta();
         if let Some((schedule, stop)) = &mut self.prosac {
             stop.update(
                 schedule,
@@ -598,23 +589,13 @@ impl<'a, P: RobustProblem> Search<'a, P> {
         }
         self.counters.local_optimizations += 1;
         let mut rng = ChaCha8Rng::seed_from_u64(mix(self.options.seed, SALT_LO, tau as u64));
-        let settings = LoSettings {
-            t2: self.t2,
-            inner_iterations: self.options.lo_inner_iterations,
-            irls_steps: self.options.lo_irls_steps,
-        };
         local_optimize(
             self.problem,
             candidate,
-            &settings,
+            self.t2,
             &mut rng,
             &mut self.counters.residual_evaluations,
         )
-    }
-
-    /// `β` of PROSAC's non-randomness test: the current `δ` estimate.
-    fn delta_for_prosac(&self) -> f64 {
-        self.delta()
     }
 
     /// Reduce one verified hypothesis in order; returns whether the search should stop.
@@ -634,7 +615,7 @@ impl<'a, P: RobustProblem> Search<'a, P> {
             self.counters.verification_evaluations += v.evaluated;
             if v.rejected {
                 self.counters.sprt_rejections += 1;
-                self.wrong_consistent += v.consistent as f64;
+                self.wrong_consistent += v.inliers as f64;
                 self.wrong_evaluated += v.evaluated as f64;
                 continue;
             }
@@ -644,7 +625,7 @@ impl<'a, P: RobustProblem> Search<'a, P> {
             } else if let Some(best) = &self.best {
                 // Clearly wrong models tell how often a datum is consistent by chance.
                 if 2 * v.inliers < best.scored.inliers {
-                    self.wrong_consistent += v.consistent as f64;
+                    self.wrong_consistent += v.inliers as f64;
                     self.wrong_evaluated += v.evaluated as f64;
                 }
             }
@@ -853,6 +834,7 @@ pub fn lo_msac<P: RobustProblem>(
 pub(crate) mod tests {
     use super::*;
     use crate::geom::Vec2;
+    use crate::testing::{same_for_thread_counts, THREAD_COUNTS};
 
     /// A 2D line `a x + b y + c = 0` with `a² + b² = 1` (so `a x + b y + c` is a distance).
     #[derive(Debug, Clone, Copy, PartialEq)]
@@ -1168,17 +1150,9 @@ pub(crate) mod tests {
                 ..RobustOptions::default()
             },
         ] {
-            let run = |threads: usize| {
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()
-                    .unwrap()
-                    .install(|| lo_msac(&problem, &options).unwrap())
-            };
-            let one = run(1);
+            let one =
+                same_for_thread_counts(&THREAD_COUNTS, || lo_msac(&problem, &options).unwrap());
             assert!(one.trials > options.batch_size, "want several batches");
-            assert_eq!(one, run(2));
-            assert_eq!(one, run(4));
         }
     }
 

@@ -3,7 +3,7 @@
 //!
 //! Local optimization runs on every new best model: iteratively reweighted least squares on
 //! the data with a threshold shrinking from `m_θ t` to `t`, both from the model itself and
-//! from the best of `inner_iterations` random non-minimal subsets of its inliers (the
+//! from the best of `INNER_ITERATIONS` (10) random non-minimal subsets of its inliers (the
 //! "inner RANSAC").
 //! A minimal sample carries its noise into the model; least squares on many inliers averages
 //! it out, so the inlier set and hence the stopping estimate `ε` become accurate much earlier.
@@ -14,6 +14,12 @@ use rand_chacha::ChaCha8Rng;
 
 /// Threshold multiplier at the first reweighting step: the threshold shrinks from `3 t` to `t`.
 const THRESHOLD_MULTIPLIER: f64 = 3.0;
+
+/// Random non-minimal subsets of the inliers drawn per local optimization.
+const INNER_ITERATIONS: usize = 10;
+
+/// Reweighting steps of each least-squares refinement, the threshold shrinking at each.
+const IRLS_STEPS: usize = 4;
 
 /// A model with its MSAC cost `Σ min(r_i, t²)` and inlier count (`r_i < t²`).
 #[derive(Debug, Clone)]
@@ -57,17 +63,6 @@ pub(crate) fn inlier_mask<P: RobustProblem>(problem: &P, model: &P::Model, t2: f
         .collect()
 }
 
-/// Settings of one local optimization.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct LoSettings {
-    /// Inlier threshold `t²` (σ-normalized).
-    pub t2: f64,
-    /// Random non-minimal subsets drawn from the inliers.
-    pub inner_iterations: usize,
-    /// Reweighting steps with shrinking threshold.
-    pub irls_steps: usize,
-}
-
 /// Iteratively reweighted least squares from `start`: at step `k` the threshold is
 /// `θ_k = t (m_θ − (m_θ − 1) k/(K−1))`, the data with `r < θ_k²` are refitted with Tukey
 /// weights `w = (1 − r/θ_k²)²` (which fade out points near the threshold, the likeliest
@@ -77,20 +72,16 @@ pub(crate) fn reweighted_least_squares<P: RobustProblem>(
     problem: &P,
     start: &P::Model,
     start_cost: f64,
-    settings: &LoSettings,
+    t2: f64,
     evaluations: &mut usize,
 ) -> Option<Scored<P::Model>> {
     let mut current = start.clone();
     let mut best: Option<Scored<P::Model>> = None;
-    let steps = settings.irls_steps.max(1);
     let (mut idx, mut weights) = (Vec::new(), Vec::new());
-    for k in 0..steps {
-        let multiplier = if steps > 1 {
-            THRESHOLD_MULTIPLIER - (THRESHOLD_MULTIPLIER - 1.0) * k as f64 / (steps - 1) as f64
-        } else {
-            1.0
-        };
-        let theta2 = settings.t2 * multiplier * multiplier;
+    for k in 0..IRLS_STEPS {
+        let multiplier = THRESHOLD_MULTIPLIER
+            - (THRESHOLD_MULTIPLIER - 1.0) * k as f64 / (IRLS_STEPS - 1) as f64;
+        let theta2 = t2 * multiplier * multiplier;
         idx.clear();
         weights.clear();
         for i in 0..problem.len() {
@@ -108,7 +99,7 @@ pub(crate) fn reweighted_least_squares<P: RobustProblem>(
         let Some(refit) = problem.fit_inliers(&idx, Some(&weights)) else {
             break;
         };
-        let scored = score(problem, refit, settings.t2, evaluations);
+        let scored = score(problem, refit, t2, evaluations);
         current = scored.model.clone();
         let bar = best.as_ref().map_or(start_cost, |b| b.cost);
         if scored.cost < bar {
@@ -126,17 +117,16 @@ pub(crate) fn reweighted_least_squares<P: RobustProblem>(
 pub(crate) fn local_optimize<P: RobustProblem>(
     problem: &P,
     start: Scored<P::Model>,
-    settings: &LoSettings,
+    t2: f64,
     rng: &mut ChaCha8Rng,
     evaluations: &mut usize,
 ) -> Scored<P::Model> {
     let mut best = start;
-    if let Some(better) =
-        reweighted_least_squares(problem, &best.model, best.cost, settings, evaluations)
+    if let Some(better) = reweighted_least_squares(problem, &best.model, best.cost, t2, evaluations)
     {
         best = better;
     }
-    let mask = inlier_mask(problem, &best.model, settings.t2);
+    let mask = inlier_mask(problem, &best.model, t2);
     *evaluations += problem.len();
     let inliers: Vec<usize> = (0..mask.len()).filter(|&i| mask[i]).collect();
     let s = problem.sample_size();
@@ -146,7 +136,7 @@ pub(crate) fn local_optimize<P: RobustProblem>(
     }
     let (mut pick, mut subset) = (Vec::new(), Vec::new());
     let mut inner_best: Option<Scored<P::Model>> = None;
-    for _ in 0..settings.inner_iterations {
+    for _ in 0..INNER_ITERATIONS {
         draw_uniform(rng, inliers.len(), size, &mut pick);
         subset.clear();
         subset.extend(pick.iter().map(|&k| inliers[k]));
@@ -154,14 +144,13 @@ pub(crate) fn local_optimize<P: RobustProblem>(
         let Some(model) = problem.fit_inliers(&subset, None) else {
             continue;
         };
-        let scored = score(problem, model, settings.t2, evaluations);
+        let scored = score(problem, model, t2, evaluations);
         if inner_best.as_ref().is_none_or(|b| scored.cost < b.cost) {
             inner_best = Some(scored);
         }
     }
     if let Some(inner) = inner_best {
-        let refined =
-            reweighted_least_squares(problem, &inner.model, inner.cost, settings, evaluations);
+        let refined = reweighted_least_squares(problem, &inner.model, inner.cost, t2, evaluations);
         let candidate = refined.unwrap_or(inner);
         if candidate.cost < best.cost {
             best = candidate;

@@ -241,29 +241,22 @@ impl ParallaxGate {
         self.gated.get(k).copied().unwrap_or(false)
     }
 
-    /// A gate from its flags, with the counts and the note.
-    fn from_flags(
-        flags: GateFlags,
-        band: (f64, f64),
-        relief_band: (f64, f64),
-        support: usize,
-        rules: GateRules,
-    ) -> Self {
-        let GateFlags {
-            gated,
-            behind,
-            off_relief,
-        } = flags;
-        let count = gated.iter().filter(|g| **g).count();
-        let orientation = behind.iter().filter(|g| **g).count();
-        let relief = off_relief.iter().filter(|g| **g).count();
-        let note = if count == 0 && rules.bounds_depth() {
+    /// This gate with the counts and the note of its verdicts.
+    fn counted(mut self) -> Self {
+        let count = |v: &[bool]| v.iter().filter(|g| **g).count();
+        let (count, orientation, relief) = (
+            count(&self.gated),
+            count(&self.behind),
+            count(&self.off_relief),
+        );
+        let support = self.support;
+        self.note = if count == 0 && self.rules.bounds_depth() {
             format!(
                 "parallax gate: no inlier rejected (relative-depth band from {support} inliers)"
             )
         } else if count == 0 {
             format!("parallax gate: no inlier rejected (orientation from {support} inliers)")
-        } else if !rules.bounds_depth() {
+        } else if !self.rules.bounds_depth() {
             format!(
                 "parallax gate: {count} epipolar-consistent correspondences rejected: their \
                  oriented epipolar constraint puts the point behind a camera"
@@ -278,25 +271,13 @@ impl ParallaxGate {
                 count - orientation - relief
             )
         };
-        Self {
-            applied: true,
-            gated,
-            behind,
-            off_relief,
-            count,
-            orientation,
-            relief,
-            band,
-            support,
-            relief_band,
-            rules,
-            note,
-        }
+        (self.count, self.orientation, self.relief) = (count, orientation, relief);
+        self
     }
 
-    /// This gate followed by `later` (a gate run on a refit without this one's rejections):
-    /// the union of the rejections, with the band of `later`. A gate that did not run adds
-    /// nothing.
+    /// This gate followed by `later` (a gate run on a refit without this one's rejections, on
+    /// the same correspondences): the union of the rejections, with the band of `later`. A
+    /// gate that did not run adds nothing.
     pub fn then(&self, later: &ParallaxGate) -> ParallaxGate {
         if !later.applied {
             return self.clone();
@@ -304,40 +285,20 @@ impl ParallaxGate {
         if !self.applied {
             return later.clone();
         }
-        let n = self.gated.len().max(later.gated.len());
-        let flag = |v: &[bool], k: usize| v.get(k).copied().unwrap_or(false);
-        let gated = (0..n)
-            .map(|k| flag(&self.gated, k) || flag(&later.gated, k))
-            .collect();
-        let first = |own: &[bool], theirs: &[bool], k: usize| {
-            flag(own, k) || (!flag(&self.gated, k) && flag(theirs, k))
+        // A match keeps the reason of the gate that rejected it first.
+        let first = |own: &[bool], theirs: &[bool]| -> Vec<bool> {
+            (0..self.gated.len())
+                .map(|k| own[k] || (!self.gated[k] && theirs[k]))
+                .collect()
         };
-        let behind = (0..n)
-            .map(|k| first(&self.behind, &later.behind, k))
-            .collect();
-        let off_relief = (0..n)
-            .map(|k| first(&self.off_relief, &later.off_relief, k))
-            .collect();
-        let flags = GateFlags {
-            gated,
-            behind,
-            off_relief,
-        };
-        Self::from_flags(
-            flags,
-            later.band,
-            later.relief_band,
-            later.support,
-            later.rules,
-        )
+        ParallaxGate {
+            gated: first(&self.gated, &later.gated),
+            behind: first(&self.behind, &later.behind),
+            off_relief: first(&self.off_relief, &later.off_relief),
+            ..later.clone()
+        }
+        .counted()
     }
-}
-
-/// The per-match verdicts of one gate: rejected, and why (see [`ParallaxGate`]).
-struct GateFlags {
-    gated: Vec<bool>,
-    behind: Vec<bool>,
-    off_relief: Vec<bool>,
 }
 
 /// Per-match quantities of the test.
@@ -520,34 +481,26 @@ pub(crate) fn gate_standardized(
     };
     let minority = conditioned.len() - positive.max(conditioned.len() - positive);
     let orient = (minority as f64) <= MAX_MINORITY * conditioned.len() as f64;
-    let mut flags = GateFlags {
-        gated: vec![false; data.len()],
-        behind: vec![false; data.len()],
-        off_relief: vec![false; data.len()],
+    let depth = rules.bounds_depth();
+    let unbounded = (f64::NEG_INFINITY, f64::INFINITY);
+    // The band of μ (unbounded under the orientation test alone).
+    let (band, support) = if depth {
+        let mut mu: Vec<f64> = conditioned
+            .iter()
+            .filter(|m| !orient || m.sign == reference)
+            .map(|m| m.d / m.n)
+            .collect();
+        mu.sort_by(f64::total_cmp);
+        let (q_lo, q_hi) = (
+            quantile(&mu, BAND_QUANTILES.0),
+            quantile(&mu, BAND_QUANTILES.1),
+        );
+        let margin = BAND_MARGIN * (q_hi - q_lo);
+        ((q_lo - margin, q_hi + margin), mu.len())
+    } else {
+        (unbounded, conditioned.len())
     };
-    if !rules.bounds_depth() {
-        for (k, m) in measured.iter().enumerate() {
-            if let Some(m) = m.as_ref().filter(|_| tested[k]) {
-                let flipped = orient && determined(m) && m.sign != reference;
-                flags.gated[k] = flipped;
-                flags.behind[k] = flipped;
-            }
-        }
-        let unbounded = (f64::NEG_INFINITY, f64::INFINITY);
-        return ParallaxGate::from_flags(flags, unbounded, unbounded, conditioned.len(), rules);
-    }
-    let mut mu: Vec<f64> = conditioned
-        .iter()
-        .filter(|m| !orient || m.sign == reference)
-        .map(|m| m.d / m.n)
-        .collect();
-    mu.sort_by(f64::total_cmp);
-    let (q_lo, q_hi) = (
-        quantile(&mu, BAND_QUANTILES.0),
-        quantile(&mu, BAND_QUANTILES.1),
-    );
-    let margin = BAND_MARGIN * (q_hi - q_lo);
-    let (mu_lo, mu_hi) = (q_lo - margin, q_hi + margin);
+    let (mu_lo, mu_hi) = band;
     // The relief test, on the matches whose line through e_j is determined; the outliers'
     // relief (every match not an inlier) gives the density of the accepted outliers.
     let plane = Plane::new(&geo.f, &geo.e_j);
@@ -555,6 +508,7 @@ pub(crate) fn gate_standardized(
         .iter()
         .enumerate()
         .map(|(k, m)| match m {
+            _ if !depth => None,
             Some(m) if m.n > kappa * m.sd_n => plane.measure(data, k),
             Some(_) => None,
             // Neither tested nor an inlier: an outlier.
@@ -587,6 +541,22 @@ pub(crate) fn gate_standardized(
             band.spread / 2.0,
         )
     });
+    let n = data.len();
+    let mut gate = ParallaxGate {
+        applied: true,
+        gated: vec![false; n],
+        behind: vec![false; n],
+        off_relief: vec![false; n],
+        band,
+        support,
+        relief_band: match relief {
+            _ if !depth => unbounded,
+            Some(b) => (b.lo, b.hi),
+            None => (f64::NAN, f64::NAN),
+        },
+        rules,
+        ..ParallaxGate::default()
+    };
     for (k, m) in measured.iter().enumerate() {
         let Some(m) = m.as_ref().filter(|_| tested[k]) else {
             continue;
@@ -597,7 +567,8 @@ pub(crate) fn gate_standardized(
         let n_hi = m.n + kappa * m.sd_n;
         let flipped = orient && determined(m) && m.sign != reference;
         // μ = D/N in [μ_lo, μ_hi] for some N ∈ [n_lo, n_hi], D ∈ [d_lo, d_hi] ⇔
-        // [μ_lo n_lo, μ_hi n_hi] meets [d_lo, d_hi] (μ_lo ≤ 0: no upper bound on N).
+        // [μ_lo n_lo, μ_hi n_hi] meets [d_lo, d_hi] (μ_lo ≤ 0: no upper bound on N; the
+        // unbounded band rejects nothing).
         let too_far = mu_lo > 0.0 && n_lo * mu_lo > d_hi;
         let too_near = n_hi * mu_hi < d_lo;
         let off_relief = relief
@@ -606,12 +577,11 @@ pub(crate) fn gate_standardized(
             .is_some_and(|((band, mix), s)| {
                 band.excludes(&s, kappa) && mix.dominates(band.residual(&s), inliers[k])
             });
-        flags.gated[k] = flipped || too_far || too_near || off_relief;
-        flags.behind[k] = flipped;
-        flags.off_relief[k] = off_relief && !flipped && !too_far && !too_near;
+        gate.gated[k] = flipped || too_far || too_near || off_relief;
+        gate.behind[k] = flipped;
+        gate.off_relief[k] = off_relief && !flipped && !too_far && !too_near;
     }
-    let relief_band = relief.map_or((f64::NAN, f64::NAN), |b| (b.lo, b.hi));
-    ParallaxGate::from_flags(flags, (mu_lo, mu_hi), relief_band, mu.len(), rules)
+    gate.counted()
 }
 
 /// The parallax gate of a pixel fundamental matrix `f` (`x_jᵀ F x_i = 0`) on the
@@ -658,6 +628,7 @@ mod tests {
     use crate::estimate::{estimate_fundamental, FundamentalMethod, RobustEstimation};
     use crate::metrics::gfr_fundamental;
     use crate::synth::protocol_j::{trial, Geometry, Motion, IMAGE_PX};
+    use crate::testing::{same_for_thread_counts, THREAD_COUNTS};
 
     /// The options of a robust F search with seed `seed` and the gate's `rules`.
     fn search_options(seed: u64, rules: GateRules) -> RobustFundamentalOptions {
@@ -936,42 +907,9 @@ mod tests {
     fn gated_search_is_thread_count_independent() {
         let (xi, xj, _, _, _) = scene(Motion::Forward, 600, 0.4, 31);
         let opts = search_options(3, GateRules::default());
-        let run = |threads: usize| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap()
-                .install(|| ransac_fundamental(&xi, &xj, 1.0, &opts).unwrap())
-        };
-        let one = run(1);
+        let one = same_for_thread_counts(&THREAD_COUNTS, || {
+            ransac_fundamental(&xi, &xj, 1.0, &opts).unwrap()
+        });
         assert!(one.parallax.count > 0, "{}", one.parallax.note);
-        assert_eq!(one, run(2));
-        assert_eq!(one, run(3));
-    }
-
-    /// Cost of the gate in `estimate_fundamental` (robust), forward motion, 30 % outliers
-    /// (run with `--release -- --ignored --nocapture`): the same calls with the gate on and off,
-    /// interleaved.
-    #[test]
-    #[ignore = "timing report, not a check"]
-    fn timing_parallax_gate() {
-        for (n, runs) in [(100usize, 40u64), (1000, 12)] {
-            let mut time = [0.0f64; 2];
-            for seed in 0..runs {
-                let (xi, xj, _, _, _) = scene(Motion::Forward, n, 0.3, seed);
-                for (slot, rules) in [(0, GateRules::default()), (1, GateRules::Off)] {
-                    let method = robust_method(seed, rules);
-                    let start = std::time::Instant::now();
-                    estimate_fundamental(&xi, &xj, 1.0, &method).unwrap();
-                    time[slot] += start.elapsed().as_secs_f64();
-                }
-            }
-            let per = |t: f64| 1e3 * t / runs as f64;
-            eprintln!(
-                "n = {n}: {:.2} ms per call with the gate, {:.2} ms without",
-                per(time[0]),
-                per(time[1])
-            );
-        }
     }
 }

@@ -274,28 +274,6 @@ pub fn total_distribution_loss(
     }
 }
 
-/// `e²/σ²` of every datum: `fitted` (in the order of the kept data) for those `keep` selects,
-/// `searched(k)/σ²` (px²) for the others.
-fn merge_residuals(
-    fitted: &[f64],
-    keep: &[bool],
-    sigma_px: f64,
-    searched: impl Fn(usize) -> f64,
-) -> Vec<f64> {
-    let var = sigma_px * sigma_px;
-    let mut fitted = fitted.iter();
-    keep.iter()
-        .enumerate()
-        .map(|(k, &kept)| {
-            if kept {
-                fitted.next().copied().unwrap_or(f64::INFINITY)
-            } else {
-                searched(k) / var
-            }
-        })
-        .collect()
-}
-
 /// The noise level, relative to the data's extent, below which residuals are the rounding
 /// errors of a double-precision fit (about `10⁻¹⁴` of the extent) rather than image noise:
 /// [`robust_fit`] takes the consensus' noise level no lower, or exact data would get a
@@ -370,8 +348,8 @@ pub fn robust_fit<A: RobustAdapter>(
             adapter.search_rejections(&mut report, &outcome.model, &outcome.inliers, sigma)?;
     }
     let searched = adapter.residuals_px2(&outcome.model);
+    let var = sigma * sigma;
     let Some(refine) = &method.refine else {
-        let var = sigma * sigma;
         return Ok(RobustFit {
             model: outcome.model.clone(),
             fit: None,
@@ -386,10 +364,9 @@ pub fn robust_fit<A: RobustAdapter>(
         });
     };
     let t2 = chi2_quantile(dof, quantile);
-    let keep: Vec<bool> = rejected.iter().map(|r| !r).collect();
-    let kept = keep.iter().filter(|k| **k).count();
+    let kept = rejected.iter().filter(|r| !**r).count();
     let kept_inliers = (0..n)
-        .filter(|&k| keep[k] && searched[k] < t2 * sigma * sigma)
+        .filter(|&k| !rejected[k] && searched[k] < t2 * sigma * sigma)
         .count();
     let loss = total_distribution_loss(
         dof,
@@ -398,7 +375,7 @@ pub fn robust_fit<A: RobustAdapter>(
         adapter.extent_px(),
         quantile,
     );
-    let refit = |start: A::Model| -> Result<Refitted<A>> {
+    let refit = |start: A::Model| -> Result<FitOf<A>> {
         let (mut report, mut rejected) = (report.clone(), rejected.clone());
         let (mut start, mut refits, mut iterations) = (start, 0, 0);
         loop {
@@ -410,15 +387,19 @@ pub fn robust_fit<A: RobustAdapter>(
                 threshold_sq: t2,
                 options: refine,
             };
-            let mut last = adapter.refit(&start, &job)?;
+            let last = adapter.refit(&start, &job)?;
             refits += 1;
             iterations += last.iterations;
-            last.residuals_sq = merge_residuals(&last.residuals_sq, &keep, sigma, |k| {
-                adapter.residual_px2(&last.model, k)
-            });
-            let inliers: Vec<bool> = (0..n)
-                .map(|k| keep[k] && last.residuals_sq[k] < t2)
+            // `e²/σ²` of every datum: the refit's for the kept ones (in their order), the
+            // refitted model's for the others.
+            let mut fitted = last.residuals_sq.iter();
+            let residuals_sq: Vec<f64> = (0..n)
+                .map(|k| match keep[k] {
+                    true => fitted.next().copied().unwrap_or(f64::INFINITY),
+                    false => adapter.residual_px2(&last.model, k) / var,
+                })
                 .collect();
+            let inliers: Vec<bool> = (0..n).map(|k| keep[k] && residuals_sq[k] < t2).collect();
             let more = if refits <= GATE_ROUNDS {
                 adapter.reject(&mut report, &last.model, &inliers, sigma)?
             } else {
@@ -432,21 +413,24 @@ pub fn robust_fit<A: RobustAdapter>(
                     start = last.model;
                 }
                 _ => {
-                    return Ok(Refitted {
+                    return Ok(RobustFit {
+                        model: last.model,
+                        fit: Some(last.fit),
+                        outcome: outcome.clone(),
                         report,
+                        inliers,
+                        residuals_sq,
                         rejected,
+                        sigma_px: sigma,
                         refits,
                         iterations,
-                        last,
-                        inliers,
                     })
                 }
             }
         }
     };
-    let truncated =
-        |r: &Refitted<A>| -> f64 { r.last.residuals_sq.iter().map(|e| e.min(t2)).sum() };
-    let mut best: Option<Result<Refitted<A>>> = None;
+    let truncated = |r: &FitOf<A>| -> f64 { r.residuals_sq.iter().map(|e| e.min(t2)).sum() };
+    let mut best: Option<Result<FitOf<A>>> = None;
     for start in adapter.refit_starts(&outcome, &report, sigma, &method.search, refine) {
         let next = refit(start);
         best = match (best, next) {
@@ -455,31 +439,15 @@ pub fn robust_fit<A: RobustAdapter>(
             (_, next) => Some(next),
         };
     }
-    let best = best.unwrap_or_else(|| refit(outcome.model.clone()))?;
-    Ok(RobustFit {
-        model: best.last.model,
-        fit: Some(best.last.fit),
-        outcome,
-        report: best.report,
-        inliers: best.inliers,
-        residuals_sq: best.last.residuals_sq,
-        rejected: best.rejected,
-        sigma_px: sigma,
-        refits: best.refits,
-        iterations: best.iterations,
-    })
+    best.unwrap_or_else(|| refit(outcome.model.clone()))
 }
 
-/// One start's refits in [`robust_fit`]: its report and rejections, counters, and the last
-/// refit (its residuals over every datum) with its inliers.
-struct Refitted<A: RobustAdapter> {
-    report: A::SearchReport,
-    rejected: Vec<bool>,
-    refits: usize,
-    iterations: usize,
-    last: Refit<A>,
-    inliers: Vec<bool>,
-}
+/// What [`robust_fit`] returns for the adapter `A`.
+type FitOf<A> = RobustFit<
+    <A as RobustAdapter>::Model,
+    <A as RobustAdapter>::Fit,
+    <A as RobustAdapter>::SearchReport,
+>;
 
 #[cfg(test)]
 mod tests {

@@ -19,12 +19,15 @@
 //! the standardizing scales, as in the two-view adapters), over `σ²`, ≈ χ²₃ for inliers.
 
 use super::engine::{lo_msac, RobustOptions, RobustOutcome, RobustProblem};
+use super::two_view::{repeated_point, row_weights};
 use crate::error::{MvgError, Result};
-use crate::estimate::trifocal::{transform_trifocal, trifocal_linear_raw, TrifocalFeatures};
+use crate::estimate::trifocal::{
+    normalized, transform_trifocal, trifocal_linear_raw, TrifocalFeatures,
+};
 use crate::geom::{hom, Vec2, Vec3};
-use crate::standardize::{hartley, ImageTransform};
+use crate::standardize::{hartley_of, ImageTransform};
 use crate::tensor::Trifocal;
-use nalgebra::{Matrix4, Vector4};
+use nalgebra::{Matrix4, SMatrix, Vector4};
 
 /// Three views' point triples in standardized coordinates.
 struct ThreeViewData {
@@ -39,7 +42,6 @@ impl ThreeViewData {
     fn new(xi: &[Vec2], xj: &[Vec2], xk: &[Vec2], sigma_px: f64) -> Result<Self> {
         crate::estimate::pairs::check_triples(xi, xj, xk)?;
         crate::estimate::pairs::check_finite(&[("xi", xi), ("xj", xj), ("xk", xk)])?;
-        let views = [xi, xj, xk];
         crate::estimate::pairs::check_sigma(sigma_px)?;
         if xi.is_empty() {
             return Err(MvgError::degenerate(
@@ -47,11 +49,8 @@ impl ThreeViewData {
                 "provide point correspondences across the three views",
             ));
         }
-        let t = [
-            hartley(xi.iter().copied())?,
-            hartley(xj.iter().copied())?,
-            hartley(xk.iter().copied())?,
-        ];
+        let views = [xi, xj, xk];
+        let t = [hartley_of(xi)?, hartley_of(xj)?, hartley_of(xk)?];
         let x = [0, 1, 2].map(|v| views[v].iter().map(|p| t[v].apply_point(p)).collect());
         let s2 = t.map(|tv| tv.scale() * tv.scale());
         Ok(Self {
@@ -84,53 +83,39 @@ impl ThreeViewData {
         // The lines u = u_j, v = v_j through x_j and u = u_k, v = v_k through x_k.
         let lines_j = [Vec3::new(1.0, 0.0, -xj.x), Vec3::new(0.0, 1.0, -xj.y)];
         let lines_k = [Vec3::new(1.0, 0.0, -xk.x), Vec3::new(0.0, 1.0, -xk.y)];
+        // The standardizing scales: the Jacobian in pixels.
+        let [si, sj, sk] = self.s2.map(f64::sqrt);
         let mut c = Vector4::zeros();
-        let mut jjt = Matrix4::zeros();
-        let mut rows = [[0.0f64; 6]; 4];
+        let mut jac = SMatrix::<f64, 4, 6>::zeros();
         for (r, lj) in lines_j.iter().enumerate() {
             let ml = lj.transpose() * m; // l_jᵀ M, a row over c
             for (s, lk) in lines_k.iter().enumerate() {
                 let n = 2 * r + s;
                 let mk = m * lk;
                 c[n] = lj.dot(&mk);
-                let mut row = [0.0; 6];
-                row[0] = lj.dot(&(t.slices[0] * lk));
-                row[1] = lj.dot(&(t.slices[1] * lk));
+                jac[(n, 0)] = si * lj.dot(&(t.slices[0] * lk));
+                jac[(n, 1)] = si * lj.dot(&(t.slices[1] * lk));
                 // ∂l/∂u = (0, 0, −1) for the line u = const, likewise for v.
-                row[2 + r] = -mk.z;
-                row[4 + s] = -ml[2];
-                let scale = [
-                    self.s2[0], self.s2[0], self.s2[1], self.s2[1], self.s2[2], self.s2[2],
-                ];
-                for q in 0..6 {
-                    row[q] *= scale[q].sqrt();
-                }
-                rows[n] = row;
+                jac[(n, 2 + r)] = -sj * mk.z;
+                jac[(n, 4 + s)] = -sk * ml[2];
             }
         }
-        for a in 0..4 {
-            for b in 0..4 {
-                jjt[(a, b)] = (0..6).map(|q| rows[a][q] * rows[b][q]).sum();
-            }
-        }
-        truncated_quadratic_form(&jjt, &c) * self.inv_sigma2
+        truncated_quadratic_form(&(jac * jac.transpose()), &c) * self.inv_sigma2
     }
 
     /// A standardized tensor in pixels: the tensor of the cameras `T⁻¹ P'`, unit norm, largest
     /// entry positive.
     fn to_pixels(&self, t: &Trifocal) -> Trifocal {
-        let p = transform_trifocal(t, &self.t[0].t_inv, &self.t[1].t_inv, &self.t[2].t_inv);
-        unit_largest_positive(&p)
+        normalized(&transform_trifocal(
+            t,
+            &self.t[0].t_inv,
+            &self.t[1].t_inv,
+            &self.t[2].t_inv,
+        ))
     }
 
     fn has_repeated_point(&self, sample: &[usize]) -> bool {
-        sample.iter().enumerate().any(|(n, &a)| {
-            sample[n + 1..].iter().any(|&b| {
-                self.x
-                    .iter()
-                    .any(|view| (view[a] - view[b]).norm_squared() < 1e-24)
-            })
-        })
+        repeated_point(&[&self.x[0], &self.x[1], &self.x[2]], sample)
     }
 }
 
@@ -155,22 +140,6 @@ fn truncated_quadratic_form(a: &Matrix4<f64>, c: &Vector4<f64>) -> f64 {
     total
 }
 
-/// The tensor scaled to unit Frobenius norm with its entry of largest magnitude positive (the
-/// convention of the linear estimators).
-fn unit_largest_positive(t: &Trifocal) -> Trifocal {
-    let mut a = t.to_array();
-    let n = a.iter().map(|x| x * x).sum::<f64>().sqrt();
-    if n > 0.0 && n.is_finite() {
-        let big = a
-            .iter()
-            .copied()
-            .fold(0.0f64, |m, x| if x.abs() > m.abs() { x } else { m });
-        let s = if big < 0.0 { -1.0 / n } else { 1.0 / n };
-        a.iter_mut().for_each(|x| *x *= s);
-    }
-    Trifocal::from_array(&a)
-}
-
 struct TrifocalProblem<'a> {
     data: &'a ThreeViewData,
 }
@@ -191,8 +160,10 @@ impl RobustProblem for TrifocalProblem<'_> {
     }
 
     fn fit_inliers(&self, inliers: &[usize], weights: Option<&[f64]>) -> Option<Trifocal> {
-        let w: Option<Vec<f64>> = weights.map(|w| w.iter().map(|v| v.max(0.0).sqrt()).collect());
-        trifocal_linear_raw(&self.data.features(inliers), w.as_deref())
+        trifocal_linear_raw(
+            &self.data.features(inliers),
+            row_weights(weights).as_deref(),
+        )
     }
 
     fn residual_sq(&self, t: &Trifocal, index: usize) -> f64 {

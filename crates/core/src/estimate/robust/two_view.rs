@@ -12,13 +12,10 @@
 //! [`normalize_homography`].
 
 use super::chi2::chi2_quantile;
-use super::degensac::{
-    compatible_homography, epipole_from_parallax, fundamental_from_plane_and_epipole, left_epipole,
-    TRIPLETS,
-};
+use super::degensac::{compatible_homography, fundamental_from_parallax, left_epipole, TRIPLETS};
 use super::engine::{lo_msac, RobustOptions, RobustOutcome, RobustProblem};
 use super::gric::gric;
-use super::local::{inlier_mask, reweighted_least_squares, score, LoSettings};
+use super::local::{inlier_mask, reweighted_least_squares, score};
 use super::parallax::{gate_standardized, GateRules, ParallaxGate};
 use super::prosac::binomial_upper_quantile;
 use crate::error::{MvgError, Result};
@@ -123,13 +120,19 @@ impl TwoViewData {
 
     /// True when two correspondences of `sample` share a point in either image.
     fn has_repeated_point(&self, sample: &[usize]) -> bool {
-        let same = |a: &Vec2, b: &Vec2| (a - b).norm_squared() < 1e-24;
-        sample.iter().enumerate().any(|(n, &a)| {
-            sample[n + 1..]
-                .iter()
-                .any(|&b| same(&self.xi[a], &self.xi[b]) || same(&self.xj[a], &self.xj[b]))
-        })
+        repeated_point(&[&self.xi, &self.xj], sample)
     }
+}
+
+/// True when two data of `sample` share a point in one of the `views`.
+pub(super) fn repeated_point(views: &[&[Vec2]], sample: &[usize]) -> bool {
+    sample.iter().enumerate().any(|(n, &a)| {
+        sample[n + 1..].iter().any(|&b| {
+            views
+                .iter()
+                .any(|view| (view[a] - view[b]).norm_squared() < 1e-24)
+        })
+    })
 }
 
 /// All 4-element subsets of `0..n` in lexicographic order.
@@ -143,16 +146,20 @@ fn four_subsets(n: usize) -> impl Iterator<Item = [usize; 4]> {
 
 /// Square roots of the engine's weights: the engine minimizes `Σ w e²`, the linear solvers
 /// multiply each row by their weight.
-fn row_weights(weights: Option<&[f64]>) -> Option<Vec<f64>> {
+pub(super) fn row_weights(weights: Option<&[f64]>) -> Option<Vec<f64>> {
     weights.map(|w| w.iter().map(|v| v.max(0.0).sqrt()).collect())
 }
 
 /// The fundamental matrix as a [`RobustProblem`] in standardized coordinates.
+#[derive(Clone, Copy)]
 pub(crate) struct FundamentalProblem<'a> {
     data: &'a TwoViewData,
     /// Threshold on the σ-normalized homography Sampson error (χ²₂ quantile) for DEGENSAC.
     h_threshold_sq: f64,
     confidence: f64,
+    /// Correspondences left out (`excluded[k]`): their residual is `+∞`, so they count as
+    /// outliers at the full truncated cost and never enter a fit.
+    excluded: Option<&'a [bool]>,
 }
 
 impl FundamentalProblem<'_> {
@@ -237,11 +244,7 @@ impl FundamentalProblem<'_> {
             if b >= a {
                 b += 1;
             }
-            let Some(e) = epipole_from_parallax(h, (&pts[a].0, &pts[a].1), (&pts[b].0, &pts[b].1))
-            else {
-                continue;
-            };
-            let Some(f) = fundamental_from_plane_and_epipole(h, &e) else {
+            let Some(f) = fundamental_from_parallax(h, &pts[a], &pts[b]) else {
                 continue;
             };
             let (mut cost, mut inliers) = (0.0, 0usize);
@@ -293,7 +296,11 @@ impl RobustProblem for FundamentalProblem<'_> {
     }
 
     fn residual_sq(&self, f: &Mat3, index: usize) -> f64 {
-        self.data.sampson_f(f, index)
+        if self.excluded.is_some_and(|e| e[index]) {
+            f64::INFINITY
+        } else {
+            self.data.sampson_f(f, index)
+        }
     }
 
     fn residual_dof(&self) -> usize {
@@ -557,24 +564,17 @@ pub fn ransac_fundamental(
         data: &data,
         h_threshold_sq,
         confidence: search.confidence,
+        excluded: None,
     };
     let outcome = lo_msac(&problem, search)?;
     let mut degeneracy = assess_degeneracy(&data, &outcome, search, h_threshold_sq)?;
-    let (outcome, parallax) = if rules == GateRules::Off {
-        (
-            outcome,
-            ParallaxGate {
-                rules,
-                ..ParallaxGate::not_applied("disabled by the options")
-            },
-        )
-    } else if degeneracy.dominant_plane {
+    let (outcome, parallax) = if degeneracy.dominant_plane && rules != GateRules::Off {
         (
             outcome,
             ParallaxGate::not_applied("a plane dominates the inliers"),
         )
     } else {
-        apply_parallax_gate(&problem, outcome, search, rules)
+        apply_parallax_gate(&problem, outcome, rules)
     };
     degeneracy.record_parallax_gate(&parallax);
     let outcome = outcome.map_model(|f| data.fundamental_to_pixels(&f));
@@ -595,45 +595,6 @@ pub const GATE_REACH: f64 = 9.0;
 /// gate still rejects are removed from the inliers without a further optimization.
 pub const GATE_ROUNDS: usize = 3;
 
-/// A problem with some data excluded: their residual is `+∞`, so they count as outliers at
-/// the full truncated cost and never enter a fit.
-struct Excluding<'a, P> {
-    inner: &'a P,
-    excluded: &'a [bool],
-}
-
-impl<P: RobustProblem> RobustProblem for Excluding<'_, P> {
-    type Model = P::Model;
-
-    fn len(&self) -> usize {
-        self.inner.len()
-    }
-
-    fn sample_size(&self) -> usize {
-        self.inner.sample_size()
-    }
-
-    fn fit_sample(&self, sample: &[usize], out: &mut Vec<P::Model>) {
-        self.inner.fit_sample(sample, out)
-    }
-
-    fn fit_inliers(&self, inliers: &[usize], weights: Option<&[f64]>) -> Option<P::Model> {
-        self.inner.fit_inliers(inliers, weights)
-    }
-
-    fn residual_sq(&self, model: &P::Model, index: usize) -> f64 {
-        if self.excluded[index] {
-            f64::INFINITY
-        } else {
-            self.inner.residual_sq(model, index)
-        }
-    }
-
-    fn residual_dof(&self) -> usize {
-        self.inner.residual_dof()
-    }
-}
-
 /// The parallax gate on the search outcome (standardized `F`): gate the inliers and the
 /// matches within reach of them ([`GATE_REACH`]), refit without the gated ones by the
 /// reweighted least squares of local optimization, re-gate, for at most [`GATE_ROUNDS`]
@@ -642,40 +603,28 @@ impl<P: RobustProblem> RobustProblem for Excluding<'_, P> {
 fn apply_parallax_gate(
     problem: &FundamentalProblem,
     mut outcome: RobustOutcome<Mat3>,
-    options: &RobustOptions,
     rules: GateRules,
 ) -> (RobustOutcome<Mat3>, ParallaxGate) {
     let data = problem.data;
     let n = data.len();
     let t2 = outcome.threshold_sq;
-    let settings = LoSettings {
-        t2,
-        inner_iterations: options.lo_inner_iterations,
-        irls_steps: options.lo_irls_steps,
-    };
     // Tested: the matches within √GATE_REACH times the inlier threshold and not yet gated —
     // those a refit (here or the total-distribution one of the caller) could make inliers.
-    let reach = |model: &Mat3, excluded: &[bool]| -> Vec<bool> {
+    let reach = |masked: &FundamentalProblem, model: &Mat3| -> Vec<bool> {
         (0..n)
-            .map(|k| !excluded[k] && problem.residual_sq(model, k) < GATE_REACH * t2)
+            .map(|k| masked.residual_sq(model, k) < GATE_REACH * t2)
             .collect()
     };
-    let none = vec![false; n];
-    let mut total = gate_standardized(
-        data,
-        &outcome.model,
-        &outcome.inliers,
-        &reach(&outcome.model, &none),
-        rules,
-    );
+    let tested = reach(problem, &outcome.model);
+    let mut total = gate_standardized(data, &outcome.model, &outcome.inliers, &tested, rules);
     if !total.applied || total.count == 0 {
         return (outcome, total);
     }
     let mut excluded = total.gated.clone();
     for round in 0..=GATE_ROUNDS {
-        let masked = Excluding {
-            inner: problem,
-            excluded: &excluded,
+        let masked = FundamentalProblem {
+            excluded: Some(&excluded),
+            ..*problem
         };
         let mut evaluations = 0;
         let start = score(&masked, outcome.model, t2, &mut evaluations);
@@ -687,14 +636,9 @@ fn apply_parallax_gate(
             outcome.residual_evaluations += evaluations + n;
             break;
         }
-        let best = reweighted_least_squares(
-            &masked,
-            &start.model,
-            start.cost,
-            &settings,
-            &mut evaluations,
-        )
-        .unwrap_or(start);
+        let best =
+            reweighted_least_squares(&masked, &start.model, start.cost, t2, &mut evaluations)
+                .unwrap_or(start);
         outcome.inliers = inlier_mask(&masked, &best.model, t2);
         evaluations += n;
         outcome.model = best.model;
@@ -706,7 +650,7 @@ fn apply_parallax_gate(
             data,
             &outcome.model,
             &outcome.inliers,
-            &reach(&outcome.model, &excluded),
+            &reach(&masked, &outcome.model),
             rules,
         );
         if !again.applied || again.count == 0 {
@@ -872,11 +816,7 @@ fn parallax_support(
     for _ in 0..CHANCE_EPIPOLES {
         let a = rng.random_range(0..m);
         let b = (a + 1 + rng.random_range(0..m - 1)) % m;
-        let Some(e) = epipole_from_parallax(h, (&pts[a].0, &pts[a].1), (&pts[b].0, &pts[b].1))
-        else {
-            continue;
-        };
-        let Some(fe) = fundamental_from_plane_and_epipole(h, &e) else {
+        let Some(fe) = fundamental_from_parallax(h, &pts[a], &pts[b]) else {
             continue;
         };
         let hits = (0..m)
@@ -935,6 +875,7 @@ mod tests {
     };
     use crate::geom::{Mat34, Vec4};
     use crate::tensor::{fundamental_from_cameras, homography_from_cameras};
+    use crate::testing::{same_for_thread_counts, THREAD_COUNTS};
     use nalgebra::{Rotation3, Vector3};
 
     /// Two 640×480 cameras, `P_i = K [I | 0]`, `P_j = K [R | t]` with a 1-unit baseline.
@@ -1280,70 +1221,11 @@ mod tests {
             },
             ..RobustFundamentalOptions::default()
         };
-        let run = |threads: usize| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap()
-                .install(|| ransac_fundamental(&sc.xi, &sc.xj, 1.0, &opts).unwrap())
-        };
-        let one = run(1);
+        let one = same_for_thread_counts(&THREAD_COUNTS, || {
+            ransac_fundamental(&sc.xi, &sc.xj, 1.0, &opts).unwrap()
+        });
         assert!(one.outcome.trials > 64, "want several batches");
-        assert_eq!(one, run(2));
-        assert_eq!(one, run(3));
         let again = ransac_fundamental(&sc.xi, &sc.xj, 1.0, &opts).unwrap();
         assert_eq!(one, again);
-    }
-
-    /// Timings of `ransac_fundamental` (run with `--release -- --ignored --nocapture`).
-    #[test]
-    #[ignore = "timing report, not a check"]
-    fn timing_ransac_fundamental() {
-        for n in [100usize, 1000] {
-            let sc = scene(n, 0.3, 0.0, 10);
-            let runs = if n == 100 { 50 } else { 10 };
-            let start = std::time::Instant::now();
-            let mut last = None;
-            for seed in 0..runs {
-                let opts = RobustFundamentalOptions {
-                    search: RobustOptions {
-                        seed,
-                        ..RobustOptions::default()
-                    },
-                    ..RobustFundamentalOptions::default()
-                };
-                last = Some(ransac_fundamental(&sc.xi, &sc.xj, 1.0, &opts).unwrap());
-            }
-            let per_run = start.elapsed().as_secs_f64() / runs as f64;
-            // The search alone, without the model selection against a homography.
-            let data = TwoViewData::new(&sc.xi, &sc.xj, 1.0).unwrap();
-            let problem = FundamentalProblem {
-                data: &data,
-                h_threshold_sq: chi2_quantile(2, 0.99),
-                confidence: 0.999,
-            };
-            let start = std::time::Instant::now();
-            for seed in 0..runs {
-                let opts = RobustOptions {
-                    seed,
-                    ..RobustOptions::default()
-                };
-                lo_msac(&problem, &opts).unwrap();
-            }
-            let search = start.elapsed().as_secs_f64() / runs as f64;
-            let out = last.unwrap();
-            let (p, r) = precision_recall(&out.outcome.inliers, &sc.inlier);
-            eprintln!(
-                "n = {n}: {:.2} ms per call ({:.2} ms search); {} hypotheses, {} models, {} SPRT rejections, {} LO, \
-                 {} residual evaluations; precision {p:.3} recall {r:.3}",
-                per_run * 1e3,
-                search * 1e3,
-                out.outcome.trials,
-                out.outcome.models_evaluated,
-                out.outcome.sprt_rejections,
-                out.outcome.local_optimizations,
-                out.outcome.residual_evaluations
-            );
-        }
     }
 }

@@ -115,9 +115,7 @@ impl TrifocalAdapter<'_> {
         let (a, b) = (fij.outcome.inliers, fik.outcome.inliers);
         Some(a.iter().zip(&b).map(|(p, q)| *p && *q).collect())
     }
-}
 
-impl TrifocalAdapter<'_> {
     /// The optimal tensor of the triples `subset` marks, from their linear tensor, under the
     /// total-distribution kernel (which caps the pull of a stray outlier among them that would
     /// drag a squared-error fit far off); `None` when it fails.
