@@ -689,11 +689,8 @@ impl<'a, P: RobustProblem> Search<'a, P> {
         if !moved {
             return;
         }
-        let models_per_sample = if self.samples_fitted > 0.0 {
-            self.models_fitted / self.samples_fitted
-        } else {
-            1.0
-        };
+        // Models per fitted sample (the design takes at least 1).
+        let models_per_sample = self.models_fitted / self.samples_fitted.max(1.0);
         let test = SprtTest::design(
             epsilon,
             delta,

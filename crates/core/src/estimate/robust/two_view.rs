@@ -727,30 +727,28 @@ fn assess_degeneracy(
     } else {
         "F"
     };
+    let m = f_inliers.len();
+    let plane = format!(
+        "{on_plane} of the {m} F inliers ({:.0} %) lie on one homography (GRIC: H {gric_h:.1}, \
+         F {gric_f:.1})",
+        100.0 * ratio
+    );
     let note = if dominant_plane && determined {
         format!(
-            "{on_plane} of the {} F inliers ({:.0} %) lie on one homography (GRIC: H {gric_h:.1}, \
-             F {gric_f:.1}); {how} rests on the {} inliers with parallax off that plane (chance \
-             would give at most {}) — check them, or use the homography, or add \
-             correspondences off the dominant plane",
-            f_inliers.len(),
-            100.0 * ratio,
-            parallax.inliers,
-            parallax.chance_limit
+            "{plane}; {how} rests on the {} inliers with parallax off that plane (chance would \
+             give at most {}) — check them, or use the homography, or add correspondences off \
+             the dominant plane",
+            parallax.inliers, parallax.chance_limit
         )
     } else if dominant_plane {
         format!(
-            "{on_plane} of the {} F inliers ({:.0} %) lie on one homography (GRIC: H {gric_h:.1}, \
-             F {gric_f:.1}): the data are explained by a homography; F is not determined by \
-             them — use the homography, or add correspondences off the dominant plane",
-            f_inliers.len(),
-            100.0 * ratio
+            "{plane}: the data are explained by a homography; F is not determined by them — use \
+             the homography, or add correspondences off the dominant plane"
         )
     } else {
         format!(
             "no dominant plane: GRIC prefers F ({gric_f:.1} < H {gric_h:.1}); {on_plane} of the \
-             {} F inliers lie on the best homography",
-            f_inliers.len()
+             {m} F inliers lie on the best homography"
         )
     };
     Ok(TwoViewDegeneracy {
