@@ -37,3 +37,13 @@ pub use api::{
     FundamentalMethod, HomographyInfo, HomographyMethod, OptimalEssentialOptions, QuadrifocalInfo,
     QuadrifocalMethod, RefineOptions, RobustEstimation, TrifocalInfo, TrifocalMethod, Validate,
 };
+
+/// The orthonormal pair `[u₁, u₂]` completing the unit vector `v` to a right-handed basis
+/// (`u₁ = v × a / ‖v × a‖` for the coordinate axis `a` least aligned with `v`, `u₂ = v × u₁`):
+/// the tangent plane of the sphere at `v` (epipoles, translation directions), or the lines
+/// through the image point `v`.
+pub(crate) fn orthonormal_complement(v: &crate::geom::Vec3) -> [crate::geom::Vec3; 2] {
+    let axis = crate::geom::Vec3::ith(v.abs().imin(), 1.0);
+    let u1 = v.cross(&axis).normalize();
+    [u1, v.cross(&u1)]
+}

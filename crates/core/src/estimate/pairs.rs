@@ -97,29 +97,49 @@ pub(crate) fn check_triples(xi: &[Vec2], xj: &[Vec2], xk: &[Vec2]) -> Result<()>
     ))
 }
 
-/// Checks standardizing frames given by the caller: each finite and invertible.
-pub(crate) fn check_frames(frames: &[ImageTransform]) -> Result<()> {
-    if frames
-        .iter()
-        .any(|f| !f.t.iter().all(|v| v.is_finite()) || f.t.determinant() == 0.0)
-    {
+/// Checks the entries of a tensor (`name`, e.g. `"t"`, describing it as `what`): finite and
+/// not all zero.
+pub(crate) fn check_tensor(name: &str, what: &str, entries: &[f64]) -> Result<()> {
+    if !entries.iter().all(|v| v.is_finite()) {
         return Err(MvgError::argument(
-            "frames",
-            "every frame must be finite and invertible",
+            name,
+            format!("the {what} has a non-finite entry"),
         ));
+    }
+    if entries.iter().all(|v| *v == 0.0) {
+        return Err(MvgError::argument(name, format!("the {what} is zero")));
     }
     Ok(())
 }
 
-/// Checks two correspondence lists: equal length, at least `min` pairs, finite.
-pub(crate) fn check_pairs(xi: &[Vec2], xj: &[Vec2], min: usize) -> Result<()> {
+/// Check two lists of corresponding pixel points before a two-view estimator runs: equal
+/// lengths, at least `min` pairs (exactly `min` when `exact`), every coordinate finite.
+///
+/// `method` names the estimator in the error message. All failures are
+/// [`MvgError::InvalidInput`].
+pub(crate) fn check_correspondences(
+    xi: &[Vec2],
+    xj: &[Vec2],
+    min: usize,
+    exact: bool,
+    method: &str,
+) -> Result<()> {
     if xi.len() != xj.len() {
         return Err(MvgError::argument(
             "xj",
             format!(
-                "xi and xj must have the same number of points, got {} and {}",
+                "{method}: {} points in view i but {} in view j",
                 xi.len(),
                 xj.len()
+            ),
+        ));
+    }
+    if exact && xi.len() != min {
+        return Err(MvgError::argument(
+            "xi",
+            format!(
+                "{method} needs exactly {min} correspondences, got {}",
+                xi.len()
             ),
         ));
     }
@@ -127,12 +147,17 @@ pub(crate) fn check_pairs(xi: &[Vec2], xj: &[Vec2], min: usize) -> Result<()> {
         return Err(MvgError::argument(
             "xi",
             format!(
-                "at least {min} correspondences are needed, got {}",
+                "{method} needs at least {min} correspondences, got {}",
                 xi.len()
             ),
         ));
     }
     check_finite(&[("xi", xi), ("xj", xj)])
+}
+
+/// [`check_correspondences`] of a two-view estimator that needs at least `min` pairs.
+pub(crate) fn check_pairs(xi: &[Vec2], xj: &[Vec2], min: usize) -> Result<()> {
+    check_correspondences(xi, xj, min, false, "two-view estimation")
 }
 
 /// Checks that every coordinate of every named point list is finite.

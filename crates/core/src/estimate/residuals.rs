@@ -1,8 +1,8 @@
 //! Two-view error functions for fundamental matrices (`x_jᵀ F x_i = 0`) and homographies
 //! (`x_j ≃ H x_i`).
 //!
-//! Every function takes pixel points `x_i`, `x_j` (homogenized as `(u, v, 1)`) and, except for
-//! the signed [`epipolar_algebraic`] residual, returns a **squared** error in the squared units
+//! Every function takes pixel points `x_i`, `x_j` (homogenized as `(u, v, 1)`) and returns a
+//! **squared** error in the squared units
 //! of the coordinates given (px² for pixels). The geometric ones are invariant to the scale of
 //! `F` or `H` and to Euclidean motions of either image, and scale by `s²` when both images are
 //! scaled by `s`.
@@ -13,13 +13,6 @@
 //! `cᵀ (J Jᵀ)⁻¹ c` (Hartley–Zisserman §4.2.6).
 
 use crate::geom::{dehom, hom, Mat3, Vec2, Vec3};
-
-/// The signed algebraic epipolar residual `x_jᵀ F x_i` (not squared, not normalized: it
-/// depends on the scale of `F` and of the coordinates).
-#[inline]
-pub fn epipolar_algebraic(f: &Mat3, xi: &Vec2, xj: &Vec2) -> f64 {
-    hom(xj).dot(&(f * hom(xi)))
-}
 
 /// `r²/d` with the conventions of a squared distance to a degenerate line: `0` when the residual
 /// is exactly zero, `+∞` when only the normalizer vanishes.
@@ -235,7 +228,7 @@ mod tests {
         for (a, b) in xi.iter().zip(&xj) {
             let l = f * hom(a);
             let scale = (f * hom(a)).norm() * hom(b).norm();
-            assert!(epipolar_algebraic(&f, a, b).abs() < 1e-12 * scale);
+            assert!(hom(b).dot(&(f * hom(a))).abs() < 1e-12 * scale);
             assert!(sampson_fundamental_sq(&f, a, b) < 1e-18);
             assert!(symmetric_epipolar_sq(&f, a, b) < 1e-18);
             assert!(line_dist_sq(&l, b) < 1e-18);

@@ -28,6 +28,8 @@
 //! parameters that would put a point behind a camera ([`crate::MvgError::InvalidInput`]).
 
 mod arc;
+#[cfg(test)]
+pub(crate) mod ball;
 mod build;
 mod calibrated;
 mod cone;

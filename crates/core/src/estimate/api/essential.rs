@@ -1,7 +1,7 @@
 //! [`estimate_essential`]: the essential matrix `E = [t]× R` of calibrated cameras by a chosen
 //! method.
 
-use super::info::FitInfo;
+use super::info::{pair_errors, FitInfo};
 use super::options::{method_enum, Validate};
 use super::Estimate;
 use crate::error::{MvgError, Result};
@@ -114,12 +114,9 @@ pub fn estimate_essential(
         k_i.try_inverse().unwrap_or_else(Mat3::identity),
         k_j.try_inverse().unwrap_or_else(Mat3::identity),
     );
-    let sampson = |e: &Mat3| -> Vec<f64> {
+    let sampson = |e: &Mat3| {
         let f = kj_inv.transpose() * e * ki_inv;
-        xi.iter()
-            .zip(xj)
-            .map(|(a, b)| sampson_fundamental_sq(&f, a, b) / (sigma_px * sigma_px))
-            .collect()
+        pair_errors(xi, xj, sigma_px, |a, b| sampson_fundamental_sq(&f, a, b))
     };
     let (e, pose, res) = match method {
         EssentialMethod::FivePoint => {
@@ -140,29 +137,25 @@ pub fn estimate_essential(
             (e, Some(pose), sampson(&e))
         }
         EssentialMethod::Optimal(options) => {
-            let linear = (ci.len() >= 8)
-                .then(|| essential_8point(&ci, &cj).and_then(|e| pose_from_essential(&e, &ci, &cj)))
-                .map(|r| r.map(|(p, _)| p));
+            let linear = essential_8point(&ci, &cj)
+                .and_then(|e| pose_from_essential(&e, &ci, &cj))
+                .map(|(p, _)| p);
             let minimal =
                 ransac_essential(xi, xj, k_i, k_j, sigma_px, &options.start).map(|r| r.pose);
             let cost = |p: &RelativePose| sampson(&p.essential()).iter().sum::<f64>();
+            // The better-fitting start; without one, the 8-point error when it had its
+            // 8 pairs, the search's otherwise.
             let start = match (linear, minimal) {
-                (Some(Ok(a)), Ok(b)) => {
-                    if cost(&b) < cost(&a) {
-                        b
-                    } else {
-                        a
-                    }
-                }
-                (Some(Ok(a)), Err(_)) => a,
-                (_, Ok(b)) => b,
-                (Some(Err(e)), Err(_)) | (None, Err(e)) => return Err(e),
+                (Ok(a), Ok(b)) if cost(&b) < cost(&a) => b,
+                (Ok(a), _) => a,
+                (Err(_), Ok(b)) => b,
+                (Err(e), Err(m)) => return Err(if ci.len() >= 8 { e } else { m }),
             };
             let opt = essential_optimal(xi, xj, k_i, k_j, &start, sigma_px, &options.refine)?;
             info.fit
                 .set_optimal(opt.summary, &opt.covariance, opt.corrected);
             (
-                unit(&opt.pose.essential()),
+                opt.pose.essential().normalize(),
                 Some(opt.pose),
                 opt.residuals_sq,
             )
@@ -177,7 +170,7 @@ pub fn estimate_essential(
             info.fit.set_robust(&fit);
             info.pose = Some(fit.model);
             return Ok(Estimate {
-                model: unit(&fit.model.essential()),
+                model: fit.model.essential().normalize(),
                 info,
             });
         }
@@ -185,9 +178,4 @@ pub fn estimate_essential(
     info.fit.set_costs(&res, sigma_px);
     info.pose = pose;
     Ok(Estimate { model: e, info })
-}
-
-/// `m / ‖m‖_F`.
-fn unit(m: &Mat3) -> Mat3 {
-    m / m.norm()
 }

@@ -1,6 +1,6 @@
 //! [`estimate_fundamental`]: the fundamental matrix `x_jᵀ F x_i = 0` by a chosen method.
 
-use super::info::FitInfo;
+use super::info::{pair_errors, FitInfo};
 use super::options::method_enum;
 use super::Estimate;
 use crate::error::Result;
@@ -96,31 +96,22 @@ pub fn estimate_fundamental(
         fit: FitInfo::new(method.name(), xi.len()),
         ..FundamentalInfo::default()
     };
-    let sampson = |f: &Mat3| -> Vec<f64> {
-        xi.iter()
-            .zip(xj)
-            .map(|(a, b)| sampson_fundamental_sq(f, a, b) / (sigma_px * sigma_px))
-            .collect()
-    };
-    let f = match method {
+    let sampson = |f: &Mat3| pair_errors(xi, xj, sigma_px, |a, b| sampson_fundamental_sq(f, a, b));
+    let (f, res) = match method {
         FundamentalMethod::SevenPoint => {
-            let roots = fundamental_7point(xi, xj)?;
-            let f = roots[0];
-            info.fit.roots = roots;
-            info.fit.set_costs(&sampson(&f), sigma_px);
-            f
+            info.fit.roots = fundamental_7point(xi, xj)?;
+            let f = info.fit.roots[0];
+            (f, sampson(&f))
         }
         FundamentalMethod::EightPoint => {
             let f = fundamental_8point(xi, xj)?;
-            info.fit.set_costs(&sampson(&f), sigma_px);
-            f
+            (f, sampson(&f))
         }
         FundamentalMethod::Optimal(options) => {
             let opt = fundamental_optimal(xi, xj, sigma_px, options)?;
-            info.fit.set_costs(&opt.residuals_sq, sigma_px);
             info.fit
                 .set_optimal(opt.summary, &opt.covariance, opt.corrected);
-            opt.f
+            (opt.f, opt.residuals_sq)
         }
         FundamentalMethod::Robust(options) => {
             let fit = robust_fit(&FundamentalAdapter { xi, xj }, sigma_px, options)?;
@@ -134,9 +125,13 @@ pub fn estimate_fundamental(
             }
             info.fit.set_robust(&fit);
             info.degeneracy = Some(degeneracy);
-            fit.model
+            return Ok(Estimate {
+                model: fit.model,
+                info,
+            });
         }
     };
+    info.fit.set_costs(&res, sigma_px);
     Ok(Estimate { model: f, info })
 }
 

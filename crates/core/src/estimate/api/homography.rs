@@ -1,6 +1,6 @@
 //! [`estimate_homography`]: the plane homography `x_j ≃ H x_i` by a chosen method.
 
-use super::info::FitInfo;
+use super::info::{pair_errors, FitInfo};
 use super::options::method_enum;
 use super::Estimate;
 use crate::error::Result;
@@ -79,12 +79,10 @@ pub fn estimate_homography(
     let (h, res) = match method {
         HomographyMethod::Dlt => {
             let h = homography_dlt(xi, xj)?;
-            let res = xi
-                .iter()
-                .zip(xj)
-                .map(|(a, b)| sampson_homography_sq(&h, a, b) / (sigma_px * sigma_px))
-                .collect();
-            (h, res)
+            (
+                h,
+                pair_errors(xi, xj, sigma_px, |a, b| sampson_homography_sq(&h, a, b)),
+            )
         }
         HomographyMethod::Optimal(options) => {
             let opt = homography_optimal(xi, xj, sigma_px, options)?;

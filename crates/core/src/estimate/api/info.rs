@@ -81,23 +81,14 @@ impl FitInfo {
         }
     }
 
-    /// Record the inlier mask and its count.
-    pub(super) fn set_inliers(&mut self, mask: Vec<bool>) {
-        self.inlier_count = Some(mask.iter().filter(|b| **b).count());
-        self.inliers = Some(mask);
-    }
-
     /// `cost` and `rms_px` from the squared normalized errors `res_sq` (`d_k²/σ²`), over the
     /// inliers when there is a mask.
     pub(super) fn set_costs(&mut self, res_sq: &[f64], sigma_px: f64) {
-        let mut s = 0.0;
-        let mut n = 0;
-        for (k, r) in res_sq.iter().enumerate() {
-            if self.inliers.as_ref().is_none_or(|m| m[k]) {
-                s += r;
-                n += 1;
-            }
-        }
+        let kept: Vec<f64> = (0..res_sq.len())
+            .filter(|&k| self.inliers.as_ref().is_none_or(|m| m[k]))
+            .map(|k| res_sq[k])
+            .collect();
+        let (s, n) = (kept.iter().sum::<f64>(), kept.len());
         self.cost = s;
         self.rms_px = if n > 0 {
             sigma_px * (s / n as f64).sqrt()
@@ -137,12 +128,25 @@ impl FitInfo {
     /// level it used, the search, and the iterations of all its refits (after
     /// [`FitInfo::set_optimal`] for the last refit, when there is one).
     pub(super) fn set_robust<M: Clone, F, R>(&mut self, fit: &RobustFit<M, F, R>) {
-        self.set_inliers(fit.inliers.clone());
+        self.inlier_count = Some(fit.inliers.iter().filter(|b| **b).count());
+        self.inliers = Some(fit.inliers.clone());
         self.set_costs(&fit.residuals_sq, fit.sigma_px);
         self.consensus_sigma_px = Some(fit.sigma_px);
         self.iterations = fit.iterations;
         self.search = Some(fit.outcome.clone().map_model(|_| ()));
     }
+}
+
+/// `d²(xi[k], xj[k]) / σ²` of every pair: the squared normalized errors of a two-view model
+/// for its squared pixel error `d2`.
+pub(super) fn pair_errors(
+    xi: &[Vec2],
+    xj: &[Vec2],
+    sigma_px: f64,
+    d2: impl Fn(&Vec2, &Vec2) -> f64,
+) -> Vec<f64> {
+    let var = sigma_px * sigma_px;
+    xi.iter().zip(xj).map(|(a, b)| d2(a, b) / var).collect()
 }
 
 /// A [`Summary`] serialized with its `converged` flag.

@@ -9,7 +9,7 @@ use crate::estimate::quadrifocal::{cameras_from_quadrifocal_in_frames, quadrifoc
 use crate::estimate::serialize as ser;
 use crate::estimate::trifocal::optimal_point;
 use crate::geom::{Mat34, Vec2};
-use crate::standardize::hartley;
+use crate::standardize::hartley_of;
 use crate::tensor::Quadrifocal;
 use serde::Serialize;
 
@@ -74,12 +74,8 @@ pub fn estimate_quadrifocal(
     check_sigma(sigma_px)?;
     let q = quadrifocal_linear(x)?;
     let mut fit = FitInfo::new(method.name(), x[0].len());
-    let frames = [
-        hartley(x[0].iter().copied())?,
-        hartley(x[1].iter().copied())?,
-        hartley(x[2].iter().copied())?,
-        hartley(x[3].iter().copied())?,
-    ];
+    let frame = |v: usize| hartley_of(x[v]);
+    let frames = [frame(0)?, frame(1)?, frame(2)?, frame(3)?];
     let cameras = cameras_from_quadrifocal_in_frames(&q, &frames).ok();
     match &cameras {
         Some(cams) => {

@@ -4,7 +4,7 @@ use super::info::FitInfo;
 use super::options::{method_enum, validate_refit_solver};
 use super::Estimate;
 use crate::error::Result;
-use crate::estimate::pairs::{check_sigma, check_triples};
+use crate::estimate::pairs::{check_finite, check_sigma, check_triples};
 use crate::estimate::robust::{
     robust_fit, RobustAdapter, RobustEstimation, RobustOptions, TrifocalAdapter,
 };
@@ -89,6 +89,7 @@ pub fn estimate_trifocal(
     method: &TrifocalMethod,
 ) -> Result<Estimate<Trifocal, TrifocalInfo>> {
     check_triples(xi, xj, xk)?;
+    check_finite(&[("xi", xi), ("xj", xj), ("xk", xk)])?;
     check_sigma(sigma_px)?;
     method.validate(xi.len())?;
     let mut fit = FitInfo::new(method.name(), xi.len());

@@ -120,19 +120,18 @@ struct Cheirality {
 }
 
 fn cheirality(pose: &RelativePose, xi: &[Vec2], xj: &[Vec2]) -> Cheirality {
-    let mut c = Cheirality {
-        in_front: 0,
-        depth_sum: 0.0,
-    };
-    for (a, b) in xi.iter().zip(xj) {
-        if let Some((li, lj)) = triangulate_depths(pose, a, b) {
-            if li > 0.0 && lj > 0.0 {
-                c.in_front += 1;
-                c.depth_sum += li + lj;
-            }
-        }
+    let depths = xi
+        .iter()
+        .zip(xj)
+        .filter_map(|(a, b)| triangulate_depths(pose, a, b));
+    let in_front: Vec<f64> = depths
+        .filter(|(li, lj)| *li > 0.0 && *lj > 0.0)
+        .map(|(li, lj)| li + lj)
+        .collect();
+    Cheirality {
+        in_front: in_front.len(),
+        depth_sum: in_front.iter().sum(),
     }
-    c
 }
 
 /// Two decompositions are reported as ambiguous when the runner-up places at least this
@@ -148,27 +147,15 @@ const AMBIGUITY_RATIO: f64 = 0.8;
 /// ranking deterministic: an exact tie in counts is always reported as ambiguous below).
 /// The returned pose has `‖t‖ = 1`, `det R = +1`.
 ///
-/// Errors: [`MvgError::InvalidInput`] for different lengths, no correspondences, or non-finite
-/// `E` or coordinates; [`MvgError::Degenerate`] when `E` has rank < 2 (for example `E = 0` from
-/// coincident camera centres), when no decomposition has any correspondence in front of both
-/// cameras, or when the runner-up has at least 80 % of the winner's count (the cheirality
-/// test is ambiguous: typically too little parallax, or mostly outliers).
+/// Preconditions: `xi` and `xj` of equal length (a correspondence with a non-finite
+/// coordinate counts as not in front).
+///
+/// Errors ([`MvgError::Degenerate`]): `E` not finite or of rank < 2 (for example `E = 0` from
+/// coincident camera centres), no decomposition with any correspondence in front of both
+/// cameras (no correspondences at all included), or a runner-up with at least 80 % of the
+/// winner's count (the cheirality test is ambiguous: typically too little parallax, or mostly
+/// outliers).
 pub fn pose_from_essential(e: &Mat3, xi: &[Vec2], xj: &[Vec2]) -> Result<(RelativePose, usize)> {
-    if xi.len() != xj.len() {
-        return Err(MvgError::argument(
-            "xj",
-            format!("{} points in view j but {} in view i", xj.len(), xi.len()),
-        ));
-    }
-    if xi.is_empty() {
-        return Err(MvgError::argument("xi", "no correspondences"));
-    }
-    if !xi.iter().chain(xj).all(|p| p.iter().all(|v| v.is_finite())) {
-        return Err(MvgError::argument("xi, xj", "non-finite coordinate"));
-    }
-    if !e.iter().all(|v| v.is_finite()) {
-        return Err(MvgError::argument("e", "non-finite entry"));
-    }
     let rank_two = svd3(e).is_some_and(|(_, s, _)| s[0] > 0.0 && s[1] > 1e-8 * s[0]);
     if !rank_two {
         return Err(MvgError::degenerate(
@@ -376,19 +363,13 @@ pub(super) mod tests {
         let mut g = rng(6);
         let p = random_problem(&mut g, 10, Motion::General, Structure::Volume);
         let e = p.pose.essential();
-        let invalid =
-            |r: Result<(RelativePose, usize)>| matches!(r, Err(MvgError::InvalidInput { .. }));
-        assert!(invalid(pose_from_essential(&e, &p.xi, &p.xj[..9])));
-        assert!(invalid(pose_from_essential(&e, &[], &[])));
-        let mut bad = p.xi.clone();
-        bad[3].x = f64::INFINITY;
-        assert!(invalid(pose_from_essential(&e, &bad, &p.xj)));
-        let mut bad_e = e;
-        bad_e[(1, 2)] = f64::NAN;
-        assert!(invalid(pose_from_essential(&bad_e, &p.xi, &p.xj)));
-        // Coincident centres: E = [0]× R = 0.
         let degenerate =
             |r: Result<(RelativePose, usize)>| matches!(r, Err(MvgError::Degenerate { .. }));
+        assert!(degenerate(pose_from_essential(&e, &[], &[])));
+        let mut bad_e = e;
+        bad_e[(1, 2)] = f64::NAN;
+        assert!(degenerate(pose_from_essential(&bad_e, &p.xi, &p.xj)));
+        // Coincident centres: E = [0]× R = 0.
         assert!(degenerate(pose_from_essential(
             &Mat3::zeros(),
             &p.xi,

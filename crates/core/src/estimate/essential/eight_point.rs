@@ -5,21 +5,15 @@
 //! `F_ji`: `x̂_jᵀ E x̂_i = 0` with `E = [t]× R`, `X_j = R X_i + t` (see [`super::RelativePose`]).
 
 use crate::error::{MvgError, Result};
-use crate::estimate::fundamental::eight_point::{epipolar_normal_matrix, epipolar_row};
+use crate::estimate::fundamental::eight_point::epipolar_null_matrix;
+use crate::estimate::fundamental::normalize_fundamental;
 use crate::geom::{Mat3, Vec2};
-use crate::linalg::homogeneous_null_vector9_with_normal;
-use crate::standardize::hartley;
-use crate::standardize::ImageTransform;
+use crate::standardize::{hartley_of, ImageTransform};
 use nalgebra::SVD;
 
 /// Iteration cap for the small SVDs: they converge in a handful of sweeps, and the cap turns a
 /// pathological input into `None` instead of an endless loop.
 const SVD_MAX_ITERATIONS: usize = 200;
-
-/// Relative size of the second-smallest singular value of the linear system below which the
-/// null space is taken to be at least two-dimensional (points on a plane, pure rotation,
-/// repeated points).
-const RANK_TOLERANCE: f64 = 1e-10;
 
 /// SVD `E = U diag(s) Vᵀ` of a 3×3 matrix with `s` in decreasing order; `None` if the input is
 /// not finite or the iteration does not converge.
@@ -32,19 +26,13 @@ pub(super) fn svd3(e: &Mat3) -> Option<(Mat3, [f64; 3], Mat3)> {
     Some((svd.u?, [s[0], s[1], s[2]], svd.v_t?))
 }
 
-/// `e` scaled to unit Frobenius norm with its largest-magnitude entry positive (the first one
-/// in column-major order on exact ties); `None` for a zero or non-finite matrix.
+/// `e` scaled to unit Frobenius norm with its largest-magnitude entry positive (the
+/// convention of [`normalize_fundamental`]); `None` for a zero or non-finite matrix.
 ///
 /// This fixes the projective scale of an essential matrix so that equal models compare equal.
 pub(super) fn unit_essential(e: &Mat3) -> Option<Mat3> {
     let n = e.norm();
-    if !(n > 0.0 && n.is_finite()) {
-        return None;
-    }
-    let largest = e
-        .iter()
-        .fold(0.0f64, |m, &v| if v.abs() > m.abs() { v } else { m });
-    Some(if largest < 0.0 { -e / n } else { e / n })
+    (n > 0.0 && n.is_finite()).then(|| normalize_fundamental(e))
 }
 
 /// The closest essential matrix to `e` in Frobenius norm, up to scale:
@@ -70,30 +58,11 @@ pub(super) fn try_project_to_essential(e: &Mat3) -> Option<Mat3> {
     unit_essential(&projected)
 }
 
-/// The least-squares solution of the linear epipolar system, before any projection:
-/// the unit `vec(E)` minimizing `Σ_k (w_k x̂_jᵀ E x̂_i)²`, or `None` if the system is
-/// rank deficient (null space of dimension ≥ 2) or not finite.
-fn linear_epipolar_fit(xi: &[Vec2], xj: &[Vec2], weights: Option<&[f64]>) -> Option<Mat3> {
-    // The same rows `x̂_j ⊗ x̂_i` as the fundamental matrix's, so its moment-based normal
-    // matrix and row visitor serve here with identity frames.
-    let frame = ImageTransform::identity();
-    let e = homogeneous_null_vector9_with_normal(
-        &epipolar_normal_matrix(xi, xj, weights, &frame, &frame),
-        |sink| {
-            for (k, (a, b)) in xi.iter().zip(xj).enumerate() {
-                let w = weights.map_or(1.0, |w| w[k]);
-                sink(&epipolar_row(a, b).map(|v| w * v));
-            }
-        },
-        RANK_TOLERANCE,
-    )?;
-    Some(Mat3::from_row_slice(e.as_slice()))
-}
-
 /// Linear essential matrix from `n ≥ 8` calibrated correspondences (`x̂ = K⁻¹ x`), without
 /// standardization: the unit null vector of the `n × 9` system `w_k x̂_jᵀ E x̂_i = 0`
 /// (`weights`, one per correspondence, multiply the rows, so the fit minimizes
-/// `Σ (w_k x̂_jᵀ E x̂_i)²`), then [`project_to_essential`].
+/// `Σ (w_k x̂_jᵀ E x̂_i)²`; the rows `x̂_j ⊗ x̂_i` are those of the fundamental matrix), then
+/// [`project_to_essential`].
 ///
 /// Orientation `x̂_jᵀ E x̂_i = 0`; unit Frobenius norm, largest entry positive.
 /// `None` if the lengths differ, there are fewer than 8 correspondences, a weight is negative
@@ -108,7 +77,8 @@ pub fn essential_linear_raw(xi: &[Vec2], xj: &[Vec2], weights: Option<&[f64]>) -
             return None;
         }
     }
-    try_project_to_essential(&linear_epipolar_fit(xi, xj, weights)?)
+    let id = ImageTransform::identity();
+    try_project_to_essential(&epipolar_null_matrix(xi, xj, weights, &id, &id)?)
 }
 
 /// Standardized linear 8-point essential matrix from `n ≥ 8` calibrated correspondences.
@@ -124,20 +94,17 @@ pub fn essential_linear_raw(xi: &[Vec2], xj: &[Vec2], weights: Option<&[f64]>) -
 /// deficient (coplanar scene points, pure rotation, repeated points).
 pub fn essential_8point(xi: &[Vec2], xj: &[Vec2]) -> Result<Mat3> {
     crate::estimate::pairs::check_pairs(xi, xj, 8)?;
-    let (ti, tj) = (hartley(xi.iter().copied())?, hartley(xj.iter().copied())?);
-    let si: Vec<Vec2> = xi.iter().map(|p| ti.apply_point(p)).collect();
-    let sj: Vec<Vec2> = xj.iter().map(|p| tj.apply_point(p)).collect();
-    let rank_deficient = || {
-        MvgError::degenerate(
-            "the linear epipolar system has a null space of dimension ≥ 2 (coplanar scene \
-             points, pure rotation or repeated correspondences)",
-            "add correspondences off the dominant plane and with translational parallax, or \
-             use the 5-point solver",
-        )
-    };
-    let e_std = linear_epipolar_fit(&si, &sj, None).ok_or_else(rank_deficient)?;
-    let e = tj.t.transpose() * e_std * ti.t;
-    try_project_to_essential(&e).ok_or_else(rank_deficient)
+    let (ti, tj) = (hartley_of(xi)?, hartley_of(xj)?);
+    epipolar_null_matrix(xi, xj, None, &ti, &tj)
+        .and_then(|e| try_project_to_essential(&(tj.t.transpose() * e * ti.t)))
+        .ok_or_else(|| {
+            MvgError::degenerate(
+                "the linear epipolar system has a null space of dimension ≥ 2 (coplanar scene \
+                 points, pure rotation or repeated correspondences)",
+                "add correspondences off the dominant plane and with translational parallax, or \
+                 use the 5-point solver",
+            )
+        })
 }
 
 /// Pixels to calibrated coordinates: `x̂ = dehom(K⁻¹ (u, v, 1)ᵀ)`.

@@ -11,8 +11,7 @@
 //! `B`, which gives the 10×10 action matrix `M` with `M b(s) = x(s) b(s)` at every solution
 //! `s`: its eigenvalues are the `x` of the (up to ten, complex included) solutions and its
 //! eigenvectors are `b(s)`, from which `y = b₈ / b₁₀`, `z = b₉ / b₁₀`. The eigenvalues come from
-//! a Hessenberg reduction and the Francis double-shift QR iteration (eigenvalues only, written
-//! here for the fixed 10×10 size); for each real one the eigenvector follows from a 6×5 linear
+//! the real Schur form (Hessenberg reduction and Francis double-shift QR); for each real one the eigenvector follows from a 6×5 linear
 //! system that uses the structure of `b`, and the root `(x, y, z)` is then polished by
 //! Gauss–Newton on the ten cubics, which brings the constraint residuals to rounding level.
 //!
@@ -22,7 +21,7 @@ use super::eight_point::unit_essential;
 use crate::error::{MvgError, Result};
 use crate::estimate::fundamental::eight_point::epipolar_row;
 use crate::geom::{projective_distance, Mat3, Vec2};
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, SMatrix, SVector, Schur, Vector3};
 use std::ops::Range;
 
 /// Monomials of degree ≤ 3 in three variables.
@@ -294,183 +293,20 @@ fn action_matrix(c: &[Poly; N_SOL]) -> Square {
 /// A dense 10×10 matrix, row-major (`a[row][col]`).
 type Square = [[f64; N_SOL]; N_SOL];
 
-/// Reduce `a` to upper Hessenberg form by Householder similarities `a ← P a P`
-/// (eigenvalues unchanged).
-// Index loops mirror the reflection formulas on a row-major array.
-#[allow(clippy::needless_range_loop)]
-fn reduce_to_hessenberg(a: &mut Square) {
-    let n = N_SOL;
-    for k in 0..n - 2 {
-        let norm = (k + 1..n).map(|i| a[i][k] * a[i][k]).sum::<f64>().sqrt();
-        if norm == 0.0 {
-            continue;
-        }
-        let alpha = if a[k + 1][k] > 0.0 { -norm } else { norm };
-        let mut v = [0.0f64; N_SOL];
-        for i in k + 1..n {
-            v[i] = a[i][k];
-        }
-        v[k + 1] -= alpha;
-        let vv: f64 = v[k + 1..].iter().map(|x| x * x).sum();
-        if vv == 0.0 {
-            continue;
-        }
-        let beta = 2.0 / vv;
-        for j in k..n {
-            let s = beta * (k + 1..n).map(|i| v[i] * a[i][j]).sum::<f64>();
-            for i in k + 1..n {
-                a[i][j] -= s * v[i];
-            }
-        }
-        for row in a.iter_mut() {
-            let s = beta * (k + 1..n).map(|j| row[j] * v[j]).sum::<f64>();
-            for j in k + 1..n {
-                row[j] -= s * v[j];
-            }
-        }
-        a[k + 1][k] = alpha;
-        for row in a.iter_mut().skip(k + 2) {
-            row[k] = 0.0;
-        }
-    }
-}
+/// Iteration cap of the Schur decomposition of the action matrix: it converges in a few
+/// sweeps per eigenvalue, and the cap turns a pathological input into `None`.
+const SCHUR_MAX_ITERATIONS: usize = 300;
 
-/// Eigenvalues `(re, im)` of the 2×2 block `[[a, b], [c, d]]`, without cancellation:
-/// with `μ = λ − d`, `μ² − (a − d) μ − b c = 0`.
-fn eigenvalues_2x2(a: f64, b: f64, c: f64, d: f64) -> [(f64, f64); 2] {
-    let p = 0.5 * (a - d);
-    let disc = p * p + b * c;
-    if disc >= 0.0 {
-        let mu = p + disc.sqrt().copysign(p);
-        let other = if mu == 0.0 { 0.0 } else { -b * c / mu };
-        [(d + mu, 0.0), (d + other, 0.0)]
-    } else {
-        let im = (-disc).sqrt();
-        [(d + p, im), (d + p, -im)]
-    }
-}
-
-/// `rows` of `h` (columns `cols`) ← `P ·`, and then columns `rows` (rows `span`) ← `· P`, with
-/// the Householder reflection `P = I − β v vᵀ` acting on the three coordinates `k, k+1, k+2`.
-fn reflect_3(
-    h: &mut Square,
-    k: usize,
-    v: [f64; 3],
-    beta: f64,
-    cols: Range<usize>,
-    span: Range<usize>,
-) {
-    for j in cols {
-        let s = beta * (v[0] * h[k][j] + v[1] * h[k + 1][j] + v[2] * h[k + 2][j]);
-        h[k][j] -= s * v[0];
-        h[k + 1][j] -= s * v[1];
-        h[k + 2][j] -= s * v[2];
-    }
-    for row in &mut h[span] {
-        let s = beta * (row[k] * v[0] + row[k + 1] * v[1] + row[k + 2] * v[2]);
-        row[k] -= s * v[0];
-        row[k + 1] -= s * v[1];
-        row[k + 2] -= s * v[2];
-    }
-}
-
-/// One implicit double-shift (Francis) QR step on the unreduced Hessenberg block `lo..=hi`
-/// (at least 3×3). Only the block is updated: the eigenvalues of a block-triangular matrix
-/// are those of its diagonal blocks, so the coupling entries are never needed.
-/// `exceptional` replaces the Wilkinson-type shifts by an ad hoc one to break a stall.
-fn francis_step(h: &mut Square, lo: usize, hi: usize, exceptional: bool) {
-    // The shifts are the eigenvalues of the trailing 2×2 block: λ² − s λ + t.
-    let (s, t) = if exceptional {
-        let mu = h[hi][hi] + 1.5 * (h[hi][hi - 1].abs() + h[hi - 1][hi - 2].abs());
-        (2.0 * mu, mu * mu)
-    } else {
-        (
-            h[hi - 1][hi - 1] + h[hi][hi],
-            h[hi - 1][hi - 1] * h[hi][hi] - h[hi - 1][hi] * h[hi][hi - 1],
-        )
-    };
-    // First column of (H − λ₁)(H − λ₂) = H² − s H + t.
-    let mut x = h[lo][lo] * h[lo][lo] + h[lo][lo + 1] * h[lo + 1][lo] - s * h[lo][lo] + t;
-    let mut y = h[lo + 1][lo] * (h[lo][lo] + h[lo + 1][lo + 1] - s);
-    let mut z = h[lo + 1][lo] * h[lo + 2][lo + 1];
-    // Chase the bulge down the block.
-    for k in lo..hi - 1 {
-        let norm = (x * x + y * y + z * z).sqrt();
-        if norm > 0.0 {
-            let v = [x + norm.copysign(x), y, z];
-            let beta = 2.0 / (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-            let first = if k > lo { k - 1 } else { lo };
-            reflect_3(h, k, v, beta, first..hi + 1, lo..(k + 4).min(hi + 1));
-        }
-        x = h[k + 1][k];
-        y = h[k + 2][k];
-        if k + 3 <= hi {
-            z = h[k + 3][k];
-        }
-    }
-    // The last rotation acts on the two trailing coordinates.
-    let r = x.hypot(y);
-    if r > 0.0 {
-        let (c, sn) = (x / r, y / r);
-        let (upper, lower) = h.split_at_mut(hi);
-        let (r1, r2) = (&mut upper[hi - 1][hi - 2..], &mut lower[0][hi - 2..]);
-        for (a, b) in r1.iter_mut().zip(r2.iter_mut()) {
-            (*a, *b) = (c * *a + sn * *b, c * *b - sn * *a);
-        }
-        for row in &mut h[lo..=hi] {
-            let (a, b) = (row[hi - 1], row[hi]);
-            row[hi - 1] = c * a + sn * b;
-            row[hi] = c * b - sn * a;
-        }
-    }
-}
-
-/// All eigenvalues `(re, im)` of a 10×10 matrix: Householder reduction to Hessenberg form,
-/// then Francis double-shift QR with deflation of negligible subdiagonal entries
-/// (`|h_{k,k−1}| ≤ ε (|h_{k−1,k−1}| + |h_{kk}|)`). `None` if the iteration stalls
-/// (more than 30 steps per eigenvalue) or the input is not finite.
-fn eigenvalues_10(mut h: Square) -> Option<[(f64, f64); N_SOL]> {
-    if !h.iter().flatten().all(|v| v.is_finite()) {
+/// All eigenvalues `(re, im)` of a 10×10 matrix, from its real Schur form (Hessenberg
+/// reduction and Francis double-shift QR). `None` if the input is not finite or the iteration
+/// does not converge.
+fn eigenvalues_10(a: &Square) -> Option<[(f64, f64); N_SOL]> {
+    let m = SMatrix::<f64, N_SOL, N_SOL>::from_fn(|r, c| a[r][c]);
+    if !m.iter().all(|v| v.is_finite()) {
         return None;
     }
-    reduce_to_hessenberg(&mut h);
-    let scale: f64 = h.iter().flatten().map(|v| v.abs()).sum();
-    let mut eig = [(0.0, 0.0); N_SOL];
-    let (mut hi, mut since_deflation, mut steps) = (N_SOL - 1, 0usize, 0usize);
-    loop {
-        let mut lo = hi;
-        while lo > 0 {
-            let mut s = h[lo - 1][lo - 1].abs() + h[lo][lo].abs();
-            if s == 0.0 {
-                s = scale;
-            }
-            if h[lo][lo - 1].abs() <= f64::EPSILON * s {
-                h[lo][lo - 1] = 0.0;
-                break;
-            }
-            lo -= 1;
-        }
-        if lo == hi {
-            eig[hi] = (h[hi][hi], 0.0);
-        } else if lo + 1 == hi {
-            let pair = eigenvalues_2x2(h[lo][lo], h[lo][hi], h[hi][lo], h[hi][hi]);
-            (eig[lo], eig[hi]) = (pair[0], pair[1]);
-        } else {
-            since_deflation += 1;
-            steps += 1;
-            if steps > 30 * N_SOL || !h[hi][hi].is_finite() {
-                return None;
-            }
-            francis_step(&mut h, lo, hi, since_deflation % 11 == 10);
-            continue;
-        }
-        since_deflation = 0;
-        let deflated = hi - lo + 1;
-        if hi < deflated {
-            return Some(eig);
-        }
-        hi -= deflated;
-    }
+    let eig = Schur::try_new(m, f64::EPSILON, SCHUR_MAX_ITERATIONS)?.complex_eigenvalues();
+    Some(std::array::from_fn(|k| (eig[k].re, eig[k].im)))
 }
 
 /// `(y, z)` of the solution whose `x` is the eigenvalue `lambda` of the action matrix `m`.
@@ -480,53 +316,31 @@ fn eigenvalues_10(mut h: Square) -> Option<[(f64, f64); N_SOL]> {
 /// `b₄ = λ b₉`, so `b` is affine in `u = (y², yz, z², y, z)`, and the six remaining rows are a
 /// 6×5 linear system in `u`, solved in least squares (Householder QR). `None` if that system
 /// is rank deficient — an eigenvector without its `1` component, a solution at infinity.
-// Index loops mirror the reflection formulas on a row-major array.
-#[allow(clippy::needless_range_loop)]
 fn root_from_eigenvalue(m: &Square, lambda: f64) -> Option<(f64, f64)> {
-    const ROWS: usize = 6;
-    let mut a = [[0.0f64; 6]; ROWS]; // five columns and the right-hand side
-    for (r, row) in a.iter_mut().enumerate() {
-        let mr = |k: usize| m[r][k] - if k == r { lambda } else { 0.0 };
-        *row = [
-            mr(2),
-            mr(4),
-            mr(5),
-            mr(7) + lambda * mr(1),
-            mr(8) + lambda * mr(3),
-            -(lambda * lambda * mr(0) + lambda * mr(6) + mr(9)),
-        ];
-    }
-    let scale = a
-        .iter()
-        .flat_map(|r| r[..5].iter())
-        .fold(0.0f64, |s, v| s.max(v.abs()));
+    let mr = |r: usize, k: usize| m[r][k] - if k == r { lambda } else { 0.0 };
+    let a = SMatrix::<f64, 6, 5>::from_fn(|r, c| match c {
+        0 => mr(r, 2),
+        1 => mr(r, 4),
+        2 => mr(r, 5),
+        3 => mr(r, 7) + lambda * mr(r, 1),
+        _ => mr(r, 8) + lambda * mr(r, 3),
+    });
+    let rhs = SVector::<f64, 6>::from_fn(|r, _| {
+        -(lambda * lambda * mr(r, 0) + lambda * mr(r, 6) + mr(r, 9))
+    });
+    let scale = a.amax();
     if !(scale > 0.0 && scale.is_finite()) {
         return None;
     }
-    for c in 0..5 {
-        let norm = (c..ROWS).map(|r| a[r][c] * a[r][c]).sum::<f64>().sqrt();
-        if norm.is_nan() || norm <= 1e-13 * scale {
-            return None;
-        }
-        let alpha = if a[c][c] > 0.0 { -norm } else { norm };
-        let mut v = [0.0f64; ROWS];
-        for r in c..ROWS {
-            v[r] = a[r][c];
-        }
-        v[c] -= alpha;
-        let vv: f64 = v[c..].iter().map(|x| x * x).sum();
-        for j in c..6 {
-            let d = 2.0 * (c..ROWS).map(|r| v[r] * a[r][j]).sum::<f64>() / vv;
-            for r in c..ROWS {
-                a[r][j] -= d * v[r];
-            }
-        }
+    let qr = a.qr();
+    let r = qr.r();
+    if r.diagonal()
+        .iter()
+        .any(|d| d.is_nan() || d.abs() <= 1e-13 * scale)
+    {
+        return None;
     }
-    let mut u = [0.0f64; 5];
-    for c in (0..5).rev() {
-        let s: f64 = (c + 1..5).map(|j| a[c][j] * u[j]).sum();
-        u[c] = (a[c][5] - s) / a[c][c];
-    }
+    let u = r.solve_upper_triangular(&(qr.q().transpose() * rhs))?;
     (u[3].is_finite() && u[4].is_finite()).then_some((u[3], u[4]))
 }
 
@@ -640,7 +454,7 @@ fn solve(xi: &[Vec2], xj: &[Vec2], out: &mut Vec<Mat3>) -> std::result::Result<(
         return Err(Failure::SingularTemplate);
     }
     let action = action_matrix(&reduced);
-    let eigenvalues = eigenvalues_10(action).ok_or(Failure::Numerical)?;
+    let eigenvalues = eigenvalues_10(&action).ok_or(Failure::Numerical)?;
     let system = CubicSystem::new(&constraints);
     let first = out.len();
     for &(re, im) in &eigenvalues {
@@ -1041,31 +855,8 @@ mod tests {
     }
 
     #[test]
-    fn eigenvalues_agree_with_nalgebra() {
-        let mut g = rng(16);
-        for trial in 0..300 {
-            let scale = if trial % 3 == 0 { 1e3 } else { 1.0 };
-            let a: Square =
-                std::array::from_fn(|_| std::array::from_fn(|_| scale * g.random_range(-1.0..1.0)));
-            let mine = eigenvalues_10(a).unwrap();
-            let theirs =
-                nalgebra::SMatrix::<f64, 10, 10>::from_fn(|i, j| a[i][j]).complex_eigenvalues();
-            let mut used = [false; N_SOL];
-            for (re, im) in mine {
-                // Match each eigenvalue to a distinct reference one.
-                let (k, d) = theirs
-                    .iter()
-                    .enumerate()
-                    .filter(|(k, _)| !used[*k])
-                    .map(|(k, c)| (k, (c.re - re).hypot(c.im - im)))
-                    .min_by(|a, b| a.1.total_cmp(&b.1))
-                    .unwrap();
-                used[k] = true;
-                assert!(d < 1e-9 * scale, "trial {trial}: ({re}, {im}) off by {d}");
-            }
-        }
-        // A matrix with known, well separated eigenvalues 1..10 (a random similarity of the
-        // diagonal) and the action-matrix structure of a shift.
+    fn eigenvalues_of_known_spectra() {
+        // Well separated eigenvalues 1..10 with the action-matrix structure of a shift.
         let mut d: Square = [[0.0; N_SOL]; N_SOL];
         for (k, row) in d.iter_mut().enumerate() {
             row[k] = (k + 1) as f64;
@@ -1073,28 +864,14 @@ mod tests {
                 row[k + 1] = 0.5;
             }
         }
-        let mut eig: Vec<f64> = eigenvalues_10(d).unwrap().iter().map(|e| e.0).collect();
+        let mut eig: Vec<f64> = eigenvalues_10(&d).unwrap().iter().map(|e| e.0).collect();
         eig.sort_by(f64::total_cmp);
         for (k, e) in eig.iter().enumerate() {
             assert!((e - (k + 1) as f64).abs() < 1e-12, "{eig:?}");
         }
         let mut nan = d;
         nan[3][4] = f64::NAN;
-        assert_eq!(eigenvalues_10(nan), None);
-        // The cyclic shift, on which unshifted-by-design QR stalls: the 10th roots of unity.
-        let mut cyclic: Square = [[0.0; N_SOL]; N_SOL];
-        for (k, row) in cyclic.iter_mut().enumerate() {
-            row[(k + 1) % N_SOL] = 1.0;
-        }
-        let eig = eigenvalues_10(cyclic).expect("exceptional shifts break the stall");
-        for k in 0..N_SOL {
-            let w = std::f64::consts::TAU * k as f64 / N_SOL as f64;
-            let d = eig
-                .iter()
-                .map(|(re, im)| (re - w.cos()).hypot(im - w.sin()))
-                .fold(f64::INFINITY, f64::min);
-            assert!(d < 1e-12, "root of unity {k} off by {d}: {eig:?}");
-        }
+        assert_eq!(eigenvalues_10(&nan), None);
     }
 
     #[test]

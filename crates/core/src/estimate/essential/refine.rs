@@ -10,27 +10,19 @@
 use super::decompose::RelativePose;
 use crate::error::{MvgError, Result};
 use crate::estimate::fundamental::OptimalMethod;
+use crate::estimate::orthonormal_complement;
 use crate::estimate::pairs::StandardizedPairs;
 use crate::geom::{skew, Mat3, Vec2, Vec3};
 use crate::optimize::{fit_implicit, ImplicitModel, SolverOptions, Summary};
 use nalgebra::{Matrix1x4, Rotation3, SMatrix, Vector1, Vector4};
 
 /// Options of [`essential_optimal`] (the image noise σ comes with the data).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct EssentialOptions {
     /// Reduced (Sampson) or direct (gold standard, the default).
     pub method: OptimalMethod,
     /// Search control and robust kernel.
     pub solver: SolverOptions,
-}
-
-impl Default for EssentialOptions {
-    fn default() -> Self {
-        Self {
-            method: OptimalMethod::Direct,
-            solver: SolverOptions::default(),
-        }
-    }
 }
 
 impl EssentialOptions {
@@ -59,22 +51,6 @@ pub struct OptimalEssential {
     pub summary: Summary,
 }
 
-/// Two unit vectors completing `t` (unit) to an orthonormal basis, chosen continuously from
-/// the axis least aligned with `t`.
-pub(crate) fn tangent_basis(t: &Vec3) -> (Vec3, Vec3) {
-    let a = t.map(f64::abs);
-    let axis = if a.x <= a.y && a.x <= a.z {
-        Vec3::x()
-    } else if a.y <= a.z {
-        Vec3::y()
-    } else {
-        Vec3::z()
-    };
-    let b1 = t.cross(&axis).normalize();
-    let b2 = t.cross(&b1);
-    (b1, b2)
-}
-
 /// The epipolar constraint of calibrated cameras over standardized pixel features.
 pub(crate) struct EssentialModel {
     /// `(T_i K_i)⁻¹`, `(T_j K_j)⁻¹`.
@@ -101,7 +77,7 @@ impl ImplicitModel<4, 1, 5> for EssentialModel {
         let y = pose.r * ni;
         let jt = nj.cross(&pose.t);
         let dw = y.cross(&jt);
-        let (b1, b2) = tangent_basis(&pose.t);
+        let [b1, b2] = orthonormal_complement(&pose.t);
         let b = SMatrix::<f64, 1, 5>::from_row_slice(&[
             dw.x,
             dw.y,
@@ -115,7 +91,7 @@ impl ImplicitModel<4, 1, 5> for EssentialModel {
     fn retract(&self, pose: &RelativePose, delta: &[f64]) -> RelativePose {
         let w = Vec3::new(delta[0], delta[1], delta[2]);
         let r = Rotation3::new(w).matrix() * pose.r;
-        let (b1, b2) = tangent_basis(&pose.t);
+        let [b1, b2] = orthonormal_complement(&pose.t);
         let t = (pose.t + b1 * delta[3] + b2 * delta[4]).normalize();
         RelativePose { r, t }
     }
@@ -127,8 +103,10 @@ impl ImplicitModel<4, 1, 5> for EssentialModel {
 /// the Sampson (reduced) or exact (direct) distance of each pixel pair from the epipolar
 /// geometry `F = K_j⁻ᵀ [t]× R K_i⁻¹`. Its ground-truth feature residual follows `χ²_5`.
 ///
-/// Errors: bad shapes, non-finite input, non-invertible intrinsics, a bad σ or invalid options
-/// ([`EssentialOptions::validate`]) → invalid input.
+/// Precondition: valid options ([`EssentialOptions::validate`], checked by
+/// [`crate::estimate::estimate_essential`]).
+///
+/// Errors: bad shapes, non-finite input, non-invertible intrinsics or a bad σ → invalid input.
 pub fn essential_optimal(
     xi: &[Vec2],
     xj: &[Vec2],
@@ -138,7 +116,6 @@ pub fn essential_optimal(
     sigma_px: f64,
     options: &EssentialOptions,
 ) -> Result<OptimalEssential> {
-    options.validate()?;
     let data = StandardizedPairs::new(xi, xj, sigma_px, 6)?;
     let inv = |name: &str, k: &Mat3| {
         k.try_inverse()

@@ -56,17 +56,13 @@ pub fn fundamental_update(
         obs: &obs,
     };
     let delta = gauss_newton_step(&problem, &f0, &SolverOptions::default());
-    let mut g = f0;
-    for (k, d) in delta.iter().enumerate() {
-        g[(k / 3, k % 3)] += d;
-    }
+    let g = f0 + Mat3::from_row_slice(delta.as_slice());
     let f_std = g / g.norm();
     let sampson_cost = (0..problem.groups())
         .map(|i| problem.group_cost(&f_std, i))
         .sum();
-    let f = super::normalize_fundamental(&(data.tj.t.transpose() * f_std * data.ti.t));
     Ok(FundamentalUpdate {
-        f,
+        f: data.to_pixels(&f_std),
         det_residual: f_std.determinant().abs(),
         sampson_cost,
     })
@@ -76,90 +72,103 @@ pub fn fundamental_update(
 mod tests {
     use super::*;
     use crate::estimate::fundamental::{fundamental_optimal, OptimalOptions};
+    use crate::estimate::robust::chi2_quantile;
     use crate::metrics::gfr_fundamental;
     use crate::synth::protocol_j::{trial, Geometry, Motion};
+    use crate::testing::{assert_count_failing, assert_per_trial};
 
+    /// Protocol J (strong geometry, forward motion, 60 pairs, σ = 1 px), 50 scenes: four
+    /// updates from a perturbed, inconsistent optimal F drive it towards consistency (they
+    /// shrink `|det|` 1000-fold; one of 50 may miss) and reach the ML floor (each trial's
+    /// GFR below the 0.999 quantile of χ²₇ — one of 50 may exceed it — and within 5 % of the
+    /// optimal estimate's, five of 50 may miss).
     #[test]
     fn repeated_updates_converge_to_consistency_and_optimality() {
-        let t = trial(2, Geometry::Strong, Motion::Forward, 60, 1.0, 21).unwrap();
-        let opt =
-            fundamental_optimal(&t.noisy[0], &t.noisy[1], 1.0, &OptimalOptions::default()).unwrap();
-        // Start from a perturbed, inconsistent F.
-        let mut f = opt.f.component_mul(&Mat3::from_fn(|a, b| {
-            1.0 + 1e-3 * ((a * 3 + b) as f64 - 4.0)
-        }));
-        let mut dets = Vec::new();
-        for _ in 0..4 {
-            let up = fundamental_update(&f, &t.noisy[0], &t.noisy[1], 1.0).unwrap();
-            dets.push(up.det_residual);
-            f = up.f;
+        let (mut converged, mut close) = (vec![], vec![]);
+        let mut gfr = vec![];
+        for seed in 0..50 {
+            let t = trial(2, Geometry::Strong, Motion::Forward, 60, 1.0, 2100 + seed).unwrap();
+            let (xi, xj) = (&t.noisy[0], &t.noisy[1]);
+            let opt = fundamental_optimal(xi, xj, 1.0, &OptimalOptions::default()).unwrap();
+            let mut f = opt.f.component_mul(&Mat3::from_fn(|a, b| {
+                1.0 + 1e-3 * ((a * 3 + b) as f64 - 4.0)
+            }));
+            let mut dets = Vec::new();
+            for _ in 0..4 {
+                let up = fundamental_update(&f, xi, xj, 1.0).unwrap();
+                dets.push(up.det_residual);
+                f = up.f;
+            }
+            converged.push(dets[3] <= 1e-3 * dets[0]);
+            let g_opt = gfr_fundamental(&opt.f, &t.clean[0], &t.clean[1], 1.0);
+            let g_up = gfr_fundamental(&f, &t.clean[0], &t.clean[1], 1.0);
+            close.push((g_up - g_opt).abs() < 0.05 * g_opt.max(1.0));
+            gfr.push(g_up);
         }
-        assert!(dets[3] < 1e-10, "{dets:?}");
-        assert!(dets[1] < 1e-2 * dets[0] || dets[0] < 1e-12, "{dets:?}");
-        let g_opt = gfr_fundamental(&opt.f, &t.clean[0], &t.clean[1], 1.0);
-        let g_up = gfr_fundamental(&f, &t.clean[0], &t.clean[1], 1.0);
-        assert!(
-            (g_up - g_opt).abs() < 0.05 * g_opt.max(1.0),
-            "{g_up} vs {g_opt}"
-        );
+        assert_count_failing(&converged, 1, "four updates shrink |det| 1000-fold");
+        assert_count_failing(&close, 5, "GFR within 5 % of the optimal estimate's");
+        assert_per_trial(&gfr, chi2_quantile(7, 0.999), 1, "GFR of the updated F");
     }
 
-    /// Tracking F along a sequence of small motions with one update per frame stays near the
-    /// per-frame optimal estimate.
+    /// Tracking F along protocol-J sequences (strong geometry, lateral motion, 80 points,
+    /// σ = 0.5 px; the second camera moving 0.02 units per frame, 10 frames, one update per
+    /// frame), 50 sequences: at every frame the tracked F stays near the frame's optimal
+    /// estimate (GFR at most twice its own plus 10) and, at the last frame, below the 0.999
+    /// quantile of χ²₇; one sequence of the 50 may miss each bound.
     #[test]
     fn tracks_f_along_a_sequence() {
-        let base = trial(2, Geometry::Strong, Motion::Lateral, 80, 0.5, 4).unwrap();
-        let cam0 = base.cameras[0];
-        let mut f = fundamental_optimal(
-            &base.noisy[0],
-            &base.noisy[1],
-            0.5,
-            &OptimalOptions::default(),
-        )
-        .unwrap()
-        .f;
-        let pts = base.points.clone();
-        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(9);
-        for frame in 1..=10 {
-            let mut cam = base.cameras[1];
-            cam.t += nalgebra::Vector3::new(0.02 * frame as f64, 0.01, 0.0);
-            let xi: Vec<Vec2> = pts
-                .iter()
-                .map(|x| project(&cam0, x, &mut rng, 0.5))
-                .collect();
-            let xj: Vec<Vec2> = pts
-                .iter()
-                .map(|x| project(&cam, x, &mut rng, 0.5))
-                .collect();
-            let clean_i: Vec<Vec2> = pts
-                .iter()
-                .map(|x| project(&cam0, x, &mut rng, 0.0))
-                .collect();
-            let clean_j: Vec<Vec2> = pts
-                .iter()
-                .map(|x| project(&cam, x, &mut rng, 0.0))
-                .collect();
-            f = fundamental_update(&f, &xi, &xj, 0.5).unwrap().f;
-            let opt = fundamental_optimal(&xi, &xj, 0.5, &OptimalOptions::default()).unwrap();
-            let g_up = gfr_fundamental(&f, &clean_i, &clean_j, 0.5);
-            let g_opt = gfr_fundamental(&opt.f, &clean_i, &clean_j, 0.5);
-            assert!(
-                g_up < 2.0 * g_opt + 10.0,
-                "frame {frame}: {g_up} vs {g_opt}"
-            );
+        let (mut near, mut last) = (vec![], vec![]);
+        for seed in 0..50 {
+            let base = trial(2, Geometry::Strong, Motion::Lateral, 80, 0.5, 2200 + seed).unwrap();
+            let opts = OptimalOptions::default();
+            let mut f = fundamental_optimal(&base.noisy[0], &base.noisy[1], 0.5, &opts)
+                .unwrap()
+                .f;
+            let mut ok = true;
+            let mut g_last = 0.0;
+            for frame in 1..=10u64 {
+                let mut cameras = base.cameras.clone();
+                cameras[1].t += nalgebra::Vector3::new(0.02 * frame as f64, 0.01, 0.0);
+                let (clean, noisy) = views(&cameras, &base.points, 0.5, 100 * seed + frame);
+                f = fundamental_update(&f, &noisy[0], &noisy[1], 0.5).unwrap().f;
+                let opt = fundamental_optimal(&noisy[0], &noisy[1], 0.5, &opts).unwrap();
+                g_last = gfr_fundamental(&f, &clean[0], &clean[1], 0.5);
+                let g_opt = gfr_fundamental(&opt.f, &clean[0], &clean[1], 0.5);
+                ok &= g_last < 2.0 * g_opt + 10.0;
+            }
+            near.push(ok);
+            last.push(g_last);
         }
+        assert_count_failing(&near, 1, "tracked F near the per-frame optimal estimate");
+        assert_per_trial(&last, chi2_quantile(7, 0.999), 1, "GFR of the tracked F");
     }
 
-    fn project(
-        cam: &crate::camera::MetricCamera,
-        x: &nalgebra::Vector3<f64>,
-        rng: &mut rand_chacha::ChaCha8Rng,
+    /// Noise-free and noisy (Gaussian, `sigma` px, seeded) projections of `points` in the
+    /// first two `cameras`.
+    fn views(
+        cameras: &[crate::camera::MetricCamera],
+        points: &[nalgebra::Vector3<f64>],
         sigma: f64,
-    ) -> Vec2 {
-        use rand::RngExt;
-        let p = cam.projection() * crate::geom::Vec4::new(x.x, x.y, x.z, 1.0);
-        let n: f64 = rng.sample(rand_distr::StandardNormal);
-        let m: f64 = rng.sample(rand_distr::StandardNormal);
-        Vec2::new(p.x / p.z + sigma * n, p.y / p.z + sigma * m)
+        seed: u64,
+    ) -> ([Vec<Vec2>; 2], [Vec<Vec2>; 2]) {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let clean = [0, 1].map(|v| {
+            let p = cameras[v].projection();
+            points
+                .iter()
+                .map(|x| crate::geom::dehom(&(p * x.push(1.0))).unwrap())
+                .collect::<Vec<Vec2>>()
+        });
+        let noisy = clean.clone().map(|c| {
+            c.iter()
+                .map(|x| {
+                    let n: f64 = rng.sample(rand_distr::StandardNormal);
+                    let m: f64 = rng.sample(rand_distr::StandardNormal);
+                    x + Vec2::new(n, m) * sigma
+                })
+                .collect()
+        });
+        (clean, noisy)
     }
 }

@@ -21,48 +21,7 @@ use nalgebra::{SMatrix, SVector};
 /// advice to standardize first.
 pub(crate) const RANK_TOL: f64 = 1e-10;
 
-/// Check two lists of corresponding pixel points before a two-view estimator runs: equal
-/// lengths, at least `min` pairs (exactly `min` when `exact`), every coordinate finite.
-///
-/// `method` names the estimator in the error message. All failures are
-/// [`MvgError::InvalidInput`].
-pub(crate) fn check_correspondences(
-    xi: &[Vec2],
-    xj: &[Vec2],
-    min: usize,
-    exact: bool,
-    method: &str,
-) -> Result<()> {
-    if xi.len() != xj.len() {
-        return Err(MvgError::argument(
-            "xj",
-            format!(
-                "{method}: {} points in view i but {} in view j",
-                xi.len(),
-                xj.len()
-            ),
-        ));
-    }
-    if exact && xi.len() != min {
-        return Err(MvgError::argument(
-            "xi",
-            format!(
-                "{method} needs exactly {min} correspondences, got {}",
-                xi.len()
-            ),
-        ));
-    }
-    if xi.len() < min {
-        return Err(MvgError::argument(
-            "xi",
-            format!(
-                "{method} needs at least {min} correspondences, got {}",
-                xi.len()
-            ),
-        ));
-    }
-    crate::estimate::pairs::check_finite(&[("xi", xi), ("xj", xj)])
-}
+pub(crate) use crate::estimate::pairs::check_correspondences;
 
 /// Hartley standardization of both images of a set of correspondences: the transforms
 /// `T_i`, `T_j` and the standardized points `T_i x_i`, `T_j x_j`.
@@ -136,14 +95,11 @@ pub fn normalize_fundamental(f: &Mat3) -> Mat3 {
     if !(n > 0.0 && n.is_finite()) {
         return *f;
     }
-    let mut largest = 0.0f64;
-    for b in 0..3 {
-        for a in 0..3 {
-            if f[(b, a)].abs() > largest.abs() {
-                largest = f[(b, a)];
-            }
-        }
-    }
+    // Row-major order: the column-major entries of the transpose.
+    let largest = f
+        .transpose()
+        .iter()
+        .fold(0.0f64, |m, &v| if v.abs() > m.abs() { v } else { m });
     if largest < 0.0 {
         -f / n
     } else {
@@ -190,20 +146,17 @@ fn linear_fit_in_frames(
     ti: &ImageTransform,
     tj: &ImageTransform,
 ) -> Option<Mat3> {
-    linear_fit_with_normal(
-        &epipolar_normal_matrix(xi, xj, weights, ti, tj),
-        xi,
-        xj,
-        weights,
-        ti,
-        tj,
-    )
+    let f = epipolar_null_matrix(xi, xj, weights, ti, tj)?;
+    Some(normalize_fundamental(&enforce_rank2(&f)))
 }
 
-/// [`linear_fit_in_frames`] from its normal matrix `Σ w² r rᵀ`; the rows are only formed
-/// again if the eigenvector cannot be certified.
-fn linear_fit_with_normal(
-    normal: &SMatrix<f64, 9, 9>,
+/// The unit least-squares null vector of the weighted epipolar design of `T_i x_i ↔ T_j x_j`
+/// (rows `w_k (T_j x_j ⊗ T_i x_i)`), as the matrix of its row-major entries, before any
+/// projection; `None` when the null space is more than one-dimensional (`σ_8 ≤ 10⁻¹⁰ σ_1`) or
+/// a value is not finite. The normal matrix comes from moments ([`epipolar_normal_matrix`]);
+/// the rows are only formed again if its eigenvector cannot be certified
+/// ([`crate::linalg::homogeneous_null_vector9`]).
+pub(crate) fn epipolar_null_matrix(
     xi: &[Vec2],
     xj: &[Vec2],
     weights: Option<&[f64]>,
@@ -211,7 +164,7 @@ fn linear_fit_with_normal(
     tj: &ImageTransform,
 ) -> Option<Mat3> {
     let f = homogeneous_null_vector9_with_normal(
-        normal,
+        &epipolar_normal_matrix(xi, xj, weights, ti, tj),
         |sink| {
             for (k, (pi, pj)) in xi.iter().zip(xj).enumerate() {
                 let w = weights.map_or(1.0, |w| w[k]);
@@ -221,7 +174,7 @@ fn linear_fit_with_normal(
         },
         RANK_TOL,
     )?;
-    Some(normalize_fundamental(&enforce_rank2(&from_row_major(&f))))
+    Some(from_row_major(&f))
 }
 
 /// Index of the product `a_p a_r` (`p, r ∈ {0, 1, 2}`) among the six distinct quadratic

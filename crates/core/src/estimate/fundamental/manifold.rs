@@ -7,31 +7,20 @@
 //! state is exactly consistent.
 
 use super::eight_point::enforce_rank2;
+use crate::estimate::residuals::cofactor;
 use crate::geom::Mat3;
 use nalgebra::DMatrix;
 
 /// Row-major 9-vector of a 3×3 matrix.
 pub(crate) fn vec9(m: &Mat3) -> [f64; 9] {
     let mut v = [0.0; 9];
-    for a in 0..3 {
-        for b in 0..3 {
-            v[3 * a + b] = m[(a, b)];
-        }
-    }
+    v.copy_from_slice(m.transpose().as_slice());
     v
-}
-
-/// The cofactor matrix `cof(F)`, the gradient of `det F` with respect to the entries.
-pub(crate) fn cofactor(f: &Mat3) -> Mat3 {
-    let c0 = f.column(1).cross(&f.column(2));
-    let c1 = f.column(2).cross(&f.column(0));
-    let c2 = f.column(0).cross(&f.column(1));
-    // cof(F)[a][b] = (col_{b+1} × col_{b+2})[a].
-    Mat3::from_columns(&[c0, c1, c2])
 }
 
 /// `(det F, d det/dδ)` as a 1 × 9 constraint.
 pub(crate) fn det_constraint(f: &Mat3) -> (Vec<f64>, DMatrix<f64>) {
+    // The gradient of det F with respect to the entries is the cofactor matrix.
     let cof = cofactor(f);
     (
         vec![f.determinant()],
@@ -46,13 +35,7 @@ pub(crate) fn scale_gauge(f: &Mat3) -> DMatrix<f64> {
 
 /// `F + δF` projected to rank 2 and unit Frobenius norm.
 pub(crate) fn retract(f: &Mat3, delta: &[f64]) -> Mat3 {
-    let mut g = *f;
-    for a in 0..3 {
-        for b in 0..3 {
-            g[(a, b)] += delta[3 * a + b];
-        }
-    }
-    enforce_rank2(&g)
+    enforce_rank2(&(f + Mat3::from_row_slice(delta)))
 }
 
 #[cfg(test)]

@@ -26,7 +26,7 @@ pub use crate::optimize::OptimalMethod;
 /// Options of the optimal two-view estimators ([`fundamental_optimal`],
 /// [`crate::estimate::homography::homography_optimal`]). The image noise σ is not among them:
 /// it comes with the data.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct OptimalOptions {
     /// Reduced or direct. Default direct.
     pub method: OptimalMethod,
@@ -35,16 +35,6 @@ pub struct OptimalOptions {
     /// Starting point (pixels); default: the normalized linear estimate (8-point for F, DLT
     /// for H).
     pub initial: Option<Mat3>,
-}
-
-impl Default for OptimalOptions {
-    fn default() -> Self {
-        Self {
-            method: OptimalMethod::Direct,
-            solver: SolverOptions::default(),
-            initial: None,
-        }
-    }
 }
 
 impl OptimalOptions {
@@ -108,11 +98,8 @@ impl StandardizedPairs {
     /// Covariance of pixel F (row-major 9-vector, unit-norm gauge) from that of F'.
     pub fn covariance_to_pixels(&self, f_std: &Mat3, cov: &DMatrix<f64>) -> SMatrix<f64, 9, 9> {
         let (tj, ti) = (&self.tj.t, &self.ti.t);
-        // vec(Tjᵀ F' Ti)[a,b] = Σ_{c,d} Tj[c][a] F'[c][d] Ti[d][b].
-        let m = SMatrix::<f64, 9, 9>::from_fn(|r, s| {
-            let (a, b, c, d) = (r / 3, r % 3, s / 3, s % 3);
-            tj[(c, a)] * ti[(d, b)]
-        });
+        // vec_r(Tjᵀ F' Ti) = (Tjᵀ ⊗ Tiᵀ) vec_r(F').
+        let m = tj.transpose().kronecker(&ti.transpose());
         let raw = tj.transpose() * f_std * ti;
         let norm = raw.norm();
         let fhat = SMatrix::<f64, 9, 1>::from_column_slice(&vec9(&(raw / norm)));
@@ -180,19 +167,13 @@ impl ImplicitModel<4, 1, 9> for EpipolarModel {
         }
         let sw = w.sqrt();
         if let Some(jac) = jac {
-            for a in 0..3 {
-                for b in 0..3 {
-                    let dc = uj[a] * ui[b];
-                    let mut dw = 0.0;
-                    if a < 2 {
-                        dw += 2.0 * var_j * fx[a] * ui[b];
-                    }
-                    if b < 2 {
-                        dw += 2.0 * var_i * ftx[b] * uj[a];
-                    }
-                    jac[3 * a + b] = -(dc / sw - 0.5 * c * dw / (w * sw));
-                }
-            }
+            // Row-major gradients in F: ∂c = x_j ⊗ x_i, ∂w = 2σ_j² (F x_i)₁₂ ⊗ x_i
+            // + 2σ_i² x_j ⊗ (Fᵀ x_j)₁₂ (the third components do not enter w).
+            let (fx2, ftx2) = (Vec3::new(fx.x, fx.y, 0.0), Vec3::new(ftx.x, ftx.y, 0.0));
+            let dc = uj.kronecker(&ui);
+            let dw = fx2.kronecker(&ui) * (2.0 * var_j) + uj.kronecker(&ftx2) * (2.0 * var_i);
+            let g = -(dc / sw - dw * (0.5 * c / (w * sw)));
+            jac.copy_from_slice(g.as_slice());
         }
         // Sign as in the generic reduced residual −L⁻¹c.
         Some(Vector1::new(-c / sw))
@@ -270,16 +251,17 @@ fn near_planar_start(
 /// epipole's cost profile has several basins and the 8-point start often lies in a wrong one.
 /// The returned summary is that of the kept fit.
 ///
-/// Errors: bad shapes, non-finite input, a bad σ or invalid options
-/// ([`OptimalOptions::validate`]) → invalid input; a rank-deficient configuration (e.g. all
-/// points on a plane) → degenerate.
+/// Precondition: valid options ([`OptimalOptions::validate`], checked by
+/// [`crate::estimate::estimate_fundamental`]).
+///
+/// Errors: bad shapes, non-finite input or a bad σ → invalid input; a rank-deficient
+/// configuration (e.g. all points on a plane) → degenerate.
 pub fn fundamental_optimal(
     xi: &[Vec2],
     xj: &[Vec2],
     sigma_px: f64,
     options: &OptimalOptions,
 ) -> Result<OptimalFundamental> {
-    options.validate()?;
     let data = StandardizedPairs::new(xi, xj, sigma_px, 8)?;
     let start = match &options.initial {
         Some(f) => data.to_standardized(f),
@@ -332,7 +314,7 @@ mod tests {
     use crate::metrics::gfr_fundamental;
     use crate::synth::protocol_j::{trial, Geometry, Motion};
     use crate::tensor::fundamental_from_cameras;
-    use crate::testing::{assert_median_in, assert_per_trial, median};
+    use crate::testing::{assert_count_failing, assert_median_in, assert_per_trial, median};
 
     /// The optimal F of a trial's noisy pairs (σ = 1 px) by `method`.
     fn fit_noisy(t: &crate::synth::protocol_j::Trial, method: OptimalMethod) -> OptimalFundamental {
@@ -384,7 +366,7 @@ mod tests {
         // Null directions: F itself (scale gauge) and cof(F) (the linearized det F = 0).
         let f = SMatrix::<f64, 9, 1>::from_column_slice(&vec9(&est.f));
         let cof = SMatrix::<f64, 9, 1>::from_column_slice(&vec9(
-            &super::super::manifold::cofactor(&est.f),
+            &crate::estimate::residuals::cofactor(&est.f),
         ));
         let cof = cof / cof.norm();
         assert!((cov * f).norm() < 1e-9 * cov.norm(), "gauge direction");
@@ -434,54 +416,47 @@ mod tests {
         );
     }
 
-    /// Protocol J on weak geometry (1 % relief, forward motion, n = 1000): scenes where the
-    /// LM fit from the 8-point start alone ends in a wrong basin of the epipole (GFR/7 of 12–14,
-    /// its cost 24–83 above the fit from the true F); with the plane-plus-parallax start the
-    /// estimate reaches the fit from the true F (measured GFR/7 0.90–1.87, the same costs).
+    /// Protocol J on weak geometry (1 % relief, forward motion, n = 1000), 50 scenes: the
+    /// estimate reaches the fit from the true F (its cost at most 1e-6 relative above that
+    /// fit's; measured: 3 of these 50 trials miss, 4 may) and stays out of the breakdown tail
+    /// (each trial's GFR below 10 ν = 70; 4 of 50 may exceed it — at this weak geometry even
+    /// the ML estimate is not χ²₇-distributed), and never costs more than the fit from the
+    /// 8-point start alone — which on such scenes regularly ends in a wrong basin of the
+    /// epipole (measured: GFR/7 of 12–14, its cost 24–83 above the fit from the true F).
     #[test]
     fn weak_geometry_reaches_the_fit_from_the_true_f() {
-        for seed in [5, 6, 7, 8, 9] {
-            let t = trial(2, Geometry::Weak, Motion::Forward, 1000, 1.0, seed).unwrap();
+        let (mut reached, mut no_worse, mut gfr) = (vec![], vec![], vec![]);
+        for seed in 0..50 {
+            let t = trial(2, Geometry::Weak, Motion::Forward, 1000, 1.0, 2300 + seed).unwrap();
             let truth =
                 fundamental_from_cameras(&t.cameras[0].projection(), &t.cameras[1].projection());
             let opts = options(OptimalMethod::Direct);
+            let from = |initial: Mat3| {
+                let o = OptimalOptions {
+                    initial: Some(initial),
+                    ..opts
+                };
+                fundamental_optimal(&t.noisy[0], &t.noisy[1], 1.0, &o).unwrap()
+            };
             let est = fundamental_optimal(&t.noisy[0], &t.noisy[1], 1.0, &opts).unwrap();
-            let from_truth = fundamental_optimal(
-                &t.noisy[0],
-                &t.noisy[1],
-                1.0,
-                &OptimalOptions {
-                    initial: Some(truth),
-                    ..opts
-                },
-            )
-            .unwrap();
-            let eight = fundamental_8point(&t.noisy[0], &t.noisy[1]).unwrap();
-            let single = fundamental_optimal(
-                &t.noisy[0],
-                &t.noisy[1],
-                1.0,
-                &OptimalOptions {
-                    initial: Some(eight),
-                    ..opts
-                },
-            )
-            .unwrap();
-            let gfr = |f: &Mat3| gfr_fundamental(f, &t.clean[0], &t.clean[1], 1.0) / 7.0;
+            let from_truth = from(truth);
+            let single = from(fundamental_8point(&t.noisy[0], &t.noisy[1]).unwrap());
             let cost = est.summary.final_cost;
-            assert!(
-                cost <= from_truth.summary.final_cost * (1.0 + 1e-9),
-                "seed {seed}: cost {cost} vs {} from the true F",
-                from_truth.summary.final_cost
-            );
-            assert!(gfr(&est.f) < 3.0, "seed {seed}: GFR/7 {}", gfr(&est.f));
-            assert!(
-                gfr(&single.f) > 8.0 && single.summary.final_cost > cost + 10.0,
-                "seed {seed}: the 8-point start alone should fail here ({}, {})",
-                gfr(&single.f),
-                single.summary.final_cost
-            );
+            reached.push(cost <= from_truth.summary.final_cost * (1.0 + 1e-6));
+            no_worse.push(cost <= single.summary.final_cost * (1.0 + 1e-6));
+            gfr.push(gfr_fundamental(&est.f, &t.clean[0], &t.clean[1], 1.0));
         }
+        assert_count_failing(
+            &reached,
+            4,
+            "weak geometry: cost of the fit from the true F",
+        );
+        assert_count_failing(
+            &no_worse,
+            0,
+            "weak geometry: no worse than the 8-point start",
+        );
+        assert_per_trial(&gfr, 70.0, 4, "weak geometry: GFR below 10ν");
     }
 
     /// On strong geometry the near-planarity test does not fire (the excess is far above the

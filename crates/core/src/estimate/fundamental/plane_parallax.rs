@@ -38,11 +38,13 @@
 
 use crate::error::{MvgError, Result};
 use crate::estimate::homography::homography_dlt_raw;
+use crate::estimate::orthonormal_complement;
 use crate::estimate::pairs::StandardizedPairs;
+use crate::estimate::residuals::sampson_homography_scaled_sq;
 use crate::geom::{skew, Mat3, Vec2, Vec3};
 use crate::linalg::TriangularAccumulator;
 use crate::optimize::{self, Problem, SolverOptions, Summary};
-use nalgebra::{DMatrix, Matrix2, Matrix6, SMatrix, Vector2, Vector6};
+use nalgebra::{DMatrix, Matrix6, SMatrix, Vector6};
 
 /// Directions of the epipole grid on the hemisphere.
 const GRID: usize = 300;
@@ -50,8 +52,6 @@ const GRID: usize = 300;
 const CANDIDATES: usize = 2;
 /// Smallest angle (radians, ≈ 17°) between two refined grid directions.
 const SEPARATION: f64 = 0.3;
-/// Inverse-iteration steps of [`smallest_eigenvalue`].
-const INVERSE_ITERATIONS: usize = 8;
 /// Largest homography χ² per pair of data without parallax — every pair on the homography up
 /// to rounding (about 1e-27 per pair at 1 px noise in standardized units), so that every
 /// epipole fits.
@@ -71,31 +71,10 @@ pub(crate) struct DominantPlane {
     pub cost: f64,
 }
 
-/// Squared Sampson distance of one pair from the homography `h` with per-image variances:
-/// `cᵀ (J Σ Jᵀ)⁻¹ c`, `c = (v'(Hx)₃ − (Hx)₂, (Hx)₁ − u'(Hx)₃)`, `J = ∂c/∂(u, v, u', v')`.
-fn homography_sampson_sq(h: &Mat3, pi: &Vec3, pj: &Vec3, var_i: f64, var_j: f64) -> f64 {
-    let hx = h * pi;
-    let (up, vp) = (pj.x, pj.y);
-    let c = Vector2::new(vp * hx.z - hx.y, hx.x - up * hx.z);
-    let ji0 = Vector2::new(vp * h[(2, 0)] - h[(1, 0)], vp * h[(2, 1)] - h[(1, 1)]);
-    let ji1 = Vector2::new(h[(0, 0)] - up * h[(2, 0)], h[(0, 1)] - up * h[(2, 1)]);
-    // The x_j part of J is [[0, hx.z], [−hx.z, 0]], so J_j J_jᵀ = hx.z² I.
-    let zz = hx.z * hx.z * var_j;
-    let m = Matrix2::new(
-        var_i * ji0.dot(&ji0) + zz,
-        var_i * ji0.dot(&ji1),
-        var_i * ji0.dot(&ji1),
-        var_i * ji1.dot(&ji1) + zz,
-    );
-    match m.try_inverse() {
-        Some(inv) if m.determinant() > 0.0 => c.dot(&(inv * c)),
-        _ if c == Vector2::zeros() => 0.0,
-        _ => f64::INFINITY,
-    }
-}
-
 /// The DLT homography of all pairs (coordinates given, homogeneous with third coordinate 1)
-/// and its Sampson χ²; `None` when the DLT is rank deficient.
+/// and its Sampson χ² with the per-image variances
+/// ([`crate::estimate::residuals::sampson_homography_scaled_sq`]); `None` when the DLT is rank
+/// deficient.
 pub(crate) fn dominant_plane(
     ui: &[Vec3],
     uj: &[Vec3],
@@ -108,46 +87,9 @@ pub(crate) fn dominant_plane(
     let cost = ui
         .iter()
         .zip(uj)
-        .map(|(a, b)| homography_sampson_sq(&h, a, b, var_i, var_j))
+        .map(|(a, b)| sampson_homography_scaled_sq(&h, &a.xy(), &b.xy(), (var_i, var_j)))
         .sum();
     Some(DominantPlane { h, cost })
-}
-
-/// Smallest eigenvalue of a symmetric positive semi-definite 6 × 6 matrix, as the Rayleigh
-/// quotient after [`INVERSE_ITERATIONS`] steps of inverse iteration (Cholesky of `S` shifted
-/// by `1e-14 tr S`). The quotient's error is `(λ₂ − λ₁) sin²θ` with `sin θ` shrinking by
-/// `λ₁/λ₂` per step, so it is accurate both for a clear gap and for near-equal eigenvalues —
-/// a fraction of the cost of a full eigen-decomposition, which dominates the grid for small
-/// `n`. 0 when the shifted matrix is not positive definite (λ₁ at rounding level).
-fn smallest_eigenvalue(s: &Matrix6<f64>) -> f64 {
-    let shift = 1e-14 * s.trace();
-    let Some(ch) = (s + Matrix6::identity() * shift).cholesky() else {
-        return 0.0;
-    };
-    let mut v = Vector6::repeat(1.0 / 6f64.sqrt());
-    for _ in 0..INVERSE_ITERATIONS {
-        let w = ch.solve(&v);
-        let norm = w.norm();
-        if !(norm > 0.0 && norm.is_finite()) {
-            return 0.0;
-        }
-        v = w / norm;
-    }
-    v.dot(&(s * v))
-}
-
-/// An orthonormal basis `(u₁, u₂)` of the plane orthogonal to the unit vector `e`.
-fn orthonormal_complement(e: &Vec3) -> (Vec3, Vec3) {
-    let pick = if e.x.abs() <= e.y.abs() && e.x.abs() <= e.z.abs() {
-        Vec3::x()
-    } else if e.y.abs() <= e.z.abs() {
-        Vec3::y()
-    } else {
-        Vec3::z()
-    };
-    let u1 = e.cross(&pick).normalize();
-    let u2 = e.cross(&u1);
-    (u1, u2)
 }
 
 /// `m` nearly uniform directions on the upper hemisphere (a Fibonacci spiral); with `e ~ −e`
@@ -170,10 +112,6 @@ struct Profile<'a> {
     uj: &'a [Vec3],
     /// `A_k`, the Sampson denominator of `[e]× H` as the quadratic form `eᵀA_k e`.
     forms: Vec<Mat3>,
-    /// Per pair for [`Self::fast`]: the quadratic form's coefficients on
-    /// `(e₀², e₁², e₂², 2e₀e₁, 2e₀e₂, 2e₁e₂)`, the products `(xx, xy, xz, yy, yz, zz)` of `x_i`,
-    /// and `x_j`.
-    packed: Vec<[f64; 15]>,
     h: Mat3,
 }
 
@@ -195,34 +133,10 @@ impl<'a> Profile<'a> {
                     + (b1 * b1.transpose() + b2 * b2.transpose()) * var_i
             })
             .collect();
-        let packed = forms
-            .iter()
-            .zip(ui.iter().zip(uj))
-            .map(|(a, (pi, pj))| {
-                [
-                    a[(0, 0)],
-                    a[(1, 1)],
-                    a[(2, 2)],
-                    a[(0, 1)],
-                    a[(0, 2)],
-                    a[(1, 2)],
-                    pi.x * pi.x,
-                    pi.x * pi.y,
-                    pi.x * pi.z,
-                    pi.y * pi.y,
-                    pi.y * pi.z,
-                    pi.z * pi.z,
-                    pj.x,
-                    pj.y,
-                    pj.z,
-                ]
-            })
-            .collect();
         Self {
             ui,
             uj,
             forms,
-            packed,
             h: *h,
         }
     }
@@ -258,53 +172,23 @@ impl<'a> Profile<'a> {
         )
     }
 
-    /// `P(e)` from the normal matrix (fast; for ranking the grid). The normal matrix is
-    /// `Σ_k w_k (s_k s_kᵀ) ⊗ (x_i x_iᵀ)` with `s_k = (u₁·x_j, u₂·x_j)`, accumulated as three
-    /// symmetric 3 × 3 blocks from the precomputed products of [`Self::packed`].
-    fn fast(&self, e: &Vec3) -> f64 {
-        let (u1, u2) = orthonormal_complement(e);
+    /// `P(e)`: the smallest eigenvalue of the weighted normal matrix `Σ_k w_k r_k r_kᵀ` of the
+    /// rows of [`Self::row`] (for ranking the grid).
+    fn profile(&self, e: &Vec3) -> f64 {
+        let [u1, u2] = orthonormal_complement(e);
         let norm_sq = self.plane_norm_sq(e);
-        let (e0, e1, e2) = (e.x, e.y, e.z);
-        let quad = [
-            e0 * e0,
-            e1 * e1,
-            e2 * e2,
-            2.0 * e0 * e1,
-            2.0 * e0 * e2,
-            2.0 * e1 * e2,
-        ];
-        // Blocks (1,1), (1,2), (2,2), each the 6 products (xx, xy, xz, yy, yz, zz).
-        let mut acc = [[0.0f64; 6]; 3];
-        for d in &self.packed {
-            let q: f64 = (0..6).map(|c| quad[c] * d[c]).sum();
-            if !(q > 0.0 && q.is_finite()) {
-                continue;
-            }
-            let w = norm_sq / q;
-            let s1 = u1.x * d[12] + u1.y * d[13] + u1.z * d[14];
-            let s2 = u2.x * d[12] + u2.y * d[13] + u2.z * d[14];
-            let coef = [w * s1 * s1, w * s1 * s2, w * s2 * s2];
-            for (block, c) in acc.iter_mut().zip(coef) {
-                for (a, x) in block.iter_mut().zip(&d[6..12]) {
-                    *a += c * x;
-                }
-            }
-        }
-        let sym = |b: &[f64; 6]| Mat3::new(b[0], b[1], b[2], b[1], b[3], b[4], b[2], b[4], b[5]);
-        let (b11, b12, b22) = (sym(&acc[0]), sym(&acc[1]), sym(&acc[2]));
-        let mut s = Matrix6::<f64>::zeros();
-        s.fixed_view_mut::<3, 3>(0, 0).copy_from(&b11);
-        s.fixed_view_mut::<3, 3>(0, 3).copy_from(&b12);
-        s.fixed_view_mut::<3, 3>(3, 0).copy_from(&b12);
-        s.fixed_view_mut::<3, 3>(3, 3).copy_from(&b22);
-        smallest_eigenvalue(&s)
+        let s = (0..self.ui.len()).fold(Matrix6::zeros(), |s, k| {
+            let r = self.row(k, &u1, &u2);
+            s + r * r.transpose() * self.weight(k, e, norm_sq)
+        });
+        s.symmetric_eigenvalues().min()
     }
 
     /// The minimizing F for epipole `e` (unit norm, `eᵀF = 0`) from the QR factor of the
     /// weighted rows and its SVD, and the residuals `√w_k x_jᵀ F x_i`; the sign of F is
     /// chosen to agree with `reference` when given.
     fn fit(&self, e: &Vec3, reference: Option<&Mat3>) -> Option<(Mat3, Vec<f64>)> {
-        let (u1, u2) = orthonormal_complement(e);
+        let [u1, u2] = orthonormal_complement(e);
         let norm_sq = self.plane_norm_sq(e);
         let weights: Vec<f64> = (0..self.ui.len())
             .map(|k| self.weight(k, e, norm_sq).sqrt())
@@ -413,7 +297,7 @@ impl Problem for Profile<'_> {
         let (pi, pj) = (&self.ui[k], &self.uj[k]);
         let (sw, grad) = self.weight_and_gradient(k, &s.e);
         let c = pj.dot(&(s.f * pi));
-        let (t1, t2) = orthonormal_complement(&s.e);
+        let [t1, t2] = orthonormal_complement(&s.e);
         e[0] = sw * c;
         jac[0] = c * grad.dot(&t1);
         jac[1] = c * grad.dot(&t2);
@@ -429,7 +313,7 @@ impl Problem for Profile<'_> {
     }
     /// `Fᵀe` with `d(Fᵀe) = Fᵀ(a₁t₁ + a₂t₂) + δFᵀe`, and `(‖F‖² − 1)/2` with gradient `vec F`.
     fn constraints(&self, s: &EpipoleState) -> (Vec<f64>, DMatrix<f64>) {
-        let (t1, t2) = orthonormal_complement(&s.e);
+        let [t1, t2] = orthonormal_complement(&s.e);
         let fte = s.f.transpose() * s.e;
         let mut k = DMatrix::zeros(4, 11);
         for q in 0..3 {
@@ -448,7 +332,7 @@ impl Problem for Profile<'_> {
         (values, k)
     }
     fn retract(&self, s: &EpipoleState, delta: &[f64]) -> EpipoleState {
-        let (t1, t2) = orthonormal_complement(&s.e);
+        let [t1, t2] = orthonormal_complement(&s.e);
         let e = (s.e + t1 * delta[0] + t2 * delta[1]).normalize();
         let mut f = s.f + Mat3::from_row_slice(&delta[2..11]);
         f -= e * (e.transpose() * f);
@@ -473,7 +357,7 @@ pub(crate) fn plane_parallax_raw(
     let profile = Profile::new(&plane.h, ui, uj, var_i, var_j);
     let mut scored: Vec<(f64, Vec3)> = hemisphere(GRID)
         .into_iter()
-        .map(|e| (profile.fast(&e), e))
+        .map(|e| (profile.profile(&e), e))
         .filter(|(p, _)| p.is_finite())
         .collect();
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -553,21 +437,21 @@ mod tests {
         }
     }
 
-    /// The fast profile (normal matrix, Kronecker blocks) equals the accurate one (QR, SVD,
-    /// explicit residuals) on noisy data, for epipoles all over the sphere.
+    /// The profile from the normal matrix equals the accurate one (QR, SVD, explicit
+    /// residuals) on noisy data, for epipoles all over the sphere.
     #[test]
-    fn fast_profile_matches_the_accurate_fit() {
+    fn normal_matrix_profile_matches_the_accurate_fit() {
         let t = trial(2, Geometry::Weak, Motion::Forward, 80, 1.0, 4).unwrap();
         let data = StandardizedPairs::new(&t.noisy[0], &t.noisy[1], 1.0, 8).unwrap();
         let plane = dominant_plane(&data.ui, &data.uj, data.var_i, data.var_j).unwrap();
         let profile = Profile::new(&plane.h, &data.ui, &data.uj, data.var_i, data.var_j);
         for e in hemisphere(25) {
-            let fast = profile.fast(&e);
+            let normal = profile.profile(&e);
             let (f, res) = profile.fit(&e, None).unwrap();
             let accurate: f64 = res.iter().map(|r| r * r).sum();
             assert!(
-                (fast - accurate).abs() <= 1e-8 * accurate,
-                "{e:?}: {fast} vs {accurate}"
+                (normal - accurate).abs() <= 1e-8 * accurate,
+                "{e:?}: {normal} vs {accurate}"
             );
             assert!((f.transpose() * e).norm() < 1e-12, "eᵀF = 0");
             assert!((f.norm() - 1.0).abs() < 1e-12);
@@ -587,7 +471,7 @@ mod tests {
     fn best_grid_direction(profile: &Profile) -> Vec3 {
         hemisphere(GRID)
             .into_iter()
-            .min_by(|a, b| profile.fast(a).total_cmp(&profile.fast(b)))
+            .min_by(|a, b| profile.profile(a).total_cmp(&profile.profile(b)))
             .unwrap()
     }
 

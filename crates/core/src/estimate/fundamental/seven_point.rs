@@ -6,7 +6,7 @@
 //!
 //! Numerics (all on the stack, fixed-size):
 //! - the pencil is the last two columns of `Q` in a Householder QR, with column pivoting, of
-//!   the transposed 9×7 design (backward stable, and the last pivot reveals a rank < 7);
+//!   the transposed 9×7 design (backward stable, and the pivots reveal a rank < 7);
 //! - the cubic is never solved in a parametrization where its leading coefficient can vanish:
 //!   the pencil basis is first rotated so that the member at `t = ∞` has the largest
 //!   `|det|` among six sampled directions, which puts every real root, including what would be
@@ -15,75 +15,33 @@
 //!   Cauchy bound and found by safeguarded Newton iteration, with tangent (double) roots kept.
 
 use super::eight_point::{
-    check_correspondences, epipolar_row, from_row_major, normalize_fundamental, standardize_pairs,
-    RANK_TOL,
+    check_correspondences, epipolar_row, normalize_fundamental, standardize_pairs, RANK_TOL,
 };
 use crate::error::{MvgError, Result};
 use crate::estimate::residuals::cofactor;
 use crate::geom::{Mat3, Vec2};
-use nalgebra::SVector;
-
-type Vec9 = SVector<f64, 9>;
+use nalgebra::SMatrix;
 
 /// The pencil of the seven epipolar equations: an orthonormal basis (as 9-vectors, reshaped
 /// row-major) of the null space of the 7×9 design, or `None` when that null space has
-/// dimension > 2 (last QR pivot `≤ RANK_TOL ×` the first) or a value is not finite.
+/// dimension > 2 (a pivot of the column-pivoted QR `≤ RANK_TOL ×` the first) or a value is not
+/// finite.
 fn pencil_basis(xi: &[Vec2], xj: &[Vec2]) -> Option<(Mat3, Mat3)> {
-    // cols[k] is the design row of pair k: QR of Aᵀ gives null(A) as the trailing columns of
-    // Q. Plain arrays keep the small loops free of bounds-generic views.
-    let mut cols = [[0.0f64; 9]; 7];
-    for (col, (pi, pj)) in cols.iter_mut().zip(xi.iter().zip(xj)) {
-        col.copy_from_slice(epipolar_row(pi, pj).as_slice());
-    }
-    if !cols.iter().flatten().all(|v| v.is_finite()) {
+    // Column k of Aᵀ is the design row of pair k: the QR of Aᵀ gives null(A) as the trailing
+    // columns of the full Q, i.e. the trailing rows of Qᵀ.
+    let rows: [[f64; 9]; 7] = std::array::from_fn(|k| epipolar_row(&xi[k], &xj[k]));
+    let at = SMatrix::<f64, 9, 7>::from_fn(|r, k| rows[k][r]);
+    if !at.iter().all(|v| v.is_finite()) {
         return None;
     }
-    let mut reflectors = [([0.0f64; 9], 0.0f64); 7];
-    let mut first_pivot = 0.0;
-    for k in 0..7 {
-        // Column pivoting on the norm of the part not yet triangularized.
-        let tail_norm = |c: &[f64; 9]| c[k..].iter().map(|v| v * v).sum::<f64>().sqrt();
-        let (mut p, mut norm) = (k, -1.0);
-        for (c, col) in cols.iter().enumerate().skip(k) {
-            let n = tail_norm(col);
-            if n > norm {
-                (p, norm) = (c, n);
-            }
-        }
-        cols.swap(k, p);
-        if k == 0 {
-            first_pivot = norm;
-        }
-        if norm <= RANK_TOL * first_pivot {
-            return None;
-        }
-        // Householder reflector H = I − β v vᵀ sending the tail of column k to ∓‖·‖ e_k,
-        // with the sign that avoids cancellation in v_k.
-        let mut v = [0.0f64; 9];
-        v[k..].copy_from_slice(&cols[k][k..]);
-        let x0 = v[k];
-        v[k] = x0 + norm.copysign(x0);
-        let beta = 1.0 / (norm * (norm + x0.abs()));
-        for col in cols.iter_mut().skip(k) {
-            let s = beta * (k..9).map(|r| v[r] * col[r]).sum::<f64>();
-            for r in k..9 {
-                col[r] -= s * v[r];
-            }
-        }
-        reflectors[k] = (v, beta);
+    let qr = at.col_piv_qr();
+    let pivots = qr.r().diagonal();
+    if pivots.iter().any(|p| p.abs() <= RANK_TOL * pivots[0].abs()) {
+        return None;
     }
-    // Q e_7 and Q e_8 with Q = H_0 H_1 ⋯ H_6.
-    let null_column = |e: usize| {
-        let mut y = [0.0f64; 9];
-        y[e] = 1.0;
-        for (v, beta) in reflectors.iter().rev() {
-            let s = beta * v.iter().zip(&y).map(|(a, b)| a * b).sum::<f64>();
-            for (yr, vr) in y.iter_mut().zip(v) {
-                *yr -= s * vr;
-            }
-        }
-        from_row_major(&Vec9::from_row_slice(&y))
-    };
+    let mut qt = SMatrix::<f64, 9, 9>::identity();
+    qr.q_tr_mul(&mut qt);
+    let null_column = |r: usize| Mat3::from_fn(|a, b| qt[(r, 3 * a + b)]);
     Some((null_column(7), null_column(8)))
 }
 
@@ -309,7 +267,6 @@ pub fn fundamental_7point(xi: &[Vec2], xj: &[Vec2]) -> Result<Vec<Mat3>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::estimate::residuals::epipolar_algebraic;
     use crate::geom::{hom, projective_distance};
     use crate::synth::{self, Noise, Protocol, SynthOptions};
 
@@ -327,7 +284,7 @@ mod tests {
 
     /// `|x_jᵀ F x_i| / (‖x_j‖ ‖F‖ ‖x_i‖)`, a scale-free epipolar residual.
     fn relative_residual(f: &Mat3, a: &Vec2, b: &Vec2) -> f64 {
-        epipolar_algebraic(f, a, b).abs() / (hom(a).norm() * f.norm() * hom(b).norm())
+        hom(b).dot(&(f * hom(a))).abs() / (hom(a).norm() * f.norm() * hom(b).norm())
     }
 
     #[test]

@@ -32,26 +32,14 @@
 
 use super::linear::transform_quadrifocal;
 use crate::error::{MvgError, Result};
+use crate::estimate::orthonormal_complement;
+use crate::estimate::pairs::check_tensor;
 use crate::estimate::trifocal::cameras_from_trifocal;
 use crate::geom::{skew, Mat3, Mat34, Vec3, Vec4};
 use crate::linalg::null_vector;
 use crate::standardize::ImageTransform;
 use crate::tensor::{minor, quadrifocal_from_cameras, Quadrifocal, Trifocal};
-use nalgebra::{DMatrix, Matrix4x3, RowVector4};
-
-/// Refuse a tensor with a non-finite entry or all entries zero.
-fn check_tensor(q: &Quadrifocal) -> Result<()> {
-    if !q.q.iter().all(|v| v.is_finite()) {
-        return Err(MvgError::argument(
-            "q",
-            "the quadrifocal tensor has a non-finite entry",
-        ));
-    }
-    if q.norm() == 0.0 {
-        return Err(MvgError::argument("q", "the quadrifocal tensor is zero"));
-    }
-    Ok(())
-}
+use nalgebra::{DMatrix, RowVector4};
 
 fn not_quadrifocal(what: &str) -> MvgError {
     MvgError::degenerate(
@@ -84,17 +72,6 @@ fn epipole_14(q: &Quadrifocal) -> Result<Vec3> {
     Ok(Vec3::new(e[0], e[1], e[2]))
 }
 
-/// An orthonormal pair spanning the lines through the point `e` (unit): `l · e = 0`.
-fn lines_through(e: &Vec3) -> [Vec3; 2] {
-    let helper = if e.x.abs() < 0.6 {
-        Vec3::x()
-    } else {
-        Vec3::y()
-    };
-    let u = e.cross(&helper).normalize();
-    [u, e.cross(&u)]
-}
-
 /// `Q(·, ·, ·, l)`: the 27 entries `[a][b][c]` (row-major).
 fn contract_last(q: &Quadrifocal, l: &Vec3) -> [f64; 27] {
     std::array::from_fn(|i| (0..3).map(|d| l[d] * q.q[3 * i + d]).sum())
@@ -115,7 +92,7 @@ fn first_index_null(x: &[f64; 27]) -> Result<Vec3> {
 /// The trifocal tensor of views 1, 2, 3 (based in view 1), up to scale.
 fn trifocal_123(q: &Quadrifocal) -> Result<Trifocal> {
     let e = epipole_14(q)?;
-    let ls = lines_through(&e);
+    let ls = orthonormal_complement(&e);
     // Unit contractions, so that the columns of s, s' are commensurate with those of T.
     let contractions = ls.map(|l| {
         let x = contract_last(q, &l);
@@ -155,32 +132,16 @@ fn trifocal_123(q: &Quadrifocal) -> Result<Trifocal> {
 /// other three rows given in order.
 fn cofactor(rows: &[RowVector4<f64>; 3], slot: usize) -> Vec4 {
     Vec4::from_fn(|k, _| {
-        let mut e = RowVector4::zeros();
-        e[k] = 1.0;
-        let mut full = [RowVector4::zeros(); 4];
-        let mut others = rows.iter();
-        for (pos, f) in full.iter_mut().enumerate() {
-            *f = if pos == slot {
-                e
-            } else {
-                *others.next().expect("three other rows")
-            };
-        }
-        minor(full)
+        let mut full = rows.to_vec();
+        full.insert(slot, Vec4::ith(k, 1.0).transpose());
+        minor([full[0], full[1], full[2], full[3]])
     })
 }
 
 /// Index of `Q` for the row `r` of view `slot` and the rows `o` of the other views in order.
 fn tensor_index(slot: usize, r: usize, o: [usize; 3]) -> usize {
-    let mut idx = [0usize; 4];
-    let mut others = o.iter();
-    for (pos, i) in idx.iter_mut().enumerate() {
-        *i = if pos == slot {
-            r
-        } else {
-            *others.next().expect("three other rows")
-        };
-    }
+    let mut idx = o.to_vec();
+    idx.insert(slot, r);
     27 * idx[0] + 9 * idx[1] + 3 * idx[2] + idx[3]
 }
 
@@ -193,10 +154,7 @@ fn best_camera(q: &Quadrifocal, cams: &[Mat34; 4], slot: usize) -> Option<Mat34>
     for o in 0..27 {
         let rows_idx = [o / 9, (o / 3) % 3, o % 3];
         let rows = [0, 1, 2].map(|k| cams[others[k]].row(rows_idx[k]).into_owned());
-        let x = cofactor(&rows, slot);
-        for k in 0..4 {
-            m[(o, k)] = x[k];
-        }
+        m.row_mut(o).copy_from(&cofactor(&rows, slot).transpose());
         for r in 0..3 {
             rhs[(o, r)] = q.q[tensor_index(slot, r, rows_idx)];
         }
@@ -207,8 +165,7 @@ fn best_camera(q: &Quadrifocal, cams: &[Mat34; 4], slot: usize) -> Option<Mat34>
         return None;
     }
     let sol = svd.solve(&rhs, 0.0).ok()?;
-    let pt: Matrix4x3<f64> = Matrix4x3::from_fn(|r, c| sol[(r, c)]);
-    Some(pt.transpose())
+    Some(Mat34::from_fn(|r, c| sol[(c, r)]))
 }
 
 /// Squared Frobenius distance between `q` and the tensor of `cams`.
@@ -294,7 +251,7 @@ fn regauge(q: &Quadrifocal, cams: &mut [Mat34; 4]) -> Result<()> {
 /// [`MvgError::Degenerate`] when a step finds no unique solution (a flattening of rank < 6, no
 /// unique epipole, coincident centres, or a tensor far from any quadrifocal tensor).
 pub fn cameras_from_quadrifocal(q: &Quadrifocal) -> Result<[Mat34; 4]> {
-    check_tensor(q)?;
+    check_tensor("q", "quadrifocal tensor", &q.q)?;
     let t = trifocal_123(q)?;
     let [p1, p2, p3] = cameras_from_trifocal(&t)?;
     let mut cams = [p1, p2, p3, Mat34::zeros()];
@@ -315,14 +272,13 @@ pub fn cameras_from_quadrifocal(q: &Quadrifocal) -> Result<[Mat34; 4]> {
 /// `P_v = H_v⁻¹ P_v'` and re-gauged as [`cameras_from_quadrifocal`] does. The module
 /// documentation of [`super::quadrifocal_linear`] gives the accuracy measured this way.
 ///
-/// Errors: those of [`cameras_from_quadrifocal`]; [`MvgError::InvalidInput`] for a singular
-/// or non-finite frame.
+/// Precondition: finite, invertible frames.
+///
+/// Errors: those of [`cameras_from_quadrifocal`].
 pub fn cameras_from_quadrifocal_in_frames(
     q: &Quadrifocal,
     frames: &[ImageTransform; 4],
 ) -> Result<[Mat34; 4]> {
-    check_tensor(q)?;
-    crate::estimate::pairs::check_frames(frames)?;
     let qs = transform_quadrifocal(q, [&frames[0].t, &frames[1].t, &frames[2].t, &frames[3].t]);
     let c = cameras_from_quadrifocal(&qs)?;
     let mut cams = [0, 1, 2, 3].map(|v| frames[v].unstandardize_camera(&c[v]));
@@ -334,13 +290,13 @@ pub fn cameras_from_quadrifocal_in_frames(
 mod tests {
     use super::super::linear::quadrifocal_linear;
     use super::*;
-    use crate::estimate::trifocal::test_scene::{scene, TestScene};
     use crate::estimate::trifocal::{
         cameras_from_trifocal, cameras_from_trifocal_in_frames, trifocal_algebraic,
         trifocal_linear, TrifocalFeatures,
     };
     use crate::geom::{projective_distance, Vec2};
     use crate::standardize::hartley;
+    use crate::synth::ball::{scene, TestScene};
     use crate::tensor::trifocal_from_cameras;
     use crate::tracks::Tracks;
     use crate::triangulate::{triangulate_tracks, TriangulateOptions};
@@ -462,16 +418,18 @@ mod tests {
         }
     }
 
-    /// Reprojection RMS (per point, px) at σ = 1 px of the points triangulated with: the true
-    /// cameras; the cameras of the linear quadrifocal tensor (standardized extraction, and
-    /// directly from the pixel tensor); the cameras of the linear trifocal tensor of views 1–3
-    /// (standardized extraction) and of the algebraic one. Medians over `trials` scenes for
-    /// each point count, as residual (against the measurements) / error (against the
-    /// noise-free projections), printed and checked against the estimation floor.
-    fn accuracy_table(counts: &[usize], trials: u64) {
-        for &n in counts {
-            let mut figures: [Vec<(f64, f64)>; 7] = Default::default();
-            for seed in 0..trials {
+    /// At σ = 1 px, 8 scenes of 6 and 20 points: the median reprojection error (per point, px,
+    /// against the noise-free projections) of the points triangulated with the cameras of the
+    /// linear quadrifocal tensor, extracted in Hartley frames, is within 3 (6 points) and 1.2
+    /// (20 points) times the floor of a maximum-likelihood projective reconstruction,
+    /// `√2 σ √(d/N)`, `d = 11m + 3n − 15`, `N = 2mn` (docs/conventions.md, "Statistical
+    /// floors"); extraction from the pixel tensor is more than 5 times worse; and (20 points)
+    /// the algebraic trifocal tensor of views 1–3 is no worse than the linear one.
+    #[test]
+    fn quadrifocal_accuracy_against_trifocal_at_one_pixel() {
+        for n in [6usize, 20] {
+            let mut figures: [Vec<f64>; 4] = Default::default();
+            for seed in 0..8 {
                 let s = scene(3300 + seed, 4, n, 0);
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
                 let x: Vec<Vec<Vec2>> = (0..4).map(|v| s.noisy_view(v, 1.0, &mut rng)).collect();
@@ -482,14 +440,11 @@ mod tests {
                     .iter()
                     .map(|v| hartley(v.iter().copied()).unwrap())
                     .collect();
-                figures[0].push(reprojection_rms(&s.cameras, &x, &clean));
                 let q = quadrifocal_linear([&x[0], &x[1], &x[2], &x[3]]).unwrap();
                 let c = cameras_from_quadrifocal_in_frames(&q, &[h[0], h[1], h[2], h[3]]).unwrap();
-                figures[1].push(reprojection_rms(&c, &x, &clean));
-                figures[6].push(reprojection_rms(&c[..3], &x[..3], &clean[..3]));
+                figures[0].push(reprojection_rms(&c, &x, &clean).1);
                 let c = cameras_from_quadrifocal(&q).unwrap();
-                figures[2].push(reprojection_rms(&c, &x, &clean));
-                figures[3].push(reprojection_rms(&s.cameras[..3], &x[..3], &clean[..3]));
+                figures[1].push(reprojection_rms(&c, &x, &clean).1);
                 if n >= 7 {
                     let f = TrifocalFeatures {
                         points: (0..n).map(|p| [x[0][p], x[1][p], x[2][p]]).collect(),
@@ -497,68 +452,21 @@ mod tests {
                     };
                     let t = trifocal_linear(&f).unwrap();
                     let c = cameras_from_trifocal_in_frames(&t, &[h[0], h[1], h[2]]).unwrap();
-                    figures[4].push(reprojection_rms(&c, &x[..3], &clean[..3]));
+                    figures[2].push(reprojection_rms(&c, &x[..3], &clean[..3]).1);
                     let c = cameras_from_trifocal(&trifocal_algebraic(&f).unwrap()).unwrap();
-                    figures[5].push(reprojection_rms(&c, &x[..3], &clean[..3]));
+                    figures[3].push(reprojection_rms(&c, &x[..3], &clean[..3]).1);
                 }
             }
-            let med = |f: &Vec<(f64, f64)>| -> (f64, f64) {
-                if f.is_empty() {
-                    (f64::NAN, f64::NAN)
-                } else {
-                    (
-                        median(f.iter().map(|p| p.0).collect()),
-                        median(f.iter().map(|p| p.1).collect()),
-                    )
-                }
-            };
-            let m: Vec<(f64, f64)> = figures.iter().map(med).collect();
-            let show = |k: usize| format!("{:.2}/{:.2}", m[k].0, m[k].1);
-            // Estimation floor of a maximum-likelihood projective reconstruction, per point:
-            // √2 σ √(d/N), d = 11m + 3n − 15, N = 2mn (docs/conventions.md, "Statistical floors").
-            let floor = |views: usize| {
-                let d = (11 * views + 3 * n) as f64 - 15.0;
-                (2.0 * d / (2 * views * n) as f64).sqrt()
-            };
-            eprintln!(
-                "n = {n}: 4 views (floor {:.2}): truth {}, Q linear std {}, Q linear pixel {} | \
-                 3 views (floor {:.2}): truth {}, Q linear std {}, T linear std {}, T algebraic {}",
-                floor(4),
-                show(0),
-                show(1),
-                show(2),
-                floor(3),
-                show(3),
-                show(6),
-                show(4),
-                show(5)
-            );
-            // The standardized recipe approaches the floor with enough points and stays
-            // within a small factor of it from 6; the pixel tensor is far worse.
+            let floor = (2.0 * (11 * 4 + 3 * n - 15) as f64 / (2 * 4 * n) as f64).sqrt();
             let bound = if n >= 20 { 1.2 } else { 3.0 };
-            assert!(m[1].1 < bound * floor(4), "n = {n}: {}", show(1));
-            assert!(m[2].1 > 5.0 * m[1].1, "n = {n}: pixel {}", show(2));
+            let standardized = median(figures[0].clone());
+            assert!(standardized < bound * floor, "n = {n}: {standardized}");
+            let pixel = median(figures[1].clone());
+            assert!(pixel > 5.0 * standardized, "n = {n}: pixel {pixel}");
             if n >= 10 {
-                assert!(
-                    m[5].1 <= m[4].1,
-                    "n = {n}: algebraic {} vs linear {}",
-                    show(5),
-                    show(4)
-                );
+                let (linear, algebraic) = (median(figures[2].clone()), median(figures[3].clone()));
+                assert!(algebraic <= linear, "n = {n}: {algebraic} vs {linear}");
             }
         }
-    }
-
-    #[test]
-    fn quadrifocal_accuracy_against_trifocal_at_one_pixel() {
-        accuracy_table(&[6, 20], 8);
-    }
-
-    /// The full table of the documentation of `estimate::quadrifocal::linear` (20 scenes,
-    /// 6–50 points): `cargo test --release -p mvg --lib accuracy_table_full -- --ignored --nocapture`.
-    #[test]
-    #[ignore = "measurement table (a minute in debug builds); run in release"]
-    fn accuracy_table_full() {
-        accuracy_table(&[6, 7, 10, 20, 50], 20);
     }
 }

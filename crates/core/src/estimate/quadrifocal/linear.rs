@@ -15,8 +15,8 @@
 //! surplus entries and nothing averages it out. Consistency comes only afterwards, from the
 //! cameras ([`super::cameras_from_quadrifocal`] fits four cameras to the tensor).
 //!
-//! Measured (ignored test `accuracy_table_full` in
-//! `estimate::quadrifocal::cameras`): 4 cameras about 4 units from points in the unit ball,
+//! Measured (the procedure of the test `quadrifocal_accuracy_against_trifocal_at_one_pixel`
+//! in `estimate::quadrifocal::cameras`, at 20 scenes and 6–50 points): 4 cameras about 4 units from points in the unit ball,
 //! f ≈ 800 px, Gaussian noise σ = 1 px; points triangulated ([`crate::triangulate`]) from the
 //! recovered cameras and reprojected; per-point RMS in px as *residual* (against the
 //! measurements) / *error* (against the noise-free projections), median over 20 scenes.
@@ -64,30 +64,22 @@ const FULL_RANK: usize = 80;
 /// Relative size `σ₈₀ / σ₁` below which the design does not determine the tensor.
 const RANK_TOLERANCE: f64 = 1e-10;
 
-/// The row `r[27a + 9b + 3c + d] = l₁^a l₂^b l₃^c l₄^d` of `Q(l₁, l₂, l₃, l₄) = 0`.
+/// The row `r[27a + 9b + 3c + d] = l₁^a l₂^b l₃^c l₄^d` of `Q(l₁, l₂, l₃, l₄) = 0`: the
+/// Kronecker product `l₁ ⊗ l₂ ⊗ l₃ ⊗ l₄`.
 fn quadrilinear_row(l: [&Vec3; 4]) -> [f64; 81] {
     let mut r = [0.0; 81];
-    for a in 0..3 {
-        for b in 0..3 {
-            let ab = l[0][a] * l[1][b];
-            for c in 0..3 {
-                let abc = ab * l[2][c];
-                for d in 0..3 {
-                    r[27 * a + 9 * b + 3 * c + d] = abc * l[3][d];
-                }
-            }
-        }
-    }
+    r.copy_from_slice(
+        l[0].kronecker(l[1])
+            .kronecker(l[2])
+            .kronecker(l[3])
+            .as_slice(),
+    );
     r
 }
 
 /// The two non-pivot lines `e_r × x` through a point.
 fn lines_through(x: &Vec3) -> [Vec3; 2] {
-    other_two(pivot_index(x)).map(|r| {
-        let mut e = Vec3::zeros();
-        e[r] = 1.0;
-        e.cross(x)
-    })
+    other_two(pivot_index(x)).map(|r| Vec3::ith(r, 1.0).cross(x))
 }
 
 /// The 16 rows of one point quadruple.
@@ -200,8 +192,8 @@ pub fn transform_quadrifocal(q: &Quadrifocal, t: [&Mat3; 4]) -> Quadrifocal {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::estimate::trifocal::test_scene::{scene, TestScene};
     use crate::geom::{projective_distance, Mat34};
+    use crate::synth::ball::{scene, TestScene};
     use crate::tensor::{quadrifocal_from_cameras, quadrifocal_point_residuals};
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;

@@ -39,26 +39,12 @@ use super::linear::{
     transform_trifocal, unit_with_sign, validate_features, Deficiency, TrifocalFeatures,
 };
 use crate::error::{MvgError, Result};
-use crate::geom::{skew, Mat3, Mat34, Vec3};
+use crate::estimate::pairs::check_tensor;
+use crate::geom::{Mat3, Mat34, Vec3};
 use crate::linalg::null_vector;
 use crate::standardize::ImageTransform;
 use crate::tensor::{trifocal_from_cameras, Trifocal};
 use nalgebra::{DMatrix, DVector};
-
-/// Refuse a tensor with a non-finite entry or all entries zero.
-fn check_tensor(t: &Trifocal) -> Result<()> {
-    let a = t.to_array();
-    if !a.iter().all(|v| v.is_finite()) {
-        return Err(MvgError::argument(
-            "t",
-            "the trifocal tensor has a non-finite entry",
-        ));
-    }
-    if t.norm() == 0.0 {
-        return Err(MvgError::argument("t", "the trifocal tensor is zero"));
-    }
-    Ok(())
-}
 
 /// The unit vector most nearly perpendicular to all of `vs` (least-squares null vector of the
 /// matrix with rows `vs`); `None` when that direction is not unique (the `vs` are parallel).
@@ -134,7 +120,7 @@ fn signed_unit(v: &Vec3) -> Vec3 {
 /// when fewer than two slices have rank 2 or their null vectors do not fix a unique
 /// perpendicular (coincident centres; not a trifocal tensor).
 pub fn trifocal_epipoles(t: &Trifocal) -> Result<(Vec3, Vec3)> {
-    check_tensor(t)?;
+    check_tensor("t", "trifocal tensor", &t.to_array())?;
     let (ej, ek) = epipoles_raw(t)?;
     let tv = DVector::from_column_slice(&t.to_array());
     let misfit = |ej: &Vec3, ek: &Vec3| -> Result<(DVector<f64>, DVector<f64>)> {
@@ -150,34 +136,6 @@ pub fn trifocal_epipoles(t: &Trifocal) -> Result<(Vec3, Vec3)> {
         (ej, ek)
     };
     Ok((signed_unit(&ej), signed_unit(&ek)))
-}
-
-/// The two fundamental matrices `F_ji` and `F_ki` implied by `t` (`x_jᵀ F_ji x_i = 0`,
-/// `x_kᵀ F_ki x_i = 0`), unit Frobenius norm.
-///
-/// Column `a` of `F_ji` is `−[e_i^j]× T[a] e_i^k`, of `F_ki` is `[e_i^k]× T[a]ᵀ e_i^j`, with the
-/// epipoles of [`trifocal_epipoles`]; for a consistent tensor these are positive multiples of
-/// [`crate::tensor::fundamental_from_cameras`] of the cameras of [`cameras_from_trifocal`]
-/// (module documentation). Both have rank 2 by construction.
-///
-/// Errors: those of [`trifocal_epipoles`], and [`MvgError::Degenerate`] when a matrix vanishes.
-pub fn fundamentals_from_trifocal(t: &Trifocal) -> Result<(Mat3, Mat3)> {
-    let (ej, ek) = trifocal_epipoles(t)?;
-    let (sj, sk) = (skew(&ej), skew(&ek));
-    let fji = Mat3::from_columns(&[0, 1, 2].map(|a| -(sj * t.slices[a] * ek)));
-    let fki = Mat3::from_columns(&[0, 1, 2].map(|a| sk * t.slices[a].transpose() * ej));
-    let unit_f = |f: Mat3| -> Result<Mat3> {
-        let n = f.norm();
-        if n > 1e-14 * t.norm() * ej.norm() * ek.norm() && n.is_finite() {
-            Ok(f / n)
-        } else {
-            Err(MvgError::degenerate(
-                "the fundamental matrix implied by the trifocal tensor vanishes",
-                "check that the tensor comes from three views with distinct centres",
-            ))
-        }
-    };
-    Ok((unit_f(fji)?, unit_f(fki)?))
 }
 
 /// The linear map `(A, B) ↦ T` for fixed fourth columns `a`, `b` of `P_j = [A | a]`,
@@ -238,19 +196,14 @@ impl CameraMapRange {
 
 /// `[I | 0]`, `[A | a4]`, `[B | b4]` from the 18 entries of `A`, `B`.
 fn assemble(p: &DVector<f64>, a4: &Vec3, b4: &Vec3) -> [Mat34; 3] {
-    let mut pi = Mat34::zeros();
-    pi.fixed_view_mut::<3, 3>(0, 0).copy_from(&Mat3::identity());
     let cam = |off: usize, col: &Vec3| {
         let mut m = Mat34::zeros();
-        for r in 0..3 {
-            for c in 0..3 {
-                m[(r, c)] = p[off + 3 * r + c];
-            }
-        }
+        m.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&Mat3::from_row_slice(&p.as_slice()[off..off + 9]));
         m.set_column(3, col);
         m
     };
-    [pi, cam(0, a4), cam(9, b4)]
+    [Mat34::identity(), cam(0, a4), cam(9, b4)]
 }
 
 /// Cameras `P_i = [I | 0]`, `P_j`, `P_k` with `trifocal_from_cameras(P_i, P_j, P_k) = t`.
@@ -295,20 +248,19 @@ pub fn cameras_from_trifocal(t: &Trifocal) -> Result<[Mat34; 3]> {
 /// frame; for an inconsistent one the fit is done where the entries are commensurate (see
 /// the module documentation for the difference this makes).
 ///
-/// Errors: those of [`cameras_from_trifocal`]; [`MvgError::InvalidInput`] for a singular or
-/// non-finite frame.
+/// Precondition: finite, invertible frames.
+///
+/// Errors: those of [`cameras_from_trifocal`].
 pub fn cameras_from_trifocal_in_frames(
     t: &Trifocal,
     frames: &[ImageTransform; 3],
 ) -> Result<[Mat34; 3]> {
-    check_tensor(t)?;
-    crate::estimate::pairs::check_frames(frames)?;
     let ts = transform_trifocal(t, &frames[0].t, &frames[1].t, &frames[2].t);
     let c = cameras_from_trifocal(&ts)?;
     let mut h = nalgebra::Matrix4::identity();
     h.fixed_view_mut::<3, 3>(0, 0).copy_from(&frames[0].t);
     let mut cams = [0, 1, 2].map(|v| frames[v].unstandardize_camera(&c[v]) * h);
-    cams[0] = assemble(&DVector::zeros(18), &Vec3::zeros(), &Vec3::zeros())[0];
+    cams[0] = Mat34::identity();
     let rec = trifocal_from_cameras(&cams[0], &cams[1], &cams[2]).to_array();
     let given = t.to_array();
     let rr: f64 = rec.iter().map(|v| v * v).sum();
@@ -500,11 +452,11 @@ pub fn trifocal_algebraic(features: &TrifocalFeatures) -> Result<Trifocal> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::linear::test_scene::{scene, TestScene};
     use super::super::linear::{transform_trifocal, trifocal_linear};
     use super::*;
     use crate::camera::camera_center;
     use crate::geom::{hom, projective_distance, Vec2};
+    use crate::synth::ball::{scene, TestScene};
     use crate::tensor::{epipole, fundamental_from_cameras};
     use crate::testing::{assert_median_in, assert_per_trial, quantile};
     use crate::triangulate::triangulate_point;
@@ -534,7 +486,7 @@ mod tests {
     }
 
     #[test]
-    fn epipoles_and_fundamentals_match_the_cameras() {
+    fn epipoles_and_epipolar_geometry_match_the_cameras() {
         for seed in 0..10 {
             let s = scene(1000 + seed, 3, 1, 0);
             let p = &s.cameras;
@@ -544,21 +496,16 @@ mod tests {
             assert!(vdist(&ej, &epipole(&p[0], &p[1])) < 1e-9, "seed {seed}");
             assert!(vdist(&ek, &epipole(&p[0], &p[2])) < 1e-9, "seed {seed}");
             assert!(ej[ej.iamax()] > 0.0 && ek[ek.iamax()] > 0.0);
-            let (fji, fki) = fundamentals_from_trifocal(&t).unwrap();
-            assert!((fji.norm() - 1.0).abs() < 1e-12);
-            assert!(mdist(&fji, &fundamental_from_cameras(&p[0], &p[1])) < 1e-9);
-            assert!(mdist(&fki, &fundamental_from_cameras(&p[0], &p[2])) < 1e-9);
-            // Same sign as the fundamental matrices of the recovered cameras.
+            // The recovered cameras have the true epipolar geometries, which the true
+            // projections satisfy.
             let c = cameras_from_trifocal(&t).unwrap();
-            let fc = fundamental_from_cameras(&c[0], &c[1]);
-            assert!(fc.dot(&fji) > 0.0 && mdist(&fc, &fji) < 1e-9);
-            let fc = fundamental_from_cameras(&c[0], &c[2]);
-            assert!(fc.dot(&fki) > 0.0 && mdist(&fc, &fki) < 1e-9);
-            // Epipolar constraint on the true projections.
             let x = s.points[0];
-            let (xi, xj, xk) = (p[0] * x, p[1] * x, p[2] * x);
-            assert!(xj.dot(&(fji * xi)).abs() < 1e-10 * xi.norm() * xj.norm());
-            assert!(xk.dot(&(fki * xi)).abs() < 1e-10 * xi.norm() * xk.norm());
+            for v in [1, 2] {
+                let f = fundamental_from_cameras(&c[0], &c[v]);
+                assert!(mdist(&f, &fundamental_from_cameras(&p[0], &p[v])) < 1e-9);
+                let (xi, xv) = (p[0] * x, p[v] * x);
+                assert!(xv.dot(&(f * xi)).abs() < 1e-10 * f.norm() * xi.norm() * xv.norm());
+            }
         }
     }
 
@@ -724,14 +671,6 @@ mod tests {
         let c = cameras_from_trifocal_in_frames(&t, &frames).unwrap();
         assert_eq!(c[0], Mat34::identity());
         assert!(rel(&trifocal_from_cameras(&c[0], &c[1], &c[2]), &t) < 1e-9);
-        let bad = [ImageTransform {
-            t: Mat3::zeros(),
-            t_inv: Mat3::zeros(),
-        }; 3];
-        assert!(matches!(
-            cameras_from_trifocal_in_frames(&t, &bad).unwrap_err(),
-            MvgError::InvalidInput { .. }
-        ));
     }
 
     #[test]
@@ -775,7 +714,6 @@ mod tests {
         for r in [
             trifocal_epipoles(&t).map(|_| ()),
             cameras_from_trifocal(&t).map(|_| ()),
-            fundamentals_from_trifocal(&t).map(|_| ()),
         ] {
             assert!(matches!(r.unwrap_err(), MvgError::InvalidInput { .. }));
         }
@@ -798,7 +736,6 @@ mod tests {
         for r in [
             trifocal_epipoles(&t).map(|_| ()),
             cameras_from_trifocal(&t).map(|_| ()),
-            fundamentals_from_trifocal(&t).map(|_| ()),
         ] {
             let e = r.unwrap_err();
             assert!(e.is_degenerate(), "{e}");

@@ -100,50 +100,25 @@ impl Deficiency {
     }
 }
 
-/// The row `r[9a + 3b + c] = u^a v^b w^c` of the incidence `Σ u^a v^b w^c T[a][b][c] = 0`.
+/// The row `r[9a + 3b + c] = u^a v^b w^c` of the incidence `Σ u^a v^b w^c T[a][b][c] = 0`:
+/// the Kronecker product `u ⊗ v ⊗ w`.
 #[inline]
 fn incidence_row(u: &Vec3, v: &Vec3, w: &Vec3) -> [f64; 27] {
     let mut r = [0.0; 27];
-    for a in 0..3 {
-        for b in 0..3 {
-            let ab = u[a] * v[b];
-            for c in 0..3 {
-                r[9 * a + 3 * b + c] = ab * w[c];
-            }
-        }
-    }
+    r.copy_from_slice(u.kronecker(v).kronecker(w).as_slice());
     r
-}
-
-/// Unit basis vector `e_r`.
-#[inline]
-fn basis(r: usize) -> Vec3 {
-    let mut e = Vec3::zeros();
-    e[r] = 1.0;
-    e
-}
-
-/// Index of the largest-magnitude component.
-#[inline]
-fn largest_component(v: &Vec3) -> usize {
-    v.iamax()
 }
 
 /// Scale a homogeneous line to unit norm (zero stays zero).
 #[inline]
 fn unit_line(l: &Vec3) -> Vec3 {
-    let n = l.norm();
-    if n > 0.0 {
-        l / n
-    } else {
-        *l
-    }
+    l.try_normalize(0.0).unwrap_or(*l)
 }
 
 /// The four incidence rows of a point triple (see the module documentation).
 fn point_rows(x_i: &Vec3, x_j: &Vec3, x_k: &Vec3) -> [[f64; 27]; 4] {
-    let lj = other_two(pivot_index(x_j)).map(|r| basis(r).cross(x_j));
-    let lk = other_two(pivot_index(x_k)).map(|s| x_k.cross(&basis(s)));
+    let lj = other_two(pivot_index(x_j)).map(|r| Vec3::ith(r, 1.0).cross(x_j));
+    let lk = other_two(pivot_index(x_k)).map(|s| x_k.cross(&Vec3::ith(s, 1.0)));
     [
         incidence_row(x_i, &lj[0], &lk[0]),
         incidence_row(x_i, &lj[0], &lk[1]),
@@ -155,7 +130,7 @@ fn point_rows(x_i: &Vec3, x_j: &Vec3, x_k: &Vec3) -> [[f64; 27]; 4] {
 /// The two incidence rows of a line triple: `(e_r × l_i)` is a point on `l_i`.
 fn line_rows(l_i: &Vec3, l_j: &Vec3, l_k: &Vec3) -> [[f64; 27]; 2] {
     let (l_i, l_j, l_k) = (unit_line(l_i), unit_line(l_j), unit_line(l_k));
-    other_two(largest_component(&l_i)).map(|r| incidence_row(&basis(r).cross(&l_i), &l_j, &l_k))
+    other_two(l_i.iamax()).map(|r| incidence_row(&Vec3::ith(r, 1.0).cross(&l_i), &l_j, &l_k))
 }
 
 /// True when every coordinate of every feature is finite and no line is zero.
@@ -320,24 +295,18 @@ fn line_frame(lines: &[Vec3]) -> Option<ImageTransform> {
 
 /// The standardizing frames of views `i`, `j`, `k` (see [`trifocal_linear`]).
 pub(crate) fn feature_frames(f: &TrifocalFeatures) -> [ImageTransform; 3] {
-    let mut pts: [Vec<Vec2>; 3] = Default::default();
-    let mut lines: [Vec<Vec3>; 3] = Default::default();
-    for t in &f.points {
-        for v in 0..3 {
-            pts[v].push(t[v]);
+    [0, 1, 2].map(|v| {
+        let mut pts: Vec<Vec2> = f.points.iter().map(|t| t[v]).collect();
+        let mut lines: Vec<Vec3> = f.lines.iter().map(|t| t[v]).collect();
+        for (x, lj, lk) in &f.point_line_line {
+            match v {
+                0 => pts.push(*x),
+                1 => lines.push(*lj),
+                _ => lines.push(*lk),
+            }
         }
-    }
-    for t in &f.lines {
-        for v in 0..3 {
-            lines[v].push(t[v]);
-        }
-    }
-    for (x, lj, lk) in &f.point_line_line {
-        pts[0].push(*x);
-        lines[1].push(*lj);
-        lines[2].push(*lk);
-    }
-    [0, 1, 2].map(|v| view_frame(&pts[v], &lines[v]))
+        view_frame(&pts, &lines)
+    })
 }
 
 /// The features in standardized coordinates: points `x' = H x`, lines `l' = H⁻ᵀ l`.
@@ -411,20 +380,6 @@ pub fn trifocal_linear(features: &TrifocalFeatures) -> Result<Trifocal> {
     Ok(normalized(&t_pix))
 }
 
-/// Linear trifocal tensor from point triples only (at least 7), see [`trifocal_linear`].
-///
-/// Errors: [`MvgError::InvalidInput`] when the three slices differ in length or hold a
-/// non-finite coordinate; [`MvgError::Degenerate`] for fewer than 7 triples or a degenerate
-/// configuration.
-pub fn trifocal_from_points(xi: &[Vec2], xj: &[Vec2], xk: &[Vec2]) -> Result<Trifocal> {
-    crate::estimate::pairs::check_triples(xi, xj, xk)?;
-    let features = TrifocalFeatures {
-        points: (0..xi.len()).map(|n| [xi[n], xj[n], xk[n]]).collect(),
-        ..TrifocalFeatures::default()
-    };
-    trifocal_linear(&features)
-}
-
 /// The adjugate `adj(M) = det(M) M⁻¹` (defined for singular `M` too): its columns are the
 /// cross products of pairs of rows of `M`.
 pub(crate) fn adjugate(m: &Mat3) -> Mat3 {
@@ -452,111 +407,10 @@ pub fn transform_trifocal(t: &Trifocal, a: &Mat3, b: &Mat3, c: &Mat3) -> Trifoca
 }
 
 #[cfg(test)]
-pub(crate) mod test_scene {
-    //! Seeded synthetic scenes shared by the tensor-estimation tests of this module and of
-    //! `estimate::quadrifocal`: cameras looking at a unit ball of points from about 4 units.
-
-    use crate::camera::{intrinsics, MetricCamera};
-    use crate::geom::{Mat34, Vec2, Vec3, Vec4};
-    use nalgebra::Vector3;
-    use rand::{RngExt, SeedableRng};
-    use rand_chacha::ChaCha8Rng;
-
-    /// A scene: cameras, world points, world lines (pairs of points).
-    pub struct TestScene {
-        pub cameras: Vec<Mat34>,
-        pub points: Vec<Vec4>,
-        pub lines: Vec<(Vec4, Vec4)>,
-    }
-
-    fn in_ball(rng: &mut ChaCha8Rng) -> Vector3<f64> {
-        loop {
-            let p = Vector3::new(
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-            );
-            if p.norm() <= 1.0 {
-                return p;
-            }
-        }
-    }
-
-    /// `views` cameras (focal 800 px, 640×480 images, principal point jittered), centres at
-    /// distance 3.5–4.5 in directions within about 40° of −z, each looking at a point near the
-    /// origin; `n` points and `nl` lines in the unit ball.
-    pub fn scene(seed: u64, views: usize, n: usize, nl: usize) -> TestScene {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let points = (0..n)
-            .map(|_| in_ball(&mut rng).push(1.0))
-            .collect::<Vec<_>>();
-        let lines = (0..nl)
-            .map(|_| (in_ball(&mut rng).push(1.0), in_ball(&mut rng).push(1.0)))
-            .collect();
-        let cameras = (0..views)
-            .map(|_| {
-                let dir = Vector3::new(
-                    rng.random_range(-0.8..0.8),
-                    rng.random_range(-0.8..0.8),
-                    -1.0,
-                )
-                .normalize();
-                let c = dir * rng.random_range(3.5..4.5);
-                let target = in_ball(&mut rng) * 0.2;
-                let k = intrinsics(
-                    800.0 * rng.random_range(0.9..1.1),
-                    800.0 * rng.random_range(0.9..1.1),
-                    320.0 + rng.random_range(-20.0..20.0),
-                    240.0 + rng.random_range(-20.0..20.0),
-                    0.0,
-                );
-                MetricCamera::look_at(k, c, target, -Vector3::y())
-                    .expect("the viewing direction is never vertical")
-                    .projection()
-            })
-            .collect();
-        TestScene {
-            cameras,
-            points,
-            lines,
-        }
-    }
-
-    impl TestScene {
-        /// Pixel projection of point `p` in view `v`.
-        pub fn project(&self, v: usize, p: usize) -> Vec2 {
-            let y = self.cameras[v] * self.points[p];
-            Vec2::new(y.x / y.z, y.y / y.z)
-        }
-
-        /// Noise-free image of line `l` in view `v`, unit norm.
-        pub fn line_image(&self, v: usize, l: usize) -> Vec3 {
-            let (a, b) = self.lines[l];
-            let l = (self.cameras[v] * a).cross(&(self.cameras[v] * b));
-            l / l.norm()
-        }
-
-        /// Projections of every point in view `v`, plus Gaussian noise of `sigma` px.
-        pub fn noisy_view(&self, v: usize, sigma: f64, rng: &mut ChaCha8Rng) -> Vec<Vec2> {
-            (0..self.points.len())
-                .map(|p| self.project(v, p) + Vec2::new(gauss(rng), gauss(rng)) * sigma)
-                .collect()
-        }
-    }
-
-    /// A standard normal variate (Box–Muller).
-    pub fn gauss(rng: &mut ChaCha8Rng) -> f64 {
-        let u: f64 = rng.random_range(f64::EPSILON..1.0);
-        let v: f64 = rng.random_range(0.0..1.0);
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-    }
-}
-
-#[cfg(test)]
 mod tests {
-    use super::test_scene::{scene, TestScene};
     use super::*;
     use crate::geom::{projective_distance, Mat34};
+    use crate::synth::ball::{scene, TestScene};
     use crate::tensor::{trifocal_from_cameras, trifocal_line_residual, trifocal_point_residuals};
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
@@ -820,9 +674,6 @@ mod tests {
             trifocal_linear(&f).unwrap_err(),
             MvgError::InvalidInput { .. }
         ));
-        let xi = vec![Vec2::new(1.0, 2.0); 7];
-        let e = trifocal_from_points(&xi, &xi, &xi[..6]).unwrap_err();
-        assert!(matches!(e, MvgError::InvalidInput { .. }), "{e}");
     }
 
     #[test]
@@ -876,9 +727,10 @@ mod tests {
         .unwrap_err();
         assert!(e.is_degenerate(), "{e}");
         // Identical points everywhere.
-        let same = vec![Vec2::new(3.0, 4.0); 9];
-        assert!(trifocal_from_points(&same, &same, &same)
-            .unwrap_err()
-            .is_degenerate());
+        let same = TrifocalFeatures {
+            points: vec![[Vec2::new(3.0, 4.0); 3]; 9],
+            ..Default::default()
+        };
+        assert!(trifocal_linear(&same).unwrap_err().is_degenerate());
     }
 }

@@ -106,14 +106,8 @@ fn view_system(
     let (u, v, iz) = project(p, x)?;
     let d = SMatrix::<f64, 2, 3>::new(iz, 0.0, -u * iz, 0.0, iz, -v * iz) / sigma;
     let jx = d * p;
-    let mut jp = SMatrix::<f64, 2, 12>::zeros();
-    for r in 0..3 {
-        for c in 0..4 {
-            for k in 0..2 {
-                jp[(k, 4 * r + c)] = d[(k, r)] * x[c];
-            }
-        }
-    }
+    // ∂(P X)_r / ∂P[r][c] = X_c: the Kronecker product of d with Xᵀ.
+    let jp = d.kronecker(&x.transpose());
     Some(([(u - obs.x) / sigma, (v - obs.y) / sigma], jx, jp))
 }
 
@@ -163,12 +157,8 @@ impl Problem for PointProblem<'_> {
             return;
         };
         e.copy_from_slice(&ev);
-        let j = jx * s.tangent;
-        for r in 0..2 {
-            for c in 0..3 {
-                jac[3 * r + c] = j[(r, c)];
-            }
-        }
+        // Row-major 2 × 3: the column-major entries of the transpose.
+        jac.copy_from_slice((jx * s.tangent).transpose().as_slice());
     }
     fn group_cost(&self, s: &SpherePoint, v: usize) -> f64 {
         view_cost(&self.cameras[v], &s.x, &self.obs[v], self.sigma[v])
@@ -275,8 +265,8 @@ impl Problem for BundleProblem<'_> {
     }
     fn linearize_group(&self, s: &BundleState, i: usize, e: &mut [f64], jac: &mut [f64]) {
         let Some((ev, ex, jp)) = self.point_system(s, i) else {
-            e.iter_mut().for_each(|v| *v = 0.0);
-            jac.iter_mut().for_each(|v| *v = 0.0);
+            e.fill(0.0);
+            jac.fill(0.0);
             return;
         };
         // Q₂: the last three columns of the full QR of E.
@@ -285,11 +275,7 @@ impl Problem for BundleProblem<'_> {
         let qe = q2.transpose() * ev;
         let qj = q2.transpose() * jp;
         e.copy_from_slice(qe.as_slice());
-        for r in 0..3 {
-            for c in 0..24 {
-                jac[r * 24 + c] = qj[(r, c)];
-            }
-        }
+        jac.copy_from_slice(qj.transpose().as_slice());
     }
     fn group_cost(&self, s: &BundleState, i: usize) -> f64 {
         let cams = s.cameras();
@@ -311,14 +297,8 @@ impl Problem for BundleProblem<'_> {
         g
     }
     fn retract(&self, s: &BundleState, delta: &[f64]) -> BundleState {
-        let mut pj = s.pj;
-        let mut pk = s.pk;
-        for r in 0..3 {
-            for c in 0..4 {
-                pj[(r, c)] += delta[4 * r + c];
-                pk[(r, c)] += delta[12 + 4 * r + c];
-            }
-        }
+        let pj = s.pj + Mat34::from_row_slice(&delta[..12]);
+        let pk = s.pk + Mat34::from_row_slice(&delta[12..24]);
         let (pj, pk) = (pj / pj.norm(), pk / pk.norm());
         let cams = [Mat34::identity(), pj, pk];
         let points = s
@@ -358,9 +338,12 @@ fn canonical_frame(cams: &[Mat34; 3]) -> Option<[Mat34; 2]> {
 /// image noise `sigma_px` (px per coordinate). Its ground-truth feature residual follows
 /// `χ²_18` whatever `n`.
 ///
-/// Errors: shapes / non-finite / a bad σ or invalid options ([`TrifocalOptions::validate`]) →
-/// invalid input; a configuration that does not determine the
-/// tensor (fewer than 7 triples, coplanar points) → degenerate.
+/// Preconditions (checked by [`crate::estimate::estimate_trifocal`]): three lists of equal
+/// length with finite coordinates, `sigma_px` finite and positive, valid options
+/// ([`TrifocalOptions::validate`]).
+///
+/// Errors: a configuration that does not determine the tensor (fewer than 7 triples, coplanar
+/// points, coincident points in a view) → degenerate.
 pub fn trifocal_optimal(
     xi: &[Vec2],
     xj: &[Vec2],
@@ -368,17 +351,13 @@ pub fn trifocal_optimal(
     sigma_px: f64,
     options: &TrifocalOptions,
 ) -> Result<OptimalTrifocal> {
-    options.validate()?;
-    crate::estimate::pairs::check_triples(xi, xj, xk)?;
     let n = xi.len();
-    crate::estimate::pairs::check_sigma(sigma_px)?;
     if n < 7 {
         return Err(MvgError::degenerate(
             format!("{n} point triples do not determine a trifocal tensor"),
             "give at least 7 point triples",
         ));
     }
-    crate::estimate::pairs::check_finite(&[("xi", xi), ("xj", xj), ("xk", xk)])?;
     let views = [xi, xj, xk];
     let frames: Vec<ImageTransform> = views
         .iter()
