@@ -23,6 +23,7 @@
 
 use super::dense::constraint_tangent_basis;
 use super::problem::Problem;
+use nalgebra::{DMatrix, DVector};
 
 /// An absolute error and the magnitude it is measured against.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -145,13 +146,6 @@ pub struct DerivativeReport {
 }
 
 impl DerivativeReport {
-    /// The group with the largest relative error in the part selected by `part`.
-    pub fn worst(&self, part: impl Fn(&GroupCheck) -> Discrepancy) -> Option<&GroupCheck> {
-        self.groups
-            .iter()
-            .max_by(|a, b| part(a).relative().total_cmp(&part(b).relative()))
-    }
-
     /// `Ok` when every group meets every bound given; otherwise a message naming the first
     /// failing part, the worst group and its errors.
     pub fn verify(&self, tol: &DerivativeTolerances) -> Result<(), String> {
@@ -191,71 +185,50 @@ impl DerivativeReport {
 /// differences of step `h` through [`Problem::retract`], and the group costs with the squared
 /// residual norms (module documentation).
 pub fn check_derivatives<P: Problem>(problem: &P, state: &P::State, h: f64) -> DerivativeReport {
-    let (p, k, n) = (problem.dim(), problem.group_dim(), problem.groups());
+    let (p, k) = (problem.dim(), problem.group_dim());
     let basis = constraint_tangent_basis(problem, state);
-    let mut e0 = vec![0.0; n * k];
-    let mut j0 = vec![0.0; n * k * p];
-    for i in 0..n {
-        problem.linearize_group(
-            state,
-            i,
-            &mut e0[i * k..(i + 1) * k],
-            &mut j0[i * k * p..(i + 1) * k * p],
-        );
-    }
-    let residual = |i: usize| &e0[i * k..(i + 1) * k];
-    let jacobian = |i: usize| &j0[i * k * p..(i + 1) * k * p];
-    // J_i v, row by row.
-    let apply = |i: usize, v: &[f64]| -> Vec<f64> {
-        let j = jacobian(i);
-        (0..k)
-            .map(|r| (0..p).map(|c| j[r * p + c] * v[c]).sum())
-            .collect()
-    };
-    let mut groups: Vec<GroupCheck> = (0..n)
-        .map(|i| GroupCheck {
-            group: i,
-            ..Default::default()
+    let gauge = problem.gauge(state);
+    let steps: Vec<(P::State, P::State)> = basis
+        .column_iter()
+        .map(|d| {
+            let at = |s: f64| problem.retract(state, (d * s).as_slice());
+            (at(h), at(-h))
         })
         .collect();
-    let (mut ep, mut em, mut scratch) = (vec![0.0; k], vec![0.0; k], vec![0.0; k * p]);
-    for d in 0..basis.ncols() {
-        let dir: Vec<f64> = basis.column(d).iter().copied().collect();
-        let plus = problem.retract(state, &dir.iter().map(|v| v * h).collect::<Vec<_>>());
-        let minus = problem.retract(state, &dir.iter().map(|v| -v * h).collect::<Vec<_>>());
-        for (i, g) in groups.iter_mut().enumerate() {
-            problem.linearize_group(&plus, i, &mut ep, &mut scratch);
-            problem.linearize_group(&minus, i, &mut em, &mut scratch);
-            let jd = apply(i, &dir);
-            for r in 0..k {
-                g.jacobian.compare(jd[r], (ep[r] - em[r]) / (2.0 * h));
-            }
-            let e = residual(i);
-            let analytic: f64 = 2.0 * e.iter().zip(&jd).map(|(e, v)| e * v).sum::<f64>();
-            let numeric =
-                (problem.group_cost(&plus, i) - problem.group_cost(&minus, i)) / (2.0 * h);
-            g.gradient.compare(analytic, numeric);
-            // The gradient is measured against its Cauchy–Schwarz bound 2‖e‖‖J d‖, so that a
-            // residual nearly orthogonal to J d does not make the comparison relative to 0.
-            let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
-            g.gradient.scale = g.gradient.scale.max(2.0 * norm(e) * norm(&jd));
-        }
-    }
-    let gauge = problem.gauge(state);
-    for (i, g) in groups.iter_mut().enumerate() {
-        let norm_sq: f64 = residual(i).iter().map(|v| v * v).sum();
-        g.cost.compare(problem.group_cost(state, i), norm_sq);
-        g.gauge.scale = g.jacobian.scale;
-        for c in 0..gauge.ncols() {
-            let norm = gauge.column(c).norm();
-            if norm > 0.0 {
-                let unit: Vec<f64> = gauge.column(c).iter().map(|v| v / norm).collect();
-                for v in apply(i, &unit) {
-                    g.gauge.absolute = g.gauge.absolute.max(v.abs());
+    let linearize = |s: &P::State, i: usize| {
+        let (mut e, mut jac) = (DVector::zeros(k), vec![0.0; k * p]);
+        problem.linearize_group(s, i, e.as_mut_slice(), &mut jac);
+        (e, DMatrix::from_row_slice(k, p, &jac))
+    };
+    let groups = (0..problem.groups())
+        .map(|i| {
+            let (e, jac) = linearize(state, i);
+            let mut g = GroupCheck {
+                group: i,
+                ..Default::default()
+            };
+            for (d, (plus, minus)) in basis.column_iter().zip(&steps) {
+                let jd = &jac * d;
+                let numeric = (linearize(plus, i).0 - linearize(minus, i).0) / (2.0 * h);
+                for (a, n) in jd.iter().zip(&numeric) {
+                    g.jacobian.compare(*a, *n);
                 }
+                let cost_slope =
+                    (problem.group_cost(plus, i) - problem.group_cost(minus, i)) / (2.0 * h);
+                g.gradient.compare(2.0 * e.dot(&jd), cost_slope);
+                // The gradient is measured against its Cauchy–Schwarz bound 2‖e‖‖J d‖, so that a
+                // residual nearly orthogonal to J d does not make the comparison relative to 0.
+                g.gradient.scale = g.gradient.scale.max(2.0 * e.norm() * jd.norm());
             }
-        }
-    }
+            g.cost
+                .compare(problem.group_cost(state, i), e.norm_squared());
+            g.gauge.scale = g.jacobian.scale;
+            for c in gauge.column_iter().filter(|c| c.norm() > 0.0) {
+                g.gauge.absolute = g.gauge.absolute.max((&jac * c.normalize()).amax());
+            }
+            g
+        })
+        .collect();
     DerivativeReport {
         groups,
         directions: basis.ncols(),
@@ -323,7 +296,6 @@ mod tests {
             message.starts_with("jacobian mismatch in group 7"),
             "{message}"
         );
-        assert_eq!(report.worst(|g| g.cost).unwrap().group, 3);
         let cost_only = DerivativeTolerances {
             cost: Some(TIGHT),
             ..Default::default()

@@ -50,8 +50,11 @@ impl GivensTriangle {
                 continue;
             }
             let a = self.r[k * n + k];
-            let h = a.hypot(b);
-            let (c, s) = (a / h, b / h);
+            // `hypot` only where the squares leave the normal range.
+            let h = (a * a + b * b).sqrt();
+            let h = if h.is_normal() { h } else { a.hypot(b) };
+            let inv = 1.0 / h;
+            let (c, s) = (a * inv, b * inv);
             let rk = &mut self.r[k * n..(k + 1) * n];
             for (rj, xj) in rk[k..].iter_mut().zip(row[k..].iter_mut()) {
                 let (a, b) = (*rj, *xj);
@@ -63,10 +66,8 @@ impl GivensTriangle {
 
     /// Folds every row of another factor of the same size into this one.
     pub fn merge(&mut self, other: &GivensTriangle) {
-        let mut row = vec![0.0; self.n];
-        for k in 0..other.n {
-            row.copy_from_slice(&other.r[k * other.n..(k + 1) * other.n]);
-            self.push(&mut row);
+        for row in other.r.chunks_exact(other.n) {
+            self.push(&mut row.to_vec());
         }
     }
 
@@ -79,9 +80,9 @@ impl GivensTriangle {
 /// The dense method over a [`Problem`] with the robust kernel of the options.
 #[derive(Debug, Clone, Copy)]
 pub struct DenseMethod<'a, P> {
-    problem: &'a P,
-    loss: Loss,
-    correction: RobustCorrection,
+    pub(super) problem: &'a P,
+    pub(super) loss: Loss,
+    pub(super) correction: RobustCorrection,
 }
 
 impl<'a, P: Problem> DenseMethod<'a, P> {
@@ -112,7 +113,9 @@ impl<P: Problem> NumericalMethod for DenseMethod<'_, P> {
     fn linearize(&self, state: &P::State) -> DenseLocal {
         let (r, q, rest_sq) = factor(self.problem, state, &self.loss, &self.correction);
         let finite = r.iter().chain(q.iter()).all(|v| v.is_finite());
-        let (space, finite) = match step_space(self.problem, state) {
+        let (k, kjac) = self.problem.constraints(state);
+        let gauge = self.problem.gauge(state);
+        let (space, finite) = match admissible_steps(self.problem.dim(), &k, &kjac, &gauge) {
             Some(space) if finite => (space, true),
             _ => (StepSpace::empty(self.problem.dim()), false),
         };
@@ -162,11 +165,13 @@ fn factor<P: Problem>(
         }
         tri
     };
-    let chunks: Vec<GivensTriangle> = (0..n.div_ceil(CHUNK)).into_par_iter().map(chunk).collect();
-    let mut total = GivensTriangle::new(p + 1);
-    for tri in &chunks {
-        total.merge(tri);
-    }
+    let total = chunked(n, chunk)
+        .into_iter()
+        .reduce(|mut total, tri| {
+            total.merge(&tri);
+            total
+        })
+        .unwrap_or_else(|| GivensTriangle::new(p + 1));
     let r = DMatrix::from_fn(p, p, |i, j| total.get(i, j));
     let q = DVector::from_fn(p, |i, _| total.get(i, p));
     let rest = total.get(p, p);
@@ -181,8 +186,17 @@ pub fn robust_cost<P: Problem>(problem: &P, state: &P::State, loss: &Loss) -> f6
             .map(|i| loss.rho(problem.group_cost(state, i)))
             .sum()
     };
-    let parts: Vec<f64> = (0..n.div_ceil(CHUNK)).into_par_iter().map(chunk).collect();
-    parts.iter().sum()
+    chunked(n, chunk).iter().sum()
+}
+
+/// `f` of every chunk of `n` groups, in chunk order; in parallel when there are several.
+fn chunked<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
+    let chunks = n.div_ceil(CHUNK);
+    if chunks > 1 {
+        (0..chunks).into_par_iter().map(f).collect()
+    } else {
+        (0..chunks).map(f).collect()
+    }
 }
 
 /// The affine set of admissible steps `δ = δ₀ + Z z`.
@@ -199,11 +213,6 @@ impl StepSpace {
             basis: DMatrix::zeros(p, 0),
         }
     }
-}
-
-fn step_space<P: Problem>(problem: &P, state: &P::State) -> Option<StepSpace> {
-    let (k, kjac) = problem.constraints(state);
-    admissible_steps(problem.dim(), &k, &kjac, &problem.gauge(state))
 }
 
 /// An orthonormal basis (`p × (p − rank K)`) of the steps that satisfy the problem's
@@ -237,12 +246,11 @@ fn admissible_steps(
         });
     }
     // Pad to a square matrix so that the SVD returns a full right basis.
-    let size = rows.max(p);
-    let mut c = DMatrix::zeros(size, p);
-    let mut d = DVector::zeros(size);
-    for i in 0..kjac.nrows() {
-        c.row_mut(i).copy_from(&kjac.row(i));
-        d[i] = -k[i];
+    let mut c = DMatrix::zeros(rows.max(p), p);
+    let mut d = DVector::zeros(rows.max(p));
+    c.rows_mut(0, kjac.nrows()).copy_from(kjac);
+    for (di, ki) in d.iter_mut().zip(k) {
+        *di = -ki;
     }
     for g in 0..gauge.ncols() {
         let norm = gauge.column(g).norm();
@@ -252,25 +260,13 @@ fn admissible_steps(
         }
     }
     let svd = c.svd(true, true);
-    let (u, vt) = (svd.u.expect("requested"), svd.v_t.expect("requested"));
-    let smax = svd.singular_values.max();
-    let tol = 1e-10 * smax.max(f64::MIN_POSITIVE);
-    let mut delta0 = DVector::zeros(p);
-    let mut null = Vec::new();
-    for (i, &s) in svd.singular_values.iter().enumerate() {
-        let v = vt.row(i).transpose();
-        if s > tol {
-            delta0 += &v * (u.column(i).dot(&d) / s);
-        } else {
-            null.push(v);
-        }
-    }
-    let basis = if null.is_empty() {
-        DMatrix::zeros(p, 0)
-    } else {
-        DMatrix::from_columns(&null)
-    };
-    Some(StepSpace { delta0, basis })
+    let tol = 1e-10 * svd.singular_values.max().max(f64::MIN_POSITIVE);
+    let vt = svd.v_t.as_ref().expect("requested");
+    let null: Vec<usize> = (0..p).filter(|&i| svd.singular_values[i] <= tol).collect();
+    Some(StepSpace {
+        delta0: svd.solve(&d, tol).expect("requested"),
+        basis: DMatrix::from_fn(p, null.len(), |r, j| vt[(null[j], r)]),
+    })
 }
 
 /// The SVD of the reduced system `R Z z ≈ −b` and the solution for a damping `μ`.

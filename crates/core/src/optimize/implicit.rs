@@ -14,9 +14,10 @@
 //!   projected exactly onto the new constraint surface, so the cost is the exact geometric
 //!   error and the corrected features are consistent.
 
-use super::dense::covariance;
+use super::dense::DenseMethod;
+use super::method::{LocalModel, NumericalMethod};
 use super::problem::Problem;
-use super::search::{solve, SolverOptions};
+use super::search::{minimize_with_local, SolverOptions};
 use super::summary::Summary;
 use nalgebra::{DMatrix, SMatrix, SVector};
 
@@ -89,13 +90,8 @@ where
 {
     let (c, a, b) = model.constraint(u, x);
     let r = (x - obs.observed[i]).component_div(&obs.sigma);
-    let mut aw = a;
-    for col in 0..D {
-        for row in 0..K {
-            aw[(row, col)] *= obs.sigma[col];
-        }
-    }
-    FeatureSystem { r, c, a: aw, b }
+    let a = a * SMatrix::<f64, D, D>::from_diagonal(&obs.sigma);
+    FeatureSystem { r, c, a, b }
 }
 
 /// `L⁻¹` applied to a vector, with `L Lᵀ = Â Âᵀ`; `None` when the constraint normals are
@@ -174,11 +170,7 @@ where
             }
         };
         e.copy_from_slice(ev.as_slice());
-        for r in 0..K {
-            for c in 0..P {
-                jac[r * P + c] = jm[(r, c)];
-            }
-        }
+        jac.copy_from_slice(jm.transpose().as_slice());
     }
     fn group_cost(&self, u: &M::Model, i: usize) -> f64 {
         self.residual(u, i).norm_squared()
@@ -271,15 +263,11 @@ where
                     .solve_lower_triangular(&f.b)
                     .unwrap_or_else(SMatrix::zeros);
                 e.copy_from_slice(ev.as_slice());
-                for r in 0..K {
-                    for c in 0..P {
-                        jac[r * P + c] = jm[(r, c)];
-                    }
-                }
+                jac.copy_from_slice(jm.transpose().as_slice());
             }
             None => {
-                e.iter_mut().for_each(|v| *v = 0.0);
-                jac.iter_mut().for_each(|v| *v = 0.0);
+                e.fill(0.0);
+                jac.fill(0.0);
             }
         }
     }
@@ -330,7 +318,8 @@ pub struct ImplicitFit<T, const D: usize> {
 }
 
 /// Fits an implicit model to observations by the reduced or the direct method from `start`,
-/// and evaluates the residuals and the covariance at the solution.
+/// and evaluates the residuals and the covariance at the solution (from the search's last
+/// linearization when it converged).
 pub fn fit_implicit<M, const D: usize, const K: usize, const P: usize>(
     model: &M,
     obs: &Observations<D>,
@@ -343,30 +332,46 @@ where
 {
     match method {
         OptimalMethod::Reduced => {
-            let problem = ReducedProblem { model, obs };
-            let (m, summary) = solve(&problem, start, solver);
+            let (model, summary, residuals_sq, covariance) =
+                fit(&ReducedProblem { model, obs }, start, solver);
             ImplicitFit {
-                residuals_sq: (0..problem.groups())
-                    .map(|i| problem.group_cost(&m, i))
-                    .collect(),
-                covariance: covariance(&problem, &m, solver),
-                corrected: None,
-                model: m,
+                model,
                 summary,
+                residuals_sq,
+                corrected: None,
+                covariance,
             }
         }
         OptimalMethod::Direct => {
             let problem = DirectProblem { model, obs };
-            let (s, summary) = solve(&problem, problem.start(start), solver);
+            let (s, summary, residuals_sq, covariance) =
+                fit(&problem, problem.start(start), solver);
             ImplicitFit {
-                residuals_sq: (0..problem.groups())
-                    .map(|i| problem.group_cost(&s, i))
-                    .collect(),
-                covariance: covariance(&problem, &s, solver),
-                corrected: Some(s.corrected),
                 model: s.model,
                 summary,
+                residuals_sq,
+                corrected: Some(s.corrected),
+                covariance,
             }
         }
     }
+}
+
+/// The search from `start` with the dense method, the group costs at its solution and the
+/// covariance there.
+fn fit<Pr: Problem>(
+    problem: &Pr,
+    start: Pr::State,
+    solver: &SolverOptions,
+) -> (Pr::State, Summary, Vec<f64>, DMatrix<f64>) {
+    let method = DenseMethod::new(problem, solver);
+    let (state, summary, last) = minimize_with_local(&method, start, solver);
+    let local = match last {
+        Some(local) if summary.termination.converged() => local,
+        _ => method.linearize(&state),
+    };
+    let residuals_sq = (0..problem.groups())
+        .map(|i| problem.group_cost(&state, i))
+        .collect();
+    (state, summary, residuals_sq, local.covariance())
 }

@@ -9,7 +9,8 @@
 //! which is harmless for the few well-scaled parameters this method is meant for and saves the
 //! QR/SVD machinery of the general method; nothing is allocated but the step.
 
-use super::kernel::{apply_robust, Loss, RobustCorrection};
+use super::dense::DenseMethod;
+use super::kernel::apply_robust;
 use super::method::{LocalModel, NumericalMethod};
 use super::problem::Problem;
 use super::search::SolverOptions;
@@ -21,26 +22,15 @@ const MAX_GROUP_DIM: usize = 8;
 /// Damped normal equations of a problem with `N` parameters, no internal constraints and no
 /// gauge (module documentation).
 ///
-/// # Panics
-/// In debug builds, when the problem's dimension is not `N`, its groups have more than 8 rows,
-/// or it declares constraints or gauge directions (which this method does not eliminate).
+/// Preconditions: the problem's dimension is `N`, its groups have at most 8 rows, and it
+/// declares no constraints or gauge directions (which this method does not eliminate).
 #[derive(Debug, Clone, Copy)]
-pub struct NormalCholesky<'a, P, const N: usize> {
-    problem: &'a P,
-    loss: Loss,
-    correction: RobustCorrection,
-}
+pub struct NormalCholesky<'a, P, const N: usize>(DenseMethod<'a, P>);
 
 impl<'a, P: Problem, const N: usize> NormalCholesky<'a, P, N> {
     /// The method for `problem`, with the loss and robust correction of `opts`.
     pub fn new(problem: &'a P, opts: &SolverOptions) -> Self {
-        debug_assert_eq!(problem.dim(), N, "the problem's dimension is not N");
-        debug_assert!(problem.group_dim() <= MAX_GROUP_DIM, "groups too large");
-        Self {
-            problem,
-            loss: opts.loss,
-            correction: opts.correction,
-        }
+        Self(DenseMethod::new(problem, opts))
     }
 }
 
@@ -57,21 +47,20 @@ impl<P: Problem, const N: usize> NumericalMethod for NormalCholesky<'_, P, N> {
     type Local = NormalLocal<N>;
 
     fn groups(&self) -> usize {
-        self.problem.groups()
+        self.0.groups()
     }
 
     fn cost(&self, state: &P::State) -> f64 {
-        (0..self.problem.groups())
-            .map(|i| self.loss.rho(self.problem.group_cost(state, i)))
-            .sum()
+        self.0.cost(state)
     }
 
     fn linearize(&self, state: &P::State) -> NormalLocal<N> {
-        debug_assert!(
-            self.problem.constraints(state).0.is_empty() && self.problem.gauge(state).ncols() == 0,
-            "NormalCholesky eliminates neither constraints nor gauge"
-        );
-        let k = self.problem.group_dim();
+        let DenseMethod {
+            problem,
+            loss,
+            correction,
+        } = &self.0;
+        let k = problem.group_dim();
         let mut e = [0.0; MAX_GROUP_DIM];
         let mut jac = [[0.0; N]; MAX_GROUP_DIM];
         let mut local = NormalLocal {
@@ -79,17 +68,10 @@ impl<P: Problem, const N: usize> NumericalMethod for NormalCholesky<'_, P, N> {
             g: SVector::zeros(),
             cost: 0.0,
         };
-        for i in 0..self.problem.groups() {
+        for i in 0..problem.groups() {
             let jac = jac.as_flattened_mut();
-            self.problem
-                .linearize_group(state, i, &mut e[..k], &mut jac[..k * N]);
-            apply_robust(
-                &self.loss,
-                &self.correction,
-                &mut e[..k],
-                &mut jac[..k * N],
-                N,
-            );
+            problem.linearize_group(state, i, &mut e[..k], &mut jac[..k * N]);
+            apply_robust(loss, correction, &mut e[..k], &mut jac[..k * N], N);
             for r in 0..k {
                 let row = SVector::<f64, N>::from_column_slice(&jac[r * N..(r + 1) * N]);
                 local.h += row * row.transpose();
@@ -101,11 +83,11 @@ impl<P: Problem, const N: usize> NumericalMethod for NormalCholesky<'_, P, N> {
     }
 
     fn retract(&self, state: &P::State, delta: &[f64]) -> P::State {
-        self.problem.retract(state, delta)
+        self.0.retract(state, delta)
     }
 
     fn parameter_scale(&self, state: &P::State) -> f64 {
-        self.problem.parameter_scale(state)
+        self.0.parameter_scale(state)
     }
 }
 

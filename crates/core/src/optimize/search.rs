@@ -66,23 +66,16 @@ impl SolverOptions {
         if self.max_iterations == 0 {
             return Err(MvgError::argument("max_iterations", "must be at least 1"));
         }
-        for (name, v) in [
-            ("cost_tolerance", self.cost_tolerance),
-            ("step_tolerance", self.step_tolerance),
-            ("gradient_tolerance", self.gradient_tolerance),
+        for (name, v, bound) in [
+            ("cost_tolerance", self.cost_tolerance, "≥"),
+            ("step_tolerance", self.step_tolerance, "≥"),
+            ("gradient_tolerance", self.gradient_tolerance, "≥"),
+            ("initial_damping", self.initial_damping, ">"),
         ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(MvgError::argument(
-                    name,
-                    format!("must be finite and ≥ 0, got {v}"),
-                ));
+            if !(v.is_finite() && (v > 0.0 || v == 0.0 && bound == "≥")) {
+                let message = format!("must be finite and {bound} 0, got {v}");
+                return Err(MvgError::argument(name, message));
             }
-        }
-        if !(self.initial_damping.is_finite() && self.initial_damping > 0.0) {
-            return Err(MvgError::argument(
-                "initial_damping",
-                format!("must be finite and > 0, got {}", self.initial_damping),
-            ));
         }
         Ok(())
     }
@@ -124,7 +117,20 @@ pub fn minimize<M: NumericalMethod>(
     start: M::State,
     opts: &SolverOptions,
 ) -> (M::State, Summary) {
+    let (state, summary, _) = minimize_with_local(method, start, opts);
+    (state, summary)
+}
+
+/// [`minimize`], also returning the local model of its last linearization (`None` when it
+/// made none): at a converged search, the solution's to within the step and cost tolerances
+/// (the last accepted step, if any, came from it).
+pub fn minimize_with_local<M: NumericalMethod>(
+    method: &M,
+    start: M::State,
+    opts: &SolverOptions,
+) -> (M::State, Summary, Option<M::Local>) {
     let mut state = start;
+    let mut last = None;
     let mut cost = method.cost(&state);
     let mut summary = Summary {
         iterations: 0,
@@ -139,7 +145,7 @@ pub fn minimize<M: NumericalMethod>(
     };
     if !cost.is_finite() {
         summary.termination = Termination::NoProgress;
-        return (state, summary);
+        return (state, summary, None);
     }
     let mut mu = -1.0f64;
     let mut nu = 2.0;
@@ -163,6 +169,7 @@ pub fn minimize<M: NumericalMethod>(
         if record.gradient_max <= opts.gradient_tolerance && local.restoration_norm() == 0.0 {
             summary.history.push(record);
             summary.termination = Termination::GradientConverged;
+            last = Some(local);
             break;
         }
         let current_model = local.model_cost();
@@ -225,13 +232,14 @@ pub fn minimize<M: NumericalMethod>(
             nu *= 2.0;
         }
         summary.history.push(record);
+        last = Some(local);
         if let Some(reason) = stop {
             summary.termination = reason;
             break;
         }
     }
     summary.final_cost = cost;
-    (state, summary)
+    (state, summary, last)
 }
 
 #[cfg(test)]

@@ -8,10 +8,11 @@
 
 use crate::error::{MvgError, Result};
 use crate::estimate::fundamental::{
-    check_correspondences, from_row_major, standardize_pairs, RANK_TOL,
+    check_correspondences, from_row_major, quadratic_monomials, standardize_pairs, RANK_TOL,
 };
 use crate::geom::{hom, Mat3, Vec2, Vec3};
-use crate::linalg::homogeneous_null_vector9;
+use crate::linalg::homogeneous_null_vector9_with_normal;
+use nalgebra::SMatrix;
 
 /// The two DLT rows of one correspondence (see the module documentation).
 #[inline]
@@ -22,6 +23,33 @@ fn dlt_rows(xi: &Vec2, xj: &Vec2) -> [[f64; 9]; 2] {
         [0.0, 0.0, 0.0, -u, -v, -1.0, vp * u, vp * v, vp],
         [u, v, 1.0, 0.0, 0.0, 0.0, -up * u, -up * v, -up],
     ]
+}
+
+/// `AᵀA` of the weighted DLT rows from low-order moments, a third of the work of summing
+/// the rows' outer products. With `x = (u, v, 1)` and `M_s = Σ_k w_k² s_k x_k x_kᵀ`, the
+/// 3 × 3 blocks of the rows `w [0ᵀ, −xᵀ, v' xᵀ]` and `w [xᵀ, 0ᵀ, −u' xᵀ]` sum to
+/// `[[M_1, 0, −M_u'], [0, M_1, −M_v'], [−M_u', −M_v', M_{u'² + v'²}]]`.
+fn dlt_normal_matrix(xi: &[Vec2], xj: &[Vec2], weights: Option<&[f64]>) -> SMatrix<f64, 9, 9> {
+    // Moments of the monomials of x (u², uv, u, v², v, 1) times 1, u', v', u'² + v'².
+    let mut moments = [[0.0; 6]; 4];
+    for (k, (pi, pj)) in xi.iter().zip(xj).enumerate() {
+        let w2 = weights.map_or(1.0, |w| w[k] * w[k]);
+        let q = quadratic_monomials(pi).map(|v| v * w2);
+        for (m, s) in moments.iter_mut().zip([1.0, pj.x, pj.y, pj.norm_squared()]) {
+            m.iter_mut().zip(&q).for_each(|(m, q)| *m += s * q);
+        }
+    }
+    const MONOMIAL: [[usize; 3]; 3] = [[0, 1, 2], [1, 3, 4], [2, 4, 5]];
+    SMatrix::from_fn(|r, c| {
+        let (moment, sign) = match (r / 3, c / 3) {
+            (0, 0) | (1, 1) => (0, 1.0),
+            (0, 2) | (2, 0) => (1, -1.0),
+            (1, 2) | (2, 1) => (2, -1.0),
+            (2, 2) => (3, 1.0),
+            _ => return 0.0,
+        };
+        sign * moments[moment][MONOMIAL[r % 3][c % 3]]
+    })
 }
 
 /// The sign and scale convention of every estimated homography: unit Frobenius norm and
@@ -51,8 +79,9 @@ pub fn normalize_homography(h: &Mat3) -> Mat3 {
 ///
 /// `H` is the unit null vector of the `2n × 9` system of the module documentation (both rows
 /// of point `k` multiplied by `weights[k]` when given), reshaped row-major, normalized by
-/// [`normalize_homography`]. The null vector comes from [`homogeneous_null_vector9`]: the
-/// normal matrix's smallest eigenvector when the spectrum is well separated (standardized
+/// [`normalize_homography`]. The null vector comes from
+/// [`homogeneous_null_vector9_with_normal`]: the smallest eigenvector of the normal matrix
+/// (formed from moments of the points) when the spectrum is well separated (standardized
 /// data), else Givens QR of the rows and an SVD of the 9×9 factor.
 ///
 /// Returns `None` with fewer than 4 points, mismatched lengths (points or weights), a
@@ -63,7 +92,8 @@ pub fn homography_dlt_raw(xi: &[Vec2], xj: &[Vec2], weights: Option<&[f64]>) -> 
     if xi.len() != xj.len() || xi.len() < 4 || weights.is_some_and(|w| w.len() != xi.len()) {
         return None;
     }
-    let h = homogeneous_null_vector9(
+    let h = homogeneous_null_vector9_with_normal(
+        &dlt_normal_matrix(xi, xj, weights),
         |sink| {
             for (k, (pi, pj)) in xi.iter().zip(xj).enumerate() {
                 let w = weights.map_or(1.0, |w| w[k]);
