@@ -90,7 +90,7 @@ where
 {
     let (c, a, b) = model.constraint(u, x);
     let r = (x - obs.observed[i]).component_div(&obs.sigma);
-    let a = a * SMatrix::<f64, D, D>::from_diagonal(&obs.sigma);
+    let a = SMatrix::from_fn(|row, col| a[(row, col)] * obs.sigma[col]);
     FeatureSystem { r, c, a, b }
 }
 
