@@ -300,13 +300,24 @@ const SCHUR_MAX_ITERATIONS: usize = 300;
 /// All eigenvalues `(re, im)` of a 10×10 matrix, from its real Schur form (Hessenberg
 /// reduction and Francis double-shift QR). `None` if the input is not finite or the iteration
 /// does not converge.
+///
+/// Francis' shifts stall when eigenvalues of equal modulus sit symmetrically about the
+/// origin (the cyclic shift, whose spectrum is the roots of unity, is the classic case). The
+/// spectrum of `M + sI` is that of `M` moved by `s`, which separates the moduli, so a stalled
+/// decomposition is retried once on the shifted matrix with `s` a fixed irrational fraction of
+/// `M`'s largest entry.
 fn eigenvalues_10(a: &Square) -> Option<[(f64, f64); N_SOL]> {
     let m = SMatrix::<f64, N_SOL, N_SOL>::from_fn(|r, c| a[r][c]);
     if !m.iter().all(|v| v.is_finite()) {
         return None;
     }
-    let eig = Schur::try_new(m, f64::EPSILON, SCHUR_MAX_ITERATIONS)?.complex_eigenvalues();
-    Some(std::array::from_fn(|k| (eig[k].re, eig[k].im)))
+    let schur = |shift: f64| {
+        let shifted = m + SMatrix::<f64, N_SOL, N_SOL>::identity() * shift;
+        let eig =
+            Schur::try_new(shifted, f64::EPSILON, SCHUR_MAX_ITERATIONS)?.complex_eigenvalues();
+        Some(std::array::from_fn(|k| (eig[k].re - shift, eig[k].im)))
+    };
+    schur(0.0).or_else(|| schur(std::f64::consts::FRAC_1_SQRT_2 * m.amax()))
 }
 
 /// `(y, z)` of the solution whose `x` is the eigenvalue `lambda` of the action matrix `m`.
@@ -872,6 +883,20 @@ mod tests {
         let mut nan = d;
         nan[3][4] = f64::NAN;
         assert_eq!(eigenvalues_10(&nan), None);
+        // The cyclic shift, on which Francis' shifts stall: the 10th roots of unity.
+        let mut cyclic: Square = [[0.0; N_SOL]; N_SOL];
+        for (k, row) in cyclic.iter_mut().enumerate() {
+            row[(k + 1) % N_SOL] = 1.0;
+        }
+        let eig = eigenvalues_10(&cyclic).expect("the shifted retry converges");
+        for k in 0..N_SOL {
+            let w = std::f64::consts::TAU * k as f64 / N_SOL as f64;
+            let d = eig
+                .iter()
+                .map(|(re, im)| (re - w.cos()).hypot(im - w.sin()))
+                .fold(f64::INFINITY, f64::min);
+            assert!(d < 1e-12, "root of unity {k} off by {d}: {eig:?}");
+        }
     }
 
     #[test]
