@@ -74,7 +74,8 @@ pub(super) fn subspace_svd(
                 passes,
             });
         }
-        q = orth(product(w, orth(bt.as_ref())?.as_ref()).as_ref())?;
+        // `ur` is `orth(Bᵀ)`: the left singular vectors of `Bᵀ` at unit scale.
+        q = orth(product(w, ur.as_ref()).as_ref())?;
         passes += 1;
     }
 }
