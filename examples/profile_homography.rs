@@ -32,10 +32,7 @@ fn main() {
         ransac_homography(&noisy[0], &noisy[1], 1.0, &RobustOptions::default()).expect("search");
     println!(
         "search: {} hypotheses, {} local optimizations, {} residual evaluations; {}",
-        probe.outcome.trials,
-        probe.outcome.local_optimizations,
-        probe.outcome.residual_evaluations,
-        probe.outcome.message
+        probe.trials, probe.local_optimizations, probe.residual_evaluations, probe.message
     );
     let refine = match part.as_str() {
         "search" => None,

@@ -1038,19 +1038,24 @@ pub(crate) mod tests {
         }
     }
 
+    /// The default search of `problem` with the SPRT on and off.
+    fn searches_with_and_without_sprt(
+        problem: LineProblem,
+    ) -> (RobustOutcome<Line>, RobustOutcome<Line>) {
+        let search = |sprt| {
+            let options = RobustOptions {
+                sprt,
+                ..RobustOptions::default()
+            };
+            lo_msac(&problem, &options).unwrap()
+        };
+        (search(true), search(false))
+    }
+
     #[test]
     fn sprt_on_and_off_agree_on_easy_data() {
         let (points, _, _) = line_scene(500, 0.3, 1.0, 22);
-        let problem = LineProblem { points, sigma: 1.0 };
-        let on = lo_msac(&problem, &RobustOptions::default()).unwrap();
-        let off = lo_msac(
-            &problem,
-            &RobustOptions {
-                sprt: false,
-                ..RobustOptions::default()
-            },
-        )
-        .unwrap();
+        let (on, off) = searches_with_and_without_sprt(LineProblem { points, sigma: 1.0 });
         assert_eq!(on.inliers, off.inliers);
         let (angle, offset) = on.model.differs_from(&off.model, &Vec2::zeros());
         assert!(angle < 1e-4 && offset < 1e-2, "{angle} {offset}");
@@ -1059,16 +1064,7 @@ pub(crate) mod tests {
     #[test]
     fn sprt_keeps_the_inliers_and_saves_verification() {
         let (points, _, labels) = line_scene(2000, 0.7, 1.0, 21);
-        let problem = LineProblem { points, sigma: 1.0 };
-        let on = lo_msac(&problem, &RobustOptions::default()).unwrap();
-        let off = lo_msac(
-            &problem,
-            &RobustOptions {
-                sprt: false,
-                ..RobustOptions::default()
-            },
-        )
-        .unwrap();
+        let (on, off) = searches_with_and_without_sprt(LineProblem { points, sigma: 1.0 });
         assert_eq!(off.sprt_rejections, 0);
         assert!(on.sprt_rejections > 0);
         let differing = on

@@ -53,8 +53,8 @@ pub use refit::{
     consensus_sigma, robust_fit, total_distribution_loss, RefineOptions, Refit, RefitJob,
     RobustAdapter, RobustEstimation, RobustFit, Searched,
 };
-pub use trifocal::{ransac_trifocal, RobustTrifocal};
+pub use trifocal::ransac_trifocal;
 pub use two_view::{
     ransac_fundamental, ransac_homography, RobustFundamental, RobustFundamentalOptions,
-    RobustHomography, TwoViewDegeneracy, GATE_REACH, GATE_ROUNDS,
+    TwoViewDegeneracy, GATE_REACH, GATE_ROUNDS,
 };

@@ -75,7 +75,7 @@ use super::relief::{Contamination, Plane, ReliefBand, Structure};
 use super::two_view::{TwoViewData, GATE_REACH};
 use crate::error::Result;
 use crate::estimate::fundamental::normalize_fundamental;
-use crate::geom::{hom, Mat3, Vec2, Vec3};
+use crate::geom::{Mat3, Vec2, Vec3};
 use nalgebra::{SMatrix, SVector};
 use serde::Serialize;
 
@@ -353,10 +353,11 @@ impl Geometry {
         let mut info = Mat9::zeros();
         let mut used = 0usize;
         for k in (0..data.len()).filter(|&k| candidates[k]) {
-            let (a, b) = (hom(&data.xi[k]), hom(&data.xj[k]));
+            let (a, b) = data.homogeneous(k);
             let lj = f * a;
             let li = f.transpose() * b;
-            let d = data.sj2 * (lj.x * lj.x + lj.y * lj.y) + data.si2 * (li.x * li.x + li.y * li.y);
+            let d =
+                data.s2[1] * (lj.x * lj.x + lj.y * lj.y) + data.s2[0] * (li.x * li.x + li.y * li.y);
             if !(d > 0.0 && d.is_finite()) {
                 continue;
             }
@@ -397,14 +398,14 @@ impl Geometry {
     /// `N`, `D`, their standard deviations and the orientation sign of match `k`.
     fn measure(&self, data: &TwoViewData, k: usize) -> Match {
         let sigma2 = 1.0 / data.inv_sigma2;
-        let (a, b) = (hom(&data.xi[k]), hom(&data.xj[k]));
+        let (a, b) = data.homogeneous(k);
         let l = self.f * a;
         let d = l.norm();
         let m = if d > 0.0 { l / d } else { Vec3::zeros() };
         // D: image-i noise moves l by F δx̃_i; F's own uncertainty by δF x̃_i.
         let ftm = self.f.transpose() * m;
         let g = Vec9::from_fn(|r, _| m[r / 3] * a[r % 3]);
-        let var_d = sigma2 * data.si2 * (ftm.x * ftm.x + ftm.y * ftm.y)
+        let var_d = sigma2 * data.s2[0] * (ftm.x * ftm.x + ftm.y * ftm.y)
             + (g.transpose() * self.cov_f * g)[(0, 0)];
         let c = self.e_j.cross(&b);
         let n = c.norm();
@@ -412,7 +413,7 @@ impl Geometry {
         // N: n·(e_j × δx̃_j) = δx̃_j·(n × e_j); n·(δe_j × x̃_j) = δe_j·(x̃_j × n).
         let ne = nu.cross(&self.e_j);
         let w = b.cross(&nu);
-        let var_n = sigma2 * data.sj2 * (ne.x * ne.x + ne.y * ne.y)
+        let var_n = sigma2 * data.s2[1] * (ne.x * ne.x + ne.y * ne.y)
             + (w.transpose() * self.cov_e * w)[(0, 0)];
         Match {
             n,
@@ -604,7 +605,7 @@ pub fn parallax_gate(
     sigma_px: f64,
     rules: GateRules,
 ) -> Result<ParallaxGate> {
-    let data = TwoViewData::new(xi, xj, sigma_px)?;
+    let data = TwoViewData::new([xi, xj], sigma_px)?;
     if candidates.len() != data.len() {
         return Err(crate::error::MvgError::argument(
             "candidates",
@@ -615,7 +616,7 @@ pub fn parallax_gate(
             ),
         ));
     }
-    let f_std = normalize_fundamental(&(data.tj.t_inv.transpose() * f * data.ti.t_inv));
+    let f_std = normalize_fundamental(&(data.t[1].t_inv.transpose() * f * data.t[0].t_inv));
     Ok(gate_standardized(
         &data, &f_std, candidates, candidates, rules,
     ))
@@ -626,6 +627,7 @@ mod tests {
     use super::*;
     use crate::estimate::robust::{ransac_fundamental, RobustFundamentalOptions, RobustOptions};
     use crate::estimate::{estimate_fundamental, FundamentalMethod, RobustEstimation};
+    use crate::geom::hom;
     use crate::metrics::gfr_fundamental;
     use crate::synth::protocol_j::{trial, Geometry, Motion, IMAGE_PX};
     use crate::testing::{same_for_thread_counts, THREAD_COUNTS};

@@ -79,7 +79,7 @@ impl Plane {
     /// `ρ` of match `k` with its standard deviation: σ per coordinate (`σ² s²` in
     /// standardized units) through the central-difference gradient in both images.
     pub(crate) fn measure(&self, data: &TwoViewData, k: usize) -> Option<Structure> {
-        let (a, b) = (data.xi[k], data.xj[k]);
+        let (a, b) = (data.x[0][k], data.x[1][k]);
         let rho = self.rho(&a, &b)?;
         let sigma2 = 1.0 / data.inv_sigma2;
         let derivative = |shift_a: Vec2, shift_b: Vec2| -> Option<f64> {
@@ -98,8 +98,8 @@ impl Plane {
             derivative(zero, Vec2::new(0.0, h))?,
         ];
         let var = sigma2
-            * (data.si2 * (da[0] * da[0] + da[1] * da[1])
-                + data.sj2 * (db[0] * db[0] + db[1] * db[1]));
+            * (data.s2[0] * (da[0] * da[0] + da[1] * da[1])
+                + data.s2[1] * (db[0] * db[0] + db[1] * db[1]));
         (rho.is_finite() && var.is_finite()).then(|| Structure {
             xi: a,
             rho,

@@ -19,52 +19,19 @@
 //! the standardizing scales, as in the two-view adapters), over `σ²`, ≈ χ²₃ for inliers.
 
 use super::engine::{lo_msac, RobustOptions, RobustOutcome, RobustProblem};
-use super::two_view::{repeated_point, row_weights};
-use crate::error::{MvgError, Result};
+use super::two_view::{row_weights, Standardized};
+use crate::error::Result;
 use crate::estimate::trifocal::{
     normalized, transform_trifocal, trifocal_linear_raw, TrifocalFeatures,
 };
 use crate::geom::{hom, Vec2, Vec3};
-use crate::standardize::{hartley_of, ImageTransform};
 use crate::tensor::Trifocal;
 use nalgebra::{Matrix4, SMatrix, Vector4};
 
 /// Three views' point triples in standardized coordinates.
-struct ThreeViewData {
-    x: [Vec<Vec2>; 3],
-    t: [ImageTransform; 3],
-    /// Squared standardizing scales of the three views.
-    s2: [f64; 3],
-    inv_sigma2: f64,
-}
+type ThreeViewData = Standardized<3>;
 
 impl ThreeViewData {
-    fn new(xi: &[Vec2], xj: &[Vec2], xk: &[Vec2], sigma_px: f64) -> Result<Self> {
-        crate::estimate::pairs::check_triples(xi, xj, xk)?;
-        crate::estimate::pairs::check_finite(&[("xi", xi), ("xj", xj), ("xk", xk)])?;
-        crate::estimate::pairs::check_sigma(sigma_px)?;
-        if xi.is_empty() {
-            return Err(MvgError::degenerate(
-                "no point triples",
-                "provide point correspondences across the three views",
-            ));
-        }
-        let views = [xi, xj, xk];
-        let t = [hartley_of(xi)?, hartley_of(xj)?, hartley_of(xk)?];
-        let x = [0, 1, 2].map(|v| views[v].iter().map(|p| t[v].apply_point(p)).collect());
-        let s2 = t.map(|tv| tv.scale() * tv.scale());
-        Ok(Self {
-            x,
-            t,
-            s2,
-            inv_sigma2: 1.0 / (sigma_px * sigma_px),
-        })
-    }
-
-    fn len(&self) -> usize {
-        self.x[0].len()
-    }
-
     fn features(&self, idx: &[usize]) -> TrifocalFeatures {
         TrifocalFeatures {
             points: idx
@@ -112,10 +79,6 @@ impl ThreeViewData {
             &self.t[1].t_inv,
             &self.t[2].t_inv,
         ))
-    }
-
-    fn has_repeated_point(&self, sample: &[usize]) -> bool {
-        repeated_point(&[&self.x[0], &self.x[1], &self.x[2]], sample)
     }
 }
 
@@ -191,26 +154,18 @@ impl RobustProblem for TrifocalProblem<'_> {
     }
 }
 
-/// A robustly estimated trifocal tensor.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RobustTrifocal {
-    /// The tensor in pixels, based in view `i` (docs/conventions.md), unit Frobenius norm with
-    /// the largest-magnitude entry positive. Linear: internal constraints not enforced.
-    pub t: Trifocal,
-    /// The search, with its model in pixels too.
-    pub outcome: RobustOutcome<Trifocal>,
-}
-
 /// Robust trifocal tensor (based in view `i`) from pixel point triples `xi[k] ↔ xj[k] ↔ xk[k]`
 /// with noise `sigma_px` (px per coordinate).
 ///
 /// LO-MSAC over 7-triple linear minimal samples in Hartley-standardized coordinates, residual
 /// the first-order geometric error of the module documentation over `σ` (threshold
 /// `σ √χ²₃(q)`), least squares by the weighted linear fit, tensor returned to pixels by
-/// [`transform_trifocal`].
+/// [`transform_trifocal`]. The outcome's model is the tensor in pixels, based in view `i`
+/// (docs/conventions.md), unit Frobenius norm with the largest-magnitude entry positive;
+/// linear: its internal constraints are not enforced.
 ///
-/// Errors: [`MvgError::InvalidInput`] for lists of different lengths, non-finite coordinates,
-/// a `sigma_px` that is not finite and positive, or bad options; [`MvgError::Degenerate`] when all points of a view coincide, there are
+/// Errors: [`crate::MvgError::InvalidInput`] for lists of different lengths, non-finite coordinates,
+/// a `sigma_px` that is not finite and positive, or bad options; [`crate::MvgError::Degenerate`] when all points of a view coincide, there are
 /// fewer than 7 triples, or no tensor is supported by at least `min_inliers` (default 10).
 pub fn ransac_trifocal(
     xi: &[Vec2],
@@ -218,14 +173,9 @@ pub fn ransac_trifocal(
     xk: &[Vec2],
     sigma_px: f64,
     options: &RobustOptions,
-) -> Result<RobustTrifocal> {
-    let data = ThreeViewData::new(xi, xj, xk, sigma_px)?;
-    let outcome =
-        lo_msac(&TrifocalProblem { data: &data }, options)?.map_model(|t| data.to_pixels(&t));
-    Ok(RobustTrifocal {
-        t: outcome.model,
-        outcome,
-    })
+) -> Result<RobustOutcome<Trifocal>> {
+    let data = ThreeViewData::new([xi, xj, xk], sigma_px)?;
+    Ok(lo_msac(&TrifocalProblem { data: &data }, options)?.map_model(|t| data.to_pixels(&t)))
 }
 
 #[cfg(test)]
@@ -302,7 +252,7 @@ mod tests {
         let noisy = scene(400, 0.0, 1.0, 1);
         let t_px = trifocal_from_cameras(&clean.cams[0], &clean.cams[1], &clean.cams[2]);
         for (sc, check) in [(&clean, 0), (&noisy, 1)] {
-            let data = ThreeViewData::new(&sc.x[0], &sc.x[1], &sc.x[2], 1.0).unwrap();
+            let data = ThreeViewData::new([&sc.x[0], &sc.x[1], &sc.x[2]], 1.0).unwrap();
             // The true tensor in standardized coordinates: cameras T P.
             let t_std = transform_trifocal(&t_px, &data.t[0].t, &data.t[1].t, &data.t[2].t);
             let r: Vec<f64> = (0..data.len()).map(|k| data.residual(&t_std, k)).collect();
@@ -329,13 +279,12 @@ mod tests {
         let out =
             ransac_trifocal(&sc.x[0], &sc.x[1], &sc.x[2], 1.0, &RobustOptions::default()).unwrap();
         let tp = out
-            .outcome
             .inliers
             .iter()
             .zip(&sc.inlier)
             .filter(|(a, b)| **a && **b)
             .count() as f64;
-        let precision = tp / out.outcome.inlier_count as f64;
+        let precision = tp / out.inlier_count as f64;
         let recall = tp / sc.inlier.iter().filter(|b| **b).count() as f64;
         assert!(
             precision >= 0.98 && recall >= 0.97,
@@ -346,14 +295,14 @@ mod tests {
         let mut s = 0.0;
         for p in 0..100 {
             let y = out
-                .t
+                .model
                 .transfer_point(&hom(&clean.x[0][p]), &hom(&clean.x[1][p]))
                 .unwrap();
             s += (Vec2::new(y.x / y.z, y.y / y.z) - clean.x[2][p]).norm_squared();
         }
         let rms = (s / 100.0).sqrt();
         assert!(rms < 1.5, "transfer RMS {rms} px");
-        assert!((out.t.norm() - 1.0).abs() < 1e-12);
+        assert!((out.model.norm() - 1.0).abs() < 1e-12);
     }
 
     #[test]

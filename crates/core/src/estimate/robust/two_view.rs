@@ -27,68 +27,83 @@ use crate::estimate::homography::{
 };
 use crate::estimate::residuals::{sampson_fundamental_scaled_sq, sampson_homography_scaled_sq};
 use crate::geom::{hom, Mat3, Vec2, Vec3};
-use crate::standardize::{hartley, ImageTransform};
+use crate::standardize::{hartley_of, ImageTransform};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-/// Two images' correspondences in standardized coordinates, with what is needed to measure
-/// residuals in pixels.
-pub(crate) struct TwoViewData {
-    /// Standardized points of view `i`.
-    pub xi: Vec<Vec2>,
-    /// Standardized points of view `j`.
-    pub xj: Vec<Vec2>,
-    /// `x'_i = T_i x_i`.
-    pub ti: ImageTransform,
-    /// `x'_j = T_j x_j`.
-    pub tj: ImageTransform,
-    /// Squared standardizing scales `s_i²`, `s_j²` (standardized units per pixel).
-    pub si2: f64,
-    /// See `si2`.
-    pub sj2: f64,
+/// Corresponding points of `V` images (pairs for `F` and `H`, triples for the trifocal
+/// tensor) in standardized coordinates, with what is needed to measure residuals in pixels.
+pub(crate) struct Standardized<const V: usize> {
+    /// Standardized points of each view, `x' = T x`.
+    pub x: [Vec<Vec2>; V],
+    /// The standardizing transform `T` of each view.
+    pub t: [ImageTransform; V],
+    /// Squared standardizing scales `s²` of each view (standardized units per pixel).
+    pub s2: [f64; V],
     /// `1/σ²` in px⁻².
     pub inv_sigma2: f64,
 }
 
-impl TwoViewData {
-    /// Validate and standardize pixel correspondences.
+/// Two images' correspondences `x[0][k] ↔ x[1][k]` in standardized coordinates.
+pub(crate) type TwoViewData = Standardized<2>;
+
+impl<const V: usize> Standardized<V> {
+    /// Validate and standardize the pixel points of each view (`views[v][k]` is the point of
+    /// datum `k` in view `v`) with noise `sigma_px`.
     ///
-    /// Errors: [`MvgError::InvalidInput`] when the lengths differ, a coordinate is not finite
-    /// or `sigma_px` is not positive; [`MvgError::Degenerate`] when all points of an image
-    /// coincide.
-    pub(crate) fn new(xi: &[Vec2], xj: &[Vec2], sigma_px: f64) -> Result<Self> {
-        crate::estimate::pairs::check_pairs(xi, xj, 0)?;
-        crate::estimate::pairs::check_sigma(sigma_px)?;
-        if xi.is_empty() {
-            return Err(MvgError::degenerate(
-                "no correspondences",
-                "provide correspondences between the two images",
+    /// Errors: [`MvgError::InvalidInput`] when the views' lengths differ, a coordinate is not
+    /// finite or `sigma_px` is not positive; [`MvgError::Degenerate`] when there are no points
+    /// or all points of an image coincide.
+    pub(crate) fn new(views: [&[Vec2]; V], sigma_px: f64) -> Result<Self> {
+        let lengths = views.map(<[Vec2]>::len);
+        if lengths.iter().any(|&n| n != lengths[0]) {
+            return Err(MvgError::argument(
+                "points",
+                format!("point lists differ in length: {lengths:?}"),
             ));
         }
-        let ti = hartley(xi.iter().copied())?;
-        let tj = hartley(xj.iter().copied())?;
+        let names = ["xi", "xj", "xk"];
+        crate::estimate::pairs::check_finite(&std::array::from_fn::<_, V, _>(|v| {
+            (names[v], views[v])
+        }))?;
+        crate::estimate::pairs::check_sigma(sigma_px)?;
+        let mut t = Vec::with_capacity(V);
+        for x in views {
+            t.push(hartley_of(x)?);
+        }
+        let t: [ImageTransform; V] = t.try_into().expect("one transform per view");
         Ok(Self {
-            xi: xi.iter().map(|p| ti.apply_point(p)).collect(),
-            xj: xj.iter().map(|p| tj.apply_point(p)).collect(),
-            si2: ti.scale() * ti.scale(),
-            sj2: tj.scale() * tj.scale(),
-            ti,
-            tj,
+            x: std::array::from_fn(|v| views[v].iter().map(|p| t[v].apply_point(p)).collect()),
+            s2: t.map(|tv| tv.scale() * tv.scale()),
+            t,
             inv_sigma2: 1.0 / (sigma_px * sigma_px),
         })
     }
 
     /// Number of correspondences.
     pub(crate) fn len(&self) -> usize {
-        self.xi.len()
+        self.x[0].len()
     }
 
+    /// True when two correspondences of `sample` share a point in one of the images.
+    pub(super) fn has_repeated_point(&self, sample: &[usize]) -> bool {
+        sample.iter().enumerate().any(|(n, &a)| {
+            sample[n + 1..].iter().any(|&b| {
+                self.x
+                    .iter()
+                    .any(|view| (view[a] - view[b]).norm_squared() < 1e-24)
+            })
+        })
+    }
+}
+
+impl TwoViewData {
     /// Sampson error of correspondence `k` under a standardized `F'`, in px², over `σ²`
     /// ([`sampson_fundamental_scaled_sq`] with the standardizing scales).
     #[inline]
     pub(crate) fn sampson_f(&self, f: &Mat3, k: usize) -> f64 {
-        sampson_fundamental_scaled_sq(f, &self.xi[k], &self.xj[k], (self.si2, self.sj2))
+        sampson_fundamental_scaled_sq(f, &self.x[0][k], &self.x[1][k], self.scales())
             * self.inv_sigma2
     }
 
@@ -96,43 +111,37 @@ impl TwoViewData {
     /// ([`sampson_homography_scaled_sq`] with the standardizing scales).
     #[inline]
     pub(crate) fn sampson_h(&self, h: &Mat3, k: usize) -> f64 {
-        sampson_homography_scaled_sq(h, &self.xi[k], &self.xj[k], (self.si2, self.sj2))
+        sampson_homography_scaled_sq(h, &self.x[0][k], &self.x[1][k], self.scales())
             * self.inv_sigma2
+    }
+
+    /// The squared standardizing scales `(s_i², s_j²)`.
+    fn scales(&self) -> (f64, f64) {
+        (self.s2[0], self.s2[1])
     }
 
     /// A standardized `F'` in pixels: `normalize_fundamental(T_jᵀ F' T_i)`.
     pub(crate) fn fundamental_to_pixels(&self, f: &Mat3) -> Mat3 {
-        normalize_fundamental(&(self.tj.t.transpose() * f * self.ti.t))
+        normalize_fundamental(&(self.t[1].t.transpose() * f * self.t[0].t))
     }
 
     /// A standardized `H'` in pixels: `normalize_homography(T_j⁻¹ H' T_i)`.
     pub(crate) fn homography_to_pixels(&self, h: &Mat3) -> Mat3 {
-        normalize_homography(&(self.tj.t_inv * h * self.ti.t))
+        normalize_homography(&(self.t[1].t_inv * h * self.t[0].t))
     }
 
     /// The standardized points of the correspondences `idx`.
     fn gather(&self, idx: &[usize]) -> (Vec<Vec2>, Vec<Vec2>) {
         (
-            idx.iter().map(|&k| self.xi[k]).collect(),
-            idx.iter().map(|&k| self.xj[k]).collect(),
+            idx.iter().map(|&k| self.x[0][k]).collect(),
+            idx.iter().map(|&k| self.x[1][k]).collect(),
         )
     }
 
-    /// True when two correspondences of `sample` share a point in either image.
-    fn has_repeated_point(&self, sample: &[usize]) -> bool {
-        repeated_point(&[&self.xi, &self.xj], sample)
+    /// Correspondence `k` in homogeneous standardized coordinates.
+    pub(crate) fn homogeneous(&self, k: usize) -> (Vec3, Vec3) {
+        (hom(&self.x[0][k]), hom(&self.x[1][k]))
     }
-}
-
-/// True when two data of `sample` share a point in one of the `views`.
-pub(super) fn repeated_point(views: &[&[Vec2]], sample: &[usize]) -> bool {
-    sample.iter().enumerate().any(|(n, &a)| {
-        sample[n + 1..].iter().any(|&b| {
-            views
-                .iter()
-                .any(|view| (view[a] - view[b]).norm_squared() < 1e-24)
-        })
-    })
 }
 
 /// All 4-element subsets of `0..n` in lexicographic order.
@@ -178,10 +187,7 @@ impl FundamentalProblem<'_> {
                 .count()
                 >= 5
         };
-        let pts: Vec<(Vec3, Vec3)> = sample
-            .iter()
-            .map(|&k| (hom(&self.data.xi[k]), hom(&self.data.xj[k])))
-            .collect();
+        let pts: Vec<(Vec3, Vec3)> = sample.iter().map(|&k| self.data.homogeneous(k)).collect();
         if let Some(e) = left_epipole(f) {
             let compatible = TRIPLETS.iter().find_map(|t| {
                 let h = compatible_homography(f, &e, &t.map(|n| pts[n].0), &t.map(|n| pts[n].1))?;
@@ -228,10 +234,7 @@ impl FundamentalProblem<'_> {
         if off.len() < 2 {
             return None;
         }
-        let pts: Vec<(Vec3, Vec3)> = off
-            .iter()
-            .map(|&k| (hom(&self.data.xi[k]), hom(&self.data.xj[k])))
-            .collect();
+        let pts: Vec<(Vec3, Vec3)> = off.iter().map(|&k| self.data.homogeneous(k)).collect();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let pairs = off.len() * (off.len() - 1) / 2;
         let mut budget = pairs.min(500);
@@ -395,7 +398,7 @@ impl RobustProblem for HomographyProblem<'_> {
                 let (pa, pb, pc) = (p[idx[a]], p[idx[b]], p[idx[c]]);
                 (pb - pa).perp(&(pc - pa))
             };
-            tri(&self.data.xi) * tri(&self.data.xj)
+            tri(&self.data.x[0]) * tri(&self.data.x[1])
         });
         !(signs.iter().all(|&s| s > 0.0) || signs.iter().all(|&s| s < 0.0))
     }
@@ -488,15 +491,6 @@ pub struct RobustFundamental {
     pub parallax: ParallaxGate,
 }
 
-/// A robustly estimated plane homography.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RobustHomography {
-    /// `H` in pixels, `x_j ≃ H x_i`, unit Frobenius norm, `H[2][2] > 0`.
-    pub h: Mat3,
-    /// The search, with its model in pixels too.
-    pub outcome: RobustOutcome<Mat3>,
-}
-
 /// Ratio of H to F inliers from which a plane counts as dominant even if GRIC prefers F.
 const DOMINANT_RATIO: f64 = 0.9;
 
@@ -556,7 +550,7 @@ pub fn ransac_fundamental(
     sigma_px: f64,
     options: &RobustFundamentalOptions,
 ) -> Result<RobustFundamental> {
-    let data = TwoViewData::new(xi, xj, sigma_px)?;
+    let data = TwoViewData::new([xi, xj], sigma_px)?;
     let search = &options.search;
     let rules = options.parallax_gate;
     let h_threshold_sq = chi2_quantile(2, search.threshold_quantile);
@@ -805,10 +799,7 @@ fn parallax_support(
             chance_limit: m,
         };
     }
-    let pts: Vec<(Vec3, Vec3)> = off
-        .iter()
-        .map(|&k| (hom(&data.xi[k]), hom(&data.xj[k])))
-        .collect();
+    let pts: Vec<(Vec3, Vec3)> = off.iter().map(|&k| data.homogeneous(k)).collect();
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5041_5241_4c4c_4158);
     let mut fractions = Vec::with_capacity(CHANCE_EPIPOLES);
     for _ in 0..CHANCE_EPIPOLES {
@@ -841,7 +832,8 @@ fn parallax_support(
 ///
 /// LO-MSAC over 4-point samples in standardized coordinates (samples with repeated points or
 /// inconsistent triangle orientations are skipped), residual the homography Sampson error in
-/// pixels over `σ` (threshold `σ √χ²₂(q)`), least squares by the weighted DLT.
+/// pixels over `σ` (threshold `σ √χ²₂(q)`), least squares by the weighted DLT. The
+/// outcome's model is `H` in pixels, `x_j ≃ H x_i`, unit Frobenius norm, `H[2][2] > 0`.
 ///
 /// Errors: [`MvgError::InvalidInput`] for mismatched lengths, non-finite coordinates or bad
 /// options; [`MvgError::Degenerate`] when all points of an image coincide, there are fewer
@@ -851,17 +843,13 @@ pub fn ransac_homography(
     xj: &[Vec2],
     sigma_px: f64,
     options: &RobustOptions,
-) -> Result<RobustHomography> {
-    let data = TwoViewData::new(xi, xj, sigma_px)?;
+) -> Result<RobustOutcome<Mat3>> {
+    let data = TwoViewData::new([xi, xj], sigma_px)?;
     let problem = HomographyProblem {
         data: &data,
         indices: (0..data.len()).collect(),
     };
-    let outcome = lo_msac(&problem, options)?.map_model(|h| data.homography_to_pixels(&h));
-    Ok(RobustHomography {
-        h: outcome.model,
-        outcome,
-    })
+    Ok(lo_msac(&problem, options)?.map_model(|h| data.homography_to_pixels(&h)))
 }
 
 #[cfg(test)]
@@ -1025,10 +1013,10 @@ mod tests {
     #[test]
     fn pixel_metric_residuals_match_the_pixel_sampson_errors() {
         let sc = scene(50, 0.2, 0.3, 1);
-        let data = TwoViewData::new(&sc.xi, &sc.xj, 2.0).unwrap();
+        let data = TwoViewData::new([&sc.xi, &sc.xj], 2.0).unwrap();
         // Standardized models of the true F and H.
-        let f_std = data.tj.t_inv.transpose() * sc.f * data.ti.t_inv;
-        let h_std = data.tj.t * sc.h * data.ti.t_inv;
+        let f_std = data.t[1].t_inv.transpose() * sc.f * data.t[0].t_inv;
+        let h_std = data.t[1].t * sc.h * data.t[0].t_inv;
         assert!(
             crate::geom::projective_distance(
                 data.fundamental_to_pixels(&f_std).as_slice(),
@@ -1150,7 +1138,7 @@ mod tests {
     fn homography_with_outliers() {
         let sc = scene(400, 0.4, 1.0, 7);
         let out = ransac_homography(&sc.xi, &sc.xj, 1.0, &RobustOptions::default()).unwrap();
-        let (precision, recall) = precision_recall(&out.outcome.inliers, &sc.inlier);
+        let (precision, recall) = precision_recall(&out.inliers, &sc.inlier);
         assert!(
             precision >= 0.98 && recall >= 0.98,
             "p {precision} r {recall}"
@@ -1161,14 +1149,14 @@ mod tests {
         for _ in 0..100 {
             let u = Vec2::new(rng.random_range(0.0..640.0), rng.random_range(0.0..480.0));
             let y = sc.h * hom(&u);
-            s += symmetric_transfer_sq(&out.h, &u, &Vec2::new(y.x / y.z, y.y / y.z));
+            s += symmetric_transfer_sq(&out.model, &u, &Vec2::new(y.x / y.z, y.y / y.z));
         }
         let rms = (s / 100.0).sqrt();
         // ~240 inliers at σ = 1 px: the estimation error of an 8-parameter fit is about
         // σ √(8 / 480) ≈ 0.13 px per coordinate, summed over both transfer directions and
         // larger towards the image corners.
         assert!(rms < 0.8, "transfer RMS {rms}");
-        assert!(out.h[(2, 2)] > 0.0 && (out.h.norm() - 1.0).abs() < 1e-12);
+        assert!(out.model[(2, 2)] > 0.0 && (out.model.norm() - 1.0).abs() < 1e-12);
     }
 
     #[test]

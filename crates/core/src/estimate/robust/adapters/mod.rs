@@ -15,7 +15,6 @@ use super::parallax::parallax_gate;
 use super::refit::{RefineOptions, Refit, RefitJob, RobustAdapter, Searched};
 use super::two_view::{
     ransac_fundamental, ransac_homography, RobustFundamental, RobustFundamentalOptions,
-    RobustHomography,
 };
 use crate::error::Result;
 use crate::estimate::fundamental::{fundamental_optimal, OptimalFundamental, OptimalOptions};
@@ -145,7 +144,7 @@ pub struct HomographyAdapter<'a> {
 impl RobustAdapter for HomographyAdapter<'_> {
     type Model = Mat3;
     type Fit = OptimalHomography;
-    type SearchReport = RobustHomography;
+    type SearchReport = ();
     type Search = RobustOptions;
     type Refine = RefineOptions;
     const RESIDUAL_DOF: usize = 2;
@@ -163,8 +162,7 @@ impl RobustAdapter for HomographyAdapter<'_> {
     }
 
     fn search(&self, sigma_px: f64, options: &RobustOptions) -> Result<Searched<Self>> {
-        let found = ransac_homography(self.xi, self.xj, sigma_px, options)?;
-        Ok((found.outcome.clone(), found))
+        Ok((ransac_homography(self.xi, self.xj, sigma_px, options)?, ()))
     }
 
     fn residual_px2(&self, h: &Mat3, k: usize) -> f64 {

@@ -17,7 +17,7 @@ use super::kept;
 use crate::error::Result;
 use crate::estimate::robust::{
     ransac_fundamental, ransac_trifocal, total_distribution_loss, Refit, RefitJob, RobustAdapter,
-    RobustFundamentalOptions, RobustOptions, RobustOutcome, RobustTrifocal, Searched,
+    RobustFundamentalOptions, RobustOptions, RobustOutcome, Searched,
 };
 use crate::estimate::trifocal::{
     cameras_from_trifocal, cameras_from_trifocal_in_frames, trifocal_optimal, triple_distance_sq,
@@ -150,7 +150,7 @@ impl TrifocalAdapter<'_> {
 impl RobustAdapter for TrifocalAdapter<'_> {
     type Model = TrifocalCameras;
     type Fit = OptimalTrifocal;
-    type SearchReport = RobustTrifocal;
+    type SearchReport = ();
     type Search = RobustOptions;
     type Refine = TrifocalOptions;
 
@@ -170,8 +170,8 @@ impl RobustAdapter for TrifocalAdapter<'_> {
 
     fn search(&self, sigma_px: f64, options: &RobustOptions) -> Result<Searched<Self>> {
         let found = ransac_trifocal(self.xi, self.xj, self.xk, sigma_px, options)?;
-        let model = self.best_cameras(&found.t)?;
-        Ok((found.outcome.clone().map_model(|_| model), found))
+        let model = self.best_cameras(&found.model)?;
+        Ok((found.map_model(|_| model), ()))
     }
 
     /// The optimal 3-view reprojection error through the model's cameras.
@@ -224,7 +224,7 @@ impl RobustAdapter for TrifocalAdapter<'_> {
     fn refit_starts(
         &self,
         outcome: &RobustOutcome<TrifocalCameras>,
-        _report: &RobustTrifocal,
+        _report: &(),
         sigma_px: f64,
         search: &RobustOptions,
         refine: &TrifocalOptions,
