@@ -793,16 +793,12 @@ fn parallax_support(
         .filter(|&&k| data.sampson_f(f, k) < f_threshold_sq)
         .count();
     let m = off.len();
-    if m < 3 {
-        return ParallaxSupport {
-            inliers,
-            chance_limit: m,
-        };
-    }
     let pts: Vec<(Vec3, Vec3)> = off.iter().map(|&k| data.homogeneous(k)).collect();
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5041_5241_4c4c_4158);
     let mut fractions = Vec::with_capacity(CHANCE_EPIPOLES);
-    for _ in 0..CHANCE_EPIPOLES {
+    // Fewer than three parallax correspondences leave nothing to measure chance with.
+    let draws = if m < 3 { 0 } else { CHANCE_EPIPOLES };
+    for _ in 0..draws {
         let a = rng.random_range(0..m);
         let b = (a + 1 + rng.random_range(0..m - 1)) % m;
         let Some(fe) = fundamental_from_parallax(h, &pts[a], &pts[b]) else {
@@ -813,17 +809,15 @@ fn parallax_support(
             .count();
         fractions.push(hits as f64 / (m - 2) as f64);
     }
-    if fractions.is_empty() {
-        return ParallaxSupport {
-            inliers,
-            chance_limit: m,
-        };
-    }
+    // Without a measured rate, chance explains all of them.
     fractions.sort_by(f64::total_cmp);
-    let delta = fractions[fractions.len() / 2].max(1.0 / m as f64);
+    let chance_limit = fractions.get(fractions.len() / 2).map_or(m, |median| {
+        let delta = median.max(1.0 / m as f64);
+        2 + binomial_upper_quantile(m - 2, delta, 1e-3, 3.090_232_306_167_813_5)
+    });
     ParallaxSupport {
         inliers,
-        chance_limit: 2 + binomial_upper_quantile(m - 2, delta, 1e-3, 3.090_232_306_167_813_5),
+        chance_limit,
     }
 }
 
