@@ -8,7 +8,7 @@
 //! projected onto it.
 
 use super::check::{check_derivatives, DerivativeTolerances, Tolerance};
-use super::implicit::{DirectProblem, ImplicitModel, Observations, ReducedProblem};
+use super::implicit::{ImplicitModel, ImplicitProblem, Observations, OptimalMethod};
 use super::problem::Problem;
 use crate::estimate::essential::refine::EssentialModel;
 use crate::estimate::essential::RelativePose;
@@ -58,14 +58,22 @@ fn check_model<M, const K: usize, const P: usize>(
 ) where
     M: ImplicitModel<4, K, P>,
 {
-    let reduced = ReducedProblem { model, obs: noisy };
-    let report = check_derivatives(&reduced, &truth, 1e-6);
+    let reduced = ImplicitProblem {
+        model,
+        obs: noisy,
+        method: OptimalMethod::Reduced,
+    };
+    let report = check_derivatives(&reduced, &reduced.start(truth.clone()), 1e-6);
     report
         .verify(&ALL)
         .map_err(|m| format!("reduced: {m}"))
         .unwrap();
     for (obs, tol, what) in [(clean, &EXACT, "clean"), (noisy, &ENVELOPE, "noisy")] {
-        let direct = DirectProblem { model, obs };
+        let direct = ImplicitProblem {
+            model,
+            obs,
+            method: OptimalMethod::Direct,
+        };
         let state = direct.start(truth.clone());
         let report = check_derivatives(&direct, &state, 1e-6);
         assert_eq!(report.groups.len(), direct.groups());

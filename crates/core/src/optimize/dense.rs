@@ -15,7 +15,7 @@
 //!    `R Z`, so each damping trial costs `O(p²)` and rank deficiency is handled by the
 //!    damping rather than by failure.
 
-use super::kernel::{apply_robust, Loss, RobustCorrection};
+use super::kernel::{apply_robust, Loss};
 use super::method::{LocalModel, NumericalMethod};
 use super::problem::Problem;
 use super::search::SolverOptions;
@@ -82,16 +82,16 @@ impl GivensTriangle {
 pub struct DenseMethod<'a, P> {
     pub(super) problem: &'a P,
     pub(super) loss: Loss,
-    pub(super) correction: RobustCorrection,
+    pub(super) max_alpha: f64,
 }
 
 impl<'a, P: Problem> DenseMethod<'a, P> {
-    /// The method for `problem`, with the loss and robust correction of `opts`.
+    /// The method for `problem`, with the loss and robust correction limit of `opts`.
     pub fn new(problem: &'a P, opts: &SolverOptions) -> Self {
         Self {
             problem,
             loss: opts.loss,
-            correction: opts.correction,
+            max_alpha: opts.max_alpha,
         }
     }
 }
@@ -111,21 +111,34 @@ impl<P: Problem> NumericalMethod for DenseMethod<'_, P> {
     /// A non-finite Jacobian or constraint gives a local model without steps (on which the
     /// SVD would not terminate): the search then stops for lack of progress.
     fn linearize(&self, state: &P::State) -> DenseLocal {
-        let (r, q, rest_sq) = factor(self.problem, state, &self.loss, &self.correction);
+        let p = self.problem.dim();
+        let (r, q, rest_sq) = factor(self.problem, state, &self.loss, self.max_alpha);
         let finite = r.iter().chain(q.iter()).all(|v| v.is_finite());
         let (k, kjac) = self.problem.constraints(state);
         let gauge = self.problem.gauge(state);
-        let (space, finite) = match admissible_steps(self.problem.dim(), &k, &kjac, &gauge) {
-            Some(space) if finite => (space, true),
-            _ => (StepSpace::empty(self.problem.dim()), false),
+        let space = admissible_steps(p, &k, &kjac, &gauge).filter(|_| finite);
+        let finite = space.is_some();
+        let (delta0, basis) = space.unwrap_or_else(|| (DVector::zeros(p), DMatrix::zeros(p, 0)));
+        // The SVD of the reduced system `R Z z ≈ −b`.
+        let a = &r * &basis;
+        let b = &r * &delta0 + &q;
+        let (s, g, v) = if a.ncols() == 0 {
+            (DVector::zeros(0), DVector::zeros(0), DMatrix::zeros(0, 0))
+        } else {
+            let svd = a.svd(true, true);
+            let g = svd.u.expect("requested").transpose() * &b;
+            let v = svd.v_t.expect("requested").transpose();
+            (svd.singular_values, g, v)
         };
-        let a = &r * &space.basis;
-        let b = &r * &space.delta0 + &q;
         DenseLocal {
-            reduced: ReducedSystem::new(&a, &b),
+            outside_sq: (b.norm_squared() - g.norm_squared()).max(0.0),
             model_cost: q.norm_squared() + rest_sq,
             rest_sq,
-            space,
+            delta0,
+            basis,
+            s,
+            g,
+            v,
             finite,
         }
     }
@@ -144,7 +157,7 @@ fn factor<P: Problem>(
     problem: &P,
     state: &P::State,
     loss: &Loss,
-    correction: &RobustCorrection,
+    max_alpha: f64,
 ) -> (DMatrix<f64>, DVector<f64>, f64) {
     let p = problem.dim();
     let k = problem.group_dim();
@@ -156,7 +169,7 @@ fn factor<P: Problem>(
         let mut row = vec![0.0; p + 1];
         for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
             problem.linearize_group(state, i, &mut e, &mut jac);
-            apply_robust(loss, correction, &mut e, &mut jac, p);
+            apply_robust(loss, max_alpha, &mut e, &mut jac, p);
             for r in 0..k {
                 row[..p].copy_from_slice(&jac[r * p..(r + 1) * p]);
                 row[p] = e[r];
@@ -199,22 +212,6 @@ fn chunked<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
     }
 }
 
-/// The affine set of admissible steps `δ = δ₀ + Z z`.
-struct StepSpace {
-    delta0: DVector<f64>,
-    basis: DMatrix<f64>,
-}
-
-impl StepSpace {
-    /// No admissible step.
-    fn empty(p: usize) -> Self {
-        Self {
-            delta0: DVector::zeros(p),
-            basis: DMatrix::zeros(p, 0),
-        }
-    }
-}
-
 /// An orthonormal basis (`p × (p − rank K)`) of the steps that satisfy the problem's
 /// linearized internal constraints to first order (gauge directions included); no columns
 /// when the constraints are not finite.
@@ -222,28 +219,25 @@ pub(crate) fn constraint_tangent_basis<P: Problem>(problem: &P, state: &P::State
     let (k, kjac) = problem.constraints(state);
     let p = problem.dim();
     admissible_steps(p, &k, &kjac, &DMatrix::zeros(p, 0))
-        .unwrap_or_else(|| StepSpace::empty(p))
-        .basis
+        .map_or_else(|| DMatrix::zeros(p, 0), |(_, basis)| basis)
 }
 
-/// The minimum-norm solution `δ₀` of `K δ = −k`, `Gᵀ δ = 0` and an orthonormal basis of the
-/// null space of `[K; Gᵀ]` (gauge columns normalized); `None` when an entry is not finite.
+/// The admissible steps `δ = δ₀ + Z z`: the minimum-norm solution `δ₀` of `K δ = −k`,
+/// `Gᵀ δ = 0` and an orthonormal basis `Z` of the null space of `[K; Gᵀ]` (gauge columns
+/// normalized); `None` when an entry is not finite.
 fn admissible_steps(
     p: usize,
     k: &[f64],
     kjac: &DMatrix<f64>,
     gauge: &DMatrix<f64>,
-) -> Option<StepSpace> {
+) -> Option<(DVector<f64>, DMatrix<f64>)> {
     let finite = |v: &f64| v.is_finite();
     if !(k.iter().all(finite) && kjac.iter().all(finite) && gauge.iter().all(finite)) {
         return None;
     }
     let rows = kjac.nrows() + gauge.ncols();
     if rows == 0 {
-        return Some(StepSpace {
-            delta0: DVector::zeros(p),
-            basis: DMatrix::identity(p, p),
-        });
+        return Some((DVector::zeros(p), DMatrix::identity(p, p)));
     }
     // Pad to a square matrix so that the SVD returns a full right basis.
     let mut c = DMatrix::zeros(rows.max(p), p);
@@ -263,72 +257,23 @@ fn admissible_steps(
     let tol = 1e-10 * svd.singular_values.max().max(f64::MIN_POSITIVE);
     let vt = svd.v_t.as_ref().expect("requested");
     let null: Vec<usize> = (0..p).filter(|&i| svd.singular_values[i] <= tol).collect();
-    Some(StepSpace {
-        delta0: svd.solve(&d, tol).expect("requested"),
-        basis: DMatrix::from_fn(p, null.len(), |r, j| vt[(null[j], r)]),
-    })
+    Some((
+        svd.solve(&d, tol).expect("requested"),
+        DMatrix::from_fn(p, null.len(), |r, j| vt[(null[j], r)]),
+    ))
 }
 
-/// The SVD of the reduced system `R Z z ≈ −b` and the solution for a damping `μ`.
-struct ReducedSystem {
+/// The dense local model on the admissible steps `δ = δ₀ + Z z`, through the SVD
+/// `R Z = U diag(s) Vᵀ` of the reduced system `R Z z ≈ −b`, `b = R δ₀ + q`.
+pub struct DenseLocal {
+    delta0: DVector<f64>,
+    basis: DMatrix<f64>,
     s: DVector<f64>,
+    /// `Uᵀ b`.
     g: DVector<f64>,
     v: DMatrix<f64>,
+    /// `‖b‖² − ‖Uᵀ b‖²`, the part of `b` outside the range of `R Z`.
     outside_sq: f64,
-}
-
-impl ReducedSystem {
-    fn new(a: &DMatrix<f64>, b: &DVector<f64>) -> Self {
-        if a.ncols() == 0 {
-            return Self {
-                s: DVector::zeros(0),
-                g: DVector::zeros(0),
-                v: DMatrix::zeros(0, 0),
-                outside_sq: b.norm_squared(),
-            };
-        }
-        let svd = a.clone().svd(true, true);
-        let u = svd.u.expect("requested");
-        let v = svd.v_t.expect("requested").transpose();
-        let g = u.transpose() * b;
-        let outside_sq = (b.norm_squared() - g.norm_squared()).max(0.0);
-        Self {
-            s: svd.singular_values,
-            g,
-            v,
-            outside_sq,
-        }
-    }
-
-    /// `z(μ)` and the predicted `‖R Z z + b‖²`.
-    fn solve(&self, mu: f64) -> (DVector<f64>, f64) {
-        let mut zp = DVector::zeros(self.s.len());
-        let mut predicted = self.outside_sq;
-        for i in 0..self.s.len() {
-            let (s, g) = (self.s[i], self.g[i]);
-            let den = s * s + mu;
-            if den > 0.0 {
-                zp[i] = -s * g / den;
-                let left = g * mu / den;
-                predicted += left * left;
-            } else {
-                predicted += g * g;
-            }
-        }
-        (&self.v * zp, predicted)
-    }
-
-    /// Singular values above `1e-12` of the largest (the numerical rank's).
-    fn significant(&self) -> impl Iterator<Item = usize> + '_ {
-        let smax = self.s.iter().fold(0.0f64, |m, &s| m.max(s));
-        (0..self.s.len()).filter(move |&i| self.s[i] > 1e-12 * smax)
-    }
-}
-
-/// The dense local model: the reduced system on the admissible steps `δ = δ₀ + Z z`.
-pub struct DenseLocal {
-    space: StepSpace,
-    reduced: ReducedSystem,
     model_cost: f64,
     rest_sq: f64,
     /// Whether the linearization was finite (otherwise no step is offered).
@@ -336,21 +281,26 @@ pub struct DenseLocal {
 }
 
 impl DenseLocal {
-    /// The full step `δ₀ + Z z`.
-    fn full_step(&self, z: &DVector<f64>) -> Vec<f64> {
-        (&self.space.delta0 + &self.space.basis * z)
+    /// The full step `δ₀ + Z V zp` for the coefficients `zp` in the singular basis.
+    fn full_step(&self, zp: &DVector<f64>) -> Vec<f64> {
+        (&self.delta0 + &self.basis * (&self.v * zp))
             .as_slice()
             .to_vec()
     }
 
+    /// Singular values above `1e-12` of the largest (the numerical rank's).
+    fn significant(&self) -> impl Iterator<Item = usize> + '_ {
+        let smax = self.s.iter().fold(0.0f64, |m, &s| m.max(s));
+        (0..self.s.len()).filter(move |&i| self.s[i] > 1e-12 * smax)
+    }
+
     /// The undamped Gauss–Newton step (minimum-norm within any rank deficiency).
     fn gauss_newton(&self) -> Vec<f64> {
-        let r = &self.reduced;
-        let mut zp = DVector::zeros(r.s.len());
-        for i in r.significant() {
-            zp[i] = -r.g[i] / r.s[i];
+        let mut zp = DVector::zeros(self.s.len());
+        for i in self.significant() {
+            zp[i] = -self.g[i] / self.s[i];
         }
-        self.full_step(&(&r.v * zp))
+        self.full_step(&zp)
     }
 }
 
@@ -361,14 +311,26 @@ impl LocalModel for DenseLocal {
         self.model_cost
     }
 
-    /// `z(μ) = −V diag(s/(s² + μ)) Uᵀb` from the SVD `R Z = U diag(s) Vᵀ`: `D = Z`-coordinates
-    /// (Levenberg's identity damping on the admissible space).
+    /// `z(μ) = −V diag(s/(s² + μ)) Uᵀb`: `D = Z`-coordinates (Levenberg's identity damping on
+    /// the admissible space).
     fn step(&self, damping: f64) -> Option<(Vec<f64>, f64)> {
         if !self.finite {
             return None;
         }
-        let (z, predicted) = self.reduced.solve(damping);
-        Some((self.full_step(&z), predicted + self.rest_sq))
+        let mut zp = DVector::zeros(self.s.len());
+        let mut predicted = self.outside_sq;
+        for i in 0..self.s.len() {
+            let (s, g) = (self.s[i], self.g[i]);
+            let den = s * s + damping;
+            if den > 0.0 {
+                zp[i] = -s * g / den;
+                let left = g * damping / den;
+                predicted += left * left;
+            } else {
+                predicted += g * g;
+            }
+        }
+        Some((self.full_step(&zp), predicted + self.rest_sq))
     }
 
     /// `‖(R Z)ᵀ b‖_∞` (infinite for a non-finite linearization).
@@ -376,38 +338,31 @@ impl LocalModel for DenseLocal {
         if !self.finite {
             return f64::INFINITY;
         }
-        let r = &self.reduced;
-        let grad = DVector::from_fn(r.s.len(), |i, _| r.s[i] * r.g[i]);
-        (&r.v * grad).amax()
+        (&self.v * self.s.component_mul(&self.g)).amax()
     }
 
     fn restoration_norm(&self) -> f64 {
-        self.space.delta0.norm()
+        self.delta0.norm()
     }
 
     /// The largest squared singular value of `R Z`.
     fn curvature(&self) -> f64 {
-        self.reduced.s.iter().fold(0.0f64, |m, &s| m.max(s * s))
+        self.s.iter().fold(0.0f64, |m, &s| m.max(s * s))
     }
 
     fn model_dof(&self) -> usize {
-        self.space.basis.ncols()
+        self.basis.ncols()
     }
 
     /// `Z (Zᵀ J̃ᵀ J̃ Z)⁺ Zᵀ` (`p × p`, rank `p − constraints − gauge`), singular values below
     /// `1e-12` of the largest dropped.
     fn covariance(&self) -> DMatrix<f64> {
-        let p = self.space.basis.nrows();
-        let r = &self.reduced;
-        if r.s.is_empty() {
-            return DMatrix::zeros(p, p);
+        let mut inner = DMatrix::zeros(self.v.nrows(), self.v.nrows());
+        for i in self.significant() {
+            let col = self.v.column(i);
+            inner += col * col.transpose() / (self.s[i] * self.s[i]);
         }
-        let mut inner = DMatrix::zeros(r.v.nrows(), r.v.nrows());
-        for i in r.significant() {
-            let col = r.v.column(i);
-            inner += col * col.transpose() / (r.s[i] * r.s[i]);
-        }
-        &self.space.basis * inner * self.space.basis.transpose()
+        &self.basis * inner * self.basis.transpose()
     }
 }
 
@@ -422,16 +377,6 @@ pub fn gauss_newton_step<P: Problem>(
     DenseMethod::new(problem, opts)
         .linearize(state)
         .gauss_newton()
-}
-
-/// Covariance of the step parameters at `state` (`p × p`): `Z (Zᵀ J̃ᵀ J̃ Z)⁺ Zᵀ`, the inverse
-/// Gauss–Newton Hessian restricted to the directions allowed by the constraints and gauge.
-/// With σ-normalized residuals this is the first-order covariance of the estimate, of rank
-/// `p − constraints − gauge`.
-pub fn covariance<P: Problem>(problem: &P, state: &P::State, opts: &SolverOptions) -> DMatrix<f64> {
-    DenseMethod::new(problem, opts)
-        .linearize(state)
-        .covariance()
 }
 
 #[cfg(test)]

@@ -2,12 +2,13 @@
 //! (Triggs, SMILE'98, §2.1–§2.2: the direct and reduced approaches), and the two numerical methods built on them.
 //!
 //! A model type says how its constraint and the Jacobians `A = dc/dx` (`K × D`) and
-//! `B = dc/dδ` (`K × P`) look ([`ImplicitModel`]); the generic problems below then provide
-//! - [`ReducedProblem`]: the features are eliminated to first order at the observations,
+//! `B = dc/dδ` (`K × P`) look ([`ImplicitModel`]); the generic [`ImplicitProblem`] then fits it
+//! by either [`OptimalMethod`]:
+//! - reduced: the features are eliminated to first order at the observations,
 //!   `e_i = −L_i⁻¹ c(x̲_i, u)` with `L_i L_iᵀ = A_i Σ_i A_iᵀ` — the Sampson / gradient-weighted
 //!   error, a `K`-vector whose squared norm is the first-order Mahalanobis distance of the
 //!   observation from the constraint surface;
-//! - [`DirectProblem`]: the state carries corrected features; each feature system is eliminated
+//! - direct: the state carries corrected features; each feature system is eliminated
 //!   to first order around the current corrected feature (the constraint Jacobian projects the
 //!   whitened feature error `r` onto the constraint normals), leaving the reduced residual
 //!   `L⁻¹(Â r − c − B δ)` for the model step; after each step the corrected features are
@@ -48,7 +49,7 @@ pub trait ImplicitModel<const D: usize, const K: usize, const P: usize>: Sync {
     fn retract(&self, model: &Self::Model, delta: &[f64]) -> Self::Model;
 
     /// The reduced residual and its exact Jacobian, when the model provides them in closed
-    /// form; `None` (the default) makes [`ReducedProblem`] differentiate numerically.
+    /// form; `None` (the default) makes [`ImplicitProblem`] differentiate numerically.
     fn reduced_residual(
         &self,
         _model: &Self::Model,
@@ -102,117 +103,41 @@ fn whitening<const K: usize, const D: usize>(
     (a * a.transpose()).cholesky()
 }
 
-/// The reduced (Sampson) problem of an implicit model.
-pub struct ReducedProblem<'a, M, const D: usize, const K: usize, const P: usize> {
+/// The problem of an implicit model fitted by the reduced or the direct method (module
+/// documentation): the state is an [`ImplicitState`] whose corrected features are used by the
+/// direct method only.
+pub struct ImplicitProblem<'a, M, const D: usize, const K: usize, const P: usize> {
     /// The model type.
     pub model: &'a M,
     /// The observations.
     pub obs: &'a Observations<D>,
+    /// The reduced (Sampson) or the direct (gold-standard) method.
+    pub method: OptimalMethod,
 }
 
-impl<M, const D: usize, const K: usize, const P: usize> ReducedProblem<'_, M, D, K, P>
-where
-    M: ImplicitModel<D, K, P>,
-{
-    fn residual(&self, u: &M::Model, i: usize) -> SVector<f64, K> {
-        let x = &self.obs.observed[i];
-        if let Some(e) = self.model.reduced_residual(u, x, &self.obs.sigma, None) {
-            return e;
-        }
-        let s = feature_system(self.model, u, self.obs, i, x);
-        match whitening(&s.a) {
-            Some(ch) => {
-                -(ch.l()
-                    .solve_lower_triangular(&s.c)
-                    .unwrap_or_else(SVector::zeros))
-            }
-            None => SVector::zeros(),
-        }
-    }
-}
-
-impl<M, const D: usize, const K: usize, const P: usize> Problem for ReducedProblem<'_, M, D, K, P>
-where
-    M: ImplicitModel<D, K, P>,
-{
-    type State = M::Model;
-    fn dim(&self) -> usize {
-        P
-    }
-    fn groups(&self) -> usize {
-        self.obs.observed.len()
-    }
-    fn group_dim(&self) -> usize {
-        K
-    }
-    fn linearize_group(&self, u: &M::Model, i: usize, e: &mut [f64], jac: &mut [f64]) {
-        let x = &self.obs.observed[i];
-        let mut jm = SMatrix::<f64, K, P>::zeros();
-        let ev = match self
-            .model
-            .reduced_residual(u, x, &self.obs.sigma, Some(&mut jm))
-        {
-            Some(ev) => ev,
-            None => {
-                // Central differences through the retraction: exact to first order along
-                // every admissible (tangent, non-gauge) direction.
-                let h = 1e-6;
-                let mut delta = [0.0; P];
-                for k in 0..P {
-                    delta[k] = h;
-                    let plus = self.residual(&self.model.retract(u, &delta), i);
-                    delta[k] = -h;
-                    let minus = self.residual(&self.model.retract(u, &delta), i);
-                    delta[k] = 0.0;
-                    jm.set_column(k, &((plus - minus) / (2.0 * h)));
-                }
-                self.residual(u, i)
-            }
-        };
-        e.copy_from_slice(ev.as_slice());
-        jac.copy_from_slice(jm.transpose().as_slice());
-    }
-    fn group_cost(&self, u: &M::Model, i: usize) -> f64 {
-        self.residual(u, i).norm_squared()
-    }
-    fn constraints(&self, u: &M::Model) -> (Vec<f64>, DMatrix<f64>) {
-        self.model.model_constraints(u)
-    }
-    fn gauge(&self, u: &M::Model) -> DMatrix<f64> {
-        self.model.gauge(u)
-    }
-    fn retract(&self, u: &M::Model, delta: &[f64]) -> M::Model {
-        self.model.retract(u, delta)
-    }
-}
-
-/// State of the direct method: the model and the corrected features.
+/// State of an [`ImplicitProblem`]: the model and, for the direct method, the corrected
+/// features (empty for the reduced method).
 #[derive(Debug, Clone)]
-pub struct DirectState<T, const D: usize> {
+pub struct ImplicitState<T, const D: usize> {
     /// The model.
     pub model: T,
-    /// Corrected features, consistent with the model.
+    /// Corrected features, consistent with the model (direct method only).
     pub corrected: Vec<SVector<f64, D>>,
 }
 
-/// The direct (gold-standard) problem of an implicit model, with per-feature elimination.
-pub struct DirectProblem<'a, M, const D: usize, const K: usize, const P: usize> {
-    /// The model type.
-    pub model: &'a M,
-    /// The observations.
-    pub obs: &'a Observations<D>,
-}
-
-impl<M, const D: usize, const K: usize, const P: usize> DirectProblem<'_, M, D, K, P>
+impl<M, const D: usize, const K: usize, const P: usize> ImplicitProblem<'_, M, D, K, P>
 where
     M: ImplicitModel<D, K, P>,
 {
-    /// The starting state: the model, with every observation projected onto it.
-    pub fn start(&self, model: M::Model) -> DirectState<M::Model, D> {
-        let corrected = (0..self.obs.observed.len())
-            .map(|i| self.project(&model, i, &self.obs.observed[i]))
-            .collect();
-        DirectState { model, corrected }
+    /// The starting state: the model, with (direct method) every observation projected onto it.
+    pub fn start(&self, model: M::Model) -> ImplicitState<M::Model, D> {
+        let corrected = match self.method {
+            OptimalMethod::Reduced => Vec::new(),
+            OptimalMethod::Direct => (0..self.obs.observed.len())
+                .map(|i| self.project(&model, i, &self.obs.observed[i]))
+                .collect(),
+        };
+        ImplicitState { model, corrected }
     }
 
     /// The Mahalanobis-closest feature to observation `i` on the constraint surface of `u`,
@@ -234,13 +159,77 @@ where
         }
         x
     }
+
+    /// The reduced (Sampson) residual of observation `i` for the model `u`.
+    fn reduced_residual(&self, u: &M::Model, i: usize) -> SVector<f64, K> {
+        let x = &self.obs.observed[i];
+        if let Some(e) = self.model.reduced_residual(u, x, &self.obs.sigma, None) {
+            return e;
+        }
+        let s = feature_system(self.model, u, self.obs, i, x);
+        match whitening(&s.a) {
+            Some(ch) => {
+                -(ch.l()
+                    .solve_lower_triangular(&s.c)
+                    .unwrap_or_else(SVector::zeros))
+            }
+            None => SVector::zeros(),
+        }
+    }
+
+    /// The reduced residual of observation `i` and its Jacobian (`K × P`): closed form when
+    /// the model provides it, otherwise central differences through the retraction, exact to
+    /// first order along every admissible (tangent, non-gauge) direction.
+    fn reduced_system(&self, u: &M::Model, i: usize) -> (SVector<f64, K>, SMatrix<f64, K, P>) {
+        let x = &self.obs.observed[i];
+        let mut jm = SMatrix::<f64, K, P>::zeros();
+        if let Some(e) = self
+            .model
+            .reduced_residual(u, x, &self.obs.sigma, Some(&mut jm))
+        {
+            return (e, jm);
+        }
+        let h = 1e-6;
+        let mut delta = [0.0; P];
+        for k in 0..P {
+            delta[k] = h;
+            let plus = self.reduced_residual(&self.model.retract(u, &delta), i);
+            delta[k] = -h;
+            let minus = self.reduced_residual(&self.model.retract(u, &delta), i);
+            delta[k] = 0.0;
+            jm.set_column(k, &((plus - minus) / (2.0 * h)));
+        }
+        (self.reduced_residual(u, i), jm)
+    }
+
+    /// The reduced feature system of the direct method around the corrected feature `x`:
+    /// `L⁻¹(Â r − c)` and `−L⁻¹ B` (zero where the constraint normals are dependent).
+    fn direct_system(
+        &self,
+        u: &M::Model,
+        i: usize,
+        x: &SVector<f64, D>,
+    ) -> (SVector<f64, K>, SMatrix<f64, K, P>) {
+        let f: FeatureSystem<D, K, P> = feature_system(self.model, u, self.obs, i, x);
+        let Some(ch) = whitening(&f.a) else {
+            return (SVector::zeros(), SMatrix::zeros());
+        };
+        let l = ch.l();
+        let e = l
+            .solve_lower_triangular(&(f.a * f.r - f.c))
+            .unwrap_or_else(SVector::zeros);
+        let jac = -l
+            .solve_lower_triangular(&f.b)
+            .unwrap_or_else(SMatrix::zeros);
+        (e, jac)
+    }
 }
 
-impl<M, const D: usize, const K: usize, const P: usize> Problem for DirectProblem<'_, M, D, K, P>
+impl<M, const D: usize, const K: usize, const P: usize> Problem for ImplicitProblem<'_, M, D, K, P>
 where
     M: ImplicitModel<D, K, P>,
 {
-    type State = DirectState<M::Model, D>;
+    type State = ImplicitState<M::Model, D>;
     fn dim(&self) -> usize {
         P
     }
@@ -251,30 +240,20 @@ where
         K
     }
     fn linearize_group(&self, s: &Self::State, i: usize, e: &mut [f64], jac: &mut [f64]) {
-        let f: FeatureSystem<D, K, P> =
-            feature_system(self.model, &s.model, self.obs, i, &s.corrected[i]);
-        match whitening(&f.a) {
-            Some(ch) => {
-                let l = ch.l();
-                let ev = l
-                    .solve_lower_triangular(&(f.a * f.r - f.c))
-                    .unwrap_or_else(SVector::zeros);
-                let jm = -l
-                    .solve_lower_triangular(&f.b)
-                    .unwrap_or_else(SMatrix::zeros);
-                e.copy_from_slice(ev.as_slice());
-                jac.copy_from_slice(jm.transpose().as_slice());
-            }
-            None => {
-                e.fill(0.0);
-                jac.fill(0.0);
-            }
-        }
+        let (ev, jm) = match self.method {
+            OptimalMethod::Reduced => self.reduced_system(&s.model, i),
+            OptimalMethod::Direct => self.direct_system(&s.model, i, &s.corrected[i]),
+        };
+        e.copy_from_slice(ev.as_slice());
+        jac.copy_from_slice(jm.transpose().as_slice());
     }
     fn group_cost(&self, s: &Self::State, i: usize) -> f64 {
-        (s.corrected[i] - self.obs.observed[i])
-            .component_div(&self.obs.sigma)
-            .norm_squared()
+        match self.method {
+            OptimalMethod::Reduced => self.reduced_residual(&s.model, i).norm_squared(),
+            OptimalMethod::Direct => (s.corrected[i] - self.obs.observed[i])
+                .component_div(&self.obs.sigma)
+                .norm_squared(),
+        }
     }
     fn constraints(&self, s: &Self::State) -> (Vec<f64>, DMatrix<f64>) {
         self.model.model_constraints(&s.model)
@@ -287,7 +266,7 @@ where
         let corrected = (0..s.corrected.len())
             .map(|i| self.project(&model, i, &s.corrected[i]))
             .collect();
-        DirectState { model, corrected }
+        ImplicitState { model, corrected }
     }
 }
 
@@ -330,48 +309,20 @@ pub fn fit_implicit<M, const D: usize, const K: usize, const P: usize>(
 where
     M: ImplicitModel<D, K, P>,
 {
-    match method {
-        OptimalMethod::Reduced => {
-            let (model, summary, residuals_sq, covariance) =
-                fit(&ReducedProblem { model, obs }, start, solver);
-            ImplicitFit {
-                model,
-                summary,
-                residuals_sq,
-                corrected: None,
-                covariance,
-            }
-        }
-        OptimalMethod::Direct => {
-            let problem = DirectProblem { model, obs };
-            let (s, summary, residuals_sq, covariance) =
-                fit(&problem, problem.start(start), solver);
-            ImplicitFit {
-                model: s.model,
-                summary,
-                residuals_sq,
-                corrected: Some(s.corrected),
-                covariance,
-            }
-        }
-    }
-}
-
-/// The search from `start` with the dense method, the group costs at its solution and the
-/// covariance there.
-fn fit<Pr: Problem>(
-    problem: &Pr,
-    start: Pr::State,
-    solver: &SolverOptions,
-) -> (Pr::State, Summary, Vec<f64>, DMatrix<f64>) {
-    let method = DenseMethod::new(problem, solver);
-    let (state, summary, last) = minimize_with_local(&method, start, solver);
+    let problem = ImplicitProblem { model, obs, method };
+    let dense = DenseMethod::new(&problem, solver);
+    let (state, summary, last) = minimize_with_local(&dense, problem.start(start), solver);
     let local = match last {
         Some(local) if summary.termination.converged() => local,
-        _ => method.linearize(&state),
+        _ => dense.linearize(&state),
     };
-    let residuals_sq = (0..problem.groups())
-        .map(|i| problem.group_cost(&state, i))
-        .collect();
-    (state, summary, residuals_sq, local.covariance())
+    ImplicitFit {
+        residuals_sq: (0..problem.groups())
+            .map(|i| problem.group_cost(&state, i))
+            .collect(),
+        covariance: local.covariance(),
+        corrected: (method == OptimalMethod::Direct).then_some(state.corrected),
+        model: state.model,
+        summary,
+    }
 }

@@ -95,53 +95,29 @@ impl Loss {
     }
 }
 
-/// How the robust kernel enters the Gauss–Newton step.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum RobustCorrection {
-    /// `α = 0`: iteratively reweighted least squares (`ẽ = √ρ' e`, `J̃ = √ρ' J`).
-    Reweighting,
-    /// Triggs' full second-order correction, `α` the exact root, limited to `1 − 10⁻⁶` where
-    /// no real root exists.
-    Full,
-    /// The correction with `α ≤ max_alpha < 1`: better conditioned, a little slower to converge
-    /// on strongly curved (outlying) features.
-    Clamped {
-        /// Upper limit for `α`, in `[0, 1)`.
-        max_alpha: f64,
-    },
-}
-
-impl Default for RobustCorrection {
-    fn default() -> Self {
-        RobustCorrection::Clamped { max_alpha: 0.5 }
+/// Triggs' correction coefficient `α` for a residual of squared norm `z`, given `ρ'` and `ρ''`:
+/// the exact root where it is real, limited to `max_alpha` (clamped to `[0, 1 − 10⁻⁶]`). A limit
+/// below 1 is better conditioned and a little slower to converge on strongly curved (outlying)
+/// features; `max_alpha = 0` is iteratively reweighted least squares (`ẽ = √ρ' e`, `J̃ = √ρ' J`).
+pub fn correction_alpha(max_alpha: f64, z: f64, d1: f64, d2: f64) -> f64 {
+    let limit = max_alpha.clamp(0.0, 1.0 - 1e-6);
+    if z <= 0.0 || d1 <= 0.0 {
+        return 0.0;
     }
-}
-
-impl RobustCorrection {
-    /// The correction coefficient `α` for a residual of squared norm `z`, given `ρ'` and `ρ''`.
-    pub fn alpha(&self, z: f64, d1: f64, d2: f64) -> f64 {
-        let limit = match *self {
-            RobustCorrection::Reweighting => return 0.0,
-            RobustCorrection::Full => 1.0 - 1e-6,
-            RobustCorrection::Clamped { max_alpha } => max_alpha.clamp(0.0, 1.0 - 1e-6),
-        };
-        if z <= 0.0 || d1 <= 0.0 {
-            return 0.0;
-        }
-        let disc = 1.0 + 2.0 * z * d2 / d1;
-        // The smaller root of α² − 2α − 2(ρ''/ρ')z = 0 is 1 − √disc, in [0, 1) for ρ'' ≤ 0.
-        let a = if disc > 0.0 { 1.0 - disc.sqrt() } else { limit };
-        a.clamp(0.0, limit)
-    }
+    let disc = 1.0 + 2.0 * z * d2 / d1;
+    // The smaller root of α² − 2α − 2(ρ''/ρ')z = 0 is 1 − √disc, in [0, 1) for ρ'' ≤ 0.
+    let a = if disc > 0.0 { 1.0 - disc.sqrt() } else { limit };
+    a.clamp(0.0, limit)
 }
 
 /// Replaces a group's residual `e` and Jacobian rows `jac` (row-major, `e.len()` rows of `cols`)
-/// by their effective versions for `loss` and `correction`. Returns `ρ(‖e‖²)`.
+/// by their effective versions for `loss`, with `α` limited to `max_alpha`
+/// ([`correction_alpha`]). Returns `ρ(‖e‖²)`.
 ///
 /// Groups with `ρ' = 0` (fully rejected) get zero rows.
 pub fn apply_robust(
     loss: &Loss,
-    correction: &RobustCorrection,
+    max_alpha: f64,
     e: &mut [f64],
     jac: &mut [f64],
     cols: usize,
@@ -156,7 +132,7 @@ pub fn apply_robust(
         jac.iter_mut().for_each(|v| *v = 0.0);
         return rho;
     }
-    let alpha = correction.alpha(z, d1, d2);
+    let alpha = correction_alpha(max_alpha, z, d1, d2);
     let w = d1.sqrt();
     if alpha > 0.0 {
         // J̃ = √ρ' (J − α e (eᵀJ)/‖e‖²).
@@ -217,7 +193,7 @@ mod tests {
             if 1.0 + 2.0 * z * d2 / d1 <= 0.0 {
                 continue;
             }
-            apply_robust(loss, &RobustCorrection::Full, &mut e, &mut jac, 3);
+            apply_robust(loss, 1.0, &mut e, &mut jac, 3);
             let model = |d: [f64; 3]| -> f64 {
                 (0..2)
                     .map(|r| {
@@ -258,9 +234,8 @@ mod tests {
         let z = 12.0;
         let (_, d1, d2) = loss.evaluate(z);
         assert!(1.0 + 2.0 * z * d2 / d1 < 0.0);
-        let a = RobustCorrection::Clamped { max_alpha: 0.5 }.alpha(z, d1, d2);
-        assert_eq!(a, 0.5);
-        assert_eq!(RobustCorrection::Reweighting.alpha(z, d1, d2), 0.0);
+        assert_eq!(correction_alpha(0.5, z, d1, d2), 0.5);
+        assert_eq!(correction_alpha(0.0, z, d1, d2), 0.0);
         assert!(Loss::Huber { scale: -1.0 }.validate().is_err());
     }
 }

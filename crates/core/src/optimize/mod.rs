@@ -8,11 +8,11 @@
 //!    (`problem.rs`); implicit feature models `c(x_i, u) = 0` declare only their constraint
 //!    ([`ImplicitModel`], `implicit.rs`);
 //! 2. **the error model** — covariance-whitened residuals (in each [`Problem`]) and the robust
-//!    kernel `ρ` with Triggs' second-order correction: [`Loss`], [`RobustCorrection`]
+//!    kernel `ρ` with Triggs' second-order correction: [`Loss`], [`correction_alpha`]
 //!    (`kernel.rs`);
 //! 3. **the numerical method** — how the problem is linearized and the damped step solved.
-//!    Feature elimination (reduced / Sampson, or direct with per-feature elimination,
-//!    [`ReducedProblem`], [`DirectProblem`]) shapes the residual groups; the linear algebra
+//!    Feature elimination (reduced / Sampson, or direct with per-feature elimination:
+//!    [`OptimalMethod`] of an [`ImplicitProblem`]) shapes the residual groups; the linear algebra
 //!    behind the [`NumericalMethod`] / [`LocalModel`] interface (`method.rs`) is
 //!    [`DenseMethod`] (`dense.rs`: Givens QR with local elimination of the constraints and
 //!    the gauge) or, for tiny unconstrained problems solved by the thousand, [`NormalCholesky`]
@@ -31,8 +31,9 @@
 //! [`converged`] turns an unconverged search into [`crate::MvgError::NotConverged`] carrying
 //! its summary, for callers whose answer is only valid at a stationary point.
 //!
-//! [`solve`] runs the search with the dense method; [`covariance`] gives the first-order
-//! covariance of the estimate; [`check_derivatives`] (`check.rs`) compares any problem's
+//! [`solve`] runs the search with the dense method; [`LocalModel::covariance`] of a
+//! linearization gives the first-order covariance of the estimate (`Z (Zᵀ J̃ᵀ J̃ Z)⁺ Zᵀ` for the
+//! dense method); [`check_derivatives`] (`check.rs`) compares any problem's
 //! analytic Jacobians with central differences through its retraction.
 
 mod check;
@@ -50,14 +51,12 @@ mod summary;
 pub use check::{
     check_derivatives, DerivativeReport, DerivativeTolerances, Discrepancy, GroupCheck, Tolerance,
 };
-pub use dense::{
-    covariance, gauss_newton_step, robust_cost, DenseLocal, DenseMethod, GivensTriangle,
-};
+pub use dense::{gauss_newton_step, robust_cost, DenseLocal, DenseMethod, GivensTriangle};
 pub use implicit::{
-    fit_implicit, DirectProblem, DirectState, ImplicitFit, ImplicitModel, Observations,
-    OptimalMethod, ReducedProblem,
+    fit_implicit, ImplicitFit, ImplicitModel, ImplicitProblem, ImplicitState, Observations,
+    OptimalMethod,
 };
-pub use kernel::{apply_robust, Loss, RobustCorrection};
+pub use kernel::{apply_robust, correction_alpha, Loss};
 pub use method::{LocalModel, NumericalMethod};
 pub use normal::{NormalCholesky, NormalLocal};
 pub use problem::Problem;

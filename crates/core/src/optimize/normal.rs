@@ -28,7 +28,7 @@ const MAX_GROUP_DIM: usize = 8;
 pub struct NormalCholesky<'a, P, const N: usize>(DenseMethod<'a, P>);
 
 impl<'a, P: Problem, const N: usize> NormalCholesky<'a, P, N> {
-    /// The method for `problem`, with the loss and robust correction of `opts`.
+    /// The method for `problem`, with the loss and robust correction limit of `opts`.
     pub fn new(problem: &'a P, opts: &SolverOptions) -> Self {
         Self(DenseMethod::new(problem, opts))
     }
@@ -58,7 +58,7 @@ impl<P: Problem, const N: usize> NumericalMethod for NormalCholesky<'_, P, N> {
         let DenseMethod {
             problem,
             loss,
-            correction,
+            max_alpha,
         } = &self.0;
         let k = problem.group_dim();
         let mut e = [0.0; MAX_GROUP_DIM];
@@ -71,7 +71,7 @@ impl<P: Problem, const N: usize> NumericalMethod for NormalCholesky<'_, P, N> {
         for i in 0..problem.groups() {
             let jac = jac.as_flattened_mut();
             problem.linearize_group(state, i, &mut e[..k], &mut jac[..k * N]);
-            apply_robust(loss, correction, &mut e[..k], &mut jac[..k * N], N);
+            apply_robust(loss, *max_alpha, &mut e[..k], &mut jac[..k * N], N);
             for r in 0..k {
                 let row = SVector::<f64, N>::from_column_slice(&jac[r * N..(r + 1) * N]);
                 local.h += row * row.transpose();

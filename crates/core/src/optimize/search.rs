@@ -10,7 +10,7 @@
 //! The first damping is the initial-damping option times the local model's curvature scale.
 
 use super::dense::DenseMethod;
-use super::kernel::{Loss, RobustCorrection};
+use super::kernel::Loss;
 use super::method::{LocalModel, NumericalMethod};
 use super::problem::Problem;
 use super::summary::{IterationSummary, Summary, Termination};
@@ -39,8 +39,10 @@ pub struct SolverOptions {
     pub initial_damping: f64,
     /// Robust kernel applied to each group. Default squared.
     pub loss: Loss,
-    /// How the kernel enters the Gauss–Newton step. Default clamped Triggs correction.
-    pub correction: RobustCorrection,
+    /// Upper limit of Triggs' correction coefficient `α` with which the kernel enters the
+    /// Gauss–Newton step ([`super::correction_alpha`]): 0 reweights, values towards 1 give the
+    /// full second-order correction. Default 0.5.
+    pub max_alpha: f64,
 }
 
 impl Default for SolverOptions {
@@ -52,7 +54,7 @@ impl Default for SolverOptions {
             gradient_tolerance: 1e-14,
             initial_damping: 1e-8,
             loss: Loss::Squared,
-            correction: RobustCorrection::default(),
+            max_alpha: 0.5,
         }
     }
 }
@@ -245,7 +247,7 @@ pub fn minimize_with_local<M: NumericalMethod>(
 #[cfg(test)]
 mod tests {
     use super::super::toy::{circle_points, Circle};
-    use super::super::{covariance, NormalCholesky};
+    use super::super::NormalCholesky;
     use super::*;
     use nalgebra::DVector;
 
@@ -279,7 +281,8 @@ mod tests {
         let (s, summary) = solve(&problem, [1.0, 1.4, 2.0], &SolverOptions::default());
         assert!((s[0] - s[1]).abs() < 1e-12, "{s:?}");
         assert_eq!(summary.model_dof, 2);
-        let cov = covariance(&problem, &s, &SolverOptions::default());
+        let opts = SolverOptions::default();
+        let cov = DenseMethod::new(&problem, &opts).linearize(&s).covariance();
         // No variance along the constrained direction (1, −1, 0).
         let dm = DVector::from_column_slice(&[1.0, -1.0, 0.0]);
         assert!((dm.transpose() * &cov * &dm)[0].abs() < 1e-20);
@@ -292,20 +295,16 @@ mod tests {
             tie_centre: false,
         };
         let plain = solve(&problem, [2.2, 1.8, 3.2], &SolverOptions::default()).0;
-        for correction in [
-            RobustCorrection::Reweighting,
-            RobustCorrection::Full,
-            RobustCorrection::default(),
-        ] {
+        for max_alpha in [0.0, 1.0, 0.5] {
             let opts = SolverOptions {
                 loss: Loss::Cauchy { scale: 0.05 },
-                correction,
+                max_alpha,
                 ..Default::default()
             };
             let (s, summary) = solve(&problem, [2.2, 1.8, 3.2], &opts);
             assert!(
                 (s[2] - 3.0).abs() < 0.01 && (s[0] - 2.0).abs() < 0.01,
-                "{correction:?}: {s:?} {summary:?}"
+                "α ≤ {max_alpha}: {s:?} {summary:?}"
             );
         }
         assert!(

@@ -14,7 +14,7 @@ use super::optimal::EpipolarModel;
 use crate::error::{MvgError, Result};
 use crate::estimate::pairs::StandardizedPairs;
 use crate::geom::{Mat3, Vec2};
-use crate::optimize::{gauss_newton_step, Problem, ReducedProblem, SolverOptions};
+use crate::optimize::{gauss_newton_step, ImplicitProblem, OptimalMethod, Problem, SolverOptions};
 
 /// The result of [`fundamental_update`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -51,15 +51,17 @@ pub fn fundamental_update(
     // inconsistent F is driven towards det F = 0 by the linearized constraint.
     let g = data.tj.t_inv.transpose() * previous * data.ti.t_inv;
     let f0 = g / g.norm();
-    let problem = ReducedProblem {
+    let problem = ImplicitProblem {
         model: &EpipolarModel,
         obs: &obs,
+        method: OptimalMethod::Reduced,
     };
-    let delta = gauss_newton_step(&problem, &f0, &SolverOptions::default());
+    let delta = gauss_newton_step(&problem, &problem.start(f0), &SolverOptions::default());
     let g = f0 + Mat3::from_row_slice(delta.as_slice());
     let f_std = g / g.norm();
+    let updated = problem.start(f_std);
     let sampson_cost = (0..problem.groups())
-        .map(|i| problem.group_cost(&f_std, i))
+        .map(|i| problem.group_cost(&updated, i))
         .sum();
     Ok(FundamentalUpdate {
         f: data.to_pixels(&f_std),
