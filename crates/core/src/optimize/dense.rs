@@ -294,8 +294,10 @@ impl DenseLocal {
         (0..self.s.len()).filter(move |&i| self.s[i] > 1e-12 * smax)
     }
 
-    /// The undamped Gauss–Newton step (minimum-norm within any rank deficiency).
-    fn gauss_newton(&self) -> Vec<f64> {
+    /// The undamped Gauss–Newton step on the admissible space: the minimizer of the
+    /// linearized cost `‖J̃ δ + ẽ‖²` subject to `K δ = −k` and `Gᵀ δ = 0` (minimum-norm within
+    /// any remaining rank deficiency). This is one SQP step of the constrained problem.
+    pub fn gauss_newton(&self) -> Vec<f64> {
         let mut zp = DVector::zeros(self.s.len());
         for i in self.significant() {
             zp[i] = -self.g[i] / self.s[i];
@@ -364,19 +366,6 @@ impl LocalModel for DenseLocal {
         }
         &self.basis * inner * self.basis.transpose()
     }
-}
-
-/// One undamped Gauss–Newton step at `state` on the admissible space: the minimizer of the
-/// linearized cost `‖J̃ δ + ẽ‖²` subject to `K δ = −k` and `Gᵀ δ = 0` (minimum-norm within any
-/// remaining rank deficiency). This is one SQP step of the constrained problem.
-pub fn gauss_newton_step<P: Problem>(
-    problem: &P,
-    state: &P::State,
-    opts: &SolverOptions,
-) -> Vec<f64> {
-    DenseMethod::new(problem, opts)
-        .linearize(state)
-        .gauss_newton()
 }
 
 #[cfg(test)]

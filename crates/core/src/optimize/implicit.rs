@@ -18,7 +18,7 @@
 use super::dense::DenseMethod;
 use super::method::{LocalModel, NumericalMethod};
 use super::problem::Problem;
-use super::search::{minimize_with_local, SolverOptions};
+use super::search::{minimize, SolverOptions};
 use super::summary::Summary;
 use nalgebra::{DMatrix, SMatrix, SVector};
 
@@ -79,30 +79,6 @@ struct FeatureSystem<const D: usize, const K: usize, const P: usize> {
     b: SMatrix<f64, K, P>,
 }
 
-fn feature_system<M, const D: usize, const K: usize, const P: usize>(
-    model: &M,
-    u: &M::Model,
-    obs: &Observations<D>,
-    i: usize,
-    x: &SVector<f64, D>,
-) -> FeatureSystem<D, K, P>
-where
-    M: ImplicitModel<D, K, P>,
-{
-    let (c, a, b) = model.constraint(u, x);
-    let r = (x - obs.observed[i]).component_div(&obs.sigma);
-    let a = SMatrix::from_fn(|row, col| a[(row, col)] * obs.sigma[col]);
-    FeatureSystem { r, c, a, b }
-}
-
-/// `L⁻¹` applied to a vector, with `L Lᵀ = Â Âᵀ`; `None` when the constraint normals are
-/// (numerically) dependent at this feature.
-fn whitening<const K: usize, const D: usize>(
-    a: &SMatrix<f64, K, D>,
-) -> Option<nalgebra::Cholesky<f64, nalgebra::Const<K>>> {
-    (a * a.transpose()).cholesky()
-}
-
 /// The problem of an implicit model fitted by the reduced or the direct method (module
 /// documentation): the state is an [`ImplicitState`] whose corrected features are used by the
 /// direct method only.
@@ -140,13 +116,28 @@ where
         ImplicitState { model, corrected }
     }
 
+    /// The whitened system of feature `i` at `x` for the model `u`.
+    fn feature_system(
+        &self,
+        u: &M::Model,
+        i: usize,
+        x: &SVector<f64, D>,
+    ) -> FeatureSystem<D, K, P> {
+        let (c, a, b) = self.model.constraint(u, x);
+        let r = (x - self.obs.observed[i]).component_div(&self.obs.sigma);
+        let a = SMatrix::from_fn(|row, col| a[(row, col)] * self.obs.sigma[col]);
+        FeatureSystem { r, c, a, b }
+    }
+
     /// The Mahalanobis-closest feature to observation `i` on the constraint surface of `u`,
     /// by iterated first-order projection from `start`.
     pub fn project(&self, u: &M::Model, i: usize, start: &SVector<f64, D>) -> SVector<f64, D> {
         let mut x = *start;
         for _ in 0..8 {
-            let s: FeatureSystem<D, K, P> = feature_system(self.model, u, self.obs, i, &x);
-            let Some(ch) = whitening(&s.a) else { break };
+            let s = self.feature_system(u, i, &x);
+            let Some(ch) = (s.a * s.a.transpose()).cholesky() else {
+                break;
+            };
             // y = Âᵀ (ÂÂᵀ)⁻¹ (Â r − c): the whitened correction from the observation.
             let rhs = s.a * s.r - s.c;
             let y = s.a.transpose() * ch.solve(&rhs);
@@ -166,15 +157,12 @@ where
         if let Some(e) = self.model.reduced_residual(u, x, &self.obs.sigma, None) {
             return e;
         }
-        let s = feature_system(self.model, u, self.obs, i, x);
-        match whitening(&s.a) {
-            Some(ch) => {
-                -(ch.l()
-                    .solve_lower_triangular(&s.c)
-                    .unwrap_or_else(SVector::zeros))
-            }
-            None => SVector::zeros(),
-        }
+        let s = self.feature_system(u, i, x);
+        // −L⁻¹ c with L Lᵀ = Â Âᵀ; zero where the constraint normals are dependent.
+        (s.a * s.a.transpose())
+            .cholesky()
+            .and_then(|ch| ch.l().solve_lower_triangular(&s.c))
+            .map_or_else(SVector::zeros, |e| -e)
     }
 
     /// The reduced residual of observation `i` and its Jacobian (`K × P`): closed form when
@@ -210,8 +198,8 @@ where
         i: usize,
         x: &SVector<f64, D>,
     ) -> (SVector<f64, K>, SMatrix<f64, K, P>) {
-        let f: FeatureSystem<D, K, P> = feature_system(self.model, u, self.obs, i, x);
-        let Some(ch) = whitening(&f.a) else {
+        let f = self.feature_system(u, i, x);
+        let Some(ch) = (f.a * f.a.transpose()).cholesky() else {
             return (SVector::zeros(), SMatrix::zeros());
         };
         let l = ch.l();
@@ -311,7 +299,7 @@ where
 {
     let problem = ImplicitProblem { model, obs, method };
     let dense = DenseMethod::new(&problem, solver);
-    let (state, summary, last) = minimize_with_local(&dense, problem.start(start), solver);
+    let (state, summary, last) = minimize(&dense, problem.start(start), solver);
     let local = match last {
         Some(local) if summary.termination.converged() => local,
         _ => dense.linearize(&state),

@@ -51,7 +51,7 @@ mod summary;
 pub use check::{
     check_derivatives, DerivativeReport, DerivativeTolerances, Discrepancy, GroupCheck, Tolerance,
 };
-pub use dense::{gauss_newton_step, robust_cost, DenseLocal, DenseMethod, GivensTriangle};
+pub use dense::{robust_cost, DenseLocal, DenseMethod, GivensTriangle};
 pub use implicit::{
     fit_implicit, ImplicitFit, ImplicitModel, ImplicitProblem, ImplicitState, Observations,
     OptimalMethod,
@@ -60,7 +60,7 @@ pub use kernel::{apply_robust, correction_alpha, Loss};
 pub use method::{LocalModel, NumericalMethod};
 pub use normal::{NormalCholesky, NormalLocal};
 pub use problem::Problem;
-pub use search::{converged, minimize, minimize_with_local, solve, SolverOptions};
+pub use search::{converged, minimize, solve, SolverOptions};
 pub use summary::{IterationSummary, Summary, Termination};
 
 #[cfg(test)]

@@ -90,7 +90,8 @@ pub fn solve<P: Problem>(
     start: P::State,
     opts: &SolverOptions,
 ) -> (P::State, Summary) {
-    minimize(&DenseMethod::new(problem, opts), start, opts)
+    let (state, summary, _) = minimize(&DenseMethod::new(problem, opts), start, opts);
+    (state, summary)
 }
 
 /// The result of a search when it converged ([`super::Termination::converged`]); otherwise
@@ -114,19 +115,11 @@ pub fn converged<S>(run: (S, Summary), reason: &str) -> Result<(S, Summary)> {
 /// when the projected gradient is below `gradient_tolerance` at a feasible state, after
 /// `max_iterations` linearizations, or when no damping up to `2⁴⁰` times the current one
 /// lowers the cost; a start of non-finite cost is returned at once.
+///
+/// Also returns the local model of the last linearization (`None` when it made none): at a
+/// converged search, the solution's to within the step and cost tolerances (the last accepted
+/// step, if any, came from it).
 pub fn minimize<M: NumericalMethod>(
-    method: &M,
-    start: M::State,
-    opts: &SolverOptions,
-) -> (M::State, Summary) {
-    let (state, summary, _) = minimize_with_local(method, start, opts);
-    (state, summary)
-}
-
-/// [`minimize`], also returning the local model of its last linearization (`None` when it
-/// made none): at a converged search, the solution's to within the step and cost tolerances
-/// (the last accepted step, if any, came from it).
-pub fn minimize_with_local<M: NumericalMethod>(
     method: &M,
     start: M::State,
     opts: &SolverOptions,
@@ -135,15 +128,10 @@ pub fn minimize_with_local<M: NumericalMethod>(
     let mut last = None;
     let mut cost = method.cost(&state);
     let mut summary = Summary {
-        iterations: 0,
-        accepted_steps: 0,
-        rejected_steps: 0,
         initial_cost: cost,
         final_cost: cost,
-        termination: Termination::MaxIterations,
         groups: method.groups(),
-        model_dof: 0,
-        history: Vec::new(),
+        ..Default::default()
     };
     if !cost.is_finite() {
         summary.termination = Termination::NoProgress;
@@ -181,17 +169,25 @@ pub fn minimize_with_local<M: NumericalMethod>(
         let mut stop = Some(Termination::NoProgress);
         for _ in 0..MAX_TRIALS {
             record.damping = mu;
-            // Why to stop after rejecting this step, if at all; a step the method cannot
-            // compute at this damping is rejected.
+            // Why to stop after this step, if at all; a step the method cannot compute at
+            // this damping is rejected.
             let mut stop_rejected = None;
             if let Some((delta, predicted)) = local.step(mu) {
                 record.step_norm = delta.iter().map(|d| d * d).sum::<f64>().sqrt();
                 let scale = method.parameter_scale(&state);
-                let small_step =
-                    record.step_norm <= opts.step_tolerance * (scale + opts.step_tolerance);
                 let trial = method.retract(&state, &delta);
                 let trial_cost = method.cost(&trial);
                 let actual_gain = cost - trial_cost;
+                // A change of the cost within the tolerance — a decrease, or a rise of a
+                // rejected step — means it has converged to rounding level (as Ceres' function
+                // tolerance), whatever the damping.
+                let why = if actual_gain.abs() <= opts.cost_tolerance * cost {
+                    Some(Termination::CostConverged)
+                } else if record.step_norm <= opts.step_tolerance * (scale + opts.step_tolerance) {
+                    Some(Termination::StepConverged)
+                } else {
+                    None
+                };
                 if trial_cost.is_finite() && actual_gain >= 0.0 {
                     let predicted_gain = current_model - predicted;
                     let ratio = if predicted_gain > 0.0 {
@@ -201,28 +197,13 @@ pub fn minimize_with_local<M: NumericalMethod>(
                     };
                     mu *= (1.0f64 / 3.0).max(1.0 - (2.0 * ratio - 1.0).powi(3));
                     nu = 2.0;
-                    let old = cost;
                     (state, cost) = (trial, trial_cost);
                     summary.accepted_steps += 1;
                     (record.cost, record.accepted) = (cost, true);
-                    stop = if actual_gain <= opts.cost_tolerance * old {
-                        Some(Termination::CostConverged)
-                    } else if small_step {
-                        Some(Termination::StepConverged)
-                    } else {
-                        None
-                    };
+                    stop = why;
                     break;
                 }
-                // A rise of the cost within the tolerance means it has converged to rounding
-                // level (as Ceres' function tolerance), whatever the damping.
-                stop_rejected = if actual_gain.abs() <= opts.cost_tolerance * cost {
-                    Some(Termination::CostConverged)
-                } else if small_step {
-                    Some(Termination::StepConverged)
-                } else {
-                    None
-                };
+                stop_rejected = why;
             }
             summary.rejected_steps += 1;
             record.rejected_steps += 1;
@@ -325,7 +306,7 @@ mod tests {
         let start = [1.0, 1.5, 2.0];
         let (qr, qr_summary) = solve(&problem, start, &opts);
         let method = NormalCholesky::<_, 3>::new(&problem, &opts);
-        let (ne, ne_summary) = minimize(&method, start, &opts);
+        let (ne, ne_summary, _) = minimize(&method, start, &opts);
         for k in 0..3 {
             assert!((qr[k] - ne[k]).abs() < 1e-9, "{qr:?} vs {ne:?}");
         }

@@ -4,7 +4,7 @@
 use serde::Serialize;
 
 /// Why the search stopped.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Termination {
     /// The relative cost change of a step (the decrease of an accepted one, the rise of a
@@ -16,7 +16,8 @@ pub enum Termination {
     GradientConverged,
     /// The residuals vanished (noise-free data).
     ZeroCost,
-    /// The iteration limit was reached.
+    /// The iteration limit was reached (the default, before the search has stopped).
+    #[default]
     MaxIterations,
     /// No cost-reducing step could be found even with very large damping, or the starting
     /// cost was not finite (nothing to compare a step against).
@@ -64,7 +65,7 @@ pub struct IterationSummary {
 ///
 /// Costs are `Σ_i ρ(‖e_i‖²)` over the feature groups, in squared normalized units (for the
 /// squared loss with `σ`-normalized residuals, a χ² value).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct Summary {
     /// Linearizations performed (outer iterations); `history.len()`.
     pub iterations: usize,

@@ -14,7 +14,9 @@ use super::optimal::EpipolarModel;
 use crate::error::{MvgError, Result};
 use crate::estimate::pairs::StandardizedPairs;
 use crate::geom::{Mat3, Vec2};
-use crate::optimize::{gauss_newton_step, ImplicitProblem, OptimalMethod, Problem, SolverOptions};
+use crate::optimize::{
+    DenseMethod, ImplicitProblem, NumericalMethod, OptimalMethod, Problem, SolverOptions,
+};
 
 /// The result of [`fundamental_update`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -56,7 +58,9 @@ pub fn fundamental_update(
         obs: &obs,
         method: OptimalMethod::Reduced,
     };
-    let delta = gauss_newton_step(&problem, &problem.start(f0), &SolverOptions::default());
+    let delta = DenseMethod::new(&problem, &SolverOptions::default())
+        .linearize(&problem.start(f0))
+        .gauss_newton();
     let g = f0 + Mat3::from_row_slice(delta.as_slice());
     let f_std = g / g.norm();
     let updated = problem.start(f_std);

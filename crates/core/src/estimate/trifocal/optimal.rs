@@ -203,7 +203,8 @@ fn refine_point(
         sigma,
     };
     let method = NormalCholesky::<_, 3>::new(&problem, opts);
-    let (point, summary) = optimize::minimize(&method, SpherePoint::new(start.normalize()), opts);
+    let (point, summary, _) =
+        optimize::minimize(&method, SpherePoint::new(start.normalize()), opts);
     (point.x, summary)
 }
 
