@@ -10,7 +10,7 @@
 //! The first damping is the initial-damping option times the local model's curvature scale.
 
 use super::dense::DenseMethod;
-use super::kernel::{Loss, RobustCorrection};
+use super::kernel::Loss;
 use super::method::{LocalModel, NumericalMethod};
 use super::problem::Problem;
 use super::summary::{IterationSummary, Summary, Termination};
@@ -39,8 +39,10 @@ pub struct SolverOptions {
     pub initial_damping: f64,
     /// Robust kernel applied to each group. Default squared.
     pub loss: Loss,
-    /// How the kernel enters the Gauss–Newton step. Default clamped Triggs correction.
-    pub correction: RobustCorrection,
+    /// Upper limit of Triggs' correction coefficient `α` with which the kernel enters the
+    /// Gauss–Newton step ([`super::correction_alpha`]): 0 reweights, values towards 1 give the
+    /// full second-order correction. Default 0.5.
+    pub max_alpha: f64,
 }
 
 impl Default for SolverOptions {
@@ -52,7 +54,7 @@ impl Default for SolverOptions {
             gradient_tolerance: 1e-14,
             initial_damping: 1e-8,
             loss: Loss::Squared,
-            correction: RobustCorrection::default(),
+            max_alpha: 0.5,
         }
     }
 }
@@ -88,7 +90,8 @@ pub fn solve<P: Problem>(
     start: P::State,
     opts: &SolverOptions,
 ) -> (P::State, Summary) {
-    minimize(&DenseMethod::new(problem, opts), start, opts)
+    let (state, summary, _) = minimize(&DenseMethod::new(problem, opts), start, opts);
+    (state, summary)
 }
 
 /// The result of a search when it converged ([`super::Termination::converged`]); otherwise
@@ -112,19 +115,11 @@ pub fn converged<S>(run: (S, Summary), reason: &str) -> Result<(S, Summary)> {
 /// when the projected gradient is below `gradient_tolerance` at a feasible state, after
 /// `max_iterations` linearizations, or when no damping up to `2⁴⁰` times the current one
 /// lowers the cost; a start of non-finite cost is returned at once.
+///
+/// Also returns the local model of the last linearization (`None` when it made none): at a
+/// converged search, the solution's to within the step and cost tolerances (the last accepted
+/// step, if any, came from it).
 pub fn minimize<M: NumericalMethod>(
-    method: &M,
-    start: M::State,
-    opts: &SolverOptions,
-) -> (M::State, Summary) {
-    let (state, summary, _) = minimize_with_local(method, start, opts);
-    (state, summary)
-}
-
-/// [`minimize`], also returning the local model of its last linearization (`None` when it
-/// made none): at a converged search, the solution's to within the step and cost tolerances
-/// (the last accepted step, if any, came from it).
-pub fn minimize_with_local<M: NumericalMethod>(
     method: &M,
     start: M::State,
     opts: &SolverOptions,
@@ -133,15 +128,10 @@ pub fn minimize_with_local<M: NumericalMethod>(
     let mut last = None;
     let mut cost = method.cost(&state);
     let mut summary = Summary {
-        iterations: 0,
-        accepted_steps: 0,
-        rejected_steps: 0,
         initial_cost: cost,
         final_cost: cost,
-        termination: Termination::MaxIterations,
         groups: method.groups(),
-        model_dof: 0,
-        history: Vec::new(),
+        ..Default::default()
     };
     if !cost.is_finite() {
         summary.termination = Termination::NoProgress;
@@ -179,17 +169,25 @@ pub fn minimize_with_local<M: NumericalMethod>(
         let mut stop = Some(Termination::NoProgress);
         for _ in 0..MAX_TRIALS {
             record.damping = mu;
-            // Why to stop after rejecting this step, if at all; a step the method cannot
-            // compute at this damping is rejected.
+            // Why to stop after this step, if at all; a step the method cannot compute at
+            // this damping is rejected.
             let mut stop_rejected = None;
             if let Some((delta, predicted)) = local.step(mu) {
                 record.step_norm = delta.iter().map(|d| d * d).sum::<f64>().sqrt();
                 let scale = method.parameter_scale(&state);
-                let small_step =
-                    record.step_norm <= opts.step_tolerance * (scale + opts.step_tolerance);
                 let trial = method.retract(&state, &delta);
                 let trial_cost = method.cost(&trial);
                 let actual_gain = cost - trial_cost;
+                // A change of the cost within the tolerance — a decrease, or a rise of a
+                // rejected step — means it has converged to rounding level (as Ceres' function
+                // tolerance), whatever the damping.
+                let why = if actual_gain.abs() <= opts.cost_tolerance * cost {
+                    Some(Termination::CostConverged)
+                } else if record.step_norm <= opts.step_tolerance * (scale + opts.step_tolerance) {
+                    Some(Termination::StepConverged)
+                } else {
+                    None
+                };
                 if trial_cost.is_finite() && actual_gain >= 0.0 {
                     let predicted_gain = current_model - predicted;
                     let ratio = if predicted_gain > 0.0 {
@@ -199,28 +197,13 @@ pub fn minimize_with_local<M: NumericalMethod>(
                     };
                     mu *= (1.0f64 / 3.0).max(1.0 - (2.0 * ratio - 1.0).powi(3));
                     nu = 2.0;
-                    let old = cost;
                     (state, cost) = (trial, trial_cost);
                     summary.accepted_steps += 1;
                     (record.cost, record.accepted) = (cost, true);
-                    stop = if actual_gain <= opts.cost_tolerance * old {
-                        Some(Termination::CostConverged)
-                    } else if small_step {
-                        Some(Termination::StepConverged)
-                    } else {
-                        None
-                    };
+                    stop = why;
                     break;
                 }
-                // A rise of the cost within the tolerance means it has converged to rounding
-                // level (as Ceres' function tolerance), whatever the damping.
-                stop_rejected = if actual_gain.abs() <= opts.cost_tolerance * cost {
-                    Some(Termination::CostConverged)
-                } else if small_step {
-                    Some(Termination::StepConverged)
-                } else {
-                    None
-                };
+                stop_rejected = why;
             }
             summary.rejected_steps += 1;
             record.rejected_steps += 1;
@@ -245,7 +228,7 @@ pub fn minimize_with_local<M: NumericalMethod>(
 #[cfg(test)]
 mod tests {
     use super::super::toy::{circle_points, Circle};
-    use super::super::{covariance, NormalCholesky};
+    use super::super::NormalCholesky;
     use super::*;
     use nalgebra::DVector;
 
@@ -279,7 +262,8 @@ mod tests {
         let (s, summary) = solve(&problem, [1.0, 1.4, 2.0], &SolverOptions::default());
         assert!((s[0] - s[1]).abs() < 1e-12, "{s:?}");
         assert_eq!(summary.model_dof, 2);
-        let cov = covariance(&problem, &s, &SolverOptions::default());
+        let opts = SolverOptions::default();
+        let cov = DenseMethod::new(&problem, &opts).linearize(&s).covariance();
         // No variance along the constrained direction (1, −1, 0).
         let dm = DVector::from_column_slice(&[1.0, -1.0, 0.0]);
         assert!((dm.transpose() * &cov * &dm)[0].abs() < 1e-20);
@@ -292,20 +276,16 @@ mod tests {
             tie_centre: false,
         };
         let plain = solve(&problem, [2.2, 1.8, 3.2], &SolverOptions::default()).0;
-        for correction in [
-            RobustCorrection::Reweighting,
-            RobustCorrection::Full,
-            RobustCorrection::default(),
-        ] {
+        for max_alpha in [0.0, 1.0, 0.5] {
             let opts = SolverOptions {
                 loss: Loss::Cauchy { scale: 0.05 },
-                correction,
+                max_alpha,
                 ..Default::default()
             };
             let (s, summary) = solve(&problem, [2.2, 1.8, 3.2], &opts);
             assert!(
                 (s[2] - 3.0).abs() < 0.01 && (s[0] - 2.0).abs() < 0.01,
-                "{correction:?}: {s:?} {summary:?}"
+                "α ≤ {max_alpha}: {s:?} {summary:?}"
             );
         }
         assert!(
@@ -326,7 +306,7 @@ mod tests {
         let start = [1.0, 1.5, 2.0];
         let (qr, qr_summary) = solve(&problem, start, &opts);
         let method = NormalCholesky::<_, 3>::new(&problem, &opts);
-        let (ne, ne_summary) = minimize(&method, start, &opts);
+        let (ne, ne_summary, _) = minimize(&method, start, &opts);
         for k in 0..3 {
             assert!((qr[k] - ne[k]).abs() < 1e-9, "{qr:?} vs {ne:?}");
         }
