@@ -163,6 +163,13 @@ mod tests {
         crate::estimate::fundamental::eight_point::tests::two_views(seed, n, 0.0)
     }
 
+    /// The perturbations of a seed's trial: a stream of the seed apart from the scene's.
+    fn perturbations(seed: u64) -> ChaCha8Rng {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(1);
+        rng
+    }
+
     /// Unit normal of the line `l` in the image.
     fn unit_normal(l: &Vec3) -> Vec2 {
         Vec2::new(l.x, l.y).normalize()
@@ -224,76 +231,85 @@ mod tests {
 
     #[test]
     fn zero_on_exact_correspondences() {
-        let (xi, xj, f) = scene(1, 30);
-        for (a, b) in xi.iter().zip(&xj) {
-            let l = f * hom(a);
-            let scale = (f * hom(a)).norm() * hom(b).norm();
-            assert!(hom(b).dot(&(f * hom(a))).abs() < 1e-12 * scale);
-            assert!(sampson_fundamental_sq(&f, a, b) < 1e-18);
-            assert!(symmetric_epipolar_sq(&f, a, b) < 1e-18);
-            assert!(line_dist_sq(&l, b) < 1e-18);
-        }
-        let h = Mat3::new(1.1, 0.05, 30.0, -0.02, 0.9, -12.0, 1e-4, -2e-4, 1.0);
-        for a in &xi {
-            let b = dehom(&(h * hom(a))).unwrap();
-            assert!(transfer_sq(&h, a, &b) < 1e-18);
-            assert!(symmetric_transfer_sq(&h, a, &b) < 1e-18);
-            assert!(sampson_homography_sq(&h, a, &b) < 1e-18);
+        for seed in 0..50 {
+            let (xi, xj, f) = scene(seed, 30);
+            for (a, b) in xi.iter().zip(&xj) {
+                let l = f * hom(a);
+                let scale = (f * hom(a)).norm() * hom(b).norm();
+                assert!(hom(b).dot(&(f * hom(a))).abs() < 1e-12 * scale);
+                assert!(sampson_fundamental_sq(&f, a, b) < 1e-18);
+                assert!(symmetric_epipolar_sq(&f, a, b) < 1e-18);
+                assert!(line_dist_sq(&l, b) < 1e-18);
+            }
+            let h = Mat3::new(1.1, 0.05, 30.0, -0.02, 0.9, -12.0, 1e-4, -2e-4, 1.0);
+            for a in &xi {
+                let b = dehom(&(h * hom(a))).unwrap();
+                assert!(transfer_sq(&h, a, &b) < 1e-18);
+                assert!(symmetric_transfer_sq(&h, a, &b) < 1e-18);
+                assert!(sampson_homography_sq(&h, a, &b) < 1e-18);
+            }
         }
     }
 
     #[test]
     fn sampson_f_matches_the_gold_standard_to_first_order() {
-        let (xi, xj, f) = scene(2, 30);
-        let mut rng = ChaCha8Rng::seed_from_u64(9);
-        for (a, b) in xi.iter().zip(&xj) {
-            // Move x_j off its epipolar line by 0.3 px (plus a shift along the line, which
-            // changes nothing) and x_i by a random 0.2 px.
-            let lj = f * hom(a);
-            let n = unit_normal(&lj);
-            let along = Vec2::new(-n.y, n.x);
-            let bj = b + 0.3 * n + rng.random_range(-1.0..1.0) * along;
-            let ai = a + Vec2::new(rng.random_range(-0.2..0.2), rng.random_range(-0.2..0.2));
-            let gold = gold_standard_f(&f, &ai, &bj);
-            let s = sampson_fundamental_sq(&f, &ai, &bj);
-            assert!(
-                gold > 1e-4,
-                "the perturbation must move off the epipolar variety"
-            );
-            assert!((s - gold).abs() < 1e-3 * gold, "Sampson {s} vs gold {gold}");
-            // Perturbing x_j alone: the one-sided distance is exactly the offset.
-            assert!((line_dist_sq(&lj, &bj) - 0.09).abs() < 1e-9);
-            let sym_one_sided = symmetric_epipolar_sq(&f, a, &bj);
-            let other = line_dist_sq(&(f.transpose() * hom(&bj)), a);
-            assert!((sym_one_sided - 0.09 - other).abs() < 1e-9 * sym_one_sided);
+        for seed in 0..50 {
+            let (xi, xj, f) = scene(seed, 10);
+            let mut rng = perturbations(seed);
+            for (a, b) in xi.iter().zip(&xj) {
+                // Move x_j off its epipolar line by 0.3 px (plus a shift along the line, which
+                // changes nothing) and x_i by a random 0.2 px.
+                let lj = f * hom(a);
+                let n = unit_normal(&lj);
+                let along = Vec2::new(-n.y, n.x);
+                let bj = b + 0.3 * n + rng.random_range(-1.0..1.0) * along;
+                let ai = a + Vec2::new(rng.random_range(-0.2..0.2), rng.random_range(-0.2..0.2));
+                let gold = gold_standard_f(&f, &ai, &bj);
+                let s = sampson_fundamental_sq(&f, &ai, &bj);
+                assert!(
+                    gold > 1e-4,
+                    "the perturbation must move off the epipolar variety"
+                );
+                assert!(
+                    (s - gold).abs() < 1e-3 * gold,
+                    "seed {seed}: Sampson {s} vs gold {gold}"
+                );
+                // Perturbing x_j alone: the one-sided distance is exactly the offset.
+                assert!((line_dist_sq(&lj, &bj) - 0.09).abs() < 1e-9);
+                let sym_one_sided = symmetric_epipolar_sq(&f, a, &bj);
+                let other = line_dist_sq(&(f.transpose() * hom(&bj)), a);
+                assert!((sym_one_sided - 0.09 - other).abs() < 1e-9 * sym_one_sided);
+            }
         }
     }
 
     #[test]
     fn geometric_errors_are_invariant_to_scale_of_f_and_similarities() {
-        let (xi, xj, f) = scene(4, 10);
-        // x' = s R x + d in both images: F' = A_j⁻ᵀ F A_i⁻¹; squared errors scale by s².
-        let (s, th) = (3.5f64, 0.4f64);
-        let a = Mat3::new(
-            s * th.cos(),
-            -s * th.sin(),
-            100.0,
-            s * th.sin(),
-            s * th.cos(),
-            -40.0,
-            0.0,
-            0.0,
-            1.0,
-        );
-        let ainv = a.try_inverse().unwrap();
-        let g = -42.0 * ainv.transpose() * f * ainv;
-        let map = |p: &Vec2| dehom(&(a * hom(p))).unwrap();
-        for (p, q) in xi.iter().zip(&xj) {
-            let q = q + Vec2::new(0.7, -0.4);
-            let (p2, q2) = (map(p), map(&q));
-            for err in [sampson_fundamental_sq, symmetric_epipolar_sq] {
-                let (e1, e2) = (err(&f, p, &q), err(&g, &p2, &q2));
-                assert!((e2 - s * s * e1).abs() < 1e-9 * e2, "{e1} {e2}");
+        for seed in 0..50 {
+            let (xi, xj, f) = scene(seed, 10);
+            // x' = s R x + d in both images: F' = A_j⁻ᵀ F A_i⁻¹; squared errors scale by s².
+            let (s, th) = (3.5f64, 0.4f64);
+            let a = Mat3::new(
+                s * th.cos(),
+                -s * th.sin(),
+                100.0,
+                s * th.sin(),
+                s * th.cos(),
+                -40.0,
+                0.0,
+                0.0,
+                1.0,
+            );
+            let ainv = a.try_inverse().unwrap();
+            let g = -42.0 * ainv.transpose() * f * ainv;
+            let map = |p: &Vec2| dehom(&(a * hom(p))).unwrap();
+            for (p, q) in xi.iter().zip(&xj) {
+                let q = q + Vec2::new(0.7, -0.4);
+                let (p2, q2) = (map(p), map(&q));
+                for err in [sampson_fundamental_sq, symmetric_epipolar_sq] {
+                    let (e1, e2) = (err(&f, p, &q), err(&g, &p2, &q2));
+                    assert!((e2 - s * s * e1).abs() < 1e-9 * e2, "{e1} {e2}");
+                }
             }
         }
     }
@@ -342,18 +358,22 @@ mod tests {
 
     #[test]
     fn sampson_h_matches_the_gold_standard_for_a_projective_h() {
-        let h = Mat3::new(1.1, 0.05, 30.0, -0.02, 0.9, -12.0, 4e-4, -3e-4, 1.0);
-        let mut rng = ChaCha8Rng::seed_from_u64(3);
-        for _ in 0..50 {
-            let xi = Vec2::new(rng.random_range(0.0..640.0), rng.random_range(0.0..480.0));
-            let exact = dehom(&(h * hom(&xi))).unwrap();
-            let d = Vec2::new(rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5));
-            let xj = exact + d;
-            let gold = gold_standard_h(&h, &xi, &xj);
-            let s = sampson_homography_sq(&h, &xi, &xj);
-            assert!((s - gold).abs() < 1e-3 * gold, "Sampson {s} vs gold {gold}");
-            // Perturbing x_j only, the one-sided transfer error is exactly ‖δ‖².
-            assert!((transfer_sq(&h, &xi, &xj) - d.norm_squared()).abs() < 1e-9);
+        for seed in 0..50 {
+            let h = Mat3::new(1.1, 0.05, 30.0, -0.02, 0.9, -12.0, 4e-4, -3e-4, 1.0);
+            let mut rng = perturbations(seed);
+            for xi in scene(seed, 10).0 {
+                let exact = dehom(&(h * hom(&xi))).unwrap();
+                let d = Vec2::new(rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5));
+                let xj = exact + d;
+                let gold = gold_standard_h(&h, &xi, &xj);
+                let s = sampson_homography_sq(&h, &xi, &xj);
+                assert!(
+                    (s - gold).abs() < 1e-3 * gold,
+                    "seed {seed}: Sampson {s} vs gold {gold}"
+                );
+                // Perturbing x_j only, the one-sided transfer error is exactly ‖δ‖².
+                assert!((transfer_sq(&h, &xi, &xj) - d.norm_squared()).abs() < 1e-9);
+            }
         }
     }
 

@@ -220,24 +220,22 @@ pub(super) mod tests {
         pub xj: Vec<Vec2>,
     }
 
-    pub fn rng(seed: u64) -> ChaCha8Rng {
-        ChaCha8Rng::seed_from_u64(seed)
-    }
-
-    /// The synthetic problem ([`calibrated_pair`]) of a seed drawn from `rng`, so that a test's
-    /// stream of problems follows from its one seed.
-    pub fn random_problem(
-        rng: &mut ChaCha8Rng,
-        n: usize,
-        motion: Motion,
-        structure: Structure,
-    ) -> Problem {
-        let p = calibrated_pair(n, motion, structure, rng.random());
+    /// The synthetic problem ([`calibrated_pair`]) of a seed.
+    pub fn problem(seed: u64, n: usize, motion: Motion, structure: Structure) -> Problem {
+        let p = calibrated_pair(n, motion, structure, seed);
         Problem {
             pose: RelativePose { r: p.r, t: p.t },
             xi: p.xi,
             xj: p.xj,
         }
+    }
+
+    /// The noise (and other test draws) of a seed's trial: a stream of the seed apart from
+    /// the one that drew the scene.
+    pub fn noise_rng(seed: u64) -> ChaCha8Rng {
+        let mut g = ChaCha8Rng::seed_from_u64(seed);
+        g.set_stream(1);
+        g
     }
 
     pub const MOTIONS: [Motion; 3] = Baseline::ALL;
@@ -248,9 +246,8 @@ pub(super) mod tests {
 
     #[test]
     fn essential_orientation_matches_fundamental_from_cameras() {
-        let mut g = rng(1);
-        for motion in MOTIONS {
-            let p = random_problem(&mut g, 10, motion, Structure::Volume);
+        for seed in 0..60 {
+            let p = problem(seed, 10, MOTIONS[seed as usize % 3], Structure::Volume);
             let e = p.pose.essential();
             let f = fundamental_from_cameras(&Mat34::identity(), &p.pose.camera_j());
             assert!(projective_distance(e.as_slice(), f.as_slice()) < 1e-14);
@@ -264,9 +261,8 @@ pub(super) mod tests {
 
     #[test]
     fn four_decompositions_are_rotations_and_contain_the_truth() {
-        let mut g = rng(2);
         for trial in 0..60 {
-            let p = random_problem(&mut g, 5, MOTIONS[trial % 3], Structure::Volume);
+            let p = problem(trial, 5, MOTIONS[trial as usize % 3], Structure::Volume);
             for sign in [1.0, -1.0] {
                 let e = sign * 3.7 * p.pose.essential();
                 let poses = decompose_essential(&e);
@@ -291,16 +287,22 @@ pub(super) mod tests {
 
     #[test]
     fn triangulated_depths_are_the_true_depths() {
-        let mut g = rng(3);
-        let p = random_problem(&mut g, 20, Motion::General, Structure::Volume);
-        for (a, b) in p.xi.iter().zip(&p.xj) {
-            let (li, lj) = triangulate_depths(&p.pose, a, b).unwrap();
-            let x = hom(a) * li;
-            let y = p.pose.r * x + p.pose.t;
-            assert!(li > 0.5 && lj > 0.5);
-            assert!((y.z - lj).abs() < 1e-10 * lj, "{} vs {lj}", y.z);
-            assert!((y.xy() / y.z - b).norm() < 1e-12);
+        for seed in 0..50 {
+            let p = problem(seed, 20, MOTIONS[seed as usize % 3], Structure::Volume);
+            for (a, b) in p.xi.iter().zip(&p.xj) {
+                let (li, lj) = triangulate_depths(&p.pose, a, b).unwrap();
+                let x = hom(a) * li;
+                let y = p.pose.r * x + p.pose.t;
+                assert!(li > 0.5 && lj > 0.5);
+                assert!(
+                    (y.z - lj).abs() < 1e-10 * lj,
+                    "seed {seed}: {} vs {lj}",
+                    y.z
+                );
+                assert!((y.xy() / y.z - b).norm() < 1e-12);
+            }
         }
+        let p = problem(0, 1, Motion::General, Structure::Volume);
         // Parallel rays (a point at infinity for a rotation-only pose) have no depth.
         let rot = RelativePose {
             r: p.pose.r,
@@ -317,14 +319,13 @@ pub(super) mod tests {
 
     #[test]
     fn pose_from_essential_recovers_the_true_pose() {
-        let mut g = rng(4);
         for trial in 0..90 {
             let structure = if trial % 2 == 0 {
                 Structure::Volume
             } else {
                 Structure::NearPlanar(0.0)
             };
-            let p = random_problem(&mut g, 30, MOTIONS[trial % 3], structure);
+            let p = problem(trial, 30, MOTIONS[trial as usize % 3], structure);
             for sign in [1.0, -1.0] {
                 let e = sign * p.pose.essential();
                 let (pose, count) = pose_from_essential(&e, &p.xi, &p.xj).unwrap();
@@ -343,10 +344,10 @@ pub(super) mod tests {
         // 60 problems with uniform noise of ±1e-3 in calibrated units (about 1 px at a
         // 1000 px focal length): on each, at least 45 of 50 points in front of both cameras,
         // rotation error below 0.02 rad and baseline within 8° (one problem may miss).
-        let mut g = rng(5);
         let mut ok = vec![];
         for trial in 0..60 {
-            let mut p = random_problem(&mut g, 50, MOTIONS[trial % 3], Structure::Volume);
+            let mut p = problem(trial, 50, MOTIONS[trial as usize % 3], Structure::Volume);
+            let mut g = noise_rng(trial);
             for x in p.xj.iter_mut() {
                 *x += Vec2::new(g.random_range(-1e-3..1e-3), g.random_range(-1e-3..1e-3));
             }
@@ -360,70 +361,76 @@ pub(super) mod tests {
 
     #[test]
     fn pose_from_essential_errors() {
-        let mut g = rng(6);
-        let p = random_problem(&mut g, 10, Motion::General, Structure::Volume);
-        let e = p.pose.essential();
-        let degenerate =
-            |r: Result<(RelativePose, usize)>| matches!(r, Err(MvgError::Degenerate { .. }));
-        assert!(degenerate(pose_from_essential(&e, &[], &[])));
-        let mut bad_e = e;
-        bad_e[(1, 2)] = f64::NAN;
-        assert!(degenerate(pose_from_essential(&bad_e, &p.xi, &p.xj)));
-        // Coincident centres: E = [0]× R = 0.
-        assert!(degenerate(pose_from_essential(
-            &Mat3::zeros(),
-            &p.xi,
-            &p.xj
-        )));
-        let rank1 = Vec3::new(1.0, 2.0, 3.0) * Vec3::new(0.5, -1.0, 2.0).transpose();
-        assert!(degenerate(pose_from_essential(&rank1, &p.xi, &p.xj)));
-        let poses = decompose_essential(&e);
-        // Random pairs that no decomposition puts in front of both cameras (depths of opposite
-        // signs under both rotations), and rays with no parallax under the true pose.
-        let (mut xi, mut xj) = (Vec::new(), Vec::new());
-        while xi.len() < 6 {
-            let a = Vec2::new(g.random_range(-0.5..0.5), g.random_range(-0.5..0.5));
-            let b = Vec2::new(g.random_range(-0.5..0.5), g.random_range(-0.5..0.5));
-            let in_front = poses
-                .iter()
-                .any(|q| triangulate_depths(q, &a, &b).is_none_or(|(u, v)| u > 0.0 && v > 0.0));
-            if !in_front {
-                xi.push(a);
-                xj.push(b);
-            }
-        }
-        assert!(degenerate(pose_from_essential(&e, &xi, &xj)));
-        // Two exact correspondences of E, each in front for a different decomposition (one
-        // seen with the true pose, one with its twisted partner): ambiguous.
-        let (x, y) = (0..1000)
-            .flat_map(|_| {
-                let x = Vec3::new(g.random_range(-2.0..2.0), g.random_range(-2.0..2.0), 1.0)
-                    * g.random_range(0.5..5.0);
-                poses
+        for seed in 0..50 {
+            let p = problem(seed, 10, Motion::General, Structure::Volume);
+            let mut g = noise_rng(seed);
+            let e = p.pose.essential();
+            let degenerate =
+                |r: Result<(RelativePose, usize)>| matches!(r, Err(MvgError::Degenerate { .. }));
+            assert!(degenerate(pose_from_essential(&e, &[], &[])));
+            let mut bad_e = e;
+            bad_e[(1, 2)] = f64::NAN;
+            assert!(degenerate(pose_from_essential(&bad_e, &p.xi, &p.xj)));
+            // Coincident centres: E = [0]× R = 0.
+            assert!(degenerate(pose_from_essential(
+                &Mat3::zeros(),
+                &p.xi,
+                &p.xj
+            )));
+            let rank1 = Vec3::new(1.0, 2.0, 3.0) * Vec3::new(0.5, -1.0, 2.0).transpose();
+            assert!(degenerate(pose_from_essential(&rank1, &p.xi, &p.xj)));
+            let poses = decompose_essential(&e);
+            // Random pairs that no decomposition puts in front of both cameras (depths of opposite
+            // signs under both rotations), and rays with no parallax under the true pose.
+            let (mut xi, mut xj) = (Vec::new(), Vec::new());
+            while xi.len() < 6 {
+                let a = Vec2::new(g.random_range(-0.5..0.5), g.random_range(-0.5..0.5));
+                let b = Vec2::new(g.random_range(-0.5..0.5), g.random_range(-0.5..0.5));
+                let in_front = poses
                     .iter()
-                    .filter(|q| (q.r - p.pose.r).norm() > 1e-6)
-                    .map(move |q| (x, q.r * x + q.t))
-                    .collect::<Vec<_>>()
-            })
-            .find(|(_, y)| y.z > 0.0)
-            .expect("some point is in front of a twisted-pair pose");
-        let (a, b) = (x.xy() / x.z, y.xy() / y.z);
-        assert!((hom(&b).transpose() * e * hom(&a))[0].abs() < 1e-12);
-        let r = pose_from_essential(&e, &[p.xi[0], a], &[p.xj[0], b]);
-        match r {
-            Err(MvgError::Degenerate { what, fix }) => {
-                assert!(what.contains("cheirality is ambiguous"), "{what}");
-                assert!(fix.contains("parallax"));
+                    .any(|q| triangulate_depths(q, &a, &b).is_none_or(|(u, v)| u > 0.0 && v > 0.0));
+                if !in_front {
+                    xi.push(a);
+                    xj.push(b);
+                }
             }
-            other => panic!("expected ambiguity, got {other:?}"),
+            assert!(degenerate(pose_from_essential(&e, &xi, &xj)));
+            // Two exact correspondences of E, each in front for a different decomposition (one
+            // seen with the true pose, one with its twisted partner): ambiguous.
+            let (x, y) = (0..1000)
+                .flat_map(|_| {
+                    // Rays up to 87° off the axis, so that a twisted pose sees some.
+                    let x = Vec3::new(
+                        g.random_range(-1.0..1.0),
+                        g.random_range(-1.0..1.0),
+                        g.random_range(0.05..1.0),
+                    ) * g.random_range(0.5..5.0);
+                    poses
+                        .iter()
+                        .filter(|q| (q.r - p.pose.r).norm() > 1e-6)
+                        .map(move |q| (x, q.r * x + q.t))
+                        .collect::<Vec<_>>()
+                })
+                .find(|(_, y)| y.z > 0.0)
+                .expect("some point is in front of a twisted-pair pose");
+            let (a, b) = (x.xy() / x.z, y.xy() / y.z);
+            assert!((hom(&b).transpose() * e * hom(&a))[0].abs() < 1e-12);
+            let r = pose_from_essential(&e, &[p.xi[0], a], &[p.xj[0], b]);
+            match r {
+                Err(MvgError::Degenerate { what, fix }) => {
+                    assert!(what.contains("cheirality is ambiguous"), "{what}");
+                    assert!(fix.contains("parallax"));
+                }
+                other => panic!("expected ambiguity, got {other:?}"),
+            }
+            // With a third point of the true pose the winner is clear again (2 vs 1 is < 80 %).
+            let (pose, count) =
+                pose_from_essential(&e, &[p.xi[0], a, p.xi[1]], &[p.xj[0], b, p.xj[1]]).unwrap();
+            assert_eq!(count, 2);
+            assert!(same_pose(&pose, &p.pose, 1e-10));
+            // Non-finite E never panics in the infallible decomposition.
+            let nan = decompose_essential(&bad_e);
+            assert!(nan[0].r[(0, 0)].is_nan());
         }
-        // With a third point of the true pose the winner is clear again (2 vs 1 is < 80 %).
-        let (pose, count) =
-            pose_from_essential(&e, &[p.xi[0], a, p.xi[1]], &[p.xj[0], b, p.xj[1]]).unwrap();
-        assert_eq!(count, 2);
-        assert!(same_pose(&pose, &p.pose, 1e-10));
-        // Non-finite E never panics in the infallible decomposition.
-        let nan = decompose_essential(&bad_e);
-        assert!(nan[0].r[(0, 0)].is_nan());
     }
 }

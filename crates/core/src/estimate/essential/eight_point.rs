@@ -145,7 +145,7 @@ pub fn calibrated_points(k: &Mat3, px: &[Vec2]) -> Result<Vec<Vec2>> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::decompose::tests::{random_problem, rng, Motion, Structure, MOTIONS};
+    use super::super::decompose::tests::{noise_rng, problem, Motion, Structure, MOTIONS};
     use super::*;
     use crate::camera::intrinsics;
     use crate::geom::hom;
@@ -184,10 +184,9 @@ mod tests {
 
     #[test]
     fn recovers_e_from_noise_free_points() {
-        let mut g = rng(20);
         for trial in 0..60 {
             let n = if trial % 4 == 0 { 8 } else { 20 };
-            let p = random_problem(&mut g, n, MOTIONS[trial % 3], Structure::Volume);
+            let p = problem(trial, n, MOTIONS[trial as usize % 3], Structure::Volume);
             let truth = p.pose.essential();
             let e = essential_8point(&p.xi, &p.xj).unwrap();
             assert!(
@@ -204,11 +203,10 @@ mod tests {
     #[test]
     fn noisy_estimate_is_essential_and_close() {
         // σ = 1e-3 in calibrated units (1 px at a 1000 px focal length), 50 points.
-        let mut g = rng(21);
         let mut distances = Vec::new();
         for trial in 0..90 {
-            let mut p = random_problem(&mut g, 50, MOTIONS[trial % 3], Structure::Volume);
-            add_noise(&mut g, &mut p.xj, 1e-3 * 3f64.sqrt());
+            let mut p = problem(trial, 50, MOTIONS[trial as usize % 3], Structure::Volume);
+            add_noise(&mut noise_rng(trial), &mut p.xj, 1e-3 * 3f64.sqrt());
             let e = essential_8point(&p.xi, &p.xj).unwrap();
             assert!(
                 has_essential_singular_values(&e),
@@ -226,31 +224,32 @@ mod tests {
 
     #[test]
     fn pixels_through_any_calibration_give_the_same_e() {
-        let mut g = rng(22);
-        let p = random_problem(&mut g, 30, Motion::General, Structure::Volume);
-        let ki = intrinsics(800.0, 820.0, 320.0, 240.0, 0.5);
-        let kj = intrinsics(1500.0, 1500.0, 1000.0, -50.0, 0.0) * 2.0; // K[2][2] = 2
-        let to_px = |k: &Mat3, x: &[Vec2]| -> Vec<Vec2> {
-            x.iter()
-                .map(|a| {
-                    let y = k * hom(a);
-                    y.xy() / y.z
-                })
-                .collect()
-        };
-        let ci = calibrated_points(&ki, &to_px(&ki, &p.xi)).unwrap();
-        let cj = calibrated_points(&kj, &to_px(&kj, &p.xj)).unwrap();
-        for (a, b) in ci.iter().zip(&p.xi).chain(cj.iter().zip(&p.xj)) {
-            assert!((a - b).norm() < 1e-12);
+        for seed in 0..50 {
+            let p = problem(seed, 30, MOTIONS[seed as usize % 3], Structure::Volume);
+            let ki = intrinsics(800.0, 820.0, 320.0, 240.0, 0.5);
+            let kj = intrinsics(1500.0, 1500.0, 1000.0, -50.0, 0.0) * 2.0; // K[2][2] = 2
+            let to_px = |k: &Mat3, x: &[Vec2]| -> Vec<Vec2> {
+                x.iter()
+                    .map(|a| {
+                        let y = k * hom(a);
+                        y.xy() / y.z
+                    })
+                    .collect()
+            };
+            let ci = calibrated_points(&ki, &to_px(&ki, &p.xi)).unwrap();
+            let cj = calibrated_points(&kj, &to_px(&kj, &p.xj)).unwrap();
+            for (a, b) in ci.iter().zip(&p.xi).chain(cj.iter().zip(&p.xj)) {
+                assert!((a - b).norm() < 1e-12);
+            }
+            let e = essential_8point(&ci, &cj).unwrap();
+            assert!(distance(&e, &p.pose.essential()) < 1e-9);
         }
-        let e = essential_8point(&ci, &cj).unwrap();
-        assert!(distance(&e, &p.pose.essential()) < 1e-9);
     }
 
     #[test]
     fn project_to_essential_is_the_closest_unit_essential_matrix() {
-        let mut g = rng(23);
         for trial in 0..50 {
+            let mut g = noise_rng(trial);
             let m = Mat3::from_fn(|_, _| g.random_range(-1.0..1.0));
             let e = project_to_essential(&m);
             assert!(
@@ -267,21 +266,23 @@ mod tests {
                 * vt
                 * (0.5 * (s[0] + s[1]));
             let d_best = (m - best).norm();
-            for _ in 0..20 {
-                let p = random_problem(&mut g, 1, Motion::General, Structure::Volume);
+            for k in 0..20 {
+                let p = problem(100 * trial + k, 1, Motion::General, Structure::Volume);
                 let other = p.pose.essential() * (0.5 * (s[0] + s[1])) * std::f64::consts::SQRT_2;
                 assert!((m - other).norm() >= d_best && (m + other).norm() >= d_best);
             }
             assert!(distance(&best, &e) < 1e-12);
         }
         // An exact essential matrix is returned unchanged up to scale.
-        let p = random_problem(&mut g, 1, Motion::Forward, Structure::Volume);
-        assert!(
-            distance(
-                &project_to_essential(&p.pose.essential()),
-                &p.pose.essential()
-            ) < 1e-14
-        );
+        for seed in 0..50 {
+            let e = problem(seed, 1, MOTIONS[seed as usize % 3], Structure::Volume)
+                .pose
+                .essential();
+            assert!(
+                distance(&project_to_essential(&e), &e) < 1e-14,
+                "seed {seed}"
+            );
+        }
         // Zero and non-finite matrices are returned unchanged.
         assert_eq!(project_to_essential(&Mat3::zeros()), Mat3::zeros());
         assert!(project_to_essential(&Mat3::repeat(f64::NAN))[(0, 0)].is_nan());
@@ -289,53 +290,55 @@ mod tests {
 
     #[test]
     fn weights_remove_an_outlier() {
-        let mut g = rng(24);
-        let mut p = random_problem(&mut g, 20, Motion::Sideways, Structure::Volume);
-        p.xj[7] += Vec2::new(0.1, -0.05);
-        let truth = p.pose.essential();
-        let unweighted = essential_linear_raw(&p.xi, &p.xj, None).unwrap();
-        assert!(distance(&unweighted, &truth) > 1e-3);
-        let mut w = vec![1.0; 20];
-        w[7] = 0.0;
-        let weighted = essential_linear_raw(&p.xi, &p.xj, Some(&w)).unwrap();
-        assert!(distance(&weighted, &truth) < 1e-9);
-        // Bad weights and bad shapes.
-        assert_eq!(essential_linear_raw(&p.xi, &p.xj, Some(&w[..19])), None);
-        w[3] = -1.0;
-        assert_eq!(essential_linear_raw(&p.xi, &p.xj, Some(&w)), None);
-        w[3] = f64::NAN;
-        assert_eq!(essential_linear_raw(&p.xi, &p.xj, Some(&w)), None);
-        assert_eq!(essential_linear_raw(&p.xi[..7], &p.xj[..7], None), None);
-        assert_eq!(essential_linear_raw(&p.xi, &p.xj[..19], None), None);
+        for seed in 0..50 {
+            let mut p = problem(seed, 20, Motion::Sideways, Structure::Volume);
+            p.xj[7] += Vec2::new(0.1, -0.05);
+            let truth = p.pose.essential();
+            let unweighted = essential_linear_raw(&p.xi, &p.xj, None).unwrap();
+            assert!(distance(&unweighted, &truth) > 1e-3);
+            let mut w = vec![1.0; 20];
+            w[7] = 0.0;
+            let weighted = essential_linear_raw(&p.xi, &p.xj, Some(&w)).unwrap();
+            assert!(distance(&weighted, &truth) < 1e-9);
+            // Bad weights and bad shapes.
+            assert_eq!(essential_linear_raw(&p.xi, &p.xj, Some(&w[..19])), None);
+            w[3] = -1.0;
+            assert_eq!(essential_linear_raw(&p.xi, &p.xj, Some(&w)), None);
+            w[3] = f64::NAN;
+            assert_eq!(essential_linear_raw(&p.xi, &p.xj, Some(&w)), None);
+            assert_eq!(essential_linear_raw(&p.xi[..7], &p.xj[..7], None), None);
+            assert_eq!(essential_linear_raw(&p.xi, &p.xj[..19], None), None);
+        }
     }
 
     #[test]
     fn errors_and_degenerate_configurations() {
-        let mut g = rng(25);
-        let p = random_problem(&mut g, 12, Motion::General, Structure::Volume);
         let invalid = |r: Result<Mat3>| matches!(r, Err(MvgError::InvalidInput { .. }));
         let degenerate = |r: Result<Mat3>| matches!(r, Err(MvgError::Degenerate { .. }));
-        assert!(invalid(essential_8point(&p.xi[..7], &p.xj[..7])));
-        assert!(invalid(essential_8point(&p.xi, &p.xj[..11])));
-        let mut bad = p.xi.clone();
-        bad[0].x = f64::NAN;
-        assert!(invalid(essential_8point(&bad, &p.xj)));
-        // All points identical.
-        let same = vec![p.xi[0]; 12];
-        assert!(degenerate(essential_8point(&same, &same)));
-        assert_eq!(essential_linear_raw(&same, &same, None), None);
-        // A planar scene and a pure rotation both leave a 3-dimensional null space.
-        let planar = random_problem(&mut g, 12, Motion::General, Structure::NearPlanar(0.0));
-        assert!(degenerate(essential_8point(&planar.xi, &planar.xj)));
-        assert_eq!(essential_linear_raw(&planar.xi, &planar.xj, None), None);
-        let rotated: Vec<Vec2> =
-            p.xi.iter()
-                .map(|a| {
-                    let y = p.pose.r * hom(a);
-                    y.xy() / y.z
-                })
-                .collect();
-        assert!(degenerate(essential_8point(&p.xi, &rotated)));
+        for seed in 0..50 {
+            let p = problem(seed, 12, MOTIONS[seed as usize % 3], Structure::Volume);
+            assert!(invalid(essential_8point(&p.xi[..7], &p.xj[..7])));
+            assert!(invalid(essential_8point(&p.xi, &p.xj[..11])));
+            let mut bad = p.xi.clone();
+            bad[0].x = f64::NAN;
+            assert!(invalid(essential_8point(&bad, &p.xj)));
+            // All points identical.
+            let same = vec![p.xi[0]; 12];
+            assert!(degenerate(essential_8point(&same, &same)));
+            assert_eq!(essential_linear_raw(&same, &same, None), None);
+            // A planar scene and a pure rotation both leave a 3-dimensional null space.
+            let planar = problem(seed, 12, Motion::General, Structure::NearPlanar(0.0));
+            assert!(degenerate(essential_8point(&planar.xi, &planar.xj)));
+            assert_eq!(essential_linear_raw(&planar.xi, &planar.xj, None), None);
+            let rotated: Vec<Vec2> =
+                p.xi.iter()
+                    .map(|a| {
+                        let y = p.pose.r * hom(a);
+                        y.xy() / y.z
+                    })
+                    .collect();
+            assert!(degenerate(essential_8point(&p.xi, &rotated)));
+        }
         // Calibration matrices.
         let px = vec![Vec2::new(10.0, 20.0)];
         let mut k = intrinsics(500.0, 500.0, 320.0, 240.0, 0.0);

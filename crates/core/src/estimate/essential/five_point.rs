@@ -619,7 +619,7 @@ pub fn essential_5point(xi: &[Vec2], xj: &[Vec2]) -> Result<Vec<Mat3>> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::decompose::tests::{random_problem, rng, Motion, Structure, MOTIONS};
+    use super::super::decompose::tests::{noise_rng, problem, Structure, MOTIONS};
     use super::*;
     use crate::testing::{assert_median_in, quantile};
 
@@ -700,14 +700,15 @@ mod tests {
 
     #[test]
     fn finds_the_true_essential_matrix_in_random_problems() {
-        let mut g = rng(10);
+        let mut seed = 0;
         let (mut found, mut total, mut max_roots) = (0usize, 0usize, 0usize);
         let mut worst = [0.0f64; 3];
         let mut out = Vec::new();
         for structure in STRUCTURES {
             for motion in MOTIONS {
                 for _ in 0..100 {
-                    let p = random_problem(&mut g, 5, motion, structure);
+                    seed += 1;
+                    let p = problem(seed, 5, motion, structure);
                     let n = essential_5point_raw(&p.xi, &p.xj, &mut out);
                     assert_eq!(n, out.len());
                     assert!(n <= 10);
@@ -739,9 +740,8 @@ mod tests {
 
     #[test]
     fn swapping_the_views_transposes_the_solutions() {
-        let mut g = rng(11);
-        for trial in 0..30 {
-            let p = random_problem(&mut g, 5, MOTIONS[trial % 3], Structure::Volume);
+        for trial in 0..60 {
+            let p = problem(trial, 5, MOTIONS[trial as usize % 3], Structure::Volume);
             let ij = essential_5point(&p.xi, &p.xj).unwrap();
             let ji = essential_5point(&p.xj, &p.xi).unwrap();
             assert_eq!(ij.len(), ji.len(), "trial {trial}");
@@ -754,9 +754,8 @@ mod tests {
 
     #[test]
     fn the_order_of_the_correspondences_does_not_matter() {
-        let mut g = rng(12);
-        for trial in 0..30 {
-            let p = random_problem(&mut g, 5, MOTIONS[trial % 3], Structure::Volume);
+        for trial in 0..60 {
+            let p = problem(trial, 5, MOTIONS[trial as usize % 3], Structure::Volume);
             let order = [3, 0, 4, 1, 2];
             let xi: Vec<Vec2> = order.iter().map(|&k| p.xi[k]).collect();
             let xj: Vec<Vec2> = order.iter().map(|&k| p.xj[k]).collect();
@@ -776,16 +775,11 @@ mod tests {
         // minimal solver's error is linear in σ; the factor (about 60 at the median for this
         // geometry) is the conditioning of 5 points in a 53° view.
         for sigma in [1e-4, 1e-6] {
-            let mut noise = rng(13);
             let half_width = sigma * 3f64.sqrt();
             let mut distances = Vec::new();
             for trial in 0..300 {
-                let mut p = random_problem(
-                    &mut rng(trial as u64),
-                    5,
-                    MOTIONS[trial % 3],
-                    Structure::Volume,
-                );
+                let mut p = problem(trial, 5, MOTIONS[trial as usize % 3], Structure::Volume);
+                let mut noise = noise_rng(trial);
                 for x in p.xi.iter_mut().chain(p.xj.iter_mut()) {
                     *x += Vec2::new(
                         noise.random_range(-half_width..half_width),
@@ -808,24 +802,24 @@ mod tests {
 
     #[test]
     fn invalid_input_is_refused() {
-        let mut g = rng(14);
-        let p = random_problem(&mut g, 6, Motion::General, Structure::Volume);
-        let invalid = |r: Result<Vec<Mat3>>| matches!(r, Err(MvgError::InvalidInput { .. }));
-        assert!(invalid(essential_5point(&p.xi[..4], &p.xj[..4])));
-        assert!(invalid(essential_5point(&p.xi, &p.xj)));
-        assert!(invalid(essential_5point(&p.xi[..5], &p.xj)));
-        let mut bad = p.xi[..5].to_vec();
-        bad[2].y = f64::NAN;
-        assert!(invalid(essential_5point(&bad, &p.xj[..5])));
-        let mut out = vec![Mat3::identity()];
-        assert_eq!(essential_5point_raw(&p.xi, &p.xj, &mut out), 0);
-        assert!(out.is_empty(), "the output is cleared");
-        assert_eq!(essential_5point_raw(&bad, &p.xj[..5], &mut out), 0);
+        for seed in 0..50 {
+            let p = problem(seed, 6, MOTIONS[seed as usize % 3], Structure::Volume);
+            let invalid = |r: Result<Vec<Mat3>>| matches!(r, Err(MvgError::InvalidInput { .. }));
+            assert!(invalid(essential_5point(&p.xi[..4], &p.xj[..4])));
+            assert!(invalid(essential_5point(&p.xi, &p.xj)));
+            assert!(invalid(essential_5point(&p.xi[..5], &p.xj)));
+            let mut bad = p.xi[..5].to_vec();
+            bad[2].y = f64::NAN;
+            assert!(invalid(essential_5point(&bad, &p.xj[..5])));
+            let mut out = vec![Mat3::identity()];
+            assert_eq!(essential_5point_raw(&p.xi, &p.xj, &mut out), 0);
+            assert!(out.is_empty(), "the output is cleared");
+            assert_eq!(essential_5point_raw(&bad, &p.xj[..5], &mut out), 0);
+        }
     }
 
     #[test]
     fn degenerate_input_gives_no_solutions() {
-        let mut g = rng(15);
         let degenerate = |r: Result<Vec<Mat3>>| match r {
             Err(e @ MvgError::Degenerate { .. }) => {
                 assert!(e.is_degenerate());
@@ -835,8 +829,8 @@ mod tests {
             _ => false,
         };
         let mut out = Vec::new();
-        for trial in 0..20 {
-            let p = random_problem(&mut g, 5, MOTIONS[trial % 3], Structure::Volume);
+        for trial in 0..60 {
+            let p = problem(trial, 5, MOTIONS[trial as usize % 3], Structure::Volume);
             // All five correspondences identical.
             let same_i = vec![p.xi[0]; 5];
             let same_j = vec![p.xj[0]; 5];
@@ -901,25 +895,26 @@ mod tests {
 
     #[test]
     fn jacobian_of_the_cubics_matches_finite_differences() {
-        let mut g = rng(18);
-        let p = random_problem(&mut g, 5, Motion::General, Structure::Volume);
-        let basis = epipolar_null_space(&p.xi, &p.xj).unwrap();
-        let system = CubicSystem::new(&cubic_constraints(&basis).unwrap());
-        let s = Vector3::new(0.3, -0.7, 1.1);
-        let (_, j) = system.residuals(&s);
-        for d in 0..3 {
-            let h = 1e-6;
-            let mut step = Vector3::zeros();
-            step[d] = h;
-            let (rp, _) = system.residuals(&(s + step));
-            let (rm, _) = system.residuals(&(s - step));
-            for i in 0..N_SOL {
-                let fd = (rp[i] - rm[i]) / (2.0 * h);
-                assert!(
-                    (fd - j[d][i]).abs() < 1e-7 * (1.0 + fd.abs()),
-                    "{d} {i}: {fd} vs {}",
-                    j[d][i]
-                );
+        for seed in 0..50 {
+            let p = problem(seed, 5, MOTIONS[seed as usize % 3], Structure::Volume);
+            let basis = epipolar_null_space(&p.xi, &p.xj).unwrap();
+            let system = CubicSystem::new(&cubic_constraints(&basis).unwrap());
+            let s = Vector3::new(0.3, -0.7, 1.1);
+            let (_, j) = system.residuals(&s);
+            for d in 0..3 {
+                let h = 1e-6;
+                let mut step = Vector3::zeros();
+                step[d] = h;
+                let (rp, _) = system.residuals(&(s + step));
+                let (rm, _) = system.residuals(&(s - step));
+                for i in 0..N_SOL {
+                    let fd = (rp[i] - rm[i]) / (2.0 * h);
+                    assert!(
+                        (fd - j[d][i]).abs() < 1e-7 * (1.0 + fd.abs()),
+                        "{d} {i}: {fd} vs {}",
+                        j[d][i]
+                    );
+                }
             }
         }
     }

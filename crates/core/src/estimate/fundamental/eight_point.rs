@@ -306,7 +306,7 @@ pub(crate) mod tests {
 
     #[test]
     fn noise_free_recovers_true_f() {
-        for seed in 0..20 {
+        for seed in 0..50 {
             let (xi, xj, truth) = two_views(seed, 30, 0.0);
             let f = fundamental_8point(&xi, &xj).unwrap();
             assert!(dist(&f, &truth) < 1e-9, "seed {seed}: {}", dist(&f, &truth));
@@ -325,23 +325,29 @@ pub(crate) mod tests {
 
     #[test]
     fn equivariant_under_pixel_similarities() {
-        let (xi, xj, _) = two_views(3, 40, 1.0);
-        let f = fundamental_8point(&xi, &xj).unwrap();
-        let (ai, aj) = (
-            similarity(1000.0, Vec2::new(-3e5, 7e4)),
-            similarity(0.01, Vec2::new(12.0, -5.0)),
-        );
-        let map = |a: &Mat3, p: &Vec2| {
-            Vec2::new(a[(0, 0)] * p.x + a[(0, 2)], a[(1, 1)] * p.y + a[(1, 2)])
-        };
-        let yi: Vec<Vec2> = xi.iter().map(|p| map(&ai, p)).collect();
-        let yj: Vec<Vec2> = xj.iter().map(|p| map(&aj, p)).collect();
-        let g = fundamental_8point(&yi, &yj).unwrap();
-        // x_jᵀ F x_i = (A_j x_j)ᵀ G (A_i x_i) for all pairs  ⇔  G ≃ A_j⁻ᵀ F A_i⁻¹.
-        let expected = normalize_fundamental(
-            &(aj.try_inverse().unwrap().transpose() * f * ai.try_inverse().unwrap()),
-        );
-        assert!(dist(&g, &expected) < 1e-8, "{}", dist(&g, &expected));
+        for seed in 0..50 {
+            let (xi, xj, _) = two_views(seed, 40, 1.0);
+            let f = fundamental_8point(&xi, &xj).unwrap();
+            let (ai, aj) = (
+                similarity(1000.0, Vec2::new(-3e5, 7e4)),
+                similarity(0.01, Vec2::new(12.0, -5.0)),
+            );
+            let map = |a: &Mat3, p: &Vec2| {
+                Vec2::new(a[(0, 0)] * p.x + a[(0, 2)], a[(1, 1)] * p.y + a[(1, 2)])
+            };
+            let yi: Vec<Vec2> = xi.iter().map(|p| map(&ai, p)).collect();
+            let yj: Vec<Vec2> = xj.iter().map(|p| map(&aj, p)).collect();
+            let g = fundamental_8point(&yi, &yj).unwrap();
+            // x_jᵀ F x_i = (A_j x_j)ᵀ G (A_i x_i) for all pairs  ⇔  G ≃ A_j⁻ᵀ F A_i⁻¹.
+            let expected = normalize_fundamental(
+                &(aj.try_inverse().unwrap().transpose() * f * ai.try_inverse().unwrap()),
+            );
+            assert!(
+                dist(&g, &expected) < 1e-8,
+                "seed {seed}: {}",
+                dist(&g, &expected)
+            );
+        }
     }
 
     #[test]
@@ -391,18 +397,20 @@ pub(crate) mod tests {
 
     #[test]
     fn weights_multiply_rows() {
-        let (xi, xj, _) = two_views(5, 20, 0.0);
-        // Any non-zero weights leave an exact solution unchanged …
-        let w: Vec<f64> = (0..20).map(|k| 0.5 + k as f64).collect();
-        let (_, _, si, sj) = standardize_pairs(&xi, &xj).unwrap();
-        let f = fundamental_linear_raw(&si, &sj, None).unwrap();
-        let fw = fundamental_linear_raw(&si, &sj, Some(&w)).unwrap();
-        assert!(dist(&f, &fw) < 1e-9);
-        // … while weighting all but 7 rows by 0 leaves a two-dimensional null space.
-        let mut w0 = vec![0.0; 20];
-        w0[..7].fill(1.0);
-        assert!(fundamental_linear_raw(&si, &sj, Some(&w0)).is_none());
-        assert!(fundamental_linear_raw(&si, &sj, Some(&w[..19])).is_none());
+        for seed in 0..50 {
+            let (xi, xj, _) = two_views(seed, 20, 0.0);
+            // Any non-zero weights leave an exact solution unchanged …
+            let w: Vec<f64> = (0..20).map(|k| 0.5 + k as f64).collect();
+            let (_, _, si, sj) = standardize_pairs(&xi, &xj).unwrap();
+            let f = fundamental_linear_raw(&si, &sj, None).unwrap();
+            let fw = fundamental_linear_raw(&si, &sj, Some(&w)).unwrap();
+            assert!(dist(&f, &fw) < 1e-9);
+            // … while weighting all but 7 rows by 0 leaves a two-dimensional null space.
+            let mut w0 = vec![0.0; 20];
+            w0[..7].fill(1.0);
+            assert!(fundamental_linear_raw(&si, &sj, Some(&w0)).is_none());
+            assert!(fundamental_linear_raw(&si, &sj, Some(&w[..19])).is_none());
+        }
     }
 
     #[test]
@@ -423,31 +431,35 @@ pub(crate) mod tests {
 
     #[test]
     fn planar_scene_is_degenerate() {
-        let opts = SynthOptions::seeded(2)
-            .with_views(2)
-            .with_noise(Noise::None);
-        let s = synth::generate(Protocol::Plane, &opts).unwrap();
-        let n = s.points.len();
-        let xi: Vec<Vec2> = (0..n).map(|t| s.tracks.get(0, t).unwrap()).collect();
-        let xj: Vec<Vec2> = (0..n).map(|t| s.tracks.get(1, t).unwrap()).collect();
-        let e = fundamental_8point(&xi, &xj).unwrap_err();
-        assert!(matches!(e, MvgError::Degenerate { .. }), "{e}");
+        for seed in 0..50 {
+            let opts = SynthOptions::seeded(seed)
+                .with_views(2)
+                .with_noise(Noise::None);
+            let s = synth::generate(Protocol::Plane, &opts).unwrap();
+            let n = s.points.len();
+            let xi: Vec<Vec2> = (0..n).map(|t| s.tracks.get(0, t).unwrap()).collect();
+            let xj: Vec<Vec2> = (0..n).map(|t| s.tracks.get(1, t).unwrap()).collect();
+            let e = fundamental_8point(&xi, &xj).unwrap_err();
+            assert!(matches!(e, MvgError::Degenerate { .. }), "seed {seed}: {e}");
+        }
     }
 
     #[test]
     fn bad_input_is_invalid() {
-        let (xi, xj, _) = two_views(1, 10, 0.0);
-        let invalid = |r: Result<Mat3>| matches!(r, Err(MvgError::InvalidInput { .. }));
-        assert!(invalid(fundamental_8point(&xi[..9], &xj)));
-        assert!(invalid(fundamental_8point(&xi[..7], &xj[..7])));
-        let mut bad = xi.clone();
-        bad[4].y = f64::NAN;
-        assert!(invalid(fundamental_8point(&bad, &xj)));
-        bad[4].y = f64::INFINITY;
-        assert!(invalid(fundamental_8point(&xj, &bad)));
-        // Coincident points cannot be standardized.
-        let same = vec![Vec2::new(1.0, 2.0); 10];
-        assert!(fundamental_8point(&same, &xj).unwrap_err().is_degenerate());
-        assert!(fundamental_linear_raw(&xi[..7], &xj[..7], None).is_none());
+        for seed in 0..50 {
+            let (xi, xj, _) = two_views(seed, 10, 0.0);
+            let invalid = |r: Result<Mat3>| matches!(r, Err(MvgError::InvalidInput { .. }));
+            assert!(invalid(fundamental_8point(&xi[..9], &xj)));
+            assert!(invalid(fundamental_8point(&xi[..7], &xj[..7])));
+            let mut bad = xi.clone();
+            bad[4].y = f64::NAN;
+            assert!(invalid(fundamental_8point(&bad, &xj)));
+            bad[4].y = f64::INFINITY;
+            assert!(invalid(fundamental_8point(&xj, &bad)));
+            // Coincident points cannot be standardized.
+            let same = vec![Vec2::new(1.0, 2.0); 10];
+            assert!(fundamental_8point(&same, &xj).unwrap_err().is_degenerate());
+            assert!(fundamental_linear_raw(&xi[..7], &xj[..7], None).is_none());
+        }
     }
 }

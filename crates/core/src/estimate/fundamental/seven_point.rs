@@ -349,17 +349,24 @@ mod tests {
 
     #[test]
     fn root_at_infinity_is_found() {
-        // Pencil basis (F_1, F_2) with F_2 the true rank-2 matrix: det(F_1 + λ F_2) has a
-        // vanishing leading coefficient, and the solution F_2 sits at λ = ∞.
-        let (_, _, truth) = two_views(4, 7);
-        let other = Mat3::new(0.3, -1.0, 0.2, 0.5, 0.1, 0.9, -0.7, 0.4, 0.25);
-        let f2 = truth / truth.norm();
-        let f1 = other - f2 * other.dot(&f2);
-        let f1 = f1 / f1.norm();
-        let mut out = Vec::new();
-        let k = rank2_members(&f1, &f2, &mut out);
-        assert!(k >= 1);
-        assert!(closest(&out, &f2) < 1e-12, "{}", closest(&out, &f2));
+        for seed in 0..50 {
+            // Pencil basis (F_1, F_2) with F_2 the true rank-2 matrix: det(F_1 + λ F_2) has a
+            // vanishing leading coefficient, and the solution F_2 sits at λ = ∞ (found to the
+            // rounding of the cubic's coefficients, 1e-12 on most seeds).
+            let (_, _, truth) = two_views(seed, 7);
+            let other = Mat3::new(0.3, -1.0, 0.2, 0.5, 0.1, 0.9, -0.7, 0.4, 0.25);
+            let f2 = truth / truth.norm();
+            let f1 = other - f2 * other.dot(&f2);
+            let f1 = f1 / f1.norm();
+            let mut out = Vec::new();
+            let k = rank2_members(&f1, &f2, &mut out);
+            assert!(k >= 1);
+            assert!(
+                closest(&out, &f2) < 1e-10,
+                "seed {seed}: {}",
+                closest(&out, &f2)
+            );
+        }
     }
 
     #[test]
@@ -389,40 +396,44 @@ mod tests {
 
     #[test]
     fn degenerate_samples_give_no_solution() {
-        // Seven points of one world plane: rank 6.
-        let opts = SynthOptions::seeded(8)
-            .with_views(2)
-            .with_noise(Noise::None);
-        let s = synth::generate(Protocol::Plane, &opts).unwrap();
-        let xi: Vec<Vec2> = (0..7).map(|t| s.tracks.get(0, t).unwrap()).collect();
-        let xj: Vec<Vec2> = (0..7).map(|t| s.tracks.get(1, t).unwrap()).collect();
-        let mut out = vec![Mat3::identity()];
-        assert_eq!(fundamental_7point_raw(&xi, &xj, &mut out), 0);
-        assert!(out.is_empty());
-        let e = fundamental_7point(&xi, &xj).unwrap_err();
-        assert!(matches!(e, MvgError::Degenerate { .. }), "{e}");
-        // A repeated correspondence.
-        let (mut xi, mut xj, _) = two_views(9, 7);
-        xi[6] = xi[2];
-        xj[6] = xj[2];
-        assert!(matches!(
-            fundamental_7point(&xi, &xj),
-            Err(MvgError::Degenerate { .. })
-        ));
+        for seed in 0..50 {
+            // Seven points of one world plane: rank 6.
+            let opts = SynthOptions::seeded(seed)
+                .with_views(2)
+                .with_noise(Noise::None);
+            let s = synth::generate(Protocol::Plane, &opts).unwrap();
+            let xi: Vec<Vec2> = (0..7).map(|t| s.tracks.get(0, t).unwrap()).collect();
+            let xj: Vec<Vec2> = (0..7).map(|t| s.tracks.get(1, t).unwrap()).collect();
+            let mut out = vec![Mat3::identity()];
+            assert_eq!(fundamental_7point_raw(&xi, &xj, &mut out), 0);
+            assert!(out.is_empty());
+            let e = fundamental_7point(&xi, &xj).unwrap_err();
+            assert!(matches!(e, MvgError::Degenerate { .. }), "{e}");
+            // A repeated correspondence.
+            let (mut xi, mut xj, _) = two_views(seed, 7);
+            xi[6] = xi[2];
+            xj[6] = xj[2];
+            assert!(matches!(
+                fundamental_7point(&xi, &xj),
+                Err(MvgError::Degenerate { .. })
+            ));
+        }
     }
 
     #[test]
     fn bad_input_is_invalid() {
-        let (xi, xj, _) = two_views(1, 8);
-        let invalid = |r: Result<Vec<Mat3>>| matches!(r, Err(MvgError::InvalidInput { .. }));
-        assert!(invalid(fundamental_7point(&xi, &xj)));
-        assert!(invalid(fundamental_7point(&xi[..6], &xj[..6])));
-        assert!(invalid(fundamental_7point(&xi[..7], &xj[..6])));
-        let mut bad = xi[..7].to_vec();
-        bad[3].x = f64::NAN;
-        assert!(invalid(fundamental_7point(&bad, &xj[..7])));
-        let mut out = Vec::new();
-        assert_eq!(fundamental_7point_raw(&bad, &xj[..7], &mut out), 0);
-        assert_eq!(fundamental_7point_raw(&xi, &xj, &mut out), 0);
+        for seed in 0..50 {
+            let (xi, xj, _) = two_views(seed, 8);
+            let invalid = |r: Result<Vec<Mat3>>| matches!(r, Err(MvgError::InvalidInput { .. }));
+            assert!(invalid(fundamental_7point(&xi, &xj)));
+            assert!(invalid(fundamental_7point(&xi[..6], &xj[..6])));
+            assert!(invalid(fundamental_7point(&xi[..7], &xj[..6])));
+            let mut bad = xi[..7].to_vec();
+            bad[3].x = f64::NAN;
+            assert!(invalid(fundamental_7point(&bad, &xj[..7])));
+            let mut out = Vec::new();
+            assert_eq!(fundamental_7point_raw(&bad, &xj[..7], &mut out), 0);
+            assert_eq!(fundamental_7point_raw(&xi, &xj, &mut out), 0);
+        }
     }
 }
