@@ -15,8 +15,9 @@ use mvg_core::estimate::fundamental::{OptimalMethod, OptimalOptions};
 use mvg_core::estimate::robust::{GateRules, RobustFundamentalOptions, RobustOptions};
 use mvg_core::estimate::trifocal::TrifocalOptions;
 use mvg_core::estimate::{
-    self as est, EssentialMethod, FitInfo, FundamentalMethod, HomographyMethod,
-    OptimalEssentialOptions, QuadrifocalMethod, RefineOptions, RobustEstimation, TrifocalMethod,
+    self as est, EssentialMethod, Estimate, EstimationMethod, FitInfo, FundamentalMethod,
+    HomographyMethod, OptimalEssentialOptions, QuadrifocalMethod, RefineOptions, RobustEstimation,
+    TrifocalMethod,
 };
 use mvg_core::geom::{Mat3, Vec2};
 use mvg_core::optimize::{Loss, SolverOptions};
@@ -193,6 +194,17 @@ fn refine_options(o: &mut Options<'_>) -> PyResult<Option<RefineOptions>> {
     }))
 }
 
+/// The robust search's options for `n` correspondences and the refit's.
+fn robust_estimation(
+    o: &mut Options<'_>,
+    n: usize,
+) -> PyResult<RobustEstimation<RobustOptions, RefineOptions>> {
+    Ok(RobustEstimation {
+        search: search_options(o, n)?,
+        refine: refine_options(o)?,
+    })
+}
+
 /// `parallax_gate`: the gate's rules by name (`"off"`, `"cheirality"`, `"depth_and_relief"`,
 /// the default), or `True` (the default rules) / `False` (off).
 fn gate_rules(o: &mut Options<'_>) -> PyResult<GateRules> {
@@ -215,74 +227,117 @@ fn gate_rules(o: &mut Options<'_>) -> PyResult<GateRules> {
     name.parse().map_err(option_error)
 }
 
-/// The fundamental-matrix method `name` with the options it takes.
-fn fundamental_method(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<FundamentalMethod> {
-    Ok(match name.parse().map_err(option_error)? {
-        FundamentalMethod::Optimal(_) => FundamentalMethod::Optimal(optimal_options(o)?),
-        FundamentalMethod::Robust(_) => {
-            let search = RobustFundamentalOptions {
-                search: search_options(o, n)?,
-                parallax_gate: gate_rules(o)?,
-            };
-            let refine = refine_options(o)?;
-            FundamentalMethod::Robust(RobustEstimation { search, refine })
-        }
-        closed_form => closed_form,
-    })
+/// A method of the core's estimation API as a Python call gives it: a name and the keyword
+/// options that method takes.
+trait Method: EstimationMethod {
+    /// The method `name` with the options it takes for `n` correspondences.
+    fn parse(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<Self>;
 }
 
-/// The homography method `name` with the options it takes.
-fn homography_method(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<HomographyMethod> {
-    Ok(match name.parse().map_err(option_error)? {
-        HomographyMethod::Optimal(_) => HomographyMethod::Optimal(optimal_options(o)?),
-        HomographyMethod::Robust(_) => HomographyMethod::Robust(RobustEstimation {
-            search: search_options(o, n)?,
-            refine: refine_options(o)?,
-        }),
-        closed_form => closed_form,
-    })
+impl Method for FundamentalMethod {
+    fn parse(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<Self> {
+        Ok(match name.parse().map_err(option_error)? {
+            FundamentalMethod::Optimal(_) => FundamentalMethod::Optimal(optimal_options(o)?),
+            FundamentalMethod::Robust(_) => {
+                let search = RobustFundamentalOptions {
+                    search: search_options(o, n)?,
+                    parallax_gate: gate_rules(o)?,
+                };
+                let refine = refine_options(o)?;
+                FundamentalMethod::Robust(RobustEstimation { search, refine })
+            }
+            closed_form => closed_form,
+        })
+    }
 }
 
-/// The essential-matrix method `name` with the options it takes.
-fn essential_method(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<EssentialMethod> {
-    Ok(match name.parse().map_err(option_error)? {
-        EssentialMethod::Optimal(_) => {
-            let (method, solver) = (optimal_method(o)?, solver(o, true)?);
-            EssentialMethod::Optimal(OptimalEssentialOptions {
-                refine: mvg_core::estimate::essential::EssentialOptions { method, solver },
-                start: search_options(o, n)?,
-            })
-        }
-        EssentialMethod::Robust(_) => EssentialMethod::Robust(RobustEstimation {
-            search: search_options(o, n)?,
-            refine: refine_options(o)?,
-        }),
-        closed_form => closed_form,
-    })
+impl Method for HomographyMethod {
+    fn parse(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<Self> {
+        Ok(match name.parse().map_err(option_error)? {
+            HomographyMethod::Optimal(_) => HomographyMethod::Optimal(optimal_options(o)?),
+            HomographyMethod::Robust(_) => HomographyMethod::Robust(robust_estimation(o, n)?),
+            closed_form => closed_form,
+        })
+    }
 }
 
-/// The trifocal method `name` with the options it takes (its optimal fit has no reduced
-/// form, so no `optimal`).
-fn trifocal_method(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<TrifocalMethod> {
-    Ok(match name.parse().map_err(option_error)? {
-        TrifocalMethod::Optimal(_) => TrifocalMethod::Optimal(TrifocalOptions {
-            solver: solver(o, true)?,
-            ..TrifocalOptions::default()
-        }),
-        TrifocalMethod::Robust(_) => {
-            let search = search_options(o, n)?;
-            let refine = if o.take_or("refine", true)? {
-                Some(TrifocalOptions {
-                    solver: solver(o, false)?,
-                    ..TrifocalOptions::default()
+impl Method for EssentialMethod {
+    fn parse(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<Self> {
+        Ok(match name.parse().map_err(option_error)? {
+            EssentialMethod::Optimal(_) => {
+                let (method, solver) = (optimal_method(o)?, solver(o, true)?);
+                EssentialMethod::Optimal(OptimalEssentialOptions {
+                    refine: mvg_core::estimate::essential::EssentialOptions { method, solver },
+                    start: search_options(o, n)?,
                 })
-            } else {
-                None
-            };
-            TrifocalMethod::Robust(RobustEstimation { search, refine })
-        }
-        closed_form => closed_form,
-    })
+            }
+            EssentialMethod::Robust(_) => EssentialMethod::Robust(robust_estimation(o, n)?),
+            closed_form => closed_form,
+        })
+    }
+}
+
+// The trifocal optimal fit has no reduced form, so no `optimal`.
+impl Method for TrifocalMethod {
+    fn parse(name: &str, o: &mut Options<'_>, n: usize) -> PyResult<Self> {
+        Ok(match name.parse().map_err(option_error)? {
+            TrifocalMethod::Optimal(_) => TrifocalMethod::Optimal(TrifocalOptions {
+                solver: solver(o, true)?,
+                ..TrifocalOptions::default()
+            }),
+            TrifocalMethod::Robust(_) => {
+                let search = search_options(o, n)?;
+                let refine = if o.take_or("refine", true)? {
+                    Some(TrifocalOptions {
+                        solver: solver(o, false)?,
+                        ..TrifocalOptions::default()
+                    })
+                } else {
+                    None
+                };
+                TrifocalMethod::Robust(RobustEstimation { search, refine })
+            }
+            closed_form => closed_form,
+        })
+    }
+}
+
+// The quadrifocal method takes no options.
+impl Method for QuadrifocalMethod {
+    fn parse(name: &str, _o: &mut Options<'_>, _n: usize) -> PyResult<Self> {
+        name.parse().map_err(option_error)
+    }
+}
+
+/// The noise level and the method of a call of `function` for `n` correspondences: `sigma`,
+/// the method `name` with its options, none left over, and the core's check of them.
+fn sigma_and_method<M: Method>(
+    function: &str,
+    name: &str,
+    options: Option<&Bound<'_, PyDict>>,
+    n: usize,
+) -> PyResult<(f64, M)> {
+    let mut o = Options::new(options)?;
+    let sigma = sigma(&mut o)?;
+    let method = M::parse(name, &mut o, n)?;
+    o.finish(function, method.name())?;
+    method.validate(n).map_err(option_error)?;
+    Ok((sigma, method))
+}
+
+/// One estimation call of `function` on the point lists `xs`: the noise level and the method
+/// from its `name` and the options ([`sigma_and_method`]), then `run` with the GIL released, its
+/// model as an array of `shape` and its info as a dict.
+fn estimate<'py, M: Method + Sync, I: Serialize + Send>(
+    py: Python<'py>,
+    (function, name, options): (&str, &str, Option<&Bound<'py, PyDict>>),
+    xs: Vec<Vec<Vec2>>,
+    shape: &[usize],
+    run: impl FnOnce(&[Vec<Vec2>], f64, &M) -> mvg_core::Result<(Vec<f64>, I)> + Send,
+) -> PyResult<(Arr<'py>, Bound<'py, PyAny>)> {
+    let (sigma, method) = sigma_and_method(function, name, options, xs[0].len())?;
+    let (model, info) = py.detach(|| run(&xs, sigma, &method)).or_py()?;
+    result(py, shape, model, &info)
 }
 
 /// Pixel points `(n, 2)`, finite.
@@ -339,66 +394,80 @@ fn result<'py>(
     Ok((array(py, shape, model), json_to_py(py, &value)?))
 }
 
-/// Fundamental matrix `F` (3, 3) with `x_jᵀ F x_i = 0` from pixel pairs `xi`, `xj` `(n, 2)`.
-///
-/// Methods: `"7point"` (exactly 7 pairs; `F` is the first root, `info["roots"]` holds all 1
-/// or 3), `"8point"` (normalized, rank 2), `"optimal"` (gold standard or Sampson per
-/// `optimal`, with the 9×9 covariance of `F.ravel()`, rank 7), `"robust"` (LO-MSAC with
-/// DEGENSAC and GRIC, then the total-distribution M-estimator; `info["inliers"]`).
-/// `parallax_gate` (robust only) names the rules of the parallax gate: `"cheirality"` drops
-/// matches whose oriented epipolar constraint puts the world point behind a camera;
-/// `"depth_and_relief"` (the default, also `True`) also those whose projective depth
-/// ratio or position along the epipolar line lies far outside the scene's (a match at one
-/// epipole but far from the other, or far off the scene's relief); `"off"` (also `False`)
-/// keeps them. They are counted in `info["degeneracy"]["parallax_gated"]` (the relief ones
-/// also in `["relief_gated"]`). Options the method does not use raise `ValueError`.
-/// `F` has unit Frobenius norm and its largest-magnitude entry positive.
-#[pyfunction]
-#[pyo3(signature = (xi, xj, method="8point", **options))]
-pub fn estimate_fundamental<'py>(
-    py: Python<'py>,
-    xi: ArrayIn<'py>,
-    xj: ArrayIn<'py>,
-    method: &str,
-    options: Option<&Bound<'py, PyDict>>,
-) -> PyResult<(Arr<'py>, Bound<'py, PyAny>)> {
-    let xs = point_lists(&[("xi", &xi), ("xj", &xj)])?;
-    let mut o = Options::new(options)?;
-    let sigma = sigma(&mut o)?;
-    let method = fundamental_method(method, &mut o, xs[0].len())?;
-    o.finish("estimate_fundamental", method.name())?;
-    method.validate(xs[0].len()).map_err(option_error)?;
-    let e = py
-        .detach(|| est::estimate_fundamental(&xs[0], &xs[1], sigma, &method))
-        .or_py()?;
-    result(py, &[3, 3], rows(&e.model), &e.info)
+/// A Python function of two point arrays `$a`, `$b`, the method name (default `$default`)
+/// and its keyword options, returning a model array and an info object of type `$info`: the
+/// signature the single and the batched two-view estimations share.
+macro_rules! two_view_fn {
+    (
+        $(#[$doc:meta])*
+        $name:ident($py:ident, $a:ident, $b:ident, $method:ident = $default:tt, $options:ident)
+            -> $info:ty $body:block
+    ) => {
+        $(#[$doc])*
+        #[pyfunction]
+        #[pyo3(signature = ($a, $b, $method=$default, **$options))]
+        pub fn $name<'py>(
+            $py: Python<'py>,
+            $a: ArrayIn<'py>,
+            $b: ArrayIn<'py>,
+            $method: &str,
+            $options: Option<&Bound<'py, PyDict>>,
+        ) -> PyResult<(Arr<'py>, Bound<'py, $info>)> $body
+    };
 }
 
-/// Plane homography `H` (3, 3) with `x_j ≃ H x_i` from pixel pairs `(n, 2)`.
-///
-/// Methods: `"dlt"` (normalized), `"optimal"` (gold standard or Sampson, with the 9×9
-/// covariance), `"robust"` (LO-MSAC, then the total-distribution M-estimator). Unit Frobenius
-/// norm, `H[2, 2] > 0`. Collinear points raise `DegenerateError`; options the method does not
-/// use raise `ValueError`.
-#[pyfunction]
-#[pyo3(signature = (xi, xj, method="dlt", **options))]
-pub fn estimate_homography<'py>(
+/// A two-view `call` (function, method name, options): pixel pairs `xi`, `xj` `(n, 2)` and
+/// the model (3, 3) the core's `estimator` fits to them ([`estimate`]).
+fn two_view<'py, M, I>(
     py: Python<'py>,
-    xi: ArrayIn<'py>,
-    xj: ArrayIn<'py>,
-    method: &str,
-    options: Option<&Bound<'py, PyDict>>,
-) -> PyResult<(Arr<'py>, Bound<'py, PyAny>)> {
+    call: (&str, &str, Option<&Bound<'py, PyDict>>),
+    (xi, xj): (ArrayIn<'py>, ArrayIn<'py>),
+    estimator: impl Fn(&[Vec2], &[Vec2], f64, &M) -> mvg_core::Result<Estimate<Mat3, I>> + Sync,
+) -> PyResult<(Arr<'py>, Bound<'py, PyAny>)>
+where
+    M: Method + Sync,
+    I: Serialize + Send,
+{
     let xs = point_lists(&[("xi", &xi), ("xj", &xj)])?;
-    let mut o = Options::new(options)?;
-    let sigma = sigma(&mut o)?;
-    let method = homography_method(method, &mut o, xs[0].len())?;
-    o.finish("estimate_homography", method.name())?;
-    method.validate(xs[0].len()).map_err(option_error)?;
-    let e = py
-        .detach(|| est::estimate_homography(&xs[0], &xs[1], sigma, &method))
-        .or_py()?;
-    result(py, &[3, 3], rows(&e.model), &e.info)
+    let run = |xs: &[Vec<Vec2>], sigma, method: &M| {
+        estimator(&xs[0], &xs[1], sigma, method).map(|e| (rows(&e.model), e.info))
+    };
+    estimate(py, call, xs, &[3, 3], run)
+}
+
+two_view_fn! {
+    /// Fundamental matrix `F` (3, 3) with `x_jᵀ F x_i = 0` from pixel pairs `xi`, `xj`
+    /// `(n, 2)`.
+    ///
+    /// Methods: `"7point"` (exactly 7 pairs; `F` is the first root, `info["roots"]` holds all
+    /// 1 or 3), `"8point"` (normalized, rank 2), `"optimal"` (gold standard or Sampson per
+    /// `optimal`, with the 9×9 covariance of `F.ravel()`, rank 7), `"robust"` (LO-MSAC with
+    /// DEGENSAC and GRIC, then the total-distribution M-estimator; `info["inliers"]`).
+    /// `parallax_gate` (robust only) names the rules of the parallax gate: `"cheirality"`
+    /// drops matches whose oriented epipolar constraint puts the world point behind a camera;
+    /// `"depth_and_relief"` (the default, also `True`) also those whose projective depth
+    /// ratio or position along the epipolar line lies far outside the scene's (a match at one
+    /// epipole but far from the other, or far off the scene's relief); `"off"` (also `False`)
+    /// keeps them. They are counted in `info["degeneracy"]["parallax_gated"]` (the relief
+    /// ones also in `["relief_gated"]`). Options the method does not use raise `ValueError`.
+    /// `F` has unit Frobenius norm and its largest-magnitude entry positive.
+    estimate_fundamental(py, xi, xj, method = "8point", options) -> PyAny {
+        let call = ("estimate_fundamental", method, options);
+        two_view(py, call, (xi, xj), est::estimate_fundamental)
+    }
+}
+
+two_view_fn! {
+    /// Plane homography `H` (3, 3) with `x_j ≃ H x_i` from pixel pairs `(n, 2)`.
+    ///
+    /// Methods: `"dlt"` (normalized), `"optimal"` (gold standard or Sampson, with the 9×9
+    /// covariance), `"robust"` (LO-MSAC, then the total-distribution M-estimator). Unit
+    /// Frobenius norm, `H[2, 2] > 0`. Collinear points raise `DegenerateError`; options the
+    /// method does not use raise `ValueError`.
+    estimate_homography(py, xi, xj, method = "dlt", options) -> PyAny {
+        let call = ("estimate_homography", method, options);
+        two_view(py, call, (xi, xj), est::estimate_homography)
+    }
 }
 
 /// Essential matrix `E = [t]× R` (3, 3, unit Frobenius norm) of cameras with intrinsics `K`
@@ -426,15 +495,12 @@ pub fn estimate_essential<'py>(
         Some(k) => mat3("K2", k)?,
         None => ki,
     };
-    let mut o = Options::new(options)?;
-    let sigma = sigma(&mut o)?;
-    let method = essential_method(method, &mut o, xs[0].len())?;
-    o.finish("estimate_essential", method.name())?;
-    method.validate(xs[0].len()).map_err(option_error)?;
-    let e = py
-        .detach(|| est::estimate_essential(&xs[0], &xs[1], &ki, &kj, sigma, &method))
-        .or_py()?;
-    result(py, &[3, 3], rows(&e.model), &e.info)
+    let run = |xs: &[Vec<Vec2>], sigma, method: &EssentialMethod| {
+        est::estimate_essential(&xs[0], &xs[1], &ki, &kj, sigma, method)
+            .map(|e| (rows(&e.model), e.info))
+    };
+    let call = ("estimate_essential", method, options);
+    estimate(py, call, xs, &[3, 3], run)
 }
 
 /// Trifocal tensor `T` (3, 3, 3) based in view i from pixel triples `(n, 2)`, unit Frobenius
@@ -457,15 +523,12 @@ pub fn estimate_trifocal<'py>(
     options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<(Arr<'py>, Bound<'py, PyAny>)> {
     let xs = point_lists(&[("xi", &xi), ("xj", &xj), ("xk", &xk)])?;
-    let mut o = Options::new(options)?;
-    let sigma = sigma(&mut o)?;
-    let method = trifocal_method(method, &mut o, xs[0].len())?;
-    o.finish("estimate_trifocal", method.name())?;
-    method.validate(xs[0].len()).map_err(option_error)?;
-    let e = py
-        .detach(|| est::estimate_trifocal(&xs[0], &xs[1], &xs[2], sigma, &method))
-        .or_py()?;
-    result(py, &[3, 3, 3], e.model.to_array().to_vec(), &e.info)
+    let run = |xs: &[Vec<Vec2>], sigma, method: &TrifocalMethod| {
+        est::estimate_trifocal(&xs[0], &xs[1], &xs[2], sigma, method)
+            .map(|e| (e.model.to_array().to_vec(), e.info))
+    };
+    let call = ("estimate_trifocal", method, options);
+    estimate(py, call, xs, &[3, 3, 3], run)
 }
 
 /// Quadrifocal tensor `Q` (3, 3, 3, 3) from ≥ 6 pixel quadruples (method `"linear"`, the only
@@ -484,10 +547,8 @@ pub fn estimate_quadrifocal<'py>(
     method: &str,
     options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<(Arr<'py>, Bound<'py, PyAny>)> {
-    let method: QuadrifocalMethod = method.parse().map_err(option_error)?;
-    let mut o = Options::new(options)?;
-    let sigma = sigma(&mut o)?;
-    o.finish("estimate_quadrifocal", method.name())?;
+    let (sigma, method) =
+        sigma_and_method::<QuadrifocalMethod>("estimate_quadrifocal", method, options, 0)?;
     let xs = point_lists(&[("x1", &x1), ("x2", &x2), ("x3", &x3), ("x4", &x4)])?;
     let e = py
         .detach(|| est::estimate_quadrifocal([&xs[0], &xs[1], &xs[2], &xs[3]], sigma, &method))
@@ -527,18 +588,25 @@ fn point_stacks(xis: &ArrayIn<'_>, xjs: &ArrayIn<'_>) -> PyResult<PairBatch> {
     })
 }
 
-/// Run one two-view estimation on every pair of a batch, in parallel, and pack the results.
+/// Run the two-view estimation `estimator` of `function` on every pair of the `(B, n, 2)`
+/// stacks `xis`, `xjs`, in parallel, and pack the results.
 ///
 /// Each pair runs exactly as a single call with the same options would (same seed), and the
 /// results are collected in pair order, so the output does not depend on the thread count.
-/// A failing pair yields NaN entries, `ok = False` and its message in `errors`.
-fn run_batch<'py>(
+/// A failing pair yields NaN entries, `ok = False` and its message in `errors`; the robust
+/// method's info also holds the inlier masks.
+fn run_batch<'py, M: Method + Sync>(
     py: Python<'py>,
-    batch: PairBatch,
+    function: &str,
+    (xis, xjs): (ArrayIn<'py>, ArrayIn<'py>),
     method: &str,
-    robust: bool,
-    estimator: impl Fn(&[Vec2], &[Vec2]) -> mvg_core::Result<(Mat3, FitInfo)> + Sync,
+    options: Option<&Bound<'py, PyDict>>,
+    estimator: impl Fn(&[Vec2], &[Vec2], f64, &M) -> mvg_core::Result<(Mat3, FitInfo)> + Sync,
 ) -> PyResult<(Arr<'py>, Bound<'py, PyDict>)> {
+    let batch = point_stacks(&xis, &xjs)?;
+    let (sigma, method) = sigma_and_method::<M>(function, method, options, batch.n)?;
+    let robust = method.name() == "robust";
+    let estimator = |a: &[Vec2], b: &[Vec2]| estimator(a, b, sigma, &method);
     let PairBatch { xi, xj, n } = batch;
     let results: Vec<mvg_core::Result<(Mat3, FitInfo)>> = py.detach(|| {
         xi.par_iter()
@@ -584,7 +652,7 @@ fn run_batch<'py>(
         }
     }
     let d = PyDict::new(py);
-    d.set_item("method", method)?;
+    d.set_item("method", method.name())?;
     d.set_item("cost", array(py, &[b], cost))?;
     d.set_item("rms_px", array(py, &[b], rms))?;
     d.set_item("iterations", int_array(py, iterations))?;
@@ -597,53 +665,29 @@ fn run_batch<'py>(
     Ok((array(py, &[b, 3, 3], models), d))
 }
 
-/// Fundamental matrices `Fs` (B, 3, 3) of B pairs `xis`, `xjs` (B, n, 2), computed in
-/// parallel with the GIL released; each equals `estimate_fundamental(xis[b], xjs[b], …)`.
-///
-/// `info`: `method`, `cost`, `rms_px` (B,), `iterations` (B,) int, `ok` (B,) bool, `errors`
-/// (list of str or None); for `"robust"` also `inliers` (B, n) bool and `inlier_count` (B,).
-/// A failing pair does not fail the batch: its `F` is NaN. Bad arguments raise `ValueError`.
-#[pyfunction]
-#[pyo3(signature = (xis, xjs, method="8point", **options))]
-pub fn estimate_fundamental_batch<'py>(
-    py: Python<'py>,
-    xis: ArrayIn<'py>,
-    xjs: ArrayIn<'py>,
-    method: &str,
-    options: Option<&Bound<'py, PyDict>>,
-) -> PyResult<(Arr<'py>, Bound<'py, PyDict>)> {
-    let batch = point_stacks(&xis, &xjs)?;
-    let mut o = Options::new(options)?;
-    let sigma = sigma(&mut o)?;
-    let method = fundamental_method(method, &mut o, batch.n)?;
-    o.finish("estimate_fundamental_batch", method.name())?;
-    method.validate(batch.n).map_err(option_error)?;
-    let robust = matches!(method, FundamentalMethod::Robust(_));
-    run_batch(py, batch, method.name(), robust, |a, b| {
-        est::estimate_fundamental(a, b, sigma, &method).map(|e| (e.model, e.info.fit))
-    })
+two_view_fn! {
+    /// Fundamental matrices `Fs` (B, 3, 3) of B pairs `xis`, `xjs` (B, n, 2), computed in
+    /// parallel with the GIL released; each equals `estimate_fundamental(xis[b], xjs[b], …)`.
+    ///
+    /// `info`: `method`, `cost`, `rms_px` (B,), `iterations` (B,) int, `ok` (B,) bool, `errors`
+    /// (list of str or None); for `"robust"` also `inliers` (B, n) bool and `inlier_count` (B,).
+    /// A failing pair does not fail the batch: its `F` is NaN. Bad arguments raise `ValueError`.
+    estimate_fundamental_batch(py, xis, xjs, method = "8point", options) -> PyDict {
+        let run = |a: &[Vec2], b: &[Vec2], sigma, m: &FundamentalMethod| {
+            est::estimate_fundamental(a, b, sigma, m).map(|e| (e.model, e.info.fit))
+        };
+        run_batch(py, "estimate_fundamental_batch", (xis, xjs), method, options, run)
+    }
 }
 
-/// Homographies `Hs` (B, 3, 3) of B pairs `xis`, `xjs` (B, n, 2), in parallel with the GIL
-/// released; each equals `estimate_homography(xis[b], xjs[b], …)`. `info` as for
-/// [`estimate_fundamental_batch`].
-#[pyfunction]
-#[pyo3(signature = (xis, xjs, method="dlt", **options))]
-pub fn estimate_homography_batch<'py>(
-    py: Python<'py>,
-    xis: ArrayIn<'py>,
-    xjs: ArrayIn<'py>,
-    method: &str,
-    options: Option<&Bound<'py, PyDict>>,
-) -> PyResult<(Arr<'py>, Bound<'py, PyDict>)> {
-    let batch = point_stacks(&xis, &xjs)?;
-    let mut o = Options::new(options)?;
-    let sigma = sigma(&mut o)?;
-    let method = homography_method(method, &mut o, batch.n)?;
-    o.finish("estimate_homography_batch", method.name())?;
-    method.validate(batch.n).map_err(option_error)?;
-    let robust = matches!(method, HomographyMethod::Robust(_));
-    run_batch(py, batch, method.name(), robust, |a, b| {
-        est::estimate_homography(a, b, sigma, &method).map(|e| (e.model, e.info.fit))
-    })
+two_view_fn! {
+    /// Homographies `Hs` (B, 3, 3) of B pairs `xis`, `xjs` (B, n, 2), in parallel with the GIL
+    /// released; each equals `estimate_homography(xis[b], xjs[b], …)`. `info` as for
+    /// [`estimate_fundamental_batch`].
+    estimate_homography_batch(py, xis, xjs, method = "dlt", options) -> PyDict {
+        let run = |a: &[Vec2], b: &[Vec2], sigma, m: &HomographyMethod| {
+            est::estimate_homography(a, b, sigma, m).map(|e| (e.model, e.info.fit))
+        };
+        run_batch(py, "estimate_homography_batch", (xis, xjs), method, options, run)
+    }
 }

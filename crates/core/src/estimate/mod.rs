@@ -33,9 +33,10 @@ pub mod trifocal;
 
 pub use api::{
     estimate_essential, estimate_fundamental, estimate_homography, estimate_quadrifocal,
-    estimate_trifocal, EssentialInfo, EssentialMethod, Estimate, FitInfo, FundamentalInfo,
-    FundamentalMethod, HomographyInfo, HomographyMethod, OptimalEssentialOptions, QuadrifocalInfo,
-    QuadrifocalMethod, RefineOptions, RobustEstimation, TrifocalInfo, TrifocalMethod, Validate,
+    estimate_trifocal, EssentialInfo, EssentialMethod, Estimate, EstimationMethod, FitInfo,
+    FundamentalInfo, FundamentalMethod, HomographyInfo, HomographyMethod, OptimalEssentialOptions,
+    QuadrifocalInfo, QuadrifocalMethod, RefineOptions, RobustEstimation, TrifocalInfo,
+    TrifocalMethod, Validate,
 };
 
 /// The orthonormal pair `[u₁, u₂]` completing the unit vector `v` to a right-handed basis

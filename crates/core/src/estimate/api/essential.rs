@@ -9,7 +9,6 @@ use crate::estimate::essential::{
     calibrated_points, essential_5point, essential_8point, essential_optimal, pose_from_essential,
     ransac_essential, EssentialOptions, RelativePose,
 };
-use crate::estimate::pairs::check_sigma;
 use crate::estimate::residuals::sampson_fundamental_sq;
 use crate::estimate::robust::{robust_fit, EssentialAdapter, RobustEstimation, RobustOptions};
 use crate::geom::{Mat3, Vec2};
@@ -78,9 +77,9 @@ impl AsRef<FitInfo> for EssentialInfo {
 /// errors of `F = K_j⁻ᵀ E K_i⁻¹` for the closed-form and unrefined robust methods.
 ///
 /// # Errors
-/// [`MvgError::InvalidInput`] for bad points or intrinsics, a bad `sigma_px` or invalid
-/// options ([`EssentialMethod::validate`]); [`MvgError::Degenerate`] when the pairs admit no
-/// essential matrix or no consensus.
+/// [`MvgError::InvalidInput`] for bad points or intrinsics, a bad `sigma_px` or invalid options
+/// ([`crate::estimate::EstimationMethod::validate`]); [`MvgError::Degenerate`] when the pairs admit
+/// no essential matrix or no consensus.
 ///
 /// # Examples
 /// ```
@@ -102,10 +101,8 @@ pub fn estimate_essential(
     sigma_px: f64,
     method: &EssentialMethod,
 ) -> Result<Estimate<Mat3, EssentialInfo>> {
-    check_sigma(sigma_px)?;
-    method.validate(xi.len())?;
     let mut info = EssentialInfo {
-        fit: FitInfo::new(method.name(), xi.len()),
+        fit: FitInfo::checked(method, xi.len(), sigma_px)?,
         ..EssentialInfo::default()
     };
     let ci = calibrated_points(k_i, xi)?;

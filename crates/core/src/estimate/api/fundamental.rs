@@ -7,7 +7,6 @@ use crate::error::Result;
 use crate::estimate::fundamental::{
     fundamental_7point, fundamental_8point, fundamental_optimal, OptimalOptions,
 };
-use crate::estimate::pairs::check_sigma;
 use crate::estimate::residuals::sampson_fundamental_sq;
 use crate::estimate::robust::{
     robust_fit, FundamentalAdapter, RobustEstimation, RobustFundamentalOptions, TwoViewDegeneracy,
@@ -68,8 +67,8 @@ impl AsRef<FitInfo> for FundamentalInfo {
 /// # Errors
 /// [`crate::MvgError::InvalidInput`] for lists of different lengths, non-finite points, a
 /// `sigma_px` that is not finite and positive, or invalid options
-/// ([`FundamentalMethod::validate`]); [`crate::MvgError::Degenerate`] when the pairs do not
-/// determine `F` (too few, all on a plane, no consensus).
+/// ([`crate::estimate::EstimationMethod::validate`]); [`crate::MvgError::Degenerate`] when the
+/// pairs do not determine `F` (too few, all on a plane, no consensus).
 ///
 /// # Examples
 /// ```
@@ -90,10 +89,8 @@ pub fn estimate_fundamental(
     sigma_px: f64,
     method: &FundamentalMethod,
 ) -> Result<Estimate<Mat3, FundamentalInfo>> {
-    check_sigma(sigma_px)?;
-    method.validate(xi.len())?;
     let mut info = FundamentalInfo {
-        fit: FitInfo::new(method.name(), xi.len()),
+        fit: FitInfo::checked(method, xi.len(), sigma_px)?,
         ..FundamentalInfo::default()
     };
     let sampson = |f: &Mat3| pair_errors(xi, xj, sigma_px, |a, b| sampson_fundamental_sq(f, a, b));
@@ -138,6 +135,7 @@ pub fn estimate_fundamental(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::estimate::EstimationMethod;
 
     #[test]
     fn every_name_parses_to_its_method() {

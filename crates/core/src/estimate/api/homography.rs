@@ -6,7 +6,6 @@ use super::Estimate;
 use crate::error::Result;
 use crate::estimate::fundamental::OptimalOptions;
 use crate::estimate::homography::{homography_dlt, homography_optimal};
-use crate::estimate::pairs::check_sigma;
 use crate::estimate::residuals::sampson_homography_sq;
 use crate::estimate::robust::{robust_fit, HomographyAdapter, RobustEstimation, RobustOptions};
 use crate::geom::{Mat3, Vec2};
@@ -51,7 +50,7 @@ impl AsRef<FitInfo> for HomographyInfo {
 ///
 /// # Errors
 /// [`crate::MvgError::InvalidInput`] for lists of different lengths, non-finite points, a bad
-/// `sigma_px` or invalid options ([`HomographyMethod::validate`]);
+/// `sigma_px` or invalid options ([`crate::estimate::EstimationMethod::validate`]);
 /// [`crate::MvgError::Degenerate`] for collinear points or no consensus.
 ///
 /// # Examples
@@ -71,10 +70,8 @@ pub fn estimate_homography(
     sigma_px: f64,
     method: &HomographyMethod,
 ) -> Result<Estimate<Mat3, HomographyInfo>> {
-    check_sigma(sigma_px)?;
-    method.validate(xi.len())?;
     let mut info = HomographyInfo {
-        fit: FitInfo::new(method.name(), xi.len()),
+        fit: FitInfo::checked(method, xi.len(), sigma_px)?,
     };
     let (h, res) = match method {
         HomographyMethod::Dlt => {

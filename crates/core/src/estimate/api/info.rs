@@ -1,5 +1,7 @@
 //! What every estimate reports beside its model ([`FitInfo`]), and the helpers that fill it.
 
+use super::options::EstimationMethod;
+use crate::estimate::pairs::check_sigma;
 use crate::estimate::robust::{RobustFit, RobustOutcome};
 use crate::estimate::serialize as ser;
 use crate::geom::{Mat3, Vec2};
@@ -72,13 +74,20 @@ pub struct FitInfo {
 }
 
 impl FitInfo {
-    /// An empty report of `method` on `correspondences` correspondences.
-    pub(super) fn new(method: &'static str, correspondences: usize) -> Self {
-        Self {
-            method,
+    /// The empty report of `method` on `correspondences` correspondences, after the checks
+    /// every estimation makes first: `sigma_px` finite and > 0, the method's options valid.
+    pub(super) fn checked(
+        method: &impl EstimationMethod,
+        correspondences: usize,
+        sigma_px: f64,
+    ) -> crate::error::Result<Self> {
+        check_sigma(sigma_px)?;
+        method.validate(correspondences)?;
+        Ok(Self {
+            method: method.name(),
             correspondences,
             ..Self::default()
-        }
+        })
     }
 
     /// `cost` and `rms_px` from the squared normalized errors `res_sq` (`d_k²/σ²`), over the

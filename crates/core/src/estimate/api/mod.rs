@@ -34,7 +34,7 @@ pub use essential::{estimate_essential, EssentialInfo, EssentialMethod, OptimalE
 pub use fundamental::{estimate_fundamental, FundamentalInfo, FundamentalMethod};
 pub use homography::{estimate_homography, HomographyInfo, HomographyMethod};
 pub use info::FitInfo;
-pub use options::Validate;
+pub use options::{EstimationMethod, Validate};
 pub use quadrifocal::{estimate_quadrifocal, QuadrifocalInfo, QuadrifocalMethod};
 pub use trifocal::{estimate_trifocal, TrifocalInfo, TrifocalMethod};
 

@@ -18,35 +18,27 @@ pub trait Validate {
     fn validate_for(&self, n: usize) -> Result<()>;
 }
 
-impl Validate for RobustOptions {
-    fn validate_for(&self, n: usize) -> Result<()> {
-        self.validate(n)
-    }
+/// [`Validate`] by the options type's own check: `validate(n)` for those that depend on the
+/// number of correspondences (`per n`), `validate()` for the others.
+macro_rules! validate_by_own_check {
+    (per n: $($t:ty),+) => {
+        $(impl Validate for $t {
+            fn validate_for(&self, n: usize) -> Result<()> {
+                self.validate(n)
+            }
+        })+
+    };
+    ($($t:ty),+) => {
+        $(impl Validate for $t {
+            fn validate_for(&self, _: usize) -> Result<()> {
+                self.validate()
+            }
+        })+
+    };
 }
 
-impl Validate for RobustFundamentalOptions {
-    fn validate_for(&self, n: usize) -> Result<()> {
-        self.validate(n)
-    }
-}
-
-impl Validate for OptimalOptions {
-    fn validate_for(&self, _: usize) -> Result<()> {
-        self.validate()
-    }
-}
-
-impl Validate for TrifocalOptions {
-    fn validate_for(&self, _: usize) -> Result<()> {
-        self.validate()
-    }
-}
-
-impl Validate for RefineOptions {
-    fn validate_for(&self, _: usize) -> Result<()> {
-        self.validate()
-    }
-}
+validate_by_own_check!(per n: RobustOptions, RobustFundamentalOptions);
+validate_by_own_check!(OptimalOptions, TrifocalOptions, RefineOptions);
 
 impl RefineOptions {
     /// Check the options as a whole: [`MvgError::InvalidInput`] for an invalid solver or a
@@ -77,8 +69,18 @@ impl<S: Validate, R: Validate> Validate for RobustEstimation<S, R> {
     }
 }
 
-/// Defines a method enum from its variants, the options type each carries (if any) and
-/// their names: the enum, `NAMES`, `name()`, `validate(n)` (each carried options type's
+/// What every method enum of the estimation API has beside its `FromStr` (the method of a name
+/// with its default options): its name and the check of the options it carries.
+pub trait EstimationMethod: FromStr<Err = MvgError> {
+    /// The method's name (one of the enum's `NAMES`).
+    fn name(&self) -> &'static str;
+
+    /// Check the options the method carries for `n` correspondences ([`Validate`]).
+    fn validate(&self, n: usize) -> Result<()>;
+}
+
+/// Defines a method enum from its variants, the options type each carries (if any) and their names:
+/// the enum, `NAMES`, its [`EstimationMethod`] (`validate` is each carried options type's
 /// [`Validate`]) and a `FromStr` that gives the method of a name (any case) with its default
 /// options.
 macro_rules! method_enum {
@@ -100,18 +102,17 @@ macro_rules! method_enum {
             /// The names [`std::str::FromStr`] accepts (any case), in the order of the
             /// variants.
             pub const NAMES: &'static [&'static str] = &[$($name),+];
+        }
 
-            /// The method's name (one of `NAMES`).
-            pub fn name(&self) -> &'static str {
+        impl crate::estimate::EstimationMethod for $enum {
+            fn name(&self) -> &'static str {
                 match self {
                     $( Self::$variant { .. } => $name ),+
                 }
             }
 
-            /// Check the options the method carries for `n` correspondences
-            /// ([`crate::estimate::Validate`]).
             #[allow(unused_variables)]
-            pub fn validate(&self, n: usize) -> crate::error::Result<()> {
+            fn validate(&self, n: usize) -> crate::error::Result<()> {
                 #[allow(unreachable_patterns)]
                 match self {
                     $( $( Self::$variant(options) => {

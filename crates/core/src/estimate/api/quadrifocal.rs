@@ -4,7 +4,6 @@ use super::info::FitInfo;
 use super::options::method_enum;
 use super::Estimate;
 use crate::error::Result;
-use crate::estimate::pairs::check_sigma;
 use crate::estimate::quadrifocal::{cameras_from_quadrifocal_in_frames, quadrifocal_linear};
 use crate::estimate::serialize as ser;
 use crate::estimate::trifocal::optimal_point;
@@ -71,9 +70,8 @@ pub fn estimate_quadrifocal(
     sigma_px: f64,
     method: &QuadrifocalMethod,
 ) -> Result<Estimate<Quadrifocal, QuadrifocalInfo>> {
-    check_sigma(sigma_px)?;
+    let mut fit = FitInfo::checked(method, x[0].len(), sigma_px)?;
     let q = quadrifocal_linear(x)?;
-    let mut fit = FitInfo::new(method.name(), x[0].len());
     let frame = |v: usize| hartley_of(x[v]);
     let frames = [frame(0)?, frame(1)?, frame(2)?, frame(3)?];
     let cameras = cameras_from_quadrifocal_in_frames(&q, &frames).ok();

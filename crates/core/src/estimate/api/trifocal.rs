@@ -4,7 +4,7 @@ use super::info::FitInfo;
 use super::options::{method_enum, validate_refit_solver};
 use super::Estimate;
 use crate::error::Result;
-use crate::estimate::pairs::{check_finite, check_sigma, check_triples};
+use crate::estimate::pairs::{check_finite, check_triples};
 use crate::estimate::robust::{
     robust_fit, RobustAdapter, RobustEstimation, RobustOptions, TrifocalAdapter,
 };
@@ -67,8 +67,9 @@ impl AsRef<FitInfo> for TrifocalInfo {
 ///
 /// # Errors
 /// [`crate::MvgError::InvalidInput`] for lists of different lengths, non-finite points, a bad
-/// `sigma_px` or invalid options ([`TrifocalMethod::validate`]); [`crate::MvgError::Degenerate`] when
-/// the triples do not determine a tensor or no cameras can be recovered from it.
+/// `sigma_px` or invalid options ([`crate::estimate::EstimationMethod::validate`]);
+/// [`crate::MvgError::Degenerate`] when the triples do not determine a tensor or no cameras can be
+/// recovered from it.
 ///
 /// # Examples
 /// ```
@@ -90,9 +91,7 @@ pub fn estimate_trifocal(
 ) -> Result<Estimate<Trifocal, TrifocalInfo>> {
     check_triples(xi, xj, xk)?;
     check_finite(&[("xi", xi), ("xj", xj), ("xk", xk)])?;
-    check_sigma(sigma_px)?;
-    method.validate(xi.len())?;
-    let mut fit = FitInfo::new(method.name(), xi.len());
+    let mut fit = FitInfo::checked(method, xi.len(), sigma_px)?;
     let adapter = TrifocalAdapter { xi, xj, xk };
     let features = || TrifocalFeatures {
         points: (0..xi.len()).map(|n| [xi[n], xj[n], xk[n]]).collect(),
