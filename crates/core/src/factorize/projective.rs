@@ -85,6 +85,18 @@ pub struct FactorizeOptions {
     pub tolerance: f64,
 }
 
+impl FactorizeOptions {
+    /// The depth recovery these options ask for: their chain, candidate pairs and joint solve.
+    pub(crate) fn depth_options(&self) -> DepthOptions {
+        DepthOptions {
+            policy: self.chain,
+            tree: self.tree,
+            joint: self.joint,
+            ..DepthOptions::default()
+        }
+    }
+}
+
 impl Default for FactorizeOptions {
     fn default() -> Self {
         FactorizeOptions {
@@ -328,12 +340,7 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
         DepthStart::Affine => (DMatrix::from_element(m, n, 1.0), Vec::new(), 0),
         DepthStart::Chain => {
             let est = PairEstimation::new(opts.pair, opts.sigma_px, opts.seed);
-            let depth_opts = DepthOptions {
-                policy: opts.chain,
-                tree: opts.tree,
-                joint: opts.joint,
-                ..DepthOptions::default()
-            };
+            let depth_opts = opts.depth_options();
             // The 8-point fits work in Hartley frames, the factorization's own by default.
             let views = if opts.standardization == Standardization::Hartley {
                 PairViews::with_hartley(x, &standardized)

@@ -60,6 +60,7 @@ use crate::error::{MvgError, Result};
 use crate::estimate::homography::homography_dlt;
 use crate::estimate::residuals::{sampson_fundamental_sq, sampson_homography_sq};
 use crate::geom::{Vec2, Vec3};
+use crate::linalg::median;
 use crate::standardize::{homogeneous_in_frames, ImageTransform};
 use rayon::prelude::*;
 use std::collections::{BTreeMap, VecDeque};
@@ -162,20 +163,6 @@ impl PairQuality {
             in_tree: false,
             failure,
         }
-    }
-}
-
-/// The median of some values (mean of the two middle ones for an even count; 0 for none).
-fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(f64::total_cmp);
-    let k = v.len() / 2;
-    if v.len() % 2 == 1 {
-        v[k]
-    } else {
-        0.5 * (v[k - 1] + v[k])
     }
 }
 

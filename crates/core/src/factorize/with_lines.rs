@@ -21,7 +21,7 @@
 
 use super::depths::DepthLink;
 use super::iterate::{depth_flags, split_factors, DegeneracyGuard};
-use super::joint::{recover_depths, DepthOptions};
+use super::joint::recover_depths;
 use super::lines::{
     corrected_via_points, join_points_and_lines, lines_from_structure, project_line,
     transfer_lines, via_points_on_line, LineConditioning, LineCorrection, LineTransferOptions,
@@ -132,12 +132,7 @@ pub fn factorize_with_lines(
         }
     }
     let est = PairEstimation::new(opts.pair, opts.sigma_px, opts.seed);
-    let depth_opts = DepthOptions {
-        policy: opts.chain,
-        tree: opts.tree,
-        joint: opts.joint,
-        ..DepthOptions::default()
-    };
+    let depth_opts = opts.depth_options();
     let rec = recover_depths(points, &transforms, &depth_opts, &est)?;
     let root = rec.plan.root;
     let links: &[DepthLink] = &rec.plan.links;

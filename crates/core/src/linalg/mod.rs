@@ -297,6 +297,20 @@ pub fn homogeneous_null_vector9_with_normal(
     Some(vt.row(order[N - 1]).transpose())
 }
 
+/// The median of some values (mean of the two middle ones for an even count; 0 for none).
+pub(crate) fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    let k = v.len() / 2;
+    if v.len() % 2 == 1 {
+        v[k]
+    } else {
+        0.5 * (v[k - 1] + v[k])
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

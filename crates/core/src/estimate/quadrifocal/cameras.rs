@@ -407,16 +407,7 @@ mod tests {
         assert!(e.is_degenerate(), "{e}");
     }
 
-    /// Median of a list.
-    fn median(mut v: Vec<f64>) -> f64 {
-        v.sort_by(f64::total_cmp);
-        let n = v.len();
-        if n % 2 == 1 {
-            v[n / 2]
-        } else {
-            0.5 * (v[n / 2 - 1] + v[n / 2])
-        }
-    }
+    use crate::linalg::median;
 
     /// At σ = 1 px, 8 scenes of 6 and 20 points: the median reprojection error (per point, px,
     /// against the noise-free projections) of the points triangulated with the cameras of the

@@ -276,15 +276,7 @@ fn line_frame(lines: &[Vec3]) -> Option<ImageTransform> {
     if pts.is_empty() {
         return None;
     }
-    let median = |mut v: Vec<f64>| -> f64 {
-        v.sort_by(f64::total_cmp);
-        let n = v.len();
-        if n % 2 == 1 {
-            v[n / 2]
-        } else {
-            0.5 * (v[n / 2 - 1] + v[n / 2])
-        }
-    };
+    use crate::linalg::median;
     let c = Vec2::new(
         median(pts.iter().map(|p| p.x).collect()),
         median(pts.iter().map(|p| p.y).collect()),
