@@ -211,9 +211,21 @@ mod tests {
         [&x[0][..], &x[1][..], &x[2][..], &x[3][..]]
     }
 
+    /// The distance between the estimate from `x` mapped by a pixel rescaling and the estimate
+    /// from `x` carried through the same rescaling by the transform rule.
+    fn pixel_scale_change(x: &[Vec<Vec2>; 4], q: &Quadrifocal) -> f64 {
+        let h = ImageTransform::scale_about(1000.0, Vec2::new(30.0, -5.0));
+        let xs = x
+            .clone()
+            .map(|v| v.iter().map(|p| h.apply_point(p)).collect::<Vec<_>>());
+        let qs = quadrifocal_linear(as_slices(&xs)).unwrap();
+        let expected = transform_quadrifocal(q, [&h.t, &h.t, &h.t, &h.t]);
+        projective_distance(&qs.q, &expected.q)
+    }
+
     #[test]
     fn six_points_recover_the_tensor_exactly() {
-        for seed in 0..10 {
+        for seed in 0..50 {
             let s = scene(2000 + seed, 4, 6, 0);
             let x = views(&s);
             let q = quadrifocal_linear(as_slices(&x)).unwrap();
@@ -231,34 +243,28 @@ mod tests {
 
     #[test]
     fn more_points_and_pixel_scale_do_not_change_the_exact_tensor() {
-        let s = scene(2100, 4, 25, 0);
-        let x = views(&s);
-        let q = quadrifocal_linear(as_slices(&x)).unwrap();
-        assert!(projective_distance(&q.q, &truth(&s).q) < 1e-9);
-        let h = ImageTransform::scale_about(1000.0, Vec2::new(30.0, -5.0));
-        let xs = x
-            .clone()
-            .map(|v| v.iter().map(|p| h.apply_point(p)).collect::<Vec<_>>());
-        let qs = quadrifocal_linear(as_slices(&xs)).unwrap();
-        let expected = transform_quadrifocal(&q, [&h.t, &h.t, &h.t, &h.t]);
-        assert!(projective_distance(&qs.q, &expected.q) < 1e-8);
+        for seed in 0..50 {
+            let s = scene(2100 + seed, 4, 25, 0);
+            let x = views(&s);
+            let q = quadrifocal_linear(as_slices(&x)).unwrap();
+            let d = projective_distance(&q.q, &truth(&s).q);
+            assert!(d < 1e-9, "seed {seed}: {d}");
+            let d = pixel_scale_change(&x, &q);
+            assert!(d < 1e-8, "seed {seed}: {d}");
+        }
     }
 
     #[test]
     fn noisy_estimate_does_not_depend_on_pixel_scale() {
-        let s = scene(2150, 4, 12, 0);
-        let mut rng = ChaCha8Rng::seed_from_u64(5);
-        let x = [0, 1, 2, 3].map(|v| s.noisy_view(v, 1.0, &mut rng));
-        let q = quadrifocal_linear(as_slices(&x)).unwrap();
-        assert!(projective_distance(&q.q, &truth(&s).q) > 1e-6);
-        let h = ImageTransform::scale_about(1000.0, Vec2::new(30.0, -5.0));
-        let xs = x
-            .clone()
-            .map(|v| v.iter().map(|p| h.apply_point(p)).collect::<Vec<_>>());
-        let qs = quadrifocal_linear(as_slices(&xs)).unwrap();
-        let expected = transform_quadrifocal(&q, [&h.t, &h.t, &h.t, &h.t]);
-        let d = projective_distance(&qs.q, &expected.q);
-        assert!(d < 1e-8, "{d}");
+        for seed in 0..50 {
+            let s = scene(2150 + seed, 4, 12, 0);
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let x = [0, 1, 2, 3].map(|v| s.noisy_view(v, 1.0, &mut rng));
+            let q = quadrifocal_linear(as_slices(&x)).unwrap();
+            assert!(projective_distance(&q.q, &truth(&s).q) > 1e-6);
+            let d = pixel_scale_change(&x, &q);
+            assert!(d < 1e-8, "seed {seed}: {d}");
+        }
     }
 
     #[test]
