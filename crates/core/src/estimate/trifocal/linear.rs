@@ -435,7 +435,7 @@ mod tests {
 
     #[test]
     fn seven_points_recover_the_tensor_exactly() {
-        for seed in 0..10 {
+        for seed in 0..50 {
             let s = scene(seed, 3, 7, 0);
             let t = trifocal_linear(&point_features(&s)).unwrap();
             let d = dist(&t, &truth(&s));
@@ -452,7 +452,7 @@ mod tests {
 
     #[test]
     fn thirteen_lines_recover_the_tensor_exactly() {
-        for seed in 0..10 {
+        for seed in 0..50 {
             let s = scene(100 + seed, 3, 0, 13);
             let f = line_features(&s);
             let t = trifocal_linear(&f).unwrap();
@@ -467,7 +467,7 @@ mod tests {
 
     #[test]
     fn mixed_features_recover_the_tensor_exactly() {
-        for seed in 0..10 {
+        for seed in 0..50 {
             // 3 points (12) + 5 lines (10) + 4 point–line–line (4) = 26 equations.
             let s = scene(200 + seed, 3, 3, 9);
             let mut f = point_features(&s);
@@ -523,7 +523,7 @@ mod tests {
     #[test]
     fn transform_rule_matches_transformed_cameras_exactly() {
         let mut rng = ChaCha8Rng::seed_from_u64(11);
-        for seed in 0..10 {
+        for seed in 0..50 {
             let s = scene(400 + seed, 3, 0, 0);
             let (a, b, c) = (
                 random_transform(&mut rng),
@@ -569,7 +569,7 @@ mod tests {
     #[test]
     fn noisy_estimate_does_not_depend_on_pixel_scale() {
         let h = rescale();
-        for seed in 0..5 {
+        for seed in 0..50 {
             let s = scene(500 + seed, 3, 20, 15);
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             let mut f = point_features(&s);
