@@ -489,15 +489,19 @@ fn fundamental_and_trifocal_recover_the_true_tensors() {
     );
     let tracks = s.join("tracks.csv");
     let cams = truth_cameras(&s);
+    // `mvg fundamental TRACKS --views 1,3 --method METHOD MORE…`.
+    let fundamental = |method: &str, more: &[&str]| -> Vec<std::ffi::OsString> {
+        let mut args = vec!["fundamental".into(), tracks.clone().into_os_string()];
+        args.extend(["--views", "1,3", "--method", method].map(Into::into));
+        args.extend(more.iter().map(Into::into));
+        args
+    };
+    fn as_args(v: &[std::ffi::OsString]) -> Vec<&std::ffi::OsStr> {
+        v.iter().map(|a| a.as_os_str()).collect()
+    }
+    let mut robust = Value::Null;
     for method in ["8point", "optimal", "robust"] {
-        let v = run_json(&[
-            "fundamental".as_ref(),
-            tracks.as_os_str(),
-            "--views".as_ref(),
-            "1,3".as_ref(),
-            "--method".as_ref(),
-            method.as_ref(),
-        ]);
+        let v = run_json(&as_args(&fundamental(method, &[])));
         assert_eq!(v["model"], "fundamental");
         assert_eq!(v["views"], serde_json::json!([1, 3]));
         assert_eq!(v["tracks"].as_array().unwrap().len(), 40);
@@ -513,45 +517,29 @@ fn fundamental_and_trifocal_recover_the_true_tensors() {
             method == "8point",
             "{method}"
         );
+        robust = v;
     }
     // The robust call on outlier-free data: every match is kept and nothing is gated.
-    let v = run_json(&[
-        "fundamental".as_ref(),
-        tracks.as_os_str(),
-        "--views".as_ref(),
-        "1,3".as_ref(),
-        "--method".as_ref(),
-        "robust".as_ref(),
-    ]);
-    assert_eq!(v["info"]["inliers"].as_array().unwrap().len(), 40);
-    assert_eq!(v["info"]["inlier_count"], 40);
-    // Outlier-free data: nothing is gated, and the gate can be switched off.
-    assert_eq!(v["info"]["degeneracy"]["parallax_gated"], 0);
-    assert_eq!(v["info"]["degeneracy"]["relief_gated"], 0);
-    // The robust call on views 1 and 3 with more options.
-    let robust = |more: &[&str]| -> Vec<std::ffi::OsString> {
-        let mut args = vec!["fundamental".into(), tracks.clone().into_os_string()];
-        args.extend(["--views", "1,3", "--method", "robust"].map(Into::into));
-        args.extend(more.iter().map(Into::into));
-        args
-    };
-    fn as_args(v: &[std::ffi::OsString]) -> Vec<&std::ffi::OsStr> {
-        v.iter().map(|a| a.as_os_str()).collect()
-    }
-    let off = run_json(&as_args(&robust(&[
-        "--no-parallax-gate",
-        "--max-trials",
-        "30",
-    ])));
+    assert_eq!(robust["info"]["inliers"].as_array().unwrap().len(), 40);
+    assert_eq!(robust["info"]["inlier_count"], 40);
+    assert_eq!(robust["info"]["degeneracy"]["parallax_gated"], 0);
+    assert_eq!(robust["info"]["degeneracy"]["relief_gated"], 0);
+    // The gate can be switched off, and the hypotheses drawn stay within --max-trials.
+    let off = run_json(&as_args(&fundamental(
+        "robust",
+        &["--no-parallax-gate", "--max-trials", "30"],
+    )));
     assert_eq!(off["info"]["degeneracy"]["parallax_gated"], 0);
-    // The hypotheses drawn stay within --max-trials.
     let trials = off["info"]["search"]["trials"].as_u64().unwrap();
     assert!((1..=30).contains(&trials), "{trials}");
     // The gate's rules by name; an unknown name is a usage error.
-    let cheirality = run_json(&as_args(&robust(&["--parallax-gate", "cheirality"])));
+    let cheirality = run_json(&as_args(&fundamental(
+        "robust",
+        &["--parallax-gate", "cheirality"],
+    )));
     assert_eq!(cheirality["info"]["degeneracy"]["parallax_gated"], 0);
     let out = mvg()
-        .args(robust(&["--parallax-gate", "relief"]))
+        .args(fundamental("robust", &["--parallax-gate", "relief"]))
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
