@@ -547,13 +547,13 @@ pub fn estimate_quadrifocal<'py>(
     method: &str,
     options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<(Arr<'py>, Bound<'py, PyAny>)> {
-    let (sigma, method) =
-        sigma_and_method::<QuadrifocalMethod>("estimate_quadrifocal", method, options, 0)?;
     let xs = point_lists(&[("x1", &x1), ("x2", &x2), ("x3", &x3), ("x4", &x4)])?;
-    let e = py
-        .detach(|| est::estimate_quadrifocal([&xs[0], &xs[1], &xs[2], &xs[3]], sigma, &method))
-        .or_py()?;
-    result(py, &[3, 3, 3, 3], e.model.q.to_vec(), &e.info)
+    let run = |xs: &[Vec<Vec2>], sigma, method: &QuadrifocalMethod| {
+        est::estimate_quadrifocal([&xs[0], &xs[1], &xs[2], &xs[3]], sigma, method)
+            .map(|e| (e.model.q.to_vec(), e.info))
+    };
+    let call = ("estimate_quadrifocal", method, options);
+    estimate(py, call, xs, &[3, 3, 3, 3], run)
 }
 
 /// A batch of B two-view problems with n correspondences each.
