@@ -39,9 +39,11 @@ use super::linear::{
     transform_trifocal, unit_with_sign, validate_features, Deficiency, TrifocalFeatures,
 };
 use crate::error::{MvgError, Result};
+use crate::estimate::orthonormal_complement;
 use crate::estimate::pairs::check_tensor;
 use crate::geom::{Mat3, Mat34, Vec3};
 use crate::linalg::null_vector;
+use crate::optimize::{self, Problem, SolverOptions, Summary};
 use crate::standardize::ImageTransform;
 use crate::tensor::{trifocal_from_cameras, Trifocal};
 use nalgebra::{DMatrix, DVector};
@@ -110,8 +112,9 @@ fn signed_unit(v: &Vec3) -> Vec3 {
 /// documentation), so it is the common perpendicular of the slices' left null vectors;
 /// `e_i^k` likewise of their right null vectors. When `t` is consistent to within `10⁻⁶`
 /// (relative misfit of its projection onto the tensors with these epipoles), the pair is then
-/// polished by Levenberg–Marquardt on that misfit, moving each by at most `10⁻⁶` rad, which
-/// removes the rounding errors of badly scaled (pixel) slices. Unit norm; sign:
+/// polished by Levenberg–Marquardt ([`crate::optimize`]) on that misfit, over the epipoles
+/// and the camera entries jointly, moving each epipole by at most `10⁻⁶` rad, which removes
+/// the rounding errors of badly scaled (pixel) slices. Unit norm; sign:
 /// largest-magnitude component positive (a tensor fixes no sign of its epipoles: either can be
 /// flipped by re-signing the cameras without changing `T`). [`cameras_from_trifocal`] returns
 /// cameras whose epipoles `P_j C_i`, `P_k C_i` are exactly these.
@@ -122,20 +125,39 @@ fn signed_unit(v: &Vec3) -> Vec3 {
 pub fn trifocal_epipoles(t: &Trifocal) -> Result<(Vec3, Vec3)> {
     check_tensor("t", "trifocal tensor", &t.to_array())?;
     let (ej, ek) = epipoles_raw(t)?;
-    let tv = DVector::from_column_slice(&t.to_array());
-    let misfit = |ej: &Vec3, ek: &Vec3| -> Result<(DVector<f64>, DVector<f64>)> {
-        let range = camera_map_range(&-ej, &-ek)?;
-        Ok((&tv - &range.u * (range.u.transpose() * &tv), tv.clone()))
-    };
-    // Only a nearly consistent tensor is worth polishing: the bounded move cannot matter for
-    // an inconsistent one.
-    let (r0, _) = misfit(&ej, &ek)?;
-    let (ej, ek) = if r0.norm() <= POLISH_MISFIT * tv.norm() {
-        refine_epipoles(ej, ek, &misfit, EPIPOLE_POLISH, (1e-13 * tv.norm()).powi(2))?
-    } else {
-        (ej, ek)
+    // A polish stopped by its iteration limit is still no worse than its start: its state is
+    // kept whatever the termination.
+    let (ej, ek) = match polish(t, ej, ek)? {
+        Some((s, _)) => (s.ej, s.ek),
+        None => (ej, ek),
     };
     Ok((signed_unit(&ej), signed_unit(&ek)))
+}
+
+/// The polish of [`trifocal_epipoles`] from the raw epipoles `ej`, `ek` of `t`: the fit of the
+/// consistent tensors to `t / ‖t‖` within [`EPIPOLE_POLISH`] of them, and the search's summary;
+/// `None` when their misfit exceeds [`POLISH_MISFIT`] (only a nearly consistent tensor is worth
+/// polishing: the bounded move cannot matter for an inconsistent one).
+fn polish(t: &Trifocal, ej: Vec3, ek: Vec3) -> Result<Option<(CameraState, Summary)>> {
+    let tv = DVector::from_column_slice(&t.to_array()).normalize();
+    let range = camera_map_range(&-ej, &-ek)?;
+    let y = range.u.transpose() * &tv;
+    if (&tv - &range.u * &y).norm() > POLISH_MISFIT {
+        return Ok(None);
+    }
+    let fit = ConsistentFit {
+        weights: &DMatrix::identity(27, 27),
+        target: tv,
+        unit: false,
+        start: (ej, ek),
+        max_move: EPIPOLE_POLISH,
+    };
+    let start = CameraState {
+        ej,
+        ek,
+        p: range.entries(&y),
+    };
+    Ok(Some(optimize::solve(&fit, start, &refine_options())))
 }
 
 /// The linear map `(A, B) ↦ T` for fixed fourth columns `a`, `b` of `P_j = [A | a]`,
@@ -275,48 +297,7 @@ pub fn cameras_from_trifocal_in_frames(
     Ok(cams)
 }
 
-/// The algebraic fit for fixed epipoles (standardized coordinates): the cameras, the unit
-/// consistent tensor `t = U_r y` and the residual `D t`.
-struct AlgebraicFit {
-    cams: [Mat34; 3],
-    t: DVector<f64>,
-    residual: DVector<f64>,
-}
-
-/// Minimize `‖D t‖` over unit `t = E p` for the fourth columns `−e_j`, `−e_k`.
-fn algebraic_fit(d: &DMatrix<f64>, ej: &Vec3, ek: &Vec3) -> Result<AlgebraicFit> {
-    let (a4, b4) = (-ej, -ek);
-    let range = camera_map_range(&a4, &b4)?;
-    let (y, _) = null_vector(&(d * &range.u))?;
-    let t = &range.u * &y;
-    Ok(AlgebraicFit {
-        cams: assemble(&range.entries(&y), &a4, &b4),
-        residual: d * &t,
-        t,
-    })
-}
-
-/// An orthonormal pair spanning the plane perpendicular to the unit vector `e`.
-fn tangent_basis(e: &Vec3) -> [Vec3; 2] {
-    let helper = if e.x.abs() < 0.6 {
-        Vec3::x()
-    } else {
-        Vec3::y()
-    };
-    let u = e.cross(&helper).normalize();
-    [u, e.cross(&u)]
-}
-
-/// Epipoles moved by `δ` in their tangent planes (4 parameters), back on the unit sphere.
-fn moved_epipoles(ej: &Vec3, ek: &Vec3, delta: &[f64; 4]) -> (Vec3, Vec3) {
-    let (bj, bk) = (tangent_basis(ej), tangent_basis(ek));
-    (
-        (ej + bj[0] * delta[0] + bj[1] * delta[1]).normalize(),
-        (ek + bk[0] * delta[2] + bk[1] * delta[3]).normalize(),
-    )
-}
-
-/// Levenberg–Marquardt iterations of an epipole refinement.
+/// Iteration limit of an epipole refinement.
 const EPIPOLE_ITERATIONS: usize = 30;
 
 /// Largest move of the polish of [`trifocal_epipoles`] (radians): enough to remove the
@@ -328,81 +309,137 @@ const EPIPOLE_POLISH: f64 = 1e-6;
 /// Relative misfit `‖t − projection‖ / ‖t‖` of the raw epipoles above which no polish is tried.
 const POLISH_MISFIT: f64 = 1e-6;
 
-/// A residual of the two epipoles for [`refine_epipoles`]: the residual vector, and a vector
-/// whose sign fixes the residual's (the residual is negated when that vector's direction
-/// flips between evaluations, as the unit null vector of an SVD may).
-type EpipoleResidual<'a> = dyn Fn(&Vec3, &Vec3) -> Result<(DVector<f64>, DVector<f64>)> + 'a;
-
-/// Minimize `‖r(e_j, e_k)‖²` over the two unit epipoles (4 tangent parameters) by
-/// Levenberg–Marquardt with central-difference derivatives, each epipole staying within the
-/// angle `max_move` (radians, as `|sin|`) of its start. Never increases the cost of the
-/// starting epipoles; stops after [`EPIPOLE_ITERATIONS`], when the cost is at most
-/// `good_enough`, or when the relative decrease falls below `10⁻¹²`.
-fn refine_epipoles(
+/// A consistent tensor in the parametrization of [`camera_map`]: unit epipoles `e_j = e_i^j`,
+/// `e_k = e_i^k` and the camera entries `p = (A, B)` of `P_j = [A | −e_j]`, `P_k = [B | −e_k]`
+/// (`P_i = [I | 0]`), whose tensor is `t = E(−e_j, −e_k) p`, i.e.
+/// `t[a][b][c] = e_j[b] B[c][a] − A[b][a] e_k[c]`.
+#[derive(Debug, Clone)]
+struct CameraState {
     ej: Vec3,
     ek: Vec3,
-    residual: &EpipoleResidual,
-    max_move: f64,
-    good_enough: f64,
-) -> Result<(Vec3, Vec3)> {
-    let (start_j, start_k) = (ej, ek);
-    let moved_too_far = |nj: &Vec3, nk: &Vec3| {
-        nj.cross(&start_j).norm() > max_move || nk.cross(&start_k).norm() > max_move
-    };
-    let (mut ej, mut ek) = (ej, ek);
-    let (mut r, reference) = residual(&ej, &ek)?;
-    let aligned =
-        |(r, t): (DVector<f64>, DVector<f64>)| if t.dot(&reference) < 0.0 { -r } else { r };
-    let mut lambda = 1e-3;
-    for _ in 0..EPIPOLE_ITERATIONS {
-        let cost = r.norm_squared();
-        if cost <= good_enough {
-            break;
-        }
-        let h = 1e-6;
-        let mut jac = DMatrix::zeros(r.len(), 4);
-        for p in 0..4 {
-            let mut delta = [0.0; 4];
-            delta[p] = h;
-            let (pj, pk) = moved_epipoles(&ej, &ek, &delta);
-            let plus = aligned(residual(&pj, &pk)?);
-            delta[p] = -h;
-            let (mj, mk) = moved_epipoles(&ej, &ek, &delta);
-            let minus = aligned(residual(&mj, &mk)?);
-            jac.set_column(p, &((plus - minus) / (2.0 * h)));
-        }
-        let jtj = jac.transpose() * &jac;
-        let g = jac.transpose() * &r;
-        let floor = 1e-12 * jtj.trace().max(f64::MIN_POSITIVE);
-        let mut improved = None;
-        while lambda < 1e10 {
-            let mut m = jtj.clone();
-            for k in 0..4 {
-                m[(k, k)] += lambda * (jtj[(k, k)] + floor);
-            }
-            let Some(c) = m.cholesky() else {
-                lambda *= 10.0;
-                continue;
-            };
-            let step = c.solve(&(-&g));
-            let (nj, nk) = moved_epipoles(&ej, &ek, &[step[0], step[1], step[2], step[3]]);
-            match residual(&nj, &nk).map(aligned) {
-                Ok(nr) if nr.norm_squared() < cost && !moved_too_far(&nj, &nk) => {
-                    improved = Some((nj, nk, nr));
-                    lambda = (lambda / 10.0).max(1e-12);
-                    break;
-                }
-                _ => lambda *= 10.0,
-            }
-        }
-        let Some((nj, nk, nr)) = improved else { break };
-        let decrease = cost - nr.norm_squared();
-        (ej, ek, r) = (nj, nk, nr);
-        if decrease <= 1e-12 * cost {
-            break;
-        }
+    p: DVector<f64>,
+}
+
+impl CameraState {
+    /// The 27 entries of `t`.
+    fn tensor(&self) -> DVector<f64> {
+        camera_map(&-self.ej, &-self.ek) * &self.p
     }
-    Ok((ej, ek))
+
+    /// `dt/dδ` (27 × 22) for the step `δ = (α_j, α_k, δp)`: `α_j`, `α_k` move the epipoles
+    /// along the orthonormal bases `(u₁, u₂)` of their tangent planes
+    /// ([`orthonormal_complement`]), `δp` adds to the entries. From the entry formula of
+    /// [`CameraState`]: `∂t[a][b][c]/∂α_j,m = u_j,m[b] B[c][a]`,
+    /// `∂t[a][b][c]/∂α_k,m = −A[b][a] u_k,m[c]`, `∂t/∂p = E(−e_j, −e_k)`.
+    fn jacobian(&self) -> DMatrix<f64> {
+        let mut jac = DMatrix::zeros(27, 22);
+        jac.columns_mut(4, 18)
+            .copy_from(&camera_map(&-self.ej, &-self.ek));
+        let (uj, uk) = (
+            orthonormal_complement(&self.ej),
+            orthonormal_complement(&self.ek),
+        );
+        for r in 0..27 {
+            let (a, b, c) = (r / 9, r / 3 % 3, r % 3);
+            let (ab, bc) = (self.p[3 * b + a], self.p[9 + 3 * c + a]);
+            for (m, (vj, vk)) in uj.iter().zip(&uk).enumerate() {
+                jac[(r, m)] = vj[b] * bc;
+                jac[(r, 2 + m)] = -ab * vk[c];
+            }
+        }
+        jac
+    }
+}
+
+/// The least-squares fit of a consistent tensor to linear measurements `W t ≈ w` as a
+/// [`Problem`] over [`CameraState`]s: one group per row `r` with the residual `W_r t − w_r`.
+///
+/// - With `unit`, the internal constraint `(‖t‖² − 1)/2 = 0` (Jacobian `tᵀ dt/dδ`), restored
+///   exactly by the retraction (`p ← p / ‖t‖`): Hartley's algebraic error `min ‖D t‖` over
+///   unit consistent `t` (`W = D`, `w = 0`).
+/// - The gauge: `(A, B) → (A − e_j vᵀ, B − e_k vᵀ)` changes no entry of `t` (the choice of
+///   the plane at infinity), 3 directions `v`.
+/// - The retraction moves each epipole in its tangent plane and renormalizes it.
+/// - Each epipole stays within the angle `max_move` (as `|sin|`) of its start: a state beyond
+///   has infinite cost, so the search rejects the steps that reach it.
+struct ConsistentFit<'a> {
+    weights: &'a DMatrix<f64>,
+    target: DVector<f64>,
+    unit: bool,
+    start: (Vec3, Vec3),
+    max_move: f64,
+}
+
+/// The search options of the epipole refinements: at most [`EPIPOLE_ITERATIONS`] iterations,
+/// cost and step tolerances `10⁻¹²`.
+fn refine_options() -> SolverOptions {
+    SolverOptions {
+        max_iterations: EPIPOLE_ITERATIONS,
+        ..SolverOptions::default()
+    }
+}
+
+impl ConsistentFit<'_> {
+    fn within_bound(&self, s: &CameraState) -> bool {
+        s.ej.cross(&self.start.0).norm() <= self.max_move
+            && s.ek.cross(&self.start.1).norm() <= self.max_move
+    }
+}
+
+impl Problem for ConsistentFit<'_> {
+    type State = CameraState;
+    fn dim(&self) -> usize {
+        22
+    }
+    fn groups(&self) -> usize {
+        self.weights.nrows()
+    }
+    fn group_dim(&self) -> usize {
+        1
+    }
+    fn linearize_group(&self, s: &CameraState, r: usize, e: &mut [f64], jac: &mut [f64]) {
+        let w = self.weights.row(r);
+        e[0] = w.dot(&s.tensor().transpose()) - self.target[r];
+        jac.copy_from_slice((w * s.jacobian()).as_slice());
+    }
+    fn group_cost(&self, s: &CameraState, r: usize) -> f64 {
+        if !self.within_bound(s) {
+            return f64::INFINITY;
+        }
+        (self.weights.row(r).dot(&s.tensor().transpose()) - self.target[r]).powi(2)
+    }
+    fn constraints(&self, s: &CameraState) -> (Vec<f64>, DMatrix<f64>) {
+        if !self.unit {
+            return (Vec::new(), DMatrix::zeros(0, 22));
+        }
+        let t = s.tensor();
+        (
+            vec![0.5 * (t.norm_squared() - 1.0)],
+            DMatrix::from_row_slice(1, 22, s.jacobian().tr_mul(&t).as_slice()),
+        )
+    }
+    fn gauge(&self, s: &CameraState) -> DMatrix<f64> {
+        let mut g = DMatrix::zeros(22, 3);
+        for v in 0..3 {
+            for r in 0..3 {
+                g[(4 + 3 * r + v, v)] = -s.ej[r];
+                g[(13 + 3 * r + v, v)] = -s.ek[r];
+            }
+        }
+        g
+    }
+    fn retract(&self, s: &CameraState, d: &[f64]) -> CameraState {
+        let (uj, uk) = (orthonormal_complement(&s.ej), orthonormal_complement(&s.ek));
+        let mut next = CameraState {
+            ej: (s.ej + uj[0] * d[0] + uj[1] * d[1]).normalize(),
+            ek: (s.ek + uk[0] * d[2] + uk[1] * d[3]).normalize(),
+            p: &s.p + DVector::from_column_slice(&d[4..]),
+        };
+        if self.unit {
+            next.p /= next.tensor().norm();
+        }
+        next
+    }
 }
 
 /// Closest consistent tensor by Hartley's algebraic method, in this project's convention.
@@ -415,9 +452,11 @@ fn refine_epipoles(
 /// 3. Minimize the algebraic error `‖D t‖` subject to `‖t‖ = 1`, `t ∈ range(E)`: with
 ///    `E = U Σ Vᵀ` (15 non-zero singular values), `t = U_r y` for the unit null vector `y`
 ///    of `D U_r`, and `p = V_r Σ_r⁻¹ y`.
-/// 4. Hartley's outer iteration: refine the two epipoles (4 parameters) by
-///    Levenberg–Marquardt on the algebraic error of step 3 (numerical derivatives; at most
-///    30 iterations, never worse than the epipoles of `t₀`).
+/// 4. Hartley's outer iteration, over the epipoles and the camera entries jointly: minimize
+///    `‖D E(−e_i^j, −e_i^k) p‖` over unit consistent tensors by Levenberg–Marquardt
+///    ([`crate::optimize`], analytic derivatives, at most 30 iterations) from the solution of
+///    step 3. For fixed epipoles the minimum over `p` is that of step 3, so this minimizes
+///    the algebraic error of step 3 over the epipoles, never worse than those of `t₀`.
 /// 5. Return the tensor of the cameras so found, after undoing the standardization on the
 ///    cameras (`P ← H⁻¹ P`): it is consistent by construction (it comes from cameras).
 ///
@@ -428,26 +467,61 @@ fn refine_epipoles(
 ///
 /// Errors: [`MvgError::InvalidInput`] for non-finite coordinates or zero lines;
 /// [`MvgError::Degenerate`] as for [`super::trifocal_linear`], or when the linear estimate has
-/// no proper epipoles.
+/// no proper epipoles; [`MvgError::NotConverged`] (carrying the search's summary) when the
+/// refinement of step 4 stops unconverged.
 pub fn trifocal_algebraic(features: &TrifocalFeatures) -> Result<Trifocal> {
+    let (frames, d, t0) = algebraic_system(features)?;
+    let (fit, start) = algebraic_start(&d, &t0)?;
+    let (s, _) = optimize::converged(
+        optimize::solve(&fit, start, &refine_options()),
+        "the epipole refinement of the algebraic trifocal estimate did not converge",
+    )?;
+    let cams = assemble(&s.p, &-s.ej, &-s.ek);
+    let [pi, pj, pk] = [0, 1, 2].map(|v| frames[v].unstandardize_camera(&cams[v]));
+    Ok(normalized(&trifocal_from_cameras(&pi, &pj, &pk)))
+}
+
+/// Step 1 of [`trifocal_algebraic`]: the standardizing frames, the design `D` there (its
+/// triangular factor when it has more than 27 rows: `‖D t‖ = ‖R t‖`, so the iterations cost
+/// the same for any number of features) and the linear estimate `t₀`.
+fn algebraic_system(
+    features: &TrifocalFeatures,
+) -> Result<([ImageTransform; 3], DMatrix<f64>, Trifocal)> {
     validate_features(features)?;
     let frames = feature_frames(features);
     let standardized = standardize_features(features, &frames);
     let design = design_matrix(&standardized, None).expect("no weights to check");
     let t0 = Trifocal::from_array(&solve_design(&design).map_err(Deficiency::to_error)?);
-    // ‖D t‖ = ‖R t‖ for the triangular factor of D: the iterations then cost the same for
-    // any number of features.
     let d = if design.nrows() > 27 {
         design.qr().r()
     } else {
         design
     };
-    let (ej, ek) = epipoles_raw(&t0)?;
-    let algebraic = |ej: &Vec3, ek: &Vec3| algebraic_fit(&d, ej, ek).map(|f| (f.residual, f.t));
-    let (ej, ek) = refine_epipoles(ej, ek, &algebraic, f64::INFINITY, 0.0)?;
-    let fit = algebraic_fit(&d, &ej, &ek)?;
-    let [pi, pj, pk] = [0, 1, 2].map(|v| frames[v].unstandardize_camera(&fit.cams[v]));
-    Ok(normalized(&trifocal_from_cameras(&pi, &pj, &pk)))
+    Ok((frames, d, t0))
+}
+
+/// Steps 2–3 of [`trifocal_algebraic`]: the algebraic fit over unit consistent tensors and its
+/// start, the epipoles of `t₀` with the best unit `t` for them.
+fn algebraic_start<'a>(
+    d: &'a DMatrix<f64>,
+    t0: &Trifocal,
+) -> Result<(ConsistentFit<'a>, CameraState)> {
+    let (ej, ek) = epipoles_raw(t0)?;
+    let range = camera_map_range(&-ej, &-ek)?;
+    let (y, _) = null_vector(&(d * &range.u))?;
+    let fit = ConsistentFit {
+        weights: d,
+        target: DVector::zeros(d.nrows()),
+        unit: true,
+        start: (ej, ek),
+        max_move: f64::INFINITY,
+    };
+    let start = CameraState {
+        ej,
+        ek,
+        p: range.entries(&y),
+    };
+    Ok((fit, start))
 }
 
 #[cfg(test)]
@@ -456,6 +530,9 @@ mod tests {
     use super::*;
     use crate::camera::camera_center;
     use crate::geom::{hom, projective_distance, Vec2};
+    use crate::optimize::summary_checks::{
+        assert_converged_run, assert_stopped_after_one, not_converged_parts,
+    };
     use crate::synth::ball::{scene, TestScene};
     use crate::tensor::{epipole, fundamental_from_cameras};
     use crate::testing::{assert_median_in, assert_per_trial, quantile};
@@ -760,5 +837,106 @@ mod tests {
             trifocal_algebraic(&f).unwrap_err(),
             MvgError::InvalidInput { .. }
         ));
+    }
+
+    /// The linear system of [`trifocal_algebraic`] for 30 triples at σ = 1 px.
+    fn algebraic_case(seed: u64) -> (DMatrix<f64>, Trifocal) {
+        let (_, f) = noisy_features(seed);
+        let (_, d, t0) = algebraic_system(&f).unwrap();
+        (d, t0)
+    }
+
+    /// The consistent fits' Jacobians, gradients, costs and plane-at-infinity gauge against
+    /// central differences on 10 seeds: the algebraic fit (unit constraint) at its start, and
+    /// the unconstrained fit to the inconsistent linear tensor (standardized coordinates) at
+    /// its raw epipoles — both with residuals of the order of the noise.
+    #[test]
+    fn consistent_fit_derivatives_match_central_differences() {
+        use crate::optimize::{check_derivatives, DerivativeTolerances, Tolerance};
+        let tol = DerivativeTolerances::all(Tolerance::new(1e-9, 1e-6));
+        for seed in 0..10 {
+            let (d, t0) = algebraic_case(seed);
+            let (fit, start) = algebraic_start(&d, &t0).unwrap();
+            let report = check_derivatives(&fit, &start, 1e-6);
+            assert_eq!((report.directions, report.groups.len()), (21, 27));
+            report.verify(&tol).unwrap();
+            let (ej, ek) = epipoles_raw(&t0).unwrap();
+            let range = camera_map_range(&-ej, &-ek).unwrap();
+            let target = DVector::from_column_slice(&t0.to_array());
+            let p = range.entries(&(range.u.transpose() * &target));
+            let free = ConsistentFit {
+                weights: &DMatrix::identity(27, 27),
+                target,
+                unit: false,
+                start: (ej, ek),
+                max_move: f64::INFINITY,
+            };
+            let report = check_derivatives(&free, &CameraState { ej, ek, p }, 1e-6);
+            assert_eq!(report.directions, 22);
+            report.verify(&tol).unwrap();
+        }
+    }
+
+    /// 50 seeds of 30 triples at σ = 1 px: the algebraic refinement converges on each, within
+    /// 8 iterations (two seeds of 50 may take more), its summary accounting for the run (costs
+    /// `‖D t‖²` of the start and of the result, the 27 rows of the triangular design, 18
+    /// degrees of freedom).
+    #[test]
+    fn algebraic_refinement_reports_convergence() {
+        let mut iterations = vec![];
+        for seed in 0..50 {
+            let (d, t0) = algebraic_case(seed);
+            let (fit, start) = algebraic_start(&d, &t0).unwrap();
+            let initial = (&d * start.tensor()).norm_squared();
+            let (s, summary) = optimize::solve(&fit, start, &refine_options());
+            assert_converged_run(&summary);
+            iterations.push(summary.iterations as f64);
+            assert!((s.tensor().norm() - 1.0).abs() < 1e-12);
+            let last = (&d * s.tensor()).norm_squared();
+            assert!((summary.initial_cost - initial).abs() <= 1e-12 * initial);
+            assert!((summary.final_cost - last).abs() <= 1e-12 * last);
+            assert_eq!((summary.groups, summary.model_dof), (27, 18));
+        }
+        assert_per_trial(
+            &iterations,
+            8.0,
+            2,
+            "iterations of the algebraic refinement",
+        );
+    }
+
+    /// A refinement stopped after one iteration is [`MvgError::NotConverged`] carrying the
+    /// summary of that one iteration.
+    #[test]
+    fn algebraic_refinement_stopped_early_is_not_converged() {
+        let (d, t0) = algebraic_case(4);
+        let (fit, start) = algebraic_start(&d, &t0).unwrap();
+        let (_, full) = optimize::solve(&fit, start.clone(), &refine_options());
+        let one = SolverOptions {
+            max_iterations: 1,
+            ..refine_options()
+        };
+        let err =
+            optimize::converged(optimize::solve(&fit, start, &one), "an epipole pair").unwrap_err();
+        let (summary, reason) = not_converged_parts(err);
+        assert_eq!(reason, "an epipole pair");
+        assert_stopped_after_one(&summary, &full);
+    }
+
+    /// Pixel tensors of exact cameras on 50 seeds: every polish is tried and converges, within
+    /// its bound, to a misfit at rounding level (`≤ 10⁻¹³` of the tensor) on each.
+    #[test]
+    fn polish_of_consistent_pixel_tensors_converges() {
+        let mut misfit = vec![];
+        for seed in 0..50 {
+            let t = truth(&scene(1700 + seed, 3, 0, 0));
+            let (ej, ek) = epipoles_raw(&t).unwrap();
+            let (s, summary) = polish(&t, ej, ek).unwrap().unwrap();
+            assert!(summary.termination.converged(), "seed {seed}: {summary:?}");
+            assert!(s.ej.cross(&ej).norm() <= EPIPOLE_POLISH);
+            assert!(s.ek.cross(&ek).norm() <= EPIPOLE_POLISH);
+            misfit.push(summary.final_cost.sqrt());
+        }
+        assert_per_trial(&misfit, 1e-13, 0, "relative misfit after the polish");
     }
 }
