@@ -187,26 +187,28 @@ struct CameraMapRange {
     v: DMatrix<f64>,
 }
 
+/// From the eigenvectors of `EᵀE` (`V_r`, eigenvalues `σ²`) and `U_r = E V_r Σ_r⁻¹`: the
+/// singular values of `E` are `√2` (3), `1` (12) and `0` (3) for unit epipoles, so nothing is
+/// lost by squaring (the rank cut at `σ² > 10⁻⁸ σ²_max` separates them at any rounding),
+/// whereas nalgebra's SVD returns factors that do not reproduce `E` for some epipoles (its
+/// repeated singular values).
 fn camera_map_range(a4: &Vec3, b4: &Vec3) -> Result<CameraMapRange> {
-    let svd = camera_map(a4, b4).svd(true, true);
-    let (u, vt) = match (svd.u, svd.v_t) {
-        (Some(u), Some(vt)) => (u, vt),
-        _ => return Err(MvgError::degenerate("SVD failed", "check the tensor")),
-    };
-    let sv = &svd.singular_values;
-    let max = sv.max();
-    let keep: Vec<usize> = (0..sv.len()).filter(|&i| sv[i] > 1e-10 * max).collect();
+    let e = camera_map(a4, b4);
+    let eig = e.tr_mul(&e).symmetric_eigen();
+    let max = eig.eigenvalues.max();
+    let keep: Vec<usize> = (0..18)
+        .filter(|&i| eig.eigenvalues[i] > 1e-8 * max)
+        .collect();
     if keep.len() != CAMERA_MAP_RANK {
         return Err(MvgError::degenerate(
             "the epipoles do not give a proper camera parametrization of the trifocal tensor",
             "use views with distinct centres",
         ));
     }
-    Ok(CameraMapRange {
-        u: DMatrix::from_fn(27, keep.len(), |r, c| u[(r, keep[c])]),
-        sigma: DVector::from_fn(keep.len(), |i, _| sv[keep[i]]),
-        v: DMatrix::from_fn(18, keep.len(), |r, c| vt[(keep[c], r)]),
-    })
+    let sigma = DVector::from_fn(keep.len(), |i, _| eig.eigenvalues[keep[i]].sqrt());
+    let v = eig.eigenvectors.select_columns(&keep);
+    let u = (&e * &v) * DMatrix::from_diagonal(&sigma.map(|s| 1.0 / s));
+    Ok(CameraMapRange { u, sigma, v })
 }
 
 impl CameraMapRange {
@@ -562,71 +564,107 @@ mod tests {
             / b.norm()
     }
 
+    /// The figures `f(seed)` of each seed, transposed: one list per figure, one value per seed.
+    fn sweep(seeds: std::ops::Range<u64>, f: impl Fn(u64) -> Vec<f64>) -> Vec<Vec<f64>> {
+        let rows: Vec<Vec<f64>> = seeds.map(f).collect();
+        (0..rows[0].len())
+            .map(|k| rows.iter().map(|r| r[k]).collect())
+            .collect()
+    }
+
+    /// 50 scenes: the epipoles of the true pixel tensor are those of the cameras (unit norm,
+    /// largest component positive), and the cameras recovered from it have the true
+    /// epipolar geometries, which the true projections satisfy (each below `10⁻⁹`, relative).
     #[test]
     fn epipoles_and_epipolar_geometry_match_the_cameras() {
-        for seed in 0..10 {
-            let s = scene(1000 + seed, 3, 1, 0);
+        let figures = sweep(1000..1050, |seed| {
+            let s = scene(seed, 3, 20, 0);
             let p = &s.cameras;
-            let t = truth(&s);
-            let (ej, ek) = trifocal_epipoles(&t).unwrap();
+            let (ej, ek) = trifocal_epipoles(&truth(&s)).unwrap();
             assert!((ej.norm() - 1.0).abs() < 1e-12 && (ek.norm() - 1.0).abs() < 1e-12);
-            assert!(vdist(&ej, &epipole(&p[0], &p[1])) < 1e-9, "seed {seed}");
-            assert!(vdist(&ek, &epipole(&p[0], &p[2])) < 1e-9, "seed {seed}");
             assert!(ej[ej.iamax()] > 0.0 && ek[ek.iamax()] > 0.0);
-            // The recovered cameras have the true epipolar geometries, which the true
-            // projections satisfy.
-            let c = cameras_from_trifocal(&t).unwrap();
-            let x = s.points[0];
+            let epipoles =
+                vdist(&ej, &epipole(&p[0], &p[1])).max(vdist(&ek, &epipole(&p[0], &p[2])));
+            let c = cameras_from_trifocal(&truth(&s)).unwrap();
+            let (mut fundamental, mut epipolar) = (0.0f64, 0.0f64);
             for v in [1, 2] {
                 let f = fundamental_from_cameras(&c[0], &c[v]);
-                assert!(mdist(&f, &fundamental_from_cameras(&p[0], &p[v])) < 1e-9);
-                let (xi, xv) = (p[0] * x, p[v] * x);
-                assert!(xv.dot(&(f * xi)).abs() < 1e-10 * f.norm() * xi.norm() * xv.norm());
+                fundamental = fundamental.max(mdist(&f, &fundamental_from_cameras(&p[0], &p[v])));
+                for x in &s.points {
+                    let (xi, xv) = (p[0] * x, p[v] * x);
+                    let r = xv.dot(&(f * xi)).abs() / (f.norm() * xi.norm() * xv.norm());
+                    epipolar = epipolar.max(r);
+                }
             }
-        }
+            vec![epipoles, fundamental, epipolar]
+        });
+        assert_per_trial(&figures[0], 1e-9, 0, "epipole distance");
+        assert_per_trial(&figures[1], 1e-9, 0, "fundamental matrix distance");
+        assert_per_trial(&figures[2], 1e-10, 0, "relative epipolar residual");
     }
 
+    /// 50 scenes, the true tensor at a scale far from 1: the recovered cameras have
+    /// `P_i = [I | 0]`, reproduce the tensor with its scale (relative error below `10⁻⁹`), have
+    /// exactly the epipoles of [`trifocal_epipoles`], and transfer the 20 points from views i
+    /// and j into k to within `10⁻⁶` px, on each scene.
     #[test]
     fn cameras_reproduce_the_tensor_with_its_scale() {
-        for seed in 0..10 {
-            let s = scene(1100 + seed, 3, 20, 0);
-            // Any scale, including one far from 1.
-            let t0 = truth(&s);
+        let figures = sweep(1100..1150, |seed| {
+            let s = scene(seed, 3, 20, 0);
             let t = Trifocal {
-                slices: t0.slices.map(|m| m * -3.7e-4),
+                slices: truth(&s).slices.map(|m| m * -3.7e-4),
             };
             let c = cameras_from_trifocal(&t).unwrap();
-            assert_eq!(c[0].fixed_view::<3, 3>(0, 0).into_owned(), Mat3::identity());
-            assert_eq!(c[0].column(3).norm(), 0.0);
-            let back = trifocal_from_cameras(&c[0], &c[1], &c[2]);
-            assert!(rel(&back, &t) < 1e-9, "seed {seed}: {}", rel(&back, &t));
-            // The cameras' epipoles are exactly those of trifocal_epipoles.
+            assert_eq!(c[0], Mat34::identity());
             let (ej, ek) = trifocal_epipoles(&t).unwrap();
             let ci = camera_center(&c[0]);
-            assert!((c[1] * ci - ej).norm() < 1e-12 && (c[2] * ci - ek).norm() < 1e-12);
-            // Transfer through the recovered (projective) cameras: triangulate from views
-            // i and j, reproject into k.
-            for p in 0..s.points.len() {
-                let x = [0, 1, 2].map(|v| hom(&s.project(v, p)));
-                let tp = triangulate_point(&c[..2], &x[..2]).unwrap();
-                let y = c[2] * tp.x;
-                let err = (Vec2::new(y.x / y.z, y.y / y.z) - s.project(2, p)).norm();
-                assert!(err < 1e-6, "seed {seed} point {p}: transfer error {err} px");
-            }
-        }
+            let epipoles = (c[1] * ci - ej).norm().max((c[2] * ci - ek).norm());
+            let transfer = (0..s.points.len())
+                .map(|p| {
+                    let x = [0, 1, 2].map(|v| hom(&s.project(v, p)));
+                    let y = c[2] * triangulate_point(&c[..2], &x[..2]).unwrap().x;
+                    (Vec2::new(y.x / y.z, y.y / y.z) - s.project(2, p)).norm()
+                })
+                .fold(0.0, f64::max);
+            let back = trifocal_from_cameras(&c[0], &c[1], &c[2]);
+            vec![rel(&back, &t), epipoles, transfer]
+        });
+        assert_per_trial(&figures[0], 1e-9, 0, "relative reproduction error");
+        assert_per_trial(
+            &figures[1],
+            1e-12,
+            0,
+            "camera epipoles against trifocal_epipoles",
+        );
+        assert_per_trial(&figures[2], 1e-6, 0, "transfer error (px)");
     }
 
+    /// 50 scenes, each with a scaling and shift of the image coordinates: the epipoles move
+    /// with the images and the cameras reproduce the transformed tensor (each below `10⁻⁹`).
     #[test]
     fn extraction_is_covariant_with_image_coordinates() {
-        let s = scene(1200, 3, 0, 0);
-        let t = truth(&s);
-        let h = crate::standardize::ImageTransform::scale_about(1000.0, Vec2::new(30.0, -5.0));
-        let ts = transform_trifocal(&t, &h.t, &h.t, &h.t);
-        let (ej, ek) = trifocal_epipoles(&t).unwrap();
-        let (ejs, eks) = trifocal_epipoles(&ts).unwrap();
-        assert!(vdist(&ejs, &(h.t * ej)) < 1e-9 && vdist(&eks, &(h.t * ek)) < 1e-9);
-        let c = cameras_from_trifocal(&ts).unwrap();
-        assert!(rel(&trifocal_from_cameras(&c[0], &c[1], &c[2]), &ts) < 1e-9);
+        let figures = sweep(1200..1250, |seed| {
+            let t = truth(&scene(seed, 3, 0, 0));
+            let h = crate::standardize::ImageTransform::scale_about(
+                10f64.powf(seed as f64 % 7.0 - 3.0),
+                Vec2::new(30.0, -5.0),
+            );
+            let ts = transform_trifocal(&t, &h.t, &h.t, &h.t);
+            let (ej, ek) = trifocal_epipoles(&t).unwrap();
+            let (ejs, eks) = trifocal_epipoles(&ts).unwrap();
+            let c = cameras_from_trifocal(&ts).unwrap();
+            vec![
+                vdist(&ejs, &(h.t * ej)).max(vdist(&eks, &(h.t * ek))),
+                rel(&trifocal_from_cameras(&c[0], &c[1], &c[2]), &ts),
+            ]
+        });
+        assert_per_trial(&figures[0], 1e-9, 0, "epipoles of the transformed tensor");
+        assert_per_trial(
+            &figures[1],
+            1e-9,
+            0,
+            "reproduction of the transformed tensor",
+        );
     }
 
     /// Points `0..FRESH` are held out; `FRESH..` are measured with noise and fitted.
@@ -739,48 +777,67 @@ mod tests {
         assert_median_in(&to_pixels, 0.0, 0.25, "standardized / pixel extraction");
     }
 
+    /// 50 scenes: the cameras extracted in Hartley frames reproduce a consistent tensor
+    /// (relative error below `10⁻⁹` on each).
     #[test]
     fn cameras_in_frames_reproduce_a_consistent_tensor() {
-        let s = scene(1250, 3, 20, 0);
-        let t = truth(&s);
-        let frames = [0, 1, 2]
-            .map(|v| crate::standardize::hartley((0..20).map(|p| s.project(v, p))).unwrap());
-        let c = cameras_from_trifocal_in_frames(&t, &frames).unwrap();
-        assert_eq!(c[0], Mat34::identity());
-        assert!(rel(&trifocal_from_cameras(&c[0], &c[1], &c[2]), &t) < 1e-9);
+        let errors: Vec<f64> = (1250..1300)
+            .map(|seed| {
+                let s = scene(seed, 3, 20, 0);
+                let t = truth(&s);
+                let frames = [0, 1, 2].map(|v| {
+                    crate::standardize::hartley((0..20).map(|p| s.project(v, p))).unwrap()
+                });
+                let c = cameras_from_trifocal_in_frames(&t, &frames).unwrap();
+                assert_eq!(c[0], Mat34::identity());
+                rel(&trifocal_from_cameras(&c[0], &c[1], &c[2]), &t)
+            })
+            .collect();
+        assert_per_trial(&errors, 1e-9, 0, "reproduction in Hartley frames");
     }
 
+    /// 50 seeds of 30 noisy triples: the algebraic estimate of pixel coordinates scaled and
+    /// shifted is the transformed estimate (projective distance below `10⁻⁸` on each).
     #[test]
     fn algebraic_estimate_does_not_depend_on_pixel_scale() {
-        let (_, f) = noisy_features(3);
         let h = crate::standardize::ImageTransform::scale_about(1000.0, Vec2::new(30.0, -5.0));
-        let scaled = TrifocalFeatures {
-            points: f
-                .points
-                .iter()
-                .map(|t| t.map(|x| h.apply_point(&x)))
-                .collect(),
-            ..Default::default()
-        };
-        let t = trifocal_algebraic(&f).unwrap();
-        let ts = trifocal_algebraic(&scaled).unwrap();
-        let expected = transform_trifocal(&t, &h.t, &h.t, &h.t);
-        let d = projective_distance(&ts.to_array(), &expected.to_array());
-        assert!(d < 1e-8, "{d}");
+        let distances: Vec<f64> = (0..50)
+            .map(|seed| {
+                let (_, f) = noisy_features(seed);
+                let scaled = TrifocalFeatures {
+                    points: (f.points.iter())
+                        .map(|t| t.map(|x| h.apply_point(&x)))
+                        .collect(),
+                    ..Default::default()
+                };
+                let t = trifocal_algebraic(&f).unwrap();
+                let expected = transform_trifocal(&t, &h.t, &h.t, &h.t);
+                let ts = trifocal_algebraic(&scaled).unwrap();
+                projective_distance(&ts.to_array(), &expected.to_array())
+            })
+            .collect();
+        assert_per_trial(&distances, 1e-8, 0, "algebraic estimate of scaled pixels");
     }
 
+    /// 50 scenes of 7 points and 13 lines without noise: the algebraic estimate is the true
+    /// tensor (projective distance below `10⁻⁹` on each).
     #[test]
     fn noise_free_algebraic_estimate_is_exact() {
-        let s = scene(1400, 3, 7, 13);
-        let f = TrifocalFeatures {
-            points: (0..7).map(|p| [0, 1, 2].map(|v| s.project(v, p))).collect(),
-            lines: (0..13)
-                .map(|l| [0, 1, 2].map(|v| s.line_image(v, l)))
-                .collect(),
-            ..Default::default()
-        };
-        let t = trifocal_algebraic(&f).unwrap();
-        assert!(projective_distance(&t.to_array(), &truth(&s).to_array()) < 1e-9);
+        let distances: Vec<f64> = (1400..1450)
+            .map(|seed| {
+                let s = scene(seed, 3, 7, 13);
+                let f = TrifocalFeatures {
+                    points: (0..7).map(|p| [0, 1, 2].map(|v| s.project(v, p))).collect(),
+                    lines: (0..13)
+                        .map(|l| [0, 1, 2].map(|v| s.line_image(v, l)))
+                        .collect(),
+                    ..Default::default()
+                };
+                let t = trifocal_algebraic(&f).unwrap();
+                projective_distance(&t.to_array(), &truth(&s).to_array())
+            })
+            .collect();
+        assert_per_trial(&distances, 1e-9, 0, "noise-free algebraic estimate");
     }
 
     #[test]

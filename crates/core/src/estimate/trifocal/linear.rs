@@ -404,6 +404,7 @@ mod tests {
     use crate::geom::{projective_distance, Mat34};
     use crate::synth::ball::{scene, TestScene};
     use crate::tensor::{trifocal_from_cameras, trifocal_line_residual, trifocal_point_residuals};
+    use crate::testing::assert_per_trial;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -493,27 +494,33 @@ mod tests {
         }
     }
 
+    /// 30 point–line–line features (a point on the line in view `i`, the line in `j` and `k`)
+    /// recover the tensor exactly on each of 50 scenes.
     #[test]
     fn point_line_line_only_recovers_the_tensor() {
-        let s = scene(300, 3, 0, 30);
-        let mut rng = ChaCha8Rng::seed_from_u64(3);
-        let f = TrifocalFeatures {
-            point_line_line: (0..30)
-                .map(|l| {
-                    let (a, b) = s.lines[l];
-                    let w = rng.random_range(0.0..1.0);
-                    let x = s.cameras[0] * (a * w + b * (1.0 - w));
-                    (
-                        Vec2::new(x.x / x.z, x.y / x.z),
-                        s.line_image(1, l),
-                        s.line_image(2, l),
-                    )
-                })
-                .collect(),
-            ..Default::default()
-        };
-        let t = trifocal_linear(&f).unwrap();
-        assert!(dist(&t, &truth(&s)) < 1e-9);
+        let distances: Vec<f64> = (0..50)
+            .map(|seed| {
+                let s = scene(300 + seed, 3, 0, 30);
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                let f = TrifocalFeatures {
+                    point_line_line: (0..30)
+                        .map(|l| {
+                            let (a, b) = s.lines[l];
+                            let w = rng.random_range(0.0..1.0);
+                            let x = s.cameras[0] * (a * w + b * (1.0 - w));
+                            (
+                                Vec2::new(x.x / x.z, x.y / x.z),
+                                s.line_image(1, l),
+                                s.line_image(2, l),
+                            )
+                        })
+                        .collect(),
+                    ..Default::default()
+                };
+                dist(&trifocal_linear(&f).unwrap(), &truth(&s))
+            })
+            .collect();
+        assert_per_trial(&distances, 1e-9, 0, "point-line-line distance to the truth");
     }
 
     fn random_transform(rng: &mut ChaCha8Rng) -> Mat3 {
