@@ -160,6 +160,8 @@ mod tests {
     use crate::metrics::gfr_fundamental;
     use crate::synth::protocol_j::{trial, Geometry, Motion};
     use crate::testing::{assert_median_in, assert_per_trial};
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
 
     fn pixel_f(pose: &RelativePose, k: &Mat3) -> Mat3 {
         let ki = k.try_inverse().unwrap();
@@ -174,30 +176,32 @@ mod tests {
         pose_from_essential(&e, &ci, &cj).unwrap().0
     }
 
+    /// 50 noise-free protocol-J pairs (forward and lateral motion alternating), each started
+    /// from the true pose rotated by up to 0.02 rad per axis and with the translation moved
+    /// by up to 0.05 per coordinate: the refinement returns the true pose (entries within
+    /// `10⁻⁹`) on each.
     #[test]
     fn recovers_the_true_pose_from_noise_free_data() {
-        let t = trial(2, Geometry::Strong, Motion::Forward, 30, 0.0, 6).unwrap();
-        let k = t.cameras[0].k;
-        let truth_r = t.cameras[1].r;
-        let truth_t = t.cameras[1].t.normalize();
-        let mut init = RelativePose {
-            r: truth_r,
-            t: truth_t,
-        };
-        init.r = Rotation3::new(Vec3::new(0.01, -0.02, 0.005)).matrix() * init.r;
-        init.t = (init.t + Vec3::new(0.05, 0.0, -0.03)).normalize();
-        let est = essential_optimal(
-            &t.clean[0],
-            &t.clean[1],
-            &k,
-            &k,
-            &init,
-            1.0,
-            &EssentialOptions::default(),
-        )
-        .unwrap();
-        assert!((est.pose.r - truth_r).amax() < 1e-9, "{:?}", est.summary);
-        assert!((est.pose.t - truth_t).amax() < 1e-9);
+        let (mut rotation, mut translation) = (vec![], vec![]);
+        for seed in 0..50 {
+            let motion = [Motion::Forward, Motion::Lateral][seed as usize % 2];
+            let t = trial(2, Geometry::Strong, motion, 30, 0.0, 600 + seed).unwrap();
+            let k = t.cameras[0].k;
+            let (truth_r, truth_t) = (t.cameras[1].r, t.cameras[1].t.normalize());
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let mut jitter = |m: f64| Vec3::from_fn(|_, _| rng.random_range(-m..m));
+            let init = RelativePose {
+                r: Rotation3::new(jitter(0.02)).matrix() * truth_r,
+                t: (truth_t + jitter(0.05)).normalize(),
+            };
+            let opts = EssentialOptions::default();
+            let est =
+                essential_optimal(&t.clean[0], &t.clean[1], &k, &k, &init, 1.0, &opts).unwrap();
+            rotation.push((est.pose.r - truth_r).amax());
+            translation.push((est.pose.t - truth_t).amax());
+        }
+        assert_per_trial(&rotation, 1e-9, 0, "rotation error (largest entry)");
+        assert_per_trial(&translation, 1e-9, 0, "translation error (largest entry)");
     }
 
     #[test]
