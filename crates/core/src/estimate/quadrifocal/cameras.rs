@@ -295,9 +295,11 @@ mod tests {
         trifocal_linear, TrifocalFeatures,
     };
     use crate::geom::{projective_distance, Vec2};
+    use crate::metrics::{ml_estimation_floor, projective_dof, projective_measurements};
     use crate::standardize::hartley;
     use crate::synth::ball::{scene, TestScene};
     use crate::tensor::trifocal_from_cameras;
+    use crate::testing::{assert_median_in, assert_per_trial};
     use crate::tracks::Tracks;
     use crate::triangulate::{triangulate_tracks, TriangulateOptions};
     use rand::SeedableRng;
@@ -343,37 +345,53 @@ mod tests {
         ((e / obs as f64).sqrt(), (f / obs as f64).sqrt())
     }
 
+    /// 50 noise-free scenes of 10 points: the cameras of the linear tensor have
+    /// `P_1 = [I | …]`, reproduce it (relative error below `10⁻⁹`) and reconstruct the scene
+    /// (reprojection below `10⁻⁶` px), and those of the true tensor reproduce it, on each.
     #[test]
     fn noise_free_cameras_reproduce_the_tensor() {
-        for seed in 0..10 {
-            let s = scene(3000 + seed, 4, 10, 0);
+        let mut figures: [Vec<f64>; 3] = Default::default();
+        for seed in 3000..3050 {
+            let s = scene(seed, 4, 10, 0);
             let x: Vec<Vec<Vec2>> = (0..4)
                 .map(|v| (0..10).map(|p| s.project(v, p)).collect())
                 .collect();
             let q = quadrifocal_linear([&x[0], &x[1], &x[2], &x[3]]).unwrap();
             let c = cameras_from_quadrifocal(&q).unwrap();
             assert_eq!(c[0].fixed_view::<3, 3>(0, 0).into_owned(), Mat3::identity());
-            let back = quadrifocal_from_cameras(&c[0], &c[1], &c[2], &c[3]);
-            assert!(rel(&back, &q) < 1e-9, "seed {seed}: {}", rel(&back, &q));
-            // The recovered cameras reconstruct the scene: zero reprojection error.
-            let (r, _) = reprojection_rms(&c, &x, &x);
-            assert!(r < 1e-6, "seed {seed}: reprojection {r} px");
-            // And the true tensor (a different scale) is reproduced as well.
+            figures[0].push(rel(
+                &quadrifocal_from_cameras(&c[0], &c[1], &c[2], &c[3]),
+                &q,
+            ));
+            figures[1].push(reprojection_rms(&c, &x, &x).0);
             let t = truth(&s);
             let c = cameras_from_quadrifocal(&t).unwrap();
-            assert!(rel(&quadrifocal_from_cameras(&c[0], &c[1], &c[2], &c[3]), &t) < 1e-9);
+            figures[2].push(rel(
+                &quadrifocal_from_cameras(&c[0], &c[1], &c[2], &c[3]),
+                &t,
+            ));
         }
+        assert_per_trial(&figures[0], 1e-9, 0, "reproduction of the linear tensor");
+        assert_per_trial(&figures[1], 1e-6, 0, "reprojection (px)");
+        assert_per_trial(&figures[2], 1e-9, 0, "reproduction of the true tensor");
     }
 
+    /// 50 scenes: the contraction of the true tensor is the trifocal tensor of views 1–3, and
+    /// its epipole `e_1^4` that of the cameras (projective distances below `10⁻⁹` on each).
     #[test]
     fn the_contraction_gives_the_trifocal_tensor_of_views_one_to_three() {
-        let s = scene(3100, 4, 0, 0);
-        let t = trifocal_123(&truth(&s)).unwrap();
-        let expected = trifocal_from_cameras(&s.cameras[0], &s.cameras[1], &s.cameras[2]);
-        assert!(projective_distance(&t.to_array(), &expected.to_array()) < 1e-9);
-        let e = epipole_14(&truth(&s)).unwrap();
-        let expected = crate::tensor::epipole(&s.cameras[0], &s.cameras[3]);
-        assert!(projective_distance(e.as_slice(), expected.as_slice()) < 1e-9);
+        let mut figures: [Vec<f64>; 2] = Default::default();
+        for seed in 3100..3150 {
+            let s = scene(seed, 4, 0, 0);
+            let t = trifocal_123(&truth(&s)).unwrap();
+            let expected = trifocal_from_cameras(&s.cameras[0], &s.cameras[1], &s.cameras[2]);
+            figures[0].push(projective_distance(&t.to_array(), &expected.to_array()));
+            let e = epipole_14(&truth(&s)).unwrap();
+            let expected = crate::tensor::epipole(&s.cameras[0], &s.cameras[3]);
+            figures[1].push(projective_distance(e.as_slice(), expected.as_slice()));
+        }
+        assert_per_trial(&figures[0], 1e-9, 0, "trifocal tensor of views 1-3");
+        assert_per_trial(&figures[1], 1e-9, 0, "epipole e_1^4");
     }
 
     #[test]
@@ -407,20 +425,23 @@ mod tests {
         assert!(e.is_degenerate(), "{e}");
     }
 
-    use crate::linalg::median;
-
-    /// At σ = 1 px, 8 scenes of 6 and 20 points: the median reprojection error (per point, px,
+    /// At σ = 1 px, 50 scenes of 6 and of 20 points: the reprojection error (per point, px,
     /// against the noise-free projections) of the points triangulated with the cameras of the
-    /// linear quadrifocal tensor, extracted in Hartley frames, is within 3 (6 points) and 1.2
-    /// (20 points) times the floor of a maximum-likelihood projective reconstruction,
-    /// `√2 σ √(d/N)`, `d = 11m + 3n − 15`, `N = 2mn` (docs/conventions.md, "Statistical
-    /// floors"); extraction from the pixel tensor is more than 5 times worse; and (20 points)
-    /// the algebraic trifocal tensor of views 1–3 is no worse than the linear one.
+    /// linear quadrifocal tensor extracted in Hartley frames, against the floor of a
+    /// maximum-likelihood projective reconstruction `√2 σ √(d/N)`, `d = 11m + 3n − 15`,
+    /// `N = 2mn` ([`ml_estimation_floor`]): at most 3 (6 points) and 1.2 (20 points) times it
+    /// at the median, and 20 (two scenes of 50 may exceed it) and 1.3 (one may) times it per
+    /// scene; extraction from the pixel tensor is worse on each scene and more than 5 times
+    /// worse at the median; and (20 points) the cameras of the algebraic trifocal tensor of
+    /// views 1–3 are no worse than those of the linear one at the median, and within 10 % of
+    /// them on each scene.
     #[test]
     fn quadrifocal_accuracy_against_trifocal_at_one_pixel() {
-        for n in [6usize, 20] {
+        for (n, median_bound, trial_bound, allowed) in [(6usize, 3.0, 20.0, 2), (20, 1.2, 1.3, 1)] {
+            let floor = 2f64.sqrt()
+                * ml_estimation_floor(1.0, projective_dof(4, n), projective_measurements(4 * n));
             let mut figures: [Vec<f64>; 4] = Default::default();
-            for seed in 0..8 {
+            for seed in 0..50 {
                 let s = scene(3300 + seed, 4, n, 0);
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
                 let x: Vec<Vec<Vec2>> = (0..4).map(|v| s.noisy_view(v, 1.0, &mut rng)).collect();
@@ -433,9 +454,9 @@ mod tests {
                     .collect();
                 let q = quadrifocal_linear([&x[0], &x[1], &x[2], &x[3]]).unwrap();
                 let c = cameras_from_quadrifocal_in_frames(&q, &[h[0], h[1], h[2], h[3]]).unwrap();
-                figures[0].push(reprojection_rms(&c, &x, &clean).1);
+                figures[0].push(reprojection_rms(&c, &x, &clean).1 / floor);
                 let c = cameras_from_quadrifocal(&q).unwrap();
-                figures[1].push(reprojection_rms(&c, &x, &clean).1);
+                figures[1].push(reprojection_rms(&c, &x, &clean).1 / floor);
                 if n >= 7 {
                     let f = TrifocalFeatures {
                         points: (0..n).map(|p| [x[0][p], x[1][p], x[2][p]]).collect(),
@@ -448,15 +469,26 @@ mod tests {
                     figures[3].push(reprojection_rms(&c, &x[..3], &clean[..3]).1);
                 }
             }
-            let floor = (2.0 * (11 * 4 + 3 * n - 15) as f64 / (2 * 4 * n) as f64).sqrt();
-            let bound = if n >= 20 { 1.2 } else { 3.0 };
-            let standardized = median(figures[0].clone());
-            assert!(standardized < bound * floor, "n = {n}: {standardized}");
-            let pixel = median(figures[1].clone());
-            assert!(pixel > 5.0 * standardized, "n = {n}: pixel {pixel}");
-            if n >= 10 {
-                let (linear, algebraic) = (median(figures[2].clone()), median(figures[3].clone()));
-                assert!(algebraic <= linear, "n = {n}: {algebraic} vs {linear}");
+            let what = format!("n = {n}: standardized extraction / floor");
+            assert_median_in(&figures[0], 0.0, median_bound, &what);
+            assert_per_trial(&figures[0], trial_bound, allowed, &what);
+            let to_pixel: Vec<f64> = figures[0]
+                .iter()
+                .zip(&figures[1])
+                .map(|(s, p)| s / p)
+                .collect();
+            let what = format!("n = {n}: standardized / pixel extraction");
+            assert_median_in(&to_pixel, 0.0, 0.2, &what);
+            assert_per_trial(&to_pixel, 1.0, 0, &what);
+            if n >= 20 {
+                let ratio: Vec<f64> = figures[3]
+                    .iter()
+                    .zip(&figures[2])
+                    .map(|(a, l)| a / l)
+                    .collect();
+                let what = "algebraic / linear trifocal extraction";
+                assert_median_in(&ratio, 0.0, 1.0, what);
+                assert_per_trial(&ratio, 1.1, 0, what);
             }
         }
     }
