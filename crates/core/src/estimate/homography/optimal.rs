@@ -2,9 +2,11 @@
 //! the direct (gold-standard) one over corrected point pairs, both through the implicit-feature
 //! framework with the two constraints `c_r = (H x̃_i)_r − x_j^r (H x̃_i)_2`, `r = 0, 1`.
 //!
-//! The model is the 9 entries (row-major) with the scale gauge; the retraction renormalizes.
-//! Residuals are σ-normalized in Hartley-standardized coordinates, so the cost is a χ² value
-//! with `2n − 8` degrees of freedom at the optimum.
+//! The model is the 9 entries (row-major) of unit Frobenius norm; a step `δ ∈ ℝ⁸` moves in the
+//! tangent space of that sphere, spanned by the Householder basis of `H`, and the retraction
+//! renormalizes. With no gauge left, the damped normal equations of the 8 tangent parameters
+//! ([`NormalCholesky`]) solve each step. Residuals are σ-normalized in Hartley-standardized
+//! coordinates, so the cost is a χ² value with `2n − 8` degrees of freedom at the optimum.
 
 use super::dlt::{homography_dlt_raw, normalize_homography};
 use crate::error::{MvgError, Result};
@@ -12,7 +14,10 @@ use crate::estimate::fundamental::manifold::{scale_gauge, vec9};
 use crate::estimate::fundamental::OptimalOptions;
 use crate::estimate::pairs::StandardizedPairs;
 use crate::geom::{Mat3, Vec2, Vec3};
-use crate::optimize::{fit_implicit, ImplicitModel, Summary};
+use crate::optimize::{
+    minimize, ImplicitModel, ImplicitProblem, ImplicitState, LocalModel, NormalCholesky,
+    NumericalMethod, OptimalMethod, Problem, Summary,
+};
 use nalgebra::{DMatrix, Matrix2x4, SMatrix, Vector2, Vector4};
 
 /// The result of [`homography_optimal`].
@@ -30,12 +35,66 @@ pub struct OptimalHomography {
     pub summary: Summary,
 }
 
+/// The tangent space of the unit sphere at `h` (row-major 9-vector, `‖h‖ = 1`): with `k` the
+/// entry of largest magnitude and `v = h + sign(h_k) e_k`, the reflection `Q = I − 2vvᵀ/vᵀv`
+/// maps `h` to `∓e_k`, so its columns other than `k` are an orthonormal basis `T` of `h⊥`.
+#[derive(Clone)]
+struct Tangent {
+    v: [f64; 9],
+    /// `2 / vᵀv`.
+    beta: f64,
+    k: usize,
+}
+
+impl Tangent {
+    fn at(h: &Mat3) -> Self {
+        let mut v = vec9(h);
+        let k = (0..9).fold(0, |b, i| if v[i].abs() > v[b].abs() { i } else { b });
+        let n = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        v[k] += n.copysign(v[k]);
+        let beta = 2.0 / v.iter().map(|x| x * x).sum::<f64>();
+        Self { v, beta, k }
+    }
+
+    /// `T δ` as a row-major 9-vector: `Q` applied to `δ` placed in the slots other than `k`.
+    fn lift(&self, delta: &[f64]) -> [f64; 9] {
+        let mut d = [0.0; 9];
+        for (j, slot) in (0..9).filter(|&j| j != self.k).enumerate() {
+            d[slot] = delta[j];
+        }
+        let f = self.beta * self.v.iter().zip(&d).map(|(a, b)| a * b).sum::<f64>();
+        std::array::from_fn(|i| d[i] - f * self.v[i])
+    }
+
+    /// `b T` for a row `b` over the 9 entries.
+    fn restrict(&self, b: &[f64; 9]) -> [f64; 8] {
+        let f = self.beta * self.v.iter().zip(b).map(|(a, b)| a * b).sum::<f64>();
+        let mut out = [0.0; 8];
+        for (j, slot) in (0..9).filter(|&j| j != self.k).enumerate() {
+            out[j] = b[slot] - f * self.v[slot];
+        }
+        out
+    }
+
+    /// The basis `T` (9 × 8).
+    fn basis(&self) -> SMatrix<f64, 9, 8> {
+        let mut t = SMatrix::<f64, 9, 8>::zeros();
+        for j in 0..8 {
+            let mut e = [0.0; 8];
+            e[j] = 1.0;
+            t.set_column(j, &nalgebra::SVector::<f64, 9>::from(self.lift(&e)));
+        }
+        t
+    }
+}
+
 /// The homography constraint as an implicit model over standardized `(x_i, y_i, x_j, y_j)`.
 pub(crate) struct HomographyModel;
 
 impl ImplicitModel<4, 2, 9> for HomographyModel {
     type Model = Mat3;
 
+    #[inline]
     fn constraint(
         &self,
         h: &Mat3,
@@ -73,6 +132,58 @@ impl ImplicitModel<4, 2, 9> for HomographyModel {
     }
 }
 
+/// The direct or reduced problem of [`HomographyModel`] with steps in the tangent space of the
+/// unit sphere at `H` ([`Tangent`]) instead of the 9 entries with their scale gauge.
+struct TangentProblem<'a> {
+    inner: ImplicitProblem<'a, HomographyModel, 4, 2, 9>,
+}
+
+/// A state of [`TangentProblem`]: the implicit problem's, with the tangent basis at its `H`.
+#[derive(Clone)]
+struct TangentState {
+    inner: ImplicitState<Mat3, 4>,
+    tangent: Tangent,
+}
+
+impl TangentState {
+    fn new(inner: ImplicitState<Mat3, 4>) -> Self {
+        let tangent = Tangent::at(&inner.model);
+        Self { inner, tangent }
+    }
+}
+
+impl Problem for TangentProblem<'_> {
+    type State = TangentState;
+
+    fn dim(&self) -> usize {
+        8
+    }
+
+    fn groups(&self) -> usize {
+        self.inner.groups()
+    }
+
+    fn group_dim(&self) -> usize {
+        2
+    }
+
+    fn linearize_group(&self, s: &TangentState, i: usize, e: &mut [f64], jac: &mut [f64]) {
+        let mut full = [0.0; 18];
+        self.inner.linearize_group(&s.inner, i, e, &mut full);
+        for (row, out) in full.chunks_exact(9).zip(jac.chunks_exact_mut(8)) {
+            out.copy_from_slice(&s.tangent.restrict(row.try_into().expect("9 entries")));
+        }
+    }
+
+    fn group_cost(&self, s: &TangentState, i: usize) -> f64 {
+        self.inner.group_cost(&s.inner, i)
+    }
+
+    fn retract(&self, s: &TangentState, delta: &[f64]) -> TangentState {
+        TangentState::new(self.inner.retract(&s.inner, &s.tangent.lift(delta)))
+    }
+}
+
 /// Statistically optimal homography from `n ≥ 4` pairs `x_j ≃ H x_i` (pixels) with image
 /// noise `sigma_px` (px per coordinate).
 ///
@@ -107,16 +218,30 @@ pub fn homography_optimal(
             })?
         }
     };
-    let fit = fit_implicit(
-        &HomographyModel,
-        &data.observations(),
-        start,
-        options.method,
-        &options.solver,
-    );
-    let corrected = fit.corrected.as_ref().map(|c| data.corrected_to_pixels(c));
-    let (h_std, summary, residuals_sq, cov) =
-        (fit.model, fit.summary, fit.residuals_sq, fit.covariance);
+    let observations = data.observations();
+    let problem = TangentProblem {
+        inner: ImplicitProblem {
+            model: &HomographyModel,
+            obs: &observations,
+            method: options.method,
+        },
+    };
+    let normal = NormalCholesky::<_, 8>::new(&problem, &options.solver);
+    let start = TangentState::new(problem.inner.start(start));
+    let (state, summary, last) = minimize(&normal, start, &options.solver);
+    let local = match last {
+        Some(local) if summary.termination.converged() => local,
+        _ => normal.linearize(&state),
+    };
+    let residuals_sq = (0..problem.groups())
+        .map(|i| problem.group_cost(&state, i))
+        .collect();
+    let corrected = (options.method == OptimalMethod::Direct)
+        .then(|| data.corrected_to_pixels(&state.inner.corrected));
+    let h_std = state.inner.model;
+    // The tangent covariance in the 9 entries: T C₈ Tᵀ.
+    let t = state.tangent.basis();
+    let cov = t * local.covariance() * t.transpose();
     // H = T_j⁻¹ H' T_i, normalized; the covariance follows by the chain rule.
     let raw = data.tj.t_inv * h_std * data.ti.t;
     let h = normalize_homography(&raw);
@@ -125,8 +250,7 @@ pub fn homography_optimal(
     let norm = raw.norm();
     let hhat = SMatrix::<f64, 9, 1>::from_column_slice(&vec9(&(raw / norm)));
     let j = (SMatrix::<f64, 9, 9>::identity() - hhat * hhat.transpose()) / norm * m;
-    let c = SMatrix::<f64, 9, 9>::from_fn(|r, s| cov[(r, s)]);
-    let covariance = j * c * j.transpose();
+    let covariance = j * cov * j.transpose();
     Ok(OptimalHomography {
         h,
         covariance: (covariance + covariance.transpose()) * 0.5,
