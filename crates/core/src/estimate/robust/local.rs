@@ -36,8 +36,26 @@ pub(crate) fn score<P: RobustProblem>(
     t2: f64,
     evaluations: &mut usize,
 ) -> Scored<P::Model> {
+    score_bounded(problem, model, t2, f64::INFINITY, None, evaluations)
+}
+
+/// MSAC evaluation of `model`, abandoned (cost `+∞`) as soon as the partial cost reaches
+/// `bound` (the cost is a sum of non-negative terms, so such a model cannot score below
+/// `bound`); the residuals are written to `residuals` when given (a full pass). Adds the
+/// residuals evaluated to `evaluations`.
+fn score_bounded<P: RobustProblem>(
+    problem: &P,
+    model: P::Model,
+    t2: f64,
+    bound: f64,
+    mut residuals: Option<&mut Vec<f64>>,
+    evaluations: &mut usize,
+) -> Scored<P::Model> {
     let n = problem.len();
     let (mut cost, mut inliers) = (0.0, 0usize);
+    if let Some(r) = residuals.as_deref_mut() {
+        r.clear();
+    }
     for i in 0..n {
         let r = problem.residual_sq(&model, i);
         if r < t2 {
@@ -46,6 +64,16 @@ pub(crate) fn score<P: RobustProblem>(
         } else {
             // NaN residuals land here too: they count as outliers at the full truncated cost.
             cost += t2;
+        }
+        if let Some(out) = residuals.as_deref_mut() {
+            out.push(r);
+        } else if cost >= bound {
+            *evaluations += i + 1;
+            return Scored {
+                model,
+                cost: f64::INFINITY,
+                inliers,
+            };
         }
     }
     *evaluations += n;
@@ -75,35 +103,54 @@ pub(crate) fn reweighted_least_squares<P: RobustProblem>(
     t2: f64,
     evaluations: &mut usize,
 ) -> Option<Scored<P::Model>> {
-    let mut current = start.clone();
-    let mut best: Option<Scored<P::Model>> = None;
-    let (mut idx, mut weights) = (Vec::new(), Vec::new());
+    irls(problem, start, start_cost, t2, evaluations).map(|(best, _)| best)
+}
+
+/// [`reweighted_least_squares`], also returning the residuals of the model it returns. Each
+/// refit's scoring pass keeps its residuals, which give the next step's weights.
+fn irls<P: RobustProblem>(
+    problem: &P,
+    start: &P::Model,
+    start_cost: f64,
+    t2: f64,
+    evaluations: &mut usize,
+) -> Option<(Scored<P::Model>, Vec<f64>)> {
+    let n = problem.len();
+    let mut current: Vec<f64> = (0..n).map(|i| problem.residual_sq(start, i)).collect();
+    *evaluations += n;
+    let mut best: Option<(Scored<P::Model>, Vec<f64>)> = None;
+    let (mut idx, mut weights, mut next) = (Vec::new(), Vec::new(), Vec::with_capacity(n));
     for k in 0..IRLS_STEPS {
         let multiplier = THRESHOLD_MULTIPLIER
             - (THRESHOLD_MULTIPLIER - 1.0) * k as f64 / (IRLS_STEPS - 1) as f64;
         let theta2 = t2 * multiplier * multiplier;
         idx.clear();
         weights.clear();
-        for i in 0..problem.len() {
-            let r = problem.residual_sq(&current, i);
+        for (i, &r) in current.iter().enumerate() {
             if r < theta2 {
                 idx.push(i);
                 let u = 1.0 - r / theta2;
                 weights.push(u * u);
             }
         }
-        *evaluations += problem.len();
         if idx.len() <= problem.sample_size() {
             break;
         }
         let Some(refit) = problem.fit_inliers(&idx, Some(&weights)) else {
             break;
         };
-        let scored = score(problem, refit, t2, evaluations);
-        current = scored.model.clone();
-        let bar = best.as_ref().map_or(start_cost, |b| b.cost);
+        let scored = score_bounded(
+            problem,
+            refit,
+            t2,
+            f64::INFINITY,
+            Some(&mut next),
+            evaluations,
+        );
+        std::mem::swap(&mut current, &mut next);
+        let bar = best.as_ref().map_or(start_cost, |b| b.0.cost);
         if scored.cost < bar {
-            best = Some(scored);
+            best = Some((scored, current.clone()));
         }
     }
     best
@@ -122,13 +169,19 @@ pub(crate) fn local_optimize<P: RobustProblem>(
     evaluations: &mut usize,
 ) -> Scored<P::Model> {
     let mut best = start;
-    if let Some(better) = reweighted_least_squares(problem, &best.model, best.cost, t2, evaluations)
-    {
-        best = better;
-    }
-    let mask = inlier_mask(problem, &best.model, t2);
-    *evaluations += problem.len();
-    let inliers: Vec<usize> = (0..mask.len()).filter(|&i| mask[i]).collect();
+    let inliers: Vec<usize> = match irls(problem, &best.model, best.cost, t2, evaluations) {
+        Some((better, residuals)) => {
+            best = better;
+            (0..residuals.len())
+                .filter(|&i| residuals[i] < t2)
+                .collect()
+        }
+        None => {
+            *evaluations += problem.len();
+            let mask = inlier_mask(problem, &best.model, t2);
+            (0..mask.len()).filter(|&i| mask[i]).collect()
+        }
+    };
     let s = problem.sample_size();
     let size = (inliers.len() / 2).clamp(s + 1, 4 * s);
     if inliers.len() < 2 * (s + 1) {
@@ -144,7 +197,9 @@ pub(crate) fn local_optimize<P: RobustProblem>(
         let Some(model) = problem.fit_inliers(&subset, None) else {
             continue;
         };
-        let scored = score(problem, model, t2, evaluations);
+        // Only a model scoring below the best inner one matters.
+        let bound = inner_best.as_ref().map_or(f64::INFINITY, |b| b.cost);
+        let scored = score_bounded(problem, model, t2, bound, None, evaluations);
         if inner_best.as_ref().is_none_or(|b| scored.cost < b.cost) {
             inner_best = Some(scored);
         }
