@@ -90,11 +90,15 @@ pub fn chi2_cdf(dof: usize, x: f64) -> f64 {
 
 /// The `q`-quantile of χ²_dof (`dof ≥ 1`, `0 < q < 1`): the `x` with `chi2_cdf(dof, x) = q`.
 ///
-/// Bracketing then bisection to the last bit: the quantile is computed once per robust run,
-/// so robustness matters more than speed. Returns `NaN` for arguments outside the domain.
+/// For `dof = 2` the distribution is exponential, `P = 1 − e^{−x/2}`, so `x = −2 ln(1 − q)`;
+/// otherwise bracketing then bisection to the last bit. Returns `NaN` for arguments outside
+/// the domain.
 pub fn chi2_quantile(dof: usize, q: f64) -> f64 {
     if dof == 0 || !(q > 0.0 && q < 1.0) {
         return f64::NAN;
+    }
+    if dof == 2 {
+        return -2.0 * (-q).ln_1p();
     }
     let mut lo = 0.0;
     let mut hi = dof as f64 + 10.0;
