@@ -11,8 +11,8 @@ use crate::estimate::fundamental::{
     check_correspondences, from_row_major, quadratic_monomials, standardize_pairs, RANK_TOL,
 };
 use crate::geom::{hom, Mat3, Vec2, Vec3};
-use crate::linalg::homogeneous_null_vector9_with_normal;
-use nalgebra::SMatrix;
+use crate::linalg::{homogeneous_null_vector9_with_normal, NULL_VECTOR_ANGLE_TOL};
+use nalgebra::{Matrix3, SMatrix, SVector};
 
 /// The two DLT rows of one correspondence (see the module documentation).
 #[inline]
@@ -25,11 +25,12 @@ fn dlt_rows(xi: &Vec2, xj: &Vec2) -> [[f64; 9]; 2] {
     ]
 }
 
-/// `AᵀA` of the weighted DLT rows from low-order moments, a third of the work of summing
-/// the rows' outer products. With `x = (u, v, 1)` and `M_s = Σ_k w_k² s_k x_k x_kᵀ`, the
-/// 3 × 3 blocks of the rows `w [0ᵀ, −xᵀ, v' xᵀ]` and `w [xᵀ, 0ᵀ, −u' xᵀ]` sum to
-/// `[[M_1, 0, −M_u'], [0, M_1, −M_v'], [−M_u', −M_v', M_{u'² + v'²}]]`.
-fn dlt_normal_matrix(xi: &[Vec2], xj: &[Vec2], weights: Option<&[f64]>) -> SMatrix<f64, 9, 9> {
+/// The 3 × 3 blocks `[M_1, M_u', M_v', M_{u'² + v'²}]` of `AᵀA` for the weighted DLT rows, from
+/// low-order moments (a third of the work of summing the rows' outer products). With
+/// `x = (u, v, 1)` and `M_s = Σ_k w_k² s_k x_k x_kᵀ`, the rows `w [0ᵀ, −xᵀ, v' xᵀ]` and
+/// `w [xᵀ, 0ᵀ, −u' xᵀ]` sum to `AᵀA = [[M_1, 0, −M_u'], [0, M_1, −M_v'], [−M_u', −M_v',
+/// M_{u'² + v'²}]]`.
+fn dlt_blocks(xi: &[Vec2], xj: &[Vec2], weights: Option<&[f64]>) -> [Matrix3<f64>; 4] {
     // Moments of the monomials of x (u², uv, u, v², v, 1) times 1, u', v', u'² + v'².
     let mut moments = [[0.0; 6]; 4];
     for (k, (pi, pj)) in xi.iter().zip(xj).enumerate() {
@@ -40,16 +41,125 @@ fn dlt_normal_matrix(xi: &[Vec2], xj: &[Vec2], weights: Option<&[f64]>) -> SMatr
         }
     }
     const MONOMIAL: [[usize; 3]; 3] = [[0, 1, 2], [1, 3, 4], [2, 4, 5]];
-    SMatrix::from_fn(|r, c| {
-        let (moment, sign) = match (r / 3, c / 3) {
-            (0, 0) | (1, 1) => (0, 1.0),
-            (0, 2) | (2, 0) => (1, -1.0),
-            (1, 2) | (2, 1) => (2, -1.0),
-            (2, 2) => (3, 1.0),
-            _ => return 0.0,
+    moments.map(|m| Matrix3::from_fn(|r, c| m[MONOMIAL[r][c]]))
+}
+
+/// `AᵀA` (9 × 9) from its blocks ([`dlt_blocks`]).
+fn dlt_normal_matrix([m, u, v, w]: &[Matrix3<f64>; 4]) -> SMatrix<f64, 9, 9> {
+    let mut n = SMatrix::<f64, 9, 9>::zeros();
+    for (r, c, block, sign) in [
+        (0, 0, m, 1.0),
+        (3, 3, m, 1.0),
+        (0, 6, u, -1.0),
+        (6, 0, u, -1.0),
+        (3, 6, v, -1.0),
+        (6, 3, v, -1.0),
+        (6, 6, w, 1.0),
+    ] {
+        n.fixed_view_mut::<3, 3>(r, c).copy_from(&(block * sign));
+    }
+    n
+}
+
+/// Newton steps of [`block_null_vector`]; from `λ = 0` two or three reach rounding.
+const SECULAR_STEPS: usize = 8;
+
+/// True when the symmetric `a` is positive definite: its leading principal minors are
+/// positive (Sylvester's criterion); returns the determinant with it.
+fn positive_definite(a: &Matrix3<f64>) -> Option<f64> {
+    let d = a.determinant();
+    let positive =
+        a[(0, 0)] > 0.0 && a[(0, 0)] * a[(1, 1)] - a[(0, 1)] * a[(1, 0)] > 0.0 && d > 0.0;
+    positive.then_some(d)
+}
+
+/// The Schur complement `S(λ) = W − λI − U P U − V P V`, `P = (M − λI)⁻¹`, of `AᵀA − λI` on
+/// its last block, with `P U` and `P V`; `None` when `M − λI` is not positive definite.
+fn schur(
+    [m, u, v, w]: &[Matrix3<f64>; 4],
+    lambda: f64,
+) -> Option<(Matrix3<f64>, Matrix3<f64>, Matrix3<f64>)> {
+    let shifted = m - Matrix3::identity() * lambda;
+    positive_definite(&shifted)?;
+    let p = shifted.try_inverse()?;
+    let (pu, pv) = (p * u, p * v);
+    let s = w - Matrix3::identity() * lambda - u * pu - v * pv;
+    Some(((s + s.transpose()) * 0.5, pu, pv))
+}
+
+/// The unit eigenvector of the smallest eigenvalue of `AᵀA` from its blocks, certified accurate
+/// to [`NULL_VECTOR_ANGLE_TOL`], or `None` (the caller then takes the general 9 × 9 path).
+///
+/// An eigenpair `(λ, h)` of `AᵀA` with `λ < λ_min(M_1)` has `h_1 = P U h_3`, `h_2 = P V h_3` and
+/// `S(λ) h_3 = 0` ([`schur`]): the smallest eigenvalue is the first root of `μ(λ)`, the smallest
+/// eigenvalue of `S(λ)`, which decreases with slope `−‖h‖²/‖h_3‖²` (and is concave), so
+/// Newton's method from `λ = 0` climbs to it from below. `h_3` is refreshed at each step by
+/// the adjugate of `S(λ)` (`adj S = Σ_i (Π_{j≠i} μ_j) v_i v_iᵀ`, dominated by the eigenvector
+/// of the smallest `μ`), and `μ` is its Rayleigh quotient. The proof mirrors the general one:
+/// with `θ` the Rayleigh quotient and `r` the residual of `h`, the angle to the true vector is
+/// at most `‖r‖ / (λ_8 − θ)`, and `λ_8 > τ = θ + ‖r‖ / tol` holds when `M_1 − τI` and
+/// `S(τ) + c h_3 h_3ᵀ` (`c` the scale of the matrix) are positive definite: the inertia of
+/// `AᵀA − τI` is that of its two `M_1 − τI` blocks plus that of their Schur complement `S(τ)`
+/// (Haynsworth), and a rank-one lift leaves at most one eigenvalue of `S(τ)` `≤ 0` behind.
+fn block_null_vector(blocks: &[Matrix3<f64>; 4]) -> Option<SVector<f64, 9>> {
+    let [m, u, v, w] = blocks;
+    let scale = 2.0 * m.trace() + w.trace();
+    if !(scale > 0.0 && scale.is_finite()) {
+        return None;
+    }
+    let (mut lambda, mut h3) = (0.0, None::<Vec3>);
+    let mut h = None;
+    for _ in 0..SECULAR_STEPS {
+        let (s, pu, pv) = schur(blocks, lambda)?;
+        let adj = crate::estimate::residuals::cofactor(&s);
+        let next = match h3 {
+            Some(prev) => adj * prev,
+            None => {
+                let k = (0..3).fold(0, |b, k| {
+                    if adj.column(k).norm_squared() > adj.column(b).norm_squared() {
+                        k
+                    } else {
+                        b
+                    }
+                });
+                adj.column(k).into_owned()
+            }
         };
-        sign * moments[moment][MONOMIAL[r % 3][c % 3]]
-    })
+        let n = next.norm();
+        if !(n > 0.0 && n.is_finite()) {
+            return None;
+        }
+        let x3 = next / n;
+        let (x1, x2) = (pu * x3, pv * x3);
+        let step = x3.dot(&(s * x3)) / (1.0 + x1.norm_squared() + x2.norm_squared());
+        lambda += step;
+        h3 = Some(x3);
+        h = Some((x1, x2, x3));
+        if step.abs() <= 4.0 * f64::EPSILON * scale {
+            break;
+        }
+    }
+    let (h1, h2, h3) = h?;
+    let mut x = SVector::<f64, 9>::zeros();
+    x.fixed_rows_mut::<3>(0).copy_from(&h1);
+    x.fixed_rows_mut::<3>(3).copy_from(&h2);
+    x.fixed_rows_mut::<3>(6).copy_from(&h3);
+    let x = x.normalize();
+    let (a, b, c) = (
+        x.fixed_rows::<3>(0),
+        x.fixed_rows::<3>(3),
+        x.fixed_rows::<3>(6),
+    );
+    let mut nx = SVector::<f64, 9>::zeros();
+    nx.fixed_rows_mut::<3>(0).copy_from(&(m * a - u * c));
+    nx.fixed_rows_mut::<3>(3).copy_from(&(m * b - v * c));
+    nx.fixed_rows_mut::<3>(6)
+        .copy_from(&(w * c - u * a - v * b));
+    let theta = x.dot(&nx);
+    let tau = theta + (nx - x * theta).norm() / NULL_VECTOR_ANGLE_TOL;
+    let (s, _, _) = schur(blocks, tau)?;
+    positive_definite(&(s + h3 * h3.transpose() * scale))?;
+    Some(x)
 }
 
 /// The sign and scale convention of every estimated homography: unit Frobenius norm and
@@ -79,10 +189,11 @@ pub fn normalize_homography(h: &Mat3) -> Mat3 {
 ///
 /// `H` is the unit null vector of the `2n × 9` system of the module documentation (both rows
 /// of point `k` multiplied by `weights[k]` when given), reshaped row-major, normalized by
-/// [`normalize_homography`]. The null vector comes from
-/// [`homogeneous_null_vector9_with_normal`]: the smallest eigenvector of the normal matrix
-/// (formed from moments of the points) when the spectrum is well separated (standardized
-/// data), else Givens QR of the rows and an SVD of the 9×9 factor.
+/// [`normalize_homography`]. The null vector is the smallest eigenvector of the normal matrix
+/// (formed from moments of the points), found through its 3 × 3 blocks when it can be
+/// certified there (standardized data with a well-separated spectrum), else by
+/// [`homogeneous_null_vector9_with_normal`] (the certified 9 × 9 eigenvector, or Givens QR of
+/// the rows and an SVD of the 9×9 factor).
 ///
 /// Returns `None` with fewer than 4 points, mismatched lengths (points or weights), a
 /// non-finite value, or a rank-deficient system: `σ_8 ≤ 1e-10 σ_1`, as for three collinear
@@ -92,8 +203,12 @@ pub fn homography_dlt_raw(xi: &[Vec2], xj: &[Vec2], weights: Option<&[f64]>) -> 
     if xi.len() != xj.len() || xi.len() < 4 || weights.is_some_and(|w| w.len() != xi.len()) {
         return None;
     }
+    let blocks = dlt_blocks(xi, xj, weights);
+    if let Some(h) = block_null_vector(&blocks) {
+        return Some(normalize_homography(&from_row_major(&h)));
+    }
     let h = homogeneous_null_vector9_with_normal(
-        &dlt_normal_matrix(xi, xj, weights),
+        &dlt_normal_matrix(&blocks),
         |sink| {
             for (k, (pi, pj)) in xi.iter().zip(xj).enumerate() {
                 let w = weights.map_or(1.0, |w| w[k]);
@@ -384,6 +499,29 @@ mod tests {
         assert!(homography_4point_raw(&xi[..5], &xj[..5]).is_none());
         assert!(homography_dlt_raw(&xi[..3], &xj[..3], None).is_none());
         assert!(homography_dlt_raw(&xi, &xj, Some(&[1.0; 3])).is_none());
+    }
+
+    /// The block solver agrees with the general 9 × 9 one on noisy, weighted, standardized
+    /// data of 50 scenes (whole sets and 8-point subsets).
+    #[test]
+    fn block_solver_matches_the_general_null_vector() {
+        for seed in 0..50 {
+            let (xi, xj, _) = planar_views(300 + seed, 1.0);
+            let (_, _, si, sj) = standardize_pairs(&xi, &xj).unwrap();
+            let w: Vec<f64> = (0..si.len()).map(|k| 0.2 + (k % 5) as f64 * 0.3).collect();
+            for (a, b, w) in [(&si[..], &sj[..], Some(&w[..])), (&si[..8], &sj[..8], None)] {
+                let blocks = dlt_blocks(a, b, w);
+                let fast = block_null_vector(&blocks).expect("certified");
+                let general = homogeneous_null_vector9_with_normal(
+                    &dlt_normal_matrix(&blocks),
+                    |_| {},
+                    RANK_TOL,
+                )
+                .unwrap();
+                let gap = (fast - general).norm().min((fast + general).norm());
+                assert!(gap < 1e-9, "seed {seed}: {gap}");
+            }
+        }
     }
 
     #[test]
