@@ -167,7 +167,37 @@ impl Problem for TangentProblem<'_> {
         2
     }
 
+    /// The direct method's reduced feature system in closed form (the generic one of
+    /// [`ImplicitProblem`] with the 2 × 2 factor written out): around the corrected pair `x̂`,
+    /// `e = L⁻¹(Â r − c)` and `J = −L⁻¹ B T` with `L Lᵀ = Â Âᵀ`, zero where `Â Âᵀ` is singular.
     fn linearize_group(&self, s: &TangentState, i: usize, e: &mut [f64], jac: &mut [f64]) {
+        if self.inner.method == OptimalMethod::Direct {
+            let obs = self.inner.obs;
+            let x = &s.inner.corrected[i];
+            let (c, a, b) = HomographyModel.constraint(&s.inner.model, x);
+            let r = (x - obs.observed[i]).component_div(&obs.sigma);
+            let a = Matrix2x4::from_fn(|row, col| a[(row, col)] * obs.sigma[col]);
+            let z = a * r - c;
+            let g = a * a.transpose();
+            let l00 = g[(0, 0)].sqrt();
+            let l10 = g[(1, 0)] / l00;
+            let l11 = (g[(1, 1)] - l10 * l10).sqrt();
+            if !(l00 > 0.0 && l11 > 0.0) {
+                e.fill(0.0);
+                jac.fill(0.0);
+                return;
+            }
+            e[0] = z[0] / l00;
+            e[1] = (z[1] - l10 * e[0]) / l11;
+            let row = |k: usize| s.tangent.restrict(&std::array::from_fn(|j| b[(k, j)]));
+            let (b0, b1) = (row(0), row(1));
+            for j in 0..8 {
+                let j0 = -b0[j] / l00;
+                jac[j] = j0;
+                jac[8 + j] = -(b1[j] + l10 * j0) / l11;
+            }
+            return;
+        }
         let mut full = [0.0; 18];
         self.inner.linearize_group(&s.inner, i, e, &mut full);
         for (row, out) in full.chunks_exact(9).zip(jac.chunks_exact_mut(8)) {
