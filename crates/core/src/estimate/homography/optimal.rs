@@ -209,8 +209,67 @@ impl Problem for TangentProblem<'_> {
         self.inner.group_cost(&s.inner, i)
     }
 
+    /// The renormalized `H + T δ`, with (direct method) each corrected pair projected onto it
+    /// from where it was ([`TangentProblem::project`]).
     fn retract(&self, s: &TangentState, delta: &[f64]) -> TangentState {
-        TangentState::new(self.inner.retract(&s.inner, &s.tangent.lift(delta)))
+        let model = HomographyModel.retract(&s.inner.model, &s.tangent.lift(delta));
+        let corrected = s
+            .inner
+            .corrected
+            .iter()
+            .enumerate()
+            .map(|(i, x)| self.project(&model, i, x))
+            .collect();
+        TangentState::new(ImplicitState { model, corrected })
+    }
+}
+
+impl TangentProblem<'_> {
+    /// The starting state at `h`: (direct method) every observation projected onto it.
+    fn start(&self, h: Mat3) -> TangentState {
+        let corrected = match self.inner.method {
+            OptimalMethod::Reduced => Vec::new(),
+            OptimalMethod::Direct => (self.inner.obs.observed.iter().enumerate())
+                .map(|(i, x)| self.project(&h, i, x))
+                .collect(),
+        };
+        TangentState::new(ImplicitState {
+            model: h,
+            corrected,
+        })
+    }
+
+    /// [`ImplicitProblem::project`] with the 2 × 2 solve written out: the Mahalanobis-closest
+    /// pair to observation `i` with `x_j ≃ H x_i`, by iterated first-order projection from
+    /// `start` (at most 8 steps, until a step moves less than `10⁻¹²` σ).
+    fn project(&self, h: &Mat3, i: usize, start: &Vector4<f64>) -> Vector4<f64> {
+        let obs = self.inner.obs;
+        let (observed, sigma) = (&obs.observed[i], &obs.sigma);
+        let mut x = *start;
+        for _ in 0..8 {
+            let (c, a, _) = HomographyModel.constraint(h, &x);
+            let r = (x - observed).component_div(sigma);
+            let a = Matrix2x4::from_fn(|row, col| a[(row, col)] * sigma[col]);
+            let z = a * r - c;
+            let g = a * a.transpose();
+            let l00 = g[(0, 0)].sqrt();
+            let l10 = g[(1, 0)] / l00;
+            let l11 = (g[(1, 1)] - l10 * l10).sqrt();
+            if !(l00 > 0.0 && l11 > 0.0) {
+                break;
+            }
+            // y = Âᵀ (ÂÂᵀ)⁻¹ (Â r − c): the whitened correction from the observation.
+            let w0 = z[0] / l00;
+            let w1 = (z[1] - l10 * w0) / l11 / l11;
+            let w = Vector2::new((w0 - l10 * w1) / l00, w1);
+            let next = observed + (a.transpose() * w).component_mul(sigma);
+            let moved = (next - x).component_div(sigma).amax();
+            x = next;
+            if moved < 1e-12 {
+                break;
+            }
+        }
+        x
     }
 }
 
@@ -257,7 +316,7 @@ pub fn homography_optimal(
         },
     };
     let normal = NormalCholesky::<_, 8>::new(&problem, &options.solver);
-    let start = TangentState::new(problem.inner.start(start));
+    let start = problem.start(start);
     let (state, summary, last) = minimize(&normal, start, &options.solver);
     let local = match last {
         Some(local) if summary.termination.converged() => local,
