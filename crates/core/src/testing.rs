@@ -12,6 +12,8 @@
 //!   build, start and score projective depths in the factorization tests and tables.
 
 use crate::estimate::{estimate_fundamental, FundamentalMethod};
+use crate::factorize::pairs::PairEstimator;
+use crate::factorize::tree::{plan_links, LinkPlan, TreeOptions};
 use crate::factorize::{
     balance_depths, chain_depths, chain_links, rank4_factorize, BalanceOptions, ChainPolicy,
     DepthLink, Rank4Method,
@@ -199,6 +201,13 @@ impl TestScene {
             .iter()
             .map(|v| hartley_of(v).expect("non-degenerate view"))
             .collect()
+    }
+
+    /// The link plan of `policy` over the measured pixels in their Hartley frames: default
+    /// tree options, 8-point pair fits.
+    pub fn eight_point_plan(&self, policy: ChainPolicy) -> LinkPlan {
+        let (est, tree) = (&PairEstimator::EightPoint, &TreeOptions::default());
+        plan_links(&self.pixels, &self.transforms(), policy, tree, est).expect("a link plan")
     }
 
     /// True depths of the standardized points `T (u, v, 1)`: `(P_i X_p)_3`.

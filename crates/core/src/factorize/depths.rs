@@ -239,30 +239,33 @@ pub struct DepthChain {
 ///
 /// Errors: a depth that is not finite (degenerate: a zero or non-finite tensor).
 pub fn chain_depths(x: &[Vec<Vec3>], root: usize, links: &[DepthLink]) -> Result<DepthChain> {
-    let edges: Vec<(usize, usize)> = links.iter().map(|l| (l.parent, l.child)).collect();
-    chain_ratios(
-        x,
-        root,
-        &edges,
-        |k, out| {
-            let l = &links[k];
-            l.ratios(&x[l.parent], &x[l.child], out)
-        },
-        "fundamental matrices",
-    )
+    let ratios = |l: &DepthLink, out: &mut [f64]| l.ratios(&x[l.parent], &x[l.child], out);
+    chain_ratios(x, root, links, ratios, "fundamental matrices")
 }
 
-/// The tree walk behind every depth chain: `λ_child,p = r_k(p) · λ_parent,p` along the
-/// `edges[k] = (parent, child)`, from `λ_root = 1`. `ratios(k, out)` writes the
-/// ratios `r_k(p)` of every point into `out` and returns how many of those transfers
-/// were ill-conditioned. `tensors` names what the ratios come from, for the error message.
+/// A link of a depth chain: it gives the depths of `child` from those of `parent`.
+pub(crate) trait ChainLink {
+    /// `(parent, child)`.
+    fn ends(&self) -> (usize, usize);
+}
+
+impl ChainLink for DepthLink {
+    fn ends(&self) -> (usize, usize) {
+        (self.parent, self.child)
+    }
+}
+
+/// The tree walk behind every depth chain: `λ_child,p = r_k(p) · λ_parent,p` along each
+/// link, from `λ_root = 1`. `ratios(link, out)` writes the ratios `r_k(p)` of every point
+/// into `out` and returns how many of those transfers were ill-conditioned. `tensors` names
+/// what the ratios come from, for the error message.
 ///
 /// Preconditions and errors as [`chain_depths`].
-pub(crate) fn chain_ratios(
+pub(crate) fn chain_ratios<L: ChainLink>(
     x: &[Vec<Vec3>],
     root: usize,
-    edges: &[(usize, usize)],
-    ratios: impl Fn(usize, &mut [f64]) -> usize,
+    links: &[L],
+    ratios: impl Fn(&L, &mut [f64]) -> usize,
     tensors: &str,
 ) -> Result<DepthChain> {
     let (m, n) = (x.len(), x[0].len());
@@ -271,8 +274,9 @@ pub(crate) fn chain_ratios(
     depths.row_mut(root).fill(1.0);
     let mut ill = 0;
     let mut row = vec![0.0; n];
-    for (k, &(i, j)) in edges.iter().enumerate() {
-        ill += ratios(k, &mut row);
+    for link in links {
+        ill += ratios(link, &mut row);
+        let (i, j) = link.ends();
         for (p, r) in row.iter().enumerate() {
             depths[(j, p)] = r * depths[(i, p)];
         }

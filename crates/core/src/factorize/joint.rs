@@ -363,7 +363,6 @@ mod tests {
     };
     use crate::factorize::pairs::{PairEstimation, PairEstimator};
 
-    use crate::factorize::tree::plan_links;
     use crate::geom::Mat34;
     use crate::metrics::{ml_estimation_floor, projective_dof, projective_measurements};
     use crate::synth::{arc, sturm_triggs, ArcParams, Motion, Noise, Outliers, SynthOptions};
@@ -520,14 +519,7 @@ mod tests {
         let s = from_synth(&sc);
         let ts = s.transforms();
         let x = homogeneous_in_frames(&s.pixels, &ts);
-        let plan = plan_links(
-            &s.pixels,
-            &ts,
-            ChainPolicy::SpanningTree,
-            &TreeOptions::default(),
-            &PairEstimator::EightPoint,
-        )
-        .unwrap();
+        let plan = s.eight_point_plan(ChainPolicy::SpanningTree);
         let chain = chain_depths(&x, plan.root, &plan.links).unwrap();
         let w: Vec<f64> = plan.links.iter().map(|_| 0.7).collect();
         let joint = joint_depths(

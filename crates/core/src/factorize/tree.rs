@@ -674,8 +674,7 @@ mod tests {
         let s = cone_scene(7, 30, seed);
         let ts = s.transforms();
         let x = homogeneous_in_frames(&s.pixels, &ts);
-        let estimator = &PairEstimator::EightPoint;
-        let plan = plan_links(&s.pixels, &ts, policy, &TreeOptions::default(), estimator).unwrap();
+        let plan = s.eight_point_plan(policy);
         let chain = chain_depths(&x, plan.root, &plan.links).unwrap();
         let err = scale_mismatch(&chain.depths, &s.true_depths());
         (plan, err)
@@ -768,15 +767,10 @@ mod tests {
             (vec![], vec![], vec![], vec![]);
         for seed in SEEDS {
             let s = arc_with_duplicate(seed);
-            let ts = s.transforms();
-            let plan = plan_links(
-                &s.pixels,
-                &ts,
-                ChainPolicy::SpanningTree,
-                &TreeOptions::default(),
-                &PairEstimator::EightPoint,
-            )
-            .unwrap();
+            let (ts, plan) = (
+                s.transforms(),
+                s.eight_point_plan(ChainPolicy::SpanningTree),
+            );
             let pair = |ends| {
                 let mut q = plan.pairs.iter().map(|p| &p.quality);
                 q.find(|q| (q.parent, q.child) == ends).unwrap()

@@ -29,7 +29,7 @@
 //! conditioning sine `|l_k · e_i^k| / (‖l_k‖ ‖e_i^k‖)` flags such lines as for the
 //! fundamental links.
 
-use super::super::depths::{chain_ratios, ChainPolicy, DepthChain, EPIPOLE_SINE_LIMIT};
+use super::super::depths::{chain_ratios, ChainLink, ChainPolicy, DepthChain, EPIPOLE_SINE_LIMIT};
 use super::transfer::{epipolar_plane_sine, run_chain, LineTransfer, LineTransferOptions};
 use crate::error::Result;
 use crate::estimate::trifocal::trifocal_epipoles;
@@ -180,23 +180,22 @@ pub fn chain_depths_trifocal(
     root: usize,
     links: &[TrifocalLink],
 ) -> Result<DepthChain> {
-    let edges: Vec<(usize, usize)> = links.iter().map(|l| (l.parent, l.child)).collect();
-    chain_ratios(
-        x,
-        root,
-        &edges,
-        |k, out| {
-            let l = &links[k];
-            let mut ill = 0;
-            for (p, o) in out.iter_mut().enumerate() {
-                let (r, bad) = l.point_ratio(&x[l.parent][p], &x[l.child][p], &x[l.other][p]);
-                *o = r;
-                ill += usize::from(bad);
-            }
-            ill
-        },
-        "trifocal tensors",
-    )
+    let ratios = |l: &TrifocalLink, out: &mut [f64]| {
+        let mut ill = 0;
+        for (p, o) in out.iter_mut().enumerate() {
+            let (r, bad) = l.point_ratio(&x[l.parent][p], &x[l.child][p], &x[l.other][p]);
+            *o = r;
+            ill += usize::from(bad);
+        }
+        ill
+    };
+    chain_ratios(x, root, links, ratios, "trifocal tensors")
+}
+
+impl ChainLink for TrifocalLink {
+    fn ends(&self) -> (usize, usize) {
+        (self.parent, self.child)
+    }
 }
 
 #[cfg(test)]
