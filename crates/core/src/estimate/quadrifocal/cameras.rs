@@ -394,15 +394,10 @@ mod tests {
         assert_per_trial(&figures[1], 1e-9, 0, "epipole e_1^4");
     }
 
+    /// Zero and rank-one tensors are refused; on each of 50 scenes, so are a tensor with a NaN
+    /// entry (invalid input) and that of coincident centres 1 and 4 (degenerate).
     #[test]
     fn bad_and_degenerate_tensors_are_refused() {
-        let s = scene(3200, 4, 0, 0);
-        let mut q = truth(&s);
-        q.q[40] = f64::NAN;
-        assert!(matches!(
-            cameras_from_quadrifocal(&q).unwrap_err(),
-            MvgError::InvalidInput { .. }
-        ));
         let zero = Quadrifocal { q: [0.0; 81] };
         assert!(matches!(
             cameras_from_quadrifocal(&zero).unwrap_err(),
@@ -416,13 +411,22 @@ mod tests {
         assert!(cameras_from_quadrifocal(&outer)
             .unwrap_err()
             .is_degenerate());
-        // Two coincident centres (views 1 and 4).
-        let mut p4 = s.cameras[0];
-        p4.swap_rows(0, 1);
-        let p = &s.cameras;
-        let q = quadrifocal_from_cameras(&p[0], &p[1], &p[2], &p4);
-        let e = cameras_from_quadrifocal(&q).unwrap_err();
-        assert!(e.is_degenerate(), "{e}");
+        for seed in 3200..3250 {
+            let s = scene(seed, 4, 0, 0);
+            let mut q = truth(&s);
+            q.q[40] = f64::NAN;
+            assert!(matches!(
+                cameras_from_quadrifocal(&q).unwrap_err(),
+                MvgError::InvalidInput { .. }
+            ));
+            // Two coincident centres (views 1 and 4).
+            let p = &s.cameras;
+            let mut p4 = p[0];
+            p4.swap_rows(0, 1);
+            let q = quadrifocal_from_cameras(&p[0], &p[1], &p[2], &p4);
+            let e = cameras_from_quadrifocal(&q).unwrap_err();
+            assert!(e.is_degenerate(), "seed {seed}: {e}");
+        }
     }
 
     /// At σ = 1 px, 50 scenes of 6 and of 20 points: the reprojection error (per point, px,

@@ -840,17 +840,11 @@ mod tests {
         assert_per_trial(&distances, 1e-9, 0, "noise-free algebraic estimate");
     }
 
+    /// A zero tensor is invalid input; on each of 50 scenes, so is a tensor with an infinite
+    /// entry, and the tensors of coincident centres i, j and of three equal slices are
+    /// degenerate.
     #[test]
     fn bad_and_degenerate_tensors_are_refused() {
-        let s = scene(1500, 3, 0, 0);
-        let mut t = truth(&s);
-        t.slices[1][(2, 0)] = f64::INFINITY;
-        for r in [
-            trifocal_epipoles(&t).map(|_| ()),
-            cameras_from_trifocal(&t).map(|_| ()),
-        ] {
-            assert!(matches!(r.unwrap_err(), MvgError::InvalidInput { .. }));
-        }
         let zero = Trifocal {
             slices: [Mat3::zeros(); 3],
         };
@@ -858,42 +852,56 @@ mod tests {
             cameras_from_trifocal(&zero).unwrap_err(),
             MvgError::InvalidInput { .. }
         ));
-        // Centres i and j coincide: every slice has rank 1 and there is no epipole.
-        let pi = s.cameras[0];
-        let c = camera_center(&pi);
-        let (cx, cy, cz) = (c.x / c.w, c.y / c.w, c.z / c.w);
-        let rot = Mat3::new(0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0);
-        let mut pj = Mat34::zeros();
-        pj.fixed_view_mut::<3, 3>(0, 0).copy_from(&(rot * 800.0));
-        pj.set_column(3, &(-(rot * 800.0) * Vec3::new(cx, cy, cz)));
-        let t = trifocal_from_cameras(&pi, &pj, &s.cameras[2]);
-        for r in [
-            trifocal_epipoles(&t).map(|_| ()),
-            cameras_from_trifocal(&t).map(|_| ()),
-        ] {
-            let e = r.unwrap_err();
-            assert!(e.is_degenerate(), "{e}");
+        for seed in 1500..1550 {
+            let s = scene(seed, 3, 0, 0);
+            let mut t = truth(&s);
+            t.slices[1][(2, 0)] = f64::INFINITY;
+            for r in [
+                trifocal_epipoles(&t).map(|_| ()),
+                cameras_from_trifocal(&t).map(|_| ()),
+            ] {
+                assert!(matches!(r.unwrap_err(), MvgError::InvalidInput { .. }));
+            }
+            // Centres i and j coincide: every slice has rank 1 and there is no epipole.
+            let pi = s.cameras[0];
+            let c = camera_center(&pi);
+            let (cx, cy, cz) = (c.x / c.w, c.y / c.w, c.z / c.w);
+            let rot = Mat3::new(0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0);
+            let mut pj = Mat34::zeros();
+            pj.fixed_view_mut::<3, 3>(0, 0).copy_from(&(rot * 800.0));
+            pj.set_column(3, &(-(rot * 800.0) * Vec3::new(cx, cy, cz)));
+            let t = trifocal_from_cameras(&pi, &pj, &s.cameras[2]);
+            for r in [
+                trifocal_epipoles(&t).map(|_| ()),
+                cameras_from_trifocal(&t).map(|_| ()),
+            ] {
+                let e = r.unwrap_err();
+                assert!(e.is_degenerate(), "seed {seed}: {e}");
+            }
+            // All slices equal: the left null vectors coincide and fix no epipole.
+            let m = truth(&s).slices[0];
+            let t = Trifocal { slices: [m, m, m] };
+            assert!(cameras_from_trifocal(&t).unwrap_err().is_degenerate());
         }
-        // All slices equal: the left null vectors coincide and fix no epipole.
-        let m = truth(&s).slices[0];
-        let t = Trifocal { slices: [m, m, m] };
-        assert!(cameras_from_trifocal(&t).unwrap_err().is_degenerate());
     }
 
+    /// On each of 50 scenes: six point triples are too few, and a NaN coordinate is invalid.
     #[test]
     fn algebraic_refuses_bad_and_too_few_features() {
-        let s = scene(1600, 3, 8, 0);
-        let mut f = TrifocalFeatures {
-            points: (0..6).map(|p| [0, 1, 2].map(|v| s.project(v, p))).collect(),
-            ..Default::default()
-        };
-        assert!(trifocal_algebraic(&f).unwrap_err().is_degenerate());
-        f.points.push([0, 1, 2].map(|v| s.project(v, 7)));
-        f.points[2][0].y = f64::NAN;
-        assert!(matches!(
-            trifocal_algebraic(&f).unwrap_err(),
-            MvgError::InvalidInput { .. }
-        ));
+        for seed in 1600..1650 {
+            let s = scene(seed, 3, 8, 0);
+            let mut f = TrifocalFeatures {
+                points: (0..6).map(|p| [0, 1, 2].map(|v| s.project(v, p))).collect(),
+                ..Default::default()
+            };
+            assert!(trifocal_algebraic(&f).unwrap_err().is_degenerate());
+            f.points.push([0, 1, 2].map(|v| s.project(v, 7)));
+            f.points[2][0].y = f64::NAN;
+            assert!(matches!(
+                trifocal_algebraic(&f).unwrap_err(),
+                MvgError::InvalidInput { .. }
+            ));
+        }
     }
 
     /// The linear system of [`trifocal_algebraic`] for 30 triples at σ = 1 px.
