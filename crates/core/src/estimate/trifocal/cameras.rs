@@ -381,13 +381,6 @@ fn refine_options() -> SolverOptions {
     }
 }
 
-impl ConsistentFit<'_> {
-    fn within_bound(&self, s: &CameraState) -> bool {
-        s.ej.cross(&self.start.0).norm() <= self.max_move
-            && s.ek.cross(&self.start.1).norm() <= self.max_move
-    }
-}
-
 impl Problem for ConsistentFit<'_> {
     type State = CameraState;
     fn dim(&self) -> usize {
@@ -405,7 +398,8 @@ impl Problem for ConsistentFit<'_> {
         jac.copy_from_slice((w * s.jacobian()).as_slice());
     }
     fn group_cost(&self, s: &CameraState, r: usize) -> f64 {
-        if !self.within_bound(s) {
+        let (j, k) = self.start;
+        if s.ej.cross(&j).norm().max(s.ek.cross(&k).norm()) > self.max_move {
             return f64::INFINITY;
         }
         (self.weights.row(r).dot(&s.tensor().transpose()) - self.target[r]).powi(2)
