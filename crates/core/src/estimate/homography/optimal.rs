@@ -172,21 +172,14 @@ impl Problem for TangentProblem<'_> {
     /// `e = L⁻¹(Â r − c)` and `J = −L⁻¹ B T` with `L Lᵀ = Â Âᵀ`, zero where `Â Âᵀ` is singular.
     fn linearize_group(&self, s: &TangentState, i: usize, e: &mut [f64], jac: &mut [f64]) {
         if self.inner.method == OptimalMethod::Direct {
-            let obs = self.inner.obs;
-            let x = &s.inner.corrected[i];
-            let (c, a, b) = HomographyModel.constraint(&s.inner.model, x);
-            let r = (x - obs.observed[i]).component_div(&obs.sigma);
-            let a = Matrix2x4::from_fn(|row, col| a[(row, col)] * obs.sigma[col]);
-            let z = a * r - c;
-            let g = a * a.transpose();
-            let l00 = g[(0, 0)].sqrt();
-            let l10 = g[(1, 0)] / l00;
-            let l11 = (g[(1, 1)] - l10 * l10).sqrt();
-            if !(l00 > 0.0 && l11 > 0.0) {
+            let Some(Whitened { z, l, b, .. }) =
+                self.whitened(&s.inner.model, i, &s.inner.corrected[i])
+            else {
                 e.fill(0.0);
                 jac.fill(0.0);
                 return;
-            }
+            };
+            let (l00, l10, l11) = l;
             e[0] = z[0] / l00;
             e[1] = (z[1] - l10 * e[0]) / l11;
             let row = |k: usize| s.tangent.restrict(&std::array::from_fn(|j| b[(k, j)]));
@@ -224,7 +217,37 @@ impl Problem for TangentProblem<'_> {
     }
 }
 
+/// The whitened constraint of one observation at a pair `x̂` on `H`: `Â = A diag(σ)`,
+/// `z = Â r − c` with `r = (x̂ − x) / σ` the whitened offset from the observation `x`, the
+/// Cholesky factor `L = [[l00, 0], [l10, l11]]` of `Â Âᵀ` as `(l00, l10, l11)`, and the
+/// constraint's Jacobian `B` in the entries of `H`.
+struct Whitened {
+    a: Matrix2x4<f64>,
+    z: Vector2<f64>,
+    l: (f64, f64, f64),
+    b: SMatrix<f64, 2, 9>,
+}
+
 impl TangentProblem<'_> {
+    /// [`Whitened`] of observation `i` at the pair `x` on `h`; `None` where `Â Âᵀ` is singular.
+    fn whitened(&self, h: &Mat3, i: usize, x: &Vector4<f64>) -> Option<Whitened> {
+        let obs = self.inner.obs;
+        let (c, a, b) = HomographyModel.constraint(h, x);
+        let r = (x - obs.observed[i]).component_div(&obs.sigma);
+        let a = Matrix2x4::from_fn(|row, col| a[(row, col)] * obs.sigma[col]);
+        let z = a * r - c;
+        let g = a * a.transpose();
+        let l00 = g[(0, 0)].sqrt();
+        let l10 = g[(1, 0)] / l00;
+        let l11 = (g[(1, 1)] - l10 * l10).sqrt();
+        (l00 > 0.0 && l11 > 0.0).then_some(Whitened {
+            a,
+            z,
+            l: (l00, l10, l11),
+            b,
+        })
+    }
+
     /// The starting state at `h`: (direct method) every observation projected onto it.
     fn start(&self, h: Mat3) -> TangentState {
         let corrected = match self.inner.method {
@@ -247,17 +270,10 @@ impl TangentProblem<'_> {
         let (observed, sigma) = (&obs.observed[i], &obs.sigma);
         let mut x = *start;
         for _ in 0..8 {
-            let (c, a, _) = HomographyModel.constraint(h, &x);
-            let r = (x - observed).component_div(sigma);
-            let a = Matrix2x4::from_fn(|row, col| a[(row, col)] * sigma[col]);
-            let z = a * r - c;
-            let g = a * a.transpose();
-            let l00 = g[(0, 0)].sqrt();
-            let l10 = g[(1, 0)] / l00;
-            let l11 = (g[(1, 1)] - l10 * l10).sqrt();
-            if !(l00 > 0.0 && l11 > 0.0) {
+            let Some(Whitened { a, z, l, .. }) = self.whitened(h, i, &x) else {
                 break;
-            }
+            };
+            let (l00, l10, l11) = l;
             // y = Âᵀ (ÂÂᵀ)⁻¹ (Â r − c): the whitened correction from the observation.
             let w0 = z[0] / l00;
             let w1 = (z[1] - l10 * w0) / l11 / l11;
