@@ -124,11 +124,11 @@ def contaminate(name, a, b, xj, fraction, seed):
 
 
 def make_methods(sigma, names):
-    import mvg
-
     threshold = sigma * np.sqrt(CHI2_1_99)
     conf = 0.999
     methods = {}
+    if "mvg" in names or "mvg-nogate" in names:
+        import mvg
     if "mvg" in names:
         methods["mvg"] = lambda xi, xj, seed: mvg.estimate_fundamental(xi, xj, "robust", seed=seed, sigma=sigma)[0]
     if "mvg-nogate" in names:

@@ -9,10 +9,12 @@
 //! true inliers alone: 2 above 1 px. `estimate_fundamental`'s robust method (the shared robust
 //! path, [`robust_fit`](mvg::estimate::robust::robust_fit) with the
 //! [`FundamentalAdapter`](mvg::estimate::robust::FundamentalAdapter), default gate rules)
-//! measured on these seeds: median 0.092 px, 99 % 1.814 px, 13 above 1 px. Asserted: a median
-//! no worse than PoseLib's and at most 13 cases above 1 px — the tail is not yet as light as
-//! PoseLib's (on the small house pairs, 30–43 tracks of which 9–13 are outliers, the truncated
-//! cost prefers a wrong `F` that catches a few outliers over the one near the truth).
+//! measured on these seeds: median 0.091 px, 99 % 1.536 px, 8 above 1 px. Asserted: a median
+//! no worse than PoseLib's and at most 8 cases above 1 px. On two other ranges of seeds the
+//! tail is lighter than PoseLib's too: 13 against 16 (seeds 0..5) and 8 against 12 (200..205).
+//! What remains is on the small house pairs (30–43 tracks of which 9–13 are outliers), where
+//! the truncated cost can prefer a wrong `F` that catches a few outliers over the one near the
+//! truth.
 //!
 //! The data live outside the repository (`../shared/data` or `$MVG_DATA_DIR`): without them
 //! the test is skipped with a message, except under `CI=true`, where it fails.
@@ -23,7 +25,7 @@ use mvg_suite::real_pairs::real_pairs;
 use mvg_suite::tables::{quantile, robust_fundamental};
 
 /// Cases above 1 px of 555 allowed: the shared path's measured count (PoseLib: 9).
-const MOST_ABOVE_1PX: usize = 13;
+const MOST_ABOVE_1PX: usize = 8;
 /// PoseLib's median RMS distance (px) on these cases.
 const POSELIB_MEDIAN_PX: f64 = 0.113;
 /// Pairs of the protocol at 30 shared tracks.

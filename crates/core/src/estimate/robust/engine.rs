@@ -82,6 +82,15 @@ pub trait RobustProblem: Sync {
         None
     }
 
+    /// The minimizer of the squared residuals `Σ e_k²` over `inliers` (more than `s` indices)
+    /// started from `model`, when [`RobustProblem::fit_inliers`] minimizes another error (an
+    /// algebraic one) or ignores a constraint of the model; local optimization ends with it on
+    /// the inliers of its result. `None` (the default) when there is nothing to refine or the
+    /// refinement failed.
+    fn polish(&self, _inliers: &[usize], _model: &Self::Model) -> Option<Self::Model> {
+        None
+    }
+
     /// The cost `t_M` of one call to [`RobustProblem::fit_sample`] in units of one
     /// [`RobustProblem::residual_sq`] evaluation, used to design the SPRT.
     fn sample_cost(&self) -> f64 {

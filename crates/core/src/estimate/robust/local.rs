@@ -111,8 +111,9 @@ pub(crate) fn reweighted_least_squares<P: RobustProblem>(
 
 /// Local optimization of `start` (already scored): IRLS from it; then the inner RANSAC —
 /// random subsets of its inliers of size `clamp(|I|/2, s+1, 4s)`, each fitted by least
-/// squares and scored — and IRLS from the best inner model. Returns the best of all (at worst
-/// `start` itself). Only the winner of the inner RANSAC is reweighted: refining every inner
+/// squares and scored — and IRLS from the best inner model; last, the problem's
+/// [`RobustProblem::polish`] on the inliers of the best so far. Returns the best of all (at
+/// worst `start` itself). Only the winner of the inner RANSAC is reweighted: refining every inner
 /// model would cost ~10× more residual evaluations for a marginal gain.
 pub(crate) fn local_optimize<P: RobustProblem>(
     problem: &P,
@@ -154,6 +155,17 @@ pub(crate) fn local_optimize<P: RobustProblem>(
         let candidate = refined.unwrap_or(inner);
         if candidate.cost < best.cost {
             best = candidate;
+        }
+    }
+    let mask = inlier_mask(problem, &best.model, t2);
+    *evaluations += problem.len();
+    let inliers: Vec<usize> = (0..mask.len()).filter(|&i| mask[i]).collect();
+    if inliers.len() > s {
+        if let Some(model) = problem.polish(&inliers, &best.model) {
+            let polished = score(problem, model, t2, evaluations);
+            if polished.cost < best.cost {
+                best = polished;
+            }
         }
     }
     best

@@ -705,11 +705,12 @@ mod tests {
     fn forward_motion_outliers_are_gated_and_f_reaches_the_optimum() {
         // The depth and relief rules. n = 1000, 30 % outliers, epipoles inside the image. Without
         // the gate a few outliers consistent with F near an epipole (or on the wrong side of
-        // one) pull the epipole (mean GFR/7 1.25 over these seeds on the shared robust path,
-        // whose second search at the consensus' noise level already removes most of the
-        // bias the single search showed, GFR/7 ≈ 8 on seeds 0 and 1); with it the robust F is
-        // as good as the optimum on the true inliers alone (GFR/7 ~ χ²₇/7, mean 1, sd 0.53 per
-        // trial).
+        // one) can pull the epipole (GFR/7 ≈ 8 on seeds 0 and 1 for a single search with
+        // linear local optimization); the shared robust path's second search at the
+        // consensus' noise level and the Sampson polish of local optimization remove that
+        // bias (mean GFR/7 0.88 over these seeds without the gate, 1.00 with it). Asserted:
+        // the gate rejects outliers only, and with or without it the robust F is as good as
+        // the optimum on the true inliers alone (GFR/7 ~ χ²₇/7, mean 1, sd 0.53 per trial).
         let (mut with_gate, mut without) = (0.0, 0.0);
         let seeds = 0..4u64;
         for seed in seeds.clone() {
@@ -757,7 +758,7 @@ mod tests {
         let trials = seeds.count() as f64;
         let (with_gate, without) = (with_gate / trials, without / trials);
         assert!(with_gate < 1.6, "mean GFR/7 with the gate {with_gate}");
-        assert!(without > with_gate, "{without} vs {with_gate}");
+        assert!(without < 1.6, "mean GFR/7 without the gate {without}");
     }
 
     #[test]

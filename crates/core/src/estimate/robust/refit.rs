@@ -19,7 +19,13 @@
 //! the consensus residuals below the threshold `t² σ²` have mean `σ² r P_{r+2}(t²) / P_r(t²)`
 //! (`P_k` the `χ²_k` distribution function: the mean of a `χ²_r` truncated at `t²`); solving
 //! that for `σ²` by fixed-point iteration, with the truncation following `σ`, gives the
-//! estimate. The truncated cost the search minimizes ranks models well only at the right
+//! estimate. The residuals are those of a model fitted to the same consensus, which absorbs
+//! its `d` parameters' worth of the noise: `m` residuals of an `r`-dimensional error then sum
+//! to `σ² (r m − d)` on average, not `σ² r m` (the residual error of a maximum-likelihood fit,
+//! Hartley & Zisserman, *Multiple View Geometry*, 2nd ed., §5.1.3), so the sum is shared
+//! among `m − d/r` residuals ([`RobustAdapter::MODEL_DOF`]). On a few dozen matches the
+//! correction is large — 7 of 25 for `F` — and without it the estimate, and with it the
+//! threshold of the second search, falls well below the noise. The truncated cost the search minimizes ranks models well only at the right
 //! threshold: below the noise it drops good matches and, with few matches, prefers a wrong
 //! model that catches a few outliers (the small house pairs of the real-pairs protocol, noise
 //! up to 0.77 px against a caller's 0.5 px); above it, it accepts outliers near the epipolar
@@ -138,6 +144,10 @@ pub trait RobustAdapter {
     type Refine;
     /// Codimension `r` of the model: an inlier's `e²/σ²` is `χ²_r`.
     const RESIDUAL_DOF: usize;
+    /// Parameters `d` of the model that the consensus' noise level discounts
+    /// ([`consensus_sigma`]): the model's degrees of freedom (7 for `F`). The default 0 leaves
+    /// the estimate uncorrected.
+    const MODEL_DOF: usize = 0;
 
     /// The points of each view (px), of equal lengths.
     fn views(&self) -> Vec<&[Vec2]>;
@@ -284,14 +294,22 @@ const NOISE_FLOOR_OF_EXTENT: f64 = 1e-8;
 /// than the relative change of `1e-9` it stops at needs).
 const SIGMA_ITERATIONS: usize = 50;
 
-/// The noise level the residuals `e_k²` (px²) of a consensus say, for `r = dof`: the `σ` at
-/// which the mean of the `e_k²/σ²` below `t² = χ²_r(q)` equals the mean of a `χ²_r` truncated
-/// at `t²`, `r P_{r+2}(t²)/P_r(t²)`, by fixed-point iteration started from `sigma_px` (see the
-/// module documentation). Needs at least `r + 2` residuals below the threshold at every step,
+/// The noise level the residuals `e_k²` (px²) of a consensus say, for `r = dof`, of a model
+/// with `model_dof` parameters `d` fitted to them: the `σ` at which the `m` values `e_k²/σ²`
+/// below `t² = χ²_r(q)` sum to `(m − d/r)` times the mean of a `χ²_r` truncated at `t²`,
+/// `r P_{r+2}(t²)/P_r(t²)`, by fixed-point iteration started from `sigma_px` (see the module
+/// documentation). Needs at least `r + 2 + d/r` residuals below the threshold at every step,
 /// else returns `sigma_px`.
-pub fn consensus_sigma(residuals_px2: &[f64], dof: usize, sigma_px: f64, quantile: f64) -> f64 {
+pub fn consensus_sigma(
+    residuals_px2: &[f64],
+    dof: usize,
+    model_dof: usize,
+    sigma_px: f64,
+    quantile: f64,
+) -> f64 {
     let t2 = chi2_quantile(dof, quantile);
     let truncated_mean = dof as f64 * chi2_cdf(dof + 2, t2) / chi2_cdf(dof, t2);
+    let absorbed = model_dof as f64 / dof as f64;
     let mut var = sigma_px * sigma_px;
     for _ in 0..SIGMA_ITERATIONS {
         let (mut sum, mut count) = (0.0, 0usize);
@@ -301,10 +319,10 @@ pub fn consensus_sigma(residuals_px2: &[f64], dof: usize, sigma_px: f64, quantil
                 count += 1;
             }
         }
-        if count < dof + 2 {
+        if (count as f64) < (dof + 2) as f64 + absorbed {
             return sigma_px;
         }
-        let next = (sum / count as f64) / truncated_mean;
+        let next = (sum / (count as f64 - absorbed)) / truncated_mean;
         let converged = ((next - var) / var).abs() < 1e-9;
         var = next;
         if converged {
@@ -342,7 +360,7 @@ pub fn robust_fit<A: RobustAdapter>(
             .map(|k| searched[k])
             .collect();
         let floor = NOISE_FLOOR_OF_EXTENT * adapter.extent_px();
-        sigma = consensus_sigma(&kept, dof, sigma, quantile).max(floor);
+        sigma = consensus_sigma(&kept, dof, A::MODEL_DOF, sigma, quantile).max(floor);
         (outcome, report) = adapter.search(sigma, &method.search)?;
         rejected =
             adapter.search_rejections(&mut report, &outcome.model, &outcome.inliers, sigma)?;
@@ -477,13 +495,44 @@ mod tests {
                 e * e
             }));
             for start in [0.5, 1.5] {
-                let s = consensus_sigma(&e2, 1, start, 0.99);
+                let s = consensus_sigma(&e2, 1, 0, start, 0.99);
                 assert!(
                     (s / 0.77 - 1.0).abs() < 0.09,
                     "seed {seed} from {start}: {s}"
                 );
             }
         }
+    }
+
+    #[test]
+    fn consensus_sigma_discounts_the_parameters_fitted_to_the_residuals() {
+        // The residuals of a least-squares fit of d = 7 parameters to m = 25 Gaussian errors
+        // of σ = 0.77 px, `(I − X (XᵀX)⁻¹ Xᵀ) ε` for a random design X: they sum to σ² (m − d)
+        // on average, so the uncorrected estimate is low by √(18/25) ≈ 0.85 and the corrected
+        // one is not. Over 200 seeds the mean ratio to σ is asserted within 3 % of 1 (its
+        // standard error is ~1 %) and the uncorrected mean below 0.9.
+        let (m, d, sigma) = (25, 7, 0.77);
+        let (mut corrected, mut plain) = (Vec::new(), Vec::new());
+        for seed in 0..200u64 {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let unit = Normal::new(0.0, 1.0).unwrap();
+            let x = nalgebra::DMatrix::from_fn(m, d, |_, _| unit.sample(&mut rng));
+            let eps = nalgebra::DVector::from_fn(m, |_, _| sigma * unit.sample(&mut rng));
+            let beta = (x.transpose() * &x)
+                .lu()
+                .solve(&(x.transpose() * &eps))
+                .unwrap();
+            let e2: Vec<f64> = (eps - &x * beta).iter().map(|e| e * e).collect();
+            corrected.push(consensus_sigma(&e2, 1, d, 0.5, 0.99) / sigma);
+            plain.push(consensus_sigma(&e2, 1, 0, 0.5, 0.99) / sigma);
+        }
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        assert!(
+            (mean(&corrected) - 1.0).abs() < 0.03,
+            "{}",
+            mean(&corrected)
+        );
+        assert!(mean(&plain) < 0.9, "{}", mean(&plain));
     }
 
     #[test]

@@ -20,13 +20,15 @@ use super::parallax::{gate_standardized, GateRules, ParallaxGate};
 use super::prosac::binomial_upper_quantile;
 use crate::error::{MvgError, Result};
 use crate::estimate::fundamental::{
-    fundamental_7point_raw, fundamental_linear_raw, normalize_fundamental,
+    fundamental_7point_raw, fundamental_linear_raw, fundamental_optimal, normalize_fundamental,
+    OptimalMethod, OptimalOptions,
 };
 use crate::estimate::homography::{
     homography_4point_raw, homography_dlt_raw, normalize_homography,
 };
 use crate::estimate::residuals::{sampson_fundamental_scaled_sq, sampson_homography_scaled_sq};
 use crate::geom::{hom, Mat3, Vec2, Vec3};
+use crate::optimize::SolverOptions;
 use crate::standardize::{hartley_of, ImageTransform};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -158,6 +160,12 @@ fn four_subsets(n: usize) -> impl Iterator<Item = [usize; 4]> {
 pub(super) fn row_weights(weights: Option<&[f64]>) -> Option<Vec<f64>> {
     weights.map(|w| w.iter().map(|v| v.max(0.0).sqrt()).collect())
 }
+
+/// Relative cost (and step) change at which the Sampson refinement of local optimization
+/// ([`RobustProblem::polish`]) stops: the truncated costs of rival models differ by whole
+/// units, so a refinement to `10⁻⁶` of the cost decides between them as well as one to
+/// rounding.
+const POLISH_TOLERANCE: f64 = 1e-6;
 
 /// The fundamental matrix as a [`RobustProblem`] in standardized coordinates.
 #[derive(Clone, Copy)]
@@ -296,6 +304,39 @@ impl RobustProblem for FundamentalProblem<'_> {
     fn fit_inliers(&self, inliers: &[usize], weights: Option<&[f64]>) -> Option<Mat3> {
         let (a, b) = self.data.gather(inliers);
         fundamental_linear_raw(&a, &b, row_weights(weights).as_deref())
+    }
+
+    /// The minimum of the Sampson error in pixels on the rank-2 manifold over `inliers`
+    /// ([`fundamental_optimal`], reduced, started from `f`): the error the search scores. On a
+    /// few dozen matches of a nearly planar scene the linear fits and the rank-2 projection
+    /// stop far from it, and the search would compare the basins of rival `F` by costs that
+    /// are not their minima.
+    fn polish(&self, inliers: &[usize], f: &Mat3) -> Option<Mat3> {
+        let (a, b) = self.data.gather(inliers);
+        let [ti, tj] = &self.data.t;
+        let to_pixels = |t: &ImageTransform, x: &[Vec2]| -> Vec<Vec2> {
+            x.iter()
+                .map(|p| {
+                    let v = t.t_inv * hom(p);
+                    Vec2::new(v.x / v.z, v.y / v.z)
+                })
+                .collect()
+        };
+        let options = OptimalOptions {
+            method: OptimalMethod::Reduced,
+            initial: Some(tj.t.transpose() * f * ti.t),
+            solver: SolverOptions {
+                cost_tolerance: POLISH_TOLERANCE,
+                step_tolerance: POLISH_TOLERANCE,
+                ..SolverOptions::default()
+            },
+        };
+        // σ only scales the cost: the minimizer is the same for any value.
+        let fit =
+            fundamental_optimal(&to_pixels(ti, &a), &to_pixels(tj, &b), 1.0, &options).ok()?;
+        Some(normalize_fundamental(
+            &(tj.t_inv.transpose() * fit.f * ti.t_inv),
+        ))
     }
 
     fn residual_sq(&self, f: &Mat3, index: usize) -> f64 {

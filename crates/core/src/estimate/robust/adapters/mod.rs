@@ -70,6 +70,8 @@ impl RobustAdapter for FundamentalAdapter<'_> {
     type Search = RobustFundamentalOptions;
     type Refine = RefineOptions;
     const RESIDUAL_DOF: usize = 1;
+    /// `F` has 7 degrees of freedom (9 entries up to scale, `det F = 0`).
+    const MODEL_DOF: usize = 7;
 
     fn views(&self) -> Vec<&[Vec2]> {
         vec![self.xi, self.xj]
