@@ -128,26 +128,13 @@ pub fn fundamental_linear_raw(xi: &[Vec2], xj: &[Vec2], weights: Option<&[f64]>)
     if xi.len() != xj.len() || xi.len() < 8 || weights.is_some_and(|w| w.len() != xi.len()) {
         return None;
     }
-    linear_fit_in_frames(
-        xi,
-        xj,
-        weights,
-        &ImageTransform::identity(),
-        &ImageTransform::identity(),
-    )
+    let id = ImageTransform::identity();
+    epipolar_null_matrix(xi, xj, weights, &id, &id).map(|f| rank2_unit(&f))
 }
 
-/// [`fundamental_linear_raw`] of the points mapped by `ti`, `tj` (`T_i x_i ↔ T_j x_j`), with
-/// the mapping done on the fly so that no standardized copy of the data is made.
-fn linear_fit_in_frames(
-    xi: &[Vec2],
-    xj: &[Vec2],
-    weights: Option<&[f64]>,
-    ti: &ImageTransform,
-    tj: &ImageTransform,
-) -> Option<Mat3> {
-    let f = epipolar_null_matrix(xi, xj, weights, ti, tj)?;
-    Some(normalize_fundamental(&enforce_rank2(&f)))
+/// The closest rank-2 matrix to `f`, at unit Frobenius norm.
+fn rank2_unit(f: &Mat3) -> Mat3 {
+    normalize_fundamental(&enforce_rank2(f))
 }
 
 /// The unit least-squares null vector of the weighted epipolar design of `T_i x_i ↔ T_j x_j`
@@ -237,7 +224,7 @@ pub(crate) fn epipolar_normal_matrix(
 pub fn fundamental_8point(xi: &[Vec2], xj: &[Vec2]) -> Result<Mat3> {
     check_correspondences(xi, xj, 8, false, "the 8-point algorithm")?;
     let (ti, tj) = (hartley_of(xi)?, hartley_of(xj)?);
-    let f = linear_fit_in_frames(xi, xj, None, &ti, &tj);
+    let f = epipolar_null_matrix(xi, xj, None, &ti, &tj).map(|f| rank2_unit(&f));
     eight_point_to_pixels(f, &ti, &tj)
 }
 

@@ -110,11 +110,7 @@ type Vec9 = SVector<f64, 9>;
 /// behind a camera, which no real correspondence does. The relative-depth band and the relief
 /// test rest on tuned constants (the band's 2–98 % quantiles and margin, `κ`, the
 /// contamination model of [`relief`](super::relief)); they are on by default because a sweep
-/// on scenes they were never tuned on shows a clear gain, and protocol J depends on them
-/// (`examples/gfr_table.rs`, robust F, forward motion, 200 trials: GFR/7 1.030 against 1.820
-/// with the orientation test alone at n = 1000, 30 % outliers; 1.087 against 2.147 at 50 %;
-/// 1.073 against 1.248 at n = 100, 30 %), while the real sets show no loss beyond one case in
-/// 1665:
+/// on scenes they were never tuned on shows a clear gain, while the real sets show no loss.
 ///
 /// Measured (`cargo run --release --example gate_sweep -- --seeds 500 --n 200`: 500
 /// protocol-J scenes per row on seeds 10⁶ … 10⁶+499, far from the seeds below 10⁴ that the
@@ -123,20 +119,20 @@ type Vec9 = SVector<f64, 9>;
 ///
 /// | scene | inlier F1 (mean) | GFR/7 median | GFR/7 90 % | GFR/7 99 % |
 /// |---|---|---|---|---|
-/// | strong, forward | 0.9854 / 0.9910 / 0.9945 | 1.322 / 1.156 / 0.930 | 2.946 / 2.585 / 1.851 | 4.918 / 4.395 / 3.040 |
-/// | strong, lateral | 0.9907 / 0.9907 / 0.9930 | 1.098 / 1.098 / 0.971 | 2.237 / 2.237 / 1.930 | 3.804 / 3.804 / 3.459 |
-/// | weak, forward | 0.9794 (all three: a plane dominates, no gate runs) | 1.844 | 2.969 | 3.761 |
-/// | weak, lateral | 0.9830 / 0.9830 / 0.9847 | 1.506 / 1.506 / 1.354 | 3.507 / 3.507 / 3.261 | 10.17 (all) |
+/// | strong, forward | 0.9859 / 0.9918 / 0.9954 | 1.286 / 1.117 / 0.931 | 2.874 / 2.582 / 1.852 | 5.110 / 4.130 / 3.040 |
+/// | strong, lateral | 0.9916 / 0.9916 / 0.9938 | 1.085 / 1.085 / 0.975 | 2.203 / 2.203 / 1.918 | 3.760 / 3.760 / 3.461 |
+/// | weak, forward | 0.9798 (all three: a plane dominates, no gate runs) | 1.841 | 2.968 | 3.903 |
+/// | weak, lateral | 0.9838 / 0.9838 / 0.9848 | 1.499 / 1.499 / 1.444 | 3.552 / 3.552 / 3.496 | 10.07 (all) |
 ///
 /// Against the orientation test alone, the depth and relief rules lower the GFR/7 median by
-/// 20 % (strong, forward), 12 % (strong, lateral) and 10 % (weak, lateral), and the 99 %
-/// quantile by 31 % and 9 %. On the real pairs (`cargo run --release --example real_pairs`:
+/// 17 % (strong, forward), 10 % (strong, lateral) and 4 % (weak, lateral), and the 99 %
+/// quantile by 26 % and 8 %. On the real pairs (`cargo run --release --example real_pairs`:
 /// the Oxford pairs sharing ≥ 30 tracks, 30 % of one side replaced by uniform pixels, RMS
-/// Sampson distance of the ground truth) the median goes from 0.095 to 0.089 px on seeds
-/// 100–109 (1110 cases) and from 0.093 to 0.092 px on seeds 0–4 (555 cases); the tail does
-/// not improve: 26 against 26 cases above 1 px (99 % quantile 1.894 px both), and 16 against
-/// 17 (99 % 1.850 against 1.915 px). On clean real matches the relief test can reject a few
-/// true ones (4 of 281 on house views 0–1): [`GateRules::Cheirality`] never does.
+/// Sampson distance of the ground truth) the median goes from 0.094 to 0.088 px on seeds
+/// 100–109 (1110 cases) and stays at 0.093 px on seeds 0–4 (555 cases); the tail is the same
+/// or lighter: 18 against 18 cases above 1 px (99 % quantile 1.618 against 1.757 px), and 13
+/// against 13 (99 % 1.785 against 1.914 px). On clean real matches the relief test can reject a
+/// few true ones (4 of 281 on house views 0–1): [`GateRules::Cheirality`] never does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum GateRules {
