@@ -847,88 +847,128 @@ mod tests {
         );
     }
 
-    #[test]
-    fn affine_start_on_forward_motion_is_stopped_as_diverging() {
-        // Noise-free forward motion: from λ = 1 the image error first rises (5.09 → 5.51 px in
-        // four iterations) while the algebraic residual falls.
-        let s = scene(Motion::Toward, 0.0, 1);
+    /// Whether the noise-free forward-motion scene of `seed`, iterated from `λ = 1`, stops as
+    /// diverging with every mark of it: the image error rising for the guard's count of
+    /// iterations past the first (the best, returned) while the algebraic residual falls; and
+    /// whether chained depths of the same scene converge to zero error instead.
+    fn affine_forward_diverges(seed: u64) -> (bool, bool) {
+        let s = scene(Motion::Toward, 0.0, seed);
         let r = run(&s, &affine_depths(10, 50), &IterateOptions::default()).unwrap();
-        assert_eq!(r.stop, StopReason::Diverging, "{r:?}");
-        // It stops after the guard's count of rising iterations past the first, the best.
         let g = DegeneracyGuard::default();
-        assert!(!r.converged && r.best_iteration == 1);
-        assert_eq!(r.iterations, 1 + g.max_divergent_iterations);
-        assert!(
-            r.warnings.iter().any(|w| w.contains("rose")),
-            "{:?}",
-            r.warnings
-        );
         let h = &r.history;
         let last = h[r.iterations - 1];
-        assert!(last.reprojection.rms > (1.0 + g.divergence_margin) * h[0].reprojection.rms);
-        assert!(last.algebraic < h[0].algebraic);
-        assert_eq!(r.reprojection, h[0].reprojection);
-        // From chained depths the same scene converges to zero error.
+        let diverged = r.stop == StopReason::Diverging
+            && !r.converged
+            && r.best_iteration == 1
+            && r.iterations == 1 + g.max_divergent_iterations
+            && r.warnings.iter().any(|w| w.contains("rose"))
+            && last.reprojection.rms > (1.0 + g.divergence_margin) * h[0].reprojection.rms
+            && last.algebraic < h[0].algebraic
+            && r.reprojection == h[0].reprojection;
         let v = standardized(&s);
-        let c = iterate_factorization(
-            &v.x,
-            &chain_start(&s, &v),
-            Some(&v.transforms),
-            &IterateOptions::default(),
-        )
-        .unwrap();
-        assert!(c.converged && c.reprojection.rms < 1e-9, "{c:?}");
+        let opts = IterateOptions::default();
+        let c = iterate_factorization(&v.x, &chain_start(&s, &v), Some(&v.transforms), &opts);
+        let chained = c.is_ok_and(|c| c.converged && c.reprojection.rms < 1e-9);
+        (diverged, chained)
     }
 
     #[test]
-    fn depths_concentrating_on_four_points_are_stopped_as_collapse() {
-        // Unbalanced iteration with all but four points' depths scaled by 10⁻²: the four
-        // columns span the rank-4 part and the others' depths decay geometrically.
-        let s = scene(Motion::Circular, 0.0, 1);
+    fn affine_start_on_forward_motion_is_stopped_as_diverging() {
+        // Noise-free forward motion: from λ = 1 the image error first rises while the
+        // algebraic residual falls (5.09 → 5.51 px in four iterations on seed 1). Measured: 32
+        // of the 50 scenes stop as diverging; on the others the rise stays within the
+        // divergence margin (stopped past the minimum) or the error turns down again after it.
+        // Chained depths converge on every scene.
+        let (diverged, chained): (Vec<bool>, Vec<bool>) =
+            SWEEP.map(affine_forward_diverges).unzip();
+        assert_count_failing(
+            &diverged,
+            20,
+            "affine start on forward motion stopped as diverging",
+        );
+        assert_count_failing(&chained, 0, "chained start on forward motion converges");
+    }
+
+    /// Whether unbalanced iteration of the noise-free circular scene of `seed`, from affine
+    /// depths with all but four points scaled by 10⁻², is stopped as a collapse onto those
+    /// four columns (the others' depths decaying geometrically, from a start that is not
+    /// collapsed) and returns an iterate from before the collapse; and whether the balanced
+    /// iteration, for which the same start is only a rescaling (a gauge change), converges.
+    fn four_point_collapse_is_stopped(seed: u64) -> (bool, bool) {
+        let s = scene(Motion::Circular, 0.0, seed);
         let mut d = affine_depths(10, 50);
         for p in 4..50 {
             d.column_mut(p).scale_mut(1e-2);
         }
+        let g = DegeneracyGuard {
+            max_divergent_iterations: 0,
+            ..Default::default()
+        };
         let opts = IterateOptions {
             balancing: Balancing::None,
-            guard: DegeneracyGuard {
-                max_divergent_iterations: 0,
-                ..Default::default()
-            },
+            guard: g,
             ..Default::default()
         };
         let r = run(&s, &d, &opts).unwrap();
-        assert_eq!(r.stop, StopReason::Degenerate, "{:?}", r.warnings);
-        let last = r.history.last().unwrap();
-        assert!(last.min_point_share < 1e-3, "{last:?}");
-        assert!(r.history[0].min_point_share > 0.05);
-        assert!(last.algebraic < r.history[0].algebraic);
-        assert!(r.warnings.iter().any(|w| w.contains("false solution")));
-        assert!(
-            r.best_iteration < r.iterations
-                && r.history[r.best_iteration - 1].min_point_share >= 1e-3
+        let (first, last) = (r.history[0], *r.history.last().unwrap());
+        let stopped = r.stop == StopReason::Degenerate
+            && last.min_point_share < g.min_share
+            && first.min_point_share > 10.0 * g.min_share
+            && last.algebraic < first.algebraic
+            && r.warnings.iter().any(|w| w.contains("false solution"))
+            && r.best_iteration < r.iterations
+            && r.history[r.best_iteration - 1].min_point_share >= g.min_share;
+        let b = run(&s, &d, &IterateOptions::default());
+        let balanced = b.is_ok_and(|b| b.converged && b.reprojection.rms < 1e-9);
+        (stopped, balanced)
+    }
+
+    #[test]
+    fn depths_concentrating_on_four_points_are_stopped_as_collapse() {
+        let (stopped, balanced): (Vec<bool>, Vec<bool>) =
+            SWEEP.map(four_point_collapse_is_stopped).unzip();
+        // Measured: 40 of the 50 scenes are stopped; on the others the depths decay too slowly
+        // to cross the guard's share within the iteration limit.
+        assert_count_failing(&stopped, 12, "unbalanced collapse onto four points stopped");
+        assert_count_failing(
+            &balanced,
+            0,
+            "balanced iteration from the same start converges",
         );
-        // With balancing the same start is only a rescaling (a gauge change) and converges.
-        let b = run(&s, &d, &IterateOptions::default()).unwrap();
-        assert!(b.converged && b.reprojection.rms < 1e-9, "{:?}", b.stop);
     }
 
     #[test]
     fn depths_concentrated_in_one_view_without_balancing_are_refused() {
-        let s = scene(Motion::Circular, 0.0, 2);
-        let mut d = affine_depths(10, 50);
-        for i in 1..10 {
-            d.row_mut(i).scale_mut(1e-6);
-        }
-        let opts = IterateOptions {
-            balancing: Balancing::None,
-            ..Default::default()
-        };
-        let e = run(&s, &d, &opts).unwrap_err();
-        assert!(e.is_degenerate() && e.to_string().contains("view"), "{e}");
-        // Balanced, the same depths are harmless.
-        let r = run(&s, &d, &IterateOptions::default()).unwrap();
-        assert!(r.converged && r.reprojection.rms < 1e-9);
+        // Every scene: unbalanced, the start is refused naming a view; balanced, the same
+        // depths are harmless.
+        let (refused, balanced): (Vec<bool>, Vec<bool>) = SWEEP
+            .map(|seed| {
+                let s = scene(Motion::Circular, 0.0, seed);
+                let mut d = affine_depths(10, 50);
+                for i in 1..10 {
+                    d.row_mut(i).scale_mut(1e-6);
+                }
+                let opts = IterateOptions {
+                    balancing: Balancing::None,
+                    ..Default::default()
+                };
+                let refused = run(&s, &d, &opts)
+                    .is_err_and(|e| e.is_degenerate() && e.to_string().contains("view"));
+                let b = run(&s, &d, &IterateOptions::default());
+                let balanced = b.is_ok_and(|r| r.converged && r.reprojection.rms < 1e-9);
+                (refused, balanced)
+            })
+            .unzip();
+        assert_count_failing(
+            &refused,
+            0,
+            "unbalanced start concentrated in one view refused",
+        );
+        assert_count_failing(
+            &balanced,
+            0,
+            "balanced iteration from the same start converges",
+        );
     }
 
     #[test]
