@@ -82,12 +82,17 @@ pub trait RobustProblem: Sync {
         None
     }
 
-    /// The minimizer of the squared residuals `Σ e_k²` over `inliers` (more than `s` indices)
-    /// started from `model`, when [`RobustProblem::fit_inliers`] minimizes another error (an
-    /// algebraic one) or ignores a constraint of the model; local optimization ends with it on
-    /// the inliers of its result. `None` (the default) when there is nothing to refine or the
-    /// refinement failed.
-    fn polish(&self, _inliers: &[usize], _model: &Self::Model) -> Option<Self::Model> {
+    /// The minimizer of the squared residuals `Σ e_k²` over the inliers of `model` started
+    /// from it, when [`RobustProblem::fit_inliers`] minimizes another error (an algebraic one)
+    /// or ignores a constraint of the model; local optimization ends with it on its result.
+    /// `inliers()` gives the inlier indices (a pass over the data, so a problem that does not
+    /// polish never pays for it). `None` (the default) when there is nothing to refine, there
+    /// are no more than `s` inliers, or the refinement failed.
+    fn polish(
+        &self,
+        _model: &Self::Model,
+        _inliers: &mut dyn FnMut() -> Vec<usize>,
+    ) -> Option<Self::Model> {
         None
     }
 

@@ -212,15 +212,15 @@ pub(crate) fn local_optimize<P: RobustProblem>(
             best = candidate;
         }
     }
-    let mask = inlier_mask(problem, &best.model, t2);
-    *evaluations += problem.len();
-    let inliers: Vec<usize> = (0..mask.len()).filter(|&i| mask[i]).collect();
-    if inliers.len() > s {
-        if let Some(model) = problem.polish(&inliers, &best.model) {
-            let polished = score(problem, model, t2, evaluations);
-            if polished.cost < best.cost {
-                best = polished;
-            }
+    let mut inliers_of_best = || {
+        *evaluations += problem.len();
+        let mask = inlier_mask(problem, &best.model, t2);
+        (0..mask.len()).filter(|&i| mask[i]).collect()
+    };
+    if let Some(model) = problem.polish(&best.model, &mut inliers_of_best) {
+        let polished = score(problem, model, t2, evaluations);
+        if polished.cost < best.cost {
+            best = polished;
         }
     }
     best

@@ -311,8 +311,12 @@ impl RobustProblem for FundamentalProblem<'_> {
     /// few dozen matches of a nearly planar scene the linear fits and the rank-2 projection
     /// stop far from it, and the search would compare the basins of rival `F` by costs that
     /// are not their minima.
-    fn polish(&self, inliers: &[usize], f: &Mat3) -> Option<Mat3> {
-        let (a, b) = self.data.gather(inliers);
+    fn polish(&self, f: &Mat3, inliers: &mut dyn FnMut() -> Vec<usize>) -> Option<Mat3> {
+        let inliers = inliers();
+        if inliers.len() <= self.sample_size() {
+            return None;
+        }
+        let (a, b) = self.data.gather(&inliers);
         let [ti, tj] = &self.data.t;
         let to_pixels = |t: &ImageTransform, x: &[Vec2]| -> Vec<Vec2> {
             x.iter()
