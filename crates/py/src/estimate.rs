@@ -138,9 +138,10 @@ fn parse_loss(name: &str, scale: f64) -> PyResult<Loss> {
 
 /// `max_iterations` (default 100) and, with `loss`, the kernel (`loss`, `loss_scale`).
 fn solver(o: &mut Options<'_>, loss: bool) -> PyResult<SolverOptions> {
+    let defaults = SolverOptions::default();
     let mut solver = SolverOptions {
-        max_iterations: o.take_or("max_iterations", 100)?,
-        ..SolverOptions::default()
+        max_iterations: o.take_or("max_iterations", defaults.max_iterations)?,
+        ..defaults
     };
     if loss {
         let name: String = o.take_or("loss", "squared".to_string())?;

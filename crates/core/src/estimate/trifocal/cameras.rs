@@ -459,7 +459,7 @@ impl Problem for ConsistentFit<'_> {
 /// Unit Frobenius norm, entry of largest magnitude positive. Measured at σ = 1 px (30 point
 /// triples, 100 held-out points transferred from noise-free `x_i`, `x_j` into view `k`, mean
 /// over 20 scenes): 1.29 px against 1.37 px for [`super::trifocal_linear`]; with the epipoles
-/// of `t₀` kept (no step 4) 1.38 px, which is why the outer iteration is done. About 4–10 ms.
+/// of `t₀` kept (no step 4) 1.38 px, which is why the outer iteration is done.
 ///
 /// Errors: [`MvgError::InvalidInput`] for non-finite coordinates or zero lines;
 /// [`MvgError::Degenerate`] as for [`super::trifocal_linear`], or when the linear estimate has
