@@ -18,6 +18,7 @@
 //! Runs the two exactness checks (noise-free protocol C, the house's reprojection bounds) and
 //! prints the protocol C and house tables.
 
+use faer::Mat;
 use mvg::error::Result;
 use mvg::estimate::trifocal::{transform_trifocal, trifocal_algebraic, TrifocalFeatures};
 use mvg::estimate::{estimate_fundamental, FundamentalMethod};
@@ -208,9 +209,9 @@ struct Recon {
     conditioning: Vec<LineConditioning>,
 }
 
-fn point_block(x: &[Vec<Vec3>], chain: &DepthChain) -> DMatrix<f64> {
+fn point_block(x: &[Vec<Vec3>], chain: &DepthChain) -> Mat<f64> {
     let (m, n) = (x.len(), x[0].len());
-    DMatrix::from_fn(3 * m, n, |r, p| {
+    Mat::from_fn(3 * m, n, |r, p| {
         chain.depths[(r / 3, p)] * x[r / 3][p][r % 3]
     })
 }
@@ -248,14 +249,14 @@ fn reconstruct(data: &Data, links: &Links, drop_flagged: bool, iterations: usize
     let mut f;
     let mut it = 0;
     loop {
-        let joint = join_points_and_lines(&wp, &wl, Some(&bal))?;
-        f = rank4_factorize(mvg::linalg::to_faer(&joint.w).as_ref(), Rank4Method::Svd)?;
+        let joint = join_points_and_lines(wp.as_ref(), wl.as_ref(), Some(&bal))?;
+        f = rank4_factorize(joint.w.as_ref(), Rank4Method::Svd)?;
         if it == iterations {
             break;
         }
         it += 1;
         let reproj = &f.p * f.x.subcols(0, n);
-        wp = DMatrix::from_fn(wp.nrows(), n, |r, p| {
+        wp = Mat::from_fn(wp.nrows(), n, |r, p| {
             let (i, c) = (r / 3, r % 3);
             let xi = data.x[i][p];
             let y = Vec3::new(

@@ -20,7 +20,7 @@
 //! in [`LineFactorization::warnings`].
 
 use super::depths::DepthLink;
-use super::iterate::{depth_flags, split_factors, DegeneracyGuard};
+use super::iterate::{depth_flags, measurement_matrix, split_factors, DegeneracyGuard};
 use super::joint::recover_depths;
 use super::lines::{
     corrected_via_points, join_points_and_lines, lines_from_structure, project_line,
@@ -33,9 +33,7 @@ use super::rank4::{rank4_factorize, Rank4};
 use crate::error::{MvgError, Result};
 use crate::geom::{hom, Mat34, Vec2, Vec3, Vec4};
 use crate::io::lines::line_through;
-use crate::linalg::to_faer;
 use crate::standardize::{standardize_views, Standardization, StandardizedViews};
-use nalgebra::DMatrix;
 
 /// A joint point and line reconstruction (pixels, projective frame).
 #[derive(Debug, Clone)]
@@ -154,18 +152,17 @@ pub fn factorize_with_lines(
         .map(|l| (l, transfer.conditioning[l]))
         .collect();
     let obs = Observations::new(&xs, None);
-    let point_block =
-        |d: &DMatrix<f64>| DMatrix::from_fn(3 * m, n, |r, p| d[(r / 3, p)] * xs[r / 3][p][r % 3]);
     let mut depths = rec.chain.depths.clone();
-    let mut wl = transfer.via_points.clone();
+    let mut wl = transfer.via_points;
     let mut factorizations = 0;
     let mut warnings = Vec::new();
     let guard = DegeneracyGuard::default();
     // The last kept factorization; `depths` are its re-read point depths.
     let mut kept: Option<Rank4> = None;
     let f = loop {
-        let joint = join_points_and_lines(&point_block(&depths), &wl, Some(&opts.balance))?;
-        let f = rank4_factorize(to_faer(&joint.w).as_ref(), opts.rank4)?;
+        let wp = measurement_matrix(&xs, &depths);
+        let joint = join_points_and_lines(wp.as_ref(), wl.as_ref(), Some(&opts.balance))?;
+        let f = rank4_factorize(joint.w.as_ref(), opts.rank4)?;
         // λ'_ip = x_ipᵀ (P_i X_p) / ‖x_ip‖², with the sign changes against the last depths.
         let (cams, pts) = split_factors(&f, n);
         let re = obs.reproject(&cams, &pts, Some(&depths));
@@ -240,6 +237,7 @@ mod tests {
     use crate::metrics::{ml_residual_floor, projective_dof, projective_measurements};
     use crate::synth::{arc, line_tracks, ArcParams, Noise, SynthOptions};
     use crate::testing::{assert_count_failing, assert_per_trial};
+    use nalgebra::DMatrix;
 
     fn scene(noise: f64, seed: u64) -> (Vec<Vec<Vec2>>, Vec<Vec<[Vec2; 2]>>) {
         let s = arc(
@@ -268,24 +266,32 @@ mod tests {
 
     #[test]
     fn noise_free_points_and_lines_are_reconstructed_exactly() {
-        let (pts, segs) = scene(0.0, 3);
-        for chain in [
-            super::super::ChainPolicy::Serial,
-            super::super::ChainPolicy::Parallel { key: 0 },
-        ] {
-            let f = factorize_with_lines(
-                &pts,
-                &segs,
-                &FactorizeOptions {
+        // Seeds 0..50 of protocol C without noise, serial and parallel chains: per trial the
+        // worst mean point and line error (px) must be at rounding level (no ML floor applies).
+        let (mut points, mut lines) = (vec![], vec![]);
+        for seed in 0..50 {
+            let (pts, segs) = scene(0.0, seed);
+            let (mut pe, mut le) = (0.0f64, 0.0f64);
+            for chain in [
+                super::super::ChainPolicy::Serial,
+                super::super::ChainPolicy::Parallel { key: 0 },
+            ] {
+                let opts = FactorizeOptions {
                     chain,
                     ..FactorizeOptions::default()
-                },
-            )
-            .unwrap();
-            assert_eq!(f.lines.len(), segs[0].len());
-            assert!(f.point_error_px < 1e-6, "{chain:?}: {}", f.point_error_px);
-            assert!(f.line_error_px < 1e-6, "{chain:?}: {}", f.line_error_px);
+                };
+                let f = factorize_with_lines(&pts, &segs, &opts).unwrap();
+                assert_eq!(f.lines.len(), segs[0].len());
+                pe = pe.max(f.point_error_px);
+                le = le.max(f.line_error_px);
+            }
+            points.push(pe);
+            lines.push(le);
         }
+        // Measured maxima over the 50 trials: 7.7e-12 px and 5.7e-12 px; none above the bounds,
+        // one allowed for margin.
+        assert_per_trial(&points, 1e-6, 1, "noise-free mean point error (px)");
+        assert_per_trial(&lines, 1e-6, 1, "noise-free mean line error (px)");
     }
 
     #[test]
@@ -296,8 +302,9 @@ mod tests {
         // per-coordinate floor times √(π/2); one iteration of the algebraic factorization
         // stays well above it, median 1.32), the one-shot mean line error within `K_LINES`
         // times the mean absolute noise across a line (σ √(2/π); the transferred lines are
-        // far from ML, median 2.1, 0.9 quantile 3.2), at most one trial of the 50 above each
-        // bound; iterating is no worse on the lines on at least 45 of the 50.
+        // far from ML, median 2.1, 0.9 quantile 3.2). Measured: no trial above the point bound
+        // (maximum 1.92), one above the line bound (8.1), no warning, the iterated lines worse
+        // on 3 trials; allowed: one more of each.
         const K_POINTS: f64 = 2.0;
         const K_LINES: f64 = 4.0;
         let sigma = 1.0 / 3f64.sqrt();
@@ -326,10 +333,10 @@ mod tests {
             quiet.push(it.warnings.is_empty());
         }
         assert_per_trial(&points, K_POINTS, 1, "iterated mean point error / ML floor");
-        assert_per_trial(&lines, K_LINES, 1, "one-shot mean line error / noise floor");
+        assert_per_trial(&lines, K_LINES, 2, "one-shot mean line error / noise floor");
         assert_count_failing(&quiet, 1, "iterated without warnings");
         // Nothing selects the iterate on the line error: it improves on most trials only.
-        assert_count_failing(&no_worse, 5, "iterated lines no worse");
+        assert_count_failing(&no_worse, 4, "iterated lines no worse");
     }
 
     #[test]
@@ -359,10 +366,19 @@ mod tests {
 
     #[test]
     fn bad_segments_are_refused() {
-        let (pts, mut segs) = scene(0.5, 1);
-        assert!(factorize_with_lines(&pts, &segs[..3], &FactorizeOptions::default()).is_err());
-        segs[2][4] = [Vec2::new(1.0, 1.0), Vec2::new(1.0, 1.0)];
-        let e = factorize_with_lines(&pts, &segs, &FactorizeOptions::default()).unwrap_err();
-        assert!(e.to_string().contains("line 4 in view 2"), "{e}");
+        let (mut short, mut coinciding) = (vec![], vec![]);
+        for seed in 0..50 {
+            let (pts, mut segs) = scene(0.5, seed);
+            short.push(
+                factorize_with_lines(&pts, &segs[..3], &FactorizeOptions::default()).is_err(),
+            );
+            segs[2][4] = [Vec2::new(1.0, 1.0), Vec2::new(1.0, 1.0)];
+            coinciding.push(
+                factorize_with_lines(&pts, &segs, &FactorizeOptions::default())
+                    .is_err_and(|e| e.to_string().contains("line 4 in view 2")),
+            );
+        }
+        assert_count_failing(&short, 0, "one list of segments per view");
+        assert_count_failing(&coinciding, 0, "coinciding segment ends named");
     }
 }

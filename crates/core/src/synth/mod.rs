@@ -17,6 +17,7 @@
 //! | I | `calibrated` | [`calibrated()`] | 10 views, 20 points, Gaussian σ = 1 px |
 //! | J | — | [`protocol_j::trial`] | 2–4 views, f = 1000 px, 1000 × 1000 px images |
 //! | — | — | [`relative_pose::calibrated_pair`] | 2 calibrated views, normalized coordinates |
+//! | — | — | [`projective_lines`] | generic projective cameras, points and lines, noise-free |
 //!
 //! Reproducibility: a scene depends only on its parameters and seed, never on the platform or
 //! the thread count. Each stage draws from its own ChaCha8 stream of the seed (geometry, noise,
@@ -50,7 +51,7 @@ pub use arc::{arc, ArcParams, ARC_IMAGE_SIDE};
 pub use calibrated::{calibrated, CalibratedParams, Path, CALIBRATED_IMAGE_SIZE};
 pub use cone::{cone, ConeParams, CONE_IMAGE_SIDE};
 pub use critical::{critical, CriticalExperiment, CriticalParams, CRITICAL_IMAGE_SIDE};
-pub use lines::line_tracks;
+pub use lines::{line_tracks, projective_lines, ProjectiveLines};
 pub use options::{Missing, Noise, Outliers, SynthOptions};
 pub use plane::{plane, PlaneParams, PLANE_IMAGE_SIDE};
 pub use pose::{pose, PoseParams, POSE_IMAGE_SIDE};

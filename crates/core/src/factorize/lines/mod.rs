@@ -15,9 +15,9 @@
 //!
 //! Both are exact with tensors of true cameras; lines whose images pass near an epipole
 //! (3D lines near an epipolar plane) are flagged ([`LineConditioning`]) so the caller can
-//! drop or refuse them. The `3m × 2L` via-point matrix is then balanced with each line's two
-//! columns as one group and each pair orthonormalized ([`balance_line_block`]), or joined with
-//! the point block and balanced jointly ([`join_points_and_lines`]), factorized by
+//! drop or refuse them. The `3m × 2L` via-point matrix (faer) is then joined with the point
+//! block (or none), balanced with each line's two columns as one group and each pair
+//! orthonormalized ([`join_points_and_lines`]), factorized by
 //! [`rank4_factorize`](super::rank4_factorize), and the 3D lines read back as pairs of
 //! 4-vectors ([`lines_from_structure`]). For iterative refinement, the reprojected
 //! via-points are moved onto the measured lines ([`corrected_via_points`]) before the next
@@ -31,9 +31,10 @@
 //! # fn run(block: &LineBlock, links: &[DepthLink]) -> mvg::Result<()> {
 //! let via = block.root_via_points(0)?;
 //! let t = transfer_lines(&block.image_lines, &via, 0, links, &LineTransferOptions::default());
-//! let mut w = t.select(&t.kept())?;
-//! balance_line_block(&mut w, &BalanceOptions::default())?;
-//! let f = rank4_factorize(mvg::linalg::to_faer(&w).as_ref(), Rank4Method::Svd)?;
+//! let w = t.select(&t.kept())?;
+//! let no_points = faer::Mat::<f64>::zeros(0, 0);
+//! let j = join_points_and_lines(no_points.as_ref(), w.as_ref(), Some(&BalanceOptions::default()))?;
+//! let f = rank4_factorize(j.w.as_ref(), Rank4Method::Svd)?;
 //! let lines3d = lines_from_structure(f.x.as_ref(), 0, t.kept().len());
 //! # Ok(()) }
 //! ```
@@ -41,15 +42,13 @@
 mod block;
 mod matrix;
 mod refine;
-#[cfg(test)]
-mod test_scene;
 mod transfer;
 mod trifocal;
 
 pub use block::{standardized_line_block, via_points_on_line, LineBlock};
 pub use matrix::{
-    balance_line_block, cameras_from_stack, join_points_and_lines, lines_from_structure,
-    orthonormalize_line_pairs, project_line, JointMeasurement, PAIR_SINE_LIMIT,
+    cameras_from_stack, join_points_and_lines, lines_from_structure, orthonormalize_line_pairs,
+    project_line, set_via_point, via_point, JointMeasurement, PAIR_SINE_LIMIT,
 };
 pub use refine::{correct_onto_line, corrected_via_points, LineCorrection};
 pub use transfer::{

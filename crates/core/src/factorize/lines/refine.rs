@@ -20,9 +20,10 @@
 //! normal of the line, to the foot of the perpendicular, and keeps the third coordinate (the
 //! projective depth) unchanged; it needs a line that is not the line at infinity.
 
+use super::matrix::{set_via_point, via_point};
 use crate::geom::Vec3;
-use faer::MatRef;
-use nalgebra::DMatrix;
+use crate::linalg::product;
+use faer::{Mat, MatRef};
 
 /// How a reprojected via-point is moved onto its measured image line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -76,17 +77,14 @@ pub fn corrected_via_points(
     via: MatRef<'_, f64>,
     lines: &[Vec<Vec3>],
     how: LineCorrection,
-) -> DMatrix<f64> {
+) -> Mat<f64> {
     let (m, n) = (lines.len(), lines[0].len());
-    let reproj = crate::linalg::product(p, via);
-    let y = |r: usize, c: usize| Vec3::new(reproj[(r, c)], reproj[(r + 1, c)], reproj[(r + 2, c)]);
-    let mut out = DMatrix::<f64>::zeros(3 * m, 2 * n);
+    let reproj = product(p, via);
+    let mut out = Mat::<f64>::zeros(3 * m, 2 * n);
     for (i, view) in lines.iter().enumerate() {
-        for (l, line) in view.iter().enumerate() {
-            for c in 0..2 {
-                out.fixed_view_mut::<3, 1>(3 * i, 2 * l + c)
-                    .copy_from(&correct_onto_line(&y(3 * i, 2 * l + c), line, how));
-            }
+        for c in 0..2 * n {
+            let y = correct_onto_line(&via_point(reproj.as_ref(), i, c), &view[c / 2], how);
+            set_via_point(out.as_mut(), i, c, &y);
         }
     }
     out
@@ -135,7 +133,7 @@ mod tests {
         );
         for (i, view) in lines.iter().enumerate() {
             for c in 0..2 {
-                let y: Vec3 = w.fixed_view::<3, 1>(3 * i, c).into();
+                let y = via_point(w.as_ref(), i, c);
                 assert!(view[0].dot(&y).abs() < 1e-12 * y.norm());
             }
         }

@@ -25,9 +25,10 @@
 //! smallest sine along the chain is below [`LineTransferOptions::sine_limit`] are flagged.
 
 use super::super::depths::DepthLink;
+use super::matrix::{set_via_point, via_point};
 use crate::error::{MvgError, Result};
 use crate::geom::Vec3;
-use nalgebra::DMatrix;
+use faer::Mat;
 
 /// Default [`LineTransferOptions::sine_limit`]: a transfer with
 /// `|l · e| / (‖l‖ ‖e‖) < 0.01` flags the line.
@@ -109,7 +110,7 @@ pub struct LineTransfer {
     /// The `3m × 2L` via-point matrix: columns `2l`, `2l + 1` are line `l`'s two via-points,
     /// rows `3i..3i+3` their rescaled images in view `i` (the root rows are the given
     /// via-points). Entries of a transfer that was not finite are zero.
-    pub via_points: DMatrix<f64>,
+    pub via_points: Mat<f64>,
     /// The root view.
     pub root: usize,
     /// Per line, the worst transfer of its chain.
@@ -139,15 +140,17 @@ impl LineTransfer {
     /// The `3m × 2k` via-point columns of `lines` (in the given order).
     ///
     /// Errors: a line index out of range.
-    pub fn select(&self, lines: &[usize]) -> Result<DMatrix<f64>> {
+    pub fn select(&self, lines: &[usize]) -> Result<Mat<f64>> {
         if let Some(l) = lines.iter().find(|&&l| l >= self.lines()) {
             return Err(MvgError::argument(
                 "lines",
                 format!("line {l} out of range for {} lines", self.lines()),
             ));
         }
-        let cols: Vec<usize> = lines.iter().flat_map(|&l| [2 * l, 2 * l + 1]).collect();
-        Ok(self.via_points.select_columns(&cols))
+        let w = &self.via_points;
+        Ok(Mat::from_fn(w.nrows(), 2 * lines.len(), |r, c| {
+            w[(r, 2 * lines[c / 2] + c % 2)]
+        }))
     }
 }
 
@@ -183,7 +186,7 @@ pub(super) fn run_chain(
     step: impl Fn(usize, usize, &Vec3) -> (Vec3, f64, usize),
 ) -> LineTransfer {
     let n = root_via.len();
-    let mut w = DMatrix::<f64>::zeros(3 * m, 2 * n);
+    let mut w = Mat::<f64>::zeros(3 * m, 2 * n);
     let mut conditioning = vec![
         LineConditioning {
             sine: 1.0,
@@ -196,7 +199,7 @@ pub(super) fn run_chain(
     ];
     for (l, pair) in root_via.iter().enumerate() {
         for (c, y) in pair.iter().enumerate() {
-            w.fixed_view_mut::<3, 1>(3 * root, 2 * l + c).copy_from(y);
+            set_via_point(w.as_mut(), root, 2 * l + c, y);
         }
     }
     for (k, &(parent, child)) in links.iter().enumerate() {
@@ -204,8 +207,7 @@ pub(super) fn run_chain(
             let mut finite = true;
             let mut worst: Option<(f64, usize)> = None;
             for c in 0..2 {
-                let y_parent: Vec3 = w.fixed_view::<3, 1>(3 * parent, 2 * l + c).into_owned();
-                let (y, sine, line_view) = step(k, l, &y_parent);
+                let (y, sine, line_view) = step(k, l, &via_point(w.as_ref(), parent, 2 * l + c));
                 if worst.is_none_or(|(s, _)| sine < s) {
                     worst = Some((sine, line_view));
                 }
@@ -215,7 +217,7 @@ pub(super) fn run_chain(
                     finite = false;
                     Vec3::zeros()
                 };
-                w.fixed_view_mut::<3, 1>(3 * child, 2 * l + c).copy_from(&y);
+                set_via_point(w.as_mut(), child, 2 * l + c, &y);
             }
             let (sine, line_view) = worst.unwrap_or((1.0, child));
             if sine < cond.sine || !finite {
@@ -269,13 +271,17 @@ pub fn transfer_lines(
 
 #[cfg(test)]
 mod tests {
-    use super::super::test_scene::{random_scene, LineScene};
     use super::*;
     use crate::factorize::depths::{chain_links, ChainPolicy};
     use crate::geom::{Mat34, Vec4};
+    use crate::synth::{projective_lines, ProjectiveLines};
     use crate::tensor::{epipole, fundamental_from_cameras};
+    use crate::testing::{assert_count_failing, assert_per_trial};
 
-    pub(crate) fn true_links(cams: &[Mat34], pairs: &[(usize, usize)]) -> Vec<DepthLink> {
+    /// Seeds of every sweep.
+    const TRIALS: u64 = 50;
+
+    fn true_links(cams: &[Mat34], pairs: &[(usize, usize)]) -> Vec<DepthLink> {
         pairs
             .iter()
             .map(|&(i, j)| DepthLink {
@@ -287,26 +293,34 @@ mod tests {
             .collect()
     }
 
-    /// `‖got − want‖ ≤ tol ‖want‖` for every via-point, `want = P_i Y / s` with the root scale.
-    fn assert_exact(s: &LineScene, t: &LineTransfer, tol: f64) {
-        for (i, p) in s.cameras.iter().enumerate() {
-            for (l, pair) in s.via.iter().enumerate() {
-                for (c, via) in pair.iter().enumerate() {
-                    let want = p * via / s.root_scale[l][c];
-                    let got: Vec3 = t.via_points.fixed_view::<3, 1>(3 * i, 2 * l + c).into();
-                    assert!(
-                        (got - want).norm() <= tol * want.norm(),
-                        "view {i} line {l} via {c}: {got:?} vs {want:?}"
-                    );
+    /// The largest `‖got − want‖ / ‖want‖` over the via-points of `lines`, `want` the true
+    /// via-point at its given scale.
+    fn worst_error(s: &ProjectiveLines, t: &LineTransfer, lines: &[usize]) -> f64 {
+        let mut worst = 0.0f64;
+        for i in 0..s.cameras.len() {
+            for &l in lines {
+                for c in 0..2 {
+                    let want = s.via_image(i, l, c);
+                    let got = via_point(t.via_points.as_ref(), i, 2 * l + c);
+                    worst = worst.max((got - want).norm() / want.norm());
                 }
             }
         }
+        worst
     }
+
+    // Noise-free sweeps: the transfers are exact, so every bound is a rounding bound (no ML
+    // floor applies); a trial may exceed it only through a line passing within rounding of an
+    // epipole.
 
     #[test]
     fn true_tensors_transfer_exactly_on_serial_and_parallel_chains() {
-        for seed in [1, 2, 3] {
-            let s = random_scene(7, 12, seed);
+        // Per trial (7 views, 12 lines, three chains): the worst relative via-point error, and
+        // the worst |l · y| / (‖l‖ ‖y‖) of a transferred via-point on its image line.
+        let (mut errors, mut on_line) = (vec![], vec![]);
+        for seed in 0..TRIALS {
+            let s = projective_lines(7, 12, 0, seed);
+            let (mut err, mut off) = (0.0f64, 0.0f64);
             for policy in [
                 ChainPolicy::Serial,
                 ChainPolicy::Parallel { key: 2 },
@@ -315,126 +329,167 @@ mod tests {
                 let pairs = chain_links(7, policy).unwrap();
                 let root = pairs[0].0;
                 let links = true_links(&s.cameras, &pairs);
-                let root_via = s.root_via(root);
                 let t = transfer_lines(
                     &s.lines,
-                    &root_via,
+                    &s.root_via(root),
                     root,
                     &links,
                     &LineTransferOptions::default(),
                 );
                 assert_eq!(t.root, root);
-                assert_exact(&s, &t, 1e-9);
-                // Every transferred via-point is on its image line.
+                err = err.max(worst_error(&s, &t, &(0..12).collect::<Vec<_>>()));
                 for i in 0..7 {
                     for l in 0..12 {
                         for c in 0..2 {
-                            let y: Vec3 = t.via_points.fixed_view::<3, 1>(3 * i, 2 * l + c).into();
+                            let y = via_point(t.via_points.as_ref(), i, 2 * l + c);
                             let li = s.lines[i][l];
-                            let r = li.dot(&y).abs() / (li.norm() * y.norm());
-                            assert!(r < 1e-10, "view {i} line {l}: {r:e}");
+                            off = off.max(li.dot(&y).abs() / (li.norm() * y.norm()));
                         }
                     }
                 }
             }
+            errors.push(err);
+            on_line.push(off);
         }
+        // Measured maxima over the 50 trials: 1.7e-10 and 2.4e-12 (0.9 quantiles 1.1e-12 and
+        // 2.2e-14); none above the bounds, one allowed for margin.
+        assert_per_trial(&errors, 1e-9, 1, "worst relative via-point error");
+        assert_per_trial(&on_line, 1e-10, 1, "worst via-point distance from its line");
     }
 
     #[test]
     fn sign_of_the_transfer_matches_the_true_projection() {
         // The minus sign: without it every transferred via-point would be −P Y.
-        let s = random_scene(2, 1, 5);
-        let link = &true_links(&s.cameras, &[(0, 1)])[0];
-        let y0 = s.cameras[0] * s.via[0][0];
-        let (y1, sine) = transfer_via_point(link, &y0, &s.lines[1][0]);
-        let want = s.cameras[1] * s.via[0][0];
-        assert!(
-            (y1 - want).norm() < 1e-12 * want.norm(),
-            "{y1:?} vs {want:?}"
-        );
-        assert!(sine > 0.0 && sine <= 1.0);
+        let (mut errors, mut sines) = (vec![], vec![]);
+        for seed in 0..TRIALS {
+            let s = projective_lines(2, 1, 0, seed);
+            let link = &true_links(&s.cameras, &[(0, 1)])[0];
+            let y0 = s.cameras[0] * s.via[0][0];
+            let (y1, sine) = transfer_via_point(link, &y0, &s.lines[1][0]);
+            let want = s.cameras[1] * s.via[0][0];
+            errors.push((y1 - want).norm() / want.norm());
+            sines.push(sine > 0.0 && sine <= 1.0);
+        }
+        // Measured maximum over the 50 trials: 1.1e-14; none above the bound, one allowed for
+        // margin.
+        assert_per_trial(&errors, 1e-12, 1, "relative error of one transfer");
+        assert_count_failing(&sines, 0, "sine in (0, 1]");
     }
 
     #[test]
     fn estimated_scales_change_each_view_by_one_factor() {
-        let s = random_scene(5, 8, 7);
-        let pairs = chain_links(5, ChainPolicy::Serial).unwrap();
-        let links: Vec<DepthLink> = true_links(&s.cameras, &pairs)
-            .into_iter()
-            .map(|k| DepthLink::from_fundamental(k.parent, k.child, k.f / k.f.norm()).unwrap())
-            .collect();
-        let t = transfer_lines(
-            &s.lines,
-            &s.root_via(0),
-            0,
-            &links,
-            &LineTransferOptions::default(),
-        );
-        for (i, p) in s.cameras.iter().enumerate() {
-            let ratio = |l: usize, c: usize| {
-                let want = p * s.via[l][c] / s.root_scale[l][c];
-                let got: Vec3 = t.via_points.fixed_view::<3, 1>(3 * i, 2 * l + c).into();
-                assert!(got.cross(&want).norm() < 1e-9 * got.norm() * want.norm());
-                got.dot(&want) / want.norm_squared()
-            };
-            let r0 = ratio(0, 0);
-            for l in 0..8 {
-                for c in 0..2 {
-                    assert!((ratio(l, c) - r0).abs() < 1e-9 * r0.abs(), "view {i}");
+        // Unit-norm F and the epipole from F (sign free): per trial (5 views, 8 lines), the
+        // worst sine between a transferred and a true via-point, and the worst relative spread
+        // of their ratio within a view.
+        let (mut parallel, mut spread) = (vec![], vec![]);
+        for seed in 0..TRIALS {
+            let s = projective_lines(5, 8, 0, seed);
+            let pairs = chain_links(5, ChainPolicy::Serial).unwrap();
+            let links: Vec<DepthLink> = true_links(&s.cameras, &pairs)
+                .into_iter()
+                .map(|k| DepthLink::from_fundamental(k.parent, k.child, k.f / k.f.norm()).unwrap())
+                .collect();
+            let t = transfer_lines(
+                &s.lines,
+                &s.root_via(0),
+                0,
+                &links,
+                &LineTransferOptions::default(),
+            );
+            let (mut sine, mut dev) = (0.0f64, 0.0f64);
+            for i in 0..5 {
+                let ratio = |l: usize, c: usize| {
+                    let want = s.via_image(i, l, c);
+                    let got = via_point(t.via_points.as_ref(), i, 2 * l + c);
+                    let r = got.dot(&want) / want.norm_squared();
+                    (got.cross(&want).norm() / (got.norm() * want.norm()), r)
+                };
+                let r0 = ratio(0, 0).1;
+                for l in 0..8 {
+                    for c in 0..2 {
+                        let (sn, r) = ratio(l, c);
+                        sine = sine.max(sn);
+                        dev = dev.max((r - r0).abs() / r0.abs());
+                    }
                 }
             }
+            parallel.push(sine);
+            spread.push(dev);
         }
+        // Measured maxima over the 50 trials: 2.1e-12 and 2.4e-12; none above the bounds, one
+        // allowed for margin.
+        assert_per_trial(&parallel, 1e-9, 1, "worst sine to the true via-point");
+        assert_per_trial(&spread, 1e-9, 1, "worst spread of the per-view factor");
     }
 
     #[test]
     fn lines_in_an_epipolar_plane_are_flagged() {
-        let mut s = random_scene(4, 6, 11);
-        // Line 2 in the plane of the centres of views 0 and 1 and a scene point q (but through
-        // neither centre): its image in view 1 passes through the epipole of view 0. Line 4
-        // is nudged slightly off such a plane.
-        let unit = |x: Vec4| x / x[3];
-        let c0 = unit(crate::camera::camera_center(&s.cameras[0]));
-        let c1 = unit(crate::camera::camera_center(&s.cameras[1]));
-        let q = unit(s.via[2][0]);
-        s.set_line(2, [(c0 + q) * 0.5, (c1 + q) * 0.5]);
-        let q = unit(s.via[4][0]);
-        let nudge = Vec4::new(1e-3, -2e-3, 1e-3, 0.0);
-        s.set_line(4, [(c0 + q) * 0.5 + nudge, (c1 + q) * 0.5]);
-        let pairs = chain_links(4, ChainPolicy::Parallel { key: 0 }).unwrap();
-        let links = true_links(&s.cameras, &pairs);
-        let t = transfer_lines(
-            &s.lines,
-            &s.root_via(0),
-            0,
-            &links,
-            &LineTransferOptions::default(),
+        // Per trial (4 views, 6 lines, parallel chain from view 0): line 2 is moved into the
+        // plane of the centres of views 0 and 1 and a scene point q (through neither centre),
+        // so its image in view 1 passes through the epipole of view 0; line 4 is nudged
+        // slightly off such a plane. Both must be flagged at that link, every line flagged
+        // exactly when its worst sine is below the limit, the kept lines exact; with the limit
+        // at zero line 4 is no longer flagged.
+        let (mut in_plane, mut nudged, mut consistent, mut kept) = (vec![], vec![], vec![], vec![]);
+        let mut at_zero = vec![];
+        for seed in 0..TRIALS {
+            let mut s = projective_lines(4, 6, 0, seed);
+            let unit = |x: Vec4| x / x[3];
+            let c0 = unit(crate::camera::camera_center(&s.cameras[0]));
+            let c1 = unit(crate::camera::camera_center(&s.cameras[1]));
+            let q = unit(s.via[2][0]);
+            s.set_line(2, [(c0 + q) * 0.5, (c1 + q) * 0.5]);
+            let q = unit(s.via[4][0]);
+            let nudge = Vec4::new(1e-3, -2e-3, 1e-3, 0.0);
+            s.set_line(4, [(c0 + q) * 0.5 + nudge, (c1 + q) * 0.5]);
+            let pairs = chain_links(4, ChainPolicy::Parallel { key: 0 }).unwrap();
+            let links = true_links(&s.cameras, &pairs);
+            let run = |sine_limit| {
+                transfer_lines(
+                    &s.lines,
+                    &s.root_via(0),
+                    0,
+                    &links,
+                    &LineTransferOptions { sine_limit },
+                )
+            };
+            let t = run(EPIPOLAR_PLANE_SINE_LIMIT);
+            let (c2, c4) = (t.conditioning[2], t.conditioning[4]);
+            in_plane.push(c2.near_epipolar_plane && c2.sine < 1e-9 && c2.epipole_of == 0);
+            nudged.push(
+                c4.near_epipolar_plane
+                    && c4.sine < 1e-2
+                    && c4.sine > 1e-7
+                    && (c4.epipole_of, c4.line_view) == (0, 1)
+                    && c4
+                        .reason()
+                        .is_some_and(|r| r.contains("epipolar plane of the two views")),
+            );
+            consistent.push(t.conditioning.iter().all(|c| {
+                c.near_epipolar_plane == (c.sine < EPIPOLAR_PLANE_SINE_LIMIT)
+                    && c.reason().is_some() == c.near_epipolar_plane
+            }));
+            // The kept lines are exact, and selecting them gives their columns.
+            let k = t.kept();
+            let sel = t.select(&k).unwrap();
+            let same = (0..2 * k.len())
+                .all(|c| (0..12).all(|r| sel[(r, c)] == t.via_points[(r, 2 * k[c / 2] + c % 2)]));
+            kept.push(worst_error(&s, &t, &k) * if same { 1.0 } else { f64::INFINITY });
+            assert!(t.select(&[6]).is_err());
+            let t0 = run(0.0);
+            at_zero.push(!t0.conditioning[4].near_epipolar_plane && t0.conditioning[2].sine < 1e-9);
+        }
+        // Measured: every trial passes every check (the kept lines' worst error 9.2e-14); one
+        // failure allowed for margin where the random geometry enters (the nudged line's sine, an
+        // exact zero that rounds to a tiny sine), none for the flag's definition.
+        assert_count_failing(
+            &in_plane,
+            1,
+            "line in the epipolar plane flagged at its link",
         );
-        assert_eq!(t.flagged(), vec![2, 4]);
-        assert_eq!(t.kept(), vec![0, 1, 3, 5]);
-        let c = t.conditioning[2];
-        assert!(c.sine < 1e-9 && c.epipole_of == 0, "{c:?}");
-        let c = t.conditioning[4];
-        assert!(c.sine < 1e-2 && c.sine > 1e-7, "{c:?}");
-        assert_eq!((c.epipole_of, c.line_view), (0, 1));
-        assert!(c
-            .reason()
-            .unwrap()
-            .contains("epipolar plane of the two views"));
-        assert!(t.conditioning[0].reason().is_none());
-        // The kept lines are exact, and selecting them gives their columns.
-        let kept = t.select(&t.kept()).unwrap();
-        assert_eq!(kept.ncols(), 8);
-        assert_eq!(kept.column(2), t.via_points.column(2));
-        assert!(t.select(&[6]).is_err());
-        // With the limit at zero only the exact zero (or non-finite) transfer stays flagged.
-        let t0 = transfer_lines(
-            &s.lines,
-            &s.root_via(0),
-            0,
-            &links,
-            &LineTransferOptions { sine_limit: 0.0 },
-        );
-        assert!(!t0.conditioning[4].near_epipolar_plane);
-        assert!(t0.conditioning[2].sine < 1e-9);
+        assert_count_failing(&nudged, 1, "nudged line flagged at its link");
+        assert_count_failing(&consistent, 0, "flag iff the sine is below the limit");
+        assert_per_trial(&kept, 1e-9, 1, "worst relative error of the kept lines");
+        assert_count_failing(&at_zero, 1, "only exact zeros flagged at limit 0");
     }
 }

@@ -200,10 +200,15 @@ impl ChainLink for TrifocalLink {
 
 #[cfg(test)]
 mod tests {
-    use super::super::test_scene::random_scene;
+    use super::super::matrix::via_point;
     use super::*;
     use crate::geom::Mat34;
+    use crate::synth::projective_lines;
     use crate::tensor::{epipole, trifocal_from_cameras};
+    use crate::testing::{assert_count_failing, assert_per_trial};
+
+    /// Seeds of every sweep.
+    const TRIALS: u64 = 50;
 
     fn true_links(cams: &[Mat34], triples: &[(usize, usize, usize)]) -> Vec<TrifocalLink> {
         triples
@@ -237,10 +242,19 @@ mod tests {
         assert!(trifocal_chain_links(3, ChainPolicy::SpanningTree).is_err());
     }
 
+    // Noise-free sweeps: the transfers are exact, so every bound is a rounding bound (no ML
+    // floor applies); a trial may exceed it only through a line or point within rounding of an
+    // epipole.
+
     #[test]
     fn true_tensors_transfer_via_points_exactly() {
-        for seed in [3, 4] {
-            let s = random_scene(6, 10, seed);
+        // Per trial (6 views, 10 lines, serial and parallel chains): the worst relative error
+        // of a transferred via-point. Random lines may pass near an epipole (flagged), yet
+        // transfer exactly.
+        let mut errors = vec![];
+        for seed in 0..TRIALS {
+            let s = projective_lines(6, 10, 0, seed);
+            let mut worst = 0.0f64;
             for policy in [ChainPolicy::Serial, ChainPolicy::Parallel { key: 1 }] {
                 let triples = trifocal_chain_links(6, policy).unwrap();
                 let root = triples[0].0;
@@ -252,87 +266,117 @@ mod tests {
                     &links,
                     &LineTransferOptions::default(),
                 );
-                // Random lines may pass near an epipole (flagged), yet transfer exactly.
-                for (i, p) in s.cameras.iter().enumerate() {
+                for i in 0..6 {
                     for l in 0..10 {
                         for c in 0..2 {
-                            let want = p * s.via[l][c] / s.root_scale[l][c];
-                            let got: Vec3 =
-                                t.via_points.fixed_view::<3, 1>(3 * i, 2 * l + c).into();
-                            assert!(
-                                (got - want).norm() <= 1e-9 * want.norm(),
-                                "{policy:?} view {i} line {l}: {got:?} vs {want:?}"
-                            );
+                            let want = s.via_image(i, l, c);
+                            let got = via_point(t.via_points.as_ref(), i, 2 * l + c);
+                            worst = worst.max((got - want).norm() / want.norm());
                         }
                     }
                 }
             }
+            errors.push(worst);
         }
+        // Measured maximum over the 50 trials: 2.3e-10 (0.9 quantile 1.0e-11); none above the
+        // bound, one allowed for margin.
+        assert_per_trial(&errors, 1e-9, 1, "worst relative via-point error");
     }
 
     #[test]
     fn depth_relation_and_sign() {
-        // M(y_i) = e_i^j y_kᵀ − y_j (e_i^k)ᵀ, and the transfer's minus sign.
-        let s = random_scene(3, 1, 8);
-        let [pi, pj, pk] = [s.cameras[0], s.cameras[1], s.cameras[2]];
-        let t = trifocal_from_cameras(&pi, &pj, &pk);
-        let y = s.via[0][0];
-        let (yi, yj, yk) = (pi * y, pj * y, pk * y);
-        let m = t.contract_point(&yi);
-        let want = epipole(&pi, &pj) * yk.transpose() - yj * epipole(&pi, &pk).transpose();
-        assert!((m - want).norm() < 1e-12 * want.norm());
-        let link = &true_links(&s.cameras, &[(0, 1, 2)])[0];
-        let (got, sine) = link.transfer(&yi, &s.lines[2][0]);
-        assert!((got - yj).norm() < 1e-12 * yj.norm() && sine > 0.0);
+        // Per trial: the relative error of M(y_i) = e_i^j y_kᵀ − y_j (e_i^k)ᵀ and of the
+        // transfer with its minus sign, for one line in three views.
+        let (mut relation, mut transfer) = (vec![], vec![]);
+        let mut sines = vec![];
+        for seed in 0..TRIALS {
+            let s = projective_lines(3, 1, 0, seed);
+            let [pi, pj, pk] = [s.cameras[0], s.cameras[1], s.cameras[2]];
+            let t = trifocal_from_cameras(&pi, &pj, &pk);
+            let y = s.via[0][0];
+            let (yi, yj, yk) = (pi * y, pj * y, pk * y);
+            let m = t.contract_point(&yi);
+            let want = epipole(&pi, &pj) * yk.transpose() - yj * epipole(&pi, &pk).transpose();
+            relation.push((m - want).norm() / want.norm());
+            let link = &true_links(&s.cameras, &[(0, 1, 2)])[0];
+            let (got, sine) = link.transfer(&yi, &s.lines[2][0]);
+            transfer.push((got - yj).norm() / yj.norm());
+            sines.push(sine > 0.0);
+        }
+        // Measured maxima over the 50 trials: 2.5e-15 and 2.0e-14; none above the bounds, one
+        // allowed for margin.
+        assert_per_trial(&relation, 1e-12, 1, "depth relation, relative error");
+        assert_per_trial(&transfer, 1e-12, 1, "trifocal transfer, relative error");
+        assert_count_failing(&sines, 0, "positive sine");
     }
 
     #[test]
     fn estimated_tensor_scales_give_one_factor_per_view_for_points_and_lines() {
-        let s = random_scene(5, 6, 9);
-        let triples = trifocal_chain_links(5, ChainPolicy::Parallel { key: 0 }).unwrap();
-        // Tensors at unit norm with the epipoles from the tensors (sign free).
-        let links: Vec<TrifocalLink> = true_links(&s.cameras, &triples)
-            .into_iter()
-            .map(|k| {
-                let t = Trifocal {
-                    slices: k.t.slices.map(|m| m / k.t.norm()),
+        // Tensors at unit norm with the epipoles from the tensors (sign free), 5 views, 6
+        // lines and 8 points seen at the scale 0.7. Per trial: the worst sine between a
+        // transferred and a true via-point, the worst relative spread of their ratio within a
+        // view, and the worst relative error of the point depths, which must carry the same
+        // per-view factor (λ_i x_i = f_i P_i X with λ_root = 1).
+        let (mut parallel, mut spread, mut depths) = (vec![], vec![], vec![]);
+        let mut well_conditioned = vec![];
+        for seed in 0..TRIALS {
+            let s = projective_lines(5, 6, 8, seed);
+            let triples = trifocal_chain_links(5, ChainPolicy::Parallel { key: 0 }).unwrap();
+            let links: Vec<TrifocalLink> = true_links(&s.cameras, &triples)
+                .into_iter()
+                .map(|k| {
+                    let t = Trifocal {
+                        slices: k.t.slices.map(|m| m / k.t.norm()),
+                    };
+                    TrifocalLink::from_tensor(k.parent, k.child, k.other, t).unwrap()
+                })
+                .collect();
+            let t = transfer_lines_trifocal(
+                &s.lines,
+                &s.root_via(0),
+                0,
+                &links,
+                &LineTransferOptions::default(),
+            );
+            let x: Vec<Vec<Vec3>> = s
+                .cameras
+                .iter()
+                .map(|p| s.points.iter().map(|v| p * v * 0.7).collect())
+                .collect();
+            let chain = chain_depths_trifocal(&x, 0, &links).unwrap();
+            well_conditioned.push(chain.ill_conditioned == 0);
+            let (mut sine, mut dev, mut depth) = (0.0f64, 0.0f64, 0.0f64);
+            for (i, p) in s.cameras.iter().enumerate() {
+                let factor = |l: usize, c: usize| {
+                    let want = s.via_image(i, l, c);
+                    let got = via_point(t.via_points.as_ref(), i, 2 * l + c);
+                    let f = got.dot(&want) / want.norm_squared();
+                    (got.cross(&want).norm() / (got.norm() * want.norm()), f)
                 };
-                TrifocalLink::from_tensor(k.parent, k.child, k.other, t).unwrap()
-            })
-            .collect();
-        let t = transfer_lines_trifocal(
-            &s.lines,
-            &s.root_via(0),
-            0,
-            &links,
-            &LineTransferOptions::default(),
-        );
-        // Points: the second via-point of each line, seen with arbitrary scales.
-        let x: Vec<Vec<Vec3>> = s
-            .cameras
-            .iter()
-            .map(|p| s.via.iter().map(|v| p * v[1] * 0.7).collect())
-            .collect();
-        let chain = chain_depths_trifocal(&x, 0, &links).unwrap();
-        assert_eq!(chain.ill_conditioned, 0);
-        for (i, p) in s.cameras.iter().enumerate() {
-            let factor = |l: usize, c: usize| {
-                let want = p * s.via[l][c] / s.root_scale[l][c];
-                let got: Vec3 = t.via_points.fixed_view::<3, 1>(3 * i, 2 * l + c).into();
-                assert!(got.cross(&want).norm() < 1e-9 * got.norm() * want.norm());
-                got.dot(&want) / want.norm_squared()
-            };
-            let f0 = factor(0, 0);
-            for (l, xl) in x[i].iter().enumerate() {
-                for c in 0..2 {
-                    assert!((factor(l, c) - f0).abs() < 1e-9 * f0.abs(), "view {i}");
+                let f0 = factor(0, 0).1;
+                for l in 0..6 {
+                    for c in 0..2 {
+                        let (sn, f) = factor(l, c);
+                        sine = sine.max(sn);
+                        dev = dev.max((f - f0).abs() / f0.abs());
+                    }
                 }
-                // Point depths carry the same factor: λ_i x_i = f_i P_i Y (λ_root = 1).
-                let y = xl * chain.depths[(i, l)];
-                let want = p * s.via[l][1] * 0.7 * f0;
-                assert!((y - want).norm() < 1e-9 * want.norm(), "point {l} view {i}");
+                for (q, xq) in x[i].iter().enumerate() {
+                    let y = xq * chain.depths[(i, q)];
+                    let want = p * s.points[q] * 0.7 * f0;
+                    depth = depth.max((y - want).norm() / want.norm());
+                }
             }
+            parallel.push(sine);
+            spread.push(dev);
+            depths.push(depth);
         }
+        // Measured maxima over the 50 trials: 3.6e-12, 9.8e-12 and 3.3e-11, no ill-conditioned
+        // point ratio; none above the bounds, one allowed for margin.
+        assert_per_trial(&parallel, 1e-9, 1, "worst sine to the true via-point");
+        assert_per_trial(&spread, 1e-9, 1, "worst spread of the per-view factor");
+        assert_per_trial(&depths, 1e-9, 1, "worst relative error of the point depths");
+        assert_count_failing(&well_conditioned, 1, "no ill-conditioned point ratio");
     }
 
     #[test]
