@@ -219,7 +219,7 @@ fn point_block(x: &[Vec<Vec3>], chain: &DepthChain) -> Mat<f64> {
 /// Transfer, join, factorize and refine `iterations` times.
 fn reconstruct(data: &Data, links: &Links, drop_flagged: bool, iterations: usize) -> Result<Recon> {
     let root = 0;
-    let via = data.lines.root_via_points(root)?;
+    let via = data.lines.root_via_points(root);
     let opts = LineTransferOptions::default();
     let (chain, transfer) = match links {
         Links::F(l) => (

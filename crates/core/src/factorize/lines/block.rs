@@ -26,22 +26,13 @@ impl LineBlock {
     /// segment's two endpoints ([`via_points_on_line`]), scaled to unit norm: two points of
     /// the line as widely spaced as the measured segment.
     ///
-    /// Errors: `root` out of range.
-    pub fn root_via_points(&self, root: usize) -> Result<Vec<[Vec3; 2]>> {
-        if root >= self.views.len() {
-            return Err(MvgError::argument(
-                "root",
-                format!(
-                    "root {root} out of range for a block of {} views",
-                    self.views.len()
-                ),
-            ));
-        }
-        Ok(self.image_lines[root]
+    /// Precondition: `root` is a block view (`root < views.len()`).
+    pub fn root_via_points(&self, root: usize) -> Vec<[Vec3; 2]> {
+        self.image_lines[root]
             .iter()
             .zip(&self.ends[root])
             .map(|(l, [a, b])| via_points_on_line(l, a, b).map(|y| unit_norm(&y)))
-            .collect())
+            .collect()
     }
 }
 
@@ -59,44 +50,16 @@ pub fn via_points_on_line(l: &Vec3, a: &Vec3, b: &Vec3) -> [Vec3; 2] {
 /// standardizing image transform of view `views[k]` (for instance
 /// [`unit_box_for_size`](crate::standardize::unit_box_for_size) of the image size).
 ///
-/// Errors: fewer than 2 views or no lines, repeated or out-of-range views or lines, a
-/// transform count that differs from the view count, or a line not seen in some view of the
-/// block (use [`LineTracks::complete_lines`] or [`LineTracks::largest_complete_block`]).
+/// Preconditions: at least 2 views and 1 line, distinct and in range of `tracks`, one
+/// transform per view. Errors: a line not seen in some view of the block, or whose segment
+/// has no direction there (use [`LineTracks::complete_lines`] or
+/// [`LineTracks::largest_complete_block`]).
 pub fn standardized_line_block(
     tracks: &LineTracks,
     views: &[usize],
     lines: &[usize],
     transforms: &[ImageTransform],
 ) -> Result<LineBlock> {
-    let distinct = |v: &[usize], bound: usize| {
-        v.iter().all(|&a| a < bound) && (1..v.len()).all(|k| !v[..k].contains(&v[k]))
-    };
-    if views.len() < 2 || lines.is_empty() {
-        return Err(MvgError::argument(
-            "views",
-            format!(
-                "a line block needs at least 2 views and 1 line, got {} and {}",
-                views.len(),
-                lines.len()
-            ),
-        ));
-    }
-    if !distinct(views, tracks.views()) || !distinct(lines, tracks.lines()) {
-        return Err(MvgError::argument(
-            "views",
-            format!(
-                "views and lines must be distinct and in range ({} views, {} lines)",
-                tracks.views(),
-                tracks.lines()
-            ),
-        ));
-    }
-    if transforms.len() != views.len() {
-        return Err(MvgError::argument(
-            "transforms",
-            format!("{} transforms for {} views", transforms.len(), views.len()),
-        ));
-    }
     let mut image_lines = Vec::with_capacity(views.len());
     let mut ends = Vec::with_capacity(views.len());
     for (&v, t) in views.iter().zip(transforms) {
@@ -150,16 +113,12 @@ mod tests {
                 }
             }
         }
-        let via = b.root_via_points(1).unwrap();
+        let via = b.root_via_points(1);
         // Block view 1 is view 0; block line 0 is line 1, from (5, 400) to (5, 40).
         let want = unit_norm(&tr.apply(&Vec3::new(5.0, 400.0, 1.0)));
         assert!((via[0][0] - want).norm() < 1e-14);
-        assert!(b.root_via_points(2).is_err());
+        // Line 1 is not seen in view 2.
         assert!(standardized_line_block(&t, &[0, 2], &[0, 1], &[tr, tr]).is_err());
-        assert!(standardized_line_block(&t, &[0, 0], &[0], &[tr, tr]).is_err());
-        assert!(standardized_line_block(&t, &[0, 1], &[0], &[tr]).is_err());
-        assert!(standardized_line_block(&t, &[0], &[0], &[tr]).is_err());
-        assert!(standardized_line_block(&t, &[0, 1], &[2], &[tr, tr]).is_err());
     }
 
     #[test]

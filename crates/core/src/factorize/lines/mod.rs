@@ -29,7 +29,7 @@
 //! # use mvg::factorize::{chain_links, ChainPolicy, DepthLink, rank4_factorize, Rank4Method, BalanceOptions};
 //! # use mvg::factorize::lines::*;
 //! # fn run(block: &LineBlock, links: &[DepthLink]) -> mvg::Result<()> {
-//! let via = block.root_via_points(0)?;
+//! let via = block.root_via_points(0);
 //! let t = transfer_lines(&block.image_lines, &via, 0, links, &LineTransferOptions::default());
 //! let w = t.select(&t.kept())?;
 //! let no_points = faer::Mat::<f64>::zeros(0, 0);

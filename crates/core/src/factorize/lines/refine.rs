@@ -40,24 +40,16 @@ pub enum LineCorrection {
 /// [`LineCorrection::ImagePlane`] and the line at infinity (`l₁ = l₂ = 0`), `y` is returned
 /// unchanged.
 pub fn correct_onto_line(y: &Vec3, l: &Vec3, how: LineCorrection) -> Vec3 {
-    let d = l.dot(y);
-    match how {
-        LineCorrection::Homogeneous => {
-            let n = l.norm_squared();
-            if n > 0.0 {
-                y - l * (d / n)
-            } else {
-                *y
-            }
-        }
-        LineCorrection::ImagePlane => {
-            let n = l.x * l.x + l.y * l.y;
-            if n > 0.0 {
-                y - Vec3::new(l.x, l.y, 0.0) * (d / n)
-            } else {
-                *y
-            }
-        }
+    // The direction of the move: `l`, or its image normal `(l₁, l₂, 0)`.
+    let along = match how {
+        LineCorrection::Homogeneous => *l,
+        LineCorrection::ImagePlane => Vec3::new(l.x, l.y, 0.0),
+    };
+    let n = along.norm_squared();
+    if n > 0.0 {
+        y - along * (l.dot(y) / n)
+    } else {
+        *y
     }
 }
 

@@ -176,7 +176,8 @@ pub fn transfer_via_point(link: &DepthLink, y_parent: &Vec3, l_child: &Vec3) -> 
 }
 
 /// Run a transfer along the links: `step(k, line, y_parent)` returns the child's via-point,
-/// the sine and the view whose line was used; fills the matrix and conditioning.
+/// the sine (the same for both via-points of a line) and the view whose line was used; fills
+/// the matrix and conditioning.
 pub(super) fn run_chain(
     m: usize,
     root_via: &[[Vec3; 2]],
@@ -204,29 +205,27 @@ pub(super) fn run_chain(
     }
     for (k, &(parent, child)) in links.iter().enumerate() {
         for (l, cond) in conditioning.iter_mut().enumerate() {
-            let mut finite = true;
-            let mut worst: Option<(f64, usize)> = None;
+            // Both via-points of a line use the same line and epipole: one sine per link.
+            let (mut finite, mut sine, mut line_view) = (true, 1.0, child);
             for c in 0..2 {
-                let (y, sine, line_view) = step(k, l, &via_point(w.as_ref(), parent, 2 * l + c));
-                if worst.is_none_or(|(s, _)| sine < s) {
-                    worst = Some((sine, line_view));
-                }
-                let y = if y.iter().all(|v| v.is_finite()) {
-                    y
-                } else {
-                    finite = false;
-                    Vec3::zeros()
-                };
-                set_via_point(w.as_mut(), child, 2 * l + c, &y);
+                let (y, s, v) = step(k, l, &via_point(w.as_ref(), parent, 2 * l + c));
+                (sine, line_view) = (s, v);
+                let ok = y.iter().all(|v| v.is_finite());
+                finite &= ok;
+                set_via_point(
+                    w.as_mut(),
+                    child,
+                    2 * l + c,
+                    &if ok { y } else { Vec3::zeros() },
+                );
             }
-            let (sine, line_view) = worst.unwrap_or((1.0, child));
             if sine < cond.sine || !finite {
                 *cond = LineConditioning {
-                    sine: if finite { sine } else { sine.min(cond.sine) },
+                    sine: sine.min(cond.sine),
                     link: k,
                     epipole_of: parent,
                     line_view,
-                    near_epipolar_plane: cond.near_epipolar_plane,
+                    ..*cond
                 };
             }
             cond.near_epipolar_plane |= !finite || sine < opts.sine_limit;
