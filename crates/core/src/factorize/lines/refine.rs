@@ -20,9 +20,10 @@
 //! normal of the line, to the foot of the perpendicular, and keeps the third coordinate (the
 //! projective depth) unchanged; it needs a line that is not the line at infinity.
 
+use super::matrix::{set_via_point, via_point};
 use crate::geom::Vec3;
-use faer::MatRef;
-use nalgebra::DMatrix;
+use crate::linalg::product;
+use faer::{Mat, MatRef};
 
 /// How a reprojected via-point is moved onto its measured image line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -39,24 +40,16 @@ pub enum LineCorrection {
 /// [`LineCorrection::ImagePlane`] and the line at infinity (`l₁ = l₂ = 0`), `y` is returned
 /// unchanged.
 pub fn correct_onto_line(y: &Vec3, l: &Vec3, how: LineCorrection) -> Vec3 {
-    let d = l.dot(y);
-    match how {
-        LineCorrection::Homogeneous => {
-            let n = l.norm_squared();
-            if n > 0.0 {
-                y - l * (d / n)
-            } else {
-                *y
-            }
-        }
-        LineCorrection::ImagePlane => {
-            let n = l.x * l.x + l.y * l.y;
-            if n > 0.0 {
-                y - Vec3::new(l.x, l.y, 0.0) * (d / n)
-            } else {
-                *y
-            }
-        }
+    // The direction of the move: `l`, or its image normal `(l₁, l₂, 0)`.
+    let along = match how {
+        LineCorrection::Homogeneous => *l,
+        LineCorrection::ImagePlane => Vec3::new(l.x, l.y, 0.0),
+    };
+    let n = along.norm_squared();
+    if n > 0.0 {
+        y - along * (l.dot(y) / n)
+    } else {
+        *y
     }
 }
 
@@ -76,17 +69,14 @@ pub fn corrected_via_points(
     via: MatRef<'_, f64>,
     lines: &[Vec<Vec3>],
     how: LineCorrection,
-) -> DMatrix<f64> {
+) -> Mat<f64> {
     let (m, n) = (lines.len(), lines[0].len());
-    let reproj = crate::linalg::product(p, via);
-    let y = |r: usize, c: usize| Vec3::new(reproj[(r, c)], reproj[(r + 1, c)], reproj[(r + 2, c)]);
-    let mut out = DMatrix::<f64>::zeros(3 * m, 2 * n);
+    let reproj = product(p, via);
+    let mut out = Mat::<f64>::zeros(3 * m, 2 * n);
     for (i, view) in lines.iter().enumerate() {
-        for (l, line) in view.iter().enumerate() {
-            for c in 0..2 {
-                out.fixed_view_mut::<3, 1>(3 * i, 2 * l + c)
-                    .copy_from(&correct_onto_line(&y(3 * i, 2 * l + c), line, how));
-            }
+        for c in 0..2 * n {
+            let y = correct_onto_line(&via_point(reproj.as_ref(), i, c), &view[c / 2], how);
+            set_via_point(out.as_mut(), i, c, &y);
         }
     }
     out
@@ -135,7 +125,7 @@ mod tests {
         );
         for (i, view) in lines.iter().enumerate() {
             for c in 0..2 {
-                let y: Vec3 = w.fixed_view::<3, 1>(3 * i, c).into();
+                let y = via_point(w.as_ref(), i, c);
                 assert!(view[0].dot(&y).abs() < 1e-12 * y.norm());
             }
         }
