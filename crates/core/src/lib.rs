@@ -94,6 +94,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod bundle;
 pub mod camera;
 pub mod error;
 pub mod estimate;

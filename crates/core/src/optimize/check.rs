@@ -1,6 +1,7 @@
 //! A derivative checker for any [`Problem`] (cf. Ceres' gradient checker): the analytic
 //! residual Jacobian and cost gradient of every group against central differences through the
-//! problem's own retraction, and the group cost against the squared residual norm.
+//! problem's own retraction, and the group cost against the squared residual norm; and its
+//! block variant for a [`BundleProblem`] ([`check_bundle_derivatives`]).
 //!
 //! At a state `s`, for each direction `d` of an orthonormal basis of the steps that satisfy
 //! the linearized internal constraints (`K d = 0`; gauge directions included) and a step `h`:
@@ -23,6 +24,7 @@
 
 use super::dense::constraint_tangent_basis;
 use super::problem::Problem;
+use super::schur::{BundleProblem, BundleState};
 use nalgebra::{DMatrix, DVector};
 
 /// An absolute error and the magnitude it is measured against.
@@ -232,6 +234,82 @@ pub fn check_derivatives<P: Problem>(problem: &P, state: &P::State, h: f64) -> D
     DerivativeReport {
         groups,
         directions: basis.ncols(),
+        step: h,
+    }
+}
+
+/// The comparisons of [`check_derivatives`] for a [`BundleProblem`], one group per
+/// observation: its Jacobian `[A | B]` against central differences of its residual through
+/// [`BundleProblem::retract_camera`] and [`BundleProblem::retract_point`] along every step
+/// coordinate of its camera and its point, the gradient `2 eᵀ [A | B] d` against the central
+/// difference of `‖e‖²`, and the residual of [`BundleProblem::residual`] against that of
+/// [`BundleProblem::linearize`] (the cost comparison). A bundle's parametrization has no
+/// internal constraints and its gauge is fixed by the camera dimensions, so the gauge
+/// comparison is empty; [`DerivativeReport::directions`] is the whole step dimension.
+pub fn check_bundle_derivatives<P: BundleProblem>(
+    problem: &P,
+    state: &BundleState<P::Camera, P::Point>,
+    h: f64,
+) -> DerivativeReport {
+    let residual = |k: usize, c: &P::Camera, x: &P::Point| {
+        let e = problem.residual(k, c, x);
+        DVector::from_column_slice(&e)
+    };
+    let groups = (0..problem.observations())
+        .map(|k| {
+            let (i, j) = problem.observation(k);
+            let (cam, pt) = (&state.cameras[i], &state.points[j]);
+            let c = problem.camera_dim(i);
+            let cols = c + 3;
+            let mut e = [0.0; 2];
+            let mut jac = vec![0.0; 2 * cols];
+            problem.linearize(k, cam, pt, &mut e, &mut jac);
+            let e = DVector::from_column_slice(&e);
+            let jac = DMatrix::from_row_slice(2, cols, &jac);
+            let mut g = GroupCheck {
+                group: k,
+                ..Default::default()
+            };
+            for d in 0..cols {
+                let (plus, minus) = if d < c {
+                    let step = |s: f64| {
+                        let mut delta = vec![0.0; c];
+                        delta[d] = s;
+                        problem.retract_camera(i, cam, &delta)
+                    };
+                    let (p, m) = (step(h), step(-h));
+                    (residual(k, &p, pt), residual(k, &m, pt))
+                } else {
+                    let step = |s: f64| {
+                        let mut delta = [0.0; 3];
+                        delta[d - c] = s;
+                        problem.retract_point(j, pt, &delta)
+                    };
+                    let (p, m) = (step(h), step(-h));
+                    (residual(k, cam, &p), residual(k, cam, &m))
+                };
+                let jd = jac.column(d).into_owned();
+                let numeric = (&plus - &minus) / (2.0 * h);
+                for (a, n) in jd.iter().zip(&numeric) {
+                    g.jacobian.compare(*a, *n);
+                }
+                let slope = (plus.norm_squared() - minus.norm_squared()) / (2.0 * h);
+                g.gradient.compare(2.0 * e.dot(&jd), slope);
+                g.gradient.scale = g.gradient.scale.max(2.0 * e.norm() * jd.norm());
+            }
+            g.cost
+                .compare(residual(k, cam, pt).norm_squared(), e.norm_squared());
+            g.gauge.scale = g.jacobian.scale;
+            g
+        })
+        .collect();
+    let directions = (0..problem.cameras())
+        .map(|i| problem.camera_dim(i))
+        .sum::<usize>()
+        + 3 * problem.points();
+    DerivativeReport {
+        groups,
+        directions,
         step: h,
     }
 }

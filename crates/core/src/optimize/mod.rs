@@ -45,11 +45,13 @@ mod kernel;
 mod method;
 mod normal;
 mod problem;
+mod schur;
 mod search;
 mod summary;
 
 pub use check::{
-    check_derivatives, DerivativeReport, DerivativeTolerances, Discrepancy, GroupCheck, Tolerance,
+    check_bundle_derivatives, check_derivatives, DerivativeReport, DerivativeTolerances,
+    Discrepancy, GroupCheck, Tolerance,
 };
 pub use dense::{robust_cost, DenseLocal, DenseMethod, GivensTriangle};
 pub use implicit::{
@@ -60,6 +62,9 @@ pub use kernel::{apply_robust, correction_alpha, Loss};
 pub use method::{LocalModel, NumericalMethod};
 pub use normal::{NormalCholesky, NormalLocal};
 pub use problem::Problem;
+pub use schur::{
+    BundleProblem, BundleState, ReducedSolver, SchurLocal, SchurMethod, DENSE_MAX, DIAGONAL_RANGE,
+};
 pub use search::{converged, minimize, solve, SolverOptions};
 pub use summary::{IterationSummary, Summary, Termination};
 
