@@ -51,7 +51,7 @@ use faer::sparse::linalg::cholesky::{
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, Mat, Par, Side};
-use nalgebra::{DMatrix, Matrix3, Vector3};
+use nalgebra::{DMatrix, DMatrixView, DVector, DVectorView, Matrix3, Vector3};
 use rayon::prelude::*;
 use std::sync::Arc;
 
@@ -421,22 +421,23 @@ impl<P: BundleProblem> NumericalMethod for SchurMethod<'_, P> {
             })
             .collect();
         // Cameras: each owns its observations' contributions to U_i and g_c,i.
-        let cameras: Vec<(DMatrix<f64>, Vec<f64>)> = (0..s.dims.len())
+        let cameras: Vec<(DMatrix<f64>, DVector<f64>)> = (0..s.dims.len())
             .into_par_iter()
             .map(|i| {
                 let c = s.dims[i];
-                let (mut u, mut g) = (DMatrix::zeros(c, c), vec![0.0; c]);
+                let (mut u, mut g) = (DMatrix::zeros(c, c), DVector::zeros(c));
                 for &k in &s.camera_obs[i] {
-                    let ak = &a[s.a_off[k]..s.a_off[k + 1]];
-                    for r in 0..2 {
-                        let row = &ak[r * c..(r + 1) * c];
-                        for p in 0..c {
-                            g[p] += row[p] * e[2 * k + r];
-                            for q in 0..c {
-                                u[(p, q)] += row[p] * row[q];
-                            }
-                        }
-                    }
+                    // A (2 × c, row-major) and ẽ.
+                    let ak = DMatrixView::from_slice_with_strides(
+                        &a[s.a_off[k]..s.a_off[k + 1]],
+                        2,
+                        c,
+                        c,
+                        1,
+                    );
+                    let ek = DVectorView::from_slice(&e[2 * k..2 * k + 2], 2);
+                    u.gemm_tr(1.0, &ak, &ak, 1.0);
+                    g.gemv_tr(1.0, &ak, &ek, 1.0);
                 }
                 (u, g)
             })
@@ -446,7 +447,7 @@ impl<P: BundleProblem> NumericalMethod for SchurMethod<'_, P> {
         let mut diag = vec![0.0; nc + 3 * n];
         for (i, (u, g)) in cameras.iter().enumerate() {
             let o = s.cam_off[i];
-            grad[o..o + g.len()].copy_from_slice(g);
+            grad[o..o + g.len()].copy_from_slice(g.as_slice());
             for p in 0..g.len() {
                 diag[o + p] = u[(p, p)];
             }
@@ -574,7 +575,7 @@ impl SchurLocal {
             .into_iter()
             .unzip();
         // Block column i of the lower triangle of S, and row i of the right-hand side.
-        let columns: Vec<(Vec<f64>, Vec<f64>)> = (0..s.dims.len())
+        let columns: Vec<(Vec<f64>, DVector<f64>)> = (0..s.dims.len())
             .into_par_iter()
             .map(|i| {
                 let c = s.dims[i];
@@ -583,10 +584,8 @@ impl SchurLocal {
                     .iter()
                     .map(|&i2| DMatrix::zeros(s.dims[i2], c))
                     .collect();
-                let mut rhs: Vec<f64> = self.grad[s.cam_off[i]..s.cam_off[i + 1]]
-                    .iter()
-                    .map(|g| -g)
-                    .collect();
+                let mut rhs =
+                    -DVector::from_column_slice(&self.grad[s.cam_off[i]..s.cam_off[i + 1]]);
                 if c == 0 {
                     return (Vec::new(), rhs);
                 }
@@ -596,29 +595,19 @@ impl SchurLocal {
                 }
                 for &k in &s.camera_obs[i] {
                     let j = s.obs[k].1;
-                    let wk = self.w_of(k);
-                    // Y = W_k V*_j⁻¹ (c × 3).
-                    let mut y = vec![0.0; 3 * c];
-                    for p in 0..c {
-                        for b in 0..3 {
-                            y[3 * p + b] = (0..3).map(|a| wk[3 * p + a] * v_inv[j][(a, b)]).sum();
-                        }
-                        rhs[p] += (0..3).map(|a| wk[3 * p + a] * q[j][a]).sum::<f64>();
-                    }
+                    // W_kᵀ (3 × c) and Yᵀ = V*_j⁻¹ W_kᵀ.
+                    let wkt = DMatrixView::from_slice(self.w_of(k), 3, c);
+                    let yt = v_inv[j] * wkt;
+                    rhs.gemv_tr(1.0, &wkt, &q[j], 1.0);
                     for k2 in s.of_point(j) {
                         let i2 = s.obs[k2].0;
                         if i2 < i || s.dims[i2] == 0 {
                             continue;
                         }
                         let t = nbrs.binary_search(&i2).expect("a neighbour");
-                        let w2 = self.w_of(k2);
-                        let block = &mut blocks[t];
-                        for r in 0..s.dims[i2] {
-                            for p in 0..c {
-                                block[(r, p)] -=
-                                    (0..3).map(|a| w2[3 * r + a] * y[3 * p + a]).sum::<f64>();
-                            }
-                        }
+                        let w2t = DMatrixView::from_slice(self.w_of(k2), 3, s.dims[i2]);
+                        // S_(i2, i) −= W_k2 V*_j⁻¹ W_kᵀ.
+                        blocks[t].gemm_tr(-1.0, &w2t, &yt, 1.0);
                     }
                 }
                 let mut values = Vec::new();
@@ -635,7 +624,7 @@ impl SchurLocal {
         let mut rhs = Vec::with_capacity(nc);
         for (v, r) in columns {
             values.extend(v);
-            rhs.extend(r);
+            rhs.extend(r.iter());
         }
         Some(Reduced {
             v_inv,
