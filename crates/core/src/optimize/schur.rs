@@ -51,13 +51,17 @@ use faer::sparse::linalg::cholesky::{
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, Mat, Par, Side};
-use nalgebra::{DMatrix, DMatrixView, DVector, DVectorView, Matrix3, Vector3};
+use nalgebra::{DMatrix, DMatrixView, DVector, DVectorView, Matrix3, SMatrix, Vector3};
 use rayon::prelude::*;
 use std::sync::Arc;
 
 /// The range `[10⁻⁶, 10³²]` to which each diagonal entry of `JᵀJ` is clamped in Marquardt's
 /// scaling `D²`.
 pub const DIAGONAL_RANGE: (f64, f64) = (1e-6, 1e32);
+
+/// Camera blocks of at most this many parameters (a projective camera's 11) take the
+/// fixed-size path of the point elimination.
+const PADDED: usize = 11;
 
 /// Default largest reduced system (rows) that [`ReducedSolver::Auto`] factors densely.
 pub const DENSE_MAX: usize = 300;
@@ -469,8 +473,20 @@ impl<P: BundleProblem> NumericalMethod for SchurMethod<'_, P> {
             .iter()
             .map(|d| d.clamp(DIAGONAL_RANGE.0, DIAGONAL_RANGE.1))
             .collect();
+        let padded = (s.dims.iter().all(|&c| c <= PADDED)).then(|| {
+            (0..nobs)
+                .into_par_iter()
+                .map(|k| {
+                    let mut wt = SMatrix::<f64, 3, PADDED>::zeros();
+                    let wk = &w[s.w_off[k]..s.w_off[k + 1]];
+                    wt.as_mut_slice()[..wk.len()].copy_from_slice(wk);
+                    wt
+                })
+                .collect()
+        });
         SchurLocal {
             structure: self.structure.clone(),
+            padded,
             u: cameras.into_iter().map(|c| c.0).collect(),
             v: points.iter().map(|p| p.0).collect(),
             w,
@@ -522,6 +538,9 @@ pub struct SchurLocal {
     v: Vec<Matrix3<f64>>,
     /// `W_k` per observation (`c_i × 3`, row-major), internal order.
     w: Vec<f64>,
+    /// `W_kᵀ` padded with zero columns to `3 × PADDED`, when every camera has at most
+    /// [`PADDED`] parameters (the fixed-size path of the elimination).
+    padded: Option<Vec<SMatrix<f64, 3, PADDED>>>,
     /// `g` in step order.
     grad: Vec<f64>,
     /// `diag(JᵀJ)` in step order.
@@ -594,20 +613,39 @@ impl SchurLocal {
                     blocks[0][(p, p)] += mu * self.scaling[s.cam_off[i] + p];
                 }
                 for &k in &s.camera_obs[i] {
-                    let j = s.obs[k].1;
-                    // W_kᵀ (3 × c) and Yᵀ = V*_j⁻¹ W_kᵀ.
                     let wkt = DMatrixView::from_slice(self.w_of(k), 3, c);
-                    let yt = v_inv[j] * wkt;
-                    rhs.gemv_tr(1.0, &wkt, &q[j], 1.0);
-                    for k2 in s.of_point(j) {
+                    rhs.gemv_tr(1.0, &wkt, &q[s.obs[k].1], 1.0);
+                }
+                // S_(i2, i) −= W_k2 V*_j⁻¹ W_kᵀ over the pairs of observations k (camera i)
+                // and k2 (camera i2 ≥ i) of each point j, in fixed-size blocks when every
+                // camera has at most PADDED parameters.
+                let pairs = |k: usize| {
+                    s.of_point(s.obs[k].1).filter_map(move |k2| {
                         let i2 = s.obs[k2].0;
-                        if i2 < i || s.dims[i2] == 0 {
-                            continue;
+                        (i2 >= i && s.dims[i2] > 0)
+                            .then(|| (k2, nbrs.binary_search(&i2).expect("a neighbour")))
+                    })
+                };
+                if let Some(wp) = &self.padded {
+                    let mut fixed = vec![SMatrix::<f64, PADDED, PADDED>::zeros(); nbrs.len()];
+                    for &k in &s.camera_obs[i] {
+                        let yt = v_inv[s.obs[k].1] * wp[k];
+                        for (k2, t) in pairs(k) {
+                            fixed[t].gemm_tr(-1.0, &wp[k2], &yt, 1.0);
                         }
-                        let t = nbrs.binary_search(&i2).expect("a neighbour");
-                        let w2t = DMatrixView::from_slice(self.w_of(k2), 3, s.dims[i2]);
-                        // S_(i2, i) −= W_k2 V*_j⁻¹ W_kᵀ.
-                        blocks[t].gemm_tr(-1.0, &w2t, &yt, 1.0);
+                    }
+                    for (b, f) in blocks.iter_mut().zip(&fixed) {
+                        *b += f.view((0, 0), (b.nrows(), c));
+                    }
+                } else {
+                    for &k in &s.camera_obs[i] {
+                        let wkt = DMatrixView::from_slice(self.w_of(k), 3, c);
+                        let yt = v_inv[s.obs[k].1] * wkt;
+                        for (k2, t) in pairs(k) {
+                            let c2 = s.dims[s.obs[k2].0];
+                            let w2t = DMatrixView::from_slice(self.w_of(k2), 3, c2);
+                            blocks[t].gemm_tr(-1.0, &w2t, &yt, 1.0);
+                        }
                     }
                 }
                 let mut values = Vec::new();
