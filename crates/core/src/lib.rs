@@ -47,6 +47,10 @@
 //!   measurement matrix `W = [λ_ij x_ij]` (`3m × n`) equals `P X` and has rank 4; depths come
 //!   from `F_ji y_i = e_i^j × y_j` along a tree of view pairs, and `W` is balanced and factorized
 //!   at rank 4, optionally iterated; lines enter as pairs of via-points.
+//! - **Bundle adjustment** ([`bundle`]): `min Σ_ij ρ(‖x_ij − dehom(P_i X_j)‖² / σ²)` over the
+//!   `11m + 3n − 15` essential parameters of a projective reconstruction, by the sparse
+//!   method of [`optimize::SchurMethod`] (points eliminated, reduced camera system by
+//!   Cholesky).
 //! - **Metrics** ([`metrics`]): `normalized_cost = sqrt(E / 2V)` and `rms_point = sqrt(E / V)`
 //!   for `E` the sum of squared residuals over `V` observations; the floors `σ sqrt(1 − d/N)` of
 //!   maximum-likelihood fits; 3D errors after similarity or projective alignment.

@@ -12,5 +12,5 @@ mod tests;
 
 pub use projective::{
     bundle_adjust_projective, BundleOptions, BundleSummary, ProjectiveBundle, ProjectiveCamera,
-    ProjectivePoint,
+    ProjectivePoint, MIN_CAMERA_OBSERVATIONS,
 };

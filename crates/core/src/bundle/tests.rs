@@ -1,6 +1,7 @@
 //! Tests of the projective bundle and of the sparse method on it.
 
 use super::*;
+use crate::factorize::{factorize_tracks, FactorizeOptions};
 use crate::geom::{projective_distance, Mat34, Vec4};
 use crate::metrics::{
     ml_estimation_floor, ml_residual_floor, projective_dof, reprojection_stats_of,
@@ -362,4 +363,43 @@ fn degenerate_input_is_refused() {
     assert!(!err.is_degenerate(), "{err}");
     let bad = BundleOptions { sigma: 0.0, ..opts };
     assert!(bundle_adjust_projective(&cams, &pts, &s.tracks, &bad).is_err());
+}
+
+/// From the library's projective factorization of complete tracks (50 scenes of 10 views ×
+/// 2000 points, σ = 1 px), the bundle ends within 1 % of the ML floor and below the
+/// factorization's cost.
+#[test]
+fn refines_the_factorization_to_the_ml_floor() {
+    let (m, n) = (10, 2000);
+    let runs: Vec<(f64, f64)> = (0..50u64)
+        .into_par_iter()
+        .map(|seed| {
+            let s = scene(100 + seed, m, n, 0.0, 1.0);
+            let fact = factorize_tracks(&s.tracks, &FactorizeOptions::default()).unwrap();
+            let start = reprojection_stats_of(
+                &fact.cameras.iter().copied().map(Some).collect::<Vec<_>>(),
+                &fact.points.iter().copied().map(Some).collect::<Vec<_>>(),
+                &s.tracks,
+            )
+            .unwrap();
+            let (_, summary) = bundle_adjust_projective(
+                &fact.cameras,
+                &fact.points,
+                &s.tracks,
+                &BundleOptions::default(),
+            )
+            .unwrap();
+            let floor = ml_residual_floor(1.0, projective_dof(m, n), 2 * m * n);
+            (
+                start.normalized_cost_px / floor,
+                summary.stats.normalized_cost_px / floor,
+            )
+        })
+        .collect();
+    // Measured: the factorization starts at 1.002–1.019 times the floor; |final / floor − 1|
+    // has median 0.0028 and maximum 0.0090 (no trial over the bound).
+    let off: Vec<f64> = runs.iter().map(|r| (r.1 - 1.0).abs()).collect();
+    assert_per_trial(&off, 0.01, 2, "|final / floor − 1| from the factorization");
+    let improved: Vec<bool> = runs.iter().map(|r| r.1 <= r.0).collect();
+    assert_count_failing(&improved, 0, "final cost at most the factorization's");
 }

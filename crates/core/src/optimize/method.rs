@@ -15,17 +15,19 @@
 //! `m(0) − m(δ)` with the true one to adapt `μ`.
 //!
 //! # A sparse method under the same search
-//! Bundle adjustment fits this interface unchanged. Its state holds cameras and points; its
-//! `linearize` evaluates each observation's residual with its camera block `A_ij` and point
-//! block `B_ij`, and accumulates `U_i = Σ_j A_ijᵀA_ij`, `V_j = Σ_i B_ijᵀB_ij` (3 × 3 per point),
-//! `W_ij = A_ijᵀB_ij` and the gradients `g_c`, `g_p`. Its `step(μ)` damps the diagonal blocks,
-//! eliminates every point locally (`V_j + μ D_j` is a 3 × 3 inverse), forms the reduced camera
-//! system `S = U + μ D_c − Σ_j W_j (V_j + μ D_j)⁻¹ W_jᵀ` — sparse, with a block `(i, i')` only
-//! for cameras that share a point — factors it by sparse Cholesky (faer), back-substitutes the
-//! point steps, and returns the whole step with its predicted cost evaluated block by block.
-//! Its `gradient_max` is the largest entry of `J̃ᵀẽ`, its `curvature` the largest diagonal
-//! entry of `JᵀJ`, and its `covariance` the camera block `S⁻¹` at `μ = 0` from the same
-//! factorization (point blocks on demand). The gauge of a projective or similarity bundle is
+//! Bundle adjustment fits this interface unchanged ([`super::SchurMethod`]). Its state holds
+//! cameras and points; its `linearize` evaluates each observation's residual with its camera
+//! block `A_ij` and point block `B_ij`, and accumulates `U_i = Σ_j A_ijᵀA_ij`,
+//! `V_j = Σ_i B_ijᵀB_ij` (3 × 3 per point), `W_ij = A_ijᵀB_ij` and the gradients `g_c`, `g_p`.
+//! Its `step(μ)` damps the diagonal blocks, eliminates every point locally (`V_j + μ D_j` is a
+//! 3 × 3 inverse), forms the reduced camera system `S = U + μ D_c − Σ_j W_j (V_j + μ D_j)⁻¹
+//! W_jᵀ` — sparse, with a block `(i, i')` only for cameras that share a point — factors it by
+//! Cholesky (faer; dense for small systems, sparse otherwise), back-substitutes the point
+//! steps, and returns the whole step with its predicted cost evaluated block by block. Its
+//! `gradient_max` is the largest entry of `J̃ᵀẽ`, its `curvature` the largest diagonal entry
+//! of `JᵀJ` scaled by the damping matrix (Marquardt's `D² = diag JᵀJ`), and its `covariance`
+//! the camera block `S⁻¹` at `μ = 0` from the same
+//! factorization (point blocks are not formed). The gauge of a projective or similarity bundle is
 //! fixed there by holding parameters or by a prior rather than by the dense elimination of
 //! [`super::DenseMethod`]. The summary, the damping schedule and the convergence tests stay
 //! those of [`super::minimize`].

@@ -17,12 +17,13 @@
 //!    [`DenseMethod`] (`dense.rs`: Givens QR with local elimination of the constraints and
 //!    the gauge) or, for tiny unconstrained problems solved by the thousand, [`NormalCholesky`]
 //!    (`normal.rs`: fixed-size damped normal equations). A large sparse problem is another
-//!    implementation of the same two traits, not a [`Problem`]: bundle adjustment's method
-//!    linearizes every observation into its camera and point blocks, and its damped step
-//!    eliminates the points (3 × 3 blocks), factors the reduced camera system (the Schur
-//!    complement on the camera block) by faer's sparse Cholesky and back-substitutes the
-//!    points, returning the whole step and its predicted cost — see "A sparse method under the
-//!    same search" in [`NumericalMethod`]'s module (`method.rs`);
+//!    implementation of the same two traits, not a [`Problem`]: [`SchurMethod`] (`schur.rs`)
+//!    over a [`BundleProblem`] of camera and point blocks linearizes every observation into
+//!    its camera and point blocks, and its damped step eliminates the points (3 × 3 blocks),
+//!    factors the reduced camera system (the Schur complement on the camera block) by dense or
+//!    sparse Cholesky (faer) and back-substitutes the points, returning the whole step and its
+//!    predicted cost — see "A sparse method under the same search" in [`NumericalMethod`]'s
+//!    module (`method.rs`);
 //! 4. **the search control** — Levenberg–Marquardt damping, gain ratio, acceptance and
 //!    convergence tests: [`minimize`] with [`SolverOptions`] (`search.rs`), reporting a
 //!    [`Summary`] with per-iteration records (`summary.rs`).
@@ -34,7 +35,9 @@
 //! [`solve`] runs the search with the dense method; [`LocalModel::covariance`] of a
 //! linearization gives the first-order covariance of the estimate (`Z (Zᵀ J̃ᵀ J̃ Z)⁺ Zᵀ` for the
 //! dense method); [`check_derivatives`] (`check.rs`) compares any problem's
-//! analytic Jacobians with central differences through its retraction.
+//! analytic Jacobians with central differences through its retraction, and
+//! [`check_bundle_derivatives`] those of a bundle's observations through its block
+//! retractions.
 
 mod check;
 #[cfg(test)]
