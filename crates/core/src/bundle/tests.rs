@@ -145,6 +145,15 @@ fn schur_step_equals_the_dense_normal_equations() {
             "{predicted} vs {model}"
         );
         assert!((local.gradient_max() - g.amax()).abs() <= 1e-9 * g.amax());
+        // The covariance is the camera block of (JᵀJ)⁻¹.
+        let inverse = h.clone().cholesky().unwrap().inverse();
+        let camera_block = inverse.view((0, 0), (nc, nc));
+        let cov = local.covariance();
+        assert!(
+            (&cov - camera_block).amax() <= 1e-8 * camera_block.amax(),
+            "{solver:?}: {:e}",
+            (&cov - camera_block).amax()
+        );
     }
 }
 
@@ -229,15 +238,20 @@ fn dense_and_sparse_solves_agree() {
 }
 
 /// Cameras, points and the summary are bit-identical for 1, 2 and 3 threads, with either
-/// factorization.
+/// factorization (the dense one with least squares, the sparse one with a Cauchy loss).
 #[test]
 fn results_do_not_depend_on_the_thread_count() {
     let s = scene(3, 15, 300, 0.5, 1.0);
     let (cams, pts) = perturbed_start(&s, 3, 2e-3);
-    for solver in [ReducedSolver::Dense, ReducedSolver::Sparse] {
+    let losses = [Loss::Squared, Loss::Cauchy { scale: 2.0 }];
+    for (solver, loss) in [ReducedSolver::Dense, ReducedSolver::Sparse]
+        .into_iter()
+        .zip(losses)
+    {
+        let mut opts = options(solver);
+        opts.solver.loss = loss;
         same_for_thread_counts(&THREAD_COUNTS, || {
-            let (rec, summary) =
-                bundle_adjust_projective(&cams, &pts, &s.tracks, &options(solver)).unwrap();
+            let (rec, summary) = bundle_adjust_projective(&cams, &pts, &s.tracks, &opts).unwrap();
             let mut bits: Vec<u64> = Vec::new();
             for c in &rec.cameras {
                 bits.extend(c.unwrap().p.iter().map(|v| v.to_bits()));
