@@ -6,13 +6,13 @@
 //! cargo run --release --example iteration_tables
 //! ```
 
+use faer::Mat;
 use mvg::factorize::{affine_depths, affine_factorize, iterate_factorization, IterateOptions};
 use mvg::geom::{Vec2, Vec4};
 use mvg::metrics::{compare_points, Alignment};
 use mvg::standardize::{standardize_views, Standardization, StandardizedViews};
 use mvg::synth::{sturm_triggs, Motion, Noise, Scene, SynthOptions};
 use mvg::Tracks;
-use nalgebra::DMatrix;
 use std::collections::BTreeMap;
 use std::time::Instant;
 
@@ -36,7 +36,7 @@ fn standardized(s: &Scene) -> StandardizedViews {
 }
 
 /// Depths chained through the serial chain of 8-point F's.
-fn chain_start(s: &Scene, v: &StandardizedViews) -> DMatrix<f64> {
+fn chain_start(s: &Scene, v: &StandardizedViews) -> Mat<f64> {
     mvg::testing::serial_chain_depths(&s.tracks, v)
 }
 
@@ -95,7 +95,7 @@ fn main() {
                 });
                 let v = standardized(&s);
                 let opts = IterateOptions::default();
-                let go = |d: &DMatrix<f64>, o: &IterateOptions| {
+                let go = |d: &Mat<f64>, o: &IterateOptions| {
                     let t0 = Instant::now();
                     let r = iterate_factorization(&v.x, d, Some(&v.transforms), o).unwrap();
                     Run {

@@ -19,10 +19,9 @@ use crate::factorize::{
     DepthLink, Rank4Method,
 };
 use crate::geom::{Mat34, Vec2, Vec4};
-use crate::linalg::to_faer;
 use crate::standardize::{hartley_of, homogeneous_in_frames, ImageTransform, StandardizedViews};
 use crate::tracks::Tracks;
-use nalgebra::DMatrix;
+use faer::Mat;
 use std::fmt::Debug;
 
 /// The pool sizes thread-count tests use: one thread, an even and an odd split.
@@ -130,9 +129,9 @@ pub fn assert_median_in(values: &[f64], lo: f64, hi: f64, what: &str) {
 /// least-squares fit of a complete table: depths are defined up to a scale per view and per
 /// point), and the number of entries whose sign disagrees with the row/column sign pattern of
 /// the majority.
-pub fn log_depth_error(est: &DMatrix<f64>, truth: &DMatrix<f64>) -> (f64, usize) {
+pub fn log_depth_error(est: &Mat<f64>, truth: &Mat<f64>) -> (f64, usize) {
     let (m, n) = est.shape();
-    let r = est.component_div(truth);
+    let r = Mat::from_fn(m, n, |i, p| est[(i, p)] / truth[(i, p)]);
     // Signs: a row sign times a column sign explains a consistent sign pattern.
     let row_sign: Vec<f64> = (0..m).map(|i| r[(i, 0)].signum()).collect();
     let col_sign: Vec<f64> = (0..n).map(|p| r[(0, p)].signum() * row_sign[0]).collect();
@@ -140,10 +139,10 @@ pub fn log_depth_error(est: &DMatrix<f64>, truth: &DMatrix<f64>) -> (f64, usize)
         .flat_map(|i| (0..n).map(move |p| (i, p)))
         .filter(|&(i, p)| r[(i, p)].signum() != row_sign[i] * col_sign[p])
         .count();
-    let l = r.map(|v| v.abs().ln());
-    let row_mean: Vec<f64> = (0..m).map(|i| l.row(i).mean()).collect();
-    let col_mean: Vec<f64> = (0..n).map(|p| l.column(p).mean()).collect();
-    let all = l.mean();
+    let l = Mat::from_fn(m, n, |i, p| r[(i, p)].abs().ln());
+    let row_mean: Vec<f64> = (0..m).map(|i| l.row(i).sum() / n as f64).collect();
+    let col_mean: Vec<f64> = (0..n).map(|p| l.col(p).sum() / m as f64).collect();
+    let all = l.sum() / (m * n) as f64;
     let mut ss = 0.0;
     for i in 0..m {
         for p in 0..n {
@@ -157,7 +156,7 @@ pub fn log_depth_error(est: &DMatrix<f64>, truth: &DMatrix<f64>) -> (f64, usize)
 /// Depths of the complete `tracks` chained along the serial chain `0 → 1 → …` of 8-point
 /// fundamental matrices, estimated in pixels and carried into the frames of `views` (the
 /// Sturm–Triggs start).
-pub fn serial_chain_depths(tracks: &Tracks, views: &StandardizedViews) -> DMatrix<f64> {
+pub fn serial_chain_depths(tracks: &Tracks, views: &StandardizedViews) -> Mat<f64> {
     let px = tracks.complete_views().expect("complete tracks");
     let links: Vec<DepthLink> = chain_links(px.len(), ChainPolicy::Serial)
         .expect("at least two views")
@@ -211,8 +210,8 @@ impl TestScene {
     }
 
     /// True depths of the standardized points `T (u, v, 1)`: `(P_i X_p)_3`.
-    pub fn true_depths(&self) -> DMatrix<f64> {
-        DMatrix::from_fn(self.cams.len(), self.points.len(), |i, p| {
+    pub fn true_depths(&self) -> Mat<f64> {
+        Mat::from_fn(self.cams.len(), self.points.len(), |i, p| {
             (self.cams[i] * self.points[p]).z
         })
     }
@@ -238,14 +237,14 @@ pub fn project(cams: &[Mat34], points: &[Vec4]) -> Vec<Vec<Vec2>> {
 pub fn factorized_reprojection_px(
     s: &TestScene,
     ts: &[ImageTransform],
-    depths: &DMatrix<f64>,
+    depths: &Mat<f64>,
 ) -> (f64, f64) {
     let x = homogeneous_in_frames(&s.pixels, ts);
     let (m, n) = depths.shape();
     let mut lam = depths.clone();
-    balance_depths(&mut lam, &BalanceOptions::default()).expect("balanced depths");
-    let w = DMatrix::from_fn(3 * m, n, |r, p| lam[(r / 3, p)] * x[r / 3][p][r % 3]);
-    let f = rank4_factorize(to_faer(&w).as_ref(), Rank4Method::Svd).expect("rank 4");
+    balance_depths(lam.as_mut(), &BalanceOptions::default()).expect("balanced depths");
+    let w = Mat::from_fn(3 * m, n, |r, p| lam[(r / 3, p)] * x[r / 3][p][r % 3]);
+    let f = rank4_factorize(w.as_ref(), Rank4Method::Svd).expect("rank 4");
     let clean = project(&s.cams, &s.points);
     let (mut meas, mut truth) = (0.0, 0.0);
     for i in 0..m {

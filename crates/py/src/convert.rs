@@ -185,16 +185,6 @@ pub fn array<'py>(py: Python<'py>, shape: &[usize], data: Vec<f64>) -> Bound<'py
         .into_pyarray(py)
 }
 
-/// A nalgebra matrix as a numpy array of the same shape, without copying: nalgebra's
-/// column-major storage becomes a Fortran-ordered array.
-pub fn matrix_array<'py>(py: Python<'py>, m: nalgebra::DMatrix<f64>) -> Arr<'py> {
-    let (r, c) = m.shape();
-    ArrayD::from_shape_vec(IxDyn(&[c, r]), m.data.into())
-        .expect("shape matches data")
-        .reversed_axes()
-        .into_pyarray(py)
-}
-
 /// Row-major data of a nalgebra matrix.
 pub fn rows<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::RawStorage<f64, R, C>>(
     m: &nalgebra::Matrix<f64, R, C, S>,

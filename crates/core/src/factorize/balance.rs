@@ -21,7 +21,9 @@
 //! zero rows or columns.
 
 use crate::error::{MvgError, Result};
-use nalgebra::{DMatrix, DVector};
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Col, MatMut, MatRef, Par};
+use nalgebra::DMatrix;
 
 /// Which balancing to apply before factorizing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -117,7 +119,7 @@ pub struct BalanceScales {
 /// A sweep costs `O(rows · cols)` of the (small) norm matrix and never touches the matrix
 /// itself: balancing `W` (`3m × n`) works on its `m × n` matrix of triplet norms.
 pub fn balance_scales(
-    norms: &DMatrix<f64>,
+    norms: MatRef<'_, f64>,
     row_target: f64,
     col_target: f64,
     opts: &BalanceOptions,
@@ -136,15 +138,22 @@ pub fn balance_scales(
     if rows == 0 || cols == 0 {
         return Err(MvgError::argument(what, "nothing to balance"));
     }
-    if let Some(k) = norms.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+    let bad = (0..cols).find_map(|b| {
+        let col = norms.col(b);
+        (0..rows)
+            .find(|&i| !(col[i].is_finite() && col[i] >= 0.0))
+            .map(|i| (i, b))
+    });
+    if let Some((i, b)) = bad {
         return Err(MvgError::argument(
             what,
-            format!("block ({}, {}) is not finite", k % rows, k / rows),
+            format!("block ({i}, {b}) is not finite"),
         ));
     }
     // Work on the squared factors: the block norms scale with r_i² c_b².
-    let mut r2 = vec![1.0; rows];
-    let mut c2 = vec![1.0; cols];
+    let mut r2 = Col::<f64>::ones(rows);
+    let mut c2 = Col::<f64>::ones(cols);
+    let (mut col_sums, mut row_sums) = (Col::<f64>::zeros(cols), Col::<f64>::zeros(rows));
     let mut report = BalanceReport {
         sweeps: 0,
         last_change: f64::INFINITY,
@@ -153,7 +162,15 @@ pub fn balance_scales(
     while report.sweeps < opts.max_sweeps {
         // |√f − 1| is largest at the extreme factors, so only those are kept.
         let (mut low, mut high) = (f64::INFINITY, 0.0f64);
-        let col_sums = norms.tr_mul(&DVector::from_column_slice(&r2));
+        let sums = col_sums.as_mat_mut();
+        matmul(
+            sums,
+            Accum::Replace,
+            norms.transpose(),
+            r2.as_mat(),
+            1.0,
+            Par::Seq,
+        );
         for (b, (c, sum)) in c2.iter_mut().zip(col_sums.iter()).enumerate() {
             let sq = *c * sum;
             if sq <= 0.0 {
@@ -166,7 +183,14 @@ pub fn balance_scales(
             (low, high) = (low.min(f2), high.max(f2));
             *c *= f2;
         }
-        let row_sums = norms * DVector::from_column_slice(&c2);
+        matmul(
+            row_sums.as_mat_mut(),
+            Accum::Replace,
+            norms,
+            c2.as_mat(),
+            1.0,
+            Par::Seq,
+        );
         for (i, (r, sum)) in r2.iter_mut().zip(row_sums.iter()).enumerate() {
             let sq = *r * sum;
             if sq <= 0.0 {
@@ -195,7 +219,7 @@ pub fn balance_scales(
 
 /// Balance `a` in place by blocks of `row_block × col_block` entries (see [`balance_scales`]).
 fn balance_blocks(
-    a: &mut DMatrix<f64>,
+    mut a: MatMut<'_, f64>,
     row_block: usize,
     col_block: usize,
     targets: (f64, f64),
@@ -212,11 +236,12 @@ fn balance_blocks(
         ));
     }
     // A non-finite entry makes its block's norm non-finite, which `balance_scales` refuses.
-    let norms = DMatrix::from_fn(rows / row_block, cols / col_block, |i, b| {
-        a.view((i * row_block, b * col_block), (row_block, col_block))
-            .norm_squared()
+    let norms = faer::Mat::from_fn(rows / row_block, cols / col_block, |i, b| {
+        a.as_ref()
+            .submatrix(i * row_block, b * col_block, row_block, col_block)
+            .squared_norm_l2()
     });
-    let s = balance_scales(&norms, targets.0, targets.1, opts, what)?;
+    let s = balance_scales(norms.as_ref(), targets.0, targets.1, opts, what)?;
     for c in 0..cols {
         for r in 0..rows {
             a[(r, c)] *= s.rows[r / row_block] * s.cols[c / col_block];
@@ -247,7 +272,7 @@ pub fn balance_measurement(
     let (rows, cols) = w.shape();
     let row_target = (cols / column_group.max(1)) as f64 / (rows / 3).max(1) as f64;
     balance_blocks(
-        w,
+        MatMut::from_column_major_slice_mut(w.as_mut_slice(), rows, cols),
         3,
         column_group,
         (row_target, 1.0),
@@ -261,7 +286,7 @@ pub fn balance_measurement(
 /// is within `opts.tolerance` of 1; all depths are then of order 1.
 ///
 /// Errors as [`balance_measurement`].
-pub fn balance_depths(lambda: &mut DMatrix<f64>, opts: &BalanceOptions) -> Result<BalanceReport> {
+pub fn balance_depths(lambda: MatMut<'_, f64>, opts: &BalanceOptions) -> Result<BalanceReport> {
     let (m, n) = lambda.shape();
     balance_blocks(lambda, 1, 1, (n as f64, m as f64), opts, "depth matrix")
 }
@@ -269,6 +294,7 @@ pub fn balance_depths(lambda: &mut DMatrix<f64>, opts: &BalanceOptions) -> Resul
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::linalg::to_faer;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -324,19 +350,19 @@ mod tests {
     #[test]
     fn depth_balancing_gives_rows_of_length_sqrt_n_and_columns_sqrt_m() {
         let (m, n) = (9, 30);
-        let mut l = random(m, n, 11);
-        let rep = balance_depths(&mut l, &BalanceOptions::default()).unwrap();
+        let mut l = to_faer(&random(m, n, 11));
+        let rep = balance_depths(l.as_mut(), &BalanceOptions::default()).unwrap();
         assert!(rep.converged, "{rep:?}");
         for i in 0..m {
-            let sq = l.row(i).norm_squared();
+            let sq = l.row(i).squared_norm_l2();
             assert!((sq - n as f64).abs() < 1e-10 * n as f64, "row {i}: {sq}");
         }
         for p in 0..n {
-            let sq = l.column(p).norm_squared();
+            let sq = l.col(p).squared_norm_l2();
             assert!((sq - m as f64).abs() < 1e-5 * m as f64, "column {p}: {sq}");
         }
         // Balanced input is a fixed point.
-        let again = balance_depths(&mut l.clone(), &BalanceOptions::default()).unwrap();
+        let again = balance_depths(l.clone().as_mut(), &BalanceOptions::default()).unwrap();
         assert!(again.sweeps <= 2, "{again:?}");
     }
 
@@ -357,7 +383,7 @@ mod tests {
             tolerance: 0.0,
             max_sweeps: 5,
         };
-        assert!(balance_depths(&mut random(3, 4, 2), &bad).is_err());
+        assert!(balance_depths(to_faer(&random(3, 4, 2)).as_mut(), &bad).is_err());
         assert_eq!(Balancing::parse("Depths"), Some(Balancing::Depths));
         assert_eq!(Balancing::parse("x"), None);
     }

@@ -22,7 +22,8 @@
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat3, Mat34, Vec3};
 use crate::tensor::{epipole, fundamental_from_cameras};
-use nalgebra::DMatrix;
+use faer::Mat;
+use rayon::prelude::*;
 
 /// Relative size of `‖e × x_j‖ / (‖e‖ ‖x_j‖)` (the sine of the angle between the point and
 /// the epipole as homogeneous 3-vectors) below which a depth transfer counts as
@@ -223,7 +224,7 @@ impl ChainPolicy {
 #[derive(Debug, Clone, PartialEq)]
 pub struct DepthChain {
     /// `λ_ip` (`m × n`), `λ_root,p = 1` before any balancing.
-    pub depths: DMatrix<f64>,
+    pub depths: Mat<f64>,
     /// The root view.
     pub root: usize,
     /// Transfers with the point at the child's epipole (see the module documentation).
@@ -257,37 +258,45 @@ impl ChainLink for DepthLink {
 
 /// The tree walk behind every depth chain: `λ_child,p = r_k(p) · λ_parent,p` along each
 /// link, from `λ_root = 1`. `ratios(link, out)` writes the ratios `r_k(p)` of every point
-/// into `out` and returns how many of those transfers were ill-conditioned. `tensors` names
-/// what the ratios come from, for the error message.
+/// into `out` and returns how many of those transfers were ill-conditioned; the links' ratios
+/// are found in parallel (each reads only its two views), the walk multiplies them in link
+/// order. `tensors` names what the ratios come from, for the error message.
 ///
 /// Preconditions and errors as [`chain_depths`].
-pub(crate) fn chain_ratios<L: ChainLink>(
+pub(crate) fn chain_ratios<L: ChainLink + Sync>(
     x: &[Vec<Vec3>],
     root: usize,
     links: &[L],
-    ratios: impl Fn(&L, &mut [f64]) -> usize,
+    ratios: impl Fn(&L, &mut [f64]) -> usize + Sync,
     tensors: &str,
 ) -> Result<DepthChain> {
     let (m, n) = (x.len(), x[0].len());
+    let rows: Vec<(Vec<f64>, usize)> = links
+        .par_iter()
+        .map(|link| {
+            let mut row = vec![0.0; n];
+            let ill = ratios(link, &mut row);
+            (row, ill)
+        })
+        .collect();
     // Each view's depths as one row, the child's ratios scaled by its parent's depths.
-    let mut depths = DMatrix::<f64>::zeros(m, n);
+    let mut depths = Mat::<f64>::zeros(m, n);
     depths.row_mut(root).fill(1.0);
-    let mut ill = 0;
-    let mut row = vec![0.0; n];
-    for link in links {
-        ill += ratios(link, &mut row);
+    for (link, (row, _)) in links.iter().zip(&rows) {
         let (i, j) = link.ends();
         for (p, r) in row.iter().enumerate() {
             depths[(j, p)] = r * depths[(i, p)];
         }
     }
-    if let Some(k) = depths.iter().position(|v| !v.is_finite()) {
+    let ill = rows.iter().map(|r| r.1).sum();
+    let bad = (0..n).find_map(|p| {
+        (0..m)
+            .find(|&i| !depths[(i, p)].is_finite())
+            .map(|i| (i, p))
+    });
+    if let Some((i, p)) = bad {
         return Err(MvgError::degenerate(
-            format!(
-                "the depth of point {} in view {} is not finite",
-                k / m,
-                k % m
-            ),
+            format!("the depth of point {p} in view {i} is not finite"),
             format!("check the {tensors} of the chain (a zero or non-finite one)"),
         ));
     }
@@ -320,7 +329,7 @@ mod tests {
         // Observed points with arbitrary scales: x = (P X) / s.
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let mut x = vec![vec![Vec3::zeros(); pts.len()]; cams.len()];
-        let mut truth = DMatrix::<f64>::zeros(cams.len(), pts.len());
+        let mut truth = Mat::<f64>::zeros(cams.len(), pts.len());
         for (i, p) in cams.iter().enumerate() {
             for (k, xw) in pts.iter().enumerate() {
                 let s: f64 = rng.random_range(0.5..2.0);

@@ -77,7 +77,6 @@ use crate::error::{MvgError, Result};
 use crate::geom::{Mat34, Vec3, Vec4};
 use crate::standardize::ImageTransform;
 use faer::Mat;
-use nalgebra::DMatrix;
 
 /// Thresholds of the false-solution guard (module documentation, "False solutions").
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -238,7 +237,7 @@ pub struct Iterated {
     pub x: Vec<Vec4>,
     /// The reprojected depths `λ'_ip = x_ipᵀ P_i X_p / ‖x_ip‖²` of the best iterate (`m × n`,
     /// consistent with `p` and `x`; the start for continuing the iteration).
-    pub depths: DMatrix<f64>,
+    pub depths: Mat<f64>,
     /// Factorizations run.
     pub iterations: usize,
     /// The iteration the result comes from (1-based).
@@ -285,8 +284,8 @@ impl Iterated {
 
 /// The affine depths `λ_ip = 1` (`views × points`), the start that needs no fundamental
 /// matrix.
-pub fn affine_depths(views: usize, points: usize) -> DMatrix<f64> {
-    DMatrix::from_element(views, points, 1.0)
+pub fn affine_depths(views: usize, points: usize) -> Mat<f64> {
+    Mat::ones(views, points)
 }
 
 /// Iterative projective factorization from initial depths (module documentation).
@@ -307,7 +306,7 @@ pub fn affine_depths(views: usize, points: usize) -> DMatrix<f64> {
 /// collapsed, or no iterate passes the guard.
 pub fn iterate_factorization(
     x: &[Vec<Vec3>],
-    depths: &DMatrix<f64>,
+    depths: &Mat<f64>,
     transforms: Option<&[ImageTransform]>,
     opts: &IterateOptions,
 ) -> Result<Iterated> {
@@ -536,7 +535,7 @@ struct Iterate {
     cost: IterationCost,
     p: Vec<Mat34>,
     x: Vec<Vec4>,
-    depths: DMatrix<f64>,
+    depths: Mat<f64>,
 }
 
 /// Image error of cameras and homogeneous points against standardized homogeneous image
@@ -572,7 +571,7 @@ pub fn reprojection_error(
 }
 
 /// `W = [λ_ip x_ip]` (`3m × n`).
-pub fn measurement_matrix(x: &[Vec<Vec3>], depths: &DMatrix<f64>) -> Mat<f64> {
+pub fn measurement_matrix(x: &[Vec<Vec3>], depths: &Mat<f64>) -> Mat<f64> {
     Observations::new(x, None)
         .balanced_measurement(depths, None)
         .1
@@ -582,16 +581,16 @@ pub fn measurement_matrix(x: &[Vec<Vec3>], depths: &DMatrix<f64>) -> Mat<f64> {
 /// positive balancing factors) and its factorization.
 fn factorize_once(
     obs: &Observations,
-    lambda: &DMatrix<f64>,
+    lambda: &Mat<f64>,
     opts: &IterateOptions,
     balance_warned: &mut bool,
     warnings: &mut Vec<String>,
-) -> Result<(DMatrix<f64>, Rank4)> {
+) -> Result<(Mat<f64>, Rank4)> {
     let ((depths, w), report) = match opts.balancing {
         Balancing::None => (obs.balanced_measurement(lambda, None), None),
         Balancing::Depths => {
             let mut l = lambda.clone();
-            let report = balance_depths(&mut l, &opts.balance)?;
+            let report = balance_depths(l.as_mut(), &opts.balance)?;
             (obs.balanced_measurement(&l, None), Some(report))
         }
         Balancing::Measurement => {
@@ -600,7 +599,7 @@ fn factorize_once(
             // the rescaled λ and W is formed once, already balanced.
             let (m, n) = lambda.shape();
             let s = balance_scales(
-                &obs.triplet_norms(lambda),
+                obs.triplet_norms(lambda).as_ref(),
                 n as f64 / m as f64,
                 1.0,
                 &opts.balance,
@@ -657,7 +656,7 @@ pub(crate) mod tests_support {
         standardize_views(&pixels(&s.tracks), Standardization::Hartley).unwrap()
     }
 
-    pub(crate) fn true_depths(s: &Scene, v: &StandardizedViews) -> DMatrix<f64> {
+    pub(crate) fn true_depths(s: &Scene, v: &StandardizedViews) -> Mat<f64> {
         let cams: Vec<Mat34> = s
             .projective_cameras()
             .iter()
@@ -670,7 +669,7 @@ pub(crate) mod tests_support {
     }
 
     /// Depths chained serially through 8-point fundamental matrices (pixels → standardized).
-    pub(crate) fn chain_start(s: &Scene, v: &StandardizedViews) -> DMatrix<f64> {
+    pub(crate) fn chain_start(s: &Scene, v: &StandardizedViews) -> Mat<f64> {
         crate::testing::serial_chain_depths(&s.tracks, v)
     }
 }
@@ -690,11 +689,7 @@ mod tests {
 
     const BALANCINGS: [Balancing; 3] = [Balancing::Measurement, Balancing::Depths, Balancing::None];
 
-    fn run(
-        s: &crate::synth::Scene,
-        depths: &DMatrix<f64>,
-        opts: &IterateOptions,
-    ) -> Result<Iterated> {
+    fn run(s: &crate::synth::Scene, depths: &Mat<f64>, opts: &IterateOptions) -> Result<Iterated> {
         let v = standardized(s);
         iterate_factorization(&v.x, depths, Some(&v.transforms), opts)
     }
@@ -898,7 +893,7 @@ mod tests {
         let s = scene(Motion::Circular, 0.0, seed);
         let mut d = affine_depths(10, 50);
         for p in 4..50 {
-            d.column_mut(p).scale_mut(1e-2);
+            d.col_mut(p).iter_mut().for_each(|v| *v *= 1e-2);
         }
         let g = DegeneracyGuard {
             max_divergent_iterations: 0,
@@ -946,7 +941,7 @@ mod tests {
                 let s = scene(Motion::Circular, 0.0, seed);
                 let mut d = affine_depths(10, 50);
                 for i in 1..10 {
-                    d.row_mut(i).scale_mut(1e-6);
+                    d.row_mut(i).iter_mut().for_each(|v| *v *= 1e-6);
                 }
                 let opts = IterateOptions {
                     balancing: Balancing::None,
@@ -1006,7 +1001,7 @@ mod tests {
         let s = scene(Motion::Lateral, 0.0, 1);
         let v = standardized(&s);
         let mut zero = affine_depths(10, 50);
-        zero.column_mut(3).fill(0.0);
+        zero.col_mut(3).fill(0.0);
         let e = iterate_factorization(&v.x, &zero, None, &IterateOptions::default());
         assert!(e.unwrap_err().is_degenerate());
         // Mismatched shapes in the error function.

@@ -55,7 +55,8 @@ use super::tree::{
 use crate::error::{MvgError, Result};
 use crate::geom::{Vec2, Vec3};
 use crate::standardize::{homogeneous_in_frames, ImageTransform};
-use nalgebra::{DMatrix, DVector};
+use faer::linalg::solvers::Solve;
+use faer::{Mat, Side};
 use rayon::prelude::*;
 use std::collections::BTreeSet;
 
@@ -72,7 +73,7 @@ pub enum LinkScales<'a> {
     /// Estimate each link's `ρ` from these reference depths (`m × n`, consistent up to one
     /// factor per view and one per point, such as a chain's), and solve for corrections to
     /// them (see the module documentation).
-    FromDepths(&'a DMatrix<f64>),
+    FromDepths(&'a Mat<f64>),
 }
 
 /// Which equations of each link enter the joint least squares.
@@ -96,7 +97,7 @@ pub enum JointEquations {
 ///
 /// Preconditions: finite points `x[i][p]` of `m × n` complete tracks, `m × n` depths, a link
 /// between two of the views. Errors: every point at the child's epipole (degenerate).
-pub fn link_scale(x: &[Vec<Vec3>], link: &DepthLink, depths: &DMatrix<f64>) -> Result<f64> {
+pub fn link_scale(x: &[Vec<Vec3>], link: &DepthLink, depths: &Mat<f64>) -> Result<f64> {
     let n = depths.ncols();
     let (i, j) = (link.parent, link.child);
     let (mut ab, mut aa) = (0.0, 0.0);
@@ -209,7 +210,7 @@ pub fn joint_depths(
         .into_par_iter()
         .map(|p| solve_point(m, root, p, &rows))
         .collect();
-    let mut depths = DMatrix::<f64>::zeros(m, n);
+    let mut depths = Mat::<f64>::zeros(m, n);
     for (p, col) in columns.into_iter().enumerate() {
         for (i, u) in col?.into_iter().enumerate() {
             depths[(i, p)] = u * d(i, p);
@@ -225,7 +226,7 @@ pub fn joint_depths(
 /// The least-squares `u` of one point with `u_root = 1`.
 fn solve_point(m: usize, root: usize, p: usize, rows: &[LinkRows]) -> Result<Vec<f64>> {
     // Normal matrix of the homogeneous system over all m unknowns.
-    let mut normal = DMatrix::<f64>::zeros(m, m);
+    let mut normal = Mat::<f64>::zeros(m, m);
     for r in rows {
         let (b, a) = (&r.b[p], &r.a[p]);
         normal[(r.i, r.i)] += b.norm_squared();
@@ -236,15 +237,19 @@ fn solve_point(m: usize, root: usize, p: usize, rows: &[LinkRows]) -> Result<Vec
     }
     // Reduce to the unknowns other than the root, whose value 1 moves to the right side.
     let others: Vec<usize> = (0..m).filter(|&i| i != root).collect();
-    let reduced = DMatrix::from_fn(m - 1, m - 1, |r, c| normal[(others[r], others[c])]);
-    let rhs = DVector::from_fn(m - 1, |r, _| -normal[(others[r], root)]);
+    let reduced = Mat::from_fn(m - 1, m - 1, |r, c| normal[(others[r], others[c])]);
+    let mut u = Mat::from_fn(m - 1, 1, |r, _| -normal[(others[r], root)]);
     let singular = || {
         MvgError::degenerate(
             format!("the depth equations do not determine the depths of point {p} (it lies at the epipoles of the links that reach some view)"),
             "add links from other views, or leave this point out",
         )
     };
-    let u = reduced.cholesky().ok_or_else(singular)?.solve(&rhs);
+    reduced
+        .llt(Side::Lower)
+        .map_err(|_| singular())?
+        .solve_in_place(u.as_mut());
+    let u = u.col_as_slice(0);
     if u.iter().any(|v| !v.is_finite()) {
         return Err(singular());
     }
@@ -402,7 +407,7 @@ mod tests {
 
     fn exact_for(
         x: &[Vec<Vec3>],
-        truth: &DMatrix<f64>,
+        truth: &Mat<f64>,
         exact: &[DepthLink],
         ones: &[f64],
         eq: JointEquations,
@@ -531,7 +536,7 @@ mod tests {
             JointEquations::Projected,
         )
         .unwrap();
-        let rel = (&joint.depths - &chain.depths).norm() / chain.depths.norm();
+        let rel = (&joint.depths - &chain.depths).norm_l2() / chain.depths.norm_l2();
         assert!(rel < 1e-12, "{rel}");
     }
 
@@ -668,7 +673,7 @@ mod tests {
             let clean: Vec<usize> = (0..s.points.len())
                 .filter(|p| sc.outliers.iter().all(|o| o.1 != *p))
                 .collect();
-            let pick = |d: &DMatrix<f64>| DMatrix::from_fn(m, clean.len(), |i, k| d[(i, clean[k])]);
+            let pick = |d: &Mat<f64>| Mat::from_fn(m, clean.len(), |i, k| d[(i, clean[k])]);
             let (e, flips) = log_depth_error(&pick(&r.chain.depths), &pick(&truth));
             let (e_linear, _) = log_depth_error(&pick(&l.chain.depths), &pick(&truth));
             e_robust.push(e);
@@ -708,11 +713,11 @@ mod tests {
         let link = DepthLink::from_cameras(0, 1, &cams);
         // Zero reference depths, or every point at the child's epipole: the link's scale is
         // undetermined.
-        let zero = DMatrix::zeros(4, 12);
+        let zero = Mat::zeros(4, 12);
         assert!(link_scale(&x, &link, &zero).unwrap_err().is_degenerate());
         let mut at_epipole = x.clone();
         at_epipole[1] = vec![link.epipole; 12];
-        let ones = DMatrix::from_element(4, 12, 1.0);
+        let ones = Mat::ones(4, 12);
         assert!(link_scale(&at_epipole, &link, &ones)
             .unwrap_err()
             .is_degenerate());

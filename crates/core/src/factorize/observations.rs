@@ -15,9 +15,9 @@
 use super::iterate::ReprojectionError;
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat3, Mat34, Vec3, Vec4};
+use crate::linalg::product;
 use crate::standardize::ImageTransform;
 use faer::Mat;
-use nalgebra::DMatrix;
 use rayon::prelude::*;
 
 /// Whether the homogeneous point `y` is at infinity (`|w| ≤ 10⁻¹⁴ ‖y‖`, the test of
@@ -112,7 +112,7 @@ pub(crate) struct Observations<'a> {
 #[derive(Debug, Clone)]
 pub(crate) struct Reprojected {
     /// `λ'_ip = x_ipᵀ (P_i X_p) / ‖x_ip‖²` (`m × n`).
-    pub depths: DMatrix<f64>,
+    pub depths: Mat<f64>,
     /// Entries with `sign λ'_ip ≠ sign λ_ip` against the reference depths (or a zero on either
     /// side); 0 without a reference.
     pub sign_changes: usize,
@@ -150,18 +150,18 @@ impl<'a> Observations<'a> {
     /// `W = [λ'_ip x_ip]` (`3m × n`, faer); without, `λ` and `W = [λ_ip x_ip]`.
     pub fn balanced_measurement(
         &self,
-        depths: &DMatrix<f64>,
+        depths: &Mat<f64>,
         scales: Option<(&[f64], &[f64])>,
-    ) -> (DMatrix<f64>, Mat<f64>) {
+    ) -> (Mat<f64>, Mat<f64>) {
         let (m, n) = self.shape();
         let l = match scales {
-            Some((r, c)) => DMatrix::from_fn(m, n, |i, p| depths[(i, p)] * (r[i] * c[p])),
+            Some((r, c)) => Mat::from_fn(m, n, |i, p| depths[(i, p)] * (r[i] * c[p])),
             None => depths.clone(),
         };
         let mut w = Mat::<f64>::zeros(3 * m, n);
         for p in 0..n {
             let col = w.col_as_slice_mut(p);
-            for ((t, lam), view) in col.chunks_exact_mut(3).zip(l.column(p).iter()).zip(self.x) {
+            for ((t, lam), view) in col.chunks_exact_mut(3).zip(l.col_as_slice(p)).zip(self.x) {
                 t.copy_from_slice((view[p] * *lam).as_slice());
             }
         }
@@ -170,8 +170,8 @@ impl<'a> Observations<'a> {
 
     /// `‖λ_ip x_ip‖²` (`m × n`): the squared norms of the row triplets of each column of
     /// `W = [λ_ip x_ip]`, without forming `W`.
-    pub fn triplet_norms(&self, depths: &DMatrix<f64>) -> DMatrix<f64> {
-        DMatrix::from_fn(depths.nrows(), depths.ncols(), |i, p| {
+    pub fn triplet_norms(&self, depths: &Mat<f64>) -> Mat<f64> {
+        Mat::from_fn(depths.nrows(), depths.ncols(), |i, p| {
             depths[(i, p)].powi(2) * self.x[i][p].norm_squared()
         })
     }
@@ -179,24 +179,30 @@ impl<'a> Observations<'a> {
     /// Reproject the cameras `P_i` and points `X_p` (in the frame of `x`): the depths
     /// `λ'_ip`, their sign changes against `reference` (when given, `m × n`) and the image
     /// error in the frame fixed by [`Observations::new`]. The counts must match the points'.
+    ///
+    /// Every `P_i X_p` comes from one product of the stacked cameras (`3m × 4`) with the
+    /// points (`4 × n`).
     pub fn reproject(
         &self,
         cameras: &[Mat34],
         points: &[Vec4],
-        reference: Option<&DMatrix<f64>>,
+        reference: Option<&Mat<f64>>,
     ) -> Reprojected {
         let (m, n) = self.shape();
-        let mut depths = DMatrix::<f64>::zeros(m, n);
+        let stacked = Mat::from_fn(3 * m, 4, |r, c| cameras[r / 3][(r % 3, c)]);
+        let homogeneous = Mat::from_fn(4, n, |a, p| points[p][a]);
+        let projected = product(stacked.as_ref(), homogeneous.as_ref());
+        let mut depths = Mat::<f64>::zeros(m, n);
         let sums: Vec<PointSums> = depths
-            .as_mut_slice()
-            .par_chunks_mut(m.max(1))
-            .zip(points)
+            .par_col_iter_mut()
+            .zip(projected.par_col_iter())
             .enumerate()
-            .map(|(p, (col, xw))| {
+            .map(|(p, (mut col, yp))| {
                 let mut s = PointSums::default();
-                for (i, d) in col.iter_mut().enumerate() {
-                    let (y, o, frame) = (cameras[i] * xw, &self.x[i][p], &self.frames[i]);
-                    *d = o.dot(&y) / o.norm_squared();
+                for (i, (view, frame)) in self.x.iter().zip(&self.frames).enumerate() {
+                    let (y, o) = (Vec3::new(yp[3 * i], yp[3 * i + 1], yp[3 * i + 2]), &view[p]);
+                    let d = o.dot(&y) / o.norm_squared();
+                    col[i] = d;
                     // `b`, an observation, is not at infinity (a precondition); `a` may be.
                     let (a, b, k) = frame.map_pair(&y, o);
                     if at_infinity(&a) {
@@ -210,7 +216,7 @@ impl<'a> Observations<'a> {
                     }
                     if let Some(r) = reference {
                         let was = r[(i, p)];
-                        let kept = d.signum() == was.signum() && *d != 0.0 && was != 0.0;
+                        let kept = d.signum() == was.signum() && d != 0.0 && was != 0.0;
                         s.sign_changes += usize::from(!kept);
                     }
                 }
@@ -290,13 +296,15 @@ pub(crate) fn track_shape<T>(
 pub(crate) type DepthShares = ((f64, usize), (f64, usize));
 
 /// The [`DepthShares`] of the depths `l` (`m × n`).
-pub(crate) fn depth_shares(l: &DMatrix<f64>) -> DepthShares {
+pub(crate) fn depth_shares(l: &Mat<f64>) -> DepthShares {
     let mut rows = vec![0.0; l.nrows()];
-    for c in l.column_iter() {
-        rows.iter_mut().zip(c.iter()).for_each(|(r, v)| *r += v * v);
+    let mut cols = Vec::with_capacity(l.ncols());
+    for p in 0..l.ncols() {
+        let c = l.col_as_slice(p);
+        rows.iter_mut().zip(c).for_each(|(r, v)| *r += v * v);
+        cols.push(l.col(p).norm_l2());
     }
     rows.iter_mut().for_each(|r| *r = r.sqrt());
-    let cols: Vec<f64> = l.column_iter().map(|c| c.norm()).collect();
     (smallest_share(&rows), smallest_share(&cols))
 }
 
@@ -418,19 +426,24 @@ mod tests {
     fn depth_shares_are_the_smallest_norms_over_their_mean() {
         let mut rng = ChaCha8Rng::seed_from_u64(6);
         for (m, n) in [(2usize, 6usize), (5, 257), (9, 700)] {
-            let mut l = DMatrix::from_fn(m, n, |_, _| rng.random_range(0.5..2.0));
+            let mut l = Mat::from_fn(m, n, |_, _| rng.random_range(0.5..2.0));
             // A weak view and a weak point, away from the first of each.
-            l.row_mut(m - 1).scale_mut(0.01);
-            l.column_mut(n / 2 + 1).scale_mut(0.02);
-            let rows: Vec<f64> = (0..m).map(|i| l.row(i).norm()).collect();
-            let cols: Vec<f64> = (0..n).map(|p| l.column(p).norm()).collect();
+            l.row_mut(m - 1).iter_mut().for_each(|v| *v *= 0.01);
+            l.col_mut(n / 2 + 1).iter_mut().for_each(|v| *v *= 0.02);
+            let norm = |v: Vec<f64>| v.iter().map(|a| a * a).sum::<f64>().sqrt();
+            let rows: Vec<f64> = (0..m)
+                .map(|i| norm((0..n).map(|p| l[(i, p)]).collect()))
+                .collect();
+            let cols: Vec<f64> = (0..n)
+                .map(|p| norm((0..m).map(|i| l[(i, p)]).collect()))
+                .collect();
             let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
             let ((vs, va), (ps, pa)) = depth_shares(&l);
             assert_eq!((va, pa), (m - 1, n / 2 + 1), "{m} × {n}");
             assert!((vs - rows[m - 1] / mean(&rows)).abs() <= 1e-14, "{vs}");
             assert!((ps - cols[n / 2 + 1] / mean(&cols)).abs() <= 1e-14, "{ps}");
         }
-        assert_eq!(depth_shares(&DMatrix::zeros(3, 0)), ((0.0, 0), (0.0, 0)));
+        assert_eq!(depth_shares(&Mat::zeros(3, 0)), ((0.0, 0), (0.0, 0)));
     }
 
     /// `W`, the rescaled depths and the triplet norms are the entrywise formulas.
@@ -445,7 +458,7 @@ mod tests {
                         .collect()
                 })
                 .collect();
-            let depths = DMatrix::from_fn(m, n, |_, _| rng.random_range(-2.0..2.0));
+            let depths = Mat::from_fn(m, n, |_, _| rng.random_range(-2.0..2.0));
             let r: Vec<f64> = (0..m).map(|_| rng.random_range(0.5..2.0)).collect();
             let c: Vec<f64> = (0..n).map(|_| rng.random_range(0.5..2.0)).collect();
             let obs = Observations::new(&x, None);

@@ -354,7 +354,7 @@ pub(crate) mod tests {
     use crate::standardize::hartley_of;
     use crate::synth::{cone, ConeParams, Noise, SynthOptions};
     use crate::tensor::{epipole, fundamental_from_cameras};
-    use nalgebra::DMatrix;
+    use faer::Mat;
 
     pub(crate) use crate::testing::{project, TestScene};
 
@@ -379,8 +379,8 @@ pub(crate) mod tests {
 
     /// Largest `|r_ip r_00 / (r_i0 r_0p) − 1|` for `r = est / truth`: zero exactly when the
     /// two agree up to one factor per row and one per column.
-    pub(crate) fn scale_mismatch(est: &DMatrix<f64>, truth: &DMatrix<f64>) -> f64 {
-        let r = est.component_div(truth);
+    pub(crate) fn scale_mismatch(est: &Mat<f64>, truth: &Mat<f64>) -> f64 {
+        let r = Mat::from_fn(est.nrows(), est.ncols(), |i, p| est[(i, p)] / truth[(i, p)]);
         let mut worst: f64 = 0.0;
         for i in 0..r.nrows() {
             for p in 0..r.ncols() {

@@ -29,7 +29,7 @@ use crate::error::{MvgError, Result};
 use crate::geom::{Mat34, Vec2, Vec3, Vec4};
 use crate::standardize::{standardize_views, Standardization};
 use crate::tracks::Tracks;
-use nalgebra::DMatrix;
+use faer::Mat;
 
 /// Where the projective depths start.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -255,7 +255,7 @@ pub struct Factorization {
     /// Points `X_p`, unit norm.
     pub points: Vec<Vec4>,
     /// The projective depths `λ_ip = (P_i X_p)_3` of the returned cameras and points.
-    pub depths: DMatrix<f64>,
+    pub depths: Mat<f64>,
     /// Diagnostics.
     pub info: FactorizeInfo,
 }
@@ -337,7 +337,7 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
     let mut warnings = Vec::new();
     let (mut tree_height, mut joint_links) = (None, 0);
     let (depths, links, ill) = match opts.start {
-        DepthStart::Affine => (DMatrix::from_element(m, n, 1.0), Vec::new(), 0),
+        DepthStart::Affine => (Mat::ones(m, n), Vec::new(), 0),
         DepthStart::Chain => {
             let est = PairEstimation::new(opts.pair, opts.sigma_px, opts.seed);
             let depth_opts = opts.depth_options();
@@ -396,7 +396,9 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
         it.reprojection.rms / std::f64::consts::SQRT_2,
         it.reprojection.rms,
     );
-    let negative = depths.iter().filter(|d| **d < 0.0).count();
+    let negative = (0..n)
+        .map(|p| depths.col_as_slice(p).iter().filter(|d| **d < 0.0).count())
+        .sum();
     let rank_gap = it.rank_gap;
     if rank_gap < RANK_GAP_WARNING {
         warnings.push(format!(
@@ -482,7 +484,7 @@ fn check_options(opts: &FactorizeOptions) -> Result<()> {
 /// Unit norms and the sign convention of the module documentation: each point, then each
 /// camera, takes the sign that gives most of its depths `(P_i)_3 · X_p` positive. Returns the
 /// cameras, the points and their depths (`m × n`).
-fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>, DMatrix<f64>) {
+fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>, Mat<f64>) {
     for p in cams.iter_mut() {
         *p /= p.norm();
     }
@@ -500,7 +502,7 @@ fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>, D
             *p = -*p;
         }
     }
-    let depths = DMatrix::from_fn(cams.len(), pts.len(), |i, j| depth(&cams[i], &pts[j]));
+    let depths = Mat::from_fn(cams.len(), pts.len(), |i, j| depth(&cams[i], &pts[j]));
     (cams, pts, depths)
 }
 
@@ -749,7 +751,12 @@ mod tests {
     #[test]
     fn result_is_thread_count_independent() {
         let s = scene(Motion::Circular, 12, 1.0, 5);
-        let bits = |d: &DMatrix<f64>| d.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        let bits = |d: &Mat<f64>| {
+            let n = d.ncols();
+            (0..n)
+                .flat_map(|p| d.col_as_slice(p).iter().map(|v| v.to_bits()))
+                .collect::<Vec<_>>()
+        };
         same_for_thread_counts(&THREAD_COUNTS, || {
             let r = factorize_tracks(&s.tracks, &FactorizeOptions::default()).unwrap();
             (r.cameras, r.points, bits(&r.depths))

@@ -155,7 +155,7 @@ pub fn factorize_with_lines(
         .collect();
     let obs = Observations::new(&xs, None);
     let point_block =
-        |d: &DMatrix<f64>| DMatrix::from_fn(3 * m, n, |r, p| d[(r / 3, p)] * xs[r / 3][p][r % 3]);
+        |d: &faer::Mat<f64>| DMatrix::from_fn(3 * m, n, |r, p| d[(r / 3, p)] * xs[r / 3][p][r % 3]);
     let mut depths = rec.chain.depths.clone();
     let mut wl = transfer.via_points.clone();
     let mut factorizations = 0;
@@ -336,7 +336,7 @@ mod tests {
     fn false_solutions_are_flagged() {
         let g = DegeneracyGuard::default();
         let flags = |d: &DMatrix<f64>, changed| {
-            let (views, points) = depth_shares(d);
+            let (views, points) = depth_shares(&to_faer(d));
             depth_flags(views, points, Some(changed), d.len(), &g)
         };
         let healthy = DMatrix::from_fn(4, 20, |i, p| 1.0 + 0.1 * ((i * 7 + p) % 5) as f64);

@@ -57,7 +57,8 @@ use crate::linalg::thin_svd;
 use subspace::subspace_svd;
 
 mod subspace;
-use faer::{Mat, MatRef};
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Mat, MatRef, Par};
 
 /// The target rank of projective factorization.
 pub const RANK: usize = 4;
@@ -254,7 +255,7 @@ pub fn rank4_factorize(w: MatRef<'_, f64>, method: Rank4Method) -> Result<Rank4>
         ));
     }
     let (p, x) = split(u.as_ref(), &s, v.as_ref(), RANK);
-    let residual_fro = residual(w, &p, &x, w_fro);
+    let residual_fro = residual(w, &p, &x);
     Ok(Rank4 {
         p,
         x,
@@ -266,26 +267,12 @@ pub fn rank4_factorize(w: MatRef<'_, f64>, method: Rank4Method) -> Result<Rank4>
 }
 
 /// `‖W − P X‖_F` with every entry `w_rc − Σ_k p_rk x_kc` formed before it is squared, so that
-/// a residual far below `‖W‖_F` keeps its relative accuracy; the squares are of the entries
-/// over `‖W‖_F = w_fro`, so that they cannot leave the exponent range.
-fn residual(w: MatRef<'_, f64>, p: &Mat<f64>, x: &Mat<f64>, w_fro: f64) -> f64 {
-    let scale = 1.0 / w_fro;
-    let pc: [&[f64]; RANK] = std::array::from_fn(|k| p.col_as_slice(k));
-    let mut sq = 0.0;
-    for c in 0..w.ncols() {
-        let xc: [f64; RANK] = std::array::from_fn(|k| x[(k, c)]);
-        let wc = w.col(c);
-        for (r, ((p0, p1), (p2, p3))) in pc[0]
-            .iter()
-            .zip(pc[1])
-            .zip(pc[2].iter().zip(pc[3]))
-            .enumerate()
-        {
-            let fit = p0 * xc[0] + p1 * xc[1] + p2 * xc[2] + p3 * xc[3];
-            sq += ((wc[r] - fit) * scale).powi(2);
-        }
-    }
-    sq.sqrt() * w_fro
+/// a residual far below `‖W‖_F` keeps its relative accuracy (faer's norm is scaled, so the
+/// squares cannot leave the exponent range).
+fn residual(w: MatRef<'_, f64>, p: &Mat<f64>, x: &Mat<f64>) -> f64 {
+    let mut diff = w.to_owned();
+    matmul(diff.as_mut(), Accum::Add, p, x, -1.0, Par::Seq);
+    diff.norm_l2()
 }
 
 /// The relative excess of `‖W − P X‖_F` over the optimum that the subspace method's next
