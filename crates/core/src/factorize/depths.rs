@@ -69,6 +69,7 @@ impl DepthLink {
 
     /// The ratio `λ_child / λ_parent` for one point seen at `x_parent` and `x_child`, and
     /// whether the transfer was ill-conditioned (point at the child's epipole).
+    #[inline]
     pub fn ratio(&self, x_parent: &Vec3, x_child: &Vec3) -> (f64, bool) {
         let a = self.epipole.cross(x_child);
         let b = self.f * x_parent;
@@ -271,7 +272,7 @@ pub(crate) fn chain_ratios<L: ChainLink + Sync>(
     tensors: &str,
 ) -> Result<DepthChain> {
     let (m, n) = (x.len(), x[0].len());
-    let rows: Vec<(Vec<f64>, usize)> = links
+    let ratios: Vec<(Vec<f64>, usize)> = links
         .par_iter()
         .map(|link| {
             let mut row = vec![0.0; n];
@@ -279,16 +280,17 @@ pub(crate) fn chain_ratios<L: ChainLink + Sync>(
             (row, ill)
         })
         .collect();
-    // Each view's depths as one row, the child's ratios scaled by its parent's depths.
-    let mut depths = Mat::<f64>::zeros(m, n);
-    depths.row_mut(root).fill(1.0);
-    for (link, (row, _)) in links.iter().zip(&rows) {
+    let ill = ratios.iter().map(|r| r.1).sum();
+    // Each view's depths as one row: the child's ratios scaled by its parent's depths.
+    let mut rows: Vec<Vec<f64>> = vec![Vec::new(); m];
+    rows[root] = vec![1.0; n];
+    for (link, (ratio, _)) in links.iter().zip(ratios) {
         let (i, j) = link.ends();
-        for (p, r) in row.iter().enumerate() {
-            depths[(j, p)] = r * depths[(i, p)];
-        }
+        let mut row = ratio;
+        row.iter_mut().zip(&rows[i]).for_each(|(r, d)| *r *= d);
+        rows[j] = row;
     }
-    let ill = rows.iter().map(|r| r.1).sum();
+    let depths = Mat::from_fn(m, n, |i, p| rows[i][p]);
     let bad = (0..n).find_map(|p| {
         (0..m)
             .find(|&i| !depths[(i, p)].is_finite())

@@ -15,7 +15,6 @@
 use super::iterate::ReprojectionError;
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat3, Mat34, Vec3, Vec4};
-use crate::linalg::product;
 use crate::standardize::ImageTransform;
 use faer::Mat;
 use rayon::prelude::*;
@@ -154,10 +153,13 @@ impl<'a> Observations<'a> {
         scales: Option<(&[f64], &[f64])>,
     ) -> (Mat<f64>, Mat<f64>) {
         let (m, n) = self.shape();
-        let l = match scales {
-            Some((r, c)) => Mat::from_fn(m, n, |i, p| depths[(i, p)] * (r[i] * c[p])),
-            None => depths.clone(),
-        };
+        let mut l = depths.clone();
+        if let Some((r, c)) = scales {
+            for (p, cp) in c.iter().enumerate() {
+                let col = l.col_as_slice_mut(p);
+                col.iter_mut().zip(r).for_each(|(v, ri)| *v *= ri * cp);
+            }
+        }
         let mut w = Mat::<f64>::zeros(3 * m, n);
         for p in 0..n {
             let col = w.col_as_slice_mut(p);
@@ -171,17 +173,19 @@ impl<'a> Observations<'a> {
     /// `‖λ_ip x_ip‖²` (`m × n`): the squared norms of the row triplets of each column of
     /// `W = [λ_ip x_ip]`, without forming `W`.
     pub fn triplet_norms(&self, depths: &Mat<f64>) -> Mat<f64> {
-        Mat::from_fn(depths.nrows(), depths.ncols(), |i, p| {
-            depths[(i, p)].powi(2) * self.x[i][p].norm_squared()
-        })
+        let mut norms = depths.clone();
+        for p in 0..norms.ncols() {
+            let col = norms.col_as_slice_mut(p);
+            for (v, view) in col.iter_mut().zip(self.x) {
+                *v = *v * *v * view[p].norm_squared();
+            }
+        }
+        norms
     }
 
     /// Reproject the cameras `P_i` and points `X_p` (in the frame of `x`): the depths
     /// `λ'_ip`, their sign changes against `reference` (when given, `m × n`) and the image
     /// error in the frame fixed by [`Observations::new`]. The counts must match the points'.
-    ///
-    /// Every `P_i X_p` comes from one product of the stacked cameras (`3m × 4`) with the
-    /// points (`4 × n`).
     pub fn reproject(
         &self,
         cameras: &[Mat34],
@@ -189,20 +193,21 @@ impl<'a> Observations<'a> {
         reference: Option<&Mat<f64>>,
     ) -> Reprojected {
         let (m, n) = self.shape();
-        let stacked = Mat::from_fn(3 * m, 4, |r, c| cameras[r / 3][(r % 3, c)]);
-        let homogeneous = Mat::from_fn(4, n, |a, p| points[p][a]);
-        let projected = product(stacked.as_ref(), homogeneous.as_ref());
         let mut depths = Mat::<f64>::zeros(m, n);
         let sums: Vec<PointSums> = depths
             .par_col_iter_mut()
-            .zip(projected.par_col_iter())
+            .zip(points)
             .enumerate()
-            .map(|(p, (mut col, yp))| {
+            .map(|(p, (col, xw))| {
                 let mut s = PointSums::default();
-                for (i, (view, frame)) in self.x.iter().zip(&self.frames).enumerate() {
-                    let (y, o) = (Vec3::new(yp[3 * i], yp[3 * i + 1], yp[3 * i + 2]), &view[p]);
-                    let d = o.dot(&y) / o.norm_squared();
-                    col[i] = d;
+                let was = reference.map(|r| r.col_as_slice(p));
+                let col = col.try_as_col_major_mut().expect("unit row stride");
+                let views = self.x.iter().zip(&self.frames).zip(cameras);
+                for (i, (d, ((view, frame), camera))) in
+                    col.as_slice_mut().iter_mut().zip(views).enumerate()
+                {
+                    let (y, o) = (camera * xw, &view[p]);
+                    *d = o.dot(&y) / o.norm_squared();
                     // `b`, an observation, is not at infinity (a precondition); `a` may be.
                     let (a, b, k) = frame.map_pair(&y, o);
                     if at_infinity(&a) {
@@ -214,9 +219,8 @@ impl<'a> Observations<'a> {
                         s.sum_sq += e * e;
                         s.max = s.max.max(e);
                     }
-                    if let Some(r) = reference {
-                        let was = r[(i, p)];
-                        let kept = d.signum() == was.signum() && d != 0.0 && was != 0.0;
+                    if let Some(w) = was {
+                        let kept = d.signum() == w[i].signum() && *d != 0.0 && w[i] != 0.0;
                         s.sign_changes += usize::from(!kept);
                     }
                 }
@@ -302,7 +306,7 @@ pub(crate) fn depth_shares(l: &Mat<f64>) -> DepthShares {
     for p in 0..l.ncols() {
         let c = l.col_as_slice(p);
         rows.iter_mut().zip(c).for_each(|(r, v)| *r += v * v);
-        cols.push(l.col(p).norm_l2());
+        cols.push(c.iter().map(|v| v * v).sum::<f64>().sqrt());
     }
     rows.iter_mut().for_each(|r| *r = r.sqrt());
     (smallest_share(&rows), smallest_share(&cols))

@@ -27,6 +27,7 @@ use super::rank4::Rank4Method;
 use super::tree::TreeOptions;
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat34, Vec2, Vec3, Vec4};
+use crate::linalg::product;
 use crate::standardize::{standardize_views, Standardization};
 use crate::tracks::Tracks;
 use faer::Mat;
@@ -483,26 +484,36 @@ fn check_options(opts: &FactorizeOptions) -> Result<()> {
 
 /// Unit norms and the sign convention of the module documentation: each point, then each
 /// camera, takes the sign that gives most of its depths `(P_i)_3 · X_p` positive. Returns the
-/// cameras, the points and their depths (`m × n`).
+/// cameras, the points and their depths (`m × n`, one product of the cameras' third rows with
+/// the points; a change of sign is exact, so they stay that product of the returned factors).
 fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>, Mat<f64>) {
-    for p in cams.iter_mut() {
-        *p /= p.norm();
-    }
-    let depth = |p: &Mat34, x: &Vec4| p.row(2).transpose().dot(x);
-    for x in pts.iter_mut() {
-        *x /= x.norm();
-        let positive = cams.iter().filter(|p| depth(p, x) > 0.0).count();
-        if 2 * positive < cams.len() {
+    let (m, n) = (cams.len(), pts.len());
+    cams.iter_mut().for_each(|p| *p /= p.norm());
+    pts.iter_mut().for_each(|x| *x /= x.norm());
+    let third = Mat::from_fn(m, 4, |i, c| cams[i][(2, c)]);
+    let homogeneous = Mat::from_fn(4, n, |a, p| pts[p][a]);
+    let mut depths = product(third.as_ref(), homogeneous.as_ref());
+    // Each point's sign, then the count of positive depths of each camera over the points.
+    let mut positive = vec![0usize; m];
+    for (p, x) in pts.iter_mut().enumerate() {
+        let col = depths.col_as_slice_mut(p);
+        if 2 * col.iter().filter(|d| **d > 0.0).count() < m {
             *x = -*x;
+            col.iter_mut().for_each(|d| *d = -*d);
+        }
+        for (c, d) in positive.iter_mut().zip(col.iter()) {
+            *c += usize::from(*d > 0.0);
         }
     }
-    for p in cams.iter_mut() {
-        let positive = pts.iter().filter(|x| depth(p, x) > 0.0).count();
-        if 2 * positive < pts.len() {
-            *p = -*p;
-        }
+    let signs: Vec<f64> = positive
+        .iter()
+        .map(|&c| if 2 * c < n { -1.0 } else { 1.0 })
+        .collect();
+    cams.iter_mut().zip(&signs).for_each(|(p, s)| *p *= *s);
+    for p in 0..n {
+        let col = depths.col_as_slice_mut(p);
+        col.iter_mut().zip(&signs).for_each(|(d, s)| *d *= s);
     }
-    let depths = Mat::from_fn(cams.len(), pts.len(), |i, j| depth(&cams[i], &pts[j]));
     (cams, pts, depths)
 }
 
@@ -537,7 +548,7 @@ mod tests {
     }
 
     /// Cameras and points flipped at the input come out with most depths positive, the
-    /// depths are `(P_i)_3 · X_p` of the output bit for bit, and the output is the input up
+    /// depths are `(P_i)_3 · X_p` of the output to rounding, and the output is the input up
     /// to scale and sign.
     #[test]
     fn orientation_flips_cameras_and_points_to_positive_depths() {
@@ -567,7 +578,7 @@ mod tests {
             assert_eq!(*c, want, "camera {i}");
             for (p, x) in op.iter().enumerate() {
                 let depth = c.row(2).transpose().dot(x);
-                assert_eq!(d[(i, p)].to_bits(), depth.to_bits(), "({i}, {p})");
+                assert!((d[(i, p)] - depth).abs() <= 1e-15, "({i}, {p})");
                 assert!(d[(i, p)] > 0.0, "({i}, {p})");
             }
         }

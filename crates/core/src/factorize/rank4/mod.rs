@@ -57,8 +57,7 @@ use crate::linalg::thin_svd;
 use subspace::subspace_svd;
 
 mod subspace;
-use faer::linalg::matmul::matmul;
-use faer::{Accum, Mat, MatRef, Par};
+use faer::{Mat, MatRef};
 
 /// The target rank of projective factorization.
 pub const RANK: usize = 4;
@@ -202,9 +201,9 @@ pub fn rank4_factorize(w: MatRef<'_, f64>, method: Rank4Method) -> Result<Rank4>
             format!("a rank-4 factorization needs at least 2 views and 4 points, got a {rows}×{cols} matrix"),
         ));
     }
-    // faer's norm is scaled, so it is finite whenever every entry is (unless the norm itself
-    // leaves the range); the bad entry is looked for only then.
-    let w_fro = w.norm_l2();
+    // The norm is finite whenever every entry is (unless the norm itself leaves the range);
+    // the bad entry is looked for only then.
+    let w_fro = frobenius(w);
     if !w_fro.is_finite() {
         let bad = (0..cols)
             .flat_map(|c| (0..rows).map(move |r| (r, c)))
@@ -255,7 +254,7 @@ pub fn rank4_factorize(w: MatRef<'_, f64>, method: Rank4Method) -> Result<Rank4>
         ));
     }
     let (p, x) = split(u.as_ref(), &s, v.as_ref(), RANK);
-    let residual_fro = residual(w, &p, &x);
+    let residual_fro = residual(w, &p, &x, w_fro);
     Ok(Rank4 {
         p,
         x,
@@ -267,12 +266,46 @@ pub fn rank4_factorize(w: MatRef<'_, f64>, method: Rank4Method) -> Result<Rank4>
 }
 
 /// `‖W − P X‖_F` with every entry `w_rc − Σ_k p_rk x_kc` formed before it is squared, so that
-/// a residual far below `‖W‖_F` keeps its relative accuracy (faer's norm is scaled, so the
-/// squares cannot leave the exponent range).
-fn residual(w: MatRef<'_, f64>, p: &Mat<f64>, x: &Mat<f64>) -> f64 {
-    let mut diff = w.to_owned();
-    matmul(diff.as_mut(), Accum::Add, p, x, -1.0, Par::Seq);
-    diff.norm_l2()
+/// a residual far below `‖W‖_F` keeps its relative accuracy; the squares are of the entries
+/// over `‖W‖_F = w_fro`, so that they cannot leave the exponent range. One pass over `W`, the
+/// squares summed per row (an update of independent sums, which vectorizes), the rows added
+/// at the end.
+fn residual(w: MatRef<'_, f64>, p: &Mat<f64>, x: &Mat<f64>, w_fro: f64) -> f64 {
+    let owned;
+    let w = if w.row_stride() == 1 {
+        w
+    } else {
+        owned = w.to_owned();
+        owned.as_ref()
+    };
+    let scale = 1.0 / w_fro;
+    let [p0, p1, p2, p3]: [&[f64]; RANK] = std::array::from_fn(|k| p.col_as_slice(k));
+    let mut sq = vec![0.0; w.nrows()];
+    for c in 0..w.ncols() {
+        let [x0, x1, x2, x3]: [f64; RANK] = std::array::from_fn(|k| x[(k, c)] * scale);
+        let wc = w
+            .col(c)
+            .try_as_col_major()
+            .expect("unit row stride")
+            .as_slice();
+        let rows = sq.iter_mut().zip(wc).zip(p0).zip(p1).zip(p2.iter().zip(p3));
+        for ((((s, wv), a0), a1), (a2, a3)) in rows {
+            let e = wv * scale - (a0 * x0 + a1 * x1 + a2 * x2 + a3 * x3);
+            *s += e * e;
+        }
+    }
+    sq.iter().sum::<f64>().sqrt() * w_fro
+}
+
+/// `‖A‖_F` as the root of the plain sum of squares, or by faer's scaled norm when the squares
+/// leave the range where they keep their precision (above `10⁻²⁵⁰`, finite).
+fn frobenius(a: MatRef<'_, f64>) -> f64 {
+    let sq = a.squared_norm_l2();
+    if sq.is_finite() && sq > 1e-250 {
+        sq.sqrt()
+    } else {
+        a.norm_l2()
+    }
 }
 
 /// The relative excess of `‖W − P X‖_F` over the optimum that the subspace method's next
