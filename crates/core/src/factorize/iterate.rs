@@ -317,7 +317,8 @@ pub fn iterate_factorization(
         None => CostFrame::Standardized,
     };
     let g = &opts.guard;
-    let mut lambda = depths.clone();
+    // The depths of the next factorization: the caller's, then each iterate's reprojection.
+    let mut lambda: Option<Mat<f64>> = None;
     let mut history: Vec<IterationCost> = Vec::new();
     let mut warnings: Vec<String> = Vec::new();
     let mut best: Option<Iterate> = None;
@@ -326,7 +327,8 @@ pub fn iterate_factorization(
     let mut balance_warned = false;
     let mut stop = StopReason::MaxIterations;
     for k in 1..=opts.max_iterations {
-        let step = factorize_once(&obs, &lambda, opts, &mut balance_warned, &mut warnings);
+        let start = lambda.as_ref().unwrap_or(depths);
+        let step = factorize_once(&obs, start, opts, &mut balance_warned, &mut warnings);
         let (w_depths, rank4) = match step {
             Ok(s) => s,
             Err(e) if k == 1 => return Err(e),
@@ -356,7 +358,7 @@ pub fn iterate_factorization(
         }
         let (cams, pts) = split_factors(&rank4, n);
         let Reprojected {
-            depths: reprojected,
+            depths: mut reprojected,
             sign_changes,
             error: reprojection,
         } = obs.reproject(&cams, &pts, Some(&w_depths));
@@ -399,7 +401,12 @@ pub fn iterate_factorization(
                 cost,
                 p: cams,
                 x: pts,
-                depths: reprojected.clone(),
+                // The last iterate's depths are not needed for another step.
+                depths: if k == opts.max_iterations {
+                    std::mem::replace(&mut reprojected, Mat::new())
+                } else {
+                    reprojected.clone()
+                },
             });
         }
         if rms <= opts.cost_floor {
@@ -439,7 +446,7 @@ pub fn iterate_factorization(
                 break;
             }
         }
-        lambda = reprojected;
+        lambda = Some(reprojected);
     }
     let iterations = history.len();
     let best = best.ok_or_else(|| {

@@ -306,7 +306,7 @@ pub(crate) fn depth_shares(l: &Mat<f64>) -> DepthShares {
     for p in 0..l.ncols() {
         let c = l.col_as_slice(p);
         rows.iter_mut().zip(c).for_each(|(r, v)| *r += v * v);
-        cols.push(c.iter().map(|v| v * v).sum::<f64>().sqrt());
+        cols.push(l.col(p).squared_norm_l2().sqrt());
     }
     rows.iter_mut().for_each(|r| *r = r.sqrt());
     (smallest_share(&rows), smallest_share(&cols))
