@@ -185,6 +185,20 @@ pub fn array<'py>(py: Python<'py>, shape: &[usize], data: Vec<f64>) -> Bound<'py
         .into_pyarray(py)
 }
 
+/// Column-major `data` of a `rows × cols` matrix as a numpy array of that shape, without
+/// copying (a Fortran-ordered array).
+pub fn column_major_array<'py>(
+    py: Python<'py>,
+    rows: usize,
+    cols: usize,
+    data: Vec<f64>,
+) -> Arr<'py> {
+    ArrayD::from_shape_vec(IxDyn(&[cols, rows]), data)
+        .expect("shape matches data")
+        .reversed_axes()
+        .into_pyarray(py)
+}
+
 /// Row-major data of a nalgebra matrix.
 pub fn rows<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::RawStorage<f64, R, C>>(
     m: &nalgebra::Matrix<f64, R, C, S>,

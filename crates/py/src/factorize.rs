@@ -1,7 +1,7 @@
 //! `mvg.factorize`: projective factorization of complete tracks.
 
 use crate::cameras::tracks_from;
-use crate::convert::{array, read, read_layout, rows, Arr, ArrayIn, OrPy};
+use crate::convert::{array, column_major_array, read, read_layout, rows, Arr, ArrayIn, OrPy};
 use mvg_core::factorize::{factorize_with_lines, FactorizeInfo, FactorizeNames, FactorizeOptions};
 use mvg_core::geom::Vec2;
 use mvg_core::tracks::complete_views_from_dense;
@@ -111,11 +111,11 @@ pub fn factorize<'py>(
     let p: Vec<f64> = f.cameras.iter().flat_map(rows).collect();
     let xs: Vec<f64> = f.points.iter().flat_map(|v| v.iter().copied()).collect();
     let info = info_dict(py, &f.info)?;
-    let depths: Vec<f64> = (0..m)
-        .flat_map(|i| (0..n).map(move |p| (i, p)))
-        .map(|(i, p)| f.depths[(i, p)])
-        .collect();
-    info.set_item("depths", array(py, &[m, n], depths))?;
+    let mut depths = Vec::with_capacity(m * n);
+    for p in 0..n {
+        depths.extend_from_slice(f.depths.col_as_slice(p));
+    }
+    info.set_item("depths", column_major_array(py, m, n, depths))?;
     Ok((array(py, &[m, 3, 4], p), array(py, &[n, 4], xs), info))
 }
 
