@@ -162,15 +162,7 @@ pub fn balance_scales(
     while report.sweeps < opts.max_sweeps {
         // |√f − 1| is largest at the extreme factors, so only those are kept.
         let (mut low, mut high) = (f64::INFINITY, 0.0f64);
-        let sums = col_sums.as_mat_mut();
-        matmul(
-            sums,
-            Accum::Replace,
-            norms.transpose(),
-            r2.as_mat(),
-            1.0,
-            Par::Seq,
-        );
+        times(norms.transpose(), &r2, &mut col_sums);
         for (b, (c, sum)) in c2.iter_mut().zip(col_sums.iter()).enumerate() {
             let sq = *c * sum;
             if sq <= 0.0 {
@@ -183,14 +175,7 @@ pub fn balance_scales(
             (low, high) = (low.min(f2), high.max(f2));
             *c *= f2;
         }
-        matmul(
-            row_sums.as_mat_mut(),
-            Accum::Replace,
-            norms,
-            c2.as_mat(),
-            1.0,
-            Par::Seq,
-        );
+        times(norms, &c2, &mut row_sums);
         for (i, (r, sum)) in r2.iter_mut().zip(row_sums.iter()).enumerate() {
             let sq = *r * sum;
             if sq <= 0.0 {
@@ -215,6 +200,18 @@ pub fn balance_scales(
         cols: c2.iter().map(|v| v.sqrt()).collect(),
         report,
     })
+}
+
+/// `out = a b` (faer's sequential kernel).
+fn times(a: MatRef<'_, f64>, b: &Col<f64>, out: &mut Col<f64>) {
+    matmul(
+        out.as_mat_mut(),
+        Accum::Replace,
+        a,
+        b.as_mat(),
+        1.0,
+        Par::Seq,
+    );
 }
 
 /// Balance `a` in place by blocks of `row_block × col_block` entries (see [`balance_scales`]).
