@@ -19,7 +19,6 @@ use mvg::factorize::{
     balance_measurement, factorize, measurement_matrix, rank4_factorize, recover_depths,
     BalanceOptions, DepthOptions, FactorizeOptions, PairEstimation, PairEstimator, Rank4Method,
 };
-use mvg::linalg::from_faer;
 use mvg::standardize::{hartley_of, homogeneous_in_frames};
 use mvg::synth::{arc, ArcParams, Noise, SynthOptions};
 use rand::{RngExt, SeedableRng};
@@ -99,11 +98,11 @@ fn bench_pipeline(c: &mut Criterion) {
             });
             let rec = recover_depths(&x, &transforms, &DepthOptions::default(), &est).unwrap();
             let xs = homogeneous_in_frames(&x, &transforms);
-            let w = from_faer(measurement_matrix(&xs, &rec.chain.depths).as_ref());
+            let w = measurement_matrix(&xs, &rec.chain.depths);
             g.bench_with_input(BenchmarkId::new("balance", &id), &w, |b, w| {
                 b.iter(|| {
                     let mut w = w.clone();
-                    balance_measurement(&mut w, 1, &BalanceOptions::default()).unwrap()
+                    balance_measurement(w.as_mut(), 1, &BalanceOptions::default()).unwrap()
                 })
             });
         }

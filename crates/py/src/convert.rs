@@ -185,11 +185,15 @@ pub fn array<'py>(py: Python<'py>, shape: &[usize], data: Vec<f64>) -> Bound<'py
         .into_pyarray(py)
 }
 
-/// A nalgebra matrix as a numpy array of the same shape, without copying: nalgebra's
-/// column-major storage becomes a Fortran-ordered array.
-pub fn matrix_array<'py>(py: Python<'py>, m: nalgebra::DMatrix<f64>) -> Arr<'py> {
-    let (r, c) = m.shape();
-    ArrayD::from_shape_vec(IxDyn(&[c, r]), m.data.into())
+/// Column-major `data` of a `rows × cols` matrix as a numpy array of that shape, without
+/// copying (a Fortran-ordered array).
+pub fn column_major_array<'py>(
+    py: Python<'py>,
+    rows: usize,
+    cols: usize,
+    data: Vec<f64>,
+) -> Arr<'py> {
+    ArrayD::from_shape_vec(IxDyn(&[cols, rows]), data)
         .expect("shape matches data")
         .reversed_axes()
         .into_pyarray(py)

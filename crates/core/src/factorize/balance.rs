@@ -21,7 +21,8 @@
 //! zero rows or columns.
 
 use crate::error::{MvgError, Result};
-use nalgebra::{DMatrix, DVector};
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Col, MatMut, MatRef, Par};
 
 /// Which balancing to apply before factorizing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -117,7 +118,7 @@ pub struct BalanceScales {
 /// A sweep costs `O(rows · cols)` of the (small) norm matrix and never touches the matrix
 /// itself: balancing `W` (`3m × n`) works on its `m × n` matrix of triplet norms.
 pub fn balance_scales(
-    norms: &DMatrix<f64>,
+    norms: MatRef<'_, f64>,
     row_target: f64,
     col_target: f64,
     opts: &BalanceOptions,
@@ -136,15 +137,22 @@ pub fn balance_scales(
     if rows == 0 || cols == 0 {
         return Err(MvgError::argument(what, "nothing to balance"));
     }
-    if let Some(k) = norms.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+    let bad = (0..cols).find_map(|b| {
+        let col = norms.col(b);
+        (0..rows)
+            .find(|&i| !(col[i].is_finite() && col[i] >= 0.0))
+            .map(|i| (i, b))
+    });
+    if let Some((i, b)) = bad {
         return Err(MvgError::argument(
             what,
-            format!("block ({}, {}) is not finite", k % rows, k / rows),
+            format!("block ({i}, {b}) is not finite"),
         ));
     }
     // Work on the squared factors: the block norms scale with r_i² c_b².
-    let mut r2 = vec![1.0; rows];
-    let mut c2 = vec![1.0; cols];
+    let mut r2 = Col::<f64>::ones(rows);
+    let mut c2 = Col::<f64>::ones(cols);
+    let (mut col_sums, mut row_sums) = (Col::<f64>::zeros(cols), Col::<f64>::zeros(rows));
     let mut report = BalanceReport {
         sweeps: 0,
         last_change: f64::INFINITY,
@@ -153,7 +161,7 @@ pub fn balance_scales(
     while report.sweeps < opts.max_sweeps {
         // |√f − 1| is largest at the extreme factors, so only those are kept.
         let (mut low, mut high) = (f64::INFINITY, 0.0f64);
-        let col_sums = norms.tr_mul(&DVector::from_column_slice(&r2));
+        times(norms.transpose(), &r2, &mut col_sums);
         for (b, (c, sum)) in c2.iter_mut().zip(col_sums.iter()).enumerate() {
             let sq = *c * sum;
             if sq <= 0.0 {
@@ -166,7 +174,7 @@ pub fn balance_scales(
             (low, high) = (low.min(f2), high.max(f2));
             *c *= f2;
         }
-        let row_sums = norms * DVector::from_column_slice(&c2);
+        times(norms, &c2, &mut row_sums);
         for (i, (r, sum)) in r2.iter_mut().zip(row_sums.iter()).enumerate() {
             let sq = *r * sum;
             if sq <= 0.0 {
@@ -193,9 +201,21 @@ pub fn balance_scales(
     })
 }
 
+/// `out = a b` (faer's sequential kernel).
+fn times(a: MatRef<'_, f64>, b: &Col<f64>, out: &mut Col<f64>) {
+    matmul(
+        out.as_mat_mut(),
+        Accum::Replace,
+        a,
+        b.as_mat(),
+        1.0,
+        Par::Seq,
+    );
+}
+
 /// Balance `a` in place by blocks of `row_block × col_block` entries (see [`balance_scales`]).
 fn balance_blocks(
-    a: &mut DMatrix<f64>,
+    mut a: MatMut<'_, f64>,
     row_block: usize,
     col_block: usize,
     targets: (f64, f64),
@@ -212,11 +232,12 @@ fn balance_blocks(
         ));
     }
     // A non-finite entry makes its block's norm non-finite, which `balance_scales` refuses.
-    let norms = DMatrix::from_fn(rows / row_block, cols / col_block, |i, b| {
-        a.view((i * row_block, b * col_block), (row_block, col_block))
-            .norm_squared()
+    let norms = faer::Mat::from_fn(rows / row_block, cols / col_block, |i, b| {
+        a.as_ref()
+            .submatrix(i * row_block, b * col_block, row_block, col_block)
+            .squared_norm_l2()
     });
-    let s = balance_scales(&norms, targets.0, targets.1, opts, what)?;
+    let s = balance_scales(norms.as_ref(), targets.0, targets.1, opts, what)?;
     for c in 0..cols {
         for r in 0..rows {
             a[(r, c)] *= s.rows[r / row_block] * s.cols[c / col_block];
@@ -237,7 +258,7 @@ fn balance_blocks(
 /// groups or a non-finite entry (invalid input); a zero column group or row triplet
 /// (degenerate).
 pub fn balance_measurement(
-    w: &mut DMatrix<f64>,
+    w: MatMut<'_, f64>,
     column_group: usize,
     opts: &BalanceOptions,
 ) -> Result<BalanceReport> {
@@ -261,7 +282,7 @@ pub fn balance_measurement(
 /// is within `opts.tolerance` of 1; all depths are then of order 1.
 ///
 /// Errors as [`balance_measurement`].
-pub fn balance_depths(lambda: &mut DMatrix<f64>, opts: &BalanceOptions) -> Result<BalanceReport> {
+pub fn balance_depths(lambda: MatMut<'_, f64>, opts: &BalanceOptions) -> Result<BalanceReport> {
     let (m, n) = lambda.shape();
     balance_blocks(lambda, 1, 1, (n as f64, m as f64), opts, "depth matrix")
 }
@@ -269,6 +290,8 @@ pub fn balance_depths(lambda: &mut DMatrix<f64>, opts: &BalanceOptions) -> Resul
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::linalg::to_faer;
+    use nalgebra::DMatrix;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -286,13 +309,27 @@ mod tests {
         })
     }
 
+    /// `balance_measurement` on a nalgebra matrix (column-major, viewed in place).
+    fn balance_nalgebra(
+        w: &mut DMatrix<f64>,
+        group: usize,
+        opts: &BalanceOptions,
+    ) -> Result<BalanceReport> {
+        let (rows, cols) = w.shape();
+        balance_measurement(
+            MatMut::from_column_major_slice_mut(w.as_mut_slice(), rows, cols),
+            group,
+            opts,
+        )
+    }
+
     #[test]
     fn measurement_balancing_equalizes_triplets_and_columns() {
         for group in [1, 2] {
             let mut w = random(3 * 7, 40, 3 + group as u64);
             let before = w.clone();
             let opts = BalanceOptions::default();
-            let rep = balance_measurement(&mut w, group, &opts).unwrap();
+            let rep = balance_nalgebra(&mut w, group, &opts).unwrap();
             assert!(rep.converged && rep.sweeps >= 2, "{rep:?}");
             let target = (40 / group) as f64 / 7.0;
             for i in 0..7 {
@@ -324,19 +361,19 @@ mod tests {
     #[test]
     fn depth_balancing_gives_rows_of_length_sqrt_n_and_columns_sqrt_m() {
         let (m, n) = (9, 30);
-        let mut l = random(m, n, 11);
-        let rep = balance_depths(&mut l, &BalanceOptions::default()).unwrap();
+        let mut l = to_faer(&random(m, n, 11));
+        let rep = balance_depths(l.as_mut(), &BalanceOptions::default()).unwrap();
         assert!(rep.converged, "{rep:?}");
         for i in 0..m {
-            let sq = l.row(i).norm_squared();
+            let sq = l.row(i).squared_norm_l2();
             assert!((sq - n as f64).abs() < 1e-10 * n as f64, "row {i}: {sq}");
         }
         for p in 0..n {
-            let sq = l.column(p).norm_squared();
+            let sq = l.col(p).squared_norm_l2();
             assert!((sq - m as f64).abs() < 1e-5 * m as f64, "column {p}: {sq}");
         }
         // Balanced input is a fixed point.
-        let again = balance_depths(&mut l.clone(), &BalanceOptions::default()).unwrap();
+        let again = balance_depths(l.clone().as_mut(), &BalanceOptions::default()).unwrap();
         assert!(again.sweeps <= 2, "{again:?}");
     }
 
@@ -344,20 +381,20 @@ mod tests {
     fn zero_or_bad_blocks_are_refused() {
         let mut w = random(6, 5, 1);
         w.column_mut(2).fill(0.0);
-        let e = balance_measurement(&mut w, 1, &BalanceOptions::default()).unwrap_err();
+        let e = balance_nalgebra(&mut w, 1, &BalanceOptions::default()).unwrap_err();
         assert!(matches!(e, MvgError::Degenerate { .. }), "{e}");
         let mut w = random(6, 5, 1);
-        assert!(balance_measurement(&mut w, 2, &BalanceOptions::default()).is_err());
+        assert!(balance_nalgebra(&mut w, 2, &BalanceOptions::default()).is_err());
         let mut w = random(7, 4, 1);
-        assert!(balance_measurement(&mut w, 1, &BalanceOptions::default()).is_err());
+        assert!(balance_nalgebra(&mut w, 1, &BalanceOptions::default()).is_err());
         let mut w = random(6, 4, 1);
         w[(1, 1)] = f64::NAN;
-        assert!(balance_measurement(&mut w, 1, &BalanceOptions::default()).is_err());
+        assert!(balance_nalgebra(&mut w, 1, &BalanceOptions::default()).is_err());
         let bad = BalanceOptions {
             tolerance: 0.0,
             max_sweeps: 5,
         };
-        assert!(balance_depths(&mut random(3, 4, 2), &bad).is_err());
+        assert!(balance_depths(to_faer(&random(3, 4, 2)).as_mut(), &bad).is_err());
         assert_eq!(Balancing::parse("Depths"), Some(Balancing::Depths));
         assert_eq!(Balancing::parse("x"), None);
     }

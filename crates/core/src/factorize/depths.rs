@@ -22,7 +22,8 @@
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat3, Mat34, Vec3};
 use crate::tensor::{epipole, fundamental_from_cameras};
-use nalgebra::DMatrix;
+use faer::Mat;
+use rayon::prelude::*;
 
 /// Relative size of `‖e × x_j‖ / (‖e‖ ‖x_j‖)` (the sine of the angle between the point and
 /// the epipole as homogeneous 3-vectors) below which a depth transfer counts as
@@ -68,6 +69,7 @@ impl DepthLink {
 
     /// The ratio `λ_child / λ_parent` for one point seen at `x_parent` and `x_child`, and
     /// whether the transfer was ill-conditioned (point at the child's epipole).
+    #[inline]
     pub fn ratio(&self, x_parent: &Vec3, x_child: &Vec3) -> (f64, bool) {
         let a = self.epipole.cross(x_child);
         let b = self.f * x_parent;
@@ -223,7 +225,7 @@ impl ChainPolicy {
 #[derive(Debug, Clone, PartialEq)]
 pub struct DepthChain {
     /// `λ_ip` (`m × n`), `λ_root,p = 1` before any balancing.
-    pub depths: DMatrix<f64>,
+    pub depths: Mat<f64>,
     /// The root view.
     pub root: usize,
     /// Transfers with the point at the child's epipole (see the module documentation).
@@ -257,37 +259,46 @@ impl ChainLink for DepthLink {
 
 /// The tree walk behind every depth chain: `λ_child,p = r_k(p) · λ_parent,p` along each
 /// link, from `λ_root = 1`. `ratios(link, out)` writes the ratios `r_k(p)` of every point
-/// into `out` and returns how many of those transfers were ill-conditioned. `tensors` names
-/// what the ratios come from, for the error message.
+/// into `out` and returns how many of those transfers were ill-conditioned; the links' ratios
+/// are found in parallel (each reads only its two views), the walk multiplies them in link
+/// order. `tensors` names what the ratios come from, for the error message.
 ///
 /// Preconditions and errors as [`chain_depths`].
-pub(crate) fn chain_ratios<L: ChainLink>(
+pub(crate) fn chain_ratios<L: ChainLink + Sync>(
     x: &[Vec<Vec3>],
     root: usize,
     links: &[L],
-    ratios: impl Fn(&L, &mut [f64]) -> usize,
+    ratios: impl Fn(&L, &mut [f64]) -> usize + Sync,
     tensors: &str,
 ) -> Result<DepthChain> {
     let (m, n) = (x.len(), x[0].len());
-    // Each view's depths as one row, the child's ratios scaled by its parent's depths.
-    let mut depths = DMatrix::<f64>::zeros(m, n);
-    depths.row_mut(root).fill(1.0);
-    let mut ill = 0;
-    let mut row = vec![0.0; n];
-    for link in links {
-        ill += ratios(link, &mut row);
+    let ratios: Vec<(Vec<f64>, usize)> = links
+        .par_iter()
+        .map(|link| {
+            let mut row = vec![0.0; n];
+            let ill = ratios(link, &mut row);
+            (row, ill)
+        })
+        .collect();
+    let ill = ratios.iter().map(|r| r.1).sum();
+    // Each view's depths as one row: the child's ratios scaled by its parent's depths.
+    let mut rows: Vec<Vec<f64>> = vec![Vec::new(); m];
+    rows[root] = vec![1.0; n];
+    for (link, (ratio, _)) in links.iter().zip(ratios) {
         let (i, j) = link.ends();
-        for (p, r) in row.iter().enumerate() {
-            depths[(j, p)] = r * depths[(i, p)];
-        }
+        let mut row = ratio;
+        row.iter_mut().zip(&rows[i]).for_each(|(r, d)| *r *= d);
+        rows[j] = row;
     }
-    if let Some(k) = depths.iter().position(|v| !v.is_finite()) {
+    let depths = Mat::from_fn(m, n, |i, p| rows[i][p]);
+    let bad = (0..n).find_map(|p| {
+        (0..m)
+            .find(|&i| !depths[(i, p)].is_finite())
+            .map(|i| (i, p))
+    });
+    if let Some((i, p)) = bad {
         return Err(MvgError::degenerate(
-            format!(
-                "the depth of point {} in view {} is not finite",
-                k / m,
-                k % m
-            ),
+            format!("the depth of point {p} in view {i} is not finite"),
             format!("check the {tensors} of the chain (a zero or non-finite one)"),
         ));
     }
@@ -320,7 +331,7 @@ mod tests {
         // Observed points with arbitrary scales: x = (P X) / s.
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let mut x = vec![vec![Vec3::zeros(); pts.len()]; cams.len()];
-        let mut truth = DMatrix::<f64>::zeros(cams.len(), pts.len());
+        let mut truth = Mat::<f64>::zeros(cams.len(), pts.len());
         for (i, p) in cams.iter().enumerate() {
             for (k, xw) in pts.iter().enumerate() {
                 let s: f64 = rng.random_range(0.5..2.0);

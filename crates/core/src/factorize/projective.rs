@@ -27,9 +27,10 @@ use super::rank4::Rank4Method;
 use super::tree::TreeOptions;
 use crate::error::{MvgError, Result};
 use crate::geom::{Mat34, Vec2, Vec3, Vec4};
+use crate::linalg::product;
 use crate::standardize::{standardize_views, Standardization};
 use crate::tracks::Tracks;
-use nalgebra::DMatrix;
+use faer::Mat;
 
 /// Where the projective depths start.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -255,7 +256,7 @@ pub struct Factorization {
     /// Points `X_p`, unit norm.
     pub points: Vec<Vec4>,
     /// The projective depths `λ_ip = (P_i X_p)_3` of the returned cameras and points.
-    pub depths: DMatrix<f64>,
+    pub depths: Mat<f64>,
     /// Diagnostics.
     pub info: FactorizeInfo,
 }
@@ -337,7 +338,7 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
     let mut warnings = Vec::new();
     let (mut tree_height, mut joint_links) = (None, 0);
     let (depths, links, ill) = match opts.start {
-        DepthStart::Affine => (DMatrix::from_element(m, n, 1.0), Vec::new(), 0),
+        DepthStart::Affine => (Mat::ones(m, n), Vec::new(), 0),
         DepthStart::Chain => {
             let est = PairEstimation::new(opts.pair, opts.sigma_px, opts.seed);
             let depth_opts = opts.depth_options();
@@ -396,7 +397,9 @@ pub fn factorize(x: &[Vec<Vec2>], opts: &FactorizeOptions) -> Result<Factorizati
         it.reprojection.rms / std::f64::consts::SQRT_2,
         it.reprojection.rms,
     );
-    let negative = depths.iter().filter(|d| **d < 0.0).count();
+    let negative = (0..n)
+        .map(|p| depths.col_as_slice(p).iter().filter(|d| **d < 0.0).count())
+        .sum();
     let rank_gap = it.rank_gap;
     if rank_gap < RANK_GAP_WARNING {
         warnings.push(format!(
@@ -481,26 +484,36 @@ fn check_options(opts: &FactorizeOptions) -> Result<()> {
 
 /// Unit norms and the sign convention of the module documentation: each point, then each
 /// camera, takes the sign that gives most of its depths `(P_i)_3 · X_p` positive. Returns the
-/// cameras, the points and their depths (`m × n`).
-fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>, DMatrix<f64>) {
-    for p in cams.iter_mut() {
-        *p /= p.norm();
-    }
-    let depth = |p: &Mat34, x: &Vec4| p.row(2).transpose().dot(x);
-    for x in pts.iter_mut() {
-        *x /= x.norm();
-        let positive = cams.iter().filter(|p| depth(p, x) > 0.0).count();
-        if 2 * positive < cams.len() {
+/// cameras, the points and their depths (`m × n`, one product of the cameras' third rows with
+/// the points; a change of sign is exact, so they stay that product of the returned factors).
+fn orient(mut cams: Vec<Mat34>, mut pts: Vec<Vec4>) -> (Vec<Mat34>, Vec<Vec4>, Mat<f64>) {
+    let (m, n) = (cams.len(), pts.len());
+    cams.iter_mut().for_each(|p| *p /= p.norm());
+    pts.iter_mut().for_each(|x| *x /= x.norm());
+    let third = Mat::from_fn(m, 4, |i, c| cams[i][(2, c)]);
+    let homogeneous = Mat::from_fn(4, n, |a, p| pts[p][a]);
+    let mut depths = product(third.as_ref(), homogeneous.as_ref());
+    // Each point's sign, then the count of positive depths of each camera over the points.
+    let mut positive = vec![0usize; m];
+    for (p, x) in pts.iter_mut().enumerate() {
+        let col = depths.col_as_slice_mut(p);
+        if 2 * col.iter().filter(|d| **d > 0.0).count() < m {
             *x = -*x;
+            col.iter_mut().for_each(|d| *d = -*d);
+        }
+        for (c, d) in positive.iter_mut().zip(col.iter()) {
+            *c += usize::from(*d > 0.0);
         }
     }
-    for p in cams.iter_mut() {
-        let positive = pts.iter().filter(|x| depth(p, x) > 0.0).count();
-        if 2 * positive < pts.len() {
-            *p = -*p;
-        }
+    let signs: Vec<f64> = positive
+        .iter()
+        .map(|&c| if 2 * c < n { -1.0 } else { 1.0 })
+        .collect();
+    cams.iter_mut().zip(&signs).for_each(|(p, s)| *p *= *s);
+    for p in 0..n {
+        let col = depths.col_as_slice_mut(p);
+        col.iter_mut().zip(&signs).for_each(|(d, s)| *d *= s);
     }
-    let depths = DMatrix::from_fn(cams.len(), pts.len(), |i, j| depth(&cams[i], &pts[j]));
     (cams, pts, depths)
 }
 
@@ -535,7 +548,7 @@ mod tests {
     }
 
     /// Cameras and points flipped at the input come out with most depths positive, the
-    /// depths are `(P_i)_3 · X_p` of the output bit for bit, and the output is the input up
+    /// depths are `(P_i)_3 · X_p` of the output to rounding, and the output is the input up
     /// to scale and sign.
     #[test]
     fn orientation_flips_cameras_and_points_to_positive_depths() {
@@ -565,7 +578,7 @@ mod tests {
             assert_eq!(*c, want, "camera {i}");
             for (p, x) in op.iter().enumerate() {
                 let depth = c.row(2).transpose().dot(x);
-                assert_eq!(d[(i, p)].to_bits(), depth.to_bits(), "({i}, {p})");
+                assert!((d[(i, p)] - depth).abs() <= 1e-15, "({i}, {p})");
                 assert!(d[(i, p)] > 0.0, "({i}, {p})");
             }
         }
@@ -749,7 +762,12 @@ mod tests {
     #[test]
     fn result_is_thread_count_independent() {
         let s = scene(Motion::Circular, 12, 1.0, 5);
-        let bits = |d: &DMatrix<f64>| d.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        let bits = |d: &Mat<f64>| {
+            let n = d.ncols();
+            (0..n)
+                .flat_map(|p| d.col_as_slice(p).iter().map(|v| v.to_bits()))
+                .collect::<Vec<_>>()
+        };
         same_for_thread_counts(&THREAD_COUNTS, || {
             let r = factorize_tracks(&s.tracks, &FactorizeOptions::default()).unwrap();
             (r.cameras, r.points, bits(&r.depths))

@@ -343,7 +343,7 @@ mod tests {
     fn false_solutions_are_flagged() {
         let g = DegeneracyGuard::default();
         let flags = |d: &DMatrix<f64>, changed| {
-            let (views, points) = depth_shares(d);
+            let (views, points) = depth_shares(&crate::linalg::to_faer(d));
             depth_flags(views, points, Some(changed), d.len(), &g)
         };
         let healthy = DMatrix::from_fn(4, 20, |i, p| 1.0 + 0.1 * ((i * 7 + p) % 5) as f64);

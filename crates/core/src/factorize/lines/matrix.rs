@@ -23,7 +23,6 @@ use crate::error::{MvgError, Result};
 use crate::geom::{Mat34, Vec3, Vec4};
 use crate::linalg::{product, thin_svd};
 use faer::{Mat, MatMut, MatRef};
-use nalgebra::DMatrix;
 
 /// Sine of the angle between a line's two via-point columns (as `3m`-vectors) below which
 /// they count as parallel: the line's via-points coincide in every view.
@@ -130,14 +129,14 @@ pub fn join_points_and_lines(
             // Column group of each column: the point itself, or the line of a pair.
             let group = |c: usize| if c < n { c } else { n + (c - n) / 2 };
             let (m, groups) = (rows / 3, n + k / 2);
-            let mut norms = DMatrix::<f64>::zeros(m, groups);
+            let mut norms = Mat::<f64>::zeros(m, groups);
             for c in 0..n + k {
                 for r in 0..rows {
                     norms[(r / 3, group(c))] += w[(r, c)].powi(2);
                 }
             }
             let target = groups as f64 / m as f64;
-            let s = balance_scales(&norms, target, 1.0, opts, "measurement matrix")?;
+            let s = balance_scales(norms.as_ref(), target, 1.0, opts, "measurement matrix")?;
             for c in 0..n + k {
                 for r in 0..rows {
                     w[(r, c)] *= s.rows[r / 3] * s.cols[group(c)];
@@ -179,7 +178,6 @@ mod tests {
     use super::*;
     use crate::factorize::balance::balance_measurement;
     use crate::factorize::rank4::{rank4_factorize, Rank4Method};
-    use crate::linalg::{from_faer, to_faer};
     use crate::synth::{projective_lines, ProjectiveLines};
     use crate::testing::{assert_count_failing, assert_per_trial};
 
@@ -327,10 +325,9 @@ mod tests {
         let mut residual = vec![];
         for seed in 0..TRIALS {
             let (wp, wl) = blocks(&projective_lines(5, 7, 9, seed));
-            let (mut wp, mut wl) = (from_faer(wp.as_ref()), from_faer(wl.as_ref()));
-            balance_measurement(&mut wp, 1, &BalanceOptions::default()).unwrap();
-            balance_measurement(&mut wl, 2, &BalanceOptions::default()).unwrap();
-            let (wp, wl) = (to_faer(&wp), to_faer(&wl));
+            let (mut wp, mut wl) = (wp, wl);
+            balance_measurement(wp.as_mut(), 1, &BalanceOptions::default()).unwrap();
+            balance_measurement(wl.as_mut(), 2, &BalanceOptions::default()).unwrap();
             let j = join_points_and_lines(wp.as_ref(), wl.as_ref(), None).unwrap();
             let f = rank4_factorize(j.w.as_ref(), Rank4Method::Svd).unwrap();
             residual.push(f.relative_residual() > 1e-6);
