@@ -1,5 +1,6 @@
 //! The generic LO-MSAC engine: hypothesize from minimal samples, verify by MSAC with an
-//! optional SPRT early exit, locally optimize every new best model, stop adaptively.
+//! optional SPRT early exit, locally optimize every new best model that reaches data the best
+//! does not explain, stop adaptively.
 //!
 //! Determinism: hypotheses are drawn in batches (of [`RobustOptions::batch_size`] after a
 //! short ramp-up); batch `b`
@@ -128,7 +129,7 @@ pub struct RobustOptions {
     pub min_trials: usize,
     /// Seed of every random stream (default 0).
     pub seed: u64,
-    /// Local optimization of every new best model (default on).
+    /// Local optimization of every new best drawn model (default on; see [`lo_msac`]).
     pub local_optimization: bool,
     /// SPRT early rejection of bad models (default on).
     pub sprt: bool,
@@ -371,7 +372,8 @@ struct Search<'a, P: RobustProblem> {
     /// Lowest truncated cost of a drawn (not yet optimized) model so far: a drawn model is
     /// optimized when it beats this, i.e. it is compared with the other drawn models, not
     /// with the optimized best (which a drawn model from a noisy minimal sample rarely beats,
-    /// even in the basin of a better optimum).
+    /// even in the basin of a better optimum), unless it explains nothing the best does not
+    /// ([`Search::explains_nothing_new`]).
     best_drawn: f64,
     test: SprtTest,
     history: Vec<(SprtTest, usize)>,
@@ -596,6 +598,32 @@ impl<'a, P: RobustProblem> Search<'a, P> {
         });
     }
 
+    /// True when a drawn model of truncated cost `cost` scores no better than the best model
+    /// and every datum it explains (`r < t²`) is an inlier of the best: it has found no
+    /// support the best lacks, so its local optimization would refit a subset of the best's
+    /// inliers and return to the best's basin. Such a model is not a new best: it is neither
+    /// repaired nor optimized (only its cost raises the bar of later drawn models). Comparing
+    /// drawn models with the optimized best instead would also pass over those that reach
+    /// data the best does not explain, and miss better basins: on the real-pairs protocol
+    /// (seeds 0–4) 20 cases above 1 px instead of 13. On a plane of 100 correspondences with
+    /// 30 % outliers, 1 local optimization runs instead of 5. The test stops at the first such
+    /// datum and evaluates only the best's outliers.
+    fn explains_nothing_new(&mut self, model: &P::Model, cost: f64) -> bool {
+        let Some(best) = &self.best else {
+            return false;
+        };
+        if !self.options.local_optimization || cost < best.scored.cost {
+            return false;
+        }
+        let mut evaluated = 0;
+        let within = (0..self.n).filter(|&i| !best.mask[i]).all(|i| {
+            evaluated += 1;
+            self.problem.residual_sq(model, i) >= self.t2
+        });
+        self.counters.residual_evaluations += evaluated;
+        within
+    }
+
     /// Local optimization of a candidate (when enabled), from the stream of hypothesis `tau`.
     fn optimize_locally(&mut self, candidate: Scored<P::Model>, tau: usize) -> Scored<P::Model> {
         if !self.options.local_optimization {
@@ -635,7 +663,9 @@ impl<'a, P: RobustProblem> Search<'a, P> {
             }
             if v.cost < self.best_drawn {
                 self.best_drawn = v.cost;
-                self.accept_new_best(h, v, tau);
+                if !self.explains_nothing_new(&v.model, v.cost) {
+                    self.accept_new_best(h, v, tau);
+                }
             } else if let Some(best) = &self.best {
                 // Clearly wrong models tell how often a datum is consistent by chance.
                 if 2 * v.inliers < best.scored.inliers {
@@ -751,8 +781,11 @@ impl<'a, P: RobustProblem> Search<'a, P> {
 /// - **Verification**: MSAC, with Wald's SPRT early rejection when `options.sprt`; `ε` is the
 ///   best model's inlier ratio, `δ` the consistency rate measured on rejected and clearly
 ///   worse models (a simplification of Chum–Matas, who use rejected models only).
-/// - **Local optimization** (`options.local_optimization`) of every new best model: IRLS with
-///   a shrinking threshold and an inner RANSAC on non-minimal inlier subsets.
+/// - **Local optimization** (`options.local_optimization`) of every model that scores better
+///   than all models drawn before it, unless it scores no better than the optimized best and
+///   every datum it explains is an inlier of the best (its optimization would return to the
+///   best's basin): IRLS with a shrinking threshold and an inner RANSAC on non-minimal inlier
+///   subsets.
 /// - **Stopping**: after `k_i` hypotheses under SPRT test `i` (false-rejection rate
 ///   `α_i = 1/A_i`), stop when `Π_i (1 − P_g (1 − α_i))^{k_i} ≤ 1 − confidence`, with
 ///   `P_g = Π_{j<s} (I−j)/(N−j)` from the best model's `I` inliers (the classical

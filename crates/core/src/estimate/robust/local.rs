@@ -1,7 +1,8 @@
 //! Scoring and local optimization (LO-RANSAC, after Chum, Matas & Kittler, DAGM 2003, and
 //! Lebeda, Matas & Chum, *Fixing the locally optimized RANSAC*, BMVC 2012).
 //!
-//! Local optimization runs on every new best model: iteratively reweighted least squares on
+//! Local optimization runs on every new best drawn model that reaches data the best does not
+//! explain ([`lo_msac`](super::lo_msac)): iteratively reweighted least squares on
 //! the data with a threshold shrinking from `m_θ t` to `t`, both from the model itself and
 //! from the best of `INNER_ITERATIONS` (10) random non-minimal subsets of its inliers (the
 //! "inner RANSAC").
