@@ -354,6 +354,28 @@ def factorize(
     ``rank_gap`` (σ4/σ5), ``mean_error_px``, ``normalized_cost_px``, ``history_px``,
     ``links``, ``warnings``, … A track missing in some view raises ``ValueError``."""
 
+def bundle_adjust(
+    P: ArrayLike,
+    X: ArrayLike,
+    x: ArrayLike,
+    *,
+    loss: Literal["squared", "huber", "cauchy"] = "squared",
+    loss_scale: float = 1.0,
+    sigma: float = 1.0,
+    max_iterations: int = 100,
+    reduced: Literal["auto", "dense", "sparse"] = "auto",
+) -> Tuple[_F, _F, dict[str, Any]]:
+    """Projective bundle adjustment of cameras ``P (m, 3, 4)`` and homogeneous points
+    ``X (n, 4)`` against tracks ``x (m, n, 2)`` (pixels, NaN where unseen): minimizes
+    ``Σ ρ(‖x_ij − dehom(P_i X_j)‖² / σ²)`` by Levenberg–Marquardt on the reduced camera system
+    (dense or sparse Cholesky), the projective gauge fixed by one held and one restricted camera.
+
+    Returns ``(P, X, info)`` (unit-norm, in the input's frame); ``info``: ``observations``,
+    ``normalized_cost_px`` (``sqrt(E / 2V)``), ``rms_point_px``, ``per_view_rms_px``,
+    ``iterations``, ``termination``, ``fixed_view``, ``restricted_view``, ``summary``. Every
+    row of ``X`` must be finite (``ValueError``); a track seen in fewer than two views, a view
+    with fewer than 6 observations or an unconverged search raise ``mvg.DegenerateError``."""
+
 def factorize_lines(
     x: ArrayLike,
     segments: ArrayLike,

@@ -115,7 +115,7 @@ fn sigma(o: &mut Options<'_>) -> PyResult<f64> {
 }
 
 /// A robust kernel by name; `scale` is Huber's / Cauchy's `s` or the total-distribution `β`.
-fn parse_loss(name: &str, scale: f64) -> PyResult<Loss> {
+pub(crate) fn parse_loss(name: &str, scale: f64) -> PyResult<Loss> {
     let loss = match name.to_ascii_lowercase().as_str() {
         "squared" => return Ok(Loss::Squared),
         "huber" => Loss::Huber { scale },

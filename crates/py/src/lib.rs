@@ -3,6 +3,7 @@
 //! Errors: unusable input raises `ValueError`; degenerate data or a failed method raises
 //! `mvg.DegenerateError` (a `RuntimeError`).
 
+mod bundle;
 mod cameras;
 mod convert;
 mod estimate;
@@ -73,6 +74,7 @@ fn mvg(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(estimate::estimate_fundamental_batch, m)?)?;
     m.add_function(wrap_pyfunction!(estimate::estimate_homography_batch, m)?)?;
     m.add_function(wrap_pyfunction!(factorize::factorize, m)?)?;
+    m.add_function(wrap_pyfunction!(bundle::bundle_adjust, m)?)?;
     m.add_function(wrap_pyfunction!(factorize::factorize_lines, m)?)?;
     Ok(())
 }

@@ -12,7 +12,7 @@ use pyo3::types::PyDict;
 use crate::convert::Arr;
 
 /// Homogeneous points `(n, 4)`; a row of NaN is an unreconstructed track.
-fn points4(name: &str, x: &ArrayIn<'_>) -> PyResult<Vec<Option<Vec4>>> {
+pub(crate) fn points4(name: &str, x: &ArrayIn<'_>) -> PyResult<Vec<Option<Vec4>>> {
     let (_, d) = read(name, x, &[None, Some(4)], true)?;
     d.chunks(4)
         .enumerate()
@@ -31,7 +31,7 @@ fn points3(name: &str, x: &ArrayIn<'_>) -> PyResult<Vec<Vector3<f64>>> {
         .collect())
 }
 
-fn stats_dict<'py>(
+pub(crate) fn stats_dict<'py>(
     py: Python<'py>,
     s: &metrics::ReprojectionStats,
 ) -> PyResult<Bound<'py, PyDict>> {
