@@ -5,11 +5,13 @@
 //! The data live outside the repository (see `mvg_suite::dataset`); a missing set is skipped
 //! with a message, or fails under `CI=true`.
 
+use mvg::bundle::{bundle_adjust_projective, BundleOptions};
 use mvg::geom::{Mat34, Vec2, Vec4};
 use mvg::io::{
     read_dino_cameras, read_points3d, read_tracks, read_vgg_cameras, write_tracks_csv, TrackFormat,
 };
 use mvg::metrics::reprojection_stats_of;
+use mvg::optimize::SolverOptions;
 use mvg::triangulate::{triangulate_tracks, TriangulateOptions};
 use mvg::Tracks;
 use mvg_suite::dataset;
@@ -354,4 +356,74 @@ fn triangulated_reprojection(t: &Tracks, ps: &[Mat34], observations: usize) -> (
         stats.median_error_px,
         stats.rms_point_px,
     )
+}
+
+/// Projective bundle adjustment ([`bundle_adjust_projective`]) from the ground-truth cameras
+/// and the linear triangulation reaches the best-known projective optimum of every set
+/// (Hong, Zach, Fitzgibbon & Cipolla, ECCV 2016, Table 7, as re-derived independently), in
+/// `normalized_cost_px = sqrt(E / 2V)` over the observations of the tracks seen in ≥ 2 views,
+/// with squared loss: the optimizer's minimum agrees with the reference to 10⁻⁵ relative.
+#[test]
+fn bundle_adjustment_from_the_ground_truth_reaches_the_best_known_optima() {
+    const BEST: [(&str, f64); 9] = [
+        ("house", 0.441660),
+        ("corridor", 0.272462),
+        ("merton1", 0.118450),
+        ("merton2", 0.158851),
+        ("merton3", 0.136852),
+        ("library", 0.172830),
+        ("wadham", 0.135711),
+        ("dinosaur_trimmed", 1.114493),
+        ("dinosaur", 1.166165),
+    ];
+    for (name, best) in BEST {
+        let Some(dir) = dataset(name) else { continue };
+        let (t, ps) = match name {
+            "dinosaur" | "dinosaur_trimmed" => {
+                let Some(dino) = dataset("dinosaur") else {
+                    continue;
+                };
+                let file = if name == "dinosaur" {
+                    "points.txt"
+                } else {
+                    "rotdino.M_inliers.txt"
+                };
+                let (t, _) = read_tracks(&dir.join(file), TrackFormat::Auto).unwrap();
+                (t, read_dino_cameras(&dino.join("dino_Ps.txt")).unwrap())
+            }
+            _ => (
+                read_tracks(&dir, TrackFormat::Vgg).unwrap().0,
+                read_vgg_cameras(&dir).unwrap(),
+            ),
+        };
+        let points = triangulate_tracks(&ps, &t, &TriangulateOptions::default()).unwrap();
+        let kept: Vec<usize> = (0..t.tracks()).filter(|&j| points[j].is_some()).collect();
+        let mut seen_twice = Tracks::new(t.views(), kept.len());
+        for (k, &j) in kept.iter().enumerate() {
+            for (i, x) in t.track_observations(j) {
+                seen_twice.set(i, k, x);
+            }
+        }
+        let start: Vec<Vec4> = kept
+            .iter()
+            .map(|&j| points[j].as_ref().unwrap().x)
+            .collect();
+        let opts = BundleOptions {
+            solver: SolverOptions {
+                max_iterations: 300,
+                ..SolverOptions::default()
+            },
+            ..BundleOptions::default()
+        };
+        let (_, report) = bundle_adjust_projective(&ps, &start, &seen_twice, &opts).unwrap();
+        let cost = report.stats.normalized_cost_px;
+        println!(
+            "{name}: {cost:.6} px (best known {best:.6}), {} iterations",
+            report.optimizer.iterations
+        );
+        assert!(
+            (cost / best - 1.0).abs() < 1e-5,
+            "{name}: {cost:.6} px against the best-known {best:.6}"
+        );
+    }
 }
