@@ -3,3 +3,9 @@
 mod demo;
 
 pub use demo::{demo, DemoOptions, DemoRun};
+mod incremental;
+
+pub use incremental::{
+    canonical_cameras, incremental_projective, view_components, IncrementalOptions, IncrementalRun,
+    IncrementalStep,
+};

@@ -1,0 +1,364 @@
+//! Incremental projective reconstruction of tracks with missing entries, without ground truth.
+//!
+//! 1. **Seed pair.** The view graph (views joined when they share a track) must be connected.
+//!    The pair of views sharing the most tracks (the first such pair in lexicographic order) is
+//!    the seed: its fundamental matrix `x_jᵀ F x_i = 0` is estimated by the statistically
+//!    optimal fit ([`crate::estimate::FundamentalMethod::Optimal`]) at the noise level `σ`, and
+//!    the canonical pair `P_i = [I | 0]`, `P_j = [[e']× F | e']` (`e'` the left null vector of
+//!    `F`, Hartley & Zisserman, *Multiple View Geometry*, 2nd ed., Result 9.14) gives the first
+//!    two cameras; the shared tracks are triangulated ([`triangulate_tracks`]).
+//! 2. **Growth.** The unplaced view that sees the most triangulated (finite) points is
+//!    resected by the DLT ([`resect_dlt`]; ties broken by the lower index), then every track
+//!    seen in at least 2 placed views and not yet triangulated is triangulated. A view whose
+//!    resection fails (fewer than [`MIN_CAMERA_OBSERVATIONS`] known points, or degenerate ones)
+//!    waits for the next round; when no view can be resected, the rest stay unplaced.
+//! 3. **Refinement.** The placed part (placed views, triangulated tracks seen in ≥ 2 of them)
+//!    is bundle-adjusted ([`bundle_adjust_projective`]) whenever the number of placed views has
+//!    grown by the factor `1 + growth` ([`IncrementalOptions::growth`]) since the last
+//!    adjustment (for the default 0.25: after each of the first views, then every quarter of
+//!    the placed count), and once at the end over every placed view and every track seen in
+//!    ≥ 2 of them.
+
+use crate::bundle::{bundle_adjust_projective, BundleOptions, MIN_CAMERA_OBSERVATIONS};
+use crate::error::{MvgError, Result};
+use crate::estimate::{estimate_fundamental, FundamentalMethod};
+use crate::geom::{dehom3, skew, Mat3, Mat34, Vec2, Vec4};
+use crate::metrics::reprojection_stats_of;
+use crate::reconstruction::{Frame, Reconstruction, ViewCamera};
+use crate::resect::resect_dlt;
+use crate::tracks::Tracks;
+use crate::triangulate::{triangulate_tracks, TriangulateOptions};
+use nalgebra::{Vector3, SVD};
+
+/// Options of [`incremental_projective`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IncrementalOptions {
+    /// Bundle adjustment of the placed part and of the whole (loss, search, `σ`: the noise
+    /// level also used for the seed pair's fundamental matrix). Default
+    /// [`BundleOptions::default`] with at most 300 iterations.
+    pub bundle: BundleOptions,
+    /// Relative growth of the number of placed views between two intermediate bundle
+    /// adjustments (`> 0`). Default 0.25.
+    pub growth: f64,
+}
+
+impl Default for IncrementalOptions {
+    fn default() -> Self {
+        let mut bundle = BundleOptions::default();
+        bundle.solver.max_iterations = 300;
+        Self {
+            bundle,
+            growth: 0.25,
+        }
+    }
+}
+
+/// One bundle adjustment of the incremental path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IncrementalStep {
+    /// Views placed when it ran.
+    pub views: usize,
+    /// Tracks it refined.
+    pub tracks: usize,
+    /// Its `normalized_cost_px = sqrt(E / 2V)` (px) before the adjustment.
+    pub initial_cost_px: f64,
+    /// After the adjustment.
+    pub final_cost_px: f64,
+}
+
+/// The result of [`incremental_projective`].
+#[derive(Debug, Clone)]
+pub struct IncrementalRun {
+    /// The final reconstruction, projective frame: a camera per placed view (`None` for the
+    /// unplaced), a point per track seen in ≥ 2 placed views (`None` otherwise).
+    pub reconstruction: Reconstruction,
+    /// The views in the order they were placed (the seed pair first).
+    pub order: Vec<usize>,
+    /// Every bundle adjustment, the final one last.
+    pub steps: Vec<IncrementalStep>,
+    /// `normalized_cost_px` of the final adjustment (px).
+    pub normalized_cost_px: f64,
+    /// Tracks seen in fewer than 2 placed views, left out.
+    pub tracks_left_out: Vec<usize>,
+    /// Views that could not be resected.
+    pub views_not_placed: Vec<usize>,
+}
+
+/// Connected components of the view graph (views joined when they share a track), each
+/// sorted, in order of their smallest view.
+pub fn view_components(tracks: &Tracks) -> Vec<Vec<usize>> {
+    let m = tracks.views();
+    let mut parent: Vec<usize> = (0..m).collect();
+    fn root(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
+    }
+    for j in 0..tracks.tracks() {
+        let mut views = tracks.track_observations(j).map(|(i, _)| i);
+        if let Some(first) = views.next() {
+            for i in views {
+                let (a, b) = (root(&mut parent, first), root(&mut parent, i));
+                parent[a.max(b)] = a.min(b);
+            }
+        }
+    }
+    let mut components: Vec<Vec<usize>> = Vec::new();
+    let mut index = vec![usize::MAX; m];
+    for i in 0..m {
+        let r = root(&mut parent, i);
+        if index[r] == usize::MAX {
+            index[r] = components.len();
+            components.push(Vec::new());
+        }
+        components[index[r]].push(i);
+    }
+    components
+}
+
+/// The canonical cameras of `F` (`x_jᵀ F x_i = 0`): `P_i = [I | 0]`, `P_j = [[e']× F | e']`
+/// with `e'` the unit left null vector of `F` (`e'ᵀ F = 0`).
+pub fn canonical_cameras(f: &Mat3) -> [Mat34; 2] {
+    let svd = SVD::new(*f, true, false);
+    let u = svd.u.expect("requested U");
+    let k = svd.singular_values.imin();
+    let e: Vector3<f64> = u.column(k).into_owned();
+    let mut pj = Mat34::zeros();
+    pj.fixed_view_mut::<3, 3>(0, 0).copy_from(&(skew(&e) * f));
+    pj.set_column(3, &e);
+    [Mat34::identity(), pj]
+}
+
+/// Tracks restricted to the `views` and `kept` tracks (observation of `views[a]`, `kept[b]`
+/// at `(a, b)`).
+fn restrict(tracks: &Tracks, views: &[usize], kept: &[usize]) -> Tracks {
+    let mut out = Tracks::new(views.len(), kept.len());
+    for (b, &j) in kept.iter().enumerate() {
+        for (a, &i) in views.iter().enumerate() {
+            if let Some(x) = tracks.get(i, j) {
+                out.set(a, b, x);
+            }
+        }
+    }
+    out
+}
+
+/// The state of the growth: cameras per view, points per track.
+struct Growth<'a> {
+    tracks: &'a Tracks,
+    cameras: Vec<Option<Mat34>>,
+    points: Vec<Option<Vec4>>,
+    order: Vec<usize>,
+}
+
+impl Growth<'_> {
+    fn placed_count(&self, j: usize) -> usize {
+        self.tracks
+            .track_observations(j)
+            .filter(|&(i, _)| self.cameras[i].is_some())
+            .count()
+    }
+
+    /// Triangulates every track seen in ≥ 2 placed views that has no point yet.
+    fn triangulate_new(&mut self) -> Result<()> {
+        let new: Vec<usize> = (0..self.tracks.tracks())
+            .filter(|&j| self.points[j].is_none() && self.placed_count(j) >= 2)
+            .collect();
+        if new.is_empty() {
+            return Ok(());
+        }
+        let cams: Vec<Mat34> = self
+            .order
+            .iter()
+            .map(|&i| self.cameras[i].unwrap())
+            .collect();
+        let sub = restrict(self.tracks, &self.order, &new);
+        let found = triangulate_tracks(&cams, &sub, &TriangulateOptions::default())?;
+        for (b, t) in found.into_iter().enumerate() {
+            self.points[new[b]] = t.map(|t| t.x);
+        }
+        Ok(())
+    }
+
+    /// Bundle-adjusts the placed views and the triangulated tracks seen in ≥ 2 of them.
+    fn adjust(&mut self, opts: &BundleOptions) -> Result<IncrementalStep> {
+        let kept: Vec<usize> = (0..self.tracks.tracks())
+            .filter(|&j| self.points[j].is_some() && self.placed_count(j) >= 2)
+            .collect();
+        let cams: Vec<Mat34> = self
+            .order
+            .iter()
+            .map(|&i| self.cameras[i].unwrap())
+            .collect();
+        let pts: Vec<Vec4> = kept.iter().map(|&j| self.points[j].unwrap()).collect();
+        let sub = restrict(self.tracks, &self.order, &kept);
+        let (rec, summary) = bundle_adjust_projective(&cams, &pts, &sub, opts)?;
+        for (a, &i) in self.order.iter().enumerate() {
+            self.cameras[i] = rec.cameras[a].as_ref().map(|c| c.p);
+        }
+        for (b, &j) in kept.iter().enumerate() {
+            self.points[j] = rec.points[b];
+        }
+        let v = 2.0 * sub.observations() as f64;
+        let to_px = |cost: f64| (cost * opts.sigma * opts.sigma / v).sqrt();
+        Ok(IncrementalStep {
+            views: cams.len(),
+            tracks: kept.len(),
+            initial_cost_px: to_px(summary.optimizer.initial_cost),
+            final_cost_px: summary.stats.normalized_cost_px,
+        })
+    }
+
+    /// Resects the unplaced view seeing the most finite points; `None` when none can be.
+    fn resect_next(&mut self) -> Option<usize> {
+        let mut candidates: Vec<(usize, usize)> = (0..self.tracks.views())
+            .filter(|&i| self.cameras[i].is_none())
+            .map(|i| {
+                let known = self
+                    .tracks
+                    .view_observations(i)
+                    .filter(|&(j, _)| self.points[j].as_ref().and_then(dehom3).is_some())
+                    .count();
+                (i, known)
+            })
+            .filter(|&(_, known)| known >= MIN_CAMERA_OBSERVATIONS)
+            .collect();
+        candidates.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+        for (i, _) in candidates {
+            let (world, image): (Vec<Vector3<f64>>, Vec<Vec2>) = self
+                .tracks
+                .view_observations(i)
+                .filter_map(|(j, x)| self.points[j].as_ref().and_then(dehom3).map(|w| (w, x)))
+                .unzip();
+            if let Ok(r) = resect_dlt(&world, &image) {
+                self.cameras[i] = Some(r.p);
+                self.order.push(i);
+                return Some(i);
+            }
+        }
+        None
+    }
+}
+
+/// Incremental projective reconstruction of `tracks` (module documentation): seed pair from
+/// its fundamental matrix, resection of one view at a time, triangulation of the tracks it
+/// completes, bundle adjustment after growth by the factor `1 + opts.growth` and at the end.
+///
+/// Errors: [`MvgError::InvalidInput`] for invalid options; [`MvgError::Degenerate`] for fewer
+/// than 2 views, a disconnected view graph (naming its components), a seed pair sharing
+/// fewer than 8 tracks or whose shared tracks do not fix `F`, and the errors of the bundle
+/// adjustments.
+pub fn incremental_projective(
+    tracks: &Tracks,
+    opts: &IncrementalOptions,
+) -> Result<IncrementalRun> {
+    opts.bundle.validate()?;
+    if !(opts.growth.is_finite() && opts.growth > 0.0) {
+        return Err(MvgError::argument(
+            "growth",
+            format!("must be finite and > 0, got {}", opts.growth),
+        ));
+    }
+    let m = tracks.views();
+    if m < 2 {
+        return Err(MvgError::degenerate(
+            format!("{m} view(s): a projective reconstruction needs at least 2"),
+            "add views",
+        ));
+    }
+    let components = view_components(tracks);
+    if components.len() > 1 {
+        return Err(MvgError::degenerate(
+            format!("the view graph is disconnected, components {components:?} share no track"),
+            "add tracks linking the components, or reconstruct each component on its own",
+        ));
+    }
+    let mut shared = vec![0usize; m * m];
+    for j in 0..tracks.tracks() {
+        let views: Vec<usize> = tracks.track_observations(j).map(|(i, _)| i).collect();
+        for (a, &i) in views.iter().enumerate() {
+            for &k in &views[a + 1..] {
+                shared[i.min(k) * m + i.max(k)] += 1;
+            }
+        }
+    }
+    let (mut si, mut sj) = (0, 1);
+    for i in 0..m {
+        for k in i + 1..m {
+            if shared[i * m + k] > shared[si * m + sj] {
+                (si, sj) = (i, k);
+            }
+        }
+    }
+    let common: Vec<usize> = (0..tracks.tracks())
+        .filter(|&j| tracks.get(si, j).is_some() && tracks.get(sj, j).is_some())
+        .collect();
+    if common.len() < 8 {
+        return Err(MvgError::degenerate(
+            format!(
+                "views {si} and {sj}, the pair sharing the most tracks, share {}: the seed \
+                 pair's fundamental matrix needs at least 8",
+                common.len()
+            ),
+            "add tracks seen in two views",
+        ));
+    }
+    let xi: Vec<Vec2> = common.iter().map(|&j| tracks.get(si, j).unwrap()).collect();
+    let xj: Vec<Vec2> = common.iter().map(|&j| tracks.get(sj, j).unwrap()).collect();
+    let method = FundamentalMethod::Optimal(Default::default());
+    let f = estimate_fundamental(&xi, &xj, opts.bundle.sigma, &method)?.model;
+    let [pi, pj] = canonical_cameras(&f);
+    let mut g = Growth {
+        tracks,
+        cameras: vec![None; m],
+        points: vec![None; tracks.tracks()],
+        order: vec![si, sj],
+    };
+    g.cameras[si] = Some(pi);
+    g.cameras[sj] = Some(pj);
+    g.triangulate_new()?;
+    let mut steps = vec![g.adjust(&opts.bundle)?];
+    let mut last_adjusted = 2usize;
+    while g.order.len() < m {
+        if g.resect_next().is_none() {
+            break;
+        }
+        g.triangulate_new()?;
+        let placed = g.order.len();
+        if placed < m && placed as f64 >= (1.0 + opts.growth) * last_adjusted as f64 {
+            steps.push(g.adjust(&opts.bundle)?);
+            last_adjusted = placed;
+        }
+    }
+    steps.push(g.adjust(&opts.bundle)?);
+    let views_not_placed: Vec<usize> = (0..m).filter(|&i| g.cameras[i].is_none()).collect();
+    let tracks_left_out: Vec<usize> = (0..tracks.tracks())
+        .filter(|&j| g.placed_count(j) < 2 || g.points[j].is_none())
+        .collect();
+    for &j in &tracks_left_out {
+        g.points[j] = None;
+    }
+    let stats = reprojection_stats_of(&g.cameras, &g.points, tracks)?;
+    let reconstruction = Reconstruction {
+        frame: Frame::Projective,
+        cameras: g
+            .cameras
+            .iter()
+            .map(|p| p.map(ViewCamera::projective))
+            .collect(),
+        points: g.points,
+        lines: Vec::new(),
+        stats: stats.to_stats(),
+    };
+    let normalized_cost_px = steps.last().map_or(f64::NAN, |s| s.final_cost_px);
+    Ok(IncrementalRun {
+        reconstruction,
+        order: g.order,
+        steps,
+        normalized_cost_px,
+        tracks_left_out,
+        views_not_placed,
+    })
+}
