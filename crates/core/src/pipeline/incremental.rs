@@ -8,9 +8,10 @@
 //!    `F`, Hartley & Zisserman, *Multiple View Geometry*, 2nd ed., Result 9.14) gives the first
 //!    two cameras; the shared tracks are triangulated ([`triangulate_tracks`]).
 //! 2. **Growth.** The unplaced view that sees the most triangulated (finite) points is
-//!    resected by the DLT ([`resect_dlt`]; ties broken by the lower index), then every track
+//!    resected by the DLT on homogeneous points (`resect_homogeneous`; ties broken by the
+//!    lower index), then every track
 //!    seen in at least 2 placed views and not yet triangulated is triangulated. A view whose
-//!    resection fails (fewer than [`MIN_CAMERA_OBSERVATIONS`] known points, or degenerate ones)
+//!    resection fails (fewer than [`MIN_CAMERA_OBSERVATIONS`] known points, or a degenerate set)
 //!    waits for the next round; when no view can be resected, the rest stay unplaced.
 //! 3. **Refinement.** The placed part (placed views, triangulated tracks seen in ≥ 2 of them)
 //!    is bundle-adjusted ([`bundle_adjust_projective`]) whenever the number of placed views has
@@ -22,13 +23,14 @@
 use crate::bundle::{bundle_adjust_projective, BundleOptions, MIN_CAMERA_OBSERVATIONS};
 use crate::error::{MvgError, Result};
 use crate::estimate::{estimate_fundamental, FundamentalMethod};
-use crate::geom::{dehom3, skew, Mat3, Mat34, Vec2, Vec4};
+use crate::geom::{skew, Mat3, Mat34, Vec2, Vec4};
+use crate::linalg::null_vector;
 use crate::metrics::reprojection_stats_of;
 use crate::reconstruction::{Frame, Reconstruction, ViewCamera};
-use crate::resect::resect_dlt;
+use crate::standardize::hartley;
 use crate::tracks::Tracks;
 use crate::triangulate::{triangulate_tracks, TriangulateOptions};
-use nalgebra::{Vector3, SVD};
+use nalgebra::{DMatrix, Matrix4, Vector3, SVD};
 
 /// Options of [`incremental_projective`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -131,6 +133,58 @@ pub fn canonical_cameras(f: &Mat3) -> [Mat34; 2] {
     [Mat34::identity(), pj]
 }
 
+/// Relative size of the second-smallest singular value of the resection system below which
+/// its null space is not unique (rounding level of the standardized system).
+const RESECTION_RANK_TOLERANCE: f64 = 1e-10;
+
+/// Projective resection of homogeneous `world` points (`n ≥ 6`) seen at the pixels `image`:
+/// the DLT rows `u (P³·Y) − P¹·Y = 0`, `v (P³·Y) − P²·Y = 0` in Hartley-standardized image
+/// coordinates and the whitened world `Y = S⁻¹ Vᵀ X` (`X` the unit points as rows of
+/// `U S Vᵀ`), so that points at or near the plane at infinity of the projective frame (common
+/// in a frame fixed by `P_1 = [I | 0]`) are ordinary. Returns `T⁻¹ P̃ S⁻¹ Vᵀ` of unit
+/// Frobenius norm.
+///
+/// Errors: [`MvgError::Degenerate`] when fewer than 6 points are given or the system's null
+/// space is not one-dimensional (coplanar points, or points on a twisted cubic through the
+/// centre).
+fn resect_homogeneous(world: &[Vec4], image: &[Vec2]) -> Result<Mat34> {
+    let n = world.len();
+    if n < MIN_CAMERA_OBSERVATIONS {
+        return Err(MvgError::degenerate(
+            format!("{n} known points: projective resection needs {MIN_CAMERA_OBSERVATIONS}"),
+            "triangulate more tracks seen in the view",
+        ));
+    }
+    let t = hartley(image.iter().copied())?;
+    let units = DMatrix::from_fn(n, 4, |r, c| world[r][c] / world[r].norm());
+    let svd = units.svd(false, true);
+    let vt = svd.v_t.expect("requested Vᵀ");
+    let h = Matrix4::from_fn(|r, c| vt[(r, c)] / svd.singular_values[r].max(f64::MIN_POSITIVE));
+    let mut a = DMatrix::zeros(2 * n, 12);
+    for (k, (x, p)) in world.iter().zip(image).enumerate() {
+        let y = h * x;
+        let y = y / y.norm();
+        let q = t.apply_point(p);
+        for (row, coord) in [(2 * k, q.x), (2 * k + 1, q.y)] {
+            let first = row - 2 * k;
+            for c in 0..4 {
+                a[(row, 4 * first + c)] = -y[c];
+                a[(row, 8 + c)] = coord * y[c];
+            }
+        }
+    }
+    let (v, sv) = null_vector(&a)?;
+    if sv[10] <= RESECTION_RANK_TOLERANCE * sv[0] {
+        return Err(MvgError::degenerate(
+            "the known points do not fix the camera (the resection system has a null space \
+             of dimension > 1)",
+            "add known points off the plane and away from the view's critical curve",
+        ));
+    }
+    let p = t.unstandardize_camera(&Mat34::from_fn(|r, c| v[4 * r + c])) * h;
+    Ok(p / p.norm())
+}
+
 /// Tracks restricted to the `views` and `kept` tracks (observation of `views[a]`, `kept[b]`
 /// at `(a, b)`).
 fn restrict(tracks: &Tracks, views: &[usize], kept: &[usize]) -> Tracks {
@@ -211,7 +265,7 @@ impl Growth<'_> {
         })
     }
 
-    /// Resects the unplaced view seeing the most finite points; `None` when none can be.
+    /// Resects the unplaced view seeing the most triangulated points; `None` when none can be.
     fn resect_next(&mut self) -> Option<usize> {
         let mut candidates: Vec<(usize, usize)> = (0..self.tracks.views())
             .filter(|&i| self.cameras[i].is_none())
@@ -219,7 +273,7 @@ impl Growth<'_> {
                 let known = self
                     .tracks
                     .view_observations(i)
-                    .filter(|&(j, _)| self.points[j].as_ref().and_then(dehom3).is_some())
+                    .filter(|&(j, _)| self.points[j].is_some())
                     .count();
                 (i, known)
             })
@@ -227,13 +281,13 @@ impl Growth<'_> {
             .collect();
         candidates.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
         for (i, _) in candidates {
-            let (world, image): (Vec<Vector3<f64>>, Vec<Vec2>) = self
+            let (world, image): (Vec<Vec4>, Vec<Vec2>) = self
                 .tracks
                 .view_observations(i)
-                .filter_map(|(j, x)| self.points[j].as_ref().and_then(dehom3).map(|w| (w, x)))
+                .filter_map(|(j, x)| self.points[j].map(|w| (w, x)))
                 .unzip();
-            if let Ok(r) = resect_dlt(&world, &image) {
-                self.cameras[i] = Some(r.p);
+            if let Ok(p) = resect_homogeneous(&world, &image) {
+                self.cameras[i] = Some(p);
                 self.order.push(i);
                 return Some(i);
             }
@@ -361,4 +415,55 @@ pub fn incremental_projective(
         tracks_left_out,
         views_not_placed,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics::projective_dof;
+    use crate::synth::{generate, Missing, Noise, Protocol, SynthOptions};
+    use crate::testing::assert_count_failing;
+    use rayon::prelude::*;
+
+    /// `(E / σ², k, complete)` of the incremental reconstruction of a circular-motion scene of
+    /// `views` × `points` with half the entries missing, σ = 1 px; `complete` when every view
+    /// was placed and every track kept.
+    fn chi_square(seed: u64, views: usize, points: usize) -> (f64, f64, bool) {
+        let opts = SynthOptions::seeded(seed)
+            .with_views(views)
+            .with_points(points)
+            .with_noise(Noise::Gaussian { sigma: 1.0 })
+            .with_missing(Missing::Random { fraction: 0.5 });
+        let s = generate(Protocol::Circular, &opts).unwrap();
+        let run = incremental_projective(&s.tracks, &IncrementalOptions::default()).unwrap();
+        let complete = run.views_not_placed.is_empty() && run.tracks_left_out.is_empty();
+        let v = s.tracks.observations();
+        let e = run.normalized_cost_px.powi(2) * (2 * v) as f64;
+        let k = (2 * v - projective_dof(views, points)) as f64;
+        (e, k, complete)
+    }
+
+    /// From no ground truth, the final cost lies in the χ² band of the ML optimum,
+    /// `|E/σ² − k| ≤ 3.3 √(2k)` with `k = 2V − (11m + 3n − 15)`, on 50 scenes of 8 views ×
+    /// 60 points with 50 % of the entries missing (σ = 1 px), every view placed and every
+    /// track kept. Measured: all 50 inside, `z = (E/σ² − k)/√(2k)` from −1.9 to 2.6; one
+    /// failure allowed.
+    #[test]
+    fn reaches_the_chi_square_band_of_the_optimum_with_half_the_entries_missing() {
+        let runs: Vec<(f64, f64, bool)> = (0..50u64)
+            .into_par_iter()
+            .map(|seed| chi_square(seed, 8, 60))
+            .collect();
+        for (seed, (e, k, _)) in runs.iter().enumerate() {
+            println!(
+                "seed {seed}: E/σ² = {e:.1}, k = {k}, z = {:.2}",
+                (e - k) / (2.0 * k).sqrt()
+            );
+        }
+        let inside: Vec<bool> = runs
+            .iter()
+            .map(|&(e, k, complete)| complete && (e - k).abs() <= 3.3 * (2.0 * k).sqrt())
+            .collect();
+        assert_count_failing(&inside, 1, "complete, E/σ² within 3.3 √(2k) of k");
+    }
 }
