@@ -1,9 +1,10 @@
 //! Incremental projective reconstruction of tracks with missing entries, without ground truth.
 //!
 //! 1. **Seed pair.** The view graph (views joined when they share a track) must be connected.
-//!    The pair of views sharing the most tracks (the first such pair in lexicographic order) is
-//!    the seed: its fundamental matrix `x_jᵀ F x_i = 0` is estimated by the statistically
-//!    optimal fit ([`crate::estimate::FundamentalMethod::Optimal`]) at the noise level `σ`, and
+//!    The seed is the first pair, by decreasing count of shared tracks (at least 8; ties in
+//!    lexicographic order), whose fundamental matrix `x_jᵀ F x_i = 0`, estimated by the
+//!    statistically optimal fit ([`crate::estimate::FundamentalMethod::Optimal`]) at the noise
+//!    level `σ`, has a lower GRIC than the optimal homography (Torr, CVPR'97: parallax), and
 //!    the canonical pair `P_i = [I | 0]`, `P_j = [[e']× F | e']` (`e'` the left null vector of
 //!    `F`, Hartley & Zisserman, *Multiple View Geometry*, 2nd ed., Result 9.14) gives the first
 //!    two cameras; the shared tracks are triangulated ([`triangulate_tracks`]).
@@ -22,7 +23,11 @@
 
 use crate::bundle::{bundle_adjust_projective, BundleOptions, MIN_CAMERA_OBSERVATIONS};
 use crate::error::{MvgError, Result};
-use crate::estimate::{estimate_fundamental, FundamentalMethod};
+use crate::estimate::residuals::{sampson_fundamental_sq, sampson_homography_sq};
+use crate::estimate::robust::gric;
+use crate::estimate::{
+    estimate_fundamental, estimate_homography, FundamentalMethod, HomographyMethod,
+};
 use crate::geom::{skew, Mat3, Mat34, Vec2, Vec4};
 use crate::linalg::null_vector;
 use crate::metrics::reprojection_stats_of;
@@ -296,13 +301,81 @@ impl Growth<'_> {
     }
 }
 
+/// Fewest shared tracks of a seed pair: the 8-point count that fixes `F` linearly.
+const MIN_SEED_TRACKS: usize = 8;
+
+/// The seed pair and its `F`: the first pair, by decreasing count of shared tracks (`shared`,
+/// row-major upper triangle; ties in lexicographic order), whose optimal `F` has a lower GRIC
+/// than its optimal homography (Torr, CVPR'97: the correspondences show parallax off a
+/// plane).
+fn seed_pair(tracks: &Tracks, shared: &[usize], sigma: f64) -> Result<(usize, usize, Mat3)> {
+    let m = tracks.views();
+    let mut pairs: Vec<(usize, usize)> = (0..m)
+        .flat_map(|i| (i + 1..m).map(move |k| (i, k)))
+        .filter(|&(i, k)| shared[i * m + k] >= MIN_SEED_TRACKS)
+        .collect();
+    pairs.sort_by_key(|&(i, k)| (std::cmp::Reverse(shared[i * m + k]), i, k));
+    if pairs.is_empty() {
+        let best = (0..m)
+            .flat_map(|i| (i + 1..m).map(move |k| shared[i * m + k]))
+            .max()
+            .unwrap_or(0);
+        return Err(MvgError::degenerate(
+            format!(
+                "the pair of views sharing the most tracks shares {best}: the seed pair's \
+                 fundamental matrix needs at least {MIN_SEED_TRACKS}"
+            ),
+            "add tracks seen in two views",
+        ));
+    }
+    let optimal = || crate::estimate::fundamental::OptimalOptions::default();
+    for &(i, k) in &pairs {
+        let common: Vec<usize> = (0..tracks.tracks())
+            .filter(|&j| tracks.get(i, j).is_some() && tracks.get(k, j).is_some())
+            .collect();
+        let xi: Vec<Vec2> = common.iter().map(|&j| tracks.get(i, j).unwrap()).collect();
+        let xk: Vec<Vec2> = common.iter().map(|&j| tracks.get(k, j).unwrap()).collect();
+        let Ok(f) = estimate_fundamental(&xi, &xk, sigma, &FundamentalMethod::Optimal(optimal()))
+        else {
+            continue;
+        };
+        let f = f.model;
+        let scaled = |e: f64| e / (sigma * sigma);
+        let ef: Vec<f64> = xi
+            .iter()
+            .zip(&xk)
+            .map(|(a, b)| scaled(sampson_fundamental_sq(&f, a, b)))
+            .collect();
+        let gric_h = estimate_homography(&xi, &xk, sigma, &HomographyMethod::Optimal(optimal()))
+            .map_or(f64::INFINITY, |h| {
+                let eh: Vec<f64> = xi
+                    .iter()
+                    .zip(&xk)
+                    .map(|(a, b)| scaled(sampson_homography_sq(&h.model, a, b)))
+                    .collect();
+                gric(&eh, 2, 8, 4)
+            });
+        if gric(&ef, 3, 7, 4) < gric_h {
+            return Ok((i, k, f));
+        }
+    }
+    Err(MvgError::degenerate(
+        format!(
+            "no pair of views sharing at least {MIN_SEED_TRACKS} tracks shows parallax: a \
+             homography explains each (GRIC) of the {} pairs",
+            pairs.len()
+        ),
+        "add views whose centres are off the baseline, or points off the dominant plane",
+    ))
+}
+
 /// Incremental projective reconstruction of `tracks` (module documentation): seed pair from
 /// its fundamental matrix, resection of one view at a time, triangulation of the tracks it
 /// completes, bundle adjustment after growth by the factor `1 + opts.growth` and at the end.
 ///
 /// Errors: [`MvgError::InvalidInput`] for invalid options; [`MvgError::Degenerate`] for fewer
 /// than 2 views, a disconnected view graph (naming its components), a seed pair sharing
-/// fewer than 8 tracks or whose shared tracks do not fix `F`, and the errors of the bundle
+/// fewer than 8 tracks or none with parallax off a homography (GRIC), and the errors of the bundle
 /// adjustments.
 pub fn incremental_projective(
     tracks: &Tracks,
@@ -338,31 +411,7 @@ pub fn incremental_projective(
             }
         }
     }
-    let (mut si, mut sj) = (0, 1);
-    for i in 0..m {
-        for k in i + 1..m {
-            if shared[i * m + k] > shared[si * m + sj] {
-                (si, sj) = (i, k);
-            }
-        }
-    }
-    let common: Vec<usize> = (0..tracks.tracks())
-        .filter(|&j| tracks.get(si, j).is_some() && tracks.get(sj, j).is_some())
-        .collect();
-    if common.len() < 8 {
-        return Err(MvgError::degenerate(
-            format!(
-                "views {si} and {sj}, the pair sharing the most tracks, share {}: the seed \
-                 pair's fundamental matrix needs at least 8",
-                common.len()
-            ),
-            "add tracks seen in two views",
-        ));
-    }
-    let xi: Vec<Vec2> = common.iter().map(|&j| tracks.get(si, j).unwrap()).collect();
-    let xj: Vec<Vec2> = common.iter().map(|&j| tracks.get(sj, j).unwrap()).collect();
-    let method = FundamentalMethod::Optimal(Default::default());
-    let f = estimate_fundamental(&xi, &xj, opts.bundle.sigma, &method)?.model;
+    let (si, sj, f) = seed_pair(tracks, &shared, opts.bundle.sigma)?;
     let [pi, pj] = canonical_cameras(&f);
     let mut g = Growth {
         tracks,
@@ -560,6 +609,6 @@ mod tests {
         }
         let err = incremental_projective(&t, &IncrementalOptions::default()).unwrap_err();
         assert!(matches!(err, MvgError::Degenerate { .. }), "{err}");
-        assert!(err.to_string().contains("share 4"), "{err}");
+        assert!(err.to_string().contains("shares 4"), "{err}");
     }
 }
