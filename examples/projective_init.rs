@@ -12,20 +12,8 @@
 
 use mvg::io::{read_tracks, TrackFormat};
 use mvg::pipeline::{incremental_projective, IncrementalOptions};
-use mvg_suite::data_dir;
+use mvg_suite::{data_dir, PROJECTIVE_OPTIMA};
 use std::time::Instant;
-
-const SETS: [(&str, &str, f64); 9] = [
-    ("house", "", 0.441660),
-    ("corridor", "", 0.272462),
-    ("merton1", "", 0.118450),
-    ("merton2", "", 0.158851),
-    ("merton3", "", 0.136852),
-    ("library", "", 0.172830),
-    ("wadham", "", 0.135711),
-    ("dinosaur_trimmed", "rotdino.M_inliers.txt", 1.114493),
-    ("dinosaur", "points.txt", 1.166165),
-];
 
 fn main() {
     let Some(base) = data_dir() else {
@@ -34,7 +22,7 @@ fn main() {
     };
     println!("| dataset | views | tracks | final normalized_cost_px | best known | ratio | time (s) | placed order | BAs |");
     println!("|---|---|---|---|---|---|---|---|---|");
-    for (name, file, best) in SETS {
+    for (name, file, best) in PROJECTIVE_OPTIMA {
         let dir = base.join(name);
         if !dir.is_dir() {
             eprintln!("skipping {name}: {} not found", dir.display());

@@ -14,7 +14,7 @@ use mvg::metrics::reprojection_stats_of;
 use mvg::optimize::SolverOptions;
 use mvg::triangulate::{triangulate_tracks, TriangulateOptions};
 use mvg::Tracks;
-use mvg_suite::dataset;
+use mvg_suite::{dataset, PROJECTIVE_OPTIMA};
 use nalgebra::Vector3;
 use std::path::{Path, PathBuf};
 
@@ -365,18 +365,7 @@ fn triangulated_reprojection(t: &Tracks, ps: &[Mat34], observations: usize) -> (
 /// with squared loss: the optimizer's minimum agrees with the reference to 10⁻⁵ relative.
 #[test]
 fn bundle_adjustment_from_the_ground_truth_reaches_the_best_known_optima() {
-    const BEST: [(&str, f64); 9] = [
-        ("house", 0.441660),
-        ("corridor", 0.272462),
-        ("merton1", 0.118450),
-        ("merton2", 0.158851),
-        ("merton3", 0.136852),
-        ("library", 0.172830),
-        ("wadham", 0.135711),
-        ("dinosaur_trimmed", 1.114493),
-        ("dinosaur", 1.166165),
-    ];
-    for (name, best) in BEST {
+    for (name, _, best) in PROJECTIVE_OPTIMA {
         let Some(dir) = dataset(name) else { continue };
         let (t, ps) = match name {
             "dinosaur" | "dinosaur_trimmed" => {

@@ -7,25 +7,14 @@
 
 use mvg::io::{read_tracks, TrackFormat};
 use mvg::pipeline::{incremental_projective, IncrementalOptions};
-use mvg_suite::dataset;
+use mvg_suite::{dataset, PROJECTIVE_OPTIMA};
 
 /// From the seed pair's fundamental matrix, resection and bundle adjustment, every set ends
 /// at its best-known optimum, `normalized_cost_px = sqrt(E / 2V)` over the observations of the
 /// tracks seen in ≥ 2 views (squared loss), to 10⁻⁵ relative, with every view placed.
 #[test]
 fn incremental_reconstruction_reaches_the_best_known_optima() {
-    const SETS: [(&str, &str, f64); 9] = [
-        ("house", "", 0.441660),
-        ("corridor", "", 0.272462),
-        ("merton1", "", 0.118450),
-        ("merton2", "", 0.158851),
-        ("merton3", "", 0.136852),
-        ("library", "", 0.172830),
-        ("wadham", "", 0.135711),
-        ("dinosaur_trimmed", "rotdino.M_inliers.txt", 1.114493),
-        ("dinosaur", "points.txt", 1.166165),
-    ];
-    for (name, file, best) in SETS {
+    for (name, file, best) in PROJECTIVE_OPTIMA {
         let Some(dir) = dataset(name) else { continue };
         let path = if file.is_empty() { dir } else { dir.join(file) };
         let (tracks, _) = read_tracks(&path, TrackFormat::Auto).unwrap();

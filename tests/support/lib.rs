@@ -42,3 +42,19 @@ pub fn dataset(name: &str) -> Option<PathBuf> {
     eprintln!("skipping: dataset {name} not found (set {DATA_DIR_VAR})");
     None
 }
+
+/// The best-known projective optimum of each public set (PROTOCOLS A: Hong, Zach, Fitzgibbon &
+/// Cipolla, ECCV 2016, Table 7, re-derived by an independent bundle adjustment):
+/// `(set, track file inside its folder ("" for the VGG folder itself), normalized_cost_px)`,
+/// `normalized_cost_px = sqrt(E / 2V)` over the observations of the tracks seen in ≥ 2 views.
+pub const PROJECTIVE_OPTIMA: [(&str, &str, f64); 9] = [
+    ("house", "", 0.441660),
+    ("corridor", "", 0.272462),
+    ("merton1", "", 0.118450),
+    ("merton2", "", 0.158851),
+    ("merton3", "", 0.136852),
+    ("library", "", 0.172830),
+    ("wadham", "", 0.135711),
+    ("dinosaur_trimmed", "rotdino.M_inliers.txt", 1.114493),
+    ("dinosaur", "points.txt", 1.166165),
+];
