@@ -365,25 +365,20 @@ fn triangulated_reprojection(t: &Tracks, ps: &[Mat34], observations: usize) -> (
 /// with squared loss: the optimizer's minimum agrees with the reference to 10⁻⁵ relative.
 #[test]
 fn bundle_adjustment_from_the_ground_truth_reaches_the_best_known_optima() {
-    for (name, _, best) in PROJECTIVE_OPTIMA {
+    for (name, file, best) in PROJECTIVE_OPTIMA {
         let Some(dir) = dataset(name) else { continue };
-        let (t, ps) = match name {
-            "dinosaur" | "dinosaur_trimmed" => {
-                let Some(dino) = dataset("dinosaur") else {
-                    continue;
-                };
-                let file = if name == "dinosaur" {
-                    "points.txt"
-                } else {
-                    "rotdino.M_inliers.txt"
-                };
-                let (t, _) = read_tracks(&dir.join(file), TrackFormat::Auto).unwrap();
-                (t, read_dino_cameras(&dino.join("dino_Ps.txt")).unwrap())
-            }
-            _ => (
+        let (t, ps) = if file.is_empty() {
+            (
                 read_tracks(&dir, TrackFormat::Vgg).unwrap().0,
                 read_vgg_cameras(&dir).unwrap(),
-            ),
+            )
+        } else {
+            // Both dinosaur sets are tracks of the full sequence, whose cameras apply.
+            let Some(dino) = dataset("dinosaur") else {
+                continue;
+            };
+            let (t, _) = read_tracks(&dir.join(file), TrackFormat::Auto).unwrap();
+            (t, read_dino_cameras(&dino.join("dino_Ps.txt")).unwrap())
         };
         let points = triangulate_tracks(&ps, &t, &TriangulateOptions::default()).unwrap();
         let kept: Vec<usize> = (0..t.tracks()).filter(|&j| points[j].is_some()).collect();

@@ -85,7 +85,6 @@ pub fn bundle_adjust<'py>(
         sigma,
         reduced: reduced_solver(reduced)?,
     };
-    opts.validate().or_py()?;
     let (rec, report) = py
         .detach(|| bundle_adjust_projective(&cams, &points, &tracks, &opts))
         .or_py()?;

@@ -28,6 +28,7 @@ use crate::estimate::robust::gric;
 use crate::estimate::{
     estimate_fundamental, estimate_homography, FundamentalMethod, HomographyMethod,
 };
+use crate::factorize::depths::left_null_vector;
 use crate::geom::{skew, Mat3, Mat34, Vec2, Vec4};
 use crate::linalg::null_vector;
 use crate::metrics::reprojection_stats_of;
@@ -35,7 +36,7 @@ use crate::reconstruction::{Frame, Reconstruction, ViewCamera};
 use crate::standardize::hartley;
 use crate::tracks::Tracks;
 use crate::triangulate::{triangulate_tracks, TriangulateOptions};
-use nalgebra::{DMatrix, Matrix4, Vector3, SVD};
+use nalgebra::{DMatrix, Matrix4};
 
 /// Options of [`incremental_projective`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -126,16 +127,14 @@ pub fn view_components(tracks: &Tracks) -> Vec<Vec<usize>> {
 }
 
 /// The canonical cameras of `F` (`x_jᵀ F x_i = 0`): `P_i = [I | 0]`, `P_j = [[e']× F | e']`
-/// with `e'` the unit left null vector of `F` (`e'ᵀ F = 0`).
-pub fn canonical_cameras(f: &Mat3) -> [Mat34; 2] {
-    let svd = SVD::new(*f, true, false);
-    let u = svd.u.expect("requested U");
-    let k = svd.singular_values.imin();
-    let e: Vector3<f64> = u.column(k).into_owned();
+/// with `e'` the unit left null vector of `F` (`e'ᵀ F = 0`,
+/// [`crate::factorize::depths::left_null_vector`]). Errors: a zero or non-finite `F`.
+pub fn canonical_cameras(f: &Mat3) -> Result<[Mat34; 2]> {
+    let e = left_null_vector(f)?;
     let mut pj = Mat34::zeros();
     pj.fixed_view_mut::<3, 3>(0, 0).copy_from(&(skew(&e) * f));
     pj.set_column(3, &e);
-    [Mat34::identity(), pj]
+    Ok([Mat34::identity(), pj])
 }
 
 /// Relative size of the second-smallest singular value of the resection system below which
@@ -412,7 +411,7 @@ pub fn incremental_projective(
         }
     }
     let (si, sj, f) = seed_pair(tracks, &shared, opts.bundle.sigma)?;
-    let [pi, pj] = canonical_cameras(&f);
+    let [pi, pj] = canonical_cameras(&f)?;
     let mut g = Growth {
         tracks,
         cameras: vec![None; m],
